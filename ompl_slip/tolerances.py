@@ -5,6 +5,7 @@ Add a field here rather than writing a bare number in code or tests; say what it
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -16,9 +17,28 @@ class Tolerances:
     ----------
     zero : float
         Absolute tolerance for values that are zero up to floating-point rounding.
+    terrain_slope : float, rad
+        Agreement of a terrain cell's slope (and uphill azimuth) with the slope of the mesh face
+        under it: 0.05 deg, the accuracy the terrain issue asks of a piecewise-planar mesh.
+    terrain_height : float, m
+        Agreement of ``Terrain.height`` with a planar mesh face or heightmap plane under the point.
+    terrain_grid_snap : float
+        Relative slack when dividing a mesh's extent by the resolution, so that 20 m / 0.1 m gives
+        200 cells and not 201 because of rounding.
+    degenerate_face_area : float
+        A face whose area is below this fraction of the squared extent of its mesh is degenerate
+        (zero area: repeated or collinear vertices) and is dropped.
+    min_up_facing_fraction : float
+        A mesh whose faces, weighted by area, face up (or down) less than this fraction on average
+        (mean of abs(n_z)) is taken for a vertical one: the up axis is probably wrong.
     """
 
     zero: float = 1e-12
+    terrain_slope: float = math.radians(0.05)
+    terrain_height: float = 1e-9
+    terrain_grid_snap: float = 1e-9
+    degenerate_face_area: float = 1e-14
+    min_up_facing_fraction: float = 0.1
 
 
 TOL = Tolerances()
