@@ -24,6 +24,10 @@ class DatasetError(OmplSlipError, ValueError):
     """A slip dataset file is malformed (names the file, row and column)."""
 
 
+class ModelFileError(OmplSlipError, ValueError):
+    """A slip-model file cannot be read or written (names the file and the problem)."""
+
+
 class TerrainError(OmplSlipError, ValueError):
     """A terrain source cannot be turned into a terrain (names the file and the problem)."""
 

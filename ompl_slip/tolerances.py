@@ -31,6 +31,10 @@ class Tolerances:
     min_up_facing_fraction : float
         A mesh whose faces, weighted by area, face up (or down) less than this fraction on average
         (mean of abs(n_z)) is taken for a vertical one: the up axis is probably wrong.
+    heading_slack : float, rad
+        Slack the slip model allows outside the heading domain [0, pi/2], so that a heading that
+        lands 1 ulp outside through arithmetic (pi/2 computed, atan2) is accepted. Far below any
+        physical effect (cos and sin change by ~1e-9).
     """
 
     zero: float = 1e-12
@@ -39,6 +43,7 @@ class Tolerances:
     terrain_grid_snap: float = 1e-9
     degenerate_face_area: float = 1e-14
     min_up_facing_fraction: float = 0.1
+    heading_slack: float = 1e-9
 
 
 TOL = Tolerances()
