@@ -15,6 +15,7 @@ from ompl_slip.errors import (
     TerrainError,
     UnknownNameError,
 )
+from ompl_slip.terrain import Terrain
 
 __version__ = "0.1.0"
 
@@ -24,6 +25,7 @@ __all__ = [
     "OmplSlipError",
     "ParameterError",
     "PlanningError",
+    "Terrain",
     "TerrainError",
     "UnknownNameError",
 ]

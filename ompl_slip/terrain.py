@@ -1,0 +1,601 @@
+"""The ground the rover plans over: a regular raster of planes, built once, queried in O(1).
+
+A :class:`Terrain` is a raster of square cells. Cell ``(i, j)`` covers
+``x0 + j*h <= x < x0 + (j+1)*h`` and ``y0 + i*h <= y < y0 + (i+1)*h`` (row ``i`` goes with y),
+and carries one plane: the ground height at the cell centre and the ground's gradient there.
+
+Lookups (the contract the planner and the path verifier share):
+
+- **Slope, normal, uphill azimuth are piecewise constant per cell**: a query returns the value
+  of the cell that contains the point, nothing interpolated. A planner that tabulates per cell
+  and a verifier that queries points therefore agree exactly.
+- **Height is the cell's plane evaluated at the point**: ``z_c + gx*(x - x_c) + gy*(y - y_c)``.
+  For a mesh the plane is the plane of the face the cell-centre ray hit, so height is exact on
+  planar faces (and continuous wherever neighbouring cells lie on one face); across a crease it
+  steps at the cell edge. For a heightmap the gradient is the finite-difference one.
+- **No ground is NaN**: off the raster and in holes, ``contains`` is False and every other query
+  gives NaN (``cell_index`` gives -1 off the raster). Never 0.
+- Points exactly on a cell edge belong to the upper/right cell, up to rounding of
+  ``(x - x0) / h``; the scalar and array paths do the same arithmetic and agree.
+
+Queries take Python floats (a fast path with plain arithmetic and array item lookups, for OMPL's
+callbacks) or numpy arrays (broadcast, vectorised; arrays out).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from array import array
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ompl_slip import raster, terrain_io
+from ompl_slip.errors import TerrainError
+from ompl_slip.terrain_io import DEFAULT_MAX_CELLS, DEM_EXTENSIONS
+
+__all__ = ["Terrain"]
+
+log = logging.getLogger(__name__)
+
+_NAN = math.nan
+_PI = math.pi
+_HALF_PI = 0.5 * math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+def _readonly(a: NDArray[Any]) -> NDArray[Any]:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+def _check_footprint(footprint: Any, name: str) -> tuple[float, float] | None:
+    if footprint is None:
+        return None
+    try:
+        length, width = (float(v) for v in footprint)
+    except (TypeError, ValueError):
+        raise TerrainError(f"{name}: footprint must be (length, width) in metres, got {footprint!r}") from None
+    if not (math.isfinite(length) and math.isfinite(width) and length > 0 and width > 0):
+        raise TerrainError(f"{name}: footprint length and width must be positive and finite, got {footprint!r}")
+    return (length, width)
+
+
+class Terrain:
+    """A terrain raster: heights, normals, slopes and uphill azimuths per cell, with fast lookups.
+
+    Usually built with :meth:`from_mesh`, :meth:`from_heightmap`, :meth:`from_dem` or
+    :meth:`load`; the constructor takes a height raster directly.
+
+    Parameters
+    ----------
+    heights : (ny, nx) array, m
+        Ground height at cell centres; NaN marks a hole (no ground). Row ``i`` goes with +y.
+    cell_size : float, m
+        Side of a square cell, > 0.
+    origin : (x0, y0), m
+        Lower-left corner of cell (0, 0).
+    normals : (ny, nx, 3) array, optional
+        Upward unit normal of each cell's ground plane (a mesh's face normals). Default: from the
+        heights by central differences (one-sided next to holes and edges).
+    footprint : (length, width), m, optional
+        Off by default (the paper uses the rover's centre point). If given, slope, normal and
+        azimuth of a cell are those of the least-squares plane through the ground within
+        ``hypot(length, width) / 2`` of its centre: the circle that holds the rover's wheel contact
+        points at any yaw, so it can be precomputed. Heights are not affected.
+    source : str
+        Where the terrain came from (file path or a description), for messages.
+
+    Raises
+    ------
+    TerrainError
+        Heights not a 2-D numeric array, infinite heights, no ground at all, ``cell_size`` not
+        positive and finite, a bad origin, normals of the wrong shape, a bad footprint.
+    """
+
+    def __init__(
+        self,
+        heights: ArrayLike,
+        cell_size: float,
+        origin: tuple[float, float] = (0.0, 0.0),
+        *,
+        normals: ArrayLike | None = None,
+        footprint: tuple[float, float] | None = None,
+        source: str | None = None,
+    ) -> None:
+        try:
+            z = np.array(heights, dtype=np.float64)
+        except (TypeError, ValueError):
+            name = source or "heightmap"
+            raise TerrainError(f"{name}: heights must be a 2-D array of numbers, got {type(heights).__name__}") from None
+        name = source or f"heightmap array {'x'.join(map(str, z.shape))}"
+        if z.ndim != 2 or z.shape[0] < 1 or z.shape[1] < 1:
+            raise TerrainError(f"{name}: heights must be a non-empty 2-D array (ny, nx), got shape {z.shape}")
+        if np.isinf(z).any():
+            raise TerrainError(f"{name}: heights contain inf; use NaN to mark holes")
+        mask = ~np.isnan(z)
+        if not mask.any():
+            raise TerrainError(f"{name}: heights are all NaN: no ground")
+        if isinstance(cell_size, bool) or not isinstance(cell_size, (int, float, np.integer, np.floating)) or not (
+            math.isfinite(cell_size) and cell_size > 0
+        ):
+            raise TerrainError(f"{name}: cell_size must be a positive finite number of metres, got {cell_size!r}")
+        try:
+            x0, y0 = (float(v) for v in origin)
+        except (TypeError, ValueError):
+            raise TerrainError(f"{name}: origin must be (x0, y0) in metres, got {origin!r}") from None
+        if not (math.isfinite(x0) and math.isfinite(y0)):
+            raise TerrainError(f"{name}: origin must be finite, got {origin!r}")
+        h = float(cell_size)
+        self._footprint = _check_footprint(footprint, name)
+
+        if normals is None:
+            grad = raster.masked_gradient(z, mask, h)
+        else:
+            n = np.array(normals, dtype=np.float64)
+            if n.shape != z.shape + (3,):
+                raise TerrainError(f"{name}: normals must have shape {z.shape + (3,)}, got {n.shape}")
+            n = np.where(n[..., 2:3] < 0.0, -n, n)
+            bad = mask & ~(np.isfinite(n).all(axis=-1) & (n[..., 2] > 0.0))
+            if bad.any():
+                raise TerrainError(f"{name}: {int(bad.sum())} cells with ground have no finite, non-vertical normal")
+            grad = np.full(z.shape + (2,), np.nan)
+            grad[mask] = raster.gradient_from_normals(n[mask])
+        surface_grad = grad
+        if self._footprint is not None:
+            grad = raster.footprint_gradient(z, mask, h, 0.5 * math.hypot(*self._footprint))
+        normals_arr = raster.normals_from_gradient(grad)
+        if normals is not None and self._footprint is None:
+            normals_arr[mask] = n[mask] / np.linalg.norm(n[mask], axis=-1, keepdims=True)
+        slope = raster.slope_from_normals(normals_arr)
+        azimuth = raster.azimuth_from_normals(normals_arr)
+
+        self._source = name
+        self._cell_size = h
+        self._origin = (x0, y0)
+        self._shape = (int(z.shape[0]), int(z.shape[1]))
+        self._heights = _readonly(z)
+        self._mask = _readonly(mask)
+        self._gradient = _readonly(surface_grad)
+        self._normals = _readonly(normals_arr)
+        self._slope = _readonly(slope)
+        self._azimuth = _readonly(azimuth)
+        self._build_scalar_tables()
+
+    def _build_scalar_tables(self) -> None:
+        # Flat copies for the scalar path: array('d') item lookup gives a Python float without
+        # numpy's per-call overhead (measured in benchmarks/bench_terrain.py).
+        ny, nx = self._shape
+        self._nx = nx
+        self._nx_f = float(nx)
+        self._ny_f = float(ny)
+        self._x0, self._y0 = self._origin
+        self._inv_h = 1.0 / self._cell_size
+        self._t_h = array("d", self._heights.ravel().tobytes())
+        self._t_gx = array("d", np.ascontiguousarray(self._gradient[..., 0]).ravel().tobytes())
+        self._t_gy = array("d", np.ascontiguousarray(self._gradient[..., 1]).ravel().tobytes())
+        self._t_slope = array("d", self._slope.ravel().tobytes())
+        self._t_az = array("d", self._azimuth.ravel().tobytes())
+        self._t_n = array("d", self._normals.ravel().tobytes())
+        self._t_mask = bytes(self._mask.ravel().astype(np.uint8))
+
+    # ---------------------------------------------------------------------------------------
+    # builders
+
+    @classmethod
+    def from_heightmap(
+        cls,
+        z: ArrayLike,
+        cell_size: float,
+        origin: tuple[float, float] = (0.0, 0.0),
+        *,
+        footprint: tuple[float, float] | None = None,
+        source: str | None = None,
+    ) -> "Terrain":
+        """Terrain from a 2-D height array ``z[i, j]`` at cell centres (row ``i`` goes with +y).
+
+        NaN entries are holes (no ground). Slopes come from central differences of the heights
+        (one-sided next to holes and the edge), so a planar heightmap gives its exact slope.
+
+        Parameters
+        ----------
+        z : (ny, nx) array, m
+        cell_size : float, m
+        origin : (x0, y0), m
+            Lower-left corner of cell (0, 0).
+        footprint : (length, width), m, optional
+            See :class:`Terrain`.
+        source : str, optional
+            Description for messages.
+        """
+        return cls(z, cell_size, origin, footprint=footprint, source=source)
+
+    @classmethod
+    def from_mesh(
+        cls,
+        source: Any,
+        resolution: float = 0.1,
+        up_axis: str = "z",
+        *,
+        footprint: tuple[float, float] | None = None,
+        max_cells: int = DEFAULT_MAX_CELLS,
+    ) -> "Terrain":
+        """Terrain from a triangle mesh, by downward ray casting at the raster's cell centres.
+
+        The raster starts at the mesh's lower x-y corner and has ``ceil(extent / resolution)``
+        cells per axis. Each cell takes the highest face its centre's vertical ray hits (the top
+        surface where the mesh overhangs): the height of that face at the centre and its normal.
+        Cells whose ray misses are holes. Building costs one ray per cell; queries then touch only
+        the raster, so they cost the same for 1k and 1M faces.
+
+        Parameters
+        ----------
+        source : str, os.PathLike, trimesh.Trimesh or trimesh.Scene
+            Anything trimesh loads (STL, OBJ, PLY, OFF, GLB/glTF...); a scene is flattened.
+        resolution : float, m
+            Raster cell size.
+        up_axis : {"z", "y", "x"}
+            The mesh's up axis; "y" for glTF and Blender exports (rotated +90 deg about x).
+        footprint : (length, width), m, optional
+            See :class:`Terrain`.
+        max_cells : int
+            Largest raster to build; beyond it the error says how large it would be.
+
+        Raises
+        ------
+        TerrainError
+            See :func:`ompl_slip.terrain_io.read_mesh`; also a nearly vertical mesh or one with no
+            ground seen from above (suggests another ``up_axis``), a mesh smaller than one cell,
+            a bad resolution or a raster larger than ``max_cells``.
+        """
+        mesh = terrain_io.read_mesh(source, up_axis)
+        name = terrain_io.describe_source(source)
+        terrain_io.check_up_facing(mesh, name, up_axis)
+        lo, hi = mesh.bounds[0], mesh.bounds[1]
+        origin, shape = terrain_io.raster_geometry((lo[0], lo[1]), (hi[0], hi[1]), resolution, name, max_cells)
+        heights, normals = terrain_io.rasterize_mesh(mesh, origin, shape, float(resolution), name)
+        if np.isnan(heights).all():
+            raise TerrainError(f"{name}: no ground seen from above with up_axis={up_axis!r}; try another up_axis")
+        log.debug("%s: %d faces -> raster %d x %d at %g m", name, len(mesh.faces), shape[0], shape[1], resolution)
+        return cls(heights, float(resolution), origin, normals=normals, footprint=footprint, source=name)
+
+    @classmethod
+    def from_dem(
+        cls,
+        path: str | os.PathLike[str],
+        cell_size: float | None = None,
+        origin: tuple[float, float] | None = None,
+        *,
+        footprint: tuple[float, float] | None = None,
+    ) -> "Terrain":
+        """Terrain from a DEM raster file: ``.npy`` (needs ``cell_size``) or GeoTIFF.
+
+        See :func:`ompl_slip.terrain_io.read_dem` for the orientation conventions, the GeoTIFF
+        tags read and nodata handling. GeoTIFF needs the ``geotiff`` extra (tifffile).
+        """
+        dem = terrain_io.read_dem(path, cell_size, origin)
+        return cls(dem.heights, dem.cell_size, dem.origin, footprint=footprint, source=str(path))
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        resolution: float | None = None,
+        up_axis: str = "z",
+        *,
+        cell_size: float | None = None,
+        origin: tuple[float, float] | None = None,
+        footprint: tuple[float, float] | None = None,
+        max_cells: int = DEFAULT_MAX_CELLS,
+    ) -> "Terrain":
+        """Terrain from any file :meth:`from_mesh` or :meth:`from_dem` takes, chosen by extension.
+
+        ``.npy``, ``.tif`` and ``.tiff`` are DEMs (``cell_size``, ``origin`` apply; ``up_axis`` must
+        be "z"); if ``resolution`` is given and differs from the DEM's cell size the DEM is
+        resampled (its mesh, through the cell centres, is ray cast at ``resolution``).
+        Everything else is a mesh (``resolution`` default 0.1 m, ``up_axis`` apply).
+        """
+        p = Path(path)
+        if p.suffix.lower() in DEM_EXTENSIONS:
+            if up_axis != "z":
+                raise TerrainError(f"{p}: up_axis={up_axis!r} does not apply to a DEM raster (its heights are z)")
+            terrain = cls.from_dem(p, cell_size, origin, footprint=footprint)
+            if resolution is not None and not math.isclose(resolution, terrain.cell_size, rel_tol=1e-9):
+                log.info("%s: resampling the DEM from %g m to %g m cells", p, terrain.cell_size, resolution)
+                resampled = cls.from_mesh(
+                    terrain.to_mesh(), resolution, footprint=footprint, max_cells=max_cells
+                )
+                resampled._source = str(p)
+                return resampled
+            return terrain
+        if cell_size is not None or origin is not None:
+            raise TerrainError(f"{p}: cell_size and origin apply to DEM rasters only; a mesh takes resolution")
+        return cls.from_mesh(
+            p, 0.1 if resolution is None else resolution, up_axis, footprint=footprint, max_cells=max_cells
+        )
+
+    # ---------------------------------------------------------------------------------------
+    # export
+
+    def to_mesh(self) -> "Any":
+        """The terrain as a trimesh.Trimesh through the cell centres (see
+        :func:`ompl_slip.terrain_io.heightmap_mesh`): half a cell smaller than the raster per side."""
+        return terrain_io.heightmap_mesh(np.array(self._heights), self._cell_size, self._origin)
+
+    def export(self, path: str | os.PathLike[str]) -> None:
+        """Write :meth:`to_mesh` to a mesh file; the format follows the extension (PLY, STL, OBJ,
+        OFF, GLB, glTF...). Coordinates are written as they are (z up): read a glTF back with
+        ``up_axis="z"``, or rotate it for a Y-up viewer."""
+        p = Path(path)
+        try:
+            self.to_mesh().export(str(p))
+        except Exception as exc:
+            raise TerrainError(f"{p}: cannot export the terrain ({terrain_io._one_line(exc)})") from None
+
+    # ---------------------------------------------------------------------------------------
+    # properties
+
+    @property
+    def source(self) -> str:
+        """File path, or a short description of the array or mesh object the terrain came from."""
+        return self._source
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """(x0, y0), m: lower-left corner of cell (0, 0)."""
+        return self._origin
+
+    @property
+    def cell_size(self) -> float:
+        """Side of a cell, m."""
+        return self._cell_size
+
+    @property
+    def resolution(self) -> float:
+        """Alias of :attr:`cell_size`, m."""
+        return self._cell_size
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(ny, nx): rows go with y, columns with x."""
+        return self._shape
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the raster, m. ``xmax`` and ``ymax`` are outside (half-open)."""
+        ny, nx = self._shape
+        x0, y0 = self._origin
+        return (x0, y0, x0 + nx * self._cell_size, y0 + ny * self._cell_size)
+
+    @property
+    def footprint(self) -> tuple[float, float] | None:
+        """(length, width) of the rover footprint the slopes were fitted over, m, or None."""
+        return self._footprint
+
+    @property
+    def heights(self) -> NDArray[np.float64]:
+        """(ny, nx) heights at cell centres, m; NaN where there is no ground. Read-only."""
+        return self._heights
+
+    @property
+    def mask(self) -> NDArray[np.bool_]:
+        """(ny, nx) bool, True where there is ground. Read-only."""
+        return self._mask
+
+    @property
+    def gradient(self) -> NDArray[np.float64]:
+        """(ny, nx, 2) ground gradient (dz/dx, dz/dy) used by :meth:`height`; NaN in holes. Read-only.
+        Not affected by ``footprint``."""
+        return self._gradient
+
+    @property
+    def normals(self) -> NDArray[np.float64]:
+        """(ny, nx, 3) upward unit normals (n_z > 0); NaN in holes. Read-only."""
+        return self._normals
+
+    @property
+    def slope_magnitude(self) -> NDArray[np.float64]:
+        """(ny, nx) slope gamma_m >= 0, rad; NaN in holes. Read-only."""
+        return self._slope
+
+    @property
+    def uphill_azimuth(self) -> NDArray[np.float64]:
+        """(ny, nx) yaw of the uphill direction, rad in (-pi, pi] (atan2 in x-y); 0 on level
+        cells, NaN in holes. Read-only."""
+        return self._azimuth
+
+    def cell_centres(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """x of the column centres (nx,) and y of the row centres (ny,), m."""
+        ny, nx = self._shape
+        x0, y0 = self._origin
+        h = self._cell_size
+        return x0 + (np.arange(nx) + 0.5) * h, y0 + (np.arange(ny) + 0.5) * h
+
+    def __repr__(self) -> str:
+        xmin, ymin, xmax, ymax = self.bounds
+        return (
+            f"Terrain({self._source!r}, shape={self._shape}, cell_size={self._cell_size:g}, "
+            f"bounds=({xmin:g}, {ymin:g}, {xmax:g}, {ymax:g}))"
+        )
+
+    # ---------------------------------------------------------------------------------------
+    # lookups: the array path
+
+    def _cells(self, x: ArrayLike, y: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[Any], NDArray[Any]]:
+        """Flat cell index (0 where outside), inside-the-raster flag, and the fractional
+        positions u, v in cells, for arrays. Same arithmetic as the scalar path."""
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        u = (xa - self._x0) * self._inv_h
+        v = (ya - self._y0) * self._inv_h
+        inside = (u >= 0.0) & (u < self._nx_f) & (v >= 0.0) & (v < self._ny_f)
+        j = np.where(inside, u, 0.0).astype(np.int64)
+        i = np.where(inside, v, 0.0).astype(np.int64)
+        return i * self._nx + j, inside, u, v
+
+    def _gather(self, table: NDArray[np.float64], k: NDArray[np.int64], inside: NDArray[np.bool_]) -> NDArray[np.float64]:
+        return np.where(inside, table.ravel()[k], np.nan)
+
+    # ---------------------------------------------------------------------------------------
+    # queries
+
+    def contains(self, x: ArrayLike, y: ArrayLike) -> Any:
+        """Is there ground under (x, y)? False off the raster, in holes and for NaN.
+
+        Parameters
+        ----------
+        x, y : float or array, m
+
+        Returns
+        -------
+        bool or bool array
+        """
+        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
+            u = (x - self._x0) * self._inv_h
+            v = (y - self._y0) * self._inv_h
+            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
+                return self._t_mask[int(v) * self._nx + int(u)] == 1
+            return False
+        k, inside, _, _ = self._cells(x, y)
+        return inside & self._mask.ravel()[k]
+
+    def cell_index(self, x: ArrayLike, y: ArrayLike) -> tuple[Any, Any]:
+        """Raster cell (i, j) that contains (x, y); (-1, -1) off the raster (holes still have cells).
+
+        Parameters
+        ----------
+        x, y : float or array, m
+
+        Returns
+        -------
+        i, j : int or int arrays
+            Row (with y) and column (with x).
+        """
+        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
+            u = (x - self._x0) * self._inv_h
+            v = (y - self._y0) * self._inv_h
+            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
+                return int(v), int(u)
+            return -1, -1
+        k, inside, _, _ = self._cells(x, y)
+        return np.where(inside, k // self._nx, -1), np.where(inside, k % self._nx, -1)
+
+    def height(self, x: ArrayLike, y: ArrayLike) -> Any:
+        """Ground height at (x, y), m: the plane of the containing cell evaluated at the point.
+
+        Exact on a planar mesh face or planar heightmap; NaN off the terrain and in holes.
+
+        Parameters
+        ----------
+        x, y : float or array, m
+
+        Returns
+        -------
+        z : float or array, m
+        """
+        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
+            u = (x - self._x0) * self._inv_h
+            v = (y - self._y0) * self._inv_h
+            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
+                j = int(u)
+                i = int(v)
+                k = i * self._nx + j
+                h = self._cell_size
+                return self._t_h[k] + self._t_gx[k] * ((u - j - 0.5) * h) + self._t_gy[k] * ((v - i - 0.5) * h)
+            return _NAN
+        k, inside, u, v = self._cells(x, y)
+        h = self._cell_size
+        j = np.where(inside, u, 0.0).astype(np.int64)
+        i = np.where(inside, v, 0.0).astype(np.int64)
+        zc = self._gather(self._heights, k, inside)
+        gx = self._gather(self._gradient[..., 0], k, inside)
+        gy = self._gather(self._gradient[..., 1], k, inside)
+        return zc + gx * ((u - j - 0.5) * h) + gy * ((v - i - 0.5) * h)
+
+    def normal(self, x: ArrayLike, y: ArrayLike) -> Any:
+        """Upward unit normal of the containing cell (piecewise constant); NaN where no ground.
+
+        Parameters
+        ----------
+        x, y : float or array, m
+
+        Returns
+        -------
+        (nx, ny, nz) : tuple of floats, or (..., 3) array
+        """
+        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
+            u = (x - self._x0) * self._inv_h
+            v = (y - self._y0) * self._inv_h
+            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
+                k = 3 * (int(v) * self._nx + int(u))
+                t = self._t_n
+                return (t[k], t[k + 1], t[k + 2])
+            return (_NAN, _NAN, _NAN)
+        k, inside, _, _ = self._cells(x, y)
+        n = self._normals.reshape(-1, 3)[k]
+        return np.where(inside[..., None], n, np.nan)
+
+    def slope(self, x: ArrayLike, y: ArrayLike) -> tuple[Any, Any]:
+        """Slope magnitude gamma_m and uphill azimuth of the containing cell (piecewise constant).
+
+        Parameters
+        ----------
+        x, y : float or array, m
+
+        Returns
+        -------
+        gamma_m : float or array, rad
+            >= 0; NaN where there is no ground.
+        uphill_azimuth : float or array, rad
+            Yaw of the uphill direction in (-pi, pi]; 0 on level cells; NaN where no ground.
+        """
+        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
+            u = (x - self._x0) * self._inv_h
+            v = (y - self._y0) * self._inv_h
+            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
+                k = int(v) * self._nx + int(u)
+                return self._t_slope[k], self._t_az[k]
+            return _NAN, _NAN
+        k, inside, _, _ = self._cells(x, y)
+        return self._gather(self._slope, k, inside), self._gather(self._azimuth, k, inside)
+
+    def slope_and_heading(self, x: ArrayLike, y: ArrayLike, yaw: ArrayLike) -> tuple[Any, Any]:
+        """Signed slope gamma and relative heading psi for travel at ``yaw`` from (x, y).
+
+        ``delta = wrap(yaw - uphill_azimuth)`` into [-pi, pi); if ``|delta| <= pi/2``:
+        ``gamma = +gamma_m``, ``psi = |delta|`` (climbing), else ``gamma = -gamma_m``,
+        ``psi = pi - |delta|`` (descending): Table 1's convention, psi in [0, pi/2]. Per cell, like
+        :meth:`slope`. On level cells gamma is 0 and psi follows the formula with azimuth 0.
+
+        Parameters
+        ----------
+        x, y : float or array, m
+        yaw : float or array, rad
+            Direction of travel.
+
+        Returns
+        -------
+        gamma : float or array, rad
+            NaN where there is no ground.
+        psi : float or array, rad
+            NaN where there is no ground.
+        """
+        if isinstance(x, (float, int)) and isinstance(y, (float, int)) and isinstance(yaw, (float, int)):
+            u = (x - self._x0) * self._inv_h
+            v = (y - self._y0) * self._inv_h
+            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
+                k = int(v) * self._nx + int(u)
+                g = self._t_slope[k]
+                delta = abs((yaw - self._t_az[k] + _PI) % _TWO_PI - _PI)
+                if delta <= _HALF_PI:
+                    return g, delta
+                if delta > _HALF_PI:
+                    return 0.0 - g, _PI - delta
+            return _NAN, _NAN
+        g, az = self.slope(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        return raster.slope_and_heading(g, az, yaw)
+
