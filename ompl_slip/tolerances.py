@@ -35,6 +35,13 @@ class Tolerances:
         Slack the slip model allows outside the heading domain [0, pi/2], so that a heading that
         lands 1 ulp outside through arithmetic (pi/2 computed, atan2) is accepted. Far below any
         physical effect (cos and sin change by ~1e-9).
+    straight_arc : float, rad
+        Below this heading change over one step an arc is integrated by its second-order
+        Taylor expansion instead of ``v / yaw_rate * (sin - sin)``, which loses precision to
+        cancellation; the expansion's error is ~dtheta^2 / 6 relative, below 1e-17 here.
+    control_bounds : float, rad/s
+        Slack allowed on wheel speed bounds when checking a plan's controls read back from a
+        file (decimal round trip).
     """
 
     zero: float = 1e-12
@@ -44,6 +51,8 @@ class Tolerances:
     degenerate_face_area: float = 1e-14
     min_up_facing_fraction: float = 0.1
     heading_slack: float = 1e-9
+    straight_arc: float = 1e-9
+    control_bounds: float = 1e-9
 
 
 TOL = Tolerances()
