@@ -145,7 +145,7 @@ def azimuth_from_normals(normals: NDArray[np.float64]) -> NDArray[np.float64]:
     normals = np.asarray(normals, dtype=float)
     nx, ny = normals[..., 0], normals[..., 1]
     level = np.hypot(nx, ny) <= TOL.zero
-    return np.where(level, 0.0, np.arctan2(-ny, -nx))
+    return np.where(level, 0.0, np.arctan2(-ny, -nx) + 0.0)  # + 0.0 turns -0.0 into 0.0
 
 
 def slope_and_heading(

@@ -329,11 +329,22 @@ class Terrain:
 
     def export(self, path: str | os.PathLike[str]) -> None:
         """Write :meth:`to_mesh` to a mesh file; the format follows the extension (PLY, STL, OBJ,
-        OFF, GLB, glTF...). Coordinates are written as they are (z up): read a glTF back with
+        OFF, GLB, glTF...). PLY is written with float64 vertices (exact); the others as trimesh
+        writes them (STL and GLB hold float32: about 1e-7 relative, centimetres on UTM
+        coordinates). Coordinates are written as they are (z up): read a glTF back with
         ``up_axis="z"``, or rotate it for a Y-up viewer."""
         p = Path(path)
+        suffix = p.suffix.lower()
+        if suffix not in terrain_io.mesh_extensions():
+            raise TerrainError(
+                f"{p}: unknown mesh format {suffix or '(no extension)'!r}; "
+                f"valid: {', '.join(terrain_io.mesh_extensions())}"
+            )
         try:
-            self.to_mesh().export(str(p))
+            if suffix == ".ply":
+                terrain_io.write_ply(self.to_mesh(), p)
+            else:
+                self.to_mesh().export(str(p))
         except Exception as exc:
             raise TerrainError(f"{p}: cannot export the terrain ({terrain_io._one_line(exc)})") from None
 

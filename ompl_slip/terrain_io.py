@@ -51,6 +51,7 @@ __all__ = [
     "read_dem",
     "read_mesh",
     "scenario_names",
+    "write_ply",
 ]
 
 log = logging.getLogger(__name__)
@@ -504,6 +505,30 @@ def heightmap_mesh(
         faces.append(np.column_stack(tri)[sel])
     faces_arr = np.concatenate(faces) if faces else np.zeros((0, 3), dtype=np.int64)
     return trimesh.Trimesh(vertices=vertices, faces=faces_arr, process=False, validate=False)
+
+
+def write_ply(mesh: "trimesh.Trimesh", path: str | os.PathLike[str]) -> None:
+    """Write a mesh as binary little-endian PLY with float64 vertices.
+
+    trimesh writes PLY vertices as float32, which rounds heights to about 1e-7 of their size and
+    georeferenced coordinates (UTM eastings of 5e5 m) to centimetres; this keeps them exact.
+    """
+    vertices = np.ascontiguousarray(mesh.vertices, dtype="<f8")
+    faces = np.asarray(mesh.faces, dtype="<i4")
+    header = (
+        "ply\nformat binary_little_endian 1.0\n"
+        f"element vertex {len(vertices)}\n"
+        "property double x\nproperty double y\nproperty double z\n"
+        f"element face {len(faces)}\n"
+        "property list uchar int vertex_indices\nend_header\n"
+    ).encode("ascii")
+    face_records = np.empty(len(faces), dtype=[("n", "u1"), ("v", "<i4", (3,))])
+    face_records["n"] = 3
+    face_records["v"] = faces
+    with open(path, "wb") as f:
+        f.write(header)
+        f.write(vertices.tobytes())
+        f.write(face_records.tobytes())
 
 
 # --------------------------------------------------------------------------------------------
