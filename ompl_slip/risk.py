@@ -37,7 +37,8 @@ from typing import Any, Union
 import numpy as np
 
 from ompl_slip.errors import ParameterError
-from ompl_slip.slip_model import _SCALAR_TYPES, _as_float_array, _check_real, _unwrap
+from ompl_slip.slip_model import _SCALAR_TYPES, _as_float_array, _unwrap
+from ompl_slip.validation import check_finite
 
 __all__ = [
     "DEFAULT_ALPHA",
@@ -192,11 +193,11 @@ class RiskModel:
     _bias_beta: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        alpha = _check_real("alpha", self.alpha)
+        alpha = check_finite("alpha", self.alpha)
         _check_alpha(alpha)
         values = {"alpha": alpha}
         for name in ("s_th_up", "s_th_low", "beta_th"):
-            v = _check_real(name, getattr(self, name))
+            v = check_finite(name, getattr(self, name))
             if v <= 0.0:
                 hint = ""
                 if name == "s_th_low" and v < 0.0:
@@ -205,7 +206,7 @@ class RiskModel:
                 raise ParameterError(f"{name} must be > 0, got {v!r}{hint}")
             values[name] = v
         for name in ("sigma_s", "sigma_beta"):
-            v = _check_real(name, getattr(self, name))
+            v = check_finite(name, getattr(self, name))
             if v < 0.0:
                 raise ParameterError(f"{name} must be >= 0 (a standard deviation), got {v!r}")
             values[name] = v

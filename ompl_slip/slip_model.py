@@ -33,6 +33,7 @@ import numpy as np
 
 from ompl_slip.errors import ModelDomainError, ModelFileError, ParameterError
 from ompl_slip.tolerances import TOL
+from ompl_slip.validation import check_finite, check_positive
 
 __all__ = [
     "TABLE2_A",
@@ -75,27 +76,8 @@ _tan, _cos, _sin, _tanh, _exp = math.tan, math.cos, math.sin, math.tanh, math.ex
 
 
 # --------------------------------------------------------------------------------------------
-# Validation helpers (shared with risk.py and fitting.py)
+# Array helpers (shared with risk.py, dataset.py and fitting.py)
 # --------------------------------------------------------------------------------------------
-
-
-def _check_real(name: str, value: Any) -> float:
-    """Return ``value`` as a finite float or raise ParameterError naming ``name``."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a finite real number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise ParameterError(f"{name} must be a finite real number, got {value!r}")
-    return out
-
-
-def _check_positive(name: str, value: Any, unit: str = "") -> float:
-    """Return ``value`` as a finite float > 0 or raise ParameterError naming ``name``."""
-    out = _check_real(name, value)
-    if out <= 0.0:
-        raise ParameterError(f"{name} must be > 0{unit}, got {value!r}")
-    return out
 
 
 def _check_params(name: str, values: Any) -> tuple[float, ...]:
@@ -106,7 +88,7 @@ def _check_params(name: str, values: Any) -> tuple[float, ...]:
         raise ParameterError(f"{name} must be a sequence of 5 real numbers, got {values!r}") from None
     if len(items) != 5:
         raise ParameterError(f"{name} must have 5 values ({name}1..{name}5), got {len(items)}")
-    return tuple(_check_real(f"{name}{i + 1}", v) for i, v in enumerate(items))
+    return tuple(check_finite(f"{name}{i + 1}", v) for i, v in enumerate(items))
 
 
 def _is_scalar(*values: Any) -> bool:
@@ -259,8 +241,8 @@ class SlipModel:
     def __post_init__(self) -> None:
         a = _check_params("a", self.a)
         b = _check_params("b", self.b)
-        m0 = _check_positive("reference_mass", self.reference_mass, " kg")
-        max_slope = _check_positive("max_slope", self.max_slope, " rad")
+        m0 = check_positive("reference_mass", self.reference_mass, "kg")
+        max_slope = check_positive("max_slope", self.max_slope, "rad")
         if max_slope >= _HALF_PI:
             raise ParameterError(f"max_slope must be < pi/2 rad (90 deg), got {max_slope!r} rad")
         for name, p in (("a", a), ("b", b)):
@@ -502,7 +484,7 @@ def read_model_file(path: "str | os.PathLike[str]") -> tuple[SlipModel, dict[str
     if not isinstance(metadata, dict):
         raise ModelFileError(f"{name}: \"metadata\" must be a JSON object")
     try:
-        max_slope = math.radians(_check_real("max_slope_deg", doc["max_slope_deg"]))
+        max_slope = math.radians(check_finite("max_slope_deg", doc["max_slope_deg"]))
         model = SlipModel(a=doc["a"], b=doc["b"], reference_mass=doc["reference_mass_kg"],
                           max_slope=max_slope)
     except ParameterError as exc:

@@ -35,10 +35,22 @@ class Tolerances:
         Slack the slip model allows outside the heading domain [0, pi/2], so that a heading that
         lands 1 ulp outside through arithmetic (pi/2 computed, atan2) is accepted. Far below any
         physical effect (cos and sin change by ~1e-9).
+    fit_ftol : float
+        SLSQP's ``ftol`` in the slip-model fit, on the objective SSE / SST (sum of squared
+        residuals over the total sum of squares of the output, ~1 - R^2): the fit stops when an
+        iteration changes that ratio by less than this. 1e-12 pins noise-free parameters to
+        ~1e-6 relative and costs a few milliseconds per start on the 840-case grid.
+    fit_tan_margin : float
+        Relative margin keeping the fitted |a2|, |b2| below (pi/2) / max|slope|: the bound is
+        (pi/2)(1 - margin) / max(max_slope, data slopes), so tan stays finite (< ~640) on the
+        whole domain and the fitted SlipModel validates.
     straight_arc : float, rad
         Below this heading change over one step an arc is integrated by its second-order
         Taylor expansion instead of ``v / yaw_rate * (sin - sin)``, which loses precision to
         cancellation; the expansion's error is ~dtheta^2 / 6 relative, below 1e-17 here.
+    flat_slope : float, rad
+        Cells flatter than this have no meaningful uphill azimuth; the risk table bounds
+        their (vanishing) slip terms without using their azimuth.
     control_bounds : float, rad/s
         Slack allowed on wheel speed bounds when checking a plan's controls read back from a
         file (decimal round trip).
@@ -51,8 +63,11 @@ class Tolerances:
     degenerate_face_area: float = 1e-14
     min_up_facing_fraction: float = 0.1
     heading_slack: float = 1e-9
+    fit_ftol: float = 1e-12
+    fit_tan_margin: float = 1e-3
     straight_arc: float = 1e-9
     control_bounds: float = 1e-9
+    flat_slope: float = 1e-6
 
 
 TOL = Tolerances()

@@ -1,0 +1,228 @@
+"""The ``ompl-slip`` command line: a thin argparse layer over the library.
+
+Subcommands are registered in :data:`COMMANDS` (name -> :class:`Command`), the single source
+of the parser's choices; add one by adding an entry. Each ``run`` imports what it needs lazily,
+so ``ompl-slip model`` never imports OMPL.
+
+Exit codes: 0 success, 1 the work ran but did not succeed (e.g. a fit that did not converge),
+2 bad input (a one-line ``ompl-slip: error: ...`` on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from ompl_slip.errors import OmplSlipError
+
+__all__ = ["COMMANDS", "Command", "build_parser", "main"]
+
+PROG = "ompl-slip"
+
+
+@dataclass(frozen=True)
+class Command:
+    """One subcommand.
+
+    Attributes
+    ----------
+    help : str
+        One-line summary (shown by ``ompl-slip --help``).
+    configure : callable
+        Adds the subcommand's arguments to its parser.
+    run : callable
+        Takes the parsed namespace, prints results to stdout, returns the exit code.
+        Raises OmplSlipError on bad input (main turns it into exit code 2).
+    description : str
+        Longer text for ``ompl-slip NAME --help``.
+    """
+
+    help: str
+    configure: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+    description: str = ""
+
+
+# --------------------------------------------------------------------------------------------
+# ompl-slip model
+# --------------------------------------------------------------------------------------------
+
+
+def _configure_model(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--slope", type=float, required=True, metavar="DEG",
+                   help="signed slope [deg], positive when the direction of travel climbs")
+    p.add_argument("--heading", type=float, required=True, metavar="DEG",
+                   help="heading relative to the fall line [deg], 0..90")
+    speed = p.add_mutually_exclusive_group(required=True)
+    speed.add_argument("--speed", type=float, metavar="M/S",
+                       help="linear velocity command [m/s] (omega = speed / wheel radius)")
+    speed.add_argument("--omega", type=float, metavar="RAD/S", help="wheel angular speed [rad/s]")
+    p.add_argument("--mass", type=float, required=True, metavar="KG", help="total mass [kg]")
+    p.add_argument("--alpha", type=float, default=None, metavar="A",
+                   help="CVaR risk level in (0, 1) (default 0.7)")
+    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
+                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
+    p.add_argument("--wheel-radius", type=float, default=None, metavar="M",
+                   help="wheel radius [m] for --speed (default 0.168)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _run_model(args: argparse.Namespace) -> int:
+    from ompl_slip.dataset import DEFAULT_WHEEL_RADIUS
+    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
+    from ompl_slip.slip_model import SlipModel
+    from ompl_slip.validation import check_positive
+
+    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
+    risk = RiskModel(alpha=DEFAULT_ALPHA if args.alpha is None else args.alpha)
+    radius = check_positive("--wheel-radius", DEFAULT_WHEEL_RADIUS if args.wheel_radius is None
+                            else args.wheel_radius, "m")
+    omega = args.omega if args.omega is not None else args.speed / radius
+    s, beta = model.slip(math.radians(args.slope), math.radians(args.heading), omega, args.mass)
+    rho_s, rho_b = risk.risks(s, beta)
+    traversable = risk.traversable(s, beta)
+    if args.json:
+        print(json.dumps({
+            "slope_deg": args.slope, "heading_deg": args.heading, "omega_radps": omega,
+            "mass_kg": args.mass, "alpha": risk.alpha, "slip_ratio": s, "slip_angle_rad": beta,
+            "rho_slip_ratio": rho_s, "rho_slip_angle": rho_b, "traversable": traversable,
+            "slip_model": str(args.slip_model) if args.slip_model else None,
+        }))
+        return 0
+    speed = f" ({args.speed:g} m/s)" if args.speed is not None else ""
+    print(f"slope {args.slope:g} deg, heading {args.heading:g} deg, omega {omega:.4g} rad/s{speed}, "
+          f"mass {args.mass:g} kg")
+    print(f"slip ratio s      = {s:.6g}")
+    print(f"slip angle beta   = {beta:.6g} rad ({math.degrees(beta):.4g} deg)")
+    print(f"rho(R_s)          = {rho_s:.6g}   (CVaR, alpha = {risk.alpha:g})")
+    print(f"rho(R_beta)       = {rho_b:.6g}")
+    print(f"traversable       = {'yes' if traversable else 'no'}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# ompl-slip fit
+# --------------------------------------------------------------------------------------------
+
+
+def _configure_fit(p: argparse.ArgumentParser) -> None:
+    p.add_argument("data", type=Path, metavar="DATA.csv",
+                   help="slip dataset (columns slope_deg, heading_deg, speed_mps or omega_radps, "
+                        "mass_kg, slip_ratio, slip_angle_rad)")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="MODEL.json",
+                   help="model file to write (default: DATA.model.json beside the data)")
+    p.add_argument("--plot", type=Path, default=None, metavar="FIT.png",
+                   help="also write a plot of model vs data (slip vs slope per heading)")
+    p.add_argument("--reference-mass", type=float, default=None, metavar="KG",
+                   help="reference mass m0 of k_m = m / m0 [kg] (default 60)")
+    p.add_argument("--max-slope", type=float, default=None, metavar="DEG",
+                   help="domain |slope| <= this of the fitted model [deg] (default 20)")
+    p.add_argument("--wheel-radius", type=float, default=None, metavar="M",
+                   help="wheel radius [m] for a speed_mps column (default 0.168)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _run_fit(args: argparse.Namespace) -> int:
+    from ompl_slip.dataset import DEFAULT_WHEEL_RADIUS, read_dataset
+    from ompl_slip.fitting import fit_slip_model
+    from ompl_slip.slip_model import DEFAULT_MAX_SLOPE, DEFAULT_REFERENCE_MASS
+
+    data = read_dataset(args.data, wheel_radius=(DEFAULT_WHEEL_RADIUS if args.wheel_radius is None
+                                                 else args.wheel_radius))
+    max_slope = DEFAULT_MAX_SLOPE if args.max_slope is None else math.radians(args.max_slope)
+    result = fit_slip_model(
+        data, reference_mass=DEFAULT_REFERENCE_MASS if args.reference_mass is None
+        else args.reference_mass, max_slope=max_slope)
+    output = args.output if args.output is not None else args.data.with_suffix(".model.json")
+    result.save(output)
+    if args.plot is not None:
+        from ompl_slip.plotting import plot_fit
+
+        fig = plot_fit(result.model, data)["figure"]
+        try:
+            fig.savefig(args.plot, dpi=120)
+        except (OSError, ValueError) as exc:
+            raise OmplSlipError(f"{args.plot}: cannot write plot: {exc}") from None
+    m = result.model
+    if args.json:
+        print(json.dumps({
+            "dataset": str(args.data), "n_samples": result.n_samples, "a": list(m.a),
+            "b": list(m.b), "reference_mass_kg": m.reference_mass,
+            "max_slope_deg": math.degrees(m.max_slope), "rmse_slip_ratio": result.rmse_slip_ratio,
+            "rmse_slip_angle_rad": result.rmse_slip_angle, "success": result.success,
+            "messages": list(result.messages), "warnings": list(result.warnings),
+            "output": str(output), "plot": str(args.plot) if args.plot else None,
+        }))
+    else:
+        print(f"fitted {result.n_samples} cases from {args.data} "
+              f"(m0 = {m.reference_mass:g} kg, max slope {math.degrees(m.max_slope):g} deg)")
+        print("a = " + "  ".join(f"{v:.6g}" for v in m.a))
+        print("b = " + "  ".join(f"{v:.6g}" for v in m.b))
+        print(f"RMSE slip ratio = {result.rmse_slip_ratio:.6g}, "
+              f"RMSE slip angle = {result.rmse_slip_angle:.6g} rad")
+        print(f"wrote model to {output}")
+        if args.plot is not None:
+            print(f"wrote plot to {args.plot}")
+    if not result.success:
+        print(f"{PROG}: warning: the fit did not converge: {'; '.join(result.messages)}",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# Registry and entry point
+# --------------------------------------------------------------------------------------------
+
+#: name -> Command: the subcommands and the parser's choices. Add an entry to add one.
+COMMANDS: dict[str, Command] = {
+    "model": Command(
+        help="evaluate slip ratio, slip angle and both risks for one state",
+        configure=_configure_model, run=_run_model,
+        description="Evaluate the slip model (Eqs. 3-4) and the CVaR risk model (Eqs. 11-13) "
+                    "for one slope, heading, speed and mass, and say whether it is traversable."),
+    "fit": Command(
+        help="fit the slip model to a dataset CSV and write a model file",
+        configure=_configure_fit, run=_run_fit,
+        description="Fit a1..a5 and b1..b5 (Eqs. 9-10) by least squares with SLSQP; print them "
+                    "and the RMSEs, write the model file, optionally plot model vs data."),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser with one subparser per entry of :data:`COMMANDS`."""
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Slip-aware, risk-constrained motion planning for wheeled rovers "
+                               "(Nishishita & Ishigami 2025) on OMPL.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, cmd in COMMANDS.items():
+        p = sub.add_parser(name, help=cmd.help, description=cmd.description or cmd.help)
+        cmd.configure(p)
+    return parser
+
+
+def main(argv: "Sequence[str] | None" = None) -> int:
+    """Run ``ompl-slip`` with ``argv`` (default: sys.argv[1:]); return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:          # --help (0) or a usage error (2): return, don't exit
+        return exc.code if isinstance(exc.code, int) else 2
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format=f"{PROG}: %(levelname)s: %(message)s")
+    try:
+        return COMMANDS[args.command].run(args)
+    except OmplSlipError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":          # pragma: no cover
+    sys.exit(main())
