@@ -44,6 +44,20 @@ class Tolerances:
         Relative margin keeping the fitted |a2|, |b2| below (pi/2) / max|slope|: the bound is
         (pi/2)(1 - margin) / max(max_slope, data slopes), so tan stays finite (< ~640) on the
         whole domain and the fitted SlipModel validates.
+    fit_recovery_se : float
+        How many asymptotic standard errors a fitted hyperparameter may be from the generating
+        one when fitting noisy synthetic data. The standard error of parameter i is
+        sigma * sqrt(((J^T J)^-1)_ii), J the (n, 5) Jacobian of the model at the true parameters;
+        on the 840-case Table 1 grid with sigma = 0.01 it ranges from 3.6e-4 (a5) to 0.07 (b2),
+        1-6 % of each value, and 30 seeded fits showed empirical spreads within 10 % of it.
+        5 standard errors: a false alarm per parameter has probability ~6e-7.
+    fit_noise_free_rel : float
+        Relative error allowed on each hyperparameter fitted to noise-free data: SLSQP stopped
+        by ``fit_ftol`` lands ~1e-7 relative from the truth; 1e-5 leaves two decades of slack.
+    fit_rmse_rel : float
+        Relative agreement of a fit's RMSE with the noise sigma it was generated with. With n = 840
+        and 5 parameters, RMSE / sigma = sqrt(chi2_835 / 840), mean 0.997, standard deviation
+        1 / sqrt(2n) = 2.4 %: 10 % is four standard deviations.
     straight_arc : float, rad
         Below this heading change over one step an arc is integrated by its second-order
         Taylor expansion instead of ``v / yaw_rate * (sin - sin)``, which loses precision to
@@ -65,6 +79,9 @@ class Tolerances:
     heading_slack: float = 1e-9
     fit_ftol: float = 1e-12
     fit_tan_margin: float = 1e-3
+    fit_recovery_se: float = 5.0
+    fit_noise_free_rel: float = 1e-5
+    fit_rmse_rel: float = 0.1
     straight_arc: float = 1e-9
     control_bounds: float = 1e-9
     flat_slope: float = 1e-6
