@@ -306,7 +306,9 @@ class RiskModel:
                 rho_s = -s * self._inv_low + self._bias_s
             else:
                 raise ParameterError("s (slip ratio) is NaN; expected a real number")
-            return rho_s < 1.0 and abs(beta) * self._inv_beta + self._bias_beta < 1.0
+            # (numpy scalars compare to numpy bools: the conditional returns Python's)
+            ok = rho_s < 1.0 and abs(beta) * self._inv_beta + self._bias_beta < 1.0
+            return True if ok else False
         rho_s = self.slip_ratio_risk(s)
         rho_b = self.slip_angle_risk(beta)
         out = (np.asarray(rho_s) < 1.0) & (np.asarray(rho_b) < 1.0)
