@@ -14,8 +14,8 @@ in closed form (Eq. 13)::
 A state is traversable when ρ(R_s) < 1 and ρ(R_β) < 1.
 
 The pure functions take floats or arrays; :class:`RiskModel` holds the Table 3 parameters,
-precomputes the CVaR bias σ·φ(Φ⁻¹(α))/(1 - α) once (SciPy runs only at construction) and so costs
-a multiply and an add per call.
+precomputes the CVaR bias σ·φ(Φ⁻¹(α))/(1 - α) once, at construction, and so costs a compare, a
+multiply and an add per call.
 
 Readings of Table 3 that this module makes (documented in the README):
 
@@ -30,8 +30,8 @@ Readings of Table 3 that this module makes (documented in the README):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+from statistics import NormalDist
 from typing import Any, Union
 
 import numpy as np
@@ -54,6 +54,8 @@ ArrayLike = Union[float, np.ndarray]
 #: Default risk level α: the value of the paper's Fig. 12.
 DEFAULT_ALPHA: float = 0.7
 
+_STD_NORMAL = NormalDist()
+
 
 def _check_alpha(alpha: Any, name: str = "alpha") -> np.ndarray:
     arr = np.asarray(alpha, dtype=float)
@@ -69,7 +71,10 @@ def _check_alpha(alpha: Any, name: str = "alpha") -> np.ndarray:
 def cvar_coefficient(alpha: ArrayLike) -> ArrayLike:
     """φ(Φ⁻¹(α)) / (1 - α): the CVaR of a standard normal at level α (Eq. 13 with μ=0, σ=1).
 
-    Uses SciPy (tens of microseconds): call it once and keep the value, as RiskModel does.
+    Φ⁻¹ is the standard library's :class:`statistics.NormalDist` (Wichura's AS 241, ~1e-16
+    relative), not ``scipy.stats.norm``: same values, without the seconds scipy.stats takes to
+    import in a command-line run. Still a few microseconds per value: compute it once and keep it,
+    as RiskModel does.
 
     Parameters
     ----------
@@ -79,12 +84,11 @@ def cvar_coefficient(alpha: ArrayLike) -> ArrayLike:
     Returns
     -------
     float or array, 1
-        Positive for α > 0.5, and increasing in α.
+        Positive for every α in (0, 1), and increasing in α.
     """
-    from scipy.stats import norm
-
     arr = _check_alpha(alpha)
-    return _unwrap(np.asarray(norm.pdf(norm.ppf(arr)) / (1.0 - arr)))
+    out = np.array([_STD_NORMAL.pdf(_STD_NORMAL.inv_cdf(a)) / (1.0 - a) for a in arr.flat])
+    return _unwrap(out.reshape(arr.shape))
 
 
 def cvar_gaussian(mean: ArrayLike, sigma: ArrayLike, alpha: ArrayLike) -> ArrayLike:
@@ -102,7 +106,7 @@ def cvar_gaussian(mean: ArrayLike, sigma: ArrayLike, alpha: ArrayLike) -> ArrayL
     Returns
     -------
     float or array
-        Broadcast over the inputs. Not for per-query use (SciPy per call): use RiskModel.
+        Broadcast over the inputs. Not for per-query use (Φ⁻¹ per call): use RiskModel.
     """
     sig = _as_float_array("sigma", sigma)
     if (sig < 0.0).any() or not np.isfinite(sig).all():

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from statistics import NormalDist
 
 import numpy as np
 import pytest
@@ -34,12 +33,25 @@ def test_cvar_gaussian_hand_value():
     assert cvar_gaussian(0.5, 0.0, 0.99) == 0.5
 
 
-def test_cvar_coefficient_matches_stdlib_normal():
-    # A second implementation: the standard library's NormalDist (Wichura's AS241 inverse)
-    nd = NormalDist()
+def _inv_cdf_by_bisection(alpha: float) -> float:
+    """Phi^-1 by bisection on Phi(z) = (1 + erf(z / sqrt 2)) / 2: a second implementation."""
+    lo, hi = -40.0, 40.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if 0.5 * (1.0 + math.erf(mid / math.sqrt(2.0))) < alpha:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def test_cvar_coefficient_matches_second_implementation():
     for alpha in (0.01, 0.3, 0.5, 0.7, 0.9, 0.95, 0.999):
-        expected = nd.pdf(nd.inv_cdf(alpha)) / (1.0 - alpha)
+        z = _inv_cdf_by_bisection(alpha)
+        expected = math.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi) / (1.0 - alpha)
         assert cvar_coefficient(alpha) == pytest.approx(expected, rel=1e-12)
+    np.testing.assert_allclose(cvar_coefficient(np.array([[0.5, 0.7]])), [[0.797885, 1.158975]],
+                               atol=1e-6)
 
 
 def test_cvar_matches_monte_carlo_tail_mean():
