@@ -217,13 +217,13 @@ def footprint_gradient(
     """
     from scipy import ndimage
 
-    r_cells = int(math.floor(radius / cell_size + TOL.terrain_grid_snap))
+    r_cells = int(math.floor(radius / cell_size + TOL.terrain_grid_snap))  # cells in reach
     plain = masked_gradient(z, mask, cell_size)
     if r_cells < 1:
         return plain
     off = np.arange(-r_cells, r_cells + 1) * cell_size
     dx, dy = np.meshgrid(off, off)  # dx varies along columns (x), dy along rows (y)
-    disc = (np.hypot(dx, dy) <= radius * (1.0 + TOL.terrain_grid_snap)).astype(float)
+    disc = (np.hypot(dx, dy) <= radius + TOL.terrain_grid_snap * cell_size).astype(float)
     w = mask.astype(float)
     wz = np.where(mask, z, 0.0)
 

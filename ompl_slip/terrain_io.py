@@ -43,6 +43,7 @@ __all__ = [
     "UP_AXES",
     "Scenario",
     "describe_source",
+    "grid_mesh",
     "heightmap_mesh",
     "load_scenario",
     "mesh_extensions",
@@ -212,7 +213,7 @@ def raster_geometry(
     """Origin and shape of the raster of cell size ``resolution`` that covers a rectangle.
 
     The raster starts at ``xy_min`` and has ``ceil(extent / resolution)`` cells along each axis
-    (with :data:`TOL.terrain_grid_snap` slack, so 20 m at 0.1 m is 200 cells).
+    (less ``TOL.terrain_grid_snap`` cells of slack, so 20 m at 0.1 m is 200 cells).
 
     Raises
     ------
@@ -233,7 +234,7 @@ def raster_geometry(
     counts = []
     for e in (ey, ex):
         q = e / resolution
-        counts.append(max(1, math.ceil(q - TOL.terrain_grid_snap * q)))
+        counts.append(max(1, math.ceil(q - TOL.terrain_grid_snap)))
     ny, nx = counts
     cells = nx * ny
     if cells > max_cells:
@@ -472,6 +473,24 @@ def _read_geotiff(p: Path) -> tuple[NDArray[np.float64], float, tuple[float, flo
 
 # --------------------------------------------------------------------------------------------
 # export
+
+
+def grid_mesh(xs: NDArray[np.float64], ys: NDArray[np.float64], z: NDArray[np.float64]) -> "trimesh.Trimesh":
+    """Mesh of a full grid of heights ``z[i, j]`` at ``(xs[j], ys[i])``.
+
+    Two triangles per grid square (split along the diagonal from ``(i, j)`` to ``(i+1, j+1)``),
+    counter-clockwise seen from above. For building test and example terrains; rasters with holes
+    go through :func:`heightmap_mesh`.
+    """
+    import trimesh
+
+    gx, gy = np.meshgrid(np.asarray(xs, dtype=float), np.asarray(ys, dtype=float))
+    vertices = np.column_stack([gx.ravel(), gy.ravel(), np.asarray(z, dtype=float).ravel()])
+    idx = np.arange(gx.size).reshape(gx.shape)
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
+    d, c = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    faces = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False, validate=False)
 
 
 def heightmap_mesh(

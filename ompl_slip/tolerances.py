@@ -22,9 +22,10 @@ class Tolerances:
         under it: 0.05 deg, the accuracy the terrain issue asks of a piecewise-planar mesh.
     terrain_height : float, m
         Agreement of ``Terrain.height`` with a planar mesh face or heightmap plane under the point.
-    terrain_grid_snap : float
-        Relative slack when dividing a mesh's extent by the resolution, so that 20 m / 0.1 m gives
-        200 cells and not 201 because of rounding.
+    terrain_grid_snap : float, cells
+        Slack when dividing a mesh's extent by the resolution, so that 20 m / 0.1 m gives 200 cells
+        and not 201 because of rounding (float32 files such as STL and GLB included); the raster may
+        leave this fraction of a cell of the mesh's far edges uncovered.
     degenerate_face_area : float
         A face whose area is below this fraction of the squared extent of its mesh is degenerate
         (zero area: repeated or collinear vertices) and is dropped.
@@ -73,7 +74,7 @@ class Tolerances:
     zero: float = 1e-12
     terrain_slope: float = math.radians(0.05)
     terrain_height: float = 1e-9
-    terrain_grid_snap: float = 1e-9
+    terrain_grid_snap: float = 1e-4
     degenerate_face_area: float = 1e-14
     min_up_facing_fraction: float = 0.1
     heading_slack: float = 1e-9

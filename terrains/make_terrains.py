@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from ompl_slip.terrain_io import write_ply
+from ompl_slip.terrain_io import grid_mesh, write_ply
 
 HERE = Path(__file__).resolve().parent
 log = logging.getLogger("make_terrains")
@@ -50,17 +50,6 @@ ROUGH_MAX_SLOPE_DEG = 26.0  # steepest face after scaling
 ROUGH_CALM_RADIUS_M = 1.5  # the field is faded out within about this distance of start and goal
 GRID_M = 0.2  # vertex spacing of the curved terrains, m
 EXTENT_M = 20.0
-
-
-def grid_mesh(xs: np.ndarray, ys: np.ndarray, z: np.ndarray) -> trimesh.Trimesh:
-    """Mesh of the grid ``z[i, j]`` at ``(xs[j], ys[i])``, faces counter-clockwise from above."""
-    gx, gy = np.meshgrid(xs, ys)
-    vertices = np.column_stack([gx.ravel(), gy.ravel(), z.ravel()])
-    idx = np.arange(gx.size).reshape(gx.shape)
-    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
-    d, c = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
-    faces = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
 
 
 def face_slopes_deg(mesh: trimesh.Trimesh) -> np.ndarray:

@@ -1,0 +1,304 @@
+"""Terrain files: every mesh format, scenes, DEMs (.npy, GeoTIFF), export, scenarios, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+
+from ompl_slip import Terrain, TerrainError, UnknownNameError
+from ompl_slip.terrain_io import load_scenario, scenario_names
+from ompl_slip.tolerances import TOL
+
+DEG = math.pi / 180.0
+
+# ------------------------------------------------------------------------------------------
+# mesh formats
+
+
+@pytest.mark.parametrize("ext", ["stl", "obj", "ply", "off", "glb", "gltf"])
+def test_every_mesh_format_round_trips(tmp_path, ext, plane_mesh, plane_height):
+    path = tmp_path / f"plane.{ext}"
+    plane_mesh(8.0, -30.0).export(path)
+    for t in (Terrain.from_mesh(path, 0.1), Terrain.load(path, 0.1)):
+        assert t.source == str(path)
+        assert t.shape == (40, 40) and t.mask.all()
+        # STL and GLB store float32 vertices: slopes still within 0.05 deg
+        np.testing.assert_allclose(t.slope_magnitude, 8 * DEG, atol=TOL.terrain_slope)
+        assert t.height(2.0, 3.0) == pytest.approx(plane_height(2.0, 3.0, 8.0, -30.0), abs=1e-5)
+
+
+def test_scene_is_flattened_with_node_transforms(tmp_path, plane_mesh):
+    scene = trimesh.Scene()
+    scene.add_geometry(plane_mesh(0.0, 0.0, size=2.0), node_name="a")
+    moved = np.eye(4)
+    moved[:3, 3] = [3.0, 0.0, 0.5]  # second tile 3 m along x, 0.5 m up
+    scene.add_geometry(plane_mesh(0.0, 0.0, size=2.0), node_name="b", transform=moved)
+    scene.export(tmp_path / "tiles.glb")
+    t = Terrain.from_mesh(tmp_path / "tiles.glb", 0.1)
+    assert t.bounds == pytest.approx((0.0, 0.0, 5.0, 2.0))
+    assert t.height(1.0, 1.0) == 0.0 and t.height(4.0, 1.0) == pytest.approx(0.5)
+    assert not t.contains(2.5, 1.0)  # the gap between the tiles is no ground
+    t2 = Terrain.from_mesh(scene, 0.1)  # a Scene object too
+    np.testing.assert_array_equal(t2.mask, t.mask)
+
+
+def test_trimesh_object_is_not_modified_and_is_described(plane_mesh):
+    m = plane_mesh(5.0, 0.0)
+    v = m.vertices.copy()
+    t = Terrain.from_mesh(m, 0.1, up_axis="y") if False else Terrain.from_mesh(m, 0.1)
+    np.testing.assert_array_equal(m.vertices, v)
+    assert t.source == "<Trimesh with 32 faces>"
+
+
+def test_a_few_degenerate_faces_are_dropped_and_logged(caplog, plane_mesh):
+    m = plane_mesh(10.0, 0.0)
+    faces = np.vstack([m.faces, [[0, 0, 1], [2, 2, 2]]])
+    with caplog.at_level("INFO", logger="ompl_slip"):
+        t = Terrain.from_mesh(trimesh.Trimesh(m.vertices, faces, process=False), 0.1)
+    assert "dropped 2 degenerate" in caplog.text
+    np.testing.assert_allclose(t.slope_magnitude, 10 * DEG, atol=TOL.terrain_slope)
+
+
+# ------------------------------------------------------------------------------------------
+# DEMs
+
+
+def test_npy_dem(tmp_path, plane_height):
+    h, x0, y0 = 0.5, 100.0, -20.0
+    xc = x0 + (np.arange(30) + 0.5) * h
+    yc = y0 + (np.arange(20) + 0.5) * h
+    z = plane_height(xc[None, :], yc[:, None], 7.0, 120.0)
+    np.save(tmp_path / "dem.npy", z)
+    for t in (
+        Terrain.from_dem(tmp_path / "dem.npy", cell_size=h, origin=(x0, y0)),
+        Terrain.load(tmp_path / "dem.npy", cell_size=h, origin=(x0, y0)),
+    ):
+        assert t.bounds == (100.0, -20.0, 115.0, -10.0)
+        np.testing.assert_allclose(t.slope_magnitude, 7 * DEG, atol=1e-12)
+        assert t.height(107.3, -12.2) == pytest.approx(plane_height(107.3, -12.2, 7.0, 120.0), abs=TOL.terrain_height)
+    with pytest.raises(TerrainError, match=r"dem\.npy: a \.npy DEM carries no cell size; pass cell_size"):
+        Terrain.from_dem(tmp_path / "dem.npy")
+
+
+def _write_geotiff(path, z_north_up, scale, tie, raster_type=1, model_type=1, nodata=None, extra=()):
+    import tifffile
+
+    keys = [1, 1, 0, 3, 1024, 0, 1, model_type, 1025, 0, 1, raster_type, 3072, 0, 1, 32633]
+    tags = [
+        (33550, "d", 3, (scale, scale, 0.0), False),
+        (33922, "d", 6, tie, False),
+        (34735, "H", len(keys), keys, False),
+    ]
+    if nodata is not None:
+        tags.append((42113, "s", 0, str(nodata), False))
+    tifffile.imwrite(path, z_north_up.astype(np.float64), extratags=tags + list(extra))
+
+
+@pytest.mark.parametrize("raster_type", [1, 2])  # PixelIsArea, PixelIsPoint
+def test_geotiff_dem_with_geo_tags_and_nodata(tmp_path, raster_type):
+    rows, cols, s = 16, 24, 2.0
+    tx, ty = 500000.0, 4200000.0  # UTM-like: the tie point is pixel (0, 0)
+    off = 0.5 if raster_type == 1 else 0.0  # pixel (c, r) centre = tie + (c + off, -(r + off)) * s
+    cx = tx + (np.arange(cols) + off) * s
+    cy = ty - (np.arange(rows) + off) * s  # row 0 is north
+    z = 0.05 * (cx[None, :] - tx) + 0.02 * (cy[:, None] - ty) + 100.0
+    z[3, 5] = -9999.0  # nodata: a hole at pixel (column 5, row 3)
+    _write_geotiff(tmp_path / "dem.tif", z, s, (0, 0, 0, tx, ty, 0), raster_type=raster_type, nodata=-9999)
+    t = Terrain.from_dem(tmp_path / "dem.tif")
+    x0 = tx + (off - 0.5) * s
+    y0 = ty - (rows - 1 + off) * s - 0.5 * s
+    assert t.origin == pytest.approx((x0, y0)) and t.cell_size == s and t.shape == (rows, cols)
+    hole_x, hole_y = cx[5], cy[3]
+    assert not t.contains(hole_x, hole_y) and math.isnan(t.height(hole_x, hole_y))
+    assert t.mask.sum() == rows * cols - 1
+    np.testing.assert_allclose(t.slope_magnitude[t.mask], math.atan(math.hypot(0.05, 0.02)), atol=1e-9)
+    np.testing.assert_allclose(t.uphill_azimuth[t.mask], math.atan2(0.02, 0.05), atol=1e-9)
+    px, py = cx[10] + 0.3, cy[7] - 0.6
+    assert t.height(px, py) == pytest.approx(0.05 * (px - tx) + 0.02 * (py - ty) + 100.0, abs=1e-6)
+    assert Terrain.load(tmp_path / "dem.tif").shape == (rows, cols)
+
+
+def test_geotiff_bad_inputs(tmp_path, monkeypatch):
+    import tifffile
+
+    z = np.zeros((4, 4))
+    _write_geotiff(tmp_path / "geo.tif", z, 0.001, (0, 0, 0, 10.0, 50.0, 0), model_type=2)
+    with pytest.raises(TerrainError, match=r"geo\.tif: coordinates are geographic"):
+        Terrain.from_dem(tmp_path / "geo.tif")
+    tifffile.imwrite(tmp_path / "plain.tif", z.astype(np.float32))
+    with pytest.raises(TerrainError, match=r"plain\.tif: no GeoTIFF georeferencing"):
+        Terrain.from_dem(tmp_path / "plain.tif")
+    (tmp_path / "bad.tif").write_bytes(b"II*\x00garbage")
+    with pytest.raises(TerrainError, match=r"bad\.tif: cannot read as a TIFF"):
+        Terrain.from_dem(tmp_path / "bad.tif")
+    monkeypatch.setitem(sys.modules, "tifffile", None)  # as if not installed
+    with pytest.raises(TerrainError, match=r"geo\.tif: reading GeoTIFF needs tifffile.*ompl-slip\[geotiff\]"):
+        Terrain.from_dem(tmp_path / "geo.tif")
+
+
+# ------------------------------------------------------------------------------------------
+# export
+
+
+@pytest.mark.parametrize("ext", ["ply", "obj", "stl", "glb"])
+def test_export_round_trip(tmp_path, ext):
+    h = 0.2
+    xc = (np.arange(25) + 0.5) * h
+    yc = (np.arange(20) + 0.5) * h
+    z = 0.3 * np.sin(xc[None, :]) * np.cos(yc[:, None]) + 0.1 * xc[None, :]
+    z[5, 7] = np.nan
+    t = Terrain.from_heightmap(z, h)
+    path = tmp_path / f"dem.{ext}"
+    t.export(path)
+    m = trimesh.load_mesh(path, process=False)
+    exact = ext == "ply"  # float64 vertices
+    if ext in ("ply", "obj"):  # one vertex per cell with ground, at its centre
+        assert len(m.vertices) == int(t.mask.sum())
+    back = Terrain.from_mesh(path, h)
+    # the mesh spans the cell centres: the raster is one cell smaller per axis
+    assert back.shape == (19, 24) and back.origin == pytest.approx((h / 2, h / 2))
+    gx, gy = np.meshgrid(xc, yc)
+    ok = t.mask & (gx > xc[0]) & (gy > yc[0]) & (gx < xc[-1]) & (gy < yc[-1])  # not on the mesh's edge
+    ok &= np.hypot(gx - xc[7], gy - yc[5]) > 1.5 * h  # nor on the hole's rim
+    vals = back.height(gx[ok], gy[ok])  # at the old centres = the mesh's vertices
+    # a vertex is exact on the faces that contain it; the cell's face may be the neighbour one
+    np.testing.assert_allclose(vals, z[ok], atol=0.02)
+    if exact:
+        v = m.vertices
+        np.testing.assert_array_equal(np.sort(v[:, 2]), np.sort(z[t.mask]))
+    with pytest.raises(TerrainError, match=r"dem\.xyz1: unknown mesh format '\.xyz1'"):
+        t.export(tmp_path / "dem.xyz1")
+
+
+def test_plane_dem_to_mesh_and_back_is_exact(tmp_path, plane_height):
+    h = 0.25
+    xc = (np.arange(16) + 0.5) * h
+    z = np.tile(plane_height(xc, 0.0, 11.0, 0.0), (12, 1))
+    Terrain.from_heightmap(z, h).export(tmp_path / "p.ply")
+    back = Terrain.load(tmp_path / "p.ply", resolution=h)
+    np.testing.assert_allclose(back.slope_magnitude, 11 * DEG, atol=TOL.terrain_slope)
+    assert back.height(2.0, 1.5) == pytest.approx(plane_height(2.0, 1.5, 11.0, 0.0), abs=TOL.terrain_height)
+
+
+def test_load_resamples_a_dem_to_another_resolution(tmp_path, plane_height):
+    xc = (np.arange(40) + 0.5) * 0.5
+    np.save(tmp_path / "d.npy", np.tile(plane_height(xc, 0.0, 9.0, 0.0), (30, 1)))
+    t = Terrain.load(tmp_path / "d.npy", resolution=0.25, cell_size=0.5)
+    assert t.cell_size == 0.25 and t.source == str(tmp_path / "d.npy")
+    np.testing.assert_allclose(t.slope_magnitude, 9 * DEG, atol=TOL.terrain_slope)
+
+
+# ------------------------------------------------------------------------------------------
+# scenarios
+
+
+def test_scenarios_file_and_loader(terrains_dir, request):
+    doc = json.loads((terrains_dir / "scenarios.json").read_text())
+    names = [s["name"] for s in doc["scenarios"]]
+    assert names == list(scenario_names()) and {"slope15", "cross_slope", "crater", "rough"} <= set(names)
+    s = load_scenario("slope15")
+    assert s.start == (10.0, 3.0, 90.0) and s.goal == (10.0, 17.0)
+    assert s.start_yaw == pytest.approx(math.pi / 2) and s.goal_tolerance == 0.5 and s.resolution == 0.1
+    assert s.terrain_file == terrains_dir / "slope15.ply" and s.terrain_file.stat().st_size < 5e6
+    for name in names:
+        sc = load_scenario(name)
+        t = request.getfixturevalue(name)  # built by sc.terrain() in conftest.py
+        assert t.source == str(sc.terrain_file)
+        assert t.contains(*sc.start[:2]) and t.contains(*sc.goal)
+        assert sc.terrain_file.stat().st_size < 5e6
+    with pytest.raises(UnknownNameError, match=r"unknown scenario 'nope'; valid: slope15, cross_slope"):
+        load_scenario("nope")
+
+
+def test_scenarios_missing_folder(tmp_path):
+    with pytest.raises(TerrainError, match=r"scenarios\.json: no such file"):
+        load_scenario("slope15", directory=tmp_path)
+
+
+# ------------------------------------------------------------------------------------------
+# bad input: one line, names the file and the problem
+
+
+def _bad(tmp_path, name, data: bytes):
+    p = tmp_path / name
+    p.write_bytes(data)
+    return p
+
+
+def test_bad_files(tmp_path, plane_mesh):
+    cases = []
+    cases.append((tmp_path / "missing.stl", r"missing\.stl: no such file"))
+    cases.append((_bad(tmp_path, "random.stl", np.random.default_rng(0).bytes(3000)), r"random\.stl: cannot read as a mesh"))
+    ply = trimesh.util.concatenate([plane_mesh(5, 0)]).export(file_type="ply")
+    cases.append((_bad(tmp_path, "truncated.ply", ply[: len(ply) // 2]), r"truncated\.ply: cannot read as a mesh"))
+    pc = trimesh.PointCloud(np.random.default_rng(1).random((20, 3))).export(file_type="ply")
+    cases.append((_bad(tmp_path, "cloud.ply", pc), r"cloud\.ply: mesh has no faces \(only PointCloud: a point cloud\?\)"))
+    cases.append((_bad(tmp_path, "empty.obj", b""), r"empty\.obj: mesh has no faces"))
+    cases.append((_bad(tmp_path, "nan.obj", b"v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n"), r"nan\.obj: 1 vertices are not finite"))
+    cases.append((_bad(tmp_path, "flat.obj", b"v 0 0 0\nv 1 1 1\nv 2 2 2\nf 1 2 3\nf 1 1 2\n"), r"flat\.obj: all 2 faces are degenerate"))
+    cases.append((_bad(tmp_path, "tiny.obj", b"v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf 1 2 3\n"), r"tiny\.obj: mesh spans 0\.05 m x 0\.05 m in x-y, smaller than one raster cell"))
+    cases.append((_bad(tmp_path, "terrain.xyz1", b"1 2 3\n"), r"terrain\.xyz1: unknown mesh format '\.xyz1'; valid: .*\.ply.*\.tif"))
+    cases.append((_bad(tmp_path, "bad.npy", b"not numpy"), r"bad\.npy: cannot read as a \.npy array"))
+    cases.append((tmp_path, r"is a directory"))
+    for path, match in cases:
+        with pytest.raises(TerrainError, match=match) as info:
+            Terrain.load(path, cell_size=1.0) if str(path).endswith(".npy") else Terrain.load(path)
+        msg = str(info.value)
+        assert "\n" not in msg and str(path) in msg, msg
+        err = info.value  # no chained traceback from inside trimesh
+        assert err.__cause__ is None and (err.__context__ is None or err.__suppress_context__)
+
+
+def test_bad_mesh_arguments(tmp_path, plane_mesh):
+    plane = plane_mesh(5.0, 0.0)
+    plane.export(tmp_path / "p.ply")
+    p = tmp_path / "p.ply"
+    for res in (0.0, -0.1, math.nan, math.inf, "0.1"):
+        with pytest.raises(TerrainError, match=r"p\.ply: resolution must be a positive finite number of metres"):
+            Terrain.from_mesh(p, res)
+    with pytest.raises(TerrainError, match=r"p\.ply: resolution 1e-06 m over 4 m x 4 m would make a raster of 4000000 x 4000000 = 16,000,000,000,000 cells \(~2\.08 PB\), more than max_cells="):
+        Terrain.from_mesh(p, 1e-6)
+    with pytest.raises(TerrainError, match=r"p\.ply: unknown up_axis 'w'; valid: z, y, x"):
+        Terrain.from_mesh(p, up_axis="w")
+    with pytest.raises(TerrainError, match=r"expected a file path, trimesh\.Trimesh or trimesh\.Scene, got int"):
+        Terrain.from_mesh(42)
+    wall = trimesh.Trimesh([[0, 0, 0], [4, 0, 0], [0, 0, 3]], [[0, 1, 2]], process=False)
+    with pytest.raises(TerrainError, match=r"nearly vertical .*pass up_axis='y' or 'x'"):
+        Terrain.from_mesh(wall)
+    with pytest.raises(TerrainError, match=r"cell_size and origin apply to DEM rasters only"):
+        Terrain.load(p, cell_size=0.1)
+    np.save(tmp_path / "d.npy", np.zeros((3, 3)))
+    with pytest.raises(TerrainError, match=r"d\.npy: up_axis='y' does not apply to a DEM raster"):
+        Terrain.load(tmp_path / "d.npy", up_axis="y", cell_size=1.0)
+
+
+@pytest.mark.parametrize(
+    "z, cell, match",
+    [
+        (np.zeros(5), 1.0, r"heights must be a non-empty 2-D array \(ny, nx\), got shape \(5,\)"),
+        (np.zeros((2, 2, 2)), 1.0, r"got shape \(2, 2, 2\)"),
+        (np.zeros((0, 3)), 1.0, r"got shape \(0, 3\)"),
+        (np.full((3, 3), np.nan), 1.0, r"heights are all NaN: no ground"),
+        (np.array([[0.0, np.inf]]), 1.0, r"heights contain inf; use NaN to mark holes"),
+        ([["a", "b"]], 1.0, r"heights must be a 2-D array of numbers"),
+        (np.zeros((3, 3)), 0.0, r"cell_size must be a positive finite number of metres, got 0\.0"),
+        (np.zeros((3, 3)), -1.0, r"cell_size must be a positive finite number of metres, got -1\.0"),
+        (np.zeros((3, 3)), math.nan, r"cell_size must be a positive finite number of metres, got nan"),
+        (np.zeros((3, 3)), None, r"cell_size must be a positive finite number of metres, got None"),
+    ],
+)
+def test_bad_heightmaps(z, cell, match):
+    with pytest.raises(TerrainError, match=match):
+        Terrain.from_heightmap(z, cell)
+
+
+def test_bad_origin():
+    with pytest.raises(TerrainError, match=r"origin must be \(x0, y0\) in metres"):
+        Terrain.from_heightmap(np.zeros((3, 3)), 1.0, origin=(1.0,))
+    with pytest.raises(TerrainError, match=r"origin must be finite"):
+        Terrain.from_heightmap(np.zeros((3, 3)), 1.0, origin=(math.nan, 0.0))
