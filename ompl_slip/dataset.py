@@ -213,6 +213,7 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     values = {c: np.empty(len(numbered) - 1) for c in columns}
     for k, (line, row) in enumerate(numbered[1:]):
         where = f"{name}: row {k + 1} (line {line})"
+        parsed: dict[str, float] = {}
         for c in columns:
             j = index[c]
             if j >= len(row) or not row[j].strip():
@@ -224,8 +225,8 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
                 raise DatasetError(f"{where}, column {c}: not a number: {cell!r}") from None
             if not math.isfinite(v):
                 raise DatasetError(f"{where}, column {c}: {cell!r} is not a finite number")
-            values[c][k] = v
-        _check_row(where, {c: values[c][k] for c in columns}, speed_col)
+            values[c][k] = parsed[c] = v
+        _check_row(where, parsed, speed_col)
     n = len(numbered) - 1
     if n < MIN_ROWS:
         raise DatasetError(f"{name}: {n} data row(s); need at least {MIN_ROWS} to fit the 5 "
