@@ -123,8 +123,8 @@ class SlipDataset:
             object.__setattr__(self, name, arr)
         checks = (
             ("slope", np.abs(arrays["slope"]) >= 0.5 * math.pi, "|slope| < pi/2 rad"),
-            ("heading", (arrays["heading"] < -TOL.heading_slack) | (arrays["heading"] > 0.5 * math.pi + TOL.heading_slack),
-             "heading in [0, pi/2] rad"),
+            ("heading", (arrays["heading"] < -TOL.heading_slack)
+             | (arrays["heading"] > 0.5 * math.pi + TOL.heading_slack), "heading in [0, pi/2] rad"),
             ("omega", arrays["omega"] < 0.0, "omega >= 0 rad/s"),
             ("mass", arrays["mass"] <= 0.0, "mass > 0 kg"),
         )

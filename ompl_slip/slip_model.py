@@ -91,14 +91,6 @@ def _check_params(name: str, values: Any) -> tuple[float, ...]:
     return tuple(check_finite(f"{name}{i + 1}", v) for i, v in enumerate(items))
 
 
-def _is_scalar(*values: Any) -> bool:
-    """True when every value is a plain Python or numpy scalar (the math path applies)."""
-    for v in values:
-        if type(v) not in _SCALAR_TYPES:
-            return False
-    return True
-
-
 def _as_float_array(name: str, value: Any) -> np.ndarray:
     """``value`` as a float array; NaN or a non-numeric value raises ParameterError naming it."""
     try:
@@ -111,6 +103,11 @@ def _as_float_array(name: str, value: Any) -> np.ndarray:
             raise ParameterError(f"{name} is NaN; expected a real number")
         raise ParameterError(f"{name} contains NaN ({int(nan.sum())} of {arr.size} values)")
     return arr
+
+
+def _first(values: np.ndarray, bad: np.ndarray) -> float:
+    """The first of ``values`` where ``bad`` (both broadcast to at least 1-d), for messages."""
+    return float(np.broadcast_to(values, bad.shape)[bad].flat[0]) if bad.ndim else float(values)
 
 
 def _unwrap(arr: np.ndarray) -> ArrayLike:
@@ -155,8 +152,9 @@ def slip_ratio(slope: ArrayLike, heading: ArrayLike, omega: ArrayLike, k_m: Arra
         Outside |a2·γ| < π/2 the value is meaningless (tan wraps around); this function does
         not check it.
     """
-    if _is_scalar(slope, heading, omega, k_m):
-        return _slip_term(slope, math.cos(heading), omega, k_m, a, math)
+    S = _SCALAR_TYPES
+    if type(slope) in S and type(heading) in S and type(omega) in S and type(k_m) in S:
+        return _slip_term(slope, _cos(heading), omega, k_m, a, math)
     return _slip_term(np.asarray(slope, dtype=float), np.cos(heading), omega, k_m, a, np)
 
 
@@ -185,8 +183,9 @@ def slip_angle(slope: ArrayLike, heading: ArrayLike, omega: ArrayLike, k_m: Arra
         Slip angle; a float when every input is a scalar, else the broadcast array.
         Outside |b2·γ| < π/2 the value is meaningless; this function does not check it.
     """
-    if _is_scalar(slope, heading, omega, k_m):
-        return _slip_term(slope, math.sin(heading), omega, k_m, b, math)
+    S = _SCALAR_TYPES
+    if type(slope) in S and type(heading) in S and type(omega) in S and type(k_m) in S:
+        return _slip_term(slope, _sin(heading), omega, k_m, b, math)
     return _slip_term(np.asarray(slope, dtype=float), np.sin(heading), omega, k_m, b, np)
 
 
@@ -276,7 +275,7 @@ class SlipModel:
         -------
         bool or bool array
         """
-        if _is_scalar(slope):
+        if type(slope) in _SCALAR_TYPES:
             return bool(-self.max_slope <= slope <= self.max_slope)
         out = np.abs(np.asarray(slope, dtype=float)) <= self.max_slope
         return bool(out) if out.ndim == 0 else out
@@ -298,21 +297,25 @@ class SlipModel:
                 f"({math.degrees(self.max_slope):.4g} deg){largest}; mask with SlipModel.in_domain()")
         bad = (psi < -TOL.heading_slack) | (psi > self._heading_max)
         if bad.any():
-            worst = float(np.atleast_1d(psi)[np.atleast_1d(bad)][0])
+            worst = _first(psi, bad)
             raise ModelDomainError(
-                f"heading must lie in [0, pi/2] rad (relative to the fall line), got {worst:.6g} rad "
-                f"({math.degrees(worst):.4g} deg)")
+                f"heading must lie in [0, pi/2] rad (relative to the fall line), got {worst:.6g} "
+                f"rad ({math.degrees(worst):.4g} deg)")
         bad = ~((w >= 0.0) & np.isfinite(w))
         if bad.any():
             raise ModelDomainError(
-                f"omega must be a finite wheel angular speed >= 0 rad/s, got {float(np.atleast_1d(w)[np.atleast_1d(bad)][0])!r} "
+                f"omega must be a finite wheel angular speed >= 0 rad/s, got {_first(w, bad)!r} "
                 "(for reversing, pass |omega| and sign the slope by the direction of travel)")
         bad = ~((m > 0.0) & np.isfinite(m))
         if bad.any():
-            raise ParameterError(f"mass must be finite and > 0 kg, got {float(np.atleast_1d(m)[np.atleast_1d(bad)][0])!r}")
+            raise ParameterError(f"mass must be finite and > 0 kg, got {_first(m, bad)!r}")
         return arrs
 
     # ---- evaluation ---------------------------------------------------------------------
+    # The scalar branches inline Eqs. 3-4 (the same arithmetic as slip_ratio / slip_angle, with
+    # exp(-a4·m/m0) folded to exp(_mass_rate_a·m)) and validate with chained comparisons, which
+    # are also False for NaN: OMPL calls these hundreds of thousands of times per plan. Anything
+    # else (arrays, a failed check) goes through _check_inputs and the pure functions.
 
     def slip_ratio(self, slope: ArrayLike, heading: ArrayLike, omega: ArrayLike,
                    mass: ArrayLike) -> ArrayLike:
@@ -438,7 +441,8 @@ class SlipModel:
             with open(path, "w", encoding="utf-8") as fh:
                 fh.write(text)
         except OSError as exc:
-            raise ModelFileError(f"{os.fspath(path)}: cannot write model file: {exc.strerror or exc}") from None
+            raise ModelFileError(f"{os.fspath(path)}: cannot write model file: "
+                                 f"{exc.strerror or exc}") from None
         logger.info("wrote slip model to %s", os.fspath(path))
 
     @classmethod

@@ -179,3 +179,23 @@ def test_registry_is_the_parser_choices(capsys):
     assert code == 2 and "invalid choice: 'nope'" in err
     code, _, _ = _run(capsys, [])
     assert code == 2
+
+
+def test_fit_not_converged_exits_1(capsys, tmp_path, data_csv, monkeypatch):
+    import dataclasses
+
+    import ompl_slip.fitting as fitting
+
+    real = fitting.fit_slip_model
+
+    def not_converged(*args, **kwargs):
+        result = real(*args, **kwargs)
+        bad = dataclasses.replace(result.slip_angle_fit, success=False,
+                                  message="Iteration limit reached")
+        return dataclasses.replace(result, slip_angle_fit=bad)
+
+    monkeypatch.setattr(fitting, "fit_slip_model", not_converged)
+    code, out, err = _run(capsys, ["fit", str(data_csv), "--output", str(tmp_path / "m.json")])
+    assert code == 1
+    assert "ompl-slip: warning: the fit did not converge: " in err and "Iteration limit" in err
+    assert (tmp_path / "m.json").exists()       # the best parameters found are still written
