@@ -18,7 +18,7 @@ import logging
 import math
 import os
 from dataclasses import dataclass
-from typing import Any, Sequence, Union
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -194,9 +194,13 @@ def _canonical(params: np.ndarray) -> np.ndarray:
 def _fit_component(quantity: str, slope: np.ndarray, direction: np.ndarray, omega: np.ndarray,
                    k_m: np.ndarray, y: np.ndarray, p2_bound: float,
                    initial: "Sequence[float] | None") -> ComponentFit:
+    """Least-squares fit of y = p1·tan(p2·γ)·direction·tanh(p3·ω)·exp(-p4·k_m) + p5 by SLSQP.
+
+    ``direction`` is cos(ψ) for the slip ratio, sin(ψ) for the slip angle. Runs from ``initial``
+    (if any) and the built-in starts, keeps the lowest objective and returns it in canonical form.
+    """
     from scipy.optimize import minimize
 
-    n = y.size
     # Scale the objective to O(1) so SLSQP's absolute ftol acts as a relative one.
     scale = max(float(np.sum((y - y.mean()) ** 2)), TOL.zero)
 
