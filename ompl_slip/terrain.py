@@ -42,6 +42,8 @@ __all__ = ["Terrain"]
 
 log = logging.getLogger(__name__)
 
+#: Types that take the scalar fast path (Python and numpy scalars); anything else is an array.
+_SCALAR = frozenset((float, int, bool, np.float64, np.float32, np.int64, np.int32))
 _NAN = math.nan
 _PI = math.pi
 _HALF_PI = 0.5 * math.pi
@@ -171,14 +173,18 @@ class Terrain:
         # Flat copies for the scalar path: array('d') item lookup gives a Python float without
         # numpy's per-call overhead (measured in benchmarks/bench_terrain.py).
         ny, nx = self._shape
-        self._nx = nx
-        self._nx_f = float(nx)
-        self._ny_f = float(ny)
-        self._x0, self._y0 = self._origin
-        self._inv_h = 1.0 / self._cell_size
-        self._t_h = array("d", self._heights.ravel().tobytes())
-        self._t_gx = array("d", np.ascontiguousarray(self._gradient[..., 0]).ravel().tobytes())
-        self._t_gy = array("d", np.ascontiguousarray(self._gradient[..., 1]).ravel().tobytes())
+        h = self._cell_size
+        # (x0, y0, 1/h, nx, ny, nx): one attribute lookup and an unpack per query.
+        self._grid = (self._origin[0], self._origin[1], 1.0 / h, float(nx), float(ny), nx)
+        # Each cell's plane in raster units u = (x - x0)/h, v = (y - y0)/h:
+        # z = a + bu*u + bv*v with bu = h*dz/dx, bv = h*dz/dy, through the cell centre's height.
+        bu = h * self._gradient[..., 0]
+        bv = h * self._gradient[..., 1]
+        jc = np.arange(nx)[None, :] + 0.5
+        ic = np.arange(ny)[:, None] + 0.5
+        a = self._heights - bu * jc - bv * ic
+        self._plane = tuple(np.ascontiguousarray(p) for p in (a, bu, bv))
+        self._t_a, self._t_bu, self._t_bv = (array("d", p.ravel().tobytes()) for p in self._plane)
         self._t_slope = array("d", self._slope.ravel().tobytes())
         self._t_az = array("d", self._azimuth.ravel().tobytes())
         self._t_n = array("d", self._normals.ravel().tobytes())
@@ -440,13 +446,14 @@ class Terrain:
     def _cells(self, x: ArrayLike, y: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[Any], NDArray[Any]]:
         """Flat cell index (0 where outside), inside-the-raster flag, and the fractional
         positions u, v in cells, for arrays. Same arithmetic as the scalar path."""
+        x0, y0, inv_h, nx_f, ny_f, nx = self._grid
         xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-        u = (xa - self._x0) * self._inv_h
-        v = (ya - self._y0) * self._inv_h
-        inside = (u >= 0.0) & (u < self._nx_f) & (v >= 0.0) & (v < self._ny_f)
+        u = (xa - x0) * inv_h
+        v = (ya - y0) * inv_h
+        inside = (u >= 0.0) & (u < nx_f) & (v >= 0.0) & (v < ny_f)
         j = np.where(inside, u, 0.0).astype(np.int64)
         i = np.where(inside, v, 0.0).astype(np.int64)
-        return i * self._nx + j, inside, u, v
+        return i * nx + j, inside, u, v
 
     def _gather(self, table: NDArray[np.float64], k: NDArray[np.int64], inside: NDArray[np.bool_]) -> NDArray[np.float64]:
         return np.where(inside, table.ravel()[k], np.nan)
@@ -465,11 +472,12 @@ class Terrain:
         -------
         bool or bool array
         """
-        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
-            u = (x - self._x0) * self._inv_h
-            v = (y - self._y0) * self._inv_h
-            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
-                return self._t_mask[int(v) * self._nx + int(u)] == 1
+        if type(x) in _SCALAR and type(y) in _SCALAR:
+            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
+            u = (x - x0) * inv_h
+            v = (y - y0) * inv_h
+            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
+                return self._t_mask[int(v) * nx + int(u)] == 1
             return False
         k, inside, _, _ = self._cells(x, y)
         return inside & self._mask.ravel()[k]
@@ -486,14 +494,16 @@ class Terrain:
         i, j : int or int arrays
             Row (with y) and column (with x).
         """
-        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
-            u = (x - self._x0) * self._inv_h
-            v = (y - self._y0) * self._inv_h
-            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
+        if type(x) in _SCALAR and type(y) in _SCALAR:
+            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
+            u = (x - x0) * inv_h
+            v = (y - y0) * inv_h
+            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
                 return int(v), int(u)
             return -1, -1
         k, inside, _, _ = self._cells(x, y)
-        return np.where(inside, k // self._nx, -1), np.where(inside, k % self._nx, -1)
+        nx = self._shape[1]
+        return np.where(inside, k // nx, -1), np.where(inside, k % nx, -1)
 
     def height(self, x: ArrayLike, y: ArrayLike) -> Any:
         """Ground height at (x, y), m: the plane of the containing cell evaluated at the point.
@@ -508,24 +518,18 @@ class Terrain:
         -------
         z : float or array, m
         """
-        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
-            u = (x - self._x0) * self._inv_h
-            v = (y - self._y0) * self._inv_h
-            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
-                j = int(u)
-                i = int(v)
-                k = i * self._nx + j
-                h = self._cell_size
-                return self._t_h[k] + self._t_gx[k] * ((u - j - 0.5) * h) + self._t_gy[k] * ((v - i - 0.5) * h)
+        if type(x) in _SCALAR and type(y) in _SCALAR:
+            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
+            u = (x - x0) * inv_h
+            v = (y - y0) * inv_h
+            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
+                k = int(v) * nx + int(u)
+                return self._t_a[k] + self._t_bu[k] * u + self._t_bv[k] * v
             return _NAN
         k, inside, u, v = self._cells(x, y)
-        h = self._cell_size
-        j = np.where(inside, u, 0.0).astype(np.int64)
-        i = np.where(inside, v, 0.0).astype(np.int64)
-        zc = self._gather(self._heights, k, inside)
-        gx = self._gather(self._gradient[..., 0], k, inside)
-        gy = self._gather(self._gradient[..., 1], k, inside)
-        return zc + gx * ((u - j - 0.5) * h) + gy * ((v - i - 0.5) * h)
+        a = self._gather(self._plane[0], k, inside)
+        u, v = np.where(inside, u, 0.0), np.where(inside, v, 0.0)  # no inf * 0 off the raster
+        return a + self._plane[1].ravel()[k] * u + self._plane[2].ravel()[k] * v
 
     def normal(self, x: ArrayLike, y: ArrayLike) -> Any:
         """Upward unit normal of the containing cell (piecewise constant); NaN where no ground.
@@ -538,11 +542,12 @@ class Terrain:
         -------
         (nx, ny, nz) : tuple of floats, or (..., 3) array
         """
-        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
-            u = (x - self._x0) * self._inv_h
-            v = (y - self._y0) * self._inv_h
-            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
-                k = 3 * (int(v) * self._nx + int(u))
+        if type(x) in _SCALAR and type(y) in _SCALAR:
+            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
+            u = (x - x0) * inv_h
+            v = (y - y0) * inv_h
+            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
+                k = 3 * (int(v) * nx + int(u))
                 t = self._t_n
                 return (t[k], t[k + 1], t[k + 2])
             return (_NAN, _NAN, _NAN)
@@ -564,11 +569,12 @@ class Terrain:
         uphill_azimuth : float or array, rad
             Yaw of the uphill direction in (-pi, pi]; 0 on level cells; NaN where no ground.
         """
-        if isinstance(x, (float, int)) and isinstance(y, (float, int)):
-            u = (x - self._x0) * self._inv_h
-            v = (y - self._y0) * self._inv_h
-            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
-                k = int(v) * self._nx + int(u)
+        if type(x) in _SCALAR and type(y) in _SCALAR:
+            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
+            u = (x - x0) * inv_h
+            v = (y - y0) * inv_h
+            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
+                k = int(v) * nx + int(u)
                 return self._t_slope[k], self._t_az[k]
             return _NAN, _NAN
         k, inside, _, _ = self._cells(x, y)
@@ -595,11 +601,12 @@ class Terrain:
         psi : float or array, rad
             NaN where there is no ground.
         """
-        if isinstance(x, (float, int)) and isinstance(y, (float, int)) and isinstance(yaw, (float, int)):
-            u = (x - self._x0) * self._inv_h
-            v = (y - self._y0) * self._inv_h
-            if 0.0 <= u < self._nx_f and 0.0 <= v < self._ny_f:
-                k = int(v) * self._nx + int(u)
+        if type(x) in _SCALAR and type(y) in _SCALAR and type(yaw) in _SCALAR:
+            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
+            u = (x - x0) * inv_h
+            v = (y - y0) * inv_h
+            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
+                k = int(v) * nx + int(u)
                 g = self._t_slope[k]
                 delta = abs((yaw - self._t_az[k] + _PI) % _TWO_PI - _PI)
                 if delta <= _HALF_PI:

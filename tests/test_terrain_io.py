@@ -23,7 +23,11 @@ DEG = math.pi / 180.0
 @pytest.mark.parametrize("ext", ["stl", "obj", "ply", "off", "glb", "gltf"])
 def test_every_mesh_format_round_trips(tmp_path, ext, plane_mesh, plane_height):
     path = tmp_path / f"plane.{ext}"
-    plane_mesh(8.0, -30.0).export(path)
+    data = plane_mesh(8.0, -30.0).export(file_type=ext)  # trimesh's own writer
+    files = data if isinstance(data, dict) else {path.name: data}  # glTF: model.gltf plus buffers
+    for name, blob in files.items():
+        target = path if name.endswith(".gltf") else tmp_path / name
+        target.write_bytes(blob if isinstance(blob, bytes) else blob.encode())
     for t in (Terrain.from_mesh(path, 0.1), Terrain.load(path, 0.1)):
         assert t.source == str(path)
         assert t.shape == (40, 40) and t.mask.all()
