@@ -184,6 +184,8 @@ def slope_and_heading(
 
 def slope_and_heading_scalar(slope_magnitude: float, uphill_azimuth: float, yaw: float) -> tuple[float, float]:
     """Scalar twin of :func:`slope_and_heading` on Python floats (no numpy), same arithmetic."""
+    if slope_magnitude != slope_magnitude:  # NaN: no ground
+        return math.nan, math.nan
     delta = abs((yaw - uphill_azimuth + math.pi) % TWO_PI - math.pi)
     if delta <= HALF_PI:
         return slope_magnitude, delta
