@@ -17,6 +17,7 @@ import json
 import math
 import os
 import platform
+import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -40,8 +41,12 @@ def machine() -> dict[str, str]:
     except OSError:
         pass
     affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    try:
+        uname = subprocess.run(["uname", "-a"], capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        uname = " ".join(platform.uname())
     return {
-        "uname": " ".join(platform.uname()),
+        "uname": uname,
         "nproc": str(affinity),
         "cpu": cpu,
         "python": platform.python_version(),
