@@ -13,7 +13,7 @@ from ompl_slip.errors import ParameterError
 
 
 def _unit(unit: str) -> str:
-    return f" {unit}" if unit else ""
+    return f" (in {unit})" if unit else ""
 
 
 def check_finite(name: str, value: Any, unit: str = "") -> float:

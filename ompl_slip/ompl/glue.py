@@ -1,0 +1,382 @@
+"""OMPL glue: the slip-risk StateValidityChecker and the rover's StatePropagator.
+
+This module and the planner registry are the only places that import :mod:`ompl`.
+
+State representation: plain SE2, with the control recorded beside it
+--------------------------------------------------------------------
+Algorithm 1 checks each new state *with the control that produced it* (risk depends on the
+wheel speed). The state space is OMPL's own ``SE2StateSpace`` and the control that produced a
+state travels beside it: the propagator records, keyed by the exact ``(x, y, yaw)`` it wrote,
+the step's control and its motion summary; the checker looks its state up by the same key.
+The key is a pure function of the state's values, so the lookup is exact whatever order the
+planner propagates and checks in (nothing like a global "last control"), and copies of a state
+carry the same key. We chose this over a compound ``SE2 x R^2`` state because:
+
+- every control planner works unchanged on plain SE2: nearest neighbours use exactly SE2's
+  distance, KPIECE1 and EST get SE2's default (x, y) projection, Syclop decomposes (x, y), and
+  nothing has to be weighted to zero;
+- a compound state costs ~0.4 us per component access through the Python bindings (measured:
+  a trivial checker and propagator inside RRT ran at 172,000 checks/s on ``SE2 x R^2`` against
+  290,000 on SE2), which would have consumed most of the time budget of a check.
+
+A state that no propagation of this checker produced (a start state, a state from another
+propagator, a geometric planner's sample) is checked at ``nominal_speed`` moving forward
+(``direction="both"``: the worse of forward and backward, for Reeds-Shepp). Start states
+given to :func:`ompl_slip.plan` are registered as standing still.
+
+Soundness over a whole step
+---------------------------
+A propagation step is accepted only if the risk bound of
+:func:`ompl_slip.risk_table.step_bound` is below 1: it covers every point of the step, the
+cells it crosses, the headings it sweeps and its first instant (the old pose with the new
+control), not only its end state. The propagation step must therefore be short enough that one
+step cannot leave the end cell's neighbourhood: the checker is built for a step size and the
+propagator refuses longer steps.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any, Callable
+
+from ompl import base as ob
+
+from ompl_slip.errors import ParameterError, PlanningError, unknown_name
+from ompl_slip.risk import RiskModel
+from ompl_slip.risk_table import RiskTable, build_risk_table, neighbourhood_radius
+from ompl_slip.rover import Rover
+from ompl_slip.slip_model import SlipModel
+from ompl_slip.terrain import Terrain
+from ompl_slip.tolerances import TOL
+from ompl_slip.validation import check_positive
+
+logger = logging.getLogger(__name__)
+
+PROPAGATORS = ("ideal", "slip")
+DIRECTIONS = ("forward", "both")
+#: Default propagation step (s): 0.25 s moves the rover at most 7.5 cm at 0.3 m/s, less than
+#: one 0.1 m terrain cell, so each step's risk bound looks one cell around its end.
+DEFAULT_STEP_SIZE = 0.25
+
+_TWO_PI = 2.0 * math.pi
+_PI = math.pi
+# Pending step records beyond this count are dropped (a propagation whose state is never
+# checked, e.g. path interpolation, leaves one behind). A dropped record only makes a later
+# check fall back to nominal speed: conservative, never unsound.
+_MAX_PENDING = 200_000
+_OFF = (math.inf, math.inf, math.inf, math.inf)
+
+
+def _se2_bounds(space: Any) -> tuple[float, float, float, float]:
+    try:
+        b = space.getBounds()
+    except AttributeError:
+        raise ParameterError(
+            f"SlipRiskValidityChecker needs an SE2-based state space (SE2StateSpace, DubinsStateSpace, "
+            f"ReedsSheppStateSpace), got {type(space).__name__}"
+        ) from None
+    return b.low[0], b.low[1], b.high[0], b.high[1]
+
+
+class SlipRiskValidityChecker(ob.StateValidityChecker):
+    """OMPL state validity checker for the slip-risk constraint of the paper (Algorithm 1).
+
+    A state is valid when it is inside the state space's bounds, on the terrain, on a slope in
+    the slip model's domain, and rho(R_s) < 1 and rho(R_beta) < 1 (Eqs. 11-13) for the
+    control that produced it, over the whole propagation step that led to it (module
+    docstring).
+
+    Parameters
+    ----------
+    si : ompl.control.SpaceInformation or ompl.base.SpaceInformation
+        On an SE2-based state space (SE2, Dubins, Reeds-Shepp).
+    terrain : Terrain
+    rover : Rover, optional
+        Default: the paper's rover, 50 kg.
+    slip_model : SlipModel, optional
+        Default: Table 2.
+    risk : RiskModel, optional
+        Default: Table 3 with alpha = 0.7.
+    step_size : float, s, optional
+        Longest propagation step the checker must cover. Default: the control space
+        information's propagation step size, or :data:`DEFAULT_STEP_SIZE` for a geometric one.
+    nominal_speed : float, m/s, optional
+        Speed at which states without a recorded control are checked. Default: the rover's top
+        speed (conservative).
+    direction : {"forward", "both"}
+        Direction of travel assumed for such states. Default "forward"; "both" for
+        Reeds-Shepp spaces.
+    propagator : {"ideal", "slip"}
+        Motion model of :meth:`propagate` (see :mod:`ompl_slip.rover`).
+    """
+
+    def __init__(self, si: Any, terrain: Terrain, rover: Rover | None = None,
+                 slip_model: SlipModel | None = None, risk: RiskModel | None = None, *,
+                 step_size: float | None = None, nominal_speed: float | None = None,
+                 direction: str | None = None, propagator: str = "ideal") -> None:
+        super().__init__(si)
+        if not isinstance(terrain, Terrain):
+            raise ParameterError(f"terrain must be an ompl_slip.Terrain, got {type(terrain).__name__}")
+        self.terrain = terrain
+        self.rover = rover if rover is not None else Rover()
+        self.slip_model = slip_model if slip_model is not None else SlipModel()
+        self.risk_model = risk if risk is not None else RiskModel()
+        space = si.getStateSpace()
+        self.bounds = _se2_bounds(space)
+        if direction is None:
+            direction = "both" if isinstance(space, ob.ReedsSheppStateSpace) else "forward"
+        if direction not in DIRECTIONS:
+            raise unknown_name("direction", direction, DIRECTIONS)
+        self.direction = direction
+        if propagator not in PROPAGATORS:
+            raise unknown_name("propagator", propagator, PROPAGATORS)
+        self.propagator_mode = propagator
+        if step_size is None:
+            get = getattr(si, "getPropagationStepSize", None)
+            step_size = get() if get is not None else DEFAULT_STEP_SIZE
+        self.step_size = check_positive("step_size", step_size, "s")
+        self.nominal_speed = (self.rover.max_speed if nominal_speed is None
+                              else check_positive("nominal_speed", nominal_speed, "m/s"))
+        if self.rover.max_yaw_rate * self.step_size >= math.pi:
+            raise ParameterError(
+                f"step_size {self.step_size:g} s lets the rover turn half a circle in one step "
+                f"(max yaw rate {self.rover.max_yaw_rate:.3g} rad/s); use a shorter step"
+            )
+        self.table = self._build_table()
+        self._pinned: dict[tuple[float, float, float], tuple] = {}
+        self.isValid, self.propagate, self.step_risks = _callbacks(self)
+
+    # ------------------------------------------------------------------ construction
+    def max_step_length(self) -> float:
+        """Longest distance (m) one propagation step can move the rover.
+
+        Ideal propagation: top speed x step. Slip-aware: a step from a safe pose has
+        |s| < s_th_low and |beta| < beta_th, so its speed is at most v (1 + s_th_low) /
+        cos(beta_th) (a step from an unsafe pose is rejected whatever it reaches).
+        """
+        length = self.rover.max_speed * self.step_size
+        if self.propagator_mode == "slip":
+            r = self.risk_model
+            length *= (1.0 + r.s_th_low) / math.cos(min(r.beta_th, 0.5 * math.pi - 1e-6))
+        return length
+
+    def _build_table(self) -> RiskTable:
+        t, m, r = self.terrain, self.slip_model, self.risk_model
+        radius = neighbourhood_radius(self.max_step_length(), t.cell_size)
+        return build_risk_table(
+            t.slope_magnitude, t.uphill_azimuth, t.mask, t.origin, t.cell_size,
+            a=m.a, b=m.b, k_m=self.rover.mass / m.reference_mass, max_slope=m.max_slope,
+            s_th_up=r.s_th_up, s_th_low=r.s_th_low, beta_th=r.beta_th,
+            bias_s=r.slip_ratio_bias, bias_beta=r.slip_angle_bias, radius=radius,
+        )
+
+    # ------------------------------------------------------------------ records
+    def register(self, x: float, y: float, yaw: float, omega_l: float = 0.0, omega_r: float = 0.0) -> None:
+        """Record that the state (x, y, yaw) is reached with wheel speeds (omega_l, omega_r).
+
+        :func:`ompl_slip.plan` registers its start state as standing still. The record is
+        kept for the checker's lifetime.
+        """
+        r = self.rover
+        v = 0.5 * r.wheel_radius * (omega_l + omega_r)
+        ts, tb = self.table.speed_factors(r.slip_omega(omega_l, omega_r))
+        sign = 1.0 if v >= 0.0 else -1.0
+        c, s = sign * math.cos(yaw), sign * math.sin(yaw)
+        self._pinned[(x, y, yaw)] = (omega_l, omega_r, ts, tb, c, s, 0.0, 0.0, -math.inf, -math.inf)
+
+    # ------------------------------------------------------------------ callbacks
+    # isValid, propagate and step_risks are closures made by _callbacks() and bound per
+    # instance in __init__ (the OMPL trampoline finds instance attributes first): they read
+    # their constants from closure cells instead of attribute lookups, which halves the cost
+    # of a check. The methods below document them and serve before __init__ has run.
+
+    def isValid(self, state: Any) -> bool:  # noqa: N802 (OMPL's name)
+        """True when the state is safe (see the class docstring). Returns a Python bool."""
+        raise NotImplementedError  # replaced per instance in __init__
+
+    def propagate(self, start: Any, control: Any, duration: float, result: Any) -> None:
+        """The rover's StatePropagator: pass ``checker.propagate`` to ``setStatePropagator``.
+
+        Integrates Eq. 14 exactly over the step (closed-form arc; slip-aware when the checker
+        was built with ``propagator="slip"``), wraps the yaw to [-pi, pi) like OMPL's SO2, and
+        records the step for :meth:`isValid`.
+        """
+        raise NotImplementedError  # replaced per instance in __init__
+
+    def step_risks(self, x: float, y: float, yaw: float, record: tuple | None = None) -> tuple:
+        """Risks for the state (x, y, yaw): ``(bound_s, bound_beta, rho_s, rho_beta)``.
+
+        ``rho_*`` are the exact risks (Eq. 13) at the pose; ``bound_*`` bound them over the
+        whole step that reached it when a step record (from the propagator or
+        :meth:`register`) is given. Without a record the pose is evaluated at the nominal
+        speed and the bounds equal the exact risks. All four are inf off the terrain, outside
+        the bounds or the slip model's domain.
+        """
+        raise NotImplementedError  # replaced per instance in __init__
+
+    def clearance(self, state: Any) -> float:
+        """Margin ``1 - max(bound_s, bound_beta)``: positive when valid, -inf off the terrain."""
+        x, y, yaw = state.getX(), state.getY(), state.getYaw()
+        key = (x, y, yaw)
+        rec = self._pending.get(key) or self._pinned.get(key)
+        bs, bb, _, _ = self.step_risks(x, y, yaw, rec)
+        return 1.0 - max(bs, bb)
+
+
+def _callbacks(chk: SlipRiskValidityChecker):
+    """Build the per-instance hot paths of ``chk``: (is_valid, propagate, step_risks)."""
+    t = chk.table
+    kern = t.kernels
+    slip, risk, bound = kern.slip, kern.risk, kern.bound
+    entries, x0, y0, inv_cell, nx, ny = t.entries, t.x0, t.y0, t.inv_cell, t.nx, t.ny
+    xmin, ymin, xmax, ymax = chk.bounds
+    floor, cos, sin, tanh, tan, fmod = math.floor, math.cos, math.sin, math.tanh, math.tan, math.fmod
+    inf = math.inf
+    a3, b3 = t.a3, t.b3
+    ts_nom, tb_nom = t.speed_factors(chk.nominal_speed / chk.rover.wheel_radius)
+    both = chk.direction == "both"
+    half_r = 0.5 * chk.rover.wheel_radius
+    r_over_d = chk.rover.wheel_radius / chk.rover.track
+    max_step = chk.step_size * (1.0 + 1e-9)
+    slip_mode = chk.propagator_mode == "slip"
+    straight = TOL.straight_arc
+    zero = TOL.zero
+    pending: dict = {}
+    pinned = chk._pinned
+    chk._pending = pending
+    memo = [None]  # exact risks at the last validated pose, with the control that reached it
+    last_control = [None]
+
+    def cell(x, y):
+        if not (xmin <= x <= xmax and ymin <= y <= ymax):
+            return None
+        j = floor((x - x0) * inv_cell)
+        i = floor((y - y0) * inv_cell)
+        if 0 <= i < ny and 0 <= j < nx:
+            return entries[i * nx + j]
+        return None
+
+    def step_risks(x, y, yaw, rec=None):
+        e = cell(x, y)
+        if e is None:
+            return _OFF
+        if rec is None:
+            c = cos(yaw)
+            s = sin(yaw)
+            rs, rb, _ = risk(e, c, s, ts_nom, tb_nom)
+            if both:
+                rs2, rb2, _ = risk(e, -c, -s, ts_nom, tb_nom)
+                rs = rs if rs > rs2 else rs2
+                rb = rb if rb > rb2 else rb2
+            return rs, rb, rs, rb
+        ts = rec[2]
+        tb = rec[3]
+        rs, rb, cd = risk(e, rec[4], rec[5], ts, tb)
+        if rec[8] == -inf:
+            return rs, rb, rs, rb  # a registered pose: no step led to it
+        bs, bb = bound(e, cd, rs, rb, rec[8], rec[9], ts, tb, rec[6], rec[7])
+        return bs, bb, rs, rb
+
+    def is_valid(state):
+        x = state.getX()
+        y = state.getY()
+        yaw = state.getYaw()
+        key = (x, y, yaw)
+        rec = pending.pop(key, None)
+        if rec is None:
+            rec = pinned.get(key)
+        bs, bb, rs, rb = step_risks(x, y, yaw, rec)
+        if bs < 1.0 and bb < 1.0:
+            if rec is not None:
+                memo[0] = (x, y, yaw, rec[0], rec[1], rs, rb)
+            return True
+        return False
+
+    def propagate(start, control, duration, result):
+        xs = start.getX()
+        ys = start.getY()
+        th0 = start.getYaw()
+        wl = control[0]
+        wr = control[1]
+        if duration > max_step or duration < -max_step:
+            raise PlanningError(
+                f"propagation step {duration:g} s is longer than the checker's step_size "
+                f"{chk.step_size:g} s; build SlipRiskValidityChecker with step_size >= the "
+                f"SpaceInformation's propagation step"
+            )
+        lc = last_control[0]
+        if lc is not None and lc[0] == wl and lc[1] == wr:
+            v, w, ts, tb = lc[2], lc[3], lc[4], lc[5]
+        else:
+            v = half_r * (wl + wr)
+            w = r_over_d * (wr - wl)
+            om = 0.5 * (wl + wr)
+            if om < 0.0:
+                om = -om
+            ts = tanh(a3 * om)
+            tb = tanh(b3 * om)
+            last_control[0] = (wl, wr, v, w, ts, tb)
+        c0 = cos(th0)
+        s0 = sin(th0)
+        if v < 0.0:
+            tc, tsn = -c0, -s0
+        else:
+            tc, tsn = c0, s0
+        m = memo[0]
+        if m is not None and m[0] == xs and m[1] == ys and m[2] == th0 and m[3] == wl and m[4] == wr:
+            rs0 = m[5]
+            rb0 = m[6]
+            e0 = cell(xs, ys) if slip_mode else None
+        else:
+            e0 = cell(xs, ys)
+            if e0 is None:
+                rs0 = rb0 = inf
+            else:
+                rs0, rb0, _ = risk(e0, tc, tsn, ts, tb)
+        vx = v
+        vy = 0.0
+        if slip_mode and e0 is not None:
+            s_ratio, beta, _ = slip(e0, tc, tsn, ts, tb)
+            side = s0 * e0[2] - c0 * e0[3]  # sin(body yaw - uphill azimuth): downhill is left if > 0
+            vx = v * (1.0 - s_ratio)
+            vy = vx * tan(beta)
+            if vy < 0.0:
+                vy = -vy
+            if side < -zero:
+                vy = -vy
+            elif side <= zero:
+                vy = 0.0
+        dth = w * duration
+        th1 = th0 + dth
+        c1 = cos(th1)
+        s1 = sin(th1)
+        if -straight < dth < straight:
+            c = c0 - 0.5 * dth * s0
+            s = s0 + 0.5 * dth * c0
+            x1 = xs + (vx * c - vy * s) * duration
+            y1 = ys + (vx * s + vy * c) * duration
+        else:
+            k = 1.0 / w
+            x1 = xs + (vx * (s1 - s0) + vy * (c1 - c0)) * k
+            y1 = ys + (vx * (c0 - c1) + vy * (s1 - s0)) * k
+        th1 = fmod(th1, _TWO_PI)
+        if th1 < -_PI:
+            th1 += _TWO_PI
+        elif th1 >= _PI:
+            th1 -= _TWO_PI
+        result.setXY(x1, y1)
+        result.setYaw(th1)
+        half = 0.5 * dth if dth >= 0.0 else -0.5 * dth
+        if len(pending) >= _MAX_PENDING:
+            pending.clear()
+        if v < 0.0:
+            c1, s1 = -c1, -s1
+        pending[(x1, y1, th1)] = (wl, wr, ts, tb, c1, s1, 1.0 - cos(half), half, rs0, rb0)
+
+    return is_valid, propagate, step_risks
+
+
+def make_state_propagator(checker: SlipRiskValidityChecker) -> Callable[[Any, Any, float, Any], None]:
+    """The function OMPL's ``setStatePropagator`` takes, bound to ``checker``."""
+    return checker.propagate

@@ -1,0 +1,248 @@
+"""Re-simulate a plan's controls and evaluate slip and risk along it (pure numpy, no OMPL).
+
+This is the independent check of a planner's output: it integrates the controls again with
+:mod:`ompl_slip.rover`'s arc formulas, looks the terrain up with :class:`~ompl_slip.Terrain`'s
+own queries and evaluates :class:`~ompl_slip.SlipModel` and :class:`~ompl_slip.RiskModel`
+vectorised, sharing nothing with the OMPL callbacks but the terrain raster and the parameters.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ompl_slip.errors import ParameterError
+from ompl_slip.risk import RiskModel
+from ompl_slip.rover import Rover, arc_displacement, body_velocity, slip_body_velocity, wrap_angle
+from ompl_slip.slip_model import SlipModel
+from ompl_slip.terrain import Terrain
+from ompl_slip.tolerances import TOL
+from ompl_slip.validation import check_positive
+
+MOTION_MODELS = ("ideal", "slip")
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A plan sampled in time. Every attribute is an (n,) array.
+
+    Attributes
+    ----------
+    t : s
+    x, y, z : m
+        Position; z from :meth:`Terrain.height` (NaN off the terrain).
+    yaw : rad
+        Body heading, wrapped to [-pi, pi).
+    omega_l, omega_r : rad/s
+        The wheel speed commands in force.
+    v : m/s
+        Commanded forward speed ``r (omega_l + omega_r) / 2``.
+    ground_speed : m/s
+        Speed over the ground predicted by the motion model (``|v|`` when ideal).
+    omega : rad/s
+        Wheel angular speed entering the slip model, ``|v| / r``.
+    gamma, psi : rad
+        Signed slope and heading relative to the fall line for the direction of travel.
+    s : 1
+        Slip ratio (Eq. 3); NaN where the slope is outside the model's domain or off terrain.
+    beta : rad
+        Slip angle (Eq. 4); NaN likewise.
+    rho_s, rho_beta : 1
+        CVaR risks (Eq. 13); inf where the slope is outside the model's domain or off terrain.
+    segment : int
+        Index of the control segment each sample belongs to. A segment's first sample sits at
+        the pose where its control starts, so each boundary appears once per control.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    yaw: np.ndarray
+    omega_l: np.ndarray
+    omega_r: np.ndarray
+    v: np.ndarray
+    ground_speed: np.ndarray
+    omega: np.ndarray
+    gamma: np.ndarray
+    psi: np.ndarray
+    s: np.ndarray
+    beta: np.ndarray
+    rho_s: np.ndarray
+    rho_beta: np.ndarray
+    segment: np.ndarray
+
+    @classmethod
+    def columns(cls) -> tuple[str, ...]:
+        """Names of the arrays, in CSV column order."""
+        return tuple(f.name for f in fields(cls))
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        """The arrays by name."""
+        return {name: getattr(self, name) for name in self.columns()}
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Outcome of :meth:`PlanResult.verify`.
+
+    Attributes
+    ----------
+    passed : bool
+        Every sample is on the terrain, inside the model's domain, and both risks are < 1.
+    max_rho_s, max_rho_beta : float
+        Largest risks along the whole re-simulated path.
+    min_margin : float
+        ``1 - max(max_rho_s, max_rho_beta)``.
+    off_domain_samples : int
+        Samples off the terrain or on slopes outside the slip model's domain.
+    max_state_error : float, m
+        Largest distance between the re-simulated end of each control segment and the
+        planner's state there (integration consistency; ~1e-12 for exact arcs).
+    goal_distance : float, m
+        Distance from the re-simulated end position to the goal.
+    dt : float, s
+        Sampling step used.
+    samples : int
+    """
+
+    passed: bool
+    max_rho_s: float
+    max_rho_beta: float
+    min_margin: float
+    off_domain_samples: int
+    max_state_error: float
+    goal_distance: float
+    dt: float
+    samples: int
+
+
+def _sample_times(duration: float, dt: float) -> np.ndarray:
+    n = max(1, math.ceil(duration / dt - 1e-9))
+    return np.linspace(0.0, duration, n + 1)
+
+
+def simulate(start, controls, durations, rover: Rover, *, dt: float, motion: str = "ideal",
+             terrain: Terrain | None = None, slip_model: SlipModel | None = None,
+             step_size: float | None = None):
+    """Integrate controls from a start pose and sample the motion every ``dt`` or finer.
+
+    Parameters
+    ----------
+    start : (3,) array_like
+        ``(x, y, yaw)`` in m, m, rad.
+    controls : (k, 2) array_like, rad/s
+        Wheel speeds ``(omega_l, omega_r)`` per segment.
+    durations : (k,) array_like, s
+    rover : Rover
+    dt : float, s
+        Largest spacing between samples; each segment is sampled at both ends.
+    motion : {"ideal", "slip"}
+        ``"slip"`` holds the slip at each propagation step's start, as the planner's slip-aware
+        propagator does, and needs ``terrain``, ``slip_model`` and ``step_size``.
+    terrain, slip_model, step_size
+        For ``motion="slip"``.
+
+    Returns
+    -------
+    t, x, y, yaw, segment, vx, vy : (n,) arrays
+        Time, pose, segment index, and the body-frame velocity in force at each sample.
+    ends : (k, 3) array
+        The pose at the end of each segment.
+    """
+    dt = check_positive("dt", dt, "s")
+    if motion not in MOTION_MODELS:
+        raise ParameterError(f"motion must be one of {', '.join(MOTION_MODELS)}, got {motion!r}")
+    controls = np.asarray(controls, dtype=float).reshape(-1, 2)
+    durations = np.asarray(durations, dtype=float).reshape(-1)
+    if controls.shape[0] != durations.shape[0]:
+        raise ParameterError(f"controls ({controls.shape[0]}) and durations ({durations.shape[0]}) differ in length")
+    if motion == "slip" and (terrain is None or slip_model is None or step_size is None):
+        raise ParameterError("motion='slip' needs terrain, slip_model and step_size")
+    x, y, yaw = (float(v) for v in start)
+    out = {k: [] for k in ("t", "x", "y", "yaw", "segment", "vx", "vy")}
+    ends = np.empty((controls.shape[0], 3))
+    t0 = 0.0
+
+    def emit(seg, tau, t_off, x0, y0, th0, vx, vy, w):
+        dx, dy = arc_displacement(np.full_like(tau, th0), vx, vy, w, tau)
+        out["t"].append(t_off + tau)
+        out["x"].append(x0 + dx)
+        out["y"].append(y0 + dy)
+        out["yaw"].append(wrap_angle(th0 + w * tau))
+        out["segment"].append(np.full(tau.size, seg))
+        out["vx"].append(np.full(tau.size, vx))
+        out["vy"].append(np.full(tau.size, vy))
+        return float(x0 + dx[-1]), float(y0 + dy[-1]), float(wrap_angle(th0 + w * float(tau[-1])))
+
+    for k, ((wl, wr), T) in enumerate(zip(controls, durations)):
+        v, w = body_velocity(float(wl), float(wr), rover.wheel_radius, rover.track)
+        T = float(T)
+        if motion == "ideal":
+            x, y, yaw = emit(k, _sample_times(T, dt), t0, x, y, yaw, v, 0.0, w)
+        else:
+            n_steps = max(1, round(T / step_size))
+            h = T / n_steps
+            for j in range(n_steps):
+                s, beta, side = _slip_at(terrain, slip_model, rover, x, y, yaw, v)
+                vx, vy = slip_body_velocity(v, s, beta, side)
+                tau = _sample_times(h, dt)
+                if j > 0:
+                    tau = tau[1:]  # the step's start is the previous step's last sample
+                x, y, yaw = emit(k, tau, t0 + j * h, x, y, yaw, vx, vy, w)
+        ends[k] = (x, y, yaw)
+        t0 += T
+    arrays = {k: (np.concatenate(v) if v else np.empty(0)) for k, v in out.items()}
+    arrays["segment"] = arrays["segment"].astype(int)
+    return arrays, ends
+
+
+def _slip_at(terrain: Terrain, model: SlipModel, rover: Rover, x: float, y: float, yaw: float,
+             v: float) -> tuple[float, float, float]:
+    """Slip ratio, slip angle and downhill side at one pose (for the slip-aware motion)."""
+    travel = yaw if v >= 0.0 else yaw + math.pi
+    gamma, psi = terrain.slope_and_heading(x, y, travel)
+    if not (math.isfinite(gamma) and model.in_domain(gamma)):
+        return 0.0, 0.0, 0.0  # off the terrain or domain: the risk check rejects this pose
+    s, beta = model.slip(gamma, psi, abs(v) / rover.wheel_radius, rover.mass)
+    _, az = terrain.slope(x, y)
+    side = math.sin(yaw - az)
+    return float(s), float(beta), (1.0 if side > TOL.zero else (-1.0 if side < -TOL.zero else 0.0))
+
+
+def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskModel, samples: dict,
+             controls) -> Trajectory:
+    """Slip and risk at every sample of :func:`simulate`."""
+    controls = np.asarray(controls, dtype=float).reshape(-1, 2)
+    seg = samples["segment"]
+    wl = controls[seg, 0] if seg.size else np.empty(0)
+    wr = controls[seg, 1] if seg.size else np.empty(0)
+    v, _ = body_velocity(wl, wr, rover.wheel_radius, rover.track)
+    x, y, yaw = samples["x"], samples["y"], samples["yaw"]
+    travel = np.where(v >= 0.0, yaw, yaw + math.pi)
+    gamma, psi = terrain.slope_and_heading(x, y, travel)
+    gamma, psi = np.asarray(gamma, dtype=float), np.asarray(psi, dtype=float)
+    omega = np.abs(v) / rover.wheel_radius
+    ok = np.isfinite(gamma) & np.asarray(slip_model.in_domain(np.where(np.isfinite(gamma), gamma, 0.0)))
+    s = np.full(x.shape, np.nan)
+    beta = np.full(x.shape, np.nan)
+    if ok.any():
+        s_ok, b_ok = slip_model.slip(gamma[ok], psi[ok], omega[ok], np.full(int(ok.sum()), rover.mass))
+        s[ok] = s_ok
+        beta[ok] = b_ok
+    rho_s = np.full(x.shape, np.inf)
+    rho_b = np.full(x.shape, np.inf)
+    if ok.any():
+        rho_s[ok] = risk.slip_ratio_risk(s[ok])
+        rho_b[ok] = risk.slip_angle_risk(beta[ok])
+    z = np.asarray(terrain.height(x, y), dtype=float)
+    return Trajectory(
+        t=samples["t"], x=x, y=y, z=z, yaw=yaw, omega_l=wl, omega_r=wr, v=v,
+        ground_speed=np.hypot(samples["vx"], samples["vy"]), omega=omega, gamma=gamma, psi=psi,
+        s=s, beta=beta, rho_s=rho_s, rho_beta=rho_b, segment=seg,
+    )
