@@ -9,12 +9,16 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pytest
-import trimesh
 
 from ompl_slip import Terrain
 from ompl_slip.terrain_io import TERRAINS_DIR, grid_mesh, load_scenario
+
+if TYPE_CHECKING:  # trimesh is imported by the first test that builds a mesh, not by collection
+    import trimesh
 
 
 def _plane_height(x: np.ndarray, y: np.ndarray, slope_deg: float, azimuth_deg: float, z0: float = 0.0) -> np.ndarray:
@@ -26,7 +30,7 @@ def _plane_height(x: np.ndarray, y: np.ndarray, slope_deg: float, azimuth_deg: f
 
 def _plane_mesh(
     slope_deg: float, azimuth_deg: float, size: float = 4.0, step: float = 1.0, z0: float = 0.0
-) -> trimesh.Trimesh:
+) -> "trimesh.Trimesh":
     """A tilted plane over [0, size]^2 as a grid mesh of ``step`` squares."""
     xs = np.linspace(0.0, size, round(size / step) + 1)
     gx, gy = np.meshgrid(xs, xs)
@@ -34,7 +38,7 @@ def _plane_mesh(
 
 
 @pytest.fixture(scope="session")
-def plane_mesh() -> Callable[..., trimesh.Trimesh]:
+def plane_mesh() -> Callable[..., "trimesh.Trimesh"]:
     """``plane_mesh(slope_deg, azimuth_deg, size=4, step=1, z0=0)``: a tilted plane mesh over [0, size]^2."""
     return _plane_mesh
 
@@ -46,7 +50,7 @@ def plane_height() -> Callable[..., np.ndarray]:
 
 
 @pytest.fixture(scope="session")
-def make_grid_mesh() -> Callable[..., trimesh.Trimesh]:
+def make_grid_mesh() -> Callable[..., "trimesh.Trimesh"]:
     """``make_grid_mesh(xs, ys, z)``: :func:`ompl_slip.terrain_io.grid_mesh`."""
     return grid_mesh
 
