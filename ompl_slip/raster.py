@@ -31,10 +31,10 @@ __all__ = [
     "wrap_angle",
 ]
 
-#: Memory a terrain holds per raster cell, bytes: heights, gradient (2), slope, azimuth, normals (3),
-#: each float64, plus the mask; the scalar-lookup copies double the float arrays. Used to say how
-#: large a raster would be before building it.
-BYTES_PER_CELL = 2 * 8 * 8 + 2
+#: Memory a terrain holds per raster cell, bytes: heights, gradient (2), slope, azimuth, normals (3)
+#: and the plane coefficients (3), each float64, the flat copies of eight of them for the scalar
+#: path, and the mask (twice). Used to say how large a raster would be before building it.
+BYTES_PER_CELL = 19 * 8 + 2
 
 TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi

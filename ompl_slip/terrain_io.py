@@ -63,7 +63,7 @@ TERRAINS_DIR = Path(__file__).resolve().parent.parent / "terrains"
 #: File extensions read as DEM rasters by :func:`read_dem`; everything else is a mesh.
 DEM_EXTENSIONS = (".npy", ".tif", ".tiff")
 
-#: Largest raster :func:`raster_geometry` agrees to build, cells (4096 x 4096, about 2 GB).
+#: Largest raster :func:`raster_geometry` agrees to build, cells (4096 x 4096, about 2.6 GB).
 DEFAULT_MAX_CELLS = 4096 * 4096
 
 #: Rotations that turn each supported up axis into +z, right-handed.

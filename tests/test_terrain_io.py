@@ -265,7 +265,7 @@ def test_bad_mesh_arguments(tmp_path, plane_mesh):
     for res in (0.0, -0.1, math.nan, math.inf, "0.1"):
         with pytest.raises(TerrainError, match=r"p\.ply: resolution must be a positive finite number of metres"):
             Terrain.from_mesh(p, res)
-    with pytest.raises(TerrainError, match=r"p\.ply: resolution 1e-06 m over 4 m x 4 m would make a raster of 4000000 x 4000000 = 16,000,000,000,000 cells \(~2\.08 PB\), more than max_cells="):
+    with pytest.raises(TerrainError, match=r"p\.ply: resolution 1e-06 m over 4 m x 4 m would make a raster of 4000000 x 4000000 = 16,000,000,000,000 cells \(~[\d.]+ PB\), more than max_cells=16,777,216 \(~[\d.]+ GB\); use a coarser resolution"):
         Terrain.from_mesh(p, 1e-6)
     with pytest.raises(TerrainError, match=r"p\.ply: unknown up_axis 'w'; valid: z, y, x"):
         Terrain.from_mesh(p, up_axis="w")
