@@ -153,6 +153,8 @@ def read_mesh(source: Any, up_axis: str = "z") -> "trimesh.Trimesh":
             raise TerrainError(f"{name}: cannot read as a mesh ({_one_line(exc)})") from None
     elif isinstance(source, (trimesh.Trimesh, trimesh.Scene)):
         loaded = source
+    elif isinstance(source, trimesh.PointCloud):
+        raise TerrainError(f"{name}: mesh has no faces (a point cloud: triangulate it first)")
     else:
         raise TerrainError(
             f"{name}: expected a file path, trimesh.Trimesh or trimesh.Scene, got {type(source).__name__}"
@@ -221,7 +223,7 @@ def raster_geometry(
         ``resolution`` not a positive finite number; a rectangle smaller than one cell; a raster
         of more than ``max_cells`` cells (the message gives its size in cells and bytes).
     """
-    if not isinstance(resolution, (int, float, np.floating, np.integer)) or not (
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, float, np.floating, np.integer)) or not (
         math.isfinite(resolution) and resolution > 0
     ):
         raise TerrainError(f"{name}: resolution must be a positive finite number of metres, got {resolution!r}")

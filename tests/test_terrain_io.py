@@ -53,10 +53,13 @@ def test_scene_is_flattened_with_node_transforms(tmp_path, plane_mesh):
 
 def test_trimesh_object_is_not_modified_and_is_described(plane_mesh):
     m = plane_mesh(5.0, 0.0)
-    v = m.vertices.copy()
-    t = Terrain.from_mesh(m, 0.1, up_axis="y") if False else Terrain.from_mesh(m, 0.1)
+    m.vertices = m.vertices[:, [0, 2, 1]] * [1, 1, -1]  # the plane, Y-up
+    v, f = m.vertices.copy(), m.faces.copy()
+    t = Terrain.from_mesh(m, 0.1, up_axis="y")  # rotates a copy
     np.testing.assert_array_equal(m.vertices, v)
+    np.testing.assert_array_equal(m.faces, f)
     assert t.source == "<Trimesh with 32 faces>"
+    np.testing.assert_allclose(t.slope_magnitude, 5 * DEG, atol=TOL.terrain_slope)
 
 
 def test_a_few_degenerate_faces_are_dropped_and_logged(caplog, plane_mesh):
@@ -262,7 +265,7 @@ def test_bad_mesh_arguments(tmp_path, plane_mesh):
     plane = plane_mesh(5.0, 0.0)
     plane.export(tmp_path / "p.ply")
     p = tmp_path / "p.ply"
-    for res in (0.0, -0.1, math.nan, math.inf, "0.1"):
+    for res in (0.0, -0.1, math.nan, math.inf, "0.1", True, None):
         with pytest.raises(TerrainError, match=r"p\.ply: resolution must be a positive finite number of metres"):
             Terrain.from_mesh(p, res)
     with pytest.raises(TerrainError, match=r"p\.ply: resolution 1e-06 m over 4 m x 4 m would make a raster of 4000000 x 4000000 = 16,000,000,000,000 cells \(~[\d.]+ PB\), more than max_cells=16,777,216 \(~[\d.]+ GB\); use a coarser resolution"):
@@ -271,6 +274,10 @@ def test_bad_mesh_arguments(tmp_path, plane_mesh):
         Terrain.from_mesh(p, up_axis="w")
     with pytest.raises(TerrainError, match=r"expected a file path, trimesh\.Trimesh or trimesh\.Scene, got int"):
         Terrain.from_mesh(42)
+    with pytest.raises(TerrainError, match=r"<PointCloud>: mesh has no faces \(a point cloud"):
+        Terrain.from_mesh(trimesh.PointCloud(np.random.default_rng(0).random((10, 3))))
+    with pytest.raises(TerrainError, match=r"<Trimesh with 0 faces>: mesh has no faces"):
+        Terrain.from_mesh(trimesh.Trimesh(np.zeros((3, 3)), np.zeros((0, 3), dtype=int), process=False))
     wall = trimesh.Trimesh([[0, 0, 0], [4, 0, 0], [0, 0, 3]], [[0, 1, 2]], process=False)
     with pytest.raises(TerrainError, match=r"nearly vertical .*pass up_axis='y' or 'x'"):
         Terrain.from_mesh(wall)
