@@ -75,13 +75,13 @@ def time_build(path: Path, resolution: float, repeat: int) -> tuple[float, Terra
 
 
 def time_scalar(terrain: Terrain, n: int, seed: int = 1) -> dict[str, float]:
-    """ns per scalar call of height, slope_and_heading, contains (best of 3 passes)."""
+    """ns per scalar call of height, slope_and_heading, contains (best of 5 passes)."""
     rng = np.random.default_rng(seed)
     pts = [(float(x), float(y), float(a)) for x, y, a in zip(rng.uniform(0, EXTENT, n), rng.uniform(0, EXTENT, n), rng.uniform(-math.pi, math.pi, n))]
     out = {}
     for name in ("height", "slope_and_heading", "contains"):
         best = math.inf
-        for _ in range(3):
+        for _ in range(5):
             if name == "height":
                 f = terrain.height
                 t0 = time.perf_counter()
