@@ -352,7 +352,7 @@ def _triangle_tree(mesh: "trimesh.Trimesh") -> Any:
             (np.arange(len(tri), dtype=np.int64), tri.min(axis=1), tri.max(axis=1)),
             properties=rtree.index.Property(dimension=3),
         )
-    except Exception:  # pragma: no cover - old rtree without bulk array loading
+    except Exception:  # old rtree without bulk array loading
         return mesh.triangles_tree
 
 
