@@ -1,0 +1,400 @@
+"""``ompl_slip.plan``: risk-constrained kinodynamic planning over a terrain, one call.
+
+Builds the OMPL problem (SE2 state space over the terrain's bounds, the rover's wheel-speed
+control space, the slip-risk validity checker and propagator, a position goal), runs a planner
+from the registry, and returns a :class:`~ompl_slip.plan_result.PlanResult` holding no OMPL
+object. Every exact solution is re-simulated independently (:meth:`PlanResult.verify`) before
+it is reported as solved.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import logging
+import math
+import multiprocessing
+import os
+import time
+from dataclasses import asdict, dataclass, replace
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from ompl import base as ob
+from ompl import control as oc
+from ompl import util as ou
+
+from ompl_slip.errors import OmplSlipError, ParameterError, PlanningError, unknown_name
+from ompl_slip.ompl import seeding
+from ompl_slip.ompl.glue import DEFAULT_STEP_SIZE, PROPAGATORS, SlipRiskValidityChecker
+from ompl_slip.ompl.registry import PLANNERS, BuildContext, build_planner
+from ompl_slip.plan_result import PlanResult
+from ompl_slip.risk import RiskModel
+from ompl_slip.rover import Rover
+from ompl_slip.slip_model import SlipModel
+from ompl_slip.terrain import Terrain
+from ompl_slip.validation import check_finite, check_int_at_least, check_nonnegative, check_positive
+
+log = logging.getLogger(__name__)
+
+#: Default goal tolerance (m): the paper does not state one; half a rover length.
+DEFAULT_GOAL_TOLERANCE = 0.5
+#: Default time limit of one solve (s).
+DEFAULT_TIME_LIMIT = 10.0
+OBJECTIVES = ("time", "risk")
+
+
+@dataclass(frozen=True)
+class PlanningOptions:
+    """Planner settings the paper leaves unstated, with our documented defaults.
+
+    Attributes
+    ----------
+    step_size : float, s
+        Propagation step: the risk is bounded over every step (0.25 s: at most 7.5 cm at
+        0.3 m/s, under one 0.1 m terrain cell).
+    min_control_steps, max_control_steps : int
+        Range of a control's duration in steps (default 4..40: 1 s to 10 s).
+    heading_weight : float
+        Weight of the heading in OMPL's SE2 distance. 0 (default) measures nearest neighbours
+        by position only, as the paper's Algorithm 1 does ("relative attitude is not
+        considered"); OMPL's own default is 0.5.
+    goal_bias : float
+        Probability that RRT-like planners steer toward the goal (OMPL's default 0.05).
+    objective : {"time", "risk"}
+        What optimising planners (SST) minimise: travel time (sum of control durations), or
+        time + ``risk_weight`` x the integral of max(rho_s, rho_beta) over time.
+    risk_weight : float, s per (unit risk x s)
+    syclop_grid : int
+        Cells per side of Syclop's grid decomposition of the terrain.
+    nominal_speed : float or None, m/s
+        Speed at which states without a recorded control are checked (None: top speed).
+    """
+
+    step_size: float = DEFAULT_STEP_SIZE
+    min_control_steps: int = 4
+    max_control_steps: int = 40
+    heading_weight: float = 0.0
+    goal_bias: float = 0.05
+    objective: str = "time"
+    risk_weight: float = 1.0
+    syclop_grid: int = 20
+    nominal_speed: float | None = None
+
+    def __post_init__(self) -> None:
+        check_positive("step_size", self.step_size, "s")
+        lo = check_int_at_least("min_control_steps", self.min_control_steps, 1)
+        hi = check_int_at_least("max_control_steps", self.max_control_steps, 1)
+        if hi < lo:
+            raise ParameterError(f"max_control_steps ({hi}) must be >= min_control_steps ({lo})")
+        check_nonnegative("heading_weight", self.heading_weight)
+        g = check_finite("goal_bias", self.goal_bias)
+        if not 0.0 <= g <= 1.0:
+            raise ParameterError(f"goal_bias must lie in [0, 1], got {self.goal_bias!r}")
+        if self.objective not in OBJECTIVES:
+            raise unknown_name("objective", self.objective, OBJECTIVES)
+        check_nonnegative("risk_weight", self.risk_weight)
+        check_int_at_least("syclop_grid", self.syclop_grid, 2)
+        if self.nominal_speed is not None:
+            check_positive("nominal_speed", self.nominal_speed, "m/s")
+
+
+class PositionGoal(ob.GoalSampleableRegion):
+    """Goal region: a disc around a position, any heading (the paper leaves the goal heading free)."""
+
+    def __init__(self, si: Any, x: float, y: float, tolerance: float, seed: int | None) -> None:
+        super().__init__(si)
+        self.setThreshold(tolerance)
+        self._x, self._y, self._r = float(x), float(y), float(tolerance)
+        self._rng = np.random.default_rng(seed)
+
+    def distanceGoal(self, state: Any) -> float:  # noqa: N802 (OMPL's name)
+        return math.hypot(state.getX() - self._x, state.getY() - self._y)
+
+    def sampleGoal(self, state: Any) -> None:  # noqa: N802
+        r = self._r * math.sqrt(float(self._rng.random()))
+        a = 2.0 * math.pi * float(self._rng.random())
+        state.setXY(self._x + r * math.cos(a), self._y + r * math.sin(a))
+        state.setYaw(2.0 * math.pi * float(self._rng.random()) - math.pi)
+
+    def maxSampleCount(self) -> int:  # noqa: N802
+        return 2**31 - 1
+
+
+def _pose(name: str, value: Any, n: Sequence[int]) -> tuple[float, ...]:
+    try:
+        items = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a sequence of {' or '.join(map(str, n))} numbers, got {value!r}") from None
+    if len(items) not in n:
+        raise ParameterError(f"{name} must have {' or '.join(map(str, n))} values, got {len(items)}")
+    for label, v in zip(("x", "y", "yaw"), items):
+        if not math.isfinite(v):
+            raise ParameterError(f"{name} {label} must be finite, got {v!r}")
+    return tuple(items)
+
+
+def _load_terrain(terrain: Any) -> Terrain:
+    if isinstance(terrain, Terrain):
+        return terrain
+    if isinstance(terrain, str | os.PathLike):
+        return Terrain.load(terrain)
+    raise ParameterError(f"terrain must be an ompl_slip.Terrain or a path, got {type(terrain).__name__}")
+
+
+@contextlib.contextmanager
+def _ompl_log_level():
+    """OMPL's console output follows this package's logger (INFO shows OMPL's Info lines)."""
+    before = ou.getLogLevel()
+    level = logging.getLogger("ompl_slip").getEffectiveLevel()
+    ou.setLogLevel(ou.LOG_DEBUG if level <= logging.DEBUG else ou.LOG_INFO if level <= logging.INFO else ou.LOG_WARN)
+    try:
+        yield
+    finally:
+        ou.setLogLevel(before)
+
+
+def _where(terrain: Terrain, name: str, x: float, y: float) -> None:
+    xmin, ymin, xmax, ymax = terrain.bounds
+    if not (xmin <= x < xmax and ymin <= y < ymax):
+        raise PlanningError(f"{name} ({x:g}, {y:g}) is outside the terrain's bounds "
+                            f"x in [{xmin:g}, {xmax:g}), y in [{ymin:g}, {ymax:g})")
+    if not terrain.contains(x, y):
+        raise PlanningError(f"{name} ({x:g}, {y:g}) has no ground under it (a hole in {terrain.source})")
+
+
+def plan(terrain: Terrain | str | os.PathLike, start: Sequence[float], goal: Sequence[float],
+         planner: str | Callable[[Any], Any] = "RRT", *, rover: Rover | None = None,
+         slip_model: SlipModel | None = None, risk: RiskModel | None = None,
+         time_limit: float = DEFAULT_TIME_LIMIT, goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
+         seed: int | None = None, propagator: str = "ideal", options: PlanningOptions | None = None,
+         isolate: bool | str = "auto") -> PlanResult:
+    """Plan a risk-constrained kinodynamic path for the rover over a terrain.
+
+    Parameters
+    ----------
+    terrain : Terrain or path
+        A terrain, or a mesh/DEM file for :meth:`Terrain.load`.
+    start : (x, y, yaw)
+        Start pose in m, m, rad; the rover starts standing still.
+    goal : (x, y) or (x, y, yaw)
+        Goal position in m; a yaw is ignored (the goal heading is free, as in the paper).
+    planner : str or callable
+        A name from :data:`ompl_slip.PLANNERS` (``RRT`` is the paper's Algorithm 1), or
+        ``factory(si) -> ompl.base.Planner``.
+    rover : Rover, optional
+        Default: the paper's rover (r = 0.168 m, d = 0.5 m, 50 kg, 0.3 m/s top speed).
+    slip_model : SlipModel, optional
+        Default: Table 2, m0 = 60 kg, 20 deg domain.
+    risk : RiskModel, optional
+        Default: Table 3, alpha = 0.7.
+    time_limit : float, s
+        Wall-clock budget of the solve (> 0).
+    goal_tolerance : float, m
+        Radius of the goal disc (> 0; default 0.5 m, our choice: the paper gives none).
+    seed : int, optional
+        Makes the run reproducible: same seed, same inputs, same result. Native OMPL planners
+        draw from OMPL's process-wide generator, which can be seeded once per process, so a
+        seeded native run happens in a fresh worker process unless this process's generator
+        is still untouched (see ``isolate``). This package's Python planners are reproducible
+        in-process.
+    propagator : {"ideal", "slip"}
+        ``"ideal"``: Eq. 14 (the paper's). ``"slip"``: slip-aware motion (forward speed
+        reduced by 1 - s, downhill drift from beta) so the plan predicts where the rover goes.
+    options : PlanningOptions, optional
+        Step size, control durations, nearest-neighbour metric, objective, ...
+    isolate : bool or "auto"
+        Run the plan in a fresh worker process. "auto": only when needed for a seeded run.
+
+    Returns
+    -------
+    PlanResult
+        ``solved`` is True only for an exact solution that passed :meth:`PlanResult.verify`.
+        No solution within the time limit is a result whose status says so, not an error.
+
+    Raises
+    ------
+    PlanningError
+        Start or goal off the terrain or out of bounds, unsafe start, untraversable goal.
+    ParameterError, UnknownNameError
+        Bad argument values, unknown planner or propagator names.
+    """
+    terrain = _load_terrain(terrain)
+    start = _pose("start", start, (3,))
+    goal = _pose("goal", goal, (2, 3))[:2]
+    rover = rover if rover is not None else Rover()
+    slip_model = slip_model if slip_model is not None else SlipModel()
+    risk = risk if risk is not None else RiskModel()
+    options = options if options is not None else PlanningOptions()
+    for name, obj, cls in (("rover", rover, Rover), ("slip_model", slip_model, SlipModel),
+                           ("risk", risk, RiskModel), ("options", options, PlanningOptions)):
+        if not isinstance(obj, cls):
+            raise ParameterError(f"{name} must be an ompl_slip.{cls.__name__}, got {type(obj).__name__}")
+    time_limit = check_positive("time_limit", time_limit, "s")
+    goal_tolerance = check_positive("goal_tolerance", goal_tolerance, "m")
+    if seed is not None:
+        seeding.ompl_seed(seed)  # validates
+    if propagator not in PROPAGATORS:
+        raise unknown_name("propagator", propagator, PROPAGATORS)
+    if isinstance(planner, str) and planner not in PLANNERS:
+        raise unknown_name("planner", planner, tuple(PLANNERS))
+    if isolate not in (True, False, "auto"):
+        raise ParameterError(f"isolate must be True, False or 'auto', got {isolate!r}")
+    _where(terrain, "start", start[0], start[1])
+    _where(terrain, "goal", goal[0], goal[1])
+
+    args = dict(terrain=terrain, start=start, goal=goal, planner=planner, rover=rover,
+                slip_model=slip_model, risk=risk, time_limit=time_limit,
+                goal_tolerance=goal_tolerance, seed=seed, propagator=propagator, options=options)
+    if isolate == "auto":
+        isolate = seed is not None and _draws_ompl_rng(planner) and not seeding.fresh()
+    if isolate:
+        return run_isolated(args)
+    with _ompl_log_level():
+        result = _plan_here(**args)
+    gc.collect()  # release OMPL objects now: none may outlive the script (nanobind leak report)
+    return result
+
+
+def _draws_ompl_rng(planner: Any) -> bool:
+    """Whether the planner will draw from OMPL's generator (native or user-built planners)."""
+    if not isinstance(planner, str):
+        return True
+    spec = PLANNERS[planner]
+    if spec.native is None:
+        return False
+    space = ob.SE2StateSpace()
+    b = ob.RealVectorBounds(2)
+    b.setLow(0.0)
+    b.setHigh(1.0)
+    space.setBounds(b)
+    si = oc.SpaceInformation(space, oc.RealVectorControlSpace(space, 2))
+    return bool(spec.native_works(si))
+
+
+def _worker(args: dict) -> PlanResult:
+    return plan(**args, isolate=False)
+
+
+def run_isolated(args: dict) -> PlanResult:
+    """Run :func:`plan` with ``args`` in a fresh (spawned) worker process and return its result."""
+    ctx = multiprocessing.get_context("spawn")
+    try:
+        with ctx.Pool(1) as pool:
+            return pool.apply(_worker, (args,))
+    except OmplSlipError:
+        raise
+    except (AttributeError, TypeError) as exc:  # pickling: a lambda factory, say
+        raise ParameterError(f"cannot run this plan in a worker process ({exc}); pass a module-level "
+                             f"planner factory, or seed=None, or isolate=False") from None
+
+
+def _plan_here(*, terrain: Terrain, start, goal, planner, rover: Rover, slip_model: SlipModel,
+               risk: RiskModel, time_limit: float, goal_tolerance: float, seed: int | None,
+               propagator: str, options: PlanningOptions) -> PlanResult:
+    # seed OMPL's generator before any OMPL object that may draw a seed from it exists
+    if seed is not None and _draws_ompl_rng(planner) and not seeding.seed_ompl(seed):
+        log.warning("OMPL's generator was used before in this process: seed %s is not reproducible "
+                    "here (use isolate=True)", seed)
+    seeding.mark_used()
+    xmin, ymin, xmax, ymax = terrain.bounds
+    space = ob.SE2StateSpace()
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0, xmin)
+    bounds.setLow(1, ymin)
+    bounds.setHigh(0, xmax)
+    bounds.setHigh(1, ymax)
+    space.setBounds(bounds)
+    space.setSubspaceWeight(1, options.heading_weight)
+    cspace = oc.RealVectorControlSpace(space, 2)
+    cb = ob.RealVectorBounds(2)
+    cb.setLow(rover.omega_min)
+    cb.setHigh(rover.omega_max)
+    cspace.setBounds(cb)
+    ss = oc.SimpleSetup(cspace)
+    si = ss.getSpaceInformation()
+    si.setPropagationStepSize(options.step_size)
+    si.setMinMaxControlDuration(options.min_control_steps, options.max_control_steps)
+    checker = SlipRiskValidityChecker(si, terrain, rover, slip_model, risk,
+                                      nominal_speed=options.nominal_speed, propagator=propagator)
+    ss.setStateValidityChecker(checker)
+    ss.setStatePropagator(checker.propagate)
+
+    # the start: standing still; refuse a start that is unsafe already
+    x, y, yaw = start
+    checker.register(x, y, yaw)
+    bs, bb, _, _ = checker.step_risks(x, y, yaw, checker._pinned[(x, y, yaw)])
+    if not (bs < 1.0 and bb < 1.0):
+        if not math.isfinite(bs):
+            raise PlanningError(f"start ({x:g}, {y:g}) is on or next to a slope outside the slip model's "
+                                f"domain (max {math.degrees(slip_model.max_slope):g} deg) or the terrain's edge")
+        raise PlanningError(f"start ({x:g}, {y:g}) is already unsafe standing still: "
+                            f"rho(R_s) = {bs:.3f}, rho(R_beta) = {bb:.3f} (both must be < 1)")
+    if checker.table.entry(goal[0], goal[1]) is None:
+        raise PlanningError(f"goal ({goal[0]:g}, {goal[1]:g}) is on or next to a slope outside the slip "
+                            f"model's domain or the terrain's edge: not traversable")
+    s0 = space.allocState()
+    s0.setXY(x, y)
+    s0.setYaw(yaw)
+    ss.addStartState(s0)
+    ss.setGoal(PositionGoal(si, goal[0], goal[1], goal_tolerance, seed))
+
+    ctx = BuildContext(checker=checker, seed=seed, objective=options.objective,
+                       risk_weight=options.risk_weight, grid=options.syclop_grid)
+    pl, implementation = build_planner(planner, si, ctx)
+    if hasattr(pl, "setGoalBias"):
+        pl.setGoalBias(options.goal_bias)
+    ss.setPlanner(pl)
+    ss.setup()
+
+    t0 = time.perf_counter()
+    status = ss.solve(time_limit)
+    solve_time = time.perf_counter() - t0
+    pdef = ss.getProblemDefinition()
+    exact = bool(pdef.hasExactSolution())
+    if exact:
+        status_name = "Exact solution"
+    elif pdef.hasApproximateSolution():
+        status_name = "Approximate solution"
+    else:
+        status_name = status.asString()
+    states = np.empty((0, 3))
+    controls = np.empty((0, 2))
+    durations = np.empty(0)
+    if pdef.hasSolution():
+        path = ss.getSolutionPath()
+        states = np.array([[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()])
+        controls = np.array([[c[0], c[1]] for c in path.getControls()]).reshape(-1, 2)
+        durations = np.array(list(path.getControlDurations()), dtype=float)
+        del path
+    goal_distance = (float(math.hypot(states[-1, 0] - goal[0], states[-1, 1] - goal[1]))
+                     if len(states) else math.inf)
+    planner_ran = pl.getName()
+    del pl, ss, si, pdef, s0, cspace, space, status
+    checker_options = asdict(options)
+
+    result = PlanResult(
+        status=status_name, solved=False, planner=planner if isinstance(planner, str) else getattr(planner, "__name__", "custom"),
+        planner_ran=planner_ran, implementation=implementation, solve_time=solve_time,
+        states=states, controls=controls, durations=durations, goal_distance=goal_distance,
+        terrain=terrain, rover=rover, slip_model=slip_model, risk=risk, start=tuple(start),
+        goal=tuple(goal), goal_tolerance=goal_tolerance, propagator=propagator,
+        step_size=options.step_size, seed=seed, options=checker_options,
+    )
+    del checker
+    if not exact:
+        return replace(result, message=f"no exact solution within {time_limit:g} s")
+    if goal_distance > goal_tolerance * (1.0 + 1e-9):
+        log.error("%s reported an exact solution %.3f m from the goal (tolerance %.3f m)",
+                  planner_ran, goal_distance, goal_tolerance)
+        return replace(result, status="Exact solution (goal check failed)",
+                       message=f"the path ends {goal_distance:.3f} m from the goal")
+    ver = result.verify()
+    if not ver.passed:
+        log.error("%s: exact solution failed re-simulation: max rho_s %.4f, max rho_beta %.4f, "
+                  "%d samples off the model's domain", planner_ran, ver.max_rho_s, ver.max_rho_beta,
+                  ver.off_domain_samples)
+        return replace(result, status="Exact solution (failed verification)",
+                       message=f"re-simulation found max rho_s {ver.max_rho_s:.4f}, "
+                               f"max rho_beta {ver.max_rho_beta:.4f}")
+    return replace(result, solved=True)

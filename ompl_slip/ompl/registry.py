@@ -1,0 +1,204 @@
+"""The planner registry: one dict, the single source of truth for the API, the CLI and the docs.
+
+Each entry knows how to build the native OMPL planner and, where the installed wheel cannot
+build it (``oc.SST``, ``oc.PDST`` have no Python constructor in ompl 2.0.1) or cannot make it
+work (Syclop's decomposition loses ``project``'s out-argument, so every state lands in region
+0), this package's implementation of the published algorithm. The choice is made at run time,
+so a future wheel that binds them gets the native class.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from ompl import base as ob
+from ompl import control as oc
+
+from ompl_slip.errors import ParameterError, unknown_name
+
+
+@dataclass(frozen=True)
+class BuildContext:
+    """What a planner factory may use besides the SpaceInformation.
+
+    Attributes
+    ----------
+    checker : SlipRiskValidityChecker
+        For risk-aware parameters (Syclop's free-volume estimates, SST's risk-weighted cost).
+    seed : int or None
+        Seed for this package's Python planners (reproducible in-process).
+    objective : str
+        ``"time"`` or ``"risk"`` (see :func:`ompl_slip.plan`).
+    risk_weight : float
+        Weight of integrated risk in the ``"risk"`` objective (s per unit risk x s).
+    grid : int
+        Cells per side of Syclop's decomposition.
+    """
+
+    checker: Any
+    seed: int | None = None
+    objective: str = "time"
+    risk_weight: float = 1.0
+    grid: int = 20
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """One registry entry.
+
+    Attributes
+    ----------
+    name : str
+    summary : str
+        One line for ``--help`` and the README.
+    native : callable or None
+        ``native(si, ctx) -> ob.Planner``; None when OMPL has no such class.
+    python : callable or None
+        ``python(si, ctx) -> ob.Planner``: this package's implementation.
+    native_works : callable
+        ``native_works(si) -> bool``: can the installed wheel build and run the native class?
+    optimizing : bool
+        Keeps improving the solution until the time limit.
+    """
+
+    name: str
+    summary: str
+    native: Callable[[Any, BuildContext], Any] | None
+    python: Callable[[Any, BuildContext], Any] | None
+    native_works: Callable[[Any], bool]
+    optimizing: bool = False
+
+
+def _always(_si: Any) -> bool:
+    return True
+
+
+def _constructible(cls_name: str) -> Callable[[Any], bool]:
+    def check(si: Any) -> bool:
+        from ompl_slip.ompl.native import native_constructible
+
+        return native_constructible(cls_name, si)
+
+    return check
+
+
+def _syclop_guidance(_si: Any) -> bool:
+    from ompl_slip.ompl.native import native_syclop_guidance_works
+
+    return native_syclop_guidance_works()
+
+
+def _sst_cost(ctx: BuildContext):
+    if ctx.objective == "time":
+        return None  # SST's default: the duration of each motion (travel time)
+    from ompl_slip.ompl.objectives import risk_weighted_cost
+
+    return risk_weighted_cost(ctx.checker, ctx.risk_weight)
+
+
+def _native_sst(si: Any, ctx: BuildContext) -> Any:
+    planner = oc.SST(si)
+    if ctx.objective != "time":
+        raise ParameterError("objective='risk' needs this package's SST (the native class takes OMPL objectives only)")
+    return planner
+
+
+def _py_sst(si: Any, ctx: BuildContext) -> Any:
+    from ompl_slip.ompl.sst import SST
+
+    return SST(si, seed=ctx.seed, motion_cost=_sst_cost(ctx))
+
+
+def _py_pdst(si: Any, ctx: BuildContext) -> Any:
+    from ompl_slip.ompl.pdst import PDST
+
+    return PDST(si, seed=ctx.seed)
+
+
+def _decomposition(si: Any, ctx: BuildContext):
+    from ompl_slip.ompl.syclop import GridDecomposition
+
+    x0, y0, x1, y1 = ctx.checker.bounds
+    return GridDecomposition(ctx.grid, (x0, y0), (x1, y1), free_volume=ctx.checker.region_free_fraction)
+
+
+def _py_syclop(kind: str) -> Callable[[Any, BuildContext], Any]:
+    def build(si: Any, ctx: BuildContext) -> Any:
+        from ompl_slip.ompl import syclop
+
+        cls = getattr(syclop, f"Syclop{kind}")
+        return cls(si, _decomposition(si, ctx), seed=ctx.seed)
+
+    return build
+
+
+def _native(cls_name: str) -> Callable[[Any, BuildContext], Any]:
+    def build(si: Any, ctx: BuildContext) -> Any:
+        return getattr(oc, cls_name)(si)
+
+    return build
+
+
+#: The registry. Keys are the names users pass (``plan(planner=...)``, ``--planner``).
+PLANNERS: dict[str, PlannerSpec] = {
+    spec.name: spec
+    for spec in (
+        PlannerSpec("RRT", "kinodynamic RRT (LaValle & Kuffner 2001): the paper's Algorithm 1",
+                    _native("RRT"), None, _always),
+        PlannerSpec("KPIECE1", "Kinodynamic Planning by Interior-Exterior Cell Exploration (Sucan & Kavraki 2009)",
+                    _native("KPIECE1"), None, _always),
+        PlannerSpec("EST", "Expansive Space Trees (Hsu et al. 2002)", _native("EST"), None, _always),
+        PlannerSpec("SST", "Stable Sparse RRT, asymptotically near-optimal (Li, Littlefield & Bekris 2016)",
+                    _native_sst, _py_sst, _constructible("SST"), optimizing=True),
+        PlannerSpec("PDST", "Path-Directed Subdivision Tree (Ladd & Kavraki 2004)",
+                    _native("PDST"), _py_pdst, _constructible("PDST")),
+        PlannerSpec("SyclopRRT", "Syclop lead-guided RRT over a grid decomposition (Plaku, Kavraki & Vardi 2010)",
+                    None, _py_syclop("RRT"), _syclop_guidance),
+        PlannerSpec("SyclopEST", "Syclop lead-guided EST over a grid decomposition (Plaku, Kavraki & Vardi 2010)",
+                    None, _py_syclop("EST"), _syclop_guidance),
+    )
+}
+
+
+def planner_names() -> tuple[str, ...]:
+    """The registry's names, in order."""
+    return tuple(PLANNERS)
+
+
+def build_planner(planner: str | Callable[[Any], Any], si: Any, ctx: BuildContext) -> tuple[Any, str]:
+    """Build a planner by registry name, or call a user's factory.
+
+    Parameters
+    ----------
+    planner : str or callable
+        A registry name (see :data:`PLANNERS`), or ``factory(si) -> ob.Planner``.
+    si : oc.SpaceInformation
+    ctx : BuildContext
+
+    Returns
+    -------
+    planner : ob.Planner
+    implementation : {"native", "python", "custom"}
+    """
+    if callable(planner) and not isinstance(planner, str):
+        built = planner(si)
+        if not isinstance(built, ob.Planner):
+            raise ParameterError(f"planner factory {planner!r} returned {type(built).__name__}, not an ompl.base.Planner")
+        return built, "custom"
+    spec = PLANNERS.get(planner) if isinstance(planner, str) else None
+    if spec is None:
+        raise unknown_name("planner", planner, planner_names())
+    if spec.native is not None and spec.native_works(si):
+        return spec.native(si, ctx), "native"
+    if spec.python is None:  # pragma: no cover - every entry without a Python fallback is always native
+        raise ParameterError(f"planner {spec.name!r} cannot be built by this ompl wheel")
+    return spec.python(si, ctx), "python"
+
+
+def uses_ompl_rng(planner: Any) -> bool:
+    """Whether a built planner draws from OMPL's process-wide RNG (native planners do)."""
+    from ompl_slip.ompl.python_planner import PythonControlPlanner
+
+    return not isinstance(planner, PythonControlPlanner)
+

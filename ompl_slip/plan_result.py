@@ -1,0 +1,234 @@
+"""The outcome of a planning run: what ran, the path, and its independent verification.
+
+Pure data and numpy: a :class:`PlanResult` holds no OMPL object, so it pickles, outlives the
+planner, and can be written to JSON or CSV and read back by other tools.
+
+File schemas
+------------
+JSON (``to_json``)::
+
+    {"format": "ompl-slip-plan", "version": 1,
+     "status": "Exact solution", "solved": true,
+     "planner": "RRT", "planner_ran": "RRT", "implementation": "native",
+     "solve_time_s": 0.41, "seed": 3,
+     "terrain": {"source": "terrains/slope15.ply", "cell_size_m": 0.1, "bounds_m": [x0, y0, x1, y1]},
+     "start": [x, y, yaw_rad], "goal": [x, y], "goal_tolerance_m": 0.5,
+     "propagator": "ideal", "step_size_s": 0.25,
+     "rover": {...}, "slip_model": {...}, "risk": {...}, "options": {...},
+     "states": [[x, y, yaw], ...],            # n states (m, m, rad)
+     "controls": [[omega_l, omega_r], ...],   # n - 1 controls (rad/s)
+     "durations": [...],                      # n - 1 durations (s)
+     "trajectory": {"dt_s": 0.05, "t": [...], "x": [...], ...},   # the columns of Trajectory
+     "verification": {"passed": true, "max_rho_s": ..., ...}}
+
+CSV (``to_csv``): one row per trajectory sample with the columns of
+:class:`~ompl_slip.trajectory.Trajectory`, preceded by ``# key: value`` comment lines holding
+the scalar fields above (status, planner, seed, terrain source, parameters as JSON).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ompl_slip.errors import ParameterError
+from ompl_slip.risk import RiskModel
+from ompl_slip.rover import Rover
+from ompl_slip.slip_model import SlipModel
+from ompl_slip.terrain import Terrain
+from ompl_slip.trajectory import Trajectory, Verification, evaluate, simulate
+
+PLAN_FILE_FORMAT = "ompl-slip-plan"
+PLAN_FILE_VERSION = 1
+#: Default sampling step of :meth:`PlanResult.trajectory` and :meth:`PlanResult.verify` (s).
+DEFAULT_DT = 0.05
+
+
+@dataclass(frozen=True, eq=False)
+class PlanResult:
+    """A planning run's outcome (see :func:`ompl_slip.plan`).
+
+    Attributes
+    ----------
+    status : str
+        OMPL's status name ("Exact solution", "Approximate solution", "Timeout", ...), judged
+        from the problem definition (some planners report EXACT_SOLUTION for approximate ones).
+    solved : bool
+        True only for an exact solution whose re-simulation passed :meth:`verify`.
+    planner : str
+        The name asked for.
+    planner_ran : str
+        The planner that actually ran (e.g. "RRT", or "pySST" where the wheel has no SST).
+    implementation : {"native", "python", "custom"}
+    solve_time : float, s
+    states : (n, 3) array
+        ``(x, y, yaw)`` of the path's states.
+    controls : (n - 1, 2) array, rad/s
+    durations : (n - 1,) array, s
+    goal_distance : float, m
+        Distance from the last state to the goal position.
+    terrain, rover, slip_model, risk
+        The inputs (the terrain is not written to files; its source is).
+    start : (float, float, float)
+    goal : (float, float)
+    goal_tolerance : float, m
+    propagator : {"ideal", "slip"}
+    step_size : float, s
+    seed : int or None
+    options : dict
+        The remaining planning options (control durations, heading weight, ...).
+    message : str
+        Why the run is not solved, when it is not.
+    """
+
+    status: str
+    solved: bool
+    planner: str
+    planner_ran: str
+    implementation: str
+    solve_time: float
+    states: np.ndarray
+    controls: np.ndarray
+    durations: np.ndarray
+    goal_distance: float
+    terrain: Terrain
+    rover: Rover
+    slip_model: SlipModel
+    risk: RiskModel
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    goal_tolerance: float
+    propagator: str
+    step_size: float
+    seed: int | None
+    options: dict = field(default_factory=dict)
+    message: str = ""
+
+    @property
+    def duration(self) -> float:
+        """Total travel time of the path (s): the sum of the control durations."""
+        return float(np.sum(self.durations))
+
+    def trajectory(self, dt: float = DEFAULT_DT) -> Trajectory:
+        """The path re-simulated from its controls and sampled at least every ``dt`` seconds.
+
+        Integrates the controls from the start with the same motion model the planner used
+        (exact arcs; slip-aware with the slip held per propagation step when
+        ``propagator="slip"``) and evaluates slope, heading, slip and both risks with the
+        terrain's and models' own vectorised functions.
+        """
+        samples, _ = self._simulate(dt)
+        return evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples, self.controls)
+
+    def _simulate(self, dt: float):
+        if len(self.controls) == 0:
+            raise ParameterError("the plan has no controls to re-simulate (no path was found)")
+        return simulate(self.states[0], self.controls, self.durations, self.rover, dt=dt,
+                        motion=self.propagator, terrain=self.terrain, slip_model=self.slip_model,
+                        step_size=self.step_size)
+
+    def verify(self, dt: float = DEFAULT_DT) -> Verification:
+        """Re-simulate the controls independently of the planner and check the whole path.
+
+        Passes when every sample, including the first instant of each control at the pose
+        where it starts, is on the terrain, inside the slip model's domain, and has
+        rho(R_s) < 1 and rho(R_beta) < 1.
+
+        Parameters
+        ----------
+        dt : float, s
+            Largest spacing between samples.
+        """
+        samples, ends = self._simulate(dt)
+        traj = evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples, self.controls)
+        finite = np.isfinite(traj.rho_s) & np.isfinite(traj.rho_beta)
+        max_s = float(np.max(traj.rho_s)) if len(traj) else math.inf
+        max_b = float(np.max(traj.rho_beta)) if len(traj) else math.inf
+        err = np.hypot(ends[:, 0] - self.states[1:, 0], ends[:, 1] - self.states[1:, 1])
+        end = ends[-1]
+        return Verification(
+            passed=bool(finite.all() and max_s < 1.0 and max_b < 1.0),
+            max_rho_s=max_s, max_rho_beta=max_b, min_margin=1.0 - max(max_s, max_b),
+            off_domain_samples=int((~finite).sum()), max_state_error=float(err.max()),
+            goal_distance=float(math.hypot(end[0] - self.goal[0], end[1] - self.goal[1])),
+            dt=float(dt), samples=len(traj),
+        )
+
+    # ------------------------------------------------------------------ files
+    def metadata(self) -> dict[str, Any]:
+        """Everything but the arrays, as JSON-serialisable values."""
+        t = self.terrain
+        return {
+            "format": PLAN_FILE_FORMAT, "version": PLAN_FILE_VERSION,
+            "status": self.status, "solved": self.solved, "message": self.message,
+            "planner": self.planner, "planner_ran": self.planner_ran,
+            "implementation": self.implementation, "solve_time_s": self.solve_time,
+            "seed": self.seed, "duration_s": self.duration, "goal_distance_m": self.goal_distance,
+            "terrain": {"source": t.source, "cell_size_m": t.cell_size, "bounds_m": list(t.bounds)},
+            "start": list(self.start), "goal": list(self.goal),
+            "goal_tolerance_m": self.goal_tolerance, "propagator": self.propagator,
+            "step_size_s": self.step_size, "rover": asdict(self.rover),
+            "slip_model": self.slip_model.to_dict(), "risk": asdict(self.risk),
+            "options": dict(self.options),
+        }
+
+    def to_json(self, path: str | os.PathLike[str], dt: float = DEFAULT_DT) -> None:
+        """Write the result, its dense trajectory and its verification (module docstring)."""
+        doc = self.metadata()
+        doc["states"] = self.states.tolist()
+        doc["controls"] = self.controls.tolist()
+        doc["durations"] = self.durations.tolist()
+        if len(self.controls):
+            traj = self.trajectory(dt)
+            doc["trajectory"] = {"dt_s": dt, **{k: _json_list(v) for k, v in traj.as_dict().items()}}
+            doc["verification"] = asdict(self.verify(dt))
+        _write_text(path, json.dumps(doc, indent=1, allow_nan=False, default=_json_default) + "\n")
+
+    def to_csv(self, path: str | os.PathLike[str], dt: float = DEFAULT_DT) -> None:
+        """Write the dense trajectory as CSV with the metadata as comment lines."""
+        if len(self.controls) == 0:
+            raise ParameterError("the plan has no path to write as CSV (status: " + self.status + ")")
+        traj = self.trajectory(dt)
+        meta = self.metadata()
+        try:
+            with open(path, "w", newline="", encoding="utf-8") as fh:
+                for key, value in meta.items():
+                    fh.write(f"# {key}: {json.dumps(value, default=_json_default)}\n")
+                w = csv.writer(fh)
+                cols = Trajectory.columns()
+                w.writerow(cols)
+                data = traj.as_dict()
+                for row in zip(*(data[c] for c in cols)):
+                    w.writerow([repr(float(v)) if c != "segment" else int(v) for c, v in zip(cols, row)])
+        except OSError as exc:
+            raise ParameterError(f"{os.fspath(path)}: cannot write: {exc.strerror or exc}") from None
+
+
+def _json_list(a: np.ndarray) -> list:
+    """Array to a JSON list, with non-finite values as null (JSON has no inf/NaN)."""
+    a = np.asarray(a)
+    if a.dtype.kind in "iub":
+        return a.tolist()
+    return [float(v) if math.isfinite(v) else None for v in a.tolist()]
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _write_text(path: str | os.PathLike[str], text: str) -> None:
+    try:
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    except OSError as exc:
+        raise ParameterError(f"{os.fspath(path)}: cannot write: {exc.strerror or exc}") from None
