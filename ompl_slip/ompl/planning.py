@@ -289,14 +289,41 @@ def run_isolated(args: dict) -> PlanResult:
                              f"planner factory, or seed=None, or isolate=False") from None
 
 
-def _plan_here(*, terrain: Terrain, start, goal, planner, rover: Rover, slip_model: SlipModel,
-               risk: RiskModel, time_limit: float, goal_tolerance: float, seed: int | None,
-               propagator: str, options: PlanningOptions) -> PlanResult:
-    # seed OMPL's generator before any OMPL object that may draw a seed from it exists
-    if seed is not None and _draws_ompl_rng(planner) and not seeding.seed_ompl(seed):
-        log.warning("OMPL's generator was used before in this process: seed %s is not reproducible "
-                    "here (use isolate=True)", seed)
-    seeding.mark_used()
+@dataclass(eq=False)
+class Setup:
+    """A ready OMPL problem (see :func:`build_setup`); keep it in function scope, then drop it.
+
+    Attributes
+    ----------
+    ss : oc.SimpleSetup
+    si : oc.SpaceInformation
+    checker : SlipRiskValidityChecker
+        Also the propagator (``checker.propagate``).
+    start : tuple of float
+    goal : tuple of float
+    """
+
+    ss: Any
+    si: Any
+    checker: SlipRiskValidityChecker
+    start: tuple
+    goal: tuple
+
+    def context(self, seed: int | None, options: PlanningOptions) -> BuildContext:
+        """What registry factories need to build a planner for this problem."""
+        return BuildContext(checker=self.checker, seed=seed, objective=options.objective,
+                            risk_weight=options.risk_weight, grid=options.syclop_grid)
+
+
+def build_setup(terrain: Terrain, start, goal, *, rover: Rover, slip_model: SlipModel, risk: RiskModel,
+                goal_tolerance: float, propagator: str, options: PlanningOptions,
+                seed: int | None = None) -> Setup:
+    """The OMPL problem of :func:`plan`, without a planner (arguments already validated).
+
+    SE2 over the terrain's bounds (heading weight from ``options``), the rover's wheel-speed
+    control space, the slip-risk checker and propagator, the start standing still and a
+    position goal. Raises :class:`PlanningError` for an unsafe start or untraversable goal.
+    """
     xmin, ymin, xmax, ymax = terrain.bounds
     space = ob.SE2StateSpace()
     bounds = ob.RealVectorBounds(2)
@@ -338,10 +365,29 @@ def _plan_here(*, terrain: Terrain, start, goal, planner, rover: Rover, slip_mod
     s0.setYaw(yaw)
     ss.addStartState(s0)
     ss.setGoal(PositionGoal(si, goal[0], goal[1], goal_tolerance, seed))
+    return Setup(ss=ss, si=si, checker=checker, start=tuple(start), goal=tuple(goal))
 
-    ctx = BuildContext(checker=checker, seed=seed, objective=options.objective,
-                       risk_weight=options.risk_weight, grid=options.syclop_grid)
-    pl, implementation = build_planner(planner, si, ctx)
+
+def path_arrays(path: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(states (n, 3), controls (n-1, 2), durations (n-1,))`` of an ``oc.PathControl``."""
+    states = np.array([[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()]).reshape(-1, 3)
+    controls = np.array([[c[0], c[1]] for c in path.getControls()]).reshape(-1, 2)
+    durations = np.array(list(path.getControlDurations()), dtype=float)
+    return states, controls, durations
+
+
+def _plan_here(*, terrain: Terrain, start, goal, planner, rover: Rover, slip_model: SlipModel,
+               risk: RiskModel, time_limit: float, goal_tolerance: float, seed: int | None,
+               propagator: str, options: PlanningOptions) -> PlanResult:
+    # seed OMPL's generator before any OMPL object that may draw a seed from it exists
+    if seed is not None and _draws_ompl_rng(planner) and not seeding.seed_ompl(seed):
+        log.warning("OMPL's generator was used before in this process: seed %s is not reproducible "
+                    "here (use isolate=True)", seed)
+    seeding.mark_used()
+    setup = build_setup(terrain, start, goal, rover=rover, slip_model=slip_model, risk=risk,
+                        goal_tolerance=goal_tolerance, propagator=propagator, options=options, seed=seed)
+    ss = setup.ss
+    pl, implementation = build_planner(planner, setup.si, setup.context(seed, options))
     if hasattr(pl, "setGoalBias"):
         pl.setGoalBias(options.goal_bias)
     ss.setPlanner(pl)
@@ -358,20 +404,13 @@ def _plan_here(*, terrain: Terrain, start, goal, planner, rover: Rover, slip_mod
         status_name = "Approximate solution"
     else:
         status_name = status.asString()
-    states = np.empty((0, 3))
-    controls = np.empty((0, 2))
-    durations = np.empty(0)
+    states, controls, durations = np.empty((0, 3)), np.empty((0, 2)), np.empty(0)
     if pdef.hasSolution():
-        path = ss.getSolutionPath()
-        states = np.array([[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()])
-        controls = np.array([[c[0], c[1]] for c in path.getControls()]).reshape(-1, 2)
-        durations = np.array(list(path.getControlDurations()), dtype=float)
-        del path
+        states, controls, durations = path_arrays(ss.getSolutionPath())
     goal_distance = (float(math.hypot(states[-1, 0] - goal[0], states[-1, 1] - goal[1]))
                      if len(states) else math.inf)
     planner_ran = pl.getName()
-    del pl, ss, si, pdef, s0, cspace, space, status
-    checker_options = asdict(options)
+    del pl, ss, pdef, status, setup
 
     result = PlanResult(
         status=status_name, solved=False, planner=planner if isinstance(planner, str) else getattr(planner, "__name__", "custom"),
@@ -379,9 +418,8 @@ def _plan_here(*, terrain: Terrain, start, goal, planner, rover: Rover, slip_mod
         states=states, controls=controls, durations=durations, goal_distance=goal_distance,
         terrain=terrain, rover=rover, slip_model=slip_model, risk=risk, start=tuple(start),
         goal=tuple(goal), goal_tolerance=goal_tolerance, propagator=propagator,
-        step_size=options.step_size, seed=seed, options=checker_options,
+        step_size=options.step_size, seed=seed, options=asdict(options),
     )
-    del checker
     if not exact:
         return replace(result, message=f"no exact solution within {time_limit:g} s")
     if goal_distance > goal_tolerance * (1.0 + 1e-9):
