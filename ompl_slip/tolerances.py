@@ -69,6 +69,14 @@ class Tolerances:
     control_bounds : float, rad/s
         Slack allowed on wheel speed bounds when checking a plan's controls read back from a
         file (decimal round trip).
+    risk_map_speed : float, m/s
+        A risk map's top safe speed is at most this below the exact supremum (never above): its
+        heading bisection stops when the certified bracket of the speed is this narrow. 1e-9 m/s
+        is far below anything a rover can command and costs ~35 bisection steps.
+    risk_map_heading : float, rad
+        A risk map's best heading on the descending branch keeps at least this from the contour
+        direction (delta = pi/2 from uphill belongs to the climbing branch by Table 1's
+        convention), so that the reported heading is evaluated on the branch it was chosen on.
     """
 
     zero: float = 1e-12
@@ -86,6 +94,8 @@ class Tolerances:
     straight_arc: float = 1e-9
     control_bounds: float = 1e-9
     flat_slope: float = 1e-6
+    risk_map_speed: float = 1e-9
+    risk_map_heading: float = 1e-9
 
 
 TOL = Tolerances()

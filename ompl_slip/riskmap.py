@@ -1,0 +1,660 @@
+"""Risk maps: what the slip and risk models allow at every place on a terrain, before planning.
+
+For each raster cell, with the slip model (Eqs. 3-4) and the CVaR risk model (Eqs. 11-13) of
+Nishishita & Ishigami (2025) evaluated over the whole raster at once:
+
+- ``top_safe_speed``: the largest forward speed in [0, max_speed] at which some direction of
+  travel keeps ρ(R_s) < 1 and ρ(R_β) < 1;
+- ``best_heading``: a direction of travel achieving it;
+- at one chosen speed, the directions of travel that are safe: their fraction of [0, 2π) and the
+  bands themselves.
+
+Pure numpy; nothing here imports OMPL or matplotlib.
+
+The model, per cell
+-------------------
+With δ the direction of travel minus the cell's uphill azimuth, Table 1's convention (climbing
+when |δ| <= π/2: γ = +γ_m, ψ = |δ|; descending otherwise: γ = -γ_m, ψ = π - |δ|) gives, on the
+climbing (σ = +1) and descending (σ = -1) branch, ψ in [0, π/2]::
+
+    s = σ A cos(ψ) tanh(a3 ω) + a5,      A = a1 tan(a2 γ_m) exp(-a4 k_m)
+    β = σ B sin(ψ) tanh(b3 ω) + b5,      B = b1 tan(b2 γ_m) exp(-b4 k_m)
+
+(:func:`ompl_slip.risk_table.slip_amplitudes`). A cell enters only through γ_m, so the work is
+done once per distinct slope value. The risks are safe when s lies in (-L, U) and |β| < Bt, with
+U = s_th,up (1 - bias_s), L = s_th,low (1 - bias_s), Bt = β_th (1 - bias_β), the biases being
+Eq. 13's σ φ(Φ⁻¹(α)) / (1 - α).
+
+At standstill (ω = 0) every slip term vanishes: s = a5 and β = b5 on every cell and at every
+heading. With the Table 2 and 3 values standstill is safe for any α below 1 - 4e-11
+(ρ(R_s) = 0.335 + 0.1 φ(Φ⁻¹(α)) / (1 - α)). When it is safe, the safe speeds at one heading form an
+interval [0, ω_lim(ψ)) (s and β are affine in tanh(a3 ω), tanh(b3 ω), monotone in ω), with
+
+- ω_s(ψ), the limit from the slip ratio, non-decreasing in ψ (|cos ψ| falls), and
+- ω_β(ψ), the limit from the slip angle, non-increasing in ψ,
+
+both in closed form (an arctanh). The top safe speed of a branch is max_ψ min(ω_s, ω_β, ω_max),
+found by bisection on ψ for the crossing ω_s = ω_β: the bracket [lo, hi] certifies the answer
+lies in [max(ω_s(lo), ω_β(hi)), min(ω_s(hi), ω_β(lo))], and the bisection stops when that is
+narrower than ``TOL.risk_map_speed`` (as a speed). The reported value is the lower end: never
+above the exact supremum, at most the tolerance below it. When standstill is unsafe (terrain
+independent) nothing is safe anywhere and the map is 0 on every cell with ground.
+
+The best heading is the direction of travel that minimises max(ρ(R_s), ρ(R_β)) at the top safe
+speed, found exactly among a finite set of candidates (both ends of each branch, the zeros of s
+and β, and every crossing ρ(R_s) = ρ(R_β), solved in closed form as u cos ψ + w sin ψ = r).
+Where the top speed is risk-limited this is the only heading at which that speed is reachable
+(both risks equal 1 there: the "balanced angle" of the paper's Section 4.3); where the rover is
+safe at max_speed it is the heading with the most margin at that speed. Headings mirrored about
+the fall line (uphill ± δ) have the same risk: the counter-clockwise one, uphill + δ with δ in
+[0, π], is reported, and among exact ties (within ``TOL.zero`` of risk) the one closest to uphill.
+
+Safe bands at a speed are exact too: at fixed ω the slip-ratio condition is an interval of cos ψ
+and the slip-angle condition an interval of sin ψ, so each branch's safe set is one interval of ψ,
+[ψ_lo, ψ_hi] (``safe_psi``), and its mirror image. ``safe_heading_fraction`` is their total measure
+over 2π; ``safe_headings`` evaluates the models on a grid of headings instead, with the same
+functions the planner uses (:func:`ompl_slip.raster.slope_and_heading`, Eqs. 3-4, 11-13).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ompl_slip import raster
+from ompl_slip.errors import OmplSlipError, ParameterError
+from ompl_slip.risk import RiskModel, slip_angle_risk_factor, slip_ratio_risk_factor
+from ompl_slip.risk_table import slip_amplitudes
+from ompl_slip.rover import Rover
+from ompl_slip.slip_model import SlipModel, slip_angle, slip_ratio
+from ompl_slip.terrain import Terrain
+from ompl_slip.tolerances import TOL
+from ompl_slip.validation import check_finite, check_int_at_least
+
+__all__ = [
+    "RiskLimits",
+    "RiskMap",
+    "minimax_heading",
+    "risk_limits",
+    "risk_map",
+    "safe_psi_intervals",
+    "top_safe_omega",
+]
+
+log = logging.getLogger(__name__)
+
+_HALF_PI = 0.5 * math.pi
+_TWO_PI = 2.0 * math.pi
+#: Branch signs: climbing (σ = +1, index 0) and descending (σ = -1, index 1).
+_SIGMA = np.array([1.0, -1.0])
+# Safety stop of the bisection (float64 halves [0, pi/2] to adjacent floats in ~55 steps).
+_MAX_BISECTIONS = 200
+# Cells per block when evaluating the heading grid, to bound the temporaries' memory.
+_GRID_BLOCK = 1 << 21
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters of the pure functions
+# --------------------------------------------------------------------------------------------
+
+
+class RiskLimits(NamedTuple):
+    """The constants of the slip and risk models that the risk-map functions need.
+
+    Build with :func:`risk_limits`.
+
+    Attributes
+    ----------
+    a3, a5, b3, b5 : float
+        Speed sensitivities (rad/s)⁻¹ and offsets of Eqs. 3-4 (b5 in rad).
+    s_up, s_low : float, 1
+        Safe slip ratios are -s_low < s < s_up: s_th,up (1 - bias_s) and s_th,low (1 - bias_s).
+    beta_lim : float, rad
+        Safe slip angles are |β| < beta_lim = β_th (1 - bias_β).
+    s_th_up, s_th_low, beta_th : float
+        Thresholds of Eqs. 11-12 (magnitudes; beta_th in rad).
+    bias_s, bias_beta : float, 1
+        CVaR terms of Eq. 13.
+    """
+
+    a3: float
+    a5: float
+    b3: float
+    b5: float
+    s_up: float
+    s_low: float
+    beta_lim: float
+    s_th_up: float
+    s_th_low: float
+    beta_th: float
+    bias_s: float
+    bias_beta: float
+
+    @property
+    def standstill_safe(self) -> bool:
+        """Whether ω = 0 (s = a5, β = b5 everywhere) is safe: -s_low < a5 < s_up, |b5| < beta_lim."""
+        return bool(-self.s_low < self.a5 < self.s_up and abs(self.b5) < self.beta_lim)
+
+
+def risk_limits(slip_model: SlipModel, risk: RiskModel) -> RiskLimits:
+    """The :class:`RiskLimits` of a slip model and a risk model."""
+    a, b = slip_model.a, slip_model.b
+    ks = 1.0 - risk.slip_ratio_bias
+    return RiskLimits(
+        a3=a[2], a5=a[4], b3=b[2], b5=b[4],
+        s_up=risk.s_th_up * ks, s_low=risk.s_th_low * ks,
+        beta_lim=risk.beta_th * (1.0 - risk.slip_angle_bias),
+        s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
+        bias_s=risk.slip_ratio_bias, bias_beta=risk.slip_angle_bias,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Pure functions on arrays of amplitudes (A, B)
+# --------------------------------------------------------------------------------------------
+
+
+def _omega_limit(x: NDArray[np.float64], offset: float, lo: float, hi: float, rate: float,
+                 omega_max: float) -> NDArray[np.float64]:
+    """Largest ω in [0, omega_max] below which lo < offset + x tanh(rate ω) < hi, for rate >= 0
+    and lo < offset < hi (standstill safe). omega_max where the condition never fails."""
+    if rate == 0.0:
+        return np.full(np.shape(x), omega_max)
+    t_cap = math.tanh(rate * omega_max)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(x > 0.0, (hi - offset) / x, np.where(x < 0.0, (lo - offset) / x, np.inf))
+        return np.where(t >= t_cap, omega_max, np.arctanh(np.minimum(t, t_cap)) / rate)
+
+
+def top_safe_omega(A: Any, B: Any, omega_max: float, limits: RiskLimits,
+                   tol_omega: float) -> NDArray[np.float64]:
+    """Top safe wheel speed over all headings, for slip amplitudes ``A``, ``B``.
+
+    Parameters
+    ----------
+    A, B : (n,) array
+        Slip-ratio and slip-angle amplitudes of the cells (module docstring; 1 and rad).
+    omega_max : float, rad/s
+        The rover's largest wheel speed.
+    limits : RiskLimits
+    tol_omega : float, rad/s
+        The bisection stops when the certified bracket of every value is this narrow.
+
+    Returns
+    -------
+    (n,) array, rad/s
+        In [0, omega_max], at most ``tol_omega`` below the exact supremum and never above it;
+        0 everywhere when standstill is unsafe.
+    """
+    A = np.asarray(A, dtype=float).reshape(-1)
+    B = np.asarray(B, dtype=float).reshape(-1)
+    if not limits.standstill_safe:
+        return np.zeros(A.shape)
+    # (n, 2): climbing and descending branch; tanh(a3 ω) = sign(a3) tanh(|a3| ω)
+    P = (A[:, None] * _SIGMA) * math.copysign(1.0, limits.a3)
+    Q = (B[:, None] * _SIGMA) * math.copysign(1.0, limits.b3)
+    ra, rb = abs(limits.a3), abs(limits.b3)
+
+    def w_s(psi, p):
+        return _omega_limit(p * np.cos(psi), limits.a5, -limits.s_low, limits.s_up, ra, omega_max)
+
+    def w_b(psi, q):
+        return _omega_limit(q * np.sin(psi), limits.b5, -limits.beta_lim, limits.beta_lim, rb,
+                            omega_max)
+
+    ws0, wb0 = w_s(0.0, P), w_b(0.0, Q)
+    ws1, wb1 = w_s(_HALF_PI, P), w_b(_HALF_PI, Q)
+    top = np.where(ws0 >= wb0, wb0, ws1)                # exact unless the limits cross inside
+    cross = (ws0 < wb0) & (ws1 >= wb1)
+    idx = np.flatnonzero(cross.ravel())
+    p, q = P.ravel()[idx], Q.ravel()[idx]
+    lo, hi = np.zeros(idx.size), np.full(idx.size, _HALF_PI)
+    lower = np.maximum(ws0.ravel()[idx], wb1.ravel()[idx])
+    out = top.ravel()
+    for _ in range(_MAX_BISECTIONS):
+        if idx.size == 0:
+            break
+        mid = 0.5 * (lo + hi)
+        below = w_s(mid, p) < w_b(mid, q)
+        lo = np.where(below, mid, lo)
+        hi = np.where(below, hi, mid)
+        s_lo, s_hi, b_lo, b_hi = w_s(lo, p), w_s(hi, p), w_b(lo, q), w_b(hi, q)
+        lower = np.maximum(s_lo, b_hi)
+        done = np.minimum(s_hi, b_lo) - lower <= tol_omega
+        out[idx[done]] = lower[done]
+        keep = ~done
+        idx, p, q, lo, hi, lower = idx[keep], p[keep], q[keep], lo[keep], hi[keep], lower[keep]
+    if idx.size:  # only if the tolerance is below float resolution: keep the certified lower end
+        log.debug("risk map: %d bisections stopped at float resolution", idx.size)
+        out[idx] = lower
+    return out.reshape(P.shape).max(axis=1)
+
+
+def _risk_max(P, Q, psi, limits: RiskLimits):
+    """max(ρ(R_s), ρ(R_β)) with s = P cos ψ + a5, β = Q sin ψ + b5 (Eqs. 11-13); inf for NaN ψ."""
+    s = P * np.cos(psi) + limits.a5
+    beta = Q * np.sin(psi) + limits.b5
+    rho_s = np.asarray(slip_ratio_risk_factor(s, limits.s_th_up, limits.s_th_low)) + limits.bias_s
+    rho_b = np.asarray(slip_angle_risk_factor(beta, limits.beta_th)) + limits.bias_beta
+    return np.where(np.isnan(psi), np.inf, np.maximum(rho_s, rho_b))
+
+
+def minimax_heading(A: Any, B: Any, omega: Any,
+                    limits: RiskLimits) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The heading minimising max(ρ(R_s), ρ(R_β)) at wheel speed ``omega``, exactly.
+
+    Over both branches and ψ in [0, π/2], the minimum lies among: ψ = 0 and π/2, the zeros of s
+    and of β, and the crossings ρ(R_s) = ρ(R_β) on each sign combination of s and β (between
+    those points each risk is monotone in ψ). Each candidate is evaluated with Eqs. 11-13.
+
+    Parameters
+    ----------
+    A, B : (n,) array
+        Slip amplitudes (module docstring).
+    omega : (n,) array or float, rad/s
+    limits : RiskLimits
+
+    Returns
+    -------
+    offset : (n,) array, rad
+        δ in [0, π] counter-clockwise from uphill (0 = straight up, π = straight down); uphill - δ
+        has the same risk. Among exact ties (``TOL.zero``) the smallest δ.
+    risk : (n,) array, 1
+        The minimal max(ρ(R_s), ρ(R_β)).
+    """
+    A = np.asarray(A, dtype=float).reshape(-1)
+    B = np.asarray(B, dtype=float).reshape(-1)
+    w = np.broadcast_to(np.asarray(omega, dtype=float), A.shape)
+    P = (A * np.tanh(limits.a3 * w))[:, None] * _SIGMA             # (n, 2)
+    Q = (B * np.tanh(limits.b3 * w))[:, None] * _SIGMA
+    cands = [np.zeros(P.shape), np.full(P.shape, _HALF_PI)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cands.append(np.arccos(-limits.a5 / P))                      # s = 0 (NaN if none)
+        cands.append(np.arcsin(-limits.b5 / Q))                      # β = 0
+        kb = 1.0 / limits.beta_th
+        for es, ks in ((1.0, 1.0 / limits.s_th_up), (-1.0, 1.0 / limits.s_th_low)):
+            for eb in (1.0, -1.0):
+                # es ks (P c + a5) + bias_s = eb kb (Q s + b5) + bias_b  ->  u c + v s = r
+                u = es * ks * P
+                v = -eb * kb * Q
+                r = eb * kb * limits.b5 + limits.bias_beta - es * ks * limits.a5 - limits.bias_s
+                R = np.hypot(u, v)
+                phase = np.arctan2(v, u)
+                half = np.arccos(r / R)                              # NaN if |r| > R or R = 0
+                for sign in (1.0, -1.0):
+                    psi = np.mod(phase + sign * half, _TWO_PI)
+                    cands.append(np.where(psi <= _HALF_PI, psi, np.nan))
+    psi = np.stack(cands, axis=-1)                                   # (n, 2, k)
+    # ψ = π/2 descending is the contour heading, which Table 1's convention counts as climbing:
+    # keep descending candidates a hair below it so that each is a heading of its own branch.
+    psi[:, 1] = np.minimum(psi[:, 1], _HALF_PI - TOL.risk_map_heading)
+    F = _risk_max(P[..., None], Q[..., None], psi, limits)
+    delta = np.where(_SIGMA[:, None] > 0.0, psi, math.pi - psi)       # climbing: δ = ψ
+    F = F.reshape(A.size, -1)
+    delta = delta.reshape(A.size, -1)
+    best = F.min(axis=1)
+    pick = np.where(F <= best[:, None] + TOL.zero, delta, np.inf).argmin(axis=1)
+    return delta[np.arange(A.size), pick], best
+
+
+def _unit_interval(x, offset: float, lo: float, hi: float):
+    """Set of u in [0, 1] with lo < offset + x u < hi, as (u_lo, u_hi) clipped to [0, 1]
+    (empty when u_lo >= u_hi)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = (lo - offset) / x
+        b = (hi - offset) / x
+    inside = lo < offset < hi
+    u_lo = np.where(x > 0.0, a, np.where(x < 0.0, b, -np.inf if inside else np.inf))
+    u_hi = np.where(x > 0.0, b, np.where(x < 0.0, a, np.inf if inside else -np.inf))
+    return np.clip(u_lo, 0.0, 1.0), np.clip(u_hi, 0.0, 1.0)
+
+
+def safe_psi_intervals(A: Any, B: Any, omega: float, limits: RiskLimits) -> NDArray[np.float64]:
+    """Safe headings relative to the fall line at wheel speed ``omega``, per branch, exactly.
+
+    Parameters
+    ----------
+    A, B : (n,) array
+        Slip amplitudes (module docstring).
+    omega : float, rad/s
+    limits : RiskLimits
+
+    Returns
+    -------
+    (n, 2, 2) array, rad
+        ``[:, branch, (lo, hi)]``, branch 0 climbing (direction of travel uphill + ψ or uphill - ψ),
+        1 descending (downhill ± ψ): ψ in (lo, hi) is safe. NaN where no heading of the branch is
+        (an empty or single-point set).
+    """
+    A = np.asarray(A, dtype=float).reshape(-1)
+    B = np.asarray(B, dtype=float).reshape(-1)
+    P = (A * math.tanh(limits.a3 * omega))[:, None] * _SIGMA
+    Q = (B * math.tanh(limits.b3 * omega))[:, None] * _SIGMA
+    c_lo, c_hi = _unit_interval(P, limits.a5, -limits.s_low, limits.s_up)        # cos ψ
+    n_lo, n_hi = _unit_interval(Q, limits.b5, -limits.beta_lim, limits.beta_lim)  # sin ψ
+    lo = np.maximum(np.arccos(c_hi), np.arcsin(n_lo))
+    hi = np.minimum(np.arccos(c_lo), np.arcsin(n_hi))
+    empty = (c_lo >= c_hi) | (n_lo >= n_hi) | (lo >= hi)
+    return np.where(empty[..., None], np.nan, np.stack([lo, hi], axis=-1))
+
+
+# --------------------------------------------------------------------------------------------
+# The risk map
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class RiskMap:
+    """Safe speeds and headings per raster cell (see the module docstring). Build with
+    :func:`risk_map`. Arrays are (ny, nx) like the terrain's rasters (row i goes with y).
+
+    Attributes
+    ----------
+    terrain : Terrain
+    rover : Rover
+        Its ``mass`` and ``max_speed`` were used.
+    slip_model : SlipModel
+    risk : RiskModel
+        Its ``alpha`` was used.
+    speed : float, m/s
+        The speed of ``safe_heading_fraction``, ``safe_psi`` and ``safe_headings``.
+    headings : (n_headings,) array, rad
+        Absolute yaws (direction of travel, counter-clockwise from +x) 2πk/n of ``safe_headings``.
+    top_safe_speed : (ny, nx) array, m/s
+        Largest forward speed in [0, max_speed] at which some heading is safe (ρ(R_s) < 1 and
+        ρ(R_β) < 1), as a supremum: every lower speed is safe at that heading too. At most
+        ``TOL.risk_map_speed`` below the exact value, never above. 0 where the slope is outside the
+        model's domain (untraversable) or standstill is unsafe; NaN where there is no ground.
+    best_heading : (ny, nx) array, rad
+        Direction of travel (absolute yaw in [-π, π)) achieving the top safe speed: the one
+        minimising max(ρ(R_s), ρ(R_β)) there, counter-clockwise of uphill (its mirror image
+        about the fall line is as good). NaN where there is no ground, where untraversable, and
+        on flat cells (slope <= ``TOL.flat_slope``), where every heading is the same.
+    best_heading_from_uphill : (ny, nx) array, rad
+        The same as δ in [0, π] counter-clockwise from the uphill direction (0 = straight up,
+        π/2 = along the contour, π = straight down). NaN like ``best_heading``.
+    best_heading_risk : (ny, nx) array, 1
+        max(ρ(R_s), ρ(R_β)) at the best heading and the top safe speed: below 1 where the rover is
+        safe at max_speed, (just below) 1 where the top speed is limited by risk. NaN like
+        ``best_heading`` (but defined on flat cells).
+    safe_heading_fraction : (ny, nx) array, 1
+        Fraction of the directions of travel in [0, 2π) that are safe at ``speed`` (exact, from
+        ``safe_psi``). 0 where untraversable, NaN where there is no ground.
+    safe_psi : (ny, nx, 2, 2) array, rad
+        Safe headings relative to the fall line at ``speed`` (:func:`safe_psi_intervals`):
+        ``[..., 0, :]`` climbing (uphill ± ψ), ``[..., 1, :]`` descending (downhill ± ψ), each
+        (lo, hi) or NaN where none. Use :meth:`bands_at` for absolute yaws at one point.
+    traversable : (ny, nx) bool array
+        Ground, slope inside the model's domain and a safe state exists (top_safe_speed > 0).
+    in_domain : (ny, nx) bool array
+        Ground with a slope inside the slip model's domain.
+    """
+
+    terrain: Terrain
+    rover: Rover
+    slip_model: SlipModel
+    risk: RiskModel
+    speed: float
+    headings: NDArray[np.float64]
+    top_safe_speed: NDArray[np.float64]
+    best_heading: NDArray[np.float64]
+    best_heading_from_uphill: NDArray[np.float64]
+    best_heading_risk: NDArray[np.float64]
+    safe_heading_fraction: NDArray[np.float64]
+    safe_psi: NDArray[np.float64]
+    traversable: NDArray[np.bool_]
+    in_domain: NDArray[np.bool_]
+
+    @property
+    def alpha(self) -> float:
+        """CVaR risk level α used."""
+        return self.risk.alpha
+
+    @property
+    def mass(self) -> float:
+        """Total mass used, kg."""
+        return self.rover.mass
+
+    @property
+    def max_speed(self) -> float:
+        """The rover's top speed, m/s: the upper end of ``top_safe_speed``."""
+        return self.rover.max_speed
+
+    @property
+    def n_headings(self) -> int:
+        """Number of headings of ``safe_headings``."""
+        return int(self.headings.size)
+
+    @cached_property
+    def safe_headings(self) -> NDArray[np.bool_]:
+        """(ny, nx, n_headings) bool: is travel at ``headings[k]`` and ``speed`` safe? False where
+        there is no ground or the slope is outside the model's domain. Computed on first access
+        with the planner's functions (Eqs. 3-4, 11-13 at each heading)."""
+        t = self.terrain
+        gm = np.where(self.in_domain, t.slope_magnitude, 0.0).reshape(-1)
+        az = np.where(self.in_domain, t.uphill_azimuth, 0.0).reshape(-1)
+        ok = self.in_domain.reshape(-1)
+        omega = self.speed / self.rover.wheel_radius
+        k_m = self.rover.mass / self.slip_model.reference_mass
+        out = np.zeros((gm.size, self.headings.size), dtype=bool)
+        step = max(1, _GRID_BLOCK // max(1, self.headings.size))
+        for i in range(0, gm.size, step):
+            g, psi = raster.slope_and_heading(gm[i:i + step, None], az[i:i + step, None],
+                                              self.headings[None, :])
+            s = slip_ratio(g, psi, omega, k_m, self.slip_model.a)
+            beta = slip_angle(g, psi, omega, k_m, self.slip_model.b)
+            out[i:i + step] = np.asarray(self.risk.traversable(s, beta)) & ok[i:i + step, None]
+        return out.reshape(self.terrain.shape + (self.headings.size,))
+
+    def bands_at(self, x: float, y: float) -> list[tuple[float, float]]:
+        """The safe bands of direction of travel at ``speed`` in the cell under (x, y).
+
+        Parameters
+        ----------
+        x, y : float, m
+
+        Returns
+        -------
+        list of (start, end), rad
+            Each band runs counter-clockwise from ``start`` to ``end`` (both absolute yaws wrapped
+            to [-π, π), so ``end < start`` for a band across ±π); adjacent bands are merged.
+            ``[(-π, π)]`` when every heading is safe; ``[]`` when none is.
+
+        Raises
+        ------
+        ParameterError
+            (x, y) has no ground under it.
+        """
+        xf, yf = check_finite("x", x, "m"), check_finite("y", y, "m")
+        i, j = self.terrain.cell_index(xf, yf)
+        if i < 0 or not self.terrain.mask[i, j]:
+            raise ParameterError(f"x, y: no ground at ({xf:g}, {yf:g}) on {self.terrain.source}")
+        (c_lo, c_hi), (d_lo, d_hi) = self.safe_psi[i, j]
+        pieces: list[tuple[float, float]] = []                      # δ from uphill, in [-π, π]
+        if c_lo == c_lo:
+            pieces += [(c_lo, c_hi), (-c_hi, -c_lo)]
+        if d_lo == d_lo:
+            pieces += [(math.pi - d_hi, math.pi - d_lo), (d_lo - math.pi, d_hi - math.pi)]
+        return _merge_bands(pieces, float(self.terrain.uphill_azimuth[i, j]))
+
+    def summary(self) -> dict[str, float]:
+        """Statistics over the cells with ground, for reports.
+
+        Returns
+        -------
+        dict
+            ``ground_cells``; fractions of the ground ``traversable``, ``off_domain`` and
+            ``safe_at_speed`` (some heading safe at ``speed``); ``top_speed_median``, ``_min`` and
+            ``_max`` [m/s] over the traversable cells (NaN if none); ``mean_safe_heading_fraction``;
+            ``alpha``, ``mass`` [kg], ``speed`` and ``max_speed`` [m/s].
+        """
+        ground = self.terrain.mask
+        n = int(ground.sum())
+        top = self.top_safe_speed[self.traversable]
+        frac = self.safe_heading_fraction[ground]
+
+        def stat(fn):
+            return float(fn(top)) if top.size else math.nan
+
+        return {
+            "ground_cells": n,
+            "traversable": float(self.traversable.sum() / n),
+            "off_domain": float((ground & ~self.in_domain).sum() / n),
+            "top_speed_median": stat(np.median),
+            "top_speed_min": stat(np.min),
+            "top_speed_max": stat(np.max),
+            "safe_at_speed": float((frac > 0.0).sum() / n),
+            "mean_safe_heading_fraction": float(frac.mean()),
+            "alpha": self.alpha,
+            "mass": self.mass,
+            "speed": self.speed,
+            "max_speed": self.max_speed,
+        }
+
+    def save(self, path: "str | os.PathLike[str]") -> None:
+        """Write the arrays and parameters to a compressed ``.npz`` file.
+
+        Keys: ``top_safe_speed``, ``best_heading``, ``best_heading_from_uphill``,
+        ``best_heading_risk``, ``safe_heading_fraction``, ``safe_psi``, ``traversable``,
+        ``in_domain``, ``mask``, ``headings``, ``safe_headings`` (see the attributes), and the
+        scalars ``alpha``, ``mass`` [kg], ``speed``, ``max_speed`` [m/s], ``origin`` [m],
+        ``cell_size`` [m].
+
+        Raises
+        ------
+        OmplSlipError
+            The file cannot be written (names it).
+        """
+        arrays = {name: getattr(self, name) for name in (
+            "top_safe_speed", "best_heading", "best_heading_from_uphill", "best_heading_risk",
+            "safe_heading_fraction", "safe_psi", "traversable", "in_domain", "headings",
+            "safe_headings")}
+        arrays.update(mask=self.terrain.mask, alpha=self.alpha, mass=self.mass, speed=self.speed,
+                      max_speed=self.max_speed, origin=np.array(self.terrain.origin),
+                      cell_size=self.terrain.cell_size)
+        try:
+            with open(path, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
+        except OSError as exc:
+            raise OmplSlipError(f"{os.fspath(path)}: cannot write the risk map: "
+                                f"{exc.strerror or exc}") from None
+
+
+def _merge_bands(pieces: list[tuple[float, float]], azimuth: float) -> list[tuple[float, float]]:
+    """Merge intervals of δ in [-π, π] (touching ones too) and turn them into absolute yaws."""
+    pieces = sorted((lo, hi) for lo, hi in pieces if hi > lo)
+    merged: list[list[float]] = []
+    for lo, hi in pieces:
+        if merged and lo <= merged[-1][1] + TOL.zero:
+            merged[-1][1] = max(merged[-1][1], hi)
+        else:
+            merged.append([lo, hi])
+    if not merged:
+        return []
+    if merged[0][0] <= -math.pi + TOL.zero and merged[-1][1] >= math.pi - TOL.zero:
+        if len(merged) == 1:
+            return [(-math.pi, math.pi)]
+        first = merged.pop(0)                           # joins the last band across ±π
+        merged[-1][1] = first[1] + _TWO_PI
+    wrap = raster.wrap_angle
+    return [(float(wrap(lo + azimuth)), float(wrap(hi + azimuth))) for lo, hi in merged]
+
+
+def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipModel | None" = None,
+             risk: "RiskModel | None" = None, *, speed: "float | None" = None,
+             n_headings: int = 72) -> RiskMap:
+    """Top safe speed, best heading and safe headings at ``speed`` for every cell of a terrain.
+
+    Parameters
+    ----------
+    terrain : Terrain
+    rover : Rover, optional
+        Mass and top speed (default ``Rover()``: 50 kg, 0.3 m/s, the paper's Section 4.3).
+    slip_model : SlipModel, optional
+        Default: Table 2, m0 = 60 kg, domain 20°.
+    risk : RiskModel, optional
+        α and thresholds (default: Table 3, α = 0.7).
+    speed : float, m/s, optional
+        Speed of the safe-heading fraction and bands, in [0, rover.max_speed]. Default: max_speed.
+    n_headings : int
+        Size of the heading grid of ``safe_headings`` (>= 1).
+
+    Returns
+    -------
+    RiskMap
+
+    Raises
+    ------
+    ParameterError
+        An argument of the wrong type, ``speed`` outside [0, max_speed], ``n_headings`` < 1.
+    """
+    rover = Rover() if rover is None else rover
+    slip_model = SlipModel() if slip_model is None else slip_model
+    risk = RiskModel() if risk is None else risk
+    for name, value, cls in (("terrain", terrain, Terrain), ("rover", rover, Rover),
+                             ("slip_model", slip_model, SlipModel), ("risk", risk, RiskModel)):
+        if not isinstance(value, cls):
+            raise ParameterError(f"{name} must be a {cls.__name__}, got {type(value).__name__}")
+    v_max = rover.max_speed
+    if speed is None:
+        speed = v_max
+    speed = check_finite("speed", speed, "m/s")
+    if not 0.0 <= speed <= v_max:
+        raise ParameterError(f"speed must lie in [0, {v_max:g}] m/s (the rover's max_speed), "
+                             f"got {speed!r}")
+    n_headings = check_int_at_least("n_headings", n_headings, 1)
+
+    r = rover.wheel_radius
+    omega_max = v_max / r
+    limits = risk_limits(slip_model, risk)
+    if not limits.standstill_safe:
+        log.warning("standstill is unsafe with these models (rho at s = a5, beta = b5 >= 1): "
+                    "nothing is traversable")
+    ground = terrain.mask
+    gm = terrain.slope_magnitude
+    in_domain = ground & (np.where(ground, gm, np.inf) <= slip_model.max_slope)
+    slopes, inverse = np.unique(gm[in_domain], return_inverse=True)
+    A, B = slip_amplitudes(slopes, slip_model.a, slip_model.b, rover.mass / slip_model.reference_mass)
+
+    omega_top = top_safe_omega(A, B, omega_max, limits, TOL.risk_map_speed / r)
+    offset, best_risk = minimax_heading(A, B, omega_top, limits)
+    psi = safe_psi_intervals(A, B, speed / r, limits)
+    fraction = np.nansum(psi[..., 1] - psi[..., 0], axis=1) / math.pi
+    moving = omega_top > 0.0
+    flat = slopes <= TOL.flat_slope
+
+    def scatter(values, fill, off_domain):
+        out = np.full(terrain.shape + np.shape(values)[1:], fill, dtype=float)
+        out[ground] = off_domain
+        out[in_domain] = values[inverse]
+        return out
+
+    nan = math.nan
+    offset = np.where(moving & ~flat, offset, nan)
+    top = scatter(omega_top * r, nan, 0.0)
+    from_uphill = scatter(offset, nan, nan)
+    heading = np.where(np.isnan(from_uphill), nan,
+                       raster.wrap_angle(np.where(ground, terrain.uphill_azimuth, 0.0) + from_uphill))
+    result = RiskMap(
+        terrain=terrain, rover=rover, slip_model=slip_model, risk=risk, speed=speed,
+        headings=_TWO_PI * np.arange(n_headings) / n_headings,
+        top_safe_speed=top,
+        best_heading=heading,
+        best_heading_from_uphill=from_uphill,
+        best_heading_risk=scatter(np.where(moving, best_risk, nan), nan, nan),
+        safe_heading_fraction=scatter(fraction, nan, 0.0),
+        safe_psi=scatter(psi, nan, nan),
+        traversable=in_domain & (top > 0.0),
+        in_domain=in_domain,
+    )
+    for name in ("top_safe_speed", "best_heading", "best_heading_from_uphill", "best_heading_risk",
+                 "safe_heading_fraction", "safe_psi", "traversable", "in_domain", "headings"):
+        getattr(result, name).flags.writeable = False
+    return result
