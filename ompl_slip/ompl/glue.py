@@ -278,7 +278,14 @@ def _callbacks(chk: SlipRiskValidityChecker):
         bs, bb = bound(e, cd, rs, rb, rec[8], rec[9], ts, tb, rec[6], rec[7])
         return bs, bb, rs, rb
 
+    a5, b5 = t.a5, t.b5
+    inv_up, inv_low, inv_b, inv_s = t.inv_s_up, t.inv_s_low, t.inv_beta, t.inv_s_max
+    bias_s, bias_b = t.bias_s, t.bias_beta
+    sign_jump = 2.0 * abs(b5) * inv_b
+    nxf, nyf = float(nx), float(ny)
+
     def is_valid(state):
+        # the hot path: step_risks() and the kernels inlined (same arithmetic; tests compare)
         x = state.getX()
         y = state.getY()
         yaw = state.getYaw()
@@ -286,12 +293,41 @@ def _callbacks(chk: SlipRiskValidityChecker):
         rec = pending.pop(key, None)
         if rec is None:
             rec = pinned.get(key)
-        bs, bb, rs, rb = step_risks(x, y, yaw, rec)
-        if bs < 1.0 and bb < 1.0:
-            if rec is not None:
-                memo[0] = (x, y, yaw, rec[0], rec[1], rs, rb)
-            return True
-        return False
+            if rec is None:
+                bs, bb, _, _ = step_risks(x, y, yaw, None)
+                return bs < 1.0 and bb < 1.0
+        u = (x - x0) * inv_cell
+        v = (y - y0) * inv_cell
+        if not (0.0 <= u < nxf and 0.0 <= v < nyf and xmin <= x <= xmax and ymin <= y <= ymax):
+            return False
+        e = entries[int(v) * nx + int(u)]
+        if e is None:
+            return False
+        wl, wr, ts, tb, c, s, curv, half, rs0, rb0 = rec
+        A, B, ca, sa, dev_p, dev_q, sin_spread = e
+        cd = c * ca + s * sa
+        sd = s * ca - c * sa
+        if sd < 0.0:
+            sd = -sd
+        sv = A * cd * ts + a5
+        bv = (B * sd if cd >= 0.0 else -B * sd) * tb + b5
+        rs = (sv * inv_up if sv >= 0.0 else -sv * inv_low) + bias_s
+        rb = (bv * inv_b if bv >= 0.0 else -bv * inv_b) + bias_b
+        if rs0 != -inf:
+            ds = ts * dev_p * inv_s
+            db = tb * dev_q * inv_b
+            if (cd if cd >= 0.0 else -cd) <= sin_spread + 2.0 * half:
+                db += sign_jump
+            rs0 += ds
+            rb0 += db
+            if (rs if rs > rs0 else rs0) + ds + ts * (A if A >= 0.0 else -A) * curv * inv_s >= 1.0:
+                return False
+            if (rb if rb > rb0 else rb0) + db + tb * (B if B >= 0.0 else -B) * curv * inv_b >= 1.0:
+                return False
+        elif rs >= 1.0 or rb >= 1.0:
+            return False
+        memo[0] = (x, y, yaw, wl, wr, rs, rb)
+        return True
 
     def propagate(start, control, duration, result):
         xs = start.getX()
