@@ -1,0 +1,481 @@
+"""Path-Directed Subdivision Tree (PDST) as a Python ``ob.Planner``.
+
+Ladd & Kavraki, "Fast tree-based exploration of state space for robots with dynamics",
+WAFR 2004 (and "Motion planning in the presence of drift, underactuation and discrete system
+changes", RSS 2005).
+
+The tree is a set of *paths* (propagated controls). A binary space partition (BSP) over a
+projection of the state (x, y by default) splits every path into *segments* that each lie in one
+cell. Each iteration
+
+    1. takes the segment with the lowest score ``priority / cell volume`` from a priority queue
+       and doubles its priority (``p <- 2 p + 1``), so repeatedly chosen segments fade;
+    2. picks a uniformly random point along that segment and propagates a uniformly random
+       control for a uniformly random duration from it (with probability ``goal_bias`` the best
+       of ``goal_control_samples`` random controls towards a goal sample instead); the new path
+       stops at its first invalid step, and is kept if it has at least the minimum duration;
+    3. inserts the new path (its segments get the iteration number as priority, so newer paths
+       come later) and splits the selected segment's cell in half along the next dimension,
+       re-splitting the segments it held.
+
+Sampled cells therefore shrink where the tree has been, and large unexplored cells keep their
+segments attractive. The goal is tested at every step of a new path (the path is cut at the first
+step that satisfies it). Stops at the first exact solution (PDST is not an optimising planner).
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import math
+from typing import Callable, Sequence
+
+import numpy as np
+from ompl import base as ob
+from ompl import control as oc
+
+from ompl_slip.errors import ParameterError
+from ompl_slip.ompl.python_planner import (
+    PythonControlPlanner,
+    _check_count,
+    as_termination_condition,
+)
+
+__all__ = ["PDST"]
+
+log = logging.getLogger(__name__)
+
+ProjectionFn = Callable[[float, float, float], Sequence[float]]
+
+
+class PDST(PythonControlPlanner):
+    """Path-Directed Subdivision Tree.
+
+    Parameters
+    ----------
+    si : oc.SpaceInformation
+    seed : int or None
+        Seed of the planner's generator (see :class:`PythonControlPlanner`).
+    name : str
+    goal_bias : float
+        OMPL's ``goal_bias`` (default 0.05): probability of a goal-directed expansion.
+    goal_control_samples : int
+        Random controls tried in a goal-directed expansion; the one ending closest to the goal is
+        kept (OMPL's SimpleDirectedControlSampler with k samples). Default 10.
+    projection : callable or None
+        ``projection(x, y, yaw) -> sequence of k floats``; None: (x, y).
+    projection_bounds : (low, high) or None
+        Bounds of the projection (required with ``projection``); None: the SE2 position bounds.
+    max_iterations : int or None
+        Per-solve iteration budget.
+    """
+
+    def __init__(self, si: "oc.SpaceInformation", *, seed: int | None = None, name: str = "pyPDST",
+                 goal_bias: float = 0.05, goal_control_samples: int = 10,
+                 projection: ProjectionFn | None = None,
+                 projection_bounds: tuple[Sequence[float], Sequence[float]] | None = None,
+                 max_iterations: int | None = None) -> None:
+        super().__init__(si, name, seed=seed, goal_bias=goal_bias, max_iterations=max_iterations)
+        self.setGoalControlSamples(goal_control_samples)
+        self.setProjection(projection, projection_bounds)
+        self._reset()
+
+    # -- parameters -------------------------------------------------------------------------------
+    def setGoalControlSamples(self, k: int) -> None:
+        """Random controls tried per goal-directed expansion (>= 1)."""
+        self._goal_controls = _check_count("goal_control_samples", k)
+
+    def getGoalControlSamples(self) -> int:
+        return self._goal_controls
+
+    def setProjection(self, projection: ProjectionFn | None,
+                      bounds: tuple[Sequence[float], Sequence[float]] | None = None) -> None:
+        """Set the projection the BSP subdivides (None: x, y with the state-space bounds)."""
+        if projection is not None and not callable(projection):
+            raise ParameterError(f"projection: expected a callable or None, got {type(projection).__name__}")
+        if projection is not None and bounds is None:
+            raise ParameterError("projection_bounds: required with a custom projection, got None")
+        if bounds is not None:
+            lo, hi = (tuple(float(v) for v in b) for b in bounds)
+            if len(lo) != len(hi) or not lo or any(not h > l for l, h in zip(lo, hi)):
+                raise ParameterError(f"projection_bounds: expected (low, high) with low < high per "
+                                     f"dimension, got {bounds!r}")
+            bounds = (lo, hi)
+        self._projection = projection
+        self._projection_bounds = bounds
+
+    def _validate(self) -> None:
+        super()._validate()
+        _check_count("goal_control_samples", self._goal_controls)
+
+    # -- data structures ------------------------------------------------------------------------------
+    def _reset(self) -> None:
+        # paths ("edges"): one propagated control each
+        self._e_start: list = []      # OMPL state at step 0
+        self._e_end: list = []        # OMPL state at the last step
+        self._e_parent: list[int] = []
+        self._e_pstep: list[int] = []  # step along the parent where this path starts
+        self._e_ctrl: list[list[float]] = []
+        self._e_steps: list[int] = []
+        self._e_pts: list[np.ndarray] = []  # (steps + 1, k) projections
+        # segments: points lo..hi (inclusive) of one path, inside one cell
+        self._s_edge: list[int] = []
+        self._s_lo: list[int] = []
+        self._s_hi: list[int] = []
+        self._s_prio: list[float] = []
+        self._s_cell: list[int] = []
+        self._s_ver: list[int] = []
+        # BSP cells
+        self._c_lo: list[tuple] = []
+        self._c_hi: list[tuple] = []
+        self._c_dim: list[int] = []
+        self._c_val: list[float] = []
+        self._c_left: list[int] = []
+        self._c_right: list[int] = []
+        self._c_vol: list[float] = []
+        self._c_segs: list[list[int]] = []
+        self._heap: list[tuple] = []
+        self._seq = 0
+        self._iteration = 0
+        self._solution: tuple[int, int] | None = None   # (edge, step) reaching the goal
+        self._approx: tuple[int, int, float] | None = None
+        self._bsp_ready = False
+
+    def _clear(self) -> None:
+        super()._clear()
+        self._reset()
+
+    def _new_cell(self, lo: tuple, hi: tuple, dim: int, vol: float) -> int:
+        self._c_lo.append(lo)
+        self._c_hi.append(hi)
+        self._c_dim.append(dim)
+        self._c_val.append(math.nan)
+        self._c_left.append(-1)
+        self._c_right.append(-1)
+        self._c_vol.append(vol)
+        self._c_segs.append([])
+        return len(self._c_lo) - 1
+
+    def _init_bsp(self) -> None:
+        if self._projection_bounds is not None:
+            lo, hi = self._projection_bounds
+        else:
+            lo, hi = self._space.low, self._space.high
+        self._k = len(lo)
+        self._new_cell(tuple(lo), tuple(hi), 0, 1.0)
+        self._bsp_ready = True
+
+    def _project(self, x: float, y: float, yaw: float) -> tuple:
+        if self._projection is None:
+            return (x, y)
+        return tuple(float(v) for v in self._projection(x, y, yaw))
+
+    def _stab(self, p: Sequence[float]) -> int:
+        c = 0
+        left, right, dim, val = self._c_left, self._c_right, self._c_dim, self._c_val
+        while left[c] >= 0:
+            c = left[c] if p[dim[c]] < val[c] else right[c]
+        return c
+
+    def _push(self, s: int) -> None:
+        self._s_ver[s] += 1
+        self._seq += 1
+        heapq.heappush(self._heap, (self._s_prio[s] / self._c_vol[self._s_cell[s]], self._seq, s, self._s_ver[s]))
+
+    def _new_segment(self, e: int, lo: int, hi: int, prio: float, cell: int) -> int:
+        self._s_edge.append(e)
+        self._s_lo.append(lo)
+        self._s_hi.append(hi)
+        self._s_prio.append(prio)
+        self._s_cell.append(cell)
+        self._s_ver.append(0)
+        s = len(self._s_edge) - 1
+        self._c_segs[cell].append(s)
+        self._push(s)
+        return s
+
+    def _add_edge(self, start, end, parent: int, pstep: int, ctrl: list[float], steps: int,
+                  pts: np.ndarray) -> int:
+        self._e_start.append(start)
+        self._e_end.append(end)
+        self._e_parent.append(parent)
+        self._e_pstep.append(pstep)
+        self._e_ctrl.append(ctrl)
+        self._e_steps.append(steps)
+        self._e_pts.append(pts)
+        return len(self._e_steps) - 1
+
+    def _place_edge(self, e: int, prio: float) -> None:
+        """Insert path ``e`` (points 1..steps; 0..0 for a root) as segments of the leaf cells it crosses."""
+        pts = self._e_pts[e]
+        n = self._e_steps[e]
+        if n == 0:
+            self._new_segment(e, 0, 0, prio, self._stab(pts[0]))
+            return
+        rows = pts.tolist()
+        cell = self._stab(rows[1])
+        lo_c, hi_c = self._c_lo[cell], self._c_hi[cell]
+        first = 1
+        for i in range(2, n + 1):
+            p = rows[i]
+            inside = True
+            for d in range(self._k):
+                if not lo_c[d] <= p[d] < hi_c[d]:
+                    inside = False
+                    break
+            if inside:
+                continue
+            c = self._stab(p)
+            if c == cell:
+                continue
+            self._new_segment(e, first, i - 1, prio, cell)
+            cell, first = c, i
+            lo_c, hi_c = self._c_lo[cell], self._c_hi[cell]
+        self._new_segment(e, first, n, prio, cell)
+
+    def _subdivide(self, cell: int) -> None:
+        """Split ``cell`` at the middle of its split dimension; re-split the segments it held."""
+        d = self._c_dim[cell]
+        lo, hi = self._c_lo[cell], self._c_hi[cell]
+        v = 0.5 * (lo[d] + hi[d])
+        nd = (d + 1) % self._k
+        vol = 0.5 * self._c_vol[cell]
+        left = self._new_cell(lo, hi[:d] + (v,) + hi[d + 1:], nd, vol)
+        right = self._new_cell(lo[:d] + (v,) + lo[d + 1:], hi, nd, vol)
+        self._c_val[cell] = v
+        self._c_left[cell] = left
+        self._c_right[cell] = right
+        segs, self._c_segs[cell] = self._c_segs[cell], []
+        for s in segs:
+            e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
+            side = self._e_pts[e][a:b + 1, d] >= v
+            changes = np.flatnonzero(side[1:] != side[:-1])
+            if changes.size == 0:
+                c = right if side[0] else left
+                self._s_cell[s] = c
+                self._c_segs[c].append(s)
+                self._push(s)
+                continue
+            bounds = [a] + (changes + a + 1).tolist() + [b + 1]
+            prio = self._s_prio[s]
+            for r in range(len(bounds) - 1):
+                ra, rb = bounds[r], bounds[r + 1] - 1
+                c = right if side[ra - a] else left
+                if r == 0:
+                    self._s_hi[s] = rb
+                    self._s_cell[s] = c
+                    self._c_segs[c].append(s)
+                    self._push(s)
+                else:
+                    self._new_segment(e, ra, rb, prio, c)
+
+    def _pop_top(self) -> int:
+        heap, ver = self._heap, self._s_ver
+        while True:
+            _, _, s, v = heap[0]
+            if v == ver[s]:
+                return s
+            heapq.heappop(heap)
+
+    # -- statistics -------------------------------------------------------------------------------------
+    @property
+    def num_paths(self) -> int:
+        """Propagated controls in the tree (roots included)."""
+        return len(self._e_steps)
+
+    @property
+    def num_segments(self) -> int:
+        return len(self._s_edge)
+
+    @property
+    def num_cells(self) -> int:
+        """Cells of the BSP (leaves and internal)."""
+        return len(self._c_lo)
+
+    def leaf_cells(self) -> list[int]:
+        return [c for c in range(len(self._c_lo)) if self._c_left[c] < 0]
+
+    def check_invariants(self) -> None:
+        """Raise AssertionError unless every segment's points lie in its (leaf) cell, the
+        segments of each path cover its points exactly once and every segment has one live
+        priority-queue entry with score priority / cell volume (a test hook)."""
+        covered: dict[int, list[tuple[int, int]]] = {}
+        for s in range(len(self._s_edge)):
+            c = self._s_cell[s]
+            assert self._c_left[c] < 0, f"segment {s} in internal cell {c}"
+            assert s in self._c_segs[c], f"segment {s} not listed in cell {c}"
+            e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
+            pts = self._e_pts[e][a:b + 1]
+            for p in pts.tolist():
+                assert self._stab(p) == c, f"segment {s} point {p} not in cell {c}"
+            covered.setdefault(e, []).append((a, b))
+        live = {}
+        for score, _, s, v in self._heap:
+            if v == self._s_ver[s]:
+                assert s not in live, f"segment {s} has two live queue entries"
+                live[s] = score
+        assert set(live) == set(range(len(self._s_edge))), "a segment is missing from the priority queue"
+        for s, score in live.items():
+            assert score == self._s_prio[s] / self._c_vol[self._s_cell[s]], f"segment {s}: stale score"
+        for e, runs in covered.items():
+            runs.sort()
+            n = self._e_steps[e]
+            expect = 0 if n == 0 else 1
+            for a, b in runs:
+                assert a == expect, f"path {e}: gap or overlap at {a} (expected {expect})"
+                expect = b + 1
+            assert expect == n + 1, f"path {e}: covered up to {expect - 1}, has {n} steps"
+
+    # -- planning ---------------------------------------------------------------------------------------
+    def _state_at(self, e: int, k: int, out) -> "ob.State":
+        """The state at step ``k`` of path ``e`` (re-propagated; the end state is stored)."""
+        if k == self._e_steps[e]:
+            return self._e_end[e]
+        if k == 0:
+            return self._e_start[e]
+        self._write_control(self._ctrl_scratch, self._e_ctrl[e])
+        self._si.propagate(self._e_start[e], self._ctrl_scratch, k, out)
+        return out
+
+    def _path_to(self, e: int, k: int) -> "oc.PathControl":
+        """PathControl from the root to step ``k`` of path ``e``."""
+        chain = []
+        while self._e_parent[e] >= 0:
+            chain.append((e, k))
+            e, k = self._e_parent[e], self._e_pstep[e]
+        chain.reverse()
+        states = [self._e_start[e]]
+        controls, steps = [], []
+        for i, (ei, ki) in enumerate(chain):
+            if i + 1 < len(chain):
+                states.append(self._e_start[chain[i + 1][0]])
+            elif ki == self._e_steps[ei]:
+                states.append(self._e_end[ei])
+            else:
+                s = self._si.allocState()
+                self._write_control(self._ctrl_scratch, self._e_ctrl[ei])
+                self._si.propagate(self._e_start[ei], self._ctrl_scratch, ki, s)
+                states.append(s)
+            controls.append(self._e_ctrl[ei])
+            steps.append(ki)
+        return self._make_path(states, controls, steps)
+
+    def solve(self, ptc) -> "ob.PlannerStatus":
+        """Expand until an exact solution, ``ptc`` or ``max_iterations``; report the best path."""
+        ptc = as_termination_condition(ptc)
+        self._ensure_setup()
+        self.checkValidity()
+        si = self._si
+        pdef = self.getProblemDefinition()
+        goal = self._goal_access()
+        read = self._read
+        if not self._bsp_ready:
+            self._init_bsp()
+        if self._solution is not None:
+            if not pdef.hasExactSolution():
+                self._report(self._path_to(*self._solution), False, 0.0)
+            self.last_iterations = 0
+            return ob.PlannerStatus(True, False)
+        check = goal.check
+        for s in self._new_start_states():
+            x, y, yaw = read(s)
+            pts = np.array([self._project(x, y, yaw)], dtype=float)
+            e = self._add_edge(s, s, -1, -1, [0.0] * self._ctrl_dim, 0, pts)
+            self._place_edge(e, 0.0)
+            ok, dist = check(s)
+            if ok:
+                self._solution = (e, 0)
+            elif self._approx is None or dist < self._approx[2]:
+                self._approx = (e, 0, float(dist))
+        if not self._e_steps:
+            log.error("%s: there are no valid initial states", self.getName())
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+
+        u = self._uniform
+        goal_bias = self._goal_bias
+        goal_sampling = goal.can_sample()
+        propagate_valid = si.propagateWhileValid
+        ctrl = si.allocControl()
+        scratch = si.allocState()
+        trial = si.allocState()
+        step_a = si.allocState()
+        step_b = si.allocState()
+        budget = self._iteration_budget()
+        project = self._project
+        iterations = 0
+        while self._solution is None and iterations < budget and not ptc():
+            iterations += 1
+            s = self._pop_top()
+            self._s_prio[s] = 2.0 * self._s_prio[s] + 1.0
+            self._push(s)
+            e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
+            k = a + min(b - a, int((b - a + 1) * u()))
+            start = self._state_at(e, k, scratch)
+
+            # choose the control and duration
+            if goal_sampling and u() < goal_bias:
+                best = None
+                for _ in range(self._goal_controls):
+                    vals = self._sample_control(ctrl)
+                    n = self._sample_steps()
+                    nv = propagate_valid(start, ctrl, n, trial)
+                    if nv < self._min_steps:
+                        continue
+                    _, d = check(trial)
+                    if best is None or d < best[0]:
+                        best = (d, vals, n)
+                if best is None:
+                    continue
+                vals, n = best[1], best[2]
+                self._write_control(ctrl, vals)
+            else:
+                vals = self._sample_control(ctrl)
+                n = self._sample_steps()
+
+            # propagate step by step, recording projections; stop at an invalid step or the goal
+            cur = start
+            rows = [project(*read(cur))]
+            reached = False
+            best_d, best_k = math.inf, 0
+            nxt = step_a
+            for i in range(1, n + 1):
+                if propagate_valid(cur, ctrl, 1, nxt) != 1:
+                    break
+                x, y, yaw = read(nxt)
+                rows.append(project(x, y, yaw))
+                cur, nxt = nxt, (step_b if nxt is step_a else step_a)
+                ok, d = check(cur)
+                if d < best_d:
+                    best_d, best_k = d, i
+                if ok:
+                    reached = True
+                    break
+            steps = len(rows) - 1
+            if steps < self._min_steps:
+                continue
+            new_start = si.allocState()
+            si.copyState(new_start, start)
+            end = si.allocState()
+            si.copyState(end, cur)
+            self._iteration += 1
+            ne = self._add_edge(new_start, end, e, k, vals, steps, np.array(rows, dtype=float))
+            self._place_edge(ne, float(self._iteration))
+            if reached:
+                self._solution = (ne, steps)
+                break
+            if self._approx is None or best_d < self._approx[2]:
+                self._approx = (ne, best_k, best_d)
+            self._subdivide(self._s_cell[s])
+
+        self.last_iterations = iterations
+        self.last_stats = {"iterations": iterations, "paths": self.num_paths, "segments": self.num_segments,
+                           "cells": self.num_cells}
+        del ctrl, scratch, trial, step_a, step_b
+        if self._solution is not None:
+            self._report(self._path_to(*self._solution), False, 0.0)
+            return ob.PlannerStatus(True, False)
+        if self._approx is not None:
+            e, k, d = self._approx
+            self._report(self._path_to(e, k), True, d)
+            return ob.PlannerStatus(True, True)
+        return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)

@@ -1,0 +1,408 @@
+"""Stable Sparse RRT (SST) as a Python ``ob.Planner``.
+
+Li, Littlefield & Bekris, "Asymptotically optimal sampling-based kinodynamic planning",
+IJRR 35(5), 2016, Algorithm 3 (SST with best-first selection and witness-based pruning).
+
+Each iteration
+    1. samples a target (the goal with probability ``goal_bias``, else uniform over SE2);
+    2. selects, among the *active* nodes within ``selection_radius`` (delta_BN) of the target, the
+       one with the lowest cost from the start; if there is none, the nearest active node;
+    3. applies a uniformly random control for a uniformly random number of steps in
+       [min, max] control duration (Monte-Carlo propagation); the motion is kept only if every
+       step is valid;
+    4. looks up the nearest witness: if it is farther than ``pruning_radius`` (delta_s) the new
+       state becomes a new witness; otherwise the new node is kept only if it is cheaper than the
+       witness's representative, which it then replaces;
+    5. marks the replaced representative inactive, and removes it, and then each inactive
+       ancestor, while it has no children.
+
+Active nodes and witnesses are in one-to-one correspondence (each witness represents one active
+node). Solutions keep improving until the termination condition (or ``max_iterations``); each
+improvement replaces the previous one in the problem definition.
+
+Cost of a motion: ``motion_cost(state_from, control, duration_s, state_to)`` if given; else the
+problem definition's optimization objective through ``objective.motionCost(s1, s2)`` (the
+bindings do not expose ``controlMotionCost``); else the duration in seconds (travel time).
+
+Note on OMPL's own ``control::SST``: since commit 467bf41 (2018) it never sets ``inactive_``,
+so its pruning loop never runs and dominated nodes stay selectable; this implementation follows
+the paper.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Callable
+
+import numpy as np
+from ompl import base as ob
+from ompl import control as oc
+
+from ompl_slip.errors import ParameterError
+from ompl_slip.ompl.python_planner import (
+    PythonControlPlanner,
+    SE2Index,
+    _check_positive,
+    as_termination_condition,
+)
+
+__all__ = ["SST"]
+
+log = logging.getLogger(__name__)
+
+MotionCostFn = Callable[["ob.State", "oc.Control", float, "ob.State"], float]
+
+
+class SST(PythonControlPlanner):
+    """Stable Sparse RRT (asymptotically near-optimal kinodynamic planner).
+
+    Parameters
+    ----------
+    si : oc.SpaceInformation
+    seed : int or None
+        Seed of the planner's generator (see :class:`PythonControlPlanner`).
+    name : str
+    selection_radius : float
+        delta_BN, OMPL's ``selection_radius`` (default 0.2), in units of the SE2 distance
+        (m + 0.5 rad).
+    pruning_radius : float
+        delta_s, OMPL's ``pruning_radius`` (default 0.1); must not exceed ``selection_radius``
+        for the paper's guarantees (not enforced, OMPL does not either).
+    goal_bias : float
+        OMPL's ``goal_bias`` (default 0.05).
+    motion_cost : callable or None
+        ``motion_cost(state_from, control, duration_s, state_to) -> float`` (>= 0), cost of one
+        motion; overrides the problem's optimization objective.
+    max_iterations : int or None
+        Per-solve iteration budget (reproducible runs independent of machine speed).
+
+    Attributes
+    ----------
+    solution_costs : list of (iteration, cost)
+        Every improvement of the best exact solution since the last ``clear()``.
+    """
+
+    def __init__(self, si: "oc.SpaceInformation", *, seed: int | None = None, name: str = "pySST",
+                 selection_radius: float = 0.2, pruning_radius: float = 0.1, goal_bias: float = 0.05,
+                 motion_cost: MotionCostFn | None = None, max_iterations: int | None = None) -> None:
+        super().__init__(si, name, seed=seed, goal_bias=goal_bias, max_iterations=max_iterations)
+        self.setSelectionRadius(selection_radius)
+        self.setPruningRadius(pruning_radius)
+        self.setMotionCost(motion_cost)
+        self._reset_tree()
+
+    # -- parameters -----------------------------------------------------------------------------
+    def setSelectionRadius(self, radius: float) -> None:
+        """delta_BN: radius of the best-first selection (> 0)."""
+        self._selection_radius = _check_positive("selection_radius", radius)
+
+    def getSelectionRadius(self) -> float:
+        return self._selection_radius
+
+    def setPruningRadius(self, radius: float) -> None:
+        """delta_s: radius of a witness's region (>= 0; 0 disables pruning)."""
+        self._pruning_radius = _check_positive("pruning_radius", radius, allow_zero=True)
+
+    def getPruningRadius(self) -> float:
+        return self._pruning_radius
+
+    def setMotionCost(self, motion_cost: MotionCostFn | None) -> None:
+        """Set the cost of one motion (None: the problem's objective, else the duration)."""
+        if motion_cost is not None and not callable(motion_cost):
+            raise ParameterError(f"motion_cost: expected a callable or None, got {type(motion_cost).__name__}")
+        self._motion_cost = motion_cost
+
+    def _validate(self) -> None:
+        super()._validate()
+        _check_positive("selection_radius", self._selection_radius)
+        _check_positive("pruning_radius", self._pruning_radius, allow_zero=True)
+
+    @property
+    def cost_source(self) -> str:
+        """What the motion cost is: 'callback', 'objective' or 'duration' (travel time, s)."""
+        if self._motion_cost is not None:
+            return "callback"
+        pdef = self.getProblemDefinition()
+        if pdef is not None and pdef.hasOptimizationObjective():
+            return "objective"
+        return "duration"
+
+    @property
+    def best_cost(self) -> float:
+        """Cost of the best exact solution found since the last ``clear()`` (inf if none)."""
+        return self._best_cost
+
+    # -- tree ---------------------------------------------------------------------------------
+    def _reset_tree(self, cap: int = 1024, m: int = 2) -> None:
+        self._n = 0
+        space = getattr(self, "_space", None)
+        wp, wr = (space.pos_weight, space.rot_weight) if space is not None else (1.0, 0.5)
+        extent = (math.hypot(space.high[0] - space.low[0], space.high[1] - space.low[1])
+                  if space is not None else math.inf)
+        self._nodes = SE2Index(wp, wr, extent=extent)
+        self._witnesses = SE2Index(wp, wr, extent=extent)
+        self._cost = np.empty(cap)
+        self._parent = np.full(cap, -1, dtype=np.int64)
+        self._nchild = np.zeros(cap, dtype=np.int64)
+        self._steps = np.zeros(cap, dtype=np.int64)
+        self._ctrl = np.zeros((cap, m))
+        self._active = np.zeros(cap, dtype=bool)
+        self._alive = np.zeros(cap, dtype=bool)
+        self._states: list = []
+        self._nw = 0
+        self._wrep = np.empty(cap, dtype=np.int64)
+        self._n_alive = 0
+        self._n_created = 0
+        self._n_pruned = 0
+        self._best_cost = math.inf
+        self._best_path: tuple | None = None   # (states, controls, steps)
+        self._best_goal_distance = math.inf
+        self._approx_node = -1
+        self._approx_distance = math.inf
+        self.solution_costs: list[tuple[int, float]] = []
+        self._total_iterations = 0
+
+    def _clear(self) -> None:
+        super()._clear()
+        m = getattr(self, "_ctrl_dim", 2)
+        self._reset_tree(m=m)
+
+    def _grow_nodes(self) -> None:
+        cap = 2 * len(self._cost)
+        for name in ("_cost", "_parent", "_nchild", "_steps", "_ctrl", "_active", "_alive"):
+            old = getattr(self, name)
+            new = np.zeros((cap,) + old.shape[1:], dtype=old.dtype)
+            new[: len(old)] = old
+            setattr(self, name, new)
+
+    def _add_node(self, state, x, y, yaw, parent, ctrl, steps, cost) -> int:
+        i = self._n
+        if i == len(self._cost):
+            self._grow_nodes()
+        self._nodes.add(x, y, yaw)
+        self._cost[i] = cost
+        self._parent[i] = parent
+        self._nchild[i] = 0
+        self._steps[i] = steps
+        if ctrl is not None:
+            self._ctrl[i, :] = ctrl
+        self._active[i] = True
+        self._alive[i] = True
+        self._states.append(state)
+        self._n = i + 1
+        self._n_alive += 1
+        self._n_created += 1
+        if parent >= 0:
+            self._nchild[parent] += 1
+        return i
+
+    def _add_witness(self, x, y, yaw, rep) -> int:
+        j = self._nw
+        if j == len(self._wrep):
+            r = np.empty(2 * j, dtype=np.int64)
+            r[:j] = self._wrep
+            self._wrep = r
+        self._witnesses.add(x, y, yaw)
+        self._wrep[j] = rep
+        self._nw = j + 1
+        return j
+
+    def _compact(self) -> None:
+        """Drop removed nodes from the arrays (indices change; witnesses and parents remapped)."""
+        n = self._n
+        keep = np.flatnonzero(self._alive[:n])
+        remap = np.full(n, -1, dtype=np.int64)
+        remap[keep] = np.arange(len(keep))
+        for name in ("_cost", "_nchild", "_steps", "_ctrl", "_active", "_alive"):
+            arr = getattr(self, name)
+            arr[: len(keep)] = arr[keep]
+        self._nodes.compact(keep)
+        par = self._parent[keep]
+        self._parent[: len(keep)] = np.where(par >= 0, remap[np.maximum(par, 0)], -1)
+        self._states = [self._states[i] for i in keep.tolist()]
+        self._wrep[: self._nw] = remap[self._wrep[: self._nw]]
+        if self._approx_node >= 0:
+            self._approx_node = int(remap[self._approx_node])
+        self._n = len(keep)
+
+    def _path_to(self, i: int) -> tuple[list, list, list]:
+        """(states, controls, steps) from the root to node ``i`` (holds references to the states)."""
+        states, controls, steps = [], [], []
+        while i >= 0:
+            states.append(self._states[i])
+            if self._parent[i] >= 0:
+                controls.append(self._ctrl[i].tolist())
+                steps.append(int(self._steps[i]))
+            i = int(self._parent[i])
+        states.reverse()
+        controls.reverse()
+        steps.reverse()
+        return states, controls, steps
+
+    def _select(self, q) -> int:
+        """Best-first selection: cheapest active node within delta_BN, else the nearest active node."""
+        idx, _ = self._nodes.within(q, self._selection_radius)
+        if idx.size:
+            idx = idx[self._active[idx]]
+            if idx.size:
+                return int(idx[np.argmin(self._cost[idx])])
+        return self._nodes.nearest(q, self._active)[0]
+
+    def _nearest_witness(self, q) -> tuple[int, float]:
+        """(index, distance) of the nearest witness within the pruning radius, else (-1, inf)."""
+        idx, d = self._witnesses.within(q, self._pruning_radius)
+        if idx.size == 0:
+            return -1, math.inf
+        k = int(np.argmin(d))
+        return int(idx[k]), float(d[k])
+
+    def _prune_from(self, old: int) -> None:
+        """``old`` lost its witness: deactivate it; remove it and inactive ancestors while childless."""
+        self._active[old] = False
+        while old >= 0 and not self._active[old] and self._nchild[old] == 0 and self._parent[old] >= 0:
+            if old == self._approx_node:
+                break  # keep the best approximate solution's branch reconstructible
+            self._alive[old] = False
+            self._states[old] = None
+            self._n_alive -= 1
+            self._n_pruned += 1
+            p = int(self._parent[old])
+            self._nchild[p] -= 1
+            old = p
+
+    # -- statistics -------------------------------------------------------------------------------
+    @property
+    def num_nodes(self) -> int:
+        """Nodes currently in the tree (active and inactive-with-children)."""
+        return self._n_alive
+
+    @property
+    def num_active(self) -> int:
+        """Active (selectable) nodes; equals :attr:`num_witnesses`."""
+        return int(self._active[: self._n].sum())
+
+    @property
+    def num_witnesses(self) -> int:
+        return self._nw
+
+    @property
+    def num_created(self) -> int:
+        """Nodes ever added since the last ``clear()``."""
+        return self._n_created
+
+    @property
+    def num_pruned(self) -> int:
+        """Nodes removed by pruning since the last ``clear()``."""
+        return self._n_pruned
+
+    # -- solve --------------------------------------------------------------------------------------
+    def solve(self, ptc) -> "ob.PlannerStatus":
+        """Grow the tree until ``ptc`` (or ``max_iterations``); report the best solution found."""
+        ptc = as_termination_condition(ptc)
+        self._ensure_setup()
+        self.checkValidity()
+        si = self._si
+        pdef = self.getProblemDefinition()
+        goal = self._goal_access()
+        read = self._read
+        if self._n == 0:  # (re)build the indices with this space's weights and extent
+            self._reset_tree(m=self._ctrl_dim)
+
+        for s in self._new_start_states():
+            x, y, yaw = read(s)
+            i = self._add_node(s, x, y, yaw, -1, None, 0, 0.0)
+            self._add_witness(x, y, yaw, i)
+            ok, dist = goal.check(s)
+            if dist < self._approx_distance:
+                self._approx_node, self._approx_distance = i, float(dist)
+        if self._n_alive == 0:
+            log.error("%s: there are no valid initial states", self.getName())
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+
+        cost_source = self.cost_source
+        user_cost = self._motion_cost
+        objective = pdef.getOptimizationObjective() if cost_source == "objective" else None
+        motion_cost = objective.motionCost if objective is not None else None
+        dt = self._dt
+        u = self._uniform
+        goal_bias = self._goal_bias
+        goal_sampling = goal.can_sample()
+        gstate = si.allocState()
+        ctrl = si.allocControl()
+        result = si.allocState()
+        propagate = si.propagateWhileValid
+        check = goal.check
+        budget = self._iteration_budget()
+        improved_here = False
+        iterations = 0
+
+        while iterations < budget and not ptc():
+            iterations += 1
+            if self._n == len(self._cost) and self._n_alive < self._n // 2:
+                self._compact()  # before any index is held in this iteration
+            if goal_sampling and u() < goal_bias:
+                goal.sample(gstate)
+                q = read(gstate)
+            else:
+                q = self._sample_uniform_xyt()
+            sel = self._select(q)
+            uvals = self._sample_control(ctrl)
+            steps = self._sample_steps()
+            if propagate(self._states[sel], ctrl, steps, result) != steps:
+                continue
+            q = read(result)
+            x, y, yaw = q
+            if user_cost is not None:
+                inc = float(user_cost(self._states[sel], ctrl, steps * dt, result))
+            elif motion_cost is not None:
+                inc = float(motion_cost(self._states[sel], result).value())
+            else:
+                inc = steps * dt
+            cost = float(self._cost[sel]) + inc
+            old_rep = -1
+            j, dw = self._nearest_witness(q)
+            if j >= 0:
+                old_rep = int(self._wrep[j])
+                if not cost < self._cost[old_rep]:
+                    continue
+            node = self._add_node(result, x, y, yaw, sel, uvals, steps, cost)
+            result = si.allocState()
+            if j < 0:
+                self._add_witness(x, y, yaw, node)
+            else:
+                self._wrep[j] = node
+            sat, dist = check(self._states[node])
+            if sat:
+                if cost < self._best_cost:
+                    self._best_cost = cost
+                    self._best_path = self._path_to(node)
+                    self._best_goal_distance = float(dist)
+                    self.solution_costs.append((self._total_iterations + iterations, cost))
+                    log.info("%s: solution with cost %.3f after %d iterations", self.getName(), cost, iterations)
+                    pdef.clearSolutionPaths()
+                    self._report(self._make_path(*self._best_path), False, dist)
+                    improved_here = True
+                    if objective is not None and objective.isSatisfied(ob.Cost(cost)):
+                        if old_rep >= 0:
+                            self._prune_from(old_rep)
+                        break
+            elif self._best_path is None and dist < self._approx_distance:
+                self._approx_node, self._approx_distance = node, float(dist)
+            if old_rep >= 0:
+                self._prune_from(old_rep)
+
+        self._total_iterations += iterations
+        self.last_iterations = iterations
+        self.last_stats = {"iterations": iterations, "nodes": self._n_alive, "created": self._n_created,
+                           "pruned": self._n_pruned, "witnesses": self._nw, "best_cost": self._best_cost,
+                           "cost_source": cost_source}
+        del gstate, result, ctrl
+        if self._best_path is not None:
+            if not improved_here and not pdef.hasExactSolution():
+                self._report(self._make_path(*self._best_path), False, self._best_goal_distance)
+            return ob.PlannerStatus(True, False)
+        if self._approx_node >= 0:
+            self._report(self._make_path(*self._path_to(self._approx_node)), True, self._approx_distance)
+            return ob.PlannerStatus(True, True)
+        return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)

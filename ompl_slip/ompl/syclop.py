@@ -1,0 +1,753 @@
+"""Syclop (SyclopRRT, SyclopEST) as Python ``ob.Planner`` subclasses, with their own decomposition.
+
+Plaku, Kavraki & Vardi, "Motion planning with dynamics by a synergistic combination of layers of
+planning", IEEE T-RO 26(3), 2010.
+
+Two layers:
+
+* **High level** over a :class:`GridDecomposition` of (x, y): a *lead*, a sequence of adjacent
+  regions from a start region to a goal region, is the shortest path in the region graph
+  (Dijkstra) with probability ``prob_shortest_path_lead``, else a random depth-first path. The
+  cost of the edge (r, s) is ``(1 + sel^2) / (1 + conn^2) * alpha(r) * alpha(s)`` with
+  ``alpha(t) = 1 / ((1 + cov(t)) * freeVol(t)^4)``, where ``sel`` counts lead inclusions (before
+  the tree has crossed the edge) or crossings (after), ``conn`` the coverage cells of the tree's
+  crossings, ``cov(t)`` the coverage cells reached in ``t`` and ``freeVol(t)`` the free volume
+  of ``t``. Edge costs are computed from the current estimates each time a lead is computed.
+* **Low level**: regions of the lead that the tree has reached are *available* (from the end of
+  the lead backwards, each further one with probability ``prob_add_available_regions``); an
+  available region is chosen with weight ``freeVol^4 / ((1 + cov) (1 + sel^2))`` and the tree is
+  extended from it ``num_tree_selections`` times: SyclopRRT steers from the nearest tree node
+  towards a random point of the region, SyclopEST propagates from a random node of the region.
+  Each lead is used for ``num_region_expansions`` region selections, or abandoned early (with
+  probability ``prob_abandon_lead_early``) after an expansion that did not improve coverage.
+
+Free volume: the decomposition's ``free_volume(region)`` hook (a fraction in [0, 1], for
+example from a terrain's traversability) when given, else the fraction of
+``num_free_volume_samples`` uniform states (this planner's generator) that the validity checker
+accepts. Coverage is measured on a ``coverage_grid_length`` x ``coverage_grid_length`` grid (OMPL:
+128) over the decomposition's bounds.
+
+Differences from OMPL's native classes (which the ompl 2.0.1 wheel cannot guide, see
+:mod:`ompl_slip.ompl.native`): the status is ``EXACT_SOLUTION`` only for an exact solution
+(native Syclop returns it for an approximate one too); shortest leads use Dijkstra with the
+current edge costs (OMPL: A* with edge costs updated only at some events).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Callable, Sequence
+
+import numpy as np
+from ompl import base as ob
+from ompl import control as oc
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from ompl_slip.errors import ParameterError, PlanningError
+from ompl_slip.ompl.python_planner import (
+    PythonControlPlanner,
+    SE2Index,
+    _check_count,
+    _check_probability,
+    as_termination_condition,
+)
+
+__all__ = ["GridDecomposition", "SyclopEST", "SyclopRRT"]
+
+log = logging.getLogger(__name__)
+
+_EPS = np.finfo(float).eps
+
+FreeVolumeFn = Callable[[int], float]
+
+
+class GridDecomposition:
+    """A grid of ``nx`` x ``ny`` rectangular regions over (x, y).
+
+    Regions are numbered x-major as in OMPL's GridDecomposition: ``region = ix * ny + iy``.
+    Neighbours are the 8 surrounding cells (OMPL's 2-D grid adjacency).
+
+    Parameters
+    ----------
+    cells : int or (int, int)
+        Cells per axis (an int: the same in x and y).
+    low, high : (float, float), m
+        Bounds of the grid.
+    free_volume : callable or None
+        ``free_volume(region) -> fraction in [0, 1]`` of the region that is free (traversable);
+        None: Syclop estimates it by sampling.
+    """
+
+    def __init__(self, cells: int | tuple[int, int], low: Sequence[float], high: Sequence[float], *,
+                 free_volume: FreeVolumeFn | None = None) -> None:
+        if isinstance(cells, (int, np.integer)):
+            cells = (int(cells), int(cells))
+        try:
+            nx, ny = (int(c) for c in cells)
+        except (TypeError, ValueError):
+            raise ParameterError(f"cells: expected an int or (nx, ny), got {cells!r}") from None
+        if nx < 1 or ny < 1:
+            raise ParameterError(f"cells: expected >= 1 cells per axis, got {cells!r}")
+        lo = tuple(float(v) for v in low)
+        hi = tuple(float(v) for v in high)
+        if len(lo) != 2 or len(hi) != 2 or not (hi[0] > lo[0] and hi[1] > lo[1]):
+            raise ParameterError(f"low, high: expected (x, y) bounds with low < high, got {low!r}, {high!r}")
+        if free_volume is not None and not callable(free_volume):
+            raise ParameterError(f"free_volume: expected a callable or None, got {type(free_volume).__name__}")
+        self.nx, self.ny = nx, ny
+        self.low, self.high = lo, hi
+        self.cell_size = ((hi[0] - lo[0]) / nx, (hi[1] - lo[1]) / ny)
+        self.free_volume = free_volume
+
+    @classmethod
+    def from_bounds_of(cls, space: "ob.StateSpace", cells: int | tuple[int, int] = 10, *,
+                       free_volume: FreeVolumeFn | None = None) -> "GridDecomposition":
+        """A grid over the SE2 position bounds of ``space`` (SE2 or compound with SE2 first)."""
+        from ompl_slip.ompl.python_planner import SE2Access
+
+        acc = SE2Access(space)
+        return cls(cells, acc.low, acc.high, free_volume=free_volume)
+
+    @property
+    def num_regions(self) -> int:
+        return self.nx * self.ny
+
+    def region_of(self, x: float, y: float) -> int:
+        """Region containing (x, y); points outside the bounds go to the nearest border cell."""
+        ix = int((x - self.low[0]) / self.cell_size[0])
+        iy = int((y - self.low[1]) / self.cell_size[1])
+        ix = 0 if ix < 0 else (self.nx - 1 if ix >= self.nx else ix)
+        iy = 0 if iy < 0 else (self.ny - 1 if iy >= self.ny else iy)
+        return ix * self.ny + iy
+
+    def regions_of(self, x, y) -> np.ndarray:
+        """Vectorised :meth:`region_of`."""
+        ix = np.clip(np.floor((np.asarray(x) - self.low[0]) / self.cell_size[0]), 0, self.nx - 1).astype(int)
+        iy = np.clip(np.floor((np.asarray(y) - self.low[1]) / self.cell_size[1]), 0, self.ny - 1).astype(int)
+        return ix * self.ny + iy
+
+    def coords(self, region: int) -> tuple[int, int]:
+        """(ix, iy) of ``region``."""
+        return divmod(int(region), self.ny)
+
+    def region_bounds(self, region: int) -> tuple[tuple[float, float], tuple[float, float]]:
+        """((x_lo, y_lo), (x_hi, y_hi)) of ``region``, m."""
+        ix, iy = self.coords(region)
+        wx, wy = self.cell_size
+        x0, y0 = self.low[0] + ix * wx, self.low[1] + iy * wy
+        return (x0, y0), (x0 + wx, y0 + wy)
+
+    def region_volume(self, region: int) -> float:
+        """Area of a region, m^2."""
+        return self.cell_size[0] * self.cell_size[1]
+
+    def neighbors(self, region: int) -> list[int]:
+        """The up to 8 regions around ``region``, in increasing order."""
+        ix, iy = self.coords(region)
+        out = []
+        for jx in (ix - 1, ix, ix + 1):
+            if 0 <= jx < self.nx:
+                for jy in (iy - 1, iy, iy + 1):
+                    if 0 <= jy < self.ny and (jx, jy) != (ix, iy):
+                        out.append(jx * self.ny + jy)
+        return out
+
+    def sample(self, region: int, u1: float, u2: float) -> tuple[float, float]:
+        """The point of ``region`` at fractions (u1, u2) in [0, 1) of its extent."""
+        (x0, y0), _ = self.region_bounds(region)
+        return x0 + u1 * self.cell_size[0], y0 + u2 * self.cell_size[1]
+
+
+class _Syclop(PythonControlPlanner):
+    """Syclop's high level and bookkeeping; subclasses provide the low-level tree."""
+
+    def __init__(self, si: "oc.SpaceInformation", decomposition: GridDecomposition | None, *,
+                 seed: int | None, name: str, num_free_volume_samples: int = 100000,
+                 prob_shortest_path_lead: float = 0.95, prob_add_available_regions: float = 0.5,
+                 num_region_expansions: int = 100, num_tree_selections: int = 1,
+                 prob_abandon_lead_early: float = 0.25, coverage_grid_length: int = 128,
+                 grid_cells: int | tuple[int, int] = 10, max_iterations: int | None = None) -> None:
+        super().__init__(si, name, seed=seed, goal_bias=0.0, max_iterations=max_iterations)
+        if decomposition is not None and not isinstance(decomposition, GridDecomposition):
+            raise ParameterError(f"decomposition: expected a GridDecomposition or None, "
+                                 f"got {type(decomposition).__name__}")
+        self._decomposition = decomposition
+        self._grid_cells = grid_cells
+        self.setNumFreeVolumeSamples(num_free_volume_samples)
+        self.setProbShortestPathLead(prob_shortest_path_lead)
+        self.setProbAddingToAvailableRegions(prob_add_available_regions)
+        self.setNumRegionExpansions(num_region_expansions)
+        self.setNumTreeExpansions(num_tree_selections)
+        self.setProbAbandonLeadEarly(prob_abandon_lead_early)
+        self._cov_len = _check_count("coverage_grid_length", coverage_grid_length)
+        self._reset()
+
+    # -- parameters (OMPL's setter names) ------------------------------------------------------------
+    def setNumFreeVolumeSamples(self, n: int) -> None:
+        """States sampled to estimate free volumes (OMPL param ``free_volume_samples``)."""
+        self._num_free_volume_samples = _check_count("num_free_volume_samples", n, minimum=0)
+
+    def getNumFreeVolumeSamples(self) -> int:
+        return self._num_free_volume_samples
+
+    def setProbShortestPathLead(self, p: float) -> None:
+        """Probability that a lead is the shortest path (else a random one)."""
+        self._prob_shortest = _check_probability("prob_shortest_path_lead", p)
+
+    def getProbShortestPathLead(self) -> float:
+        return self._prob_shortest
+
+    def setProbAddingToAvailableRegions(self, p: float) -> None:
+        """Probability of adding each further lead region to the available ones."""
+        self._prob_keep_adding = _check_probability("prob_add_available_regions", p)
+
+    def getProbAddingToAvailableRegions(self) -> float:
+        return self._prob_keep_adding
+
+    def setNumRegionExpansions(self, n: int) -> None:
+        """Region selections per lead."""
+        self._num_region_expansions = _check_count("num_region_expansions", n)
+
+    def getNumRegionExpansions(self) -> int:
+        return self._num_region_expansions
+
+    def setNumTreeExpansions(self, n: int) -> None:
+        """Tree extensions per region selection (OMPL param ``num_tree_expansions``)."""
+        self._num_tree_selections = _check_count("num_tree_selections", n)
+
+    def getNumTreeExpansions(self) -> int:
+        return self._num_tree_selections
+
+    def setProbAbandonLeadEarly(self, p: float) -> None:
+        """Probability of dropping the lead after an expansion that did not improve coverage."""
+        self._prob_abandon = _check_probability("prob_abandon_lead_early", p)
+
+    def getProbAbandonLeadEarly(self) -> float:
+        return self._prob_abandon
+
+    def _validate(self) -> None:
+        super()._validate()
+        _check_count("num_free_volume_samples", self._num_free_volume_samples, minimum=0)
+        for name, v in (("prob_shortest_path_lead", self._prob_shortest),
+                        ("prob_add_available_regions", self._prob_keep_adding),
+                        ("prob_abandon_lead_early", self._prob_abandon)):
+            _check_probability(name, v)
+        _check_count("num_region_expansions", self._num_region_expansions)
+        _check_count("num_tree_selections", self._num_tree_selections)
+
+    @property
+    def decomposition(self) -> GridDecomposition | None:
+        """The decomposition (built from the state-space bounds at setup when none was given)."""
+        return self._decomposition
+
+    # -- setup ----------------------------------------------------------------------------------------
+    def _setup(self) -> None:
+        super()._setup()
+        if self._decomposition is None:
+            self._decomposition = GridDecomposition(self._grid_cells, self._space.low, self._space.high)
+        self._build_graph()
+
+    def _build_graph(self) -> None:
+        dec = self._decomposition
+        n = dec.num_regions
+        src, dst, indptr = [], [], [0]
+        self._adj: list[list[int]] = []
+        for r in range(n):
+            nb = dec.neighbors(r)
+            self._adj.append(nb)
+            src.extend([r] * len(nb))
+            dst.extend(nb)
+            indptr.append(len(dst))
+        self._src = np.array(src, dtype=np.int64)
+        self._dst = np.array(dst, dtype=np.int64)
+        self._indptr = np.array(indptr, dtype=np.int64)
+        self._edge_of = {(a, b): i for i, (a, b) in enumerate(zip(src, dst))}
+
+    def _reset(self) -> None:
+        self._estimates_ready = False
+        self._start_regions: dict[int, int] = {}
+        self._goal_regions: dict[int, int] = {}
+        self._goal_samples = 0
+        self._n_nodes = 0
+        self._node_parent: list[int] = []
+        self._node_ctrl: list[list[float]] = []
+        self._node_steps: list[int] = []
+        self._node_states: list = []
+        self._node_region: list[int] = []
+        self._solution = -1
+        self._approx = -1
+        self._approx_d = math.inf
+        self.leads: list[list[int]] = []
+
+    def _clear(self) -> None:
+        super()._clear()
+        self._reset()
+
+    def _setup_estimates(self, template_state, ptc=None) -> None:
+        """Free volume per region (hook or sampling), and zeroed coverage/selection statistics."""
+        dec = self._decomposition
+        n = dec.num_regions
+        vol = np.array([dec.region_volume(r) for r in range(n)])
+        if dec.free_volume is not None:
+            frac = np.array([float(dec.free_volume(r)) for r in range(n)])
+            if not np.all((frac >= 0.0) & (frac <= 1.0)):
+                bad = int(np.flatnonzero(~((frac >= 0.0) & (frac <= 1.0)))[0])
+                raise ParameterError(f"free_volume: expected a fraction in [0, 1] for every region, "
+                                     f"got {frac[bad]!r} for region {bad}")
+        else:
+            frac = self._sample_free_fraction(template_state, ptc)
+        self.free_fraction = frac
+        self._free_vol = np.maximum(frac * vol, _EPS)
+        self._fv4 = self._free_vol ** 4
+        self._region_sel = np.zeros(n)
+        self._region_cov = np.zeros(n)
+        self._region_motions: list[list[int]] = [[] for _ in range(n)]
+        self._cov_seen: set[int] = set()
+        ne = len(self._src)
+        self._edge_lead = np.zeros(ne)
+        self._edge_sel = np.zeros(ne)
+        self._edge_empty = np.ones(ne, dtype=bool)
+        self._edge_conn = np.zeros(ne)
+        self._edge_cells: list[set[int]] = [set() for _ in range(ne)]
+        lo, hi = dec.low, dec.high
+        self._cov_scale = (self._cov_len / (hi[0] - lo[0]), self._cov_len / (hi[1] - lo[1]))
+        self._estimates_ready = True
+
+    def _sample_free_fraction(self, template_state, ptc) -> np.ndarray:
+        """Fraction of valid states per region from ``num_free_volume_samples`` uniform states.
+
+        Draws positions and yaws in blocks from this planner's generator; stops early (with the
+        samples so far) when ``ptc`` fires, so a short time limit is respected. Regions without a
+        sample count as free.
+        """
+        dec = self._decomposition
+        n = dec.num_regions
+        total = np.zeros(n)
+        valid = np.zeros(n)
+        s = self._si.allocState()
+        self._si.copyState(s, template_state)  # other subspaces (compound spaces) from the start
+        part = s[0] if self._space.compound else s
+        set_x, set_y, set_yaw = part.setX, part.setY, part.setYaw
+        is_valid = self._si.isValid
+        lo, hi = dec.low, dec.high
+        remaining = self._num_free_volume_samples
+        while remaining > 0:
+            m = min(4096, remaining)
+            r = self._rng.random((m, 3))
+            xs = lo[0] + (hi[0] - lo[0]) * r[:, 0]
+            ys = lo[1] + (hi[1] - lo[1]) * r[:, 1]
+            yaws = 2.0 * math.pi * r[:, 2] - math.pi
+            ok = np.empty(m, dtype=bool)
+            for i, (x, y, yaw) in enumerate(zip(xs.tolist(), ys.tolist(), yaws.tolist())):
+                set_x(x)
+                set_y(y)
+                set_yaw(yaw)
+                ok[i] = is_valid(s)
+            regions = dec.regions_of(xs, ys)
+            total += np.bincount(regions, minlength=n)
+            valid += np.bincount(regions[ok], minlength=n)
+            remaining -= m
+            if ptc is not None and ptc():
+                log.info("%s: free-volume estimation stopped by the termination condition after %d samples",
+                         self.getName(), int(total.sum()))
+                break
+        del s, part
+        return np.where(total > 0, valid / np.maximum(total, 1.0), 1.0)
+
+    # -- estimates ---------------------------------------------------------------------------------------
+    def _cov_cell(self, x: float, y: float) -> int:
+        L = self._cov_len
+        lo = self._decomposition.low
+        i = int((x - lo[0]) * self._cov_scale[0])
+        j = int((y - lo[1]) * self._cov_scale[1])
+        i = 0 if i < 0 else (L - 1 if i >= L else i)
+        j = 0 if j < 0 else (L - 1 if j >= L else j)
+        return i * L + j
+
+    def region_weight(self, r: int) -> float:
+        """Selection weight of region ``r``: freeVol^4 / ((1 + cov) (1 + sel^2))."""
+        return float(self._fv4[r] / ((1.0 + self._region_cov[r]) * (1.0 + self._region_sel[r] ** 2)))
+
+    def edge_costs(self) -> np.ndarray:
+        """Current cost of every edge (in CSR order of the region graph)."""
+        alpha = 1.0 / ((1.0 + self._region_cov) * self._fv4)
+        nsel = np.where(self._edge_empty, self._edge_lead, self._edge_sel)
+        return (1.0 + nsel * nsel) / (1.0 + self._edge_conn ** 2) * alpha[self._src] * alpha[self._dst]
+
+    def compute_lead(self, start: int, goal: int, *, shortest: bool | None = None) -> list[int]:
+        """A lead from region ``start`` to ``goal`` (shortest with probability
+        ``prob_shortest_path_lead`` unless ``shortest`` says); updates lead-inclusion counts."""
+        if not self._estimates_ready:
+            raise PlanningError("compute_lead: call after the planner's estimates exist (after solve() "
+                                "started, or call prepare_estimates())")
+        if start == goal:
+            return [start]
+        if shortest is None:
+            shortest = self._uniform() < self._prob_shortest
+        n = self._decomposition.num_regions
+        lead: list[int] = []
+        if shortest:
+            graph = csr_matrix((self.edge_costs(), self._dst, self._indptr), shape=(n, n))
+            _, pred = dijkstra(graph, directed=True, indices=start, return_predecessors=True)
+            if pred[goal] >= 0:
+                r = goal
+                while r != start:
+                    lead.append(r)
+                    r = int(pred[r])
+                lead.append(start)
+                lead.reverse()
+        else:
+            lead = self._random_lead(start, goal)
+        if not lead:
+            raise PlanningError(f"compute_lead: region {goal} is not reachable from region {start}")
+        for a, b in zip(lead[:-1], lead[1:]):
+            e = self._edge_of[(a, b)]
+            if self._edge_empty[e]:
+                self._edge_lead[e] += 1.0
+        return lead
+
+    def _random_lead(self, start: int, goal: int) -> list[int]:
+        """Randomised depth-first search from ``start`` until ``goal`` is discovered."""
+        parents = {start: start}
+        stack = [start]
+        u = self._uniform
+        while stack:
+            v = stack.pop()
+            fresh = [w for w in self._adj[v] if w not in parents]
+            for w in fresh:
+                parents[w] = v
+            for i in range(len(fresh)):  # Fisher-Yates with this planner's generator
+                j = i + min(len(fresh) - 1 - i, int((len(fresh) - i) * u()))
+                fresh[i], fresh[j] = fresh[j], fresh[i]
+                if fresh[i] == goal:
+                    lead = [goal]
+                    while lead[-1] != start:
+                        lead.append(parents[lead[-1]])
+                    lead.reverse()
+                    return lead
+                stack.append(fresh[i])
+        return []
+
+    def _available(self, lead: list[int]) -> dict[int, float]:
+        avail: dict[int, float] = {}
+        for r in reversed(lead):
+            if self._region_motions[r]:
+                avail[r] = self.region_weight(r)
+                if self._uniform() >= self._prob_keep_adding:
+                    break
+        return avail
+
+    def _select_region(self, avail: dict[int, float]) -> int:
+        total = sum(avail.values())
+        x = self._uniform() * total
+        region = -1
+        for region, w in avail.items():
+            x -= w
+            if x < 0.0:
+                break
+        self._region_sel[region] += 1.0
+        avail[region] = self.region_weight(region)
+        return region
+
+    def _update_coverage(self, r: int, x: float, y: float) -> bool:
+        key = r * self._cov_len * self._cov_len + self._cov_cell(x, y)
+        if key in self._cov_seen:
+            return False
+        self._cov_seen.add(key)
+        self._region_cov[r] += 1.0
+        return True
+
+    def _update_connection(self, e: int, x: float, y: float) -> bool:
+        cell = self._cov_cell(x, y)
+        cells = self._edge_cells[e]
+        if cell in cells:
+            return False
+        cells.add(cell)
+        self._edge_conn[e] = len(cells)
+        return True
+
+    # -- tree ------------------------------------------------------------------------------------------
+    def _add_node(self, state, x: float, y: float, yaw: float, parent: int, ctrl, steps: int) -> int:
+        i = self._n_nodes
+        self._node_states.append(state)
+        self._node_parent.append(parent)
+        self._node_ctrl.append(ctrl)
+        self._node_steps.append(steps)
+        r = self._decomposition.region_of(x, y)
+        self._node_region.append(r)
+        self._region_motions[r].append(i)
+        self._n_nodes = i + 1
+        self._index_node(i, x, y, yaw)
+        return i
+
+    def _index_node(self, i: int, x: float, y: float, yaw: float) -> None:
+        """Hook for subclasses that keep a nearest-neighbour index."""
+
+    def _extend(self, region: int, ctrl, result) -> tuple[int, object]:
+        """Extend the tree from ``region``; returns (new node index or -1, a fresh result state)."""
+        raise NotImplementedError
+
+    def _path_to(self, i: int) -> "oc.PathControl":
+        states, controls, steps = [], [], []
+        while i >= 0:
+            states.append(self._node_states[i])
+            if self._node_parent[i] >= 0:
+                controls.append(self._node_ctrl[i])
+                steps.append(self._node_steps[i])
+            i = self._node_parent[i]
+        states.reverse()
+        controls.reverse()
+        steps.reverse()
+        return self._make_path(states, controls, steps)
+
+    @property
+    def num_nodes(self) -> int:
+        return self._n_nodes
+
+    def region_of_state(self, state) -> int:
+        """Region of the decomposition containing ``state``."""
+        x, y, _ = self._space.read(state)
+        return self._decomposition.region_of(x, y)
+
+    def prepare_estimates(self) -> None:
+        """Estimate free volumes now (solve() does it on first use); needs a start state."""
+        self._ensure_setup()
+        if self._node_states:
+            self._setup_estimates(self._node_states[0])
+            return
+        # not pdef.getStartState(i): the binding hands Python ownership of the pdef's own state
+        # (freed twice at exit); PlannerInputStates returns a reference
+        pis = self.getPlannerInputStates()
+        start = pis.nextStart()
+        if start is None:
+            raise PlanningError("prepare_estimates: the problem definition has no valid start state")
+        template = self._si.allocState()
+        self._si.copyState(template, start)
+        pis.restart()
+        self._setup_estimates(template)
+
+    # -- solve --------------------------------------------------------------------------------------
+    def solve(self, ptc) -> "ob.PlannerStatus":
+        """Run leads until an exact solution, ``ptc`` or ``max_iterations`` tree extensions."""
+        ptc = as_termination_condition(ptc)
+        self._ensure_setup()
+        self.checkValidity()
+        si = self._si
+        pdef = self.getProblemDefinition()
+        goal = self._goal_access()
+        read = self._read
+        dec = self._decomposition
+        if self._solution >= 0:
+            if not pdef.hasExactSolution():
+                self._report(self._path_to(self._solution), False, 0.0)
+            self.last_iterations = 0
+            return ob.PlannerStatus(True, False)
+        starts = self._new_start_states()
+        if not self._estimates_ready:
+            template = starts[0] if starts else (self._node_states[0] if self._node_states else None)
+            if template is None:
+                log.error("%s: there are no valid initial states", self.getName())
+                return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+            self._setup_estimates(template, ptc)
+        check = goal.check
+        for s in starts:
+            x, y, yaw = read(s)
+            i = self._add_node(s, x, y, yaw, -1, None, 0)
+            r = self._node_region[i]
+            self._start_regions[r] = self._start_regions.get(r, 0) + 1
+            self._update_coverage(r, x, y)
+            ok, d = check(s)
+            if ok:
+                self._solution = i
+            elif d < self._approx_d:
+                self._approx, self._approx_d = i, float(d)
+        if not self._start_regions:
+            log.error("%s: there are no valid initial states", self.getName())
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        gstate = si.allocState()
+        if not self._goal_regions:
+            if not goal.can_sample():
+                log.error("%s: unable to sample a goal state (the goal is not sampleable)", self.getName())
+                return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
+            goal.sample(gstate)
+            self._goal_samples += 1
+            self._goal_regions[self.region_of_state(gstate)] = 1
+
+        u = self._uniform
+        ctrl = si.allocControl()
+        result = si.allocState()
+        budget = self._iteration_budget()
+        iterations = 0
+        solved = self._solution >= 0
+        while not solved and iterations < budget and not ptc():
+            start_r = self._pick(self._start_regions)
+            if (goal.can_sample() and goal.goal.maxSampleCount() > self._goal_samples
+                    and len(self._goal_regions) < self._n_nodes / 2):
+                goal.sample(gstate)
+                self._goal_samples += 1
+                gr = self.region_of_state(gstate)
+                self._goal_regions[gr] = self._goal_regions.get(gr, 0) + 1
+                goal_r = gr
+            else:
+                goal_r = self._pick(self._goal_regions)
+            lead = self.compute_lead(start_r, goal_r)
+            self.leads.append(lead)
+            in_lead = set(lead)
+            avail = self._available(lead)
+            if not avail:
+                continue
+            for _ in range(self._num_region_expansions):
+                if solved or iterations >= budget or ptc():
+                    break
+                region = self._select_region(avail)
+                improved = False
+                for _ in range(self._num_tree_selections):
+                    if iterations >= budget:
+                        break
+                    iterations += 1
+                    node, result = self._extend(region, ctrl, result)
+                    if node < 0:
+                        continue
+                    ok, d = check(self._node_states[node])
+                    if ok:
+                        self._solution = node
+                        solved = True
+                        break
+                    if d < self._approx_d:
+                        self._approx, self._approx_d = node, float(d)
+                    x, y, _ = read(self._node_states[node])
+                    nr = self._node_region[node]
+                    improved |= self._update_coverage(nr, x, y)
+                    if nr != region:
+                        e = self._edge_of.get((region, nr))
+                        if e is not None:
+                            self._edge_empty[e] = False
+                            self._edge_sel[e] += 1.0
+                            improved |= self._update_connection(e, x, y)
+                    if nr in avail or nr in in_lead:
+                        avail[nr] = self.region_weight(nr)
+                if solved:
+                    break
+                if not improved and u() < self._prob_abandon:
+                    break
+
+        self.last_iterations = iterations
+        self.last_stats = {"iterations": iterations, "nodes": self._n_nodes, "leads": len(self.leads)}
+        del ctrl, result, gstate
+        if self._solution >= 0:
+            self._report(self._path_to(self._solution), False, 0.0)
+            return ob.PlannerStatus(True, False)
+        if self._approx >= 0:
+            self._report(self._path_to(self._approx), True, self._approx_d)
+            return ob.PlannerStatus(True, True)
+        return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+
+    def _pick(self, counts: dict[int, int]) -> int:
+        """A key of ``counts`` with probability proportional to its count."""
+        x = self._uniform() * sum(counts.values())
+        key = -1
+        for key, c in counts.items():
+            x -= c
+            if x < 0.0:
+                break
+        return key
+
+
+class SyclopRRT(_Syclop):
+    """Syclop with an RRT low level: from the tree node nearest to a random point of the selected
+    region, a random control for a random duration (kept up to its first invalid step).
+
+    Parameters
+    ----------
+    si : oc.SpaceInformation
+    decomposition : GridDecomposition or None
+        None: a ``grid_cells`` grid over the SE2 position bounds.
+    seed : int or None
+    name : str
+    num_free_volume_samples : int
+        OMPL ``free_volume_samples`` (default 100000); unused with a ``free_volume`` hook.
+    prob_shortest_path_lead : float
+        Default 0.95.
+    prob_add_available_regions : float
+        Default 0.5.
+    num_region_expansions : int
+        Default 100.
+    num_tree_selections : int
+        OMPL ``num_tree_expansions`` (default 1).
+    prob_abandon_lead_early : float
+        Default 0.25.
+    coverage_grid_length : int
+        Coverage grid cells per axis (OMPL: 128).
+    grid_cells : int or (int, int)
+        Cells of the default decomposition (default 10 x 10).
+    regional_nn : bool
+        Search the nearest node only in the selected region and its neighbours (OMPL's
+        ``setRegionalNearestNeighbors``); default False (whole tree).
+    max_iterations : int or None
+        Budget of tree extensions per solve.
+    """
+
+    def __init__(self, si: "oc.SpaceInformation", decomposition: GridDecomposition | None = None, *,
+                 seed: int | None = None, name: str = "pySyclopRRT", regional_nn: bool = False,
+                 **kwargs) -> None:
+        super().__init__(si, decomposition, seed=seed, name=name, **kwargs)
+        self._regional_nn = bool(regional_nn)
+        self._index: SE2Index | None = None
+
+    def _reset(self) -> None:
+        super()._reset()
+        self._index = None
+
+    def _index_node(self, i, x, y, yaw) -> None:
+        if self._index is None:
+            sp = self._space
+            self._index = SE2Index(sp.pos_weight, sp.rot_weight,
+                                   extent=math.hypot(sp.high[0] - sp.low[0], sp.high[1] - sp.low[1]))
+        self._index.add(x, y, yaw)
+
+    def _extend(self, region, ctrl, result):
+        u = self._uniform
+        dec = self._decomposition
+        x, y = dec.sample(region, u(), u())
+        q = (x, y, 2.0 * math.pi * u() - math.pi)
+        mask = None
+        if self._regional_nn:
+            near = np.zeros(dec.num_regions, dtype=bool)
+            near[self._adj[region]] = True
+            near[region] = True
+            mask = near[np.asarray(self._node_region)]
+        nearest, _ = self._index.nearest(q, mask)
+        if nearest < 0:
+            nearest, _ = self._index.nearest(q)
+        vals = self._sample_control(ctrl)
+        steps = self._si.propagateWhileValid(self._node_states[nearest], ctrl, self._sample_steps(), result)
+        if steps < self._min_steps:
+            return -1, result
+        x, y, yaw = self._read(result)
+        node = self._add_node(result, x, y, yaw, nearest, vals, steps)
+        return node, self._si.allocState()
+
+
+class SyclopEST(_Syclop):
+    """Syclop with an EST low level: from a uniformly chosen tree node of the selected region, a
+    random control for a random duration (kept up to its first invalid step).
+
+    Parameters are those of :class:`SyclopRRT` except ``regional_nn``.
+    """
+
+    def __init__(self, si: "oc.SpaceInformation", decomposition: GridDecomposition | None = None, *,
+                 seed: int | None = None, name: str = "pySyclopEST", **kwargs) -> None:
+        super().__init__(si, decomposition, seed=seed, name=name, **kwargs)
+
+    def _extend(self, region, ctrl, result):
+        motions = self._region_motions[region]
+        src = motions[min(len(motions) - 1, int(len(motions) * self._uniform()))]
+        vals = self._sample_control(ctrl)
+        steps = self._si.propagateWhileValid(self._node_states[src], ctrl, self._sample_steps(), result)
+        if steps < self._min_steps:
+            return -1, result
+        x, y, yaw = self._read(result)
+        node = self._add_node(result, x, y, yaw, src, vals, steps)
+        return node, self._si.allocState()

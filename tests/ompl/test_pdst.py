@@ -1,0 +1,118 @@
+"""PDST (Python, ob.Planner subclass) on the toy car problem, with real OMPL."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from ompl import base as ob
+from ompl import tools as ot
+
+from ompl_slip.errors import ParameterError
+from ompl_slip.ompl.pdst import PDST
+
+EXACT = ob.PlannerStatus.EXACT_SOLUTION
+APPROX = ob.PlannerStatus.APPROXIMATE_SOLUTION
+SEED = 4   # solves the toy in ~5600 iterations (about a CPU second)
+
+
+def plan(toy, planner, time_limit=120.0):
+    toy.ss.setPlanner(planner)
+    return toy.ss.solve(time_limit)
+
+
+def test_exact_solution_rechecked_independently(make_toy, toy_lib):
+    toy = make_toy()
+    planner = PDST(toy.si, seed=SEED)
+    toy_lib.assert_exact_and_valid(toy, plan(toy, planner))
+    assert planner.getName() == "pyPDST"
+    # a solve after an exact solution returns it again without planning
+    assert toy.ss.solve(1.0) == EXACT
+    assert planner.last_iterations == 0
+
+
+def test_subdivision_tree_invariants(make_toy):
+    toy = make_toy()
+    planner = PDST(toy.si, seed=SEED, max_iterations=400)
+    assert plan(toy, planner) == APPROX
+    planner.check_invariants()
+    # every iteration that adds a path splits one cell in two; the root path needs no split
+    assert planner.num_cells == 1 + 2 * (planner.num_paths - 1)
+    assert planner.num_segments >= planner.num_paths
+    # the next selection is the segment of lowest priority / cell volume
+    scores = [planner._s_prio[s] / planner._c_vol[planner._s_cell[s]] for s in range(planner.num_segments)]
+    top = planner._pop_top()
+    assert scores[top] == min(scores)
+
+
+def test_first_iteration_priorities(make_toy):
+    toy = make_toy()
+    planner = PDST(toy.si, seed=SEED, max_iterations=1)
+    plan(toy, planner)
+    # the root segment (priority 0) was selected and doubled: 2 * 0 + 1; the new path got the
+    # iteration number 1 as priority; the root's cell was split in two
+    assert planner._s_prio[0] == 1.0
+    new_segments = [s for s in range(planner.num_segments) if planner._s_edge[s] == 1]
+    assert new_segments and all(planner._s_prio[s] == 1.0 for s in new_segments)
+    assert planner.num_cells == 3
+    assert all(planner._c_vol[c] == 0.5 for c in planner.leaf_cells())
+
+
+def test_same_seed_same_path_other_seed_other_path(make_toy, toy_lib):
+    arrays = []
+    for seed in (2, 2, 3):
+        toy = make_toy()
+        plan(toy, PDST(toy.si, seed=seed, max_iterations=600))
+        arrays.append(toy_lib.path_arrays(toy.pdef.getSolutionPath()))
+    for a, b in zip(arrays[0], arrays[1]):
+        np.testing.assert_array_equal(a, b)
+    assert arrays[0][0].shape != arrays[2][0].shape or not np.array_equal(arrays[0][0], arrays[2][0])
+
+
+def test_time_out_reports_closest_approximate_solution(make_toy, toy_lib):
+    toy = make_toy()
+    status = plan(toy, PDST(toy.si, seed=SEED, max_iterations=50))
+    assert status == APPROX and status.asString() == "Approximate solution"
+    assert toy.pdef.hasApproximateSolution() and not toy.pdef.hasExactSolution()
+    res = toy_lib.check_path(toy.pdef.getSolutionPath())
+    assert res.all_valid and res.max_state_mismatch < toy_lib.STATE_MATCH_ATOL
+    assert toy.pdef.getSolutionDifference() == pytest.approx(res.end_goal_distance, abs=1e-6)
+
+
+def test_custom_projection_with_yaw(make_toy):
+    toy = make_toy()
+    planner = PDST(toy.si, seed=SEED, max_iterations=300, projection=lambda x, y, yaw: (x, y, yaw),
+                   projection_bounds=((0.0, 0.0, -math.pi), (20.0, 20.0, math.pi)))
+    plan(toy, planner)
+    planner.check_invariants()
+    dims = {planner._c_dim[c] for c in range(planner.num_cells)}
+    assert dims == {0, 1, 2}   # splits cycle through x, y and yaw
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"goal_control_samples": 0}, "goal_control_samples"),
+    ({"goal_bias": -0.1}, "goal_bias"),
+    ({"projection": lambda x, y, t: (x,)}, "projection_bounds"),
+    ({"projection": lambda x, y, t: (x,), "projection_bounds": ((1.0,), (0.0,))}, "projection_bounds"),
+    ({"projection": "xy", "projection_bounds": ((0.0,), (1.0,))}, "projection"),
+])
+def test_bad_parameters_name_the_parameter(make_toy, kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        PDST(make_toy().si, **kwargs)
+
+
+def test_benchmark_runs_and_writes_log(make_toy, tmp_path):
+    toy = make_toy()
+    bench = ot.Benchmark(toy.ss, "toy_pdst")
+    bench.addPlanner(PDST(toy.si, seed=SEED))
+    req = ot.Request()
+    req.maxTime = 0.5
+    req.runCount = 1
+    req.displayProgress = False
+    bench.benchmark(req)
+    log = tmp_path / "pdst.log"
+    bench.saveResultsToFile(str(log))
+    text = log.read_text()
+    assert "control_pyPDST" in text and "1 runs" in text
+    del bench
