@@ -289,16 +289,16 @@ def minimax_heading(A: Any, B: Any, omega: Any,
                 phase = np.arctan2(v, u)
                 half = np.arccos(r / R)                              # NaN if |r| > R or R = 0
                 for sign in (1.0, -1.0):
-                    psi = np.mod(phase + sign * half, _TWO_PI)
-                    cands.append(np.where(psi <= _HALF_PI, psi, np.nan))
+                    cands.append(np.mod(phase + sign * half, _TWO_PI))
     psi = np.stack(cands, axis=-1)                                   # (n, 2, k)
+    psi = np.where((psi >= 0.0) & (psi <= _HALF_PI), psi, np.nan)    # headings of the branch only
     # ψ = π/2 descending is the contour heading, which Table 1's convention counts as climbing:
     # keep descending candidates a hair below it so that each is a heading of its own branch.
     psi[:, 1] = np.minimum(psi[:, 1], _HALF_PI - TOL.risk_map_heading)
     F = _risk_max(P[..., None], Q[..., None], psi, limits)
     delta = np.where(_SIGMA[:, None] > 0.0, psi, math.pi - psi)       # climbing: δ = ψ
-    F = F.reshape(A.size, -1)
-    delta = delta.reshape(A.size, -1)
+    F = F.reshape(A.size, 2 * psi.shape[-1])
+    delta = delta.reshape(A.size, 2 * psi.shape[-1])
     best = F.min(axis=1)
     pick = np.where(F <= best[:, None] + TOL.zero, delta, np.inf).argmin(axis=1)
     return delta[np.arange(A.size), pick], best
