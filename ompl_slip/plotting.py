@@ -15,7 +15,8 @@ from ompl_slip.dataset import SlipDataset
 from ompl_slip.errors import ParameterError
 from ompl_slip.slip_model import SlipModel
 
-__all__ = ["fit_plot_conditions", "plot_fit", "plot_slip_vs_slope"]
+__all__ = ["fit_plot_conditions", "plot_fit", "plot_paths", "plot_risk_map", "plot_risks",
+           "plot_slip_vs_slope", "plot_sweep", "plot_terrain", "plot_velocity"]
 
 _QUANTITIES = {"slip_ratio": ("slip ratio s [-]", "slip_ratio"),
                "slip_angle": ("slip angle β [rad]", "slip_angle")}
@@ -148,3 +149,332 @@ def plot_fit(model: SlipModel, data: SlipDataset, *, mass: "float | None" = None
         "omega": omega,
     }
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# Terrain, risk maps and planned paths (the paper's Figs. 11-12)
+# --------------------------------------------------------------------------------------------
+
+#: Quantities :func:`plot_risk_map` can draw: attribute -> colour-bar label.
+_RISK_MAP_QUANTITIES = {"top_safe_speed": "top safe speed [m/s]",
+                        "safe_heading_fraction": "fraction of headings safe at {speed:g} m/s"}
+#: Colour of untraversable cells in :func:`plot_risk_map`.
+_UNTRAVERSABLE_COLOR = "#d62728"
+
+
+def _new_axes(ax: Any, figsize: tuple[float, float]) -> Any:
+    """``ax``, or the axes of a new Figure (no pyplot) when None."""
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        ax = Figure(figsize=figsize, layout="constrained").add_subplot()
+    return ax
+
+
+def _image_extent(terrain: Any) -> tuple[float, float, float, float]:
+    """(xmin, xmax, ymin, ymax) of a terrain raster, for imshow with origin="lower"."""
+    xmin, ymin, xmax, ymax = terrain.bounds
+    return (xmin, xmax, ymin, ymax)
+
+
+def _check_cases(trajectories: Sequence[Any], labels: Sequence[str]) -> None:
+    if len(trajectories) != len(labels):
+        raise ParameterError(f"labels must have one entry per trajectory: got {len(labels)} labels "
+                             f"for {len(trajectories)} trajectories")
+
+
+def plot_terrain(terrain: Any, ax: Any = None, *, cmap: str = "gist_earth", alpha: float = 1.0,
+                 n_contours: int = 10, colorbar: bool = True) -> dict[str, Any]:
+    """Top view of a terrain: heights shaded, with contour lines.
+
+    Parameters
+    ----------
+    terrain : Terrain
+    ax : matplotlib Axes, optional
+        Created (on a new Figure, no pyplot) when None.
+    cmap : str
+        Colour map of the heights.
+    alpha : float
+        Opacity of the height image.
+    n_contours : int
+        About this many contour levels (none on level ground).
+    colorbar : bool
+        Add a height colour bar.
+
+    Returns
+    -------
+    dict
+        ``"ax"``, ``"image"`` (AxesImage of ``terrain.heights``, extent = ``terrain.bounds``,
+        origin lower; holes are blank), ``"contours"`` (ContourSet or None), ``"colorbar"``
+        (Colorbar or None).
+    """
+    from matplotlib.ticker import MaxNLocator
+
+    ax = _new_axes(ax, (6, 5))
+    z = np.asarray(terrain.heights)
+    image = ax.imshow(z, origin="lower", extent=_image_extent(terrain), cmap=cmap, alpha=alpha,
+                      interpolation="nearest")
+    contours = None
+    ground = z[np.isfinite(z)]
+    if ground.size and ground.max() > ground.min():
+        xc, yc = terrain.cell_centres()
+        levels = MaxNLocator(n_contours).tick_values(ground.min(), ground.max())
+        levels = levels[(levels >= ground.min()) & (levels <= ground.max())]
+        if levels.size:
+            contours = ax.contour(xc, yc, np.ma.masked_invalid(z), levels=levels, colors="k",
+                                  linewidths=0.5, alpha=0.5)
+    cbar = ax.figure.colorbar(image, ax=ax, label="height [m]", shrink=0.85) if colorbar else None
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    return {"ax": ax, "image": image, "contours": contours, "colorbar": cbar}
+
+
+def plot_risk_map(riskmap: Any, terrain: Any = None, what: str = "top_safe_speed", ax: Any = None,
+                  *, arrows: int = 20, cmap: str = "viridis") -> dict[str, Any]:
+    """A risk map over the terrain: an image of one quantity, best-heading arrows, untraversable
+    cells marked.
+
+    Parameters
+    ----------
+    riskmap : RiskMap
+        From :func:`ompl_slip.riskmap.risk_map`.
+    terrain : Terrain, optional
+        Default: the risk map's own.
+    what : {"top_safe_speed", "safe_heading_fraction"}
+        The quantity shown (colour bar from 0 to max_speed, or 0 to 1).
+    ax : matplotlib Axes, optional
+        Created (on a new Figure, no pyplot) when None.
+    arrows : int
+        About this many best-heading arrows along the longer side (0: none). Arrows show the
+        counter-clockwise one of the two mirror-image best headings; none on flat or
+        untraversable cells.
+    cmap : str
+
+    Returns
+    -------
+    dict
+        ``"ax"``, ``"image"`` (the quantity; extent = terrain bounds, origin lower, holes blank),
+        ``"colorbar"``, ``"quiver"`` (Quiver or None), ``"arrow_cells"`` ((i, j) index arrays of
+        the arrows), ``"untraversable"`` (AxesImage, unmasked exactly on the untraversable cells).
+    """
+    if what not in _RISK_MAP_QUANTITIES:
+        from ompl_slip.errors import unknown_name
+
+        raise unknown_name("risk map quantity", what, list(_RISK_MAP_QUANTITIES))
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    terrain = riskmap.terrain if terrain is None else terrain
+    if tuple(terrain.shape) != tuple(riskmap.top_safe_speed.shape):
+        raise ParameterError(f"terrain has shape {terrain.shape} but the risk map "
+                             f"{riskmap.top_safe_speed.shape}: not the terrain it was computed on")
+    ax = _new_axes(ax, (6.5, 5))
+    extent = _image_extent(terrain)
+    data = getattr(riskmap, what)
+    vmax = riskmap.max_speed if what == "top_safe_speed" else 1.0
+    image = ax.imshow(data, origin="lower", extent=extent, cmap=cmap, vmin=0.0, vmax=vmax,
+                      interpolation="nearest")
+    cbar = ax.figure.colorbar(image, ax=ax, shrink=0.85,
+                              label=_RISK_MAP_QUANTITIES[what].format(speed=riskmap.speed))
+    bad = np.asarray(terrain.mask) & ~np.asarray(riskmap.traversable)
+    untraversable = ax.imshow(np.ma.masked_where(~bad, np.ones(bad.shape)), origin="lower",
+                              extent=extent, cmap=ListedColormap([_UNTRAVERSABLE_COLOR]),
+                              vmin=0.0, vmax=1.0, interpolation="nearest", alpha=0.85)
+    quiver = None
+    ii = jj = np.empty(0, dtype=int)
+    if arrows > 0:
+        ny, nx = terrain.shape
+        step = max(1, round(max(ny, nx) / arrows))
+        i0, j0 = step // 2, step // 2
+        ii, jj = np.meshgrid(np.arange(i0, ny, step), np.arange(j0, nx, step), indexing="ij")
+        heading = riskmap.best_heading[ii, jj]
+        keep = np.isfinite(heading)
+        ii, jj, heading = ii[keep], jj[keep], heading[keep]
+        if ii.size:
+            xc, yc = terrain.cell_centres()
+            quiver = ax.quiver(xc[jj], yc[ii], np.cos(heading), np.sin(heading), color="white",
+                               pivot="middle", angles="xy", width=0.004, headwidth=4,
+                               edgecolor="k", linewidth=0.3)
+    if bad.any():
+        ax.legend(handles=[Patch(color=_UNTRAVERSABLE_COLOR, label="untraversable")],
+                  loc="upper right", fontsize="small")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"α = {riskmap.alpha:g}, m = {riskmap.mass:g} kg"
+                 + (", arrows: best heading" if quiver is not None else ""), fontsize="medium")
+    return {"ax": ax, "image": image, "colorbar": cbar, "quiver": quiver,
+            "arrow_cells": (ii, jj), "untraversable": untraversable}
+
+
+def plot_paths(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str],
+               start: "Sequence[float] | None" = None, goal: "Sequence[float] | None" = None,
+               ramp: "tuple[float, float] | None" = None, ax: Any = None) -> dict[str, Any]:
+    """Planned paths over the height-shaded terrain (the paper's Figs. 11a and 12a).
+
+    Parameters
+    ----------
+    terrain : Terrain
+    trajectories : sequence of Trajectory
+        One per case (:class:`ompl_slip.trajectory.Trajectory`; ``x``, ``y`` are drawn).
+    labels : sequence of str
+        One per trajectory.
+    start, goal : (x, y[, ...]), m, optional
+        Markers; extra entries (a start yaw) are ignored.
+    ramp : (y0, y1), m, optional
+        A band of y to mark (the slope of ``slope15``: (6, 14)).
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    dict
+        ``"ax"``, ``"terrain"`` (the dict of :func:`plot_terrain`), ``"lines"`` (one Line2D per
+        case, colour ``C{i}``), ``"start"``, ``"goal"`` (Line2D or None), ``"ramp"`` (the two
+        dashed Line2D at y0 and y1 and the shaded span, or an empty list).
+    """
+    _check_cases(trajectories, labels)
+    ax = _new_axes(ax, (6, 5.5))
+    background = plot_terrain(terrain, ax=ax, cmap="Greys", alpha=0.55)
+    ramp_artists: list[Any] = []
+    if ramp is not None:
+        y0, y1 = (float(v) for v in ramp)
+        span = ax.axhspan(y0, y1, color="tab:brown", alpha=0.12, lw=0, zorder=1.5)
+        lo = ax.axhline(y0, color="tab:brown", ls="--", lw=1, label="ramp")
+        hi = ax.axhline(y1, color="tab:brown", ls="--", lw=1)
+        ramp_artists = [lo, hi, span]
+    lines = []
+    for i, (traj, label) in enumerate(zip(trajectories, labels)):
+        (line,) = ax.plot(traj.x, traj.y, "-", color=f"C{i % 10}", lw=1.8, label=label)
+        lines.append(line)
+    marks = {}
+    for name, point, style in (("start", start, dict(marker="o", ms=8, mfc="white")),
+                               ("goal", goal, dict(marker="*", ms=14, mfc="gold"))):
+        marks[name] = None
+        if point is not None:
+            (marks[name],) = ax.plot([float(point[0])], [float(point[1])], ls="none", mec="k",
+                                     label=name, zorder=5, **style)
+    xmin, ymin, xmax, ymax = terrain.bounds
+    ax.set_xlim(xmin, xmax)
+    ax.set_ylim(ymin, ymax)
+    ax.legend(fontsize="small", loc="best")
+    return {"ax": ax, "terrain": background, "lines": lines, "start": marks["start"],
+            "goal": marks["goal"], "ramp": ramp_artists}
+
+
+def plot_velocity(trajectories: Sequence[Any], labels: Sequence[str], ax: Any = None) -> dict[str, Any]:
+    """Commanded linear velocity v = r (ω_l + ω_r) / 2 against time, one line per case (the
+    paper's Figs. 11b and 12b).
+
+    Parameters
+    ----------
+    trajectories : sequence of Trajectory
+        ``t`` and ``v`` are drawn.
+    labels : sequence of str
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    dict
+        ``"ax"``, ``"lines"`` (one Line2D per case, colour ``C{i}``).
+    """
+    _check_cases(trajectories, labels)
+    ax = _new_axes(ax, (6, 4))
+    lines = []
+    for i, (traj, label) in enumerate(zip(trajectories, labels)):
+        (line,) = ax.plot(traj.t, traj.v, "-", color=f"C{i % 10}", lw=1.2, label=label)
+        lines.append(line)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("linear velocity [m/s]")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    return {"ax": ax, "lines": lines}
+
+
+def plot_risks(trajectories: Sequence[Any], labels: Sequence[str], ax: Any = None) -> dict[str, Any]:
+    """ρ(R_s) (solid) and ρ(R_β) (dashed) against time, one colour per case, with the
+    threshold 1 (the paper's Figs. 11c and 12c).
+
+    Parameters
+    ----------
+    trajectories : sequence of Trajectory
+        ``t``, ``rho_s`` and ``rho_beta`` are drawn (inf, off the model's domain, leaves a gap).
+    labels : sequence of str
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    dict
+        ``"ax"``, ``"rho_s"`` and ``"rho_beta"`` (one Line2D per case each), ``"threshold"`` (the
+        horizontal Line2D at 1).
+    """
+    from matplotlib.lines import Line2D
+
+    _check_cases(trajectories, labels)
+    ax = _new_axes(ax, (6, 4))
+    rho_s, rho_b = [], []
+    top = 1.0
+    for i, (traj, label) in enumerate(zip(trajectories, labels)):
+        color = f"C{i % 10}"
+        (ls,) = ax.plot(traj.t, traj.rho_s, "-", color=color, lw=1.2, label=label)
+        (lb,) = ax.plot(traj.t, traj.rho_beta, "--", color=color, lw=1.2)
+        rho_s.append(ls)
+        rho_b.append(lb)
+        for r in (traj.rho_s, traj.rho_beta):
+            finite = np.asarray(r)[np.isfinite(r)]
+            if finite.size:
+                top = max(top, float(finite.max()))
+    threshold = ax.axhline(1.0, color="k", ls=":", lw=1.2)
+    ax.set_ylim(0.0, 1.08 * top)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("risk ρ [-]")
+    ax.grid(True, alpha=0.3)
+    handles = rho_s + [Line2D([], [], color="0.3", ls="-", label="ρ(R_s)"),
+                       Line2D([], [], color="0.3", ls="--", label="ρ(R_β)"),
+                       Line2D([], [], color="k", ls=":", label="threshold 1")]
+    ax.legend(handles=handles, fontsize="small", ncol=2)
+    return {"ax": ax, "rho_s": rho_s, "rho_beta": rho_b, "threshold": threshold}
+
+
+def plot_sweep(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str], *,
+               title: "str | None" = None, start: "Sequence[float] | None" = None,
+               goal: "Sequence[float] | None" = None, ramp: "tuple[float, float] | None" = None,
+               fig: Any = None) -> tuple[Any, Any]:
+    """One figure for a parameter sweep, laid out like the paper's Figs. 11-12: (a) the paths,
+    (b) linear velocity against time, (c) ρ(R_s) and ρ(R_β) against time with the threshold.
+
+    Parameters
+    ----------
+    terrain : Terrain
+    trajectories : sequence of Trajectory
+        One per case, the same colour ``C{i}`` in every panel.
+    labels : sequence of str
+        One per case (e.g. "α = 0.7").
+    title : str, optional
+        Figure title.
+    start, goal, ramp
+        As in :func:`plot_paths`.
+    fig : matplotlib Figure, optional
+        Created (no pyplot) when None.
+
+    Returns
+    -------
+    fig : matplotlib Figure
+    axes : (3,) array of Axes
+        Panels (a), (b), (c), left to right.
+    """
+    _check_cases(trajectories, labels)
+    if fig is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(17, 5.2), layout="constrained")
+    axes = fig.subplots(1, 3, width_ratios=[1.15, 1.0, 1.0])
+    plot_paths(terrain, trajectories, labels, start=start, goal=goal, ramp=ramp, ax=axes[0])
+    plot_velocity(trajectories, labels, ax=axes[1])
+    plot_risks(trajectories, labels, ax=axes[2])
+    for ax, name in zip(axes, ("(a) paths", "(b) linear velocity", "(c) risk metrics")):
+        ax.set_title(name, loc="left", fontsize="medium")
+    if title:
+        fig.suptitle(title)
+    return fig, axes
