@@ -32,7 +32,10 @@ bounds the risk over the whole step (``Kernels.bound``) from
   ``2 |b5|`` where two cells put the same heading on opposite sides of the cross-slope
   direction (w changes sign there);
 - the curvature of the heading sweep: between its ends the heading factor can exceed both
-  ends by at most ``1 - cos(h)`` of the term, h half the swept angle.
+  ends by at most ``1 - cos(h)`` of the term, h half the swept angle;
+- the one kink maximum of |beta|: straight up or down the slope beta = b5 exactly, which
+  exceeds the neighbouring values when b5 and the slip term have opposite signs (descending
+  with Table 2), so rho(R_beta) is never bounded below ``|b5| / beta_th`` + its CVaR term.
 
 On a uniform slope the deviations are zero and a straight step is checked exactly.
 """
@@ -47,15 +50,18 @@ import numpy as np
 
 from ompl_slip.tolerances import TOL
 
-# Entry of one cell: (A, B, cos_az, sin_az, dev_p, dev_q, sin_spread)
+# Entry of one cell: (A, B, cos_az, sin_az, dev_p, dev_q, sin_spread, flat_b)
 #   A, B        : the cell's own slip-term amplitudes (module docstring)
 #   az          : the cell's uphill azimuth (0 where flat)
 #   dev_p       : max |P' - P| over the neighbourhood, P = A (cos az, sin az)
 #   dev_q       : max |Q' - Q| over the neighbourhood, Q = |B| (cos az, sin az)
 #   sin_spread  : sin of the largest azimuth difference between sloped neighbours and this cell
-#                 (1 if this cell is flat and a neighbour is not); 0 on a uniform slope
+#                 (1 if this cell is flat and a neighbour is not); 0 on a uniform slope.
+#                 Near-flat cells (slope <= TOL.flat_slope) are left out: their azimuth is noise
+#   flat_b      : max |B| over the near-flat cells of the neighbourhood (their |beta| <=
+#                 |b5| + flat_b tanh(b3 omega) whatever the heading)
 # A cell whose neighbourhood leaves the terrain or the model's domain has entry None.
-Entry = tuple[float, float, float, float, float, float, float]
+Entry = tuple[float, float, float, float, float, float, float, float]
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,6 +181,7 @@ def scalar_kernels(t: RiskTable) -> Kernels:
     inv_up, inv_low, inv_b, inv_s = t.inv_s_up, t.inv_s_low, t.inv_beta, t.inv_s_max
     bias_s, bias_b = t.bias_s, t.bias_beta
     sign_jump = 2.0 * abs(b5) * inv_b
+    beta_floor = abs(b5) * inv_b + bias_b
 
     def slip(e, c, s, ts, tb):
         ca = e[2]
@@ -202,7 +209,11 @@ def scalar_kernels(t: RiskTable) -> Kernels:
         rb_start += db
         bs = (rs_end if rs_end > rs_start else rs_start) + ds + ts * (A if A >= 0.0 else -A) * curv * inv_s
         bb = (rb_end if rb_end > rb_start else rb_start) + db + tb * (B if B >= 0.0 else -B) * curv * inv_b
-        return bs, bb
+        # where the heading passes straight up or down the slope, beta = b5 exactly: with b5 and
+        # the slip term of opposite signs that is a kink maximum of |beta| between the ends;
+        # near-flat neighbours reach |b5| + flat_b tanh(b3 omega) at any heading
+        floor = beta_floor + tb * e[7] * inv_b
+        return bs, (bb if bb > floor else floor)
 
     return Kernels(slip, risk, bound)
 
@@ -267,8 +278,8 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
     ok = np.asarray(ground, dtype=bool) & np.isfinite(gm) & (gm <= max_slope)
     g = np.where(ok, gm, 0.0)
     A, B = slip_amplitudes(g, a, b, k_m)
-    sloped = ok & (g > TOL.flat_slope)
-    az = np.where(sloped, np.asarray(uphill_azimuth, dtype=float), 0.0)
+    # every cell keeps its true azimuth, so the exact risks match the model everywhere
+    az = np.where(ok & (g > 0.0), np.asarray(uphill_azimuth, dtype=float), 0.0)
     cz, sz = np.cos(az), np.sin(az)
     P = np.stack([A * cz, A * sz], axis=-1)
     Q = np.stack([np.abs(B) * cz, np.abs(B) * sz], axis=-1)
@@ -281,7 +292,9 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
         return np.hypot(wx - V[..., 0:1], wy - V[..., 1:2]).max(axis=2)
 
     dev_p, dev_q = max_dev(P), max_dev(Q)
-    # azimuth spread between this cell and its sloped neighbours
+    # azimuth spread between this cell and its sloped neighbours; near-flat cells (whose
+    # azimuth is noise) are left out and bounded through flat_b instead
+    sloped = ok & (g > TOL.flat_slope)
     sl_w = _windows(sloped, radius, False)
     cz_w, sz_w = _windows(cz, radius, 1.0), _windows(sz, radius, 0.0)
     cos_diff = cz_w * cz[..., None] + sz_w * sz[..., None]
@@ -289,9 +302,10 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
     spread = np.arccos(np.clip(worst_cos, -1.0, 1.0))
     spread = np.where(sloped | ~sl_w.any(axis=2), spread, 0.5 * math.pi)
     sin_spread = np.where(spread >= 0.5 * math.pi, 1.0, np.sin(spread))
+    flat_b = np.where(_windows(ok & ~sloped, radius, False), np.abs(_windows(B, radius, 0.0)), 0.0).max(axis=2)
 
     ny, nx = gm.shape
-    cols = np.stack([A, B, cz, sz, dev_p, dev_q, sin_spread], axis=-1).reshape(ny * nx, 7)
+    cols = np.stack([A, B, cz, sz, dev_p, dev_q, sin_spread, flat_b], axis=-1).reshape(ny * nx, 8)
     shared: dict[tuple, tuple] = {}
     entries: list = [None] * (ny * nx)
     for k in np.flatnonzero(ok_w.reshape(-1)):

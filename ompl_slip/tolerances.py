@@ -60,12 +60,10 @@ class Tolerances:
         and 5 parameters, RMSE / sigma = sqrt(chi2_835 / 840), mean 0.997, standard deviation
         1 / sqrt(2n) = 2.4 %: 10 % is four standard deviations.
     straight_arc : float, rad
-        Below this heading change over one step an arc is integrated by its second-order
-        Taylor expansion instead of ``v / yaw_rate * (sin - sin)``, which loses precision to
-        cancellation; the expansion's error is ~dtheta^2 / 6 relative, below 1e-17 here.
-    flat_slope : float, rad
-        Cells flatter than this have no meaningful uphill azimuth; the risk table bounds
-        their (vanishing) slip terms without using their azimuth.
+        Below this heading change over one step an arc is integrated by its expansion about
+        the straight line instead of ``v / yaw_rate * (sin - sin)``. The expansion's error
+        grows like dtheta^2 and the exact formula's cancellation error like eps / dtheta;
+        both are ~1e-10 of the step length at 1e-5.
     control_bounds : float, rad/s
         Slack allowed on wheel speed bounds when checking a plan's controls read back from a
         file (decimal round trip).
@@ -91,7 +89,7 @@ class Tolerances:
     fit_recovery_se: float = 5.0
     fit_noise_free_rel: float = 1e-5
     fit_rmse_rel: float = 0.1
-    straight_arc: float = 1e-9
+    straight_arc: float = 1e-5
     control_bounds: float = 1e-9
     flat_slope: float = 1e-6
     risk_map_speed: float = 1e-9

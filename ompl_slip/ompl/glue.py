@@ -282,6 +282,7 @@ def _callbacks(chk: SlipRiskValidityChecker):
     inv_up, inv_low, inv_b, inv_s = t.inv_s_up, t.inv_s_low, t.inv_beta, t.inv_s_max
     bias_s, bias_b = t.bias_s, t.bias_beta
     sign_jump = 2.0 * abs(b5) * inv_b
+    beta_floor = abs(b5) * inv_b + bias_b
     nxf, nyf = float(nx), float(ny)
 
     def is_valid(state):
@@ -304,7 +305,7 @@ def _callbacks(chk: SlipRiskValidityChecker):
         if e is None:
             return False
         wl, wr, ts, tb, c, s, curv, half, rs0, rb0 = rec
-        A, B, ca, sa, dev_p, dev_q, sin_spread = e
+        A, B, ca, sa, dev_p, dev_q, sin_spread, flat_b = e
         cd = c * ca + s * sa
         sd = s * ca - c * sa
         if sd < 0.0:
@@ -323,6 +324,8 @@ def _callbacks(chk: SlipRiskValidityChecker):
             if (rs if rs > rs0 else rs0) + ds + ts * (A if A >= 0.0 else -A) * curv * inv_s >= 1.0:
                 return False
             if (rb if rb > rb0 else rb0) + db + tb * (B if B >= 0.0 else -B) * curv * inv_b >= 1.0:
+                return False
+            if beta_floor + tb * flat_b * inv_b >= 1.0:
                 return False
         elif rs >= 1.0 or rb >= 1.0:
             return False
