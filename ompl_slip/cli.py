@@ -177,6 +177,116 @@ def _run_fit(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# ompl-slip riskmap
+# --------------------------------------------------------------------------------------------
+
+
+def _configure_riskmap(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--terrain", type=Path, required=True, metavar="FILE",
+                   help="terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif)")
+    p.add_argument("--resolution", type=float, default=None, metavar="M",
+                   help="raster cell size [m] (default 0.1 for a mesh, the DEM's own for a DEM)")
+    p.add_argument("--cell-size", type=float, default=None, metavar="M",
+                   help="cell size [m] of a .npy DEM, which does not carry one")
+    p.add_argument("--alpha", type=float, default=None, metavar="A",
+                   help="CVaR risk level in (0, 1) for both risks (default 0.7)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG",
+                   help="total mass [kg] (default 50, the paper's Section 4.3)")
+    p.add_argument("--speed", type=float, default=None, metavar="M/S",
+                   help="speed of the safe-heading fraction [m/s], 0..0.3 (default 0.3, the top "
+                        "speed)")
+    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
+                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                   help="write a figure: top safe speed and safe-heading fraction over the "
+                        "terrain, with best-heading arrows")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="NPZ",
+                   help="write the arrays (numpy .npz, see RiskMap.save)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _run_riskmap(args: argparse.Namespace) -> int:
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
+    from ompl_slip.riskmap import risk_map
+    from ompl_slip.rover import Rover
+    from ompl_slip.slip_model import SlipModel
+    from ompl_slip.terrain import Terrain
+    from ompl_slip.validation import check_finite, check_positive
+
+    alpha = DEFAULT_ALPHA if args.alpha is None else check_finite("--alpha", args.alpha)
+    if not 0.0 < alpha < 1.0:
+        raise ParameterError(f"--alpha must lie in the open interval (0, 1), got {args.alpha!r}")
+    rover = Rover() if args.mass is None else Rover(mass=check_positive("--mass", args.mass, "kg"))
+    speed = rover.max_speed if args.speed is None else check_finite("--speed", args.speed, "m/s")
+    if not 0.0 <= speed <= rover.max_speed:
+        raise ParameterError(f"--speed must lie in [0, {rover.max_speed:g}] m/s (the rover's top "
+                             f"speed), got {args.speed!r}")
+    for flag, value in (("--resolution", args.resolution), ("--cell-size", args.cell_size)):
+        if value is not None:
+            check_positive(flag, value, "m")
+    for flag, path in (("--plot", args.plot), ("--output", args.output)):
+        if path is not None and not path.parent.is_dir():
+            raise ParameterError(f"{flag} {path}: no such directory {path.parent}")
+    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
+    terrain = Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size)
+    rm = risk_map(terrain, rover, model, RiskModel(alpha=alpha), speed=speed)
+    if args.output is not None:
+        rm.save(args.output)
+    if args.plot is not None:
+        from matplotlib.figure import Figure
+
+        from ompl_slip.plotting import plot_risk_map
+
+        fig = Figure(figsize=(13, 5.2), layout="constrained")
+        ax_top, ax_frac = fig.subplots(1, 2)
+        plot_risk_map(rm, terrain, "top_safe_speed", ax=ax_top)
+        plot_risk_map(rm, terrain, "safe_heading_fraction", ax=ax_frac)
+        fig.suptitle(f"{args.terrain.name}: risk map")
+        try:
+            fig.savefig(args.plot, dpi=110)
+        except (OSError, ValueError) as exc:
+            raise OmplSlipError(f"{args.plot}: cannot write plot: {exc}") from None
+    st = rm.summary()
+    if args.json:
+        print(json.dumps({
+            "terrain": str(args.terrain), "shape": list(terrain.shape),
+            "cell_size_m": terrain.cell_size, "alpha": rm.alpha, "mass_kg": rm.mass,
+            "max_speed_mps": rm.max_speed, "speed_mps": rm.speed,
+            "ground_cells": st["ground_cells"], "traversable_fraction": st["traversable"],
+            "off_domain_fraction": st["off_domain"],
+            "top_safe_speed_mps": {"median": st["top_speed_median"], "min": st["top_speed_min"],
+                                   "max": st["top_speed_max"]},
+            "safe_at_speed_fraction": st["safe_at_speed"],
+            "mean_safe_heading_fraction": st["mean_safe_heading_fraction"],
+            "slip_model": str(args.slip_model) if args.slip_model else None,
+            "output": str(args.output) if args.output else None,
+            "plot": str(args.plot) if args.plot else None,
+        }))
+        return 0
+    ny, nx = terrain.shape
+    print(f"terrain {args.terrain}: {ny} x {nx} cells of {terrain.cell_size:g} m, "
+          f"{st['ground_cells']} with ground")
+    print(f"alpha {rm.alpha:g}, mass {rm.mass:g} kg, max speed {rm.max_speed:g} m/s"
+          + (f", slip model {args.slip_model}" if args.slip_model else ""))
+    print(f"traversable       : {100 * st['traversable']:.1f} % of the ground "
+          f"({100 * st['off_domain']:.1f} % steeper than the model's "
+          f"{math.degrees(model.max_slope):g} deg domain)")
+    if st["traversable"] > 0.0:
+        print(f"top safe speed    : median {st['top_speed_median']:.3f}, min "
+              f"{st['top_speed_min']:.3f}, max {st['top_speed_max']:.3f} m/s (traversable cells)")
+    else:
+        print("top safe speed    : 0 everywhere (nothing is safe, not even standstill)")
+    print(f"{f'safe at {rm.speed:g} m/s':<18}: {100 * st['safe_at_speed']:.1f} % of the ground at some "
+          f"heading; {100 * st['mean_safe_heading_fraction']:.1f} % of headings on average")
+    if args.output is not None:
+        print(f"wrote arrays to {args.output}")
+    if args.plot is not None:
+        print(f"wrote plot to {args.plot}")
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
 # Registry and entry point
 # --------------------------------------------------------------------------------------------
 
@@ -192,6 +302,13 @@ COMMANDS: dict[str, Command] = {
         configure=_configure_fit, run=_run_fit,
         description="Fit a1..a5 and b1..b5 (Eqs. 9-10) by least squares with SLSQP; print them "
                     "and the RMSEs, write the model file, optionally plot model vs data."),
+    "riskmap": Command(
+        help="top safe speed, best heading and safe headings for every place on a terrain",
+        configure=_configure_riskmap, run=_run_riskmap,
+        description="What an operator wants to see before planning: for every raster cell the "
+                    "largest speed at which some heading keeps both risks below 1, the heading "
+                    "that achieves it, and the fraction of headings safe at --speed. Prints a "
+                    "summary; --plot draws it over the terrain, --output writes the arrays."),
 }
 
 
