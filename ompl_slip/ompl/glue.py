@@ -69,13 +69,12 @@ _OFF = (math.inf, math.inf, math.inf, math.inf)
 
 
 def _se2_bounds(space: Any) -> tuple[float, float, float, float]:
-    try:
-        b = space.getBounds()
-    except AttributeError:
+    if not isinstance(space, ob.SE2StateSpace):
         raise ParameterError(
             f"SlipRiskValidityChecker needs an SE2-based state space (SE2StateSpace, DubinsStateSpace, "
             f"ReedsSheppStateSpace), got {type(space).__name__}"
-        ) from None
+        )
+    b = space.getBounds()
     return b.low[0], b.low[1], b.high[0], b.high[1]
 
 
