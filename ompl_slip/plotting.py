@@ -362,7 +362,8 @@ def plot_paths(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str],
             "goal": marks["goal"], "ramp": ramp_artists}
 
 
-def plot_velocity(trajectories: Sequence[Any], labels: Sequence[str], ax: Any = None) -> dict[str, Any]:
+def plot_velocity(trajectories: Sequence[Any], labels: Sequence[str],
+                  ax: Any = None) -> dict[str, Any]:
     """Commanded linear velocity v = r (ω_l + ω_r) / 2 against time, one line per case (the
     paper's Figs. 11b and 12b).
 
@@ -392,7 +393,8 @@ def plot_velocity(trajectories: Sequence[Any], labels: Sequence[str], ax: Any = 
     return {"ax": ax, "lines": lines}
 
 
-def plot_risks(trajectories: Sequence[Any], labels: Sequence[str], ax: Any = None) -> dict[str, Any]:
+def plot_risks(trajectories: Sequence[Any], labels: Sequence[str],
+               ax: Any = None) -> dict[str, Any]:
     """ρ(R_s) (solid) and ρ(R_β) (dashed) against time, one colour per case, with the
     threshold 1 (the paper's Figs. 11c and 12c).
 

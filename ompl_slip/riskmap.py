@@ -139,7 +139,8 @@ class RiskLimits(NamedTuple):
 
     @property
     def standstill_safe(self) -> bool:
-        """Whether ω = 0 (s = a5, β = b5 everywhere) is safe: -s_low < a5 < s_up, |b5| < beta_lim."""
+        """Whether ω = 0 (s = a5, β = b5 everywhere) is safe: -s_low < a5 < s_up and
+        |b5| < beta_lim."""
         return bool(-self.s_low < self.a5 < self.s_up and abs(self.b5) < self.beta_lim)
 
 
@@ -211,29 +212,34 @@ def top_safe_omega(A: Any, B: Any, omega_max: float, limits: RiskLimits,
 
     ws0, wb0 = w_s(0.0, P), w_b(0.0, Q)
     ws1, wb1 = w_s(_HALF_PI, P), w_b(_HALF_PI, Q)
-    top = np.where(ws0 >= wb0, wb0, ws1)                # exact unless the limits cross inside
-    cross = (ws0 < wb0) & (ws1 >= wb1)
-    idx = np.flatnonzero(cross.ravel())
+    # ω_s - ω_β is non-decreasing in ψ: if it is >= 0 at ψ = 0 the slip angle limits everywhere
+    # and the best is ω_β(0); if it is < 0 at π/2 the slip ratio does and the best is ω_s(π/2)
+    out = np.where(ws0 >= wb0, wb0, ws1).ravel()
+    idx = np.flatnonzero(((ws0 < wb0) & (ws1 >= wb1)).ravel())     # the limits cross inside
     p, q = P.ravel()[idx], Q.ravel()[idx]
     lo, hi = np.zeros(idx.size), np.full(idx.size, _HALF_PI)
-    lower = np.maximum(ws0.ravel()[idx], wb1.ravel()[idx])
-    out = top.ravel()
+    s_lo, s_hi = ws0.ravel()[idx], ws1.ravel()[idx]
+    b_lo, b_hi = wb0.ravel()[idx], wb1.ravel()[idx]
     for _ in range(_MAX_BISECTIONS):
-        if idx.size == 0:
-            break
-        mid = 0.5 * (lo + hi)
-        below = w_s(mid, p) < w_b(mid, q)
-        lo = np.where(below, mid, lo)
-        hi = np.where(below, hi, mid)
-        s_lo, s_hi, b_lo, b_hi = w_s(lo, p), w_s(hi, p), w_b(lo, q), w_b(hi, q)
+        # invariant: ω_s(lo) < ω_β(lo), ω_s(hi) >= ω_β(hi); the supremum of min(ω_s, ω_β) lies
+        # in [max(ω_s(lo), ω_β(hi)), min(ω_s(hi), ω_β(lo))] (both limits are monotone)
         lower = np.maximum(s_lo, b_hi)
         done = np.minimum(s_hi, b_lo) - lower <= tol_omega
         out[idx[done]] = lower[done]
         keep = ~done
-        idx, p, q, lo, hi, lower = idx[keep], p[keep], q[keep], lo[keep], hi[keep], lower[keep]
-    if idx.size:  # only if the tolerance is below float resolution: keep the certified lower end
+        if not keep.any():
+            break
+        idx, p, q, lo, hi = idx[keep], p[keep], q[keep], lo[keep], hi[keep]
+        s_lo, s_hi, b_lo, b_hi = s_lo[keep], s_hi[keep], b_lo[keep], b_hi[keep]
+        mid = 0.5 * (lo + hi)
+        s_mid, b_mid = w_s(mid, p), w_b(mid, q)
+        below = s_mid < b_mid
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+        s_lo, s_hi = np.where(below, s_mid, s_lo), np.where(below, s_hi, s_mid)
+        b_lo, b_hi = np.where(below, b_mid, b_lo), np.where(below, b_hi, b_mid)
+    else:  # only if the tolerance is below float resolution: keep the certified lower end
         log.debug("risk map: %d bisections stopped at float resolution", idx.size)
-        out[idx] = lower
+        out[idx] = np.maximum(s_lo, b_hi)
     return out.reshape(P.shape).max(axis=1)
 
 
@@ -621,7 +627,8 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
     gm = terrain.slope_magnitude
     in_domain = ground & (np.where(ground, gm, np.inf) <= slip_model.max_slope)
     slopes, inverse = np.unique(gm[in_domain], return_inverse=True)
-    A, B = slip_amplitudes(slopes, slip_model.a, slip_model.b, rover.mass / slip_model.reference_mass)
+    k_m = rover.mass / slip_model.reference_mass
+    A, B = slip_amplitudes(slopes, slip_model.a, slip_model.b, k_m)
 
     omega_top = top_safe_omega(A, B, omega_max, limits, TOL.risk_map_speed / r)
     offset, best_risk = minimax_heading(A, B, omega_top, limits)
@@ -640,8 +647,8 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
     offset = np.where(moving & ~flat, offset, nan)
     top = scatter(omega_top * r, nan, 0.0)
     from_uphill = scatter(offset, nan, nan)
-    heading = np.where(np.isnan(from_uphill), nan,
-                       raster.wrap_angle(np.where(ground, terrain.uphill_azimuth, 0.0) + from_uphill))
+    uphill = np.where(ground, terrain.uphill_azimuth, 0.0)
+    heading = np.where(np.isnan(from_uphill), nan, raster.wrap_angle(uphill + from_uphill))
     result = RiskMap(
         terrain=terrain, rover=rover, slip_model=slip_model, risk=risk, speed=speed,
         headings=_TWO_PI * np.arange(n_headings) / n_headings,

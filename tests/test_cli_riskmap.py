@@ -60,11 +60,11 @@ def test_text_summary_and_options(capsys, ramp_npy, tmp_path):
     model = tmp_path / "model.json"
     SlipModel().save(model)
     code, out, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
-                                   "--alpha", "0.9",
-                                   "--mass", "80", "--speed", "0.05", "--slip-model", str(model)])
+                                   "--alpha", "0.9", "--mass", "80", "--speed", "0.05",
+                                   "--slip-model", str(model)])
     assert code == 0 and err == ""
-    rm = risk_map(Terrain.load(ramp_npy, cell_size=0.5), Rover(mass=80.0), SlipModel(), RiskModel(alpha=0.9),
-                  speed=0.05)
+    rm = risk_map(Terrain.load(ramp_npy, cell_size=0.5), Rover(mass=80.0), SlipModel(),
+                  RiskModel(alpha=0.9), speed=0.05)
     st = rm.summary()
     assert "alpha 0.9, mass 80 kg, max speed 0.3 m/s" in out
     assert "traversable       : 100.0 % of the ground" in out

@@ -29,7 +29,7 @@ def ramp() -> Terrain:
 
 @pytest.fixture(scope="module")
 def cases(ramp) -> list[Trajectory]:
-    """Three straight climbs from (5, 1) at different speeds and headings, simulated and evaluated."""
+    """Three climbs from (5, 1) at different speeds and turns, simulated and evaluated."""
     rover = Rover()
     out = []
     for speed, turn in ((0.15, 0.0), (0.1, 0.02), (0.05, -0.03)):

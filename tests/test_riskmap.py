@@ -20,7 +20,7 @@ V_MAX = 0.3  # Rover() top speed [m/s]: 0.3 / 0.168 rad/s on a 0.168 m wheel
 
 
 def _plane(slope_deg: float, azimuth_deg: float, n: int = 20, h: float = 0.5) -> Terrain:
-    """A planar heightmap rising towards yaw ``azimuth_deg`` (exact slope by central differences)."""
+    """A planar heightmap rising towards yaw ``azimuth_deg`` (central differences: exact slope)."""
     c = (np.arange(n) + 0.5) * h
     x, y = np.meshgrid(c, c)
     a = math.radians(azimuth_deg)
@@ -137,7 +137,8 @@ def test_ramp15_matches_brute_force(ramp15, ramp15_map):
               abs(math.remainder(best - mirror, 2 * math.pi)))
     assert gap < math.radians(0.05)
     delta = ramp15_map.best_heading_from_uphill[i, j]
-    assert math.remainder(best - math.radians(30.0) - delta, 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
+    assert math.remainder(best - math.radians(30.0) - delta, 2 * math.pi) == pytest.approx(
+        0.0, abs=1e-12)
 
 
 def test_ramp15_best_heading_balances_both_risks(ramp15, ramp15_map):
@@ -149,7 +150,8 @@ def test_ramp15_best_heading_balances_both_risks(ramp15, ramp15_map):
     rho_s, rho_b = _scalar_risks(ramp15, x, y, best, top)
     assert rho_s == pytest.approx(1.0, abs=1e-6) and rho_b == pytest.approx(1.0, abs=1e-6)
     assert _safe(ramp15, x, y, best, top - 1e-6)
-    assert not any(_safe(ramp15, x, y, yaw, top + 1e-4) for yaw in np.radians(np.arange(0, 360, 0.1)))
+    assert not any(_safe(ramp15, x, y, yaw, top + 1e-4)
+                   for yaw in np.radians(np.arange(0, 360, 0.1)))
     # climbing diagonally: between straight up and the contour
     assert math.radians(10) < ramp15_map.best_heading_from_uphill[i, j] < math.radians(60)
 
@@ -230,7 +232,8 @@ def test_crater_walls_are_zero_and_the_rest_is_not(crater):
     rm = risk_map(crater)
     steep = crater.mask & (crater.slope_magnitude > SlipModel().max_slope)
     assert steep.any()
-    assert np.all(rm.top_safe_speed[steep] == 0.0) and np.all(rm.traversable == (crater.mask & ~steep))
+    assert np.all(rm.top_safe_speed[steep] == 0.0)
+    assert np.all(rm.traversable == (crater.mask & ~steep))
     assert np.all(rm.top_safe_speed[~steep] > 0.0)
 
 
@@ -292,7 +295,8 @@ def test_agrees_with_scalar_models_at_random_cells(rough):
             gamma, psi = rough.slope_and_heading(np.full(yaws.size, x), np.full(yaws.size, y), yaws)
             s, beta = SlipModel().slip(gamma, psi, V_MAX / 0.168, 50.0)
             grid_min = np.maximum(*RiskModel().risks(s, beta)).min()
-            assert rm.best_heading_risk[i, j] - 1e-12 <= grid_min <= rm.best_heading_risk[i, j] + bound
+            best_risk = rm.best_heading_risk[i, j]
+            assert best_risk - 1e-12 <= grid_min <= best_risk + bound
 
 
 def test_bands_agree_with_scalar_models(fan):
@@ -338,7 +342,8 @@ def test_slope15_reads_like_section_4_3(slope15):
     # higher alpha: slower on the ramp; more mass: faster (the paper's Figs. 11b, 12b)
     by_alpha = [risk_map(slope15, risk=RiskModel(alpha=a)).top_safe_speed[ramp]
                 for a in (0.5, 0.7, 0.9, 0.95)]
-    by_mass = [risk_map(slope15, rover=Rover(mass=m)).top_safe_speed[ramp] for m in (20, 40, 60, 80)]
+    by_mass = [risk_map(slope15, rover=Rover(mass=m)).top_safe_speed[ramp]
+               for m in (20, 40, 60, 80)]
     assert all(b < a for a, b in zip(by_alpha, by_alpha[1:]))
     assert all(b >= a for a, b in zip(by_mass, by_mass[1:])) and by_mass[1] > by_mass[0]
 
