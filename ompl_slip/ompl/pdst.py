@@ -30,7 +30,6 @@ import logging
 import math
 from typing import Callable, Sequence
 
-import numpy as np
 from ompl import base as ob
 from ompl import control as oc
 
@@ -117,7 +116,8 @@ class PDST(PythonControlPlanner):
         self._e_pstep: list[int] = []  # step along the parent where this path starts
         self._e_ctrl: list[list[float]] = []
         self._e_steps: list[int] = []
-        self._e_pts: list[np.ndarray] = []  # (steps + 1, k) projections
+        self._e_xyt: list[list[tuple]] = []  # (x, y, yaw) at steps 0..steps
+        self._e_pts: list[list[tuple]] = []  # projections at steps 0..steps (the same list for x, y)
         # segments: points lo..hi (inclusive) of one path, inside one cell
         self._s_edge: list[int] = []
         self._s_lo: list[int] = []
@@ -195,24 +195,27 @@ class PDST(PythonControlPlanner):
         return s
 
     def _add_edge(self, start, end, parent: int, pstep: int, ctrl: list[float], steps: int,
-                  pts: np.ndarray) -> int:
+                  xyt: list[tuple]) -> int:
         self._e_start.append(start)
         self._e_end.append(end)
         self._e_parent.append(parent)
         self._e_pstep.append(pstep)
         self._e_ctrl.append(ctrl)
         self._e_steps.append(steps)
-        self._e_pts.append(pts)
+        self._e_xyt.append(xyt)
+        if self._projection is None:
+            self._e_pts.append(xyt)   # the BSP reads dimensions 0 and 1 only
+        else:
+            self._e_pts.append([self._project(*q) for q in xyt])
         return len(self._e_steps) - 1
 
     def _place_edge(self, e: int, prio: float) -> None:
         """Insert path ``e`` (points 1..steps; 0..0 for a root) as segments of the leaf cells it crosses."""
-        pts = self._e_pts[e]
+        rows = self._e_pts[e]
         n = self._e_steps[e]
         if n == 0:
-            self._new_segment(e, 0, 0, prio, self._stab(pts[0]))
+            self._new_segment(e, 0, 0, prio, self._stab(rows[0]))
             return
-        rows = pts.tolist()
         cell = self._stab(rows[1])
         lo_c, hi_c = self._c_lo[cell], self._c_hi[cell]
         first = 1
@@ -248,26 +251,24 @@ class PDST(PythonControlPlanner):
         segs, self._c_segs[cell] = self._c_segs[cell], []
         for s in segs:
             e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
-            side = self._e_pts[e][a:b + 1, d] >= v
-            changes = np.flatnonzero(side[1:] != side[:-1])
-            if changes.size == 0:
-                c = right if side[0] else left
-                self._s_cell[s] = c
-                self._c_segs[c].append(s)
-                self._push(s)
-                continue
-            bounds = [a] + (changes + a + 1).tolist() + [b + 1]
-            prio = self._s_prio[s]
-            for r in range(len(bounds) - 1):
-                ra, rb = bounds[r], bounds[r + 1] - 1
-                c = right if side[ra - a] else left
-                if r == 0:
-                    self._s_hi[s] = rb
+            rows = self._e_pts[e]
+            side = rows[a][d] >= v
+            first = True
+            start = a
+            for i in range(a + 1, b + 2):
+                if i <= b and (rows[i][d] >= v) == side:
+                    continue
+                c = right if side else left   # run start..i-1 lies on one side
+                if first:
+                    self._s_hi[s] = i - 1
                     self._s_cell[s] = c
                     self._c_segs[c].append(s)
                     self._push(s)
+                    first = False
                 else:
-                    self._new_segment(e, ra, rb, prio, c)
+                    self._new_segment(e, start, i - 1, self._s_prio[s], c)
+                if i <= b:
+                    start, side = i, not side
 
     def _pop_top(self) -> int:
         heap, ver = self._heap, self._s_ver
@@ -305,8 +306,7 @@ class PDST(PythonControlPlanner):
             assert self._c_left[c] < 0, f"segment {s} in internal cell {c}"
             assert s in self._c_segs[c], f"segment {s} not listed in cell {c}"
             e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
-            pts = self._e_pts[e][a:b + 1]
-            for p in pts.tolist():
+            for p in self._e_pts[e][a:b + 1]:
                 assert self._stab(p) == c, f"segment {s} point {p} not in cell {c}"
             covered.setdefault(e, []).append((a, b))
         live = {}
@@ -333,6 +333,12 @@ class PDST(PythonControlPlanner):
             return self._e_end[e]
         if k == 0:
             return self._e_start[e]
+        if not self._space.compound:   # an SE2 state is its (x, y, yaw): write the recorded step
+            x, y, yaw = self._e_xyt[e][k]
+            out.setX(x)
+            out.setY(y)
+            out.setYaw(yaw)
+            return out
         self._write_control(self._ctrl_scratch, self._e_ctrl[e])
         self._si.propagate(self._e_start[e], self._ctrl_scratch, k, out)
         return out
@@ -379,8 +385,7 @@ class PDST(PythonControlPlanner):
         check = goal.check
         for s in self._new_start_states():
             x, y, yaw = read(s)
-            pts = np.array([self._project(x, y, yaw)], dtype=float)
-            e = self._add_edge(s, s, -1, -1, [0.0] * self._ctrl_dim, 0, pts)
+            e = self._add_edge(s, s, -1, -1, [0.0] * self._ctrl_dim, 0, [(x, y, yaw)])
             self._place_edge(e, 0.0)
             ok, dist = check(s)
             if ok:
@@ -401,7 +406,6 @@ class PDST(PythonControlPlanner):
         step_a = si.allocState()
         step_b = si.allocState()
         budget = self._iteration_budget()
-        project = self._project
         iterations = 0
         while self._solution is None and iterations < budget and not ptc():
             iterations += 1
@@ -434,7 +438,7 @@ class PDST(PythonControlPlanner):
 
             # propagate step by step, recording projections; stop at an invalid step or the goal
             cur = start
-            rows = [project(*read(cur))]
+            rows = [read(cur)]
             reached = False
             best_d, best_k = math.inf, 0
             nxt = step_a
@@ -442,7 +446,7 @@ class PDST(PythonControlPlanner):
                 if propagate_valid(cur, ctrl, 1, nxt) != 1:
                     break
                 x, y, yaw = read(nxt)
-                rows.append(project(x, y, yaw))
+                rows.append((x, y, yaw))
                 cur, nxt = nxt, (step_b if nxt is step_a else step_a)
                 ok, d = check(cur)
                 if d < best_d:
@@ -458,7 +462,7 @@ class PDST(PythonControlPlanner):
             end = si.allocState()
             si.copyState(end, cur)
             self._iteration += 1
-            ne = self._add_edge(new_start, end, e, k, vals, steps, np.array(rows, dtype=float))
+            ne = self._add_edge(new_start, end, e, k, vals, steps, rows)
             self._place_edge(ne, float(self._iteration))
             if reached:
                 self._solution = (ne, steps)

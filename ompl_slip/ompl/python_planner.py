@@ -111,7 +111,7 @@ class SE2Index:
     """
 
     def __init__(self, pos_weight: float = 1.0, rot_weight: float = 0.5, *, extent: float = math.inf,
-                 cap: int = 1024, brute_force_below: int = 512) -> None:
+                 cap: int = 1024, brute_force_below: int = 8192) -> None:
         if not pos_weight > 0.0:
             raise ParameterError(f"pos_weight: expected > 0, got {pos_weight!r}")
         self.wp = float(pos_weight)
@@ -141,7 +141,7 @@ class SE2Index:
         self.y[i] = y
         self.t[i] = yaw
         self.n = i + 1
-        if self.n >= self._brute_below and self.n - self._built > min(max(128, self._built // 16), 512):
+        if self.n >= self._brute_below and self.n - self._built > 1024:
             self._rebuild()
         return i
 
@@ -209,8 +209,21 @@ class SE2Index:
 
     def within(self, q: Sequence[float], radius: float) -> tuple[np.ndarray, np.ndarray]:
         """(indices, distances) of every point with SE2 distance <= ``radius`` from ``q``."""
-        idx = self._within_position(q, radius / self.wp)
-        d = self.distances(idx, q)
+        if self._kd is None:   # one pass: position prefilter over all points, SE2 on the candidates
+            n = self.n
+            dx = self.x[:n] - q[0]
+            dy = self.y[:n] - q[1]
+            dx *= dx
+            dy *= dy
+            dx += dy
+            rp = radius / self.wp
+            idx = np.flatnonzero(dx <= rp * rp)
+            dth = np.abs(self.t[idx] - q[2])
+            np.minimum(dth, TWO_PI - dth, out=dth)
+            d = self.wp * np.sqrt(dx[idx]) + self.wr * dth
+        else:
+            idx = self._within_position(q, radius / self.wp)
+            d = self.distances(idx, q)
         ok = d <= radius
         return idx[ok], d[ok]
 

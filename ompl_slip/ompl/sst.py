@@ -134,7 +134,12 @@ class SST(PythonControlPlanner):
         return self._best_cost
 
     # -- tree ---------------------------------------------------------------------------------
-    def _reset_tree(self, cap: int = 1024, m: int = 2) -> None:
+    #: initial capacity of the node arrays (they double when full, after dropping removed nodes
+    #: if an eighth or more were removed)
+    _INITIAL_CAPACITY = 1024
+
+    def _reset_tree(self, cap: int | None = None, m: int = 2) -> None:
+        cap = self._INITIAL_CAPACITY if cap is None else cap
         self._n = 0
         space = getattr(self, "_space", None)
         wp, wr = (space.pos_weight, space.rot_weight) if space is not None else (1.0, 0.5)
@@ -162,6 +167,7 @@ class SST(PythonControlPlanner):
         self._approx_distance = math.inf
         self.solution_costs: list[tuple[int, float]] = []
         self._total_iterations = 0
+        self.num_compactions = 0
 
     def _clear(self) -> None:
         super()._clear()
@@ -225,6 +231,7 @@ class SST(PythonControlPlanner):
         if self._approx_node >= 0:
             self._approx_node = int(remap[self._approx_node])
         self._n = len(keep)
+        self.num_compactions += 1
 
     def _path_to(self, i: int) -> tuple[list, list, list]:
         """(states, controls, steps) from the root to node ``i`` (holds references to the states)."""
@@ -296,6 +303,29 @@ class SST(PythonControlPlanner):
         """Nodes removed by pruning since the last ``clear()``."""
         return self._n_pruned
 
+    def check_invariants(self) -> None:
+        """Raise AssertionError unless the tree is consistent (a test hook): parents alive, child
+        counts right, every witness represents one active node and every active node one witness,
+        the index holds each node's own (x, y, yaw)."""
+        n = self._n
+        alive = self._alive[:n]
+        assert int(alive.sum()) == self._n_alive
+        children = np.zeros(n, dtype=np.int64)
+        for i in np.flatnonzero(alive).tolist():
+            p = int(self._parent[i])
+            if p >= 0:
+                assert alive[p], f"node {i}: parent {p} was removed"
+                children[p] += 1
+            x, y, yaw = self._read(self._states[i])
+            ix = self._nodes
+            assert (ix.x[i], ix.y[i], ix.t[i]) == (x, y, yaw), f"node {i}: index and state differ"
+        assert np.array_equal(children[alive], self._nchild[:n][alive]), "child counts"
+        reps = self._wrep[: self._nw]
+        assert len(set(reps.tolist())) == self._nw, "two witnesses share a representative"
+        assert np.all(alive[reps] & self._active[:n][reps]), "a representative is inactive or removed"
+        assert int(self._active[:n].sum()) == self._nw, "active nodes and witnesses differ in number"
+        assert not np.any(self._active[:n] & ~alive), "an active node was removed"
+
     # -- solve --------------------------------------------------------------------------------------
     def solve(self, ptc) -> "ob.PlannerStatus":
         """Grow the tree until ``ptc`` (or ``max_iterations``); report the best solution found."""
@@ -339,7 +369,7 @@ class SST(PythonControlPlanner):
 
         while iterations < budget and not ptc():
             iterations += 1
-            if self._n == len(self._cost) and self._n_alive < self._n // 2:
+            if self._n == len(self._cost) and 8 * (self._n - self._n_alive) >= self._n:
                 self._compact()  # before any index is held in this iteration
             if goal_sampling and u() < goal_bias:
                 goal.sample(gstate)

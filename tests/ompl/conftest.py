@@ -111,6 +111,11 @@ def is_valid(state):
     return True
 
 
+def _se2(state):
+    """The SE2 part of a toy state (the state itself, or part 0 of a compound state)."""
+    return state if isinstance(state, ob.SE2StateType) else state[0]
+
+
 class PositionGoal(ob.GoalSampleableRegion):
     """Goal: within ``GOAL_TOLERANCE`` of ``GOAL_XY`` in position; any heading."""
 
@@ -119,12 +124,14 @@ class PositionGoal(ob.GoalSampleableRegion):
         self.setThreshold(GOAL_TOLERANCE)
 
     def distanceGoal(self, state):
-        return float(math.hypot(state.getX() - GOAL_XY[0], state.getY() - GOAL_XY[1]))
+        s = _se2(state)
+        return float(math.hypot(s.getX() - GOAL_XY[0], s.getY() - GOAL_XY[1]))
 
     def sampleGoal(self, state):
-        state.setX(GOAL_XY[0])
-        state.setY(GOAL_XY[1])
-        state.setYaw(math.pi / 4)
+        s = _se2(state)
+        s.setX(GOAL_XY[0])
+        s.setY(GOAL_XY[1])
+        s.setYaw(math.pi / 4)
 
     def maxSampleCount(self):
         return 1
@@ -149,11 +156,6 @@ class Toy:
         self.extra.clear()
         self.ss = self.si = self.space = self.goal = None
         gc.collect()
-
-
-def _se2(state):
-    """The SE2 part of a toy state (the state itself, or part 0 of a compound state)."""
-    return state if isinstance(state, ob.SE2StateType) else state[0]
 
 
 def propagate_compound(start, control, duration, result):
@@ -226,8 +228,6 @@ def build_toy(goal_kind: str = "position", state_space: str = "se2") -> Toy:
 
     start = make_state(*START)
     if goal_kind == "position":
-        if state_space != "se2":
-            raise ValueError("the position goal is for the SE2 toy")
         goal = PositionGoal(si)
         ss.setStartState(start)
         ss.setGoal(goal)

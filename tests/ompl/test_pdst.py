@@ -102,7 +102,8 @@ def test_bad_parameters_name_the_parameter(make_toy, kwargs, match):
         PDST(make_toy().si, **kwargs)
 
 
-def test_benchmark_runs_and_writes_log(make_toy, tmp_path):
+def test_benchmark_runs_and_writes_log(make_toy, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     toy = make_toy()
     bench = ot.Benchmark(toy.ss, "toy_pdst")
     bench.addPlanner(PDST(toy.si, seed=SEED))
@@ -110,9 +111,23 @@ def test_benchmark_runs_and_writes_log(make_toy, tmp_path):
     req.maxTime = 0.5
     req.runCount = 1
     req.displayProgress = False
+    req.saveConsoleOutput = False   # else OMPL writes <host>_<date>.console into the cwd
     bench.benchmark(req)
     log = tmp_path / "pdst.log"
     bench.saveResultsToFile(str(log))
     text = log.read_text()
     assert "control_pyPDST" in text and "1 runs" in text
     del bench
+
+
+def test_compound_state_space_gives_the_same_search(make_toy, toy_lib):
+    # SE2 x wheel speeds: states along a path are re-propagated instead of rebuilt from (x, y, yaw)
+    paths = []
+    for space in ("se2", "compound"):
+        toy = make_toy("position", space)
+        plan(toy, PDST(toy.si, seed=SEED, max_iterations=600))
+        res = toy_lib.check_path(toy.pdef.getSolutionPath())
+        assert res.all_valid and res.max_state_mismatch < toy_lib.STATE_MATCH_ATOL
+        paths.append(toy_lib.path_arrays(toy.pdef.getSolutionPath()))
+    for a, b in zip(*paths):
+        np.testing.assert_array_equal(a, b)

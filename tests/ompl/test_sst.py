@@ -180,7 +180,8 @@ def test_setup_revalidates_parameters(make_toy):
         planner.setup()
 
 
-def test_benchmark_runs_and_writes_log(make_toy, tmp_path):
+def test_benchmark_runs_and_writes_log(make_toy, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     toy = make_toy()
     bench = ot.Benchmark(toy.ss, "toy_sst")
     bench.addPlanner(SST(toy.si, seed=SEED, **RADII))
@@ -188,6 +189,7 @@ def test_benchmark_runs_and_writes_log(make_toy, tmp_path):
     req.maxTime = 0.5
     req.runCount = 1
     req.displayProgress = False
+    req.saveConsoleOutput = False   # else OMPL writes <host>_<date>.console into the cwd
     bench.benchmark(req)
     log = tmp_path / "sst.log"
     bench.saveResultsToFile(str(log))
@@ -250,3 +252,30 @@ def test_state_space_must_be_se2(make_toy):
     si.setStateValidityChecker(lambda s: True)
     with pytest.raises(PlanningError, match="SE2StateSpace"):
         SST(si).setup()
+
+
+def test_tree_stays_consistent_through_pruning_and_compaction(make_toy, toy_lib):
+    paths = []
+    for capacity in (64, SST._INITIAL_CAPACITY):
+        toy = make_toy()
+        planner = SST(toy.si, seed=SEED, max_iterations=BUDGET, selection_radius=1.0, pruning_radius=0.8)
+        planner._INITIAL_CAPACITY = capacity      # 64: the arrays fill, and get compacted, early
+        status = plan(toy, planner)
+        planner.check_invariants()
+        toy_lib.assert_exact_and_valid(toy, status)
+        paths.append(toy_lib.path_arrays(toy.pdef.getSolutionPath()))
+        if capacity == 64:
+            assert planner.num_compactions >= 1   # removed nodes were dropped, indices renumbered
+    # compaction keeps the nodes' order, so it changes nothing in the search
+    for a, b in zip(*paths):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_compound_state_space_gives_the_same_search(make_toy, toy_lib):
+    paths = []
+    for space in ("se2", "compound"):
+        toy = make_toy("position", space)
+        plan(toy, SST(toy.si, seed=SEED, max_iterations=800, **RADII))
+        paths.append(toy_lib.path_arrays(toy.pdef.getSolutionPath()))
+    for a, b in zip(*paths):
+        np.testing.assert_array_equal(a, b)

@@ -249,7 +249,8 @@ def test_lead_before_estimates_is_an_error(make_toy):
 
 
 @pytest.mark.parametrize("cls", PLANNERS)
-def test_benchmark_runs_and_writes_log(make_toy, tmp_path, cls):
+def test_benchmark_runs_and_writes_log(make_toy, tmp_path, monkeypatch, cls):
+    monkeypatch.chdir(tmp_path)
     toy = make_toy()
     bench = ot.Benchmark(toy.ss, "toy_syclop")
     bench.addPlanner(cls(toy.si, seed=1, num_free_volume_samples=5000))
@@ -257,6 +258,7 @@ def test_benchmark_runs_and_writes_log(make_toy, tmp_path, cls):
     req.maxTime = 1.0
     req.runCount = 1
     req.displayProgress = False
+    req.saveConsoleOutput = False   # else OMPL writes <host>_<date>.console into the cwd
     bench.benchmark(req)
     log = tmp_path / "syclop.log"
     bench.saveResultsToFile(str(log))
