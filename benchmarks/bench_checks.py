@@ -1,0 +1,283 @@
+"""Benchmark validity checks per second inside each planner: our checker vs. a trivial one.
+
+For every terrain of ``terrains/scenarios.json`` and every planner of the registry, two arms
+run the same planner on the same problem (the terrain's bounds, start and goal, the rover's
+control space, :func:`~ompl_slip.ompl.planning.build_setup`) in the same process, alternating
+``--rounds`` times:
+
+- **ours**: the slip-risk checker (``SlipRiskValidityChecker.isValid``) and its propagator
+  (``checker.propagate``: exact arc, step record for the checker);
+- **trivial**: an always-valid checker and a plain ideal propagator (the same closed-form arc,
+  nothing recorded).
+
+Both arms count calls with the same thin wrapper: a ``StateValidityChecker`` subclass whose
+``isValid`` is a closure incrementing a counter and calling the arm's function (the dispatch
+path the real checker uses), and a propagator function doing the same. The wrapper's own cost
+per call is measured separately and printed. Checks per second = checker calls / wall time
+inside ``solve``; the ratio ours / trivial is our overhead (issue target: >= 0.5).
+
+Modes: ``grow`` (default) replaces the goal by an unreachable one (same place, 1e-9 m radius),
+so every slice of ``--slice`` seconds is pure tree growth and both arms plan for the same time;
+``solve`` keeps the real goal and solves repeatedly until the slice is used up (the trivial
+arm then also pays the per-solve overhead more often).
+
+Usage: ``python benchmarks/bench_checks.py [--scenarios slope15 ...] [--planners RRT ...]
+[--slice 1.5] [--rounds 3] [--mode grow|solve] [--json [PATH]]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import math
+import time
+
+from _common import fmt, loadavg, machine, median, print_machine, table, write_json
+
+from ompl import base as ob
+from ompl import util as ou
+
+from ompl_slip import RiskModel, Rover, SlipModel
+from ompl_slip.ompl.planning import PlanningOptions, PositionGoal, build_setup
+from ompl_slip.ompl.registry import build_planner, planner_names
+from ompl_slip.terrain_io import load_scenario, scenario_names
+
+MASS = 50.0
+ALPHA = 0.7
+_TWO_PI = 2.0 * math.pi
+
+
+class CountingChecker(ob.StateValidityChecker):
+    """Counts ``isValid`` calls into ``counts[0]`` and returns ``inner(state)``.
+
+    ``isValid`` is an instance attribute (a closure), as in the real checker, so OMPL's
+    trampoline dispatches to it the same way.
+    """
+
+    def __init__(self, si, inner, counts):
+        super().__init__(si)
+
+        def is_valid(state):
+            counts[0] += 1
+            return inner(state)
+
+        self.isValid = is_valid
+
+
+def counting_propagator(inner, counts):
+    def propagate(start, control, duration, result):
+        counts[1] += 1
+        inner(start, control, duration, result)
+
+    return propagate
+
+
+def always_valid(state):
+    return True
+
+
+def ideal_propagator(rover: Rover):
+    """Eq. 14 over one step (closed-form arc), yaw wrapped to [-pi, pi); records nothing."""
+    half_r = 0.5 * rover.wheel_radius
+    r_over_d = rover.wheel_radius / rover.track
+    cos, sin, fmod = math.cos, math.sin, math.fmod
+
+    def propagate(start, control, duration, result):
+        x, y, th = start.getX(), start.getY(), start.getYaw()
+        wl, wr = control[0], control[1]
+        v = half_r * (wl + wr)
+        w = r_over_d * (wr - wl)
+        th1 = th + w * duration
+        if -1e-9 < w * duration < 1e-9:
+            x += v * duration * cos(th)
+            y += v * duration * sin(th)
+        else:
+            k = v / w
+            x += k * (sin(th1) - sin(th))
+            y += k * (cos(th) - cos(th1))
+        th1 = fmod(th1, _TWO_PI)
+        if th1 < -math.pi:
+            th1 += _TWO_PI
+        elif th1 >= math.pi:
+            th1 -= _TWO_PI
+        result.setXY(x, y)
+        result.setYaw(th1)
+
+    return propagate
+
+
+def make_arm(kind: str, terrain, sc, planner: str, mode: str):
+    """A ready SimpleSetup for one arm, and its counters [checks, propagations]."""
+    rover = Rover(mass=MASS)
+    options = PlanningOptions()
+    setup = build_setup(terrain, (sc.start[0], sc.start[1], math.radians(sc.start[2])), sc.goal,
+                        rover=rover, slip_model=SlipModel(), risk=RiskModel(alpha=ALPHA),
+                        goal_tolerance=sc.goal_tolerance, propagator="ideal", options=options)
+    ss, si = setup.ss, setup.si
+    counts = [0, 0]
+    if kind == "ours":
+        valid, prop = setup.checker.isValid, setup.checker.propagate
+    else:
+        valid, prop = always_valid, ideal_propagator(rover)
+    ss.setStateValidityChecker(CountingChecker(si, valid, counts))
+    ss.setStatePropagator(counting_propagator(prop, counts))
+    if mode == "grow":
+        ss.setGoal(PositionGoal(si, sc.goal[0], sc.goal[1], 1e-9, 0))
+    pl, impl = build_planner(planner, si, setup.context(None, options))
+    if hasattr(pl, "setGoalBias"):
+        pl.setGoalBias(options.goal_bias)
+    ss.setPlanner(pl)
+    ss.setup()
+    return setup, counts, impl, pl.getName()
+
+
+def run_slice(setup, counts, seconds: float, mode: str) -> tuple[int, int, float, int]:
+    """(checks, propagations, solve seconds, solves) of one slice."""
+    ss = setup.ss
+    c0, p0 = counts
+    spent, solves = 0.0, 0
+    while spent < seconds:
+        ss.clear()
+        t0 = time.perf_counter()
+        ss.solve(max(0.05, seconds - spent) if mode == "solve" else seconds)
+        spent += time.perf_counter() - t0
+        solves += 1
+        if mode == "grow":
+            break
+    return counts[0] - c0, counts[1] - p0, spent, solves
+
+
+def wrapper_cost(n: int = 200_000) -> dict[str, float]:
+    """ns per call the counting wrappers add (called from Python on a real OMPL state)."""
+    sc = load_scenario("slope15")
+    from ompl import control as oc
+
+    space = ob.SE2StateSpace()
+    b = ob.RealVectorBounds(2)
+    b.setLow(0.0)
+    b.setHigh(20.0)
+    space.setBounds(b)
+    cspace = oc.RealVectorControlSpace(space, 2)
+    si = oc.SpaceInformation(space, cspace)
+    st, res = space.allocState(), space.allocState()
+    st.setXY(sc.start[0], sc.start[1])
+    st.setYaw(1.0)
+    ctrl = cspace.allocControl()
+    ctrl[0], ctrl[1] = 1.0, 1.2
+    counts = [0, 0]
+    chk = CountingChecker(si, always_valid, counts)
+    wrapped_valid = chk.isValid
+    prop = ideal_propagator(Rover())
+    wrapped_prop = counting_propagator(prop, counts)
+    out = {}
+
+    def per_call(fn, args):
+        best = math.inf
+        for _ in range(5):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                fn(*args)
+            best = min(best, time.perf_counter() - t0)
+        return best / n * 1e9
+
+    out["isValid_bare_ns"] = per_call(always_valid, (st,))
+    out["isValid_wrapped_ns"] = per_call(wrapped_valid, (st,))
+    out["propagate_bare_ns"] = per_call(prop, (st, ctrl, 0.25, res))
+    out["propagate_wrapped_ns"] = per_call(wrapped_prop, (st, ctrl, 0.25, res))
+    out["isValid_wrapper_ns"] = out["isValid_wrapped_ns"] - out["isValid_bare_ns"]
+    out["propagate_wrapper_ns"] = out["propagate_wrapped_ns"] - out["propagate_bare_ns"]
+    del chk, st, res, ctrl, si, cspace, space
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenarios", nargs="+", default=None, help="default: every scenario")
+    parser.add_argument("--planners", nargs="+", default=None, help="default: every registry planner")
+    parser.add_argument("--slice", type=float, default=1.5, help="seconds per arm per round (default 1.5)")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating rounds per arm (default 3)")
+    parser.add_argument("--mode", choices=("grow", "solve"), default="grow")
+    parser.add_argument("--json", nargs="?", const="", default=None, metavar="PATH",
+                        help="also write the results (default benchmarks/results/bench_checks.json)")
+    args = parser.parse_args(argv)
+    ou.setLogLevel(ou.LOG_WARN)
+
+    info = machine()
+    print_machine(info)
+    wc = wrapper_cost()
+    print(f"counting wrapper: isValid +{wc['isValid_wrapper_ns']:.0f} ns/call (bare trivial "
+          f"{wc['isValid_bare_ns']:.0f} ns), propagate +{wc['propagate_wrapper_ns']:.0f} ns/call "
+          f"(bare ideal arc {wc['propagate_bare_ns']:.0f} ns), called from Python", flush=True)
+    print(f"mode {args.mode}, {args.rounds} rounds x {args.slice:g} s per arm; checks/s are medians "
+          f"over rounds; 'ours/trivial' is the overhead ratio (target >= 0.5)\n", flush=True)
+
+    rows = []
+    scenarios = args.scenarios or list(scenario_names())
+    planners = args.planners or list(planner_names())
+    for name in scenarios:
+        sc = load_scenario(name)
+        terrain = sc.terrain()
+        for planner in planners:
+            loads = [loadavg()[0]]
+            try:
+                arms = {k: make_arm(k, terrain, sc, planner, args.mode) for k in ("ours", "trivial")}
+            except Exception as exc:  # noqa: BLE001 - report and go on (e.g. a planner not finished)
+                print(f"{name:<12} {planner:<10} cannot run: {type(exc).__name__}: {exc}", flush=True)
+                rows.append({"scenario": name, "planner": planner, "error": f"{type(exc).__name__}: {exc}"})
+                continue
+            per = {k: {"rate": [], "prop_rate": [], "checks": 0, "solves": 0} for k in arms}
+            for _ in range(args.rounds):
+                for kind, (setup, counts, _impl, _ran) in arms.items():
+                    c, p, t, n = run_slice(setup, counts, args.slice, args.mode)
+                    per[kind]["rate"].append(c / t)
+                    per[kind]["prop_rate"].append(p / t)
+                    per[kind]["checks"] += c
+                    per[kind]["solves"] += n
+            loads.append(loadavg()[0])
+            impl, ran = arms["ours"][2], arms["ours"][3]
+            row = {"scenario": name, "planner": planner, "ran": ran, "implementation": impl,
+                   "ours_checks_per_s": median(per["ours"]["rate"]),
+                   "trivial_checks_per_s": median(per["trivial"]["rate"]),
+                   "ours_props_per_s": median(per["ours"]["prop_rate"]),
+                   "trivial_props_per_s": median(per["trivial"]["prop_rate"]),
+                   "ours_rates": per["ours"]["rate"], "trivial_rates": per["trivial"]["rate"],
+                   "ours_solves": per["ours"]["solves"], "trivial_solves": per["trivial"]["solves"],
+                   "load1": loads}
+            row["ratio"] = row["ours_checks_per_s"] / row["trivial_checks_per_s"] if row["trivial_checks_per_s"] else math.nan
+            rows.append(row)
+            print(f"{name:<12} {planner:<10} ours {row['ours_checks_per_s']:>9,.0f}/s  trivial "
+                  f"{row['trivial_checks_per_s']:>9,.0f}/s  ratio {row['ratio']:.2f}  (load {loads[0]:.2f}"
+                  f"->{loads[1]:.2f})", flush=True)
+            del arms
+            gc.collect()
+        del terrain
+    ok = [r for r in rows if "error" not in r]
+    print()
+    print(table(("terrain", "planner", "ran", "ours checks/s", "trivial checks/s", "ours/trivial",
+                 "ours props/s", "trivial props/s", "load"),
+                [(r["scenario"], r["planner"], f"{r['ran']} ({r['implementation']})",
+                  fmt(r["ours_checks_per_s"], ",.0f"), fmt(r["trivial_checks_per_s"], ",.0f"),
+                  fmt(r["ratio"], ".2f"), fmt(r["ours_props_per_s"], ",.0f"),
+                  fmt(r["trivial_props_per_s"], ",.0f"), f"{r['load1'][0]:.1f}-{r['load1'][1]:.1f}")
+                 for r in ok]))
+    for r in rows:
+        if "error" in r:
+            print(f"{r['scenario']} {r['planner']}: {r['error']}")
+    rrt = [r for r in ok if r["scenario"] == "slope15" and r["planner"] == "RRT"]
+    if rrt:
+        r = rrt[0]
+        print(f"\nissue 4 target, RRT on slope15: {r['ours_checks_per_s']:,.0f} checks/s (target >= 200,000: "
+              f"{'met' if r['ours_checks_per_s'] >= 2e5 else 'MISSED'}); overhead ratio {r['ratio']:.2f} "
+              f"(target >= 0.5: {'met' if r['ratio'] >= 0.5 else 'MISSED'})")
+    end = loadavg()
+    print(f"load average at the end: {' '.join(f'{v:.2f}' for v in end)}")
+    if args.json is not None:
+        path = write_json("bench_checks", args.json, {"machine": info, "loadavg_end": end, "mode": args.mode,
+                                                      "slice_s": args.slice, "rounds": args.rounds,
+                                                      "wrapper": wc, "rows": rows})
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,229 @@
+"""Benchmark the slip and risk models: scalar and batch evaluations per second.
+
+One *evaluation* is slip ratio s and slip angle beta (Eqs. 3-4) and both CVaR risks rho(R_s),
+rho(R_beta) (Eqs. 11-13) for one state (slope, heading, wheel speed, mass), the unit of the
+issue's targets (scalar under 2 us; batch >= 10 million per second).
+
+Measured paths:
+
+- ``SlipModel.slip`` + ``RiskModel.risks`` on Python floats (the classes' scalar ``math`` path)
+  and on numpy arrays of 1k .. 1M states (the vectorised path of the risk maps and plots);
+- the validity checker's per-cell table kernels (``checker.table.kernels``: ``slip``, ``risk``,
+  ``bound``), what OMPL's callbacks actually run per check, plus ``table.point_risk`` and
+  ``checker.step_risks`` (cell lookup included), on the slope15 terrain's sloped cells.
+
+Every timing is the median of ``--repeat`` passes over the same inputs (min in brackets); the
+scalar ones include the Python ``for`` loop, whose own cost per item is printed too.
+
+Usage: ``python benchmarks/bench_model.py [--scalar 100000] [--batch 1000 100000 1000000]
+[--repeat 7] [--json [PATH]]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from _common import fmt, loadavg, machine, median, print_machine, table, write_json
+
+from ompl_slip import RiskModel, Rover, SlipModel, slip_angle, slip_ratio
+
+MASS = 50.0
+MAX_SLOPE = math.radians(15.0)
+
+
+def states(n: int, seed: int = 0):
+    """n random states in the model's domain: slope, heading, omega arrays and the mass."""
+    rng = np.random.default_rng(seed)
+    rover = Rover(mass=MASS)
+    g = rng.uniform(-MAX_SLOPE, MAX_SLOPE, n)
+    p = rng.uniform(0.0, 0.5 * math.pi, n)
+    w = rng.uniform(0.0, rover.omega_max, n)
+    return g, p, w
+
+
+def timed(fn, repeat: int) -> tuple[float, float]:
+    """(median, min) wall time of ``fn()`` over ``repeat`` passes, s."""
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return median(ts), min(ts)
+
+
+def scalar_rows(n: int, repeat: int) -> list[dict]:
+    model, risk = SlipModel(), RiskModel()
+    g, p, w = states(n)
+    pts = list(zip(g.tolist(), p.tolist(), w.tolist()))
+    sb = [model.slip(a, b, c, MASS) for a, b, c in pts]
+    slip, risks = model.slip, risk.risks
+    k_m = MASS / model.reference_mass
+    A, B = model.a, model.b
+
+    def loop():
+        for a, b, c in pts:
+            pass
+
+    def f_slip():
+        for a, b, c in pts:
+            slip(a, b, c, MASS)
+
+    def f_risks():
+        for s, b in sb:
+            risks(s, b)
+
+    def f_both():
+        for a, b, c in pts:
+            s, be = slip(a, b, c, MASS)
+            risks(s, be)
+
+    def f_pure():
+        for a, b, c in pts:
+            slip_ratio(a, b, c, k_m, A)
+            slip_angle(a, b, c, k_m, B)
+
+    rows = []
+    for name, fn in (("for-loop alone", loop), ("SlipModel.slip (s, beta)", f_slip),
+                     ("RiskModel.risks (both rho)", f_risks),
+                     ("slip + risks (s, beta, both rho)", f_both),
+                     ("slip_ratio + slip_angle (pure functions)", f_pure)):
+        med, best = timed(fn, repeat)
+        rows.append({"path": name, "n": n, "ns_per_eval": med / n * 1e9, "ns_per_eval_min": best / n * 1e9})
+    return rows
+
+
+def kernel_rows(n: int, repeat: int) -> list[dict]:
+    """The checker's table kernels on slope15's sloped cells (OMPL imported here only)."""
+    from ompl_slip.ompl.planning import PlanningOptions, build_setup
+    from ompl_slip.terrain_io import load_scenario
+
+    sc = load_scenario("slope15")
+    terrain = sc.terrain()
+    rover = Rover(mass=MASS)
+    setup = build_setup(terrain, (sc.start[0], sc.start[1], math.radians(sc.start[2])), sc.goal,
+                        rover=rover, slip_model=SlipModel(), risk=RiskModel(alpha=0.7),
+                        goal_tolerance=sc.goal_tolerance, propagator="ideal", options=PlanningOptions())
+    checker = setup.checker
+    t = checker.table
+    k = t.kernels
+    rng = np.random.default_rng(3)
+    # sloped, traversable cells: the ramp 6 <= y <= 14
+    xs = rng.uniform(1.0, 19.0, 4 * n)
+    ys = rng.uniform(6.5, 13.5, 4 * n)
+    yaws = rng.uniform(-math.pi, math.pi, 4 * n)
+    oms = rng.uniform(0.0, rover.omega_max, 4 * n)
+    pts = []
+    for x, y, yaw, om in zip(xs.tolist(), ys.tolist(), yaws.tolist(), oms.tolist()):
+        e = t.entry(x, y)
+        if e is not None:
+            ts, tb = t.speed_factors(om)
+            pts.append((e, math.cos(yaw), math.sin(yaw), ts, tb, x, y, yaw, om))
+        if len(pts) == n:
+            break
+    n = len(pts)
+    slip, risk, bound = k.slip, k.risk, k.bound
+    point_risk, step_risks = t.point_risk, checker.step_risks
+    bargs = [(e, cd, 0.5, 0.4, 0.5, 0.4, ts, tb, 1e-4, 0.01) for e, c, s, ts, tb, *_ in pts
+             for cd in (c * e[2] + s * e[3],)]
+
+    def loop():
+        for e, c, s, ts, tb, x, y, yaw, om in pts:
+            pass
+
+    def f_slip():
+        for e, c, s, ts, tb, x, y, yaw, om in pts:
+            slip(e, c, s, ts, tb)
+
+    def f_risk():
+        for e, c, s, ts, tb, x, y, yaw, om in pts:
+            risk(e, c, s, ts, tb)
+
+    def f_bound():
+        for a in bargs:
+            bound(*a)
+
+    def f_point():
+        for e, c, s, ts, tb, x, y, yaw, om in pts:
+            point_risk(x, y, yaw, om)
+
+    def f_step():
+        for e, c, s, ts, tb, x, y, yaw, om in pts:
+            step_risks(x, y, yaw)
+
+    rows = []
+    for name, fn in (("for-loop alone", loop), ("kernels.slip (s, beta)", f_slip),
+                     ("kernels.risk (s, beta, both rho)", f_risk),
+                     ("kernels.bound (risk bound over a step)", f_bound),
+                     ("table.point_risk (lookup + tanh + cos/sin + risk)", f_point),
+                     ("checker.step_risks (lookup + risk, nominal speed)", f_step)):
+        med, best = timed(fn, repeat)
+        rows.append({"path": name, "n": n, "ns_per_eval": med / n * 1e9, "ns_per_eval_min": best / n * 1e9})
+    del setup, checker
+    return rows
+
+
+def batch_rows(sizes: list[int], repeat: int) -> list[dict]:
+    model, risk = SlipModel(), RiskModel()
+    rows = []
+    for n in sizes:
+        g, p, w = states(n, seed=n)
+        m = np.full(n, MASS)
+        s, b = model.slip(g, p, w, m)
+        for name, fn in (("SlipModel.slip", lambda: model.slip(g, p, w, m)),
+                         ("RiskModel.risks", lambda: risk.risks(s, b)),
+                         ("slip + risks", lambda: risk.risks(*model.slip(g, p, w, m)))):
+            med, best = timed(fn, repeat)
+            rows.append({"path": name, "n": n, "evals_per_s": n / med, "evals_per_s_best": n / best})
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scalar", type=int, default=100_000, help="states per scalar pass")
+    parser.add_argument("--batch", type=int, nargs="+", default=[1_000, 100_000, 1_000_000])
+    parser.add_argument("--repeat", type=int, default=7, help="passes per timing (median)")
+    parser.add_argument("--no-kernels", action="store_true", help="skip the checker kernels (no OMPL)")
+    parser.add_argument("--json", nargs="?", const="", default=None, metavar="PATH",
+                        help="also write the results (default benchmarks/results/bench_model.json)")
+    args = parser.parse_args(argv)
+
+    info = machine()
+    print_machine(info)
+    scalar = scalar_rows(args.scalar, args.repeat)
+    kernels = [] if args.no_kernels else kernel_rows(args.scalar, args.repeat)
+    batch = batch_rows(args.batch, args.repeat)
+    load_end = loadavg()
+
+    def scalar_table(rows):
+        return table(("path", "n", "ns/eval", "evals/s"),
+                     [(r["path"], r["n"], f"{r['ns_per_eval']:.0f} [{r['ns_per_eval_min']:.0f}]",
+                       fmt(1e9 / r["ns_per_eval"], ",.0f")) for r in rows])
+
+    print("\nScalar, SlipModel / RiskModel (Python floats, one call per state; median of passes, min in brackets)")
+    print(scalar_table(scalar))
+    if kernels:
+        print("\nScalar, the checker's table kernels on slope15's ramp (what OMPL's callbacks run)")
+        print(scalar_table(kernels))
+    print("\nBatch (numpy arrays, one call per array)")
+    print(table(("path", "n", "evals/s", "best evals/s", "ns/eval"),
+                [(r["path"], f"{r['n']:,}", f"{r['evals_per_s']:,.0f}", f"{r['evals_per_s_best']:,.0f}",
+                  f"{1e9 / r['evals_per_s']:.1f}") for r in batch]))
+    both = next(r for r in scalar if r["path"].startswith("slip + risks"))
+    big = max((r for r in batch if r["path"] == "slip + risks"), key=lambda r: r["n"])
+    print(f"\ntargets: scalar slip + risks {both['ns_per_eval'] / 1e3:.2f} us (target < 2 us: "
+          f"{'met' if both['ns_per_eval'] < 2000 else 'MISSED'}); batch {big['evals_per_s'] / 1e6:.1f} M/s "
+          f"at n = {big['n']:,} (target >= 10 M/s: {'met' if big['evals_per_s'] >= 1e7 else 'MISSED'})")
+    print(f"load average at the end: {' '.join(f'{v:.2f}' for v in load_end)}")
+    if args.json is not None:
+        path = write_json("bench_model", args.json, {"machine": info, "loadavg_end": load_end,
+                                                     "scalar": scalar, "kernels": kernels, "batch": batch})
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

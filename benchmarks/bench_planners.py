@@ -1,0 +1,180 @@
+"""Benchmark the planners: success rate and time to the first exact solution over 20 seeds.
+
+The issue-4 problem by default: ``terrains/slope15`` (15 deg ramp), start (10, 3) facing +y,
+goal (10, 17) within 0.5 m, alpha = 0.7, 50 kg, the ideal propagator, a 10 s limit per run.
+
+Each (planner, seed) runs in a fresh spawned process, because OMPL's generator can be seeded
+only once per process (``ompl_slip.ompl.seeding``): seed k gives the same run on any machine
+for native and Python planners alike, except where the time limit cuts it. A run stops at the
+first exact solution (OMPL's ``exactSolnPlannerTerminationCondition`` or'ed with the time
+limit), so optimising planners (SST) report their *first* solution time too; the time is
+measured around ``solve`` only (process start, imports and problem set-up are not counted).
+Every exact solution is re-simulated (``PlanResult.verify``) and its duration reported.
+
+Targets (issue 4): RRT median time to the first exact solution < 1 s over 20 seeds, and all 20
+solved within 10 s.
+
+Usage: ``python benchmarks/bench_planners.py [--planners RRT SST ...] [--seeds 20]
+[--time 10] [--scenario slope15] [--jobs 1] [--json [PATH]]``. Keep ``--jobs 1`` for timing
+on a shared machine (parallel runs compete for the cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing
+import time
+
+from _common import fmt, loadavg, machine, median, print_machine, table, write_json
+
+TARGET_MEDIAN_S = 1.0
+
+
+def one_run(task: dict) -> dict:
+    """One seeded run in this (fresh) process; returns plain numbers."""
+    t_start = time.perf_counter()
+    from ompl import base as ob
+    from ompl import util as ou
+
+    from ompl_slip import RiskModel, Rover, SlipModel
+    from ompl_slip.ompl import seeding
+    from ompl_slip.ompl.planning import PlanningOptions, build_setup, path_arrays
+    from ompl_slip.ompl.registry import build_planner
+    from ompl_slip.plan_result import PlanResult
+
+    ou.setLogLevel(ou.LOG_WARN)
+    seed, planner = task["seed"], task["planner"]
+    seeded = seeding.seed_ompl(seed)
+    seeding.mark_used()
+    rover, model, risk = Rover(mass=task["mass"]), SlipModel(), RiskModel(alpha=task["alpha"])
+    options = PlanningOptions()
+    terrain = task["terrain"]
+    try:
+        setup = build_setup(terrain, task["start"], task["goal"], rover=rover, slip_model=model, risk=risk,
+                            goal_tolerance=task["tolerance"], propagator="ideal", options=options, seed=seed)
+        ss, si = setup.ss, setup.si
+        pl, impl = build_planner(planner, si, setup.context(seed, options))
+    except Exception as exc:  # noqa: BLE001 - a planner that cannot be built is reported, not fatal
+        return {"planner": planner, "seed": seed, "error": f"{type(exc).__name__}: {exc}"}
+    if hasattr(pl, "setGoalBias"):
+        pl.setGoalBias(options.goal_bias)
+    ss.setPlanner(pl)
+    ss.setup()
+    pdef = ss.getProblemDefinition()
+    ptc = ob.plannerOrTerminationCondition(ob.timedPlannerTerminationCondition(task["time_limit"]),
+                                           ob.exactSolnPlannerTerminationCondition(pdef))
+    overhead = time.perf_counter() - t_start
+    t0 = time.perf_counter()
+    ss.solve(ptc)
+    solve_time = time.perf_counter() - t0
+    exact = bool(pdef.hasExactSolution())
+    out = {"planner": planner, "ran": pl.getName(), "implementation": impl, "seed": seed,
+           "seeded": seeded, "exact": exact, "time": solve_time, "setup_s": overhead,
+           "duration": math.nan, "verified": None, "max_rho_s": math.nan, "max_rho_beta": math.nan}
+    if exact:
+        states, controls, durations = path_arrays(ss.getSolutionPath())
+        res = PlanResult(status="Exact solution", solved=False, planner=planner, planner_ran=out["ran"],
+                         implementation=impl, solve_time=solve_time, states=states, controls=controls,
+                         durations=durations, goal_distance=math.nan, terrain=terrain, rover=rover,
+                         slip_model=model, risk=risk, start=tuple(task["start"]), goal=tuple(task["goal"]),
+                         goal_tolerance=task["tolerance"], propagator="ideal", step_size=options.step_size,
+                         seed=seed)
+        ver = res.verify()
+        out.update(duration=res.duration, verified=bool(ver.passed), max_rho_s=ver.max_rho_s,
+                   max_rho_beta=ver.max_rho_beta)
+    del ptc, pdef, pl, ss, si, setup
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--planners", nargs="+", default=None, help="default: every registry planner")
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--time", type=float, default=10.0, help="time limit per run, s (default 10)")
+    parser.add_argument("--scenario", default="slope15")
+    parser.add_argument("--alpha", type=float, default=0.7)
+    parser.add_argument("--mass", type=float, default=50.0)
+    parser.add_argument("--jobs", type=int, default=1, help="parallel worker processes (default 1)")
+    parser.add_argument("--json", nargs="?", const="", default=None, metavar="PATH",
+                        help="also write the results (default benchmarks/results/bench_planners.json)")
+    args = parser.parse_args(argv)
+
+    from ompl_slip.ompl.registry import PLANNERS, planner_names
+    from ompl_slip.terrain_io import load_scenario
+
+    info = machine()
+    print_machine(info)
+    sc = load_scenario(args.scenario)
+    terrain = sc.terrain()
+    start = (sc.start[0], sc.start[1], math.radians(sc.start[2]))
+    planners = args.planners or list(planner_names())
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    print(f"scenario {sc.name}: start {sc.start[0]:g} {sc.start[1]:g} {sc.start[2]:g} deg, goal "
+          f"{sc.goal[0]:g} {sc.goal[1]:g} (tolerance {sc.goal_tolerance:g} m), alpha {args.alpha:g}, "
+          f"{args.mass:g} kg; seeds {seeds[0]}..{seeds[-1]}, {args.time:g} s limit, {args.jobs} job(s)\n",
+          flush=True)
+    base = {"terrain": terrain, "start": start, "goal": sc.goal, "tolerance": sc.goal_tolerance,
+            "alpha": args.alpha, "mass": args.mass, "time_limit": args.time}
+    ctx = multiprocessing.get_context("spawn")
+    results: dict[str, list[dict]] = {p: [] for p in planners}
+    loads: dict[str, list[float]] = {}
+    with ctx.Pool(args.jobs, maxtasksperchild=1) as pool:
+        for planner in planners:
+            loads[planner] = [loadavg()[0]]
+            tasks = [dict(base, planner=planner, seed=s) for s in seeds]
+            for r in pool.imap(one_run, tasks):
+                results[planner].append(r)
+                if "error" in r:
+                    print(f"{planner:<10} seed {r['seed']:>3}: {r['error']}", flush=True)
+                    break
+                print(f"{planner:<10} seed {r['seed']:>3}: {'exact' if r['exact'] else 'none '} "
+                      f"{r['time']:7.3f} s  duration {fmt(r['duration'], '.1f'):>6} s  "
+                      f"verified {r['verified']}", flush=True)
+            loads[planner].append(loadavg()[0])
+    rows = []
+    for planner in planners:
+        rs = [r for r in results[planner] if "error" not in r]
+        if not rs:
+            rows.append({"planner": planner, "error": results[planner][0]["error"] if results[planner] else "no runs"})
+            continue
+        ok = [r for r in rs if r["exact"]]
+        rows.append({
+            "planner": planner, "ran": rs[0]["ran"], "implementation": rs[0]["implementation"],
+            "optimizing": PLANNERS[planner].optimizing, "runs": len(rs), "solved": len(ok),
+            "median_time": median([r["time"] for r in ok]) if len(ok) == len(rs) else
+            median([r["time"] if r["exact"] else math.inf for r in rs]),
+            "max_time": max(r["time"] for r in ok) if ok else math.nan,
+            "median_duration": median([r["duration"] for r in ok]),
+            "verified": sum(1 for r in ok if r["verified"]), "all_seeded": all(r["seeded"] for r in rs),
+            "load1": loads[planner], "runs_detail": rs})
+    print()
+    print(table(("planner", "ran", "solved", "t_first med [s]", "t_first max [s]", "duration med [s]",
+                 "verified", "load"),
+                [(r["planner"], f"{r['ran']} ({r['implementation']})", f"{r['solved']}/{r['runs']}",
+                  fmt(r["median_time"], ".3f"), fmt(r["max_time"], ".3f"), fmt(r["median_duration"], ".1f"),
+                  f"{r['verified']}/{r['solved']}", f"{r['load1'][0]:.1f}-{r['load1'][1]:.1f}")
+                 for r in rows if "error" not in r]))
+    print("t_first med counts unsolved runs as infinitely slow (a median above the limit prints inf)")
+    for r in rows:
+        if "error" in r:
+            print(f"{r['planner']}: cannot run: {r['error']}")
+    rrt = next((r for r in rows if r["planner"] == "RRT" and "error" not in r), None)
+    if rrt is not None:
+        print(f"\nissue 4 targets, RRT: median {rrt['median_time']:.3f} s (target < {TARGET_MEDIAN_S:g} s: "
+              f"{'met' if rrt['median_time'] < TARGET_MEDIAN_S else 'MISSED'}); solved {rrt['solved']}/"
+              f"{rrt['runs']} within {args.time:g} s (target all: "
+              f"{'met' if rrt['solved'] == rrt['runs'] else 'MISSED'})")
+    end = loadavg()
+    print(f"load average at the end: {' '.join(f'{v:.2f}' for v in end)}")
+    if args.json is not None:
+        path = write_json("bench_planners", args.json, {
+            "machine": info, "loadavg_end": end, "scenario": sc.name, "start": start, "goal": sc.goal,
+            "alpha": args.alpha, "mass": args.mass, "time_limit": args.time, "seeds": seeds, "rows": rows})
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
