@@ -13,6 +13,10 @@ from ompl_slip.errors import ParameterError
 
 
 def _unit(unit: str) -> str:
+    return f" {unit}" if unit else ""
+
+
+def _in(unit: str) -> str:
     return f" (in {unit})" if unit else ""
 
 
@@ -21,9 +25,9 @@ def check_finite(name: str, value: Any, unit: str = "") -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a finite real number{_unit(unit)}, got {value!r}") from None
+        raise ParameterError(f"{name} must be a finite real number{_in(unit)}, got {value!r}") from None
     if not math.isfinite(v):
-        raise ParameterError(f"{name} must be a finite real number{_unit(unit)}, got {value!r}")
+        raise ParameterError(f"{name} must be a finite real number{_in(unit)}, got {value!r}")
     return v
 
 

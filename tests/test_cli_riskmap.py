@@ -94,9 +94,9 @@ def test_writes_plot_and_arrays(capsys, tmp_path):
     (["--alpha", "nan"], "--alpha must be a finite real number"),
     (["--speed", "-0.1"], "--speed must lie in [0, 0.3] m/s"),
     (["--speed", "0.5"], "--speed must lie in [0, 0.3] m/s"),
-    (["--mass", "0"], "--mass must be > 0 (in kg), got 0.0"),
-    (["--resolution", "-1"], "--resolution must be > 0 (in m)"),
-    (["--cell-size", "0"], "--cell-size must be > 0 (in m)"),
+    (["--mass", "0"], "--mass must be > 0 kg, got 0.0"),
+    (["--resolution", "-1"], "--resolution must be > 0 m"),
+    (["--cell-size", "0"], "--cell-size must be > 0 m"),
 ])
 def test_bad_numbers(capsys, ramp_npy, args, message):
     code, _, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",

@@ -250,7 +250,7 @@ def test_model_is_frozen(model):
     (dict(b=(0.4, math.nan, 1.0, 1.0, 0.0)), r"b2 must be a finite real number, got nan"),
     (dict(a="abcde"), r"a1 must be a finite real number, got 'a'"),
     (dict(reference_mass=0.0), r"reference_mass must be > 0 kg, got 0.0"),
-    (dict(reference_mass=math.inf), r"reference_mass must be a finite real number kg, got inf"),
+    (dict(reference_mass=math.inf), r"reference_mass must be a finite real number \(in kg\), got inf"),
     (dict(max_slope=-0.1), r"max_slope must be > 0 rad, got -0.1"),
     (dict(max_slope=2.0), r"max_slope must be < pi/2 rad"),
     (dict(max_slope=RAD(25)), r"\|a2\| \* max_slope must be < pi/2 so that tan\(a2\*slope\) stays "

@@ -40,6 +40,8 @@ import logging
 import math
 from typing import Any, Callable
 
+import numpy as np
+
 from ompl import base as ob
 
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
@@ -183,6 +185,29 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         sign = 1.0 if v >= 0.0 else -1.0
         c, s = sign * math.cos(yaw), sign * math.sin(yaw)
         self._pinned[(x, y, yaw)] = (omega_l, omega_r, ts, tb, c, s, 0.0, 0.0, -math.inf, -math.inf)
+
+    def free_fraction(self, nx: int, ny: int) -> "np.ndarray":
+        """Fraction of each cell of an ``nx`` x ``ny`` grid over the bounds that is traversable.
+
+        A raster cell counts when its table entry exists (ground, and a neighbourhood inside
+        the slip model's domain); returned as an (nx, ny) array indexed [ix, iy], Syclop's
+        free-volume estimate for its regions.
+        """
+        t = self.table
+        ok = np.array([e is not None for e in t.entries], dtype=float).reshape(t.ny, t.nx)
+        xmin, ymin, xmax, ymax = self.bounds
+        cx = t.x0 + (np.arange(t.nx) + 0.5) / t.inv_cell
+        cy = t.y0 + (np.arange(t.ny) + 0.5) / t.inv_cell
+        ix = np.floor((cx - xmin) / (xmax - xmin) * nx).astype(int)
+        iy = np.floor((cy - ymin) / (ymax - ymin) * ny).astype(int)
+        inside_x = (ix >= 0) & (ix < nx)
+        inside_y = (iy >= 0) & (iy < ny)
+        total = np.zeros((nx, ny))
+        count = np.zeros((nx, ny))
+        jj, ii = np.meshgrid(np.flatnonzero(inside_x), np.flatnonzero(inside_y))
+        np.add.at(total, (ix[jj], iy[ii]), ok[ii, jj])
+        np.add.at(count, (ix[jj], iy[ii]), 1.0)
+        return np.divide(total, count, out=np.zeros_like(total), where=count > 0)
 
     # ------------------------------------------------------------------ callbacks
     # isValid, propagate and step_risks are closures made by _callbacks() and bound per

@@ -120,7 +120,13 @@ def _decomposition(si: Any, ctx: BuildContext):
     from ompl_slip.ompl.syclop import GridDecomposition
 
     x0, y0, x1, y1 = ctx.checker.bounds
-    return GridDecomposition(ctx.grid, (x0, y0), (x1, y1), free_volume=ctx.checker.region_free_fraction)
+    free = ctx.checker.free_fraction(ctx.grid, ctx.grid)
+    ny = ctx.grid
+
+    def free_volume(region: int) -> float:  # OMPL's numbering: region = ix * ny + iy
+        return float(free[region // ny, region % ny])
+
+    return GridDecomposition(ctx.grid, (x0, y0), (x1, y1), free_volume=free_volume)
 
 
 def _py_syclop(kind: str) -> Callable[[Any, BuildContext], Any]:
