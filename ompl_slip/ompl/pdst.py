@@ -138,6 +138,7 @@ class PDST(PythonControlPlanner):
         self._seq = 0
         self._iteration = 0
         self._solution: tuple[int, int] | None = None   # (edge, step) reaching the goal
+        self._solution_d = 0.0
         self._approx: tuple[int, int, float] | None = None
         self._bsp_ready = False
 
@@ -379,7 +380,7 @@ class PDST(PythonControlPlanner):
             self._init_bsp()
         if self._solution is not None:
             if not pdef.hasExactSolution():
-                self._report(self._path_to(*self._solution), False, 0.0)
+                self._report(self._path_to(*self._solution), False, self._solution_d)
             self.last_iterations = 0
             return ob.PlannerStatus(True, False)
         check = goal.check
@@ -389,7 +390,7 @@ class PDST(PythonControlPlanner):
             self._place_edge(e, 0.0)
             ok, dist = check(s)
             if ok:
-                self._solution = (e, 0)
+                self._solution, self._solution_d = (e, 0), float(dist)
             elif self._approx is None or dist < self._approx[2]:
                 self._approx = (e, 0, float(dist))
         if not self._e_steps:
@@ -465,7 +466,7 @@ class PDST(PythonControlPlanner):
             ne = self._add_edge(new_start, end, e, k, vals, steps, rows)
             self._place_edge(ne, float(self._iteration))
             if reached:
-                self._solution = (ne, steps)
+                self._solution, self._solution_d = (ne, steps), best_d
                 break
             if self._approx is None or best_d < self._approx[2]:
                 self._approx = (ne, best_k, best_d)
@@ -476,7 +477,7 @@ class PDST(PythonControlPlanner):
                            "cells": self.num_cells}
         del ctrl, scratch, trial, step_a, step_b
         if self._solution is not None:
-            self._report(self._path_to(*self._solution), False, 0.0)
+            self._report(self._path_to(*self._solution), False, self._solution_d)
             return ob.PlannerStatus(True, False)
         if self._approx is not None:
             e, k, d = self._approx

@@ -13,12 +13,19 @@ The ompl 2.0.1 wheel cannot construct ``oc.SST`` / ``oc.PDST`` and its Syclop gu
 * :class:`PythonControlPlanner`: the base class: parameters, seeding, control and duration
   sampling, start states, solution-path building and reporting.
 
-Design notes
-------------
+Design notes (what the ompl 2.0.1 bindings require)
+----------------------------------------------------
 * Tree nodes keep their OMPL state (``si.allocState()``, owned by Python, freed when dropped) and
-  their control *values* in numpy; OMPL controls are only scratch objects. ``si.allocControl()``
-  returns a control whose value array nanobind never frees and that must not be passed to
-  ``freeControl`` (double free), so each planner allocates a handful and reuses them.
+  their control *values* as Python floats; OMPL controls are only scratch objects.
+  ``si.allocControl()`` returns a control whose value array nanobind never frees and that must
+  not be passed to ``freeControl`` (double free), so each planner allocates a handful and reuses
+  them. ``si.cloneState`` leaks the same way; it is not used.
+* ``pdef.getStartState(i)`` hands Python ownership of the problem's own state (freed twice,
+  segfault at exit): start states come from ``getPlannerInputStates().nextStart()``.
+* A Python override of ``getPlannerData`` aborts the process ("Critical nanobind error") when C++
+  calls it, e.g. in ``ompl.tools.Benchmark``: the planners do not override it.
+* Calling the bound base ``setup``/``clear`` from an override re-enters the override through the
+  trampoline; :meth:`PythonControlPlanner._run_base` makes the body run once.
 * Every value handed back to OMPL is a Python ``bool``/``float``/``int``.
 * Randomness comes only from the planner's own generator, never from OMPL's samplers.
 """
@@ -31,8 +38,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 from ompl import base as ob
-from scipy.spatial import cKDTree
 from ompl import control as oc
+from scipy.spatial import cKDTree
 
 from ompl_slip.errors import ParameterError, PlanningError
 
@@ -418,22 +425,35 @@ class GoalAccess:
         self.goal.sampleGoal(state)
 
 
+def _as_float(name: str, value: Any) -> float:
+    if isinstance(value, bool):
+        raise ParameterError(f"{name}: expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name}: expected a number, got {value!r}") from None
+
+
 def _check_probability(name: str, value: float) -> float:
-    v = float(value)
+    v = _as_float(name, value)
     if not 0.0 <= v <= 1.0:
         raise ParameterError(f"{name}: expected a probability in [0, 1], got {value!r}")
     return v
 
 
 def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    v = float(value)
+    v = _as_float(name, value)
     if not (math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0)):
         raise ParameterError(f"{name}: expected a finite number {'>= 0' if allow_zero else '> 0'}, got {value!r}")
     return v
 
 
 def _check_count(name: str, value: int, minimum: int = 1) -> int:
-    if isinstance(value, bool) or int(value) != value or int(value) < minimum:
+    try:
+        ok = not isinstance(value, bool) and int(value) == value and int(value) >= minimum
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
         raise ParameterError(f"{name}: expected an integer >= {minimum}, got {value!r}")
     return int(value)
 
@@ -472,7 +492,7 @@ class PythonControlPlanner(ob.Planner):
         self.setMaxIterations(max_iterations)
         #: iterations of the last ``solve`` call
         self.last_iterations = 0
-        #: wall-clock-free counters of the last solve (filled by subclasses)
+        #: counters of the last solve (iterations, tree sizes; filled by subclasses)
         self.last_stats: dict[str, Any] = {}
         self._configured = False
 

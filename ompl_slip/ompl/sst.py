@@ -67,13 +67,15 @@ class SST(PythonControlPlanner):
         delta_BN, OMPL's ``selection_radius`` (default 0.2), in units of the SE2 distance
         (m + 0.5 rad).
     pruning_radius : float
-        delta_s, OMPL's ``pruning_radius`` (default 0.1); must not exceed ``selection_radius``
-        for the paper's guarantees (not enforced, OMPL does not either).
+        delta_s, OMPL's ``pruning_radius`` (default 0.1); 0 disables pruning. The paper's
+        guarantee needs ``delta_BN + 2 delta_s`` below the clearance of the optimal path (not
+        checked). Scale both radii to the problem: OMPL's defaults suit unit-sized spaces.
     goal_bias : float
         OMPL's ``goal_bias`` (default 0.05).
     motion_cost : callable or None
         ``motion_cost(state_from, control, duration_s, state_to) -> float`` (>= 0), cost of one
-        motion; overrides the problem's optimization objective.
+        motion; overrides the problem's optimization objective. The arguments are OMPL objects
+        valid only during the call (the control is a scratch object), ``duration_s`` a float.
     max_iterations : int or None
         Per-solve iteration budget (reproducible runs independent of machine speed).
 
@@ -344,7 +346,9 @@ class SST(PythonControlPlanner):
             i = self._add_node(s, x, y, yaw, -1, None, 0, 0.0)
             self._add_witness(x, y, yaw, i)
             ok, dist = goal.check(s)
-            if dist < self._approx_distance:
+            if ok and self._best_cost > 0.0:   # the start is in the goal: a zero-cost solution
+                self._best_cost, self._best_path, self._best_goal_distance = 0.0, self._path_to(i), float(dist)
+            elif dist < self._approx_distance:
                 self._approx_node, self._approx_distance = i, float(dist)
         if self._n_alive == 0:
             log.error("%s: there are no valid initial states", self.getName())

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import deque
 from typing import Callable, Sequence
 
 import numpy as np
@@ -276,10 +277,14 @@ class _Syclop(PythonControlPlanner):
         self._node_steps: list[int] = []
         self._node_states: list = []
         self._node_region: list[int] = []
+        self._node_region_arr = np.zeros(1024, dtype=np.int64)   # the same, for vectorised masks
         self._solution = -1
+        self._solution_d = 0.0
         self._approx = -1
         self._approx_d = math.inf
-        self.leads: list[list[int]] = []
+        #: the most recent leads (at most 1000), each a list of regions from start to goal
+        self.leads: deque[list[int]] = deque(maxlen=1000)
+        self.num_leads = 0
 
     def _clear(self) -> None:
         super()._clear()
@@ -477,6 +482,11 @@ class _Syclop(PythonControlPlanner):
         self._node_steps.append(steps)
         r = self._decomposition.region_of(x, y)
         self._node_region.append(r)
+        if i == len(self._node_region_arr):
+            grown = np.zeros(2 * i, dtype=np.int64)
+            grown[:i] = self._node_region_arr
+            self._node_region_arr = grown
+        self._node_region_arr[i] = r
         self._region_motions[r].append(i)
         self._n_nodes = i + 1
         self._index_node(i, x, y, yaw)
@@ -538,10 +548,9 @@ class _Syclop(PythonControlPlanner):
         pdef = self.getProblemDefinition()
         goal = self._goal_access()
         read = self._read
-        dec = self._decomposition
         if self._solution >= 0:
             if not pdef.hasExactSolution():
-                self._report(self._path_to(self._solution), False, 0.0)
+                self._report(self._path_to(self._solution), False, self._solution_d)
             self.last_iterations = 0
             return ob.PlannerStatus(True, False)
         starts = self._new_start_states()
@@ -560,7 +569,7 @@ class _Syclop(PythonControlPlanner):
             self._update_coverage(r, x, y)
             ok, d = check(s)
             if ok:
-                self._solution = i
+                self._solution, self._solution_d = i, float(d)
             elif d < self._approx_d:
                 self._approx, self._approx_d = i, float(d)
         if not self._start_regions:
@@ -594,6 +603,7 @@ class _Syclop(PythonControlPlanner):
                 goal_r = self._pick(self._goal_regions)
             lead = self.compute_lead(start_r, goal_r)
             self.leads.append(lead)
+            self.num_leads += 1
             in_lead = set(lead)
             avail = self._available(lead)
             if not avail:
@@ -612,7 +622,7 @@ class _Syclop(PythonControlPlanner):
                         continue
                     ok, d = check(self._node_states[node])
                     if ok:
-                        self._solution = node
+                        self._solution, self._solution_d = node, float(d)
                         solved = True
                         break
                     if d < self._approx_d:
@@ -634,10 +644,10 @@ class _Syclop(PythonControlPlanner):
                     break
 
         self.last_iterations = iterations
-        self.last_stats = {"iterations": iterations, "nodes": self._n_nodes, "leads": len(self.leads)}
+        self.last_stats = {"iterations": iterations, "nodes": self._n_nodes, "leads": self.num_leads}
         del ctrl, result, gstate
         if self._solution >= 0:
-            self._report(self._path_to(self._solution), False, 0.0)
+            self._report(self._path_to(self._solution), False, self._solution_d)
             return ob.PlannerStatus(True, False)
         if self._approx >= 0:
             self._report(self._path_to(self._approx), True, self._approx_d)
@@ -717,7 +727,7 @@ class SyclopRRT(_Syclop):
             near = np.zeros(dec.num_regions, dtype=bool)
             near[self._adj[region]] = True
             near[region] = True
-            mask = near[np.asarray(self._node_region)]
+            mask = near[self._node_region_arr[: self._n_nodes]]
         nearest, _ = self._index.nearest(q, mask)
         if nearest < 0:
             nearest, _ = self._index.nearest(q)

@@ -131,3 +131,13 @@ def test_compound_state_space_gives_the_same_search(make_toy, toy_lib):
         paths.append(toy_lib.path_arrays(toy.pdef.getSolutionPath()))
     for a, b in zip(*paths):
         np.testing.assert_array_equal(a, b)
+
+
+def test_start_inside_the_wall_is_invalid_start(make_toy):
+    toy = make_toy()
+    start = toy.si.allocState()
+    start.setX(10.0)
+    start.setY(5.0)
+    start.setYaw(0.0)
+    toy.ss.setStartState(start)
+    assert plan(toy, PDST(toy.si, seed=SEED), 5.0) == ob.PlannerStatus.INVALID_START

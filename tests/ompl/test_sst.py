@@ -152,6 +152,19 @@ def test_termination_condition_stops_promptly(make_toy):
     assert planner.last_iterations == 25
 
 
+def test_start_inside_the_goal_is_a_zero_cost_solution(make_toy):
+    toy = make_toy()
+    start = toy.si.allocState()
+    start.setX(17.9)
+    start.setY(18.1)
+    start.setYaw(0.0)
+    toy.ss.setStartState(start)
+    planner = SST(toy.si, seed=SEED, max_iterations=50, **RADII)
+    assert plan(toy, planner) == EXACT
+    assert planner.best_cost == 0.0
+    assert toy.pdef.getSolutionPath().getStateCount() == 1
+
+
 def test_defaults_are_ompls(make_toy):
     planner = SST(make_toy().si)
     assert planner.getSelectionRadius() == 0.2
@@ -165,6 +178,7 @@ def test_defaults_are_ompls(make_toy):
     ({"selection_radius": math.inf}, "selection_radius"),
     ({"pruning_radius": -0.1}, "pruning_radius"),
     ({"goal_bias": 1.5}, "goal_bias"),
+    ({"goal_bias": "high"}, "goal_bias"),
     ({"max_iterations": 0}, "max_iterations"),
     ({"motion_cost": 3.0}, "motion_cost"),
 ])

@@ -156,6 +156,12 @@ def test_exact_solution_well_within_the_time_limit(make_toy, toy_lib, cls):
     assert len(planner.leads) >= 1 and planner.getName() == "py" + cls.__name__
 
 
+def test_regional_nearest_neighbours(make_toy, toy_lib):
+    toy = make_toy()
+    planner = SyclopRRT(toy.si, seed=2, regional_nn=True, num_free_volume_samples=5000)
+    toy_lib.assert_exact_and_valid(toy, plan(toy, planner, 60.0))
+
+
 @pytest.mark.parametrize("cls", PLANNERS)
 def test_goal_state_and_compound_state_space(make_toy, toy_lib, cls):
     # SE2 x wheel speeds (weight 0) behaves as plain SE2: same seed, same path
