@@ -65,12 +65,13 @@ def one_run(task: dict) -> dict:
     ptc = ob.plannerOrTerminationCondition(ob.timedPlannerTerminationCondition(task["time_limit"]),
                                            ob.exactSolnPlannerTerminationCondition(pdef))
     overhead = time.perf_counter() - t_start
-    t0 = time.perf_counter()
+    t0, u0 = time.perf_counter(), time.thread_time()
     ss.solve(ptc)
     solve_time = time.perf_counter() - t0
+    cpu_time = time.thread_time() - u0
     exact = bool(pdef.hasExactSolution())
     out = {"planner": planner, "ran": pl.getName(), "implementation": impl, "seed": seed,
-           "seeded": seeded, "exact": exact, "time": solve_time, "setup_s": overhead,
+           "seeded": seeded, "exact": exact, "time": solve_time, "cpu": cpu_time, "setup_s": overhead,
            "duration": math.nan, "verified": None, "max_rho_s": math.nan, "max_rho_beta": math.nan}
     if exact:
         states, controls, durations = path_arrays(ss.getSolutionPath())
@@ -130,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"{planner:<10} seed {r['seed']:>3}: {r['error']}", flush=True)
                     break
                 print(f"{planner:<10} seed {r['seed']:>3}: {'exact' if r['exact'] else 'none '} "
-                      f"{r['time']:7.3f} s  duration {fmt(r['duration'], '.1f'):>6} s  "
+                      f"{r['time']:7.3f} s (CPU {r['cpu']:.3f} s)  duration {fmt(r['duration'], '.1f'):>6} s  "
                       f"verified {r['verified']}", flush=True)
             loads[planner].append(loadavg()[0])
     rows = []
@@ -146,17 +147,21 @@ def main(argv: list[str] | None = None) -> int:
             "median_time": median([r["time"] for r in ok]) if len(ok) == len(rs) else
             median([r["time"] if r["exact"] else math.inf for r in rs]),
             "max_time": max(r["time"] for r in ok) if ok else math.nan,
+            "median_cpu": median([r["cpu"] for r in ok]) if len(ok) == len(rs) else
+            median([r["cpu"] if r["exact"] else math.inf for r in rs]),
             "median_duration": median([r["duration"] for r in ok]),
             "verified": sum(1 for r in ok if r["verified"]), "all_seeded": all(r["seeded"] for r in rs),
             "load1": loads[planner], "runs_detail": rs})
     print()
-    print(table(("planner", "ran", "solved", "t_first med [s]", "t_first max [s]", "duration med [s]",
-                 "verified", "load"),
+    print(table(("planner", "ran", "solved", "t_first med [s]", "t_first max [s]", "CPU med [s]",
+                 "duration med [s]", "verified", "load"),
                 [(r["planner"], f"{r['ran']} ({r['implementation']})", f"{r['solved']}/{r['runs']}",
-                  fmt(r["median_time"], ".3f"), fmt(r["max_time"], ".3f"), fmt(r["median_duration"], ".1f"),
+                  fmt(r["median_time"], ".3f"), fmt(r["max_time"], ".3f"), fmt(r["median_cpu"], ".3f"),
+                  fmt(r["median_duration"], ".1f"),
                   f"{r['verified']}/{r['solved']}", f"{r['load1'][0]:.1f}-{r['load1'][1]:.1f}")
                  for r in rows if "error" not in r]))
-    print("t_first med counts unsolved runs as infinitely slow (a median above the limit prints inf)")
+    print("t_first: wall time of solve; CPU: this thread's CPU time (steadier on a shared machine); "
+          "medians count unsolved runs as infinitely slow (inf)")
     for r in rows:
         if "error" in r:
             print(f"{r['planner']}: cannot run: {r['error']}")
