@@ -614,7 +614,7 @@ def _run(terrain, start, goal, names, *, runs, time_limit, memory_limit, rover, 
         if not bench.saveResultsToFile(str(log_path)):
             raise OmplSlipError(f"{log_path}: OMPL could not write the benchmark log")
         log.info("benchmark: wrote OMPL's log to %s", log_path)
-    del exp, planners, bench, ss, setup, ctx
+    del exp, planners, bench  # the Benchmark first: it holds the events (closures over the setup)
     return records, impls, ran
 
 
