@@ -104,10 +104,17 @@ def _native_sst(si: Any, ctx: BuildContext) -> Any:
     return planner
 
 
+#: SST's radii for this package's terrains (m of SE2 distance): OMPL's defaults 0.2 / 0.1 hardly
+#: prune on a 20 m terrain; 1.0 / 0.5 keep a sparse tree (measured on the toy problem and slope15).
+SST_SELECTION_RADIUS = 1.0
+SST_PRUNING_RADIUS = 0.5
+
+
 def _py_sst(si: Any, ctx: BuildContext) -> Any:
     from ompl_slip.ompl.sst import SST
 
-    return SST(si, seed=ctx.seed, motion_cost=_sst_cost(ctx))
+    return SST(si, seed=ctx.seed, motion_cost=_sst_cost(ctx), selection_radius=SST_SELECTION_RADIUS,
+               pruning_radius=SST_PRUNING_RADIUS)
 
 
 def _py_pdst(si: Any, ctx: BuildContext) -> Any:
