@@ -41,7 +41,6 @@ import math
 from typing import Any, Callable
 
 import numpy as np
-
 from ompl import base as ob
 
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
@@ -52,6 +51,11 @@ from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.tolerances import TOL
 from ompl_slip.validation import check_positive
+
+try:  # the optional compiled hot path (built at install time when a C compiler is present)
+    from ompl_slip import _fastcheck
+except ImportError:  # pragma: no cover - exercised on machines without a compiler
+    _fastcheck = None
 
 logger = logging.getLogger(__name__)
 
@@ -110,12 +114,16 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         Reeds-Shepp spaces.
     propagator : {"ideal", "slip"}
         Motion model of :meth:`propagate` (see :mod:`ompl_slip.rover`).
+    compiled : bool, optional
+        Use the compiled hot path (:mod:`ompl_slip._fastcheck`, same arithmetic) for
+        :meth:`isValid` and :meth:`propagate`. Default: when it was built at install time.
+        ``True`` raises if it is not available; ``False`` forces the pure-Python closures.
     """
 
     def __init__(self, si: Any, terrain: Terrain, rover: Rover | None = None,
                  slip_model: SlipModel | None = None, risk: RiskModel | None = None, *,
                  step_size: float | None = None, nominal_speed: float | None = None,
-                 direction: str | None = None, propagator: str = "ideal") -> None:
+                 direction: str | None = None, propagator: str = "ideal", compiled: bool | None = None) -> None:
         super().__init__(si)
         if not isinstance(terrain, Terrain):
             raise ParameterError(f"terrain must be an ompl_slip.Terrain, got {type(terrain).__name__}")
@@ -145,8 +153,14 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
                 f"(max yaw rate {self.rover.max_yaw_rate:.3g} rad/s); use a shorter step"
             )
         self.table = self._build_table()
-        self._pinned: dict[tuple[float, float, float], tuple] = {}
-        self.isValid, self.propagate, self.step_risks = _callbacks(self)
+        if compiled is None:
+            compiled = _fastcheck is not None
+        elif compiled and _fastcheck is None:
+            raise ParameterError("compiled=True: the compiled hot path ompl_slip._fastcheck was not built "
+                                 "(reinstall with a C compiler available)")
+        self.compiled = bool(compiled)
+        hot = _compiled_callbacks(self) if self.compiled else _callbacks(self)
+        self.isValid, self.propagate, self.step_risks, self.record_of, self._pin = hot
 
     # ------------------------------------------------------------------ construction
     def max_step_length(self) -> float:
@@ -184,7 +198,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         ts, tb = self.table.speed_factors(r.slip_omega(omega_l, omega_r))
         sign = 1.0 if v >= 0.0 else -1.0
         c, s = sign * math.cos(yaw), sign * math.sin(yaw)
-        self._pinned[(x, y, yaw)] = (omega_l, omega_r, ts, tb, c, s, 0.0, 0.0, -math.inf, -math.inf)
+        self._pin(x, y, yaw, (omega_l, omega_r, ts, tb, c, s, 0.0, 0.0, -math.inf, -math.inf))
 
     def free_fraction(self, nx: int, ny: int) -> "np.ndarray":
         """Fraction of each cell of an ``nx`` x ``ny`` grid over the bounds that is traversable.
@@ -228,6 +242,15 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         """
         raise NotImplementedError  # replaced per instance in __init__
 
+    def record_of(self, x: float, y: float, yaw: float) -> tuple | None:
+        """The step record of the state (x, y, yaw) without consuming it, or None.
+
+        ``(omega_l, omega_r, tanh(a3 w), tanh(b3 w), cos, sin of the travel heading at the end,
+        1 - cos(h), h, rho_s and rho_beta at the step's start)`` with h half the swept heading;
+        the start risks are -inf for a registered pose.
+        """
+        raise NotImplementedError  # replaced per instance in __init__
+
     def step_risks(self, x: float, y: float, yaw: float, record: tuple | None = None) -> tuple:
         """Risks for the state (x, y, yaw): ``(bound_s, bound_beta, rho_s, rho_beta)``.
 
@@ -242,9 +265,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
     def clearance(self, state: Any) -> float:
         """Margin ``1 - max(bound_s, bound_beta)``: positive when valid, -inf off the terrain."""
         x, y, yaw = state.getX(), state.getY(), state.getYaw()
-        key = (x, y, yaw)
-        rec = self._pending.get(key) or self._pinned.get(key)
-        bs, bb, _, _ = self.step_risks(x, y, yaw, rec)
+        bs, bb, _, _ = self.step_risks(x, y, yaw, self.record_of(x, y, yaw))
         return 1.0 - max(bs, bb)
 
 
@@ -266,9 +287,9 @@ def _callbacks(chk: SlipRiskValidityChecker):
     slip_mode = chk.propagator_mode == "slip"
     straight = TOL.straight_arc
     zero = TOL.zero
+    too_long = _too_long(chk.step_size)
     pending: dict = {}
-    pinned = chk._pinned
-    chk._pending = pending
+    pinned: dict = {}
     memo = [None]  # exact risks at the last validated pose, with the control that reached it
     last_control = [None]
 
@@ -363,11 +384,7 @@ def _callbacks(chk: SlipRiskValidityChecker):
         wl = control[0]
         wr = control[1]
         if duration > max_step or duration < -max_step:
-            raise PlanningError(
-                f"propagation step {duration:g} s is longer than the checker's step_size "
-                f"{chk.step_size:g} s; build SlipRiskValidityChecker with step_size >= the "
-                f"SpaceInformation's propagation step"
-            )
+            too_long(duration)
         lc = last_control[0]
         if lc is not None and lc[0] == wl and lc[1] == wr:
             v, w, ts, tb = lc[2], lc[3], lc[4], lc[5]
@@ -437,7 +454,52 @@ def _callbacks(chk: SlipRiskValidityChecker):
             c1, s1 = -c1, -s1
         pending[(x1, y1, th1)] = (wl, wr, ts, tb, c1, s1, 1.0 - cos(half), half, rs0, rb0)
 
-    return is_valid, propagate, step_risks
+    def record_of(x, y, yaw):
+        key = (x, y, yaw)
+        rec = pending.get(key)
+        return rec if rec is not None else pinned.get(key)
+
+    def pin(x, y, yaw, rec):
+        pinned[(x, y, yaw)] = rec
+
+    return is_valid, propagate, step_risks, record_of, pin
+
+
+def _too_long(step_size: float):
+    """The error for a propagation step longer than the checker covers (holds no reference to
+    the checker, so the compiled hot path holding it forms no reference cycle)."""
+    def raise_error(duration: float) -> None:
+        raise PlanningError(
+            f"propagation step {duration:g} s is longer than the checker's step_size "
+            f"{step_size:g} s; build SlipRiskValidityChecker with step_size >= the "
+            f"SpaceInformation's propagation step"
+        )
+
+    return raise_error
+
+
+def _compiled_callbacks(chk: SlipRiskValidityChecker):
+    """The same hot paths from :mod:`ompl_slip._fastcheck` (the Python step_risks stays)."""
+    t = chk.table
+    py_step_risks = _callbacks(chk)[2]
+    nvals = 8
+    tab = np.zeros((t.ny * t.nx, nvals))
+    ok = np.zeros(t.ny * t.nx, dtype=np.uint8)
+    for k, e in enumerate(t.entries):
+        if e is not None:
+            tab[k] = e
+            ok[k] = 1
+    r = chk.rover
+    ts_nom, tb_nom = t.speed_factors(chk.nominal_speed / r.wheel_radius)
+    fast = _fastcheck.Fast(
+        tab.tobytes(), ok.tobytes(), t.nx, t.ny,
+        (t.x0, t.y0, t.inv_cell, *chk.bounds),
+        (t.a3, t.a5, t.b3, t.b5, t.inv_s_up, t.inv_s_low, t.inv_beta, t.inv_s_max, t.bias_s, t.bias_beta),
+        (ts_nom, tb_nom, chk.direction == "both", chk.propagator_mode == "slip", 0.5 * r.wheel_radius,
+         r.wheel_radius / r.track, chk.step_size * (1.0 + 1e-9), TOL.straight_arc, TOL.zero),
+        _too_long(chk.step_size),
+    )
+    return fast.is_valid, fast.propagate, py_step_risks, fast.record, lambda x, y, yaw, rec: fast.pin(x, y, yaw, rec)
 
 
 def make_state_propagator(checker: SlipRiskValidityChecker) -> Callable[[Any, Any, float, Any], None]:

@@ -350,7 +350,7 @@ def build_setup(terrain: Terrain, start, goal, *, rover: Rover, slip_model: Slip
     # the start: standing still; refuse a start that is unsafe already
     x, y, yaw = start
     checker.register(x, y, yaw)
-    bs, bb, _, _ = checker.step_risks(x, y, yaw, checker._pinned[(x, y, yaw)])
+    bs, bb, _, _ = checker.step_risks(x, y, yaw, checker.record_of(x, y, yaw))
     if not (bs < 1.0 and bb < 1.0):
         if not math.isfinite(bs):
             raise PlanningError(f"start ({x:g}, {y:g}) is on or next to a slope outside the slip model's "

@@ -14,11 +14,12 @@ from ompl import control as oc
 from ompl import geometric as og
 
 from ompl_slip import ParameterError, PlanningError, RiskModel, Rover, SlipModel, UnknownNameError
-from ompl_slip.ompl.glue import SlipRiskValidityChecker
+from ompl_slip.ompl.glue import SlipRiskValidityChecker, _fastcheck
 from ompl_slip.rover import wrap_angle
 from ompl_slip.trajectory import evaluate, simulate
 
 STEP = 0.25
+needs_compiled = pytest.mark.skipif(_fastcheck is None, reason="ompl_slip._fastcheck was not built")
 
 
 def control_si(terrain, rover=Rover(), step=STEP):
@@ -180,11 +181,12 @@ def test_clearance_is_one_minus_the_larger_risk(slope15):
     assert chk.clearance(s) == -math.inf and chk.isValid(s) is False
 
 
-def test_inline_check_agrees_with_step_risks(rough):
-    """isValid's inlined arithmetic against the kernel path on random propagated steps."""
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_compiled)])
+def test_inline_check_agrees_with_step_risks(rough, compiled):
+    """isValid's inlined (or compiled) arithmetic against the kernel path on random steps."""
     rover = Rover()
     space, si = control_si(rough)
-    chk = SlipRiskValidityChecker(si, rough, rover)
+    chk = SlipRiskValidityChecker(si, rough, rover, compiled=compiled)
     rng = np.random.default_rng(3)
     a, b = space.allocState(), space.allocState()
     u = si.allocControl()
@@ -195,7 +197,7 @@ def test_inline_check_agrees_with_step_risks(rough):
         u[0], u[1] = rng.uniform(0, rover.omega_max, 2)
         chk.propagate(a, u, STEP, b)
         key = (b.getX(), b.getY(), b.getYaw())
-        rec = chk._pending[key]
+        rec = chk.record_of(*key)
         bs, bb, _, _ = chk.step_risks(*key, rec)
         disagreements += chk.isValid(b) != (bs < 1.0 and bb < 1.0)
     assert disagreements == 0
@@ -338,3 +340,38 @@ def test_bad_inputs(slope15):
     u[0] = u[1] = 1.0
     with pytest.raises(PlanningError, match="longer than the checker's step_size"):
         chk.propagate(a, u, 1.0, b)
+
+
+@needs_compiled
+@pytest.mark.parametrize("propagator", ["ideal", "slip"])
+def test_compiled_and_python_hot_paths_are_identical(rough, propagator):
+    """The C hot path repeats the Python closures' arithmetic: same states bit for bit, same
+    decisions, over random multi-step controls (which exercise the start-risk memo)."""
+    rover = Rover(omega_min=-0.5)  # reverse driving too
+    space, si = control_si(rough, rover)
+    py = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=False)
+    c = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=True)
+    rng = np.random.default_rng(8)
+    states = {k: (space.allocState(), space.allocState()) for k in ("py", "c")}
+    u = si.allocControl()
+    for _ in range(400):
+        x, y, th = rng.uniform(1, 19), rng.uniform(1, 19), rng.uniform(-math.pi, math.pi)
+        for k, chk in (("py", py), ("c", c)):
+            states[k][0].setXY(x, y)
+            states[k][0].setYaw(th)
+            chk.register(x, y, th)
+        u[0], u[1] = rng.uniform(rover.omega_min, rover.omega_max, 2)
+        for _ in range(5):
+            out = {}
+            for k, chk in (("py", py), ("c", c)):
+                a, b = states[k]
+                chk.propagate(a, u, STEP, b)
+                out[k] = (b.getX(), b.getY(), b.getYaw(), chk.isValid(b))
+                states[k] = (b, a)
+            assert out["py"] == out["c"]
+            if not out["py"][3]:
+                break
+    s = space.allocState()
+    s.setXY(10.0, 10.0)
+    s.setYaw(0.3)
+    assert py.clearance(s) == c.clearance(s)  # no record: nominal speed, both
