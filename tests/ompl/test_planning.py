@@ -179,3 +179,27 @@ def ompl_slip_root():
     from pathlib import Path
 
     return Path(ompl_slip.__file__).resolve().parents[1]
+
+
+def test_risk_weighted_cost_hand_value(flat_terrain):
+    """SST's "risk" objective: duration * (1 + weight * mean of max(rho_s, rho_beta))."""
+    from ompl import control as oc
+
+    from ompl_slip.ompl.objectives import risk_weighted_cost
+
+    opts = PlanningOptions(objective="risk")
+    setup = build_setup(flat_terrain, (2.0, 2.0, 0.0), (8.0, 8.0), rover=Rover(), slip_model=SlipModel(),
+                        risk=RiskModel(), goal_tolerance=0.5, propagator="ideal", options=opts)
+    cost = risk_weighted_cost(setup.checker, weight=2.0)
+    a, b = setup.si.allocState(), setup.si.allocState()
+    a.setXY(2.0, 2.0)
+    a.setYaw(0.0)
+    b.setXY(2.6, 2.0)
+    b.setYaw(0.0)
+    u = setup.si.allocControl()
+    u[0] = u[1] = 0.3 / 0.168  # top speed on flat ground: s = a5 -> rho_s = 0.335 + 0.115898 = 0.450898
+    # cost = 2 s * (1 + 2.0 * (0.450898 + 0.450898) / 2) = 2 * 1.901795 = 3.803590
+    assert cost(a, u, 2.0, b) == pytest.approx(3.803590, abs=1e-6)
+    planner, impl = build_planner("SST", setup.si, setup.context(1, opts))
+    assert impl == "python" and planner.cost_source == "callback"
+    assert isinstance(setup.si, oc.SpaceInformation)
