@@ -1,20 +1,23 @@
 """Benchmark validity checks per second inside each planner: our checker vs. a trivial one.
 
-For every terrain of ``terrains/scenarios.json`` and every planner of the registry, two arms
+For every terrain of ``terrains/scenarios.json`` and every planner of the registry, three arms
 run the same planner on the same problem (the terrain's bounds, start and goal, the rover's
 control space, :func:`~ompl_slip.ompl.planning.build_setup`) in the same process, alternating
 ``--rounds`` times:
 
 - **ours**: the slip-risk checker (``SlipRiskValidityChecker.isValid``) and its propagator
-  (``checker.propagate``: exact arc, step record for the checker);
+  (``checker.propagate``: exact arc, step record for the checker) as ``plan()`` builds them,
+  i.e. with the compiled hot path (``ompl_slip._fastcheck``) where it was built;
+- **ours-python**: the same with ``compiled=False`` (the pure-Python closures);
 - **trivial**: an always-valid checker and a plain ideal propagator (the same closed-form arc,
   nothing recorded).
 
 Both arms count calls with the same thin wrapper: a ``StateValidityChecker`` subclass whose
 ``isValid`` is a closure incrementing a counter and calling the arm's function (the dispatch
 path the real checker uses), and a propagator function doing the same. The wrapper's own cost
-per call is measured separately and printed. Checks per second = checker calls / wall time
-inside ``solve``; the ratio ours / trivial is our overhead (issue target: >= 0.5).
+per call is measured separately and printed. Checks per second = checker calls / time inside
+``solve``, per second of this thread's CPU time (the table; steadier on a shared machine) and
+of wall time (the JSON); the ratio ours / trivial is our overhead (issue target: >= 0.5).
 
 Modes: ``grow`` (default) replaces the goal by an unreachable one (same place, 1e-9 m radius),
 so every slice of ``--slice`` seconds is pure tree growth and both arms plan for the same time;
@@ -38,6 +41,7 @@ from ompl import base as ob
 from ompl import util as ou
 
 from ompl_slip import RiskModel, Rover, SlipModel
+from ompl_slip.ompl.glue import SlipRiskValidityChecker
 from ompl_slip.ompl.planning import PlanningOptions, PositionGoal, build_setup
 from ompl_slip.ompl.registry import build_planner, planner_names
 from ompl_slip.terrain_io import load_scenario, scenario_names
@@ -106,19 +110,37 @@ def ideal_propagator(rover: Rover):
     return propagate
 
 
+ARMS = ("ours", "ours-python", "trivial")
+
+
 def make_arm(kind: str, terrain, sc, planner: str, mode: str):
-    """A ready SimpleSetup for one arm, and its counters [checks, propagations]."""
+    """A ready SimpleSetup for one arm, its counters [checks, propagations], and what it ran.
+
+    ``ours`` is the checker as :func:`build_setup` makes it (the compiled hot path when it was
+    built); ``ours-python`` the same checker with ``compiled=False`` (the pure-Python closures).
+    """
     rover = Rover(mass=MASS)
     options = PlanningOptions()
-    setup = build_setup(terrain, (sc.start[0], sc.start[1], math.radians(sc.start[2])), sc.goal,
-                        rover=rover, slip_model=SlipModel(), risk=RiskModel(alpha=ALPHA),
-                        goal_tolerance=sc.goal_tolerance, propagator="ideal", options=options)
+    start = (sc.start[0], sc.start[1], math.radians(sc.start[2]))
+    models = dict(rover=rover, slip_model=SlipModel(), risk=RiskModel(alpha=ALPHA))
+    setup = build_setup(terrain, start, sc.goal, **models, goal_tolerance=sc.goal_tolerance,
+                        propagator="ideal", options=options)
     ss, si = setup.ss, setup.si
     counts = [0, 0]
+    keep = []
     if kind == "ours":
         valid, prop = setup.checker.isValid, setup.checker.propagate
+        hot = "compiled" if getattr(setup.checker, "compiled", False) else "python"
+    elif kind == "ours-python":
+        chk = SlipRiskValidityChecker(si, terrain, rover, models["slip_model"], models["risk"],
+                                      nominal_speed=options.nominal_speed, propagator="ideal", compiled=False)
+        chk.register(*start)
+        valid, prop = chk.isValid, chk.propagate
+        keep.append(chk)
+        hot = "python"
     else:
         valid, prop = always_valid, ideal_propagator(rover)
+        hot = "trivial"
     ss.setStateValidityChecker(CountingChecker(si, valid, counts))
     ss.setStatePropagator(counting_propagator(prop, counts))
     if mode == "grow":
@@ -128,7 +150,7 @@ def make_arm(kind: str, terrain, sc, planner: str, mode: str):
         pl.setGoalBias(options.goal_bias)
     ss.setPlanner(pl)
     ss.setup()
-    return setup, counts, impl, pl.getName()
+    return setup, counts, impl, pl.getName(), hot, keep
 
 
 def run_slice(setup, counts, seconds: float, mode: str) -> tuple[int, int, float, float, int]:
@@ -191,6 +213,10 @@ def wrapper_cost(n: int = 200_000) -> dict[str, float]:
     return out
 
 
+def _ratio(a: float, b: float) -> float:
+    return a / b if b and not math.isnan(b) else math.nan
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", nargs="+", default=None, help="default: every scenario")
@@ -198,6 +224,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--slice", type=float, default=1.5, help="seconds per arm per round (default 1.5)")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds per arm (default 3)")
     parser.add_argument("--mode", choices=("grow", "solve"), default="grow")
+    parser.add_argument("--arms", nargs="+", choices=ARMS, default=list(ARMS),
+                        help="arms to run (trivial always runs: it is the reference)")
     parser.add_argument("--json", nargs="?", const="", default=None, metavar="PATH",
                         help="also write the results (default benchmarks/results/bench_checks.json)")
     args = parser.parse_args(argv)
@@ -215,72 +243,74 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     scenarios = args.scenarios or list(scenario_names())
     planners = args.planners or list(planner_names())
+    arm_names = [a for a in ARMS if a in args.arms or a == "trivial"]
     for name in scenarios:
         sc = load_scenario(name)
         terrain = sc.terrain()
         for planner in planners:
             loads = [loadavg()[0]]
             try:
-                arms = {k: make_arm(k, terrain, sc, planner, args.mode) for k in ("ours", "trivial")}
+                arms = {k: make_arm(k, terrain, sc, planner, args.mode) for k in arm_names}
             except Exception as exc:  # noqa: BLE001 - report and go on (e.g. a planner not finished)
                 print(f"{name:<12} {planner:<10} cannot run: {type(exc).__name__}: {exc}", flush=True)
                 rows.append({"scenario": name, "planner": planner, "error": f"{type(exc).__name__}: {exc}"})
                 continue
-            per = {k: {"rate": [], "cpu_rate": [], "prop_rate": [], "checks": 0, "solves": 0} for k in arms}
+            per = {k: {"rate": [], "cpu_rate": [], "prop_rate": [], "solves": 0} for k in arms}
             for _ in range(args.rounds):
-                for kind, (setup, counts, _impl, _ran) in arms.items():
+                for kind, (setup, counts, *_rest) in arms.items():
                     c, p, t, u, n = run_slice(setup, counts, args.slice, args.mode)
                     per[kind]["rate"].append(c / t)
                     per[kind]["cpu_rate"].append(c / u if u > 0 else math.nan)
                     per[kind]["prop_rate"].append(p / t)
-                    per[kind]["checks"] += c
                     per[kind]["solves"] += n
             loads.append(loadavg()[0])
-            impl, ran = arms["ours"][2], arms["ours"][3]
+            _, _, impl, ran, hot, _ = arms["ours"] if "ours" in arms else arms[arm_names[0]]
             row = {"scenario": name, "planner": planner, "ran": ran, "implementation": impl,
-                   "ours_checks_per_s": median(per["ours"]["rate"]),
-                   "trivial_checks_per_s": median(per["trivial"]["rate"]),
-                   "ours_props_per_s": median(per["ours"]["prop_rate"]),
-                   "trivial_props_per_s": median(per["trivial"]["prop_rate"]),
-                   "ours_checks_per_cpu_s": median(per["ours"]["cpu_rate"]),
-                   "trivial_checks_per_cpu_s": median(per["trivial"]["cpu_rate"]),
-                   "ours_rates": per["ours"]["rate"], "trivial_rates": per["trivial"]["rate"],
-                   "ours_solves": per["ours"]["solves"], "trivial_solves": per["trivial"]["solves"],
-                   "load1": loads}
-            row["ratio"] = row["ours_checks_per_s"] / row["trivial_checks_per_s"] if row["trivial_checks_per_s"] else math.nan
-            row["cpu_ratio"] = (row["ours_checks_per_cpu_s"] / row["trivial_checks_per_cpu_s"]
-                                if row["trivial_checks_per_cpu_s"] else math.nan)
+                   "ours_hot_path": hot, "load1": loads}
+            for k, v in per.items():
+                key = k.replace("-", "_")
+                row[f"{key}_checks_per_s"] = median(v["rate"])
+                row[f"{key}_checks_per_cpu_s"] = median(v["cpu_rate"])
+                row[f"{key}_props_per_s"] = median(v["prop_rate"])
+                row[f"{key}_rates"] = v["rate"]
+                row[f"{key}_cpu_rates"] = v["cpu_rate"]
+                row[f"{key}_solves"] = v["solves"]
+            for k in arms:
+                if k != "trivial":
+                    key = k.replace("-", "_")
+                    row[f"{key}_ratio"] = _ratio(row[f"{key}_checks_per_s"], row["trivial_checks_per_s"])
+                    row[f"{key}_cpu_ratio"] = _ratio(row[f"{key}_checks_per_cpu_s"], row["trivial_checks_per_cpu_s"])
             rows.append(row)
-            print(f"{name:<12} {planner:<10} ours {row['ours_checks_per_s']:>9,.0f}/s  trivial "
-                  f"{row['trivial_checks_per_s']:>9,.0f}/s  ratio {row['ratio']:.2f}  per CPU-s: ours "
-                  f"{row['ours_checks_per_cpu_s']:>9,.0f}  trivial {row['trivial_checks_per_cpu_s']:>9,.0f}  "
-                  f"ratio {row['cpu_ratio']:.2f}  (load {loads[0]:.2f}->{loads[1]:.2f})", flush=True)
+            parts = "  ".join(f"{k} {row[k.replace('-', '_') + '_checks_per_cpu_s']:>9,.0f}" for k in arms)
+            print(f"{name:<12} {planner:<10} per CPU-s: {parts}  (load {loads[0]:.2f}->{loads[1]:.2f})", flush=True)
             del arms
             gc.collect()
         del terrain
     ok = [r for r in rows if "error" not in r]
     print()
-    print(table(("terrain", "planner", "ran", "ours checks/s", "trivial checks/s", "ours/trivial",
-                 "ours /CPU-s", "trivial /CPU-s", "ratio (CPU)", "load"),
+    print(table(("terrain", "planner", "ran", "ours", "ours-python", "trivial", "ours/triv",
+                 "python/triv", "ours/triv wall", "load"),
                 [(r["scenario"], r["planner"], f"{r['ran']} ({r['implementation']})",
-                  fmt(r["ours_checks_per_s"], ",.0f"), fmt(r["trivial_checks_per_s"], ",.0f"),
-                  fmt(r["ratio"], ".2f"), fmt(r["ours_checks_per_cpu_s"], ",.0f"),
-                  fmt(r["trivial_checks_per_cpu_s"], ",.0f"), fmt(r["cpu_ratio"], ".2f"),
+                  f"{fmt(r.get('ours_checks_per_cpu_s', math.nan), ',.0f')} ({r['ours_hot_path']})",
+                  fmt(r.get("ours_python_checks_per_cpu_s", math.nan), ",.0f"),
+                  fmt(r["trivial_checks_per_cpu_s"], ",.0f"), fmt(r.get("ours_cpu_ratio", math.nan), ".2f"),
+                  fmt(r.get("ours_python_cpu_ratio", math.nan), ".2f"), fmt(r.get("ours_ratio", math.nan), ".2f"),
                   f"{r['load1'][0]:.1f}-{r['load1'][1]:.1f}")
                  for r in ok]))
-    print("checks/s: per second of wall time inside solve; /CPU-s: per second of this thread's CPU time "
-          "(steadier on a shared machine: time spent descheduled does not count)")
+    print("checks per second of this thread's CPU time inside solve (steadier on a shared machine than wall "
+          "time, which is in the JSON and the last ratio); ours = the checker as plan() builds it "
+          "(hot path in brackets), ours-python = compiled=False")
     for r in rows:
         if "error" in r:
             print(f"{r['scenario']} {r['planner']}: {r['error']}")
-    rrt = [r for r in ok if r["scenario"] == "slope15" and r["planner"] == "RRT"]
+    rrt = [r for r in ok if r["scenario"] == "slope15" and r["planner"] == "RRT" and "ours_checks_per_s" in r]
     if rrt:
         r = rrt[0]
         best = max(r["ours_checks_per_s"], r["ours_checks_per_cpu_s"])
-        print(f"\nissue 4 target, RRT on slope15: {r['ours_checks_per_s']:,.0f} checks/s wall, "
-              f"{r['ours_checks_per_cpu_s']:,.0f} per CPU-s (target >= 200,000 on one core: "
-              f"{'met' if best >= 2e5 else 'MISSED'}); overhead ratio {r['ratio']:.2f} wall, "
-              f"{r['cpu_ratio']:.2f} CPU (target >= 0.5: {'met' if r['cpu_ratio'] >= 0.5 else 'MISSED'})")
+        print(f"\nissue 4 target, RRT on slope15 ({r['ours_hot_path']}): {r['ours_checks_per_s']:,.0f} checks/s "
+              f"wall, {r['ours_checks_per_cpu_s']:,.0f} per CPU-s (target >= 200,000 on one core: "
+              f"{'met' if best >= 2e5 else 'MISSED'}); overhead ratio {r['ours_ratio']:.2f} wall, "
+              f"{r['ours_cpu_ratio']:.2f} CPU (target >= 0.5: {'met' if r['ours_cpu_ratio'] >= 0.5 else 'MISSED'})")
     end = loadavg()
     print(f"load average at the end: {' '.join(f'{v:.2f}' for v in end)}")
     if args.json is not None:

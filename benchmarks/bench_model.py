@@ -12,8 +12,9 @@ Measured paths:
   ``bound``), what OMPL's callbacks actually run per check, plus ``table.point_risk`` and
   ``checker.step_risks`` (cell lookup included), on the slope15 terrain's sloped cells.
 
-Every timing is the median of ``--repeat`` passes over the same inputs (min in brackets); the
-scalar ones include the Python ``for`` loop, whose own cost per item is printed too.
+Every timing is the median of ``--repeat`` passes over the same inputs, in this thread's CPU time
+(min in brackets; the wall-clock median beside it); the scalar ones include the Python ``for``
+loop, whose own cost per item is printed too.
 
 Usage: ``python benchmarks/bench_model.py [--scalar 100000] [--batch 1000 100000 1000000]
 [--repeat 7] [--json [PATH]]``.
@@ -45,14 +46,19 @@ def states(n: int, seed: int = 0):
     return g, p, w
 
 
-def timed(fn, repeat: int) -> tuple[float, float]:
-    """(median, min) wall time of ``fn()`` over ``repeat`` passes, s."""
-    ts = []
+def timed(fn, repeat: int) -> tuple[float, float, float]:
+    """(median CPU, min CPU, median wall) time of ``fn()`` over ``repeat`` passes, s.
+
+    CPU time is this thread's (``time.thread_time``): on a shared machine, time spent
+    descheduled does not count, so it is steadier than wall time.
+    """
+    cpu, wall = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, u0 = time.perf_counter(), time.thread_time()
         fn()
-        ts.append(time.perf_counter() - t0)
-    return median(ts), min(ts)
+        cpu.append(time.thread_time() - u0)
+        wall.append(time.perf_counter() - t0)
+    return median(cpu), min(cpu), median(wall)
 
 
 def scalar_rows(n: int, repeat: int) -> list[dict]:
@@ -91,8 +97,9 @@ def scalar_rows(n: int, repeat: int) -> list[dict]:
                      ("RiskModel.risks (both rho)", f_risks),
                      ("slip + risks (s, beta, both rho)", f_both),
                      ("slip_ratio + slip_angle (pure functions)", f_pure)):
-        med, best = timed(fn, repeat)
-        rows.append({"path": name, "n": n, "ns_per_eval": med / n * 1e9, "ns_per_eval_min": best / n * 1e9})
+        med, best, wall = timed(fn, repeat)
+        rows.append({"path": name, "n": n, "ns_per_eval": med / n * 1e9, "ns_per_eval_min": best / n * 1e9,
+                     "ns_per_eval_wall": wall / n * 1e9})
     return rows
 
 
@@ -160,8 +167,9 @@ def kernel_rows(n: int, repeat: int) -> list[dict]:
                      ("kernels.bound (risk bound over a step)", f_bound),
                      ("table.point_risk (lookup + tanh + cos/sin + risk)", f_point),
                      ("checker.step_risks (lookup + risk, nominal speed)", f_step)):
-        med, best = timed(fn, repeat)
-        rows.append({"path": name, "n": n, "ns_per_eval": med / n * 1e9, "ns_per_eval_min": best / n * 1e9})
+        med, best, wall = timed(fn, repeat)
+        rows.append({"path": name, "n": n, "ns_per_eval": med / n * 1e9, "ns_per_eval_min": best / n * 1e9,
+                     "ns_per_eval_wall": wall / n * 1e9})
     del setup, checker
     return rows
 
@@ -176,8 +184,9 @@ def batch_rows(sizes: list[int], repeat: int) -> list[dict]:
         for name, fn in (("SlipModel.slip", lambda: model.slip(g, p, w, m)),
                          ("RiskModel.risks", lambda: risk.risks(s, b)),
                          ("slip + risks", lambda: risk.risks(*model.slip(g, p, w, m)))):
-            med, best = timed(fn, repeat)
-            rows.append({"path": name, "n": n, "evals_per_s": n / med, "evals_per_s_best": n / best})
+            med, best, wall = timed(fn, repeat)
+            rows.append({"path": name, "n": n, "evals_per_s": n / med, "evals_per_s_best": n / best,
+                         "evals_per_s_wall": n / wall})
     return rows
 
 
@@ -199,19 +208,19 @@ def main(argv: list[str] | None = None) -> int:
     load_end = loadavg()
 
     def scalar_table(rows):
-        return table(("path", "n", "ns/eval", "evals/s"),
+        return table(("path", "n", "ns/eval CPU [min]", "evals/s", "ns/eval wall"),
                      [(r["path"], r["n"], f"{r['ns_per_eval']:.0f} [{r['ns_per_eval_min']:.0f}]",
-                       fmt(1e9 / r["ns_per_eval"], ",.0f")) for r in rows])
+                       fmt(1e9 / r["ns_per_eval"], ",.0f"), f"{r['ns_per_eval_wall']:.0f}") for r in rows])
 
-    print("\nScalar, SlipModel / RiskModel (Python floats, one call per state; median of passes, min in brackets)")
+    print("\nScalar, SlipModel / RiskModel (Python floats, one call per state)")
     print(scalar_table(scalar))
     if kernels:
         print("\nScalar, the checker's table kernels on slope15's ramp (what OMPL's callbacks run)")
         print(scalar_table(kernels))
     print("\nBatch (numpy arrays, one call per array)")
-    print(table(("path", "n", "evals/s", "best evals/s", "ns/eval"),
+    print(table(("path", "n", "evals/s CPU", "best evals/s", "ns/eval", "evals/s wall"),
                 [(r["path"], f"{r['n']:,}", f"{r['evals_per_s']:,.0f}", f"{r['evals_per_s_best']:,.0f}",
-                  f"{1e9 / r['evals_per_s']:.1f}") for r in batch]))
+                  f"{1e9 / r['evals_per_s']:.1f}", f"{r['evals_per_s_wall']:,.0f}") for r in batch]))
     both = next(r for r in scalar if r["path"].startswith("slip + risks"))
     big = max((r for r in batch if r["path"] == "slip + risks"), key=lambda r: r["n"])
     print(f"\ntargets: scalar slip + risks {both['ns_per_eval'] / 1e3:.2f} us (target < 2 us: "
