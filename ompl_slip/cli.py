@@ -449,6 +449,194 @@ def _run_benchmark(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# ompl-slip plan
+# --------------------------------------------------------------------------------------------
+
+#: Files ``plan --output`` writes, by extension.
+PLAN_OUTPUTS = (".json", ".csv")
+
+
+def _configure_plan(p: argparse.ArgumentParser) -> None:
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--terrain", type=Path, metavar="FILE",
+                       help="terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif); needs --start and --goal")
+    where.add_argument("--scenario", metavar="NAME",
+                       help="a shipped scenario of terrains/scenarios.json (slope15, cross_slope, crater, "
+                            "rough): terrain, start, goal and goal tolerance")
+    p.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "YAW_DEG"), default=None,
+                   help="start pose [m m deg] (yaw counter-clockwise from +x; the rover starts standing "
+                        "still); overrides the scenario's")
+    p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"), default=None,
+                   help="goal position [m m] (any heading); overrides the scenario's")
+    p.add_argument("--goal-tolerance", type=float, default=None, metavar="M",
+                   help="goal radius [m] (default: the scenario's, else 0.5)")
+    p.add_argument("--resolution", type=float, default=None, metavar="M",
+                   help="raster cell size [m] (default: the scenario's, 0.1 for a mesh, the DEM's own)")
+    p.add_argument("--cell-size", type=float, default=None, metavar="M",
+                   help="cell size [m] of a .npy DEM, which does not carry one")
+    p.add_argument("--planner", default="RRT", metavar="NAME",
+                   help="planner name of the registry (default RRT, the paper's Algorithm 1; an unknown "
+                        "name lists the valid ones)")
+    p.add_argument("--alpha", type=float, default=None, metavar="A",
+                   help="CVaR risk level in (0, 1) for both risks (default 0.7, Table 3 / Fig. 12)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG",
+                   help="total mass [kg] (default 50, the paper's Section 4.3)")
+    p.add_argument("--time", type=float, default=None, metavar="S",
+                   help="time limit of the solve [s] (default 10)")
+    p.add_argument("--seed", type=int, default=None, metavar="N",
+                   help="seed: the same seed and inputs give the same path")
+    p.add_argument("--propagator", default="ideal", metavar="ideal|slip",
+                   help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
+    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
+                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="PATH.json|.csv",
+                   help="write the plan: JSON (states, controls, dense trajectory, verification) or "
+                        "CSV (the dense trajectory, metadata as # comment lines)")
+    p.add_argument("--plot", type=Path, default=None, metavar="PATH.png",
+                   help="write a figure: the path over the terrain, linear velocity and both risks "
+                        "against time")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _plan_problem(args: argparse.Namespace):
+    """Terrain, start (x, y, yaw rad), goal, goal tolerance and a label from --terrain/--scenario."""
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.ompl.planning import DEFAULT_GOAL_TOLERANCE
+    from ompl_slip.terrain import Terrain
+    from ompl_slip.terrain_io import load_scenario
+    from ompl_slip.validation import check_finite, check_positive
+
+    scenario = load_scenario(args.scenario) if args.scenario else None
+    if scenario is None and (args.start is None or args.goal is None):
+        raise ParameterError("--terrain needs --start X Y YAW_DEG and --goal X Y")
+    start = tuple(args.start) if args.start is not None else scenario.start
+    goal = tuple(args.goal) if args.goal is not None else scenario.goal
+    for flag, values, names in (("--start", start, ("X", "Y", "YAW_DEG")), ("--goal", goal, ("X", "Y"))):
+        for name, v in zip(names, values):
+            check_finite(f"{flag} {name}", v, "deg" if name == "YAW_DEG" else "m")
+    tolerance = (check_positive("--goal-tolerance", args.goal_tolerance, "m") if args.goal_tolerance is not None
+                 else scenario.goal_tolerance if scenario is not None else DEFAULT_GOAL_TOLERANCE)
+    for flag, value in (("--resolution", args.resolution), ("--cell-size", args.cell_size)):
+        if value is not None:
+            check_positive(flag, value, "m")
+    if scenario is not None:
+        terrain = scenario.terrain(**({} if args.resolution is None else {"resolution": args.resolution}))
+    else:
+        terrain = Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size)
+    return terrain, (start[0], start[1], math.radians(start[2])), goal, tolerance
+
+
+def _check_plan_args(args: argparse.Namespace) -> None:
+    """Everything that can be checked before loading files and planning (names the option)."""
+    from ompl_slip.errors import ParameterError, unknown_name
+    from ompl_slip.ompl.glue import PROPAGATORS
+    from ompl_slip.ompl.registry import PLANNERS
+    from ompl_slip.validation import check_finite, check_positive
+
+    if args.planner not in PLANNERS:
+        raise unknown_name("planner", args.planner, tuple(PLANNERS))
+    if args.propagator not in PROPAGATORS:
+        raise unknown_name("propagator", args.propagator, PROPAGATORS)
+    if args.alpha is not None:
+        alpha = check_finite("--alpha", args.alpha)
+        if not 0.0 < alpha < 1.0:
+            raise ParameterError(f"--alpha must lie in the open interval (0, 1), got {args.alpha!r}")
+    if args.mass is not None:
+        check_positive("--mass", args.mass, "kg")
+    if args.time is not None:
+        check_positive("--time", args.time, "s")
+    if args.seed is not None and args.seed < 0:
+        raise ParameterError(f"--seed must be a non-negative integer, got {args.seed}")
+    if args.output is not None and args.output.suffix.lower() not in PLAN_OUTPUTS:
+        raise ParameterError(f"--output {args.output}: unknown extension {args.output.suffix or '(none)'!r}; "
+                             f"valid: {', '.join(PLAN_OUTPUTS)}")
+    if args.plot is not None:
+        from matplotlib.figure import Figure
+
+        kinds = Figure().canvas.get_supported_filetypes()
+        if args.plot.suffix.lower().lstrip(".") not in kinds:
+            raise ParameterError(f"--plot {args.plot}: unknown image extension {args.plot.suffix or '(none)'!r}; "
+                                 f"valid: {', '.join('.' + k for k in sorted(kinds))}")
+    for flag, path in (("--output", args.output), ("--plot", args.plot)):
+        if path is not None and not path.parent.is_dir():
+            raise ParameterError(f"{flag} {path}: no such directory {path.parent}")
+
+
+def _run_plan(args: argparse.Namespace) -> int:
+    from ompl_slip.ompl.planning import DEFAULT_TIME_LIMIT, plan
+    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
+    from ompl_slip.rover import Rover
+    from ompl_slip.slip_model import SlipModel
+
+    _check_plan_args(args)
+    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
+    rover = Rover() if args.mass is None else Rover(mass=args.mass)
+    risk = RiskModel(alpha=DEFAULT_ALPHA if args.alpha is None else args.alpha)
+    time_limit = DEFAULT_TIME_LIMIT if args.time is None else args.time
+    terrain, start, goal, tolerance = _plan_problem(args)
+    result = plan(terrain, start, goal, args.planner, rover=rover, slip_model=model, risk=risk,
+                  time_limit=time_limit, goal_tolerance=tolerance, seed=args.seed,
+                  propagator=args.propagator)
+    has_path = len(result.controls) > 0
+    ver = result.verify() if has_path else None
+    warnings: list[str] = []
+    if args.output is not None:
+        if args.output.suffix.lower() == ".json":
+            result.to_json(args.output)
+        elif has_path:
+            result.to_csv(args.output)
+        else:
+            warnings.append(f"no path to write to {args.output} (status: {result.status})")
+    if args.plot is not None:
+        if has_path:
+            from ompl_slip.plotting import plot_sweep
+
+            label = f"{result.planner_ran}, α = {risk.alpha:g}, m = {rover.mass:g} kg"
+            fig, _ = plot_sweep(terrain, [result.trajectory()], [label], start=start, goal=goal,
+                                title=f"{Path(terrain.source).name}: {result.status.lower()}")
+            try:
+                fig.savefig(args.plot, dpi=110)
+            except (OSError, ValueError) as exc:
+                raise OmplSlipError(f"{args.plot}: cannot write plot: {exc}") from None
+        else:
+            warnings.append(f"no path to plot to {args.plot} (status: {result.status})")
+    if args.json:
+        from dataclasses import asdict
+
+        doc = result.metadata()
+        doc.update(n_states=len(result.states), verification=asdict(ver) if ver else None,
+                   output=str(args.output) if args.output else None,
+                   plot=str(args.plot) if args.plot and has_path else None)
+        print(json.dumps(doc, default=str, allow_nan=True).replace("NaN", "null").replace("Infinity", "null"))
+    else:
+        seed = f", seed {args.seed}" if args.seed is not None else ""
+        print(f"terrain {terrain.source}: {terrain.shape[0]} x {terrain.shape[1]} cells of {terrain.cell_size:g} m")
+        print(f"start ({start[0]:g}, {start[1]:g}, {math.degrees(start[2]):g} deg), goal ({goal[0]:g}, "
+              f"{goal[1]:g}) within {tolerance:g} m; alpha {risk.alpha:g}, mass {rover.mass:g} kg, "
+              f"{args.propagator} propagator, {time_limit:g} s limit{seed}")
+        print(f"status            : {result.status}" + (f" ({result.message})" if result.message else ""))
+        print(f"planner ran       : {result.planner_ran} ({result.implementation})")
+        print(f"solve time        : {result.solve_time:.3f} s")
+        if has_path:
+            print(f"path              : {len(result.states)} states, duration {result.duration:.1f} s, "
+                  f"ends {result.goal_distance:.3f} m from the goal")
+            print(f"max risks         : rho(R_s) {ver.max_rho_s:.4f}, rho(R_beta) {ver.max_rho_beta:.4f} "
+                  f"(threshold 1)")
+            print(f"verification      : {'passed' if ver.passed else 'FAILED'} (re-simulated, {ver.samples} "
+                  f"samples every {ver.dt:g} s or finer; {ver.off_domain_samples} off the model's domain; "
+                  f"segment ends within {ver.max_state_error:.1e} m of the planner's states)")
+        else:
+            print("path              : none")
+        if args.output is not None and not any(str(args.output) in w for w in warnings):
+            print(f"wrote plan to {args.output}")
+        if args.plot is not None and has_path:
+            print(f"wrote plot to {args.plot}")
+    for w in warnings:
+        print(f"{PROG}: warning: {w}", file=sys.stderr)
+    return 0 if result.solved else 1
+
+
+# --------------------------------------------------------------------------------------------
 # Registry and entry point
 # --------------------------------------------------------------------------------------------
 
@@ -471,6 +659,15 @@ COMMANDS: dict[str, Command] = {
                     "largest speed at which some heading keeps both risks below 1, the heading "
                     "that achieves it, and the fraction of headings safe at --speed. Prints a "
                     "summary; --plot draws it over the terrain, --output writes the arrays."),
+    "plan": Command(
+        help="plan a risk-constrained path for the rover over a terrain (the paper's Algorithm 1 by default)",
+        configure=_configure_plan, run=_run_plan,
+        description="Plan with a registry planner (default RRT) under the slip-risk constraints "
+                    "rho(R_s) < 1 and rho(R_beta) < 1 from a start pose to a goal position; print "
+                    "the status, the planner that ran, solve time, path duration, the path's max "
+                    "risks and its independent re-simulation; --output writes the plan as JSON or "
+                    "CSV, --plot draws the path over the terrain with velocity and risks. Exit 0 "
+                    "when an exact, verified solution was found, 1 when not, 2 on bad input."),
     "benchmark": Command(
         help="benchmark planners with OMPL's Benchmark: log, Planner Arena database, summary, plot",
         configure=_configure_benchmark, run=_run_benchmark,
