@@ -89,3 +89,8 @@ def rough() -> Terrain:
 def flat_terrain() -> Terrain:
     """Level ground z = 0 over [0, 10]^2, 0.5 m cells, from a heightmap."""
     return Terrain.from_heightmap(np.zeros((20, 20)), 0.5)
+
+
+def pytest_configure(config) -> None:
+    """Markers of this suite (deselect with ``-m "not slow"``)."""
+    config.addinivalue_line("markers", "slow: runs the planner many times (tens of seconds)")

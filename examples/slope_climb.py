@@ -1,0 +1,318 @@
+"""The paper's Section 4.3 experiment, end to end: climbing the 15 deg ramp of ``slope15``.
+
+Nishishita & Ishigami (2025) plan with a risk-constrained kinodynamic RRT from (10, 3), facing
+up the slope (+y), to (10, 17) over a 15 deg ramp (here y = 6..14 m), and show two sweeps:
+
+- **Fig. 11**: the risk level alpha in {0.5, 0.7, 0.9, 0.95} (both risks), mass 50 kg;
+- **Fig. 12**: the total mass in {20, 40, 60, 80} kg, alpha = 0.7.
+
+This script runs every case ``--runs`` times (seeds ``--seed`` + 0, 1, ...; each run in a fresh
+worker process, two at a time, see :mod:`ompl_slip.sweep`), prints a table of medians over the
+runs, and draws one figure per sweep laid out like the paper's: (a) the paths over the
+height-shaded terrain with the ramp, start and goal, (b) linear velocity against time, (c)
+rho(R_s) (solid) and rho(R_beta) (dashed) against time with the threshold 1. The path drawn for a
+case is its **median-duration run** (one RRT run is noise). Figures go to ``--out`` as PNG
+(``fig11_alpha.png``, ``fig12_mass.png``) with ``runs.csv`` (one row per run); they are shown on
+screen only when a display exists, the backend is interactive and ``--no-show`` is not given.
+
+Run it from the repository root::
+
+    python examples/slope_climb.py                 # ~1-1.5 min on 2 cores with the defaults
+    python examples/slope_climb.py --runs 5 --planner SST --out out/sst
+
+Columns of the table (medians; path statistics over the solved runs):
+solved (k/N exact solutions that passed re-simulation), solve time [s], path duration [s],
+v_max and v_mean on the ramp (|slope| > 1 deg) [m/s], the ramp limit (the risk map's top safe
+speed on the 15 deg ramp, a ceiling no safe path can exceed) [m/s], mean psi on the ramp (heading
+from the fall line) [deg], max rho(R_s), max rho(R_beta) over the path, and rho(R_s) / rho(R_beta)
+on level ground.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+# Light imports only at module level: every worker process re-imports this file (spawn).
+
+PROG = "slope_climb"
+SCENARIO = "slope15"
+ALPHAS = (0.5, 0.7, 0.9, 0.95)   # Fig. 11, at 50 kg
+MASSES = (20.0, 40.0, 60.0, 80.0)  # Fig. 12, at alpha 0.7
+FIG11_MASS = 50.0
+FIG12_ALPHA = 0.7
+#: Default runs per case: the whole script takes ~1-1.5 min on this 2-core machine (README).
+DEFAULT_RUNS = 3
+DEFAULT_TIME = 30.0
+DEFAULT_OUT = Path("out/slope_climb")
+#: Matplotlib backends that cannot show a window.
+_NON_INTERACTIVE = {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The example's options."""
+    from ompl_slip import PLANNERS
+
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--planner", default="RRT", choices=list(PLANNERS), metavar="NAME",
+                   help=f"planner of the registry (default RRT, the paper's): {', '.join(PLANNERS)}")
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="base seed: run k of every case uses seed N + k (default 0)")
+    p.add_argument("--time", type=float, default=DEFAULT_TIME, metavar="S",
+                   help=f"time limit of one run [s] (default {DEFAULT_TIME:g})")
+    p.add_argument("--runs", type=int, default=DEFAULT_RUNS, metavar="N",
+                   help=f"runs per case; the table shows medians (default {DEFAULT_RUNS})")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
+                   help=f"folder for the figures and runs.csv (default {DEFAULT_OUT})")
+    p.add_argument("--propagator", default="ideal", choices=("ideal", "slip"),
+                   help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes (default min(2, CPUs))")
+    p.add_argument("--no-show", action="store_true", help="never open a window (figures are saved)")
+    return p
+
+
+# --------------------------------------------------------------------------------------------
+# Output
+# --------------------------------------------------------------------------------------------
+
+
+def progress_printer(runs: int):
+    """A sweep progress callback printing one line per finished run on stderr."""
+    def show(p) -> None:
+        r = p.run
+        eta = p.elapsed / p.done * (p.total - p.done)
+        left = f", ~{eta:.0f} s left" if p.done < p.total else ""
+        dur = f", path {r.duration:.0f} s" if r.solved else ""
+        print(f"[{p.done:{len(str(p.total))}d}/{p.total}] {r.case.label} run {r.run + 1}/{runs} "
+              f"(seed {r.seed}): {r.status}, solve {r.solve_time:.2f} s{dur}; "
+              f"{p.elapsed:.0f} s elapsed{left}", file=sys.stderr, flush=True)
+
+    return show
+
+
+def _fmt(value: float, spec: str) -> str:
+    return "-" if value is None or not math.isfinite(value) else format(value, spec)
+
+
+TABLE_COLUMNS = ("case", "planner", "solved", "solve [s]", "duration [s]", "v_max ramp",
+                 "v_mean ramp", "ramp limit", "psi ramp [deg]", "max rho_s", "max rho_beta",
+                 "flat rho_s/rho_beta")
+
+
+def table_rows(summaries, limits) -> list[list[str]]:
+    """The printed table's rows (strings), one per case (medians)."""
+    rows = []
+    for c, limit in zip(summaries, limits):
+        rows.append([
+            c.case.label, ", ".join(c.planners_ran), f"{c.n_solved}/{c.n_runs}",
+            _fmt(c.solve_time, ".2f"), _fmt(c.duration, ".0f"), _fmt(c.ramp_top_speed, ".3f"),
+            _fmt(c.ramp_mean_speed, ".3f"), _fmt(limit, ".3f"),
+            _fmt(math.degrees(c.ramp_mean_psi) if math.isfinite(c.ramp_mean_psi) else math.nan, ".1f"),
+            _fmt(c.max_rho_s, ".3f"), _fmt(c.max_rho_beta, ".3f"),
+            f"{_fmt(c.flat_rho_s, '.3f')}/{_fmt(c.flat_rho_beta, '.3f')}",
+        ])
+    return rows
+
+
+def format_table(rows: list[list[str]]) -> str:
+    """Rows as a Markdown table (readable as text, pasteable into the README)."""
+    cols = [TABLE_COLUMNS, *rows]
+    widths = [max(len(r[i]) for r in cols) for i in range(len(TABLE_COLUMNS))]
+    line = lambda r: "| " + " | ".join(v.ljust(w) for v, w in zip(r, widths)) + " |"  # noqa: E731
+    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    return "\n".join([line(TABLE_COLUMNS), sep, *map(line, rows)])
+
+
+def write_runs_csv(path: Path, result) -> None:
+    """One row per run: case, seed, status and every statistic of :class:`RunMetrics`."""
+    from dataclasses import fields
+
+    from ompl_slip.sweep import RunMetrics
+
+    names = [f.name for f in fields(RunMetrics)]
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["case", "alpha", "mass_kg", "planner_ran", "implementation", "run", "seed",
+                    "status", "solved", "solve_time_s", *names])
+        for r in result.all_runs():
+            m = r.metrics
+            w.writerow([r.case.label, r.case.alpha, r.case.mass, r.planner_ran, r.implementation,
+                        r.run, r.seed, r.status, r.solved, f"{r.solve_time:.4f}",
+                        *(f"{getattr(m, n):.6g}" if m is not None else "" for n in names)])
+
+
+def paper_comparison(s11, s12, result) -> list[str]:
+    """Lines setting the measured medians beside the paper's Section 4.3 statements."""
+    def rng(values, spec):
+        return f"{format(min(values), spec)}..{format(max(values), spec)}"
+
+    runs = result.all_runs()
+    solved = [r for r in runs if r.solved]
+    top_risk = max((max(r.metrics.max_rho_s, r.metrics.max_rho_beta) for r in solved), default=math.nan)
+    a0, a1, m0, m1 = s11[0], s11[-1], s12[0], s12[-1]
+    return [
+        "Section 4.3, measured here (medians over runs) vs the paper:",
+        f"  diagonal climbing: mean psi on the ramp {rng([math.degrees(c.ramp_mean_psi) for c in s11], '.1f')}"
+        f" deg at {FIG11_MASS:g} kg, {rng([math.degrees(c.ramp_mean_psi) for c in s12], '.1f')} deg over the "
+        f"masses (paper: diagonal in all cases)",
+        f"  ramp speed vs alpha: v_max {a0.ramp_top_speed:.3f} ({a0.case.label}) -> {a1.ramp_top_speed:.3f} "
+        f"({a1.case.label}) m/s, v_mean {a0.ramp_mean_speed:.3f} -> {a1.ramp_mean_speed:.3f} (paper: < 0.2 "
+        f"at 0.5, < 0.1 at 0.95)",
+        f"  ramp speed vs mass: v_max {m0.ramp_top_speed:.3f} ({m0.case.label}) -> {m1.ramp_top_speed:.3f} "
+        f"({m1.case.label}) m/s (paper: faster with more mass)",
+        f"  flat-ground rho(R_s): {a0.flat_rho_s:.3f} -> {a1.flat_rho_s:.3f} from alpha {a0.case.alpha:g} to "
+        f"{a1.case.alpha:g} (paper: > 0, grows with alpha)",
+        f"  largest risk on any solved path: {top_risk:.4f} (< 1); exact solutions: {len(solved)}/{len(runs)}",
+    ]
+
+
+def ramp_limits(terrain, summaries, ramp_mask) -> list[float]:
+    """The risk map's top safe speed on the ramp (the least over ramp cells) for each case."""
+    import numpy as np
+
+    from ompl_slip.riskmap import risk_map
+
+    out = []
+    for c in summaries:
+        rm = risk_map(terrain, c.case.rover(), risk=c.case.risk())
+        out.append(float(np.nanmin(rm.top_safe_speed[ramp_mask])) if ramp_mask.any() else math.nan)
+    return out
+
+
+def can_show(no_show: bool) -> bool:
+    """Whether to open windows: not asked not to, not under test, a display and no Agg backend."""
+    if no_show or "PYTEST_CURRENT_TEST" in os.environ:
+        return False
+    backend = os.environ.get("MPLBACKEND", "").lower()
+    if backend in _NON_INTERACTIVE or backend.startswith("module://matplotlib_inline"):
+        return False
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return False
+    import matplotlib
+
+    return matplotlib.get_backend().lower() not in _NON_INTERACTIVE
+
+
+def draw(terrain, sweep, summaries, *, title: str, start, goal, ramp, show: bool):
+    """One Figs. 11-12 style figure for a sweep, from each case's median-duration run."""
+    from ompl_slip.plotting import plot_sweep
+
+    cases = [c for c in summaries if c.representative is not None]
+    trajectories = [c.representative.trajectory for c in cases]
+    labels = [f"{c.case.label} (seed {c.representative.seed})" for c in cases]
+    if show:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(17, 5.2), layout="constrained")
+    else:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(17, 5.2), layout="constrained")
+    fig, axes = plot_sweep(terrain, trajectories, labels, title=title, start=start, goal=goal,
+                           ramp=ramp, fig=fig)
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
+# main
+# --------------------------------------------------------------------------------------------
+
+
+def main(argv: "list[str] | None" = None) -> int:
+    """Run both sweeps, print the table, save (and maybe show) the figures; return 0, 1 or 2.
+
+    Exit status 0 when every run of every case found an exact solution, 1 otherwise, 2 on bad
+    options (one line ``slope_climb: error: ...`` on stderr).
+    """
+    t_start = time.perf_counter()
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else 2
+
+    import numpy as np
+
+    from ompl_slip.errors import OmplSlipError
+    from ompl_slip.sweep import alpha_cases, mass_cases, ramp_band, run_sweep
+    from ompl_slip.terrain_io import load_scenario
+
+    try:
+        if args.runs < 1:
+            raise OmplSlipError(f"--runs must be an integer >= 1, got {args.runs}")
+        if not (math.isfinite(args.time) and args.time > 0.0):
+            raise OmplSlipError(f"--time must be > 0 s, got {args.time!r}")
+        if args.seed < 0:
+            raise OmplSlipError(f"--seed must be a non-negative integer, got {args.seed}")
+        try:
+            args.out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OmplSlipError(f"--out {args.out}: cannot create folder: {exc.strerror or exc}") from None
+        scenario = load_scenario(SCENARIO)
+        terrain = scenario.terrain()
+        start = (scenario.start[0], scenario.start[1], scenario.start_yaw)
+        common = dict(planner=args.planner, time_limit=args.time, propagator=args.propagator)
+        fig11 = alpha_cases(ALPHAS, mass=FIG11_MASS, **common)
+        fig12 = mass_cases(MASSES, alpha=FIG12_ALPHA, **common)
+        print(f"{SCENARIO}: start ({start[0]:g}, {start[1]:g}) facing +y, goal "
+              f"({scenario.goal[0]:g}, {scenario.goal[1]:g}), {args.planner}, {args.runs} run(s) per "
+              f"case (seeds {args.seed}..{args.seed + args.runs - 1}), {args.time:g} s limit, "
+              f"{args.propagator} propagator", flush=True)
+        result = run_sweep(fig11 + fig12, SCENARIO, runs=args.runs, base_seed=args.seed,
+                           terrain=terrain, workers=args.workers, progress=progress_printer(args.runs))
+    except OmplSlipError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+
+    s11, s12 = result.cases[:len(fig11)], result.cases[len(fig11):]
+    ramp = ramp_band(terrain)
+    from ompl_slip.sweep import RAMP_SLOPE
+
+    ramp_mask = np.nan_to_num(terrain.slope_magnitude, nan=0.0) > RAMP_SLOPE
+    limits = ramp_limits(terrain, result.cases, ramp_mask)
+    print()
+    print(f"Medians over {args.runs} run(s) per case; path statistics over the solved runs; "
+          f"'ramp' = |slope| > {math.degrees(RAMP_SLOPE):g} deg; speeds in m/s; ramp limit = the "
+          f"risk map's top safe speed on the ramp")
+    print(format_table(table_rows(result.cases, limits)))
+
+    print()
+    print("\n".join(paper_comparison(s11, s12, result)))
+
+    show = can_show(args.no_show)
+    n = f"median-duration run of {args.runs}"
+    figs = {
+        "fig11_alpha.png": draw(terrain, result, s11, start=start, goal=scenario.goal, ramp=ramp,
+                                show=show, title=f"Fig. 11: risk level α, m = {FIG11_MASS:g} kg "
+                                                 f"({args.planner}, {n})"),
+        "fig12_mass.png": draw(terrain, result, s12, start=start, goal=scenario.goal, ramp=ramp,
+                               show=show, title=f"Fig. 12: total mass, α = {FIG12_ALPHA:g} "
+                                                f"({args.planner}, {n})"),
+    }
+    for name, fig in figs.items():
+        fig.savefig(args.out / name, dpi=100)
+    write_runs_csv(args.out / "runs.csv", result)
+    print()
+    print(f"wrote {', '.join(str(args.out / k) for k in [*figs, 'runs.csv'])}")
+    print(f"sweep {result.wall_time:.0f} s in {result.workers} worker(s); total "
+          f"{time.perf_counter() - t_start:.0f} s")
+    unsolved = [r for r in result.all_runs() if not r.solved]
+    if unsolved:
+        print(f"{PROG}: warning: {len(unsolved)} run(s) without an exact solution: "
+              + "; ".join(f"{r.case.label} seed {r.seed}: {r.status}" for r in unsolved),
+              file=sys.stderr)
+    if show:
+        import matplotlib.pyplot as plt
+
+        plt.show()
+    return 1 if unsolved else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
