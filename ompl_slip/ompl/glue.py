@@ -1,6 +1,7 @@
 """OMPL glue: the slip-risk StateValidityChecker and the rover's StatePropagator.
 
-This module and the planner registry are the only places that import :mod:`ompl`.
+Only the :mod:`ompl_slip.ompl` subpackage imports :mod:`ompl`; the models, terrain and risk
+tables it wraps know nothing of OMPL.
 
 State representation: plain SE2, with the control recorded beside it
 --------------------------------------------------------------------
@@ -36,9 +37,8 @@ propagator refuses longer steps.
 
 from __future__ import annotations
 
-import logging
 import math
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from ompl import base as ob
@@ -57,7 +57,6 @@ try:  # the optional compiled hot path (built at install time when a C compiler 
 except ImportError:  # pragma: no cover - exercised on machines without a compiler
     _fastcheck = None
 
-logger = logging.getLogger(__name__)
 
 PROPAGATORS = ("ideal", "slip")
 DIRECTIONS = ("forward", "both")
@@ -500,8 +499,3 @@ def _compiled_callbacks(chk: SlipRiskValidityChecker):
         _too_long(chk.step_size),
     )
     return fast.is_valid, fast.propagate, py_step_risks, fast.record, lambda x, y, yaw, rec: fast.pin(x, y, yaw, rec)
-
-
-def make_state_propagator(checker: SlipRiskValidityChecker) -> Callable[[Any, Any, float, Any], None]:
-    """The function OMPL's ``setStatePropagator`` takes, bound to ``checker``."""
-    return checker.propagate
