@@ -17,8 +17,8 @@ screen only when a display exists, the backend is interactive and ``--no-show`` 
 
 Run it from the repository root::
 
-    python examples/slope_climb.py                 # ~1-1.5 min on 2 cores with the defaults
-    python examples/slope_climb.py --runs 5 --planner SST --out out/sst
+    python examples/slope_climb.py                 # 42-60 s on this 2-core machine (README)
+    python examples/slope_climb.py --runs 5 --planner KPIECE1 --propagator slip --out out/kpiece
 
 Columns of the table (medians; path statistics over the solved runs):
 solved (k/N exact solutions that passed re-simulation), solve time [s], path duration [s],
@@ -46,7 +46,7 @@ ALPHAS = (0.5, 0.7, 0.9, 0.95)   # Fig. 11, at 50 kg
 MASSES = (20.0, 40.0, 60.0, 80.0)  # Fig. 12, at alpha 0.7
 FIG11_MASS = 50.0
 FIG12_ALPHA = 0.7
-#: Default runs per case: the whole script takes ~1-1.5 min on this 2-core machine (README).
+#: Default runs per case: the whole script takes 42-60 s on this 2-core machine (README).
 DEFAULT_RUNS = 3
 DEFAULT_TIME = 30.0
 DEFAULT_OUT = Path("out/slope_climb")
@@ -149,9 +149,13 @@ def write_runs_csv(path: Path, result) -> None:
 
 
 def paper_comparison(s11, s12, result) -> list[str]:
-    """Lines setting the measured medians beside the paper's Section 4.3 statements."""
-    def rng(values, spec):
-        return f"{format(min(values), spec)}..{format(max(values), spec)}"
+    """Lines setting the measured medians beside the paper's Section 4.3 statements ("-": no data)."""
+    def rng(summaries) -> str:
+        psi = [math.degrees(c.ramp_mean_psi) for c in summaries if math.isfinite(c.ramp_mean_psi)]
+        return f"{min(psi):.1f}..{max(psi):.1f}" if psi else "-"
+
+    def pair(a, b, name: str) -> str:
+        return f"{_fmt(getattr(a, name), '.3f')} ({a.case.label}) -> {_fmt(getattr(b, name), '.3f')} ({b.case.label})"
 
     runs = result.all_runs()
     solved = [r for r in runs if r.solved]
@@ -159,17 +163,15 @@ def paper_comparison(s11, s12, result) -> list[str]:
     a0, a1, m0, m1 = s11[0], s11[-1], s12[0], s12[-1]
     return [
         "Section 4.3, measured here (medians over runs) vs the paper:",
-        f"  diagonal climbing: mean psi on the ramp {rng([math.degrees(c.ramp_mean_psi) for c in s11], '.1f')}"
-        f" deg at {FIG11_MASS:g} kg, {rng([math.degrees(c.ramp_mean_psi) for c in s12], '.1f')} deg over the "
-        f"masses (paper: diagonal in all cases)",
-        f"  ramp speed vs alpha: v_max {a0.ramp_top_speed:.3f} ({a0.case.label}) -> {a1.ramp_top_speed:.3f} "
-        f"({a1.case.label}) m/s, v_mean {a0.ramp_mean_speed:.3f} -> {a1.ramp_mean_speed:.3f} (paper: < 0.2 "
-        f"at 0.5, < 0.1 at 0.95)",
-        f"  ramp speed vs mass: v_max {m0.ramp_top_speed:.3f} ({m0.case.label}) -> {m1.ramp_top_speed:.3f} "
-        f"({m1.case.label}) m/s (paper: faster with more mass)",
-        f"  flat-ground rho(R_s): {a0.flat_rho_s:.3f} -> {a1.flat_rho_s:.3f} from alpha {a0.case.alpha:g} to "
-        f"{a1.case.alpha:g} (paper: > 0, grows with alpha)",
-        f"  largest risk on any solved path: {top_risk:.4f} (< 1); exact solutions: {len(solved)}/{len(runs)}",
+        f"  diagonal climbing: mean psi on the ramp {rng(s11)} deg at {FIG11_MASS:g} kg, {rng(s12)} deg over "
+        f"the masses (paper: diagonal in all cases)",
+        f"  ramp speed vs alpha: v_max {pair(a0, a1, 'ramp_top_speed')} m/s, v_mean "
+        f"{_fmt(a0.ramp_mean_speed, '.3f')} -> {_fmt(a1.ramp_mean_speed, '.3f')} (paper: < 0.2 at 0.5, < 0.1 at 0.95)",
+        f"  ramp speed vs mass: v_max {pair(m0, m1, 'ramp_top_speed')} m/s (paper: faster with more mass)",
+        f"  flat-ground rho(R_s): {_fmt(a0.flat_rho_s, '.3f')} -> {_fmt(a1.flat_rho_s, '.3f')} from alpha "
+        f"{a0.case.alpha:g} to {a1.case.alpha:g} (paper: > 0, grows with alpha)",
+        f"  largest risk on any solved path: {_fmt(top_risk, '.4f')} (< 1); exact solutions: "
+        f"{len(solved)}/{len(runs)}",
     ]
 
 
@@ -200,11 +202,14 @@ def can_show(no_show: bool) -> bool:
     return matplotlib.get_backend().lower() not in _NON_INTERACTIVE
 
 
-def draw(terrain, sweep, summaries, *, title: str, start, goal, ramp, show: bool):
-    """One Figs. 11-12 style figure for a sweep, from each case's median-duration run."""
+def draw(terrain, summaries, *, title: str, start, goal, ramp, show: bool):
+    """One Figs. 11-12 style figure for a sweep from each case's median-duration run (None if no
+    case was solved; unsolved cases are left out)."""
     from ompl_slip.plotting import plot_sweep
 
     cases = [c for c in summaries if c.representative is not None]
+    if not cases:
+        return None
     trajectories = [c.representative.trajectory for c in cases]
     labels = [f"{c.case.label} (seed {c.representative.seed})" for c in cases]
     if show:
@@ -288,14 +293,18 @@ def main(argv: "list[str] | None" = None) -> int:
     show = can_show(args.no_show)
     n = f"median-duration run of {args.runs}"
     figs = {
-        "fig11_alpha.png": draw(terrain, result, s11, start=start, goal=scenario.goal, ramp=ramp,
+        "fig11_alpha.png": draw(terrain, s11, start=start, goal=scenario.goal, ramp=ramp,
                                 show=show, title=f"Fig. 11: risk level α, m = {FIG11_MASS:g} kg "
                                                  f"({args.planner}, {n})"),
-        "fig12_mass.png": draw(terrain, result, s12, start=start, goal=scenario.goal, ramp=ramp,
+        "fig12_mass.png": draw(terrain, s12, start=start, goal=scenario.goal, ramp=ramp,
                                show=show, title=f"Fig. 12: total mass, α = {FIG12_ALPHA:g} "
                                                 f"({args.planner}, {n})"),
     }
-    for name, fig in figs.items():
+    for name, fig in list(figs.items()):
+        if fig is None:
+            del figs[name]
+            print(f"{PROG}: warning: no case of {name} was solved: no figure", file=sys.stderr)
+            continue
         fig.savefig(args.out / name, dpi=100)
     write_runs_csv(args.out / "runs.csv", result)
     print()
