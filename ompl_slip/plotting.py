@@ -435,7 +435,8 @@ def plot_risks(trajectories: Sequence[Any], labels: Sequence[str],
     handles = rho_s + [Line2D([], [], color="0.3", ls="-", label="ρ(R_s)"),
                        Line2D([], [], color="0.3", ls="--", label="ρ(R_β)"),
                        Line2D([], [], color="k", ls=":", label="threshold 1")]
-    ax.legend(handles=handles, fontsize="small", ncol=2)
+    # outside the axes: inside it would cover the threshold line the panel is about
+    ax.legend(handles=handles, fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return {"ax": ax, "rho_s": rho_s, "rho_beta": rho_b, "threshold": threshold}
 
 
