@@ -36,7 +36,9 @@ from ompl import control as oc
 from ompl_slip.errors import ParameterError
 from ompl_slip.ompl.python_planner import (
     PythonControlPlanner,
+    SE2Index,
     _check_count,
+    _check_probability,
     as_termination_condition,
 )
 
@@ -73,8 +75,11 @@ class PDST(PythonControlPlanner):
                  goal_bias: float = 0.05, goal_control_samples: int = 10,
                  projection: ProjectionFn | None = None,
                  projection_bounds: tuple[Sequence[float], Sequence[float]] | None = None,
-                 max_iterations: int | None = None) -> None:
-        super().__init__(si, name, seed=seed, goal_bias=goal_bias, max_iterations=max_iterations)
+                 max_iterations: int | None = None, control_samples: int = 1,
+                 voronoi_bias: float = 0.0) -> None:
+        super().__init__(si, name, seed=seed, goal_bias=goal_bias, max_iterations=max_iterations,
+                         control_samples=control_samples)
+        self._voronoi_bias = _check_probability("voronoi_bias", voronoi_bias)
         self.setGoalControlSamples(goal_control_samples)
         self.setProjection(projection, projection_bounds)
         self._reset()
@@ -141,6 +146,8 @@ class PDST(PythonControlPlanner):
         self._solution_d = 0.0
         self._approx: tuple[int, int, float] | None = None
         self._bsp_ready = False
+        self._e_segs: list[list[int]] = []   # segments of each path
+        self._ends = None                    # SE2Index over path end states (Voronoi selection)
 
     def _clear(self) -> None:
         super()._clear()
@@ -192,6 +199,7 @@ class PDST(PythonControlPlanner):
         self._s_ver.append(0)
         s = len(self._s_edge) - 1
         self._c_segs[cell].append(s)
+        self._e_segs[e].append(s)
         self._push(s)
         return s
 
@@ -208,6 +216,12 @@ class PDST(PythonControlPlanner):
             self._e_pts.append(xyt)   # the BSP reads dimensions 0 and 1 only
         else:
             self._e_pts.append([self._project(*q) for q in xyt])
+        self._e_segs.append([])
+        if self._ends is None:
+            sp = self._space
+            self._ends = SE2Index(sp.pos_weight, sp.rot_weight,
+                                  extent=math.hypot(sp.high[0] - sp.low[0], sp.high[1] - sp.low[1]))
+        self._ends.add(*xyt[-1])
         return len(self._e_steps) - 1
 
     def _place_edge(self, e: int, prio: float) -> None:
@@ -401,38 +415,57 @@ class PDST(PythonControlPlanner):
         goal_bias = self._goal_bias
         goal_sampling = goal.can_sample()
         propagate_valid = si.propagateWhileValid
-        ctrl = si.allocControl()
+        ctrl = self._ctrl_work
         scratch = si.allocState()
         trial = si.allocState()
+        spare = si.allocState()
+        best = self._propagate_best
+        n_controls = self._control_samples
+        voronoi = self._voronoi_bias
+        gstate = si.allocState()
+        goal_k = self._goal_controls
+
+        def goal_distance(state):
+            return check(state)[1]
+
         step_a = si.allocState()
         step_b = si.allocState()
         budget = self._iteration_budget()
         iterations = 0
         while self._solution is None and iterations < budget and not ptc():
             iterations += 1
-            s = self._pop_top()
+            target = None
+            if voronoi > 0.0 and u() < voronoi:
+                # RRT-like selection: the path end nearest to a random target
+                if goal_sampling and u() < goal_bias:
+                    goal.sample(gstate)
+                    target = read(gstate)
+                else:
+                    target = self._sample_uniform_xyt()
+                e = self._ends.nearest(target)[0]
+                k = self._e_steps[e]
+                s = next(g for g in self._e_segs[e] if self._s_lo[g] <= k <= self._s_hi[g])
+            else:
+                s = self._pop_top()
+                e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
+                k = a + min(b - a, int((b - a + 1) * u()))
             self._s_prio[s] = 2.0 * self._s_prio[s] + 1.0
             self._push(s)
-            e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
-            k = a + min(b - a, int((b - a + 1) * u()))
             start = self._state_at(e, k, scratch)
 
             # choose the control and duration
-            if goal_sampling and u() < goal_bias:
-                best = None
-                for _ in range(self._goal_controls):
-                    vals = self._sample_control(ctrl)
-                    n = self._sample_steps()
-                    nv = propagate_valid(start, ctrl, n, trial)
-                    if nv < self._min_steps:
-                        continue
-                    _, d = check(trial)
-                    if best is None or d < best[0]:
-                        best = (d, vals, n)
-                if best is None:
+            if target is not None:
+                vals, n, trial, spare = best(start, ctrl, trial, spare, target=target)
+                if vals is None:
                     continue
-                vals, n = best[1], best[2]
-                self._write_control(ctrl, vals)
+            elif goal_sampling and u() < goal_bias:
+                vals, n, trial, spare = best(start, ctrl, trial, spare, score=goal_distance, k=goal_k)
+                if vals is None:
+                    continue
+            elif n_controls > 1:
+                vals, n, trial, spare = best(start, ctrl, trial, spare, target=self._sample_uniform_xyt())
+                if vals is None:
+                    continue
             else:
                 vals = self._sample_control(ctrl)
                 n = self._sample_steps()
@@ -475,7 +508,7 @@ class PDST(PythonControlPlanner):
         self.last_iterations = iterations
         self.last_stats = {"iterations": iterations, "paths": self.num_paths, "segments": self.num_segments,
                            "cells": self.num_cells}
-        del ctrl, scratch, trial, step_a, step_b
+        del ctrl, scratch, trial, spare, step_a, step_b, gstate
         if self._solution is not None:
             self._report(self._path_to(*self._solution), False, self._solution_d)
             return ob.PlannerStatus(True, False)

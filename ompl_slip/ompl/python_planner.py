@@ -173,9 +173,12 @@ class SE2Index:
         """Exact SE2 distances from points ``idx`` to ``q``."""
         dx = self.x[idx] - q[0]
         dy = self.y[idx] - q[1]
-        dth = np.abs(self.t[idx] - q[2])
-        np.minimum(dth, TWO_PI - dth, out=dth)
-        return self.wp * np.sqrt(dx * dx + dy * dy) + self.wr * dth
+        d = self.wp * np.sqrt(dx * dx + dy * dy)
+        if self.wr != 0.0:
+            dth = np.abs(self.t[idx] - q[2])
+            np.minimum(dth, TWO_PI - dth, out=dth)
+            d += self.wr * dth
+        return d
 
     def _all_distances(self, q: Sequence[float]) -> np.ndarray:
         n = self.n
@@ -185,11 +188,13 @@ class SE2Index:
         dy *= dy
         dx += dy
         np.sqrt(dx, out=dx)
-        dth = np.abs(self.t[:n] - q[2])
-        np.minimum(dth, TWO_PI - dth, out=dth)
-        dx *= self.wp
-        dth *= self.wr
-        dx += dth
+        if self.wp != 1.0:
+            dx *= self.wp
+        if self.wr != 0.0:   # a position-only metric (heading weight 0) skips the yaw terms
+            dth = np.abs(self.t[:n] - q[2])
+            np.minimum(dth, TWO_PI - dth, out=dth)
+            dth *= self.wr
+            dx += dth
         return dx
 
     def _within_position(self, q: Sequence[float], radius: float) -> np.ndarray:
@@ -233,6 +238,34 @@ class SE2Index:
             d = self.distances(idx, q)
         ok = d <= radius
         return idx[ok], d[ok]
+
+    def best_within_else_nearest(self, q: Sequence[float], radius: float, key: np.ndarray,
+                                 mask: np.ndarray) -> int:
+        """Index of the point of lowest ``key`` among ``mask`` within ``radius`` of ``q``; if there
+        is none, of the nearest point among ``mask``; -1 when ``mask`` selects nothing.
+
+        SST's best-first selection in one query: below the KD-tree size one numpy pass over the
+        distances serves both the radius test and the nearest-point fallback.
+        """
+        n = self.n
+        if n == 0:
+            return -1
+        if self._kd is not None:
+            idx, _ = self.within(q, radius)
+            if idx.size:
+                idx = idx[mask[idx]]
+                if idx.size:
+                    return int(idx[np.argmin(key[idx])])
+            return self.nearest(q, mask)[0]
+        d = self._all_distances(q)
+        d[~mask[:n]] = math.inf
+        near = np.flatnonzero(d <= radius)
+        if near.size == 1:
+            return int(near[0])
+        if near.size:
+            return int(near[np.argmin(key[near])])
+        i = int(np.argmin(d))
+        return i if d[i] < math.inf else -1
 
     def nearest(self, q: Sequence[float], mask: np.ndarray | None = None) -> tuple[int, float]:
         """(index, distance) of the nearest point (among ``mask``, a bool array over the points);
@@ -477,10 +510,15 @@ class PythonControlPlanner(ob.Planner):
     max_iterations : int or None
         Stop after this many iterations of one ``solve`` call (None: only the termination
         condition stops). Makes a run reproducible independently of machine speed.
+    control_samples : int
+        Random (control, duration) pairs tried per expansion toward a target; the one whose
+        end is closest to the target (in the space's metric) is kept, as OMPL's
+        ``SimpleDirectedControlSampler`` with k samples does (1: a single random control).
     """
 
     def __init__(self, si: "oc.SpaceInformation", name: str, *, seed: int | None = None,
-                 goal_bias: float = 0.05, max_iterations: int | None = None) -> None:
+                 goal_bias: float = 0.05, max_iterations: int | None = None,
+                 control_samples: int = 1) -> None:
         super().__init__(si, name)
         if not isinstance(si, oc.SpaceInformation):
             raise PlanningError(f"si: expected a control SpaceInformation, got {type(si).__name__}")
@@ -490,6 +528,7 @@ class PythonControlPlanner(ob.Planner):
         self._uniform = UniformStream(self._rng)
         self.setGoalBias(goal_bias)
         self.setMaxIterations(max_iterations)
+        self.setControlSamples(control_samples)
         #: iterations of the last ``solve`` call
         self.last_iterations = 0
         #: counters of the last solve (iterations, tree sizes; filled by subclasses)
@@ -511,6 +550,13 @@ class PythonControlPlanner(ob.Planner):
     def getMaxIterations(self) -> int | None:
         return self._max_iterations
 
+    def setControlSamples(self, k: int) -> None:
+        """Random controls tried per directed expansion (>= 1; OMPL's ``setNumControlSamples``)."""
+        self._control_samples = _check_count("control_samples", k)
+
+    def getControlSamples(self) -> int:
+        return self._control_samples
+
     @property
     def seed(self) -> int | None:
         """The seed the planner's generator was last started from."""
@@ -527,6 +573,7 @@ class PythonControlPlanner(ob.Planner):
         _check_probability("goal_bias", self._goal_bias)
         if self._max_iterations is not None:
             _check_count("max_iterations", self._max_iterations)
+        _check_count("control_samples", self._control_samples)
 
     # -- ob.Planner interface -----------------------------------------------------------------
     def _run_base(self, name: str) -> bool:
@@ -580,7 +627,9 @@ class PythonControlPlanner(ob.Planner):
             raise PlanningError(f"control duration: expected 1 <= min <= max steps, got "
                                 f"{self._min_steps}, {self._max_steps}")
         self._dt = float(si.getPropagationStepSize())
-        self._ctrl_scratch = si.allocControl()
+        self._ctrl_scratch = si.allocControl()   # for building paths
+        self._ctrl_work = si.allocControl()      # for the search (both reused: see the module notes)
+        self._wp, self._wr = self._space.pos_weight, self._space.rot_weight
         self._configured = True
 
     def clear(self) -> None:
@@ -622,6 +671,65 @@ class PythonControlPlanner(ob.Planner):
         """Uniform integer duration in [min, max] control steps."""
         lo, hi = self._min_steps, self._max_steps
         return min(hi, lo + int((hi - lo + 1) * self._uniform()))
+
+    def _distance_xyt(self, a: Sequence[float], b: Sequence[float]) -> float:
+        """The space's distance between two (x, y, yaw), with its subspace weights (a heading
+        weight of 0 makes it position only)."""
+        d = self._wp * math.hypot(a[0] - b[0], a[1] - b[1])
+        if self._wr != 0.0:
+            dth = abs(a[2] - b[2])
+            d += self._wr * (TWO_PI - dth if dth > math.pi else dth)
+        return d
+
+    def _propagate_best(self, start: "ob.State", ctrl: "oc.Control", result: "ob.State",
+                        spare: "ob.State", *, target: Sequence[float] | None = None,
+                        score: Callable[["ob.State"], float] | None = None, k: int | None = None,
+                        whole: bool = False) -> tuple[list[float] | None, int, "ob.State", "ob.State"]:
+        """Monte-Carlo propagation from ``start``: the best of ``k`` random (control, duration) pairs.
+
+        Each pair is propagated with ``propagateWhileValid``; it counts when it keeps at least the
+        minimum duration of valid steps (``whole=True``: when every sampled step is valid). With
+        ``k > 1`` the counting pair whose end is closest to ``target`` (x, y, yaw, in the space's
+        metric), or of lowest ``score(end_state)``, wins (OMPL's
+        ``SimpleDirectedControlSampler::getBestControl``, which keeps the closest of k). With
+        ``k == 1`` this is one random control for a random duration. Draws per pair: the
+        control's values, then the duration (the order of the planners before k existed).
+
+        Returns
+        -------
+        values : list of float or None
+            The winner's control values (written into ``ctrl``); None when no pair counted.
+        steps : int
+            Its number of valid steps (the whole sampled duration when ``whole``).
+        result, spare : ob.State
+            The two state buffers, swapped as needed so that ``result`` holds the winner's end.
+        """
+        k = self._control_samples if k is None else k
+        propagate = self._si.propagateWhileValid
+        lo = self._min_steps
+        if k == 1:
+            values = self._sample_control(ctrl)
+            n = self._sample_steps()
+            nv = propagate(start, ctrl, n, result)
+            if (nv != n) if whole else (nv < lo):
+                return None, 0, result, spare
+            return values, nv, result, spare
+        read = self._read
+        dist = self._distance_xyt
+        best, best_steps, best_d = None, 0, math.inf
+        for _ in range(k):
+            values = self._sample_control(ctrl)
+            n = self._sample_steps()
+            nv = propagate(start, ctrl, n, spare)
+            if (nv != n) if whole else (nv < lo):
+                continue
+            d = score(spare) if score is not None else dist(read(spare), target)
+            if d < best_d or best is None:
+                best, best_steps, best_d = values, nv, d
+                result, spare = spare, result
+        if best is not None:
+            self._write_control(ctrl, best)
+        return best, best_steps, result, spare
 
     # -- problem --------------------------------------------------------------------------------
     def _new_start_states(self) -> list["ob.State"]:

@@ -51,6 +51,9 @@ __all__ = ["SST"]
 
 log = logging.getLogger(__name__)
 
+#: Monte-Carlo propagation modes (see :meth:`SST.setPropagation`)
+PROPAGATIONS = ("whole", "prefix")
+
 MotionCostFn = Callable[["ob.State", "oc.Control", float, "ob.State"], float]
 
 
@@ -87,8 +90,11 @@ class SST(PythonControlPlanner):
 
     def __init__(self, si: "oc.SpaceInformation", *, seed: int | None = None, name: str = "pySST",
                  selection_radius: float = 0.2, pruning_radius: float = 0.1, goal_bias: float = 0.05,
-                 motion_cost: MotionCostFn | None = None, max_iterations: int | None = None) -> None:
-        super().__init__(si, name, seed=seed, goal_bias=goal_bias, max_iterations=max_iterations)
+                 motion_cost: MotionCostFn | None = None, max_iterations: int | None = None,
+                 propagation: str = "whole", control_samples: int = 1) -> None:
+        super().__init__(si, name, seed=seed, goal_bias=goal_bias, max_iterations=max_iterations,
+                         control_samples=control_samples)
+        self.setPropagation(propagation)
         self.setSelectionRadius(selection_radius)
         self.setPruningRadius(pruning_radius)
         self.setMotionCost(motion_cost)
@@ -108,6 +114,17 @@ class SST(PythonControlPlanner):
 
     def getPruningRadius(self) -> float:
         return self._pruning_radius
+
+    def setPropagation(self, propagation: str) -> None:
+        """'whole' (the paper's MonteCarlo-Prop: keep a motion only if all its steps are valid) or
+        'prefix' (keep its valid prefix when it spans at least the minimum duration)."""
+        if propagation not in PROPAGATIONS:
+            raise ParameterError(f"propagation: expected one of {', '.join(map(repr, PROPAGATIONS))}, "
+                                 f"got {propagation!r}")
+        self._propagation = propagation
+
+    def getPropagation(self) -> str:
+        return self._propagation
 
     def setMotionCost(self, motion_cost: MotionCostFn | None) -> None:
         """Set the cost of one motion (None: the problem's objective, else the duration)."""
@@ -251,12 +268,7 @@ class SST(PythonControlPlanner):
 
     def _select(self, q) -> int:
         """Best-first selection: cheapest active node within delta_BN, else the nearest active node."""
-        idx, _ = self._nodes.within(q, self._selection_radius)
-        if idx.size:
-            idx = idx[self._active[idx]]
-            if idx.size:
-                return int(idx[np.argmin(self._cost[idx])])
-        return self._nodes.nearest(q, self._active)[0]
+        return self._nodes.best_within_else_nearest(q, self._selection_radius, self._cost, self._active)
 
     def _nearest_witness(self, q) -> tuple[int, float]:
         """(index, distance) of the nearest witness within the pruning radius, else (-1, inf)."""
@@ -363,9 +375,11 @@ class SST(PythonControlPlanner):
         goal_bias = self._goal_bias
         goal_sampling = goal.can_sample()
         gstate = si.allocState()
-        ctrl = si.allocControl()
+        ctrl = self._ctrl_work
         result = si.allocState()
-        propagate = si.propagateWhileValid
+        spare = si.allocState()
+        best = self._propagate_best
+        whole = self._propagation == "whole"
         check = goal.check
         budget = self._iteration_budget()
         improved_here = False
@@ -381,9 +395,8 @@ class SST(PythonControlPlanner):
             else:
                 q = self._sample_uniform_xyt()
             sel = self._select(q)
-            uvals = self._sample_control(ctrl)
-            steps = self._sample_steps()
-            if propagate(self._states[sel], ctrl, steps, result) != steps:
+            uvals, steps, result, spare = best(self._states[sel], ctrl, result, spare, target=q, whole=whole)
+            if uvals is None:
                 continue
             q = read(result)
             x, y, yaw = q
@@ -431,7 +444,7 @@ class SST(PythonControlPlanner):
         self.last_stats = {"iterations": iterations, "nodes": self._n_alive, "created": self._n_created,
                            "pruned": self._n_pruned, "witnesses": self._nw, "best_cost": self._best_cost,
                            "cost_source": cost_source}
-        del gstate, result, ctrl
+        del gstate, result, spare, ctrl
         if self._best_path is not None:
             if not improved_here and not pdef.hasExactSolution():
                 self._report(self._make_path(*self._best_path), False, self._best_goal_distance)

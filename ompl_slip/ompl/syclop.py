@@ -169,8 +169,10 @@ class _Syclop(PythonControlPlanner):
                  prob_shortest_path_lead: float = 0.95, prob_add_available_regions: float = 0.5,
                  num_region_expansions: int = 100, num_tree_selections: int = 1,
                  prob_abandon_lead_early: float = 0.25, coverage_grid_length: int = 128,
-                 grid_cells: int | tuple[int, int] = 10, max_iterations: int | None = None) -> None:
-        super().__init__(si, name, seed=seed, goal_bias=0.0, max_iterations=max_iterations)
+                 grid_cells: int | tuple[int, int] = 10, max_iterations: int | None = None,
+                 control_samples: int = 1) -> None:
+        super().__init__(si, name, seed=seed, goal_bias=0.0, max_iterations=max_iterations,
+                         control_samples=control_samples)
         if decomposition is not None and not isinstance(decomposition, GridDecomposition):
             raise ParameterError(f"decomposition: expected a GridDecomposition or None, "
                                  f"got {type(decomposition).__name__}")
@@ -585,8 +587,9 @@ class _Syclop(PythonControlPlanner):
             self._goal_regions[self.region_of_state(gstate)] = 1
 
         u = self._uniform
-        ctrl = si.allocControl()
+        ctrl = self._ctrl_work
         result = si.allocState()
+        self._spare = si.allocState()
         budget = self._iteration_budget()
         iterations = 0
         solved = self._solution >= 0
@@ -646,6 +649,7 @@ class _Syclop(PythonControlPlanner):
         self.last_iterations = iterations
         self.last_stats = {"iterations": iterations, "nodes": self._n_nodes, "leads": self.num_leads}
         del ctrl, result, gstate
+        self._spare = None
         if self._solution >= 0:
             self._report(self._path_to(self._solution), False, self._solution_d)
             return ob.PlannerStatus(True, False)
@@ -731,9 +735,9 @@ class SyclopRRT(_Syclop):
         nearest, _ = self._index.nearest(q, mask)
         if nearest < 0:
             nearest, _ = self._index.nearest(q)
-        vals = self._sample_control(ctrl)
-        steps = self._si.propagateWhileValid(self._node_states[nearest], ctrl, self._sample_steps(), result)
-        if steps < self._min_steps:
+        vals, steps, result, self._spare = self._propagate_best(self._node_states[nearest], ctrl, result,
+                                                                 self._spare, target=q)
+        if vals is None:
             return -1, result
         x, y, yaw = self._read(result)
         node = self._add_node(result, x, y, yaw, nearest, vals, steps)
@@ -753,10 +757,15 @@ class SyclopEST(_Syclop):
 
     def _extend(self, region, ctrl, result):
         motions = self._region_motions[region]
-        src = motions[min(len(motions) - 1, int(len(motions) * self._uniform()))]
-        vals = self._sample_control(ctrl)
-        steps = self._si.propagateWhileValid(self._node_states[src], ctrl, self._sample_steps(), result)
-        if steps < self._min_steps:
+        u = self._uniform
+        src = motions[min(len(motions) - 1, int(len(motions) * u()))]
+        target = None
+        if self._control_samples > 1:   # toward a random point of the region
+            x, y = self._decomposition.sample(region, u(), u())
+            target = (x, y, 2.0 * math.pi * u() - math.pi)
+        vals, steps, result, self._spare = self._propagate_best(self._node_states[src], ctrl, result,
+                                                                 self._spare, target=target)
+        if vals is None:
             return -1, result
         x, y, yaw = self._read(result)
         node = self._add_node(result, x, y, yaw, src, vals, steps)
