@@ -171,7 +171,7 @@ def run_slice(setup, counts, seconds: float, mode: str) -> tuple[int, int, float
 
 
 def wrapper_cost(n: int = 200_000) -> dict[str, float]:
-    """ns per call the counting wrappers add (called from Python on a real OMPL state)."""
+    """ns per call the counting wrappers add (called from Python on a real OMPL state; best of 7, CPU time)."""
     sc = load_scenario("slope15")
     from ompl import control as oc
 
@@ -196,11 +196,11 @@ def wrapper_cost(n: int = 200_000) -> dict[str, float]:
 
     def per_call(fn, args):
         best = math.inf
-        for _ in range(5):
-            t0 = time.perf_counter()
+        for _ in range(7):
+            t0 = time.thread_time()
             for _ in range(n):
                 fn(*args)
-            best = min(best, time.perf_counter() - t0)
+            best = min(best, time.thread_time() - t0)
         return best / n * 1e9
 
     out["isValid_bare_ns"] = per_call(always_valid, (st,))

@@ -301,12 +301,13 @@ class BenchmarkResult:
             t = _fmt(s.median_time, ".3f") + (" *" if s.optimizing else "")
             rows.append((s.planner, f"{s.planner_ran} ({s.implementation})", str(s.runs),
                          f"{100 * s.success_rate:.0f} %", t, _fmt(s.median_path_duration, ".1f"),
-                         _fmt(s.max_rho_s, ".3f"), _fmt(s.max_rho_beta, ".3f"),
+                         _trunc(s.max_rho_s), _trunc(s.max_rho_beta),
                          f"{s.verified}/{s.solved}", _fmt(s.median_slope_top_speed, ".3f")))
         widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
-        lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths)),
+        lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths)).rstrip(),
                  "  ".join("-" * w for w in widths)]
-        lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
+        lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
+        lines.append("risks truncated to 3 decimals; t_solve and duration are medians over solved runs")
         if any(s.optimizing for s in self.summary()):
             lines.append("* optimising planner: runs to the time limit, so its time is the limit")
         return "\n".join(lines)
@@ -324,6 +325,16 @@ class BenchmarkResult:
 
 def _fmt(v: float, spec: str) -> str:
     return "-" if v is None or math.isnan(v) else format(v, spec)
+
+
+def _trunc(v: float, digits: int = 3) -> str:
+    """A risk truncated (not rounded) to ``digits`` decimals, so that 0.9996 reads 0.999, not 1.000."""
+    if v is None or math.isnan(v):
+        return "-"
+    if not math.isfinite(v):
+        return str(v)
+    q = 10 ** digits
+    return f"{math.floor(v * q) / q:.{digits}f}"
 
 
 # ---------------------------------------------------------------------------------------------
