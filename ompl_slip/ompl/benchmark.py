@@ -14,19 +14,19 @@ Besides OMPL's own columns (``time``, ``solved``, ``status``, ``graph_states``, 
 carries the slip quantities of its solution path, re-simulated independently of the planner
 (:meth:`~ompl_slip.plan_result.PlanResult.verify`):
 
-========================== ================== ================================================
-log property               SQLite column      meaning
-========================== ================== ================================================
-``max rho_s REAL``         ``max_rho_s``      largest rho(R_s) along the continuous path
-``max rho_beta REAL``      ``max_rho_beta``   largest rho(R_beta) along the path
-``path duration REAL``     ``path_duration``  travel time, the sum of control durations (s)
-``slope top speed REAL``   ``slope_top_speed`` largest commanded speed |v| where the slope
-                                              under the rover exceeds 1 deg (m/s)
-``verify passed BOOLEAN``  ``verify_passed``  the re-simulation found max rho < 1 everywhere
-========================== ================== ================================================
+========================== ===================== ==============================================
+log property               SQLite column         meaning
+========================== ===================== ==============================================
+``max rho_s REAL``         ``max_rho_s``         largest rho(R_s) along the continuous path
+``max rho_beta REAL``      ``max_rho_beta``      largest rho(R_beta) along the path
+``path duration REAL``     ``path_duration``     travel time, the sum of control durations (s)
+``slope top speed REAL``   ``slope_top_speed``   largest commanded speed abs(v) where the slope
+                                                 under the rover exceeds 1 deg (m/s)
+``verify passed BOOLEAN``  ``verify_passed``     the re-simulation found max rho < 1 everywhere
+========================== ===================== ==============================================
 
-They are empty (NULL) for a run without a solution path; ``slope top speed`` is empty when
-the path never touches a slope.
+They are empty (NULL) for a run without a solution path (an approximate path gets them too);
+``slope top speed`` is empty when the path never touches a slope.
 
 *How they get there.* The Python bindings of ompl 2.0.1 hand the post-run event a *copy* of
 the run's ``RunProperties`` (writing into it changes nothing), so the post-run event computes
