@@ -370,7 +370,8 @@ class _ProgressBar:
 
 def _run_benchmark(args: argparse.Namespace) -> int:
     from ompl_slip.errors import ParameterError
-    from ompl_slip.ompl.benchmark import plot_benchmark, run_benchmark
+    from ompl_slip.ompl.benchmark import run_benchmark
+    from ompl_slip.plotting import plot_benchmark
     from ompl_slip.ompl.planning import DEFAULT_GOAL_TOLERANCE
     from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
     from ompl_slip.rover import Rover

@@ -15,7 +15,7 @@ from ompl_slip.dataset import SlipDataset
 from ompl_slip.errors import ParameterError
 from ompl_slip.slip_model import SlipModel
 
-__all__ = ["fit_plot_conditions", "plot_fit", "plot_paths", "plot_risk_map", "plot_risks",
+__all__ = ["fit_plot_conditions", "plot_benchmark", "plot_fit", "plot_paths", "plot_risk_map", "plot_risks",
            "plot_slip_vs_slope", "plot_sweep", "plot_terrain", "plot_velocity"]
 
 _QUANTITIES = {"slip_ratio": ("slip ratio s [-]", "slip_ratio"),
@@ -481,3 +481,61 @@ def plot_sweep(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str],
     if title:
         fig.suptitle(title)
     return fig, axes
+
+
+def plot_benchmark(result: Any, fig: Any = None) -> dict[str, Any]:
+    """Time to solution, success rate and path duration per planner, in three panels.
+
+    Parameters
+    ----------
+    result : ompl_slip.ompl.benchmark.BenchmarkResult
+    fig : matplotlib Figure, optional
+        Drawn into (three axes are added); default a new ``Figure`` (no pyplot state).
+
+    Returns
+    -------
+    dict
+        ``"figure"``, ``"axes"`` (time, success, duration), ``"times"`` and ``"durations"``
+        (per planner, the plotted values of the solved runs), ``"success"`` (the bar heights,
+        in %), ``"bars"``.
+    """
+    if fig is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(12, 4), layout="constrained")
+    ax_t, ax_s, ax_d = fig.subplots(1, 3)
+    names = list(result.planners)
+    pos = np.arange(1, len(names) + 1)
+    times = [[r.time for r in result.runs_of(n) if r.solved] for n in names]
+    durations = [[r.path_duration for r in result.runs_of(n) if r.solved and math.isfinite(r.path_duration)]
+                 for n in names]
+    success = [100.0 * s.success_rate for s in result.summary()]
+
+    def boxes(ax, data, ylabel, title):
+        present = [i for i, d in enumerate(data) if d]
+        if present:
+            ax.boxplot([data[i] for i in present], positions=pos[present], widths=0.5)
+        for i, d in enumerate(data):
+            ax.plot(np.full(len(d), pos[i]), d, ".", color="C0", alpha=0.5)
+            if not d:
+                ax.text(pos[i], 0.5, "none solved", transform=ax.get_xaxis_transform(),
+                        ha="center", va="center", rotation=90, color="0.4", fontsize="small")
+        ax.set_xticks(pos, names, rotation=30, ha="right")
+        ax.set_xlim(0.4, len(names) + 0.6)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        ax.grid(True, axis="y", alpha=0.3)
+
+    boxes(ax_t, times, "time [s]", "time to exact solution")
+    if result.optimizing:
+        ax_t.axhline(result.time_limit, color="0.5", ls=":", lw=1)
+    bars = ax_s.bar(pos, success, color="C2")
+    ax_s.set_xticks(pos, names, rotation=30, ha="right")
+    ax_s.set_ylim(0, 105)
+    ax_s.set_ylabel("solved [%]")
+    ax_s.set_title(f"success rate ({result.run_count} runs, {result.time_limit:g} s)")
+    ax_s.grid(True, axis="y", alpha=0.3)
+    boxes(ax_d, durations, "path duration [s]", "path duration (solved runs)")
+    fig.suptitle(result.name)
+    return {"figure": fig, "axes": (ax_t, ax_s, ax_d), "times": times, "durations": durations,
+            "success": success, "bars": bars}

@@ -67,15 +67,12 @@ from ompl import tools as ot
 
 from ompl_slip.errors import OmplSlipError, ParameterError, unknown_name
 from ompl_slip.ompl import seeding
-from ompl_slip.ompl.glue import PROPAGATORS
 from ompl_slip.ompl.planning import (
     DEFAULT_GOAL_TOLERANCE,
     PlanningOptions,
-    _load_terrain,
-    _ompl_log_level,
-    _pose,
-    _where,
     build_setup,
+    check_problem,
+    ompl_log_level,
     path_arrays,
 )
 from ompl_slip.ompl.registry import PLANNERS, build_planner, planner_names
@@ -87,7 +84,7 @@ from ompl_slip.terrain import Terrain
 from ompl_slip.validation import check_int_at_least, check_positive
 
 __all__ = ["BenchmarkProgress", "BenchmarkResult", "PlannerSummary", "RUN_PROPERTIES", "RunRecord",
-           "plot_benchmark", "run_benchmark", "write_database"]
+           "run_benchmark", "write_database"]
 
 log = logging.getLogger(__name__)
 
@@ -265,6 +262,11 @@ class BenchmarkResult:
     log_path: Path | None = None
     db_path: Path | None = None
     parameters: dict = field(default_factory=dict)
+
+    @property
+    def optimizing(self) -> tuple[str, ...]:
+        """The planners that keep optimising to the time limit (their time is the limit)."""
+        return tuple(n for n in self.planners if PLANNERS[n].optimizing)
 
     def runs_of(self, planner: str) -> tuple[RunRecord, ...]:
         """The records of one planner (registry name)."""
@@ -462,34 +464,22 @@ def run_benchmark(terrain: Terrain | str | os.PathLike, start: Sequence[float], 
     ParameterError, PlanningError
         Bad values; start or goal off the terrain or unsafe; unwritable output paths.
     """
-    terrain = _load_terrain(terrain)
-    start = _pose("start", start, (3,))
-    goal = _pose("goal", goal, (2, 3))[:2]
+    problem = check_problem(terrain, start, goal, rover=rover, slip_model=slip_model, risk=risk,
+                            goal_tolerance=goal_tolerance, propagator=propagator, options=options,
+                            seed=seed)
+    terrain, start, goal = problem.terrain, problem.start, problem.goal
+    rover, slip_model, risk, options = problem.rover, problem.slip_model, problem.risk, problem.options
+    goal_tolerance = problem.goal_tolerance
     names = _check_planners(planners)
     runs = check_int_at_least("runs", runs, 1)
     time_limit = check_positive("time_limit", time_limit, "s")
     memory_limit = check_positive("memory_limit", memory_limit, "MB")
-    goal_tolerance = check_positive("goal_tolerance", goal_tolerance, "m")
     verify_dt = check_positive("verify_dt", verify_dt, "s")
-    rover = rover if rover is not None else Rover()
-    slip_model = slip_model if slip_model is not None else SlipModel()
-    risk = risk if risk is not None else RiskModel()
-    options = options if options is not None else PlanningOptions()
-    for label, obj, cls in (("rover", rover, Rover), ("slip_model", slip_model, SlipModel),
-                            ("risk", risk, RiskModel), ("options", options, PlanningOptions)):
-        if not isinstance(obj, cls):
-            raise ParameterError(f"{label} must be an ompl_slip.{cls.__name__}, got {type(obj).__name__}")
-    if propagator not in PROPAGATORS:
-        raise unknown_name("propagator", propagator, PROPAGATORS)
-    if seed is not None:
-        seeding.ompl_seed(seed)  # validates
     log_path = _check_output("log_path", log_path) if log_path is not None else None
     if db_path is not None:
         if log_path is None:
             raise ParameterError("db_path needs log_path: the database is made from OMPL's log")
         db_path = _check_output("db_path", db_path)
-    _where(terrain, "start", start[0], start[1])
-    _where(terrain, "goal", goal[0], goal[1])
     name = name if name is not None else f"ompl-slip_{Path(str(terrain.source)).stem}"
     if not isinstance(name, str) or not name or any(c.isspace() for c in name):
         raise ParameterError(f"name must be a non-empty string without spaces (OMPL's log reader keeps "
@@ -509,7 +499,7 @@ def run_benchmark(terrain: Terrain | str | os.PathLike, start: Sequence[float], 
         "propagator TEXT": propagator, "step_size REAL": options.step_size,
         "verify_dt REAL": verify_dt, "user_seed INTEGER": -1 if seed is None else seed,
     }
-    with _ompl_log_level():
+    with ompl_log_level():
         t0 = time.perf_counter()
         records, impls, ran = _run(terrain, start, goal, names, runs=runs, time_limit=time_limit,
                                    memory_limit=memory_limit, rover=rover, slip_model=slip_model,
@@ -687,61 +677,3 @@ def write_database(logs: Sequence[str | os.PathLike], db_path: str | os.PathLike
 # ---------------------------------------------------------------------------------------------
 # drawing (compute first, draw after; matplotlib imported here only)
 # ---------------------------------------------------------------------------------------------
-
-
-def plot_benchmark(result: BenchmarkResult, fig: Any = None) -> dict[str, Any]:
-    """Time to solution, success rate and path duration per planner, in three panels.
-
-    Parameters
-    ----------
-    result : BenchmarkResult
-    fig : matplotlib Figure, optional
-        Drawn into (three axes are added); default a new ``Figure`` (no pyplot state).
-
-    Returns
-    -------
-    dict
-        ``"figure"``, ``"axes"`` (time, success, duration), ``"times"`` and ``"durations"``
-        (per planner, the plotted values of the solved runs), ``"success"`` (the bar heights,
-        in %), ``"bars"``.
-    """
-    if fig is None:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(12, 4), layout="constrained")
-    ax_t, ax_s, ax_d = fig.subplots(1, 3)
-    names = list(result.planners)
-    pos = np.arange(1, len(names) + 1)
-    times = [[r.time for r in result.runs_of(n) if r.solved] for n in names]
-    durations = [[r.path_duration for r in result.runs_of(n) if r.solved and math.isfinite(r.path_duration)]
-                 for n in names]
-    success = [100.0 * s.success_rate for s in result.summary()]
-
-    def boxes(ax, data, ylabel, title):
-        present = [i for i, d in enumerate(data) if d]
-        if present:
-            ax.boxplot([data[i] for i in present], positions=pos[present], widths=0.5)
-        for i, d in enumerate(data):
-            ax.plot(np.full(len(d), pos[i]), d, ".", color="C0", alpha=0.5)
-            if not d:
-                ax.text(pos[i], 0.5, "none solved", transform=ax.get_xaxis_transform(),
-                        ha="center", va="center", rotation=90, color="0.4", fontsize="small")
-        ax.set_xticks(pos, names, rotation=30, ha="right")
-        ax.set_xlim(0.4, len(names) + 0.6)
-        ax.set_ylabel(ylabel)
-        ax.set_title(title)
-        ax.grid(True, axis="y", alpha=0.3)
-
-    boxes(ax_t, times, "time [s]", "time to exact solution")
-    if any(PLANNERS[n].optimizing for n in names):
-        ax_t.axhline(result.time_limit, color="0.5", ls=":", lw=1)
-    bars = ax_s.bar(pos, success, color="C2")
-    ax_s.set_xticks(pos, names, rotation=30, ha="right")
-    ax_s.set_ylim(0, 105)
-    ax_s.set_ylabel("solved [%]")
-    ax_s.set_title(f"success rate ({result.run_count} runs, {result.time_limit:g} s)")
-    ax_s.grid(True, axis="y", alpha=0.3)
-    boxes(ax_d, durations, "path duration [s]", "path duration (solved runs)")
-    fig.suptitle(result.name)
-    return {"figure": fig, "axes": (ax_t, ax_s, ax_d), "times": times, "durations": durations,
-            "success": success, "bars": bars}

@@ -143,7 +143,7 @@ def _load_terrain(terrain: Any) -> Terrain:
 
 
 @contextlib.contextmanager
-def _ompl_log_level():
+def ompl_log_level():
     """OMPL's console output follows this package's logger (INFO shows OMPL's Info lines)."""
     before = ou.getLogLevel()
     level = logging.getLogger("ompl_slip").getEffectiveLevel()
@@ -161,6 +161,60 @@ def _where(terrain: Terrain, name: str, x: float, y: float) -> None:
                             f"x in [{xmin:g}, {xmax:g}), y in [{ymin:g}, {ymax:g})")
     if not terrain.contains(x, y):
         raise PlanningError(f"{name} ({x:g}, {y:g}) has no ground under it (a hole in {terrain.source})")
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A validated planning request (see :func:`check_problem`): what :func:`build_setup` needs."""
+
+    terrain: Terrain
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    rover: Rover
+    slip_model: SlipModel
+    risk: RiskModel
+    goal_tolerance: float
+    propagator: str
+    options: PlanningOptions
+    seed: int | None
+
+    def fields(self) -> dict[str, Any]:
+        """The request as keyword arguments."""
+        return {f: getattr(self, f) for f in ("terrain", "start", "goal", "rover", "slip_model", "risk",
+                                              "goal_tolerance", "propagator", "options", "seed")}
+
+
+def check_problem(terrain: Terrain | str | os.PathLike, start: Sequence[float], goal: Sequence[float], *,
+                  rover: Rover | None = None, slip_model: SlipModel | None = None,
+                  risk: RiskModel | None = None, goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
+                  propagator: str = "ideal", options: PlanningOptions | None = None,
+                  seed: int | None = None) -> Problem:
+    """Validate a planning request shared by :func:`plan` and the benchmark; fill in defaults.
+
+    Raises the one-line errors documented in :func:`plan` (the argument named, what was
+    expected, what came); the start's safety and the goal's traversability are checked later
+    by :func:`build_setup`, which needs the risk table.
+    """
+    terrain = _load_terrain(terrain)
+    start3 = _pose("start", start, (3,))
+    goal2 = _pose("goal", goal, (2, 3))[:2]
+    rover = rover if rover is not None else Rover()
+    slip_model = slip_model if slip_model is not None else SlipModel()
+    risk = risk if risk is not None else RiskModel()
+    options = options if options is not None else PlanningOptions()
+    for name, obj, cls in (("rover", rover, Rover), ("slip_model", slip_model, SlipModel),
+                           ("risk", risk, RiskModel), ("options", options, PlanningOptions)):
+        if not isinstance(obj, cls):
+            raise ParameterError(f"{name} must be an ompl_slip.{cls.__name__}, got {type(obj).__name__}")
+    goal_tolerance = check_positive("goal_tolerance", goal_tolerance, "m")
+    if seed is not None:
+        seeding.ompl_seed(seed)  # validates
+    if propagator not in PROPAGATORS:
+        raise unknown_name("propagator", propagator, PROPAGATORS)
+    _where(terrain, "start", start3[0], start3[1])
+    _where(terrain, "goal", goal2[0], goal2[1])
+    return Problem(terrain=terrain, start=start3, goal=goal2, rover=rover, slip_model=slip_model, risk=risk,
+                   goal_tolerance=goal_tolerance, propagator=propagator, options=options, seed=seed)
 
 
 def plan(terrain: Terrain | str | os.PathLike, start: Sequence[float], goal: Sequence[float],
@@ -219,38 +273,20 @@ def plan(terrain: Terrain | str | os.PathLike, start: Sequence[float], goal: Seq
     ParameterError, UnknownNameError
         Bad argument values, unknown planner or propagator names.
     """
-    terrain = _load_terrain(terrain)
-    start = _pose("start", start, (3,))
-    goal = _pose("goal", goal, (2, 3))[:2]
-    rover = rover if rover is not None else Rover()
-    slip_model = slip_model if slip_model is not None else SlipModel()
-    risk = risk if risk is not None else RiskModel()
-    options = options if options is not None else PlanningOptions()
-    for name, obj, cls in (("rover", rover, Rover), ("slip_model", slip_model, SlipModel),
-                           ("risk", risk, RiskModel), ("options", options, PlanningOptions)):
-        if not isinstance(obj, cls):
-            raise ParameterError(f"{name} must be an ompl_slip.{cls.__name__}, got {type(obj).__name__}")
+    problem = check_problem(terrain, start, goal, rover=rover, slip_model=slip_model, risk=risk,
+                            goal_tolerance=goal_tolerance, propagator=propagator, options=options,
+                            seed=seed)
     time_limit = check_positive("time_limit", time_limit, "s")
-    goal_tolerance = check_positive("goal_tolerance", goal_tolerance, "m")
-    if seed is not None:
-        seeding.ompl_seed(seed)  # validates
-    if propagator not in PROPAGATORS:
-        raise unknown_name("propagator", propagator, PROPAGATORS)
     if isinstance(planner, str) and planner not in PLANNERS:
         raise unknown_name("planner", planner, tuple(PLANNERS))
     if isolate not in (True, False, "auto"):
         raise ParameterError(f"isolate must be True, False or 'auto', got {isolate!r}")
-    _where(terrain, "start", start[0], start[1])
-    _where(terrain, "goal", goal[0], goal[1])
-
-    args = dict(terrain=terrain, start=start, goal=goal, planner=planner, rover=rover,
-                slip_model=slip_model, risk=risk, time_limit=time_limit,
-                goal_tolerance=goal_tolerance, seed=seed, propagator=propagator, options=options)
+    args = dict(problem.fields(), planner=planner, time_limit=time_limit)
     if isolate == "auto":
         isolate = seed is not None and _draws_ompl_rng(planner) and not seeding.fresh()
     if isolate:
         return run_isolated(args)
-    with _ompl_log_level():
+    with ompl_log_level():
         result = _plan_here(**args)
     gc.collect()  # release OMPL objects now: none may outlive the script (nanobind leak report)
     return result

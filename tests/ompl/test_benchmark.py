@@ -23,11 +23,11 @@ from ompl_slip.errors import ParameterError, PlanningError, UnknownNameError  # 
 from ompl_slip.ompl.benchmark import (  # noqa: E402
     RUN_PROPERTIES,
     BenchmarkResult,
-    plot_benchmark,
     run_benchmark,
     write_database,
 )
 from ompl_slip.ompl.registry import planner_names  # noqa: E402
+from ompl_slip.plotting import plot_benchmark  # noqa: E402
 
 SLOPE_DEG = 8.0
 CELL = 0.1
