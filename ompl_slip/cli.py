@@ -50,6 +50,81 @@ class Command:
 
 
 # --------------------------------------------------------------------------------------------
+# Arguments shared by several subcommands
+# --------------------------------------------------------------------------------------------
+
+
+def _add_terrain_args(p: argparse.ArgumentParser, *, scenario: bool) -> None:
+    """--terrain (or --scenario), --resolution, --cell-size; with ``scenario`` the pose options too."""
+    terrain_help = "terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif)"
+    if scenario:
+        where = p.add_mutually_exclusive_group(required=True)
+        where.add_argument("--terrain", type=Path, metavar="FILE", help=terrain_help + "; needs --start and --goal")
+        where.add_argument("--scenario", metavar="NAME",
+                           help="a shipped scenario of terrains/scenarios.json (slope15, cross_slope, crater, "
+                                "rough): terrain, start, goal and goal tolerance")
+        p.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "YAW_DEG"), default=None,
+                       help="start pose [m m deg] (yaw counter-clockwise from +x; the rover starts standing "
+                            "still); overrides the scenario's")
+        p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"), default=None,
+                       help="goal position [m m] (any heading); overrides the scenario's")
+        p.add_argument("--goal-tolerance", type=float, default=None, metavar="M",
+                       help="goal radius [m] (default: the scenario's, else 0.5)")
+    else:
+        p.add_argument("--terrain", type=Path, required=True, metavar="FILE", help=terrain_help)
+    p.add_argument("--resolution", type=float, default=None, metavar="M",
+                   help="raster cell size [m] (default: the scenario's, 0.1 for a mesh, the DEM's own)")
+    p.add_argument("--cell-size", type=float, default=None, metavar="M",
+                   help="cell size [m] of a .npy DEM, which does not carry one")
+
+
+def _add_model_args(p: argparse.ArgumentParser, *, propagator: bool) -> None:
+    """--alpha, --mass, --slip-model (and --propagator)."""
+    p.add_argument("--alpha", type=float, default=None, metavar="A",
+                   help="CVaR risk level in (0, 1) for both risks (default 0.7, Table 3 / Fig. 12)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG",
+                   help="total mass [kg] (default 50, the paper's Section 4.3)")
+    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
+                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
+    if propagator:
+        p.add_argument("--propagator", default="ideal", metavar="ideal|slip",
+                       help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
+
+
+def _models(args: argparse.Namespace):
+    """(rover, slip model, risk model) from --mass, --slip-model and --alpha (names the option)."""
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
+    from ompl_slip.rover import Rover
+    from ompl_slip.slip_model import SlipModel
+    from ompl_slip.validation import check_finite, check_positive
+
+    alpha = DEFAULT_ALPHA if args.alpha is None else check_finite("--alpha", args.alpha)
+    if not 0.0 < alpha < 1.0:
+        raise ParameterError(f"--alpha must lie in the open interval (0, 1), got {args.alpha!r}")
+    rover = Rover() if args.mass is None else Rover(mass=check_positive("--mass", args.mass, "kg"))
+    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
+    return rover, model, RiskModel(alpha=alpha)
+
+
+def _check_parent_dirs(args: argparse.Namespace, flags: Sequence[str]) -> None:
+    """Each output option's directory exists (one line naming the option)."""
+    from ompl_slip.errors import ParameterError
+
+    for flag in flags:
+        path = getattr(args, flag.lstrip("-").replace("-", "_"))
+        if path is not None and not path.parent.is_dir():
+            raise ParameterError(f"{flag} {path}: no such directory {path.parent}")
+
+
+def _save_figure(fig, path: Path) -> None:
+    try:
+        fig.savefig(path, dpi=110)
+    except (OSError, ValueError) as exc:
+        raise OmplSlipError(f"{path}: cannot write plot: {exc}") from None
+
+
+# --------------------------------------------------------------------------------------------
 # ompl-slip model
 # --------------------------------------------------------------------------------------------
 
@@ -182,21 +257,11 @@ def _run_fit(args: argparse.Namespace) -> int:
 
 
 def _configure_riskmap(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--terrain", type=Path, required=True, metavar="FILE",
-                   help="terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif)")
-    p.add_argument("--resolution", type=float, default=None, metavar="M",
-                   help="raster cell size [m] (default 0.1 for a mesh, the DEM's own for a DEM)")
-    p.add_argument("--cell-size", type=float, default=None, metavar="M",
-                   help="cell size [m] of a .npy DEM, which does not carry one")
-    p.add_argument("--alpha", type=float, default=None, metavar="A",
-                   help="CVaR risk level in (0, 1) for both risks (default 0.7)")
-    p.add_argument("--mass", type=float, default=None, metavar="KG",
-                   help="total mass [kg] (default 50, the paper's Section 4.3)")
+    _add_terrain_args(p, scenario=False)
+    _add_model_args(p, propagator=False)
     p.add_argument("--speed", type=float, default=None, metavar="M/S",
                    help="speed of the safe-heading fraction [m/s], 0..0.3 (default 0.3, the top "
                         "speed)")
-    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
-                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
     p.add_argument("--plot", type=Path, default=None, metavar="PNG",
                    help="write a figure: top safe speed and safe-heading fraction over the "
                         "terrain, with best-heading arrows")
@@ -207,17 +272,11 @@ def _configure_riskmap(p: argparse.ArgumentParser) -> None:
 
 def _run_riskmap(args: argparse.Namespace) -> int:
     from ompl_slip.errors import ParameterError
-    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
     from ompl_slip.riskmap import risk_map
-    from ompl_slip.rover import Rover
-    from ompl_slip.slip_model import SlipModel
     from ompl_slip.terrain import Terrain
     from ompl_slip.validation import check_finite, check_positive
 
-    alpha = DEFAULT_ALPHA if args.alpha is None else check_finite("--alpha", args.alpha)
-    if not 0.0 < alpha < 1.0:
-        raise ParameterError(f"--alpha must lie in the open interval (0, 1), got {args.alpha!r}")
-    rover = Rover() if args.mass is None else Rover(mass=check_positive("--mass", args.mass, "kg"))
+    rover, model, risk = _models(args)
     speed = rover.max_speed if args.speed is None else check_finite("--speed", args.speed, "m/s")
     if not 0.0 <= speed <= rover.max_speed:
         raise ParameterError(f"--speed must lie in [0, {rover.max_speed:g}] m/s (the rover's top "
@@ -225,12 +284,9 @@ def _run_riskmap(args: argparse.Namespace) -> int:
     for flag, value in (("--resolution", args.resolution), ("--cell-size", args.cell_size)):
         if value is not None:
             check_positive(flag, value, "m")
-    for flag, path in (("--plot", args.plot), ("--output", args.output)):
-        if path is not None and not path.parent.is_dir():
-            raise ParameterError(f"{flag} {path}: no such directory {path.parent}")
-    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
+    _check_parent_dirs(args, ("--plot", "--output"))
     terrain = Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size)
-    rm = risk_map(terrain, rover, model, RiskModel(alpha=alpha), speed=speed)
+    rm = risk_map(terrain, rover, model, risk, speed=speed)
     if args.output is not None:
         rm.save(args.output)
     if args.plot is not None:
@@ -243,10 +299,7 @@ def _run_riskmap(args: argparse.Namespace) -> int:
         plot_risk_map(rm, terrain, "top_safe_speed", ax=ax_top)
         plot_risk_map(rm, terrain, "safe_heading_fraction", ax=ax_frac)
         fig.suptitle(f"{args.terrain.name}: risk map")
-        try:
-            fig.savefig(args.plot, dpi=110)
-        except (OSError, ValueError) as exc:
-            raise OmplSlipError(f"{args.plot}: cannot write plot: {exc}") from None
+        _save_figure(fig, args.plot)
     st = rm.summary()
     if args.json:
         print(json.dumps({
@@ -292,20 +345,8 @@ def _run_riskmap(args: argparse.Namespace) -> int:
 
 
 def _configure_benchmark(p: argparse.ArgumentParser) -> None:
-    where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--terrain", type=Path, metavar="FILE",
-                       help="terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif); needs --start and --goal")
-    where.add_argument("--scenario", metavar="NAME",
-                       help="a shipped scenario of terrains/scenarios.json (slope15, cross_slope, crater, "
-                            "rough): terrain, start, goal and goal tolerance")
-    p.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "YAW_DEG"), default=None,
-                   help="start pose [m m deg] (yaw counter-clockwise from +x); overrides the scenario's")
-    p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"), default=None,
-                   help="goal position [m m]; overrides the scenario's")
-    p.add_argument("--goal-tolerance", type=float, default=None, metavar="M",
-                   help="goal radius [m] (default: the scenario's, else 0.5)")
-    p.add_argument("--resolution", type=float, default=None, metavar="M",
-                   help="raster cell size [m] (default: the scenario's, 0.1 for a mesh, the DEM's own)")
+    _add_terrain_args(p, scenario=True)
+    _add_model_args(p, propagator=True)
     p.add_argument("--planners", default="RRT", metavar="A,B,...",
                    help="comma-separated planner names of the registry (default RRT; an unknown name "
                         "lists the valid ones)")
@@ -314,14 +355,6 @@ def _configure_benchmark(p: argparse.ArgumentParser) -> None:
                    help="time limit of one run [s] (default 10)")
     p.add_argument("--memory", type=float, default=4096.0, metavar="MB",
                    help="memory limit of one run [MB] (default 4096, OMPL's)")
-    p.add_argument("--alpha", type=float, default=None, metavar="A",
-                   help="CVaR risk level in (0, 1) for both risks (default 0.7)")
-    p.add_argument("--mass", type=float, default=None, metavar="KG",
-                   help="total mass [kg] (default 50, the paper's Section 4.3)")
-    p.add_argument("--propagator", default="ideal", metavar="ideal|slip",
-                   help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
-    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
-                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
     p.add_argument("--seed", type=int, default=None, metavar="N",
                    help="seed OMPL's generator and this package's planners: the benchmark repeats "
                         "(except runs that stop at the time limit, and optimising planners)")
@@ -372,45 +405,22 @@ def _run_benchmark(args: argparse.Namespace) -> int:
     from ompl_slip.errors import ParameterError
     from ompl_slip.ompl.benchmark import run_benchmark
     from ompl_slip.plotting import plot_benchmark
-    from ompl_slip.ompl.planning import DEFAULT_GOAL_TOLERANCE
-    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
-    from ompl_slip.rover import Rover
-    from ompl_slip.slip_model import SlipModel
-    from ompl_slip.terrain import Terrain
-    from ompl_slip.terrain_io import load_scenario
     from ompl_slip.validation import check_int_at_least, check_positive
 
     check_int_at_least("--runs", args.runs, 1)
     check_positive("--time", args.time, "s")
     check_positive("--memory", args.memory, "MB")
-    if args.resolution is not None:
-        check_positive("--resolution", args.resolution, "m")
     if args.append and args.db is None:
         raise ParameterError("--append needs --db")
-    for flag, path in (("--output", args.output), ("--db", args.db), ("--plot", args.plot)):
-        if path is not None and not path.parent.is_dir():
-            raise ParameterError(f"{flag} {path}: no such directory {path.parent}")
-    rover = Rover() if args.mass is None else Rover(mass=check_positive("--mass", args.mass, "kg"))
-    risk = RiskModel(alpha=DEFAULT_ALPHA if args.alpha is None else args.alpha)
-    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
-    scenario = load_scenario(args.scenario) if args.scenario else None
-    if scenario is None and (args.start is None or args.goal is None):
-        raise ParameterError("--terrain needs --start X Y YAW_DEG and --goal X Y")
-    start = args.start if args.start is not None else scenario.start
-    goal = args.goal if args.goal is not None else scenario.goal
-    tolerance = (args.goal_tolerance if args.goal_tolerance is not None
-                 else scenario.goal_tolerance if scenario is not None else DEFAULT_GOAL_TOLERANCE)
-    if scenario is not None:
-        terrain = scenario.terrain(**({} if args.resolution is None else {"resolution": args.resolution}))
-        label = scenario.name
-    else:
-        terrain = Terrain.load(args.terrain, resolution=args.resolution)
-        label = args.terrain.stem
+    _check_parent_dirs(args, ("--output", "--db", "--plot"))
+    rover, model, risk = _models(args)
+    terrain, start, goal, tolerance = _problem(args)
+    label = args.scenario or args.terrain.stem
     output = args.output if args.output is not None else Path(f"benchmark-{label}.log")
     bar = None if args.no_progress else _ProgressBar()
     try:
         result = run_benchmark(
-            terrain, (start[0], start[1], math.radians(start[2])), goal, args.planners,
+            terrain, start, goal, args.planners,
             runs=args.runs, time_limit=args.time, memory_limit=args.memory, rover=rover,
             slip_model=model, risk=risk, goal_tolerance=tolerance, propagator=args.propagator,
             seed=args.seed, name=f"ompl-slip_{label}", log_path=output, db_path=args.db,
@@ -419,11 +429,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     if args.plot is not None:
-        fig = plot_benchmark(result)["figure"]
-        try:
-            fig.savefig(args.plot, dpi=110)
-        except (OSError, ValueError) as exc:
-            raise OmplSlipError(f"{args.plot}: cannot write plot: {exc}") from None
+        _save_figure(plot_benchmark(result)["figure"], args.plot)
     bad = [r for r in result.records if r.solved and r.verify_passed is False]
     if args.json:
         doc = result.as_dict()
@@ -432,7 +438,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
     else:
         print(f"{result.name}: {len(result.planners)} planners x {result.run_count} runs, "
               f"{result.time_limit:g} s each, on {terrain.source} "
-              f"(start {start[0]:g} {start[1]:g} {start[2]:g} deg, goal {goal[0]:g} {goal[1]:g}), "
+              f"(start {start[0]:g} {start[1]:g} {math.degrees(start[2]):g} deg, goal {goal[0]:g} {goal[1]:g}), "
               f"{result.total_time:.1f} s")
         print(result.summary_table())
         print(f"wrote OMPL's benchmark log to {result.log_path}")
@@ -458,38 +464,15 @@ PLAN_OUTPUTS = (".json", ".csv")
 
 
 def _configure_plan(p: argparse.ArgumentParser) -> None:
-    where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--terrain", type=Path, metavar="FILE",
-                       help="terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif); needs --start and --goal")
-    where.add_argument("--scenario", metavar="NAME",
-                       help="a shipped scenario of terrains/scenarios.json (slope15, cross_slope, crater, "
-                            "rough): terrain, start, goal and goal tolerance")
-    p.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "YAW_DEG"), default=None,
-                   help="start pose [m m deg] (yaw counter-clockwise from +x; the rover starts standing "
-                        "still); overrides the scenario's")
-    p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"), default=None,
-                   help="goal position [m m] (any heading); overrides the scenario's")
-    p.add_argument("--goal-tolerance", type=float, default=None, metavar="M",
-                   help="goal radius [m] (default: the scenario's, else 0.5)")
-    p.add_argument("--resolution", type=float, default=None, metavar="M",
-                   help="raster cell size [m] (default: the scenario's, 0.1 for a mesh, the DEM's own)")
-    p.add_argument("--cell-size", type=float, default=None, metavar="M",
-                   help="cell size [m] of a .npy DEM, which does not carry one")
+    _add_terrain_args(p, scenario=True)
+    _add_model_args(p, propagator=True)
     p.add_argument("--planner", default="RRT", metavar="NAME",
                    help="planner name of the registry (default RRT, the paper's Algorithm 1; an unknown "
                         "name lists the valid ones)")
-    p.add_argument("--alpha", type=float, default=None, metavar="A",
-                   help="CVaR risk level in (0, 1) for both risks (default 0.7, Table 3 / Fig. 12)")
-    p.add_argument("--mass", type=float, default=None, metavar="KG",
-                   help="total mass [kg] (default 50, the paper's Section 4.3)")
     p.add_argument("--time", type=float, default=None, metavar="S",
                    help="time limit of the solve [s] (default 10)")
     p.add_argument("--seed", type=int, default=None, metavar="N",
                    help="seed: the same seed and inputs give the same path")
-    p.add_argument("--propagator", default="ideal", metavar="ideal|slip",
-                   help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
-    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
-                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
     p.add_argument("--output", "-o", type=Path, default=None, metavar="PATH.json|.csv",
                    help="write the plan: JSON (states, controls, dense trajectory, verification) or "
                         "CSV (the dense trajectory, metadata as # comment lines)")
@@ -499,8 +482,8 @@ def _configure_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _plan_problem(args: argparse.Namespace):
-    """Terrain, start (x, y, yaw rad), goal, goal tolerance and a label from --terrain/--scenario."""
+def _problem(args: argparse.Namespace):
+    """Terrain, start (x, y, yaw rad), goal and goal tolerance from --terrain/--scenario."""
     from ompl_slip.errors import ParameterError
     from ompl_slip.ompl.planning import DEFAULT_GOAL_TOLERANCE
     from ompl_slip.terrain import Terrain
@@ -532,18 +515,12 @@ def _check_plan_args(args: argparse.Namespace) -> None:
     from ompl_slip.errors import ParameterError, unknown_name
     from ompl_slip.ompl.glue import PROPAGATORS
     from ompl_slip.ompl.registry import PLANNERS
-    from ompl_slip.validation import check_finite, check_positive
+    from ompl_slip.validation import check_positive
 
     if args.planner not in PLANNERS:
         raise unknown_name("planner", args.planner, tuple(PLANNERS))
     if args.propagator not in PROPAGATORS:
         raise unknown_name("propagator", args.propagator, PROPAGATORS)
-    if args.alpha is not None:
-        alpha = check_finite("--alpha", args.alpha)
-        if not 0.0 < alpha < 1.0:
-            raise ParameterError(f"--alpha must lie in the open interval (0, 1), got {args.alpha!r}")
-    if args.mass is not None:
-        check_positive("--mass", args.mass, "kg")
     if args.time is not None:
         check_positive("--time", args.time, "s")
     if args.seed is not None and args.seed < 0:
@@ -558,23 +535,16 @@ def _check_plan_args(args: argparse.Namespace) -> None:
         if args.plot.suffix.lower().lstrip(".") not in kinds:
             raise ParameterError(f"--plot {args.plot}: unknown image extension {args.plot.suffix or '(none)'!r}; "
                                  f"valid: {', '.join('.' + k for k in sorted(kinds))}")
-    for flag, path in (("--output", args.output), ("--plot", args.plot)):
-        if path is not None and not path.parent.is_dir():
-            raise ParameterError(f"{flag} {path}: no such directory {path.parent}")
+    _check_parent_dirs(args, ("--output", "--plot"))
 
 
 def _run_plan(args: argparse.Namespace) -> int:
     from ompl_slip.ompl.planning import DEFAULT_TIME_LIMIT, plan
-    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
-    from ompl_slip.rover import Rover
-    from ompl_slip.slip_model import SlipModel
 
     _check_plan_args(args)
-    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
-    rover = Rover() if args.mass is None else Rover(mass=args.mass)
-    risk = RiskModel(alpha=DEFAULT_ALPHA if args.alpha is None else args.alpha)
+    rover, model, risk = _models(args)
     time_limit = DEFAULT_TIME_LIMIT if args.time is None else args.time
-    terrain, start, goal, tolerance = _plan_problem(args)
+    terrain, start, goal, tolerance = _problem(args)
     result = plan(terrain, start, goal, args.planner, rover=rover, slip_model=model, risk=risk,
                   time_limit=time_limit, goal_tolerance=tolerance, seed=args.seed,
                   propagator=args.propagator)
@@ -595,10 +565,7 @@ def _run_plan(args: argparse.Namespace) -> int:
             label = f"{result.planner_ran}, α = {risk.alpha:g}, m = {rover.mass:g} kg"
             fig, _ = plot_sweep(terrain, [result.trajectory()], [label], start=start, goal=goal,
                                 title=f"{Path(terrain.source).name}: {result.status.lower()}")
-            try:
-                fig.savefig(args.plot, dpi=110)
-            except (OSError, ValueError) as exc:
-                raise OmplSlipError(f"{args.plot}: cannot write plot: {exc}") from None
+            _save_figure(fig, args.plot)
         else:
             warnings.append(f"no path to plot to {args.plot} (status: {result.status})")
     if args.json:
