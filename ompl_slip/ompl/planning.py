@@ -100,22 +100,34 @@ class PlanningOptions:
 
 
 class PositionGoal(ob.GoalSampleableRegion):
-    """Goal region: a disc around a position, any heading (the paper leaves the goal heading free)."""
+    """Goal region: a disc around a position, any heading (the paper leaves the goal heading free).
+
+    Goal samples (for goal bias) are uniform over the disc with a uniform heading, drawn from a
+    seeded numpy generator in blocks (one draw per sample costs a Python call each).
+    """
+
+    _BLOCK = 1024
 
     def __init__(self, si: Any, x: float, y: float, tolerance: float, seed: int | None) -> None:
         super().__init__(si)
         self.setThreshold(tolerance)
         self._x, self._y, self._r = float(x), float(y), float(tolerance)
         self._rng = np.random.default_rng(seed)
+        self._samples: list = []
 
     def distanceGoal(self, state: Any) -> float:  # noqa: N802 (OMPL's name)
         return math.hypot(state.getX() - self._x, state.getY() - self._y)
 
     def sampleGoal(self, state: Any) -> None:  # noqa: N802
-        r = self._r * math.sqrt(float(self._rng.random()))
-        a = 2.0 * math.pi * float(self._rng.random())
-        state.setXY(self._x + r * math.cos(a), self._y + r * math.sin(a))
-        state.setYaw(2.0 * math.pi * float(self._rng.random()) - math.pi)
+        if not self._samples:
+            u = self._rng.random((self._BLOCK, 3))
+            r = self._r * np.sqrt(u[:, 0])
+            a = 2.0 * math.pi * u[:, 1]
+            self._samples = np.column_stack([self._x + r * np.cos(a), self._y + r * np.sin(a),
+                                             2.0 * math.pi * u[:, 2] - math.pi]).tolist()[::-1]
+        x, y, yaw = self._samples.pop()
+        state.setXY(x, y)
+        state.setYaw(yaw)
 
     def maxSampleCount(self) -> int:  # noqa: N802
         return 2**31 - 1
