@@ -9,18 +9,41 @@ projection of the state (x, y by default) splits every path into *segments* that
 cell. Each iteration
 
     1. takes the segment with the lowest score ``priority / cell volume`` from a priority queue
-       and doubles its priority (``p <- 2 p + 1``), so repeatedly chosen segments fade;
-    2. picks a uniformly random point along that segment and propagates a uniformly random
-       control for a uniformly random duration from it (with probability ``goal_bias`` the best
-       of ``goal_control_samples`` random controls towards a goal sample instead); the new path
-       stops at its first invalid step, and is kept if it has at least the minimum duration;
+       and doubles its priority (``p <- 2 p + 1``), so repeatedly chosen segments fade; with
+       probability ``voronoi_bias`` (a departure, see below) it takes instead the end of the path
+       nearest to a random target (a goal sample with probability ``goal_bias``, else uniform)
+       and treats the segment holding it the same way;
+    2. picks a uniformly random point along that segment (the path's end after a Voronoi
+       selection) and propagates from it: towards a random target, the best of
+       ``control_samples`` random (control, duration) pairs, the one ending closest to the target
+       (OMPL's PDST steers with ``DirectedControlSampler::sampleTo`` towards a uniform or, with
+       probability ``goal_bias``, goal sample; its ``SimpleDirectedControlSampler`` keeps the
+       closest of k, by default 1); towards the goal, the best of ``goal_control_samples`` by
+       goal distance. The new path stops at its first invalid step, and is kept if it has at
+       least the minimum duration;
     3. inserts the new path (its segments get the iteration number as priority, so newer paths
        come later) and splits the selected segment's cell in half along the next dimension,
        re-splitting the segments it held.
 
-Sampled cells therefore shrink where the tree has been, and large unexplored cells keep their
-segments attractive. The goal is tested at every step of a new path (the path is cut at the first
-step that satisfies it). Stops at the first exact solution (PDST is not an optimising planner).
+Sampled cells therefore shrink where the tree has been. The goal is tested at every step of a new
+path (the path is cut at the first step that satisfies it). Stops at the first exact solution
+(PDST is not an optimising planner).
+
+Where the defaults depart from the paper, and why
+-------------------------------------------------
+PDST's selection keeps the tree's segments at about equal scores, so it picks regions in
+proportion to the segments they hold: where the tree is dense (and its cells finely split, which
+cuts every path crossing them into more segments) it is picked more, and nothing pulls it past
+its frontier. On ``terrains/slope15`` the rover can cross the ramp's upper and lower edges only
+below about 0.03 m/s at 80 kg (0.01-0.02 m/s at 50 kg), a few per cent of the uniformly sampled
+controls, so crossing needs many attempts right at the edge: the published PDST kept ~60% of
+its selections in the explored flat band below the ramp and solved 0 of 20 seeds at 50 or 80 kg
+in 10 s (``benchmarks/bench_python_planners.py --published``), with ``control_samples=10``
+still 2 of 3 at 80 kg in 15,000 iterations (~1 ms each). ``voronoi_bias`` adds RRT's pull
+towards unexplored space for part of the selections (0.5: half of them; the segment so chosen
+fades and its cell is split as PDST does, so the subdivision invariants hold), and
+``control_samples=10`` makes each expansion at an edge likely to contain one of the rare safe
+controls. ``PDST.PUBLISHED`` holds the paper's settings (``voronoi_bias=0``, one random control).
 """
 
 from __future__ import annotations
@@ -63,6 +86,13 @@ class PDST(PythonControlPlanner):
     goal_control_samples : int
         Random controls tried in a goal-directed expansion; the one ending closest to the goal is
         kept (OMPL's SimpleDirectedControlSampler with k samples). Default 10.
+    control_samples : int
+        Random (control, duration) pairs tried in an expansion towards a uniform target; the one
+        ending closest to it (in the space's metric) is kept. Default 10; 1: one random control
+        (OMPL's default directed sampler).
+    voronoi_bias : float
+        Probability of selecting the path end nearest to a random target instead of the priority
+        queue's top segment. Default 0.5; 0: PDST as published (module notes).
     projection : callable or None
         ``projection(x, y, yaw) -> sequence of k floats``; None: (x, y).
     projection_bounds : (low, high) or None
@@ -71,15 +101,17 @@ class PDST(PythonControlPlanner):
         Per-solve iteration budget.
     """
 
+    PUBLISHED = {"control_samples": 1, "voronoi_bias": 0.0}
+
     def __init__(self, si: "oc.SpaceInformation", *, seed: int | None = None, name: str = "pyPDST",
                  goal_bias: float = 0.05, goal_control_samples: int = 10,
                  projection: ProjectionFn | None = None,
                  projection_bounds: tuple[Sequence[float], Sequence[float]] | None = None,
-                 max_iterations: int | None = None, control_samples: int = 1,
-                 voronoi_bias: float = 0.0) -> None:
+                 max_iterations: int | None = None, control_samples: int = 10,
+                 voronoi_bias: float = 0.5) -> None:
         super().__init__(si, name, seed=seed, goal_bias=goal_bias, max_iterations=max_iterations,
                          control_samples=control_samples)
-        self._voronoi_bias = _check_probability("voronoi_bias", voronoi_bias)
+        self.setVoronoiBias(voronoi_bias)
         self.setGoalControlSamples(goal_control_samples)
         self.setProjection(projection, projection_bounds)
         self._reset()
@@ -91,6 +123,14 @@ class PDST(PythonControlPlanner):
 
     def getGoalControlSamples(self) -> int:
         return self._goal_controls
+
+    def setVoronoiBias(self, p: float) -> None:
+        """Probability of an RRT-like selection (the path end nearest to a random target) instead
+        of the priority queue's top segment (0: PDST as published)."""
+        self._voronoi_bias = _check_probability("voronoi_bias", p)
+
+    def getVoronoiBias(self) -> float:
+        return self._voronoi_bias
 
     def setProjection(self, projection: ProjectionFn | None,
                       bounds: tuple[Sequence[float], Sequence[float]] | None = None) -> None:
@@ -111,6 +151,7 @@ class PDST(PythonControlPlanner):
     def _validate(self) -> None:
         super()._validate()
         _check_count("goal_control_samples", self._goal_controls)
+        _check_probability("voronoi_bias", self._voronoi_bias)
 
     # -- data structures ------------------------------------------------------------------------------
     def _reset(self) -> None:

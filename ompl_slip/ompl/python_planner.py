@@ -516,6 +516,10 @@ class PythonControlPlanner(ob.Planner):
         ``SimpleDirectedControlSampler`` with k samples does (1: a single random control).
     """
 
+    #: Parameter values that give the algorithm as published (see each planner's docstring for
+    #: where the package defaults depart from it, and why).
+    PUBLISHED: dict[str, Any] = {"control_samples": 1}
+
     def __init__(self, si: "oc.SpaceInformation", name: str, *, seed: int | None = None,
                  goal_bias: float = 0.05, max_iterations: int | None = None,
                  control_samples: int = 1) -> None:

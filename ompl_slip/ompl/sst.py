@@ -8,8 +8,13 @@ Each iteration
     2. selects, among the *active* nodes within ``selection_radius`` (delta_BN) of the target, the
        one with the lowest cost from the start; if there is none, the nearest active node;
     3. applies a uniformly random control for a uniformly random number of steps in
-       [min, max] control duration (Monte-Carlo propagation); the motion is kept only if every
-       step is valid;
+       [min, max] control duration (Monte-Carlo propagation). With ``propagation="whole"`` (the
+       paper's MonteCarlo-Prop, and OMPL's ``control::SST``) the motion is kept only if every
+       step is valid; with ``"prefix"`` (the default) its valid prefix is kept when it spans at
+       least the minimum duration, as OMPL's RRT, EST, KPIECE1 and PDST keep what
+       ``propagateWhileValid`` returns. With ``control_samples`` k > 1, k such (control,
+       duration) pairs are tried and the one ending closest to the target is kept (OMPL's
+       ``SimpleDirectedControlSampler`` with k samples; the paper: k = 1);
     4. looks up the nearest witness: if it is farther than ``pruning_radius`` (delta_s) the new
        state becomes a new witness; otherwise the new node is kept only if it is cheaper than the
        witness's representative, which it then replaces;
@@ -23,6 +28,27 @@ improvement replaces the previous one in the problem definition.
 Cost of a motion: ``motion_cost(state_from, control, duration_s, state_to)`` if given; else the
 problem definition's optimization objective through ``objective.motionCost(s1, s2)`` (the
 bindings do not expose ``controlMotionCost``); else the duration in seconds (travel time).
+
+Where the defaults depart from the paper, and why
+-------------------------------------------------
+``propagation="prefix"``: a motion that turns invalid after its minimum duration still adds the
+state space it covered; "whole" throws it away. On the toy problem the two give the same searches;
+on ``terrains/slope15`` at 50 kg, with the slope's edges passable only very slowly, keeping
+prefixes makes directed sampling (k > 1) about 1.6 times faster to the first solution (median
+CPU time over seeds; see ``benchmarks/bench_python_planners.py``). ``SST.PUBLISHED`` holds the
+paper's settings. ``control_samples`` stays 1 by default (the paper's random control): it is
+the caller's choice (the planner registry sets it for this package's problems).
+
+Choosing the radii (measured on slope15)
+----------------------------------------
+A new node within ``pruning_radius`` of an existing witness survives only if it is cheaper than
+that witness's representative; a motion that ends within delta_s of its own parent's witness
+costs more than the parent and is always dropped. Where the safe motions are all slow (crossing
+the edges of the 15 deg ramp at 50 kg is safe only below about 0.01-0.02 m/s, so a 10 s motion
+covers at most 0.1-0.2 m), delta_s must be below that distance or the tree can never cross:
+measured at 50 kg, 10 s per seed, radii (delta_BN, delta_s) = (1.0, 0.5): 0 of 6 seeds solved,
+(0.3, 0.15): 3 of 8, (0.2, 0.1) and smaller: all. OMPL's defaults (0.2, 0.1) work there;
+(0.2, 0.05) leaves a margin.
 
 Note on OMPL's own ``control::SST``: since commit 467bf41 (2018) it never sets ``inactive_``,
 so its pruning loop never runs and dominated nodes stay selectable; this implementation follows
@@ -67,12 +93,13 @@ class SST(PythonControlPlanner):
         Seed of the planner's generator (see :class:`PythonControlPlanner`).
     name : str
     selection_radius : float
-        delta_BN, OMPL's ``selection_radius`` (default 0.2), in units of the SE2 distance
-        (m + 0.5 rad).
+        delta_BN, OMPL's ``selection_radius`` (default 0.2), in units of the state space's
+        distance (m + w rad, w the heading weight: OMPL's 0.5, ``ompl_slip.plan``'s 0).
     pruning_radius : float
         delta_s, OMPL's ``pruning_radius`` (default 0.1); 0 disables pruning. The paper's
         guarantee needs ``delta_BN + 2 delta_s`` below the clearance of the optimal path (not
-        checked). Scale both radii to the problem: OMPL's defaults suit unit-sized spaces.
+        checked). delta_s must also stay below the distance the slowest motions the problem
+        needs can cover (module notes: "Choosing the radii").
     goal_bias : float
         OMPL's ``goal_bias`` (default 0.05).
     motion_cost : callable or None
@@ -81,6 +108,14 @@ class SST(PythonControlPlanner):
         valid only during the call (the control is a scratch object), ``duration_s`` a float.
     max_iterations : int or None
         Per-solve iteration budget (reproducible runs independent of machine speed).
+    propagation : {"prefix", "whole"}
+        Which Monte-Carlo propagations are kept: their valid prefix when it spans at least the
+        minimum control duration ("prefix", default), or only wholly valid ones ("whole", the
+        paper's). See the module notes.
+    control_samples : int
+        (control, duration) pairs tried per iteration; the one ending closest to the sample
+        (in the space's metric, so position only with a heading weight of 0) is kept. 1 (default)
+        is the paper's single random control.
 
     Attributes
     ----------
@@ -88,10 +123,12 @@ class SST(PythonControlPlanner):
         Every improvement of the best exact solution since the last ``clear()``.
     """
 
+    PUBLISHED = {"propagation": "whole", "control_samples": 1}
+
     def __init__(self, si: "oc.SpaceInformation", *, seed: int | None = None, name: str = "pySST",
                  selection_radius: float = 0.2, pruning_radius: float = 0.1, goal_bias: float = 0.05,
                  motion_cost: MotionCostFn | None = None, max_iterations: int | None = None,
-                 propagation: str = "whole", control_samples: int = 1) -> None:
+                 propagation: str = "prefix", control_samples: int = 1) -> None:
         super().__init__(si, name, seed=seed, goal_bias=goal_bias, max_iterations=max_iterations,
                          control_samples=control_samples)
         self.setPropagation(propagation)

@@ -31,6 +31,19 @@ Differences from OMPL's native classes (which the ompl 2.0.1 wheel cannot guide,
 :mod:`ompl_slip.ompl.native`): the status is ``EXACT_SOLUTION`` only for an exact solution
 (native Syclop returns it for an approximate one too); shortest leads use Dijkstra with the
 current edge costs (OMPL: A* with edge costs updated only at some events).
+
+Directed extensions (``control_samples``, default 10)
+----------------------------------------------------
+Each low-level extension tries ``control_samples`` random (control, duration) pairs and keeps
+the one ending closest to its target: SyclopRRT's target is the random point of the selected
+region it steers to (OMPL's SyclopRRT steers with ``DirectedControlSampler::sampleTo``, whose
+``SimpleDirectedControlSampler`` keeps the closest of k, by default 1); SyclopEST, which in OMPL
+propagates one random control without a target, steers towards a random point of the selected
+region when k > 1 (a departure). Why 10: on ``terrains/slope15`` at 50 kg the ramp's edges are
+safe only below about 0.01-0.02 m/s, a fraction of a per cent of the uniformly sampled controls;
+with one control per extension SyclopRRT solved 0 of 20 seeds and SyclopEST 4 of 20 within
+10 s, with 10 each solved all (``benchmarks/bench_python_planners.py``; ``--published`` for the
+single-control runs). ``control_samples=1`` is the published behaviour (``PUBLISHED``).
 """
 
 from __future__ import annotations
@@ -170,7 +183,7 @@ class _Syclop(PythonControlPlanner):
                  num_region_expansions: int = 100, num_tree_selections: int = 1,
                  prob_abandon_lead_early: float = 0.25, coverage_grid_length: int = 128,
                  grid_cells: int | tuple[int, int] = 10, max_iterations: int | None = None,
-                 control_samples: int = 1) -> None:
+                 control_samples: int = 10) -> None:
         super().__init__(si, name, seed=seed, goal_bias=0.0, max_iterations=max_iterations,
                          control_samples=control_samples)
         if decomposition is not None and not isinstance(decomposition, GridDecomposition):
@@ -671,7 +684,8 @@ class _Syclop(PythonControlPlanner):
 
 class SyclopRRT(_Syclop):
     """Syclop with an RRT low level: from the tree node nearest to a random point of the selected
-    region, a random control for a random duration (kept up to its first invalid step).
+    region, a random control for a random duration (kept up to its first invalid step); with
+    ``control_samples`` k > 1 (default 10), the best of k towards that point.
 
     Parameters
     ----------
@@ -701,6 +715,9 @@ class SyclopRRT(_Syclop):
         ``setRegionalNearestNeighbors``); default False (whole tree).
     max_iterations : int or None
         Budget of tree extensions per solve.
+    control_samples : int
+        Random (control, duration) pairs per extension; the one ending closest to the target
+        point is kept (default 10; 1: one random control). See the module notes.
     """
 
     def __init__(self, si: "oc.SpaceInformation", decomposition: GridDecomposition | None = None, *,
@@ -746,7 +763,8 @@ class SyclopRRT(_Syclop):
 
 class SyclopEST(_Syclop):
     """Syclop with an EST low level: from a uniformly chosen tree node of the selected region, a
-    random control for a random duration (kept up to its first invalid step).
+    random control for a random duration (kept up to its first invalid step); with
+    ``control_samples`` k > 1, the best of k towards a random point of the region.
 
     Parameters are those of :class:`SyclopRRT` except ``regional_nn``.
     """
