@@ -327,3 +327,66 @@ def toy_lib():
         path_arrays=path_arrays, valid_xy=valid_xy, in_wall=in_wall, arc=arc,
         START=START, GOAL_XY=GOAL_XY, GOAL_TOLERANCE=GOAL_TOLERANCE, WORLD=WORLD, WALL_X=WALL_X,
         GAP_Y=GAP_Y, PLANNING_MARGIN=PLANNING_MARGIN, STEP_SIZE=STEP_SIZE, STATE_MATCH_ATOL=STATE_MATCH_ATOL)
+
+
+# -- the paper's Section 4.3 problem, for the Python planners ----------------------------------
+
+SLOPE15_START = (10.0, 3.0, math.pi / 2)   # m, m, rad: facing the ramp (terrains/scenarios.json)
+SLOPE15_GOAL = (10.0, 17.0)                # m, on the plateau
+SLOPE15_TOLERANCE = 0.5                    # m
+
+
+@dataclass
+class Slope15Run:
+    """Outcome of :func:`slope15_run`: the status, the planner (its tree stays inspectable until the
+    test ends) and, for an exact solution, a :class:`~ompl_slip.plan_result.PlanResult` of the path
+    (``result.verify()`` re-simulates it independently of OMPL)."""
+
+    status: object
+    planner: object
+    result: object = None
+    setup: object = None
+
+    @property
+    def exact(self) -> bool:
+        return self.status == ob.PlannerStatus.EXACT_SOLUTION
+
+
+@pytest.fixture
+def slope15_run(slope15):
+    """Factory fixture: ``slope15_run(make_planner, mass=50.0, seed=0)`` builds slope15 (start
+    (10, 3) facing +y, goal (10, 17) within 0.5 m, alpha 0.7, the ideal propagator) exactly as
+    :func:`ompl_slip.plan` does (``build_setup``; ``seed`` seeds the goal sampler), solves it with
+    the planner ``make_planner(setup)`` returns (``setup.si``, ``setup.context(seed, options)``
+    for the registry), which should have an iteration budget: the time limit is a generous 120 s,
+    so runs do not depend on the machine. Returns a :class:`Slope15Run`."""
+    from ompl_slip import RiskModel, Rover, SlipModel
+    from ompl_slip.ompl.planning import PlanningOptions, build_setup, path_arrays
+    from ompl_slip.plan_result import PlanResult
+
+    made: list[Slope15Run] = []
+
+    def run(make_planner, mass: float = 50.0, seed: int = 0) -> Slope15Run:
+        rover, model, risk, options = Rover(mass=mass), SlipModel(), RiskModel(), PlanningOptions()
+        setup = build_setup(slope15, SLOPE15_START, SLOPE15_GOAL, rover=rover, slip_model=model, risk=risk,
+                            goal_tolerance=SLOPE15_TOLERANCE, propagator="ideal", options=options, seed=seed)
+        planner = make_planner(setup)
+        setup.ss.setPlanner(planner)
+        setup.ss.setup()
+        out = Slope15Run(status=setup.ss.solve(120.0), planner=planner, setup=setup)
+        made.append(out)
+        if out.exact:
+            states, controls, durations = path_arrays(setup.ss.getSolutionPath())
+            out.result = PlanResult(
+                status="Exact solution", solved=False, planner=planner.getName(), planner_ran=planner.getName(),
+                implementation="python", solve_time=math.nan, states=states, controls=controls,
+                durations=durations, goal_distance=math.nan, terrain=slope15, rover=rover, slip_model=model,
+                risk=risk, start=SLOPE15_START, goal=SLOPE15_GOAL, goal_tolerance=SLOPE15_TOLERANCE,
+                propagator="ideal", step_size=options.step_size, seed=seed)
+        return out
+
+    yield run
+    for r in made:   # the planner's states first, then the problem they belong to
+        r.planner = r.setup = r.result = None
+    made.clear()
+    gc.collect()

@@ -141,3 +141,57 @@ def test_start_inside_the_wall_is_invalid_start(make_toy):
     start.setYaw(0.0)
     toy.ss.setStartState(start)
     assert plan(toy, PDST(toy.si, seed=SEED), 5.0) == ob.PlannerStatus.INVALID_START
+
+
+# -- Voronoi selection and directed expansions ---------------------------------------------------
+
+
+def test_published_settings_are_the_papers(make_toy):
+    planner = PDST(make_toy().si, **PDST.PUBLISHED)
+    assert planner.getVoronoiBias() == 0.0
+    assert planner.getControlSamples() == 1
+    for kwargs, match in (({"voronoi_bias": 1.5}, "voronoi_bias"), ({"control_samples": 0}, "control_samples")):
+        with pytest.raises(ParameterError, match=match):
+            PDST(make_toy().si, **kwargs)
+
+
+@pytest.mark.parametrize("voronoi_bias", [0.5, 1.0])
+def test_voronoi_selection_keeps_the_subdivision_invariants(make_toy, voronoi_bias):
+    toy = make_toy()
+    planner = PDST(toy.si, seed=SEED, max_iterations=400, voronoi_bias=voronoi_bias)
+    plan(toy, planner)
+    planner.check_invariants()
+    # a Voronoi-selected segment is split like a queue-selected one: one cell split per new path
+    assert planner.num_cells == 1 + 2 * (planner.num_paths - 1)
+
+
+# -- slope15 at 50 kg, the paper's Section 4.3 problem -------------------------------------------
+# (its ramp edges are safe only below ~0.01-0.02 m/s at 50 kg, a fraction of a per cent of the
+# uniformly sampled controls)
+
+SLOPE15_BUDGET = 3000   # iterations; with the defaults seed 0 solves at ~1800
+
+
+def test_slope15_defaults_solve_and_the_published_pdst_stays_below_the_ramp(slope15_run):
+    run = slope15_run(lambda setup: PDST(setup.si, seed=0, max_iterations=SLOPE15_BUDGET))
+    assert run.exact
+    ver = run.result.verify()
+    assert ver.passed, ver
+    assert ver.goal_distance < 0.5 + 1e-6
+    run.planner.check_invariants()
+
+    published = slope15_run(lambda setup: PDST(setup.si, seed=0, max_iterations=SLOPE15_BUDGET, **PDST.PUBLISHED))
+    assert not published.exact
+    assert published.planner.last_iterations == SLOPE15_BUDGET
+    # its selection stays where the tree is dense: no path end beyond the ramp's lower edge (y = 6)
+    assert max(xyt[-1][1] for xyt in published.planner._e_xyt) < 6.0
+
+
+def test_slope15_same_seed_same_path(slope15_run):
+    arrays = []
+    for _ in range(2):
+        run = slope15_run(lambda setup: PDST(setup.si, seed=3, max_iterations=SLOPE15_BUDGET))
+        assert run.exact
+        arrays.append((run.result.states, run.result.controls, run.result.durations))
+    for a, b in zip(*arrays):
+        np.testing.assert_array_equal(a, b)

@@ -293,3 +293,101 @@ def test_compound_state_space_gives_the_same_search(make_toy, toy_lib):
         paths.append(toy_lib.path_arrays(toy.pdef.getSolutionPath()))
     for a, b in zip(*paths):
         np.testing.assert_array_equal(a, b)
+
+
+# -- directed Monte-Carlo propagation ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("whole", [False, True])
+def test_directed_propagation_keeps_the_candidate_closest_to_the_target(make_toy, whole):
+    toy = make_toy()
+    si = toy.si
+    planner = SST(toy.si, seed=3, **RADII)
+    planner.setup()
+    start, a, b = si.allocState(), si.allocState(), si.allocState()
+    start.setX(9.1)      # just left of the wall (x > 9.4 inflated), facing it: controls turn invalid
+    start.setY(5.0)
+    start.setYaw(0.0)
+    target = (9.3, 7.0, 1.0)
+    ctrl = planner._ctrl_work
+    # replay the five candidates from the same generator state, by hand
+    planner.reseed(3)
+    candidates = []
+    for _ in range(5):
+        values = planner._sample_control(ctrl)
+        steps = planner._sample_steps()
+        valid = si.propagateWhileValid(start, ctrl, steps, a)
+        candidates.append((values, steps, valid, (a.getX(), a.getY(), a.getYaw())))
+    truncated = [c for c in candidates if c[2] < c[1]]
+    counting = [c for c in candidates if (c[2] == c[1] if whole else c[2] >= si.getMinControlDuration())]
+    assert counting and truncated, "some candidates turn invalid (else the test shows nothing)"
+    assert whole or any(c in counting for c in truncated), "a truncated prefix competes"
+    best = min(counting, key=lambda c: se2_distance(np.array([c[3]]), target)[0])
+
+    planner.reseed(3)
+    values, steps, result, spare = planner._propagate_best(start, ctrl, a, b, target=target, k=5, whole=whole)
+    assert values == best[0]
+    assert steps == (best[1] if whole else best[2])
+    assert (result.getX(), result.getY(), result.getYaw()) == best[3]
+    assert [ctrl[0], ctrl[1]] == values      # the winner's control is left in the scratch control
+    assert {id(result), id(spare)} == {id(a), id(b)}
+
+
+def test_published_settings_are_the_papers(make_toy):
+    planner = SST(make_toy().si, **SST.PUBLISHED)
+    assert planner.getPropagation() == "whole"
+    assert planner.getControlSamples() == 1
+    with pytest.raises(ParameterError, match="propagation"):
+        planner.setPropagation("all")
+    with pytest.raises(ParameterError, match="control_samples"):
+        SST(make_toy().si, control_samples=0)
+
+
+def test_prefix_and_whole_agree_where_no_motion_turns_invalid(make_toy, toy_lib):
+    # in the toy's open space nearly every motion is wholly valid; the two searches coincide
+    # until the first truncated motion, and both solve
+    paths = []
+    for propagation in ("prefix", "whole"):
+        toy = make_toy()
+        planner = SST(toy.si, seed=SEED, max_iterations=BUDGET, propagation=propagation, **RADII)
+        toy_lib.assert_exact_and_valid(toy, plan(toy, planner))
+        paths.append(toy_lib.path_arrays(toy.pdef.getSolutionPath()))
+    for a, b in zip(*paths):
+        np.testing.assert_array_equal(a, b)
+
+
+# -- slope15 at 50 kg, the paper's Section 4.3 problem -------------------------------------------
+# (its ramp edges are safe only below ~0.01-0.02 m/s at 50 kg: a 10 s motion covers <= 0.1-0.2 m)
+
+SLOPE15_BUDGET = 2000   # iterations; with (0.2, 0.05) and 10 controls seed 0 solves at ~750
+
+
+@pytest.mark.parametrize("radii, solves", [((0.2, 0.05), True), ((1.0, 0.5), False)])
+def test_slope15_needs_a_pruning_radius_below_the_slow_motions_reach(slope15_run, radii, solves):
+    run = slope15_run(lambda setup: SST(setup.si, seed=0, selection_radius=radii[0], pruning_radius=radii[1],
+                                        control_samples=10, max_iterations=SLOPE15_BUDGET))
+    planner = run.planner
+    n = planner._n
+    y_max = float(planner._nodes.y[:n][planner._alive[:n]].max())
+    if solves:
+        assert run.exact
+        ver = run.result.verify()
+        assert ver.passed, ver
+        assert ver.goal_distance < 0.5 + 1e-6
+        assert y_max > 16.5
+    else:
+        # a node within delta_s of its parent's witness costs more than the parent and is dropped:
+        # with delta_s = 0.5 m the slow motions that cross the ramp's lower edge (y = 6) never stay
+        assert not run.exact
+        assert y_max < 6.0
+
+
+def test_slope15_same_seed_same_path(slope15_run):
+    arrays = []
+    for _ in range(2):
+        run = slope15_run(lambda setup: SST(setup.si, seed=2, selection_radius=0.2, pruning_radius=0.05,
+                                            control_samples=10, max_iterations=600))
+        assert run.exact
+        arrays.append((run.result.states, run.result.controls, run.result.durations))
+    for a, b in zip(*arrays):
+        np.testing.assert_array_equal(a, b)

@@ -271,3 +271,28 @@ def test_benchmark_runs_and_writes_log(make_toy, tmp_path, monkeypatch, cls):
     text = log.read_text()
     assert f"control_py{cls.__name__}" in text and "1 runs" in text
     del bench
+
+
+# -- slope15 at 50 kg, the paper's Section 4.3 problem -------------------------------------------
+
+
+@pytest.mark.parametrize("name, seed", [("SyclopRRT", 2), ("SyclopEST", 0)])
+def test_slope15_registry_syclop_solves_within_budget(slope15_run, name, seed):
+    # built as ompl_slip.plan builds it: the registry's 20 x 20 grid with free volumes from the risk
+    # table, and this module's defaults (10 directed controls per extension; these seeds solve at
+    # ~2300 and ~1700 extensions)
+    from ompl_slip.ompl.planning import PlanningOptions
+    from ompl_slip.ompl.registry import build_planner
+
+    def make(setup):
+        planner, implementation = build_planner(name, setup.si, setup.context(seed, PlanningOptions()))
+        assert implementation == "python" and planner.getControlSamples() == 10
+        planner.setMaxIterations(4000)
+        return planner
+
+    run = slope15_run(make, seed=seed)
+    assert run.exact
+    ver = run.result.verify()
+    assert ver.passed, ver
+    assert ver.goal_distance < 0.5 + 1e-6
+
