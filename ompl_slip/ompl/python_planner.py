@@ -131,6 +131,8 @@ class SE2Index:
         self._kd: cKDTree | None = None
         self._built = 0
         self._brute_below = int(brute_force_below)
+        self._bx = np.empty(cap)   # scratch of the position-only scans
+        self._by = np.empty(cap)
 
     def __len__(self) -> int:
         return self.n
@@ -179,6 +181,21 @@ class SE2Index:
             np.minimum(dth, TWO_PI - dth, out=dth)
             d += self.wr * dth
         return d
+
+    def _squared_positions(self, q: Sequence[float]) -> np.ndarray:
+        """Squared position distances of all points to ``q``, in a scratch buffer (valid until the
+        next call): the scan of a position-only metric, without temporaries or square roots."""
+        n = self.n
+        if len(self._bx) < n:
+            self._bx = np.empty(len(self.x))
+            self._by = np.empty(len(self.x))
+        bx, by = self._bx[:n], self._by[:n]
+        np.subtract(self.x[:n], q[0], out=bx)
+        np.multiply(bx, bx, out=bx)
+        np.subtract(self.y[:n], q[1], out=by)
+        np.multiply(by, by, out=by)
+        bx += by
+        return bx
 
     def _all_distances(self, q: Sequence[float]) -> np.ndarray:
         n = self.n
@@ -257,15 +274,20 @@ class SE2Index:
                 if idx.size:
                     return int(idx[np.argmin(key[idx])])
             return self.nearest(q, mask)[0]
-        d = self._all_distances(q)
+        if self.wr == 0.0:   # position only: squared distances, and no radius scan when nothing is inside
+            d = self._squared_positions(q)
+            rp = radius / self.wp
+            radius = rp * rp
+        else:
+            d = self._all_distances(q)
         d[~mask[:n]] = math.inf
+        i = int(d.argmin())
+        if d[i] > radius:
+            return i if d[i] < math.inf else -1
         near = np.flatnonzero(d <= radius)
         if near.size == 1:
             return int(near[0])
-        if near.size:
-            return int(near[np.argmin(key[near])])
-        i = int(np.argmin(d))
-        return i if d[i] < math.inf else -1
+        return int(near[key[near].argmin()])
 
     def nearest(self, q: Sequence[float], mask: np.ndarray | None = None) -> tuple[int, float]:
         """(index, distance) of the nearest point (among ``mask``, a bool array over the points);
@@ -274,10 +296,16 @@ class SE2Index:
         if n == 0:
             return -1, math.inf
         if n < self._brute_below or self._kd is None:
+            if self.wr == 0.0:
+                d = self._squared_positions(q)
+                if mask is not None:
+                    d[~mask[:n]] = math.inf
+                i = int(d.argmin())
+                return (i, self.wp * math.sqrt(d[i])) if d[i] < math.inf else (-1, math.inf)
             d = self._all_distances(q)
             if mask is not None:
                 d[~mask[:n]] = math.inf
-            i = int(np.argmin(d))
+            i = int(d.argmin())
             return (i, float(d[i])) if d[i] < math.inf else (-1, math.inf)
         extent = self.extent if math.isfinite(self.extent) else 1e3
         radius = 4.0 * extent / math.sqrt(n)

@@ -309,11 +309,8 @@ class SST(PythonControlPlanner):
 
     def _nearest_witness(self, q) -> tuple[int, float]:
         """(index, distance) of the nearest witness within the pruning radius, else (-1, inf)."""
-        idx, d = self._witnesses.within(q, self._pruning_radius)
-        if idx.size == 0:
-            return -1, math.inf
-        k = int(np.argmin(d))
-        return int(idx[k]), float(d[k])
+        j, d = self._witnesses.nearest(q)
+        return (j, d) if d <= self._pruning_radius else (-1, math.inf)
 
     def _prune_from(self, old: int) -> None:
         """``old`` lost its witness: deactivate it; remove it and inactive ancestors while childless."""
