@@ -36,14 +36,20 @@ proportion to the segments they hold: where the tree is dense (and its cells fin
 cuts every path crossing them into more segments) it is picked more, and nothing pulls it past
 its frontier. On ``terrains/slope15`` the rover can cross the ramp's upper and lower edges only
 below about 0.03 m/s at 80 kg (0.01-0.02 m/s at 50 kg), a few per cent of the uniformly sampled
-controls, so crossing needs many attempts right at the edge: the published PDST kept ~60% of
-its selections in the explored flat band below the ramp and solved 0 of 20 seeds at 50 or 80 kg
-in 10 s (``benchmarks/bench_python_planners.py --published``), with ``control_samples=10``
-still 2 of 3 at 80 kg in 15,000 iterations (~1 ms each). ``voronoi_bias`` adds RRT's pull
-towards unexplored space for part of the selections (0.5: half of them; the segment so chosen
-fades and its cell is split as PDST does, so the subdivision invariants hold), and
-``control_samples=10`` makes each expansion at an edge likely to contain one of the rare safe
-controls. ``PDST.PUBLISHED`` holds the paper's settings (``voronoi_bias=0``, one random control).
+controls, so crossing needs many attempts right at the edge. The published PDST kept ~60% of
+its selections in the explored flat band below the ramp and solved 0 of 20 seeds at 50 kg and
+2 of 20 at 80 kg within 10 s (``benchmarks/bench_python_planners.py``; ``--published`` gives
+that algorithm); ``control_samples=10`` alone solved 2 of 3 seeds at 80 kg within 15,000
+iterations (~0.7 ms each).
+
+``voronoi_bias`` adds RRT's pull towards unexplored space for part of the selections (the
+segment so chosen fades and its cell is split as PDST does, so the subdivision invariants hold),
+and ``control_samples`` makes each expansion at an edge likely to hold one of the rare safe
+controls. Median CPU time to a solution at 50 kg (all of 4-10 seeds solved): voronoi_bias 0.5
+with 1 control 2.1 s; 0.25 / 5 controls 1.5 s; 0.5 / 5 0.7 s; 0.5 / 10 0.6 s; 0.75 / 10 0.4 s;
+1.0 / 5 (no queue selection left) 0.4 s. The defaults, 0.5 and 10, keep half of the selections
+PDST's own: 20 of 20 seeds at 50 and 80 kg, median 0.7 s and 0.2 s. ``PDST.PUBLISHED`` holds the
+paper's settings (``voronoi_bias=0``, one random control).
 """
 
 from __future__ import annotations

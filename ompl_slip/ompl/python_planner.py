@@ -11,7 +11,18 @@ The ompl 2.0.1 wheel cannot construct ``oc.SST`` / ``oc.PDST`` and its Syclop gu
   that a planner is reproducible in-process (OMPL's RNG can be seeded only once per process);
 * :class:`GoalAccess`: one-call goal test with distance for every goal type the bindings expose;
 * :class:`PythonControlPlanner`: the base class: parameters, seeding, control and duration
-  sampling, start states, solution-path building and reporting.
+  sampling, directed Monte-Carlo propagation (:meth:`~PythonControlPlanner._propagate_best`, the
+  best of ``control_samples`` random controls towards a target), start states, solution-path
+  building and reporting. Each planner's ``PUBLISHED`` dict holds the parameter values that give
+  its algorithm as published; its docstring says where the defaults depart from it, and why.
+
+Distances follow the space's subspace weights: with a heading weight of 0 (``ompl_slip.plan``'s
+default, position-only nearest neighbours as in the paper's Algorithm 1) the scans skip the yaw
+terms and compare squared position distances. Cost per iteration on slope15 (50 kg, one core of
+the shared 2-core machine, the compiled checker): SST ~46 us with one control (84 us before the
+single-pass selection and squared-distance scans; the search is the same), ~40% of it in the
+Monte-Carlo propagation (control sampling, OMPL's ``propagateWhileValid`` and the checks); with
+10 controls per iteration the propagation is ~85% of ~200 us.
 
 Design notes (what the ompl 2.0.1 bindings require)
 ----------------------------------------------------

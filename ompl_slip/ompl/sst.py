@@ -32,12 +32,15 @@ bindings do not expose ``controlMotionCost``); else the duration in seconds (tra
 Where the defaults depart from the paper, and why
 -------------------------------------------------
 ``propagation="prefix"``: a motion that turns invalid after its minimum duration still adds the
-state space it covered; "whole" throws it away. On the toy problem the two give the same searches;
-on ``terrains/slope15`` at 50 kg, with the slope's edges passable only very slowly, keeping
-prefixes makes directed sampling (k > 1) about 1.6 times faster to the first solution (median
-CPU time over seeds; see ``benchmarks/bench_python_planners.py``). ``SST.PUBLISHED`` holds the
-paper's settings. ``control_samples`` stays 1 by default (the paper's random control): it is
-the caller's choice (the planner registry sets it for this package's problems).
+states it reached; "whole" throws it away. On the toy problem the two give the same searches. On
+``terrains/slope15`` at 50 kg (radii 0.2, 0.05; medians over 20 seeds,
+``benchmarks/bench_python_planners.py``) they are alike with one control per iteration (10
+seeds: 0.64 vs 0.67 s CPU to the first solution), and with 10 controls "prefix" needs 1.5 times
+fewer iterations (740 vs 1086; 0.17 vs 0.25 s CPU): a directed candidate that reaches towards
+the sample and then turns invalid is often the best one. ``SST.PUBLISHED`` holds the paper's
+settings. ``control_samples`` stays 1 by default (the paper's random control; more of them find
+a first solution sooner but improve it less often afterwards: on slope15 10 controls solve in a
+median 0.17 s CPU against 0.5 s with one): it is the caller's choice.
 
 Choosing the radii (measured on slope15)
 ----------------------------------------

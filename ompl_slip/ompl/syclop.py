@@ -41,9 +41,9 @@ region it steers to (OMPL's SyclopRRT steers with ``DirectedControlSampler::samp
 propagates one random control without a target, steers towards a random point of the selected
 region when k > 1 (a departure). Why 10: on ``terrains/slope15`` at 50 kg the ramp's edges are
 safe only below about 0.01-0.02 m/s, a fraction of a per cent of the uniformly sampled controls;
-with one control per extension SyclopRRT solved 0 of 20 seeds and SyclopEST 4 of 20 within
-10 s, with 10 each solved all (``benchmarks/bench_python_planners.py``; ``--published`` for the
-single-control runs). ``control_samples=1`` is the published behaviour (``PUBLISHED``).
+with one control per extension SyclopRRT solved 6 of 20 seeds and SyclopEST 17 of 20 within
+10 s, with 10 each solved all 20, median 1.4 s and 1.1 s (``benchmarks/bench_python_planners.py``;
+``--published`` for the single-control runs). ``control_samples=1`` is the published behaviour (``PUBLISHED``).
 """
 
 from __future__ import annotations

@@ -367,6 +367,8 @@ def test_slope15_needs_a_pruning_radius_below_the_slow_motions_reach(slope15_run
     run = slope15_run(lambda setup: SST(setup.si, seed=0, selection_radius=radii[0], pruning_radius=radii[1],
                                         control_samples=10, max_iterations=SLOPE15_BUDGET))
     planner = run.planner
+    # plan()'s space weighs the heading 0: witnesses and selection measure position only
+    assert (planner._nodes.wp, planner._nodes.wr) == (1.0, 0.0)
     n = planner._n
     y_max = float(planner._nodes.y[:n][planner._alive[:n]].max())
     if solves:
