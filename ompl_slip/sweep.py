@@ -3,9 +3,9 @@ statistics of the paper's Section 4.3 (Figs. 11-12).
 
 A :class:`Case` fixes the risk level, the mass, the planner, its time limit and the propagator.
 :func:`run_sweep` runs every case ``runs`` times on one scenario, run ``k`` with seed
-``base_seed + k`` (the same seeds for every case), each run in its own freshly spawned worker
-process (OMPL's generator can be seeded once per process, so a fresh process per run makes every
-run reproducible), and returns per-run results and per-case medians. Workers send back the
+``base_seed + k`` (the same seeds for every case), each run in a fresh Python process
+(:mod:`ompl_slip.ompl.isolation`; OMPL's generator can be seeded once per process, so a fresh
+process per run makes every run reproducible), and returns per-run results and per-case medians. Workers send back the
 re-simulated trajectory and a few numbers, never the terrain.
 
 Definitions of the statistics (:func:`trajectory_metrics`), on the trajectory re-simulated every
@@ -32,9 +32,9 @@ No plotting here; the example ``examples/slope_climb.py`` draws the figures.
 
 from __future__ import annotations
 
+import concurrent.futures
 import logging
 import math
-import multiprocessing
 import os
 import time
 from dataclasses import dataclass, replace
@@ -43,6 +43,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ompl_slip.errors import ParameterError, unknown_name
+from ompl_slip.ompl.isolation import call_in_fresh_process
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
@@ -430,7 +431,7 @@ def _run_task(task: _Task) -> RunResult:
     from ompl_slip.ompl import seeding
     from ompl_slip.ompl.planning import plan
 
-    if not seeding.fresh():  # pragma: no cover - the pool gives every run a new process
+    if not seeding.fresh():  # pragma: no cover - every run has a process of its own
         log.warning("worker reused: run %d of %r is not reproducible", task.run, task.case.label)
     t0 = time.perf_counter()
     c = task.case
@@ -506,8 +507,8 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
         Base risk model (default: Table 3); each case sets alpha.
     options : PlanningOptions, optional
     workers : int, optional
-        Worker processes (default :func:`default_workers`); every run gets a fresh one (spawn,
-        one task per process), so each seeded run is reproducible.
+        Runs at a time (default :func:`default_workers`); every run gets a fresh process, so
+        each seeded run is reproducible.
     dt : float, s
         Sampling step of the re-simulated trajectories.
     progress : callable, optional
@@ -551,9 +552,11 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
     log.info("sweep on %s: %d cases x %d runs in %d worker processes", name, len(cases), runs, workers)
     t0 = time.perf_counter()
     results: list[RunResult] = []
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(workers, maxtasksperchild=1) as pool:
-        for r in pool.imap_unordered(_run_task, tasks, chunksize=1):
+    # one fresh process per run (reproducible seeds); the threads only wait for them
+    with concurrent.futures.ThreadPoolExecutor(workers) as pool:
+        futures = [pool.submit(call_in_fresh_process, "ompl_slip.sweep", "_run_task", task) for task in tasks]
+        for future in concurrent.futures.as_completed(futures):
+            r = future.result()
             results.append(r)
             elapsed = time.perf_counter() - t0
             log.info("[%d/%d] %s run %d (seed %d): %s in %.2f s", len(results), len(tasks),

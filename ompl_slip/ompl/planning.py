@@ -13,7 +13,6 @@ import contextlib
 import gc
 import logging
 import math
-import multiprocessing
 import os
 import time
 from dataclasses import asdict, dataclass, replace
@@ -24,7 +23,7 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import util as ou
 
-from ompl_slip.errors import OmplSlipError, ParameterError, PlanningError, unknown_name
+from ompl_slip.errors import ParameterError, PlanningError, unknown_name
 from ompl_slip.ompl import seeding
 from ompl_slip.ompl.glue import DEFAULT_STEP_SIZE, PROPAGATORS, SlipRiskValidityChecker
 from ompl_slip.ompl.registry import PLANNERS, BuildContext, build_planner
@@ -325,15 +324,13 @@ def _worker(args: dict) -> PlanResult:
 
 
 def run_isolated(args: dict) -> PlanResult:
-    """Run :func:`plan` with ``args`` in a fresh (spawned) worker process and return its result."""
-    ctx = multiprocessing.get_context("spawn")
+    """Run :func:`plan` with ``args`` in a fresh Python process and return its result."""
+    from ompl_slip.ompl.isolation import WorkerError, call_in_fresh_process
+
     try:
-        with ctx.Pool(1) as pool:
-            return pool.apply(_worker, (args,))
-    except OmplSlipError:
-        raise
-    except (AttributeError, TypeError) as exc:  # pickling: a lambda factory, say
-        raise ParameterError(f"cannot run this plan in a worker process ({exc}); pass a module-level "
+        return call_in_fresh_process("ompl_slip.ompl.planning", "_worker", args)
+    except WorkerError as exc:
+        raise ParameterError(f"cannot run this plan in a fresh process ({exc}); pass a module-level "
                              f"planner factory, or seed=None, or isolate=False") from None
 
 

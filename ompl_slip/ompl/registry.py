@@ -104,17 +104,23 @@ def _native_sst(si: Any, ctx: BuildContext) -> Any:
     return planner
 
 
-#: SST's radii for this package's terrains (m of SE2 distance): OMPL's defaults 0.2 / 0.1 hardly
-#: prune on a 20 m terrain; 1.0 / 0.5 keep a sparse tree (measured on the toy problem and slope15).
-SST_SELECTION_RADIUS = 1.0
-SST_PRUNING_RADIUS = 0.5
+#: SST's radii (m of the SE2 distance, position only by default). The ramp edges of slope15 admit
+#: only very slow motions (<= ~0.02 m/s at 50 kg, i.e. 0.1-0.3 m per motion); with larger radii
+#: a node that crawls over the edge lies within the pruning radius of its parent's witness, costs
+#: more, and is pruned: measured, (1.0, 0.5) never crosses the edge, (0.3, 0.15) solves 3/8 seeds,
+#: (0.2, 0.05) 20/20 (see ompl_slip/ompl/sst.py).
+SST_SELECTION_RADIUS = 0.2
+SST_PRUNING_RADIUS = 0.05
+#: Random (control, duration) pairs SST tries per extension, keeping the one that ends closest
+#: to the sample (as OMPL's directed control sampler does): 20/20 seeds on slope15 at 50 kg.
+SST_CONTROL_SAMPLES = 10
 
 
 def _py_sst(si: Any, ctx: BuildContext) -> Any:
     from ompl_slip.ompl.sst import SST
 
     return SST(si, seed=ctx.seed, motion_cost=_sst_cost(ctx), selection_radius=SST_SELECTION_RADIUS,
-               pruning_radius=SST_PRUNING_RADIUS)
+               pruning_radius=SST_PRUNING_RADIUS, control_samples=SST_CONTROL_SAMPLES)
 
 
 def _py_pdst(si: Any, ctx: BuildContext) -> Any:

@@ -51,8 +51,8 @@ def fine_euler_check(result, n_per_second=400):
 
 @pytest.mark.parametrize("name", list(PLANNERS))
 def test_every_planner_returns_verified_exact_solutions(slope15, name):
-    """Each registry planner on the paper's ramp (80 kg: the cross-slope speed limit binds)."""
-    result = plan(slope15, START, GOAL, name, rover=Rover(mass=80.0), time_limit=TIME.get(name, 30.0), seed=11)
+    """Each registry planner on the paper's scenario: the 15 deg ramp at 50 kg, alpha 0.7."""
+    result = plan(slope15, START, GOAL, name, time_limit=TIME.get(name, 30.0), seed=11)
     assert result.status == "Exact solution" and result.solved, result.message
     assert result.implementation in ("native", "python")
     ver = result.verify(dt=0.01)
@@ -203,3 +203,31 @@ def test_risk_weighted_cost_hand_value(flat_terrain):
     planner, impl = build_planner("SST", setup.si, setup.context(1, opts))
     assert impl == "python" and planner.cost_source == "callback"
     assert isinstance(setup.si, oc.SpaceInformation)
+
+
+def test_seeded_plan_from_a_main_module_that_cannot_be_reimported():
+    """`python -` (stdin) as the caller: the fresh process must not re-import __main__ (a spawn
+    pool would fail and retry forever there)."""
+    code = textwrap.dedent("""
+        import math, ompl_slip
+        t = ompl_slip.Terrain.load("terrains/slope15.ply")
+        a = ompl_slip.plan(t, (10, 3, math.pi / 2), (10, 17), "RRT", rover=ompl_slip.Rover(mass=80.0),
+                           time_limit=20, seed=4)
+        b = ompl_slip.plan(t, (10, 3, math.pi / 2), (10, 17), "RRT", rover=ompl_slip.Rover(mass=80.0),
+                           time_limit=20, seed=4)
+        print(a.status, (a.states == b.states).all())
+    """)
+    out = subprocess.run([sys.executable, "-"], input=code, capture_output=True, text=True, timeout=180,
+                         cwd=str(ompl_slip_root()))
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith("Exact solution True")
+
+
+def test_worker_errors_come_back_as_the_callers_exceptions():
+    from ompl_slip.ompl.isolation import WorkerError, call_in_fresh_process
+
+    assert call_in_fresh_process("math", "hypot", 3.0, 4.0) == 5.0
+    with pytest.raises(ValueError, match="math domain error"):
+        call_in_fresh_process("math", "sqrt", -1.0)
+    with pytest.raises(WorkerError, match="cannot send"):
+        call_in_fresh_process("math", "hypot", lambda: 1)
