@@ -62,26 +62,11 @@ __all__ = [
     "UniformStream",
     "as_termination_condition",
     "se2_distance",
-    "wrap_angle",
 ]
 
 log = logging.getLogger(__name__)
 
 TWO_PI = 2.0 * math.pi
-
-
-def wrap_angle(angle):
-    """Wrap angles to [-pi, pi), OMPL's SO2 range.
-
-    Parameters
-    ----------
-    angle : float or array, rad
-
-    Returns
-    -------
-    float or array, rad
-    """
-    return (np.asarray(angle) + math.pi) % TWO_PI - math.pi
 
 
 def se2_distance(xyt: np.ndarray, q: Sequence[float], pos_weight: float = 1.0,
