@@ -188,7 +188,7 @@ class PlanResult:
             traj = self.trajectory(dt)
             doc["trajectory"] = {"dt_s": dt, **{k: _json_list(v) for k, v in traj.as_dict().items()}}
             doc["verification"] = asdict(self.verify(dt))
-        _write_text(path, json.dumps(doc, indent=1, allow_nan=False, default=_json_default) + "\n")
+        _write_text(path, json.dumps(_finite_or_null(doc), indent=1, allow_nan=False, default=_json_default) + "\n")
 
     def to_csv(self, path: str | os.PathLike[str], dt: float = DEFAULT_DT) -> None:
         """Write the dense trajectory as CSV with the metadata as comment lines."""
@@ -210,6 +210,17 @@ class PlanResult:
             raise ParameterError(f"{os.fspath(path)}: cannot write: {exc.strerror or exc}") from None
 
 
+def _finite_or_null(obj: Any) -> Any:
+    """``obj`` with every non-finite float (no path: inf goal distance) replaced by None."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite_or_null(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite_or_null(v) for v in obj]
+    return obj
+
+
 def _json_list(a: np.ndarray) -> list:
     """Array to a JSON list, with non-finite values as null (JSON has no inf/NaN)."""
     a = np.asarray(a)
@@ -221,8 +232,6 @@ def _json_list(a: np.ndarray) -> list:
 def _json_default(obj: Any) -> Any:
     if isinstance(obj, np.generic):
         return obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 

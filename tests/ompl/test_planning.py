@@ -231,3 +231,16 @@ def test_worker_errors_come_back_as_the_callers_exceptions():
         call_in_fresh_process("math", "sqrt", -1.0)
     with pytest.raises(WorkerError, match="cannot send"):
         call_in_fresh_process("math", "hypot", lambda: 1)
+
+
+def test_json_of_a_result_without_a_path(slope15, tmp_path):
+    """No path: the file still writes, with null for the infinite goal distance (JSON has no inf)."""
+    r = plan(slope15, START, GOAL, "RRT", rover=Rover(mass=20.0), time_limit=0.01)
+    empty = replace(r, states=np.empty((0, 3)), controls=np.empty((0, 2)), durations=np.empty(0),
+                    goal_distance=math.inf)
+    empty.to_json(tmp_path / "none.json")
+    doc = json.loads((tmp_path / "none.json").read_text())
+    assert doc["solved"] is False and doc["goal_distance_m"] is None and doc["states"] == []
+    assert "trajectory" not in doc
+    with pytest.raises(ParameterError, match="no path to write as CSV"):
+        empty.to_csv(tmp_path / "none.csv")
