@@ -124,12 +124,18 @@ class PlanResult:
         terrain's and models' own vectorised functions.
         """
         samples, _ = self._simulate(dt)
-        return evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples, self.controls)
+        return evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples, self._controls())
+
+    def _controls(self) -> np.ndarray:
+        return self.controls if len(self.controls) else np.zeros((1, 2))
 
     def _simulate(self, dt: float):
-        if len(self.controls) == 0:
-            raise ParameterError("the plan has no controls to re-simulate (no path was found)")
-        return simulate(self.states[0], self.controls, self.durations, self.rover, dt=dt,
+        if len(self.states) == 0:
+            raise ParameterError("the plan has no path to re-simulate (status: " + self.status + ")")
+        controls, durations = self.controls, self.durations
+        if len(controls) == 0:  # the start is in the goal region: the rover stands still
+            controls, durations = np.zeros((1, 2)), np.zeros(1)
+        return simulate(self.states[0], controls, durations, self.rover, dt=dt,
                         motion=self.propagator, terrain=self.terrain, slip_model=self.slip_model,
                         step_size=self.step_size)
 
@@ -146,11 +152,12 @@ class PlanResult:
             Largest spacing between samples.
         """
         samples, ends = self._simulate(dt)
-        traj = evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples, self.controls)
+        traj = evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples, self._controls())
         finite = np.isfinite(traj.rho_s) & np.isfinite(traj.rho_beta)
         max_s = float(np.max(traj.rho_s)) if len(traj) else math.inf
         max_b = float(np.max(traj.rho_beta)) if len(traj) else math.inf
-        err = np.hypot(ends[:, 0] - self.states[1:, 0], ends[:, 1] - self.states[1:, 1])
+        n = len(self.controls)
+        err = np.hypot(ends[:n, 0] - self.states[1:, 0], ends[:n, 1] - self.states[1:, 1]) if n else np.zeros(1)
         end = ends[-1]
         return Verification(
             passed=bool(finite.all() and max_s < 1.0 and max_b < 1.0),
@@ -184,7 +191,7 @@ class PlanResult:
         doc["states"] = self.states.tolist()
         doc["controls"] = self.controls.tolist()
         doc["durations"] = self.durations.tolist()
-        if len(self.controls):
+        if len(self.states):
             traj = self.trajectory(dt)
             doc["trajectory"] = {"dt_s": dt, **{k: _json_list(v) for k, v in traj.as_dict().items()}}
             doc["verification"] = asdict(self.verify(dt))
@@ -192,7 +199,7 @@ class PlanResult:
 
     def to_csv(self, path: str | os.PathLike[str], dt: float = DEFAULT_DT) -> None:
         """Write the dense trajectory as CSV with the metadata as comment lines."""
-        if len(self.controls) == 0:
+        if len(self.states) == 0:
             raise ParameterError("the plan has no path to write as CSV (status: " + self.status + ")")
         traj = self.trajectory(dt)
         meta = self.metadata()

@@ -439,7 +439,7 @@ def _run_task(task: _Task) -> RunResult:
                   slip_model=task.slip_model, risk=task.risk, time_limit=c.time_limit,
                   goal_tolerance=task.goal_tolerance, seed=task.seed, propagator=c.propagator,
                   options=task.options, isolate=False)
-    traj = result.trajectory(task.dt) if len(result.controls) else None
+    traj = result.trajectory(task.dt) if len(result.states) else None
     metrics = trajectory_metrics(traj) if traj is not None else None
     return RunResult(
         case=c, case_index=task.case_index, run=task.run, seed=task.seed, status=result.status,

@@ -244,3 +244,14 @@ def test_json_of_a_result_without_a_path(slope15, tmp_path):
     assert "trajectory" not in doc
     with pytest.raises(ParameterError, match="no path to write as CSV"):
         empty.to_csv(tmp_path / "none.csv")
+
+
+def test_start_inside_the_goal_region(slope15, tmp_path):
+    """A start 0.2 m from the goal: solved by standing still (no controls), verified at rest."""
+    r = plan(slope15, START, (10.0, 3.2), "SST", time_limit=1.0, isolate=False)
+    assert r.solved and len(r.controls) == 0 and r.duration == 0.0
+    ver = r.verify()
+    # standing still on flat ground: rho_s = |a5| / 0.1 + CVaR term = 0.335 + 0.115898
+    assert ver.passed and ver.max_rho_s == pytest.approx(0.335 + 0.115898, abs=1e-6)
+    r.to_csv(tmp_path / "still.csv")
+    r.to_json(tmp_path / "still.json")
