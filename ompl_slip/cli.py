@@ -548,7 +548,7 @@ def _run_plan(args: argparse.Namespace) -> int:
     result = plan(terrain, start, goal, args.planner, rover=rover, slip_model=model, risk=risk,
                   time_limit=time_limit, goal_tolerance=tolerance, seed=args.seed,
                   propagator=args.propagator)
-    has_path = len(result.states) > 0
+    has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
     ver = result.verify() if has_path else None
     warnings: list[str] = []
     if args.output is not None:
