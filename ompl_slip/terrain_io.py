@@ -149,6 +149,11 @@ def read_mesh(source: Any, up_axis: str = "z") -> "trimesh.Trimesh":
             )
         try:
             loaded = trimesh.load_scene(str(path), process=False)
+        except ModuleNotFoundError:
+            # trimesh guesses the text encoding of bytes that are not UTF-8 with an optional
+            # module: for a mesh file that means the content is neither its binary nor its text form
+            raise TerrainError(f"{name}: cannot read as a mesh: the file is corrupt or not a "
+                               f"{suffix.lstrip('.').upper()} file (neither its binary nor its text form)") from None
         except Exception as exc:  # trimesh raises many types on bad data
             raise TerrainError(f"{name}: cannot read as a mesh ({_one_line(exc)})") from None
     elif isinstance(source, (trimesh.Trimesh, trimesh.Scene)):

@@ -257,6 +257,7 @@ def test_bad_files(tmp_path, plane_mesh):
             Terrain.load(path, cell_size=1.0) if str(path).endswith(".npy") else Terrain.load(path)
         msg = str(info.value)
         assert "\n" not in msg and str(path) in msg, msg
+        assert "ModuleNotFoundError" not in msg, msg  # trimesh's optional encoding guesser
         err = info.value  # no chained traceback from inside trimesh
         assert err.__cause__ is None and (err.__context__ is None or err.__suppress_context__)
 
