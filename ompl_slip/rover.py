@@ -202,17 +202,3 @@ class Rover:
     def slip_omega(self, omega_l, omega_r):
         """The wheel angular speed that enters the slip model, ``|v| / r`` in rad/s."""
         return abs(0.5 * (omega_l + omega_r))
-
-    def check_controls(self, omega_l, omega_r, name: str = "control") -> None:
-        """Raise :class:`ParameterError` if a wheel speed lies outside the rover's bounds."""
-        for side, w in (("omega_l", omega_l), ("omega_r", omega_r)):
-            w = np.asarray(w, dtype=float)
-            if not np.all(np.isfinite(w)):
-                raise ParameterError(f"{name} {side} must be finite, got {w}")
-            lo = self.omega_min - TOL.control_bounds
-            hi = self.omega_max + TOL.control_bounds
-            if np.any(w < lo) or np.any(w > hi):
-                raise ParameterError(
-                    f"{name} {side} must lie in [{self.omega_min:g}, {self.omega_max:g}] rad/s, "
-                    f"got {w.min():g}..{w.max():g}"
-                )

@@ -64,9 +64,6 @@ class Tolerances:
         the straight line instead of ``v / yaw_rate * (sin - sin)``. The expansion's error
         grows like dtheta^2 and the exact formula's cancellation error like eps / dtheta;
         both are ~1e-10 of the step length at 1e-5.
-    control_bounds : float, rad/s
-        Slack allowed on wheel speed bounds when checking a plan's controls read back from a
-        file (decimal round trip).
     risk_map_speed : float, m/s
         A risk map's top safe speed is at most this below the exact supremum (never above): its
         heading bisection stops when the certified bracket of the speed is this narrow. 1e-9 m/s
@@ -90,7 +87,6 @@ class Tolerances:
     fit_noise_free_rel: float = 1e-5
     fit_rmse_rel: float = 0.1
     straight_arc: float = 1e-5
-    control_bounds: float = 1e-9
     flat_slope: float = 1e-6
     risk_map_speed: float = 1e-9
     risk_map_heading: float = 1e-9

@@ -21,7 +21,9 @@ def _in(unit: str) -> str:
 
 
 def check_finite(name: str, value: Any, unit: str = "") -> float:
-    """Return ``value`` as a float, or raise if it is not a finite real number."""
+    """Return ``value`` as a float, or raise if it is not a finite real number (bools are not)."""
+    if isinstance(value, bool):
+        raise ParameterError(f"{name} must be a finite real number{_in(unit)}, got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -44,6 +46,14 @@ def check_nonnegative(name: str, value: Any, unit: str = "") -> float:
     v = check_finite(name, value, unit)
     if not v >= 0.0:
         raise ParameterError(f"{name} must be >= 0{_unit(unit)}, got {value!r}")
+    return v
+
+
+def check_probability(name: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise if it is not a probability in [0, 1]."""
+    v = check_finite(name, value)
+    if not 0.0 <= v <= 1.0:
+        raise ParameterError(f"{name} must be a probability in [0, 1], got {value!r}")
     return v
 
 

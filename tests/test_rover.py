@@ -127,9 +127,3 @@ def test_slip_body_velocity_hand_values():
 def test_rover_rejects_bad_parameters(kwargs, match):
     with pytest.raises(ParameterError, match=match):
         Rover(**kwargs)
-
-
-def test_check_controls_names_the_wheel():
-    with pytest.raises(ParameterError, match="omega_r must lie in"):
-        Rover().check_controls(0.5, 3.0)
-    Rover().check_controls(0.0, 0.3 / 0.168)

@@ -50,6 +50,7 @@ from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.tolerances import TOL
+from ompl_slip.trajectory import MOTION_MODELS as PROPAGATORS
 from ompl_slip.validation import check_positive
 
 try:  # the optional compiled hot path (built at install time when a C compiler is present)
@@ -58,7 +59,6 @@ except ImportError:  # pragma: no cover - exercised on machines without a compil
     _fastcheck = None
 
 
-PROPAGATORS = ("ideal", "slip")
 DIRECTIONS = ("forward", "both")
 #: Default propagation step (s): 0.25 s moves the rover at most 7.5 cm at 0.3 m/s, less than
 #: one 0.1 m terrain cell, so each step's risk bound looks one cell around its end.

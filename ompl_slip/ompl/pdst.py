@@ -63,11 +63,10 @@ from ompl import base as ob
 from ompl import control as oc
 
 from ompl_slip.errors import ParameterError
+from ompl_slip.validation import check_int_at_least, check_probability
 from ompl_slip.ompl.python_planner import (
     PythonControlPlanner,
     SE2Index,
-    _check_count,
-    _check_probability,
     as_termination_condition,
 )
 
@@ -125,7 +124,7 @@ class PDST(PythonControlPlanner):
     # -- parameters -------------------------------------------------------------------------------
     def setGoalControlSamples(self, k: int) -> None:
         """Random controls tried per goal-directed expansion (>= 1)."""
-        self._goal_controls = _check_count("goal_control_samples", k)
+        self._goal_controls = check_int_at_least("goal_control_samples", k, 1)
 
     def getGoalControlSamples(self) -> int:
         return self._goal_controls
@@ -133,7 +132,7 @@ class PDST(PythonControlPlanner):
     def setVoronoiBias(self, p: float) -> None:
         """Probability of an RRT-like selection (the path end nearest to a random target) instead
         of the priority queue's top segment (0: PDST as published)."""
-        self._voronoi_bias = _check_probability("voronoi_bias", p)
+        self._voronoi_bias = check_probability("voronoi_bias", p)
 
     def getVoronoiBias(self) -> float:
         return self._voronoi_bias
@@ -156,8 +155,8 @@ class PDST(PythonControlPlanner):
 
     def _validate(self) -> None:
         super()._validate()
-        _check_count("goal_control_samples", self._goal_controls)
-        _check_probability("voronoi_bias", self._voronoi_bias)
+        check_int_at_least("goal_control_samples", self._goal_controls, 1)
+        check_probability("voronoi_bias", self._voronoi_bias)
 
     # -- data structures ------------------------------------------------------------------------------
     def _reset(self) -> None:

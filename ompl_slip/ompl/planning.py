@@ -32,7 +32,7 @@ from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.validation import check_finite, check_int_at_least, check_nonnegative, check_positive
+from ompl_slip.validation import check_int_at_least, check_nonnegative, check_positive, check_probability
 
 log = logging.getLogger(__name__)
 
@@ -87,9 +87,7 @@ class PlanningOptions:
         if hi < lo:
             raise ParameterError(f"max_control_steps ({hi}) must be >= min_control_steps ({lo})")
         check_nonnegative("heading_weight", self.heading_weight)
-        g = check_finite("goal_bias", self.goal_bias)
-        if not 0.0 <= g <= 1.0:
-            raise ParameterError(f"goal_bias must lie in [0, 1], got {self.goal_bias!r}")
+        check_probability("goal_bias", self.goal_bias)
         if self.objective not in OBJECTIVES:
             raise unknown_name("objective", self.objective, OBJECTIVES)
         check_nonnegative("risk_weight", self.risk_weight)

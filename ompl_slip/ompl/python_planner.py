@@ -53,6 +53,7 @@ from ompl import control as oc
 from scipy.spatial import cKDTree
 
 from ompl_slip.errors import ParameterError, PlanningError
+from ompl_slip.validation import check_int_at_least, check_probability
 
 __all__ = [
     "GoalAccess",
@@ -482,39 +483,6 @@ class GoalAccess:
         self.goal.sampleGoal(state)
 
 
-def _as_float(name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise ParameterError(f"{name}: expected a number, got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name}: expected a number, got {value!r}") from None
-
-
-def _check_probability(name: str, value: float) -> float:
-    v = _as_float(name, value)
-    if not 0.0 <= v <= 1.0:
-        raise ParameterError(f"{name}: expected a probability in [0, 1], got {value!r}")
-    return v
-
-
-def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
-    v = _as_float(name, value)
-    if not (math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0)):
-        raise ParameterError(f"{name}: expected a finite number {'>= 0' if allow_zero else '> 0'}, got {value!r}")
-    return v
-
-
-def _check_count(name: str, value: int, minimum: int = 1) -> int:
-    try:
-        ok = not isinstance(value, bool) and int(value) == value and int(value) >= minimum
-    except (TypeError, ValueError, OverflowError):
-        ok = False
-    if not ok:
-        raise ParameterError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 class PythonControlPlanner(ob.Planner):
     """Base of the Python control planners: seeding, sampling, start/goal handling, paths.
 
@@ -566,21 +534,21 @@ class PythonControlPlanner(ob.Planner):
     # -- parameters ---------------------------------------------------------------------------
     def setGoalBias(self, goal_bias: float) -> None:
         """Set the goal bias (probability in [0, 1])."""
-        self._goal_bias = _check_probability("goal_bias", goal_bias)
+        self._goal_bias = check_probability("goal_bias", goal_bias)
 
     def getGoalBias(self) -> float:
         return self._goal_bias
 
     def setMaxIterations(self, max_iterations: int | None) -> None:
         """Set the per-solve iteration budget (None: unlimited)."""
-        self._max_iterations = None if max_iterations is None else _check_count("max_iterations", max_iterations)
+        self._max_iterations = None if max_iterations is None else check_int_at_least("max_iterations", max_iterations, 1)
 
     def getMaxIterations(self) -> int | None:
         return self._max_iterations
 
     def setControlSamples(self, k: int) -> None:
         """Random controls tried per directed expansion (>= 1; OMPL's ``setNumControlSamples``)."""
-        self._control_samples = _check_count("control_samples", k)
+        self._control_samples = check_int_at_least("control_samples", k, 1)
 
     def getControlSamples(self) -> int:
         return self._control_samples
@@ -598,10 +566,10 @@ class PythonControlPlanner(ob.Planner):
 
     def _validate(self) -> None:
         """Check every parameter again (attributes may have been set directly). Subclasses extend."""
-        _check_probability("goal_bias", self._goal_bias)
+        check_probability("goal_bias", self._goal_bias)
         if self._max_iterations is not None:
-            _check_count("max_iterations", self._max_iterations)
-        _check_count("control_samples", self._control_samples)
+            check_int_at_least("max_iterations", self._max_iterations, 1)
+        check_int_at_least("control_samples", self._control_samples, 1)
 
     # -- ob.Planner interface -----------------------------------------------------------------
     def _run_base(self, name: str) -> bool:

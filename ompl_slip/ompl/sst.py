@@ -69,10 +69,10 @@ from ompl import base as ob
 from ompl import control as oc
 
 from ompl_slip.errors import ParameterError
+from ompl_slip.validation import check_nonnegative, check_positive
 from ompl_slip.ompl.python_planner import (
     PythonControlPlanner,
     SE2Index,
-    _check_positive,
     as_termination_condition,
 )
 
@@ -143,14 +143,14 @@ class SST(PythonControlPlanner):
     # -- parameters -----------------------------------------------------------------------------
     def setSelectionRadius(self, radius: float) -> None:
         """delta_BN: radius of the best-first selection (> 0)."""
-        self._selection_radius = _check_positive("selection_radius", radius)
+        self._selection_radius = check_positive("selection_radius", radius)
 
     def getSelectionRadius(self) -> float:
         return self._selection_radius
 
     def setPruningRadius(self, radius: float) -> None:
         """delta_s: radius of a witness's region (>= 0; 0 disables pruning)."""
-        self._pruning_radius = _check_positive("pruning_radius", radius, allow_zero=True)
+        self._pruning_radius = check_nonnegative("pruning_radius", radius)
 
     def getPruningRadius(self) -> float:
         return self._pruning_radius
@@ -174,8 +174,8 @@ class SST(PythonControlPlanner):
 
     def _validate(self) -> None:
         super()._validate()
-        _check_positive("selection_radius", self._selection_radius)
-        _check_positive("pruning_radius", self._pruning_radius, allow_zero=True)
+        check_positive("selection_radius", self._selection_radius)
+        check_nonnegative("pruning_radius", self._pruning_radius)
 
     @property
     def cost_source(self) -> str:

@@ -60,11 +60,10 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from ompl_slip.errors import ParameterError, PlanningError
+from ompl_slip.validation import check_int_at_least, check_probability
 from ompl_slip.ompl.python_planner import (
     PythonControlPlanner,
     SE2Index,
-    _check_count,
-    _check_probability,
     as_termination_condition,
 )
 
@@ -197,61 +196,61 @@ class _Syclop(PythonControlPlanner):
         self.setNumRegionExpansions(num_region_expansions)
         self.setNumTreeExpansions(num_tree_selections)
         self.setProbAbandonLeadEarly(prob_abandon_lead_early)
-        self._cov_len = _check_count("coverage_grid_length", coverage_grid_length)
+        self._cov_len = check_int_at_least("coverage_grid_length", coverage_grid_length, 1)
         self._reset()
 
     # -- parameters (OMPL's setter names) ------------------------------------------------------------
     def setNumFreeVolumeSamples(self, n: int) -> None:
         """States sampled to estimate free volumes (OMPL param ``free_volume_samples``)."""
-        self._num_free_volume_samples = _check_count("num_free_volume_samples", n, minimum=0)
+        self._num_free_volume_samples = check_int_at_least("num_free_volume_samples", n, 0)
 
     def getNumFreeVolumeSamples(self) -> int:
         return self._num_free_volume_samples
 
     def setProbShortestPathLead(self, p: float) -> None:
         """Probability that a lead is the shortest path (else a random one)."""
-        self._prob_shortest = _check_probability("prob_shortest_path_lead", p)
+        self._prob_shortest = check_probability("prob_shortest_path_lead", p)
 
     def getProbShortestPathLead(self) -> float:
         return self._prob_shortest
 
     def setProbAddingToAvailableRegions(self, p: float) -> None:
         """Probability of adding each further lead region to the available ones."""
-        self._prob_keep_adding = _check_probability("prob_add_available_regions", p)
+        self._prob_keep_adding = check_probability("prob_add_available_regions", p)
 
     def getProbAddingToAvailableRegions(self) -> float:
         return self._prob_keep_adding
 
     def setNumRegionExpansions(self, n: int) -> None:
         """Region selections per lead."""
-        self._num_region_expansions = _check_count("num_region_expansions", n)
+        self._num_region_expansions = check_int_at_least("num_region_expansions", n, 1)
 
     def getNumRegionExpansions(self) -> int:
         return self._num_region_expansions
 
     def setNumTreeExpansions(self, n: int) -> None:
         """Tree extensions per region selection (OMPL param ``num_tree_expansions``)."""
-        self._num_tree_selections = _check_count("num_tree_selections", n)
+        self._num_tree_selections = check_int_at_least("num_tree_selections", n, 1)
 
     def getNumTreeExpansions(self) -> int:
         return self._num_tree_selections
 
     def setProbAbandonLeadEarly(self, p: float) -> None:
         """Probability of dropping the lead after an expansion that did not improve coverage."""
-        self._prob_abandon = _check_probability("prob_abandon_lead_early", p)
+        self._prob_abandon = check_probability("prob_abandon_lead_early", p)
 
     def getProbAbandonLeadEarly(self) -> float:
         return self._prob_abandon
 
     def _validate(self) -> None:
         super()._validate()
-        _check_count("num_free_volume_samples", self._num_free_volume_samples, minimum=0)
+        check_int_at_least("num_free_volume_samples", self._num_free_volume_samples, 0)
         for name, v in (("prob_shortest_path_lead", self._prob_shortest),
                         ("prob_add_available_regions", self._prob_keep_adding),
                         ("prob_abandon_lead_early", self._prob_abandon)):
-            _check_probability(name, v)
-        _check_count("num_region_expansions", self._num_region_expansions)
-        _check_count("num_tree_selections", self._num_tree_selections)
+            check_probability(name, v)
+        check_int_at_least("num_region_expansions", self._num_region_expansions, 1)
+        check_int_at_least("num_tree_selections", self._num_tree_selections, 1)
 
     @property
     def decomposition(self) -> GridDecomposition | None:
