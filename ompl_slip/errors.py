@@ -36,6 +36,10 @@ class PlanningError(OmplSlipError, ValueError):
     """A planning request is invalid (start off the terrain, unsafe start, bad time limit...)."""
 
 
+class OutputError(OmplSlipError, OSError):
+    """An output file could not be written (full disk, vanished folder); the old file is intact."""
+
+
 class UnknownNameError(OmplSlipError, ValueError):
     """An unknown name was given where one of a fixed set is expected; lists the valid ones."""
 
