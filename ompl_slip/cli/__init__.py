@@ -1,0 +1,63 @@
+"""The ``ompl-slip`` command line: a thin argparse layer over the library.
+
+One module per subcommand (``model``, ``fit``, ``riskmap``, ``plan``, ``benchmark``), each
+exporting ``COMMAND`` (a :class:`~ompl_slip.cli.common.Command`: help, ``configure(parser)``,
+``run(args) -> int``); :mod:`ompl_slip.cli.common` holds the options and loaders several
+commands share. :data:`COMMANDS` (name -> Command) is the single source of the parser's
+choices; add a command by adding its module and one entry. Each ``run`` imports what it needs
+lazily, so ``ompl-slip model`` never imports OMPL.
+
+Exit codes: 0 success, 1 the work ran but did not succeed (e.g. a fit that did not converge),
+2 bad input (a one-line ``ompl-slip: error: ...`` on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from typing import Sequence
+
+from ompl_slip.cli import benchmark, fit, model, plan, riskmap
+from ompl_slip.cli.common import PROG, Command
+from ompl_slip.errors import OmplSlipError
+
+__all__ = ["COMMANDS", "Command", "build_parser", "main"]
+
+#: name -> Command: the subcommands and the parser's choices. Add an entry to add one.
+COMMANDS: dict[str, Command] = {
+    "model": model.COMMAND,
+    "fit": fit.COMMAND,
+    "riskmap": riskmap.COMMAND,
+    "plan": plan.COMMAND,
+    "benchmark": benchmark.COMMAND,
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser with one subparser per entry of :data:`COMMANDS`."""
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Slip-aware, risk-constrained motion planning for wheeled rovers "
+                               "(Nishishita & Ishigami 2025) on OMPL.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, cmd in COMMANDS.items():
+        p = sub.add_parser(name, help=cmd.help, description=cmd.description or cmd.help)
+        cmd.configure(p)
+    return parser
+
+
+def main(argv: "Sequence[str] | None" = None) -> int:
+    """Run ``ompl-slip`` with ``argv`` (default: sys.argv[1:]); return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:          # --help (0) or a usage error (2): return, don't exit
+        return exc.code if isinstance(exc.code, int) else 2
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format=f"{PROG}: %(levelname)s: %(message)s")
+    try:
+        return COMMANDS[args.command].run(args)
+    except OmplSlipError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,7 @@
+"""``python -m ompl_slip.cli``: the same as the ``ompl-slip`` command."""
+
+import sys
+
+from ompl_slip.cli import main
+
+sys.exit(main())

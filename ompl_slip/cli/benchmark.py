@@ -1,0 +1,137 @@
+"""``ompl-slip benchmark``: OMPL's Benchmark over registry planners: log, Planner Arena database, summary, plot."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_parent_dirs,
+                                  load_models, load_problem, save_figure)
+
+
+# ompl-slip benchmark
+# --------------------------------------------------------------------------------------------
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    add_terrain_args(p, scenario=True)
+    add_model_args(p, propagator=True)
+    p.add_argument("--planners", default="RRT", metavar="A,B,...",
+                   help="comma-separated planner names of the registry (default RRT; an unknown name "
+                        "lists the valid ones)")
+    p.add_argument("--runs", type=int, default=10, metavar="N", help="runs per planner (default 10)")
+    p.add_argument("--time", type=float, default=10.0, metavar="S",
+                   help="time limit of one run [s] (default 10)")
+    p.add_argument("--memory", type=float, default=4096.0, metavar="MB",
+                   help="memory limit of one run [MB] (default 4096, OMPL's)")
+    p.add_argument("--seed", type=int, default=None, metavar="N",
+                   help="seed OMPL's generator and this package's planners: the benchmark repeats "
+                        "(except runs that stop at the time limit, and optimising planners)")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="LOG",
+                   help="OMPL benchmark log to write (default benchmark-<terrain>.log)")
+    p.add_argument("--db", type=Path, default=None, metavar="SQLITE",
+                   help="also convert the log with OMPL's reader into Planner Arena's SQLite database "
+                        "(replaced if it exists, unless --append)")
+    p.add_argument("--append", action="store_true", help="add to an existing --db instead of replacing it")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                   help="write a figure: time to solution, success rate and path duration per planner")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+
+
+class _ProgressBar:
+    """A one-line text bar on stderr (redrawn in place on a terminal; a line per planner otherwise)."""
+
+    def __init__(self, stream=None, width: int = 30) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.width = width
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.shown = False
+
+    def __call__(self, p) -> None:
+        if not self.tty and not (p.finished and p.run + 1 == p.runs_per_planner):
+            return
+        frac = p.done / p.total if p.total else 1.0
+        fill = round(self.width * frac)
+        eta = p.elapsed / p.done * (p.total - p.done) if p.done else math.nan
+        what = f"{p.planner} run {p.run + 1}/{p.runs_per_planner}" + (" done" if p.finished else "")
+        text = (f"[{'#' * fill}{'-' * (self.width - fill)}] {p.done}/{p.total} {what}, {p.elapsed:.0f} s"
+                + (f", ~{eta:.0f} s left" if math.isfinite(eta) and p.done < p.total else ""))
+        if self.tty:
+            self.stream.write("\r" + text.ljust(79))
+            self.shown = True
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.shown:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.ompl.benchmark import run_benchmark
+    from ompl_slip.plotting import plot_benchmark
+    from ompl_slip.validation import check_int_at_least, check_positive
+
+    check_int_at_least("--runs", args.runs, 1)
+    check_positive("--time", args.time, "s")
+    check_positive("--memory", args.memory, "MB")
+    if args.append and args.db is None:
+        raise ParameterError("--append needs --db")
+    check_parent_dirs(args, ("--output", "--db", "--plot"))
+    rover, model, risk = load_models(args)
+    terrain, start, goal, tolerance = load_problem(args)
+    label = args.scenario or args.terrain.stem
+    output = args.output if args.output is not None else Path(f"benchmark-{label}.log")
+    bar = None if args.no_progress else _ProgressBar()
+    try:
+        result = run_benchmark(
+            terrain, start, goal, args.planners,
+            runs=args.runs, time_limit=args.time, memory_limit=args.memory, rover=rover,
+            slip_model=model, risk=risk, goal_tolerance=tolerance, propagator=args.propagator,
+            seed=args.seed, name=f"ompl-slip_{label}", log_path=output, db_path=args.db,
+            append_db=args.append, progress=bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.plot is not None:
+        save_figure(plot_benchmark(result)["figure"], args.plot)
+    bad = [r for r in result.records if r.solved and r.verify_passed is False]
+    if args.json:
+        doc = result.as_dict()
+        doc.update(terrain=str(terrain.source), plot=str(args.plot) if args.plot else None)
+        print(json.dumps(doc, default=str, allow_nan=True).replace("NaN", "null"))
+    else:
+        print(f"{result.name}: {len(result.planners)} planners x {result.run_count} runs, "
+              f"{result.time_limit:g} s each, on {terrain.source} "
+              f"(start {start[0]:g} {start[1]:g} {math.degrees(start[2]):g} deg, goal {goal[0]:g} {goal[1]:g}), "
+              f"{result.total_time:.1f} s")
+        print(result.summary_table())
+        print(f"wrote OMPL's benchmark log to {result.log_path}")
+        if result.db_path is not None:
+            print(f"wrote Planner Arena database to {result.db_path}")
+        if args.plot is not None:
+            print(f"wrote plot to {args.plot}")
+        if args.seed is not None and not result.seeded:
+            print(f"{PROG}: warning: OMPL's generator could not be seeded in this process", file=sys.stderr)
+    if bad:
+        print(f"{PROG}: warning: {len(bad)} exact solution(s) failed the independent re-simulation "
+              f"(max rho >= 1 somewhere on the path)", file=sys.stderr)
+        return 1
+    return 0
+
+
+COMMAND = Command(
+    help="benchmark planners with OMPL's Benchmark: log, Planner Arena database, summary, plot",
+    configure=configure, run=run,
+    description="Run ompl.tools.Benchmark over registry planners on a terrain, start and goal; "
+                "write OMPL's benchmark log (with max rho_s, max rho_beta, path duration, top "
+                "speed on slopes and the re-simulation verdict as run properties), optionally "
+                "convert it with OMPL's reader into Planner Arena's SQLite database, print a "
+                "summary per planner and plot it.")

@@ -1,0 +1,145 @@
+"""What several ``ompl-slip`` commands share: the :class:`Command` record, the terrain/pose and
+model options, the loaders of rover/slip/risk models and of the planning problem, and the
+checks and writers of output files.
+
+Each loader imports the library lazily, so ``ompl-slip model`` never imports OMPL.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from ompl_slip.errors import OmplSlipError
+
+__all__ = ["PROG", "Command", "add_model_args", "add_terrain_args", "check_parent_dirs", "load_models",
+           "load_problem", "save_figure"]
+
+PROG = "ompl-slip"
+
+
+@dataclass(frozen=True)
+class Command:
+    """One subcommand.
+
+    Attributes
+    ----------
+    help : str
+        One-line summary (shown by ``ompl-slip --help``).
+    configure : callable
+        Adds the subcommand's arguments to its parser.
+    run : callable
+        Takes the parsed namespace, prints results to stdout, returns the exit code.
+        Raises OmplSlipError on bad input (main turns it into exit code 2).
+    description : str
+        Longer text for ``ompl-slip NAME --help``.
+    """
+
+    help: str
+    configure: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+    description: str = ""
+
+
+def add_terrain_args(p: argparse.ArgumentParser, *, scenario: bool) -> None:
+    """--terrain (or --scenario), --resolution, --cell-size; with ``scenario`` the pose options too."""
+    terrain_help = "terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif)"
+    if scenario:
+        where = p.add_mutually_exclusive_group(required=True)
+        where.add_argument("--terrain", type=Path, metavar="FILE", help=terrain_help + "; needs --start and --goal")
+        where.add_argument("--scenario", metavar="NAME",
+                           help="a shipped scenario of terrains/scenarios.json (slope15, cross_slope, crater, "
+                                "rough): terrain, start, goal and goal tolerance")
+        p.add_argument("--start", type=float, nargs=3, metavar=("X", "Y", "YAW_DEG"), default=None,
+                       help="start pose [m m deg] (yaw counter-clockwise from +x; the rover starts standing "
+                            "still); overrides the scenario's")
+        p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"), default=None,
+                       help="goal position [m m] (any heading); overrides the scenario's")
+        p.add_argument("--goal-tolerance", type=float, default=None, metavar="M",
+                       help="goal radius [m] (default: the scenario's, else 0.5)")
+    else:
+        p.add_argument("--terrain", type=Path, required=True, metavar="FILE", help=terrain_help)
+    p.add_argument("--resolution", type=float, default=None, metavar="M",
+                   help="raster cell size [m] (default: the scenario's, 0.1 for a mesh, the DEM's own)")
+    p.add_argument("--cell-size", type=float, default=None, metavar="M",
+                   help="cell size [m] of a .npy DEM, which does not carry one")
+
+
+def add_model_args(p: argparse.ArgumentParser, *, propagator: bool) -> None:
+    """--alpha, --mass, --slip-model (and --propagator)."""
+    p.add_argument("--alpha", type=float, default=None, metavar="A",
+                   help="CVaR risk level in (0, 1) for both risks (default 0.7, Table 3 / Fig. 12)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG",
+                   help="total mass [kg] (default 50, the paper's Section 4.3)")
+    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
+                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
+    if propagator:
+        p.add_argument("--propagator", default="ideal", metavar="ideal|slip",
+                       help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
+
+
+def load_models(args: argparse.Namespace):
+    """(rover, slip model, risk model) from --mass, --slip-model and --alpha (names the option)."""
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
+    from ompl_slip.rover import Rover
+    from ompl_slip.slip_model import SlipModel
+    from ompl_slip.validation import check_finite, check_positive
+
+    alpha = DEFAULT_ALPHA if args.alpha is None else check_finite("--alpha", args.alpha)
+    if not 0.0 < alpha < 1.0:
+        raise ParameterError(f"--alpha must lie in the open interval (0, 1), got {args.alpha!r}")
+    rover = Rover() if args.mass is None else Rover(mass=check_positive("--mass", args.mass, "kg"))
+    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
+    return rover, model, RiskModel(alpha=alpha)
+
+
+def check_parent_dirs(args: argparse.Namespace, flags: Sequence[str]) -> None:
+    """Each output option's directory exists (one line naming the option)."""
+    from ompl_slip.errors import ParameterError
+
+    for flag in flags:
+        path = getattr(args, flag.lstrip("-").replace("-", "_"))
+        if path is not None and not path.parent.is_dir():
+            raise ParameterError(f"{flag} {path}: no such directory {path.parent}")
+
+
+def save_figure(fig, path: Path) -> None:
+    """Write a matplotlib figure; a failure is one line naming the file."""
+    try:
+        fig.savefig(path, dpi=110)
+    except (OSError, ValueError) as exc:
+        raise OmplSlipError(f"{path}: cannot write plot: {exc}") from None
+
+
+
+def load_problem(args: argparse.Namespace):
+    """Terrain, start (x, y, yaw rad), goal and goal tolerance from --terrain/--scenario."""
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.ompl.planning import DEFAULT_GOAL_TOLERANCE
+    from ompl_slip.terrain import Terrain
+    from ompl_slip.terrain_io import load_scenario
+    from ompl_slip.validation import check_finite, check_positive
+
+    scenario = load_scenario(args.scenario) if args.scenario else None
+    if scenario is None and (args.start is None or args.goal is None):
+        raise ParameterError("--terrain needs --start X Y YAW_DEG and --goal X Y")
+    start = tuple(args.start) if args.start is not None else scenario.start
+    goal = tuple(args.goal) if args.goal is not None else scenario.goal
+    for flag, values, names in (("--start", start, ("X", "Y", "YAW_DEG")), ("--goal", goal, ("X", "Y"))):
+        for name, v in zip(names, values):
+            check_finite(f"{flag} {name}", v, "deg" if name == "YAW_DEG" else "m")
+    tolerance = (check_positive("--goal-tolerance", args.goal_tolerance, "m") if args.goal_tolerance is not None
+                 else scenario.goal_tolerance if scenario is not None else DEFAULT_GOAL_TOLERANCE)
+    for flag, value in (("--resolution", args.resolution), ("--cell-size", args.cell_size)):
+        if value is not None:
+            check_positive(flag, value, "m")
+    if scenario is not None:
+        terrain = scenario.terrain(**({} if args.resolution is None else {"resolution": args.resolution}))
+    else:
+        terrain = Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size)
+    return terrain, (start[0], start[1], math.radians(start[2])), goal, tolerance
+

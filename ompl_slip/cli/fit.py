@@ -1,0 +1,84 @@
+"""``ompl-slip fit``: fit the slip model to a dataset CSV (Eqs. 9-10) and write a model file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from ompl_slip.cli.common import PROG, Command
+from ompl_slip.errors import OmplSlipError
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("data", type=Path, metavar="DATA.csv",
+                   help="slip dataset (columns slope_deg, heading_deg, speed_mps or omega_radps, "
+                        "mass_kg, slip_ratio, slip_angle_rad)")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="MODEL.json",
+                   help="model file to write (default: DATA.model.json beside the data)")
+    p.add_argument("--plot", type=Path, default=None, metavar="FIT.png",
+                   help="also write a plot of model vs data (slip vs slope per heading)")
+    p.add_argument("--reference-mass", type=float, default=None, metavar="KG",
+                   help="reference mass m0 of k_m = m / m0 [kg] (default 60)")
+    p.add_argument("--max-slope", type=float, default=None, metavar="DEG",
+                   help="domain |slope| <= this of the fitted model [deg] (default 20)")
+    p.add_argument("--wheel-radius", type=float, default=None, metavar="M",
+                   help="wheel radius [m] for a speed_mps column (default 0.168)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_slip.dataset import DEFAULT_WHEEL_RADIUS, read_dataset
+    from ompl_slip.fitting import fit_slip_model
+    from ompl_slip.slip_model import DEFAULT_MAX_SLOPE, DEFAULT_REFERENCE_MASS
+
+    data = read_dataset(args.data, wheel_radius=(DEFAULT_WHEEL_RADIUS if args.wheel_radius is None
+                                                 else args.wheel_radius))
+    max_slope = DEFAULT_MAX_SLOPE if args.max_slope is None else math.radians(args.max_slope)
+    result = fit_slip_model(
+        data, reference_mass=DEFAULT_REFERENCE_MASS if args.reference_mass is None
+        else args.reference_mass, max_slope=max_slope)
+    output = args.output if args.output is not None else args.data.with_suffix(".model.json")
+    result.save(output)
+    if args.plot is not None:
+        from ompl_slip.plotting import plot_fit
+
+        fig = plot_fit(result.model, data)["figure"]
+        try:
+            fig.savefig(args.plot, dpi=120)
+        except (OSError, ValueError) as exc:
+            raise OmplSlipError(f"{args.plot}: cannot write plot: {exc}") from None
+    m = result.model
+    if args.json:
+        print(json.dumps({
+            "dataset": str(args.data), "n_samples": result.n_samples, "a": list(m.a),
+            "b": list(m.b), "reference_mass_kg": m.reference_mass,
+            "max_slope_deg": math.degrees(m.max_slope), "rmse_slip_ratio": result.rmse_slip_ratio,
+            "rmse_slip_angle_rad": result.rmse_slip_angle, "success": result.success,
+            "messages": list(result.messages), "warnings": list(result.warnings),
+            "output": str(output), "plot": str(args.plot) if args.plot else None,
+        }))
+    else:
+        print(f"fitted {result.n_samples} cases from {args.data} "
+              f"(m0 = {m.reference_mass:g} kg, max slope {math.degrees(m.max_slope):g} deg)")
+        print("a = " + "  ".join(f"{v:.6g}" for v in m.a))
+        print("b = " + "  ".join(f"{v:.6g}" for v in m.b))
+        print(f"RMSE slip ratio = {result.rmse_slip_ratio:.6g}, "
+              f"RMSE slip angle = {result.rmse_slip_angle:.6g} rad")
+        print(f"wrote model to {output}")
+        if args.plot is not None:
+            print(f"wrote plot to {args.plot}")
+    if not result.success:
+        print(f"{PROG}: warning: the fit did not converge: {'; '.join(result.messages)}",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+COMMAND = Command(
+    help="fit the slip model to a dataset CSV and write a model file",
+    configure=configure, run=run,
+    description="Fit a1..a5 and b1..b5 (Eqs. 9-10) by least squares with SLSQP; print them "
+                "and the RMSEs, write the model file, optionally plot model vs data.")

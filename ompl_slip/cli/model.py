@@ -1,0 +1,69 @@
+"""``ompl-slip model``: slip ratio, slip angle and both risks for one state (Eqs. 3-4, 11-13)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from ompl_slip.cli.common import Command
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--slope", type=float, required=True, metavar="DEG",
+                   help="signed slope [deg], positive when the direction of travel climbs")
+    p.add_argument("--heading", type=float, required=True, metavar="DEG",
+                   help="heading relative to the fall line [deg], 0..90")
+    speed = p.add_mutually_exclusive_group(required=True)
+    speed.add_argument("--speed", type=float, metavar="M/S",
+                       help="linear velocity command [m/s] (omega = speed / wheel radius)")
+    speed.add_argument("--omega", type=float, metavar="RAD/S", help="wheel angular speed [rad/s]")
+    p.add_argument("--mass", type=float, required=True, metavar="KG", help="total mass [kg]")
+    p.add_argument("--alpha", type=float, default=None, metavar="A",
+                   help="CVaR risk level in (0, 1) (default 0.7)")
+    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
+                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
+    p.add_argument("--wheel-radius", type=float, default=None, metavar="M",
+                   help="wheel radius [m] for --speed (default 0.168)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_slip.dataset import DEFAULT_WHEEL_RADIUS
+    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
+    from ompl_slip.slip_model import SlipModel
+    from ompl_slip.validation import check_positive
+
+    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
+    risk = RiskModel(alpha=DEFAULT_ALPHA if args.alpha is None else args.alpha)
+    radius = check_positive("--wheel-radius", DEFAULT_WHEEL_RADIUS if args.wheel_radius is None
+                            else args.wheel_radius, "m")
+    omega = args.omega if args.omega is not None else args.speed / radius
+    s, beta = model.slip(math.radians(args.slope), math.radians(args.heading), omega, args.mass)
+    rho_s, rho_b = risk.risks(s, beta)
+    traversable = risk.traversable(s, beta)
+    if args.json:
+        print(json.dumps({
+            "slope_deg": args.slope, "heading_deg": args.heading, "omega_radps": omega,
+            "mass_kg": args.mass, "alpha": risk.alpha, "slip_ratio": s, "slip_angle_rad": beta,
+            "rho_slip_ratio": rho_s, "rho_slip_angle": rho_b, "traversable": traversable,
+            "slip_model": str(args.slip_model) if args.slip_model else None,
+        }))
+        return 0
+    speed = f" ({args.speed:g} m/s)" if args.speed is not None else ""
+    print(f"slope {args.slope:g} deg, heading {args.heading:g} deg, omega {omega:.4g} rad/s{speed}, "
+          f"mass {args.mass:g} kg")
+    print(f"slip ratio s      = {s:.6g}")
+    print(f"slip angle beta   = {beta:.6g} rad ({math.degrees(beta):.4g} deg)")
+    print(f"rho(R_s)          = {rho_s:.6g}   (CVaR, alpha = {risk.alpha:g})")
+    print(f"rho(R_beta)       = {rho_b:.6g}")
+    print(f"traversable       = {'yes' if traversable else 'no'}")
+    return 0
+
+
+COMMAND = Command(
+    help="evaluate slip ratio, slip angle and both risks for one state",
+    configure=configure, run=run,
+    description="Evaluate the slip model (Eqs. 3-4) and the CVaR risk model (Eqs. 11-13) "
+                "for one slope, heading, speed and mass, and say whether it is traversable.")

@@ -1,0 +1,141 @@
+"""``ompl-slip plan``: a risk-constrained path over a terrain (the paper's Algorithm 1 by default)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_parent_dirs,
+                                  load_models, load_problem, save_figure)
+
+
+#: Files ``plan --output`` writes, by extension.
+PLAN_OUTPUTS = (".json", ".csv")
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    add_terrain_args(p, scenario=True)
+    add_model_args(p, propagator=True)
+    p.add_argument("--planner", default="RRT", metavar="NAME",
+                   help="planner name of the registry (default RRT, the paper's Algorithm 1; an unknown "
+                        "name lists the valid ones)")
+    p.add_argument("--time", type=float, default=None, metavar="S",
+                   help="time limit of the solve [s] (default 10)")
+    p.add_argument("--seed", type=int, default=None, metavar="N",
+                   help="seed: the same seed and inputs give the same path")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="PATH.json|.csv",
+                   help="write the plan: JSON (states, controls, dense trajectory, verification) or "
+                        "CSV (the dense trajectory, metadata as # comment lines)")
+    p.add_argument("--plot", type=Path, default=None, metavar="PATH.png",
+                   help="write a figure: the path over the terrain, linear velocity and both risks "
+                        "against time")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+
+def _check_plan_args(args: argparse.Namespace) -> None:
+    """Everything that can be checked before loading files and planning (names the option)."""
+    from ompl_slip.errors import ParameterError, unknown_name
+    from ompl_slip.ompl.glue import PROPAGATORS
+    from ompl_slip.ompl.registry import PLANNERS
+    from ompl_slip.validation import check_positive
+
+    if args.planner not in PLANNERS:
+        raise unknown_name("planner", args.planner, tuple(PLANNERS))
+    if args.propagator not in PROPAGATORS:
+        raise unknown_name("propagator", args.propagator, PROPAGATORS)
+    if args.time is not None:
+        check_positive("--time", args.time, "s")
+    if args.seed is not None and args.seed < 0:
+        raise ParameterError(f"--seed must be a non-negative integer, got {args.seed}")
+    if args.output is not None and args.output.suffix.lower() not in PLAN_OUTPUTS:
+        raise ParameterError(f"--output {args.output}: unknown extension {args.output.suffix or '(none)'!r}; "
+                             f"valid: {', '.join(PLAN_OUTPUTS)}")
+    if args.plot is not None:
+        from matplotlib.figure import Figure
+
+        kinds = Figure().canvas.get_supported_filetypes()
+        if args.plot.suffix.lower().lstrip(".") not in kinds:
+            raise ParameterError(f"--plot {args.plot}: unknown image extension {args.plot.suffix or '(none)'!r}; "
+                                 f"valid: {', '.join('.' + k for k in sorted(kinds))}")
+    check_parent_dirs(args, ("--output", "--plot"))
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_slip.ompl.planning import DEFAULT_TIME_LIMIT, plan
+
+    _check_plan_args(args)
+    rover, model, risk = load_models(args)
+    time_limit = DEFAULT_TIME_LIMIT if args.time is None else args.time
+    terrain, start, goal, tolerance = load_problem(args)
+    result = plan(terrain, start, goal, args.planner, rover=rover, slip_model=model, risk=risk,
+                  time_limit=time_limit, goal_tolerance=tolerance, seed=args.seed,
+                  propagator=args.propagator)
+    has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
+    ver = result.verify() if has_path else None
+    warnings: list[str] = []
+    if args.output is not None:
+        if args.output.suffix.lower() == ".json":
+            result.to_json(args.output)
+        elif has_path:
+            result.to_csv(args.output)
+        else:
+            warnings.append(f"no path to write to {args.output} (status: {result.status})")
+    if args.plot is not None:
+        if has_path:
+            from ompl_slip.plotting import plot_sweep
+
+            label = f"{result.planner_ran}, α = {risk.alpha:g}, m = {rover.mass:g} kg"
+            fig, _ = plot_sweep(terrain, [result.trajectory()], [label], start=start, goal=goal,
+                                title=f"{Path(terrain.source).name}: {result.status.lower()}")
+            save_figure(fig, args.plot)
+        else:
+            warnings.append(f"no path to plot to {args.plot} (status: {result.status})")
+    if args.json:
+        from dataclasses import asdict
+
+        doc = result.metadata()
+        doc.update(n_states=len(result.states), verification=asdict(ver) if ver else None,
+                   output=str(args.output) if args.output else None,
+                   plot=str(args.plot) if args.plot and has_path else None)
+        print(json.dumps(doc, default=str, allow_nan=True).replace("NaN", "null").replace("Infinity", "null"))
+    else:
+        seed = f", seed {args.seed}" if args.seed is not None else ""
+        print(f"terrain {terrain.source}: {terrain.shape[0]} x {terrain.shape[1]} cells of {terrain.cell_size:g} m")
+        print(f"start ({start[0]:g}, {start[1]:g}, {math.degrees(start[2]):g} deg), goal ({goal[0]:g}, "
+              f"{goal[1]:g}) within {tolerance:g} m; alpha {risk.alpha:g}, mass {rover.mass:g} kg, "
+              f"{args.propagator} propagator, {time_limit:g} s limit{seed}")
+        print(f"status            : {result.status}" + (f" ({result.message})" if result.message else ""))
+        print(f"planner ran       : {result.planner_ran} ({result.implementation})")
+        print(f"solve time        : {result.solve_time:.3f} s")
+        if has_path:
+            print(f"path              : {len(result.states)} states, duration {result.duration:.1f} s, "
+                  f"ends {result.goal_distance:.3f} m from the goal")
+            print(f"max risks         : rho(R_s) {ver.max_rho_s:.4f}, rho(R_beta) {ver.max_rho_beta:.4f} "
+                  f"(threshold 1)")
+            print(f"verification      : {'passed' if ver.passed else 'FAILED'} (re-simulated, {ver.samples} "
+                  f"samples every {ver.dt:g} s or finer; {ver.off_domain_samples} off the model's domain; "
+                  f"segment ends within {ver.max_state_error:.1e} m of the planner's states)")
+        else:
+            print("path              : none")
+        if args.output is not None and not any(str(args.output) in w for w in warnings):
+            print(f"wrote plan to {args.output}")
+        if args.plot is not None and has_path:
+            print(f"wrote plot to {args.plot}")
+    for w in warnings:
+        print(f"{PROG}: warning: {w}", file=sys.stderr)
+    return 0 if result.solved else 1
+
+
+COMMAND = Command(
+    help="plan a risk-constrained path for the rover over a terrain (the paper's Algorithm 1 by default)",
+    configure=configure, run=run,
+    description="Plan with a registry planner (default RRT) under the slip-risk constraints "
+                "rho(R_s) < 1 and rho(R_beta) < 1 from a start pose to a goal position; print "
+                "the status, the planner that ran, solve time, path duration, the path's max "
+                "risks and its independent re-simulation; --output writes the plan as JSON or "
+                "CSV, --plot draws the path over the terrain with velocity and risks. Exit 0 "
+                "when an exact, verified solution was found, 1 when not, 2 on bad input.")

@@ -1,0 +1,103 @@
+"""``ompl-slip riskmap``: top safe speed, best heading and safe headings for every place on a terrain."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, check_parent_dirs, load_models,
+                                  save_figure)
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    add_terrain_args(p, scenario=False)
+    add_model_args(p, propagator=False)
+    p.add_argument("--speed", type=float, default=None, metavar="M/S",
+                   help="speed of the safe-heading fraction [m/s], 0..0.3 (default 0.3, the top "
+                        "speed)")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                   help="write a figure: top safe speed and safe-heading fraction over the "
+                        "terrain, with best-heading arrows")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="NPZ",
+                   help="write the arrays (numpy .npz, see RiskMap.save)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.riskmap import risk_map
+    from ompl_slip.terrain import Terrain
+    from ompl_slip.validation import check_finite, check_positive
+
+    rover, model, risk = load_models(args)
+    speed = rover.max_speed if args.speed is None else check_finite("--speed", args.speed, "m/s")
+    if not 0.0 <= speed <= rover.max_speed:
+        raise ParameterError(f"--speed must lie in [0, {rover.max_speed:g}] m/s (the rover's top "
+                             f"speed), got {args.speed!r}")
+    for flag, value in (("--resolution", args.resolution), ("--cell-size", args.cell_size)):
+        if value is not None:
+            check_positive(flag, value, "m")
+    check_parent_dirs(args, ("--plot", "--output"))
+    terrain = Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size)
+    rm = risk_map(terrain, rover, model, risk, speed=speed)
+    if args.output is not None:
+        rm.save(args.output)
+    if args.plot is not None:
+        from matplotlib.figure import Figure
+
+        from ompl_slip.plotting import plot_risk_map
+
+        fig = Figure(figsize=(13, 5.2), layout="constrained")
+        ax_top, ax_frac = fig.subplots(1, 2)
+        plot_risk_map(rm, terrain, "top_safe_speed", ax=ax_top)
+        plot_risk_map(rm, terrain, "safe_heading_fraction", ax=ax_frac)
+        fig.suptitle(f"{args.terrain.name}: risk map")
+        save_figure(fig, args.plot)
+    st = rm.summary()
+    if args.json:
+        print(json.dumps({
+            "terrain": str(args.terrain), "shape": list(terrain.shape),
+            "cell_size_m": terrain.cell_size, "alpha": rm.alpha, "mass_kg": rm.mass,
+            "max_speed_mps": rm.max_speed, "speed_mps": rm.speed,
+            "ground_cells": st["ground_cells"], "traversable_fraction": st["traversable"],
+            "off_domain_fraction": st["off_domain"],
+            "top_safe_speed_mps": {"median": st["top_speed_median"], "min": st["top_speed_min"],
+                                   "max": st["top_speed_max"]},
+            "safe_at_speed_fraction": st["safe_at_speed"],
+            "mean_safe_heading_fraction": st["mean_safe_heading_fraction"],
+            "slip_model": str(args.slip_model) if args.slip_model else None,
+            "output": str(args.output) if args.output else None,
+            "plot": str(args.plot) if args.plot else None,
+        }))
+        return 0
+    ny, nx = terrain.shape
+    print(f"terrain {args.terrain}: {ny} x {nx} cells of {terrain.cell_size:g} m, "
+          f"{st['ground_cells']} with ground")
+    print(f"alpha {rm.alpha:g}, mass {rm.mass:g} kg, max speed {rm.max_speed:g} m/s"
+          + (f", slip model {args.slip_model}" if args.slip_model else ""))
+    print(f"traversable       : {100 * st['traversable']:.1f} % of the ground "
+          f"({100 * st['off_domain']:.1f} % steeper than the model's "
+          f"{math.degrees(model.max_slope):g} deg domain)")
+    if st["traversable"] > 0.0:
+        print(f"top safe speed    : median {st['top_speed_median']:.3f}, min "
+              f"{st['top_speed_min']:.3f}, max {st['top_speed_max']:.3f} m/s (traversable cells)")
+    else:
+        print("top safe speed    : 0 everywhere (nothing is safe, not even standstill)")
+    print(f"{f'safe at {rm.speed:g} m/s':<18}: {100 * st['safe_at_speed']:.1f} % of the ground at some "
+          f"heading; {100 * st['mean_safe_heading_fraction']:.1f} % of headings on average")
+    if args.output is not None:
+        print(f"wrote arrays to {args.output}")
+    if args.plot is not None:
+        print(f"wrote plot to {args.plot}")
+    return 0
+
+
+COMMAND = Command(
+    help="top safe speed, best heading and safe headings for every place on a terrain",
+    configure=configure, run=run,
+    description="What an operator wants to see before planning: for every raster cell the "
+                "largest speed at which some heading keeps both risks below 1, the heading "
+                "that achieves it, and the fraction of headings safe at --speed. Prints a "
+                "summary; --plot draws it over the terrain, --output writes the arrays.")
