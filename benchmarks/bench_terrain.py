@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ompl_slip import Terrain
-from ompl_slip.terrain_io import grid_mesh, write_ply
+from ompl_slip.exchange.mesh import grid_mesh, write_ply
 
 EXTENT = 20.0
 

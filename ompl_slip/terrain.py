@@ -10,7 +10,7 @@ Lookups (the contract the planner and the path verifier share):
   of the cell that contains the point, nothing interpolated. A planner that tabulates per cell
   and a verifier that queries points therefore agree exactly.
 - **Height is the cell's plane evaluated at the point**: ``z_c + gx*(x - x_c) + gy*(y - y_c)``.
-  For a mesh the plane is the plane of the face the cell-centre ray hit, so height is exact on
+  For a mesh the plane is the plane of the highest face over the cell centre, so height is exact on
   planar faces (and continuous wherever neighbouring cells lie on one face); across a crease it
   steps at the cell edge. For a heightmap the gradient is the finite-difference one.
 - **No ground is NaN**: off the raster and in holes, ``contains`` is False and every other query
@@ -36,6 +36,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ompl_slip import raster, terrain_io
 from ompl_slip.errors import TerrainError
+from ompl_slip.exchange import dem as dem_io
+from ompl_slip.exchange import mesh as mesh_io
 from ompl_slip.terrain_io import DEFAULT_MAX_CELLS, DEM_EXTENSIONS
 
 __all__ = ["Terrain"]
@@ -231,13 +233,14 @@ class Terrain:
         footprint: tuple[float, float] | None = None,
         max_cells: int = DEFAULT_MAX_CELLS,
     ) -> "Terrain":
-        """Terrain from a triangle mesh, by downward ray casting at the raster's cell centres.
+        """Terrain from a triangle mesh: the highest face over each cell centre, seen from above.
 
         The raster starts at the mesh's lower x-y corner and has ``ceil(extent / resolution)``
-        cells per axis. Each cell takes the highest face its centre's vertical ray hits (the top
-        surface where the mesh overhangs): the height of that face at the centre and its normal.
-        Cells whose ray misses are holes. Building costs one ray per cell; queries then touch only
-        the raster, so they cost the same for 1k and 1M faces.
+        cells per axis. Each cell takes the highest face whose x-y projection covers its centre
+        (what a vertical ray through the centre hits first: the top surface where the mesh
+        overhangs): the height of that face at the centre and its normal. Cells no face covers are
+        holes. Building is vectorised (:mod:`ompl_slip.rasterize`: no Python call per cell or
+        face); queries then touch only the raster, so they cost the same for 1k and 1M faces.
 
         Parameters
         ----------
@@ -255,16 +258,16 @@ class Terrain:
         Raises
         ------
         TerrainError
-            See :func:`ompl_slip.terrain_io.read_mesh`; also a nearly vertical mesh or one with no
+            See :func:`ompl_slip.exchange.mesh.read_mesh`; also a nearly vertical mesh or one with no
             ground seen from above (suggests another ``up_axis``), a mesh smaller than one cell,
             a bad resolution or a raster larger than ``max_cells``.
         """
-        mesh = terrain_io.read_mesh(source, up_axis)
-        name = terrain_io.describe_source(source)
-        terrain_io.check_up_facing(mesh, name, up_axis)
+        mesh = mesh_io.read_mesh(source, up_axis)
+        name = mesh_io.describe_source(source)
+        mesh_io.check_up_facing(mesh, name, up_axis)
         lo, hi = mesh.bounds[0], mesh.bounds[1]
         origin, shape = terrain_io.raster_geometry((lo[0], lo[1]), (hi[0], hi[1]), resolution, name, max_cells)
-        heights, normals = terrain_io.rasterize_mesh(mesh, origin, shape, float(resolution), name)
+        heights, normals = mesh_io.rasterize_mesh(mesh, origin, shape, float(resolution), name)
         if np.isnan(heights).all():
             raise TerrainError(f"{name}: no ground seen from above with up_axis={up_axis!r}; try another up_axis")
         log.debug("%s: %d faces -> raster %d x %d at %g m", name, len(mesh.faces), shape[0], shape[1], resolution)
@@ -281,10 +284,10 @@ class Terrain:
     ) -> "Terrain":
         """Terrain from a DEM raster file: ``.npy`` (needs ``cell_size``) or GeoTIFF.
 
-        See :func:`ompl_slip.terrain_io.read_dem` for the orientation conventions, the GeoTIFF
+        See :func:`ompl_slip.exchange.dem.read_dem` for the orientation conventions, the GeoTIFF
         tags read and nodata handling. GeoTIFF needs the ``geotiff`` extra (tifffile).
         """
-        dem = terrain_io.read_dem(path, cell_size, origin)
+        dem = dem_io.read_dem(path, cell_size, origin)
         return cls(dem.heights, dem.cell_size, dem.origin, footprint=footprint, source=str(path))
 
     @classmethod
@@ -303,7 +306,7 @@ class Terrain:
 
         ``.npy``, ``.tif`` and ``.tiff`` are DEMs (``cell_size``, ``origin`` apply; ``up_axis`` must
         be "z"); if ``resolution`` is given and differs from the DEM's cell size the DEM is
-        resampled (its mesh, through the cell centres, is ray cast at ``resolution``).
+        resampled (its mesh, through the cell centres, is rasterised at ``resolution``).
         Everything else is a mesh (``resolution`` default 0.1 m, ``up_axis`` apply).
         """
         p = Path(path)
@@ -330,8 +333,8 @@ class Terrain:
 
     def to_mesh(self) -> "Any":
         """The terrain as a trimesh.Trimesh through the cell centres (see
-        :func:`ompl_slip.terrain_io.heightmap_mesh`): half a cell smaller than the raster per side."""
-        return terrain_io.heightmap_mesh(np.array(self._heights), self._cell_size, self._origin)
+        :func:`ompl_slip.exchange.mesh.heightmap_mesh`): half a cell smaller than the raster per side."""
+        return mesh_io.heightmap_mesh(np.array(self._heights), self._cell_size, self._origin)
 
     def export(self, path: str | os.PathLike[str]) -> None:
         """Write :meth:`to_mesh` to a mesh file; the format follows the extension (PLY, STL, OBJ,
@@ -341,18 +344,18 @@ class Terrain:
         ``up_axis="z"``, or rotate it for a Y-up viewer."""
         p = Path(path)
         suffix = p.suffix.lower()
-        if suffix not in terrain_io.mesh_extensions():
+        if suffix not in mesh_io.mesh_extensions():
             raise TerrainError(
                 f"{p}: unknown mesh format {suffix or '(no extension)'!r}; "
-                f"valid: {', '.join(terrain_io.mesh_extensions())}"
+                f"valid: {', '.join(mesh_io.mesh_extensions())}"
             )
         try:
             if suffix == ".ply":
-                terrain_io.write_ply(self.to_mesh(), p)
+                mesh_io.write_ply(self.to_mesh(), p)
             else:
                 self.to_mesh().export(str(p))
         except Exception as exc:
-            raise TerrainError(f"{p}: cannot export the terrain ({terrain_io._one_line(exc)})") from None
+            raise TerrainError(f"{p}: cannot export the terrain ({terrain_io.one_line(exc)})") from None
 
     # ---------------------------------------------------------------------------------------
     # properties

@@ -1,7 +1,9 @@
-"""Generate the terrains shipped in this folder, and scenarios.json with their starts and goals.
+"""Generate the shipped terrains and scenarios.json with their starts and goals.
 
-Run from anywhere: ``python terrains/make_terrains.py`` (rewrites the .ply files and scenarios.json
-next to this script; deterministic: the rough terrain's noise is seeded). Alter the parameters
+They are package data, ``ompl_slip/data/terrains/`` (so an installed wheel has them); the files
+of this folder link there. Run from anywhere: ``python terrains/make_terrains.py`` (rewrites the
+.ply files and scenarios.json in the package data folder; deterministic: the rough terrain's noise
+is seeded). Alter the parameters
 below to make variants; ``--out DIR`` writes elsewhere. Each terrain is a regular grid of
 vertices, two triangles per grid square, in binary PLY with float64 vertices (z up, metres).
 Needs the ompl_slip package importable (``pip install -e .`` in the repository).
@@ -20,9 +22,11 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from ompl_slip.terrain_io import grid_mesh, write_ply
+from ompl_slip.exchange.mesh import grid_mesh, write_ply
 
 HERE = Path(__file__).resolve().parent
+#: Where the shipped terrains live: the package's data folder (this folder links to it).
+DATA = HERE.parent / "ompl_slip" / "data" / "terrains"
 log = logging.getLogger("make_terrains")
 
 #: Goal tolerance written for every scenario, m (a disc around the goal point).
@@ -163,7 +167,7 @@ SCENARIOS = [
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=HERE, help="output folder (default: this folder)")
+    parser.add_argument("--out", type=Path, default=DATA, help="output folder (default: ompl_slip/data/terrains)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     out: Path = args.out

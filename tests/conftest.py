@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from ompl_slip import Terrain
-from ompl_slip.terrain_io import TERRAINS_DIR, grid_mesh, load_scenario
+from ompl_slip.exchange.mesh import grid_mesh
+from ompl_slip.scenarios import SCENARIOS_DIR, load_scenario
 
 if TYPE_CHECKING:  # trimesh is imported by the first test that builds a mesh, not by collection
     import trimesh
@@ -51,14 +52,14 @@ def plane_height() -> Callable[..., np.ndarray]:
 
 @pytest.fixture(scope="session")
 def make_grid_mesh() -> Callable[..., "trimesh.Trimesh"]:
-    """``make_grid_mesh(xs, ys, z)``: :func:`ompl_slip.terrain_io.grid_mesh`."""
+    """``make_grid_mesh(xs, ys, z)``: :func:`ompl_slip.exchange.mesh.grid_mesh`."""
     return grid_mesh
 
 
 @pytest.fixture(scope="session")
 def terrains_dir() -> Path:
-    """The repository's terrains/ folder."""
-    return TERRAINS_DIR
+    """The shipped terrains (package data) and their scenarios.json."""
+    return SCENARIOS_DIR
 
 
 @pytest.fixture(scope="session")

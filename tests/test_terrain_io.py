@@ -11,7 +11,7 @@ import pytest
 import trimesh
 
 from ompl_slip import Terrain, TerrainError, UnknownNameError
-from ompl_slip.terrain_io import load_scenario, scenario_names
+from ompl_slip.scenarios import load_scenario, scenario_names
 from ompl_slip.tolerances import TOL
 
 DEG = math.pi / 180.0
@@ -314,22 +314,3 @@ def test_bad_origin():
         Terrain.from_heightmap(np.zeros((3, 3)), 1.0, origin=(1.0,))
     with pytest.raises(TerrainError, match=r"origin must be finite"):
         Terrain.from_heightmap(np.zeros((3, 3)), 1.0, origin=(math.nan, 0.0))
-
-
-def test_old_rtree_without_bulk_loading_falls_back_to_trimesh_tree(monkeypatch, plane_mesh):
-    import rtree
-
-    original = rtree.index.Index
-    calls = []
-
-    def index(*args, **kwargs):
-        if args and isinstance(args[0], tuple):
-            calls.append("bulk")
-            raise NotImplementedError("libspatialindex >= 2.1 needed for bulk insert")
-        calls.append("stream")
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(rtree.index, "Index", index)
-    t = Terrain.from_mesh(plane_mesh(10.0, 45.0), 0.1)
-    assert calls == ["bulk", "stream"]
-    np.testing.assert_allclose(t.slope_magnitude, 10 * DEG, atol=TOL.terrain_slope)
