@@ -1,0 +1,94 @@
+"""``plan(..., optimize=SECONDS)``: the path optimiser wired to the planning problem's checker.
+
+:func:`optimize_result` takes a solved :class:`~ompl_slip.PlanResult`, runs
+:func:`ompl_slip.optimize.optimize_path` with the checker's step check
+(:func:`ompl_slip.ompl.stepper.step_check`) and the risk map's top safe speeds as the first guess
+of each step's speed, and re-checks the outcome independently with :meth:`PlanResult.verify`:
+the optimised result is returned only if it passes and ends in the goal disc; otherwise the
+result it was given comes back unchanged (never an unsafe path).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import replace
+from typing import Any
+
+from ompl_slip.errors import ParameterError
+from ompl_slip.optimize import OptimizeSettings, OptimizeStats, optimize_path
+from ompl_slip.ompl.stepper import step_check
+from ompl_slip.plan_result import PlanResult
+from ompl_slip.riskmap import risk_map
+from ompl_slip.steering import speed_cap_lookup
+from ompl_slip.validation import check_nonnegative
+
+log = logging.getLogger(__name__)
+
+
+def optimize_result(result: PlanResult, budget: float, *, seed: int | None = None,
+                    settings: OptimizeSettings | None = None, setup: Any = None) -> tuple[PlanResult, OptimizeStats | None]:
+    """Make a solved plan faster within ``budget`` seconds, keeping it safe (module docstring).
+
+    Parameters
+    ----------
+    result : PlanResult
+        A solved result (``result.solved``) with the ideal propagator.
+    budget : float, s
+        Wall-clock budget of the shortcuts after re-timing (>= 0).
+    seed : int, optional
+        Seed of the optimiser's random choices (default: the result's seed).
+    settings : OptimizeSettings, optional
+    setup : planning.Setup, optional
+        The OMPL problem the result was planned on (its checker is reused); default: built anew
+        from the result's fields.
+
+    Returns
+    -------
+    result : PlanResult
+        The optimised result, or ``result`` itself when optimisation did not yield a faster path
+        that passes :meth:`PlanResult.verify`.
+    stats : OptimizeStats or None
+        None when nothing ran (unsolved input).
+
+    Raises
+    ------
+    ParameterError
+        ``budget`` negative or not finite, or a slip-aware result (``propagator="slip"``: its
+        arcs change with speed, so re-timing does not keep them).
+    """
+    budget = check_nonnegative("budget", budget, "s")
+    if not math.isfinite(budget):
+        raise ParameterError(f"budget must be finite, got {budget!r}")
+    if result.propagator != "ideal":
+        raise ParameterError("optimize needs propagator='ideal' (a slip-aware path's arcs change with its "
+                             f"speed), got propagator={result.propagator!r}")
+    if not result.solved or len(result.controls) == 0:
+        return result, None
+    settings = settings if settings is not None else OptimizeSettings()
+    if setup is None:
+        from ompl_slip.ompl.planning import PlanningOptions, build_setup
+
+        setup = build_setup(result.terrain, result.start, result.goal, rover=result.rover,
+                            slip_model=result.slip_model, risk=result.risk,
+                            goal_tolerance=result.goal_tolerance, propagator=result.propagator,
+                            options=PlanningOptions(**result.options), seed=result.seed)
+    rmap = risk_map(result.terrain, result.rover, result.slip_model, result.risk)
+    cap = speed_cap_lookup(rmap.top_safe_speed, result.terrain.origin, result.terrain.cell_size)
+    step = step_check(setup.si, setup.checker)
+    path, stats = optimize_path(result.states, result.controls, result.durations, rover=result.rover,
+                                step_size=result.step_size, step=step, cap=cap, goal=result.goal,
+                                goal_tolerance=result.goal_tolerance, budget=budget,
+                                seed=result.seed if seed is None else seed, settings=settings)
+    del step, setup
+    if path is None or not stats.duration_after < stats.duration_before:
+        return result, stats
+    goal_distance = math.hypot(path.states[-1, 0] - result.goal[0], path.states[-1, 1] - result.goal[1])
+    candidate = replace(result, states=path.states, controls=path.controls, durations=path.durations,
+                        goal_distance=goal_distance)
+    ver = candidate.verify()
+    if not ver.passed or goal_distance > result.goal_tolerance * (1.0 + 1e-9):
+        log.error("optimize: the optimised path failed re-simulation (max rho_s %.4f, max rho_beta %.4f, "
+                  "goal distance %.3f m); returning the planned path", ver.max_rho_s, ver.max_rho_beta, goal_distance)
+        return result, replace(stats, duration_after=stats.duration_before)
+    return candidate, stats
