@@ -42,7 +42,7 @@ from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.trajectory import Trajectory, Verification, evaluate, simulate
+from ompl_slip.trajectory import Trajectory, Verification, evaluate, judge, simulate
 
 PLAN_FILE_FORMAT = "ompl-slip-plan"
 PLAN_FILE_VERSION = 1
@@ -153,19 +153,7 @@ class PlanResult:
         """
         samples, ends = self._simulate(dt)
         traj = evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples, self._controls())
-        finite = np.isfinite(traj.rho_s) & np.isfinite(traj.rho_beta)
-        max_s = float(np.max(traj.rho_s)) if len(traj) else math.inf
-        max_b = float(np.max(traj.rho_beta)) if len(traj) else math.inf
-        n = len(self.controls)
-        err = np.hypot(ends[:n, 0] - self.states[1:, 0], ends[:n, 1] - self.states[1:, 1]) if n else np.zeros(1)
-        end = ends[-1]
-        return Verification(
-            passed=bool(finite.all() and max_s < 1.0 and max_b < 1.0),
-            max_rho_s=max_s, max_rho_beta=max_b, min_margin=1.0 - max(max_s, max_b),
-            off_domain_samples=int((~finite).sum()), max_state_error=float(err.max()),
-            goal_distance=float(math.hypot(end[0] - self.goal[0], end[1] - self.goal[1])),
-            dt=float(dt), samples=len(traj),
-        )
+        return judge(traj, ends, self.states, self.goal, dt)
 
     # ------------------------------------------------------------------ files
     def metadata(self) -> dict[str, Any]:

@@ -77,6 +77,25 @@ def body_velocity(omega_l, omega_r, wheel_radius: float, track: float):
     return 0.5 * wheel_radius * (omega_l + omega_r), wheel_radius * (omega_r - omega_l) / track
 
 
+def wheel_speeds(v, yaw_rate, wheel_radius: float, track: float):
+    """Wheel speeds that drive a forward speed and yaw rate: the inverse of :func:`body_velocity`.
+
+    Parameters
+    ----------
+    v : float or array, m/s
+    yaw_rate : float or array, rad/s
+    wheel_radius : float, m
+    track : float, m
+
+    Returns
+    -------
+    omega_l, omega_r : float or array, rad/s
+        ``(v -+ yaw_rate d / 2) / r``.
+    """
+    half = 0.5 * track * yaw_rate
+    return (v - half) / wheel_radius, (v + half) / wheel_radius
+
+
 def arc_displacement(yaw0, vx, vy, yaw_rate, t):
     """Exact world-frame displacement of a body moving at constant body velocity on an arc.
 
@@ -198,6 +217,10 @@ class Rover:
     def velocity(self, omega_l, omega_r):
         """Forward speed (m/s) and yaw rate (rad/s) for wheel speeds (rad/s), Eq. 14."""
         return body_velocity(omega_l, omega_r, self.wheel_radius, self.track)
+
+    def wheel_speeds(self, v, yaw_rate):
+        """Wheel speeds (rad/s) that drive forward speed ``v`` (m/s) and ``yaw_rate`` (rad/s)."""
+        return wheel_speeds(v, yaw_rate, self.wheel_radius, self.track)
 
     def slip_omega(self, omega_l, omega_r):
         """The wheel angular speed that enters the slip model, ``|v| / r`` in rad/s."""

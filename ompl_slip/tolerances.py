@@ -72,6 +72,16 @@ class Tolerances:
         A risk map's best heading on the descending branch keeps at least this from the contour
         direction (delta = pi/2 from uphill belongs to the climbing branch by Table 1's
         convention), so that the reported heading is evaluated on the branch it was chosen on.
+    control_bounds : float, rad/s
+        Slack on the rover's wheel-speed limits when a user's control (unicycle ``(v, omega)`` or
+        a callable's) is converted to wheel speeds: ``(v -+ omega d / 2) / r`` of a control on
+        the limit lands a few ulp outside it. 1e-9 rad/s moves a wheel rim ~1e-10 m/s.
+    step_reach : float
+        Relative slack on the distance a user's propagation step may move the rover,
+        ``|v| duration`` (explicit Euler moves exactly that far; rounding adds ~1e-16 relative).
+    step_heading : float, rad
+        Largest difference between a user's propagated heading and ``yaw + omega duration``
+        (both wrapped): the step check covers only the headings the control sweeps.
     """
 
     zero: float = 1e-12
@@ -90,6 +100,9 @@ class Tolerances:
     flat_slope: float = 1e-6
     risk_map_speed: float = 1e-9
     risk_map_heading: float = 1e-9
+    control_bounds: float = 1e-9
+    step_reach: float = 1e-9
+    step_heading: float = 1e-9
 
 
 TOL = Tolerances()

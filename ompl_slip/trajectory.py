@@ -109,6 +109,12 @@ class Verification:
     dt : float, s
         Sampling step used.
     samples : int
+    unsafe_fraction : float
+        Fraction of the samples that fail (off the terrain or the domain, or a risk >= 1).
+    unsafe_segments : tuple of int
+        Indices of the control segments (path segments) with a failing sample.
+    first_unsafe : (t, x, y) or None
+        Time (s) and position (m) of the first failing sample.
     """
 
     passed: bool
@@ -120,6 +126,44 @@ class Verification:
     goal_distance: float
     dt: float
     samples: int
+    unsafe_fraction: float = 0.0
+    unsafe_segments: tuple[int, ...] = ()
+    first_unsafe: tuple[float, float, float] | None = None
+
+
+def judge(traj: "Trajectory", ends: np.ndarray, states: np.ndarray, goal, dt: float) -> Verification:
+    """Judge a re-simulated, evaluated path (:func:`simulate`, then :func:`evaluate`).
+
+    Parameters
+    ----------
+    traj : Trajectory
+    ends : (k, 3) array
+        Re-simulated pose at the end of each segment.
+    states : (n, 3) array
+        The path's own states; ``states[i + 1]`` is compared with ``ends[i]``.
+    goal : (x, y) or None, m
+        For ``goal_distance`` (NaN without a goal).
+    dt : float, s
+        The sampling step used.
+    """
+    finite = np.isfinite(traj.rho_s) & np.isfinite(traj.rho_beta)
+    unsafe = ~finite | (traj.rho_s >= 1.0) | (traj.rho_beta >= 1.0)
+    max_s = float(np.max(traj.rho_s)) if len(traj) else math.inf
+    max_b = float(np.max(traj.rho_beta)) if len(traj) else math.inf
+    n = min(len(ends), len(states) - 1)
+    err = np.hypot(ends[:n, 0] - states[1:n + 1, 0], ends[:n, 1] - states[1:n + 1, 1]) if n > 0 else np.zeros(1)
+    end = ends[-1]
+    goal_distance = math.nan if goal is None else float(math.hypot(end[0] - goal[0], end[1] - goal[1]))
+    first = int(np.argmax(unsafe)) if unsafe.any() else None
+    return Verification(
+        passed=bool(len(traj) > 0 and not unsafe.any()),
+        max_rho_s=max_s, max_rho_beta=max_b, min_margin=1.0 - max(max_s, max_b),
+        off_domain_samples=int((~finite).sum()), max_state_error=float(err.max()),
+        goal_distance=goal_distance, dt=float(dt), samples=len(traj),
+        unsafe_fraction=float(unsafe.mean()) if len(traj) else 1.0,
+        unsafe_segments=tuple(int(k) for k in np.unique(traj.segment[unsafe])),
+        first_unsafe=None if first is None else (float(traj.t[first]), float(traj.x[first]), float(traj.y[first])),
+    )
 
 
 def _sample_times(duration: float, dt: float) -> np.ndarray:
