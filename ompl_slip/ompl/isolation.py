@@ -27,11 +27,18 @@ class WorkerError(OmplSlipError, RuntimeError):
     """The fresh process failed without an exception that could be sent back."""
 
 
-def call_in_fresh_process(module: str, function: str, *args: Any, **kwargs: Any) -> Any:
+class WorkerTimeout(WorkerError):
+    """The fresh process was still running at its timeout and was killed."""
+
+
+def call_in_fresh_process(module: str, function: str, *args: Any, timeout: float | None = None,
+                          **kwargs: Any) -> Any:
     """``module.function(*args, **kwargs)`` in a new interpreter; its return value or exception.
 
     The arguments and the result travel by pickle; an exception raised in the child is raised
     again here (:class:`WorkerError` if it cannot be pickled, with the child's traceback).
+    ``timeout`` (s, wall clock; keyword only, not passed on): kill the child when it is still
+    running then and raise :class:`WorkerTimeout` (campaigns use it for runs that hang).
     """
     try:
         payload = pickle.dumps((module, function, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
@@ -40,8 +47,12 @@ def call_in_fresh_process(module: str, function: str, *args: Any, **kwargs: Any)
     fd, path = tempfile.mkstemp(prefix="ompl-slip-", suffix=".pickle")
     os.close(fd)
     try:
-        proc = subprocess.run([sys.executable, "-m", "ompl_slip.ompl.isolation", path], input=payload,
-                              check=False)
+        try:
+            proc = subprocess.run([sys.executable, "-m", "ompl_slip.ompl.isolation", path],
+                                  input=payload, check=False, timeout=timeout)
+        except subprocess.TimeoutExpired:   # subprocess.run has killed and reaped the child
+            raise WorkerTimeout(f"the fresh process for {module}.{function} was still running after "
+                                f"{timeout:g} s and was killed") from None
         with open(path, "rb") as fh:
             data = fh.read()
         if not data:
