@@ -6,14 +6,18 @@ up the slope (+y), to (10, 17) over a 15 deg ramp (here y = 6..14 m), and show t
 - **Fig. 11**: the risk level alpha in {0.5, 0.7, 0.9, 0.95} (both risks), mass 50 kg;
 - **Fig. 12**: the total mass in {20, 40, 60, 80} kg, alpha = 0.7.
 
-This script runs every case ``--runs`` times (seeds ``--seed`` + 0, 1, ...; each run in a fresh
-worker process, two at a time, see :mod:`ompl_slip.sweep`), prints a table of medians over the
-runs, and draws one figure per sweep laid out like the paper's: (a) the paths over the
+This script runs every case ``--runs`` times (seeds ``--seed`` + 0, 1, ...) on the campaign
+engine (:mod:`ompl_slip.sweep` over :mod:`ompl_slip.campaign`: a Dask LocalCluster of two workers
+when Dask is installed, ``--scheduler`` for an existing cluster, else two local threads; every run
+plans in a fresh process, so the same seeds give the same paths), prints a table of medians over
+the runs, and draws one figure per sweep laid out like the paper's: (a) the paths over the
 height-shaded terrain with the ramp, start and goal, (b) linear velocity against time, (c)
 rho(R_s) (solid) and rho(R_beta) (dashed) against time with the threshold 1. The path drawn for a
 case is its **median-duration run** (one RRT run is noise). Figures go to ``--out`` as PNG
-(``fig11_alpha.png``, ``fig12_mass.png``) with ``runs.csv`` (one row per run); they are shown on
-screen only when a display exists, the backend is interactive and ``--no-show`` is not given.
+(``fig11_alpha.png``, ``fig12_mass.png``) with ``runs.csv``, the campaign table (one row per run:
+parameters, status, times, path statistics, worker; ``runs.parquet`` too when pyarrow is
+installed); they are shown on screen only when a display exists, the backend is interactive and
+``--no-show`` is not given.
 
 Run it from the repository root::
 
@@ -31,7 +35,6 @@ on level ground.
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import os
 import sys
@@ -73,7 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--propagator", default="ideal", choices=("ideal", "slip"),
                    help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="worker processes (default min(2, CPUs))")
+                   help="runs at a time: Dask worker processes, or threads without Dask (default min(2, CPUs))")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask cluster, e.g. tcp://host:8786 (default: "
+                        "DASK_SCHEDULER_ADDRESS, else an embedded LocalCluster)")
     p.add_argument("--no-show", action="store_true", help="never open a window (figures are saved)")
     return p
 
@@ -122,30 +128,10 @@ def table_rows(summaries, limits) -> list[list[str]]:
 
 
 def format_table(rows: list[list[str]]) -> str:
-    """Rows as a Markdown table (readable as text, pasteable into the README)."""
-    cols = [TABLE_COLUMNS, *rows]
-    widths = [max(len(r[i]) for r in cols) for i in range(len(TABLE_COLUMNS))]
-    line = lambda r: "| " + " | ".join(v.ljust(w) for v, w in zip(r, widths)) + " |"  # noqa: E731
-    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
-    return "\n".join([line(TABLE_COLUMNS), sep, *map(line, rows)])
+    """Rows as a Markdown table (readable as text, pasteable into the docs)."""
+    from ompl_slip.campaign.table import markdown_table
 
-
-def write_runs_csv(path: Path, result) -> None:
-    """One row per run: case, seed, status and every statistic of :class:`RunMetrics`."""
-    from dataclasses import fields
-
-    from ompl_slip.sweep import RunMetrics
-
-    names = [f.name for f in fields(RunMetrics)]
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["case", "alpha", "mass_kg", "planner_ran", "implementation", "run", "seed",
-                    "status", "solved", "solve_time_s", *names])
-        for r in result.all_runs():
-            m = r.metrics
-            w.writerow([r.case.label, r.case.alpha, r.case.mass, r.planner_ran, r.implementation,
-                        r.run, r.seed, r.status, r.solved, f"{r.solve_time:.4f}",
-                        *(f"{getattr(m, n):.6g}" if m is not None else "" for n in names)])
+    return markdown_table(TABLE_COLUMNS, rows)
 
 
 def paper_comparison(s11, s12, result) -> list[str]:
@@ -270,7 +256,8 @@ def main(argv: "list[str] | None" = None) -> int:
               f"case (seeds {args.seed}..{args.seed + args.runs - 1}), {args.time:g} s limit, "
               f"{args.propagator} propagator", flush=True)
         result = run_sweep(fig11 + fig12, SCENARIO, runs=args.runs, base_seed=args.seed,
-                           terrain=terrain, workers=args.workers, progress=progress_printer(args.runs))
+                           terrain=terrain, workers=args.workers, scheduler=args.scheduler,
+                           progress=progress_printer(args.runs), output=args.out / "runs.csv")
     except OmplSlipError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
@@ -306,10 +293,9 @@ def main(argv: "list[str] | None" = None) -> int:
             print(f"{PROG}: warning: no case of {name} was solved: no figure", file=sys.stderr)
             continue
         fig.savefig(args.out / name, dpi=100)
-    write_runs_csv(args.out / "runs.csv", result)
     print()
     print(f"wrote {', '.join(str(args.out / k) for k in [*figs, 'runs.csv'])}")
-    print(f"sweep {result.wall_time:.0f} s in {result.workers} worker(s); total "
+    print(f"sweep {result.wall_time:.0f} s, {result.workers} at a time ({result.executor}); total "
           f"{time.perf_counter() - t_start:.0f} s")
     unsolved = [r for r in result.all_runs() if not r.solved]
     if unsolved:

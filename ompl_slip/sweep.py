@@ -1,38 +1,27 @@
-"""Parameter sweeps of :func:`ompl_slip.plan`: many seeded runs per case, in parallel, with the
-statistics of the paper's Section 4.3 (Figs. 11-12).
+"""Parameter sweeps of :func:`ompl_slip.plan`: many seeded runs per case, with the statistics of
+the paper's Section 4.3 (Figs. 11-12), kept in memory with their paths.
 
 A :class:`Case` fixes the risk level, the mass, the planner, its time limit and the propagator.
 :func:`run_sweep` runs every case ``runs`` times on one scenario, run ``k`` with seed
-``base_seed + k`` (the same seeds for every case), each run in a fresh Python process
-(:mod:`ompl_slip.ompl.isolation`; OMPL's generator can be seeded once per process, so a fresh
-process per run makes every run reproducible), and returns per-run results and per-case medians. Workers send back the
-re-simulated trajectory and a few numbers, never the terrain.
-
-Definitions of the statistics (:func:`trajectory_metrics`), on the trajectory re-simulated every
-``dt`` seconds (:meth:`PlanResult.trajectory`):
-
-- **on the ramp**: samples where the slope under the rover exceeds ``RAMP_SLOPE`` = 1 deg,
-  ``|gamma| > 1 deg`` (slope15's ramp is 15 deg, the rest exactly level);
-- **top speed on the ramp**: the largest commanded linear velocity v there;
-- **mean speed on the ramp**, **mean psi on the ramp**: time-weighted means there (each sample
-  weighs the time to the next one); psi is the heading from the fall line, 0 (straight up or
-  down) .. 90 deg (along the contour);
-- **max rho(R_s), max rho(R_beta)**: over the whole path;
-- **rho on flat ground**: the median of rho(R_s) (and of rho(R_beta)) over level samples,
-  ``|gamma| <= TOL.flat_slope``. On level ground s = a5 and beta = b5 whatever the speed, so this
-  is ``|a5| / s_th + sigma_s phi(Phi^-1(alpha)) / (1 - alpha)``: the CVaR bias of Eq. 13.
+``base_seed + k`` (the same seeds for every case), on the campaign engine
+(:mod:`ompl_slip.campaign`): a Dask ``LocalCluster`` when Dask is installed (or an existing
+cluster by ``scheduler``), else local threads; each run plans in a fresh Python process, so the
+same seeds give the same paths wherever they run. It returns per-run results (with the path
+and its re-simulated trajectory) and per-case medians. The statistics are defined in
+:mod:`ompl_slip.campaign.metrics`.
 
 Per case (:class:`CaseSummary`): solved k of N (exact solutions that passed the independent
 re-simulation), the median solve time over all runs (an unsolved run counts with the time it
-took), and the medians of the path statistics over the solved runs. The representative run of a
-case (the one to plot) is its median-duration solved run (the lower median for an even count).
+took), and the medians of the path statistics over the solved runs
+(:func:`ompl_slip.campaign.table.case_medians`). The representative run of a case (the one to
+plot) is its median-duration solved run (the lower median for an even count).
 
 No plotting here; the example ``examples/slope_climb.py`` draws the figures.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
+import contextlib
 import logging
 import math
 import os
@@ -42,13 +31,18 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ompl_slip.campaign.engine import Executor, default_workers, execute_runs, open_executor
+from ompl_slip.campaign.metrics import RAMP_SLOPE, RunMetrics, ramp_band, trajectory_metrics
+from ompl_slip.campaign.run import METRIC_COLUMNS, RunOutcome
+from ompl_slip.campaign.spec import DEFAULT_DT, DEFAULT_TIMEOUT_MARGIN, RunSpec
+from ompl_slip.campaign.table import (NO_RESULT, TableWriter, case_medians, journal_path,
+                                      parquet_available, parquet_path)
 from ompl_slip.errors import ParameterError, unknown_name
-from ompl_slip.ompl.isolation import call_in_fresh_process
+from ompl_slip.outputs import check_outputs
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.tolerances import TOL
 from ompl_slip.trajectory import Trajectory
 from ompl_slip.validation import check_int_at_least, check_positive
 
@@ -58,10 +52,6 @@ __all__ = ["RAMP_SLOPE", "Case", "CaseSummary", "RunMetrics", "RunResult", "Swee
 
 log = logging.getLogger(__name__)
 
-#: A sample is "on the ramp" when the slope under it exceeds this (rad): 1 deg.
-RAMP_SLOPE = math.radians(1.0)
-#: Sampling step of the re-simulated trajectories (s), as PlanResult's default.
-DEFAULT_DT = 0.05
 #: Default time limit of one run (s): RRT solves slope15 in ~0.2-3 s (20 kg is the slowest).
 DEFAULT_TIME_LIMIT = 30.0
 
@@ -126,108 +116,6 @@ def mass_cases(masses: Sequence[float] = (20.0, 40.0, 60.0, 80.0), alpha: float 
 
 
 # --------------------------------------------------------------------------------------------
-# Statistics of one trajectory (pure numpy)
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class RunMetrics:
-    """Statistics of one re-simulated path (module docstring for the definitions).
-
-    Attributes
-    ----------
-    duration : float, s
-        Travel time of the path.
-    ramp_time : float, s
-        Time spent on the ramp (``|gamma| > ramp_slope``).
-    ramp_top_speed : float, m/s
-        Largest commanded linear velocity on the ramp (NaN if the path never touches it).
-    ramp_mean_speed : float, m/s
-        Time-weighted mean commanded velocity on the ramp.
-    ramp_mean_psi : float, rad
-        Time-weighted mean heading from the fall line on the ramp.
-    max_rho_s, max_rho_beta : float
-        Over the whole path.
-    flat_rho_s, flat_rho_beta : float
-        Median risks on level ground (NaN if no level sample).
-    top_speed : float, m/s
-        Largest commanded velocity anywhere.
-    """
-
-    duration: float
-    ramp_time: float
-    ramp_top_speed: float
-    ramp_mean_speed: float
-    ramp_mean_psi: float
-    max_rho_s: float
-    max_rho_beta: float
-    flat_rho_s: float
-    flat_rho_beta: float
-    top_speed: float
-
-
-def _weighted_mean(values: np.ndarray, weights: np.ndarray) -> float:
-    total = float(weights.sum())
-    return float(np.sum(values * weights) / total) if total > 0.0 else math.nan
-
-
-def trajectory_metrics(traj: Trajectory, ramp_slope: float = RAMP_SLOPE) -> RunMetrics:
-    """Section 4.3 statistics of one trajectory.
-
-    Parameters
-    ----------
-    traj : Trajectory
-        A re-simulated plan (:meth:`PlanResult.trajectory`).
-    ramp_slope : float, rad
-        Samples with ``|gamma|`` above this are on the ramp.
-
-    Returns
-    -------
-    RunMetrics
-        Each sample weighs the time to the next sample (the last one nothing), so the means are
-        time averages even where samples are unevenly spaced or repeated at segment boundaries.
-    """
-    t = np.asarray(traj.t, dtype=float)
-    if t.size == 0:
-        raise ParameterError("trajectory has no samples")
-    weights = np.append(np.diff(t), 0.0)
-    gamma = np.abs(np.asarray(traj.gamma, dtype=float))
-    finite = np.isfinite(gamma)
-    ramp = finite & (gamma > ramp_slope)
-    flat = finite & (gamma <= TOL.flat_slope)
-    v = np.asarray(traj.v, dtype=float)
-    psi = np.asarray(traj.psi, dtype=float)
-    rho_s = np.asarray(traj.rho_s, dtype=float)
-    rho_b = np.asarray(traj.rho_beta, dtype=float)
-    return RunMetrics(
-        duration=float(t[-1] - t[0]),
-        ramp_time=float(weights[ramp].sum()),
-        ramp_top_speed=float(v[ramp].max()) if ramp.any() else math.nan,
-        ramp_mean_speed=_weighted_mean(v[ramp], weights[ramp]),
-        ramp_mean_psi=_weighted_mean(psi[ramp], weights[ramp]),
-        max_rho_s=float(rho_s.max()),
-        max_rho_beta=float(rho_b.max()),
-        flat_rho_s=float(np.median(rho_s[flat])) if flat.any() else math.nan,
-        flat_rho_beta=float(np.median(rho_b[flat])) if flat.any() else math.nan,
-        top_speed=float(v.max()),
-    )
-
-
-def ramp_band(terrain: Terrain, ramp_slope: float = RAMP_SLOPE) -> tuple[float, float] | None:
-    """The band of y (m) spanned by the cells steeper than ``ramp_slope``, or None.
-
-    For slope15 this is the ramp, (6, 14) m; meant for marking a ramp that runs across the
-    terrain in x (on other terrains the band may mean little).
-    """
-    rows = np.nonzero(np.any(np.nan_to_num(terrain.slope_magnitude, nan=0.0) > ramp_slope, axis=1))[0]
-    if rows.size == 0:
-        return None
-    _, ymin, _, _ = terrain.bounds
-    h = terrain.cell_size
-    return (ymin + float(rows.min()) * h, ymin + float(rows.max() + 1) * h)
-
-
-# --------------------------------------------------------------------------------------------
 # Runs and summaries
 # --------------------------------------------------------------------------------------------
 
@@ -287,10 +175,6 @@ class RunResult:
         return float(np.sum(self.durations)) if len(self.durations) else math.nan
 
 
-_MEDIAN_FIELDS = ("duration", "ramp_top_speed", "ramp_mean_speed", "ramp_mean_psi", "max_rho_s",
-                  "max_rho_beta", "flat_rho_s", "flat_rho_beta")
-
-
 @dataclass(frozen=True, eq=False)
 class CaseSummary:
     """Medians over the runs of one case (see the module docstring).
@@ -333,20 +217,32 @@ class CaseSummary:
         return np.array([getattr(r.metrics, name) for r in self.runs if r.solved], dtype=float)
 
 
+def _row(r: RunResult) -> dict:
+    """The columns of :func:`case_medians` of one run."""
+    row = {"status": r.status, "solved": r.solved and r.metrics is not None,
+           "solve_time_s": None if r.status in NO_RESULT else r.solve_time}
+    if r.metrics is not None:
+        row.update({col: getattr(r.metrics, name) for name, col in METRIC_COLUMNS.items()})
+    return row
+
+
 def summarize(case: Case, runs: Sequence[RunResult]) -> CaseSummary:
     """Medians of a case's runs (module docstring) and its representative run."""
     runs = tuple(sorted(runs, key=lambda r: r.run))
     solved = [r for r in runs if r.solved and r.metrics is not None]
-    med = {name: (float(np.median([getattr(r.metrics, name) for r in solved])) if solved else math.nan)
-           for name in _MEDIAN_FIELDS}
+    med = case_medians([_row(r) for r in runs])
     representative = None
     if solved:
         by_duration = sorted(solved, key=lambda r: (r.metrics.duration, r.run))
         representative = by_duration[(len(by_duration) - 1) // 2]
-    ran = tuple(dict.fromkeys(f"{r.planner_ran} ({r.implementation})" for r in runs))
+    ran = tuple(dict.fromkeys(f"{r.planner_ran} ({r.implementation})" for r in runs if r.planner_ran))
     return CaseSummary(case=case, runs=runs, n_solved=len(solved), n_runs=len(runs),
-                       solve_time=float(np.median([r.solve_time for r in runs])) if runs else math.nan,
-                       representative=representative, planners_ran=ran, **med)
+                       solve_time=med["solve_time_s"], duration=med["duration_s"],
+                       ramp_top_speed=med["ramp_top_speed_mps"], ramp_mean_speed=med["ramp_mean_speed_mps"],
+                       ramp_mean_psi=med["ramp_mean_psi_rad"], max_rho_s=med["max_rho_s"],
+                       max_rho_beta=med["max_rho_beta"], flat_rho_s=med["flat_rho_s"],
+                       flat_rho_beta=med["flat_rho_beta"], representative=representative,
+                       planners_ran=ran)
 
 
 @dataclass(frozen=True, eq=False)
@@ -366,7 +262,10 @@ class SweepResult:
     runs : int
         Runs per case.
     workers : int
+        Runs at a time.
     wall_time : float, s
+    executor : str
+        ``"dask"`` or ``"local"``.
     """
 
     cases: tuple[CaseSummary, ...]
@@ -378,6 +277,7 @@ class SweepResult:
     runs: int
     workers: int
     wall_time: float
+    executor: str = "local"
 
     def all_runs(self) -> list[RunResult]:
         """Every run of every case."""
@@ -405,53 +305,24 @@ class SweepProgress:
 
 
 # --------------------------------------------------------------------------------------------
-# Workers
+# On the campaign engine
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class _Task:
-    terrain: Terrain
-    start: tuple[float, float, float]
-    goal: tuple[float, float]
-    goal_tolerance: float
-    case: Case
-    case_index: int
-    run: int
-    seed: int
-    rover: Rover
-    slip_model: SlipModel
-    risk: RiskModel
-    dt: float
-    options: Any
-
-
-def _run_task(task: _Task) -> RunResult:
-    """Plan one run in this (fresh) worker process and return it without the terrain."""
-    from ompl_slip.ompl import seeding
-    from ompl_slip.ompl.planning import plan
-
-    if not seeding.fresh():  # pragma: no cover - every run has a process of its own
-        log.warning("worker reused: run %d of %r is not reproducible", task.run, task.case.label)
-    t0 = time.perf_counter()
-    c = task.case
-    result = plan(task.terrain, task.start, task.goal, c.planner, rover=task.rover,
-                  slip_model=task.slip_model, risk=task.risk, time_limit=c.time_limit,
-                  goal_tolerance=task.goal_tolerance, seed=task.seed, propagator=c.propagator,
-                  options=task.options, isolate=False)
-    traj = result.trajectory(task.dt) if len(result.states) else None
-    metrics = trajectory_metrics(traj) if traj is not None else None
+def _result(case: Case, run: RunSpec, outcome: RunOutcome) -> RunResult:
+    """A :class:`RunResult` from the engine's outcome of one run."""
+    row = outcome.row
+    empty = outcome.states is None
     return RunResult(
-        case=c, case_index=task.case_index, run=task.run, seed=task.seed, status=result.status,
-        solved=result.solved, planner_ran=result.planner_ran, implementation=result.implementation,
-        solve_time=result.solve_time, wall_time=time.perf_counter() - t0, message=result.message,
-        states=result.states, controls=result.controls, durations=result.durations,
-        trajectory=traj, metrics=metrics)
-
-
-def default_workers() -> int:
-    """Worker processes of a sweep: ``min(2, os.cpu_count())``."""
-    return max(1, min(2, os.cpu_count() or 1))
+        case=case, case_index=run.case_index, run=run.run, seed=run.seed, status=row["status"],
+        solved=bool(row.get("solved")), planner_ran=row.get("planner_ran") or "",
+        implementation=row.get("implementation") or "",
+        solve_time=float(row["solve_time_s"]) if row.get("solve_time_s") is not None else math.nan,
+        wall_time=float(row.get("run_time_s") or math.nan), message=row.get("message") or "",
+        states=np.empty((0, 3)) if empty else outcome.states,
+        controls=np.empty((0, 2)) if empty else outcome.controls,
+        durations=np.empty(0) if empty else outcome.durations,
+        trajectory=outcome.trajectory, metrics=outcome.metrics)
 
 
 def _resolve_problem(scenario: str | None, terrain: Terrain | None, start, goal,
@@ -481,7 +352,9 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
               goal_tolerance: float | None = None, rover: Rover | None = None,
               slip_model: SlipModel | None = None, risk: RiskModel | None = None,
               options: Any = None, workers: int | None = None, dt: float = DEFAULT_DT,
-              progress: Callable[[SweepProgress], None] | None = None) -> SweepResult:
+              progress: Callable[[SweepProgress], None] | None = None, executor: str = "auto",
+              scheduler: str | None = None, timeout_margin: float = DEFAULT_TIMEOUT_MARGIN,
+              output: str | os.PathLike[str] | None = None) -> SweepResult:
     """Run every case ``runs`` times and summarise each case.
 
     Parameters
@@ -507,12 +380,25 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
         Base risk model (default: Table 3); each case sets alpha.
     options : PlanningOptions, optional
     workers : int, optional
-        Runs at a time (default :func:`default_workers`); every run gets a fresh process, so
-        each seeded run is reproducible.
+        Runs at a time (default :func:`default_workers`): worker processes of the embedded Dask
+        LocalCluster, or local threads; every run gets a fresh process, so each seeded run is
+        reproducible.
     dt : float, s
         Sampling step of the re-simulated trajectories.
     progress : callable, optional
         Called in this process with a :class:`SweepProgress` after every finished run.
+    executor : {"auto", "dask", "local"} or Executor
+        :func:`ompl_slip.campaign.engine.open_executor` ("auto": Dask when installed); an open
+        :class:`~ompl_slip.campaign.engine.Executor` is used as it is and left open.
+    scheduler : str, optional
+        An existing Dask cluster's scheduler address (default ``DASK_SCHEDULER_ADDRESS``).
+    timeout_margin : float, s
+        A run still going ``time_limit + timeout_margin`` after its start is killed, recorded
+        as failed and retried once.
+    output : path, optional
+        Also write the campaign table (:mod:`ompl_slip.campaign.table`: one row per run, CSV,
+        and Parquet when pyarrow is installed), journaled as the runs finish; an existing file
+        is replaced (a sweep does not resume).
 
     Returns
     -------
@@ -521,8 +407,9 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
     Raises
     ------
     ParameterError, UnknownNameError, PlanningError
-        Bad cases or problem (checked before any worker starts where possible; an error in a
-        worker is re-raised here and the remaining runs are cancelled).
+        Bad cases or problem (checked before any worker starts where possible; a request the
+        planner refuses in a worker, such as an unsafe start, is raised here and the remaining
+        runs are cancelled).
     """
     from ompl_slip.ompl.glue import PROPAGATORS
     from ompl_slip.ompl.registry import PLANNERS
@@ -539,32 +426,56 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
             raise unknown_name("propagator", c.propagator, tuple(PROPAGATORS))
     runs = check_int_at_least("runs", runs, 1)
     base_seed = check_int_at_least("base_seed", base_seed, 0)
-    workers = default_workers() if workers is None else check_int_at_least("workers", workers, 1)
+    if workers is not None:
+        workers = check_int_at_least("workers", workers, 1)
     dt = check_positive("dt", dt, "s")
+    if output is not None:
+        outs = {"output": (output, (".csv",))}
+        if parquet_available():
+            outs["output (Parquet copy)"] = (parquet_path(output), (".parquet",))
+        output = check_outputs(outs)["output"]
     name, terrain, start, goal, goal_tolerance = _resolve_problem(scenario, terrain, start, goal,
                                                                   goal_tolerance)
     slip_model = slip_model if slip_model is not None else SlipModel()
-    tasks = [_Task(terrain=terrain, start=start, goal=goal, goal_tolerance=goal_tolerance, case=c,
-                   case_index=i, run=k, seed=base_seed + k, rover=c.rover(rover),
-                   slip_model=slip_model, risk=c.risk(risk), dt=dt, options=options)
+    specs = [RunSpec(case=c.label, case_index=i, run=k, site=name, terrain_source=str(terrain.source),
+                     start=start, goal=goal, goal_tolerance=goal_tolerance, planner=c.planner,
+                     propagator=c.propagator, time_limit=c.time_limit, seed=base_seed + k,
+                     rover=c.rover(rover), risk=c.risk(risk), slip_model=slip_model, options=options,
+                     dt=dt, timeout=c.time_limit + timeout_margin)
              for k in range(runs) for i, c in enumerate(cases)]
-    workers = min(workers, len(tasks))
-    log.info("sweep on %s: %d cases x %d runs in %d worker processes", name, len(cases), runs, workers)
+    if workers is not None and scheduler is None:
+        workers = min(workers, len(specs))
     t0 = time.perf_counter()
     results: list[RunResult] = []
-    # one fresh process per run (reproducible seeds); the threads only wait for them
-    with concurrent.futures.ThreadPoolExecutor(workers) as pool:
-        futures = [pool.submit(call_in_fresh_process, "ompl_slip.sweep", "_run_task", task) for task in tasks]
-        for future in concurrent.futures.as_completed(futures):
-            r = future.result()
-            results.append(r)
-            elapsed = time.perf_counter() - t0
-            log.info("[%d/%d] %s run %d (seed %d): %s in %.2f s", len(results), len(tasks),
-                     r.case.label, r.run, r.seed, r.status, r.solve_time)
-            if progress is not None:
-                progress(SweepProgress(done=len(results), total=len(tasks), run=r, elapsed=elapsed))
+
+    def collect(p) -> None:
+        r = _result(cases[p.run.case_index], p.run, p.outcome)
+        results.append(r)
+        if progress is not None:
+            progress(SweepProgress(done=p.done, total=p.total, run=r, elapsed=p.elapsed))
+
+    if isinstance(executor, Executor):
+        context = contextlib.nullcontext(executor)
+    else:
+        context = open_executor(executor, workers, scheduler)
+    with context as ex:
+        log.info("sweep on %s: %d cases x %d runs, %s executor, %d at a time", name, len(cases), runs,
+                 ex.name, ex.workers)
+        writer = None
+        if output is not None:
+            journal_path(output).unlink(missing_ok=True)
+            writer = TableWriter(output, order=[r.run_id for r in specs])
+        complete = False
+        try:
+            execute_runs(specs, {name: terrain}, ex, writer=writer, keep_paths=True,
+                         stop_on_error=True, progress=collect)
+            complete = True
+        finally:
+            if writer is not None:
+                writer.close(complete=complete)
+        n_workers, ex_name = ex.workers, ex.name
     summaries = tuple(summarize(c, [r for r in results if r.case_index == i])
                       for i, c in enumerate(cases))
     return SweepResult(cases=summaries, scenario=name, start=start, goal=goal,
                        goal_tolerance=goal_tolerance, base_seed=base_seed, runs=runs,
-                       workers=workers, wall_time=time.perf_counter() - t0)
+                       workers=n_workers, wall_time=time.perf_counter() - t0, executor=ex_name)

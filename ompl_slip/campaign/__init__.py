@@ -1,0 +1,180 @@
+"""Campaigns: many seeded planning runs (sites x masses x risk levels x planners x seeds) on
+Dask or local threads, written as a tidy table with one row per run.
+
+The parts, each its own module:
+
+- :mod:`~ompl_slip.campaign.spec`: what to run (:class:`Campaign`, :func:`load_campaign` for a
+  JSON/YAML file, :class:`RunSpec` for one run);
+- :mod:`~ompl_slip.campaign.run`: one run in a fresh interpreter, and its row (the seeding
+  guarantee lives here);
+- :mod:`~ompl_slip.campaign.engine`: executors (an embedded Dask ``LocalCluster``, an existing
+  cluster, or local threads), retries, progress;
+- :mod:`~ompl_slip.campaign.table`: the table's columns, journal, atomic CSV/Parquet writes,
+  resume, per-case medians;
+- :mod:`~ompl_slip.campaign.metrics`: the Section 4.3 statistics of one path.
+
+:func:`run_campaign` puts them together; :mod:`ompl_slip.sweep` (and the example) use the same
+engine for in-memory sweeps that keep the paths.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from ompl_slip.campaign.engine import (CampaignProgress, Executor, dask_available, default_workers,
+                                       execute_runs, finished_ids, open_executor)
+from ompl_slip.campaign.run import run_fresh
+from ompl_slip.campaign.spec import Campaign, RunSpec, Site, campaign_from_dict, load_campaign
+from ompl_slip.campaign.table import (CaseStats, TableWriter, case_stats, journal_path,
+                                      markdown_table, normal_row, parquet_available, parquet_path, read_rows,
+                                      summary_rows, SUMMARY_HEADER)
+from ompl_slip.outputs import check_outputs
+
+__all__ = ["Campaign", "CampaignProgress", "CampaignResult", "CaseStats", "RunSpec", "Site",
+           "campaign_from_dict", "dask_available", "default_workers", "load_campaign",
+           "run_campaign"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, eq=False)
+class CampaignResult:
+    """Outcome of :func:`run_campaign`.
+
+    Attributes
+    ----------
+    campaign : Campaign
+    rows : list of dict
+        One per run of the campaign, in run order (resumed rows included).
+    stats : list of CaseStats
+        Per case, in case order (computed; :func:`ompl_slip.plotting.plot_campaign` draws them).
+    outputs : list of Path
+        Files written (the CSV, and the Parquet copy when pyarrow is installed).
+    resumed : int
+        Runs found already finished in the output table.
+    executor : str
+    workers : int
+    dashboard_link : str or None
+    wall_time : float, s
+    """
+
+    campaign: Campaign
+    rows: list
+    stats: list
+    outputs: list
+    resumed: int
+    executor: str
+    workers: int
+    dashboard_link: str | None
+    wall_time: float
+
+    def summary_table(self) -> str:
+        """Medians per case as a Markdown table."""
+        return markdown_table(SUMMARY_HEADER, summary_rows(self.stats))
+
+
+def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = None, *,
+                 executor: str = "auto", workers: int | None = None, scheduler: str | None = None,
+                 dashboard: str | None = None, resume: bool = True, parquet: bool | None = None,
+                 flush_every: float = 10.0, retries: int = 1,
+                 progress: Callable[[CampaignProgress], None] | None = None,
+                 on_executor: Callable[[Any], None] | None = None,
+                 task: Callable[..., Any] = run_fresh) -> CampaignResult:
+    """Run a campaign and write its table.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    output : path, optional
+        The CSV table (validated before any work; a Parquet copy with the same stem is written
+        too when ``parquet``). None: rows are only returned.
+    executor : {"auto", "dask", "local"} or Executor
+        See :mod:`ompl_slip.campaign.engine` ("auto": Dask when installed); an open
+        :class:`~ompl_slip.campaign.engine.Executor` is used as it is and left open.
+    workers : int, optional
+        Worker processes of the embedded LocalCluster, or local threads (default
+        ``min(2, CPUs)``).
+    scheduler : str, optional
+        Address of an existing Dask scheduler (default ``DASK_SCHEDULER_ADDRESS``).
+    dashboard : str, optional
+        Address of the embedded cluster's dashboard (e.g. ``"127.0.0.1:8787"``; None: off).
+    resume : bool
+        Keep the runs already finished in ``output`` (and its journal) and run only the others;
+        False starts afresh (an existing table is replaced when the first rows are written).
+    parquet : bool, optional
+        Default: when pyarrow is installed.
+    flush_every : float, s
+        Longest time between rewrites of the table (every row is journaled at once).
+    retries : int
+        Attempts after a failed one (default 1).
+    progress : callable, optional
+        Called with a :class:`CampaignProgress` after each finished run.
+    on_executor : callable, optional
+        Called with the executor once it is up (the CLI prints the dashboard link).
+    task : callable
+        What runs each run (:func:`ompl_slip.campaign.engine.execute_runs`).
+
+    Returns
+    -------
+    CampaignResult
+
+    Raises
+    ------
+    ParameterError, UnknownNameError, TerrainError
+        Bad output path, unreadable table to resume, a site that cannot be loaded (all before
+        any run starts).
+    """
+    if parquet is None:
+        parquet = parquet_available()
+    previous: list[dict] = []
+    if output is not None:
+        outs = {"output": (output, (".csv",))}
+        if parquet:
+            outs["output (Parquet copy)"] = (parquet_path(output), (".parquet",))
+        output = check_outputs(outs)["output"]
+        if resume:
+            previous = read_rows(output)
+        else:
+            journal_path(output).unlink(missing_ok=True)
+    t0 = time.perf_counter()
+    problems = campaign.load_sites()
+    runs = campaign.runs(problems)
+    wanted = {r.run_id for r in runs}
+    done = [i for i in finished_ids(previous) if i in wanted]
+    if done:
+        log.info("resuming %s: %d of %d runs already done", output, len(done), len(runs))
+    stray = [r for r in previous if r["run_id"] not in wanted]
+    if stray:
+        log.warning("%s: %d row(s) of other runs kept as they are", output, len(stray))
+    terrains = {name: p[0] for name, p in problems.items()}
+    writer = None
+    if isinstance(executor, Executor):
+        context = contextlib.nullcontext(executor)
+    else:
+        context = open_executor(executor, workers, scheduler, dashboard)
+    with context as ex:
+        if on_executor is not None:
+            on_executor(ex)
+        if output is not None:
+            writer = TableWriter(output, previous, flush_every=flush_every, parquet=parquet,
+                                 order=[r.run_id for r in runs])
+        complete = False
+        try:
+            outcomes = execute_runs(runs, terrains, ex, writer=writer, done=done, retries=retries,
+                                    progress=progress, task=task)
+            complete = True
+        finally:
+            written = writer.close(complete=complete) if writer is not None else []
+        name, n, link = ex.name, ex.workers, ex.dashboard_link
+    by_id = {r["run_id"]: r for r in previous}
+    by_id.update({i: normal_row(o.row) for i, o in outcomes.items()})
+    rows = [by_id[r.run_id] for r in runs if r.run_id in by_id]
+    stats = case_stats(rows, list(dict.fromkeys(r.case for r in runs)))
+    return CampaignResult(campaign=campaign, rows=rows, stats=stats, outputs=written,
+                          resumed=len(done), executor=name, workers=n, dashboard_link=link,
+                          wall_time=time.perf_counter() - t0)

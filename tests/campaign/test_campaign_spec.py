@@ -1,0 +1,86 @@
+"""ompl_slip.campaign.spec: campaign files, validation, the grid of runs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from ompl_slip import ParameterError, Terrain, UnknownNameError
+from ompl_slip.campaign.spec import Campaign, Site, campaign_from_dict, load_campaign, seeds_text
+
+
+def _problems(campaign):
+    flat = Terrain.from_heightmap(np.zeros((8, 8)), 1.0)
+    return {s.name: (flat, (1.0, 1.0, 0.0), (6.0, 6.0), 0.5) for s in campaign.sites}
+
+
+def test_grid_seed_by_seed_with_the_cases_parameters():
+    """2 sites x 2 masses x 1 alpha x 1 planner = 4 cases, 3 seeds: 12 runs, all first seeds first."""
+    c = campaign_from_dict({"scenarios": ["slope15", "crater"], "masses": [20, 80], "alphas": 0.9,
+                            "seeds": {"start": 5, "count": 3}, "time_limit": 2})
+    runs = c.runs(_problems(c))
+    assert c.n_cases == 4 and len(runs) == 12
+    assert [r.seed for r in runs] == [5] * 4 + [6] * 4 + [7] * 4
+    assert [r.case_index for r in runs[:4]] == [0, 1, 2, 3] and [r.run for r in runs[4:8]] == [1] * 4
+    r = runs[1]
+    assert (r.site, r.rover.mass, r.risk.alpha, r.planner, r.time_limit) == ("slope15", 80.0, 0.9, "RRT", 2.0)
+    assert r.timeout == 2.0 + 60.0                  # time limit + the default margin
+    assert r.run_id == "slope15/m80/a0.9/RRT/ideal/t2/s5" and r.case == "slope15 m=80 a=0.9 RRT"
+    assert len({x.run_id for x in runs}) == 12
+
+
+def test_json_and_yaml_files_and_relative_terrain_paths(tmp_path):
+    doc = {"terrains": [{"file": "dem.npy", "cell_size": 0.5, "start": [1, 2, 90], "goal": [5, 6]}],
+           "planners": ["RRT", "KPIECE1"], "seeds": [3, 1]}
+    (tmp_path / "c.json").write_text(json.dumps(doc))
+    yaml = pytest.importorskip("yaml")
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(doc))
+    for name in ("c.json", "c.yaml"):
+        c = load_campaign(tmp_path / name)
+        (site,) = c.sites
+        assert site.name == "dem" and site.file == str(tmp_path / "dem.npy")
+        assert site.start == (1.0, 2.0, 90.0) and c.seeds == (3, 1) and c.planners == ("RRT", "KPIECE1")
+    np.save(tmp_path / "dem.npy", np.zeros((12, 12)))
+    terrain, start, goal, tol = site.load()
+    assert terrain.cell_size == 0.5 and start == (1.0, 2.0, math.pi / 2) and goal == (5.0, 6.0)
+    assert tol == 0.5                                 # DEFAULT_GOAL_TOLERANCE without a scenario
+
+
+@pytest.mark.parametrize("doc, error, match", [
+    ({"scenarios": ["slope15"], "mass": [1]}, ParameterError, "unknown key 'mass'; valid: name, scenarios"),
+    ({"masses": [50]}, ParameterError, "needs at least one site"),
+    ({"scenarios": ["slope15"], "alphas": [1.0]}, ParameterError, "alpha must lie in the open interval"),
+    ({"scenarios": ["slope15"], "masses": [50, 50]}, ParameterError, "masses has 50.0 twice"),
+    ({"scenarios": ["slope15"], "masses": [-1]}, ParameterError, "masses must be > 0 kg"),
+    ({"scenarios": ["slope15"], "planners": ["RTT"]}, UnknownNameError, "unknown planner 'RTT'; valid: RRT"),
+    ({"scenarios": ["slope15"], "seeds": 0}, ParameterError, "seeds must be an integer >= 1"),
+    ({"scenarios": ["slope15"], "seeds": [1, -2]}, ParameterError, "seeds must be an integer >= 0"),
+    ({"scenarios": ["slope15"], "time_limit": "5"}, ParameterError, "time_limit must be a finite real"),
+    ({"terrains": [{"file": "x.ply", "goal": [1, 2]}]}, ParameterError, "needs a 'start'"),
+    ({"terrains": [{"file": "x.ply", "start": [1, 2], "goal": [1, 2]}]}, ParameterError,
+     r"terrains\[0\] start: expected 3 finite numbers"),
+    ({"scenarios": ["slope15", "slope15"]}, ParameterError, "two sites are named 'slope15'"),
+])
+def test_bad_specs_are_named(doc, error, match):
+    with pytest.raises(error, match=match):
+        campaign_from_dict(doc, where="c.json")
+
+
+def test_bad_files(tmp_path):
+    (tmp_path / "bad.json").write_text("{")
+    with pytest.raises(ParameterError, match=r"bad.json: malformed JSON"):
+        load_campaign(tmp_path / "bad.json")
+    with pytest.raises(ParameterError, match=r"missing.json: cannot read"):
+        load_campaign(tmp_path / "missing.json")
+    with pytest.raises(ParameterError, match=r"unknown campaign file type '.txt'"):
+        load_campaign(tmp_path / "c.txt")
+
+
+def test_site_needs_one_source_and_seeds_text():
+    with pytest.raises(ParameterError, match="exactly one of 'scenario' and 'file'"):
+        Site(name="x")
+    assert seeds_text(range(0, 10)) == "0..9" and seeds_text([3, 1]) == "3, 1"
+    assert Campaign(sites=(Site("s", scenario="slope15"),)).seeds == (0, 1, 2)
