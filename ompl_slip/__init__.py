@@ -15,6 +15,7 @@ from ompl_slip.errors import (
     PlanningError,
     TerrainError,
     UnknownNameError,
+    UnrecordedStateError,
 )
 from ompl_slip.dataset import SlipDataset, read_dataset, synthetic_dataset, write_dataset
 from ompl_slip.fitting import FitResult, fit_slip_model
@@ -71,6 +72,7 @@ __all__ = [
     "Terrain",
     "TerrainError",
     "UnknownNameError",
+    "UnrecordedStateError",
     "cvar_gaussian",
     "fit_slip_model",
     "read_dataset",

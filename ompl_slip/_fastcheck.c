@@ -8,17 +8,17 @@
  * bindings; in Python their float arithmetic costs ~5 us per step, here ~0.1 us, leaving the
  * binding calls (reading and writing the state) as the cost.
  *
- * Step records (the control that produced a state and the risk at the step's start) live in a
- * small ring keyed by the exact (x, y, yaw) bits the propagator wrote; the check looks its
- * state up newest first. A record pushed out of the ring only makes a later check fall back to
- * the nominal speed, as in the Python version.
+ * Step records (the control that produced a state and the risk at the step's start) live in the
+ * same store as in the Python version: the newest `record_capacity` records, keyed by the exact
+ * (x, y, yaw) the propagator wrote (a FIFO indexed by an open-addressing hash table here, an
+ * OrderedDict there). A state whose record was pushed out counts as unrecorded.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
 #include <string.h>
+#include <stdint.h>
 
-#define RING 256
 #define NVAL 8
 
 typedef struct {
@@ -39,10 +39,13 @@ typedef struct {
     int both, slip_mode;
     double half_r, r_over_d, max_step, straight, zero;
     PyObject *on_long_step;
-    Rec ring[RING];
-    int head;
+    PyObject *on_unrecorded; /* raises for a state no record produced, or NULL: nominal speed */
+    Rec *recs;          /* the record store: a FIFO of `cap` records ... */
+    int32_t *slot;      /* ... indexed by an open-addressing hash table of 2 * cap slots (-1: empty) */
+    Py_ssize_t cap, head, count;
+    uint64_t mask;
     Rec *pinned;
-    Py_ssize_t npinned, cap;
+    Py_ssize_t npinned, pcap;
     double memo[7];
     int memo_ok;
 } Fast;
@@ -100,16 +103,67 @@ static int get_index(PyObject *obj, Py_ssize_t i, double *out) {
     return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
 }
 
-static const Rec *find(Fast *f, double x, double y, double t, int pop) {
-    for (int n = 0; n < RING; n++) {
-        int i = (f->head - 1 - n + RING) % RING;
-        Rec *r = &f->ring[i];
-        if (!r->used) break;
-        if (r->used == 1 && same3(r->key, x, y, t)) {
-            if (pop) r->used = 2; /* consumed: skipped by later lookups, like dict.pop */
-            return r;
+/* ---- the record store (same design as the Python OrderedDict: FIFO of `cap` records keyed by
+ * the exact (x, y, yaw); a new key pushes out the oldest record, an existing key is updated in place) */
+static uint64_t bits(double v) {
+    uint64_t b;
+    v += 0.0; /* -0.0 == 0.0: one hash for both */
+    memcpy(&b, &v, sizeof b);
+    return b;
+}
+
+static uint64_t hash3(double x, double y, double t) {
+    uint64_t h = bits(x) * 0x9E3779B97F4A7C15ULL;
+    h ^= bits(y) + 0x632BE59BD9B4E019ULL + (h << 6) + (h >> 2);
+    h ^= bits(t) + 0x94D049BB133111EBULL + (h << 6) + (h >> 2);
+    h ^= h >> 31;
+    return h * 0xBF58476D1CE4E5B9ULL;
+}
+
+static Py_ssize_t store_find(Fast *f, double x, double y, double t) {
+    for (uint64_t i = hash3(x, y, t) & f->mask;; i = (i + 1) & f->mask) {
+        int32_t k = f->slot[i];
+        if (k < 0) return -1;
+        if (same3(f->recs[k].key, x, y, t)) return k;
+    }
+}
+
+/* remove record k's slot (backward-shift deletion keeps linear probing chains intact) */
+static void store_unlink(Fast *f, int32_t k) {
+    const double *key = f->recs[k].key;
+    uint64_t p = hash3(key[0], key[1], key[2]) & f->mask;
+    while (f->slot[p] != k) p = (p + 1) & f->mask;
+    for (uint64_t q = (p + 1) & f->mask; f->slot[q] >= 0; q = (q + 1) & f->mask) {
+        const double *kq = f->recs[f->slot[q]].key;
+        uint64_t h = hash3(kq[0], kq[1], kq[2]) & f->mask;
+        /* the entry at q may move to p when its home h is not in the cyclic range (p, q] */
+        if (p <= q ? (h <= p || h > q) : (h <= p && h > q)) {
+            f->slot[p] = f->slot[q];
+            p = q;
         }
     }
+    f->slot[p] = -1;
+}
+
+static void store_put(Fast *f, const Rec *r) {
+    Py_ssize_t k = store_find(f, r->key[0], r->key[1], r->key[2]);
+    if (k >= 0) {
+        f->recs[k] = *r;
+        return;
+    }
+    k = f->head;
+    if (f->count == f->cap) store_unlink(f, (int32_t)k);
+    else f->count++;
+    f->recs[k] = *r;
+    uint64_t i = hash3(r->key[0], r->key[1], r->key[2]) & f->mask;
+    while (f->slot[i] >= 0) i = (i + 1) & f->mask;
+    f->slot[i] = (int32_t)k;
+    f->head = (f->head + 1) % f->cap;
+}
+
+static const Rec *find(Fast *f, double x, double y, double t) {
+    Py_ssize_t k = store_find(f, x, y, t);
+    if (k >= 0) return &f->recs[k];
     for (Py_ssize_t i = 0; i < f->npinned; i++)
         if (same3(f->pinned[i].key, x, y, t)) return &f->pinned[i];
     return NULL;
@@ -161,7 +215,12 @@ static PyObject *fast_is_valid(Fast *f, PyObject *state) {
     double x, y, t, out[4];
     if (get_double(state, s_getX, &x) || get_double(state, s_getY, &y) || get_double(state, s_getYaw, &t))
         return NULL;
-    const Rec *rec = find(f, x, y, t, 1);
+    const Rec *rec = find(f, x, y, t);
+    if (rec == NULL && f->on_unrecorded != NULL) {
+        PyObject *r = PyObject_CallFunction(f->on_unrecorded, "ddd", x, y, t);
+        Py_XDECREF(r);
+        return NULL; /* on_unrecorded raises */
+    }
     evaluate(f, x, y, t, rec, out);
     if (out[0] < 1.0 && out[1] < 1.0) {
         if (rec != NULL) {
@@ -249,11 +308,11 @@ static PyObject *fast_propagate(Fast *f, PyObject *const *args, Py_ssize_t nargs
 
     double half = fabs(0.5 * dth);
     if (v < 0.0) { c1 = -c1; s1 = -s1; }
-    Rec *rec = &f->ring[f->head];
-    f->head = (f->head + 1) % RING;
-    rec->key[0] = x1; rec->key[1] = y1; rec->key[2] = th1;
-    rec->wl = wl; rec->wr = wr; rec->ts = ts; rec->tb = tb; rec->c = c1; rec->s = s1;
-    rec->curv = 1.0 - cos(half); rec->half = half; rec->rs0 = rs0; rec->rb0 = rb0; rec->used = 1;
+    Rec rec;
+    rec.key[0] = x1; rec.key[1] = y1; rec.key[2] = th1;
+    rec.wl = wl; rec.wr = wr; rec.ts = ts; rec.tb = tb; rec.c = c1; rec.s = s1;
+    rec.curv = 1.0 - cos(half); rec.half = half; rec.rs0 = rs0; rec.rb0 = rb0; rec.used = 1;
+    store_put(f, &rec);
     Py_RETURN_NONE;
 }
 
@@ -272,32 +331,50 @@ static PyObject *fast_record(Fast *f, PyObject *const *args, Py_ssize_t nargs) {
         v[i] = PyFloat_AsDouble(args[i]);
         if (v[i] == -1.0 && PyErr_Occurred()) return NULL;
     }
-    for (int n = 0; n < RING; n++) {
-        const Rec *r = &f->ring[(f->head - 1 - n + RING) % RING];
-        if (!r->used) break;
-        if (r->used == 1 && same3(r->key, v[0], v[1], v[2])) return rec_tuple(r);
-    }
-    for (Py_ssize_t i = 0; i < f->npinned; i++)
-        if (same3(f->pinned[i].key, v[0], v[1], v[2])) return rec_tuple(&f->pinned[i]);
+    const Rec *r = find(f, v[0], v[1], v[2]);
+    if (r != NULL) return rec_tuple(r);
+    Py_RETURN_NONE;
+}
+
+static int parse_rec(PyObject *args, Rec *r) {
+    memset(r, 0, sizeof *r);
+    if (!PyArg_ParseTuple(args, "ddd(dddddddddd)", &r->key[0], &r->key[1], &r->key[2], &r->wl, &r->wr, &r->ts,
+                          &r->tb, &r->c, &r->s, &r->curv, &r->half, &r->rs0, &r->rb0))
+        return -1;
+    r->used = 1;
+    return 0;
+}
+
+/* push(x, y, yaw, record): a step record written by someone else's propagator (record_step). */
+static PyObject *fast_push(Fast *f, PyObject *args) {
+    Rec r;
+    if (parse_rec(args, &r)) return NULL;
+    store_put(f, &r);
     Py_RETURN_NONE;
 }
 
 /* pin(x, y, yaw, record): keep a record for the checker's lifetime (registered poses). */
 static PyObject *fast_pin(Fast *f, PyObject *args) {
     Rec r;
-    memset(&r, 0, sizeof r);
-    if (!PyArg_ParseTuple(args, "ddd(dddddddddd)", &r.key[0], &r.key[1], &r.key[2], &r.wl, &r.wr, &r.ts, &r.tb,
-                          &r.c, &r.s, &r.curv, &r.half, &r.rs0, &r.rb0))
-        return NULL;
-    r.used = 1;
-    if (f->npinned == f->cap) {
-        Py_ssize_t cap = f->cap ? 2 * f->cap : 8;
-        Rec *p = PyMem_Realloc(f->pinned, cap * sizeof(Rec));
+    if (parse_rec(args, &r)) return NULL;
+    if (f->npinned == f->pcap) {
+        Py_ssize_t pc = f->pcap ? 2 * f->pcap : 8;
+        Rec *p = PyMem_Realloc(f->pinned, pc * sizeof(Rec));
         if (p == NULL) return PyErr_NoMemory();
         f->pinned = p;
-        f->cap = cap;
+        f->pcap = pc;
     }
     f->pinned[f->npinned++] = r;
+    Py_RETURN_NONE;
+}
+
+/* set_on_unrecorded(callable or None) */
+static PyObject *fast_set_on_unrecorded(Fast *f, PyObject *cb) {
+    Py_CLEAR(f->on_unrecorded);
+    if (cb != Py_None) {
+        Py_INCREF(cb);
+        f->on_unrecorded = cb;
+    }
     Py_RETURN_NONE;
 }
 
@@ -305,7 +382,10 @@ static void fast_dealloc(Fast *f) {
     PyMem_Free(f->tab);
     PyMem_Free(f->ok);
     PyMem_Free(f->pinned);
+    PyMem_Free(f->recs);
+    PyMem_Free(f->slot);
     Py_XDECREF(f->on_long_step);
+    Py_XDECREF(f->on_unrecorded);
     Py_TYPE(f)->tp_free((PyObject *)f);
 }
 
@@ -313,20 +393,26 @@ static void fast_dealloc(Fast *f) {
  *      geometry: (x0, y0, inv_cell, xmin, ymin, xmax, ymax),
  *      model: (a3, a5, b3, b5, inv_up, inv_low, inv_b, inv_s, bias_s, bias_b),
  *      motion: (ts_nom, tb_nom, both, slip_mode, half_r, r_over_d, max_step, straight, zero),
- *      on_long_step: callable raising the error for a too-long step) */
+ *      on_long_step: callable raising the error for a too-long step,
+ *      on_unrecorded: callable(x, y, yaw) raising for a state without a record, or None) */
 static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
     Py_buffer tab, ok;
     Py_ssize_t nx, ny;
     double g[7], m[10], mo[9];
     int both, slip_mode;
-    PyObject *cb;
-    if (!PyArg_ParseTuple(args, "y*y*nn(ddddddd)(dddddddddd)(ddppddddd)O", &tab, &ok, &nx, &ny, &g[0], &g[1], &g[2],
+    PyObject *cb, *unrec;
+    Py_ssize_t cap;
+    if (!PyArg_ParseTuple(args, "y*y*nn(ddddddd)(dddddddddd)(ddppddddd)OOn", &tab, &ok, &nx, &ny, &g[0], &g[1], &g[2],
                           &g[3], &g[4], &g[5], &g[6], &m[0], &m[1], &m[2], &m[3], &m[4], &m[5], &m[6], &m[7], &m[8],
-                          &m[9], &mo[0], &mo[1], &both, &slip_mode, &mo[4], &mo[5], &mo[6], &mo[7], &mo[8], &cb))
+                          &m[9], &mo[0], &mo[1], &both, &slip_mode, &mo[4], &mo[5], &mo[6], &mo[7], &mo[8], &cb, &unrec, &cap))
         return NULL;
     Fast *f = NULL;
     if (tab.len != nx * ny * NVAL * (Py_ssize_t)sizeof(double) || ok.len != nx * ny) {
         PyErr_SetString(PyExc_ValueError, "Fast: table sizes do not match nx * ny");
+        goto done;
+    }
+    if (cap < 1 || cap > (1 << 28)) {
+        PyErr_SetString(PyExc_ValueError, "Fast: record capacity must be in [1, 2**28]");
         goto done;
     }
     f = (Fast *)type->tp_alloc(type, 0);
@@ -339,6 +425,19 @@ static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
         PyErr_NoMemory();
         goto done;
     }
+    uint64_t nslot = 2;
+    while (nslot < 2 * (uint64_t)cap) nslot <<= 1;
+    f->cap = cap;
+    f->mask = nslot - 1;
+    f->recs = PyMem_Malloc(cap * sizeof(Rec));
+    f->slot = PyMem_Malloc(nslot * sizeof(int32_t));
+    if (f->recs == NULL || f->slot == NULL) {
+        Py_DECREF(f);
+        f = NULL;
+        PyErr_NoMemory();
+        goto done;
+    }
+    memset(f->slot, 0xff, nslot * sizeof(int32_t));
     memcpy(f->tab, tab.buf, tab.len);
     memcpy(f->ok, ok.buf, ok.len);
     f->nx = nx; f->ny = ny; f->nxf = (double)nx; f->nyf = (double)ny;
@@ -351,6 +450,10 @@ static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
     f->half_r = mo[4]; f->r_over_d = mo[5]; f->max_step = mo[6]; f->straight = mo[7]; f->zero = mo[8];
     Py_INCREF(cb);
     f->on_long_step = cb;
+    if (unrec != Py_None) {
+        Py_INCREF(unrec);
+        f->on_unrecorded = unrec;
+    }
 done:
     PyBuffer_Release(&tab);
     PyBuffer_Release(&ok);
@@ -362,6 +465,8 @@ static PyMethodDef fast_methods[] = {
     {"propagate", (PyCFunction)(void (*)(void))fast_propagate, METH_FASTCALL, "propagate(start, control, duration, result)"},
     {"record", (PyCFunction)(void (*)(void))fast_record, METH_FASTCALL, "record(x, y, yaw) -> tuple or None"},
     {"pin", (PyCFunction)fast_pin, METH_VARARGS, "pin(x, y, yaw, record)"},
+    {"push", (PyCFunction)fast_push, METH_VARARGS, "push(x, y, yaw, record)"},
+    {"set_on_unrecorded", (PyCFunction)fast_set_on_unrecorded, METH_O, "set_on_unrecorded(callable or None)"},
     {NULL, NULL, 0, NULL},
 };
 

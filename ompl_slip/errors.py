@@ -40,6 +40,11 @@ class OutputError(OmplSlipError, OSError):
     """An output file could not be written (full disk, vanished folder); the old file is intact."""
 
 
+class UnrecordedStateError(PlanningError):
+    """The validity checker was asked about a state no recorded step produced (see
+    ``SlipRiskValidityChecker(unrecorded=...)``): it cannot know the speed to check."""
+
+
 class UnknownNameError(OmplSlipError, ValueError):
     """An unknown name was given where one of a fixed set is expected; lists the valid ones."""
 

@@ -565,6 +565,7 @@ def _run(terrain, start, goal, names, *, runs, time_limit, memory_limit, rover, 
     # handlers (std::runtime_error only) do not catch, and the whole benchmark would be lost.
     def on_switch(_planner):
         cur[0] += 1
+        setup.checker.unrecorded = "error"  # planning starts: every checked state must have its step
 
     def on_pre_run(_planner):
         try:
@@ -590,6 +591,8 @@ def _run(terrain, start, goal, names, *, runs, time_limit, memory_limit, rover, 
     bench.setPostRunEvent(on_post_run)
     req = ot.Request(float(time_limit), float(memory_limit), int(runs), 0.05, False, False, False)
     clock[0] = time.perf_counter()
+    # OMPL prints the setup first, with statistics from uniform samples that no control reached
+    setup.checker.unrecorded = "nominal"
     bench.benchmark(req)
 
     exp = bench.getRecordedExperimentData()

@@ -20,10 +20,20 @@ carry the same key. We chose this over a compound ``SE2 x R^2`` state because:
   a trivial checker and propagator inside RRT ran at 172,000 checks/s on ``SE2 x R^2`` against
   290,000 on SE2), which would have consumed most of the time budget of a check.
 
-A state that no propagation of this checker produced (a start state, a state from another
-propagator, a geometric planner's sample) is checked at ``nominal_speed`` moving forward
-(``direction="both"``: the worse of forward and backward, for Reeds-Shepp). Start states
-given to :func:`ompl_slip.plan` are registered as standing still.
+A propagator the checker did not write records its steps through
+:meth:`SlipRiskValidityChecker.record_step` (``checker.wrap`` does it for a user's propagator),
+and start states are registered (:meth:`~SlipRiskValidityChecker.register`; :func:`ompl_slip.plan`
+registers its start as standing still). A state that none of these produced is handled by the
+``unrecorded`` option: in a control setup (``oc.SpaceInformation``) the default ``"error"``
+raises :class:`~ompl_slip.errors.UnrecordedStateError` (the checker cannot know the speed the
+state is reached with, and guessing it can accept unsafe motions); with ``"nominal"`` (the
+default for a geometric ``SpaceInformation``, where no control exists) the state is checked at
+``nominal_speed`` moving forward (``direction="both"``: the worse of forward and backward, for
+Reeds-Shepp). A geometric path is then safe only if it is driven at that speed.
+
+The step size is read from the control ``SpaceInformation`` when the checker is built, so set
+``si.setPropagationStepSize`` first (or pass ``step_size=``); a step size of 0 (not set yet)
+is refused with a message saying so.
 
 Soundness over a whole step
 ---------------------------
@@ -38,12 +48,14 @@ propagator refuses longer steps.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
 from ompl import base as ob
+from ompl import control as oc
 
-from ompl_slip.errors import ParameterError, PlanningError, unknown_name
+from ompl_slip.errors import ParameterError, PlanningError, UnrecordedStateError, unknown_name
 from ompl_slip.risk import RiskModel
 from ompl_slip.risk_table import RiskTable, build_risk_table, neighbourhood_radius
 from ompl_slip.rover import Rover
@@ -60,16 +72,19 @@ except ImportError:  # pragma: no cover - exercised on machines without a compil
 
 
 DIRECTIONS = ("forward", "both")
+#: What :meth:`SlipRiskValidityChecker.isValid` does with a state no recorded step produced.
+UNRECORDED = ("error", "nominal")
 #: Default propagation step (s): 0.25 s moves the rover at most 7.5 cm at 0.3 m/s, less than
 #: one 0.1 m terrain cell, so each step's risk bound looks one cell around its end.
 DEFAULT_STEP_SIZE = 0.25
 
 _TWO_PI = 2.0 * math.pi
 _PI = math.pi
-# Pending step records beyond this count are dropped (a propagation whose state is never
-# checked, e.g. path interpolation, leaves one behind). A dropped record only makes a later
-# check fall back to nominal speed: conservative, never unsound.
-_MAX_PENDING = 200_000
+#: Default number of step records the checker keeps (``record_capacity``): the newest steps,
+#: oldest pushed out first. A state is checked with its record as long as fewer than this many
+#: other steps were recorded since; OMPL's benchmark checks a whole interpolated path (one
+#: record per 0.25 s step) after planning, so this covers paths of several hours.
+RECORD_CAPACITY = 65_536
 _OFF = (math.inf, math.inf, math.inf, math.inf)
 
 
@@ -104,15 +119,26 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         Default: Table 3 with alpha = 0.7.
     step_size : float, s, optional
         Longest propagation step the checker must cover. Default: the control space
-        information's propagation step size, or :data:`DEFAULT_STEP_SIZE` for a geometric one.
+        information's propagation step size (set it with ``si.setPropagationStepSize`` before
+        building the checker), or :data:`DEFAULT_STEP_SIZE` for a geometric one.
     nominal_speed : float, m/s, optional
-        Speed at which states without a recorded control are checked. Default: the rover's top
-        speed (conservative).
+        Speed at which states without a recorded control are checked (``unrecorded="nominal"``).
+        Default: the rover's top speed (conservative).
+    unrecorded : {"error", "nominal"}, optional
+        A state that no recorded step produced and that is not a registered start: ``"error"``
+        raises :class:`~ompl_slip.errors.UnrecordedStateError` (naming ``checker.wrap`` and
+        this option), ``"nominal"`` checks it at ``nominal_speed``. Default: ``"error"`` on an
+        ``oc.SpaceInformation`` (a control setup, where the real control exists and must be
+        recorded), ``"nominal"`` on a geometric one (no control: the nominal speed is the
+        speed the path must be driven at).
     direction : {"forward", "both"}
         Direction of travel assumed for such states. Default "forward"; "both" for
         Reeds-Shepp spaces.
     propagator : {"ideal", "slip"}
         Motion model of :meth:`propagate` (see :mod:`ompl_slip.rover`).
+    record_capacity : int, optional
+        Step records kept, newest first (default :data:`RECORD_CAPACITY`); a state checked
+        after more than this many later steps were recorded counts as unrecorded.
     compiled : bool, optional
         Use the compiled hot path (:mod:`ompl_slip._fastcheck`, same arithmetic) for
         :meth:`isValid` and :meth:`propagate`. Default: when it was built at install time.
@@ -122,7 +148,8 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
     def __init__(self, si: Any, terrain: Terrain, rover: Rover | None = None,
                  slip_model: SlipModel | None = None, risk: RiskModel | None = None, *,
                  step_size: float | None = None, nominal_speed: float | None = None,
-                 direction: str | None = None, propagator: str = "ideal", compiled: bool | None = None) -> None:
+                 direction: str | None = None, propagator: str = "ideal", compiled: bool | None = None,
+                 unrecorded: str | None = None, record_capacity: int = RECORD_CAPACITY) -> None:
         super().__init__(si)
         if not isinstance(terrain, Terrain):
             raise ParameterError(f"terrain must be an ompl_slip.Terrain, got {type(terrain).__name__}")
@@ -140,9 +167,23 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         if propagator not in PROPAGATORS:
             raise unknown_name("propagator", propagator, PROPAGATORS)
         self.propagator_mode = propagator
+        if unrecorded is None:
+            unrecorded = "error" if isinstance(si, oc.SpaceInformation) else "nominal"
+        if unrecorded not in UNRECORDED:
+            raise unknown_name("unrecorded", unrecorded, UNRECORDED)
+        self._unrecorded = unrecorded
+        if isinstance(record_capacity, bool) or not isinstance(record_capacity, int) or not 1 <= record_capacity <= 2**28:
+            raise ParameterError(f"record_capacity must be an integer in [1, 2**28], got {record_capacity!r}")
+        self.record_capacity = record_capacity
         if step_size is None:
             get = getattr(si, "getPropagationStepSize", None)
             step_size = get() if get is not None else DEFAULT_STEP_SIZE
+            if not step_size > 0.0:
+                raise ParameterError(
+                    f"step_size: the SpaceInformation's propagation step size is {step_size:g} s (not set "
+                    f"yet); call si.setPropagationStepSize(...) before building SlipRiskValidityChecker, "
+                    f"or pass step_size="
+                )
         self.step_size = check_positive("step_size", step_size, "s")
         self.nominal_speed = (self.rover.max_speed if nominal_speed is None
                               else check_positive("nominal_speed", nominal_speed, "m/s"))
@@ -159,7 +200,28 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
                                  "(reinstall with a C compiler available)")
         self.compiled = bool(compiled)
         hot = _compiled_callbacks(self) if self.compiled else _callbacks(self)
-        self.isValid, self.propagate, self.step_risks, self.record_of, self._pin = hot
+        self.isValid, self.propagate, self.step_risks, self.record_of, self._pin, self._push, self._refuse = hot
+        self._record_step = _record_step(self, self._push)
+        self._target_samplers: list = []
+        if isinstance(si, oc.SpaceInformation):
+            si.setValidStateSamplerAllocator(_target_sampler_allocator(self._target_samplers))
+
+    @property
+    def unrecorded(self) -> str:
+        """``"error"`` or ``"nominal"``: what isValid does with a state no recorded step produced.
+
+        Settable: OMPL's benchmark prints the space's properties (the probability of a valid
+        state, from uniform samples without a control) before planning starts; it may run with
+        ``"nominal"`` and switch to ``"error"`` before the first planner runs.
+        """
+        return self._unrecorded
+
+    @unrecorded.setter
+    def unrecorded(self, mode: str) -> None:
+        if mode not in UNRECORDED:
+            raise unknown_name("unrecorded", mode, UNRECORDED)
+        self._unrecorded = mode
+        self._refuse(_unrecorded_error if mode == "error" else None)
 
     # ------------------------------------------------------------------ construction
     def max_step_length(self) -> float:
@@ -198,6 +260,18 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         sign = 1.0 if v >= 0.0 else -1.0
         c, s = sign * math.cos(yaw), sign * math.sin(yaw)
         self._pin(x, y, yaw, (omega_l, omega_r, ts, tb, c, s, 0.0, 0.0, -math.inf, -math.inf))
+
+    def record_step(self, start: Any, omega_l: float, omega_r: float, duration: float, result: Any) -> None:
+        """Record the step from SE2 state ``start`` to SE2 state ``result``, exactly as
+        :meth:`propagate` records its own, so that ``isValid(result)`` checks that step.
+
+        For a propagator the checker did not write (``checker.wrap`` calls this after the
+        user's propagator). The step is taken to be driven with the wheel speeds
+        ``(omega_l, omega_r)`` (rad/s) for ``duration`` s (at most ``step_size``), so the risk
+        bound covers the start pose with the new control, the heading swept by that control
+        and the cells around ``result``.
+        """
+        self._record_step(start, omega_l, omega_r, duration, result)
 
     def free_fraction(self, nx: int, ny: int) -> "np.ndarray":
         """Fraction of each cell of an ``nx`` x ``ny`` grid over the bounds that is traversable.
@@ -262,9 +336,14 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         raise NotImplementedError  # replaced per instance in __init__
 
     def clearance(self, state: Any) -> float:
-        """Margin ``1 - max(bound_s, bound_beta)``: positive when valid, -inf off the terrain."""
+        """Margin ``1 - max(bound_s, bound_beta)``: positive when valid, -inf off the terrain.
+
+        A state without a record follows the ``unrecorded`` option, like :meth:`isValid`."""
         x, y, yaw = state.getX(), state.getY(), state.getYaw()
-        bs, bb, _, _ = self.step_risks(x, y, yaw, self.record_of(x, y, yaw))
+        rec = self.record_of(x, y, yaw)
+        if rec is None and self.unrecorded == "error":
+            _unrecorded_error(x, y, yaw)
+        bs, bb, _, _ = self.step_risks(x, y, yaw, rec)
         return 1.0 - max(bs, bb)
 
 
@@ -287,7 +366,9 @@ def _callbacks(chk: SlipRiskValidityChecker):
     straight = TOL.straight_arc
     zero = TOL.zero
     too_long = _too_long(chk.step_size)
-    pending: dict = {}
+    refuse = _unrecorded_error if chk.unrecorded == "error" else None
+    pending: OrderedDict = OrderedDict()
+    capacity = chk.record_capacity
     pinned: dict = {}
     memo = [None]  # exact risks at the last validated pose, with the control that reached it
     last_control = [None]
@@ -335,10 +416,12 @@ def _callbacks(chk: SlipRiskValidityChecker):
         y = state.getY()
         yaw = state.getYaw()
         key = (x, y, yaw)
-        rec = pending.pop(key, None)
+        rec = pending.get(key)
         if rec is None:
             rec = pinned.get(key)
             if rec is None:
+                if refuse:
+                    refuse(x, y, yaw)
                 bs, bb, _, _ = step_risks(x, y, yaw, None)
                 return bs < 1.0 and bb < 1.0
         u = (x - x0) * inv_cell
@@ -447,11 +530,11 @@ def _callbacks(chk: SlipRiskValidityChecker):
         result.setXY(x1, y1)
         result.setYaw(th1)
         half = 0.5 * dth if dth >= 0.0 else -0.5 * dth
-        if len(pending) >= _MAX_PENDING:
-            pending.clear()
         if v < 0.0:
             c1, s1 = -c1, -s1
         pending[(x1, y1, th1)] = (wl, wr, ts, tb, c1, s1, 1.0 - cos(half), half, rs0, rb0)
+        if len(pending) > capacity:
+            pending.popitem(last=False)
 
     def record_of(x, y, yaw):
         key = (x, y, yaw)
@@ -461,7 +544,93 @@ def _callbacks(chk: SlipRiskValidityChecker):
     def pin(x, y, yaw, rec):
         pinned[(x, y, yaw)] = rec
 
-    return is_valid, propagate, step_risks, record_of, pin
+    def push(x, y, yaw, rec):
+        pending[(x, y, yaw)] = rec
+        if len(pending) > capacity:
+            pending.popitem(last=False)
+
+    def set_refuse(fn):
+        nonlocal refuse
+        refuse = fn
+
+    return is_valid, propagate, step_risks, record_of, pin, push, set_refuse
+
+
+class TargetSampler(ob.ValidStateSampler):
+    """Uniform samples with no validity check, as the "valid" state sampler of a control setup.
+
+    Control planners draw "valid" samples only as targets to steer towards (OMPL's control EST
+    draws its target near a tree node with ``sampleUniformNear``); the tree holds only
+    propagated states, each checked with its step. The checker cannot check a sample (no control
+    reached it), so with ``unrecorded="error"`` it installs this sampler on the
+    ``oc.SpaceInformation``: targets are drawn as they are, and isValid sees only states that
+    recorded steps produced.
+    """
+
+    def __init__(self, si: Any) -> None:
+        super().__init__(si)
+        self._sampler = si.allocStateSampler()
+
+    def sample(self, state: Any) -> bool:
+        self._sampler.sampleUniform(state)
+        return True
+
+    def sampleNear(self, state: Any, near: Any, distance: float) -> bool:  # noqa: N802 (OMPL's name)
+        self._sampler.sampleUniformNear(state, near, distance)
+        return True
+
+
+def _target_sampler_allocator(keep: list):
+    def allocate(si: Any) -> TargetSampler:
+        sampler = TargetSampler(si)
+        keep.append(sampler)  # alive as long as the checker
+        return sampler
+
+    return allocate
+
+
+def _unrecorded_error(x: float, y: float, yaw: float) -> None:
+    raise UnrecordedStateError(
+        f"SlipRiskValidityChecker.isValid: state ({x:.6g}, {y:.6g}, yaw {yaw:.6g}) was produced by no recorded "
+        f"step, so the speed to check it at is unknown: wrap your propagator with checker.wrap(propagate, "
+        f"control=...) (or call checker.record_step), register start states with checker.register(x, y, yaw), "
+        f"or build the checker with unrecorded=\"nominal\" to check such states at nominal_speed"
+    )
+
+
+def _record_step(chk: SlipRiskValidityChecker, push):
+    """``record_step(start, omega_l, omega_r, duration, result)``: the step record that
+    :meth:`~SlipRiskValidityChecker.propagate` writes, for a step someone else propagated."""
+    t, r = chk.table, chk.rover
+    risk = t.kernels.risk
+    half_r, r_over_d = 0.5 * r.wheel_radius, r.wheel_radius / r.track
+    max_step = chk.step_size * (1.0 + 1e-9)
+    too_long = _too_long(chk.step_size)
+    xmin, ymin, xmax, ymax = chk.bounds
+
+    def record_step(start, omega_l, omega_r, duration, result):
+        wl, wr, duration = float(omega_l), float(omega_r), float(duration)
+        if not (math.isfinite(wl) and math.isfinite(wr) and math.isfinite(duration)):
+            raise ParameterError(f"record_step: wheel speeds and duration must be finite, got "
+                                 f"({wl!r}, {wr!r}) rad/s for {duration!r} s")
+        if duration > max_step or duration < -max_step:
+            too_long(duration)
+        xs, ys, th0 = start.getX(), start.getY(), start.getYaw()
+        x1, y1, th1 = result.getX(), result.getY(), result.getYaw()
+        v = half_r * (wl + wr)
+        dth = r_over_d * (wr - wl) * duration
+        ts, tb = t.speed_factors(abs(0.5 * (wl + wr)))
+        sign = -1.0 if v < 0.0 else 1.0
+        e0 = t.entry(xs, ys) if (xmin <= xs <= xmax and ymin <= ys <= ymax) else None
+        if e0 is None:
+            rs0 = rb0 = math.inf
+        else:
+            rs0, rb0, _ = risk(e0, sign * math.cos(th0), sign * math.sin(th0), ts, tb)
+        half = abs(0.5 * dth)
+        push(x1, y1, th1, (wl, wr, ts, tb, sign * math.cos(th1), sign * math.sin(th1), 1.0 - math.cos(half),
+                           half, rs0, rb0))
+
+    return record_step
 
 
 def _too_long(step_size: float):
@@ -496,6 +665,8 @@ def _compiled_callbacks(chk: SlipRiskValidityChecker):
         (t.a3, t.a5, t.b3, t.b5, t.inv_s_up, t.inv_s_low, t.inv_beta, t.inv_s_max, t.bias_s, t.bias_beta),
         (ts_nom, tb_nom, chk.direction == "both", chk.propagator_mode == "slip", 0.5 * r.wheel_radius,
          r.wheel_radius / r.track, chk.step_size * (1.0 + 1e-9), TOL.straight_arc, TOL.zero),
-        _too_long(chk.step_size),
+        _too_long(chk.step_size), _unrecorded_error if chk.unrecorded == "error" else None, chk.record_capacity,
     )
-    return fast.is_valid, fast.propagate, py_step_risks, fast.record, lambda x, y, yaw, rec: fast.pin(x, y, yaw, rec)
+    return (fast.is_valid, fast.propagate, py_step_risks, fast.record,
+            lambda x, y, yaw, rec: fast.pin(x, y, yaw, rec), lambda x, y, yaw, rec: fast.push(x, y, yaw, rec),
+            fast.set_on_unrecorded)

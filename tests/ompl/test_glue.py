@@ -13,7 +13,7 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import geometric as og
 
-from ompl_slip import ParameterError, PlanningError, RiskModel, Rover, SlipModel, UnknownNameError
+from ompl_slip import ParameterError, PlanningError, RiskModel, Rover, SlipModel, UnknownNameError, UnrecordedStateError
 from ompl_slip.ompl.glue import SlipRiskValidityChecker, _fastcheck
 from ompl_slip.rover import wrap_angle
 from ompl_slip.trajectory import evaluate, simulate
@@ -171,7 +171,7 @@ def test_checker_decisions_on_the_ramp(slope15):
 
 def test_clearance_is_one_minus_the_larger_risk(slope15):
     space, si = control_si(slope15)
-    chk = SlipRiskValidityChecker(si, slope15)
+    chk = SlipRiskValidityChecker(si, slope15, unrecorded="nominal")
     s = space.allocState()
     s.setXY(10.0, 2.0)
     s.setYaw(0.0)
@@ -241,9 +241,138 @@ def test_unrecorded_states_use_nominal_speed(slope15):
     s = space.allocState()
     s.setXY(10.0, 10.0)
     s.setYaw(math.pi / 2)  # straight up the ramp
-    fast = SlipRiskValidityChecker(si, slope15)  # nominal = top speed: unsafe
-    slow = SlipRiskValidityChecker(si, slope15, nominal_speed=0.03)
+    fast = SlipRiskValidityChecker(si, slope15, unrecorded="nominal")  # nominal = top speed: unsafe
+    slow = SlipRiskValidityChecker(si, slope15, nominal_speed=0.03, unrecorded="nominal")
     assert fast.isValid(s) is False and slow.isValid(s) is True
+
+
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_compiled)])
+def test_unrecorded_states_are_refused_in_a_control_setup(slope15, compiled):
+    """In an oc.SpaceInformation the default refuses a state no recorded step produced: its
+    speed is unknown (issue 14). Registered starts and recorded steps are checked."""
+    space, si = control_si(slope15)
+    chk = SlipRiskValidityChecker(si, slope15, compiled=compiled)
+    assert chk.unrecorded == "error"
+    s = space.allocState()
+    s.setXY(10.0, 10.0)
+    s.setYaw(math.pi / 2)
+    with pytest.raises(UnrecordedStateError, match=r"checker\.wrap.*unrecorded=\"nominal\""):
+        chk.isValid(s)
+    with pytest.raises(UnrecordedStateError, match="produced by no recorded step"):
+        chk.clearance(s)
+    chk.register(10.0, 10.0, math.pi / 2)  # standing still there: safe
+    assert chk.isValid(s) is True
+    with pytest.raises(UnknownNameError, match="valid: error, nominal"):
+        SlipRiskValidityChecker(si, slope15, unrecorded="guess")
+
+
+def test_geometric_setups_default_to_the_nominal_speed(slope15):
+    space = ob.SE2StateSpace()
+    b = ob.RealVectorBounds(2)
+    b.setLow(0.0)
+    b.setHigh(20.0)
+    space.setBounds(b)
+    chk = SlipRiskValidityChecker(ob.SpaceInformation(space), slope15, nominal_speed=0.03)
+    assert chk.unrecorded == "nominal"
+    s = space.allocState()
+    s.setXY(10.0, 10.0)
+    s.setYaw(math.pi / 2)
+    assert chk.isValid(s) is True
+
+
+def test_step_size_not_set_yet_says_what_to_do(slope15):
+    """OMPL's demo order builds the checker before si.setPropagationStepSize (issue 14.1)."""
+    space, si = control_si(slope15)
+    si.setPropagationStepSize(0.0)
+    with pytest.raises(ParameterError, match=r"call si\.setPropagationStepSize\(\.\.\.\) before .* or pass step_size="):
+        SlipRiskValidityChecker(si, slope15)
+    assert SlipRiskValidityChecker(si, slope15, step_size=STEP).step_size == STEP
+
+
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_compiled)])
+@pytest.mark.parametrize("propagator", ["ideal", "slip"])
+def test_record_step_records_exactly_what_propagate_records(rough, compiled, propagator):
+    """record_step(start, wl, wr, dt, result) after someone else's propagation of the same step
+    gives the same record and the same decision as the checker's own propagate."""
+    rover = Rover(omega_min=-0.5)
+    space, si = control_si(rough, rover)
+    own = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=compiled)
+    other = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=compiled)
+    rng = np.random.default_rng(21)
+    a, b = space.allocState(), space.allocState()
+    u = si.allocControl()
+    decisions = set()
+    for _ in range(300):
+        a.setXY(*rng.uniform(1, 19, 2))
+        a.setYaw(rng.uniform(-math.pi, math.pi))
+        u[0], u[1] = rng.uniform(rover.omega_min, rover.omega_max, 2)
+        dt = float(rng.uniform(0.01, STEP))
+        own.propagate(a, u, dt, b)           # the "user's" propagator: same arc
+        key = (b.getX(), b.getY(), b.getYaw())
+        rec = own.record_of(*key)
+        other.record_step(a, u[0], u[1], dt, b)
+        assert other.record_of(*key) == pytest.approx(rec, rel=1e-12, abs=1e-12)
+        d = own.isValid(b)
+        assert other.isValid(b) is d
+        decisions.add(d)
+    assert decisions == {True, False}
+    with pytest.raises(PlanningError, match="longer than the checker's step_size"):
+        other.record_step(a, 1.0, 1.0, 1.0, b)
+    with pytest.raises(ParameterError, match="must be finite"):
+        other.record_step(a, math.nan, 1.0, STEP, b)
+
+
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_compiled)])
+def test_record_store_keeps_the_newest_records(slope15, compiled):
+    """Both hot paths keep the newest record_capacity records (oldest pushed out first, a
+    re-check of a kept state sees the same record), so OMPL's post-planning checks of a whole
+    interpolated path find their steps."""
+    space, si = control_si(slope15)
+    chk = SlipRiskValidityChecker(si, slope15, compiled=compiled, record_capacity=5)
+    a = space.allocState()
+    a.setXY(10.0, 2.0)
+    a.setYaw(0.0)
+    u = si.allocControl()
+    u[0], u[1] = 1.0, 1.1
+    states = []
+    for _ in range(8):
+        b = space.allocState()
+        chk.propagate(a, u, STEP, b)
+        states.append(b)
+        a = b
+    for s in states[:3]:
+        assert chk.record_of(s.getX(), s.getY(), s.getYaw()) is None
+        with pytest.raises(UnrecordedStateError):
+            chk.isValid(s)
+    assert [chk.isValid(s) for s in states[3:]] == [True] * 5
+    assert [chk.isValid(s) for s in states[3:]] == [True] * 5   # checking does not consume
+    with pytest.raises(ParameterError, match="record_capacity must be an integer"):
+        SlipRiskValidityChecker(si, slope15, record_capacity=0)
+
+
+def test_unwrapped_user_propagator_fails_loudly_inside_solve(flat_terrain):
+    """A user's own propagator that records nothing: solve raises the one-line error instead of
+    checking every state at a guessed speed."""
+    space, si = control_si(flat_terrain)
+    ss = oc.SimpleSetup(si)
+    chk = SlipRiskValidityChecker(ss.getSpaceInformation(), flat_terrain)
+    ss.setStateValidityChecker(chk)
+
+    def propagate(start, control, duration, result):  # unicycle-ish, not recorded
+        result.setXY(start.getX() + 0.05 * math.cos(start.getYaw()), start.getY() + 0.05 * math.sin(start.getYaw()))
+        result.setYaw(start.getYaw())
+
+    ss.setStatePropagator(propagate)
+    start, goal = space.allocState(), space.allocState()
+    start.setXY(2.0, 2.0)
+    start.setYaw(0.0)
+    goal.setXY(8.0, 8.0)
+    goal.setYaw(0.0)
+    chk.register(2.0, 2.0, 0.0)
+    ss.setStartAndGoalStates(start, goal, 0.5)
+    ss.setPlanner(oc.RRT(ss.getSpaceInformation()))
+    with pytest.raises(UnrecordedStateError, match="checker.wrap"):
+        ss.solve(2.0)
 
 
 def test_user_control_setup_with_own_planner(flat_terrain):
@@ -257,6 +386,7 @@ def test_user_control_setup_with_own_planner(flat_terrain):
     start, goal = space.allocState(), space.allocState()
     start.setXY(2.0, 2.0)
     start.setYaw(0.0)
+    chk.register(2.0, 2.0, 0.0)  # the start stands still (unregistered, isValid refuses it)
     goal.setXY(8.0, 8.0)
     goal.setYaw(0.0)
     space.setSubspaceWeight(1, 0.0)  # position-only goal distance
@@ -349,8 +479,8 @@ def test_compiled_and_python_hot_paths_are_identical(rough, propagator):
     decisions, over random multi-step controls (which exercise the start-risk memo)."""
     rover = Rover(omega_min=-0.5)  # reverse driving too
     space, si = control_si(rough, rover)
-    py = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=False)
-    c = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=True)
+    py = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=False, unrecorded="nominal")
+    c = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=True, unrecorded="nominal")
     rng = np.random.default_rng(8)
     states = {k: (space.allocState(), space.allocState()) for k in ("py", "c")}
     u = si.allocControl()
