@@ -20,7 +20,6 @@ from numpy.typing import ArrayLike, NDArray
 from ompl_slip.tolerances import TOL
 
 __all__ = [
-    "BYTES_PER_CELL",
     "azimuth_from_normals",
     "footprint_gradient",
     "masked_gradient",
@@ -30,11 +29,6 @@ __all__ = [
     "slope_from_normals",
     "wrap_angle",
 ]
-
-#: Memory a terrain holds per raster cell, bytes: heights, gradient (2), slope, azimuth, normals (3)
-#: and the plane coefficients (3), each float64, the flat copies of eight of them for the scalar
-#: path, and the mask (twice). Used to say how large a raster would be before building it.
-BYTES_PER_CELL = 19 * 8 + 2
 
 TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi

@@ -38,6 +38,7 @@ from ompl_slip import raster, terrain_io
 from ompl_slip.errors import TerrainError
 from ompl_slip.exchange import dem as dem_io
 from ompl_slip.exchange import mesh as mesh_io
+from ompl_slip.georef import Georeference
 from ompl_slip.terrain_io import DEFAULT_MAX_CELLS, DEM_EXTENSIONS
 
 __all__ = ["Terrain"]
@@ -94,6 +95,8 @@ class Terrain:
         points at any yaw, so it can be precomputed. Heights are not affected.
     source : str
         Where the terrain came from (file path or a description), for messages.
+    georef : Georeference, optional
+        The CRS of x, y (a georeferenced DEM's); None for a local frame.
 
     Raises
     ------
@@ -111,6 +114,7 @@ class Terrain:
         normals: ArrayLike | None = None,
         footprint: tuple[float, float] | None = None,
         source: str | None = None,
+        georef: Georeference | None = None,
     ) -> None:
         try:
             z = np.array(heights, dtype=np.float64)
@@ -160,6 +164,7 @@ class Terrain:
         azimuth = raster.azimuth_from_normals(normals_arr)
 
         self._source = name
+        self._georef = georef
         self._cell_size = h
         self._origin = (x0, y0)
         self._shape = (int(z.shape[0]), int(z.shape[1]))
@@ -204,6 +209,7 @@ class Terrain:
         *,
         footprint: tuple[float, float] | None = None,
         source: str | None = None,
+        max_cells: int = DEFAULT_MAX_CELLS,
     ) -> "Terrain":
         """Terrain from a 2-D height array ``z[i, j]`` at cell centres (row ``i`` goes with +y).
 
@@ -220,7 +226,13 @@ class Terrain:
             See :class:`Terrain`.
         source : str, optional
             Description for messages.
+        max_cells : int
+            Largest raster to build (see :func:`ompl_slip.terrain_io.check_cells`).
         """
+        shape = np.shape(z)
+        if len(shape) == 2:
+            terrain_io.check_cells(int(shape[0]) * int(shape[1]), source or "heightmap", max_cells,
+                                   "the heightmap has", window_hint=False)
         return cls(z, cell_size, origin, footprint=footprint, source=source)
 
     @classmethod
@@ -230,17 +242,19 @@ class Terrain:
         resolution: float = 0.1,
         up_axis: str = "z",
         *,
+        bounds: tuple[float, float, float, float] | None = None,
         footprint: tuple[float, float] | None = None,
         max_cells: int = DEFAULT_MAX_CELLS,
     ) -> "Terrain":
         """Terrain from a triangle mesh: the highest face over each cell centre, seen from above.
 
-        The raster starts at the mesh's lower x-y corner and has ``ceil(extent / resolution)``
-        cells per axis. Each cell takes the highest face whose x-y projection covers its centre
-        (what a vertical ray through the centre hits first: the top surface where the mesh
-        overhangs): the height of that face at the centre and its normal. Cells no face covers are
-        holes. Building is vectorised (:mod:`ompl_slip.rasterize`: no Python call per cell or
-        face); queries then touch only the raster, so they cost the same for 1k and 1M faces.
+        The raster starts at the mesh's lower x-y corner (or at the window's) and has
+        ``ceil(extent / resolution)`` cells per axis. Each cell takes the highest face whose x-y
+        projection covers its centre (what a vertical ray through the centre hits first: the top
+        surface where the mesh overhangs): the height of that face at the centre and its normal.
+        Cells no face covers are holes. Building is vectorised (:mod:`ompl_slip.rasterize`: no
+        Python call per cell or face); queries then touch only the raster, so they cost the same
+        for 1k and 1M faces.
 
         Parameters
         ----------
@@ -250,26 +264,37 @@ class Terrain:
             Raster cell size.
         up_axis : {"z", "y", "x"}
             The mesh's up axis; "y" for glTF and Blender exports (rotated +90 deg about x).
+        bounds : (xmin, ymin, xmax, ymax), m, optional
+            Rasterise only this window (after ``up_axis``), clipped to the mesh's extent.
         footprint : (length, width), m, optional
             See :class:`Terrain`.
         max_cells : int
-            Largest raster to build; beyond it the error says how large it would be.
+            Largest raster to build; beyond it the error says how much memory it would need.
 
         Raises
         ------
         TerrainError
-            See :func:`ompl_slip.exchange.mesh.read_mesh`; also a nearly vertical mesh or one with no
-            ground seen from above (suggests another ``up_axis``), a mesh smaller than one cell,
-            a bad resolution or a raster larger than ``max_cells``.
+            See :func:`ompl_slip.exchange.mesh.read_mesh`; also a nearly vertical mesh or one with
+            no ground seen from above (suggests another ``up_axis``), a mesh or window smaller than
+            one cell, a window outside the mesh, a bad resolution or too many cells.
         """
         mesh = mesh_io.read_mesh(source, up_axis)
         name = mesh_io.describe_source(source)
         mesh_io.check_up_facing(mesh, name, up_axis)
-        lo, hi = mesh.bounds[0], mesh.bounds[1]
-        origin, shape = terrain_io.raster_geometry((lo[0], lo[1]), (hi[0], hi[1]), resolution, name, max_cells)
+        lo, hi = (float(mesh.bounds[0, 0]), float(mesh.bounds[0, 1])), (float(mesh.bounds[1, 0]), float(mesh.bounds[1, 1]))
+        if bounds is not None:
+            xmin, ymin, xmax, ymax = dem_io.check_bounds(bounds, name)
+            if xmax <= lo[0] or xmin >= hi[0] or ymax <= lo[1] or ymin >= hi[1]:
+                raise TerrainError(
+                    f"{name}: window ({xmin:.10g}, {ymin:.10g}, {xmax:.10g}, {ymax:.10g}) is outside the mesh, which covers "
+                    f"({lo[0]:.10g}, {lo[1]:.10g}, {hi[0]:.10g}, {hi[1]:.10g}) m"
+                )
+            lo, hi = (max(lo[0], xmin), max(lo[1], ymin)), (min(hi[0], xmax), min(hi[1], ymax))
+        origin, shape = terrain_io.raster_geometry(lo, hi, resolution, name, max_cells)
         heights, normals = mesh_io.rasterize_mesh(mesh, origin, shape, float(resolution), name)
         if np.isnan(heights).all():
-            raise TerrainError(f"{name}: no ground seen from above with up_axis={up_axis!r}; try another up_axis")
+            where = "in the window" if bounds is not None else f"with up_axis={up_axis!r}; try another up_axis"
+            raise TerrainError(f"{name}: no ground seen from above {where}")
         log.debug("%s: %d faces -> raster %d x %d at %g m", name, len(mesh.faces), shape[0], shape[1], resolution)
         return cls(heights, float(resolution), origin, normals=normals, footprint=footprint, source=name)
 
@@ -280,15 +305,41 @@ class Terrain:
         cell_size: float | None = None,
         origin: tuple[float, float] | None = None,
         *,
+        bounds: tuple[float, float, float, float] | None = None,
+        reproject: bool = False,
+        resolution: float | None = None,
         footprint: tuple[float, float] | None = None,
+        max_cells: int = DEFAULT_MAX_CELLS,
     ) -> "Terrain":
-        """Terrain from a DEM raster file: ``.npy`` (needs ``cell_size``) or GeoTIFF.
+        """Terrain from a DEM raster file: ``.npy`` (needs ``cell_size``) or anything GDAL reads
+        (GeoTIFF, PDS3 IMG, ISIS3 cubes, VRT, ...; the ``dem`` extra, rasterio).
 
-        See :func:`ompl_slip.exchange.dem.read_dem` for the orientation conventions, the GeoTIFF
-        tags read and nodata handling. GeoTIFF needs the ``geotiff`` extra (tifffile).
+        See :func:`ompl_slip.exchange.dem.read_dem` for the orientation conventions, nodata,
+        scale and offset, CRS handling, ``bounds`` (a window in the file's coordinates, read
+        alone) and ``reproject`` (a geographic DEM onto a local transverse Mercator at
+        ``resolution``). With a ``resolution`` other than the DEM's own (and no reprojection) the
+        DEM is resampled: the mesh through its cell centres is rasterised at ``resolution``.
+        The terrain keeps the DEM's CRS (:attr:`georef`).
         """
-        dem = dem_io.read_dem(path, cell_size, origin)
-        return cls(dem.heights, dem.cell_size, dem.origin, footprint=footprint, source=str(path))
+        p = Path(path)
+        dem = dem_io.read_dem(p, cell_size, origin, bounds=bounds, reproject=reproject,
+                              resolution=resolution, max_cells=max_cells)
+        georef = None
+        if dem.crs is not None:
+            georef = Georeference(
+                crs=dem.crs, name=dem.crs_name or "",
+                map_crs=dem.source_crs or dem.crs,
+                map_name=dem_io.crs_name_of_wkt(dem.source_crs) if dem.source_crs else (dem.crs_name or ""),
+            )
+        if resolution is not None and not math.isclose(resolution, dem.cell_size, rel_tol=1e-9):
+            log.info("%s: resampling the DEM from %g m to %g m cells", p, dem.cell_size, resolution)
+            mesh = mesh_io.heightmap_mesh(dem.heights, dem.cell_size, dem.origin)
+            terrain = cls.from_mesh(mesh, resolution, footprint=footprint, max_cells=max_cells)
+            terrain._source = str(p)
+            terrain._georef = georef
+            return terrain
+        terrain_io.check_cells(dem.heights.size, str(p), max_cells, "the DEM has")
+        return cls(dem.heights, dem.cell_size, dem.origin, footprint=footprint, source=str(p), georef=georef)
 
     @classmethod
     def load(
@@ -299,33 +350,32 @@ class Terrain:
         *,
         cell_size: float | None = None,
         origin: tuple[float, float] | None = None,
+        bounds: tuple[float, float, float, float] | None = None,
+        reproject: bool = False,
         footprint: tuple[float, float] | None = None,
         max_cells: int = DEFAULT_MAX_CELLS,
     ) -> "Terrain":
         """Terrain from any file :meth:`from_mesh` or :meth:`from_dem` takes, chosen by extension.
 
-        ``.npy``, ``.tif`` and ``.tiff`` are DEMs (``cell_size``, ``origin`` apply; ``up_axis`` must
-        be "z"); if ``resolution`` is given and differs from the DEM's cell size the DEM is
-        resampled (its mesh, through the cell centres, is rasterised at ``resolution``).
-        Everything else is a mesh (``resolution`` default 0.1 m, ``up_axis`` apply).
+        DEM extensions (:data:`ompl_slip.terrain_io.DEM_EXTENSIONS`: ``.npy``, ``.tif``, ``.img``,
+        ``.cub``, ``.vrt``, ...) go to :meth:`from_dem` (``cell_size``, ``origin``,
+        ``reproject`` apply; ``up_axis`` must be "z"; ``resolution`` resamples). Everything else
+        is a mesh (``resolution`` default 0.1 m, ``up_axis`` apply). ``bounds`` cuts a window out
+        of either, in the file's coordinates.
         """
         p = Path(path)
         if p.suffix.lower() in DEM_EXTENSIONS:
             if up_axis != "z":
                 raise TerrainError(f"{p}: up_axis={up_axis!r} does not apply to a DEM raster (its heights are z)")
-            terrain = cls.from_dem(p, cell_size, origin, footprint=footprint)
-            if resolution is not None and not math.isclose(resolution, terrain.cell_size, rel_tol=1e-9):
-                log.info("%s: resampling the DEM from %g m to %g m cells", p, terrain.cell_size, resolution)
-                resampled = cls.from_mesh(
-                    terrain.to_mesh(), resolution, footprint=footprint, max_cells=max_cells
-                )
-                resampled._source = str(p)
-                return resampled
-            return terrain
+            return cls.from_dem(p, cell_size, origin, bounds=bounds, reproject=reproject, resolution=resolution,
+                                footprint=footprint, max_cells=max_cells)
         if cell_size is not None or origin is not None:
             raise TerrainError(f"{p}: cell_size and origin apply to DEM rasters only; a mesh takes resolution")
+        if reproject:
+            raise TerrainError(f"{p}: reproject applies to geographic DEM rasters only, not to a mesh")
         return cls.from_mesh(
-            p, 0.1 if resolution is None else resolution, up_axis, footprint=footprint, max_cells=max_cells
+            p, 0.1 if resolution is None else resolution, up_axis, bounds=bounds, footprint=footprint,
+            max_cells=max_cells,
         )
 
     # ---------------------------------------------------------------------------------------
@@ -364,6 +414,16 @@ class Terrain:
     def source(self) -> str:
         """File path, or a short description of the array or mesh object the terrain came from."""
         return self._source
+
+    @property
+    def georef(self) -> Georeference | None:
+        """The CRS of x, y and of the file's map coordinates (a georeferenced DEM), or None."""
+        return self._georef
+
+    @property
+    def crs(self) -> str | None:
+        """Short name of the CRS of x, y ("EPSG:32633", ...), or None for a local frame."""
+        return None if self._georef is None else self._georef.name
 
     @property
     def origin(self) -> tuple[float, float]:
@@ -440,7 +500,7 @@ class Terrain:
         xmin, ymin, xmax, ymax = self.bounds
         return (
             f"Terrain({self._source!r}, shape={self._shape}, cell_size={self._cell_size:g}, "
-            f"bounds=({xmin:g}, {ymin:g}, {xmax:g}, {ymax:g}))"
+            f"bounds=({xmin:.10g}, {ymin:.10g}, {xmax:.10g}, {ymax:.10g}))"
         )
 
     # ---------------------------------------------------------------------------------------

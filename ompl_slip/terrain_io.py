@@ -19,23 +19,34 @@ from typing import Any
 import numpy as np
 
 from ompl_slip.errors import TerrainError
-from ompl_slip.raster import BYTES_PER_CELL
 from ompl_slip.tolerances import TOL
 
 __all__ = [
     "DEFAULT_MAX_CELLS",
     "DEM_EXTENSIONS",
+    "check_cells",
     "check_path",
+    "memory_needed",
     "one_line",
     "raster_geometry",
 ]
 
-#: File extensions read as DEM rasters by :func:`ompl_slip.exchange.dem.read_dem`; everything
-#: else is a mesh.
-DEM_EXTENSIONS = (".npy", ".tif", ".tiff")
+#: File extensions read as DEM rasters by :func:`ompl_slip.exchange.dem.read_dem` (``.npy`` by
+#: numpy, the others through GDAL: GeoTIFF, PDS3 IMG/LBL, ISIS3 cubes, VRT, USGS DEM, Esri ASCII
+#: grids, JPEG 2000, netCDF, ENVI, PDS4 XML); everything else is a mesh.
+DEM_EXTENSIONS = (
+    ".npy", ".tif", ".tiff", ".img", ".lbl", ".cub", ".vrt", ".dem", ".asc", ".jp2", ".nc", ".hdr", ".pds", ".xml",
+)
 
-#: Largest raster :func:`raster_geometry` agrees to build, cells (4096 x 4096, about 2.6 GB).
+#: Largest raster any terrain source agrees to build or read, cells (4096 x 4096); see
+#: :func:`memory_needed` for what that costs.
 DEFAULT_MAX_CELLS = 4096 * 4096
+
+#: Measured peak memory per cell of building a terrain, its risk table and its risk map, bytes
+#: (``benchmarks/bench_memory.py``; see :func:`memory_needed`).
+PEAK_BYTES_PER_CELL = 1000.0
+#: Measured fixed part of that peak, bytes.
+PEAK_BYTES_FIXED = 0.0
 
 
 def one_line(exc: BaseException) -> str:
@@ -85,15 +96,38 @@ def raster_geometry(
         q = e / resolution
         counts.append(max(1, math.ceil(q - TOL.terrain_grid_snap)))
     ny, nx = counts
-    cells = nx * ny
-    if cells > max_cells:
-        raise TerrainError(
-            f"{name}: resolution {resolution:g} m over {ex:.6g} m x {ey:.6g} m would make a raster of "
-            f"{ny} x {nx} = {cells:,} cells (~{_human_bytes(cells * BYTES_PER_CELL)}), more than "
-            f"max_cells={max_cells:,} (~{_human_bytes(max_cells * BYTES_PER_CELL)}); "
-            f"use a coarser resolution or raise max_cells"
-        )
+    check_cells(
+        nx * ny, name, max_cells,
+        f"resolution {resolution:g} m over {ex:.6g} m x {ey:.6g} m would make a raster of {ny} x {nx} =",
+    )
     return (float(xy_min[0]), float(xy_min[1])), (ny, nx)
+
+
+def memory_needed(cells: int) -> float:
+    """Peak memory, bytes, to build a terrain of ``cells`` cells, its risk table and its risk map.
+
+    The measured curve of ``benchmarks/bench_memory.py`` (peak RSS over the process's baseline,
+    0.25M to 16M cells, a DEM and a mesh): :data:`PEAK_BYTES_PER_CELL` per cell plus
+    :data:`PEAK_BYTES_FIXED`.
+    """
+    return PEAK_BYTES_FIXED + PEAK_BYTES_PER_CELL * float(cells)
+
+
+def check_cells(cells: int, name: str, max_cells: int, what: str, *, window_hint: bool = True) -> None:
+    """Raise a TerrainError if ``cells`` exceeds ``max_cells``, saying how much memory it needs.
+
+    ``what`` starts the message ("read", "resolution 0.1 m over ... would make a raster of 4 x 4
+    =", ...); the message ends with the options that reduce it: a coarser resolution, a window
+    (``bounds``, ``--bounds``) where ``window_hint``, or a larger ``max_cells``.
+    """
+    if cells <= max_cells:
+        return
+    options = "use a coarser resolution" + (", a window (bounds=..., --bounds)" if window_hint else "")
+    raise TerrainError(
+        f"{name}: {what} {cells:,} cells, which needs ~{_human_bytes(memory_needed(cells))} of memory to build "
+        f"and plan on, more than max_cells={max_cells:,} (~{_human_bytes(memory_needed(max_cells))}); "
+        f"{options} or raise max_cells"
+    )
 
 
 def _human_bytes(n: float) -> str:

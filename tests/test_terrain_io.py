@@ -92,62 +92,6 @@ def test_npy_dem(tmp_path, plane_height):
         Terrain.from_dem(tmp_path / "dem.npy")
 
 
-def _write_geotiff(path, z_north_up, scale, tie, raster_type=1, model_type=1, nodata=None, extra=()):
-    import tifffile
-
-    keys = [1, 1, 0, 3, 1024, 0, 1, model_type, 1025, 0, 1, raster_type, 3072, 0, 1, 32633]
-    tags = [
-        (33550, "d", 3, (scale, scale, 0.0), False),
-        (33922, "d", 6, tie, False),
-        (34735, "H", len(keys), keys, False),
-    ]
-    if nodata is not None:
-        tags.append((42113, "s", 0, str(nodata), False))
-    tifffile.imwrite(path, z_north_up.astype(np.float64), extratags=tags + list(extra))
-
-
-@pytest.mark.parametrize("raster_type", [1, 2])  # PixelIsArea, PixelIsPoint
-def test_geotiff_dem_with_geo_tags_and_nodata(tmp_path, raster_type):
-    rows, cols, s = 16, 24, 2.0
-    tx, ty = 500000.0, 4200000.0  # UTM-like: the tie point is pixel (0, 0)
-    off = 0.5 if raster_type == 1 else 0.0  # pixel (c, r) centre = tie + (c + off, -(r + off)) * s
-    cx = tx + (np.arange(cols) + off) * s
-    cy = ty - (np.arange(rows) + off) * s  # row 0 is north
-    z = 0.05 * (cx[None, :] - tx) + 0.02 * (cy[:, None] - ty) + 100.0
-    z[3, 5] = -9999.0  # nodata: a hole at pixel (column 5, row 3)
-    _write_geotiff(tmp_path / "dem.tif", z, s, (0, 0, 0, tx, ty, 0), raster_type=raster_type, nodata=-9999)
-    t = Terrain.from_dem(tmp_path / "dem.tif")
-    x0 = tx + (off - 0.5) * s
-    y0 = ty - (rows - 1 + off) * s - 0.5 * s
-    assert t.origin == pytest.approx((x0, y0)) and t.cell_size == s and t.shape == (rows, cols)
-    hole_x, hole_y = cx[5], cy[3]
-    assert not t.contains(hole_x, hole_y) and math.isnan(t.height(hole_x, hole_y))
-    assert t.mask.sum() == rows * cols - 1
-    np.testing.assert_allclose(t.slope_magnitude[t.mask], math.atan(math.hypot(0.05, 0.02)), atol=1e-9)
-    np.testing.assert_allclose(t.uphill_azimuth[t.mask], math.atan2(0.02, 0.05), atol=1e-9)
-    px, py = cx[10] + 0.3, cy[7] - 0.6
-    assert t.height(px, py) == pytest.approx(0.05 * (px - tx) + 0.02 * (py - ty) + 100.0, abs=1e-6)
-    assert Terrain.load(tmp_path / "dem.tif").shape == (rows, cols)
-
-
-def test_geotiff_bad_inputs(tmp_path, monkeypatch):
-    import tifffile
-
-    z = np.zeros((4, 4))
-    _write_geotiff(tmp_path / "geo.tif", z, 0.001, (0, 0, 0, 10.0, 50.0, 0), model_type=2)
-    with pytest.raises(TerrainError, match=r"geo\.tif: coordinates are geographic"):
-        Terrain.from_dem(tmp_path / "geo.tif")
-    tifffile.imwrite(tmp_path / "plain.tif", z.astype(np.float32))
-    with pytest.raises(TerrainError, match=r"plain\.tif: no GeoTIFF georeferencing"):
-        Terrain.from_dem(tmp_path / "plain.tif")
-    (tmp_path / "bad.tif").write_bytes(b"II*\x00garbage")
-    with pytest.raises(TerrainError, match=r"bad\.tif: cannot read as a TIFF"):
-        Terrain.from_dem(tmp_path / "bad.tif")
-    monkeypatch.setitem(sys.modules, "tifffile", None)  # as if not installed
-    with pytest.raises(TerrainError, match=r"geo\.tif: reading GeoTIFF needs tifffile.*ompl-slip\[geotiff\]"):
-        Terrain.from_dem(tmp_path / "geo.tif")
-
-
 # ------------------------------------------------------------------------------------------
 # export
 
@@ -269,7 +213,7 @@ def test_bad_mesh_arguments(tmp_path, plane_mesh):
     for res in (0.0, -0.1, math.nan, math.inf, "0.1", True, None):
         with pytest.raises(TerrainError, match=r"p\.ply: resolution must be a positive finite number of metres"):
             Terrain.from_mesh(p, res)
-    with pytest.raises(TerrainError, match=r"p\.ply: resolution 1e-06 m over 4 m x 4 m would make a raster of 4000000 x 4000000 = 16,000,000,000,000 cells \(~[\d.]+ PB\), more than max_cells=16,777,216 \(~[\d.]+ GB\); use a coarser resolution"):
+    with pytest.raises(TerrainError, match=r"p\.ply: resolution 1e-06 m over 4 m x 4 m would make a raster of 4000000 x 4000000 = 16,000,000,000,000 cells, which needs ~[\d.]+ PB of memory to build and plan on, more than max_cells=16,777,216 \(~[\d.]+ GB\); use a coarser resolution, a window \(bounds=\.\.\., --bounds\) or raise max_cells"):
         Terrain.from_mesh(p, 1e-6)
     with pytest.raises(TerrainError, match=r"p\.ply: unknown up_axis 'w'; valid: z, y, x"):
         Terrain.from_mesh(p, up_axis="w")
@@ -314,3 +258,16 @@ def test_bad_origin():
         Terrain.from_heightmap(np.zeros((3, 3)), 1.0, origin=(1.0,))
     with pytest.raises(TerrainError, match=r"origin must be finite"):
         Terrain.from_heightmap(np.zeros((3, 3)), 1.0, origin=(math.nan, 0.0))
+
+
+def test_mesh_window_by_bounds(plane_mesh, plane_height):
+    mesh = plane_mesh(8.0, 30.0, size=4.0)
+    part = Terrain.from_mesh(mesh, 0.1, bounds=(1.0, 2.0, 2.5, 3.0))  # 15 x 10 cells of 0.1 m
+    assert part.shape == (10, 15) and part.origin == (1.0, 2.0)
+    assert part.height(1.73, 2.41) == pytest.approx(plane_height(1.73, 2.41, 8.0, 30.0), abs=TOL.terrain_height)
+    clipped = Terrain.from_mesh(mesh, 0.5, bounds=(-10.0, -10.0, 1.0, 1.0))  # clipped to the mesh
+    assert clipped.shape == (2, 2) and clipped.origin == (0.0, 0.0)
+    with pytest.raises(TerrainError, match=r"window \(5, 5, 6, 6\) is outside the mesh, which covers \(0, 0, 4, 4\) m"):
+        Terrain.from_mesh(mesh, 0.1, bounds=(5.0, 5.0, 6.0, 6.0))
+    with pytest.raises(TerrainError, match=r"empty window: bounds \(1, 1, 0, 2\) need xmax > xmin"):
+        Terrain.from_mesh(mesh, 0.1, bounds=(1.0, 1.0, 0.0, 2.0))
