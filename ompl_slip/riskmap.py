@@ -84,6 +84,7 @@ __all__ = [
     "minimax_heading",
     "risk_limits",
     "risk_map",
+    "heading_omega_limits",
     "safe_psi_intervals",
     "top_safe_omega",
 ]
@@ -174,6 +175,57 @@ def _omega_limit(x: NDArray[np.float64], offset: float, lo: float, hi: float, ra
         return np.where(t >= t_cap, omega_max, np.arctanh(np.minimum(t, t_cap)) / rate)
 
 
+def _branch_amplitudes(A, B, limits: RiskLimits):
+    """(n, 2) signed amplitudes per branch (climbing, descending), with the signs of a3 and b3
+    folded in: tanh(a3 ω) = sign(a3) tanh(|a3| ω)."""
+    P = (A[:, None] * _SIGMA) * math.copysign(1.0, limits.a3)
+    Q = (B[:, None] * _SIGMA) * math.copysign(1.0, limits.b3)
+    return P, Q
+
+
+def _omega_s(psi, p, omega_max: float, limits: RiskLimits):
+    """ω_s(ψ): the slip ratio's speed limit (non-decreasing in ψ on [0, π/2])."""
+    return _omega_limit(p * np.cos(psi), limits.a5, -limits.s_low, limits.s_up, abs(limits.a3),
+                        omega_max)
+
+
+def _omega_beta(psi, q, omega_max: float, limits: RiskLimits):
+    """ω_β(ψ): the slip angle's speed limit (non-increasing in ψ on [0, π/2])."""
+    return _omega_limit(q * np.sin(psi), limits.b5, -limits.beta_lim, limits.beta_lim,
+                        abs(limits.b3), omega_max)
+
+
+def heading_omega_limits(A: Any, B: Any, psi: Any, omega_max: float,
+                         limits: RiskLimits) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The two speed limits at given headings, per branch (module docstring).
+
+    Speeds [0, min(ω_s(ψ), ω_β(ψ))) are safe at heading ψ from the fall line (when standstill
+    is safe); ω_s is non-decreasing and ω_β non-increasing in ψ on each branch, which is what
+    lets a caller bound the safe speed over a whole interval of headings by its two ends.
+
+    Parameters
+    ----------
+    A, B : (n,) array
+        Slip amplitudes (module docstring).
+    psi : (k,) array, rad
+        Headings relative to the fall line, in [0, π/2].
+    omega_max : float, rad/s
+    limits : RiskLimits
+
+    Returns
+    -------
+    omega_s, omega_beta : (n, 2, k) arrays, rad/s
+        ``[:, 0]`` climbing (direction of travel uphill ± ψ), ``[:, 1]`` descending (downhill ± ψ);
+        each in [0, omega_max] (omega_max where that risk never reaches 1).
+    """
+    A = np.asarray(A, dtype=float).reshape(-1)
+    B = np.asarray(B, dtype=float).reshape(-1)
+    psi = np.asarray(psi, dtype=float).reshape(-1)
+    P, Q = _branch_amplitudes(A, B, limits)
+    return (_omega_s(psi, P[..., None], omega_max, limits),
+            _omega_beta(psi, Q[..., None], omega_max, limits))
+
+
 def top_safe_omega(A: Any, B: Any, omega_max: float, limits: RiskLimits,
                    tol_omega: float) -> NDArray[np.float64]:
     """Top safe wheel speed over all headings, for slip amplitudes ``A``, ``B``.
@@ -198,17 +250,13 @@ def top_safe_omega(A: Any, B: Any, omega_max: float, limits: RiskLimits,
     B = np.asarray(B, dtype=float).reshape(-1)
     if not limits.standstill_safe:
         return np.zeros(A.shape)
-    # (n, 2): climbing and descending branch; tanh(a3 ω) = sign(a3) tanh(|a3| ω)
-    P = (A[:, None] * _SIGMA) * math.copysign(1.0, limits.a3)
-    Q = (B[:, None] * _SIGMA) * math.copysign(1.0, limits.b3)
-    ra, rb = abs(limits.a3), abs(limits.b3)
+    P, Q = _branch_amplitudes(A, B, limits)
 
     def w_s(psi, p):
-        return _omega_limit(p * np.cos(psi), limits.a5, -limits.s_low, limits.s_up, ra, omega_max)
+        return _omega_s(psi, p, omega_max, limits)
 
     def w_b(psi, q):
-        return _omega_limit(q * np.sin(psi), limits.b5, -limits.beta_lim, limits.beta_lim, rb,
-                            omega_max)
+        return _omega_beta(psi, q, omega_max, limits)
 
     ws0, wb0 = w_s(0.0, P), w_b(0.0, Q)
     ws1, wb1 = w_s(_HALF_PI, P), w_b(_HALF_PI, Q)
