@@ -36,7 +36,7 @@ import numpy as np
 
 from ompl_slip.errors import ParameterError
 from ompl_slip.rover import Rover
-from ompl_slip.steering import DriveSettings, Driven, SpeedCap, StepCheck, drive, steer
+from ompl_slip.steering import DriveSettings, Driven, SpeedCap, StepCheck, connect, drive
 from ompl_slip.validation import check_int_at_least, check_nonnegative, check_positive, check_probability
 
 __all__ = ["OptimizeSettings", "OptimizeStats", "optimize_path", "retime"]
@@ -269,13 +269,8 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
     attempts = accepted = 0
 
     def leg(q0, q1, limit: float) -> Driven | None:
-        best = None
-        for pieces in steer(q0, q1, rover)[:settings.candidates]:
-            d = drive(q0, pieces, rover=rover, step_size=step_size, step=step, cap=cap, settings=ds,
-                      limit=limit if best is None else min(limit, best.duration))
-            if d is not None and (best is None or d.duration < best.duration):
-                best = d
-        return best
+        return connect(q0, q1, rover=rover, step_size=step_size, step=step, cap=cap, settings=ds,
+                       candidates=settings.candidates, limit=limit)
 
     while time.perf_counter() - t0 < budget and (settings.iterations is None or attempts < settings.iterations):
         n = len(path.states)

@@ -18,10 +18,11 @@ seconds the piece takes at full scale (wheels at ``omega_max (u_l, u_r)``). Driv
 scale k in (0, 1] takes ``tau / k`` seconds along the same arc.
 
 **Timing** (:func:`drive`). Pieces become wheel-speed controls in propagation-step-sized
-sub-steps, each at the largest scale the step check accepts: the first guess is the risk map's
-top safe speed in the cell (:attr:`ompl_slip.riskmap.RiskMap.top_safe_speed`, the best over
-all headings, an upper bound for the rover's actual heading) capped by the wheel bounds; a
-refused step is bisected down. The step check itself is a callable the caller passes (the OMPL
+sub-steps, each at the largest scale the step check accepts: the first guess is the safe speed
+of the cell and direction of travel from the risk model's exact safe-heading bands
+(:func:`heading_speed_cap`, built on :func:`ompl_slip.riskmap.safe_psi_intervals`; or the risk
+map's top safe speed over all headings, :func:`speed_cap_lookup`), capped by the wheel bounds;
+a refused step is bisected down. The step check itself is a callable the caller passes (the OMPL
 glue's checker, see :mod:`ompl_slip.ompl.stepper`): this module proposes, the checker decides,
 and :meth:`ompl_slip.PlanResult.verify` re-checks the result.
 """
@@ -35,14 +36,22 @@ from typing import Callable, NamedTuple, Sequence
 import numpy as np
 
 from ompl_slip.errors import ParameterError
+from ompl_slip.risk import RiskModel
+from ompl_slip.risk_table import slip_amplitudes
+from ompl_slip.riskmap import risk_limits, safe_psi_intervals
 from ompl_slip.rover import Rover, arc_displacement, wrap_angle
+from ompl_slip.slip_model import SlipModel
+from ompl_slip.terrain import Terrain
 from ompl_slip.validation import check_int_at_least, check_positive
 
 __all__ = [
     "DriveSettings",
     "Driven",
+    "connect",
     "dubins_words",
     "drive",
+    "estimate_duration",
+    "heading_speed_cap",
     "min_turning_radius",
     "pieces_end",
     "speed_cap_lookup",
@@ -52,8 +61,9 @@ __all__ = [
 _TWO_PI = 2.0 * math.pi
 #: A step check: ``step(x, y, yaw, omega_l, omega_r, duration) -> (x, y, yaw) or None``.
 StepCheck = Callable[[float, float, float, float, float, float], "tuple[float, float, float] | None"]
-#: A speed cap: ``cap(x, y) -> m/s``, an upper bound on the safe forward speed at (x, y).
-SpeedCap = Callable[[float, float], float]
+#: A speed cap: ``cap(x, y, heading) -> m/s``, about the largest safe forward speed at (x, y) when
+#: travelling towards ``heading`` (rad); a first guess (the step check decides).
+SpeedCap = Callable[[float, float, float], float]
 
 
 _EPS = 1e-9   # rounding slack of the Dubins formulas (exact zeros come out as +-1e-16)
@@ -301,8 +311,9 @@ def _scale_range(ul: float, ur: float, rover: Rover) -> tuple[float, float]:
 
 
 def speed_cap_lookup(top_safe_speed: np.ndarray, origin: Sequence[float], cell_size: float) -> SpeedCap:
-    """``cap(x, y)``: the risk map's top safe speed in the cell under (x, y), m/s (0 off the raster
-    and where there is no ground), O(1) per call.
+    """``cap(x, y, heading)``: the risk map's top safe speed in the cell under (x, y), m/s, whatever
+    the heading (the best heading's: an upper bound for every other; 0 off the raster and where
+    there is no ground), O(1) per call.
 
     Parameters
     ----------
@@ -319,7 +330,7 @@ def speed_cap_lookup(top_safe_speed: np.ndarray, origin: Sequence[float], cell_s
     inv = 1.0 / float(cell_size)
     nxf, nyf = float(nx), float(ny)
 
-    def cap(x: float, y: float) -> float:
+    def cap(x: float, y: float, heading: float = 0.0) -> float:
         u = (x - x0) * inv
         v = (y - y0) * inv
         if 0.0 <= u < nxf and 0.0 <= v < nyf:
@@ -352,7 +363,7 @@ def drive(start: Sequence[float], pieces: Sequence[tuple[float, float, float]], 
     step : callable
         ``step(x, y, yaw, omega_l, omega_r, duration) -> end pose or None`` (refused).
     cap : callable
-        ``cap(x, y) -> m/s`` (:func:`speed_cap_lookup`).
+        ``cap(x, y, heading) -> m/s`` (:func:`heading_speed_cap`, :func:`speed_cap_lookup`).
     settings : DriveSettings
     limit : float, s
         Give up (None) as soon as the duration exceeds this (a shortcut that cannot win).
@@ -379,12 +390,13 @@ def drive(start: Sequence[float], pieces: Sequence[tuple[float, float, float]], 
         if k_hi <= 0.0 or k_hi < k_lo:
             return None
         mean = abs(ul + ur) * v_unit                       # forward speed at scale 1, m/s
+        back = math.pi if ul + ur < 0.0 else 0.0           # direction of travel vs the body's yaw
         left = tau                                          # full-scale seconds still to drive
         k_prev = math.inf
         while left > 1e-12:
             k = k_hi
             if mean > 0.0:
-                k = min(k, cap(x, y) / mean)
+                k = min(k, cap(x, y, yaw + back) / mean)
             if k < k_lo or k < min_scale:
                 return None
             k = min(k, growth * k_prev)
@@ -418,3 +430,158 @@ def drive(start: Sequence[float], pieces: Sequence[tuple[float, float, float]], 
             states.append(end)
     return Driven(np.array(states, dtype=float).reshape(-1, 3), np.array(controls, dtype=float).reshape(-1, 2),
                   np.array(durations, dtype=float))
+
+
+def heading_speed_cap(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskModel, *,
+                      n_psi: int = 64, n_speeds: int = 64,
+                      slope_resolution: float = math.radians(0.01)) -> SpeedCap:
+    """``cap(x, y, heading)``: the safe speed in the cell under (x, y) for one direction of travel.
+
+    For each cell's slope and the heading ψ from its fall line, the largest safe speed follows
+    from the risk map's exact safe-heading bands (:func:`ompl_slip.riskmap.safe_psi_intervals`)
+    on a grid of ``n_speeds`` speeds in (0, max_speed]: the value is the first grid speed at which
+    ψ is unsafe (so at most one grid step above the true limit, never below it), the larger of
+    the two ends of each of ``n_psi`` bins of ψ in [0, π/2] per branch (climbing, descending).
+    Slopes are rounded down to ``slope_resolution`` (a gentler slope allows more: the cap stays an
+    upper bound) so the table has at most 20° / 0.01° = 2000 rows whatever the raster's size.
+    O(1) per call; 0 off the raster, where there is no ground and outside the model's domain.
+
+    Parameters
+    ----------
+    terrain : Terrain
+    rover : Rover
+    slip_model : SlipModel
+    risk : RiskModel
+    n_psi, n_speeds : int
+        Grid sizes (>= 1).
+    slope_resolution : float, rad
+
+    Returns
+    -------
+    callable
+        ``cap(x, y, heading)`` in m/s (x, y in m, heading the direction of travel in rad).
+    """
+    n_psi = check_int_at_least("n_psi", n_psi, 1)
+    n_speeds = check_int_at_least("n_speeds", n_speeds, 1)
+    slope_resolution = check_positive("slope_resolution", slope_resolution, "rad")
+    limits = risk_limits(slip_model, risk)
+    ground = terrain.mask
+    gm = np.where(ground, terrain.slope_magnitude, np.inf)
+    in_domain = ground & (gm <= slip_model.max_slope)
+    q = np.floor(np.where(in_domain, gm, 0.0) / slope_resolution).astype(np.int64)
+    levels, inverse = np.unique(q[in_domain], return_inverse=True)
+    A, B = slip_amplitudes(levels * slope_resolution, slip_model.a, slip_model.b, rover.mass / slip_model.reference_mass)
+    v_max = rover.max_speed
+    r = rover.wheel_radius
+    edges = np.linspace(0.0, 0.5 * math.pi, n_psi + 1)
+    ceiling = np.full((levels.size, 2, n_psi + 1), v_max)
+    found = np.zeros(ceiling.shape, dtype=bool)
+    for k in range(1, n_speeds + 1):
+        v = v_max * k / n_speeds
+        band = safe_psi_intervals(A, B, v / r, limits)                  # (n, 2, 2), NaN: none
+        with np.errstate(invalid="ignore"):
+            safe = (edges >= band[..., 0:1]) & (edges <= band[..., 1:2])
+        first = ~safe & ~found
+        ceiling[first] = v
+        found |= ~safe
+    bins = np.maximum(ceiling[..., :-1], ceiling[..., 1:]).reshape(-1).tolist()
+    index = np.full(terrain.shape, -1, dtype=np.int64)
+    index[in_domain] = inverse
+    idx = index.reshape(-1).tolist()
+    az = np.where(in_domain, terrain.uphill_azimuth, 0.0).reshape(-1).tolist()
+    ny, nx = terrain.shape
+    x0, y0 = (float(v) for v in terrain.origin)
+    inv = 1.0 / float(terrain.cell_size)
+    nxf, nyf = float(nx), float(ny)
+    half_pi, pi, two_pi = 0.5 * math.pi, math.pi, 2.0 * math.pi
+    per_bin = n_psi / half_pi
+    last = n_psi - 1
+    row = 2 * n_psi
+
+    def cap(x: float, y: float, heading: float = 0.0) -> float:
+        u = (x - x0) * inv
+        v = (y - y0) * inv
+        if not (0.0 <= u < nxf and 0.0 <= v < nyf):
+            return 0.0
+        k = int(v) * nx + int(u)
+        s = idx[k]
+        if s < 0:
+            return 0.0
+        d = abs((heading - az[k] + pi) % two_pi - pi)
+        if d <= half_pi:
+            base = s * row
+        else:
+            base = s * row + n_psi
+            d = pi - d
+        b = int(d * per_bin)
+        return bins[base + (b if b < last else last)]
+
+    return cap
+
+
+def connect(q0: Sequence[float], q1: Sequence[float], *, rover: Rover, step_size: float, step: StepCheck,
+            cap: SpeedCap, settings: DriveSettings = DriveSettings(), candidates: int = 2,
+            limit: float = math.inf) -> Driven | None:
+    """The quickest of the first ``candidates`` paths of :func:`steer`, each driven by :func:`drive`.
+
+    Parameters
+    ----------
+    q0, q1 : (x, y, yaw), m, m, rad
+    rover, step_size, step, cap, settings, limit
+        As :func:`drive` (``limit`` tightens to the best duration found so far).
+    candidates : int
+        How many steering candidates (quickest on flat ground first) to drive.
+
+    Returns
+    -------
+    Driven or None
+        None when no candidate is accepted within ``limit``.
+    """
+    best = None
+    for pieces in steer(q0, q1, rover)[:candidates]:
+        d = drive(q0, pieces, rover=rover, step_size=step_size, step=step, cap=cap, settings=settings,
+                  limit=limit if best is None else min(limit, best.duration))
+        if d is not None and (best is None or d.duration < best.duration):
+            best = d
+    return best
+
+
+def estimate_duration(q0: Sequence[float], pieces: Sequence[tuple[float, float, float]], *, rover: Rover,
+                      cap: SpeedCap, spacing: float = 0.1) -> float:
+    """Seconds to drive ``pieces`` from ``q0`` at the speed cap, without the step check.
+
+    Each piece is sampled every ``spacing`` m (or ``spacing`` / (d/2) rad when turning on the
+    spot); between samples the rover goes at ``min(cap(x, y, heading), wheel limit)``, where the
+    wheel limit is the piece's forward speed at full wheel scale. A cost for optimising planners:
+    cheap, and close to :func:`drive`'s duration wherever the step check accepts the cap.
+
+    Returns
+    -------
+    float, s
+        inf when the cap is 0 somewhere on the way.
+    """
+    x, y, yaw = float(q0[0]), float(q0[1]), float(q0[2])
+    w = rover.omega_max
+    v_unit = 0.5 * rover.wheel_radius * w
+    total = 0.0
+    for ul, ur, tau in pieces:
+        if tau <= 0.0:
+            continue
+        v1, rate = rover.velocity(w * ul, w * ur)
+        mean = abs(ul + ur) * v_unit
+        length = abs(v1) * tau if mean > 0.0 else abs(rate) * tau * 0.5 * rover.track
+        n = max(1, math.ceil(length / spacing))
+        h = tau / n
+        back = math.pi if ul + ur < 0.0 else 0.0
+        for i in range(n):
+            dx, dy = arc_displacement(yaw, float(v1), 0.0, float(rate), 0.5 * h)    # the middle
+            if mean > 0.0:
+                c = cap(x + dx, y + dy, yaw + 0.5 * rate * h + back)
+                if c <= 0.0:
+                    return math.inf
+                total += h * max(1.0, mean / c)
+            else:
+                total += h
+            dx, dy = arc_displacement(yaw, float(v1), 0.0, float(rate), h)
+            x, y, yaw = x + dx, y + dy, yaw + rate * h
+    return total

@@ -102,7 +102,7 @@ def exact_step(limit):
     return step
 
 
-def no_cap(x, y):
+def no_cap(x, y, heading):
     return 0.3
 
 
@@ -133,7 +133,7 @@ def test_drive_follows_the_speed_cap():
     # a cap of 0.1 m/s is the first guess: accepted at once, one check per step
     step = exact_step(1.0)
     d = drive((0.0, 0.0, 0.0), [(1.0, 1.0, 1.0 / 0.3)], rover=ROVER, step_size=0.25, step=step,
-              cap=lambda x, y: 0.1)
+              cap=lambda x, y, heading: 0.1)
     assert len(step.calls) == len(d.durations) == 40       # 1 m at 0.1 m/s = 10 s = 40 steps
     assert d.duration == pytest.approx(10.0)
 

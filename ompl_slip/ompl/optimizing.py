@@ -2,8 +2,8 @@
 
 :func:`optimize_result` takes a solved :class:`~ompl_slip.PlanResult`, runs
 :func:`ompl_slip.optimize.optimize_path` with the checker's step check
-(:func:`ompl_slip.ompl.stepper.step_check`) and the risk map's top safe speeds as the first guess
-of each step's speed, and re-checks the outcome independently with :meth:`PlanResult.verify`:
+(:func:`ompl_slip.ompl.stepper.step_check`) and the risk model's safe speed per cell and heading
+(:func:`ompl_slip.steering.heading_speed_cap`) as the first guess of each step's speed, and re-checks the outcome independently with :meth:`PlanResult.verify`:
 the optimised result is returned only if it passes and ends in the goal disc; otherwise the
 result it was given comes back unchanged (never an unsafe path).
 """
@@ -19,8 +19,7 @@ from ompl_slip.errors import ParameterError
 from ompl_slip.optimize import OptimizeSettings, OptimizeStats, optimize_path
 from ompl_slip.ompl.stepper import step_check
 from ompl_slip.plan_result import PlanResult
-from ompl_slip.riskmap import risk_map
-from ompl_slip.steering import speed_cap_lookup
+from ompl_slip.steering import heading_speed_cap
 from ompl_slip.validation import check_nonnegative
 
 log = logging.getLogger(__name__)
@@ -73,8 +72,7 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
                             slip_model=result.slip_model, risk=result.risk,
                             goal_tolerance=result.goal_tolerance, propagator=result.propagator,
                             options=PlanningOptions(**result.options), seed=result.seed)
-    rmap = risk_map(result.terrain, result.rover, result.slip_model, result.risk)
-    cap = speed_cap_lookup(rmap.top_safe_speed, result.terrain.origin, result.terrain.cell_size)
+    cap = heading_speed_cap(result.terrain, result.rover, result.slip_model, result.risk)
     step = step_check(setup.si, setup.checker)
     path, stats = optimize_path(result.states, result.controls, result.durations, rover=result.rover,
                                 step_size=result.step_size, step=step, cap=cap, goal=result.goal,

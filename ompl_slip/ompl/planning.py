@@ -112,6 +112,11 @@ class PositionGoal(ob.GoalSampleableRegion):
         self._rng = np.random.default_rng(seed)
         self._samples: list = []
 
+    @property
+    def disc(self) -> tuple[float, float, float]:
+        """``(x, y, radius)`` of the goal disc, m."""
+        return self._x, self._y, self._r
+
     def distanceGoal(self, state: Any) -> float:  # noqa: N802 (OMPL's name)
         return math.hypot(state.getX() - self._x, state.getY() - self._y)
 

@@ -152,6 +152,17 @@ def _py_syclop(kind: str) -> Callable[[Any, BuildContext], Any]:
     return build
 
 
+def _steered(kind: str) -> Callable[[Any, BuildContext], Any]:
+    def build(si: Any, ctx: BuildContext) -> Any:
+        from ompl_slip.ompl.optimal import SteeredOptimalPlanner
+
+        if ctx.objective != "time":
+            raise ParameterError(f"{kind}: only objective='time' (travel time of the steered motions)")
+        return SteeredOptimalPlanner(si, ctx.checker, kind=kind)
+
+    return build
+
+
 def _native(cls_name: str) -> Callable[[Any, BuildContext], Any]:
     def build(si: Any, ctx: BuildContext) -> Any:
         return getattr(oc, cls_name)(si)
@@ -176,6 +187,9 @@ PLANNERS: dict[str, PlannerSpec] = {
                     None, _py_syclop("RRT"), _syclop_guidance),
         PlannerSpec("SyclopEST", "Syclop lead-guided EST over a grid decomposition (Plaku, Kavraki & Vardi 2010)",
                     None, _py_syclop("EST"), _syclop_guidance),
+        PlannerSpec("RRTstar", "asymptotically optimal in travel time: OMPL's geometric RRT* (Karaman & Frazzoli "
+                    "2011) over SE2, each motion steered (Dubins) and driven at the checker's top safe speed",
+                    _steered("RRTstar"), None, _always, optimizing=True),
     )
 }
 
