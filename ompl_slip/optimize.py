@@ -34,7 +34,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ompl_slip.errors import ParameterError
+from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.rover import Rover
 from ompl_slip.steering import DriveSettings, Driven, SpeedCap, StepCheck, connect, drive
 from ompl_slip.validation import check_int_at_least, check_nonnegative, check_positive, check_probability
@@ -42,6 +42,9 @@ from ompl_slip.validation import check_int_at_least, check_nonnegative, check_po
 __all__ = ["OptimizeSettings", "OptimizeStats", "optimize_path", "retime"]
 
 log = logging.getLogger(__name__)
+
+#: The clocks an optimisation budget can count.
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
 
 
 @dataclass(frozen=True)
@@ -63,6 +66,9 @@ class OptimizeSettings:
         Steering candidates (Dubins words, quickest on flat ground first) driven per leg.
     drive : DriveSettings
         Speed search of each step.
+    clock : {"wall", "cpu"}
+        What the budget counts: wall-clock seconds (an operator's time) or this process's CPU
+        seconds (benchmarks on a shared machine, where wall time depends on the others' load).
     """
 
     iterations: int | None = None
@@ -72,8 +78,11 @@ class OptimizeSettings:
     perturb_yaw: float = 0.5
     candidates: int = 2
     drive: DriveSettings = field(default_factory=DriveSettings)
+    clock: str = "wall"
 
     def __post_init__(self) -> None:
+        if self.clock not in CLOCKS:
+            raise unknown_name("clock", self.clock, tuple(CLOCKS))
         if self.iterations is not None:
             check_int_at_least("iterations", self.iterations, 0)
         check_probability("perturb_probability", self.perturb_probability)
@@ -99,7 +108,7 @@ class OptimizeStats:
     attempts, accepted : int
         Shortcut attempts and accepted shortcuts.
     time_s : float, s
-        Wall-clock time spent.
+        Time spent, on the settings' clock.
     """
 
     duration_before: float
@@ -233,7 +242,7 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
     goal : (x, y), m
     goal_tolerance : float, m
     budget : float, s
-        Wall-clock budget (>= 0; 0 re-times only).
+        Budget on ``settings.clock`` (>= 0; 0 re-times only).
     seed : int, optional
         Seed of the shortcuts' random choices.
     settings : OptimizeSettings
@@ -244,7 +253,8 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
         The optimised step-sized path, or None when re-timing failed (keep the planned path).
     stats : OptimizeStats
     """
-    t0 = time.perf_counter()
+    clock = CLOCKS[settings.clock]
+    t0 = clock()
     budget = check_nonnegative("budget", budget, "s")
     step_size = check_positive("step_size", step_size, "s")
     states = np.asarray(states, float).reshape(-1, 3)
@@ -256,7 +266,7 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
 
     def stats(path: "_Path | None", retimed: float, attempts: int, accepted: int) -> OptimizeStats:
         return OptimizeStats(before, retimed, path.duration if path is not None else before, attempts,
-                             accepted, time.perf_counter() - t0)
+                             accepted, clock() - t0)
 
     first = retime(states, controls, durations, rover=rover, step_size=step_size, step=step, cap=cap, settings=ds)
     if first is None:
@@ -272,7 +282,7 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
         return connect(q0, q1, rover=rover, step_size=step_size, step=step, cap=cap, settings=ds,
                        candidates=settings.candidates, limit=limit)
 
-    while time.perf_counter() - t0 < budget and (settings.iterations is None or attempts < settings.iterations):
+    while clock() - t0 < budget and (settings.iterations is None or attempts < settings.iterations):
         n = len(path.states)
         if n < 2:
             break
