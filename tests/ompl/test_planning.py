@@ -22,7 +22,7 @@ from ompl_slip.ompl.registry import build_planner
 START = (10.0, 3.0, math.pi / 2)
 GOAL = (10.0, 17.0)
 #: Planners that keep optimising until the time limit get a shorter one.
-TIME = {"SST": 8.0}
+TIME = {"SST": 8.0, "RRTstar": 15.0}  # optimising planners run to their limit
 
 
 def fine_euler_check(result, n_per_second=400):
