@@ -109,7 +109,7 @@ def test_no_solution_in_time_is_a_status_not_an_error(slope15):
     (dict(goal=(10.0, -1.0)), PlanningError, r"goal \(10, -1\) is outside the terrain's bounds"),
     (dict(start=(math.nan, 3.0, 0.0)), ParameterError, "start x must be finite"),
     (dict(start=(1.0, 2.0)), ParameterError, "start must have 3 values"),
-    (dict(planner="RRTstar"), UnknownNameError, "unknown planner 'RRTstar'; valid: RRT, KPIECE1, EST, SST, PDST"),
+    (dict(planner="RRTsharp"), UnknownNameError, "unknown planner 'RRTsharp'; valid: RRT, KPIECE1, EST, SST, PDST"),
     (dict(time_limit=0.0), ParameterError, "time_limit must be > 0"),
     (dict(time_limit=-1.0), ParameterError, "time_limit must be > 0"),
     (dict(goal_tolerance=math.inf), ParameterError, "goal_tolerance must be a finite real number"),
