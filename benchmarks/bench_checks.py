@@ -43,6 +43,7 @@ from ompl import util as ou
 from ompl_slip import RiskModel, Rover, SlipModel
 from ompl_slip.ompl.glue import SlipRiskValidityChecker
 from ompl_slip.ompl.planning import PlanningOptions, PositionGoal, build_setup
+from ompl_slip.problem import Problem
 from ompl_slip.ompl.registry import build_planner, planner_names
 from ompl_slip.terrain_io import load_scenario, scenario_names
 
@@ -123,8 +124,7 @@ def make_arm(kind: str, terrain, sc, planner: str, mode: str):
     options = PlanningOptions()
     start = (sc.start[0], sc.start[1], math.radians(sc.start[2]))
     models = dict(rover=rover, slip_model=SlipModel(), risk=RiskModel(alpha=ALPHA))
-    setup = build_setup(terrain, start, sc.goal, **models, goal_tolerance=sc.goal_tolerance,
-                        propagator="ideal", options=options)
+    setup = build_setup(Problem(terrain, start, sc.goal, sc.goal_tolerance, **models, options=options))
     ss, si = setup.ss, setup.si
     counts = [0, 0]
     keep = []

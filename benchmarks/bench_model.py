@@ -105,15 +105,15 @@ def scalar_rows(n: int, repeat: int) -> list[dict]:
 
 def kernel_rows(n: int, repeat: int) -> list[dict]:
     """The checker's table kernels on slope15's sloped cells (OMPL imported here only)."""
-    from ompl_slip.ompl.planning import PlanningOptions, build_setup
+    from ompl_slip.ompl.planning import build_setup
+    from ompl_slip.problem import Problem
     from ompl_slip.terrain_io import load_scenario
 
     sc = load_scenario("slope15")
     terrain = sc.terrain()
     rover = Rover(mass=MASS)
-    setup = build_setup(terrain, (sc.start[0], sc.start[1], math.radians(sc.start[2])), sc.goal,
-                        rover=rover, slip_model=SlipModel(), risk=RiskModel(alpha=0.7),
-                        goal_tolerance=sc.goal_tolerance, propagator="ideal", options=PlanningOptions())
+    setup = build_setup(Problem(terrain, (sc.start[0], sc.start[1], math.radians(sc.start[2])), sc.goal,
+                                sc.goal_tolerance, rover=rover, slip_model=SlipModel(), risk=RiskModel(alpha=0.7)))
     checker = setup.checker
     t = checker.table
     k = t.kernels

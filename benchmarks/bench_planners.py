@@ -39,22 +39,21 @@ def one_run(task: dict) -> dict:
 
     from ompl_slip import RiskModel, Rover, SlipModel
     from ompl_slip.ompl import seeding
-    from ompl_slip.ompl.planning import PlanningOptions, build_setup, path_arrays
+    from ompl_slip.ompl.planning import build_setup, path_arrays
     from ompl_slip.ompl.registry import build_planner
-    from ompl_slip.plan_result import PlanResult
+    from ompl_slip.problem import Problem
 
     ou.setLogLevel(ou.LOG_WARN)
     seed, planner = task["seed"], task["planner"]
     seeded = seeding.seed_ompl(seed)
     seeding.mark_used()
-    rover, model, risk = Rover(mass=task["mass"]), SlipModel(), RiskModel(alpha=task["alpha"])
-    options = PlanningOptions()
-    terrain = task["terrain"]
+    problem = Problem(task["terrain"], task["start"], task["goal"], task["tolerance"], rover=Rover(mass=task["mass"]),
+                      slip_model=SlipModel(), risk=RiskModel(alpha=task["alpha"]))
+    options = problem.options
     try:
-        setup = build_setup(terrain, task["start"], task["goal"], rover=rover, slip_model=model, risk=risk,
-                            goal_tolerance=task["tolerance"], propagator="ideal", options=options, seed=seed)
+        setup = build_setup(problem, seed)
         ss, si = setup.ss, setup.si
-        pl, impl = build_planner(planner, si, setup.context(seed, options))
+        pl, impl = build_planner(planner, si, setup.context(seed))
     except Exception as exc:  # noqa: BLE001 - a planner that cannot be built is reported, not fatal
         return {"planner": planner, "seed": seed, "error": f"{type(exc).__name__}: {exc}"}
     if hasattr(pl, "setGoalBias"):
@@ -75,14 +74,8 @@ def one_run(task: dict) -> dict:
            "duration": math.nan, "verified": None, "max_rho_s": math.nan, "max_rho_beta": math.nan}
     if exact:
         states, controls, durations = path_arrays(ss.getSolutionPath())
-        res = PlanResult(status="Exact solution", solved=False, planner=planner, planner_ran=out["ran"],
-                         implementation=impl, solve_time=solve_time, states=states, controls=controls,
-                         durations=durations, goal_distance=math.nan, terrain=terrain, rover=rover,
-                         slip_model=model, risk=risk, start=tuple(task["start"]), goal=tuple(task["goal"]),
-                         goal_tolerance=task["tolerance"], propagator="ideal", step_size=options.step_size,
-                         seed=seed)
-        ver = res.verify()
-        out.update(duration=res.duration, verified=bool(ver.passed), max_rho_s=ver.max_rho_s,
+        ver = problem.verify(states, controls, durations)
+        out.update(duration=float(durations.sum()), verified=bool(ver.passed), max_rho_s=ver.max_rho_s,
                    max_rho_beta=ver.max_rho_beta)
     del ptc, pdef, pl, ss, si, setup
     return out

@@ -60,10 +60,10 @@ def one_run(task: dict) -> dict:
 
     from ompl_slip import RiskModel, Rover, SlipModel
     from ompl_slip.ompl import seeding
-    from ompl_slip.ompl.planning import PlanningOptions, build_setup, path_arrays
+    from ompl_slip.ompl.planning import build_setup, path_arrays
     from ompl_slip.ompl.python_planner import PythonControlPlanner
     from ompl_slip.ompl.registry import build_planner
-    from ompl_slip.plan_result import PlanResult
+    from ompl_slip.problem import Problem
 
     ou.setLogLevel(ou.LOG_WARN)
     name, seed = task["name"], task["seed"]
@@ -72,13 +72,12 @@ def one_run(task: dict) -> dict:
     if native:
         seeding.seed_ompl(seed)
         seeding.mark_used()
-    rover, model, risk = Rover(mass=task["mass"]), SlipModel(), RiskModel(alpha=task["alpha"])
-    options = PlanningOptions()
-    terrain = task["terrain"]
-    setup = build_setup(terrain, task["start"], task["goal"], rover=rover, slip_model=model, risk=risk,
-                        goal_tolerance=task["tolerance"], propagator="ideal", options=options, seed=seed)
+    problem = Problem(task["terrain"], task["start"], task["goal"], task["tolerance"], rover=Rover(mass=task["mass"]),
+                      slip_model=SlipModel(), risk=RiskModel(alpha=task["alpha"]))
+    options = problem.options
+    setup = build_setup(problem, seed)
     ss, si = setup.ss, setup.si
-    pl, impl = build_planner(registry_name, si, setup.context(seed, options))
+    pl, impl = build_planner(registry_name, si, setup.context(seed))
     if hasattr(pl, "setGoalBias"):
         pl.setGoalBias(options.goal_bias)   # as plan() does
     settings = {}
@@ -103,13 +102,8 @@ def one_run(task: dict) -> dict:
            "iterations": getattr(pl, "last_iterations", None), "duration": math.nan, "verified": None}
     if exact:
         states, controls, durations = path_arrays(ss.getSolutionPath())
-        res = PlanResult(status="Exact solution", solved=False, planner=registry_name, planner_ran=out["ran"],
-                         implementation=impl, solve_time=wall, states=states, controls=controls,
-                         durations=durations, goal_distance=math.nan, terrain=terrain, rover=rover,
-                         slip_model=model, risk=risk, start=tuple(task["start"]), goal=tuple(task["goal"]),
-                         goal_tolerance=task["tolerance"], propagator="ideal", step_size=options.step_size,
-                         seed=seed)
-        out.update(duration=res.duration, verified=bool(res.verify().passed))
+        out.update(duration=float(durations.sum()),
+                   verified=bool(problem.verify(states, controls, durations).passed))
     del ptc, pdef, pl, ss, si, setup
     gc.collect()
     return out

@@ -22,6 +22,7 @@ from ompl_slip.fitting import FitResult, fit_slip_model
 from ompl_slip.risk import RiskModel, cvar_gaussian
 from ompl_slip.slip_model import TABLE2_A, TABLE2_B, SlipModel, slip_angle, slip_ratio
 from ompl_slip.plan_result import PlanResult
+from ompl_slip.problem import PlanningOptions, Problem
 from ompl_slip.rover import Rover
 from ompl_slip.terrain import Terrain
 from ompl_slip.trajectory import Trajectory, Verification
@@ -32,7 +33,6 @@ __version__ = "0.1.0"
 # import fast) without touching OMPL.
 _LAZY = {
     "plan": ("ompl_slip.ompl.planning", "plan"),
-    "PlanningOptions": ("ompl_slip.ompl.planning", "PlanningOptions"),
     "SlipRiskValidityChecker": ("ompl_slip.ompl.glue", "SlipRiskValidityChecker"),
     "PLANNERS": ("ompl_slip.ompl.registry", "PLANNERS"),
 }
@@ -52,6 +52,7 @@ __all__ = [
     "PLANNERS",
     "PlanResult",
     "PlanningOptions",
+    "Problem",
     "Rover",
     "SlipRiskValidityChecker",
     "Trajectory",

@@ -32,30 +32,29 @@ import csv
 import json
 import math
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from ompl_slip.errors import ParameterError
-from ompl_slip.risk import RiskModel
-from ompl_slip.rover import Rover
-from ompl_slip.slip_model import SlipModel
-from ompl_slip.terrain import Terrain
-from ompl_slip.trajectory import Trajectory, Verification, evaluate, judge, simulate
+from ompl_slip.problem import DEFAULT_DT, Problem
+from ompl_slip.trajectory import Trajectory, Verification
+
+__all__ = ["DEFAULT_DT", "PLAN_FILE_FORMAT", "PLAN_FILE_VERSION", "PlanResult"]
 
 PLAN_FILE_FORMAT = "ompl-slip-plan"
 PLAN_FILE_VERSION = 1
-#: Default sampling step of :meth:`PlanResult.trajectory` and :meth:`PlanResult.verify` (s).
-DEFAULT_DT = 0.05
 
 
 @dataclass(frozen=True, eq=False)
 class PlanResult:
-    """A planning run's outcome (see :func:`ompl_slip.plan`).
+    """A planning run's outcome (see :func:`ompl_slip.plan`): the problem, what ran, the path.
 
     Attributes
     ----------
+    problem : Problem
+        What was solved: terrain, start, goal, goal tolerance, rover, models, options.
     status : str
         OMPL's status name ("Exact solution", "Approximate solution", "Timeout", ...), judged
         from the problem definition (some planners report EXACT_SOLUTION for approximate ones).
@@ -71,22 +70,12 @@ class PlanResult:
         ``(x, y, yaw)`` of the path's states.
     controls : (n - 1, 2) array, rad/s
     durations : (n - 1,) array, s
-    goal_distance : float, m
-        Distance from the last state to the goal position.
-    terrain, rover, slip_model, risk
-        The inputs (the terrain is not written to files; its source is).
-    start : (float, float, float)
-    goal : (float, float)
-    goal_tolerance : float, m
-    propagator : {"ideal", "slip"}
-    step_size : float, s
     seed : int or None
-    options : dict
-        The remaining planning options (control durations, heading weight, ...).
     message : str
         Why the run is not solved, when it is not.
     """
 
+    problem: Problem
     status: str
     solved: bool
     planner: str
@@ -96,18 +85,7 @@ class PlanResult:
     states: np.ndarray
     controls: np.ndarray
     durations: np.ndarray
-    goal_distance: float
-    terrain: Terrain
-    rover: Rover
-    slip_model: SlipModel
-    risk: RiskModel
-    start: tuple[float, float, float]
-    goal: tuple[float, float]
-    goal_tolerance: float
-    propagator: str
-    step_size: float
-    seed: int | None
-    options: dict = field(default_factory=dict)
+    seed: int | None = None
     message: str = ""
 
     @property
@@ -115,62 +93,42 @@ class PlanResult:
         """Total travel time of the path (s): the sum of the control durations."""
         return float(np.sum(self.durations))
 
-    def trajectory(self, dt: float = DEFAULT_DT) -> Trajectory:
-        """The path re-simulated from its controls and sampled at least every ``dt`` seconds.
+    @property
+    def goal_distance(self) -> float:
+        """Distance (m) from the path's last state to the goal position (inf without a path)."""
+        return self.problem.goal_distance(self.states)
 
-        Integrates the controls from the start with the same motion model the planner used
-        (exact arcs; slip-aware with the slip held per propagation step when
-        ``propagator="slip"``) and evaluates slope, heading, slip and both risks with the
-        terrain's and models' own vectorised functions.
-        """
-        samples, _ = self._simulate(dt)
-        return evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples, self._controls())
-
-    def _controls(self) -> np.ndarray:
-        return self.controls if len(self.controls) else np.zeros((1, 2))
-
-    def _simulate(self, dt: float):
+    def _path(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if len(self.states) == 0:
             raise ParameterError("the plan has no path to re-simulate (status: " + self.status + ")")
-        controls, durations = self.controls, self.durations
-        if len(controls) == 0:  # the start is in the goal region: the rover stands still
-            controls, durations = np.zeros((1, 2)), np.zeros(1)
-        return simulate(self.states[0], controls, durations, self.rover, dt=dt,
-                        motion=self.propagator, terrain=self.terrain, slip_model=self.slip_model,
-                        step_size=self.step_size)
+        return self.states, self.controls, self.durations
+
+    def trajectory(self, dt: float = DEFAULT_DT) -> Trajectory:
+        """The path re-simulated from its controls, sampled at least every ``dt`` s
+        (:meth:`Problem.trajectory`)."""
+        return self.problem.trajectory(*self._path(), dt)
 
     def verify(self, dt: float = DEFAULT_DT) -> Verification:
-        """Re-simulate the controls independently of the planner and check the whole path.
-
-        Passes when every sample, including the first instant of each control at the pose
-        where it starts, is on the terrain, inside the slip model's domain, and has
-        rho(R_s) < 1 and rho(R_beta) < 1.
+        """Re-simulate the controls independently of the planner and check the whole path
+        (:meth:`Problem.verify`).
 
         Parameters
         ----------
         dt : float, s
             Largest spacing between samples.
         """
-        samples, ends = self._simulate(dt)
-        traj = evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples, self._controls())
-        return judge(traj, ends, self.states, self.goal, dt)
+        return self.problem.verify(*self._path(), dt)
 
     # ------------------------------------------------------------------ files
     def metadata(self) -> dict[str, Any]:
         """Everything but the arrays, as JSON-serialisable values."""
-        t = self.terrain
         return {
             "format": PLAN_FILE_FORMAT, "version": PLAN_FILE_VERSION,
             "status": self.status, "solved": self.solved, "message": self.message,
             "planner": self.planner, "planner_ran": self.planner_ran,
             "implementation": self.implementation, "solve_time_s": self.solve_time,
             "seed": self.seed, "duration_s": self.duration, "goal_distance_m": self.goal_distance,
-            "terrain": {"source": t.source, "cell_size_m": t.cell_size, "bounds_m": list(t.bounds)},
-            "start": list(self.start), "goal": list(self.goal),
-            "goal_tolerance_m": self.goal_tolerance, "propagator": self.propagator,
-            "step_size_s": self.step_size, "rover": asdict(self.rover),
-            "slip_model": self.slip_model.to_dict(), "risk": asdict(self.risk),
-            "options": dict(self.options),
+            **self.problem.metadata(),
         }
 
     def to_json(self, path: str | os.PathLike[str], dt: float = DEFAULT_DT) -> None:

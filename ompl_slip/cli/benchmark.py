@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_parent_dirs,
-                                  load_models, load_problem, save_figure)
+                                  load_problem, save_figure)
 
 
 # ompl-slip benchmark
@@ -85,17 +85,15 @@ def run(args: argparse.Namespace) -> int:
     if args.append and args.db is None:
         raise ParameterError("--append needs --db")
     check_parent_dirs(args, ("--output", "--db", "--plot"))
-    rover, model, risk = load_models(args)
-    terrain, start, goal, tolerance = load_problem(args)
+    problem = load_problem(args)
+    terrain, start, goal = problem.terrain, problem.start, problem.goal
     label = args.scenario or args.terrain.stem
     output = args.output if args.output is not None else Path(f"benchmark-{label}.log")
     bar = None if args.no_progress else _ProgressBar()
     try:
         result = run_benchmark(
-            terrain, start, goal, args.planners,
-            runs=args.runs, time_limit=args.time, memory_limit=args.memory, rover=rover,
-            slip_model=model, risk=risk, goal_tolerance=tolerance, propagator=args.propagator,
-            seed=args.seed, name=f"ompl-slip_{label}", log_path=output, db_path=args.db,
+            problem, planners=args.planners, runs=args.runs, time_limit=args.time,
+            memory_limit=args.memory, seed=args.seed, name=f"ompl-slip_{label}", log_path=output, db_path=args.db,
             append_db=args.append, progress=bar)
     finally:
         if bar is not None:

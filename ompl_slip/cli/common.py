@@ -115,15 +115,16 @@ def save_figure(fig, path: Path) -> None:
         raise OmplSlipError(f"{path}: cannot write plot: {exc}") from None
 
 
-
 def load_problem(args: argparse.Namespace):
-    """Terrain, start (x, y, yaw rad), goal and goal tolerance from --terrain/--scenario."""
+    """The :class:`~ompl_slip.problem.Problem` of --terrain/--scenario, the pose options, the
+    models (:func:`load_models`) and --propagator."""
     from ompl_slip.errors import ParameterError
-    from ompl_slip.ompl.planning import DEFAULT_GOAL_TOLERANCE
+    from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, Problem
     from ompl_slip.terrain import Terrain
     from ompl_slip.terrain_io import load_scenario
     from ompl_slip.validation import check_finite, check_positive
 
+    rover, slip_model, risk = load_models(args)
     scenario = load_scenario(args.scenario) if args.scenario else None
     if scenario is None and (args.start is None or args.goal is None):
         raise ParameterError("--terrain needs --start X Y YAW_DEG and --goal X Y")
@@ -141,5 +142,6 @@ def load_problem(args: argparse.Namespace):
         terrain = scenario.terrain(**({} if args.resolution is None else {"resolution": args.resolution}))
     else:
         terrain = Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size)
-    return terrain, (start[0], start[1], math.radians(start[2])), goal, tolerance
+    return Problem(terrain, (start[0], start[1], math.radians(start[2])), goal, tolerance, rover=rover,
+                   slip_model=slip_model, risk=risk, propagator=args.propagator)
 

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_parent_dirs,
-                                  load_models, load_problem, save_figure)
+                                  load_problem, save_figure)
 
 
 #: Files ``plan --output`` writes, by extension.
@@ -68,12 +68,10 @@ def run(args: argparse.Namespace) -> int:
     from ompl_slip.ompl.planning import DEFAULT_TIME_LIMIT, plan
 
     _check_plan_args(args)
-    rover, model, risk = load_models(args)
     time_limit = DEFAULT_TIME_LIMIT if args.time is None else args.time
-    terrain, start, goal, tolerance = load_problem(args)
-    result = plan(terrain, start, goal, args.planner, rover=rover, slip_model=model, risk=risk,
-                  time_limit=time_limit, goal_tolerance=tolerance, seed=args.seed,
-                  propagator=args.propagator)
+    problem = load_problem(args)
+    terrain, start, goal, rover, risk = problem.terrain, problem.start, problem.goal, problem.rover, problem.risk
+    result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed)
     has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
     ver = result.verify() if has_path else None
     warnings: list[str] = []
@@ -106,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         seed = f", seed {args.seed}" if args.seed is not None else ""
         print(f"terrain {terrain.source}: {terrain.shape[0]} x {terrain.shape[1]} cells of {terrain.cell_size:g} m")
         print(f"start ({start[0]:g}, {start[1]:g}, {math.degrees(start[2]):g} deg), goal ({goal[0]:g}, "
-              f"{goal[1]:g}) within {tolerance:g} m; alpha {risk.alpha:g}, mass {rover.mass:g} kg, "
+              f"{goal[1]:g}) within {problem.goal_tolerance:g} m; alpha {risk.alpha:g}, mass {rover.mass:g} kg, "
               f"{args.propagator} propagator, {time_limit:g} s limit{seed}")
         print(f"status            : {result.status}" + (f" ({result.message})" if result.message else ""))
         print(f"planner ran       : {result.planner_ran} ({result.implementation})")

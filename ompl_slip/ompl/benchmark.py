@@ -67,16 +67,9 @@ from ompl import tools as ot
 
 from ompl_slip.errors import OmplSlipError, ParameterError, unknown_name
 from ompl_slip.ompl import seeding
-from ompl_slip.ompl.planning import (
-    DEFAULT_GOAL_TOLERANCE,
-    PlanningOptions,
-    build_setup,
-    check_problem,
-    ompl_log_level,
-    path_arrays,
-)
+from ompl_slip.ompl.planning import build_setup, ompl_log_level, path_arrays
 from ompl_slip.ompl.registry import PLANNERS, build_planner, planner_names
-from ompl_slip.plan_result import DEFAULT_DT, PlanResult
+from ompl_slip.problem import DEFAULT_DT, PlanningOptions, Problem
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
@@ -382,7 +375,7 @@ def _check_output(name: str, path: Path) -> Path:
     return path
 
 
-def _slip_quantities(ss: Any, make_result: Callable[..., PlanResult], dt: float) -> dict[str, float]:
+def _slip_quantities(ss: Any, problem: Problem, dt: float) -> dict[str, float]:
     """The slip quantities of the setup's current solution path (empty without a path)."""
     pdef = ss.getProblemDefinition()
     if not pdef.hasSolution():
@@ -390,14 +383,13 @@ def _slip_quantities(ss: Any, make_result: Callable[..., PlanResult], dt: float)
     states, controls, durations = path_arrays(ss.getSolutionPath())
     if len(controls) == 0:
         return {"path duration REAL": 0.0}
-    result = make_result(states, controls, durations)
-    ver = result.verify(dt)
-    traj = result.trajectory(dt)
+    ver = problem.verify(states, controls, durations, dt)
+    traj = problem.trajectory(states, controls, durations, dt)
     gamma = np.abs(traj.gamma)
     on_slope = np.isfinite(gamma) & (gamma > SLOPE_THRESHOLD)
     top = float(np.max(np.abs(traj.v[on_slope]))) if on_slope.any() else math.nan
     return {"max rho_s REAL": ver.max_rho_s, "max rho_beta REAL": ver.max_rho_beta,
-            "path duration REAL": result.duration, "slope top speed REAL": top,
+            "path duration REAL": float(np.sum(durations)), "slope top speed REAL": top,
             "verify passed BOOLEAN": bool(ver.passed)}
 
 
@@ -408,12 +400,13 @@ def _prop_text(value: Any) -> str:
     return repr(float(value))
 
 
-def run_benchmark(terrain: Terrain | str | os.PathLike, start: Sequence[float], goal: Sequence[float],
-                  planners: Sequence[str] = ("RRT",), *, runs: int = DEFAULT_RUNS,
-                  time_limit: float = DEFAULT_TIME_LIMIT, memory_limit: float = DEFAULT_MEMORY_LIMIT,
-                  rover: Rover | None = None, slip_model: SlipModel | None = None,
-                  risk: RiskModel | None = None, goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
-                  propagator: str = "ideal", options: PlanningOptions | None = None,
+def run_benchmark(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] | None = None,
+                  goal: Sequence[float] | None = None, planners: Sequence[str] = ("RRT",), *,
+                  runs: int = DEFAULT_RUNS, time_limit: float = DEFAULT_TIME_LIMIT,
+                  memory_limit: float = DEFAULT_MEMORY_LIMIT, rover: Rover | None = None,
+                  slip_model: SlipModel | None = None, risk: RiskModel | None = None,
+                  goal_tolerance: float | None = None, propagator: str | None = None,
+                  options: PlanningOptions | None = None,
                   seed: int | None = None, name: str | None = None,
                   log_path: str | os.PathLike | None = None, db_path: str | os.PathLike | None = None,
                   append_db: bool = False, verify_dt: float = DEFAULT_DT,
@@ -422,7 +415,8 @@ def run_benchmark(terrain: Terrain | str | os.PathLike, start: Sequence[float], 
 
     Parameters
     ----------
-    terrain : Terrain or path
+    terrain : Problem, Terrain or path
+        The whole problem (then give none of its parts), or its terrain.
     start : (x, y, yaw)
         m, m, rad; the rover starts standing still.
     goal : (x, y)
@@ -464,12 +458,11 @@ def run_benchmark(terrain: Terrain | str | os.PathLike, start: Sequence[float], 
     ParameterError, PlanningError
         Bad values; start or goal off the terrain or unsafe; unwritable output paths.
     """
-    problem = check_problem(terrain, start, goal, rover=rover, slip_model=slip_model, risk=risk,
-                            goal_tolerance=goal_tolerance, propagator=propagator, options=options,
-                            seed=seed)
+    problem = Problem.of(terrain, start, goal, goal_tolerance=goal_tolerance, rover=rover,
+                         slip_model=slip_model, risk=risk, propagator=propagator, options=options)
+    if seed is not None:
+        seeding.ompl_seed(seed)  # validates
     terrain, start, goal = problem.terrain, problem.start, problem.goal
-    rover, slip_model, risk, options = problem.rover, problem.slip_model, problem.risk, problem.options
-    goal_tolerance = problem.goal_tolerance
     names = _check_planners(planners)
     runs = check_int_at_least("runs", runs, 1)
     time_limit = check_positive("time_limit", time_limit, "s")
@@ -495,16 +488,15 @@ def run_benchmark(terrain: Terrain | str | os.PathLike, start: Sequence[float], 
     params = {
         "terrain TEXT": str(terrain.source), "start_x REAL": start[0], "start_y REAL": start[1],
         "start_yaw REAL": start[2], "goal_x REAL": goal[0], "goal_y REAL": goal[1],
-        "goal_tolerance REAL": goal_tolerance, "alpha REAL": risk.alpha, "mass REAL": rover.mass,
-        "propagator TEXT": propagator, "step_size REAL": options.step_size,
+        "goal_tolerance REAL": problem.goal_tolerance, "alpha REAL": problem.risk.alpha,
+        "mass REAL": problem.rover.mass, "propagator TEXT": problem.propagator,
+        "step_size REAL": problem.step_size,
         "verify_dt REAL": verify_dt, "user_seed INTEGER": -1 if seed is None else seed,
     }
     with ompl_log_level():
         t0 = time.perf_counter()
-        records, impls, ran = _run(terrain, start, goal, names, runs=runs, time_limit=time_limit,
-                                   memory_limit=memory_limit, rover=rover, slip_model=slip_model,
-                                   risk=risk, goal_tolerance=goal_tolerance, propagator=propagator,
-                                   options=options, seed=seed, name=name, params=params,
+        records, impls, ran = _run(problem, names, runs=runs, time_limit=time_limit,
+                                   memory_limit=memory_limit, seed=seed, name=name, params=params,
                                    log_path=log_path, verify_dt=verify_dt, progress=progress)
         total = time.perf_counter() - t0
     gc.collect()  # no OMPL object may outlive the call (nanobind's leak report at exit)
@@ -516,37 +508,26 @@ def run_benchmark(terrain: Terrain | str | os.PathLike, start: Sequence[float], 
                            parameters={k.rsplit(" ", 1)[0]: v for k, v in params.items()})
 
 
-def _run(terrain, start, goal, names, *, runs, time_limit, memory_limit, rover, slip_model, risk,
-         goal_tolerance, propagator, options, seed, name, params, log_path, verify_dt, progress):
+def _run(problem, names, *, runs, time_limit, memory_limit, seed, name, params, log_path, verify_dt,
+         progress):
     """Build the problem and the Benchmark, run it, merge the slip quantities, save the log."""
-    setup = build_setup(terrain, start, goal, rover=rover, slip_model=slip_model, risk=risk,
-                        goal_tolerance=goal_tolerance, propagator=propagator, options=options,
-                        seed=seed)
+    setup = build_setup(problem, seed)
     ss = setup.ss
     bench = ot.Benchmark(ss, name)
     for key, value in params.items():
         pname, ptype = key.rsplit(" ", 1)
         bench.addExperimentParameter(pname, ptype, str(value))
     impls, ran = [], []
-    ctx = setup.context(seed, options)
+    ctx = setup.context(seed)
     for pname in names:
         pl, impl = build_planner(pname, setup.si, ctx)
         if hasattr(pl, "setGoalBias"):
-            pl.setGoalBias(options.goal_bias)
+            pl.setGoalBias(problem.options.goal_bias)
         impls.append(impl)
         ran.append(pl.getName())
         bench.addPlanner(pl)
         log.info("benchmark: %s runs as %s (%s)", pname, pl.getName(), impl)
     del pl
-
-    def make_result(states, controls, durations):
-        return PlanResult(
-            status="", solved=False, planner=names[cur[0]], planner_ran=ran[cur[0]],
-            implementation=impls[cur[0]], solve_time=math.nan, states=states, controls=controls,
-            durations=durations, goal_distance=math.nan, terrain=terrain, rover=rover,
-            slip_model=slip_model, risk=risk, start=tuple(start), goal=tuple(goal),
-            goal_tolerance=goal_tolerance, propagator=propagator, step_size=options.step_size,
-            seed=seed, options=asdict(options))
 
     total = len(names) * runs
     cur = [-1]                                   # index of the planner running
@@ -575,7 +556,7 @@ def _run(terrain, start, goal, names, *, runs, time_limit, memory_limit, rover, 
 
     def on_post_run(_planner, _run):
         try:
-            q = _slip_quantities(ss, make_result, verify_dt)
+            q = _slip_quantities(ss, problem, verify_dt)
         except Exception as exc:  # noqa: BLE001
             log.error("benchmark: %s run %d: slip quantities failed: %s", names[cur[0]],
                       len(extra[cur[0]]), exc)

@@ -15,7 +15,7 @@ import logging
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -25,75 +25,23 @@ from ompl import util as ou
 
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
 from ompl_slip.ompl import seeding
-from ompl_slip.ompl.glue import DEFAULT_STEP_SIZE, PROPAGATORS, SlipRiskValidityChecker
+from ompl_slip.ompl.glue import SlipRiskValidityChecker
 from ompl_slip.ompl.registry import PLANNERS, BuildContext, build_planner
 from ompl_slip.plan_result import PlanResult
+from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, PlanningOptions, Problem
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.validation import check_int_at_least, check_nonnegative, check_positive, check_probability
+from ompl_slip.validation import check_positive
+
+__all__ = ["DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "PlanningOptions", "PositionGoal", "Problem", "Setup",
+           "build_setup", "path_arrays", "plan", "planner_label", "run_isolated"]
 
 log = logging.getLogger(__name__)
 
-#: Default goal tolerance (m): the paper does not state one; half a rover length.
-DEFAULT_GOAL_TOLERANCE = 0.5
 #: Default time limit of one solve (s).
 DEFAULT_TIME_LIMIT = 10.0
-OBJECTIVES = ("time", "risk")
-
-
-@dataclass(frozen=True)
-class PlanningOptions:
-    """Planner settings the paper leaves unstated, with our documented defaults.
-
-    Attributes
-    ----------
-    step_size : float, s
-        Propagation step: the risk is bounded over every step (0.25 s: at most 7.5 cm at
-        0.3 m/s, under one 0.1 m terrain cell).
-    min_control_steps, max_control_steps : int
-        Range of a control's duration in steps (default 4..40: 1 s to 10 s).
-    heading_weight : float
-        Weight of the heading in OMPL's SE2 distance. 0 (default) measures nearest neighbours
-        by position only, as the paper's Algorithm 1 does ("relative attitude is not
-        considered"); OMPL's own default is 0.5.
-    goal_bias : float
-        Probability that RRT-like planners steer toward the goal (OMPL's default 0.05).
-    objective : {"time", "risk"}
-        What optimising planners (SST) minimise: travel time (sum of control durations), or
-        time + ``risk_weight`` x the integral of max(rho_s, rho_beta) over time.
-    risk_weight : float, s per (unit risk x s)
-    syclop_grid : int
-        Cells per side of Syclop's grid decomposition of the terrain.
-    nominal_speed : float or None, m/s
-        Speed at which states without a recorded control are checked (None: top speed).
-    """
-
-    step_size: float = DEFAULT_STEP_SIZE
-    min_control_steps: int = 4
-    max_control_steps: int = 40
-    heading_weight: float = 0.0
-    goal_bias: float = 0.05
-    objective: str = "time"
-    risk_weight: float = 1.0
-    syclop_grid: int = 20
-    nominal_speed: float | None = None
-
-    def __post_init__(self) -> None:
-        check_positive("step_size", self.step_size, "s")
-        lo = check_int_at_least("min_control_steps", self.min_control_steps, 1)
-        hi = check_int_at_least("max_control_steps", self.max_control_steps, 1)
-        if hi < lo:
-            raise ParameterError(f"max_control_steps ({hi}) must be >= min_control_steps ({lo})")
-        check_nonnegative("heading_weight", self.heading_weight)
-        check_probability("goal_bias", self.goal_bias)
-        if self.objective not in OBJECTIVES:
-            raise unknown_name("objective", self.objective, OBJECTIVES)
-        check_nonnegative("risk_weight", self.risk_weight)
-        check_int_at_least("syclop_grid", self.syclop_grid, 2)
-        if self.nominal_speed is not None:
-            check_positive("nominal_speed", self.nominal_speed, "m/s")
 
 
 class PositionGoal(ob.GoalSampleableRegion):
@@ -135,27 +83,6 @@ class PositionGoal(ob.GoalSampleableRegion):
         return 2**31 - 1
 
 
-def _pose(name: str, value: Any, n: Sequence[int]) -> tuple[float, ...]:
-    try:
-        items = [float(v) for v in value]
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a sequence of {' or '.join(map(str, n))} numbers, got {value!r}") from None
-    if len(items) not in n:
-        raise ParameterError(f"{name} must have {' or '.join(map(str, n))} values, got {len(items)}")
-    for label, v in zip(("x", "y", "yaw"), items):
-        if not math.isfinite(v):
-            raise ParameterError(f"{name} {label} must be finite, got {v!r}")
-    return tuple(items)
-
-
-def _load_terrain(terrain: Any) -> Terrain:
-    if isinstance(terrain, Terrain):
-        return terrain
-    if isinstance(terrain, str | os.PathLike):
-        return Terrain.load(terrain)
-    raise ParameterError(f"terrain must be an ompl_slip.Terrain or a path, got {type(terrain).__name__}")
-
-
 @contextlib.contextmanager
 def ompl_log_level():
     """OMPL's console output follows this package's logger (INFO shows OMPL's Info lines)."""
@@ -168,81 +95,22 @@ def ompl_log_level():
         ou.setLogLevel(before)
 
 
-def _where(terrain: Terrain, name: str, x: float, y: float) -> None:
-    xmin, ymin, xmax, ymax = terrain.bounds
-    if not (xmin <= x < xmax and ymin <= y < ymax):
-        raise PlanningError(f"{name} ({x:g}, {y:g}) is outside the terrain's bounds "
-                            f"x in [{xmin:g}, {xmax:g}), y in [{ymin:g}, {ymax:g})")
-    if not terrain.contains(x, y):
-        raise PlanningError(f"{name} ({x:g}, {y:g}) has no ground under it (a hole in {terrain.source})")
-
-
-@dataclass(frozen=True, eq=False)
-class Problem:
-    """A validated planning request (see :func:`check_problem`): what :func:`build_setup` needs."""
-
-    terrain: Terrain
-    start: tuple[float, float, float]
-    goal: tuple[float, float]
-    rover: Rover
-    slip_model: SlipModel
-    risk: RiskModel
-    goal_tolerance: float
-    propagator: str
-    options: PlanningOptions
-    seed: int | None
-
-    def fields(self) -> dict[str, Any]:
-        """The request as keyword arguments."""
-        return {f: getattr(self, f) for f in ("terrain", "start", "goal", "rover", "slip_model", "risk",
-                                              "goal_tolerance", "propagator", "options", "seed")}
-
-
-def check_problem(terrain: Terrain | str | os.PathLike, start: Sequence[float], goal: Sequence[float], *,
-                  rover: Rover | None = None, slip_model: SlipModel | None = None,
-                  risk: RiskModel | None = None, goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
-                  propagator: str = "ideal", options: PlanningOptions | None = None,
-                  seed: int | None = None) -> Problem:
-    """Validate a planning request shared by :func:`plan` and the benchmark; fill in defaults.
-
-    Raises the one-line errors documented in :func:`plan` (the argument named, what was
-    expected, what came); the start's safety and the goal's traversability are checked later
-    by :func:`build_setup`, which needs the risk table.
-    """
-    terrain = _load_terrain(terrain)
-    start3 = _pose("start", start, (3,))
-    goal2 = _pose("goal", goal, (2, 3))[:2]
-    rover = rover if rover is not None else Rover()
-    slip_model = slip_model if slip_model is not None else SlipModel()
-    risk = risk if risk is not None else RiskModel()
-    options = options if options is not None else PlanningOptions()
-    for name, obj, cls in (("rover", rover, Rover), ("slip_model", slip_model, SlipModel),
-                           ("risk", risk, RiskModel), ("options", options, PlanningOptions)):
-        if not isinstance(obj, cls):
-            raise ParameterError(f"{name} must be an ompl_slip.{cls.__name__}, got {type(obj).__name__}")
-    goal_tolerance = check_positive("goal_tolerance", goal_tolerance, "m")
-    if seed is not None:
-        seeding.ompl_seed(seed)  # validates
-    if propagator not in PROPAGATORS:
-        raise unknown_name("propagator", propagator, PROPAGATORS)
-    _where(terrain, "start", start3[0], start3[1])
-    _where(terrain, "goal", goal2[0], goal2[1])
-    return Problem(terrain=terrain, start=start3, goal=goal2, rover=rover, slip_model=slip_model, risk=risk,
-                   goal_tolerance=goal_tolerance, propagator=propagator, options=options, seed=seed)
-
-
-def plan(terrain: Terrain | str | os.PathLike, start: Sequence[float], goal: Sequence[float],
-         planner: str | Callable[[Any], Any] = "RRT", *, rover: Rover | None = None,
-         slip_model: SlipModel | None = None, risk: RiskModel | None = None,
-         time_limit: float = DEFAULT_TIME_LIMIT, goal_tolerance: float = DEFAULT_GOAL_TOLERANCE,
-         seed: int | None = None, propagator: str = "ideal", options: PlanningOptions | None = None,
+def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] | None = None,
+         goal: Sequence[float] | None = None, planner: str | Callable[[Any], Any] = "RRT", *,
+         rover: Rover | None = None, slip_model: SlipModel | None = None, risk: RiskModel | None = None,
+         time_limit: float = DEFAULT_TIME_LIMIT, goal_tolerance: float | None = None,
+         seed: int | None = None, propagator: str | None = None, options: PlanningOptions | None = None,
          isolate: bool | str = "auto") -> PlanResult:
     """Plan a risk-constrained kinodynamic path for the rover over a terrain.
 
+    ``plan(problem, planner=...)`` solves a :class:`~ompl_slip.problem.Problem`;
+    ``plan(terrain, start, goal, ...)`` makes the Problem from its parts first.
+
     Parameters
     ----------
-    terrain : Terrain or path
-        A terrain, or a mesh/DEM file for :meth:`Terrain.load`.
+    terrain : Problem, Terrain or path
+        The whole problem (then give none of its parts below), a terrain, or a mesh/DEM file
+        for :meth:`Terrain.load`.
     start : (x, y, yaw)
         Start pose in m, m, rad; the rover starts standing still.
     goal : (x, y) or (x, y, yaw)
@@ -259,15 +127,16 @@ def plan(terrain: Terrain | str | os.PathLike, start: Sequence[float], goal: Seq
     time_limit : float, s
         Wall-clock budget of the solve (> 0).
     goal_tolerance : float, m
-        Radius of the goal disc (> 0; default 0.5 m, our choice: the paper gives none).
+        Radius of the goal disc (> 0; default :data:`~ompl_slip.problem.DEFAULT_GOAL_TOLERANCE`
+        = 0.5 m, our choice: the paper gives none).
     seed : int, optional
         Makes the run reproducible: same seed, same inputs, same result. Native OMPL planners
         draw from OMPL's process-wide generator, which can be seeded once per process, so a
         seeded native run happens in a fresh worker process unless this process's generator
         is still untouched (see ``isolate``). This package's Python planners are reproducible
         in-process.
-    propagator : {"ideal", "slip"}
-        ``"ideal"``: Eq. 14 (the paper's). ``"slip"``: slip-aware motion (forward speed
+    propagator : {"ideal", "slip"}, optional
+        ``"ideal"`` (default): Eq. 14 (the paper's). ``"slip"``: slip-aware motion (forward speed
         reduced by 1 - s, downhill drift from beta) so the plan predicts where the rover goes.
     options : PlanningOptions, optional
         Step size, control durations, nearest-neighbour metric, objective, ...
@@ -287,15 +156,16 @@ def plan(terrain: Terrain | str | os.PathLike, start: Sequence[float], goal: Seq
     ParameterError, UnknownNameError
         Bad argument values, unknown planner or propagator names.
     """
-    problem = check_problem(terrain, start, goal, rover=rover, slip_model=slip_model, risk=risk,
-                            goal_tolerance=goal_tolerance, propagator=propagator, options=options,
-                            seed=seed)
+    problem = Problem.of(terrain, start, goal, goal_tolerance=goal_tolerance, rover=rover,
+                         slip_model=slip_model, risk=risk, propagator=propagator, options=options)
+    if seed is not None:
+        seeding.ompl_seed(seed)  # validates
     time_limit = check_positive("time_limit", time_limit, "s")
     if isinstance(planner, str) and planner not in PLANNERS:
         raise unknown_name("planner", planner, tuple(PLANNERS))
     if isolate not in (True, False, "auto"):
         raise ParameterError(f"isolate must be True, False or 'auto', got {isolate!r}")
-    args = dict(problem.fields(), planner=planner, time_limit=time_limit)
+    args = dict(problem=problem, planner=planner, time_limit=time_limit, seed=seed)
     if isolate == "auto":
         isolate = seed is not None and _draws_ompl_rng(planner) and not seeding.fresh()
     if isolate:
@@ -323,7 +193,8 @@ def _draws_ompl_rng(planner: Any) -> bool:
 
 
 def _worker(args: dict) -> PlanResult:
-    return plan(**args, isolate=False)
+    return plan(args["problem"], planner=args["planner"], time_limit=args["time_limit"], seed=args["seed"],
+                isolate=False)
 
 
 def run_isolated(args: dict) -> PlanResult:
@@ -347,31 +218,32 @@ class Setup:
     si : oc.SpaceInformation
     checker : SlipRiskValidityChecker
         Also the propagator (``checker.propagate``).
-    start : tuple of float
-    goal : tuple of float
+    problem : Problem
+        What the setup solves.
     """
 
     ss: Any
     si: Any
     checker: SlipRiskValidityChecker
-    start: tuple
-    goal: tuple
+    problem: Problem
 
-    def context(self, seed: int | None, options: PlanningOptions) -> BuildContext:
+    def context(self, seed: int | None) -> BuildContext:
         """What registry factories need to build a planner for this problem."""
+        options = self.problem.options
         return BuildContext(checker=self.checker, seed=seed, objective=options.objective,
                             risk_weight=options.risk_weight, grid=options.syclop_grid)
 
 
-def build_setup(terrain: Terrain, start, goal, *, rover: Rover, slip_model: SlipModel, risk: RiskModel,
-                goal_tolerance: float, propagator: str, options: PlanningOptions,
-                seed: int | None = None) -> Setup:
-    """The OMPL problem of :func:`plan`, without a planner (arguments already validated).
+def build_setup(problem: Problem, seed: int | None = None) -> Setup:
+    """The OMPL problem of :func:`plan`, without a planner.
 
-    SE2 over the terrain's bounds (heading weight from ``options``), the rover's wheel-speed
-    control space, the slip-risk checker and propagator, the start standing still and a
-    position goal. Raises :class:`PlanningError` for an unsafe start or untraversable goal.
+    SE2 over the terrain's bounds (heading weight from the problem's options), the rover's
+    wheel-speed control space, the slip-risk checker and propagator, the start standing still
+    and a position goal (whose goal samples ``seed`` seeds). Raises :class:`PlanningError` for
+    an unsafe start or untraversable goal.
     """
+    terrain, rover, slip_model, options = problem.terrain, problem.rover, problem.slip_model, problem.options
+    start, goal = problem.start, problem.goal
     xmin, ymin, xmax, ymax = terrain.bounds
     space = ob.SE2StateSpace()
     bounds = ob.RealVectorBounds(2)
@@ -390,8 +262,8 @@ def build_setup(terrain: Terrain, start, goal, *, rover: Rover, slip_model: Slip
     si = ss.getSpaceInformation()
     si.setPropagationStepSize(options.step_size)
     si.setMinMaxControlDuration(options.min_control_steps, options.max_control_steps)
-    checker = SlipRiskValidityChecker(si, terrain, rover, slip_model, risk,
-                                      nominal_speed=options.nominal_speed, propagator=propagator)
+    checker = SlipRiskValidityChecker(si, terrain, rover, slip_model, problem.risk,
+                                      nominal_speed=options.nominal_speed, propagator=problem.propagator)
     ss.setStateValidityChecker(checker)
     ss.setStatePropagator(checker.propagate)
 
@@ -412,8 +284,8 @@ def build_setup(terrain: Terrain, start, goal, *, rover: Rover, slip_model: Slip
     s0.setXY(x, y)
     s0.setYaw(yaw)
     ss.addStartState(s0)
-    ss.setGoal(PositionGoal(si, goal[0], goal[1], goal_tolerance, seed))
-    return Setup(ss=ss, si=si, checker=checker, start=tuple(start), goal=tuple(goal))
+    ss.setGoal(PositionGoal(si, goal[0], goal[1], problem.goal_tolerance, seed))
+    return Setup(ss=ss, si=si, checker=checker, problem=problem)
 
 
 def path_arrays(path: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -424,20 +296,17 @@ def path_arrays(path: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return states, controls, durations
 
 
-def _plan_here(*, terrain: Terrain, start, goal, planner, rover: Rover, slip_model: SlipModel,
-               risk: RiskModel, time_limit: float, goal_tolerance: float, seed: int | None,
-               propagator: str, options: PlanningOptions) -> PlanResult:
+def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None) -> PlanResult:
     # seed OMPL's generator before any OMPL object that may draw a seed from it exists
     if seed is not None and _draws_ompl_rng(planner) and not seeding.seed_ompl(seed):
         log.warning("OMPL's generator was used before in this process: seed %s is not reproducible "
                     "here (use isolate=True)", seed)
     seeding.mark_used()
-    setup = build_setup(terrain, start, goal, rover=rover, slip_model=slip_model, risk=risk,
-                        goal_tolerance=goal_tolerance, propagator=propagator, options=options, seed=seed)
+    setup = build_setup(problem, seed)
     ss = setup.ss
-    pl, implementation = build_planner(planner, setup.si, setup.context(seed, options))
+    pl, implementation = build_planner(planner, setup.si, setup.context(seed))
     if hasattr(pl, "setGoalBias"):
-        pl.setGoalBias(options.goal_bias)
+        pl.setGoalBias(problem.options.goal_bias)
     ss.setPlanner(pl)
     ss.setup()
 
@@ -455,21 +324,16 @@ def _plan_here(*, terrain: Terrain, start, goal, planner, rover: Rover, slip_mod
     states, controls, durations = np.empty((0, 3)), np.empty((0, 2)), np.empty(0)
     if pdef.hasSolution():
         states, controls, durations = path_arrays(ss.getSolutionPath())
-    goal_distance = (float(math.hypot(states[-1, 0] - goal[0], states[-1, 1] - goal[1]))
-                     if len(states) else math.inf)
     planner_ran = pl.getName()
     del pl, ss, pdef, status, setup
 
     result = PlanResult(
-        status=status_name, solved=False, planner=planner if isinstance(planner, str) else getattr(planner, "__name__", "custom"),
+        problem=problem, status=status_name, solved=False, planner=planner_label(planner),
         planner_ran=planner_ran, implementation=implementation, solve_time=solve_time,
-        states=states, controls=controls, durations=durations, goal_distance=goal_distance,
-        terrain=terrain, rover=rover, slip_model=slip_model, risk=risk, start=tuple(start),
-        goal=tuple(goal), goal_tolerance=goal_tolerance, propagator=propagator,
-        step_size=options.step_size, seed=seed, options=asdict(options),
-    )
+        states=states, controls=controls, durations=durations, seed=seed)
     if not exact:
         return replace(result, message=f"no exact solution within {time_limit:g} s")
+    goal_distance, goal_tolerance = result.goal_distance, problem.goal_tolerance
     if goal_distance > goal_tolerance * (1.0 + 1e-9):
         log.error("%s reported an exact solution %.3f m from the goal (tolerance %.3f m)",
                   planner_ran, goal_distance, goal_tolerance)
@@ -484,3 +348,8 @@ def _plan_here(*, terrain: Terrain, start, goal, planner, rover: Rover, slip_mod
                        message=f"re-simulation found max rho_s {ver.max_rho_s:.4f}, "
                                f"max rho_beta {ver.max_rho_beta:.4f}")
     return replace(result, solved=True)
+
+
+def planner_label(planner: str | Callable[[Any], Any]) -> str:
+    """The name a result reports for the planner asked for (a registry name or a factory's name)."""
+    return planner if isinstance(planner, str) else getattr(planner, "__name__", "custom")

@@ -357,19 +357,19 @@ def slope15_run(slope15):
     """Factory fixture: ``slope15_run(make_planner, mass=50.0, seed=0)`` builds slope15 (start
     (10, 3) facing +y, goal (10, 17) within 0.5 m, alpha 0.7, the ideal propagator) exactly as
     :func:`ompl_slip.plan` does (``build_setup``; ``seed`` seeds the goal sampler), solves it with
-    the planner ``make_planner(setup)`` returns (``setup.si``, ``setup.context(seed, options)``
+    the planner ``make_planner(setup)`` returns (``setup.si``, ``setup.context(seed)``
     for the registry), which should have an iteration budget: the time limit is a generous 120 s,
     so runs do not depend on the machine. Returns a :class:`Slope15Run`."""
-    from ompl_slip import RiskModel, Rover, SlipModel
-    from ompl_slip.ompl.planning import PlanningOptions, build_setup, path_arrays
+    from ompl_slip import Rover
+    from ompl_slip.ompl.planning import build_setup, path_arrays
     from ompl_slip.plan_result import PlanResult
+    from ompl_slip.problem import Problem
 
     made: list[Slope15Run] = []
 
     def run(make_planner, mass: float = 50.0, seed: int = 0) -> Slope15Run:
-        rover, model, risk, options = Rover(mass=mass), SlipModel(), RiskModel(), PlanningOptions()
-        setup = build_setup(slope15, SLOPE15_START, SLOPE15_GOAL, rover=rover, slip_model=model, risk=risk,
-                            goal_tolerance=SLOPE15_TOLERANCE, propagator="ideal", options=options, seed=seed)
+        problem = Problem(slope15, SLOPE15_START, SLOPE15_GOAL, SLOPE15_TOLERANCE, rover=Rover(mass=mass))
+        setup = build_setup(problem, seed)
         planner = make_planner(setup)
         setup.ss.setPlanner(planner)
         setup.ss.setup()
@@ -378,11 +378,9 @@ def slope15_run(slope15):
         if out.exact:
             states, controls, durations = path_arrays(setup.ss.getSolutionPath())
             out.result = PlanResult(
-                status="Exact solution", solved=False, planner=planner.getName(), planner_ran=planner.getName(),
-                implementation="python", solve_time=math.nan, states=states, controls=controls,
-                durations=durations, goal_distance=math.nan, terrain=slope15, rover=rover, slip_model=model,
-                risk=risk, start=SLOPE15_START, goal=SLOPE15_GOAL, goal_tolerance=SLOPE15_TOLERANCE,
-                propagator="ideal", step_size=options.step_size, seed=seed)
+                problem=problem, status="Exact solution", solved=False, planner=planner.getName(),
+                planner_ran=planner.getName(), implementation="python", solve_time=math.nan, states=states,
+                controls=controls, durations=durations, seed=seed)
         return out
 
     yield run

@@ -18,6 +18,7 @@ from ompl_slip import (PLANNERS, ParameterError, PlanningError, PlanningOptions,
                        SlipModel, UnknownNameError, plan)
 from ompl_slip.ompl.planning import build_setup
 from ompl_slip.ompl.registry import build_planner
+from ompl_slip.problem import Problem
 
 START = (10.0, 3.0, math.pi / 2)
 GOAL = (10.0, 17.0)
@@ -28,7 +29,8 @@ TIME = {"SST": 8.0, "RRTstar": 15.0}  # optimising planners run to their limit
 def fine_euler_check(result, n_per_second=400):
     """Independent re-check: integrate the controls by explicit Euler at 400 steps/s and
     evaluate the models at every step. Returns (max rho_s, max rho_beta, end distance)."""
-    rover, terrain, model, risk = result.rover, result.terrain, result.slip_model, result.risk
+    p = result.problem
+    rover, terrain, model, risk = p.rover, p.terrain, p.slip_model, p.risk
     x, y, th = result.states[0]
     worst_s = worst_b = 0.0
     for (wl, wr), T in zip(result.controls, result.durations):
@@ -65,10 +67,8 @@ def test_every_planner_returns_verified_exact_solutions(slope15, name):
 
 def test_ompl_status_of_the_papers_rrt(slope15):
     """Algorithm 1 through OMPL directly: the solve returns EXACT_SOLUTION."""
-    opts = PlanningOptions()
-    setup = build_setup(slope15, START, GOAL, rover=Rover(), slip_model=SlipModel(), risk=RiskModel(),
-                        goal_tolerance=0.5, propagator="ideal", options=opts)
-    planner, impl = build_planner("RRT", setup.si, setup.context(None, opts))
+    setup = build_setup(Problem(slope15, START, GOAL, 0.5))
+    planner, impl = build_planner("RRT", setup.si, setup.context(None))
     setup.ss.setPlanner(planner)
     status = setup.ss.solve(30.0)
     assert impl == "native" and status == ob.PlannerStatus.EXACT_SOLUTION
@@ -87,7 +87,7 @@ def test_seeded_runs_are_reproducible(slope15):
 
 def test_slip_aware_plan_verifies_with_the_slip_model(slope15):
     r = plan(slope15, START, GOAL, "RRT", propagator="slip", rover=Rover(mass=80.0), time_limit=30.0)
-    assert r.solved and r.propagator == "slip"
+    assert r.solved and r.problem.propagator == "slip"
     tr = r.trajectory(0.05)
     # where the wheels clearly slip backwards (s > 0.02) the rover is predicted slower than its
     # command (v (1 - s) forward, held per 0.25 s step); where s < 0 (a5 < 0: light slopes, low
@@ -95,7 +95,7 @@ def test_slip_aware_plan_verifies_with_the_slip_model(slope15):
     slipping = tr.s > 0.02
     assert slipping.any() and np.all(tr.ground_speed[slipping] < np.abs(tr.v[slipping]))
     # the same controls without slip end elsewhere: the prediction differs from Eq. 14
-    ideal = replace(r, propagator="ideal").trajectory(0.05)
+    ideal = replace(r, problem=replace(r.problem, propagator="ideal")).trajectory(0.05)
     assert math.hypot(ideal.x[-1] - tr.x[-1], ideal.y[-1] - tr.y[-1]) > 0.05
 
 
@@ -187,9 +187,8 @@ def test_risk_weighted_cost_hand_value(flat_terrain):
 
     from ompl_slip.ompl.objectives import risk_weighted_cost
 
-    opts = PlanningOptions(objective="risk")
-    setup = build_setup(flat_terrain, (2.0, 2.0, 0.0), (8.0, 8.0), rover=Rover(), slip_model=SlipModel(),
-                        risk=RiskModel(), goal_tolerance=0.5, propagator="ideal", options=opts)
+    setup = build_setup(Problem(flat_terrain, (2.0, 2.0, 0.0), (8.0, 8.0), 0.5,
+                                options=PlanningOptions(objective="risk")))
     cost = risk_weighted_cost(setup.checker, weight=2.0)
     a, b = setup.si.allocState(), setup.si.allocState()
     a.setXY(2.0, 2.0)
@@ -200,7 +199,7 @@ def test_risk_weighted_cost_hand_value(flat_terrain):
     u[0] = u[1] = 0.3 / 0.168  # top speed on flat ground: s = a5 -> rho_s = 0.335 + 0.115898 = 0.450898
     # cost = 2 s * (1 + 2.0 * (0.450898 + 0.450898) / 2) = 2 * 1.901795 = 3.803590
     assert cost(a, u, 2.0, b) == pytest.approx(3.803590, abs=1e-6)
-    planner, impl = build_planner("SST", setup.si, setup.context(1, opts))
+    planner, impl = build_planner("SST", setup.si, setup.context(1))
     assert impl == "python" and planner.cost_source == "callback"
     assert isinstance(setup.si, oc.SpaceInformation)
 
@@ -236,8 +235,8 @@ def test_worker_errors_come_back_as_the_callers_exceptions():
 def test_json_of_a_result_without_a_path(slope15, tmp_path):
     """No path: the file still writes, with null for the infinite goal distance (JSON has no inf)."""
     r = plan(slope15, START, GOAL, "RRT", rover=Rover(mass=20.0), time_limit=0.01)
-    empty = replace(r, states=np.empty((0, 3)), controls=np.empty((0, 2)), durations=np.empty(0),
-                    goal_distance=math.inf)
+    empty = replace(r, states=np.empty((0, 3)), controls=np.empty((0, 2)), durations=np.empty(0))
+    assert empty.goal_distance == math.inf
     empty.to_json(tmp_path / "none.json")
     doc = json.loads((tmp_path / "none.json").read_text())
     assert doc["solved"] is False and doc["goal_distance_m"] is None and doc["states"] == []

@@ -281,11 +281,10 @@ def test_slope15_registry_syclop_solves_within_budget(slope15_run, name, seed):
     # built as ompl_slip.plan builds it: the registry's 20 x 20 grid with free volumes from the risk
     # table, and this module's defaults (10 directed controls per extension; these seeds solve at
     # ~2300 and ~1700 extensions)
-    from ompl_slip.ompl.planning import PlanningOptions
     from ompl_slip.ompl.registry import build_planner
 
     def make(setup):
-        planner, implementation = build_planner(name, setup.si, setup.context(seed, PlanningOptions()))
+        planner, implementation = build_planner(name, setup.si, setup.context(seed))
         assert implementation == "python" and planner.getControlSamples() == 10
         planner.setMaxIterations(4000)
         return planner
