@@ -145,7 +145,7 @@ def make_arm(kind: str, terrain, sc, planner: str, mode: str):
     ss.setStatePropagator(counting_propagator(prop, counts))
     if mode == "grow":
         ss.setGoal(PositionGoal(si, sc.goal[0], sc.goal[1], 1e-9, 0))
-    pl, impl = build_planner(planner, si, setup.context(None, options))
+    pl, impl = build_planner(planner, si, setup.context(None))
     if hasattr(pl, "setGoalBias"):
         pl.setGoalBias(options.goal_bias)
     ss.setPlanner(pl)

@@ -40,7 +40,7 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
     settings : OptimizeSettings, optional
     setup : planning.Setup, optional
         The OMPL problem the result was planned on (its checker is reused); default: built anew
-        from the result's fields.
+        from the result's problem.
 
     Returns
     -------
@@ -59,33 +59,30 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
     budget = check_nonnegative("budget", budget, "s")
     if not math.isfinite(budget):
         raise ParameterError(f"budget must be finite, got {budget!r}")
-    if result.propagator != "ideal":
+    problem = result.problem
+    if problem.propagator != "ideal":
         raise ParameterError("optimize needs propagator='ideal' (a slip-aware path's arcs change with its "
-                             f"speed), got propagator={result.propagator!r}")
+                             f"speed), got propagator={problem.propagator!r}")
     if not result.solved or len(result.controls) == 0:
         return result, None
     settings = settings if settings is not None else OptimizeSettings()
     if setup is None:
-        from ompl_slip.ompl.planning import PlanningOptions, build_setup
+        from ompl_slip.ompl.planning import build_setup
 
-        setup = build_setup(result.terrain, result.start, result.goal, rover=result.rover,
-                            slip_model=result.slip_model, risk=result.risk,
-                            goal_tolerance=result.goal_tolerance, propagator=result.propagator,
-                            options=PlanningOptions(**result.options), seed=result.seed)
-    cap = heading_speed_cap(result.terrain, result.rover, result.slip_model, result.risk)
+        setup = build_setup(problem, result.seed)
+    cap = heading_speed_cap(problem.terrain, problem.rover, problem.slip_model, problem.risk)
     step = step_check(setup.si, setup.checker)
-    path, stats = optimize_path(result.states, result.controls, result.durations, rover=result.rover,
-                                step_size=result.step_size, step=step, cap=cap, goal=result.goal,
-                                goal_tolerance=result.goal_tolerance, budget=budget,
+    path, stats = optimize_path(result.states, result.controls, result.durations, rover=problem.rover,
+                                step_size=problem.step_size, step=step, cap=cap, goal=problem.goal,
+                                goal_tolerance=problem.goal_tolerance, budget=budget,
                                 seed=result.seed if seed is None else seed, settings=settings)
     del step, setup
     if path is None or not stats.duration_after < stats.duration_before:
         return result, stats
-    goal_distance = math.hypot(path.states[-1, 0] - result.goal[0], path.states[-1, 1] - result.goal[1])
-    candidate = replace(result, states=path.states, controls=path.controls, durations=path.durations,
-                        goal_distance=goal_distance)
+    candidate = replace(result, states=path.states, controls=path.controls, durations=path.durations)
+    goal_distance = candidate.goal_distance
     ver = candidate.verify()
-    if not ver.passed or goal_distance > result.goal_tolerance * (1.0 + 1e-9):
+    if not ver.passed or goal_distance > problem.goal_tolerance * (1.0 + 1e-9):
         log.error("optimize: the optimised path failed re-simulation (max rho_s %.4f, max rho_beta %.4f, "
                   "goal distance %.3f m); returning the planned path", ver.max_rho_s, ver.max_rho_beta, goal_distance)
         return result, replace(stats, duration_after=stats.duration_before)

@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import math
 import types
-from dataclasses import asdict, replace
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from ompl_slip import RiskModel, Rover, SlipModel
+from ompl_slip import Rover
 from ompl_slip.errors import ParameterError
 from ompl_slip.ompl.optimizing import optimize_result
-from ompl_slip.ompl.planning import PlanningOptions, build_setup
+from ompl_slip.ompl.planning import build_setup
 from ompl_slip.optimize import OptimizeSettings
 from ompl_slip.plan_result import PlanResult
+from ompl_slip.problem import Problem
 from ompl_slip.trajectory import simulate
 
 ROVER = Rover()
@@ -32,13 +33,10 @@ def hand_result(terrain, start, goal, controls, durations, tolerance=0.5, propag
     durations = np.asarray(durations, float)
     _, ends = simulate(start, controls, durations, ROVER, dt=0.05)
     states = np.vstack([start, ends])
-    opts = PlanningOptions()
-    return PlanResult(status="Exact solution", solved=True, planner="hand", planner_ran="hand",
+    problem = Problem(terrain, start, goal, tolerance, rover=ROVER, propagator=propagator)
+    return PlanResult(problem=problem, status="Exact solution", solved=True, planner="hand", planner_ran="hand",
                       implementation="custom", solve_time=0.0, states=states, controls=controls,
-                      durations=durations, goal_distance=math.hypot(*(states[-1, :2] - goal)),
-                      terrain=terrain, rover=ROVER, slip_model=SlipModel(), risk=RiskModel(),
-                      start=tuple(start), goal=tuple(goal), goal_tolerance=tolerance, propagator=propagator,
-                      step_size=opts.step_size, seed=1, options=asdict(opts))
+                      durations=durations, seed=1)
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +63,7 @@ def test_retiming_on_flat_ground_drives_every_control_at_top_speed(flat_terrain)
     assert optimised.controls[:9] == pytest.approx(np.full((9, 2), W_MAX))
     assert optimised.controls[9:, 1] / optimised.controls[9:, 0] == pytest.approx(np.full(5, 0.5))
     assert optimised.states[-1] == pytest.approx(planned.states[-1], abs=1e-9)
-    assert np.all(optimised.durations <= planned.step_size + 1e-12)
+    assert np.all(optimised.durations <= planned.problem.step_size + 1e-12)
     assert optimised.verify().passed
 
 
@@ -98,8 +96,7 @@ def test_more_shortcut_attempts_are_never_slower_and_same_seed_same_path(crawl):
 def test_an_unsafe_step_check_never_reaches_the_result(crawl):
     # A step check that accepts everything lets the optimiser drive the ramp at full speed;
     # the independent re-simulation refuses that and the planned path comes back.
-    setup = build_setup(crawl.terrain, crawl.start, crawl.goal, rover=ROVER, slip_model=SlipModel(),
-                        risk=RiskModel(), goal_tolerance=0.5, propagator="ideal", options=PlanningOptions())
+    setup = build_setup(crawl.problem)
     reckless = types.SimpleNamespace(si=setup.si, checker=types.SimpleNamespace(
         propagate=setup.checker.propagate, isValid=lambda state: True))
     out, stats = optimize_result(crawl, 60.0, settings=OptimizeSettings(iterations=5), setup=reckless)
@@ -110,7 +107,7 @@ def test_an_unsafe_step_check_never_reaches_the_result(crawl):
 
 def test_optimize_refuses_the_slip_propagator_and_a_bad_budget(crawl):
     with pytest.raises(ParameterError, match="propagator='ideal'"):
-        optimize_result(replace(crawl, propagator="slip"), 1.0)
+        optimize_result(replace(crawl, problem=replace(crawl.problem, propagator="slip")), 1.0)
     with pytest.raises(ParameterError, match="budget"):
         optimize_result(crawl, -1.0)
     with pytest.raises(ParameterError, match="budget"):
