@@ -64,11 +64,7 @@ from ompl import control as oc
 
 from ompl_slip.errors import ParameterError
 from ompl_slip.validation import check_int_at_least, check_probability
-from ompl_slip.ompl.python_planner import (
-    PythonControlPlanner,
-    SE2Index,
-    as_termination_condition,
-)
+from ompl_slip.ompl.python_planner import PythonControlPlanner
 
 __all__ = ["PDST"]
 
@@ -153,11 +149,6 @@ class PDST(PythonControlPlanner):
         self._projection = projection
         self._projection_bounds = bounds
 
-    def _validate(self) -> None:
-        super()._validate()
-        check_int_at_least("goal_control_samples", self._goal_controls, 1)
-        check_probability("voronoi_bias", self._voronoi_bias)
-
     # -- data structures ------------------------------------------------------------------------------
     def _reset(self) -> None:
         # paths ("edges"): one propagated control each
@@ -187,10 +178,7 @@ class PDST(PythonControlPlanner):
         self._c_segs: list[list[int]] = []
         self._heap: list[tuple] = []
         self._seq = 0
-        self._iteration = 0
-        self._solution: tuple[int, int] | None = None   # (edge, step) reaching the goal
-        self._solution_d = 0.0
-        self._approx: tuple[int, int, float] | None = None
+        self._iteration = 0            # solutions are keyed (path, step)
         self._bsp_ready = False
         self._e_segs: list[list[int]] = []   # segments of each path
         self._ends = None                    # SE2Index over path end states (Voronoi selection)
@@ -264,9 +252,7 @@ class PDST(PythonControlPlanner):
             self._e_pts.append([self._project(*q) for q in xyt])
         self._e_segs.append([])
         if self._ends is None:
-            sp = self._space
-            self._ends = SE2Index(sp.pos_weight, sp.rot_weight,
-                                  extent=math.hypot(sp.high[0] - sp.low[0], sp.high[1] - sp.low[1]))
+            self._ends = self._new_index()
         self._ends.add(*xyt[-1])
         return len(self._e_steps) - 1
 
@@ -427,36 +413,36 @@ class PDST(PythonControlPlanner):
             steps.append(ki)
         return self._make_path(states, controls, steps)
 
-    def solve(self, ptc) -> "ob.PlannerStatus":
-        """Expand until an exact solution, ``ptc`` or ``max_iterations``; report the best path."""
-        ptc = as_termination_condition(ptc)
-        self._ensure_setup()
-        self.checkValidity()
-        si = self._si
-        pdef = self.getProblemDefinition()
-        goal = self._goal_access()
-        read = self._read
+    # -- the search (solve() is the base class's) ------------------------------------------------
+    def _initialize(self, starts, goal, ptc):
         if not self._bsp_ready:
             self._init_bsp()
-        if self._solution is not None:
-            if not pdef.hasExactSolution():
-                self._report(self._path_to(*self._solution), False, self._solution_d)
-            self.last_iterations = 0
-            return ob.PlannerStatus(True, False)
-        check = goal.check
-        for s in self._new_start_states():
+        read = self._read
+        for s in starts:
             x, y, yaw = read(s)
             e = self._add_edge(s, s, -1, -1, [0.0] * self._ctrl_dim, 0, [(x, y, yaw)])
             self._place_edge(e, 0.0)
-            ok, dist = check(s)
+            ok, dist = goal.check(s)
             if ok:
-                self._solution, self._solution_d = (e, 0), float(dist)
-            elif self._approx is None or dist < self._approx[2]:
-                self._approx = (e, 0, float(dist))
+                self._found_exact((e, 0), dist)
+            else:
+                self._offer_approximate((e, 0), dist)
         if not self._e_steps:
-            log.error("%s: there are no valid initial states", self.getName())
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+            return self._no_start()
+        return None
 
+    def _solution_path(self, key) -> "oc.PathControl":
+        return self._path_to(*key)
+
+    def _statistics(self) -> dict:
+        return {"paths": self.num_paths, "segments": self.num_segments, "cells": self.num_cells}
+
+    def _grow(self, goal, ptc, budget) -> int:
+        """PDST's loop until an exact solution: select a segment, propagate from a point on it,
+        add the new path, subdivide the selected segment's cell."""
+        si = self._si
+        read = self._read
+        check = goal.check
         u = self._uniform
         goal_bias = self._goal_bias
         goal_sampling = goal.can_sample()
@@ -476,9 +462,8 @@ class PDST(PythonControlPlanner):
 
         step_a = si.allocState()
         step_b = si.allocState()
-        budget = self._iteration_budget()
         iterations = 0
-        while self._solution is None and iterations < budget and not ptc():
+        while iterations < budget and not ptc():
             iterations += 1
             target = None
             if voronoi > 0.0 and u() < voronoi:
@@ -513,8 +498,8 @@ class PDST(PythonControlPlanner):
                 if vals is None:
                     continue
             else:
-                vals = self._sample_control(ctrl)
-                n = self._sample_steps()
+                vals = self._sampler.control(ctrl)
+                n = self._sampler.steps()
 
             # propagate step by step, recording projections; stop at an invalid step or the goal
             cur = start
@@ -545,21 +530,9 @@ class PDST(PythonControlPlanner):
             ne = self._add_edge(new_start, end, e, k, vals, steps, rows)
             self._place_edge(ne, float(self._iteration))
             if reached:
-                self._solution, self._solution_d = (ne, steps), best_d
+                self._found_exact((ne, steps), best_d)
                 break
-            if self._approx is None or best_d < self._approx[2]:
-                self._approx = (ne, best_k, best_d)
+            self._offer_approximate((ne, best_k), best_d)
             self._subdivide(self._s_cell[s])
 
-        self.last_iterations = iterations
-        self.last_stats = {"iterations": iterations, "paths": self.num_paths, "segments": self.num_segments,
-                           "cells": self.num_cells}
-        del ctrl, scratch, trial, spare, step_a, step_b, gstate
-        if self._solution is not None:
-            self._report(self._path_to(*self._solution), False, self._solution_d)
-            return ob.PlannerStatus(True, False)
-        if self._approx is not None:
-            e, k, d = self._approx
-            self._report(self._path_to(e, k), True, d)
-            return ob.PlannerStatus(True, True)
-        return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        return iterations

@@ -1,28 +1,26 @@
-"""Shared machinery of the pure-Python control planners (SST, PDST, Syclop).
+"""The base of the pure-Python control planners (SST, PDST, Syclop): ``solve()`` and its bookkeeping.
 
 The ompl 2.0.1 wheel cannot construct ``oc.SST`` / ``oc.PDST`` and its Syclop guidance is broken
 (see :mod:`ompl_slip.ompl.native`), so this package carries its own implementations as
-``ob.Planner`` subclasses. They share what is here:
+``ob.Planner`` subclasses. As in OMPL's own ``Syclop``, the base class owns :meth:`solve`: the
+opening (termination condition, setup, the problem's new start states handed to the planner's
+``_initialize``), the growth loop's budget, and the closing (the exact solution if there is one,
+else the approximate one, else TIMEOUT). Each planner implements only its own steps, named after
+its paper and OMPL's class: ``_initialize``, ``_grow`` (the loop, with the steps it calls) and
+``_solution_path``. What they share lives here and beside it:
 
-* :func:`se2_distance`: OMPL's SE2 metric, vectorised over the tree (numpy, no per-node loop);
-* :class:`SE2Access`: reads (and, where needed, writes) the SE2 part of a state, for a plain
-  ``ob.SE2StateSpace`` or a compound space whose first subspace is SE2;
-* :class:`UniformStream`: buffered uniform draws from a seeded ``numpy.random.Generator``, so
-  that a planner is reproducible in-process (OMPL's RNG can be seeded only once per process);
+* :class:`PythonControlPlanner`: parameters (each validated once, by its setter), seeding,
+  directed Monte-Carlo propagation (:meth:`~PythonControlPlanner._propagate_best`, the best of
+  ``control_samples`` random controls towards a target), start states, solution paths;
+* :class:`SE2Access`: reads the SE2 part of a state, for a plain ``ob.SE2StateSpace`` or a
+  compound space whose first subspace is SE2;
 * :class:`GoalAccess`: one-call goal test with distance for every goal type the bindings expose;
-* :class:`PythonControlPlanner`: the base class: parameters, seeding, control and duration
-  sampling, directed Monte-Carlo propagation (:meth:`~PythonControlPlanner._propagate_best`, the
-  best of ``control_samples`` random controls towards a target), start states, solution-path
-  building and reporting. Each planner's ``PUBLISHED`` dict holds the parameter values that give
-  its algorithm as published; its docstring says where the defaults depart from it, and why.
+* :mod:`ompl_slip.ompl.nearest` (:class:`~ompl_slip.ompl.nearest.SE2Index`, exact nearest and
+  radius queries in OMPL's SE2 metric) and :mod:`ompl_slip.ompl.sampling` (the planner's own
+  seeded draws).
 
-Distances follow the space's subspace weights: with a heading weight of 0 (``ompl_slip.plan``'s
-default, position-only nearest neighbours as in the paper's Algorithm 1) the scans skip the yaw
-terms and compare squared position distances. Cost per iteration on slope15 (50 kg, one core of
-the shared 2-core machine, the compiled checker): SST ~46 us with one control (84 us before the
-single-pass selection and squared-distance scans; the search is the same), ~40% of it in the
-Monte-Carlo propagation (control sampling, OMPL's ``propagateWhileValid`` and the checks); with
-10 controls per iteration the propagation is ~85% of ~200 us.
+Each planner's ``PUBLISHED`` dict holds the parameter values that give its algorithm as
+published; its docstring says where the defaults depart from it, and why.
 
 Design notes (what the ompl 2.0.1 bindings require)
 ----------------------------------------------------
@@ -47,289 +45,19 @@ import logging
 import math
 from typing import Any, Callable, Sequence
 
-import numpy as np
 from ompl import base as ob
 from ompl import control as oc
-from scipy.spatial import cKDTree
 
 from ompl_slip.errors import ParameterError, PlanningError
+from ompl_slip.ompl.nearest import SE2Index
+from ompl_slip.ompl.sampling import Sampler
 from ompl_slip.validation import check_int_at_least, check_probability
 
-__all__ = [
-    "GoalAccess",
-    "PythonControlPlanner",
-    "SE2Access",
-    "SE2Index",
-    "UniformStream",
-    "as_termination_condition",
-    "se2_distance",
-]
+__all__ = ["GoalAccess", "PythonControlPlanner", "SE2Access", "as_termination_condition"]
 
 log = logging.getLogger(__name__)
 
 TWO_PI = 2.0 * math.pi
-
-
-def se2_distance(xyt: np.ndarray, q: Sequence[float], pos_weight: float = 1.0,
-                 rot_weight: float = 0.5) -> np.ndarray:
-    """OMPL's SE2 distance from each row of ``xyt`` to ``q``.
-
-    ``pos_weight * sqrt(dx^2 + dy^2) + rot_weight * d_SO2(yaw, q_yaw)`` with
-    ``d_SO2 = |a - b|`` folded to ``2 pi - |a - b|`` above pi, exactly as
-    ``SE2StateSpace::distance`` (weights 1.0 and 0.5) for yaws in [-pi, pi).
-
-    Parameters
-    ----------
-    xyt : (n, 3) array of (x m, y m, yaw rad)
-    q : (3,) sequence of (x m, y m, yaw rad)
-    pos_weight, rot_weight : float
-        Subspace weights of the R^2 and SO2 parts.
-
-    Returns
-    -------
-    (n,) array
-    """
-    dx = xyt[:, 0] - q[0]
-    dy = xyt[:, 1] - q[1]
-    dth = np.abs(xyt[:, 2] - q[2])
-    dth = np.where(dth > math.pi, TWO_PI - dth, dth)
-    return pos_weight * np.sqrt(dx * dx + dy * dy) + rot_weight * dth
-
-
-class SE2Index:
-    """Growable set of SE2 points with exact nearest / radius queries in OMPL's SE2 metric.
-
-    Points are appended (never moved); :meth:`compact` drops points. Queries are exact: a
-    position-only prefilter (a ``scipy.spatial.cKDTree`` over (x, y), rebuilt as the set grows,
-    plus a brute-force numpy scan of the points added since the last rebuild) returns every point
-    whose *position* distance could give an SE2 distance within the bound (SE2 distance >=
-    ``pos_weight`` * position distance); the SE2 distance is then computed on those candidates.
-    Below ``brute_force_below`` points everything is a numpy scan.
-
-    Parameters
-    ----------
-    pos_weight, rot_weight : float
-        Weights of the position (m) and yaw (rad) parts, as in OMPL's SE2StateSpace (1.0, 0.5).
-    extent : float, m
-        Diagonal of the position bounds (upper bound of any position distance).
-    """
-
-    def __init__(self, pos_weight: float = 1.0, rot_weight: float = 0.5, *, extent: float = math.inf,
-                 cap: int = 1024, brute_force_below: int = 8192) -> None:
-        if not pos_weight > 0.0:
-            raise ParameterError(f"pos_weight: expected > 0, got {pos_weight!r}")
-        self.wp = float(pos_weight)
-        self.wr = float(rot_weight)
-        self.extent = float(extent)
-        self.x = np.empty(cap)
-        self.y = np.empty(cap)
-        self.t = np.empty(cap)
-        self.n = 0
-        self._kd: cKDTree | None = None
-        self._built = 0
-        self._brute_below = int(brute_force_below)
-        self._bx = np.empty(cap)   # scratch of the position-only scans
-        self._by = np.empty(cap)
-
-    def __len__(self) -> int:
-        return self.n
-
-    def add(self, x: float, y: float, yaw: float) -> int:
-        """Append a point; returns its index."""
-        i = self.n
-        if i == len(self.x):
-            cap = 2 * i
-            for name in ("x", "y", "t"):
-                a = np.empty(cap)
-                a[:i] = getattr(self, name)[:i]
-                setattr(self, name, a)
-        self.x[i] = x
-        self.y[i] = y
-        self.t[i] = yaw
-        self.n = i + 1
-        if self.n >= self._brute_below and self.n - self._built > 1024:
-            self._rebuild()
-        return i
-
-    def _rebuild(self) -> None:
-        n = self.n
-        self._kd = cKDTree(np.column_stack([self.x[:n], self.y[:n]]))
-        self._built = n
-
-    def compact(self, keep: np.ndarray) -> None:
-        """Keep only the points ``keep`` (increasing indices), renumbered 0..len(keep)-1."""
-        m = len(keep)
-        for name in ("x", "y", "t"):
-            a = getattr(self, name)
-            a[:m] = a[keep]
-        self.n = m
-        self._kd = None
-        self._built = 0
-        if m >= self._brute_below:
-            self._rebuild()
-
-    def distances(self, idx: np.ndarray, q: Sequence[float]) -> np.ndarray:
-        """Exact SE2 distances from points ``idx`` to ``q``."""
-        dx = self.x[idx] - q[0]
-        dy = self.y[idx] - q[1]
-        d = self.wp * np.sqrt(dx * dx + dy * dy)
-        if self.wr != 0.0:
-            dth = np.abs(self.t[idx] - q[2])
-            np.minimum(dth, TWO_PI - dth, out=dth)
-            d += self.wr * dth
-        return d
-
-    def _squared_positions(self, q: Sequence[float]) -> np.ndarray:
-        """Squared position distances of all points to ``q``, in a scratch buffer (valid until the
-        next call): the scan of a position-only metric, without temporaries or square roots."""
-        n = self.n
-        if len(self._bx) < n:
-            self._bx = np.empty(len(self.x))
-            self._by = np.empty(len(self.x))
-        bx, by = self._bx[:n], self._by[:n]
-        np.subtract(self.x[:n], q[0], out=bx)
-        np.multiply(bx, bx, out=bx)
-        np.subtract(self.y[:n], q[1], out=by)
-        np.multiply(by, by, out=by)
-        bx += by
-        return bx
-
-    def _all_distances(self, q: Sequence[float]) -> np.ndarray:
-        n = self.n
-        dx = self.x[:n] - q[0]
-        dy = self.y[:n] - q[1]
-        dx *= dx
-        dy *= dy
-        dx += dy
-        np.sqrt(dx, out=dx)
-        if self.wp != 1.0:
-            dx *= self.wp
-        if self.wr != 0.0:   # a position-only metric (heading weight 0) skips the yaw terms
-            dth = np.abs(self.t[:n] - q[2])
-            np.minimum(dth, TWO_PI - dth, out=dth)
-            dth *= self.wr
-            dx += dth
-        return dx
-
-    def _within_position(self, q: Sequence[float], radius: float) -> np.ndarray:
-        """Indices of every point with position distance <= ``radius`` (KD-tree part + tail scan)."""
-        b = self._built
-        n = self.n
-        qx, qy = q[0], q[1]
-        if self._kd is not None:
-            head = np.asarray(self._kd.query_ball_point((qx, qy), radius), dtype=np.intp)
-        else:
-            head = np.empty(0, dtype=np.intp)
-            b = 0
-        if b < n:
-            dx = self.x[b:n] - qx
-            dy = self.y[b:n] - qy
-            dx *= dx
-            dy *= dy
-            dx += dy
-            tail = np.flatnonzero(dx <= radius * radius)
-            if tail.size:
-                tail += b
-                return np.concatenate([head, tail]) if head.size else tail
-        return head
-
-    def within(self, q: Sequence[float], radius: float) -> tuple[np.ndarray, np.ndarray]:
-        """(indices, distances) of every point with SE2 distance <= ``radius`` from ``q``."""
-        if self._kd is None:   # one pass: position prefilter over all points, SE2 on the candidates
-            n = self.n
-            dx = self.x[:n] - q[0]
-            dy = self.y[:n] - q[1]
-            dx *= dx
-            dy *= dy
-            dx += dy
-            rp = radius / self.wp
-            idx = np.flatnonzero(dx <= rp * rp)
-            dth = np.abs(self.t[idx] - q[2])
-            np.minimum(dth, TWO_PI - dth, out=dth)
-            d = self.wp * np.sqrt(dx[idx]) + self.wr * dth
-        else:
-            idx = self._within_position(q, radius / self.wp)
-            d = self.distances(idx, q)
-        ok = d <= radius
-        return idx[ok], d[ok]
-
-    def best_within_else_nearest(self, q: Sequence[float], radius: float, key: np.ndarray,
-                                 mask: np.ndarray) -> int:
-        """Index of the point of lowest ``key`` among ``mask`` within ``radius`` of ``q``; if there
-        is none, of the nearest point among ``mask``; -1 when ``mask`` selects nothing.
-
-        SST's best-first selection in one query: below the KD-tree size one numpy pass over the
-        distances serves both the radius test and the nearest-point fallback.
-        """
-        n = self.n
-        if n == 0:
-            return -1
-        if self._kd is not None:
-            idx, _ = self.within(q, radius)
-            if idx.size:
-                idx = idx[mask[idx]]
-                if idx.size:
-                    return int(idx[np.argmin(key[idx])])
-            return self.nearest(q, mask)[0]
-        if self.wr == 0.0:   # position only: squared distances, and no radius scan when nothing is inside
-            d = self._squared_positions(q)
-            rp = radius / self.wp
-            radius = rp * rp
-        else:
-            d = self._all_distances(q)
-        d[~mask[:n]] = math.inf
-        i = int(d.argmin())
-        if d[i] > radius:
-            return i if d[i] < math.inf else -1
-        near = np.flatnonzero(d <= radius)
-        if near.size == 1:
-            return int(near[0])
-        return int(near[key[near].argmin()])
-
-    def nearest(self, q: Sequence[float], mask: np.ndarray | None = None) -> tuple[int, float]:
-        """(index, distance) of the nearest point (among ``mask``, a bool array over the points);
-        (-1, inf) when there is none."""
-        n = self.n
-        if n == 0:
-            return -1, math.inf
-        if n < self._brute_below or self._kd is None:
-            if self.wr == 0.0:
-                d = self._squared_positions(q)
-                if mask is not None:
-                    d[~mask[:n]] = math.inf
-                i = int(d.argmin())
-                return (i, self.wp * math.sqrt(d[i])) if d[i] < math.inf else (-1, math.inf)
-            d = self._all_distances(q)
-            if mask is not None:
-                d[~mask[:n]] = math.inf
-            i = int(d.argmin())
-            return (i, float(d[i])) if d[i] < math.inf else (-1, math.inf)
-        extent = self.extent if math.isfinite(self.extent) else 1e3
-        radius = 4.0 * extent / math.sqrt(n)
-        for _ in range(8):
-            idx = self._within_position(q, radius)
-            if mask is not None and idx.size:
-                idx = idx[mask[idx]]
-            if idx.size:
-                d = self.distances(idx, q)
-                k = int(np.argmin(d))
-                best = float(d[k])
-                bound = best / self.wp
-                if bound <= radius:
-                    return int(idx[k]), best
-                # every point that could be closer lies within this position radius
-                idx = self._within_position(q, bound)
-                if mask is not None:
-                    idx = idx[mask[idx]]
-                d = self.distances(idx, q)
-                k = int(np.argmin(d))
-                return int(idx[k]), float(d[k])
-            radius *= 4.0
-        d = self._all_distances(q)
-        if mask is not None:
-            d[~mask[:n]] = math.inf
-        i = int(np.argmin(d))
-        return (i, float(d[i])) if d[i] < math.inf else (-1, math.inf)
 
 
 def as_termination_condition(ptc: Any) -> "ob.PlannerTerminationCondition":
@@ -350,34 +78,8 @@ def as_termination_condition(ptc: Any) -> "ob.PlannerTerminationCondition":
         f"ptc: expected a PlannerTerminationCondition, seconds or a callable, got {type(ptc).__name__}")
 
 
-class UniformStream:
-    """Buffered U[0, 1) draws from a ``numpy.random.Generator``.
-
-    Drawing numpy scalars one at a time costs about a microsecond each; drawing blocks and
-    handing out Python floats costs a tenth of that. The sequence depends only on the generator's
-    seed, so two planners built with the same seed consume identical streams.
-    """
-
-    __slots__ = ("_rng", "_block", "_buf", "_i")
-
-    def __init__(self, rng: np.random.Generator, block: int = 8192) -> None:
-        self._rng = rng
-        self._block = int(block)
-        self._buf: list[float] = []
-        self._i = 0
-
-    def __call__(self) -> float:
-        """One draw from U[0, 1)."""
-        i = self._i
-        if i >= len(self._buf):
-            self._buf = self._rng.random(self._block).tolist()
-            i = 0
-        self._i = i + 1
-        return self._buf[i]
-
-
 class SE2Access:
-    """Read and write the SE2 part (x, y, yaw) of states of ``space``.
+    """Read the SE2 part (x, y, yaw) of states of ``space``.
 
     Supports ``ob.SE2StateSpace`` and a compound space whose first subspace is an
     ``ob.SE2StateSpace`` (for example SE2 x wheel rates). Nearest-neighbour searches use the SE2
@@ -420,13 +122,6 @@ class SE2Access:
         """(x, y, yaw) of ``state``."""
         s = state[0] if self.compound else state
         return s.getX(), s.getY(), s.getYaw()
-
-    def write(self, state: "ob.State", x: float, y: float, yaw: float) -> None:
-        """Set the SE2 part of ``state``; other subspaces are left as they are."""
-        s = state[0] if self.compound else state
-        s.setX(float(x))
-        s.setY(float(y))
-        s.setYaw(float(yaw))
 
     def reader(self) -> Callable[["ob.State"], tuple[float, float, float]]:
         """A fast reader closure (avoids attribute look-ups in the planners' inner loops)."""
@@ -484,7 +179,11 @@ class GoalAccess:
 
 
 class PythonControlPlanner(ob.Planner):
-    """Base of the Python control planners: seeding, sampling, start/goal handling, paths.
+    """Base of the Python control planners: ``solve()``, seeding, sampling, start/goal handling, paths.
+
+    Subclasses implement :meth:`_initialize` (add the new start states), :meth:`_grow` (the
+    search loop) and :meth:`_solution_path`, and record solutions with :meth:`_found_exact` /
+    :meth:`_offer_approximate`; :meth:`solve` does the rest.
 
     Parameters
     ----------
@@ -511,6 +210,8 @@ class PythonControlPlanner(ob.Planner):
     #: Parameter values that give the algorithm as published (see each planner's docstring for
     #: where the package defaults depart from it, and why).
     PUBLISHED: dict[str, Any] = {"control_samples": 1}
+    #: Whether the planner keeps improving after its first exact solution (SST) or stops (the rest).
+    ANYTIME = False
 
     def __init__(self, si: "oc.SpaceInformation", name: str, *, seed: int | None = None,
                  goal_bias: float = 0.05, max_iterations: int | None = None,
@@ -519,9 +220,7 @@ class PythonControlPlanner(ob.Planner):
         if not isinstance(si, oc.SpaceInformation):
             raise PlanningError(f"si: expected a control SpaceInformation, got {type(si).__name__}")
         self._si = si
-        self._seed = seed
-        self._rng = np.random.default_rng(seed)
-        self._uniform = UniformStream(self._rng)
+        self._sampler = Sampler(seed)
         self.setGoalBias(goal_bias)
         self.setMaxIterations(max_iterations)
         self.setControlSamples(control_samples)
@@ -530,6 +229,8 @@ class PythonControlPlanner(ob.Planner):
         #: counters of the last solve (iterations, tree sizes; filled by subclasses)
         self.last_stats: dict[str, Any] = {}
         self._configured = False
+        self._exact: tuple[Any, float] | None = None    # (planner's key, goal distance)
+        self._approx: tuple[Any, float] | None = None
 
     # -- parameters ---------------------------------------------------------------------------
     def setGoalBias(self, goal_bias: float) -> None:
@@ -556,20 +257,21 @@ class PythonControlPlanner(ob.Planner):
     @property
     def seed(self) -> int | None:
         """The seed the planner's generator was last started from."""
-        return self._seed
+        return self._sampler.seed
 
     def reseed(self, seed: int | None) -> None:
         """Restart the planner's generator from ``seed``."""
-        self._seed = seed
-        self._rng = np.random.default_rng(seed)
-        self._uniform = UniformStream(self._rng)
+        self._sampler.reseed(seed)
 
-    def _validate(self) -> None:
-        """Check every parameter again (attributes may have been set directly). Subclasses extend."""
-        check_probability("goal_bias", self._goal_bias)
-        if self._max_iterations is not None:
-            check_int_at_least("max_iterations", self._max_iterations, 1)
-        check_int_at_least("control_samples", self._control_samples, 1)
+    @property
+    def _rng(self):
+        """The planner's ``numpy.random.Generator`` (its U[0, 1) stream buffers from it)."""
+        return self._sampler.rng
+
+    @property
+    def _uniform(self):
+        """The planner's U[0, 1) stream (:class:`~ompl_slip.ompl.sampling.UniformStream`)."""
+        return self._sampler.uniform
 
     # -- ob.Planner interface -----------------------------------------------------------------
     def _run_base(self, name: str) -> bool:
@@ -592,7 +294,7 @@ class PythonControlPlanner(ob.Planner):
         return False
 
     def setup(self) -> None:
-        """Validate parameters and read the spaces; raises ParameterError/PlanningError naming the problem.
+        """Read the spaces; raises PlanningError naming what the planners cannot handle.
 
         Subclasses extend :meth:`_setup`, not this method.
         """
@@ -601,7 +303,6 @@ class PythonControlPlanner(ob.Planner):
         self._setup()
 
     def _setup(self) -> None:
-        self._validate()
         si = self._si
         if not si.isSetup():
             si.setup()
@@ -623,6 +324,8 @@ class PythonControlPlanner(ob.Planner):
             raise PlanningError(f"control duration: expected 1 <= min <= max steps, got "
                                 f"{self._min_steps}, {self._max_steps}")
         self._dt = float(si.getPropagationStepSize())
+        self._sampler.configure(self._space.low, self._space.high, self._ctrl_low, self._ctrl_span,
+                                self._min_steps, self._max_steps)
         self._ctrl_scratch = si.allocControl()   # for building paths
         self._ctrl_work = si.allocControl()      # for the search (both reused: see the module notes)
         self._wp, self._wr = self._space.pos_weight, self._space.rot_weight
@@ -638,7 +341,8 @@ class PythonControlPlanner(ob.Planner):
         self._clear()
 
     def _clear(self) -> None:
-        """Reset the planner's own data structures (subclasses)."""
+        """Reset the planner's own data structures (subclasses extend)."""
+        self._exact = self._approx = None
 
     def _ensure_setup(self) -> None:
         if not self._configured:
@@ -647,26 +351,11 @@ class PythonControlPlanner(ob.Planner):
     # -- sampling -------------------------------------------------------------------------------
     def _sample_uniform_xyt(self) -> tuple[float, float, float]:
         """A uniform SE2 sample within the space bounds."""
-        u = self._uniform
-        lo, hi = self._space.low, self._space.high
-        return (lo[0] + (hi[0] - lo[0]) * u(), lo[1] + (hi[1] - lo[1]) * u(), TWO_PI * u() - math.pi)
-
-    def _sample_control(self, control: "oc.Control") -> list[float]:
-        """Uniform control within the control bounds, written into ``control``; returns the values."""
-        u = self._uniform
-        values = [lo + span * u() for lo, span in zip(self._ctrl_low, self._ctrl_span)]
-        for i, v in enumerate(values):
-            control[i] = v
-        return values
+        return self._sampler.se2()
 
     def _write_control(self, control: "oc.Control", values: Sequence[float]) -> None:
         for i, v in enumerate(values):
             control[i] = float(v)
-
-    def _sample_steps(self) -> int:
-        """Uniform integer duration in [min, max] control steps."""
-        lo, hi = self._min_steps, self._max_steps
-        return min(hi, lo + int((hi - lo + 1) * self._uniform()))
 
     def _distance_xyt(self, a: Sequence[float], b: Sequence[float]) -> float:
         """The space's distance between two (x, y, yaw), with its subspace weights (a heading
@@ -702,10 +391,11 @@ class PythonControlPlanner(ob.Planner):
         """
         k = self._control_samples if k is None else k
         propagate = self._si.propagateWhileValid
+        sample_control, sample_steps = self._sampler.control, self._sampler.steps
         lo = self._min_steps
         if k == 1:
-            values = self._sample_control(ctrl)
-            n = self._sample_steps()
+            values = sample_control(ctrl)
+            n = sample_steps()
             nv = propagate(start, ctrl, n, result)
             if (nv != n) if whole else (nv < lo):
                 return None, 0, result, spare
@@ -714,8 +404,8 @@ class PythonControlPlanner(ob.Planner):
         dist = self._distance_xyt
         best, best_steps, best_d = None, 0, math.inf
         for _ in range(k):
-            values = self._sample_control(ctrl)
-            n = self._sample_steps()
+            values = sample_control(ctrl)
+            n = sample_steps()
             nv = propagate(start, ctrl, n, spare)
             if (nv != n) if whole else (nv < lo):
                 continue
@@ -761,3 +451,69 @@ class PythonControlPlanner(ob.Planner):
 
     def _iteration_budget(self) -> float:
         return math.inf if self._max_iterations is None else self._max_iterations
+
+    def _new_index(self) -> SE2Index:
+        """An empty nearest-neighbour index in this space's metric (after setup)."""
+        return SE2Index.over(self._space)
+
+    # -- solve: the opening, the loop's budget and the closing are the same for every planner ----
+    def solve(self, ptc) -> "ob.PlannerStatus":
+        """Grow the search until ``ptc``, ``max_iterations`` or (unless :attr:`ANYTIME`) the
+        first exact solution; report the exact solution, else the approximate one, else TIMEOUT.
+
+        ``ptc`` may be a termination condition, seconds or a callable
+        (:func:`as_termination_condition`).
+        """
+        ptc = as_termination_condition(ptc)
+        self._ensure_setup()
+        self.checkValidity()
+        pdef = self.getProblemDefinition()
+        iterations = 0
+        if self.ANYTIME or self._exact is None:
+            goal = self._goal_access()
+            status = self._initialize(self._new_start_states(), goal, ptc)
+            if status is not None:
+                return status
+            if self.ANYTIME or self._exact is None:
+                iterations = self._grow(goal, ptc, self._iteration_budget())
+            self.last_stats = {"iterations": iterations, **self._statistics()}
+        self.last_iterations = iterations
+        if self._exact is not None:
+            if not pdef.hasExactSolution():
+                self._report(self._solution_path(self._exact[0]), False, self._exact[1])
+            return ob.PlannerStatus(True, False)
+        if self._approx is not None:
+            self._report(self._solution_path(self._approx[0]), True, self._approx[1])
+            return ob.PlannerStatus(True, True)
+        return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+
+    def _initialize(self, starts: list["ob.State"], goal: GoalAccess, ptc) -> "ob.PlannerStatus | None":
+        """Add the problem's new start states to the search (OMPL's ``initializeTree``); return a
+        status to stop ``solve`` with (:meth:`_no_start`), else None."""
+        raise NotImplementedError
+
+    def _grow(self, goal: GoalAccess, ptc, budget: float) -> int:
+        """The search loop: grow until ``ptc``, ``budget`` iterations or a solution that ends it;
+        return the iterations run."""
+        raise NotImplementedError
+
+    def _solution_path(self, key: Any) -> "oc.PathControl":
+        """The PathControl of a solution recorded under ``key``."""
+        raise NotImplementedError
+
+    def _statistics(self) -> dict[str, Any]:
+        """Counters of the search for :attr:`last_stats` (subclasses)."""
+        return {}
+
+    def _found_exact(self, key: Any, distance: float) -> None:
+        """Record an exact solution (``distance``: its goal distance)."""
+        self._exact = (key, float(distance))
+
+    def _offer_approximate(self, key: Any, distance: float) -> None:
+        """Keep ``key`` as the approximate solution if it ends closer to the goal than the last."""
+        if self._approx is None or distance < self._approx[1]:
+            self._approx = (key, float(distance))
+
+    def _no_start(self) -> "ob.PlannerStatus":
+        log.error("%s: there are no valid initial states", self.getName())
+        return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)

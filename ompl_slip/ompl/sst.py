@@ -70,11 +70,7 @@ from ompl import control as oc
 
 from ompl_slip.errors import ParameterError
 from ompl_slip.validation import check_nonnegative, check_positive
-from ompl_slip.ompl.python_planner import (
-    PythonControlPlanner,
-    SE2Index,
-    as_termination_condition,
-)
+from ompl_slip.ompl.python_planner import PythonControlPlanner
 
 __all__ = ["SST"]
 
@@ -127,6 +123,7 @@ class SST(PythonControlPlanner):
     """
 
     PUBLISHED = {"propagation": "whole", "control_samples": 1}
+    ANYTIME = True
 
     def __init__(self, si: "oc.SpaceInformation", *, seed: int | None = None, name: str = "pySST",
                  selection_radius: float = 0.2, pruning_radius: float = 0.1, goal_bias: float = 0.05,
@@ -172,11 +169,6 @@ class SST(PythonControlPlanner):
             raise ParameterError(f"motion_cost: expected a callable or None, got {type(motion_cost).__name__}")
         self._motion_cost = motion_cost
 
-    def _validate(self) -> None:
-        super()._validate()
-        check_positive("selection_radius", self._selection_radius)
-        check_nonnegative("pruning_radius", self._pruning_radius)
-
     @property
     def cost_source(self) -> str:
         """What the motion cost is: 'callback', 'objective' or 'duration' (travel time, s)."""
@@ -198,14 +190,10 @@ class SST(PythonControlPlanner):
     _INITIAL_CAPACITY = 1024
 
     def _reset_tree(self, cap: int | None = None, m: int = 2) -> None:
+        """Empty the tree; the indices are made by the next solve, in the space's metric."""
         cap = self._INITIAL_CAPACITY if cap is None else cap
         self._n = 0
-        space = getattr(self, "_space", None)
-        wp, wr = (space.pos_weight, space.rot_weight) if space is not None else (1.0, 0.5)
-        extent = (math.hypot(space.high[0] - space.low[0], space.high[1] - space.low[1])
-                  if space is not None else math.inf)
-        self._nodes = SE2Index(wp, wr, extent=extent)
-        self._witnesses = SE2Index(wp, wr, extent=extent)
+        self._nodes = self._witnesses = None
         self._cost = np.empty(cap)
         self._parent = np.full(cap, -1, dtype=np.int64)
         self._nchild = np.zeros(cap, dtype=np.int64)
@@ -219,11 +207,7 @@ class SST(PythonControlPlanner):
         self._n_alive = 0
         self._n_created = 0
         self._n_pruned = 0
-        self._best_cost = math.inf
-        self._best_path: tuple | None = None   # (states, controls, steps)
-        self._best_goal_distance = math.inf
-        self._approx_node = -1
-        self._approx_distance = math.inf
+        self._best_cost = math.inf   # the exact solution's key is its (states, controls, steps)
         self.solution_costs: list[tuple[int, float]] = []
         self._total_iterations = 0
         self.num_compactions = 0
@@ -287,8 +271,8 @@ class SST(PythonControlPlanner):
         self._parent[: len(keep)] = np.where(par >= 0, remap[np.maximum(par, 0)], -1)
         self._states = [self._states[i] for i in keep.tolist()]
         self._wrep[: self._nw] = remap[self._wrep[: self._nw]]
-        if self._approx_node >= 0:
-            self._approx_node = int(remap[self._approx_node])
+        if self._approx is not None:
+            self._approx = (int(remap[self._approx[0]]), self._approx[1])
         self._n = len(keep)
         self.num_compactions += 1
 
@@ -306,20 +290,21 @@ class SST(PythonControlPlanner):
         steps.reverse()
         return states, controls, steps
 
-    def _select(self, q) -> int:
+    def selectNode(self, q) -> int:  # noqa: N802 (the paper's and OMPL's name)
         """Best-first selection: cheapest active node within delta_BN, else the nearest active node."""
         return self._nodes.best_within_else_nearest(q, self._selection_radius, self._cost, self._active)
 
-    def _nearest_witness(self, q) -> tuple[int, float]:
+    def findClosestWitness(self, q) -> tuple[int, float]:  # noqa: N802
         """(index, distance) of the nearest witness within the pruning radius, else (-1, inf)."""
         j, d = self._witnesses.nearest(q)
         return (j, d) if d <= self._pruning_radius else (-1, math.inf)
 
-    def _prune_from(self, old: int) -> None:
+    def pruneDominatedNodes(self, old: int) -> None:  # noqa: N802
         """``old`` lost its witness: deactivate it; remove it and inactive ancestors while childless."""
         self._active[old] = False
+        keep = self._approx[0] if self._approx is not None else -1
         while old >= 0 and not self._active[old] and self._nchild[old] == 0 and self._parent[old] >= 0:
-            if old == self._approx_node:
+            if old == keep:
                 break  # keep the best approximate solution's branch reconstructible
             self._alive[old] = False
             self._states[old] = None
@@ -377,32 +362,39 @@ class SST(PythonControlPlanner):
         assert int(self._active[:n].sum()) == self._nw, "active nodes and witnesses differ in number"
         assert not np.any(self._active[:n] & ~alive), "an active node was removed"
 
-    # -- solve --------------------------------------------------------------------------------------
-    def solve(self, ptc) -> "ob.PlannerStatus":
-        """Grow the tree until ``ptc`` (or ``max_iterations``); report the best solution found."""
-        ptc = as_termination_condition(ptc)
-        self._ensure_setup()
-        self.checkValidity()
-        si = self._si
-        pdef = self.getProblemDefinition()
-        goal = self._goal_access()
+    # -- the search (solve() is the base class's) ------------------------------------------------
+    def _initialize(self, starts, goal, ptc):
         read = self._read
         if self._n == 0:  # (re)build the indices with this space's weights and extent
             self._reset_tree(m=self._ctrl_dim)
-
-        for s in self._new_start_states():
+            self._nodes, self._witnesses = self._new_index(), self._new_index()
+        for s in starts:
             x, y, yaw = read(s)
             i = self._add_node(s, x, y, yaw, -1, None, 0, 0.0)
             self._add_witness(x, y, yaw, i)
             ok, dist = goal.check(s)
             if ok and self._best_cost > 0.0:   # the start is in the goal: a zero-cost solution
-                self._best_cost, self._best_path, self._best_goal_distance = 0.0, self._path_to(i), float(dist)
-            elif dist < self._approx_distance:
-                self._approx_node, self._approx_distance = i, float(dist)
+                self._best_cost = 0.0
+                self._found_exact(self._path_to(i), dist)
+            elif dist < (self._approx[1] if self._approx is not None else math.inf):
+                self._offer_approximate(i, dist)
         if self._n_alive == 0:
-            log.error("%s: there are no valid initial states", self.getName())
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+            return self._no_start()
+        return None
 
+    def _solution_path(self, key) -> "oc.PathControl":
+        return self._make_path(*key) if isinstance(key, tuple) else self._make_path(*self._path_to(key))
+
+    def _statistics(self) -> dict:
+        return {"nodes": self._n_alive, "created": self._n_created, "pruned": self._n_pruned,
+                "witnesses": self._nw, "best_cost": self._best_cost, "cost_source": self.cost_source}
+
+    def _grow(self, goal, ptc, budget) -> int:
+        """Algorithm 3's loop: sample, selectNode, Monte-Carlo propagation, findClosestWitness,
+        keep the new node if it is locally the best, pruneDominatedNodes."""
+        si = self._si
+        pdef = self.getProblemDefinition()
+        read = self._read
         cost_source = self.cost_source
         user_cost = self._motion_cost
         objective = pdef.getOptimizationObjective() if cost_source == "objective" else None
@@ -416,10 +408,9 @@ class SST(PythonControlPlanner):
         result = si.allocState()
         spare = si.allocState()
         best = self._propagate_best
+        select, closest_witness, prune = self.selectNode, self.findClosestWitness, self.pruneDominatedNodes
         whole = self._propagation == "whole"
         check = goal.check
-        budget = self._iteration_budget()
-        improved_here = False
         iterations = 0
 
         while iterations < budget and not ptc():
@@ -431,7 +422,7 @@ class SST(PythonControlPlanner):
                 q = read(gstate)
             else:
                 q = self._sample_uniform_xyt()
-            sel = self._select(q)
+            sel = select(q)
             uvals, steps, result, spare = best(self._states[sel], ctrl, result, spare, target=q, whole=whole)
             if uvals is None:
                 continue
@@ -445,7 +436,7 @@ class SST(PythonControlPlanner):
                 inc = steps * dt
             cost = float(self._cost[sel]) + inc
             old_rep = -1
-            j, dw = self._nearest_witness(q)
+            j, dw = closest_witness(q)
             if j >= 0:
                 old_rep = int(self._wrep[j])
                 if not cost < self._cost[old_rep]:
@@ -460,33 +451,19 @@ class SST(PythonControlPlanner):
             if sat:
                 if cost < self._best_cost:
                     self._best_cost = cost
-                    self._best_path = self._path_to(node)
-                    self._best_goal_distance = float(dist)
+                    self._found_exact(self._path_to(node), dist)
                     self.solution_costs.append((self._total_iterations + iterations, cost))
                     log.info("%s: solution with cost %.3f after %d iterations", self.getName(), cost, iterations)
                     pdef.clearSolutionPaths()
-                    self._report(self._make_path(*self._best_path), False, dist)
-                    improved_here = True
+                    self._report(self._solution_path(self._exact[0]), False, dist)
                     if objective is not None and objective.isSatisfied(ob.Cost(cost)):
                         if old_rep >= 0:
-                            self._prune_from(old_rep)
+                            prune(old_rep)
                         break
-            elif self._best_path is None and dist < self._approx_distance:
-                self._approx_node, self._approx_distance = node, float(dist)
+            elif self._exact is None:
+                self._offer_approximate(node, dist)
             if old_rep >= 0:
-                self._prune_from(old_rep)
+                prune(old_rep)
 
         self._total_iterations += iterations
-        self.last_iterations = iterations
-        self.last_stats = {"iterations": iterations, "nodes": self._n_alive, "created": self._n_created,
-                           "pruned": self._n_pruned, "witnesses": self._nw, "best_cost": self._best_cost,
-                           "cost_source": cost_source}
-        del gstate, result, spare, ctrl
-        if self._best_path is not None:
-            if not improved_here and not pdef.hasExactSolution():
-                self._report(self._make_path(*self._best_path), False, self._best_goal_distance)
-            return ob.PlannerStatus(True, False)
-        if self._approx_node >= 0:
-            self._report(self._make_path(*self._path_to(self._approx_node)), True, self._approx_distance)
-            return ob.PlannerStatus(True, True)
-        return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        return iterations

@@ -61,11 +61,8 @@ from scipy.sparse.csgraph import dijkstra
 
 from ompl_slip.errors import ParameterError, PlanningError
 from ompl_slip.validation import check_int_at_least, check_probability
-from ompl_slip.ompl.python_planner import (
-    PythonControlPlanner,
-    SE2Index,
-    as_termination_condition,
-)
+from ompl_slip.ompl.nearest import SE2Index
+from ompl_slip.ompl.python_planner import PythonControlPlanner
 
 __all__ = ["GridDecomposition", "SyclopEST", "SyclopRRT"]
 
@@ -113,15 +110,6 @@ class GridDecomposition:
         self.low, self.high = lo, hi
         self.cell_size = ((hi[0] - lo[0]) / nx, (hi[1] - lo[1]) / ny)
         self.free_volume = free_volume
-
-    @classmethod
-    def from_bounds_of(cls, space: "ob.StateSpace", cells: int | tuple[int, int] = 10, *,
-                       free_volume: FreeVolumeFn | None = None) -> "GridDecomposition":
-        """A grid over the SE2 position bounds of ``space`` (SE2 or compound with SE2 first)."""
-        from ompl_slip.ompl.python_planner import SE2Access
-
-        acc = SE2Access(space)
-        return cls(cells, acc.low, acc.high, free_volume=free_volume)
 
     @property
     def num_regions(self) -> int:
@@ -242,16 +230,6 @@ class _Syclop(PythonControlPlanner):
     def getProbAbandonLeadEarly(self) -> float:
         return self._prob_abandon
 
-    def _validate(self) -> None:
-        super()._validate()
-        check_int_at_least("num_free_volume_samples", self._num_free_volume_samples, 0)
-        for name, v in (("prob_shortest_path_lead", self._prob_shortest),
-                        ("prob_add_available_regions", self._prob_keep_adding),
-                        ("prob_abandon_lead_early", self._prob_abandon)):
-            check_probability(name, v)
-        check_int_at_least("num_region_expansions", self._num_region_expansions, 1)
-        check_int_at_least("num_tree_selections", self._num_tree_selections, 1)
-
     @property
     def decomposition(self) -> GridDecomposition | None:
         """The decomposition (built from the state-space bounds at setup when none was given)."""
@@ -292,10 +270,6 @@ class _Syclop(PythonControlPlanner):
         self._node_states: list = []
         self._node_region: list[int] = []
         self._node_region_arr = np.zeros(1024, dtype=np.int64)   # the same, for vectorised masks
-        self._solution = -1
-        self._solution_d = 0.0
-        self._approx = -1
-        self._approx_d = math.inf
         #: the most recent leads (at most 1000), each a list of regions from start to goal
         self.leads: deque[list[int]] = deque(maxlen=1000)
         self.num_leads = 0
@@ -509,7 +483,7 @@ class _Syclop(PythonControlPlanner):
     def _index_node(self, i: int, x: float, y: float, yaw: float) -> None:
         """Hook for subclasses that keep a nearest-neighbour index."""
 
-    def _extend(self, region: int, ctrl, result) -> tuple[int, object]:
+    def selectAndExtend(self, region: int, ctrl, result) -> tuple[int, object]:  # noqa: N802
         """Extend the tree from ``region``; returns (new node index or -1, a fresh result state)."""
         raise NotImplementedError
 
@@ -553,26 +527,15 @@ class _Syclop(PythonControlPlanner):
         self._setup_estimates(template)
 
     # -- solve --------------------------------------------------------------------------------------
-    def solve(self, ptc) -> "ob.PlannerStatus":
-        """Run leads until an exact solution, ``ptc`` or ``max_iterations`` tree extensions."""
-        ptc = as_termination_condition(ptc)
-        self._ensure_setup()
-        self.checkValidity()
-        si = self._si
-        pdef = self.getProblemDefinition()
-        goal = self._goal_access()
+    # -- the search (solve() is the base class's) ------------------------------------------------
+    def _initialize(self, starts, goal, ptc):
+        """Free-volume estimates on the first call, then the start states (``initializeTree``) and
+        a first goal region."""
         read = self._read
-        if self._solution >= 0:
-            if not pdef.hasExactSolution():
-                self._report(self._path_to(self._solution), False, self._solution_d)
-            self.last_iterations = 0
-            return ob.PlannerStatus(True, False)
-        starts = self._new_start_states()
         if not self._estimates_ready:
             template = starts[0] if starts else (self._node_states[0] if self._node_states else None)
             if template is None:
-                log.error("%s: there are no valid initial states", self.getName())
-                return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+                return self._no_start()
             self._setup_estimates(template, ptc)
         check = goal.check
         for s in starts:
@@ -583,28 +546,41 @@ class _Syclop(PythonControlPlanner):
             self._update_coverage(r, x, y)
             ok, d = check(s)
             if ok:
-                self._solution, self._solution_d = i, float(d)
-            elif d < self._approx_d:
-                self._approx, self._approx_d = i, float(d)
+                self._found_exact(i, d)
+            elif d < (self._approx[1] if self._approx is not None else math.inf):
+                self._offer_approximate(i, d)
         if not self._start_regions:
-            log.error("%s: there are no valid initial states", self.getName())
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        gstate = si.allocState()
+            return self._no_start()
         if not self._goal_regions:
             if not goal.can_sample():
                 log.error("%s: unable to sample a goal state (the goal is not sampleable)", self.getName())
                 return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
+            gstate = self._si.allocState()
             goal.sample(gstate)
             self._goal_samples += 1
             self._goal_regions[self.region_of_state(gstate)] = 1
+        return None
 
+    def _solution_path(self, key) -> "oc.PathControl":
+        return self._path_to(key)
+
+    def _statistics(self) -> dict:
+        return {"nodes": self._n_nodes, "leads": self.num_leads}
+
+    def _grow(self, goal, ptc, budget) -> int:
+        """Syclop's high level: compute a lead from a start region to a goal region, then select
+        regions of it and extend the low-level tree there (``selectAndExtend``), updating the
+        coverage and connection estimates, until an exact solution."""
+        si = self._si
+        read = self._read
+        check = goal.check
+        gstate = si.allocState()
         u = self._uniform
         ctrl = self._ctrl_work
         result = si.allocState()
         self._spare = si.allocState()
-        budget = self._iteration_budget()
         iterations = 0
-        solved = self._solution >= 0
+        solved = False
         while not solved and iterations < budget and not ptc():
             start_r = self._pick(self._start_regions)
             if (goal.can_sample() and goal.goal.maxSampleCount() > self._goal_samples
@@ -632,16 +608,16 @@ class _Syclop(PythonControlPlanner):
                     if iterations >= budget:
                         break
                     iterations += 1
-                    node, result = self._extend(region, ctrl, result)
+                    node, result = self.selectAndExtend(region, ctrl, result)
                     if node < 0:
                         continue
                     ok, d = check(self._node_states[node])
                     if ok:
-                        self._solution, self._solution_d = node, float(d)
+                        self._found_exact(node, d)
                         solved = True
                         break
-                    if d < self._approx_d:
-                        self._approx, self._approx_d = node, float(d)
+                    if d < (self._approx[1] if self._approx is not None else math.inf):
+                        self._offer_approximate(node, d)
                     x, y, _ = read(self._node_states[node])
                     nr = self._node_region[node]
                     improved |= self._update_coverage(nr, x, y)
@@ -658,17 +634,8 @@ class _Syclop(PythonControlPlanner):
                 if not improved and u() < self._prob_abandon:
                     break
 
-        self.last_iterations = iterations
-        self.last_stats = {"iterations": iterations, "nodes": self._n_nodes, "leads": self.num_leads}
-        del ctrl, result, gstate
         self._spare = None
-        if self._solution >= 0:
-            self._report(self._path_to(self._solution), False, self._solution_d)
-            return ob.PlannerStatus(True, False)
-        if self._approx >= 0:
-            self._report(self._path_to(self._approx), True, self._approx_d)
-            return ob.PlannerStatus(True, True)
-        return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+        return iterations
 
     def _pick(self, counts: dict[int, int]) -> int:
         """A key of ``counts`` with probability proportional to its count."""
@@ -732,12 +699,10 @@ class SyclopRRT(_Syclop):
 
     def _index_node(self, i, x, y, yaw) -> None:
         if self._index is None:
-            sp = self._space
-            self._index = SE2Index(sp.pos_weight, sp.rot_weight,
-                                   extent=math.hypot(sp.high[0] - sp.low[0], sp.high[1] - sp.low[1]))
+            self._index = self._new_index()
         self._index.add(x, y, yaw)
 
-    def _extend(self, region, ctrl, result):
+    def selectAndExtend(self, region, ctrl, result):  # noqa: N802 (OMPL's name)
         u = self._uniform
         dec = self._decomposition
         x, y = dec.sample(region, u(), u())
@@ -772,7 +737,7 @@ class SyclopEST(_Syclop):
                  seed: int | None = None, name: str = "pySyclopEST", **kwargs) -> None:
         super().__init__(si, decomposition, seed=seed, name=name, **kwargs)
 
-    def _extend(self, region, ctrl, result):
+    def selectAndExtend(self, region, ctrl, result):  # noqa: N802 (OMPL's name)
         motions = self._region_motions[region]
         u = self._uniform
         src = motions[min(len(motions) - 1, int(len(motions) * u()))]

@@ -11,7 +11,8 @@ from ompl import base as ob
 from ompl import tools as ot
 
 from ompl_slip.errors import ParameterError, PlanningError
-from ompl_slip.ompl.python_planner import SE2Access, SE2Index, se2_distance
+from ompl_slip.ompl.nearest import SE2Index
+from ompl_slip.ompl.python_planner import SE2Access
 from ompl_slip.ompl.sst import SST
 
 # The toy world is 20 m across: OMPL's default radii (0.2, 0.1) suit unit-sized problems, so the
@@ -187,11 +188,11 @@ def test_bad_parameters_name_the_parameter(make_toy, kwargs, match):
         SST(make_toy().si, **kwargs)
 
 
-def test_setup_revalidates_parameters(make_toy):
+def test_setters_validate_parameters(make_toy):
     planner = SST(make_toy().si)
-    planner._pruning_radius = -1.0
     with pytest.raises(ParameterError, match="pruning_radius"):
-        planner.setup()
+        planner.setPruningRadius(-1.0)
+    assert planner.getPruningRadius() == 0.1
 
 
 def test_benchmark_runs_and_writes_log(make_toy, tmp_path, monkeypatch):
@@ -218,6 +219,19 @@ def test_benchmark_runs_and_writes_log(make_toy, tmp_path, monkeypatch):
 # -- the SE2 metric and index the Python planners share ------------------------------------------
 
 
+def se2_distance(xyt, q, pos_weight=1.0, rot_weight=0.5):
+    """Reference: OMPL's SE2 distance from each row of ``xyt`` to ``q``,
+    ``pos_weight * |dp| + rot_weight * min(|dyaw|, 2 pi - |dyaw|)`` (``SE2StateSpace::distance``)."""
+    dth = np.abs(xyt[:, 2] - q[2])
+    dth = np.where(dth > math.pi, 2.0 * math.pi - dth, dth)
+    return pos_weight * np.hypot(xyt[:, 0] - q[0], xyt[:, 1] - q[1]) + rot_weight * dth
+
+
+def _set(state, x, y, yaw):
+    state.setXY(float(x), float(y))
+    state.setYaw(float(yaw))
+
+
 def test_se2_distance_matches_ompl(make_toy):
     toy = make_toy()
     si = toy.si
@@ -227,9 +241,9 @@ def test_se2_distance_matches_ompl(make_toy):
     acc = SE2Access(si.getStateSpace())
     assert (acc.pos_weight, acc.rot_weight) == (1.0, 0.5)
     ours = se2_distance(pts[1:], pts[0])
-    acc.write(a, *pts[0])
+    _set(a, *pts[0])
     for q, d in zip(pts[1:], ours):
-        acc.write(b, *q)
+        _set(b, *q)
         assert d == pytest.approx(si.distance(a, b), rel=1e-14, abs=1e-14)
 
 
@@ -314,8 +328,8 @@ def test_directed_propagation_keeps_the_candidate_closest_to_the_target(make_toy
     planner.reseed(3)
     candidates = []
     for _ in range(5):
-        values = planner._sample_control(ctrl)
-        steps = planner._sample_steps()
+        values = planner._sampler.control(ctrl)
+        steps = planner._sampler.steps()
         valid = si.propagateWhileValid(start, ctrl, steps, a)
         candidates.append((values, steps, valid, (a.getX(), a.getY(), a.getYaw())))
     truncated = [c for c in candidates if c[2] < c[1]]
