@@ -25,8 +25,8 @@ __all__ = ["DEFAULT_GOAL_TOLERANCE", "SCENARIOS_DIR", "Scenario", "load_scenario
 #: The folder of the shipped terrains and ``scenarios.json`` (package data).
 SCENARIOS_DIR = Path(str(resources.files("ompl_slip") / "data" / "terrains"))
 
-#: Goal tolerance used when a scenario gives none, m.
-DEFAULT_GOAL_TOLERANCE = 0.5
+#: Goal tolerance used when a scenario gives none, m (the planning default, one number).
+from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE  # noqa: E402
 
 
 @dataclass(frozen=True)

@@ -314,8 +314,10 @@ class SlipModel:
     # ---- evaluation ---------------------------------------------------------------------
     # The scalar branches inline Eqs. 3-4 (the same arithmetic as slip_ratio / slip_angle, with
     # exp(-a4·m/m0) folded to exp(_mass_rate_a·m)) and validate with chained comparisons, which
-    # are also False for NaN: OMPL calls these hundreds of thousands of times per plan. Anything
-    # else (arrays, a failed check) goes through _check_inputs and the pure functions.
+    # are also False for NaN, so that one state costs ~1.5 us instead of numpy's ~10 us (single
+    # states: `ompl-slip model`, user code; benchmarks/bench_model.py's scalar target). The
+    # planner's checker does not call them: it reads the precomputed risk table. Anything else
+    # (arrays, a failed check) goes through _check_inputs and the pure functions.
 
     def slip_ratio(self, slope: ArrayLike, heading: ArrayLike, omega: ArrayLike,
                    mass: ArrayLike) -> ArrayLike:

@@ -518,6 +518,19 @@ class Terrain:
         i = np.where(inside, v, 0.0).astype(np.int64)
         return i * nx + j, inside, u, v
 
+    def _cell_at(self, x: float, y: float) -> tuple[int, float, float]:
+        """The scalar path's preamble, shared by every query: ``(k, u, v)``, the flat index of the
+        cell holding (x, y) and its raster coordinates; k = -1 off the raster (and for NaN, for
+        which every comparison is False). Plain float arithmetic: ~0.3-0.7 us a query instead
+        of numpy's ~10 us, for single-point callers (the slip-aware re-simulation per step,
+        :class:`~ompl_slip.problem.Problem`'s checks, :meth:`RiskMap.bands_at`)."""
+        x0, y0, inv_h, nx_f, ny_f, nx = self._grid
+        u = (x - x0) * inv_h
+        v = (y - y0) * inv_h
+        if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
+            return int(v) * nx + int(u), u, v
+        return -1, u, v
+
     def _gather(self, table: NDArray[np.float64], k: NDArray[np.int64], inside: NDArray[np.bool_]) -> NDArray[np.float64]:
         return np.where(inside, table.ravel()[k], np.nan)
 
@@ -536,12 +549,8 @@ class Terrain:
         bool or bool array
         """
         if type(x) in _SCALAR and type(y) in _SCALAR:
-            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
-            u = (x - x0) * inv_h
-            v = (y - y0) * inv_h
-            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
-                return self._t_mask[int(v) * nx + int(u)] == 1
-            return False
+            k = self._cell_at(x, y)[0]
+            return k >= 0 and self._t_mask[k] == 1
         k, inside, _, _ = self._cells(x, y)
         return inside & self._mask.ravel()[k]
 
@@ -558,12 +567,8 @@ class Terrain:
             Row (with y) and column (with x).
         """
         if type(x) in _SCALAR and type(y) in _SCALAR:
-            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
-            u = (x - x0) * inv_h
-            v = (y - y0) * inv_h
-            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
-                return int(v), int(u)
-            return -1, -1
+            k, u, v = self._cell_at(x, y)
+            return (int(v), int(u)) if k >= 0 else (-1, -1)
         k, inside, _, _ = self._cells(x, y)
         nx = self._shape[1]
         return np.where(inside, k // nx, -1), np.where(inside, k % nx, -1)
@@ -582,13 +587,8 @@ class Terrain:
         z : float or array, m
         """
         if type(x) in _SCALAR and type(y) in _SCALAR:
-            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
-            u = (x - x0) * inv_h
-            v = (y - y0) * inv_h
-            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
-                k = int(v) * nx + int(u)
-                return self._t_a[k] + self._t_bu[k] * u + self._t_bv[k] * v
-            return _NAN
+            k, u, v = self._cell_at(x, y)
+            return self._t_a[k] + self._t_bu[k] * u + self._t_bv[k] * v if k >= 0 else _NAN
         k, inside, u, v = self._cells(x, y)
         a = self._gather(self._plane[0], k, inside)
         u, v = np.where(inside, u, 0.0), np.where(inside, v, 0.0)  # no inf * 0 off the raster
@@ -606,14 +606,11 @@ class Terrain:
         (nx, ny, nz) : tuple of floats, or (..., 3) array
         """
         if type(x) in _SCALAR and type(y) in _SCALAR:
-            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
-            u = (x - x0) * inv_h
-            v = (y - y0) * inv_h
-            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
-                k = 3 * (int(v) * nx + int(u))
-                t = self._t_n
-                return (t[k], t[k + 1], t[k + 2])
-            return (_NAN, _NAN, _NAN)
+            k = self._cell_at(x, y)[0]
+            if k < 0:
+                return (_NAN, _NAN, _NAN)
+            t, k = self._t_n, 3 * k
+            return (t[k], t[k + 1], t[k + 2])
         k, inside, _, _ = self._cells(x, y)
         n = self._normals.reshape(-1, 3)[k]
         return np.where(inside[..., None], n, np.nan)
@@ -633,13 +630,8 @@ class Terrain:
             Yaw of the uphill direction in (-pi, pi]; 0 on level cells; NaN where no ground.
         """
         if type(x) in _SCALAR and type(y) in _SCALAR:
-            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
-            u = (x - x0) * inv_h
-            v = (y - y0) * inv_h
-            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
-                k = int(v) * nx + int(u)
-                return self._t_slope[k], self._t_az[k]
-            return _NAN, _NAN
+            k = self._cell_at(x, y)[0]
+            return (self._t_slope[k], self._t_az[k]) if k >= 0 else (_NAN, _NAN)
         k, inside, _, _ = self._cells(x, y)
         return self._gather(self._slope, k, inside), self._gather(self._azimuth, k, inside)
 
@@ -665,11 +657,8 @@ class Terrain:
             NaN where there is no ground.
         """
         if type(x) in _SCALAR and type(y) in _SCALAR and type(yaw) in _SCALAR:
-            x0, y0, inv_h, nx_f, ny_f, nx = self._grid
-            u = (x - x0) * inv_h
-            v = (y - y0) * inv_h
-            if 0.0 <= u < nx_f and 0.0 <= v < ny_f:
-                k = int(v) * nx + int(u)
+            k = self._cell_at(x, y)[0]
+            if k >= 0:
                 g = self._t_slope[k]
                 delta = abs((yaw - self._t_az[k] + _PI) % _TWO_PI - _PI)
                 if delta <= _HALF_PI:

@@ -22,6 +22,10 @@ from ompl_slip.tolerances import TOL
 from ompl_slip.validation import check_positive
 
 MOTION_MODELS = ("ideal", "slip")
+#: A sample is "on a slope" (the paper's ramp) when the slope under it exceeds this, rad (1 deg; the
+#: shipped terrains are either level or >= 12 deg): the Section 4.3 statistics and the benchmark's
+#: ``slope top speed``.
+RAMP_SLOPE = math.radians(1.0)
 
 
 @dataclass(frozen=True)

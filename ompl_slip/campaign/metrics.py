@@ -27,12 +27,13 @@ import numpy as np
 from ompl_slip.errors import ParameterError
 from ompl_slip.terrain import Terrain
 from ompl_slip.tolerances import TOL
+from ompl_slip.trajectory import RAMP_SLOPE as _RAMP_SLOPE
 from ompl_slip.trajectory import Trajectory
 
 __all__ = ["RAMP_SLOPE", "RunMetrics", "ramp_band", "trajectory_metrics"]
 
 #: A sample is "on the ramp" when the slope under it exceeds this (rad): 1 deg.
-RAMP_SLOPE = math.radians(1.0)
+RAMP_SLOPE = _RAMP_SLOPE
 
 
 @dataclass(frozen=True)

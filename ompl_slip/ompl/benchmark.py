@@ -70,6 +70,7 @@ from ompl_slip.ompl import seeding
 from ompl_slip.ompl.planning import build_setup, ompl_log_level, path_arrays
 from ompl_slip.ompl.registry import PLANNERS, build_planner, planner_names
 from ompl_slip.problem import DEFAULT_DT, PlanningOptions, Problem
+from ompl_slip.trajectory import RAMP_SLOPE
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
@@ -89,8 +90,6 @@ RUN_PROPERTIES: dict[str, str] = {
     "slope top speed REAL": "slope_top_speed",
     "verify passed BOOLEAN": "verify_passed",
 }
-#: Slope (rad) above which a trajectory sample counts as "on a slope" for ``slope top speed``.
-SLOPE_THRESHOLD = math.radians(1.0)
 #: Default wall-clock limit of one run (s) and memory limit (MB), as OMPL's Request.
 DEFAULT_TIME_LIMIT = 10.0
 DEFAULT_MEMORY_LIMIT = 4096.0
@@ -386,7 +385,7 @@ def _slip_quantities(ss: Any, problem: Problem, dt: float) -> dict[str, float]:
     ver = problem.verify(states, controls, durations, dt)
     traj = problem.trajectory(states, controls, durations, dt)
     gamma = np.abs(traj.gamma)
-    on_slope = np.isfinite(gamma) & (gamma > SLOPE_THRESHOLD)
+    on_slope = np.isfinite(gamma) & (gamma > RAMP_SLOPE)
     top = float(np.max(np.abs(traj.v[on_slope]))) if on_slope.any() else math.nan
     return {"max rho_s REAL": ver.max_rho_s, "max rho_beta REAL": ver.max_rho_beta,
             "path duration REAL": float(np.sum(durations)), "slope top speed REAL": top,

@@ -227,11 +227,3 @@ def build_planner(planner: str | Callable[[Any], Any], si: Any, ctx: BuildContex
     if spec.python is None:  # pragma: no cover - every entry without a Python fallback is always native
         raise ParameterError(f"planner {spec.name!r} cannot be built by this ompl wheel")
     return spec.python(si, ctx), "python"
-
-
-def uses_ompl_rng(planner: Any) -> bool:
-    """Whether a built planner draws from OMPL's process-wide RNG (native planners do)."""
-    from ompl_slip.ompl.python_planner import PythonControlPlanner
-
-    return not isinstance(planner, PythonControlPlanner)
-
