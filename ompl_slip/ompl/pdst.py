@@ -66,11 +66,72 @@ from ompl_slip.errors import ParameterError
 from ompl_slip.validation import check_int_at_least, check_probability
 from ompl_slip.ompl.python_planner import PythonControlPlanner
 
-__all__ = ["PDST"]
+__all__ = ["PDST", "Cell", "Motion", "Path"]
 
 log = logging.getLogger(__name__)
 
 ProjectionFn = Callable[[float, float, float], Sequence[float]]
+
+
+class Path:
+    """One propagated control of the tree: from ``start`` (step 0, at step ``pstep`` of
+    ``parent``; None for a root) for ``steps`` steps to ``end``, with its recorded (x, y, yaw) per
+    step, their projections, and the :class:`Motion` pieces it is split into."""
+
+    __slots__ = ("start", "end", "parent", "pstep", "control", "steps", "xyt", "pts", "motions")
+
+    def __init__(self, start, end, parent: "Path | None", pstep: int, control: list[float], steps: int,
+                 xyt: list[tuple], pts: list[tuple]) -> None:
+        self.start, self.end, self.parent, self.pstep = start, end, parent, pstep
+        self.control, self.steps, self.xyt, self.pts = control, steps, xyt, pts
+        self.motions: list[Motion] = []
+
+
+class Motion:
+    """A piece of a :class:`Path`, steps ``lo``..``hi`` inside one leaf ``cell``, with its selection
+    ``priority`` (OMPL's ``PDST::Motion``); ``version`` marks its live priority-queue entry."""
+
+    __slots__ = ("path", "lo", "hi", "priority", "cell", "version")
+
+    def __init__(self, path: Path, lo: int, hi: int, priority: float, cell: "Cell") -> None:
+        self.path, self.lo, self.hi, self.priority, self.cell = path, lo, hi, priority, cell
+        self.version = 0
+
+
+class Cell:
+    """A cell of the binary space partition of the projection (OMPL's ``PDST::Cell``): bounds
+    ``lo``..``hi``, ``volume`` relative to the root, split at ``value`` along ``dim`` into
+    ``left`` (below) and ``right`` once subdivided; a leaf holds its ``motions``."""
+
+    __slots__ = ("lo", "hi", "dim", "value", "left", "right", "volume", "motions")
+
+    def __init__(self, lo: tuple, hi: tuple, dim: int, volume: float) -> None:
+        self.lo, self.hi, self.dim, self.volume = lo, hi, dim, volume
+        self.value = math.nan
+        self.left: Cell | None = None
+        self.right: Cell | None = None
+        self.motions: list[Motion] = []
+
+    def stab(self, p: Sequence[float]) -> "Cell":
+        """The leaf cell below this one that contains the projected point ``p``."""
+        c = self
+        while c.left is not None:
+            c = c.left if p[c.dim] < c.value else c.right
+        return c
+
+    def subdivide(self, k: int) -> list[Motion]:
+        """Split at the middle of the split dimension into two halves (split next along the
+        following of ``k`` dimensions); returns the motions this cell held, for re-splitting."""
+        d = self.dim
+        lo, hi = self.lo, self.hi
+        v = 0.5 * (lo[d] + hi[d])
+        nd = (d + 1) % k
+        vol = 0.5 * self.volume
+        self.left = Cell(lo, hi[:d] + (v,) + hi[d + 1:], nd, vol)
+        self.right = Cell(lo[:d] + (v,) + lo[d + 1:], hi, nd, vol)
+        self.value = v
+        held, self.motions = self.motions, []
+        return held
 
 
 class PDST(PythonControlPlanner):
@@ -151,52 +212,18 @@ class PDST(PythonControlPlanner):
 
     # -- data structures ------------------------------------------------------------------------------
     def _reset(self) -> None:
-        # paths ("edges"): one propagated control each
-        self._e_start: list = []      # OMPL state at step 0
-        self._e_end: list = []        # OMPL state at the last step
-        self._e_parent: list[int] = []
-        self._e_pstep: list[int] = []  # step along the parent where this path starts
-        self._e_ctrl: list[list[float]] = []
-        self._e_steps: list[int] = []
-        self._e_xyt: list[list[tuple]] = []  # (x, y, yaw) at steps 0..steps
-        self._e_pts: list[list[tuple]] = []  # projections at steps 0..steps (the same list for x, y)
-        # segments: points lo..hi (inclusive) of one path, inside one cell
-        self._s_edge: list[int] = []
-        self._s_lo: list[int] = []
-        self._s_hi: list[int] = []
-        self._s_prio: list[float] = []
-        self._s_cell: list[int] = []
-        self._s_ver: list[int] = []
-        # BSP cells
-        self._c_lo: list[tuple] = []
-        self._c_hi: list[tuple] = []
-        self._c_dim: list[int] = []
-        self._c_val: list[float] = []
-        self._c_left: list[int] = []
-        self._c_right: list[int] = []
-        self._c_vol: list[float] = []
-        self._c_segs: list[list[int]] = []
-        self._heap: list[tuple] = []
+        self._paths: list[Path] = []        # every propagated control, in the order added
+        self._motions: list[Motion] = []    # every piece of a path inside one cell
+        self._cells: list[Cell] = []        # the BSP, root first
+        self._root: Cell | None = None
+        self._heap: list[tuple] = []        # (priority / volume, sequence, motion, motion's version)
         self._seq = 0
         self._iteration = 0            # solutions are keyed (path, step)
-        self._bsp_ready = False
-        self._e_segs: list[list[int]] = []   # segments of each path
-        self._ends = None                    # SE2Index over path end states (Voronoi selection)
+        self._ends = None              # SE2Index over path end states (Voronoi selection)
 
     def _clear(self) -> None:
         super()._clear()
         self._reset()
-
-    def _new_cell(self, lo: tuple, hi: tuple, dim: int, vol: float) -> int:
-        self._c_lo.append(lo)
-        self._c_hi.append(hi)
-        self._c_dim.append(dim)
-        self._c_val.append(math.nan)
-        self._c_left.append(-1)
-        self._c_right.append(-1)
-        self._c_vol.append(vol)
-        self._c_segs.append([])
-        return len(self._c_lo) - 1
 
     def _init_bsp(self) -> None:
         if self._projection_bounds is not None:
@@ -204,67 +231,48 @@ class PDST(PythonControlPlanner):
         else:
             lo, hi = self._space.low, self._space.high
         self._k = len(lo)
-        self._new_cell(tuple(lo), tuple(hi), 0, 1.0)
-        self._bsp_ready = True
+        self._root = Cell(tuple(lo), tuple(hi), 0, 1.0)
+        self._cells.append(self._root)
 
     def _project(self, x: float, y: float, yaw: float) -> tuple:
         if self._projection is None:
             return (x, y)
         return tuple(float(v) for v in self._projection(x, y, yaw))
 
-    def _stab(self, p: Sequence[float]) -> int:
-        c = 0
-        left, right, dim, val = self._c_left, self._c_right, self._c_dim, self._c_val
-        while left[c] >= 0:
-            c = left[c] if p[dim[c]] < val[c] else right[c]
-        return c
-
-    def _push(self, s: int) -> None:
-        self._s_ver[s] += 1
+    def _push(self, m: "Motion") -> None:
+        """(Re)queue ``m`` with score priority / cell volume; older entries of it go stale."""
+        m.version += 1
         self._seq += 1
-        heapq.heappush(self._heap, (self._s_prio[s] / self._c_vol[self._s_cell[s]], self._seq, s, self._s_ver[s]))
+        heapq.heappush(self._heap, (m.priority / m.cell.volume, self._seq, m, m.version))
 
-    def _new_segment(self, e: int, lo: int, hi: int, prio: float, cell: int) -> int:
-        self._s_edge.append(e)
-        self._s_lo.append(lo)
-        self._s_hi.append(hi)
-        self._s_prio.append(prio)
-        self._s_cell.append(cell)
-        self._s_ver.append(0)
-        s = len(self._s_edge) - 1
-        self._c_segs[cell].append(s)
-        self._e_segs[e].append(s)
-        self._push(s)
-        return s
+    def _add_motion(self, path: "Path", lo: int, hi: int, priority: float, cell: "Cell") -> "Motion":
+        m = Motion(path, lo, hi, priority, cell)
+        self._motions.append(m)
+        cell.motions.append(m)
+        path.motions.append(m)
+        self._push(m)
+        return m
 
-    def _add_edge(self, start, end, parent: int, pstep: int, ctrl: list[float], steps: int,
-                  xyt: list[tuple]) -> int:
-        self._e_start.append(start)
-        self._e_end.append(end)
-        self._e_parent.append(parent)
-        self._e_pstep.append(pstep)
-        self._e_ctrl.append(ctrl)
-        self._e_steps.append(steps)
-        self._e_xyt.append(xyt)
-        if self._projection is None:
-            self._e_pts.append(xyt)   # the BSP reads dimensions 0 and 1 only
-        else:
-            self._e_pts.append([self._project(*q) for q in xyt])
-        self._e_segs.append([])
+    def _add_path(self, start, end, parent: "Path | None", pstep: int, ctrl: list[float], steps: int,
+                  xyt: list[tuple]) -> "Path":
+        pts = xyt if self._projection is None else [self._project(*q) for q in xyt]  # the BSP reads dims 0, 1
+        path = Path(start, end, parent, pstep, ctrl, steps, xyt, pts)
+        self._paths.append(path)
         if self._ends is None:
             self._ends = self._new_index()
         self._ends.add(*xyt[-1])
-        return len(self._e_steps) - 1
+        return path
 
-    def _place_edge(self, e: int, prio: float) -> None:
-        """Insert path ``e`` (points 1..steps; 0..0 for a root) as segments of the leaf cells it crosses."""
-        rows = self._e_pts[e]
-        n = self._e_steps[e]
+    def _place_path(self, path: "Path", prio: float) -> None:
+        """Insert ``path`` (points 1..steps; 0..0 for a root) as motions of the leaf cells it crosses."""
+        rows = path.pts
+        n = path.steps
+        stab = self._root.stab
         if n == 0:
-            self._new_segment(e, 0, 0, prio, self._stab(rows[0]))
+            self._add_motion(path, 0, 0, prio, stab(rows[0]))
             return
-        cell = self._stab(rows[1])
-        lo_c, hi_c = self._c_lo[cell], self._c_hi[cell]
+        cell = stab(rows[1])
+        lo_c, hi_c = cell.lo, cell.hi
         first = 1
         for i in range(2, n + 1):
             p = rows[i]
@@ -275,30 +283,23 @@ class PDST(PythonControlPlanner):
                     break
             if inside:
                 continue
-            c = self._stab(p)
-            if c == cell:
+            c = stab(p)
+            if c is cell:
                 continue
-            self._new_segment(e, first, i - 1, prio, cell)
+            self._add_motion(path, first, i - 1, prio, cell)
             cell, first = c, i
-            lo_c, hi_c = self._c_lo[cell], self._c_hi[cell]
-        self._new_segment(e, first, n, prio, cell)
+            lo_c, hi_c = cell.lo, cell.hi
+        self._add_motion(path, first, n, prio, cell)
 
-    def _subdivide(self, cell: int) -> None:
-        """Split ``cell`` at the middle of its split dimension; re-split the segments it held."""
-        d = self._c_dim[cell]
-        lo, hi = self._c_lo[cell], self._c_hi[cell]
-        v = 0.5 * (lo[d] + hi[d])
-        nd = (d + 1) % self._k
-        vol = 0.5 * self._c_vol[cell]
-        left = self._new_cell(lo, hi[:d] + (v,) + hi[d + 1:], nd, vol)
-        right = self._new_cell(lo[:d] + (v,) + lo[d + 1:], hi, nd, vol)
-        self._c_val[cell] = v
-        self._c_left[cell] = left
-        self._c_right[cell] = right
-        segs, self._c_segs[cell] = self._c_segs[cell], []
-        for s in segs:
-            e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
-            rows = self._e_pts[e]
+    def _subdivide(self, cell: "Cell") -> None:
+        """:meth:`Cell.subdivide`, then re-split the motions the cell held between its halves."""
+        held = cell.subdivide(self._k)
+        left, right = cell.left, cell.right
+        self._cells += (left, right)
+        d, v = cell.dim, cell.value
+        for m in held:
+            path, a, b = m.path, m.lo, m.hi
+            rows = path.pts
             side = rows[a][d] >= v
             first = True
             start = a
@@ -307,127 +308,127 @@ class PDST(PythonControlPlanner):
                     continue
                 c = right if side else left   # run start..i-1 lies on one side
                 if first:
-                    self._s_hi[s] = i - 1
-                    self._s_cell[s] = c
-                    self._c_segs[c].append(s)
-                    self._push(s)
+                    m.hi = i - 1
+                    m.cell = c
+                    c.motions.append(m)
+                    self._push(m)
                     first = False
                 else:
-                    self._new_segment(e, start, i - 1, self._s_prio[s], c)
+                    self._add_motion(path, start, i - 1, m.priority, c)
                 if i <= b:
                     start, side = i, not side
 
-    def _pop_top(self) -> int:
-        heap, ver = self._heap, self._s_ver
+    def _pop_top(self) -> "Motion":
+        """The queued motion of lowest score (stale heap entries are dropped on the way)."""
+        heap = self._heap
         while True:
-            _, _, s, v = heap[0]
-            if v == ver[s]:
-                return s
+            _, _, m, v = heap[0]
+            if v == m.version:
+                return m
             heapq.heappop(heap)
 
     # -- statistics -------------------------------------------------------------------------------------
     @property
     def num_paths(self) -> int:
         """Propagated controls in the tree (roots included)."""
-        return len(self._e_steps)
+        return len(self._paths)
 
     @property
     def num_segments(self) -> int:
-        return len(self._s_edge)
+        """Motions: pieces of the paths, each inside one leaf cell."""
+        return len(self._motions)
 
     @property
     def num_cells(self) -> int:
         """Cells of the BSP (leaves and internal)."""
-        return len(self._c_lo)
+        return len(self._cells)
 
-    def leaf_cells(self) -> list[int]:
-        return [c for c in range(len(self._c_lo)) if self._c_left[c] < 0]
+    def leaf_cells(self) -> list["Cell"]:
+        return [c for c in self._cells if c.left is None]
 
     def check_invariants(self) -> None:
-        """Raise AssertionError unless every segment's points lie in its (leaf) cell, the
-        segments of each path cover its points exactly once and every segment has one live
+        """Raise AssertionError unless every motion's points lie in its (leaf) cell, the
+        motions of each path cover its points exactly once and every motion has one live
         priority-queue entry with score priority / cell volume (a test hook)."""
         covered: dict[int, list[tuple[int, int]]] = {}
-        for s in range(len(self._s_edge)):
-            c = self._s_cell[s]
-            assert self._c_left[c] < 0, f"segment {s} in internal cell {c}"
-            assert s in self._c_segs[c], f"segment {s} not listed in cell {c}"
-            e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
-            for p in self._e_pts[e][a:b + 1]:
-                assert self._stab(p) == c, f"segment {s} point {p} not in cell {c}"
-            covered.setdefault(e, []).append((a, b))
+        for s, m in enumerate(self._motions):
+            c = m.cell
+            assert c.left is None, f"motion {s} in an internal cell"
+            assert any(x is m for x in c.motions), f"motion {s} not listed in its cell"
+            for p in m.path.pts[m.lo:m.hi + 1]:
+                assert self._root.stab(p) is c, f"motion {s} point {p} not in its cell"
+            covered.setdefault(id(m.path), []).append((m.lo, m.hi))
         live = {}
-        for score, _, s, v in self._heap:
-            if v == self._s_ver[s]:
-                assert s not in live, f"segment {s} has two live queue entries"
-                live[s] = score
-        assert set(live) == set(range(len(self._s_edge))), "a segment is missing from the priority queue"
-        for s, score in live.items():
-            assert score == self._s_prio[s] / self._c_vol[self._s_cell[s]], f"segment {s}: stale score"
-        for e, runs in covered.items():
-            runs.sort()
-            n = self._e_steps[e]
-            expect = 0 if n == 0 else 1
+        for score, _, m, v in self._heap:
+            if v == m.version:
+                assert id(m) not in live, "a motion has two live queue entries"
+                live[id(m)] = (m, score)
+        assert len(live) == len(self._motions), "a motion is missing from the priority queue"
+        for m, score in live.values():
+            assert score == m.priority / m.cell.volume, "stale score"
+        for path in self._paths:
+            runs = sorted(covered[id(path)])
+            expect = 0 if path.steps == 0 else 1
             for a, b in runs:
-                assert a == expect, f"path {e}: gap or overlap at {a} (expected {expect})"
+                assert a == expect, f"gap or overlap at {a} (expected {expect})"
                 expect = b + 1
-            assert expect == n + 1, f"path {e}: covered up to {expect - 1}, has {n} steps"
+            assert expect == path.steps + 1, f"path covered up to {expect - 1}, has {path.steps} steps"
 
     # -- planning ---------------------------------------------------------------------------------------
-    def _state_at(self, e: int, k: int, out) -> "ob.State":
-        """The state at step ``k`` of path ``e`` (re-propagated; the end state is stored)."""
-        if k == self._e_steps[e]:
-            return self._e_end[e]
+    def _state_at(self, path: "Path", k: int, out) -> "ob.State":
+        """The state at step ``k`` of ``path`` (re-propagated; the end state is stored)."""
+        if k == path.steps:
+            return path.end
         if k == 0:
-            return self._e_start[e]
+            return path.start
         if not self._space.compound:   # an SE2 state is its (x, y, yaw): write the recorded step
-            x, y, yaw = self._e_xyt[e][k]
+            x, y, yaw = path.xyt[k]
             out.setX(x)
             out.setY(y)
             out.setYaw(yaw)
             return out
-        self._write_control(self._ctrl_scratch, self._e_ctrl[e])
-        self._si.propagate(self._e_start[e], self._ctrl_scratch, k, out)
+        self._write_control(self._ctrl_scratch, path.control)
+        self._si.propagate(path.start, self._ctrl_scratch, k, out)
         return out
 
-    def _path_to(self, e: int, k: int) -> "oc.PathControl":
-        """PathControl from the root to step ``k`` of path ``e``."""
+    def _path_to(self, path: "Path", k: int) -> "oc.PathControl":
+        """PathControl from the root to step ``k`` of ``path``."""
         chain = []
-        while self._e_parent[e] >= 0:
-            chain.append((e, k))
-            e, k = self._e_parent[e], self._e_pstep[e]
+        while path.parent is not None:
+            chain.append((path, k))
+            path, k = path.parent, path.pstep
         chain.reverse()
-        states = [self._e_start[e]]
+        states = [path.start]
         controls, steps = [], []
-        for i, (ei, ki) in enumerate(chain):
+        for i, (pi, ki) in enumerate(chain):
             if i + 1 < len(chain):
-                states.append(self._e_start[chain[i + 1][0]])
-            elif ki == self._e_steps[ei]:
-                states.append(self._e_end[ei])
+                states.append(chain[i + 1][0].start)
+            elif ki == pi.steps:
+                states.append(pi.end)
             else:
                 s = self._si.allocState()
-                self._write_control(self._ctrl_scratch, self._e_ctrl[ei])
-                self._si.propagate(self._e_start[ei], self._ctrl_scratch, ki, s)
+                self._write_control(self._ctrl_scratch, pi.control)
+                self._si.propagate(pi.start, self._ctrl_scratch, ki, s)
                 states.append(s)
-            controls.append(self._e_ctrl[ei])
+            controls.append(pi.control)
             steps.append(ki)
         return self._make_path(states, controls, steps)
 
     # -- the search (solve() is the base class's) ------------------------------------------------
     def _initialize(self, starts, goal, ptc):
-        if not self._bsp_ready:
+        if self._root is None:
             self._init_bsp()
         read = self._read
         for s in starts:
             x, y, yaw = read(s)
-            e = self._add_edge(s, s, -1, -1, [0.0] * self._ctrl_dim, 0, [(x, y, yaw)])
-            self._place_edge(e, 0.0)
+            e = self._add_path(s, s, None, -1, [0.0] * self._ctrl_dim, 0, [(x, y, yaw)])
+            self._place_path(e, 0.0)
             ok, dist = goal.check(s)
             if ok:
                 self._found_exact((e, 0), dist)
             else:
                 self._offer_approximate((e, 0), dist)
-        if not self._e_steps:
+        if not self._paths:
             return self._no_start()
         return None
 
@@ -462,6 +463,7 @@ class PDST(PythonControlPlanner):
 
         step_a = si.allocState()
         step_b = si.allocState()
+        paths, pop_top, push, state_at = self._paths, self._pop_top, self._push, self._state_at
         iterations = 0
         while iterations < budget and not ptc():
             iterations += 1
@@ -473,16 +475,16 @@ class PDST(PythonControlPlanner):
                     target = read(gstate)
                 else:
                     target = self._sample_uniform_xyt()
-                e = self._ends.nearest(target)[0]
-                k = self._e_steps[e]
-                s = next(g for g in self._e_segs[e] if self._s_lo[g] <= k <= self._s_hi[g])
+                e = paths[self._ends.nearest(target)[0]]
+                k = e.steps
+                m = next(g for g in e.motions if g.lo <= k <= g.hi)
             else:
-                s = self._pop_top()
-                e, a, b = self._s_edge[s], self._s_lo[s], self._s_hi[s]
+                m = pop_top()
+                e, a, b = m.path, m.lo, m.hi
                 k = a + min(b - a, int((b - a + 1) * u()))
-            self._s_prio[s] = 2.0 * self._s_prio[s] + 1.0
-            self._push(s)
-            start = self._state_at(e, k, scratch)
+            m.priority = 2.0 * m.priority + 1.0
+            push(m)
+            start = state_at(e, k, scratch)
 
             # choose the control and duration
             if target is not None:
@@ -527,12 +529,12 @@ class PDST(PythonControlPlanner):
             end = si.allocState()
             si.copyState(end, cur)
             self._iteration += 1
-            ne = self._add_edge(new_start, end, e, k, vals, steps, rows)
-            self._place_edge(ne, float(self._iteration))
+            ne = self._add_path(new_start, end, e, k, vals, steps, rows)
+            self._place_path(ne, float(self._iteration))
             if reached:
                 self._found_exact((ne, steps), best_d)
                 break
             self._offer_approximate((ne, best_k), best_d)
-            self._subdivide(self._s_cell[s])
+            self._subdivide(m.cell)
 
         return iterations

@@ -40,10 +40,10 @@ def test_subdivision_tree_invariants(make_toy):
     # every iteration that adds a path splits one cell in two; the root path needs no split
     assert planner.num_cells == 1 + 2 * (planner.num_paths - 1)
     assert planner.num_segments >= planner.num_paths
-    # the next selection is the segment of lowest priority / cell volume
-    scores = [planner._s_prio[s] / planner._c_vol[planner._s_cell[s]] for s in range(planner.num_segments)]
+    # the next selection is the motion of lowest priority / cell volume
+    scores = [m.priority / m.cell.volume for m in planner._motions]
     top = planner._pop_top()
-    assert scores[top] == min(scores)
+    assert top.priority / top.cell.volume == min(scores)
 
 
 def test_first_iteration_priorities(make_toy):
@@ -52,11 +52,11 @@ def test_first_iteration_priorities(make_toy):
     plan(toy, planner)
     # the root segment (priority 0) was selected and doubled: 2 * 0 + 1; the new path got the
     # iteration number 1 as priority; the root's cell was split in two
-    assert planner._s_prio[0] == 1.0
-    new_segments = [s for s in range(planner.num_segments) if planner._s_edge[s] == 1]
-    assert new_segments and all(planner._s_prio[s] == 1.0 for s in new_segments)
+    assert planner._motions[0].priority == 1.0
+    new_motions = [m for m in planner._motions if m.path is planner._paths[1]]
+    assert new_motions and all(m.priority == 1.0 for m in new_motions)
     assert planner.num_cells == 3
-    assert all(planner._c_vol[c] == 0.5 for c in planner.leaf_cells())
+    assert all(c.volume == 0.5 for c in planner.leaf_cells())
 
 
 def test_same_seed_same_path_other_seed_other_path(make_toy, toy_lib):
@@ -86,7 +86,7 @@ def test_custom_projection_with_yaw(make_toy):
                    projection_bounds=((0.0, 0.0, -math.pi), (20.0, 20.0, math.pi)))
     plan(toy, planner)
     planner.check_invariants()
-    dims = {planner._c_dim[c] for c in range(planner.num_cells)}
+    dims = {c.dim for c in planner._cells}
     assert dims == {0, 1, 2}   # splits cycle through x, y and yaw
 
 
@@ -184,7 +184,7 @@ def test_slope15_defaults_solve_and_the_published_pdst_stays_below_the_ramp(slop
     assert not published.exact
     assert published.planner.last_iterations == SLOPE15_BUDGET
     # its selection stays where the tree is dense: no path end beyond the ramp's lower edge (y = 6)
-    assert max(xyt[-1][1] for xyt in published.planner._e_xyt) < 6.0
+    assert max(path.xyt[-1][1] for path in published.planner._paths) < 6.0
 
 
 def test_slope15_same_seed_same_path(slope15_run):
