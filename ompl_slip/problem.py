@@ -29,8 +29,8 @@ __all__ = ["DEFAULT_DT", "DEFAULT_GOAL_TOLERANCE", "DEFAULT_STEP_SIZE", "OBJECTI
 
 #: Default goal tolerance (m): the paper does not state one; half a rover length.
 DEFAULT_GOAL_TOLERANCE = 0.5
-#: Default propagation step (s): the risk is bounded over every step; at most 7.5 cm at
-#: 0.3 m/s, under one 0.1 m terrain cell.
+#: Default propagation step (s): 0.25 s moves the rover at most 7.5 cm at 0.3 m/s, less than
+#: one 0.1 m terrain cell, so each step's risk bound looks one cell around its end.
 DEFAULT_STEP_SIZE = 0.25
 #: Default sampling step of the re-simulation (:meth:`Problem.trajectory`, :meth:`Problem.verify`), s.
 DEFAULT_DT = 0.05

@@ -57,6 +57,7 @@ from ompl import control as oc
 
 from ompl_slip.errors import ParameterError, PlanningError, UnrecordedStateError, unknown_name
 from ompl_slip.risk import RiskModel
+from ompl_slip.problem import DEFAULT_STEP_SIZE
 from ompl_slip.risk_table import RiskTable, build_risk_table, neighbourhood_radius
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
@@ -74,9 +75,6 @@ except ImportError:  # pragma: no cover - exercised on machines without a compil
 DIRECTIONS = ("forward", "both")
 #: What :meth:`SlipRiskValidityChecker.isValid` does with a state no recorded step produced.
 UNRECORDED = ("error", "nominal")
-#: Default propagation step (s): 0.25 s moves the rover at most 7.5 cm at 0.3 m/s, less than
-#: one 0.1 m terrain cell, so each step's risk bound looks one cell around its end.
-DEFAULT_STEP_SIZE = 0.25
 
 _TWO_PI = 2.0 * math.pi
 _PI = math.pi
