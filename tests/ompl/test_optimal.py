@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from ompl_slip import PLANNERS, RiskModel, Rover, SlipModel, plan
+from ompl_slip import PLANNERS, Rover, plan
 from ompl_slip.ompl.optimal import steered_planner
 
 START = (10.0, 3.0, 0.5 * math.pi)
@@ -19,13 +19,13 @@ ITERATIONS = 100
 
 def test_registry_builds_rrtstar_as_the_steered_planner(slope15):
     from ompl_slip.ompl.optimal import SteeredOptimalPlanner
-    from ompl_slip.ompl.planning import PlanningOptions, build_setup
+    from ompl_slip.ompl.planning import build_setup
     from ompl_slip.ompl.registry import build_planner
+    from ompl_slip.problem import Problem
 
     assert PLANNERS["RRTstar"].optimizing
-    setup = build_setup(slope15, START, GOAL, rover=Rover(), slip_model=SlipModel(), risk=RiskModel(),
-                        goal_tolerance=0.5, propagator="ideal", options=PlanningOptions())
-    planner, implementation = build_planner("RRTstar", setup.si, setup.context(None, PlanningOptions()))
+    setup = build_setup(Problem(slope15, START, GOAL, 0.5))
+    planner, implementation = build_planner("RRTstar", setup.si, setup.context(None))
     assert isinstance(planner, SteeredOptimalPlanner) and implementation == "native"
     assert planner.getName() == "SteeredRRTstar"
     del planner, setup
