@@ -1,14 +1,21 @@
 """Use ompl-slip's validity checker inside your own OMPL setups.
 
-1. A control ``oc.SimpleSetup`` you build yourself on an SE2 state space, with the planner you
-   choose and configure (here ``oc.EST``), our checker and our propagator.
-2. A geometric ``og.SimpleSetup`` on a Dubins state space (SE2 and Reeds-Shepp work the same
-   way) with ``og.RRTConnect``; the checker evaluates each state at a nominal speed.
+1. ``control``: a control ``oc.SimpleSetup`` you build yourself on an SE2 state space, with the
+   planner you choose (here ``oc.EST``), our checker and our propagator (wheel-speed controls).
+2. ``unicycle``: the structure of OMPL's own demo ``RigidBodyPlanningWithControls``: unicycle
+   controls (v, omega), your own ``propagate`` (an explicit Euler step, as the demo's), and our
+   checker wrapped around it (``checker.wrap(propagate, control="unicycle")``) so that it
+   checks every state at the speed and turn rate that really produced it.
+3. ``geometric``: an ``og.SimpleSetup`` on a Dubins state space with ``og.RRTConnect``; with no
+   controls, the checker evaluates each state at a nominal speed, and the path is safe only if
+   it is driven at that speed.
 
-Both run on ``terrains/slope15.ply``, the paper's 15 deg ramp, from (10, 3) to (10, 17), and
-print what the planner found and the largest risks along the path.
+All run on ``terrains/slope15.ply``, the paper's 15 deg ramp, from (10, 3) facing +y to
+(10, 17), and print what the planner found and the independent re-check of the path
+(:func:`ompl_slip.ompl.embedding.verify_ompl_path`): the largest risks and whether it passed.
 
-Run: ``python examples/embed_in_ompl.py [--time S]``
+Run: ``python examples/embed_in_ompl.py [--case all|control|unicycle|geometric]
+[--planner RRT] [--seed N] [--time S]``
 """
 
 from __future__ import annotations
@@ -18,17 +25,34 @@ import gc
 import math
 from pathlib import Path
 
-import numpy as np
 from ompl import base as ob
 from ompl import control as oc
 from ompl import geometric as og
 from ompl import util as ou
 
 from ompl_slip import RiskModel, Rover, SlipModel, SlipRiskValidityChecker, Terrain
-from ompl_slip.trajectory import evaluate, simulate
+from ompl_slip.ompl import seeding
+from ompl_slip.ompl.embedding import verify_ompl_path
 
 TERRAIN = Path(__file__).resolve().parents[1] / "terrains" / "slope15.ply"
 START, GOAL = (10.0, 3.0, math.pi / 2), (10.0, 17.0)
+GOAL_TOLERANCE = 0.5  # m, position only
+MASS = 80.0  # kg, rover + cargo: at 80 kg Table 2 predicts less slip on the ramp than at 50 kg
+
+# The unicycle case: OMPL demo's control space on this terrain.
+V_RANGE = (0.0, 0.3)        # m/s
+OMEGA_RANGE = (-0.5, 0.5)   # rad/s
+UNICYCLE_STEP = 0.1         # s, the demo's propagation step
+# Controls held 1 to 100 steps (0.1 to 10 s; OMPL's default is 1 to 10): next to the ramp's
+# edges the step bound accepts only a few cm/s, and one slow control then crosses an edge.
+UNICYCLE_STEPS = (1, 100)
+# The paper's rover (r = 0.168 m, d = 0.5 m) with wheel motors that can drive that box: the
+# wheel speeds (v -+ omega d / 2) / r range from (0 - 0.125) / 0.168 = -0.744 rad/s (turning
+# on the spot) to (0.3 + 0.125) / 0.168 = 2.530 rad/s (the outer wheel of a fast turn). The
+# paper's own limits (0 .. 1.786 rad/s) cannot: checker.wrap refuses such controls.
+_PAPER = Rover()
+UNICYCLE_ROVER = Rover(mass=MASS, omega_min=_PAPER.wheel_speeds(V_RANGE[0], OMEGA_RANGE[1])[0],
+                       omega_max=_PAPER.wheel_speeds(V_RANGE[1], OMEGA_RANGE[1])[1])
 
 
 def se2_bounds(space, terrain: Terrain) -> None:
@@ -39,6 +63,28 @@ def se2_bounds(space, terrain: Terrain) -> None:
     b.setHigh(0, x1)
     b.setHigh(1, y1)
     space.setBounds(b)
+
+
+def start_and_goal(ss, space, checker) -> None:
+    start, goal = space.allocState(), space.allocState()
+    start.setXY(*START[:2])
+    start.setYaw(START[2])
+    goal.setXY(*GOAL)
+    goal.setYaw(0.0)
+    checker.register(*START)  # the rover starts standing still
+    ss.setStartAndGoalStates(start, goal, GOAL_TOLERANCE)
+
+
+def solved(ss, status, checker, control: str) -> dict:
+    """The outcome of a control setup's solve and the independent re-check of its path."""
+    exact = status == ob.PlannerStatus.EXACT_SOLUTION and ss.getProblemDefinition().hasExactSolution()
+    out = {"status": status.asString(), "exact": exact}
+    if exact:
+        path = ss.getSolutionPath()
+        ver = verify_ompl_path(path, checker, control=control, goal=GOAL)
+        out.update(duration=float(sum(path.getControlDurations())), max_rho_s=ver.max_rho_s,
+                   max_rho_beta=ver.max_rho_beta, passed=ver.passed)
+    return out
 
 
 def control_setup(terrain: Terrain, rover: Rover, time_limit: float) -> dict:
@@ -53,29 +99,61 @@ def control_setup(terrain: Terrain, rover: Rover, time_limit: float) -> dict:
     cspace.setBounds(cb)
     ss = oc.SimpleSetup(cspace)
     si = ss.getSpaceInformation()
-    si.setPropagationStepSize(0.25)
+    si.setPropagationStepSize(0.25)  # before the checker: it covers steps of this length
     si.setMinMaxControlDuration(4, 40)
     checker = SlipRiskValidityChecker(si, terrain, rover, SlipModel(), RiskModel(alpha=0.7))
     ss.setStateValidityChecker(checker)
     ss.setStatePropagator(checker.propagate)
-    start, goal = space.allocState(), space.allocState()
-    start.setXY(*START[:2])
-    start.setYaw(START[2])
-    goal.setXY(*GOAL)
-    goal.setYaw(0.0)
-    checker.register(*START)  # the rover starts standing still
-    ss.setStartAndGoalStates(start, goal, 0.5)
+    start_and_goal(ss, space, checker)
     ss.setPlanner(oc.EST(si))  # your planner, configured as you like
-    status = ss.solve(time_limit)
-    out = {"status": status.asString(), "exact": ss.getProblemDefinition().hasExactSolution()}
+    return solved(ss, ss.solve(time_limit), checker, "wheels")
+
+
+def propagate(start, control, duration, state):
+    """Your unicycle propagator: one explicit Euler step of (v, omega), the yaw kept in [-pi, pi)."""
+    v, omega = control[0], control[1]
+    yaw = start.getYaw()
+    state.setX(start.getX() + v * duration * math.cos(yaw))
+    state.setY(start.getY() + v * duration * math.sin(yaw))
+    state.setYaw(math.remainder(yaw + omega * duration, 2.0 * math.pi))
+
+
+def unicycle_setup(terrain: Terrain, planner: str = "RRT", time_limit: float = 20.0, *,
+                   rover: Rover = UNICYCLE_ROVER, wrap: bool = True, **checker_options) -> dict:
+    """OMPL's RigidBodyPlanningWithControls structure on the terrain, with our checker.
+
+    ``planner`` names any OMPL control planner class (``oc.RRT``, ``oc.KPIECE1``, ``oc.EST``).
+    ``wrap=False`` sets the bare propagator, as the issue that asked for ``wrap`` did: the
+    checker then cannot see the controls and, in this control setup, refuses the first state
+    it did not record (or checks it at ``nominal_speed`` with ``unrecorded="nominal"``).
+    Returns the outcome and, for an exact solution, the re-check at the controls' real speeds
+    and the path's arrays.
+    """
+    space = ob.SE2StateSpace()
+    se2_bounds(space, terrain)
+    space.setSubspaceWeight(1, 0.0)
+    cspace = oc.RealVectorControlSpace(space, 2)
+    cbounds = ob.RealVectorBounds(2)
+    cbounds.setLow(0, V_RANGE[0])
+    cbounds.setHigh(0, V_RANGE[1])
+    cbounds.setLow(1, OMEGA_RANGE[0])
+    cbounds.setHigh(1, OMEGA_RANGE[1])
+    cspace.setBounds(cbounds)
+    ss = oc.SimpleSetup(cspace)
+    si = ss.getSpaceInformation()
+    si.setPropagationStepSize(UNICYCLE_STEP)  # before the checker, which reads it
+    si.setMinMaxControlDuration(*UNICYCLE_STEPS)
+    checker = SlipRiskValidityChecker(si, terrain, rover, **checker_options)
+    ss.setStateValidityChecker(checker)
+    ss.setStatePropagator(checker.wrap(propagate, control="unicycle") if wrap else propagate)
+    start_and_goal(ss, space, checker)
+    ss.setPlanner(getattr(oc, planner)(si))
+    out = solved(ss, ss.solve(time_limit), checker, "unicycle")
     if out["exact"]:
         path = ss.getSolutionPath()
-        controls = [(c[0], c[1]) for c in path.getControls()]
-        durations = list(path.getControlDurations())
-        samples, _ = simulate(START, controls, durations, rover, dt=0.05)
-        traj = evaluate(terrain, rover, SlipModel(), RiskModel(alpha=0.7), samples, controls)
-        out.update(duration=float(sum(durations)), max_rho_s=float(traj.rho_s.max()),
-                   max_rho_beta=float(traj.rho_beta.max()))
+        out["states"] = [[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()]
+        out["controls"] = [[c[0], c[1]] for c in path.getControls()]
+        out["durations"] = list(path.getControlDurations())
     return out
 
 
@@ -98,27 +176,42 @@ def geometric_setup(terrain: Terrain, time_limit: float, nominal_speed: float = 
     out = {"status": status.asString(), "exact": status == ob.PlannerStatus.EXACT_SOLUTION}
     if out["exact"]:
         path = ss.getSolutionPath()
-        path.interpolate(400)
-        xyz = np.array([[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()])
-        g, psi = terrain.slope_and_heading(xyz[:, 0], xyz[:, 1], xyz[:, 2])
-        rs, rb = RiskModel().risks(*SlipModel().slip(g, psi, nominal_speed / 0.168, 50.0))
-        out.update(length=float(path.length()), max_rho_s=float(rs.max()), max_rho_beta=float(rb.max()))
+        ver = verify_ompl_path(path, checker, goal=GOAL)  # at the nominal speed, the only one it is safe at
+        out.update(length=float(path.length()), speed=nominal_speed, max_rho_s=ver.max_rho_s,
+                   max_rho_beta=ver.max_rho_beta, passed=ver.passed)
     return out
+
+
+CASES = ("control", "unicycle", "geometric")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", choices=("all",) + CASES, default="all", help="which setup to run (default all)")
+    parser.add_argument("--planner", default="RRT", help="OMPL control planner of the unicycle case (default RRT)")
+    parser.add_argument("--seed", type=int, default=None, help="seed OMPL's generator (once per process)")
     parser.add_argument("--time", type=float, default=20.0, help="time limit per solve, s (default 20)")
     args = parser.parse_args(argv)
+    if args.planner not in ("RRT", "KPIECE1", "EST"):
+        parser.error(f"--planner: one of RRT, KPIECE1, EST, got {args.planner!r}")
+    if args.seed is not None and not seeding.seed_ompl(args.seed):
+        print(f"warning: OMPL's generator was used before in this process; seed {args.seed} has no effect")
+    seeding.mark_used()
     ou.setLogLevel(ou.LOG_WARN)
     terrain = Terrain.load(TERRAIN)
-    results = {"control (oc.EST)": control_setup(terrain, Rover(mass=80.0), args.time),
-               "geometric (Dubins, og.RRTConnect)": geometric_setup(terrain, args.time)}
+    run = {
+        "control (oc.EST)": lambda: control_setup(terrain, Rover(mass=MASS), args.time),
+        f"unicycle (oc.{args.planner}, wrapped)": lambda: unicycle_setup(terrain, args.planner, args.time),
+        "geometric (Dubins, og.RRTConnect)": lambda: geometric_setup(terrain, args.time),
+    }
+    chosen = CASES if args.case == "all" else (args.case,)
+    results = {name: fn() for (name, fn), case in zip(run.items(), CASES) if case in chosen}
     gc.collect()  # release OMPL objects before exit
     for name, out in results.items():
-        print(f"{name}: " + ", ".join(f"{k} = {v:.3f}" if isinstance(v, float) else f"{k} = {v}"
-                                      for k, v in out.items()))
-    return 0 if all(out["exact"] for out in results.values()) else 1
+        shown = {k: v for k, v in out.items() if k not in ("states", "controls", "durations")}
+        print(f"{name}: " + ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+                                      for k, v in shown.items()))
+    return 0 if all(out["exact"] and out["passed"] for out in results.values()) else 1
 
 
 if __name__ == "__main__":

@@ -344,6 +344,17 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         bs, bb, _, _ = self.step_risks(x, y, yaw, rec)
         return 1.0 - max(bs, bb)
 
+    def wrap(self, propagate: Any, control: Any = "wheels") -> Any:
+        """Your ``propagate(start, control, duration, result)``, recording each step for this checker.
+
+        ``ss.setStatePropagator(checker.wrap(propagate, control="unicycle"))``; ``control`` is
+        ``"wheels"``, ``"unicycle"`` (v, omega) or a callable ``control -> (v, omega)``. See
+        :func:`ompl_slip.ompl.embedding.wrap`.
+        """
+        from ompl_slip.ompl.embedding import wrap
+
+        return wrap(self, propagate, control)
+
 
 def _callbacks(chk: SlipRiskValidityChecker):
     """Build the per-instance hot paths of ``chk``: (is_valid, propagate, step_risks)."""
