@@ -71,11 +71,14 @@ def wheel_converter(control: str | Callable[[Any], Any], rover: Rover) -> Callab
     lo, hi = rover.omega_min - TOL.control_bounds, rover.omega_max + TOL.control_bounds
     isfinite = math.isfinite
 
-    def refuse(what: str, wl: float, wr: float) -> None:
+    def drivable(wl: float, wr: float, what: str, *args: float) -> WheelSpeeds:
+        if lo <= wl <= hi and lo <= wr <= hi:
+            return wl, wr
+        what = "control " + what.format(*args)
         if not (isfinite(wl) and isfinite(wr)):
-            raise ParameterError(f"control {what} is not finite")
+            raise ParameterError(f"{what} is not finite")
         raise ParameterError(
-            f"control {what} needs wheel speeds ({wl:.4g}, {wr:.4g}) rad/s, outside the rover's limits "
+            f"{what} needs wheel speeds ({wl:.4g}, {wr:.4g}) rad/s, outside the rover's limits "
             f"[{rover.omega_min:.4g}, {rover.omega_max:.4g}] rad/s (r = {r:g} m, d = {d:g} m): bound the "
             f"control space to what the rover can drive, or give its real limits with Rover(omega_min=, omega_max=)"
         )
@@ -90,29 +93,19 @@ def wheel_converter(control: str | Callable[[Any], Any], rover: Rover) -> Callab
             except (TypeError, ValueError):
                 raise ParameterError(f"the control callable must return (v, omega) in m/s and rad/s, "
                                      f"got {out!r}") from None
-            wl, wr = wheel_speeds(v, w, r, d)
-            if not (lo <= wl <= hi and lo <= wr <= hi):
-                refuse(f"(v = {v:.4g} m/s, omega = {w:.4g} rad/s) from the control callable", wl, wr)
-            return wl, wr
+            return drivable(*wheel_speeds(v, w, r, d), "(v = {:.4g} m/s, omega = {:.4g} rad/s) from the control callable", v, w)
 
         return from_callable
     if control == "unicycle":
         def from_unicycle(ctrl: Any) -> WheelSpeeds:
-            v = float(ctrl[0])
-            w = float(ctrl[1])
-            wl, wr = wheel_speeds(v, w, r, d)
-            if not (lo <= wl <= hi and lo <= wr <= hi):
-                refuse(f"(v = {v:.4g} m/s, omega = {w:.4g} rad/s)", wl, wr)
-            return wl, wr
+            v, w = float(ctrl[0]), float(ctrl[1])
+            return drivable(*wheel_speeds(v, w, r, d), "(v = {:.4g} m/s, omega = {:.4g} rad/s)", v, w)
 
         return from_unicycle
     if control == "wheels":
         def from_wheels(ctrl: Any) -> WheelSpeeds:
-            wl = float(ctrl[0])
-            wr = float(ctrl[1])
-            if not (lo <= wl <= hi and lo <= wr <= hi):
-                refuse(f"(omega_l = {wl:.4g}, omega_r = {wr:.4g} rad/s)", wl, wr)
-            return wl, wr
+            wl, wr = float(ctrl[0]), float(ctrl[1])
+            return drivable(wl, wr, "(omega_l = {:.4g}, omega_r = {:.4g} rad/s)", wl, wr)
 
         return from_wheels
     raise unknown_name("control convention", control, _VALID)
