@@ -31,6 +31,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from ompl_slip import RiskModel, Rover, SlipModel, SlipRiskValidityChecker, Terrain
+from ompl_slip.lower_bound import lower_bound
 from ompl_slip.ompl import seeding
 from ompl_slip.ompl.embedding import verify_ompl_path
 
@@ -75,14 +76,22 @@ def start_and_goal(ss, space, checker) -> None:
     ss.setStartAndGoalStates(start, goal, GOAL_TOLERANCE)
 
 
-def solved(ss, status, checker, control: str) -> dict:
-    """The outcome of a control setup's solve and the independent re-check of its path."""
+def solved(ss, status, checker, control: str, top_speed: Rover) -> dict:
+    """The outcome of a control setup's solve and the independent re-check of its path.
+
+    ``duration_over_bound`` compares the path's duration with the lower bound on any safe
+    path's (:func:`ompl_slip.lower_bound.lower_bound`) for a rover of ``top_speed``'s speed
+    limits, which must include every speed the control space can command.
+    """
     exact = status == ob.PlannerStatus.EXACT_SOLUTION and ss.getProblemDefinition().hasExactSolution()
     out = {"status": status.asString(), "exact": exact}
     if exact:
         path = ss.getSolutionPath()
         ver = verify_ompl_path(path, checker, control=control, goal=GOAL)
-        out.update(duration=float(sum(path.getControlDurations())), max_rho_s=ver.max_rho_s,
+        duration = float(sum(path.getControlDurations()))
+        bound = lower_bound(checker.terrain, START, GOAL, GOAL_TOLERANCE, rover=top_speed,
+                            slip_model=checker.slip_model, risk=checker.risk_model)
+        out.update(duration=duration, duration_over_bound=bound.ratio(duration), max_rho_s=ver.max_rho_s,
                    max_rho_beta=ver.max_rho_beta, passed=ver.passed)
     return out
 
@@ -106,7 +115,7 @@ def control_setup(terrain: Terrain, rover: Rover, time_limit: float) -> dict:
     ss.setStatePropagator(checker.propagate)
     start_and_goal(ss, space, checker)
     ss.setPlanner(oc.EST(si))  # your planner, configured as you like
-    return solved(ss, ss.solve(time_limit), checker, "wheels")
+    return solved(ss, ss.solve(time_limit), checker, "wheels", rover)
 
 
 def propagate(start, control, duration, state):
@@ -148,7 +157,9 @@ def unicycle_setup(terrain: Terrain, planner: str = "RRT", time_limit: float = 2
     ss.setStatePropagator(checker.wrap(propagate, control="unicycle") if wrap else propagate)
     start_and_goal(ss, space, checker)
     ss.setPlanner(getattr(oc, planner)(si))
-    out = solved(ss, ss.solve(time_limit), checker, "unicycle")
+    # the bound's rover: forward only, up to the box's top speed V_RANGE[1] (0.3 m/s = the paper's)
+    top_speed = Rover(mass=rover.mass, omega_min=0.0, omega_max=V_RANGE[1] / rover.wheel_radius)
+    out = solved(ss, ss.solve(time_limit), checker, "unicycle", top_speed)
     if out["exact"]:
         path = ss.getSolutionPath()
         out["states"] = [[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()]
