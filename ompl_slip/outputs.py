@@ -215,15 +215,15 @@ def check_output(argument: str, path: "str | os.PathLike[str]",
     if st is None and os.path.islink(p):
         raise ParameterError(f"{argument} {p}: a symbolic link to a missing file")
     if st is not None and not stat.S_ISREG(st.st_mode):
-        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
         raise ParameterError(f"{argument} {p}: {kind}; give a file name")
     folder = _target(p).parent
     if not folder.is_dir():
-        raise ParameterError(f"{argument} {p}: no such folder {folder}")
+        raise ParameterError(f"{argument} {p}: no such directory {folder}")
     try:                                # the real test: can a file be created there?
         fd, probe = tempfile.mkstemp(prefix=".ompl-slip-probe.", dir=folder)
     except OSError as exc:
-        raise ParameterError(f"{argument} {p}: cannot write in folder {folder}: "
+        raise ParameterError(f"{argument} {p}: cannot write in directory {folder}: "
                              f"{exc.strerror or exc}") from None
     os.close(fd)
     os.unlink(probe)

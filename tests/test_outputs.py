@@ -179,13 +179,13 @@ def test_a_bare_extension_is_not_a_name(tmp_path: Path) -> None:
 
 
 def test_missing_folder(tmp_path: Path) -> None:
-    with pytest.raises(ParameterError, match=r"^--db .*: no such folder"):
+    with pytest.raises(ParameterError, match=r"^--db .*: no such directory"):
         check_outputs({"--db": (tmp_path / "no" / "b.db", (".db",))})
 
 
 def test_folder_and_special_files_are_refused(tmp_path: Path) -> None:
     (tmp_path / "d.json").mkdir()
-    with pytest.raises(ParameterError, match=r"^--output .*d\.json: a folder"):
+    with pytest.raises(ParameterError, match=r"^--output .*d\.json: a directory"):
         check_outputs({"--output": (tmp_path / "d.json", (".json",))})
     with pytest.raises(ParameterError, match=r"^--output /dev/null: not a regular file"):
         check_outputs({"--output": ("/dev/null", None)})
@@ -195,7 +195,7 @@ def test_unwritable_folder_is_found_before_the_work(tmp_path: Path) -> None:
     """/proc/self is a folder no one (root included) can create files in."""
     if not Path("/proc/self").is_dir():
         pytest.skip("no /proc")
-    with pytest.raises(ParameterError, match=r"^--output /proc/self/x\.json: cannot write in folder"):
+    with pytest.raises(ParameterError, match=r"^--output /proc/self/x\.json: cannot write in directory"):
         check_outputs({"--output": ("/proc/self/x.json", (".json",))})
 
 

@@ -55,6 +55,7 @@ import io
 import logging
 import math
 import os
+import shutil
 import statistics
 import time
 from dataclasses import asdict, dataclass, field
@@ -65,13 +66,15 @@ import numpy as np
 from ompl import base as ob
 from ompl import tools as ot
 
-from ompl_slip.errors import OmplSlipError, ParameterError, unknown_name
+from ompl_slip.errors import OmplSlipError, OutputError, ParameterError, unknown_name
 from ompl_slip.ompl import seeding
+from ompl_slip.ompl.benchmark_log import BenchmarkLogError, check_log
 from ompl_slip.ompl.planning import build_setup, ompl_log_level, path_arrays
 from ompl_slip.ompl.registry import PLANNERS, build_planner, planner_names
 from ompl_slip.problem import DEFAULT_DT, PlanningOptions, Problem
 from ompl_slip.trajectory import RAMP_SLOPE
 from ompl_slip.risk import RiskModel
+from ompl_slip.outputs import atomic_path, check_outputs
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
@@ -362,16 +365,32 @@ def _check_planners(planners: Sequence[str]) -> tuple[str, ...]:
     return names
 
 
-def _check_output(name: str, path: Path) -> Path:
-    path = Path(path)
-    if path.is_dir():
-        raise ParameterError(f"{name} {path}: is a directory")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise ParameterError(f"{name} {path}: no such directory {parent}")
-    if not os.access(parent, os.W_OK):
-        raise ParameterError(f"{name} {path}: directory {parent} is not writable")
-    return path
+def _source_file(terrain: Terrain) -> str | None:
+    """The file the terrain was read from, if it names one (outputs may not replace it)."""
+    source = str(terrain.source)
+    return source if os.path.isfile(source) else None
+
+
+def _save_log(bench: Any, log_path: Path, recorded_runs: list[int]) -> None:
+    """OMPL writes its log to a temporary file, checked complete before it replaces ``log_path``.
+
+    ``saveResultsToFile`` returns true on a full disk with the log cut short
+    (:mod:`~ompl_slip.ompl.benchmark_log`), so its answer alone is not trusted.
+    """
+    runs = recorded_runs[0] if recorded_runs and len(set(recorded_runs)) == 1 else None
+
+    def verify(tmp: Path) -> None:
+        check_log(tmp, planners=len(recorded_runs), runs=runs)
+
+    try:
+        with atomic_path(log_path, verify=verify) as tmp:
+            if not bench.saveResultsToFile(str(tmp)):
+                raise OutputError(f"{log_path}: OMPL could not write the benchmark log; an existing "
+                                  "file was left untouched")
+    except BenchmarkLogError as exc:
+        raise OutputError(f"{log_path}: OMPL's benchmark log came out incomplete (a full disk?); an "
+                          f"existing file was left untouched ({exc})") from None
+    log.info("benchmark: wrote OMPL's log to %s", log_path)
 
 
 def _slip_quantities(ss: Any, problem: Problem, dt: float) -> dict[str, float]:
@@ -467,11 +486,11 @@ def run_benchmark(terrain: Problem | Terrain | str | os.PathLike, start: Sequenc
     time_limit = check_positive("time_limit", time_limit, "s")
     memory_limit = check_positive("memory_limit", memory_limit, "MB")
     verify_dt = check_positive("verify_dt", verify_dt, "s")
-    log_path = _check_output("log_path", log_path) if log_path is not None else None
-    if db_path is not None:
-        if log_path is None:
-            raise ParameterError("db_path needs log_path: the database is made from OMPL's log")
-        db_path = _check_output("db_path", db_path)
+    if db_path is not None and log_path is None:
+        raise ParameterError("db_path needs log_path: the database is made from OMPL's log")
+    checked = check_outputs({"log_path": (log_path, None), "db_path": (db_path, None)},
+                            inputs={"terrain": _source_file(terrain)})
+    log_path, db_path = checked.get("log_path"), checked.get("db_path")
     name = name if name is not None else f"ompl-slip_{Path(str(terrain.source)).stem}"
     if not isinstance(name, str) or not name or any(c.isspace() for c in name):
         raise ParameterError(f"name must be a non-empty string without spaces (OMPL's log reader keeps "
@@ -578,8 +597,10 @@ def _run(problem, names, *, runs, time_limit, memory_limit, seed, name, params, 
     exp = bench.getRecordedExperimentData()
     planners = exp.planners
     records: list[RunRecord] = []
+    recorded_runs: list[int] = []
     for k, pe in enumerate(planners):
         run_props = pe.runs
+        recorded_runs.append(len(run_props))
         if len(run_props) != len(extra[k]):
             log.warning("benchmark: %s recorded %d runs but %d post-run events ran; slip quantities "
                         "are matched by order", names[k], len(run_props), len(extra[k]))
@@ -595,9 +616,7 @@ def _run(problem, names, *, runs, time_limit, memory_limit, seed, name, params, 
         pe.common = common
     exp.planners = planners
     if log_path is not None:
-        if not bench.saveResultsToFile(str(log_path)):
-            raise OmplSlipError(f"{log_path}: OMPL could not write the benchmark log")
-        log.info("benchmark: wrote OMPL's log to %s", log_path)
+        _save_log(bench, log_path, recorded_runs)
     del exp, planners, bench  # the Benchmark first: it holds the events (closures over the setup)
     return records, impls, ran
 
@@ -638,20 +657,25 @@ def write_database(logs: Sequence[str | os.PathLike], db_path: str | os.PathLike
         Replaced if it exists, unless ``append``.
     append : bool
     """
-    db_path = _check_output("db_path", Path(db_path))
     files = [str(p) for p in logs]
+    db_path = check_outputs({"db_path": (db_path, None)},
+                            inputs={f"log {f}": f for f in files})["db_path"]
     for f in files:
         if not Path(f).is_file():
             raise ParameterError(f"benchmark log {f}: no such file")
-    if not append and db_path.exists():
-        db_path.unlink()
+        check_log(f)                 # OMPL's reader loops forever on a cut log: never hand it one
     out = io.StringIO()
     try:
-        with contextlib.redirect_stdout(out):
-            ot.readBenchmarkLog(str(db_path), files, False)
-            ot.computeViews(str(db_path), False)
+        with atomic_path(db_path) as tmp, contextlib.redirect_stdout(out):
+            if append and db_path.exists():
+                shutil.copyfile(db_path, tmp)
+            ot.readBenchmarkLog(str(tmp), files, False)
+            ot.computeViews(str(tmp), False)
+    except OmplSlipError:
+        raise
     except Exception as exc:  # noqa: BLE001 - OMPL's reader raises bare Exceptions on bad logs
-        raise OmplSlipError(f"{db_path}: OMPL's reader could not convert {', '.join(files)}: {exc}") from None
+        raise OmplSlipError(f"{db_path}: OMPL's reader could not convert {', '.join(files)}: {exc}; "
+                            "an existing database was left untouched") from None
     for line in out.getvalue().splitlines():
         log.debug("readBenchmarkLog: %s", line)
     return db_path
