@@ -31,6 +31,7 @@ from typing import Any, Sequence, Union
 import numpy as np
 
 from ompl_slip.errors import DatasetError, ParameterError
+from ompl_slip.outputs import atomic_write
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.tolerances import TOL
 from ompl_slip.validation import check_finite, check_positive
@@ -270,15 +271,12 @@ def write_dataset(dataset: SlipDataset, path: PathLike, *, speed: bool = False,
     speed_values = dataset.omega * radius if speed else dataset.omega
     cols = (np.degrees(dataset.slope), np.degrees(dataset.heading), speed_values, dataset.mass,
             dataset.slip_ratio, dataset.slip_angle)
-    try:
-        with open(path, "w", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(["slope_deg", "heading_deg", speed_col, "mass_kg", "slip_ratio",
-                             "slip_angle_rad"])
-            for row in zip(*cols):
-                writer.writerow([f"{float(v):.15g}" for v in row])
-    except OSError as exc:
-        raise DatasetError(f"{os.fspath(path)}: cannot write dataset: {exc.strerror or exc}") from None
+    with atomic_write(path, newline="", what="dataset") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["slope_deg", "heading_deg", speed_col, "mass_kg", "slip_ratio",
+                         "slip_angle_rad"])
+        for row in zip(*cols):
+            writer.writerow([f"{float(v):.15g}" for v in row])
     logger.info("wrote %d slip cases to %s", len(dataset), os.fspath(path))
 
 

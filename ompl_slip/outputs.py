@@ -76,14 +76,14 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def _write_error(path: Path, exc: OSError) -> OutputError:
+def _write_error(path: Path, exc: OSError, what: str) -> OutputError:
     reason = exc.strerror or str(exc)
-    return OutputError(f"{path}: cannot write: {reason}; an existing file was left untouched")
+    return OutputError(f"{path}: cannot write {what}: {reason}; an existing file was left untouched")
 
 
 @contextlib.contextmanager
-def atomic_path(path: "str | os.PathLike[str]",
-                verify: "Callable[[Path], None] | None" = None) -> Iterator[Path]:
+def atomic_path(path: "str | os.PathLike[str]", verify: "Callable[[Path], None] | None" = None, *,
+                what: str = "the file") -> Iterator[Path]:
     """A temporary path next to ``path``; it replaces ``path`` when the block succeeds.
 
     For writers that open the file by name (``numpy.savez``, ``Figure.savefig``, OMPL's
@@ -98,6 +98,8 @@ def atomic_path(path: "str | os.PathLike[str]",
     verify : callable, optional
         Called with the temporary path after the block and before the rename; it raises (any
         exception) to refuse what was written, which then never reaches ``path``.
+    what : str
+        What the file is, for the error message (``"model file"``: "cannot write model file").
 
     Raises
     ------
@@ -111,7 +113,7 @@ def atomic_path(path: "str | os.PathLike[str]",
         fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=_suffix(target) or ".tmp",
                                         dir=target.parent)
     except OSError as exc:
-        raise _write_error(target, exc) from None
+        raise _write_error(target, exc, what) from None
     os.close(fd)
     tmp = Path(tmp_name)
     done = False
@@ -133,7 +135,7 @@ def atomic_path(path: "str | os.PathLike[str]",
             os.replace(tmp, target)
             done = True
         except OSError as exc:
-            raise _write_error(target, exc) from None
+            raise _write_error(target, exc, what) from None
         _fsync_dir(target.parent)
     finally:
         if not done:
@@ -143,7 +145,7 @@ def atomic_path(path: "str | os.PathLike[str]",
 
 @contextlib.contextmanager
 def atomic_write(path: "str | os.PathLike[str]", mode: str = "w", *, encoding: "str | None" = None,
-                 newline: "str | None" = None) -> Iterator[IO[Any]]:
+                 newline: "str | None" = None, what: str = "the file") -> Iterator[IO[Any]]:
     """An open file whose content replaces ``path`` only when the block succeeds.
 
     Parameters
@@ -154,6 +156,8 @@ def atomic_write(path: "str | os.PathLike[str]", mode: str = "w", *, encoding: "
         Text (UTF-8 unless ``encoding`` says otherwise) or binary.
     encoding, newline : str, optional
         As for :func:`open` (text mode only).
+    what : str
+        What the file is, for the error message.
 
     Raises
     ------
@@ -170,13 +174,15 @@ def atomic_write(path: "str | os.PathLike[str]", mode: str = "w", *, encoding: "
         raise ParameterError(f"mode must be 'w' or 'wb', got {mode!r}")
     if mode == "w" and encoding is None:
         encoding = "utf-8"
-    with atomic_path(path) as tmp:
+    with atomic_path(path, what=what) as tmp:
         try:
             with open(tmp, mode, encoding=encoding, newline=newline) as fh:
                 yield fh
                 fh.flush()
+        except OutputError:
+            raise
         except OSError as exc:
-            raise _write_error(_target(path), exc) from None
+            raise _write_error(_target(path), exc, what) from None
 
 
 def _lower_name(path: Path) -> str:

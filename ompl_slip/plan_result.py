@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from ompl_slip.errors import ParameterError
+from ompl_slip.outputs import atomic_write
 from ompl_slip.problem import DEFAULT_DT, Problem
 from ompl_slip.trajectory import Trajectory, Verification
 
@@ -149,18 +150,15 @@ class PlanResult:
             raise ParameterError("the plan has no path to write as CSV (status: " + self.status + ")")
         traj = self.trajectory(dt)
         meta = self.metadata()
-        try:
-            with open(path, "w", newline="", encoding="utf-8") as fh:
-                for key, value in meta.items():
-                    fh.write(f"# {key}: {json.dumps(value, default=_json_default)}\n")
-                w = csv.writer(fh)
-                cols = Trajectory.columns()
-                w.writerow(cols)
-                data = traj.as_dict()
-                for row in zip(*(data[c] for c in cols)):
-                    w.writerow([repr(float(v)) if c != "segment" else int(v) for c, v in zip(cols, row)])
-        except OSError as exc:
-            raise ParameterError(f"{os.fspath(path)}: cannot write: {exc.strerror or exc}") from None
+        with atomic_write(path, newline="", what="the plan") as fh:
+            for key, value in meta.items():
+                fh.write(f"# {key}: {json.dumps(value, default=_json_default)}\n")
+            w = csv.writer(fh)
+            cols = Trajectory.columns()
+            w.writerow(cols)
+            data = traj.as_dict()
+            for row in zip(*(data[c] for c in cols)):
+                w.writerow([repr(float(v)) if c != "segment" else int(v) for c, v in zip(cols, row)])
 
 
 def _finite_or_null(obj: Any) -> Any:
@@ -189,8 +187,5 @@ def _json_default(obj: Any) -> Any:
 
 
 def _write_text(path: str | os.PathLike[str], text: str) -> None:
-    try:
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(text)
-    except OSError as exc:
-        raise ParameterError(f"{os.fspath(path)}: cannot write: {exc.strerror or exc}") from None
+    with atomic_write(path, what="the plan") as fh:
+        fh.write(text)

@@ -69,7 +69,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_slip import raster
-from ompl_slip.errors import OmplSlipError, ParameterError
+from ompl_slip.errors import ParameterError
+from ompl_slip.outputs import atomic_write
 from ompl_slip.risk import RiskModel, slip_angle_risk_factor, slip_ratio_risk_factor
 from ompl_slip.risk_table import slip_amplitudes
 from ompl_slip.rover import Rover
@@ -593,12 +594,8 @@ class RiskMap:
         arrays.update(mask=self.terrain.mask, alpha=self.alpha, mass=self.mass, speed=self.speed,
                       max_speed=self.max_speed, origin=np.array(self.terrain.origin),
                       cell_size=self.terrain.cell_size)
-        try:
-            with open(path, "wb") as fh:
-                np.savez_compressed(fh, **arrays)
-        except OSError as exc:
-            raise OmplSlipError(f"{os.fspath(path)}: cannot write the risk map: "
-                                f"{exc.strerror or exc}") from None
+        with atomic_write(path, "wb", what="the risk map") as fh:
+            np.savez_compressed(fh, **arrays)
 
 
 def _merge_bands(pieces: list[tuple[float, float]], azimuth: float) -> list[tuple[float, float]]:

@@ -32,6 +32,7 @@ from typing import Any, Sequence, Union
 import numpy as np
 
 from ompl_slip.errors import ModelDomainError, ModelFileError, ParameterError
+from ompl_slip.outputs import atomic_write
 from ompl_slip.tolerances import TOL
 from ompl_slip.validation import check_finite, check_positive
 
@@ -439,12 +440,8 @@ class SlipModel:
             JSON-serialisable extra information (ignored by :meth:`load`).
         """
         text = json.dumps(self.to_dict(metadata), indent=2) + "\n"
-        try:
-            with open(path, "w", encoding="utf-8") as fh:
-                fh.write(text)
-        except OSError as exc:
-            raise ModelFileError(f"{os.fspath(path)}: cannot write model file: "
-                                 f"{exc.strerror or exc}") from None
+        with atomic_write(path, what="model file") as fh:
+            fh.write(text)
         logger.info("wrote slip model to %s", os.fspath(path))
 
     @classmethod

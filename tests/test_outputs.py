@@ -68,7 +68,7 @@ def test_new_file_gets_the_umask_mode_not_mkstemps_0600(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("capacity", [0, 5, 4096])
 def test_full_disk_leaves_the_old_file_and_no_temporary(old: Path, capacity: int) -> None:
-    with pytest.raises(OutputError, match=r"plan\.json: cannot write: No space left on device; "
+    with pytest.raises(OutputError, match=r"plan\.json: cannot write the file: No space left on device; "
                                           "an existing file was left untouched"):
         with atomic_write(old, "wb") as fh:
             FullDisk(fh, capacity).write(b"x" * 10_000)

@@ -19,6 +19,7 @@ from ompl_slip import (
     slip_angle,
     slip_ratio,
 )
+from ompl_slip.errors import OutputError
 from ompl_slip.slip_model import read_model_file
 from ompl_slip.tolerances import TOL
 
@@ -311,5 +312,5 @@ def test_bad_model_file(tmp_path, content, message):
 
 
 def test_save_to_missing_directory(tmp_path):
-    with pytest.raises(ModelFileError, match=r"cannot write model file"):
+    with pytest.raises(OutputError, match=r"cannot write model file"):
         SlipModel().save(tmp_path / "no" / "such" / "m.json")
