@@ -22,7 +22,13 @@ from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.trajectory import MOTION_MODELS, Trajectory, Verification, evaluate, judge, simulate
-from ompl_slip.validation import check_int_at_least, check_nonnegative, check_positive, check_probability
+from ompl_slip.validation import (
+    check_finite,
+    check_int_at_least,
+    check_nonnegative,
+    check_positive,
+    check_probability,
+)
 
 __all__ = ["DEFAULT_DT", "DEFAULT_GOAL_TOLERANCE", "DEFAULT_STEP_SIZE", "OBJECTIVES", "PlanningOptions",
            "Problem"]
@@ -137,8 +143,8 @@ class Problem:
     def __post_init__(self) -> None:
         put = object.__setattr__
         put(self, "terrain", _load_terrain(self.terrain))
-        put(self, "start", _pose("start", self.start, (3,)))
-        put(self, "goal", _pose("goal", self.goal, (2, 3))[:2])
+        put(self, "start", _pose("start", self.start, 3))
+        put(self, "goal", _pose("goal", self.goal, 2))
         for name, cls in (("rover", Rover), ("slip_model", SlipModel), ("risk", RiskModel),
                           ("options", PlanningOptions)):
             obj = getattr(self, name)
@@ -146,6 +152,7 @@ class Problem:
                 put(self, name, cls())
             elif not isinstance(obj, cls):
                 raise ParameterError(f"{name} must be an ompl_slip.{cls.__name__}, got {type(obj).__name__}")
+        self.slip_model.check_mass(self.rover.mass, "rover mass")
         put(self, "goal_tolerance", check_positive("goal_tolerance", self.goal_tolerance, "m"))
         if self.propagator not in MOTION_MODELS:
             raise unknown_name("propagator", self.propagator, MOTION_MODELS)
@@ -249,17 +256,18 @@ def _load_terrain(terrain: Any) -> Terrain:
     raise ParameterError(f"terrain must be an ompl_slip.Terrain or a path, got {type(terrain).__name__}")
 
 
-def _pose(name: str, value: Any, n: Sequence[int]) -> tuple[float, ...]:
+def _pose(name: str, value: Any, n: int) -> tuple[float, ...]:
+    """``n`` finite coordinates (x, y[, yaw]); booleans and strings are not coordinates."""
+    if isinstance(value, str | bytes):
+        raise ParameterError(f"{name} must be a sequence of {n} numbers, got {value!r}")
     try:
-        items = [float(v) for v in value]
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a sequence of {' or '.join(map(str, n))} numbers, got {value!r}") from None
-    if len(items) not in n:
-        raise ParameterError(f"{name} must have {' or '.join(map(str, n))} values, got {len(items)}")
-    for label, v in zip(("x", "y", "yaw"), items):
-        if not math.isfinite(v):
-            raise ParameterError(f"{name} {label} must be finite, got {v!r}")
-    return tuple(items)
+        items = list(value)
+    except TypeError:
+        raise ParameterError(f"{name} must be a sequence of {n} numbers, got {value!r}") from None
+    if len(items) != n:
+        what = "x, y (the goal is a position: any heading)" if n == 2 else "x, y, yaw"
+        raise ParameterError(f"{name} must have {n} values ({what}), got {len(items)}")
+    return tuple(check_finite(f"{name} {label}", v) for label, v in zip(("x", "y", "yaw"), items))
 
 
 def _on_ground(terrain: Terrain, name: str, x: float, y: float) -> None:

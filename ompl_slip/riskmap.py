@@ -661,6 +661,7 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
         raise ParameterError(f"speed must lie in [0, {v_max:g}] m/s (the rover's max_speed), "
                              f"got {speed!r}")
     n_headings = check_int_at_least("n_headings", n_headings, 1)
+    slip_model.check_mass(rover.mass, "rover mass")
 
     r = rover.wheel_radius
     omega_max = v_max / r

@@ -18,6 +18,11 @@ Assumptions (the paper does not state them):
 - m0 = 60 kg, the mass the paper holds fixed in its Fig. 3. Configurable as ``reference_mass``.
 - The model has a domain |γ| <= ``max_slope`` (default 20°; the paper's data reach 15°), chosen
   so that tan(a2·γ) and tan(b2·γ) stay finite (with Table 2, tan(3.6476·γ) diverges at 24.7°).
+- The model's domain in mass is 0 < m <= ``max_mass_ratio`` · m0 (default 10, 600 kg with
+  m0 = 60 kg; the paper's rover carries 40-80 kg). A model whose terms overflow anywhere in the
+  domain (``exp(-a4·k_m)`` with a4 = -1000 overflows from k_m = 0.71) is refused when it is
+  made or read from a file, naming the coefficient; a mass beyond the domain is a
+  :class:`~ompl_slip.errors.ModelDomainError`, as a slope beyond ``max_slope`` is.
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ __all__ = [
     "TABLE2_B",
     "DEFAULT_REFERENCE_MASS",
     "DEFAULT_MAX_SLOPE",
+    "DEFAULT_MAX_MASS_RATIO",
     "MODEL_FILE_FORMAT",
     "MODEL_FILE_VERSION",
     "SlipModel",
@@ -62,6 +68,11 @@ TABLE2_B: tuple[float, ...] = (0.4255, -3.3654, 1.3634, 1.1243, -0.0065)
 DEFAULT_REFERENCE_MASS: float = 60.0
 #: Default model domain |slope| <= 20° [rad]; the paper's data reach 15°.
 DEFAULT_MAX_SLOPE: float = math.radians(20.0)
+#: Default model domain in mass: m / m0 <= 10 (600 kg with m0 = 60 kg). OUR assumption: the
+#: paper's rover carries 40-80 kg; the bound makes "no term overflows in the domain" checkable.
+DEFAULT_MAX_MASS_RATIO: float = 10.0
+#: Largest model file read (bytes): a model file is a few hundred bytes.
+MAX_MODEL_FILE_BYTES = 1 << 20
 
 #: ``format`` field of a model file.
 MODEL_FILE_FORMAT = "ompl-slip-model"
@@ -190,6 +201,29 @@ def slip_angle(slope: ArrayLike, heading: ArrayLike, omega: ArrayLike, k_m: Arra
     return _slip_term(np.asarray(slope, dtype=float), np.sin(heading), omega, k_m, b, np)
 
 
+def _check_no_overflow(name: str, p: tuple[float, ...], max_slope: float, k_max: float) -> None:
+    """Raise unless p1·tan(p2·γ)·(cos|sin)ψ·tanh(p3·ω)·exp(-p4·k_m) + p5 is finite on the domain.
+
+    The largest magnitude over |γ| <= max_slope, any ψ and ω, 0 < k_m <= k_max is
+    |p1|·tan(|p2|·max_slope)·exp(max(0, -p4·k_max)) + |p5| (tanh, cos and sin are at most 1).
+    """
+    p1, p2, _, p4, p5 = p
+    exponent = max(0.0, -p4 * k_max)
+    try:
+        growth = math.exp(exponent)
+    except OverflowError:
+        raise ParameterError(
+            f"{name}4 = {p4!r} makes exp(-{name}4 * m/m0) overflow inside the model's mass domain "
+            f"(m/m0 up to max_mass_ratio = {k_max:g}; it overflows from m/m0 = {709.78 / -p4:.3g})") from None
+    term = abs(p1) * math.tan(abs(p2) * max_slope) * growth
+    if not math.isfinite(term):
+        raise ParameterError(f"{name}1 = {p1!r} makes the {name}-term overflow inside the model's domain "
+                             f"(|{name}1| * tan(|{name}2| * max_slope) * exp({exponent:.4g}) is not finite)")
+    if not math.isfinite(term + abs(p5)):
+        raise ParameterError(f"{name}5 = {p5!r} makes the {name}-model overflow inside its domain "
+                             f"(|{name}5| + the largest term {term:.3g} is not finite)")
+
+
 # --------------------------------------------------------------------------------------------
 # SlipModel
 # --------------------------------------------------------------------------------------------
@@ -211,6 +245,9 @@ class SlipModel:
     max_slope : float, rad
         Domain |slope| <= max_slope (default 20°). Must satisfy |a2|·max_slope < π/2 and
         |b2|·max_slope < π/2 so that tan stays finite inside the domain.
+    max_mass_ratio : float, 1
+        Domain 0 < mass <= max_mass_ratio · reference_mass (default 10). No term of Eqs. 3-4
+        may overflow anywhere in the domain (checked here, naming the coefficient).
 
     Notes
     -----
@@ -220,7 +257,7 @@ class SlipModel:
     - ``heading`` ψ [rad] relative to the fall line, in [0, π/2] (0 = along the fall line).
     - ``omega`` ω [rad/s] wheel angular speed, >= 0 (for a reversing rover pass |ω| and sign
       the slope by the actual direction of travel).
-    - ``mass`` m [kg] total mass, > 0.
+    - ``mass`` m [kg] total mass, in (0, max_mass_ratio · reference_mass].
 
     Scalars in give floats out through :mod:`math` (no numpy overhead, for OMPL callbacks);
     arrays broadcast. Inputs outside the domain raise :class:`~ompl_slip.errors.ModelDomainError`
@@ -232,6 +269,8 @@ class SlipModel:
     b: tuple[float, ...] = TABLE2_B
     reference_mass: float = DEFAULT_REFERENCE_MASS
     max_slope: float = DEFAULT_MAX_SLOPE
+    max_mass_ratio: float = DEFAULT_MAX_MASS_RATIO
+    _max_mass: float = field(init=False, repr=False, compare=False)
     _inv_m0: float = field(init=False, repr=False, compare=False)
     _heading_max: float = field(init=False, repr=False, compare=False)
     _heading_slack: float = field(init=False, repr=False, compare=False)
@@ -252,10 +291,15 @@ class SlipModel:
                     f"|{name}2| * max_slope must be < pi/2 so that tan({name}2*slope) stays finite "
                     f"inside the domain; got |{name}2| = {abs(p[1])!r} and max_slope = "
                     f"{math.degrees(max_slope):.4g} deg, reduce max_slope below {limit:.4g} deg")
+        k_max = check_positive("max_mass_ratio", self.max_mass_ratio)
+        for name, p in (("a", a), ("b", b)):
+            _check_no_overflow(name, p, max_slope, k_max)
         object.__setattr__(self, "a", a)
         object.__setattr__(self, "b", b)
         object.__setattr__(self, "reference_mass", m0)
         object.__setattr__(self, "max_slope", max_slope)
+        object.__setattr__(self, "max_mass_ratio", k_max)
+        object.__setattr__(self, "_max_mass", k_max * m0)
         object.__setattr__(self, "_inv_m0", 1.0 / m0)
         object.__setattr__(self, "_heading_max", _HALF_PI + TOL.heading_slack)
         object.__setattr__(self, "_heading_slack", TOL.heading_slack)
@@ -310,7 +354,26 @@ class SlipModel:
         bad = ~((m > 0.0) & np.isfinite(m))
         if bad.any():
             raise ParameterError(f"mass must be finite and > 0 kg, got {_first(m, bad)!r}")
+        self.check_mass(np.max(m))
         return arrs
+
+    def check_mass(self, mass: Any, name: str = "mass") -> float:
+        """Return ``mass`` [kg] as a float, or raise unless it lies in the model's mass domain.
+
+        Raises
+        ------
+        ParameterError
+            Not a finite number > 0.
+        ModelDomainError
+            Above ``max_mass_ratio`` · ``reference_mass``.
+        """
+        m = check_positive(name, mass, "kg")
+        if m > self._max_mass:
+            raise ModelDomainError(
+                f"{name} {m:g} kg is outside the slip model's domain: at most max_mass_ratio x "
+                f"reference_mass = {self.max_mass_ratio:g} x {self.reference_mass:g} = "
+                f"{self._max_mass:g} kg")
+        return m
 
     # ---- evaluation ---------------------------------------------------------------------
     # The scalar branches inline Eqs. 3-4 (the same arithmetic as slip_ratio / slip_angle, with
@@ -343,7 +406,7 @@ class SlipModel:
         if type(slope) in S and type(heading) in S and type(omega) in S and type(mass) in S:
             ms = self.max_slope
             if (-ms <= slope <= ms and -self._heading_slack <= heading <= self._heading_max
-                    and 0.0 <= omega < _INF and 0.0 < mass < _INF):
+                    and 0.0 <= omega < _INF and 0.0 < mass <= self._max_mass):
                 a1, a2, a3, _, a5 = self.a
                 return (a1 * _tan(a2 * slope) * _cos(heading) * _tanh(a3 * omega)
                         * _exp(self._mass_rate_a * mass) + a5)
@@ -373,7 +436,7 @@ class SlipModel:
         if type(slope) in S and type(heading) in S and type(omega) in S and type(mass) in S:
             ms = self.max_slope
             if (-ms <= slope <= ms and -self._heading_slack <= heading <= self._heading_max
-                    and 0.0 <= omega < _INF and 0.0 < mass < _INF):
+                    and 0.0 <= omega < _INF and 0.0 < mass <= self._max_mass):
                 b1, b2, b3, _, b5 = self.b
                 return (b1 * _tan(b2 * slope) * _sin(heading) * _tanh(b3 * omega)
                         * _exp(self._mass_rate_b * mass) + b5)
@@ -395,7 +458,7 @@ class SlipModel:
         if type(slope) in S and type(heading) in S and type(omega) in S and type(mass) in S:
             ms = self.max_slope
             if (-ms <= slope <= ms and -self._heading_slack <= heading <= self._heading_max
-                    and 0.0 <= omega < _INF and 0.0 < mass < _INF):
+                    and 0.0 <= omega < _INF and 0.0 < mass <= self._max_mass):
                 a1, a2, a3, _, a5 = self.a
                 b1, b2, b3, _, b5 = self.b
                 return ((a1 * _tan(a2 * slope) * _cos(heading) * _tanh(a3 * omega)
@@ -418,6 +481,7 @@ class SlipModel:
             "b": list(self.b),
             "reference_mass_kg": self.reference_mass,
             "max_slope_deg": math.degrees(self.max_slope),
+            "max_mass_ratio": self.max_mass_ratio,
         }
         if metadata:
             out["metadata"] = dict(metadata)
@@ -431,6 +495,7 @@ class SlipModel:
             {"format": "ompl-slip-model", "version": 1,
              "a": [a1, a2, a3, a4, a5], "b": [b1, b2, b3, b4, b5],
              "reference_mass_kg": 60.0, "max_slope_deg": 20.0,
+             "max_mass_ratio": 10.0,     # optional (default 10)
              "metadata": {...}}            # optional, e.g. fit RMSEs and the dataset path
 
         Parameters
@@ -466,14 +531,23 @@ def read_model_file(path: "str | os.PathLike[str]") -> tuple[SlipModel, dict[str
     """
     name = os.fspath(path)
     try:
-        with open(path, encoding="utf-8") as fh:
-            doc = json.load(fh)
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_MODEL_FILE_BYTES + 1)
     except FileNotFoundError:
         raise ModelFileError(f"{name}: no such model file") from None
     except OSError as exc:
         raise ModelFileError(f"{name}: cannot read model file: {exc.strerror or exc}") from None
+    if len(data) > MAX_MODEL_FILE_BYTES:
+        raise ModelFileError(f"{name}: not a model file (larger than {MAX_MODEL_FILE_BYTES} bytes; "
+                             "a model file is a few hundred)")
+    try:
+        doc = json.loads(data.decode("utf-8-sig"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise ModelFileError(f"{name}: not a JSON model file ({str(exc).splitlines()[0]})") from None
+    except RecursionError:
+        raise ModelFileError(f"{name}: not a model file (JSON nested too deeply)") from None
+    except ValueError as exc:           # an integer of more than 4300 digits
+        raise ModelFileError(f"{name}: not a model file ({str(exc).splitlines()[0]})") from None
     if not isinstance(doc, dict) or doc.get("format") != MODEL_FILE_FORMAT:
         raise ModelFileError(f"{name}: not an ompl-slip model file (expected \"format\": "
                              f"\"{MODEL_FILE_FORMAT}\")")
@@ -489,7 +563,8 @@ def read_model_file(path: "str | os.PathLike[str]") -> tuple[SlipModel, dict[str
     try:
         max_slope = math.radians(check_finite("max_slope_deg", doc["max_slope_deg"]))
         model = SlipModel(a=doc["a"], b=doc["b"], reference_mass=doc["reference_mass_kg"],
-                          max_slope=max_slope)
+                          max_slope=max_slope,
+                          max_mass_ratio=doc.get("max_mass_ratio", DEFAULT_MAX_MASS_RATIO))
     except ParameterError as exc:
         raise ModelFileError(f"{name}: {exc}") from None
     return model, metadata

@@ -175,7 +175,7 @@ def test_scenario_shortcut(capsys, tmp_path):
     (["--time", "0"], "--time must be > 0 s, got 0.0"),
     (["--time", "nan"], "--time must be a finite real number (in s), got nan"),
     (["--goal-tolerance", "-1"], "--goal-tolerance must be > 0 m, got -1.0"),
-    (["--seed", "-1"], "--seed must be a non-negative integer, got -1"),
+    (["--seed", "-1"], "--seed must be an integer in \\[0, 4294967294\\], got -1"),
     (["--propagator", "euler"], "unknown propagator 'euler'; valid: ideal, slip"),
     (["--resolution", "0"], "--resolution must be > 0 m"),
     (["--output", "plan.txt"], "--output plan.txt: unknown extension '.txt'; valid: .json, .csv"),

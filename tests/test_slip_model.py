@@ -287,6 +287,10 @@ def test_save_load_round_trip(tmp_path):
     assert meta == {"fit": {"rmse_slip_ratio": 0.01}}
 
 
+_MODEL = ('{{"format": "ompl-slip-model", "version": 1, "a": [0.4, 3.6, 1.4, {a4}, 0], '
+          '"b": [0.4, -3.3, 1.3, 1.1, 0], "reference_mass_kg": 60, "max_slope_deg": 20}}')
+
+
 @pytest.mark.parametrize("content, message", [
     (None, r"no such model file"),
     ("{not json", r"not a JSON model file"),
@@ -300,6 +304,15 @@ def test_save_load_round_trip(tmp_path):
     ('{"format": "ompl-slip-model", "version": 1, "a": [0.4, 3.6, 1.4, 1.5, 0], '
      '"b": [0.4, -3.3, 1.3, 1.1, 0], "reference_mass_kg": 60, "max_slope_deg": "x"}',
      r"max_slope_deg must be a finite real number, got 'x'"),
+    # issue 13.5: files that made model/riskmap/plan die with a traceback
+    (_MODEL.format(a4="-1000"), r"a4 = -1000.0 makes exp\(-a4 \* m/m0\) overflow inside the model's "
+                                r"mass domain \(m/m0 up to max_mass_ratio = 10; it overflows from m/m0 = 0.71\)"),
+    (_MODEL.format(a4="1.5") .replace('"max_slope_deg": 20', '"max_slope_deg": true'),
+     r"max_slope_deg must be a finite real number, got True"),
+    (_MODEL.format(a4="1" + "0" * 5000), r"not a model file \(Exceeds the limit \(4300 digits\)"),
+    ("[" * 100_000, r"not a model file \(JSON nested too deeply\)"),
+    (" " * (1 << 20) + "{}", r"not a model file \(larger than 1048576 bytes"),
+    (_MODEL.format(a4="1e400"), r"a4 must be a finite real number, got inf"),
 ])
 def test_bad_model_file(tmp_path, content, message):
     path = tmp_path / "bad.json"
@@ -314,3 +327,41 @@ def test_bad_model_file(tmp_path, content, message):
 def test_save_to_missing_directory(tmp_path):
     with pytest.raises(OutputError, match=r"cannot write model file"):
         SlipModel().save(tmp_path / "no" / "such" / "m.json")
+
+
+# ---- overflow and the mass domain (issue 13.5) ------------------------------------------------
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    # exp(-a4 * k_m) <= exp(709.78): a4 = -71 at k_max = 10 overflows (710 > 709.78), -70 does not
+    (dict(a=(0.4, 3.6, 1.4, -71.0, 0.0)), r"^a4 = -71.0 makes exp\(-a4 \* m/m0\) overflow"),
+    (dict(b=(1e308, -3.3, 1.3, -0.1, 0.0)), r"^b1 = 1e\+308 makes the b-term overflow"),
+    # 1e308 * tan(1.0 * 20 deg) = 3.6e307, + 1.79e308 > 1.797e308 = the largest float
+    (dict(a=(1e308, 1.0, 1.0, 0.0, 1.79e308)), r"^a5 = 1.79e\+308 makes the a-model overflow"),
+    (dict(max_mass_ratio=0.0), r"^max_mass_ratio must be > 0"),
+])
+def test_models_that_overflow_in_their_domain_are_refused(kwargs, message):
+    with pytest.raises(ParameterError, match=message):
+        SlipModel(**kwargs)
+
+
+def test_the_largest_model_that_does_not_overflow_evaluates_finitely():
+    m = SlipModel(a=(0.4, 3.6, 1.4, -70.0, 0.0))
+    top = m.max_mass_ratio * m.reference_mass                  # 10 x 60 kg = 600 kg
+    assert math.isfinite(m.slip_ratio(m.max_slope, 0.0, 10.0, top))          # exp(700) ~ 1e304
+
+
+def test_mass_beyond_the_domain_is_a_domain_error_not_an_overflow():
+    m = SlipModel(a=(0.4, 3.6, 1.4, -1.0, 0.0), max_mass_ratio=2.0)         # up to 120 kg
+    assert m.check_mass(120.0) == 120.0
+    for value in (121.0, np.array([50.0, 121.0])):
+        with pytest.raises(ModelDomainError, match=r"mass 121 kg is outside the slip model's domain: "
+                                                   r"at most max_mass_ratio x reference_mass = 2 x 60 = 120 kg"):
+            m.slip(0.1, 0.0, 1.0, value)
+
+
+def test_max_mass_ratio_round_trips_through_the_file(tmp_path):
+    path = tmp_path / "m.json"
+    SlipModel(max_mass_ratio=3.0).save(path)
+    assert json.loads(path.read_text())["max_mass_ratio"] == 3.0
+    assert SlipModel.load(path).max_mass_ratio == 3.0

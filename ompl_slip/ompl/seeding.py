@@ -16,7 +16,7 @@ import logging
 
 from ompl import util as ou
 
-from ompl_slip.errors import ParameterError
+from ompl_slip.validation import check_seed
 
 log = logging.getLogger(__name__)
 
@@ -24,10 +24,11 @@ _state = {"seeded": None, "used": False}
 
 
 def ompl_seed(seed: int) -> int:
-    """The seed given to OMPL for a user seed (OMPL refuses 0): ``seed + 1``."""
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ParameterError(f"seed must be a non-negative integer, got {seed!r}")
-    return seed + 1
+    """The seed given to OMPL for a user seed (OMPL refuses 0): ``seed + 1``.
+
+    Raises ParameterError unless ``seed`` is an integer in [0, ``validation.MAX_SEED``].
+    """
+    return check_seed("seed", seed) + 1
 
 
 def fresh() -> bool:

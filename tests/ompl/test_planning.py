@@ -107,14 +107,26 @@ def test_no_solution_in_time_is_a_status_not_an_error(slope15):
 @pytest.mark.parametrize("kwargs, error, match", [
     (dict(start=(25.0, 3.0, 0.0)), PlanningError, r"start \(25, 3\) is outside the terrain's bounds"),
     (dict(goal=(10.0, -1.0)), PlanningError, r"goal \(10, -1\) is outside the terrain's bounds"),
-    (dict(start=(math.nan, 3.0, 0.0)), ParameterError, "start x must be finite"),
-    (dict(start=(1.0, 2.0)), ParameterError, "start must have 3 values"),
+    (dict(start=(math.nan, 3.0, 0.0)), ParameterError, "start x must be a finite real number, got nan"),
+    (dict(start=(1.0, 2.0)), ParameterError, r"start must have 3 values \(x, y, yaw\), got 2"),
+    # issue 13.8: booleans, text and a heading in the goal are mistakes, not coordinates
+    (dict(start=(np.bool_(True), 3.0, 1.57)), ParameterError, "start x must be a finite real number, got "),
+    (dict(start=(10.0, True, 1.57)), ParameterError, "start y must be a finite real number, got True"),
+    (dict(start="10 3 1.57"), ParameterError, "start must be a sequence of 3 numbers"),
+    (dict(goal=(10.0, 17.0, 0.0)), ParameterError, r"goal must have 2 values \(x, y \(the goal is a "
+                                                  r"position: any heading\)\), got 3"),
+    (dict(time_limit="5"), ParameterError, "time_limit must be a finite real number .*got '5'"),
+    # issue 13.5: a seed OMPL cannot take is refused where it enters, not by OMPL's setSeed
+    (dict(seed=2**64), ParameterError, r"seed must be an integer in \[0, 4294967294\], got 18446744073709551616"),
+    (dict(seed=2**32 - 1), ParameterError, r"seed must be an integer in \[0, 4294967294\]"),
+    (dict(seed=True), ParameterError, r"seed must be an integer in \[0, 4294967294\], got True"),
+    (dict(seed=1.0), ParameterError, r"seed must be an integer"),
     (dict(planner="RRTsharp"), UnknownNameError, "unknown planner 'RRTsharp'; valid: RRT, KPIECE1, EST, SST, PDST"),
     (dict(time_limit=0.0), ParameterError, "time_limit must be > 0"),
     (dict(time_limit=-1.0), ParameterError, "time_limit must be > 0"),
     (dict(goal_tolerance=math.inf), ParameterError, "goal_tolerance must be a finite real number"),
     (dict(propagator="euler"), UnknownNameError, "valid: ideal, slip"),
-    (dict(seed=-1), ParameterError, "seed must be a non-negative integer"),
+    (dict(seed=-1), ParameterError, r"seed must be an integer in \[0, 4294967294\]"),
     (dict(rover="big"), ParameterError, "rover must be an ompl_slip.Rover"),
 ])
 def test_bad_requests(slope15, kwargs, error, match):
