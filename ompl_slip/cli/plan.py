@@ -41,7 +41,7 @@ def _check_plan_args(args: argparse.Namespace) -> None:
     from ompl_slip.errors import ParameterError, unknown_name
     from ompl_slip.ompl.glue import PROPAGATORS
     from ompl_slip.ompl.registry import PLANNERS
-    from ompl_slip.validation import check_positive
+    from ompl_slip.validation import check_positive, check_seed
 
     if args.planner not in PLANNERS:
         raise unknown_name("planner", args.planner, tuple(PLANNERS))
@@ -49,8 +49,8 @@ def _check_plan_args(args: argparse.Namespace) -> None:
         raise unknown_name("propagator", args.propagator, PROPAGATORS)
     if args.time is not None:
         check_positive("--time", args.time, "s")
-    if args.seed is not None and args.seed < 0:
-        raise ParameterError(f"--seed must be a non-negative integer, got {args.seed}")
+    if args.seed is not None:
+        check_seed("--seed", args.seed)
     if args.output is not None and args.output.suffix.lower() not in PLAN_OUTPUTS:
         raise ParameterError(f"--output {args.output}: unknown extension {args.output.suffix or '(none)'!r}; "
                              f"valid: {', '.join(PLAN_OUTPUTS)}")
