@@ -4,23 +4,43 @@ OMPL's generator can be seeded only before its first draw in a process (see
 :mod:`ompl_slip.ompl.seeding`), so a reproducible seeded run of a native planner needs a process
 of its own. ``multiprocessing``'s spawn start method re-imports the caller's ``__main__``, which
 fails (and a pool retries forever) when the caller is ``python -`` or another main module that
-cannot be imported again; this module starts ``python -m ompl_slip.ompl.isolation`` instead,
-hands it the call by pickle on stdin and reads the pickled outcome back from a file (OMPL
-writes its console output to stdout and stderr, which stay the caller's).
+cannot be imported again; this module starts ``python -m ompl_slip.ompl.isolation`` instead.
+
+The hand-over uses pipes only, never a file reopened by name (so a temporary folder shared with
+other users cannot swap it, and nothing is left behind): the call goes to the worker on its
+stdin, length-prefixed, and the pickled outcome comes back on a pipe whose write end the worker
+inherits (``pass_fds``). OMPL's console output goes to stdout and stderr, which stay the caller's.
+
+The worker dies with its caller: on Linux it asks the kernel for SIGKILL when its parent dies
+(``prctl(PR_SET_PDEATHSIG)``, which works even while OMPL's C++ code holds the interpreter), and
+everywhere a thread watches stdin, which the caller keeps open until it has the result: the end
+of that pipe means the caller is gone (or gave up), and the worker exits at once. An interrupt
+(Ctrl-C) or any exception in the caller kills and reaps the worker before it propagates.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import importlib
 import os
 import pickle
+import select
+import signal
+import struct
 import subprocess
 import sys
-import tempfile
+import threading
+import time
 import traceback
 from typing import Any
 
 from ompl_slip.errors import OmplSlipError
+
+__all__ = ["WorkerError", "WorkerTimeout", "call_in_fresh_process"]
+
+_HEADER = struct.Struct("<Q")          # payload length in bytes
+_PR_SET_PDEATHSIG = 1                  # <linux/prctl.h>
 
 
 class WorkerError(OmplSlipError, RuntimeError):
@@ -39,28 +59,48 @@ def call_in_fresh_process(module: str, function: str, *args: Any, timeout: float
     again here (:class:`WorkerError` if it cannot be pickled, with the child's traceback).
     ``timeout`` (s, wall clock; keyword only, not passed on): kill the child when it is still
     running then and raise :class:`WorkerTimeout` (campaigns use it for runs that hang).
+    Thread-safe: callers in several threads (a Dask worker's) each get their own process.
     """
     try:
         payload = pickle.dumps((module, function, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
         raise WorkerError(f"cannot send {module}.{function}'s arguments to a fresh process: {exc}") from None
-    fd, path = tempfile.mkstemp(prefix="ompl-slip-", suffix=".pickle")
-    os.close(fd)
+    read_fd, write_fd = os.pipe()
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "ompl_slip.ompl.isolation", str(write_fd), str(os.getpid())],
+            stdin=subprocess.PIPE, pass_fds=(write_fd,))
+    except BaseException:
+        os.close(read_fd)
+        os.close(write_fd)
+        raise
+    os.close(write_fd)                 # the worker holds the only write end: EOF when it exits
+    deadline = None if timeout is None else time.monotonic() + float(timeout)
     try:
         try:
-            proc = subprocess.run([sys.executable, "-m", "ompl_slip.ompl.isolation", path],
-                                  input=payload, check=False, timeout=timeout)
-        except subprocess.TimeoutExpired:   # subprocess.run has killed and reaped the child
+            proc.stdin.write(_HEADER.pack(len(payload)) + payload)
+            proc.stdin.flush()
+        except BrokenPipeError:        # the worker died before reading; its status says why
+            pass
+        data = _read_until_eof(read_fd, deadline)   # stdin stays open: the worker's lifeline
+        returncode = proc.wait(None if deadline is None else max(0.0, deadline - time.monotonic()))
+    except BaseException as exc:       # KeyboardInterrupt included: no orphan keeps working
+        proc.kill()
+        proc.wait()
+        if isinstance(exc, (TimeoutError, subprocess.TimeoutExpired)):
             raise WorkerTimeout(f"the fresh process for {module}.{function} was still running after "
                                 f"{timeout:g} s and was killed") from None
-        with open(path, "rb") as fh:
-            data = fh.read()
-        if not data:
-            raise WorkerError(f"the fresh process for {module}.{function} exited with status "
-                              f"{proc.returncode} and no result")
-        kind, value = pickle.loads(data)
+        raise
     finally:
-        os.unlink(path)
+        os.close(read_fd)
+        try:
+            proc.stdin.close()
+        except OSError:
+            pass
+    if not data:
+        raise WorkerError(f"the fresh process for {module}.{function} exited with status "
+                          f"{returncode} and no result")
+    kind, value = pickle.loads(data)
     if kind == "ok":
         return value
     if kind == "error":
@@ -68,8 +108,58 @@ def call_in_fresh_process(module: str, function: str, *args: Any, timeout: float
     raise WorkerError(value)
 
 
-def _child(path: str) -> int:
-    module, function, args, kwargs = pickle.loads(sys.stdin.buffer.read())
+def _read_until_eof(fd: int, deadline: float | None) -> bytes:
+    """Everything until the worker closes its end; TimeoutError at ``deadline`` (monotonic s)."""
+    chunks = []
+    while True:
+        if deadline is not None:
+            left = deadline - time.monotonic()
+            if left <= 0.0 or not select.select([fd], [], [], left)[0]:
+                raise TimeoutError
+        chunk = os.read(fd, 1 << 20)
+        if not chunk:
+            return b"".join(chunks)
+        chunks.append(chunk)
+
+
+def _die_with_parent(parent: int) -> None:
+    """Ask for SIGKILL when the parent dies (Linux), and exit if it already has."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass                       # the stdin watcher below still ends the worker
+    if os.getppid() != parent:         # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _read_exactly(stream: Any, n: int) -> bytes:
+    data = b""
+    while len(data) < n:
+        chunk = stream.read(n - len(data))
+        if not chunk:
+            break
+        data += chunk
+    return data
+
+
+def _watch_lifeline(stream: Any) -> None:
+    """Exit the whole process when the caller closes (or loses) its end of stdin."""
+    while stream.read(65536):
+        pass
+    os._exit(1)
+
+
+def _child(result_fd: int, parent: int) -> int:
+    _die_with_parent(parent)
+    stdin = sys.stdin.buffer
+    header = _read_exactly(stdin, _HEADER.size)
+    if len(header) < _HEADER.size:
+        return 1
+    payload = _read_exactly(stdin, _HEADER.unpack(header)[0])
+    threading.Thread(target=_watch_lifeline, args=(stdin,), daemon=True).start()
+    module, function, args, kwargs = pickle.loads(payload)
     try:
         outcome = ("ok", getattr(importlib.import_module(module), function)(*args, **kwargs))
     except BaseException as exc:  # noqa: BLE001 - everything goes back to the caller
@@ -79,10 +169,10 @@ def _child(path: str) -> int:
     except Exception:  # noqa: BLE001 - an unpicklable result or exception
         data = pickle.dumps(("failed", "".join(traceback.format_exception(outcome[1]))
                              if outcome[0] == "error" else f"unpicklable result of {module}.{function}"))
-    with open(path, "wb") as fh:
+    with os.fdopen(result_fd, "wb") as fh:
         fh.write(data)
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(_child(sys.argv[1]))
+    raise SystemExit(_child(int(sys.argv[1]), int(sys.argv[2])))

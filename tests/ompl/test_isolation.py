@@ -1,0 +1,100 @@
+"""ompl_slip.ompl.isolation: the fresh worker process gets its call and returns its outcome
+through pipes (no file in the temporary folder) and dies with its parent, even a SIGKILLed one.
+
+"A child that kills its parent" stands in for an operator's ``kill -9``: a middle process calls
+:func:`call_in_fresh_process`; the worker writes its pid, SIGKILLs the middle process, then
+would sleep for 60 s. The worker must be gone within seconds.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from ompl_slip.ompl.isolation import WorkerError, call_in_fresh_process
+
+
+def _alive(pid: int) -> bool:
+    """The process exists and is not a zombie (a dead child nobody reaped yet)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_round_trip_and_errors_without_a_temporary_folder(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.setenv("TMPDIR", str(tmp_path / "does-not-exist"))   # no file may be needed
+    assert call_in_fresh_process("math", "hypot", 3.0, 4.0) == 5.0
+    with pytest.raises(ValueError, match="math domain error"):
+        call_in_fresh_process("math", "sqrt", -1.0)
+    big = call_in_fresh_process("builtins", "bytes", 5_000_000)      # >> a pipe's 64 KiB buffer
+    assert big == bytes(5_000_000)
+
+
+def test_a_worker_that_dies_without_a_result(tmp_path: Path) -> None:
+    with pytest.raises(WorkerError, match=r"exited with status 7 and no result"):
+        call_in_fresh_process("os", "_exit", 7)
+
+
+def test_calls_from_several_threads_get_their_own_workers() -> None:
+    out: dict[int, float] = {}
+
+    def call(k: int) -> None:
+        out[k] = call_in_fresh_process("math", "pow", 2.0, float(k))
+
+    threads = [threading.Thread(target=call, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert out == {0: 1.0, 1: 2.0, 2: 4.0, 3: 8.0}
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc to watch the worker")
+def test_the_worker_dies_when_its_parent_is_killed(tmp_path: Path) -> None:
+    pid_file = tmp_path / "worker.pid"
+    work = (f"import os, time; open({str(pid_file)!r}, 'w').write(str(os.getpid())); "
+            "os.kill(os.getppid(), 9); time.sleep(60); open(%r, 'w').write('survived')"
+            % str(tmp_path / "survived"))
+    middle = textwrap.dedent(f"""
+        from ompl_slip.ompl.isolation import call_in_fresh_process
+        call_in_fresh_process("builtins", "exec", {work!r})
+    """)
+    proc = subprocess.run([sys.executable, "-c", middle], timeout=60, capture_output=True, text=True)
+    assert proc.returncode == -9, proc.stderr                # the middle process was SIGKILLed
+    worker = int(pid_file.read_text())
+    deadline = time.monotonic() + 10.0
+    while _alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _alive(worker), "the worker outlived its SIGKILLed parent"
+    assert not (tmp_path / "survived").exists()
+
+
+def test_the_worker_dies_without_prctl_through_its_stdin_lifeline(tmp_path: Path) -> None:
+    """The portable fallback: a worker whose parent closes stdin exits at once."""
+    code = textwrap.dedent("""
+        import os, struct, subprocess, sys, time, pickle
+        r, w = os.pipe()
+        proc = subprocess.Popen([sys.executable, "-m", "ompl_slip.ompl.isolation", str(w),
+                                 str(os.getpid())], stdin=subprocess.PIPE, pass_fds=(w,))
+        os.close(w)
+        payload = pickle.dumps(("time", "sleep", (60,), {}))
+        proc.stdin.write(struct.pack("<Q", len(payload)) + payload)
+        proc.stdin.flush()
+        time.sleep(1.0)
+        t0 = time.monotonic()
+        proc.stdin.close()                      # what the kernel does when the parent dies
+        rc = proc.wait(timeout=20)
+        print(rc, round(time.monotonic() - t0, 2))
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], timeout=60, capture_output=True, text=True)
+    rc, seconds = proc.stdout.split()
+    assert rc == "1" and float(seconds) < 5.0, proc.stdout + proc.stderr
