@@ -98,3 +98,12 @@ def test_the_worker_dies_without_prctl_through_its_stdin_lifeline(tmp_path: Path
     proc = subprocess.run([sys.executable, "-c", code], timeout=60, capture_output=True, text=True)
     rc, seconds = proc.stdout.split()
     assert rc == "1" and float(seconds) < 5.0, proc.stdout + proc.stderr
+
+
+def test_a_worker_past_its_timeout_is_killed() -> None:
+    from ompl_slip.ompl.isolation import WorkerTimeout
+
+    t0 = time.monotonic()
+    with pytest.raises(WorkerTimeout, match=r"time.sleep was still running after 3 s and was killed"):
+        call_in_fresh_process("time", "sleep", 60, timeout=3.0)
+    assert time.monotonic() - t0 < 30.0
