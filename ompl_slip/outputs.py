@@ -218,8 +218,6 @@ def check_output(argument: str, path: "str | os.PathLike[str]",
         st = None
     except OSError as exc:              # a symlink loop, a name too long, a permission problem
         raise ParameterError(f"{argument} {p}: {exc.strerror or exc}") from None
-    if st is None and os.path.islink(p):
-        raise ParameterError(f"{argument} {p}: a symbolic link to a missing file")
     if st is not None and not stat.S_ISREG(st.st_mode):
         kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
         raise ParameterError(f"{argument} {p}: {kind}; give a file name")

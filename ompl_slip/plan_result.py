@@ -142,7 +142,7 @@ class PlanResult:
             traj = self.trajectory(dt)
             doc["trajectory"] = {"dt_s": dt, **{k: _json_list(v) for k, v in traj.as_dict().items()}}
             doc["verification"] = asdict(self.verify(dt))
-        _write_text(path, json.dumps(_finite_or_null(doc), indent=1, allow_nan=False, default=_json_default) + "\n")
+        _write_text(path, json_text(doc, indent=1) + "\n")
 
     def to_csv(self, path: str | os.PathLike[str], dt: float = DEFAULT_DT) -> None:
         """Write the dense trajectory as CSV with the metadata as comment lines."""
@@ -152,7 +152,7 @@ class PlanResult:
         meta = self.metadata()
         with atomic_write(path, newline="", what="the plan") as fh:
             for key, value in meta.items():
-                fh.write(f"# {key}: {json.dumps(value, default=_json_default)}\n")
+                fh.write(f"# {key}: {json_text(value)}\n")
             w = csv.writer(fh)
             cols = Trajectory.columns()
             w.writerow(cols)
@@ -161,8 +161,23 @@ class PlanResult:
                 w.writerow([repr(float(v)) if c != "segment" else int(v) for c, v in zip(cols, row)])
 
 
+def json_text(obj: Any, indent: int | None = None) -> str:
+    """``obj`` as strict JSON (RFC 8259): the one encoder of the package's JSON (files, CLI).
+
+    Non-finite floats (no path: an infinite goal distance; NaN statistics) become ``null``
+    (JSON has no inf or NaN) and nothing else changes: strings are never rewritten (a path
+    containing "NaN" stays itself). numpy scalars and arrays become numbers and lists, paths
+    strings.
+    """
+    return json.dumps(_finite_or_null(obj), indent=indent, allow_nan=False, default=_json_default)
+
+
 def _finite_or_null(obj: Any) -> Any:
     """``obj`` with every non-finite float (no path: inf goal distance) replaced by None."""
+    if isinstance(obj, np.ndarray):
+        obj = obj.tolist()
+    elif isinstance(obj, np.generic):
+        obj = obj.item()
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
@@ -183,6 +198,8 @@ def _json_list(a: np.ndarray) -> list:
 def _json_default(obj: Any) -> Any:
     if isinstance(obj, np.generic):
         return obj.item()
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 

@@ -72,13 +72,20 @@ def test_model_not_traversable(capsys):
 
 
 @pytest.mark.parametrize("args, message", [
+    # the options are named as typed (issue 13.8: not the model's slope/omega/mass)
     (["--slope", "25", "--heading", "0", "--speed", "0.2", "--mass", "60"],
-     "slope 0.436332 rad (25 deg) is outside the model domain"),
+     "--slope 25 deg is outside the model's domain |slope| <= 20 deg"),
     (["--slope", "5", "--heading", "100", "--speed", "0.2", "--mass", "60"],
-     "heading must lie in [0, pi/2] rad"),
+     "--heading must lie in [0, 90] deg (relative to the fall line), got 100"),
     (["--slope", "5", "--heading", "0", "--speed", "0.2", "--mass", "-1"],
-     "mass must be finite and > 0 kg"),
-    (["--slope", "nan", "--heading", "0", "--speed", "0.2", "--mass", "60"], "slope is NaN"),
+     "--mass must be > 0 kg, got -1.0"),
+    (["--slope", "5", "--heading", "0", "--speed", "0.2", "--mass", "601"],
+     "--mass 601 kg is outside the slip model's domain: at most max_mass_ratio x reference_mass"),
+    (["--slope", "5", "--heading", "0", "--speed", "-0.2", "--mass", "60"], "--speed must be >= 0 m/s"),
+    (["--slope", "5", "--heading", "0", "--omega", "inf", "--mass", "60"],
+     "--omega must be a finite real number (in rad/s), got inf"),
+    (["--slope", "nan", "--heading", "0", "--speed", "0.2", "--mass", "60"],
+     "--slope must be a finite real number (in deg), got nan"),
     (["--slope", "5", "--heading", "0", "--speed", "0.2", "--mass", "60", "--alpha", "1"],
      "alpha must lie in the open interval (0, 1)"),
     (["--slope", "5", "--heading", "0", "--speed", "0.2", "--mass", "60", "--wheel-radius", "0"],
@@ -159,7 +166,7 @@ def test_fit_bad_dataset_exits_2(capsys, tmp_path):
 def test_fit_unwritable_output_exits_2(capsys, tmp_path, data_csv):
     code, _, err = _run(capsys, ["fit", str(data_csv), "--output",
                                  str(tmp_path / "no" / "dir" / "m.json")])
-    _assert_usage_error(code, err, "cannot write model file")
+    _assert_usage_error(code, err, "m.json: no such directory")
 
 
 # ---- parser ---------------------------------------------------------------------------------
@@ -195,7 +202,11 @@ def test_fit_not_converged_exits_1(capsys, tmp_path, data_csv, monkeypatch):
         return dataclasses.replace(result, slip_angle_fit=bad)
 
     monkeypatch.setattr(fitting, "fit_slip_model", not_converged)
-    code, out, err = _run(capsys, ["fit", str(data_csv), "--output", str(tmp_path / "m.json")])
+    model = tmp_path / "m.json"
+    model.write_text("the user's good model\n")
+    code, out, err = _run(capsys, ["fit", str(data_csv), "--output", str(model)])
     assert code == 1
-    assert "ompl-slip: warning: the fit did not converge: " in err and "Iteration limit" in err
-    assert (tmp_path / "m.json").exists()       # the best parameters found are still written
+    assert "ompl-slip: warning: the fit did not converge (" in err and "Iteration limit" in err
+    assert f"{model} was not written" in err
+    assert model.read_text() == "the user's good model\n"    # issue 13.2: untouched
+    assert "wrote model" not in out

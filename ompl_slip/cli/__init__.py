@@ -7,20 +7,23 @@ commands share. :data:`COMMANDS` (name -> Command) is the single source of the p
 choices; add a command by adding its module and one entry. Each ``run`` imports what it needs
 lazily, so ``ompl-slip model`` never imports OMPL.
 
-Exit codes: 0 success, 1 the work ran but did not succeed (e.g. a fit that did not converge),
-2 bad input (a one-line ``ompl-slip: error: ...`` on stderr, no traceback).
+Exit codes: 0 success, 1 the work ran but did not succeed (e.g. a fit that did not converge)
+or an output could not be written (a full disk: the existing file is untouched), 2 bad input
+(a one-line ``ompl-slip: error: ...`` on stderr, no traceback), 130 interrupted (Ctrl-C: one
+line, no traceback; outputs are written atomically, so existing files are intact).
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
 from typing import Sequence
 
 from ompl_slip.cli import benchmark, fit, model, plan, riskmap
 from ompl_slip.cli.common import PROG, Command
-from ompl_slip.errors import OmplSlipError
+from ompl_slip.errors import OmplSlipError, OutputError
 
 __all__ = ["COMMANDS", "Command", "build_parser", "main"]
 
@@ -58,6 +61,15 @@ def main(argv: "Sequence[str] | None" = None) -> int:
                         format=f"{PROG}: %(levelname)s: %(message)s")
     try:
         return COMMANDS[args.command].run(args)
+    except KeyboardInterrupt:
+        # A second Ctrl-C during the clean-up ends the process at once (default action) rather
+        # than raising inside OMPL's teardown, where an exception cannot unwind C++ frames.
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except OutputError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 1
     except OmplSlipError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2

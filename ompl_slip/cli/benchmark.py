@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_parent_dirs,
-                                  load_problem, save_figure)
+from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_outputs,
+                                  figure_extensions, load_problem, print_json, save_figure)
+
+#: Extensions of --output (OMPL's log) and --db (SQLite).
+LOG_EXTENSIONS = (".log",)
+DB_EXTENSIONS = (".db", ".sqlite", ".sqlite3")
 
 
 # ompl-slip benchmark
@@ -77,18 +80,21 @@ def run(args: argparse.Namespace) -> int:
     from ompl_slip.errors import ParameterError
     from ompl_slip.ompl.benchmark import run_benchmark
     from ompl_slip.plotting import plot_benchmark
-    from ompl_slip.validation import check_int_at_least, check_positive
+    from ompl_slip.validation import check_int_at_least, check_positive, check_seed
 
     check_int_at_least("--runs", args.runs, 1)
     check_positive("--time", args.time, "s")
     check_positive("--memory", args.memory, "MB")
     if args.append and args.db is None:
         raise ParameterError("--append needs --db")
-    check_parent_dirs(args, ("--output", "--db", "--plot"))
-    problem = load_problem(args)
-    terrain, start, goal = problem.terrain, problem.start, problem.goal
+    if args.seed is not None:
+        check_seed("--seed", args.seed)
     label = args.scenario or args.terrain.stem
     output = args.output if args.output is not None else Path(f"benchmark-{label}.log")
+    check_outputs(args, {"--output": (output, LOG_EXTENSIONS), "--db": (args.db, DB_EXTENSIONS),
+                         "--plot": (args.plot, figure_extensions() if args.plot else None)})
+    problem = load_problem(args)
+    terrain, start, goal = problem.terrain, problem.start, problem.goal
     bar = None if args.no_progress else _ProgressBar()
     try:
         result = run_benchmark(
@@ -104,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         doc = result.as_dict()
         doc.update(terrain=str(terrain.source), plot=str(args.plot) if args.plot else None)
-        print(json.dumps(doc, default=str, allow_nan=True).replace("NaN", "null"))
+        print_json(doc)
     else:
         print(f"{result.name}: {len(result.planners)} planners x {result.run_count} runs, "
               f"{result.time_limit:g} s each, on {terrain.source} "

@@ -15,8 +15,8 @@ from typing import Callable, Sequence
 
 from ompl_slip.errors import OmplSlipError
 
-__all__ = ["PROG", "Command", "add_model_args", "add_terrain_args", "check_parent_dirs", "load_models",
-           "load_problem", "save_figure"]
+__all__ = ["PROG", "Command", "add_model_args", "add_terrain_args", "check_outputs", "figure_extensions",
+           "load_models", "load_problem", "print_json", "save_figure"]
 
 PROG = "ompl-slip"
 
@@ -97,22 +97,55 @@ def load_models(args: argparse.Namespace):
     return rover, model, RiskModel(alpha=alpha)
 
 
-def check_parent_dirs(args: argparse.Namespace, flags: Sequence[str]) -> None:
-    """Each output option's directory exists (one line naming the option)."""
-    from ompl_slip.errors import ParameterError
-
-    for flag in flags:
-        path = getattr(args, flag.lstrip("-").replace("-", "_"))
-        if path is not None and not path.parent.is_dir():
-            raise ParameterError(f"{flag} {path}: no such directory {path.parent}")
+#: Input options whose files an output may not replace (the commands that have them).
+INPUT_OPTIONS = ("--terrain", "--slip-model")
 
 
-def save_figure(fig, path: Path) -> None:
-    """Write a matplotlib figure; a failure is one line naming the file."""
+def figure_extensions() -> tuple[str, ...]:
+    """The image extensions matplotlib can write (``.png``, ``.svg``, ``.pdf``...)."""
+    from matplotlib.figure import Figure
+
+    return tuple("." + k for k in sorted(Figure().canvas.get_supported_filetypes()))
+
+
+def check_outputs(args: argparse.Namespace, outputs: "dict[str, tuple[Path | None, Sequence[str] | None]]",
+                  inputs: "dict[str, Path | None] | None" = None) -> None:
+    """Validate every output option before any work (:func:`ompl_slip.outputs.check_outputs`).
+
+    ``outputs`` maps an option to (path, allowed extensions); the inputs are ``inputs`` plus
+    the command's :data:`INPUT_OPTIONS` (and a scenario's terrain file). One line naming the option.
+    """
+    from ompl_slip import outputs as out
+
+    files: dict[str, Path | None] = dict(inputs or {})
+    for flag in INPUT_OPTIONS:
+        files.setdefault(flag, getattr(args, flag.lstrip("-").replace("-", "_"), None))
+    if getattr(args, "scenario", None):
+        from ompl_slip.terrain_io import load_scenario
+
+        try:
+            files["--scenario"] = Path(load_scenario(args.scenario).terrain_file)
+        except (AttributeError, OmplSlipError):
+            pass                        # an unknown scenario is reported by the loader
+    out.check_outputs(outputs, inputs=files)
+
+
+def save_figure(fig, path: Path, dpi: int = 110) -> None:
+    """Write a matplotlib figure atomically; a failure is one line naming the file."""
+    from ompl_slip.outputs import atomic_path
+
     try:
-        fig.savefig(path, dpi=110)
-    except (OSError, ValueError) as exc:
+        with atomic_path(path, what="plot") as tmp:
+            fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".").lower() or None)
+    except ValueError as exc:
         raise OmplSlipError(f"{path}: cannot write plot: {exc}") from None
+
+
+def print_json(doc) -> None:
+    """Print ``doc`` as one line of strict JSON (the package's one encoder, ``plan_result.json_text``)."""
+    from ompl_slip.plan_result import json_text
+
+    print(json_text(doc))
 
 
 def load_problem(args: argparse.Namespace):

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import PROG, Command
-from ompl_slip.errors import OmplSlipError
+from ompl_slip.cli.common import PROG, Command, check_outputs, figure_extensions, print_json, save_figure
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -34,32 +32,33 @@ def run(args: argparse.Namespace) -> int:
     from ompl_slip.fitting import fit_slip_model
     from ompl_slip.slip_model import DEFAULT_MAX_SLOPE, DEFAULT_REFERENCE_MASS
 
+    output = args.output if args.output is not None else args.data.with_suffix(".model.json")
+    check_outputs(args, {"--output": (output, (".json",)),
+                         "--plot": (args.plot, figure_extensions() if args.plot else None)},
+                  inputs={"DATA.csv": args.data})
     data = read_dataset(args.data, wheel_radius=(DEFAULT_WHEEL_RADIUS if args.wheel_radius is None
                                                  else args.wheel_radius))
     max_slope = DEFAULT_MAX_SLOPE if args.max_slope is None else math.radians(args.max_slope)
     result = fit_slip_model(
         data, reference_mass=DEFAULT_REFERENCE_MASS if args.reference_mass is None
         else args.reference_mass, max_slope=max_slope)
-    output = args.output if args.output is not None else args.data.with_suffix(".model.json")
-    result.save(output)
+    if result.success:                  # a fit that did not converge never replaces a model file
+        result.save(output)
     if args.plot is not None:
         from ompl_slip.plotting import plot_fit
 
-        fig = plot_fit(result.model, data)["figure"]
-        try:
-            fig.savefig(args.plot, dpi=120)
-        except (OSError, ValueError) as exc:
-            raise OmplSlipError(f"{args.plot}: cannot write plot: {exc}") from None
+        save_figure(plot_fit(result.model, data)["figure"], args.plot, dpi=120)
     m = result.model
     if args.json:
-        print(json.dumps({
+        print_json({
             "dataset": str(args.data), "n_samples": result.n_samples, "a": list(m.a),
             "b": list(m.b), "reference_mass_kg": m.reference_mass,
             "max_slope_deg": math.degrees(m.max_slope), "rmse_slip_ratio": result.rmse_slip_ratio,
             "rmse_slip_angle_rad": result.rmse_slip_angle, "success": result.success,
             "messages": list(result.messages), "warnings": list(result.warnings),
-            "output": str(output), "plot": str(args.plot) if args.plot else None,
-        }))
+            "output": str(output) if result.success else None,
+            "plot": str(args.plot) if args.plot else None,
+        })
     else:
         print(f"fitted {result.n_samples} cases from {args.data} "
               f"(m0 = {m.reference_mass:g} kg, max slope {math.degrees(m.max_slope):g} deg)")
@@ -67,12 +66,13 @@ def run(args: argparse.Namespace) -> int:
         print("b = " + "  ".join(f"{v:.6g}" for v in m.b))
         print(f"RMSE slip ratio = {result.rmse_slip_ratio:.6g}, "
               f"RMSE slip angle = {result.rmse_slip_angle:.6g} rad")
-        print(f"wrote model to {output}")
+        if result.success:
+            print(f"wrote model to {output}")
         if args.plot is not None:
             print(f"wrote plot to {args.plot}")
     if not result.success:
-        print(f"{PROG}: warning: the fit did not converge: {'; '.join(result.messages)}",
-              file=sys.stderr)
+        print(f"{PROG}: warning: the fit did not converge ({'; '.join(result.messages)}); "
+              f"{output} was not written", file=sys.stderr)
         return 1
     return 0
 

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
-from ompl_slip.cli.common import Command
+from ompl_slip.cli.common import Command, print_json
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -31,25 +30,41 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ompl_slip.dataset import DEFAULT_WHEEL_RADIUS
+    from ompl_slip.errors import ParameterError
     from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
     from ompl_slip.slip_model import SlipModel
-    from ompl_slip.validation import check_positive
+    from ompl_slip.validation import check_finite, check_nonnegative, check_positive
 
     model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
-    risk = RiskModel(alpha=DEFAULT_ALPHA if args.alpha is None else args.alpha)
+    alpha = DEFAULT_ALPHA if args.alpha is None else check_finite("--alpha", args.alpha)
+    if not 0.0 < alpha < 1.0:
+        raise ParameterError(f"--alpha must lie in the open interval (0, 1), got {args.alpha!r}")
+    risk = RiskModel(alpha=alpha)
     radius = check_positive("--wheel-radius", DEFAULT_WHEEL_RADIUS if args.wheel_radius is None
                             else args.wheel_radius, "m")
-    omega = args.omega if args.omega is not None else args.speed / radius
-    s, beta = model.slip(math.radians(args.slope), math.radians(args.heading), omega, args.mass)
+    # The options, named as the user typed them (the model's own errors say slope/omega/mass).
+    limit = math.degrees(model.max_slope)
+    slope = check_finite("--slope", args.slope, "deg")
+    if abs(slope) > limit:
+        raise ParameterError(f"--slope {slope:g} deg is outside the model's domain |slope| <= {limit:.4g} deg")
+    heading = check_finite("--heading", args.heading, "deg")
+    if not 0.0 <= heading <= 90.0:
+        raise ParameterError(f"--heading must lie in [0, 90] deg (relative to the fall line), got {heading:g}")
+    if args.omega is not None:
+        omega = check_nonnegative("--omega", args.omega, "rad/s")
+    else:
+        omega = check_nonnegative("--speed", args.speed, "m/s") / radius
+    model.check_mass(check_positive("--mass", args.mass, "kg"), "--mass")
+    s, beta = model.slip(math.radians(slope), math.radians(heading), omega, args.mass)
     rho_s, rho_b = risk.risks(s, beta)
     traversable = risk.traversable(s, beta)
     if args.json:
-        print(json.dumps({
+        print_json({
             "slope_deg": args.slope, "heading_deg": args.heading, "omega_radps": omega,
             "mass_kg": args.mass, "alpha": risk.alpha, "slip_ratio": s, "slip_angle_rad": beta,
             "rho_slip_ratio": rho_s, "rho_slip_angle": rho_b, "traversable": traversable,
             "slip_model": str(args.slip_model) if args.slip_model else None,
-        }))
+        })
         return 0
     speed = f" ({args.speed:g} m/s)" if args.speed is not None else ""
     print(f"slope {args.slope:g} deg, heading {args.heading:g} deg, omega {omega:.4g} rad/s{speed}, "

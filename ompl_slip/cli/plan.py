@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_parent_dirs,
-                                  load_problem, save_figure)
+from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_outputs,
+                                  figure_extensions, load_problem, print_json, save_figure)
 
 
 #: Files ``plan --output`` writes, by extension.
@@ -38,7 +37,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def _check_plan_args(args: argparse.Namespace) -> None:
     """Everything that can be checked before loading files and planning (names the option)."""
-    from ompl_slip.errors import ParameterError, unknown_name
+    from ompl_slip.errors import unknown_name
     from ompl_slip.ompl.glue import PROPAGATORS
     from ompl_slip.ompl.registry import PLANNERS
     from ompl_slip.validation import check_positive, check_seed
@@ -51,17 +50,8 @@ def _check_plan_args(args: argparse.Namespace) -> None:
         check_positive("--time", args.time, "s")
     if args.seed is not None:
         check_seed("--seed", args.seed)
-    if args.output is not None and args.output.suffix.lower() not in PLAN_OUTPUTS:
-        raise ParameterError(f"--output {args.output}: unknown extension {args.output.suffix or '(none)'!r}; "
-                             f"valid: {', '.join(PLAN_OUTPUTS)}")
-    if args.plot is not None:
-        from matplotlib.figure import Figure
-
-        kinds = Figure().canvas.get_supported_filetypes()
-        if args.plot.suffix.lower().lstrip(".") not in kinds:
-            raise ParameterError(f"--plot {args.plot}: unknown image extension {args.plot.suffix or '(none)'!r}; "
-                                 f"valid: {', '.join('.' + k for k in sorted(kinds))}")
-    check_parent_dirs(args, ("--output", "--plot"))
+    check_outputs(args, {"--output": (args.output, PLAN_OUTPUTS),
+                         "--plot": (args.plot, figure_extensions() if args.plot else None)})
 
 
 def run(args: argparse.Namespace) -> int:
@@ -99,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         doc.update(n_states=len(result.states), verification=asdict(ver) if ver else None,
                    output=str(args.output) if args.output else None,
                    plot=str(args.plot) if args.plot and has_path else None)
-        print(json.dumps(doc, default=str, allow_nan=True).replace("NaN", "null").replace("Infinity", "null"))
+        print_json(doc)
     else:
         seed = f", seed {args.seed}" if args.seed is not None else ""
         print(f"terrain {terrain.source}: {terrain.shape[0]} x {terrain.shape[1]} cells of {terrain.cell_size:g} m")

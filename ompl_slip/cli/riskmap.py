@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
-from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, check_parent_dirs, load_models,
-                                  save_figure)
+from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, check_outputs, figure_extensions,
+                                  load_models, print_json, save_figure)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -20,8 +19,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", type=Path, default=None, metavar="PNG",
                    help="write a figure: top safe speed and safe-heading fraction over the "
                         "terrain, with best-heading arrows")
-    p.add_argument("--output", "-o", type=Path, default=None, metavar="NPZ",
-                   help="write the arrays (numpy .npz, see RiskMap.save)")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="PATH.npz",
+                   help="write the arrays (numpy .npz, see RiskMap.save; the name must end in .npz)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -39,7 +38,8 @@ def run(args: argparse.Namespace) -> int:
     for flag, value in (("--resolution", args.resolution), ("--cell-size", args.cell_size)):
         if value is not None:
             check_positive(flag, value, "m")
-    check_parent_dirs(args, ("--plot", "--output"))
+    check_outputs(args, {"--output": (args.output, (".npz",)),
+                         "--plot": (args.plot, figure_extensions() if args.plot else None)})
     terrain = Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size)
     rm = risk_map(terrain, rover, model, risk, speed=speed)
     if args.output is not None:
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         save_figure(fig, args.plot)
     st = rm.summary()
     if args.json:
-        print(json.dumps({
+        print_json({
             "terrain": str(args.terrain), "shape": list(terrain.shape),
             "cell_size_m": terrain.cell_size, "alpha": rm.alpha, "mass_kg": rm.mass,
             "max_speed_mps": rm.max_speed, "speed_mps": rm.speed,
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
             "slip_model": str(args.slip_model) if args.slip_model else None,
             "output": str(args.output) if args.output else None,
             "plot": str(args.plot) if args.plot else None,
-        }))
+        })
         return 0
     ny, nx = terrain.shape
     print(f"terrain {args.terrain}: {ny} x {nx} cells of {terrain.cell_size:g} m, "
