@@ -177,7 +177,7 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     radius = check_positive("wheel_radius", wheel_radius, "m")
     name = os.fspath(path)
     try:
-        fh = open(path, newline="", encoding="utf-8")
+        fh = open(path, newline="", encoding="utf-8-sig")  # a BOM (Excel) is not part of the header
     except FileNotFoundError:
         raise DatasetError(f"{name}: no such dataset file") from None
     except OSError as exc:

@@ -57,8 +57,12 @@ def one_line(exc: BaseException) -> str:
 
 def check_path(path: Path) -> None:
     """Raise a TerrainError if ``path`` does not exist or is a directory."""
-    if not path.exists():
-        raise TerrainError(f"{path}: no such file")
+    try:
+        os.stat(path)
+    except FileNotFoundError:
+        raise TerrainError(f"{path}: no such file") from None
+    except OSError as exc:              # a symbolic link loop, a permission problem...
+        raise TerrainError(f"{path}: cannot open: {exc.strerror or exc}") from None
     if path.is_dir():
         raise TerrainError(f"{path}: is a directory, not a terrain file")
 

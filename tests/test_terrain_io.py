@@ -271,3 +271,26 @@ def test_mesh_window_by_bounds(plane_mesh, plane_height):
         Terrain.from_mesh(mesh, 0.1, bounds=(5.0, 5.0, 6.0, 6.0))
     with pytest.raises(TerrainError, match=r"empty window: bounds \(1, 1, 0, 2\) need xmax > xmin"):
         Terrain.from_mesh(mesh, 0.1, bounds=(1.0, 1.0, 0.0, 2.0))
+
+
+# ---- messages that said the wrong thing (issue 13.8) ---------------------------------------------
+
+
+def test_misleading_file_messages(tmp_path):
+    from ompl_slip.exchange.mesh import read_mesh
+
+    loop = tmp_path / "loop.ply"
+    loop.symlink_to(loop)
+    with pytest.raises(TerrainError, match=r"loop\.ply: cannot open: Too many levels of symbolic links"):
+        Terrain.load(loop)
+    garbage = tmp_path / "garbage.gltf"   # trimesh then looks for "model.gltf"
+    garbage.write_text("this is not glTF")
+    with pytest.raises(TerrainError, match=r"garbage\.gltf: cannot read as a mesh: the file is corrupt or "
+                                           r"refers to a file that is missing"):
+        Terrain.load(garbage)
+    # a 1e300 m right triangle has area 5e599 m^2, not zero: the check works in units of its extent
+    big = trimesh.Trimesh(vertices=[[0, 0, 0], [1e300, 0, 0], [0, 1e300, 0]], faces=[[0, 1, 2]], process=False)
+    assert len(read_mesh(big).faces) == 1
+    huge = trimesh.Trimesh(vertices=[[0, 0, 0], [1e308, 0, 0], [-1e308, 1, 0]], faces=[[0, 1, 2]], process=False)
+    with pytest.raises(TerrainError, match="coordinates up to 1e\\+308 m: their differences overflow"):
+        read_mesh(huge)

@@ -114,6 +114,11 @@ def read_mesh(source: Any, up_axis: str = "z") -> "trimesh.Trimesh":
             # module: for a mesh file that means the content is neither its binary nor its text form
             raise TerrainError(f"{name}: cannot read as a mesh: the file is corrupt or not a "
                                f"{suffix.lstrip('.').upper()} file (neither its binary nor its text form)") from None
+        except FileNotFoundError as exc:
+            # the file exists (check_path): trimesh's loader looked for another one, which text
+            # glTF does for its buffers and for garbage it took as JSON ("model.gltf")
+            raise TerrainError(f"{name}: cannot read as a mesh: the file is corrupt or refers to a "
+                               f"file that is missing (trimesh: {one_line(exc)})") from None
         except Exception as exc:  # trimesh raises many types on bad data
             raise TerrainError(f"{name}: cannot read as a mesh ({one_line(exc)})") from None
     elif isinstance(source, (trimesh.Trimesh, trimesh.Scene)):
@@ -151,11 +156,19 @@ def read_mesh(source: Any, up_axis: str = "z") -> "trimesh.Trimesh":
         raise TerrainError(f"{name}: {int(bad.sum())} vertices are not finite (NaN or inf)")
     vertices = vertices @ UP_AXES[up_axis].T
 
-    tri = vertices[faces]
+    with np.errstate(over="ignore", invalid="ignore"):     # an overflow is reported just below
+        span = np.ptp(vertices[used], axis=0)
+    if not np.isfinite(span).all():
+        raise TerrainError(f"{name}: coordinates up to {float(np.abs(vertices[used]).max()):.3g} m: their "
+                           "differences overflow; not a terrain in metres")
+    # degenerate faces in coordinates divided by the extent: no square of a huge coordinate
+    # (a 1e300 m triangle) overflows into "degenerate"
+    top = float(span.max())
+    extent = max(top * float(np.linalg.norm(span / top)) if top > 0.0 else 0.0, TOL.zero)
+    tri = vertices[faces] / extent
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area2 = np.linalg.norm(cross, axis=1)
-    extent = float(np.linalg.norm(np.ptp(vertices[used], axis=0)))
-    degenerate = area2 <= TOL.degenerate_face_area * max(extent, TOL.zero) ** 2
+    degenerate = area2 <= TOL.degenerate_face_area
     if degenerate.all():
         raise TerrainError(f"{name}: all {len(faces)} faces are degenerate (zero area)")
     if degenerate.any():

@@ -29,6 +29,7 @@ from ompl_slip.ompl.glue import SlipRiskValidityChecker
 from ompl_slip.ompl.registry import PLANNERS, BuildContext, build_planner
 from ompl_slip.plan_result import PlanResult
 from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, PlanningOptions, Problem
+from ompl_slip.riskmap import risk_limits
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
@@ -268,6 +269,10 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
     ss.setStatePropagator(checker.propagate)
 
     # the start: standing still; refuse a start that is unsafe already
+    if not risk_limits(slip_model, problem.risk).standstill_safe:
+        raise PlanningError(f"standing still is unsafe everywhere with these models (the risks at "
+                            f"s = a5 = {slip_model.a[4]:g}, beta = b5 = {slip_model.b[4]:g} are >= 1 at "
+                            f"alpha {problem.risk.alpha:g}): nothing is traversable; check the slip model's a5, b5")
     x, y, yaw = start
     checker.register(x, y, yaw)
     bs, bb, _, _ = checker.step_risks(x, y, yaw, checker.record_of(x, y, yaw))
