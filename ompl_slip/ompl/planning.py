@@ -24,7 +24,7 @@ from ompl import control as oc
 from ompl import util as ou
 
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
-from ompl_slip.ompl import seeding
+from ompl_slip.ompl import interrupts, seeding
 from ompl_slip.ompl.glue import SlipRiskValidityChecker
 from ompl_slip.ompl.registry import PLANNERS, BuildContext, build_planner
 from ompl_slip.plan_result import PlanResult
@@ -269,10 +269,12 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
     ss.setStatePropagator(checker.propagate)
 
     # the start: standing still; refuse a start that is unsafe already
-    if not risk_limits(slip_model, problem.risk).standstill_safe:
-        raise PlanningError(f"standing still is unsafe everywhere with these models (the risks at "
-                            f"s = a5 = {slip_model.a[4]:g}, beta = b5 = {slip_model.b[4]:g} are >= 1 at "
-                            f"alpha {problem.risk.alpha:g}): nothing is traversable; check the slip model's a5, b5")
+    if not risk_limits(slip_model, problem.risk).standstill_safe:    # the same on every slope: say so
+        rs, rb = problem.risk.risks(slip_model.a[4], slip_model.b[4])
+        raise PlanningError(f"standing still is unsafe everywhere with these models, so the start is "
+                            f"already unsafe standing still: rho(R_s) = {rs:.3f}, rho(R_beta) = {rb:.3f} at "
+                            f"s = a5 = {slip_model.a[4]:g}, beta = b5 = {slip_model.b[4]:g} (both must be "
+                            f"< 1): nothing is traversable")
     x, y, yaw = start
     checker.register(x, y, yaw)
     bs, bb, _, _ = checker.step_risks(x, y, yaw, checker.record_of(x, y, yaw))
@@ -316,7 +318,7 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
     ss.setup()
 
     t0 = time.perf_counter()
-    status = ss.solve(time_limit)
+    status = interrupts.solve(ss, time_limit)   # Ctrl-C stops the planner, then raises
     solve_time = time.perf_counter() - t0
     pdef = ss.getProblemDefinition()
     exact = bool(pdef.hasExactSolution())

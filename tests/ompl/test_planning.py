@@ -139,7 +139,9 @@ def test_bad_requests(slope15, kwargs, error, match):
 def test_unsafe_start_is_refused(slope15):
     # standing still, s = a5: rho_s = |a5| / 0.1 + sigma_s phi(Phi^-1(0.7)) / 0.3
     #   = 0.335 + 0.6 * 0.347693 / 0.3 = 0.335 + 0.695386 = 1.030 >= 1 with sigma_s = 0.6
-    with pytest.raises(PlanningError, match=r"already unsafe standing still: rho\(R_s\) = 1.030"):
+    # the standstill risk is the same on every slope, and the message says so (issue 13.8)
+    with pytest.raises(PlanningError, match=r"^standing still is unsafe everywhere with these models, so "
+                                            r"the start is already unsafe standing still: rho\(R_s\) = 1.030"):
         plan(slope15, START, GOAL, risk=RiskModel(sigma_s=0.6))
 
 
