@@ -110,6 +110,10 @@ def normals_from_gradient(gradient: NDArray[np.float64]) -> NDArray[np.float64]:
     gradient = np.asarray(gradient, dtype=float)
     n = np.concatenate([-gradient, np.ones(gradient.shape[:-1] + (1,))], axis=-1)
     n[np.isnan(gradient).any(axis=-1)] = np.nan
+    # divided by its largest component first, so that a huge gradient (a 1e200 m cliff) gives a
+    # vertical normal instead of squaring into inf and coming out level
+    with np.errstate(invalid="ignore"):   # an infinite gradient: NaN, not a guess
+        n = n / np.max(np.abs(n), axis=-1, keepdims=True)
     return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
 

@@ -93,3 +93,19 @@ def test_footprint_gradient_averages_a_crease():
     slope = np.degrees(np.arctan(g[10, :, 0]))
     assert 3.0 < slope[20] < 7.0
     assert (slope >= -TOL.terrain_slope).all() and (slope <= 10 + 1e-9).all()
+
+
+def test_a_huge_gradient_is_vertical_not_level():
+    """Issue 13: heights in 1e200 m steps planned as flat ground (the squares overflowed to inf)."""
+    n = raster.normals_from_gradient(np.array([[1e200, 0.0], [0.0, 1e-3], [math.inf, 0.0], [math.nan, 0.0]]))
+    slope = raster.slope_from_normals(n)
+    assert slope[0] == pytest.approx(math.pi / 2, abs=1e-12)          # atan(1e200) = 90 deg
+    assert slope[1] == pytest.approx(math.atan(1e-3), rel=1e-12)
+    assert np.isnan(slope[2]) and np.isnan(slope[3])                   # cannot see: says NaN
+
+
+def test_a_terrain_of_huge_steps_is_not_traversable(tmp_path):
+    from ompl_slip import Terrain
+
+    t = Terrain.from_heightmap(np.arange(100.0).reshape(10, 10) * 1e200, 0.5)
+    assert np.nanmin(t.slope_magnitude) > math.radians(89.0)
