@@ -233,14 +233,15 @@ def main(argv: "list[str] | None" = None) -> int:
     from ompl_slip.errors import OmplSlipError
     from ompl_slip.sweep import alpha_cases, mass_cases, ramp_band, run_sweep
     from ompl_slip.terrain_io import load_scenario
+    from ompl_slip.validation import check_seed
 
     try:
         if args.runs < 1:
             raise OmplSlipError(f"--runs must be an integer >= 1, got {args.runs}")
         if not (math.isfinite(args.time) and args.time > 0.0):
             raise OmplSlipError(f"--time must be > 0 s, got {args.time!r}")
-        if args.seed < 0:
-            raise OmplSlipError(f"--seed must be a non-negative integer, got {args.seed}")
+        check_seed("--seed", args.seed)                          # the runs use seeds N .. N + runs - 1
+        check_seed("--seed + --runs - 1", args.seed + args.runs - 1)
         try:
             args.out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -258,6 +259,9 @@ def main(argv: "list[str] | None" = None) -> int:
         result = run_sweep(fig11 + fig12, SCENARIO, runs=args.runs, base_seed=args.seed,
                            terrain=terrain, workers=args.workers, scheduler=args.scheduler,
                            progress=progress_printer(args.runs), output=args.out / "runs.csv")
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
     except OmplSlipError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
