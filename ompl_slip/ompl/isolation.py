@@ -134,26 +134,32 @@ def _die_with_parent(parent: int) -> None:
         os._exit(1)
 
 
-def _read_exactly(stream: Any, n: int) -> bytes:
-    data = b""
-    while len(data) < n:
-        chunk = stream.read(n - len(data))
+def _read_exactly(fd: int, n: int) -> bytes:
+    chunks, left = [], n
+    while left > 0:
+        chunk = os.read(fd, min(left, 1 << 20))
         if not chunk:
             break
-        data += chunk
-    return data
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
 
 
-def _watch_lifeline(stream: Any) -> None:
-    """Exit the whole process when the caller closes (or loses) its end of stdin."""
-    while stream.read(65536):
+def _watch_lifeline(fd: int) -> None:
+    """Exit the whole process when the caller closes (or loses) its end of stdin.
+
+    Reads the raw descriptor with ``os.read``, never ``sys.stdin``: a daemon thread blocked
+    inside a buffered reader holds its lock, and the interpreter's shutdown then aborts
+    ("could not acquire lock for <stdin> at interpreter shutdown", SIGABRT).
+    """
+    while os.read(fd, 65536):
         pass
     os._exit(1)
 
 
 def _child(result_fd: int, parent: int) -> int:
     _die_with_parent(parent)
-    stdin = sys.stdin.buffer
+    stdin = os.dup(0)                  # raw reads only; sys.stdin is never used
     header = _read_exactly(stdin, _HEADER.size)
     if len(header) < _HEADER.size:
         return 1

@@ -107,3 +107,31 @@ def test_a_worker_past_its_timeout_is_killed() -> None:
     with pytest.raises(WorkerTimeout, match=r"time.sleep was still running after 3 s and was killed"):
         call_in_fresh_process("time", "sleep", 60, timeout=3.0)
     assert time.monotonic() - t0 < 30.0
+
+
+def test_an_interrupted_worker_exits_cleanly_not_by_abort():
+    """Ctrl-C reaches the worker too (one process group). Its stdin watcher must not hold the
+    buffered stdin's lock at shutdown: "Fatal Python error: could not acquire lock for <stdin>
+    at interpreter shutdown" is an abort (SIGABRT, rc -6), the race issue 13.6 saw."""
+    code = textwrap.dedent("""
+        import os, pickle, signal, struct, subprocess, sys, time
+        r, w = os.pipe()
+        proc = subprocess.Popen([sys.executable, "-m", "ompl_slip.ompl.isolation", str(w),
+                                 str(os.getpid())], stdin=subprocess.PIPE, stderr=subprocess.PIPE,
+                                pass_fds=(w,))
+        os.close(w)
+        payload = pickle.dumps(("time", "sleep", (60,), {}))
+        proc.stdin.write(struct.pack("<Q", len(payload)) + payload)
+        proc.stdin.flush()
+        time.sleep(2.0)                               # the worker is inside time.sleep
+        proc.send_signal(signal.SIGINT)
+        data = b""
+        while chunk := os.read(r, 65536):
+            data += chunk
+        rc = proc.wait(timeout=30)
+        err = proc.stderr.read().decode()
+        kind, value = pickle.loads(data)
+        print(rc, kind, type(value).__name__, "Fatal Python error" in err)
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], timeout=90, capture_output=True, text=True)
+    assert proc.stdout.split() == ["0", "error", "KeyboardInterrupt", "False"], proc.stdout + proc.stderr
