@@ -120,18 +120,26 @@ def test_an_interrupted_worker_exits_cleanly_not_by_abort():
                                  str(os.getpid())], stdin=subprocess.PIPE, stderr=subprocess.PIPE,
                                 pass_fds=(w,))
         os.close(w)
-        payload = pickle.dumps(("time", "sleep", (60,), {}))
+        work = "import sys, time; sys.stderr.write('ready' + chr(10)); sys.stderr.flush(); time.sleep(60)"
+        payload = pickle.dumps(("builtins", "exec", (work,), {}))
         proc.stdin.write(struct.pack("<Q", len(payload)) + payload)
         proc.stdin.flush()
-        time.sleep(2.0)                               # the worker is inside time.sleep
+        before = []
+        while (line := proc.stderr.readline()) not in (b"ready\\n", b""):   # the worker is inside the call
+            before.append(line)
+        time.sleep(0.2)
         proc.send_signal(signal.SIGINT)
         data = b""
         while chunk := os.read(r, 65536):
             data += chunk
         rc = proc.wait(timeout=30)
         err = proc.stderr.read().decode()
+        if not data:
+            sys.exit("no result; worker stderr: " + b"".join(before).decode() + err)
         kind, value = pickle.loads(data)
         print(rc, kind, type(value).__name__, "Fatal Python error" in err)
     """)
     proc = subprocess.run([sys.executable, "-c", code], timeout=90, capture_output=True, text=True)
-    assert proc.stdout.split() == ["0", "error", "KeyboardInterrupt", "False"], proc.stdout + proc.stderr
+    rc, kind, error, fatal = proc.stdout.split()
+    assert rc in ("0", "-2"), proc.stdout + proc.stderr       # -2: ended by its SIGINT; -6 was the abort
+    assert (kind, error, fatal) == ("error", "KeyboardInterrupt", "False"), proc.stdout + proc.stderr
