@@ -16,8 +16,10 @@ W_TOP = 0.3 / 0.168          # wheel speed of the 0.3 m/s top speed, rad/s
 
 
 def test_defaults_are_filled_in_once(flat_terrain):
-    p = Problem(flat_terrain, [1, 1, 0], (8, 8, 1.0), rover=None, risk=None)
-    assert p.start == START and p.goal == GOAL          # floats; the goal's yaw is dropped
+    p = Problem(flat_terrain, [1, 1, 0], (8, 8), rover=None, risk=None)
+    assert p.start == START and p.goal == GOAL          # floats
+    with pytest.raises(ParameterError, match=r"goal must have 2 values"):  # a goal yaw: refused (#13.8)
+        Problem(flat_terrain, START, (8, 8, 1.0))
     assert p.goal_tolerance == DEFAULT_GOAL_TOLERANCE == 0.5
     assert p.rover == Rover() and p.risk == RiskModel() and p.options == PlanningOptions()
     assert p.propagator == "ideal" and p.step_size == 0.25
@@ -25,7 +27,7 @@ def test_defaults_are_filled_in_once(flat_terrain):
 
 @pytest.mark.parametrize("kwargs, error, match", [
     (dict(start=(20.0, 1.0, 0.0)), PlanningError, r"start \(20, 1\) is outside the terrain's bounds"),
-    (dict(goal=(8.0, math.nan)), ParameterError, "goal y must be finite"),
+    (dict(goal=(8.0, math.nan)), ParameterError, "goal y must be a finite real number, got nan"),
     (dict(start=(1.0, 1.0)), ParameterError, "start must have 3 values"),
     (dict(goal_tolerance=0.0), ParameterError, "goal_tolerance"),
     (dict(propagator="fast"), UnknownNameError, "propagator"),
