@@ -327,7 +327,7 @@ def _result(case: Case, run: RunSpec, outcome: RunOutcome) -> RunResult:
 
 def _resolve_problem(scenario: str | None, terrain: Terrain | None, start, goal,
                      goal_tolerance: float | None):
-    from ompl_slip.ompl.planning import DEFAULT_GOAL_TOLERANCE
+    from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE
     from ompl_slip.terrain_io import load_scenario
 
     sc = load_scenario(scenario) if scenario is not None else None

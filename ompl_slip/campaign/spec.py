@@ -67,7 +67,7 @@ class Site:
     start : (x, y, yaw) : (m, m, deg), optional
     goal : (x, y) : (m, m), optional
     goal_tolerance : float, m, optional
-        Default: the scenario's, else :data:`ompl_slip.ompl.planning.DEFAULT_GOAL_TOLERANCE`.
+        Default: the scenario's, else :data:`ompl_slip.problem.DEFAULT_GOAL_TOLERANCE`.
     resolution : float, m, optional
         Raster cell size; default the scenario's, else :meth:`Terrain.load`'s.
     cell_size : float, m, optional
@@ -109,7 +109,7 @@ class Site:
         elif sc is not None:
             tol = sc.goal_tolerance
         else:
-            from ompl_slip.ompl.planning import DEFAULT_GOAL_TOLERANCE
+            from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE
 
             tol = DEFAULT_GOAL_TOLERANCE
         return (terrain, (float(start[0]), float(start[1]), math.radians(float(start[2]))),
