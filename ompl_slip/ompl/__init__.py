@@ -19,13 +19,20 @@ sst, pdst, syclop
     (Plaku, Kavraki & Vardi 2010) as ``ob.Planner`` subclasses.
 objectives
     SST's optimisation objectives (time, time + risk).
+optimal
+    Steered RRT*: OMPL's geometric optimal planners over SE2 with each motion steered and driven
+    through the checker (the registry's asymptotically optimal planner, time objective).
 optimizing, stepper
     ``plan(..., optimize=SECONDS)``: the path optimiser wired to the checker's step check.
-benchmark
+embedding
+    ``checker.wrap`` for a user's propagator and control convention; verification of a user's
+    ``oc.PathControl``.
+benchmark, benchmark_log
     ``ompl.tools.Benchmark`` runs with the slip quantities as run properties; Planner Arena's
-    database.
-seeding, isolation
-    OMPL's process-wide generator (seeded once per process) and runs in fresh processes.
+    database; OMPL's log checked before it replaces an existing one.
+seeding, isolation, interrupts
+    OMPL's process-wide generator (seeded once per process); runs in fresh processes; Ctrl-C during
+    a solve.
 
 Nothing is imported here eagerly, so that importing :mod:`ompl_slip` does not import OMPL.
 """
