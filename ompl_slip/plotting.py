@@ -483,6 +483,24 @@ def plot_sweep(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str],
     return fig, axes
 
 
+def _boxes(ax: Any, data: Sequence[Sequence[float]], names: Sequence[str], ylabel: str, title: str) -> None:
+    """One box (and its points) per name at x = 1, 2, ...; "none solved" where there is no data."""
+    pos = np.arange(1, len(names) + 1)
+    present = [i for i, d in enumerate(data) if len(d)]
+    if present:
+        ax.boxplot([data[i] for i in present], positions=pos[present], widths=0.5)
+    for i, d in enumerate(data):
+        ax.plot(np.full(len(d), pos[i]), d, ".", color="C0", alpha=0.5)
+        if not len(d):
+            ax.text(pos[i], 0.5, "none solved", transform=ax.get_xaxis_transform(),
+                    ha="center", va="center", rotation=90, color="0.4", fontsize="small")
+    ax.set_xticks(pos, names, rotation=30, ha="right")
+    ax.set_xlim(0.4, len(names) + 0.6)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, axis="y", alpha=0.3)
+
+
 def plot_benchmark(result: Any, fig: Any = None) -> dict[str, Any]:
     """Time to solution, success rate and path duration per planner, in three panels.
 
@@ -511,22 +529,7 @@ def plot_benchmark(result: Any, fig: Any = None) -> dict[str, Any]:
                  for n in names]
     success = [100.0 * s.success_rate for s in result.summary()]
 
-    def boxes(ax, data, ylabel, title):
-        present = [i for i, d in enumerate(data) if d]
-        if present:
-            ax.boxplot([data[i] for i in present], positions=pos[present], widths=0.5)
-        for i, d in enumerate(data):
-            ax.plot(np.full(len(d), pos[i]), d, ".", color="C0", alpha=0.5)
-            if not d:
-                ax.text(pos[i], 0.5, "none solved", transform=ax.get_xaxis_transform(),
-                        ha="center", va="center", rotation=90, color="0.4", fontsize="small")
-        ax.set_xticks(pos, names, rotation=30, ha="right")
-        ax.set_xlim(0.4, len(names) + 0.6)
-        ax.set_ylabel(ylabel)
-        ax.set_title(title)
-        ax.grid(True, axis="y", alpha=0.3)
-
-    boxes(ax_t, times, "time [s]", "time to exact solution")
+    _boxes(ax_t, times, names, "time [s]", "time to exact solution")
     if result.optimizing:
         ax_t.axhline(result.time_limit, color="0.5", ls=":", lw=1)
     bars = ax_s.bar(pos, success, color="C2")
@@ -535,7 +538,47 @@ def plot_benchmark(result: Any, fig: Any = None) -> dict[str, Any]:
     ax_s.set_ylabel("solved [%]")
     ax_s.set_title(f"success rate ({result.run_count} runs, {result.time_limit:g} s)")
     ax_s.grid(True, axis="y", alpha=0.3)
-    boxes(ax_d, durations, "path duration [s]", "path duration (solved runs)")
+    _boxes(ax_d, durations, names, "path duration [s]", "path duration (solved runs)")
     fig.suptitle(result.name)
+    return {"figure": fig, "axes": (ax_t, ax_s, ax_d), "times": times, "durations": durations,
+            "success": success, "bars": bars}
+
+
+def plot_campaign(stats: Sequence[Any], fig: Any = None, title: str = "campaign") -> dict[str, Any]:
+    """Solve time, success rate and path duration per case of a campaign, in three panels.
+
+    Parameters
+    ----------
+    stats : sequence of ompl_slip.campaign.table.CaseStats
+        As :func:`ompl_slip.campaign.table.case_stats` computes them (``CampaignResult.stats``).
+    fig : matplotlib Figure, optional
+        Drawn into (three axes are added); default a new ``Figure`` (no pyplot state).
+    title : str
+
+    Returns
+    -------
+    dict
+        ``"figure"``, ``"axes"`` (solve time, success, duration), ``"times"`` and
+        ``"durations"`` (per case, the plotted values), ``"success"`` (bar heights, %), ``"bars"``.
+    """
+    if fig is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(max(9.0, 1.1 * len(stats) + 6.0), 4.5), layout="constrained")
+    ax_t, ax_s, ax_d = fig.subplots(1, 3)
+    names = [s.case for s in stats]
+    times = [list(s.solve_times) for s in stats]
+    durations = [list(s.durations) for s in stats]
+    success = [100.0 * s.n_solved / s.n_runs if s.n_runs else 0.0 for s in stats]
+    _boxes(ax_t, times, names, "solve time [s]", "solve time (every run that ran)")
+    pos = np.arange(1, len(names) + 1)
+    bars = ax_s.bar(pos, success, color="C2")
+    ax_s.set_xticks(pos, names, rotation=30, ha="right")
+    ax_s.set_ylim(0, 105)
+    ax_s.set_ylabel("solved [%]")
+    ax_s.set_title("exact, verified solutions")
+    ax_s.grid(True, axis="y", alpha=0.3)
+    _boxes(ax_d, durations, names, "path duration [s]", "path duration (solved runs)")
+    fig.suptitle(title)
     return {"figure": fig, "axes": (ax_t, ax_s, ax_d), "times": times, "durations": durations,
             "success": success, "bars": bars}

@@ -1,6 +1,7 @@
 """The ``ompl-slip`` command line: a thin argparse layer over the library.
 
-One module per subcommand (``model``, ``fit``, ``riskmap``, ``plan``, ``benchmark``), each
+One module per subcommand (``model``, ``fit``, ``riskmap``, ``plan``, ``benchmark``,
+``campaign``), each
 exporting ``COMMAND`` (a :class:`~ompl_slip.cli.common.Command`: help, ``configure(parser)``,
 ``run(args) -> int``); :mod:`ompl_slip.cli.common` holds the options and loaders several
 commands share. :data:`COMMANDS` (name -> Command) is the single source of the parser's
@@ -21,7 +22,7 @@ import signal
 import sys
 from typing import Sequence
 
-from ompl_slip.cli import benchmark, fit, model, plan, riskmap
+from ompl_slip.cli import benchmark, campaign, fit, model, plan, riskmap
 from ompl_slip.cli.common import PROG, Command
 from ompl_slip.errors import OmplSlipError, OutputError
 
@@ -34,6 +35,7 @@ COMMANDS: dict[str, Command] = {
     "riskmap": riskmap.COMMAND,
     "plan": plan.COMMAND,
     "benchmark": benchmark.COMMAND,
+    "campaign": campaign.COMMAND,
 }
 
 

@@ -144,3 +144,21 @@ def test_an_interrupted_campaign_resumes_without_repeating_runs(cluster, site, t
     assert {r["status"] for r in rows.values()} == {"Exact solution"}
     again = run_campaign(c, out, executor=cluster)
     assert again.resumed == 4 and [r["started_utc"] for r in again.rows] == [r["started_utc"] for r in res.rows]
+
+
+def test_auto_is_local_threads_without_dask(monkeypatch):
+    from ompl_slip import ParameterError, UnknownNameError
+    from ompl_slip.campaign import engine
+
+    monkeypatch.setattr(engine, "dask_available", lambda: False)
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+    with engine.open_executor("auto", workers=3) as ex:
+        assert ex.name == "local" and ex.workers == 3
+    with pytest.raises(ParameterError, match=r"needs dask.distributed: pip install 'ompl-slip\[campaign\]'"):
+        engine.open_executor("dask")
+    with pytest.raises(ParameterError, match="a scheduler address needs the dask executor"):
+        engine.open_executor("local", scheduler="tcp://127.0.0.1:1")
+    with pytest.raises(UnknownNameError, match="unknown executor 'ray'; valid: auto, dask, local"):
+        engine.open_executor("ray")
+    with pytest.raises(ParameterError, match="workers must be an integer >= 1"):
+        engine.open_executor("local", workers=0)

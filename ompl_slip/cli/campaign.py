@@ -1,0 +1,201 @@
+"""``ompl-slip campaign``: many seeded runs on Dask, one row per run, resumable; medians and a figure."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ompl_slip.cli.common import PROG, Command, save_figure
+
+DESCRIPTION = """\
+Run a campaign (sites x masses x alphas x planners x propagators, once per seed) on Dask: an
+embedded LocalCluster of --workers processes by default, or an existing cluster with --scheduler
+(or DASK_SCHEDULER_ADDRESS). The campaign comes from SPEC (a JSON or YAML file; docs/campaigns.md)
+and/or the flags, which override the file's values. Every run plans in a fresh process (same seed,
+same path, on any worker) and becomes one row of --output (CSV; a Parquet copy when pyarrow is
+installed). A run whose process dies or hangs past its limit is recorded as failed and retried
+once. Running the same command again resumes: finished runs are kept, the rest are run.
+Exit status 0 when every run gave a result, 1 when some failed, 2 on bad input, 130 when
+interrupted (the finished rows are kept)."""
+
+
+def _names(text: str | None) -> list[str] | None:
+    return None if text is None else [t.strip() for t in text.split(",") if t.strip()]
+
+
+def _numbers(option: str, text: str | None) -> list[float] | None:
+    from ompl_slip.errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        return [float(t) for t in _names(text)]
+    except ValueError:
+        raise ParameterError(f"{option} must be comma-separated numbers, got {text!r}") from None
+
+
+def _seeds(text: str | None):
+    from ompl_slip.errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        values = [int(t) for t in _names(text)]
+    except ValueError:
+        raise ParameterError(f"--seeds must be a count N or comma-separated seeds, got {text!r}") from None
+    return values[0] if len(values) == 1 and "," not in text else values
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", nargs="?", type=Path, default=None, metavar="SPEC",
+                   help="campaign file (.json, .yaml, .yml); optional when --scenarios is given")
+    p.add_argument("--output", "-o", type=Path, required=True, metavar="CSV",
+                   help="the table, one row per run (resumed if it exists, unless --fresh)")
+    p.add_argument("--scenarios", default=None, metavar="A,B", help="shipped scenarios (e.g. slope15,crater)")
+    p.add_argument("--masses", default=None, metavar="KG,...", help="total masses [kg] (default 50)")
+    p.add_argument("--alphas", default=None, metavar="A,...", help="CVaR risk levels in (0, 1) (default 0.7)")
+    p.add_argument("--planners", default=None, metavar="A,B", help="registry planner names (default RRT)")
+    p.add_argument("--propagators", default=None, metavar="ideal,slip", help="motion models (default ideal)")
+    p.add_argument("--seeds", default=None, metavar="N|S,T,...",
+                   help="a count N (seeds 0..N-1) or comma-separated seeds (default 3)")
+    p.add_argument("--time", type=float, default=None, metavar="S", help="time limit of one run [s] (default 10)")
+    p.add_argument("--timeout-margin", type=float, default=None, metavar="S",
+                   help="kill a run still going this long after its time limit (default 60)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes of the embedded LocalCluster (default min(2, CPUs))")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="an existing Dask scheduler, e.g. tcp://host:8786 (default DASK_SCHEDULER_ADDRESS)")
+    p.add_argument("--executor", default="auto", choices=("auto", "dask", "local"),
+                   help="dask, local threads (no Dask), or auto: dask when installed (default)")
+    p.add_argument("--dashboard", default="127.0.0.1:8787", metavar="ADDR|none",
+                   help="address of the embedded cluster's dashboard (default 127.0.0.1:8787; "
+                        "needs bokeh; 'none' turns it off)")
+    p.add_argument("--fresh", action="store_true", help="start afresh instead of resuming --output")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                   help="write a figure: solve time, success rate and path duration per case")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+class _Bar:
+    """tqdm on a terminal (when installed), else nothing: the rows are the record."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.bar = None
+        self.enabled = enabled and sys.stderr.isatty()
+
+    def __call__(self, p) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            try:
+                from tqdm import tqdm
+            except ImportError:
+                self.enabled = False
+                return
+            self.bar = tqdm(total=p.total, initial=p.done - 1, unit="run", file=sys.stderr,
+                            dynamic_ncols=True)
+        self.bar.update(1)
+        self.bar.set_postfix_str(f"{p.row['case']} seed {p.row['seed']}: {p.row['status']}", refresh=False)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _campaign(args: argparse.Namespace):
+    from dataclasses import replace
+
+    from ompl_slip.campaign import Campaign, Site, load_campaign
+    from ompl_slip.errors import ParameterError
+
+    overrides = {"masses": _numbers("--masses", args.masses), "alphas": _numbers("--alphas", args.alphas),
+                 "planners": _names(args.planners), "propagators": _names(args.propagators),
+                 "seeds": _seeds(args.seeds), "time_limit": args.time, "timeout_margin": args.timeout_margin}
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    sites = tuple(Site(name=n, scenario=n) for n in _names(args.scenarios) or ())
+    if args.spec is not None:
+        c = load_campaign(args.spec)
+        return replace(c, **overrides, **({"sites": sites} if sites else {}))
+    if not sites:
+        raise ParameterError("give a campaign file SPEC or --scenarios")
+    return Campaign(sites=sites, **overrides)
+
+
+def _quiet_dask(verbose: bool) -> None:
+    """Dask logs its cluster's life at INFO and warns when 8787 is taken (it picks another port,
+    and the link printed here is the real one): shown with -v only."""
+    import logging
+    import warnings
+
+    if not verbose:
+        try:
+            import distributed  # noqa: F401 - its import sets its loggers' levels: set them after
+        except ImportError:
+            return
+        logging.getLogger("distributed").setLevel(logging.WARNING)
+        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_slip.campaign import run_campaign
+    from ompl_slip.campaign.spec import seeds_text
+    from ompl_slip.outputs import check_outputs
+
+    campaign = _campaign(args)
+    _quiet_dask(getattr(args, "verbose", False))
+    if args.plot is not None:
+        check_outputs({"--plot": (args.plot, (".png", ".svg", ".pdf"))},
+                      inputs={"--output": args.output, "SPEC": args.spec})
+    check_outputs({"--output": (args.output, (".csv",))}, inputs={"SPEC": args.spec})
+    dashboard = None if args.dashboard.lower() == "none" else args.dashboard
+    if dashboard is not None:
+        import importlib.util
+
+        if importlib.util.find_spec("bokeh") is None:
+            dashboard = None            # Dask's dashboard needs bokeh (the campaign extra)
+    n = len(campaign.seeds) * campaign.n_cases
+    print(f"{campaign.name}: {campaign.n_cases} case(s) x {len(campaign.seeds)} seed(s) "
+          f"({seeds_text(campaign.seeds)}) = {n} runs, {campaign.time_limit:g} s limit", flush=True)
+
+    def started(ex) -> None:
+        where = f"Dask, {ex.workers} worker thread(s)" if ex.name == "dask" else f"{ex.workers} local thread(s)"
+        print(f"running on {where}" + (f"; dashboard {ex.dashboard_link}" if ex.dashboard_link else ""),
+              file=sys.stderr, flush=True)
+
+    bar = _Bar(not args.no_progress)
+    try:
+        result = run_campaign(campaign, args.output, executor=args.executor, workers=args.workers,
+                              scheduler=args.scheduler, dashboard=dashboard, resume=not args.fresh,
+                              progress=bar, on_executor=started)
+    except KeyboardInterrupt:
+        bar.close()
+        print(f"{PROG}: interrupted; the finished runs are in {args.output}: run the same command "
+              "again to resume", file=sys.stderr)
+        return 130
+    bar.close()
+    if result.resumed:
+        print(f"resumed: {result.resumed} run(s) were already in {args.output}")
+    print()
+    print(f"Medians per case over its runs (path statistics over the solved runs); "
+          f"'failed' counts runs without a result")
+    print(result.summary_table())
+    written = list(result.outputs)
+    if args.plot is not None:
+        from ompl_slip.plotting import plot_campaign
+
+        fig = plot_campaign(result.stats, title=f"{campaign.name}: {n} runs")["figure"]
+        save_figure(fig, args.plot)
+        written.append(args.plot)
+    print()
+    print(f"wrote {', '.join(map(str, written))}; {result.wall_time:.0f} s on {result.executor} "
+          f"({result.workers} at a time)")
+    failed = [r for r in result.rows if r["status"] in ("failed", "error")]
+    for r in failed[:5]:
+        print(f"{PROG}: warning: {r['case']} seed {r['seed']}: {r['status']}: {r['failure'] or r['message']}",
+              file=sys.stderr)
+    return 1 if failed else 0
+
+
+COMMAND = Command(help="run a campaign of seeded plans on Dask; one table row per run",
+                  configure=configure, run=run, description=DESCRIPTION)

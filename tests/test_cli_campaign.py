@@ -1,0 +1,76 @@
+"""ompl-slip campaign: a spec file plus flags, the table and figure written, resume, bad input.
+
+Runs on local threads (``--executor local``) to stay fast; the Dask path is tested in
+tests/campaign/test_campaign_engine.py."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from ompl_slip.cli import main
+
+
+@pytest.fixture()
+def spec(tmp_path):
+    y = (np.arange(32) + 0.5) * 0.25
+    np.save(tmp_path / "plane.npy", np.tile(math.tan(math.radians(8.0)) * y[:, None], (1, 32)))
+    doc = {"name": "tiny", "terrains": [{"name": "plane", "file": "plane.npy", "cell_size": 0.25,
+                                         "start": [4, 1, 90], "goal": [4, 7]}],
+           "seeds": 1, "time_limit": 5}
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_campaign_writes_the_table_and_figure_and_resumes(spec, tmp_path, capsys):
+    out, png = tmp_path / "runs.csv", tmp_path / "runs.png"
+    code = main(["campaign", str(spec), "-o", str(out), "--masses", "50,80", "--executor", "local",
+                 "--plot", str(png), "--no-progress"])
+    stdout, err = capsys.readouterr()
+    assert code == 0, err
+    assert "tiny: 2 case(s) x 1 seed(s) (0) = 2 runs, 5 s limit" in stdout
+    assert "| plane m=50 a=0.7 RRT | RRT (native) | 1/1    | 0" in stdout
+    with open(out, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["mass_kg"], r["status"]) for r in rows] == [("50.0", "Exact solution"), ("80.0", "Exact solution")]
+    assert png.stat().st_size > 10_000
+    assert main(["campaign", str(spec), "-o", str(out), "--masses", "50,80", "--executor", "local",
+                 "--no-progress"]) == 0
+    assert "resumed: 2 run(s) were already in" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["--output", "{tmp}/r.txt"], "--output {tmp}/r.txt: unknown extension '.txt'; expected one of .csv"),
+    (["--output", "{tmp}/r.csv", "--alphas", "0.7,x"], "--alphas must be comma-separated numbers, got '0.7,x'"),
+    (["--output", "{tmp}/r.csv", "--planners", "RTT"], "unknown planner 'RTT'; valid: RRT"),
+    (["--output", "{tmp}/r.csv", "--seeds", "a"], "--seeds must be a count N or comma-separated seeds"),
+    (["--output", "{tmp}/r.csv", "--time", "-1"], "time_limit must be > 0 s, got -1.0"),
+])
+def test_bad_input_is_one_line_and_exit_2(spec, tmp_path, capsys, argv, match):
+    argv = [a.format(tmp=tmp_path) for a in argv]
+    assert main(["campaign", str(spec), *argv, "--executor", "local"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("ompl-slip: error: ") and match.format(tmp=tmp_path) in err and "\n" not in err
+
+
+def test_needs_a_spec_or_scenarios(tmp_path, capsys):
+    assert main(["campaign", "-o", str(tmp_path / "r.csv")]) == 2
+    assert "give a campaign file SPEC or --scenarios" in capsys.readouterr().err
+
+
+def test_plot_campaign_draws_the_stats():
+    from ompl_slip.campaign.table import case_stats
+    from ompl_slip.plotting import plot_campaign
+
+    rows = [{"run_id": f"{c}{i}", "case": c, "status": "Exact solution", "solved": True,
+             "solve_time_s": t, "duration_s": d, "planner_ran": "RRT", "implementation": "native"}
+            for c, i, t, d in [("a", 0, 0.5, 100.0), ("a", 1, 1.5, 120.0), ("b", 0, 2.0, 90.0)]]
+    rows.append({"run_id": "b1", "case": "b", "status": "Timeout", "solved": False, "solve_time_s": 5.0})
+    out = plot_campaign(case_stats(rows))
+    assert out["times"] == [[0.5, 1.5], [2.0, 5.0]] and out["durations"] == [[100.0, 120.0], [90.0]]
+    assert out["success"] == [100.0, 50.0] and [b.get_height() for b in out["bars"]] == [100.0, 50.0]
