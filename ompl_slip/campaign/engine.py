@@ -163,6 +163,9 @@ class DaskExecutor(Executor):
 
         self._cluster = None
         self._main_file = None
+        if dashboard is not None and importlib.util.find_spec("bokeh") is None:
+            log.warning("no dashboard: Dask's dashboard needs bokeh (pip install 'ompl-slip[campaign]')")
+            dashboard = None
         if scheduler is None:
             workers = workers if workers is not None else default_workers()
             # worker processes start by multiprocessing's spawn, which re-runs the caller's main
@@ -175,8 +178,12 @@ class DaskExecutor(Executor):
             # the engine retries a task whose worker died (once, with the reason in the row),
             # so the scheduler must hand the loss back at once instead of re-running it itself
             with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-                self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                             host="127.0.0.1", dashboard_address=dashboard)
+                # no dashboard: Dask still serves its HTTP routes (health, metrics), on a free
+                # localhost port then rather than on 8787, which another cluster may hold
+                self._cluster = LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address=dashboard if dashboard is not None else "127.0.0.1:0",
+                    scheduler_kwargs={"dashboard": dashboard is not None})
                 self.client = Client(self._cluster)
             self.workers = workers
         else:

@@ -129,8 +129,10 @@ def _quiet_dask(verbose: bool) -> None:
     import warnings
 
     if not verbose:
-        try:
-            import distributed  # noqa: F401 - its import sets its loggers' levels: set them after
+        import importlib
+
+        try:   # importing distributed sets its loggers' levels: set them after
+            importlib.import_module("distributed")
         except ImportError:
             return
         logging.getLogger("distributed").setLevel(logging.WARNING)
@@ -149,11 +151,6 @@ def run(args: argparse.Namespace) -> int:
                       inputs={"--output": args.output, "SPEC": args.spec})
     check_outputs({"--output": (args.output, (".csv",))}, inputs={"SPEC": args.spec})
     dashboard = None if args.dashboard.lower() == "none" else args.dashboard
-    if dashboard is not None:
-        import importlib.util
-
-        if importlib.util.find_spec("bokeh") is None:
-            dashboard = None            # Dask's dashboard needs bokeh (the campaign extra)
     n = len(campaign.seeds) * campaign.n_cases
     print(f"{campaign.name}: {campaign.n_cases} case(s) x {len(campaign.seeds)} seed(s) "
           f"({seeds_text(campaign.seeds)}) = {n} runs, {campaign.time_limit:g} s limit", flush=True)
@@ -177,8 +174,8 @@ def run(args: argparse.Namespace) -> int:
     if result.resumed:
         print(f"resumed: {result.resumed} run(s) were already in {args.output}")
     print()
-    print(f"Medians per case over its runs (path statistics over the solved runs); "
-          f"'failed' counts runs without a result")
+    print("Medians per case over its runs (path statistics over the solved runs); "
+          "'failed' counts runs without a result")
     print(result.summary_table())
     written = list(result.outputs)
     if args.plot is not None:
