@@ -84,7 +84,7 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
                  flush_every: float = 10.0, retries: int = 1,
                  progress: Callable[[CampaignProgress], None] | None = None,
                  on_executor: Callable[[Any], None] | None = None,
-                 task: Callable[..., Any] = run_fresh) -> CampaignResult:
+                 task: Callable[..., Any] = run_fresh, bounds: bool = True) -> CampaignResult:
     """Run a campaign and write its table.
 
     Parameters
@@ -118,6 +118,10 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
         Called with the executor once it is up (the CLI prints the dashboard link).
     task : callable
         What runs each run (:func:`ompl_slip.campaign.engine.execute_runs`).
+    bounds : bool
+        Compute each case's lower bound on a safe path's duration (once per case, on the
+        workers; ~1.5 s of CPU on slope15) for the ``duration_lower_bound_s`` and
+        ``duration_ratio`` columns.
 
     Returns
     -------
@@ -166,7 +170,7 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
         complete = False
         try:
             outcomes = execute_runs(runs, terrains, ex, writer=writer, done=done, retries=retries,
-                                    progress=progress, task=task)
+                                    progress=progress, task=task, bounds=bounds)
             complete = True
         finally:
             written = writer.close(complete=complete) if writer is not None else []

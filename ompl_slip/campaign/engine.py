@@ -33,7 +33,7 @@ import uuid
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
-from ompl_slip.campaign.run import FAILED, RunOutcome, failed_outcome, run_fresh
+from ompl_slip.campaign.run import FAILED, RunOutcome, case_bound, failed_outcome, run_fresh, with_bound
 from ompl_slip.campaign.spec import RunSpec
 from ompl_slip.campaign.table import TableWriter
 from ompl_slip.errors import ParameterError, unknown_name
@@ -281,7 +281,7 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
                  writer: TableWriter | None = None, done: Sequence[str] = (), keep_paths: bool = False,
                  retries: int = DEFAULT_RETRIES, stop_on_error: bool = False,
                  progress: Callable[[CampaignProgress], None] | None = None,
-                 task: Callable[..., RunOutcome] = run_fresh) -> dict[str, RunOutcome]:
+                 task: Callable[..., RunOutcome] = run_fresh, bounds: bool = False) -> dict[str, RunOutcome]:
     """Run every run not in ``done`` and return ``{run_id: RunOutcome}`` of those run here.
 
     A run that comes back :data:`~ompl_slip.campaign.run.FAILED` is submitted again, up to
@@ -290,7 +290,10 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
     ``stop_on_error`` the first ``"error"`` row (a request the planner refuses) cancels the rest
     and raises :class:`~ompl_slip.errors.PlanningError` with its message. ``task`` is what runs
     each run where it runs (default :func:`~ompl_slip.campaign.run.run_fresh`; a module-level
-    function with the same signature, e.g. one that injects faults in a test).
+    function with the same signature, e.g. one that injects faults in a test). With ``bounds``,
+    the lower bound of each case (:func:`~ompl_slip.campaign.run.case_bound`) is computed first,
+    once per case on the workers, and every row gets ``duration_lower_bound_s`` and
+    ``duration_ratio``.
     """
     from ompl_slip.errors import PlanningError
 
@@ -309,6 +312,7 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
         meta[fut] = (run, attempt)
         return fut
 
+    case_bounds = _bounds(todo, handles, executor) if bounds else {}
     pending = {submit(run, 1) for run in todo}
     try:
         while pending:
@@ -325,6 +329,8 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
                         continue
                 row["attempts"] = attempt
                 row["failure"] = "; ".join(book.failures.get(run.run_id, [])) or None
+                if bounds:
+                    with_bound(row, case_bounds.get(run.case_index))
                 out[run.run_id] = outcome
                 finished += 1
                 if writer is not None:
@@ -341,6 +347,25 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
     finally:
         if pending:
             executor.cancel(pending)
+    return out
+
+
+def _bounds(runs: Sequence[RunSpec], handles: Mapping[str, Any], executor: Executor) -> dict[int, float | None]:
+    """``{case_index: lower bound (s) or None}``, one task per case on the executor."""
+    first = {}
+    for r in runs:
+        first.setdefault(r.case_index, r)
+    futures = {executor.submit(case_bound, r, handles[r.site], False, 1): i for i, r in first.items()}
+    out: dict[int, float | None] = {}
+    pending = set(futures)
+    while pending:
+        ready, pending = executor.wait(pending)
+        for f in ready:
+            try:
+                out[futures[f]] = f.result()
+            except Exception as exc:  # noqa: BLE001 - no bound is no ratio, not a lost campaign
+                log.warning("no lower bound for %s: %s: %s", first[futures[f]].case, type(exc).__name__, exc)
+                out[futures[f]] = None
     return out
 
 

@@ -33,7 +33,8 @@ from ompl_slip.errors import OmplSlipError
 from ompl_slip.terrain import Terrain
 from ompl_slip.trajectory import Trajectory
 
-__all__ = ["RunOutcome", "execute", "failed_outcome", "run_fresh", "FAILED", "ERROR"]
+__all__ = ["RunOutcome", "case_bound", "execute", "failed_outcome", "run_fresh", "with_bound",
+           "FAILED", "ERROR"]
 
 log = logging.getLogger(__name__)
 
@@ -161,6 +162,26 @@ def run_fresh(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOut
     out.row["worker"] = _worker_name()
     out.row.setdefault("host", socket.gethostname())
     return out
+
+
+def case_bound(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> float:
+    """The certified lower bound (s) on the duration of any safe path of ``run``'s case
+    (:func:`ompl_slip.lower_bound.lower_bound`; inf if no safe path exists). Pure numpy: it
+    runs in the worker itself, once per case (every seed of a case has the same bound)."""
+    from ompl_slip.lower_bound import lower_bound
+
+    return float(lower_bound(terrain, run.start, run.goal, run.goal_tolerance, rover=run.rover,
+                             slip_model=run.slip_model, risk=run.risk, motion=run.propagator).seconds)
+
+
+def with_bound(row: dict, bound: float | None) -> dict:
+    """``row`` with ``duration_lower_bound_s`` and ``duration_ratio`` (duration / bound, for a
+    path and a finite positive bound)."""
+    row["duration_lower_bound_s"] = bound
+    d = row.get("duration_s")
+    if d is not None and bound is not None and math.isfinite(bound) and bound > 0.0:
+        row["duration_ratio"] = float(d) / bound
+    return row
 
 
 def metrics_of(row: dict) -> RunMetrics | None:

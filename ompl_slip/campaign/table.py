@@ -4,8 +4,9 @@ Columns (:data:`COLUMNS`, units in the names): the run's parameters (``run_id`` 
 outcome (``status`` is OMPL's status name, ``"failed"`` when the run's process died or hung and
 ``"error"`` when the planner refused the request; ``attempts`` and ``failure`` say what happened to
 earlier attempts), times (UTC start and end, solve, wall and CPU time in the run's process, and
-the run's whole time with process start), the path (duration, verification by re-simulation, max
-risks, the Section 4.3 statistics of :mod:`ompl_slip.campaign.metrics`) and where it ran
+the run's whole time with process start), the path (duration, the case's certified lower bound
+on any safe path's duration (:mod:`ompl_slip.lower_bound`) and ``duration / bound``, verification
+by re-simulation, max risks, the Section 4.3 statistics of :mod:`ompl_slip.campaign.metrics`) and where it ran
 (``worker``, ``host``, ``pid``).
 
 Writing (:class:`TableWriter`): every finished row is appended to a journal next to the table
@@ -48,7 +49,8 @@ COLUMNS: dict[str, str] = {
     "alpha": _F, "planner": _S, "propagator": _S, "time_limit_s": _F, "seed": _I, "run": _I,
     "status": _S, "solved": _B, "message": _S, "attempts": _I, "failure": _S, "planner_ran": _S,
     "implementation": _S, "started_utc": _S, "finished_utc": _S, "solve_time_s": _F,
-    "wall_time_s": _F, "cpu_time_s": _F, "run_time_s": _F, "duration_s": _F, "n_controls": _I,
+    "wall_time_s": _F, "cpu_time_s": _F, "run_time_s": _F, "duration_s": _F, "duration_lower_bound_s": _F,
+    "duration_ratio": _F, "n_controls": _I,
     "goal_distance_m": _F, "verified": _B, "min_margin": _F, "off_domain_samples": _I,
     "max_rho_s": _F, "max_rho_beta": _F, "ramp_time_s": _F, "ramp_top_speed_mps": _F,
     "ramp_mean_speed_mps": _F, "ramp_mean_psi_rad": _F, "flat_rho_s": _F, "flat_rho_beta": _F,
@@ -261,7 +263,7 @@ class TableWriter:
 
 # -------------------------------------------------------------------------------- summary
 #: Medians of these columns are taken over the solved runs of a case.
-MEDIAN_COLUMNS = ("duration_s", "ramp_top_speed_mps", "ramp_mean_speed_mps", "ramp_mean_psi_rad",
+MEDIAN_COLUMNS = ("duration_s", "duration_ratio", "ramp_top_speed_mps", "ramp_mean_speed_mps", "ramp_mean_psi_rad",
                   "max_rho_s", "max_rho_beta", "flat_rho_s", "flat_rho_beta")
 
 
@@ -331,8 +333,8 @@ def _fmt(value: float, spec: str) -> str:
     return "-" if value is None or not math.isfinite(value) else format(value, spec)
 
 
-SUMMARY_HEADER = ("case", "planner", "solved", "failed", "solve [s]", "duration [s]", "max rho_s",
-                  "max rho_beta", "v_max ramp [m/s]")
+SUMMARY_HEADER = ("case", "planner", "solved", "failed", "solve [s]", "duration [s]",
+                  "duration / bound", "max rho_s", "max rho_beta", "v_max ramp [m/s]")
 
 
 def summary_rows(stats: Sequence[CaseStats]) -> list[list[str]]:
@@ -342,7 +344,7 @@ def summary_rows(stats: Sequence[CaseStats]) -> list[list[str]]:
         m = s.medians
         rows.append([s.case, ", ".join(s.planners_ran) or "-", f"{s.n_solved}/{s.n_runs}",
                      str(s.n_failed + s.n_error), _fmt(m["solve_time_s"], ".2f"), _fmt(m["duration_s"], ".0f"),
-                     _fmt(m["max_rho_s"], ".3f"), _fmt(m["max_rho_beta"], ".3f"),
+                     _fmt(m["duration_ratio"], ".2f"), _fmt(m["max_rho_s"], ".3f"), _fmt(m["max_rho_beta"], ".3f"),
                      _fmt(m["ramp_top_speed_mps"], ".3f")])
     return rows
 

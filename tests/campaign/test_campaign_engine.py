@@ -83,6 +83,10 @@ def test_one_row_per_run_csv_and_parquet(cluster, site, tmp_path):
     assert {r["status"] for r in rows} == {"Exact solution"} and {r["verified"] for r in rows} == {"True"}
     assert {r["attempts"] for r in rows} == {"1"} and {r["mass_kg"] for r in rows} == {"50.0", "80.0"}
     assert all(float(r["max_rho_s"]) < 1 and float(r["max_rho_beta"]) < 1 for r in rows)
+    for r in rows:   # the case's certified bound, once per case: no safe path is faster than it
+        bound, duration = float(r["duration_lower_bound_s"]), float(r["duration_s"])
+        assert 0.0 < bound <= duration and float(r["duration_ratio"]) == duration / bound
+    assert len({r["duration_lower_bound_s"] for r in rows if r["mass_kg"] == "50.0"}) == 1
     assert not journal_path(tmp_path / "runs.csv").exists()
     assert res.resumed == 0 and [s.n_solved for s in res.stats] == [2, 2]
     assert "| plane m=50 a=0.7 RRT " in res.summary_table()
