@@ -9,13 +9,17 @@ for native and Python planners alike, except where the time limit cuts it. A run
 first exact solution (OMPL's ``exactSolnPlannerTerminationCondition`` or'ed with the time
 limit), so optimising planners (SST) report their *first* solution time too; the time is
 measured around ``solve`` only (process start, imports and problem set-up are not counted).
-Every exact solution is re-simulated (``PlanResult.verify``) and its duration reported.
+Every exact solution is re-simulated (``PlanResult.verify``) and its duration reported, with
+``duration / bound``: the duration over the lower bound on any safe path's duration
+(:func:`ompl_slip.lower_bound.lower_bound`). ``--control safe_speed`` runs the planners with the
+speed-following control space (``PlanningOptions.control``); ``--cpu`` stops each run on its
+thread's CPU time instead of wall time (fairer on a shared, loaded machine).
 
 Targets (issue 4): RRT median time to the first exact solution < 1 s over 20 seeds, and all 20
 solved within 10 s.
 
 Usage: ``python benchmarks/bench_planners.py [--planners RRT SST ...] [--seeds 20]
-[--time 10] [--scenario slope15] [--jobs 1] [--json [PATH]]``. Keep ``--jobs 1`` for timing
+[--time 10] [--cpu] [--scenario slope15] [--control wheels] [--jobs 1] [--json [PATH]]``. Keep ``--jobs 1`` for timing
 on a shared machine (parallel runs compete for the cores).
 """
 
@@ -39,16 +43,17 @@ def one_run(task: dict) -> dict:
 
     from ompl_slip import RiskModel, Rover, SlipModel
     from ompl_slip.ompl import seeding
-    from ompl_slip.ompl.planning import build_setup, path_arrays
+    from ompl_slip.ompl.planning import build_setup, solution_arrays
     from ompl_slip.ompl.registry import build_planner
-    from ompl_slip.problem import Problem
+    from ompl_slip.problem import PlanningOptions, Problem
 
     ou.setLogLevel(ou.LOG_WARN)
     seed, planner = task["seed"], task["planner"]
     seeded = seeding.seed_ompl(seed)
     seeding.mark_used()
     problem = Problem(task["terrain"], task["start"], task["goal"], task["tolerance"], rover=Rover(mass=task["mass"]),
-                      slip_model=SlipModel(), risk=RiskModel(alpha=task["alpha"]))
+                      slip_model=SlipModel(), risk=RiskModel(alpha=task["alpha"]),
+                      options=PlanningOptions(control=task["control"]))
     options = problem.options
     try:
         setup = build_setup(problem, seed)
@@ -61,8 +66,11 @@ def one_run(task: dict) -> dict:
     ss.setPlanner(pl)
     ss.setup()
     pdef = ss.getProblemDefinition()
-    ptc = ob.plannerOrTerminationCondition(ob.timedPlannerTerminationCondition(task["time_limit"]),
-                                           ob.exactSolnPlannerTerminationCondition(pdef))
+    u_start = time.thread_time()
+    limit = task["time_limit"]
+    clock = (ob.PlannerTerminationCondition(lambda: time.thread_time() - u_start > limit) if task["cpu"]
+             else ob.timedPlannerTerminationCondition(limit))
+    ptc = ob.plannerOrTerminationCondition(clock, ob.exactSolnPlannerTerminationCondition(pdef))
     overhead = time.perf_counter() - t_start
     t0, u0 = time.perf_counter(), time.thread_time()
     ss.solve(ptc)
@@ -71,13 +79,14 @@ def one_run(task: dict) -> dict:
     exact = bool(pdef.hasExactSolution())
     out = {"planner": planner, "ran": pl.getName(), "implementation": impl, "seed": seed,
            "seeded": seeded, "exact": exact, "time": solve_time, "cpu": cpu_time, "setup_s": overhead,
-           "duration": math.nan, "verified": None, "max_rho_s": math.nan, "max_rho_beta": math.nan}
+           "duration": math.nan, "verified": None, "max_rho_s": math.nan, "max_rho_beta": math.nan,
+           "ratio": math.nan}
     if exact:
-        states, controls, durations = path_arrays(ss.getSolutionPath())
+        states, controls, durations = solution_arrays(setup, ss.getSolutionPath())
         ver = problem.verify(states, controls, durations)
         out.update(duration=float(durations.sum()), verified=bool(ver.passed), max_rho_s=ver.max_rho_s,
-                   max_rho_beta=ver.max_rho_beta)
-    del ptc, pdef, pl, ss, si, setup
+                   max_rho_beta=ver.max_rho_beta, ratio=float(durations.sum()) / task["bound"])
+    del ptc, clock, pdef, pl, ss, si, setup
     return out
 
 
@@ -91,6 +100,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--alpha", type=float, default=0.7)
     parser.add_argument("--mass", type=float, default=50.0)
     parser.add_argument("--jobs", type=int, default=1, help="parallel worker processes (default 1)")
+    parser.add_argument("--control", default="wheels", choices=("wheels", "safe_speed"),
+                        help="control mode (PlanningOptions.control; default the paper's wheel speeds)")
+    parser.add_argument("--cpu", action="store_true",
+                        help="the time limit counts the run's thread CPU time, not wall time")
     parser.add_argument("--json", nargs="?", const="", default=None, metavar="PATH",
                         help="also write the results (default benchmarks/results/bench_planners.json)")
     args = parser.parse_args(argv)
@@ -109,8 +122,16 @@ def main(argv: list[str] | None = None) -> int:
           f"{sc.goal[0]:g} {sc.goal[1]:g} (tolerance {sc.goal_tolerance:g} m), alpha {args.alpha:g}, "
           f"{args.mass:g} kg; seeds {seeds[0]}..{seeds[-1]}, {args.time:g} s limit, {args.jobs} job(s)\n",
           flush=True)
+    from ompl_slip import RiskModel, Rover
+    from ompl_slip.lower_bound import lower_bound
+
+    bound = lower_bound(terrain, start, sc.goal, sc.goal_tolerance, rover=Rover(mass=args.mass),
+                        risk=RiskModel(alpha=args.alpha)).seconds
+    print(f"lower bound on any safe path's duration: {bound:.1f} s (ompl_slip.lower_bound); control "
+          f"mode {args.control}; {'CPU' if args.cpu else 'wall'}-time limit\n", flush=True)
     base = {"terrain": terrain, "start": start, "goal": sc.goal, "tolerance": sc.goal_tolerance,
-            "alpha": args.alpha, "mass": args.mass, "time_limit": args.time}
+            "alpha": args.alpha, "mass": args.mass, "time_limit": args.time,
+            "bound": bound, "control": args.control, "cpu": args.cpu}
     ctx = multiprocessing.get_context("spawn")
     results: dict[str, list[dict]] = {p: [] for p in planners}
     loads: dict[str, list[float]] = {}
@@ -143,14 +164,15 @@ def main(argv: list[str] | None = None) -> int:
             "median_cpu": median([r["cpu"] for r in ok]) if len(ok) == len(rs) else
             median([r["cpu"] if r["exact"] else math.inf for r in rs]),
             "median_duration": median([r["duration"] for r in ok]),
+            "median_ratio": median([r["ratio"] for r in ok]),
             "verified": sum(1 for r in ok if r["verified"]), "all_seeded": all(r["seeded"] for r in rs),
             "load1": loads[planner], "runs_detail": rs})
     print()
     print(table(("planner", "ran", "solved", "t_first med [s]", "t_first max [s]", "CPU med [s]",
-                 "duration med [s]", "verified", "load"),
+                 "duration med [s]", "duration / bound", "verified", "load"),
                 [(r["planner"], f"{r['ran']} ({r['implementation']})", f"{r['solved']}/{r['runs']}",
                   fmt(r["median_time"], ".3f"), fmt(r["max_time"], ".3f"), fmt(r["median_cpu"], ".3f"),
-                  fmt(r["median_duration"], ".1f"),
+                  fmt(r["median_duration"], ".1f"), fmt(r["median_ratio"], ".2f"),
                   f"{r['verified']}/{r['solved']}", f"{r['load1'][0]:.1f}-{r['load1'][1]:.1f}")
                  for r in rows if "error" not in r]))
     print("t_first: wall time of solve; CPU: this thread's CPU time (steadier on a shared machine); "
@@ -169,7 +191,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.json is not None:
         path = write_json("bench_planners", args.json, {
             "machine": info, "loadavg_end": end, "scenario": sc.name, "start": start, "goal": sc.goal,
-            "alpha": args.alpha, "mass": args.mass, "time_limit": args.time, "seeds": seeds, "rows": rows})
+            "alpha": args.alpha, "mass": args.mass, "time_limit": args.time, "seeds": seeds, "rows": rows,
+            "control": args.control, "cpu_limit": args.cpu, "lower_bound_s": bound})
         print(f"wrote {path}")
     return 0
 

@@ -106,12 +106,11 @@ from ompl_slip.riskmap import heading_omega_limits, risk_limits
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
+from ompl_slip.trajectory import MOTION_MODELS as MOTIONS
 from ompl_slip.validation import check_finite, check_int_at_least, check_positive
 
-__all__ = ["LowerBound", "MOTIONS", "lower_bound", "speed_polygon"]
+__all__ = ["LowerBound", "lower_bound", "speed_polygon"]
 
-#: Motion models the bound knows (those of :mod:`ompl_slip.trajectory`).
-MOTIONS = ("ideal", "slip")
 #: Default number of heading sectors per quarter turn of the speed polygons (3.75 deg each: the
 #: polygon lies at most 1/cos(1.875 deg) - 1 = 0.05 % outside the true speed polar's sectors).
 DEFAULT_SECTORS = 96

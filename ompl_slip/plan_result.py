@@ -10,7 +10,8 @@ JSON (``to_json``)::
     {"format": "ompl-slip-plan", "version": 1,
      "status": "Exact solution", "solved": true,
      "planner": "RRT", "planner_ran": "RRT", "implementation": "native",
-     "solve_time_s": 0.41, "seed": 3,
+     "solve_time_s": 0.41, "seed": 3, "duration_s": 286.0,
+     "duration_lower_bound_s": 69.9, "duration_ratio": 4.09,    # duration / bound (null unsolved)
      "terrain": {"source": "terrains/slope15.ply", "cell_size_m": 0.1, "bounds_m": [x0, y0, x1, y1]},
      "start": [x, y, yaw_rad], "goal": [x, y], "goal_tolerance_m": 0.5,
      "propagator": "ideal", "step_size_s": 0.25,
@@ -74,6 +75,10 @@ class PlanResult:
     seed : int or None
     message : str
         Why the run is not solved, when it is not.
+    lower_bound_s : float or None, s
+        The lower bound on any safe path's duration for this problem
+        (:func:`ompl_slip.lower_bound.lower_bound`), when the caller computed it; None: computed
+        on first use of :attr:`duration_lower_bound_s`.
     """
 
     problem: Problem
@@ -88,11 +93,34 @@ class PlanResult:
     durations: np.ndarray
     seed: int | None = None
     message: str = ""
+    lower_bound_s: float | None = None
 
     @property
     def duration(self) -> float:
         """Total travel time of the path (s): the sum of the control durations."""
         return float(np.sum(self.durations))
+
+    @property
+    def duration_lower_bound_s(self) -> float:
+        """No safe path from the start to the goal disc is faster than this (s; inf when none
+        exists): :func:`ompl_slip.lower_bound.lower_bound` for this problem, computed once."""
+        if self.lower_bound_s is None:
+            from ompl_slip.lower_bound import lower_bound
+
+            p = self.problem
+            bound = lower_bound(p.terrain, p.start, p.goal, p.goal_tolerance, rover=p.rover,
+                                slip_model=p.slip_model, risk=p.risk, motion=p.propagator)
+            object.__setattr__(self, "lower_bound_s", bound.seconds)
+        return float(self.lower_bound_s)
+
+    @property
+    def duration_ratio(self) -> float:
+        """``duration / duration_lower_bound_s``: how far the path is from the fastest any safe
+        path could be (>= 1); NaN without a solved path or when the bound is 0 or inf."""
+        if not self.solved:
+            return math.nan
+        bound = self.duration_lower_bound_s
+        return self.duration / bound if 0.0 < bound < math.inf else math.nan
 
     @property
     def goal_distance(self) -> float:
@@ -128,7 +156,9 @@ class PlanResult:
             "status": self.status, "solved": self.solved, "message": self.message,
             "planner": self.planner, "planner_ran": self.planner_ran,
             "implementation": self.implementation, "solve_time_s": self.solve_time,
-            "seed": self.seed, "duration_s": self.duration, "goal_distance_m": self.goal_distance,
+            "seed": self.seed, "duration_s": self.duration,
+            "duration_lower_bound_s": self.duration_lower_bound_s, "duration_ratio": self.duration_ratio,
+            "goal_distance_m": self.goal_distance,
             **self.problem.metadata(),
         }
 

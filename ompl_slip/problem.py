@@ -44,6 +44,12 @@ DEFAULT_DT = 0.05
 OBJECTIVES = ("time", "risk")
 
 
+#: What the planner's two control coordinates mean (``PlanningOptions.control``): wheel speeds
+#: (the paper's Algorithm 1) or a fraction of the safe speed and of the yaw rate left
+#: (:mod:`ompl_slip.ompl.speed_control`).
+CONTROL_MODES = ("wheels", "safe_speed")
+
+
 @dataclass(frozen=True)
 class PlanningOptions:
     """Planner settings the paper leaves unstated, with our documented defaults.
@@ -68,6 +74,13 @@ class PlanningOptions:
         Cells per side of Syclop's grid decomposition of the terrain.
     nominal_speed : float or None, m/s
         Speed at which states without a recorded control are checked (None: top speed).
+    control : {"wheels", "safe_speed"}
+        What the planner's two control coordinates mean. ``"wheels"`` (default): the wheel
+        speeds (rad/s), sampled uniformly, as in the paper's Algorithm 1. ``"safe_speed"``: a
+        fraction of the top safe speed at the current heading and of the yaw rate left
+        (:mod:`ompl_slip.ompl.speed_control`); outputs hold wheel speeds either way.
+    speed_fraction_low : float
+        Smallest speed fraction of the ``"safe_speed"`` mode, in [0, 1).
     """
 
     step_size: float = DEFAULT_STEP_SIZE
@@ -79,6 +92,8 @@ class PlanningOptions:
     risk_weight: float = 1.0
     syclop_grid: int = 20
     nominal_speed: float | None = None
+    control: str = "wheels"
+    speed_fraction_low: float = 0.0
 
     def __post_init__(self) -> None:
         check_positive("step_size", self.step_size, "s")
@@ -94,6 +109,11 @@ class PlanningOptions:
         check_int_at_least("syclop_grid", self.syclop_grid, 2)
         if self.nominal_speed is not None:
             check_positive("nominal_speed", self.nominal_speed, "m/s")
+        if self.control not in CONTROL_MODES:
+            raise unknown_name("control", self.control, CONTROL_MODES)
+        low = check_probability("speed_fraction_low", self.speed_fraction_low)
+        if low >= 1.0:
+            raise ParameterError(f"speed_fraction_low must lie in [0, 1), got {low!r}")
 
 
 @dataclass(frozen=True, eq=False)

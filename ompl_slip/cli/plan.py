@@ -102,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
         if has_path:
             print(f"path              : {len(result.states)} states, duration {result.duration:.1f} s, "
                   f"ends {result.goal_distance:.3f} m from the goal")
+            print(f"duration / bound  : {result.duration_ratio:.2f} (no safe path is faster than "
+                  f"{result.duration_lower_bound_s:.1f} s: ompl_slip.lower_bound)")
             print(f"max risks         : rho(R_s) {ver.max_rho_s:.4f}, rho(R_beta) {ver.max_rho_beta:.4f} "
                   f"(threshold 1)")
             print(f"verification      : {'passed' if ver.passed else 'FAILED'} (re-simulated, {ver.samples} "

@@ -23,6 +23,8 @@ log property               SQLite column         meaning
 ``slope top speed REAL``   ``slope_top_speed``   largest commanded speed abs(v) where the slope
                                                  under the rover exceeds 1 deg (m/s)
 ``verify passed BOOLEAN``  ``verify_passed``     the re-simulation found max rho < 1 everywhere
+``duration ratio REAL``    ``duration_ratio``    path duration / the lower bound on any safe
+                                                 path's duration (:mod:`ompl_slip.lower_bound`)
 ========================== ===================== ==============================================
 
 They are empty (NULL) for a run without a solution path (an approximate path gets them too);
@@ -67,9 +69,10 @@ from ompl import base as ob
 from ompl import tools as ot
 
 from ompl_slip.errors import OmplSlipError, OutputError, ParameterError, unknown_name
+from ompl_slip.lower_bound import lower_bound
 from ompl_slip.ompl import seeding
 from ompl_slip.ompl.benchmark_log import BenchmarkLogError, check_log
-from ompl_slip.ompl.planning import build_setup, ompl_log_level, path_arrays
+from ompl_slip.ompl.planning import build_setup, ompl_log_level, solution_arrays
 from ompl_slip.ompl.registry import PLANNERS, build_planner, planner_names
 from ompl_slip.problem import DEFAULT_DT, PlanningOptions, Problem
 from ompl_slip.trajectory import RAMP_SLOPE
@@ -92,6 +95,7 @@ RUN_PROPERTIES: dict[str, str] = {
     "path duration REAL": "path_duration",
     "slope top speed REAL": "slope_top_speed",
     "verify passed BOOLEAN": "verify_passed",
+    "duration ratio REAL": "duration_ratio",
 }
 #: Default wall-clock limit of one run (s) and memory limit (MB), as OMPL's Request.
 DEFAULT_TIME_LIMIT = 10.0
@@ -151,6 +155,8 @@ class RunRecord:
         None without a solution path.
     graph_states : int
     memory : float, MB
+    duration_ratio : float
+        ``path_duration`` / the lower bound on any safe path's duration (NaN without a path).
     """
 
     planner: str
@@ -168,6 +174,7 @@ class RunRecord:
     verify_passed: bool | None
     graph_states: int
     memory: float
+    duration_ratio: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -194,6 +201,8 @@ class PlannerSummary:
     verify_rate : float
         ``verified / solved`` (NaN if none solved).
     median_slope_top_speed : float, m/s
+    median_duration_ratio : float
+        Median of path duration / the lower bound on any safe path's duration.
     """
 
     planner: str
@@ -210,6 +219,7 @@ class PlannerSummary:
     verified: int
     verify_rate: float
     median_slope_top_speed: float
+    median_duration_ratio: float = math.nan
 
 
 def _median(values: Sequence[float]) -> float:
@@ -286,18 +296,20 @@ class BenchmarkResult:
                 max_rho_beta=_max([r.max_rho_beta for r in ok]),
                 verified=verified, verify_rate=verified / len(ok) if ok else math.nan,
                 median_slope_top_speed=_median([r.slope_top_speed for r in ok]),
+                median_duration_ratio=_median([r.duration_ratio for r in ok]),
             ))
         return tuple(out)
 
     def summary_table(self) -> str:
         """The summary as a fixed-width text table (one row per planner)."""
         head = ("planner", "ran", "runs", "success", "t_solve med [s]", "duration med [s]",
-                "max rho_s", "max rho_beta", "verified", "v_slope med [m/s]")
+                "duration / bound", "max rho_s", "max rho_beta", "verified", "v_slope med [m/s]")
         rows = []
         for s in self.summary():
             t = _fmt(s.median_time, ".3f") + (" *" if s.optimizing else "")
             rows.append((s.planner, f"{s.planner_ran} ({s.implementation})", str(s.runs),
                          f"{100 * s.success_rate:.0f} %", t, _fmt(s.median_path_duration, ".1f"),
+                         _fmt(s.median_duration_ratio, ".2f"),
                          _trunc(s.max_rho_s), _trunc(s.max_rho_beta),
                          f"{s.verified}/{s.solved}", _fmt(s.median_slope_top_speed, ".3f")))
         widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
@@ -393,12 +405,14 @@ def _save_log(bench: Any, log_path: Path, recorded_runs: list[int]) -> None:
     log.info("benchmark: wrote OMPL's log to %s", log_path)
 
 
-def _slip_quantities(ss: Any, problem: Problem, dt: float) -> dict[str, float]:
-    """The slip quantities of the setup's current solution path (empty without a path)."""
+def _slip_quantities(setup: Any, problem: Problem, dt: float, bound: float = math.nan) -> dict[str, float]:
+    """The slip quantities of the setup's current solution path (empty without a path);
+    ``bound``: the lower bound on any safe path's duration, for the duration ratio."""
+    ss = setup.ss
     pdef = ss.getProblemDefinition()
     if not pdef.hasSolution():
         return {}
-    states, controls, durations = path_arrays(ss.getSolutionPath())
+    states, controls, durations = solution_arrays(setup, ss.getSolutionPath())
     if len(controls) == 0:
         return {"path duration REAL": 0.0}
     ver = problem.verify(states, controls, durations, dt)
@@ -408,7 +422,8 @@ def _slip_quantities(ss: Any, problem: Problem, dt: float) -> dict[str, float]:
     top = float(np.max(np.abs(traj.v[on_slope]))) if on_slope.any() else math.nan
     return {"max rho_s REAL": ver.max_rho_s, "max rho_beta REAL": ver.max_rho_beta,
             "path duration REAL": float(np.sum(durations)), "slope top speed REAL": top,
-            "verify passed BOOLEAN": bool(ver.passed)}
+            "verify passed BOOLEAN": bool(ver.passed),
+            "duration ratio REAL": float(np.sum(durations)) / bound if 0.0 < bound < math.inf else math.nan}
 
 
 def _prop_text(value: Any) -> str:
@@ -531,6 +546,9 @@ def _run(problem, names, *, runs, time_limit, memory_limit, seed, name, params, 
     """Build the problem and the Benchmark, run it, merge the slip quantities, save the log."""
     setup = build_setup(problem, seed)
     ss = setup.ss
+    bound = lower_bound(problem.terrain, problem.start, problem.goal, problem.goal_tolerance,
+                        rover=problem.rover, slip_model=problem.slip_model, risk=problem.risk,
+                        motion=problem.propagator).seconds
     bench = ot.Benchmark(ss, name)
     for key, value in params.items():
         pname, ptype = key.rsplit(" ", 1)
@@ -574,7 +592,7 @@ def _run(problem, names, *, runs, time_limit, memory_limit, seed, name, params, 
 
     def on_post_run(_planner, _run):
         try:
-            q = _slip_quantities(ss, problem, verify_dt)
+            q = _slip_quantities(setup, problem, verify_dt, bound)
         except Exception as exc:  # noqa: BLE001
             log.error("benchmark: %s run %d: slip quantities failed: %s", names[cur[0]],
                       len(extra[cur[0]]), exc)
@@ -640,7 +658,8 @@ def _record(planner: str, planner_ran: str, impl: str, run: int, props: dict[str
         max_rho_beta=float(q.get("max rho_beta REAL", math.nan)),
         slope_top_speed=float(q.get("slope top speed REAL", math.nan)),
         verify_passed=q.get("verify passed BOOLEAN"),
-        graph_states=int(num("graph states INTEGER", 0)), memory=num("memory REAL"))
+        graph_states=int(num("graph states INTEGER", 0)), memory=num("memory REAL"),
+        duration_ratio=float(q.get("duration ratio REAL", math.nan)))
 
 
 def write_database(logs: Sequence[str | os.PathLike], db_path: str | os.PathLike, *,

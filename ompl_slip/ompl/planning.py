@@ -26,18 +26,20 @@ from ompl import util as ou
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
 from ompl_slip.ompl import interrupts, seeding
 from ompl_slip.ompl.glue import SlipRiskValidityChecker
+from ompl_slip.ompl.speed_control import SpeedControl, speed_control_space
 from ompl_slip.ompl.registry import PLANNERS, BuildContext, build_planner
 from ompl_slip.plan_result import PlanResult
 from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, PlanningOptions, Problem
 from ompl_slip.riskmap import risk_limits
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
+from ompl_slip.steering import heading_speed_cap
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.validation import check_positive
 
 __all__ = ["DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "PlanningOptions", "PositionGoal", "Problem", "Setup",
-           "build_setup", "path_arrays", "plan", "planner_label", "run_isolated"]
+           "build_setup", "path_arrays", "plan", "solution_arrays", "planner_label", "run_isolated"]
 
 log = logging.getLogger(__name__)
 
@@ -227,6 +229,7 @@ class Setup:
     si: Any
     checker: SlipRiskValidityChecker
     problem: Problem
+    speed_control: SpeedControl | None = None
 
     def context(self, seed: int | None) -> BuildContext:
         """What registry factories need to build a planner for this problem."""
@@ -254,11 +257,14 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
     bounds.setHigh(1, ymax)
     space.setBounds(bounds)
     space.setSubspaceWeight(1, options.heading_weight)
-    cspace = oc.RealVectorControlSpace(space, 2)
-    cb = ob.RealVectorBounds(2)
-    cb.setLow(rover.omega_min)
-    cb.setHigh(rover.omega_max)
-    cspace.setBounds(cb)
+    if options.control == "safe_speed":
+        cspace = speed_control_space(space, options.speed_fraction_low)
+    else:
+        cspace = oc.RealVectorControlSpace(space, 2)
+        cb = ob.RealVectorBounds(2)
+        cb.setLow(rover.omega_min)
+        cb.setHigh(rover.omega_max)
+        cspace.setBounds(cb)
     ss = oc.SimpleSetup(cspace)
     si = ss.getSpaceInformation()
     si.setPropagationStepSize(options.step_size)
@@ -266,7 +272,11 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
     checker = SlipRiskValidityChecker(si, terrain, rover, slip_model, problem.risk,
                                       nominal_speed=options.nominal_speed, propagator=problem.propagator)
     ss.setStateValidityChecker(checker)
-    ss.setStatePropagator(checker.propagate)
+    speed = None
+    if options.control == "safe_speed":
+        speed = SpeedControl(rover, heading_speed_cap(problem.terrain, rover, problem.slip_model, problem.risk),
+                             checker.propagate, options.speed_fraction_low)
+    ss.setStatePropagator(checker.propagate if speed is None else speed.propagate)
 
     # the start: standing still; refuse a start that is unsafe already
     if not risk_limits(slip_model, problem.risk).standstill_safe:    # the same on every slope: say so
@@ -292,7 +302,7 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
     s0.setYaw(yaw)
     ss.addStartState(s0)
     ss.setGoal(PositionGoal(si, goal[0], goal[1], problem.goal_tolerance, seed))
-    return Setup(ss=ss, si=si, checker=checker, problem=problem)
+    return Setup(ss=ss, si=si, checker=checker, problem=problem, speed_control=speed)
 
 
 def path_arrays(path: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -300,6 +310,16 @@ def path_arrays(path: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     states = np.array([[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()]).reshape(-1, 3)
     controls = np.array([[c[0], c[1]] for c in path.getControls()]).reshape(-1, 2)
     durations = np.array(list(path.getControlDurations()), dtype=float)
+    return states, controls, durations
+
+
+def solution_arrays(setup: Setup, path: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`path_arrays` of a solution of ``setup``, with wheel-speed controls (rad/s) in
+    every control mode (the ``"safe_speed"`` mode's controls are converted)."""
+    states, controls, durations = path_arrays(path)
+    if setup.speed_control is not None:
+        states, controls, durations = setup.speed_control.wheel_path(
+            setup.si.getStateSpace(), states, controls, durations, setup.si.getPropagationStepSize())
     return states, controls, durations
 
 
@@ -330,7 +350,7 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
         status_name = status.asString()
     states, controls, durations = np.empty((0, 3)), np.empty((0, 2)), np.empty(0)
     if pdef.hasSolution():
-        states, controls, durations = path_arrays(ss.getSolutionPath())
+        states, controls, durations = solution_arrays(setup, ss.getSolutionPath())
     planner_ran = pl.getName()
     del pl, ss, pdef, status, setup
 
