@@ -23,6 +23,7 @@ Run it from the repository root::
 
     python examples/slope_climb.py                 # 42-60 s on this 2-core machine (README)
     python examples/slope_climb.py --runs 5 --planner KPIECE1 --propagator slip --out out/kpiece
+    python examples/slope_climb.py --optimize 5    # + the paper's RRT vs the optimised paths
 
 Columns of the table (medians; path statistics over the solved runs):
 solved (k/N exact solutions that passed re-simulation), solve time [s], path duration [s],
@@ -30,6 +31,13 @@ v_max and v_mean on the ramp (|slope| > 1 deg) [m/s], the ramp limit (the risk m
 speed on the 15 deg ramp, a ceiling no safe path can exceed) [m/s], mean psi on the ramp (heading
 from the fall line) [deg], max rho(R_s), max rho(R_beta) over the path, and rho(R_s) / rho(R_beta)
 on level ground.
+
+With ``--optimize S`` each Fig. 12 case's drawn path is also optimised for S seconds
+(:func:`ompl_slip.ompl.optimizing.optimize_result`: re-timed to the safe speed, shortcut with
+steering, verified) and a second table gives, per case, the planner's and the optimised path's
+durations, the lower bound on any safe path's duration (:mod:`ompl_slip.lower_bound`), both
+ratios to it and the mean psi on the ramp of each; ``fig13_optimized.png`` draws the planner's
+paths (top) and the optimised ones (bottom).
 """
 
 from __future__ import annotations
@@ -81,6 +89,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run on an existing Dask cluster, e.g. tcp://host:8786 (default: "
                         "DASK_SCHEDULER_ADDRESS, else an embedded LocalCluster)")
     p.add_argument("--no-show", action="store_true", help="never open a window (figures are saved)")
+    p.add_argument("--optimize", type=float, default=None, metavar="S",
+                   help="also optimise each Fig. 12 case's drawn path for S seconds (ompl_slip's path "
+                        "optimiser) and draw the planner's and the optimised paths side by side "
+                        "(fig13_optimized.png), with their durations and the lower bound in a table")
     return p
 
 
@@ -212,6 +224,89 @@ def draw(terrain, summaries, *, title: str, start, goal, ramp, show: bool):
 
 
 # --------------------------------------------------------------------------------------------
+# --optimize: the planner's path and the optimised one
+# --------------------------------------------------------------------------------------------
+
+OPT_COLUMNS = ("case", "planner [s]", "optimised [s]", "lower bound [s]", "planner / bound",
+               "optimised / bound", "psi ramp planner [deg]", "psi ramp optimised [deg]")
+
+
+def optimize_cases(terrain, summaries, start, goal, tolerance: float, budget: float, propagator: str):
+    """For each case's drawn (median-duration) run: the planner's PlanResult, the optimised one
+    (:func:`ompl_slip.ompl.optimizing.optimize_result`, ``budget`` s) and the lower bound on any
+    safe path's duration; None for unsolved cases."""
+    from ompl_slip import PlanningOptions, SlipModel
+    from ompl_slip.ompl.optimizing import optimize_result
+    from ompl_slip.plan_result import PlanResult
+
+    out = []
+    for c in summaries:
+        rep = c.representative
+        if rep is None:
+            out.append(None)
+            continue
+        planned = PlanResult(
+            status=rep.status, solved=rep.solved, planner=rep.case.planner, planner_ran=rep.planner_ran,
+            implementation=rep.implementation, solve_time=rep.solve_time, states=rep.states,
+            controls=rep.controls, durations=rep.durations, goal_distance=math.nan, terrain=terrain,
+            rover=c.case.rover(), slip_model=SlipModel(), risk=c.case.risk(), start=tuple(start),
+            goal=tuple(goal), goal_tolerance=tolerance, propagator=propagator,
+            step_size=PlanningOptions().step_size, seed=rep.seed)
+        optimised, _ = optimize_result(planned, budget, seed=rep.seed)
+        out.append((planned, optimised))
+    return out
+
+
+def optimized_rows(summaries, pairs) -> list[list[str]]:
+    """The --optimize table's rows, one per case."""
+    from ompl_slip.sweep import RAMP_SLOPE
+
+    def psi(result) -> float:
+        tr = result.trajectory()
+        on = np.abs(np.nan_to_num(tr.gamma)) > RAMP_SLOPE
+        return math.degrees(float(np.mean(tr.psi[on]))) if on.any() else math.nan
+
+    import numpy as np
+
+    rows = []
+    for c, pair in zip(summaries, pairs):
+        if pair is None:
+            rows.append([c.case.label] + ["-"] * (len(OPT_COLUMNS) - 1))
+            continue
+        planned, optimised = pair
+        bound = planned.duration_lower_bound_s
+        rows.append([c.case.label, _fmt(planned.duration, ".0f"), _fmt(optimised.duration, ".0f"),
+                     _fmt(bound, ".0f"), _fmt(planned.duration / bound, ".2f"),
+                     _fmt(optimised.duration / bound, ".2f"), _fmt(psi(planned), ".1f"),
+                     _fmt(psi(optimised), ".1f")])
+    return rows
+
+
+def draw_optimized(terrain, summaries, pairs, *, title: str, start, goal, ramp, show: bool):
+    """Two rows of Figs. 11-12 style panels: the planner's paths (top) and the optimised ones
+    (bottom) for the same cases (None if no case was solved)."""
+    from ompl_slip.plotting import plot_sweep
+
+    keep = [(c, p) for c, p in zip(summaries, pairs) if p is not None]
+    if not keep:
+        return None
+    if show:
+        import matplotlib.pyplot as plt
+
+        fig = plt.figure(figsize=(17, 10.4), layout="constrained")
+    else:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(17, 10.4), layout="constrained")
+    top, bottom = fig.subfigures(2, 1)
+    for sub, k, what in ((top, 0, "planner"), (bottom, 1, "optimised")):
+        plot_sweep(terrain, [p[k].trajectory() for _, p in keep],
+                   [f"{c.case.label}: {p[k].duration:.0f} s" for c, p in keep],
+                   title=f"{title}: {what}", start=start, goal=goal, ramp=ramp, fig=sub)
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
 # main
 # --------------------------------------------------------------------------------------------
 
@@ -242,6 +337,12 @@ def main(argv: "list[str] | None" = None) -> int:
             raise OmplSlipError(f"--time must be > 0 s, got {args.time!r}")
         check_seed("--seed", args.seed)                          # the runs use seeds N .. N + runs - 1
         check_seed("--seed + --runs - 1", args.seed + args.runs - 1)
+        if args.optimize is not None:
+            if not (math.isfinite(args.optimize) and args.optimize >= 0.0):
+                raise OmplSlipError(f"--optimize must be >= 0 s, got {args.optimize!r}")
+            if args.propagator != "ideal":
+                raise OmplSlipError("--optimize needs --propagator ideal (re-timing a slip-aware path "
+                                    "changes its arcs)")
         try:
             args.out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -281,6 +382,18 @@ def main(argv: "list[str] | None" = None) -> int:
     print()
     print("\n".join(paper_comparison(s11, s12, result)))
 
+    pairs = None
+    if args.optimize is not None:
+        print()
+        print(f"--optimize {args.optimize:g} s: each Fig. 12 case's drawn path, optimised (re-timed to the "
+              f"safe speed, shortcut with steering; verified), against the lower bound on any safe "
+              f"path's duration (ompl_slip.lower_bound)")
+        pairs = optimize_cases(terrain, s12, start, scenario.goal, scenario.goal_tolerance, args.optimize,
+                               args.propagator)
+        from ompl_slip.campaign.table import markdown_table
+
+        print(markdown_table(OPT_COLUMNS, optimized_rows(s12, pairs)))
+
     show = can_show(args.no_show)
     n = f"median-duration run of {args.runs}"
     figs = {
@@ -291,6 +404,10 @@ def main(argv: "list[str] | None" = None) -> int:
                                show=show, title=f"Fig. 12: total mass, α = {FIG12_ALPHA:g} "
                                                 f"({args.planner}, {n})"),
     }
+    if pairs is not None:
+        figs["fig13_optimized.png"] = draw_optimized(
+            terrain, s12, pairs, start=start, goal=scenario.goal, ramp=ramp, show=show,
+            title=f"Fig. 12 cases, α = {FIG12_ALPHA:g}, {args.planner} vs optimised ({args.optimize:g} s)")
     for name, fig in list(figs.items()):
         if fig is None:
             del figs[name]

@@ -22,7 +22,7 @@ def example():
 def test_example_runs_and_draws(example, tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     assert not example.can_show(False)                   # under pytest (and Agg): never show
-    code = example.main(["--time", "20", "--runs", "1", "--out", str(tmp_path), "--no-show"])
+    code = example.main(["--time", "20", "--runs", "1", "--out", str(tmp_path), "--no-show", "--optimize", "1"])
     out, err = capsys.readouterr()
     assert code == 0, err
     # the table: a header and one row per case, each solved 1/1
@@ -33,7 +33,15 @@ def test_example_runs_and_draws(example, tmp_path, capsys, monkeypatch):
     assert "[8/8]" in err                                # progress lines
     from matplotlib.image import imread
 
-    for name in ("fig11_alpha.png", "fig12_mass.png"):
+    # --optimize: per Fig. 12 case the planner's and the optimised durations against the bound
+    opt = [ln for ln in out.splitlines() if ln.startswith("| m = ")][-4:]
+    assert "optimised / bound" in out and len(opt) == 4
+    for ln in opt:
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        planned, optimised, bound = float(cells[1]), float(cells[2]), float(cells[3])
+        assert bound <= optimised <= planned                # never faster than the bound
+        assert float(cells[5]) >= 1.0
+    for name in ("fig11_alpha.png", "fig12_mass.png", "fig13_optimized.png"):
         png = tmp_path / name
         assert png.stat().st_size > 50_000
         img = imread(png)
@@ -54,3 +62,5 @@ def test_example_bad_options(example, tmp_path, capsys):
     assert capsys.readouterr().err.strip() == "slope_climb: error: --runs must be an integer >= 1, got 0"
     assert example.main(["--time", "nan", "--out", str(tmp_path)]) == 2
     assert "--time must be > 0 s" in capsys.readouterr().err
+    assert example.main(["--optimize", "2", "--propagator", "slip", "--out", str(tmp_path)]) == 2
+    assert "--optimize needs --propagator ideal" in capsys.readouterr().err
