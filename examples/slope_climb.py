@@ -235,9 +235,9 @@ def optimize_cases(terrain, summaries, start, goal, tolerance: float, budget: fl
     """For each case's drawn (median-duration) run: the planner's PlanResult, the optimised one
     (:func:`ompl_slip.ompl.optimizing.optimize_result`, ``budget`` s) and the lower bound on any
     safe path's duration; None for unsolved cases."""
-    from ompl_slip import PlanningOptions, SlipModel
     from ompl_slip.ompl.optimizing import optimize_result
     from ompl_slip.plan_result import PlanResult
+    from ompl_slip.problem import Problem
 
     out = []
     for c in summaries:
@@ -245,13 +245,12 @@ def optimize_cases(terrain, summaries, start, goal, tolerance: float, budget: fl
         if rep is None:
             out.append(None)
             continue
-        planned = PlanResult(
-            status=rep.status, solved=rep.solved, planner=rep.case.planner, planner_ran=rep.planner_ran,
-            implementation=rep.implementation, solve_time=rep.solve_time, states=rep.states,
-            controls=rep.controls, durations=rep.durations, goal_distance=math.nan, terrain=terrain,
-            rover=c.case.rover(), slip_model=SlipModel(), risk=c.case.risk(), start=tuple(start),
-            goal=tuple(goal), goal_tolerance=tolerance, propagator=propagator,
-            step_size=PlanningOptions().step_size, seed=rep.seed)
+        problem = Problem(terrain, start, goal, tolerance, rover=c.case.rover(), risk=c.case.risk(),
+                          propagator=propagator)
+        planned = PlanResult(problem=problem, status=rep.status, solved=rep.solved, planner=rep.case.planner,
+                             planner_ran=rep.planner_ran, implementation=rep.implementation,
+                             solve_time=rep.solve_time, states=rep.states, controls=rep.controls,
+                             durations=rep.durations, seed=rep.seed)
         optimised, _ = optimize_result(planned, budget, seed=rep.seed)
         out.append((planned, optimised))
     return out

@@ -41,7 +41,7 @@ def test_plan_results_report_the_bound_and_the_ratio(slope15, bound, tmp_path):
     meta = result.metadata()
     assert meta["duration_lower_bound_s"] == bound.seconds and meta["duration_ratio"] == result.duration_ratio
     # an unsolved run has no ratio (null in JSON)
-    unsolved = plan(slope15, START, GOAL, "RRT", time_limit=0.01, rover=result.rover.with_mass(20.0))
+    unsolved = plan(slope15, START, GOAL, "RRT", time_limit=0.01, rover=result.problem.rover.with_mass(20.0))
     assert not unsolved.solved and math.isnan(unsolved.duration_ratio)
 
 

@@ -27,7 +27,7 @@ def test_safe_speed_plans_report_wheel_speeds_and_verify(slope15, name):
     assert np.all(result.controls >= rover.omega_min) and np.all(result.controls <= rover.omega_max)
     assert result.controls.max() > 1.0                      # f and c never exceed 1
     # each forward speed is at most the top safe speed at its start heading (the cap)
-    cap = heading_speed_cap(slope15, rover, result.slip_model, result.risk)
+    cap = heading_speed_cap(slope15, rover, result.problem.slip_model, result.problem.risk)
     v = 0.5 * rover.wheel_radius * result.controls.sum(axis=1)
     caps = np.array([cap(x, y, yaw) for x, y, yaw in result.states[:-1]])
     assert np.all(v <= caps * (1.0 + 1e-12))
