@@ -133,7 +133,7 @@ class Problem:
     start : (x, y, yaw) : (m, m, rad)
         The rover starts standing still. Inside the terrain's bounds, on ground.
     goal : (x, y) : m
-        Goal position (a third value, a yaw, is dropped: the goal heading is free, as in the
+        Goal position, two values (a yaw is refused: the goal heading is free, as in the
         paper). Inside the bounds, on ground.
     goal_tolerance : float, m
         Radius of the goal disc (> 0; :data:`DEFAULT_GOAL_TOLERANCE`).

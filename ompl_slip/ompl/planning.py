@@ -116,8 +116,8 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
         for :meth:`Terrain.load`.
     start : (x, y, yaw)
         Start pose in m, m, rad; the rover starts standing still.
-    goal : (x, y) or (x, y, yaw)
-        Goal position in m; a yaw is ignored (the goal heading is free, as in the paper).
+    goal : (x, y)
+        Goal position in m (two values: the goal heading is free, as in the paper).
     planner : str or callable
         A name from :data:`ompl_slip.PLANNERS` (``RRT`` is the paper's Algorithm 1), or
         ``factory(si) -> ompl.base.Planner``.
