@@ -102,7 +102,7 @@ def raster_geometry(
     ny, nx = counts
     check_cells(
         nx * ny, name, max_cells,
-        f"resolution {resolution:g} m over {ex:.6g} m x {ey:.6g} m would make a raster of {ny} x {nx} =",
+        f"resolution {resolution:g} m over {ex:.6g} m x {ey:.6g} m would make a raster of {_count(ny)} x {_count(nx)} =",
     )
     return (float(xy_min[0]), float(xy_min[1])), (ny, nx)
 
@@ -127,11 +127,20 @@ def check_cells(cells: int, name: str, max_cells: int, what: str, *, window_hint
     if cells <= max_cells:
         return
     options = "use a coarser resolution" + (", a window (bounds=..., --bounds)" if window_hint else "")
+    try:
+        need = "~" + _human_bytes(memory_needed(cells))
+    except OverflowError:               # a 1e300 m mesh: more cells than a float can count
+        need = "more"
     raise TerrainError(
-        f"{name}: {what} {cells:,} cells, which needs ~{_human_bytes(memory_needed(cells))} of memory to build "
+        f"{name}: {what} {_count(cells)} cells, which needs {need} of memory to build "
         f"and plan on, more than max_cells={max_cells:,} (~{_human_bytes(memory_needed(max_cells))}); "
         f"{options} or raise max_cells"
     )
+
+
+def _count(n: int) -> str:
+    """``1,234,567``, or ``~1e+302`` for a count too long to read."""
+    return f"{n:,}" if n < 10**15 else f"~1e+{len(str(n)) - 1}"
 
 
 def _human_bytes(n: float) -> str:

@@ -291,6 +291,8 @@ def test_misleading_file_messages(tmp_path):
     # a 1e300 m right triangle has area 5e599 m^2, not zero: the check works in units of its extent
     big = trimesh.Trimesh(vertices=[[0, 0, 0], [1e300, 0, 0], [0, 1e300, 0]], faces=[[0, 1, 2]], process=False)
     assert len(read_mesh(big).faces) == 1
+    with pytest.raises(TerrainError, match=r"cells, which needs more of memory"):   # not an OverflowError
+        Terrain.from_mesh(big, 0.1)
     huge = trimesh.Trimesh(vertices=[[0, 0, 0], [1e308, 0, 0], [-1e308, 1, 0]], faces=[[0, 1, 2]], process=False)
     with pytest.raises(TerrainError, match="coordinates up to 1e\\+308 m: their differences overflow"):
         read_mesh(huge)

@@ -179,6 +179,7 @@ def read_mesh(source: Any, up_axis: str = "z") -> "trimesh.Trimesh":
 
 def _up_facing_fraction(mesh: "trimesh.Trimesh") -> float:
     tri = mesh.triangles
+    tri = tri / max(float(np.ptp(tri.reshape(-1, 3), axis=0).max()), TOL.zero)  # a ratio: scale-free
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area2 = np.linalg.norm(cross, axis=1)
     return float(np.abs(cross[:, 2]).sum() / area2.sum())
