@@ -102,7 +102,7 @@ def raster_geometry(
     ny, nx = counts
     check_cells(
         nx * ny, name, max_cells,
-        f"resolution {resolution:g} m over {ex:.6g} m x {ey:.6g} m would make a raster of {_count(ny)} x {_count(nx)} =",
+        f"resolution {resolution:g} m over {ex:.6g} m x {ey:.6g} m would make a raster of {_count(ny, 'd')} x {_count(nx, 'd')} =",
     )
     return (float(xy_min[0]), float(xy_min[1])), (ny, nx)
 
@@ -138,9 +138,9 @@ def check_cells(cells: int, name: str, max_cells: int, what: str, *, window_hint
     )
 
 
-def _count(n: int) -> str:
-    """``1,234,567``, or ``~1e+302`` for a count too long to read."""
-    return f"{n:,}" if n < 10**15 else f"~1e+{len(str(n)) - 1}"
+def _count(n: int, spec: str = ",") -> str:
+    """``n`` formatted with ``spec`` (``1,234,567``), or ``~1e+302`` for a count too long to read."""
+    return format(n, spec) if n < 10**15 else f"~1e+{len(str(n)) - 1}"
 
 
 def _human_bytes(n: float) -> str:
