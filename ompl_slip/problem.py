@@ -259,7 +259,9 @@ class Problem:
         """The problem as JSON-serialisable values (the terrain by its source, cell size, bounds)."""
         t = self.terrain
         return {
-            "terrain": {"source": t.source, "cell_size_m": t.cell_size, "bounds_m": list(t.bounds)},
+            "terrain": {"source": t.source, "cell_size_m": t.cell_size, "bounds_m": list(t.bounds),
+                        # the CRS of every x, y in a plan file (states, start, goal, trajectory)
+                        "crs": None if t.georef is None else t.georef.as_dict()},
             "start": list(self.start), "goal": list(self.goal),
             "goal_tolerance_m": self.goal_tolerance, "propagator": self.propagator,
             "step_size_s": self.step_size, "rover": asdict(self.rover),

@@ -618,6 +618,10 @@ def _merge_bands(pieces: list[tuple[float, float]], azimuth: float) -> list[tupl
     return [(float(wrap(lo + azimuth)), float(wrap(hi + azimuth))) for lo, hi in merged]
 
 
+#: Distinct slopes a risk map evaluates at once (bounds its temporaries: ~1 kB per slope).
+_BLOCK = 1 << 16
+
+
 def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipModel | None" = None,
              risk: "RiskModel | None" = None, *, speed: "float | None" = None,
              n_headings: int = 72) -> RiskMap:
@@ -676,9 +680,15 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
     k_m = rover.mass / slip_model.reference_mass
     A, B = slip_amplitudes(slopes, slip_model.a, slip_model.b, k_m)
 
-    omega_top = top_safe_omega(A, B, omega_max, limits, TOL.risk_map_speed / r)
-    offset, best_risk = minimax_heading(A, B, omega_top, limits)
-    psi = safe_psi_intervals(A, B, speed / r, limits)
+    # Per distinct slope, in blocks so that the bisections' temporaries stay bounded on
+    # kilometre-scale terrains (where nearly every cell has its own slope).
+    omega_top, offset, best_risk, psi = (np.empty(len(slopes)), np.empty(len(slopes)),
+                                         np.empty(len(slopes)), np.empty((len(slopes), 2, 2)))
+    for k in range(0, len(slopes), _BLOCK):
+        sl = slice(k, k + _BLOCK)
+        omega_top[sl] = top_safe_omega(A[sl], B[sl], omega_max, limits, TOL.risk_map_speed / r)
+        offset[sl], best_risk[sl] = minimax_heading(A[sl], B[sl], omega_top[sl], limits)
+        psi[sl] = safe_psi_intervals(A[sl], B[sl], speed / r, limits)
     fraction = np.nansum(psi[..., 1] - psi[..., 0], axis=1) / math.pi
     moving = omega_top > 0.0
     flat = slopes <= TOL.flat_slope

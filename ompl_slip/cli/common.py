@@ -16,7 +16,7 @@ from typing import Callable, Sequence
 from ompl_slip.errors import OmplSlipError
 
 __all__ = ["PROG", "Command", "add_model_args", "add_terrain_args", "check_outputs", "figure_extensions",
-           "load_models", "load_problem", "print_json", "save_figure"]
+           "load_models", "load_problem", "load_terrain", "print_json", "save_figure"]
 
 PROG = "ompl-slip"
 
@@ -45,8 +45,9 @@ class Command:
 
 
 def add_terrain_args(p: argparse.ArgumentParser, *, scenario: bool) -> None:
-    """--terrain (or --scenario), --resolution, --cell-size; with ``scenario`` the pose options too."""
-    terrain_help = "terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif)"
+    """--terrain (or --scenario), --resolution, --cell-size, --bounds, --reproject; with ``scenario`` the
+    pose options and --map-coordinates too."""
+    terrain_help = "terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif, PDS3 .img, ISIS3 .cub, .vrt...)"
     if scenario:
         where = p.add_mutually_exclusive_group(required=True)
         where.add_argument("--terrain", type=Path, metavar="FILE", help=terrain_help + "; needs --start and --goal")
@@ -66,6 +67,16 @@ def add_terrain_args(p: argparse.ArgumentParser, *, scenario: bool) -> None:
                    help="raster cell size [m] (default: the scenario's, 0.1 for a mesh, the DEM's own)")
     p.add_argument("--cell-size", type=float, default=None, metavar="M",
                    help="cell size [m] of a .npy DEM, which does not carry one")
+    p.add_argument("--bounds", type=float, nargs=4, default=None, metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
+                   help="plan in this window only, in the terrain file's coordinates (a DEM's CRS, degrees "
+                        "for a geographic DEM); only that part of a DEM is read")
+    p.add_argument("--reproject", action="store_true",
+                   help="warp a geographic DEM (degrees) onto a local transverse Mercator (metres) on its "
+                        "own body; without it such a DEM is refused")
+    if scenario:
+        p.add_argument("--map-coordinates", action="store_true",
+                       help="--start and --goal are in the DEM file's CRS (longitude/latitude of a reprojected "
+                            "geographic DEM; a projected DEM's x, y are its map coordinates already)")
 
 
 def add_model_args(p: argparse.ArgumentParser, *, propagator: bool) -> None:
@@ -153,8 +164,7 @@ def load_problem(args: argparse.Namespace):
     models (:func:`load_models`) and --propagator."""
     from ompl_slip.errors import ParameterError
     from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, Problem
-    from ompl_slip.terrain import Terrain
-    from ompl_slip.terrain_io import load_scenario
+    from ompl_slip.scenarios import load_scenario
     from ompl_slip.validation import check_finite, check_positive
 
     rover, slip_model, risk = load_models(args)
@@ -168,13 +178,35 @@ def load_problem(args: argparse.Namespace):
             check_finite(f"{flag} {name}", v, "deg" if name == "YAW_DEG" else "m")
     tolerance = (check_positive("--goal-tolerance", args.goal_tolerance, "m") if args.goal_tolerance is not None
                  else scenario.goal_tolerance if scenario is not None else DEFAULT_GOAL_TOLERANCE)
+    terrain = load_terrain(args, scenario)
+    yaw = math.radians(start[2])
+    if getattr(args, "map_coordinates", False):
+        if terrain.georef is None:
+            raise ParameterError(f"--map-coordinates: {terrain.source} has no CRS (not a georeferenced DEM)")
+        g = terrain.georef
+        yaw = g.yaw_to_terrain(start[0], start[1], yaw)
+        xs, ys = g.to_terrain([start[0], goal[0]], [start[1], goal[1]])
+        start, goal = (float(xs[0]), float(ys[0]), start[2]), (float(xs[1]), float(ys[1]))
+    return Problem(terrain, (start[0], start[1], yaw), goal, tolerance, rover=rover,
+                   slip_model=slip_model, risk=risk, propagator=args.propagator)
+
+
+def load_terrain(args: argparse.Namespace, scenario=None):
+    """The terrain of --terrain (or of a scenario) with --resolution, --cell-size, --bounds, --reproject."""
+    from ompl_slip.terrain import Terrain
+    from ompl_slip.validation import check_positive
+
     for flag, value in (("--resolution", args.resolution), ("--cell-size", args.cell_size)):
         if value is not None:
             check_positive(flag, value, "m")
+    kwargs = {}
+    if args.bounds is not None:
+        kwargs["bounds"] = tuple(args.bounds)
+    if args.reproject:
+        kwargs["reproject"] = True
     if scenario is not None:
-        terrain = scenario.terrain(**({} if args.resolution is None else {"resolution": args.resolution}))
-    else:
-        terrain = Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size)
-    return Problem(terrain, (start[0], start[1], math.radians(start[2])), goal, tolerance, rover=rover,
-                   slip_model=slip_model, risk=risk, propagator=args.propagator)
+        if args.resolution is not None:
+            kwargs["resolution"] = args.resolution
+        return scenario.terrain(**kwargs)
+    return Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size, **kwargs)
 

@@ -12,7 +12,7 @@ from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_arg
 
 
 #: Files ``plan --output`` writes, by extension.
-PLAN_OUTPUTS = (".json", ".csv")
+PLAN_OUTPUTS = (".json", ".csv", ".geojson")
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -25,9 +25,10 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="time limit of the solve [s] (default 10)")
     p.add_argument("--seed", type=int, default=None, metavar="N",
                    help="seed: the same seed and inputs give the same path")
-    p.add_argument("--output", "-o", type=Path, default=None, metavar="PATH.json|.csv",
-                   help="write the plan: JSON (states, controls, dense trajectory, verification) or "
-                        "CSV (the dense trajectory, metadata as # comment lines)")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="PATH.json|.csv|.geojson",
+                   help="write the plan: JSON (states, controls, dense trajectory, verification), "
+                        "CSV (the dense trajectory, metadata as # comment lines; both name the CRS of x, y) "
+                        "or GeoJSON (the path as a LineString in the DEM's map CRS, for QGIS)")
     p.add_argument("--plot", type=Path, default=None, metavar="PATH.png",
                    help="write a figure: the path over the terrain, linear velocity and both risks "
                         "against time")
@@ -61,6 +62,11 @@ def run(args: argparse.Namespace) -> int:
     time_limit = DEFAULT_TIME_LIMIT if args.time is None else args.time
     problem = load_problem(args)
     terrain, start, goal, rover, risk = problem.terrain, problem.start, problem.goal, problem.rover, problem.risk
+    if args.output is not None and args.output.suffix.lower() == ".geojson" and terrain.georef is None:
+        from ompl_slip.errors import ParameterError
+
+        raise ParameterError(f"--output {args.output}: GeoJSON needs a georeferenced terrain (a DEM with a CRS); "
+                             f"{terrain.source} has none: write .json or .csv")
     result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed)
     has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
     ver = result.verify() if has_path else None
@@ -68,6 +74,10 @@ def run(args: argparse.Namespace) -> int:
     if args.output is not None:
         if args.output.suffix.lower() == ".json":
             result.to_json(args.output)
+        elif args.output.suffix.lower() == ".geojson" and has_path:
+            from ompl_slip.exchange.geojson import write_path_geojson
+
+            write_path_geojson(result, args.output)
         elif has_path:
             result.to_csv(args.output)
         else:
@@ -93,6 +103,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         seed = f", seed {args.seed}" if args.seed is not None else ""
         print(f"terrain {terrain.source}: {terrain.shape[0]} x {terrain.shape[1]} cells of {terrain.cell_size:g} m")
+        if terrain.crs is not None:
+            print(f"x, y in {terrain.crs}" + (f" (map coordinates: {terrain.georef.map_name})"
+                                               if terrain.georef.reprojected else ""))
         print(f"start ({start[0]:g}, {start[1]:g}, {math.degrees(start[2]):g} deg), goal ({goal[0]:g}, "
               f"{goal[1]:g}) within {problem.goal_tolerance:g} m; alpha {risk.alpha:g}, mass {rover.mass:g} kg, "
               f"{args.propagator} propagator, {time_limit:g} s limit{seed}")

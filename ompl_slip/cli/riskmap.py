@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, check_outputs, figure_extensions,
-                                  load_models, print_json, save_figure)
+                                  load_models, load_terrain, print_json, save_figure)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -27,7 +27,6 @@ def configure(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ompl_slip.errors import ParameterError
     from ompl_slip.riskmap import risk_map
-    from ompl_slip.terrain import Terrain
     from ompl_slip.validation import check_finite, check_positive
 
     rover, model, risk = load_models(args)
@@ -40,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
             check_positive(flag, value, "m")
     check_outputs(args, {"--output": (args.output, (".npz",)),
                          "--plot": (args.plot, figure_extensions() if args.plot else None)})
-    terrain = Terrain.load(args.terrain, resolution=args.resolution, cell_size=args.cell_size)
+    terrain = load_terrain(args)
     rm = risk_map(terrain, rover, model, risk, speed=speed)
     if args.output is not None:
         rm.save(args.output)
