@@ -79,14 +79,19 @@ out["cells"] = t.shape[0] * t.shape[1]
 xmin, ymin, xmax, ymax = t.bounds
 start = (xmin + 5.0, 0.5 * (ymin + ymax), 0.0)
 goal = (xmax - 5.0, 0.5 * (ymin + ymax))
-phase("risk_table", lambda: build_setup(t, start, goal, rover=Rover(), slip_model=SlipModel(), risk=RiskModel(),
-                                        goal_tolerance=0.5, propagator="ideal", options=PlanningOptions()))
-phase("risk_map", lambda: risk_map(t))
+if "risk_table" in {phases!r}:
+    phase("risk_table", lambda: build_setup(t, start, goal, rover=Rover(), slip_model=SlipModel(), risk=RiskModel(),
+                                            goal_tolerance=0.5, propagator="ideal", options=PlanningOptions()))
+if "risk_map" in {phases!r}:
+    phase("risk_map", lambda: risk_map(t))
 print(json.dumps(out))
 """
 
 
-def run_size(cells: int, source: str, folder: Path) -> dict:
+PHASES = ("risk_table", "risk_map")
+
+
+def run_size(cells: int, source: str, folder: Path, phases=PHASES) -> dict:
     n = int(round(math.sqrt(cells)))
     z = site_heights(n)
     if source == "npy":
@@ -109,7 +114,8 @@ def run_size(cells: int, source: str, folder: Path) -> dict:
         trimesh.Trimesh(vertices=[[0, 0, 0], [side, 0, 0], [side, side, 1.0], [0, side, 1.0]],
                         faces=[[0, 1, 2], [0, 2, 3]], process=False).export(path)
     del z
-    code = CHILD.format(bench=str(Path(__file__).resolve().parent), path=str(path), source=source, cell=CELL)
+    code = CHILD.format(bench=str(Path(__file__).resolve().parent), path=str(path), source=source, cell=CELL,
+                        phases=tuple(phases))
     load = loadavg()[0]
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     path.unlink()
@@ -146,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cells", type=int, nargs="+", default=[250_000, 1_000_000, 4_000_000, 16_000_000])
     parser.add_argument("--source", choices=["npy", "tif", "mesh"], default="npy")
+    parser.add_argument("--phases", nargs="*", choices=PHASES, default=list(PHASES),
+                        help="what to build after the terrain (default both; none: the terrain only)")
     parser.add_argument("--plan", action="store_true", help="also plan across 500 m of the 4M-cell DEM")
     parser.add_argument("--json", type=Path, help="also write the results here")
     args = parser.parse_args(argv)
@@ -154,16 +162,17 @@ def main(argv: list[str] | None = None) -> int:
     rows, results = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for cells in args.cells:
-            r = run_size(cells, args.source, Path(tmp))
+            r = run_size(cells, args.source, Path(tmp), args.phases)
             results.append(r)
             if "error" in r:
                 rows.append([f"{r['cells']:,}", "error: " + r["error"][:60], "", "", "", "", ""])
             else:
-                peak = max(r[p]["peak_over_baseline_mb"] for p in ("terrain", "risk_table", "risk_map"))
+                peak = max(r[p]["peak_over_baseline_mb"] for p in ("terrain", *PHASES) if p in r)
                 rows.append([
                     f"{r['cells']:,}",
-                    *(f"{r[p]['cpu_s']:.2f} / {r[p]['wall_s']:.2f}" for p in ("terrain", "risk_table", "risk_map")),
-                    *(f"{r[p]['peak_over_baseline_mb']:.0f}" for p in ("terrain", "risk_table")),
+                    *(f"{r[p]['cpu_s']:.2f} / {r[p]['wall_s']:.2f}" if p in r else "-"
+                      for p in ("terrain", "risk_table", "risk_map")),
+                    *(f"{r[p]['peak_over_baseline_mb']:.0f}" if p in r else "-" for p in ("terrain", "risk_table")),
                     f"{peak:.0f} ({peak * 2**20 / r['cells']:.0f} B/cell)",
                     f"{r['load_1min']:.1f}",
                 ])

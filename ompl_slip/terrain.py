@@ -231,8 +231,9 @@ class Terrain:
         """
         shape = np.shape(z)
         if len(shape) == 2:
-            terrain_io.check_cells(int(shape[0]) * int(shape[1]), source or "heightmap", max_cells,
-                                   "the heightmap has", window_hint=False)
+            ny, nx = int(shape[0]), int(shape[1])
+            terrain_io.check_cells(ny * nx, source or "heightmap", max_cells, f"the heightmap has {ny} x {nx} =",
+                                   window_hint=False)
         return cls(z, cell_size, origin, footprint=footprint, source=source)
 
     @classmethod
@@ -338,7 +339,6 @@ class Terrain:
             terrain._source = str(p)
             terrain._georef = georef
             return terrain
-        terrain_io.check_cells(dem.heights.size, str(p), max_cells, "the DEM has")
         return cls(dem.heights, dem.cell_size, dem.origin, footprint=footprint, source=str(p), georef=georef)
 
     @classmethod

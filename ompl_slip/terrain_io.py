@@ -42,11 +42,13 @@ DEM_EXTENSIONS = (
 #: :func:`memory_needed` for what that costs.
 DEFAULT_MAX_CELLS = 4096 * 4096
 
-#: Measured peak memory per cell of building a terrain, its risk table and its risk map, bytes
-#: (``benchmarks/bench_memory.py``; see :func:`memory_needed`).
-PEAK_BYTES_PER_CELL = 1000.0
-#: Measured fixed part of that peak, bytes.
-PEAK_BYTES_FIXED = 0.0
+#: Measured peak memory per cell of building a terrain, its risk table and its risk map, bytes:
+#: the slope of peak RSS against cells over 0.25M-4M cells (``benchmarks/bench_memory.py``,
+#: benchmarks/RESULTS.md), where the checker's risk table dominates (the terrain alone peaks at
+#: ~200 B/cell). See :func:`memory_needed`.
+PEAK_BYTES_PER_CELL = 1030.0
+#: Measured fixed part of that peak (the intercept of the same fit), bytes.
+PEAK_BYTES_FIXED = 15e6
 
 
 def one_line(exc: BaseException) -> str:

@@ -97,7 +97,7 @@ def test_npy_window_and_memory_guard(tmp_path):
     assert part.shape == (2, 4) and part.origin == (101.0, 51.0)
     np.testing.assert_array_equal(part.heights, z[2:4, 2:6])
     # The guard applies to .npy DEMs too, before reading: 240 cells against max_cells = 100.
-    with pytest.raises(TerrainError, match=r"d\.npy: read 240 cells, which needs ~[\d.]+ [kMG]?B of memory to build "
+    with pytest.raises(TerrainError, match=r"d\.npy: the DEM has 12 x 20 = 240 cells, which needs ~[\d.]+ [kMG]?B of memory to build "
                        r"and plan on, more than max_cells=100 \(~[\d.]+ [kMG]?B\); use a coarser resolution, "
                        r"a window \(bounds=\.\.\., --bounds\) or raise max_cells"):
         Terrain.load(tmp_path / "d.npy", cell_size=0.5, max_cells=100)

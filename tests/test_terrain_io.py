@@ -296,3 +296,11 @@ def test_misleading_file_messages(tmp_path):
     huge = trimesh.Trimesh(vertices=[[0, 0, 0], [1e308, 0, 0], [-1e308, 1, 0]], faces=[[0, 1, 2]], process=False)
     with pytest.raises(TerrainError, match="coordinates up to 1e\\+308 m: their differences overflow"):
         read_mesh(huge)
+
+
+def test_heightmap_memory_guard():
+    # memory_needed = 15e6 + 1030 * 400 bytes = 15.4 MB for 400 cells; 15.1 MB for max_cells = 100.
+    with pytest.raises(TerrainError, match=r"heightmap: the heightmap has 20 x 20 = 400 cells, which needs ~15\.4 MB "
+                       r"of memory to build and plan on, more than max_cells=100 \(~15\.1 MB\); use a coarser "
+                       r"resolution or raise max_cells"):
+        Terrain.from_heightmap(np.zeros((20, 20)), 1.0, max_cells=100)

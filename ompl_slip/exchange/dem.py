@@ -196,10 +196,16 @@ def _read_npy(
     r0, r1, c0, c1 = 0, ny, 0, nx
     if box is not None:
         c0, c1, r0, r1 = _window(box, (x0, y0, x0 + nx * h, y0 + ny * h), (h, h), name, "m")
-    check_cells((r1 - r0) * (c1 - c0), name, max_cells, "read", window_hint=box is None)
+    _check_read(r1 - r0, c1 - c0, name, max_cells, box)
     heights = np.array(z[r0:r1, c0:c1], dtype=np.float64)
     _check_some_ground(heights, name, box)
     return DemData(heights, h, (x0 + c0 * h, y0 + r0 * h))
+
+
+def _check_read(rows: int, cols: int, name: str, max_cells: int, box: Any) -> None:
+    """The memory guard before reading: the DEM or its window must fit in ``max_cells``."""
+    what = "the window holds" if box is not None else "the DEM has"
+    check_cells(rows * cols, name, max_cells, f"{what} {rows} x {cols} =", window_hint=box is None)
 
 
 def _check_some_ground(heights: NDArray[np.float64], name: str, box: Any) -> None:
@@ -307,7 +313,7 @@ def _read_gdal(
         c0, c1, r0, r1 = 0, src.width, 0, src.height  # from the (xmin, ymin) corner
         if box is not None:
             c0, c1, r0, r1 = _window(box, raster, (dx, dy), name, units)
-        check_cells((r1 - r0) * (c1 - c0), name, max_cells, "read", window_hint=box is None)
+        _check_read(r1 - r0, c1 - c0, name, max_cells, box)
         # rasterio counts rows from the first stored row (north for a north-up raster) and
         # columns from the first stored column (west unless the x pixel size is negative).
         col_off = c0 if (not georeferenced or t.a > 0) else src.width - c1
@@ -390,7 +396,7 @@ def _to_local_metric(
     x0, y0 = float(px.min()), float(py.min())
     nxo = max(1, math.ceil((px.max() - x0) / h - TOL.terrain_grid_snap))
     nyo = max(1, math.ceil((py.max() - y0) / h - TOL.terrain_grid_snap))
-    check_cells(nxo * nyo, name, max_cells, "reproject onto")
+    check_cells(nxo * nyo, name, max_cells, f"reprojecting at {h:g} m makes a raster of {nyo} x {nxo} =")
     out = np.full((nyo, nxo), np.nan)
     try:
         reproject(
