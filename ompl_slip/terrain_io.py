@@ -33,9 +33,9 @@ __all__ = [
 
 #: File extensions read as DEM rasters by :func:`ompl_slip.exchange.dem.read_dem` (``.npy`` by
 #: numpy, the others through GDAL: GeoTIFF, PDS3 IMG/LBL, ISIS3 cubes, VRT, USGS DEM, Esri ASCII
-#: grids, JPEG 2000, netCDF, ENVI, PDS4 XML); everything else is a mesh.
+#: grids, JPEG 2000, netCDF, PDS4 XML labels); everything else is a mesh.
 DEM_EXTENSIONS = (
-    ".npy", ".tif", ".tiff", ".img", ".lbl", ".cub", ".vrt", ".dem", ".asc", ".jp2", ".nc", ".hdr", ".pds", ".xml",
+    ".npy", ".tif", ".tiff", ".img", ".lbl", ".cub", ".vrt", ".dem", ".asc", ".jp2", ".nc", ".pds", ".xml",
 )
 
 #: Largest raster any terrain source agrees to build or read, cells (4096 x 4096); see
