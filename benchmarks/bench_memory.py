@@ -59,8 +59,9 @@ from pathlib import Path
 sys.path.insert(0, {bench!r})
 from bench_memory import _rss_kb
 import numpy as np
-from ompl_slip import Terrain, Rover, SlipModel, RiskModel
-from ompl_slip.ompl.planning import PlanningOptions, build_setup
+from ompl_slip import Terrain
+from ompl_slip.ompl.planning import build_setup
+from ompl_slip.problem import Problem
 from ompl_slip.riskmap import risk_map
 base = _rss_kb("VmRSS")
 out = {{"baseline_mb": base / 1024}}
@@ -80,8 +81,7 @@ xmin, ymin, xmax, ymax = t.bounds
 start = (xmin + 5.0, 0.5 * (ymin + ymax), 0.0)
 goal = (xmax - 5.0, 0.5 * (ymin + ymax))
 if "risk_table" in {phases!r}:
-    phase("risk_table", lambda: build_setup(t, start, goal, rover=Rover(), slip_model=SlipModel(), risk=RiskModel(),
-                                            goal_tolerance=0.5, propagator="ideal", options=PlanningOptions()))
+    phase("risk_table", lambda: build_setup(Problem(t, start, goal)))
 if "risk_map" in {phases!r}:
     phase("risk_map", lambda: risk_map(t))
 print(json.dumps(out))
