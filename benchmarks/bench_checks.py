@@ -7,7 +7,7 @@ control space, :func:`~ompl_slip.ompl.planning.build_setup`) in the same process
 
 - **ours**: the slip-risk checker (``SlipRiskValidityChecker.isValid``) and its propagator
   (``checker.propagate``: exact arc, step record for the checker) as ``plan()`` builds them,
-  i.e. with the compiled hot path (``ompl_slip._fastcheck``) where it was built;
+  i.e. with the compiled hot path (``ompl_slip.step_check._fast``) where it was built;
 - **ours-python**: the same with ``compiled=False`` (the pure-Python closures);
 - **trivial**: an always-valid checker and a plain ideal propagator (the same closed-form arc,
   nothing recorded).

@@ -8,8 +8,8 @@ Measured paths:
 
 - ``SlipModel.slip`` + ``RiskModel.risks`` on Python floats (the classes' scalar ``math`` path)
   and on numpy arrays of 1k .. 1M states (the vectorised path of the risk maps and plots);
-- the validity checker's per-cell table kernels (``checker.table.kernels``: ``slip``, ``risk``,
-  ``bound``), what OMPL's callbacks actually run per check, plus ``table.point_risk`` and
+- the step check's Python kernels (:mod:`ompl_slip.step_check.kernels`: ``slip``, ``pose_risks``,
+  ``step``), the reference of what OMPL's callbacks run per step, plus ``table.point_risk`` and
   ``checker.step_risks`` (cell lookup included), on the slope15 terrain's sloped cells.
 
 Every timing is the median of ``--repeat`` passes over the same inputs, in this thread's CPU time
@@ -116,55 +116,54 @@ def kernel_rows(n: int, repeat: int) -> list[dict]:
                                 sc.goal_tolerance, rover=rover, slip_model=SlipModel(), risk=RiskModel(alpha=0.7)))
     checker = setup.checker
     t = checker.table
-    k = t.kernels
+    from ompl_slip.step_check import kernels as k
+
+    m, cells = checker.model, memoryview(t.cells).cast("B").cast("d")
     rng = np.random.default_rng(3)
     # sloped, traversable cells: the ramp 6 <= y <= 14
     xs = rng.uniform(1.0, 19.0, 4 * n)
     ys = rng.uniform(6.5, 13.5, 4 * n)
     yaws = rng.uniform(-math.pi, math.pi, 4 * n)
-    oms = rng.uniform(0.0, rover.omega_max, 4 * n)
+    wls = rng.uniform(0.0, rover.omega_max, 4 * n)
+    wrs = rng.uniform(0.0, rover.omega_max, 4 * n)
     pts = []
-    for x, y, yaw, om in zip(xs.tolist(), ys.tolist(), yaws.tolist(), oms.tolist()):
-        e = t.entry(x, y)
-        if e is not None:
-            ts, tb = t.speed_factors(om)
-            pts.append((e, math.cos(yaw), math.sin(yaw), ts, tb, x, y, yaw, om))
+    for x, y, yaw, wl, wr in zip(xs.tolist(), ys.tolist(), yaws.tolist(), wls.tolist(), wrs.tolist()):
+        if t.traversable(x, y):
+            ts, tb = k.speed_factors(m, wl, wr)
+            pts.append((t.index(x, y), math.cos(yaw), math.sin(yaw), ts, tb, x, y, yaw, wl, wr))
         if len(pts) == n:
             break
     n = len(pts)
-    slip, risk, bound = k.slip, k.risk, k.bound
     point_risk, step_risks = t.point_risk, checker.step_risks
-    bargs = [(e, cd, 0.5, 0.4, 0.5, 0.4, ts, tb, 1e-4, 0.01) for e, c, s, ts, tb, *_ in pts
-             for cd in (c * e[2] + s * e[3],)]
 
     def loop():
-        for e, c, s, ts, tb, x, y, yaw, om in pts:
+        for c_, c, s, ts, tb, x, y, yaw, wl, wr in pts:
             pass
 
     def f_slip():
-        for e, c, s, ts, tb, x, y, yaw, om in pts:
-            slip(e, c, s, ts, tb)
+        for c_, c, s, ts, tb, x, y, yaw, wl, wr in pts:
+            k.slip(m, cells, c_, c, s, ts, tb)
 
     def f_risk():
-        for e, c, s, ts, tb, x, y, yaw, om in pts:
-            risk(e, c, s, ts, tb)
+        for c_, c, s, ts, tb, x, y, yaw, wl, wr in pts:
+            k.pose_risks(m, cells, x, y, c, s, ts, tb)
 
     def f_bound():
-        for a in bargs:
-            bound(*a)
+        for c_, c, s, ts, tb, x, y, yaw, wl, wr in pts:
+            k.step(m, cells, x, y, yaw, wl, wr, 0.25)
 
     def f_point():
-        for e, c, s, ts, tb, x, y, yaw, om in pts:
-            point_risk(x, y, yaw, om)
+        for c_, c, s, ts, tb, x, y, yaw, wl, wr in pts:
+            point_risk(x, y, yaw, 0.5 * (wl + wr))
 
     def f_step():
-        for e, c, s, ts, tb, x, y, yaw, om in pts:
+        for c_, c, s, ts, tb, x, y, yaw, wl, wr in pts:
             step_risks(x, y, yaw)
 
     rows = []
     for name, fn in (("for-loop alone", loop), ("kernels.slip (s, beta)", f_slip),
-                     ("kernels.risk (s, beta, both rho)", f_risk),
-                     ("kernels.bound (risk bound over a step)", f_bound),
+                     ("kernels.pose_risks (lookup + s, beta, both rho)", f_risk),
+                     ("kernels.step (arc + risk bound over the step, Python)", f_bound),
                      ("table.point_risk (lookup + tanh + cos/sin + risk)", f_point),
                      ("checker.step_risks (lookup + risk, nominal speed)", f_step)):
         med, best, wall = timed(fn, repeat)

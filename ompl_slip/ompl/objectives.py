@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any, Callable
 
 
@@ -19,19 +18,13 @@ def risk_weighted_cost(checker: Any, weight: float) -> Callable[[Any, Any, float
     weight : float
         Seconds of travel that one unit of risk held for one second is worth.
     """
-    rover = checker.rover
-    inf = math.inf
+    pose_risks = checker.pose_risks
 
     def cost(state_from: Any, control: Any, duration: float, state_to: Any) -> float:
         wl, wr = control[0], control[1]
-        v, _ = rover.velocity(wl, wr)
-        ts, tb = checker.table.speed_factors(rover.slip_omega(wl, wr))
-        sign = 1.0 if v >= 0.0 else -1.0
         total = 0.0
         for s in (state_from, state_to):
-            x, y, yaw = s.getX(), s.getY(), s.getYaw()
-            record = (wl, wr, ts, tb, sign * math.cos(yaw), sign * math.sin(yaw), 0.0, 0.0, -inf, -inf)
-            _, _, rs, rb = checker.step_risks(x, y, yaw, record)
+            rs, rb = pose_risks(s.getX(), s.getY(), s.getYaw(), wl, wr)
             total += max(rs, rb)
         return float(duration) * (1.0 + weight * 0.5 * total)
 

@@ -294,7 +294,7 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
                                 f"domain (max {math.degrees(slip_model.max_slope):g} deg) or the terrain's edge")
         raise PlanningError(f"start ({x:g}, {y:g}) is already unsafe standing still: "
                             f"rho(R_s) = {bs:.3f}, rho(R_beta) = {bb:.3f} (both must be < 1)")
-    if checker.table.entry(goal[0], goal[1]) is None:
+    if not checker.table.traversable(goal[0], goal[1]):
         raise PlanningError(f"goal ({goal[0]:g}, {goal[1]:g}) is on or next to a slope outside the slip "
                             f"model's domain or the terrain's edge: not traversable")
     s0 = space.allocState()

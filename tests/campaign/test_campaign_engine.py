@@ -68,7 +68,11 @@ def test_same_paths_as_the_in_process_path(cluster, site):
         np.testing.assert_array_equal(o.states, ref.states)
         np.testing.assert_array_equal(o.durations, ref.durations)
         assert o.row["duration_s"] == pytest.approx(ref.duration, abs=1e-9)
-    a, b = (out[r.run_id].states for r in runs[:2])          # seed 3 at 50 and 80 kg differ
+    # seeds 3 and 4 at the same mass differ (on this gentle plane the step check accepts the same
+    # motions at 50 and 80 kg, so one seed gives one path at both masses)
+    same_mass = [r for r in runs if r.rover.mass == runs[0].rover.mass]
+    assert len({r.seed for r in same_mass}) == 2
+    a, b = (out[r.run_id].states for r in same_mass)
     assert not np.array_equal(a, b)
 
 

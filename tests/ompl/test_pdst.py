@@ -183,8 +183,9 @@ def test_slope15_defaults_solve_and_the_published_pdst_stays_below_the_ramp(slop
     published = slope15_run(lambda setup: PDST(setup.si, seed=0, max_iterations=SLOPE15_BUDGET, **PDST.PUBLISHED))
     assert not published.exact
     assert published.planner.last_iterations == SLOPE15_BUDGET
-    # its selection stays where the tree is dense: no path end beyond the ramp's lower edge (y = 6)
-    assert max(path.xyt[-1][1] for path in published.planner._paths) < 6.0
+    # its selection stays where the tree is dense: no path end beyond the ramp's upper edge (y = 14)
+    # (the lower edge, y = 6, until the step check became exact over the cells a step crosses)
+    assert max(path.xyt[-1][1] for path in published.planner._paths) < 14.0
 
 
 def test_slope15_same_seed_same_path(slope15_run):

@@ -371,12 +371,14 @@ def test_prefix_and_whole_agree_where_no_motion_turns_invalid(make_toy, toy_lib)
 
 
 # -- slope15 at 50 kg, the paper's Section 4.3 problem -------------------------------------------
-# (its ramp edges are safe only below ~0.01-0.02 m/s at 50 kg: a 10 s motion covers <= 0.1-0.2 m)
+# (under the old neighbourhood step bound its ramp edges were safe only below ~0.01-0.02 m/s at
+# 50 kg, and delta_s = 0.5 m pruned every slow motion across them; the tight bound, exact over the
+# cells a step crosses, lets both radii climb)
 
 SLOPE15_BUDGET = 2000   # iterations; with (0.2, 0.05) and 10 controls seed 0 solves at ~750
 
 
-@pytest.mark.parametrize("radii, solves", [((0.2, 0.05), True), ((1.0, 0.5), False)])
+@pytest.mark.parametrize("radii, solves", [((0.2, 0.05), True), ((1.0, 0.5), True)])
 def test_slope15_needs_a_pruning_radius_below_the_slow_motions_reach(slope15_run, radii, solves):
     run = slope15_run(lambda setup: SST(setup.si, seed=0, selection_radius=radii[0], pruning_radius=radii[1],
                                         control_samples=10, max_iterations=SLOPE15_BUDGET))

@@ -1,0 +1,57 @@
+"""The step check: one propagation step of the rover and a sound, tight bound of its risk.
+
+Nothing here imports OMPL (the hot path only calls an SE2 state's ``getX``/``setXY``...).
+
+- :mod:`~ompl_slip.step_check.kernels`: the arithmetic in plain Python, the definition (used
+  by the tests and when no compiler was available at install time);
+- ``_fast.c``: the same, compiled, behind one interface (:mod:`~ompl_slip.step_check.hot_path`:
+  named model fields passed by keyword, a :class:`StepRecord` per step, one record store design).
+
+What a step's bound covers, and why it holds
+--------------------------------------------
+A step drives the constant wheel speeds (omega_l, omega_r) for ``duration`` s from a start
+pose; the propagator integrates it exactly: an arc (with ``propagator="slip"`` the slip of the
+start cell, held over the step, tilts and scales the body velocity, which is still an arc, of
+the velocity direction turning at the yaw rate). Along the step the rover is somewhere on that
+arc with a travel heading in the interval the yaw sweeps (less than half a turn). The risk at a
+point is the model evaluated in the raster cell under it (per-cell slope and azimuth), at the
+step's speed.
+
+1. *Cells.* The arc lies inside its axis-aligned bounding box: the hull of its two ends and of
+   the points where its velocity points along an axis (those inside the swept directions).
+   Every point of the step is therefore in one of the cells meeting that box (padded by
+   1e-9 m against rounding, and by the sagitta bound ``L |dtheta|`` for the arcs integrated as
+   straight lines). A step shorter than a cell meets at most 2 x 2 cells; a step of k cells
+   at most (k+1)^2: O(1).
+2. *Headings, in one cell.* With ``delta`` the travel heading minus the cell's uphill azimuth
+   (:mod:`ompl_slip.risk_table`), ``s = A ts cos(delta) + a5`` is affine in ``cos(delta)`` and
+   ``beta = B tb w(delta) + b5`` affine in ``w(delta) = sign(cos delta) |sin delta|``
+   (``ts, tb`` are constant: the control is). ``R_s = max(s / s_up, -s / s_low)`` and
+   ``R_beta = |beta| / beta_th`` are convex (piecewise linear) in s, beta, hence in
+   ``cos(delta)``, ``w(delta)``; a convex function of one variable over an interval is largest
+   at an end of it. Over the swept heading arc, ``cos(delta)`` takes exactly the interval
+   between its values at the arc's ends, widened to 1 if the arc contains delta = 0 and to -1
+   if it contains pi; ``w(delta)`` is continuous except at +-pi/2, where it jumps between +1
+   and -1, and its range lies between its end values, widened to 0 at delta = 0 or pi (its
+   local extremes there) and to [-1, 1] if the arc contains +-pi/2. The larger of the risks
+   at the two ends of each range is therefore the exact maximum over the arc's headings in
+   that cell (exact for the ranges; the supremum where w jumps).
+3. The bound is the largest of these over the box's cells: at least the risk at every point of
+   the step, including its first instant (start pose, start heading, new control: Algorithm
+   1's new control seen at the old pose) and its end (the paper's check of the new state with
+   its control). The kink of ``|beta|`` on the fall line (beta = b5 at delta = 0 or pi) is the
+   w = 0 case of 2. A step whose box leaves the bounds or the raster, or meets an untraversable
+   cell, is rejected.
+
+The only slack left is that every cell of the box is evaluated with the whole heading arc and
+that the box may include cells the arc misses near its corners. On a uniform slope a straight
+step is checked exactly. ``tests/step_check`` samples random steps on every shipped terrain and
+compares the models evaluated densely along each step with the bound.
+"""
+
+from ompl_slip.step_check.hot_path import PyHotPath, hot_path
+from ompl_slip.step_check.kernels import Model, StepRecord
+
+__all__ = ["Model", "PyHotPath", "StepRecord", "hot_path", "kernels"]
+
+from ompl_slip.step_check import kernels  # noqa: E402 (re-exported module)

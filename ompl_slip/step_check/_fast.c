@@ -1,0 +1,614 @@
+/*
+ * The compiled hot path of ompl_slip.step_check: kernels.py's functions repeated statement by
+ * statement (kernels.py is the definition; tests/step_check compares the two decision by
+ * decision), behind hot_path.py's interface: Fast(cells=, capacity=, on_long_step=,
+ * on_unrecorded=, record_type=, <every field of kernels.Model by name>) with propagate,
+ * record_step, is_valid, record, pin and set_on_unrecorded.
+ *
+ * OMPL calls propagate and is_valid hundreds of thousands of times per plan through the Python
+ * bindings; here their arithmetic costs well under a microsecond, leaving the binding calls
+ * (reading and writing the state) as the cost.
+ *
+ * The record store is hot_path.py's design: the newest `capacity` records keyed by the exact
+ * (x, y, yaw), oldest pushed out first, a repeated key updated in place (a FIFO array indexed by
+ * an open-addressing hash table with linear probing and backward-shift deletion).
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#define ARC_SLACK 1e-12
+#define BOX_MARGIN 1e-9
+
+typedef struct { /* kernels.Model */
+    double x0, y0, inv_cell;
+    Py_ssize_t nx, ny;
+    double xmin, ymin, xmax, ymax;
+    double a3, a5, b3, b5, inv_s_up, inv_s_low, inv_beta, bias_s, bias_beta;
+    double half_r, r_over_d, max_step, max_length;
+    int slip_mode;
+    double straight, zero, ts_nom, tb_nom;
+    int both;
+} Model;
+
+typedef struct { /* kernels.StepRecord, keyed by the state it produced */
+    double key[3];
+    double omega_l, omega_r, bound_s, bound_beta, rho_s, rho_beta;
+} Rec;
+
+typedef struct {
+    PyObject_HEAD
+    Model m;
+    Py_buffer view;       /* the cells array, read in place: A, B, cos az, sin az per cell */
+    const double *cells;
+    PyObject *on_long_step, *on_unrecorded, *record_type;
+    Rec *recs;            /* FIFO of `cap` records ... */
+    int32_t *slot;        /* ... indexed by 2^k >= 2 cap slots (-1: empty) */
+    Py_ssize_t cap, head, count;
+    uint64_t mask;
+    Rec *pinned;          /* registered poses, kept for the checker's lifetime */
+    Py_ssize_t npinned, pcap;
+} Fast;
+
+static PyObject *s_getX, *s_getY, *s_getYaw, *s_setXY, *s_setYaw;
+
+/* ------------------------------------------------------------------ kernels.py */
+
+static void speed_factors(const Model *m, double wl, double wr, double *ts, double *tb) {
+    double om = 0.5 * (wl + wr);
+    if (om < 0.0) om = -om;
+    *ts = tanh(m->a3 * om);
+    *tb = tanh(m->b3 * om);
+}
+
+static Py_ssize_t cell_of(const Model *m, double x, double y) {
+    double u = (x - m->x0) * m->inv_cell, v = (y - m->y0) * m->inv_cell;
+    if (!(u >= 0.0 && u < (double)m->nx && v >= 0.0 && v < (double)m->ny && m->xmin <= x && x <= m->xmax
+          && m->ymin <= y && y <= m->ymax))
+        return -1;
+    return (Py_ssize_t)v * m->nx + (Py_ssize_t)u;
+}
+
+static void slip(const Model *m, const double *e, double c, double s, double ts, double tb, double *sv, double *bv) {
+    double cd = c * e[2] + s * e[3];
+    double sd = s * e[2] - c * e[3];
+    if (sd < 0.0) sd = -sd;
+    *sv = e[0] * cd * ts + m->a5;
+    *bv = (cd >= 0.0 ? e[1] * sd : -e[1] * sd) * tb + m->b5;
+}
+
+static double risk_s(const Model *m, double sv) {
+    return (sv >= 0.0 ? sv * m->inv_s_up : -sv * m->inv_s_low) + m->bias_s;
+}
+
+static double risk_beta(const Model *m, double bv) {
+    return (bv >= 0.0 ? bv : -bv) * m->inv_beta + m->bias_beta;
+}
+
+static void pose_risks(const Fast *f, double x, double y, double c, double s, double ts, double tb,
+                       double *rs, double *rb) {
+    Py_ssize_t k = cell_of(&f->m, x, y);
+    if (k < 0 || f->cells[4 * k] != f->cells[4 * k]) {
+        *rs = *rb = INFINITY;
+        return;
+    }
+    const double *e = f->cells + 4 * k;
+    double sv, bv;
+    slip(&f->m, e, c, s, ts, tb, &sv, &bv);
+    *rs = risk_s(&f->m, sv);
+    *rb = risk_beta(&f->m, bv);
+}
+
+static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double c1, double s1, int turns,
+                      double ts, double tb, double *rs, double *rb) {
+    const Model *m = &f->m;
+    const double *e = f->cells + 4 * k;
+    double A = e[0];
+    if (A != A) {
+        *rs = *rb = INFINITY;
+        return;
+    }
+    double B = e[1], ca = e[2], sa = e[3];
+    double p0 = c0 * ca + s0 * sa, q0 = s0 * ca - c0 * sa;
+    double p1 = c1 * ca + s1 * sa, q1 = s1 * ca - c1 * sa;
+    double w0 = p0 >= 0.0 ? fabs(q0) : -fabs(q0);
+    double w1 = p1 >= 0.0 ? fabs(q1) : -fabs(q1);
+    double clo = p0 <= p1 ? p0 : p1, chi = p0 <= p1 ? p1 : p0;
+    double wlo = w0 <= w1 ? w0 : w1, whi = w0 <= w1 ? w1 : w0;
+    if (turns) {
+        double eps = ARC_SLACK;
+        if (q0 <= eps && q1 >= -eps && (p0 > 0.0 || p1 > 0.0)) {
+            chi = 1.0;
+            if (wlo > 0.0) wlo = 0.0;
+            if (whi < 0.0) whi = 0.0;
+        }
+        if (q0 >= -eps && q1 <= eps && (p0 < 0.0 || p1 < 0.0)) {
+            clo = -1.0;
+            if (wlo > 0.0) wlo = 0.0;
+            if (whi < 0.0) whi = 0.0;
+        }
+        if ((p0 >= -eps && p1 <= eps && (q0 > 0.0 || q1 > 0.0)) || (p0 <= eps && p1 >= -eps && (q0 < 0.0 || q1 < 0.0))) {
+            wlo = -1.0;
+            whi = 1.0;
+        }
+    }
+    double a = A * ts, b = B * tb;
+    double r1 = risk_s(m, a * clo + m->a5), r2 = risk_s(m, a * chi + m->a5);
+    double g1 = risk_beta(m, b * wlo + m->b5), g2 = risk_beta(m, b * whi + m->b5);
+    *rs = r1 > r2 ? r1 : r2;
+    *rb = g1 > g2 ? g1 : g2;
+}
+
+static void box_risks(const Fast *f, double xlo, double ylo, double xhi, double yhi, double c0, double s0,
+                      double c1, double s1, int turns, double ts, double tb, double *bs, double *bb) {
+    const Model *m = &f->m;
+    if (!(m->xmin <= xlo && xhi <= m->xmax && m->ymin <= ylo && yhi <= m->ymax)) {
+        *bs = *bb = INFINITY;
+        return;
+    }
+    double u0 = (xlo - m->x0) * m->inv_cell, v0 = (ylo - m->y0) * m->inv_cell;
+    double u1 = (xhi - m->x0) * m->inv_cell, v1 = (yhi - m->y0) * m->inv_cell;
+    if (!(u0 >= 0.0 && v0 >= 0.0 && u1 < (double)m->nx && v1 < (double)m->ny)) {
+        *bs = *bb = INFINITY;
+        return;
+    }
+    double s = -INFINITY, b = -INFINITY, rs, rb;
+    for (Py_ssize_t i = (Py_ssize_t)v0; i <= (Py_ssize_t)v1; i++)
+        for (Py_ssize_t j = (Py_ssize_t)u0; j <= (Py_ssize_t)u1; j++) {
+            arc_risks(f, i * m->nx + j, c0, s0, c1, s1, turns, ts, tb, &rs, &rb);
+            if (rs > s) s = rs;
+            if (rb > b) b = rb;
+        }
+    *bs = s;
+    *bb = b;
+}
+
+static int contains(double c0, double s0, double c1, double s1, double cx, double cy) {
+    double e = ARC_SLACK;
+    return (c0 * cy - s0 * cx) >= -e && (cx * s1 - cy * c1) >= -e && (c0 * cx + s0 * cy > 0.0 || c1 * cx + s1 * cy > 0.0);
+}
+
+/* kernels.step; `result` NULL for the checker's own propagation */
+static void step(const Fast *f, double xs, double ys, double th0, double wl, double wr, double duration,
+                 const double *result, double out[3], Rec *rec) {
+    const Model *m = &f->m;
+    double v = m->half_r * (wl + wr), w = m->r_over_d * (wr - wl), ts, tb;
+    speed_factors(m, wl, wr, &ts, &tb);
+    double c0 = cos(th0), s0 = sin(th0);
+    double tc = v < 0.0 ? -c0 : c0, tsn = v < 0.0 ? -s0 : s0;
+    double vx = v, vy = 0.0;
+    int dead = 0;
+    if (m->slip_mode) {
+        Py_ssize_t k0 = cell_of(m, xs, ys);
+        if (k0 < 0 || f->cells[4 * k0] != f->cells[4 * k0]) {
+            dead = 1;
+        } else {
+            const double *e0 = f->cells + 4 * k0;
+            double s_ratio, beta;
+            slip(m, e0, tc, tsn, ts, tb, &s_ratio, &beta);
+            double side = s0 * e0[2] - c0 * e0[3];
+            vx = v * (1.0 - s_ratio);
+            vy = vx * tan(beta);
+            if (vy < 0.0) vy = -vy;
+            if (side < -m->zero) vy = -vy;
+            else if (side <= m->zero) vy = 0.0;
+        }
+    }
+    double dth = w * duration, th1 = th0 + dth;
+    double c1 = cos(th1), s1 = sin(th1), x1, y1;
+    int straight = -m->straight < dth && dth < m->straight;
+    if (straight) {
+        double c = c0 - 0.5 * dth * s0, s = s0 + 0.5 * dth * c0;
+        x1 = xs + (vx * c - vy * s) * duration;
+        y1 = ys + (vx * s + vy * c) * duration;
+    } else {
+        double k = 1.0 / w;
+        x1 = xs + (vx * (s1 - s0) + vy * (c1 - c0)) * k;
+        y1 = ys + (vx * (c0 - c1) + vy * (s1 - s0)) * k;
+    }
+    th1 = fmod(th1, 2.0 * M_PI);
+    if (th1 < -M_PI) th1 += 2.0 * M_PI;
+    else if (th1 >= M_PI) th1 -= 2.0 * M_PI;
+
+    double xlo = xs <= x1 ? xs : x1, xhi = xs <= x1 ? x1 : xs;
+    double ylo = ys <= y1 ? ys : y1, yhi = ys <= y1 ? y1 : ys;
+    double pad;
+    if (straight) {
+        pad = (fabs(vx) + fabs(vy)) * fabs(duration * dth) + BOX_MARGIN;
+    } else {
+        pad = BOX_MARGIN;
+        double speed = hypot(vx, vy);
+        if (speed > 0.0) {
+            double ux0 = (vx * c0 - vy * s0) / speed, uy0 = (vx * s0 + vy * c0) / speed;
+            double ux1 = (vx * c1 - vy * s1) / speed, uy1 = (vx * s1 + vy * c1) / speed;
+            double r = speed / w;
+            double cx = xs - r * uy0, cy = ys + r * ux0;
+            if (w < 0.0) {
+                double t;
+                t = ux0; ux0 = ux1; ux1 = t;
+                t = uy0; uy0 = uy1; uy1 = t;
+            }
+            static const double dirs[4][2] = {{1.0, 0.0}, {0.0, 1.0}, {-1.0, 0.0}, {0.0, -1.0}};
+            for (int n = 0; n < 4; n++) {
+                double dx = dirs[n][0], dy = dirs[n][1];
+                if (contains(ux0, uy0, ux1, uy1, dx, dy)) {
+                    double px = cx + r * dy, py = cy - r * dx;
+                    if (px < xlo) xlo = px;
+                    if (px > xhi) xhi = px;
+                    if (py < ylo) ylo = py;
+                    if (py > yhi) yhi = py;
+                }
+            }
+        }
+    }
+    double lo = dth < 0.0 ? dth : 0.0, hi = dth > 0.0 ? dth : 0.0;
+    if (result != NULL) {
+        x1 = result[0];
+        y1 = result[1];
+        if (x1 < xlo) xlo = x1;
+        if (x1 > xhi) xhi = x1;
+        if (y1 < ylo) ylo = y1;
+        if (y1 > yhi) yhi = y1;
+        double d = remainder(result[2] - th0, 2.0 * M_PI);
+        if (d < lo) lo = d;
+        if (d > hi) hi = d;
+        th1 = result[2];
+    }
+    double bs, bb, sign = v < 0.0 ? -1.0 : 1.0;
+    if (dead || hi - lo >= M_PI) {
+        bs = bb = INFINITY;
+    } else {
+        double ha0, ha1, hb0, hb1;
+        if (lo == 0.0 && hi == 0.0) {
+            ha0 = hb0 = tc;
+            ha1 = hb1 = tsn;
+        } else {
+            ha0 = sign * cos(th0 + lo);
+            ha1 = sign * sin(th0 + lo);
+            hb0 = sign * cos(th0 + hi);
+            hb1 = sign * sin(th0 + hi);
+        }
+        box_risks(f, xlo - pad, ylo - pad, xhi + pad, yhi + pad, ha0, ha1, hb0, hb1, hi > lo, ts, tb, &bs, &bb);
+    }
+    double rs, rb;
+    pose_risks(f, x1, y1, sign * cos(th1), sign * sin(th1), ts, tb, &rs, &rb);
+    if (rs > bs) bs = rs;
+    if (rb > bb) bb = rb;
+    out[0] = x1;
+    out[1] = y1;
+    out[2] = th1;
+    rec->key[0] = x1; rec->key[1] = y1; rec->key[2] = th1;
+    rec->omega_l = wl; rec->omega_r = wr;
+    rec->bound_s = bs; rec->bound_beta = bb; rec->rho_s = rs; rec->rho_beta = rb;
+}
+
+static void nominal_risks(const Fast *f, double x, double y, double yaw, double *rs, double *rb) {
+    double c = cos(yaw), s = sin(yaw);
+    pose_risks(f, x, y, c, s, f->m.ts_nom, f->m.tb_nom, rs, rb);
+    if (f->m.both) {
+        double rs2, rb2;
+        pose_risks(f, x, y, -c, -s, f->m.ts_nom, f->m.tb_nom, &rs2, &rb2);
+        if (rs2 > *rs) *rs = rs2;
+        if (rb2 > *rb) *rb = rb2;
+    }
+}
+
+/* ------------------------------------------------------------------ the record store */
+
+static int same3(const double *a, double x, double y, double t) {
+    return a[0] == x && a[1] == y && a[2] == t;
+}
+
+static uint64_t bits(double v) {
+    uint64_t b;
+    v += 0.0; /* -0.0 == 0.0: one hash for both, as in Python */
+    memcpy(&b, &v, sizeof b);
+    return b;
+}
+
+static uint64_t hash3(double x, double y, double t) {
+    uint64_t h = bits(x) * 0x9E3779B97F4A7C15ULL;
+    h ^= bits(y) + 0x632BE59BD9B4E019ULL + (h << 6) + (h >> 2);
+    h ^= bits(t) + 0x94D049BB133111EBULL + (h << 6) + (h >> 2);
+    h ^= h >> 31;
+    return h * 0xBF58476D1CE4E5B9ULL;
+}
+
+static Py_ssize_t store_find(const Fast *f, double x, double y, double t) {
+    for (uint64_t i = hash3(x, y, t) & f->mask;; i = (i + 1) & f->mask) {
+        int32_t k = f->slot[i];
+        if (k < 0) return -1;
+        if (same3(f->recs[k].key, x, y, t)) return k;
+    }
+}
+
+static void store_unlink(Fast *f, int32_t k) {
+    const double *key = f->recs[k].key;
+    uint64_t p = hash3(key[0], key[1], key[2]) & f->mask;
+    while (f->slot[p] != k) p = (p + 1) & f->mask;
+    for (uint64_t q = (p + 1) & f->mask; f->slot[q] >= 0; q = (q + 1) & f->mask) {
+        const double *kq = f->recs[f->slot[q]].key;
+        uint64_t h = hash3(kq[0], kq[1], kq[2]) & f->mask;
+        /* the entry at q may move to p unless its home h lies in the cyclic range (p, q] */
+        if (p <= q ? (h <= p || h > q) : (h <= p && h > q)) {
+            f->slot[p] = f->slot[q];
+            p = q;
+        }
+    }
+    f->slot[p] = -1;
+}
+
+static void store_put(Fast *f, const Rec *r) {
+    Py_ssize_t k = store_find(f, r->key[0], r->key[1], r->key[2]);
+    if (k >= 0) {
+        f->recs[k] = *r;
+        return;
+    }
+    k = f->head;
+    if (f->count == f->cap) store_unlink(f, (int32_t)k);
+    else f->count++;
+    f->recs[k] = *r;
+    uint64_t i = hash3(r->key[0], r->key[1], r->key[2]) & f->mask;
+    while (f->slot[i] >= 0) i = (i + 1) & f->mask;
+    f->slot[i] = (int32_t)k;
+    f->head = (f->head + 1) % f->cap;
+}
+
+static const Rec *find(const Fast *f, double x, double y, double t) {
+    Py_ssize_t k = store_find(f, x, y, t);
+    if (k >= 0) return &f->recs[k];
+    for (Py_ssize_t i = 0; i < f->npinned; i++)
+        if (same3(f->pinned[i].key, x, y, t)) return &f->pinned[i];
+    return NULL;
+}
+
+/* ------------------------------------------------------------------ Python methods */
+
+static int get_double(PyObject *obj, PyObject *name, double *out) {
+    PyObject *r = PyObject_CallMethodNoArgs(obj, name);
+    if (r == NULL) return -1;
+    *out = PyFloat_AsDouble(r);
+    Py_DECREF(r);
+    return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
+}
+
+static int get_index(PyObject *obj, Py_ssize_t i, double *out) {
+    PyObject *r = PySequence_GetItem(obj, i);
+    if (r == NULL) return -1;
+    *out = PyFloat_AsDouble(r);
+    Py_DECREF(r);
+    return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
+}
+
+static int get_pose(PyObject *state, double *x, double *y, double *t) {
+    return get_double(state, s_getX, x) || get_double(state, s_getY, y) || get_double(state, s_getYaw, t);
+}
+
+static int check_duration(Fast *f, PyObject *arg, double *duration) {
+    *duration = PyFloat_AsDouble(arg);
+    if (*duration == -1.0 && PyErr_Occurred()) return -1;
+    if (*duration > f->m.max_step || *duration < -f->m.max_step) {
+        PyObject *r = PyObject_CallOneArg(f->on_long_step, arg);
+        Py_XDECREF(r);
+        if (!PyErr_Occurred()) PyErr_SetString(PyExc_RuntimeError, "on_long_step did not raise");
+        return -1;
+    }
+    return 0;
+}
+
+static PyObject *fast_is_valid(Fast *f, PyObject *state) {
+    double x, y, t;
+    if (get_pose(state, &x, &y, &t)) return NULL;
+    const Rec *rec = find(f, x, y, t);
+    if (rec != NULL) return PyBool_FromLong(rec->bound_s < 1.0 && rec->bound_beta < 1.0);
+    if (f->on_unrecorded != NULL) {
+        PyObject *r = PyObject_CallFunction(f->on_unrecorded, "ddd", x, y, t);
+        Py_XDECREF(r);
+        if (!PyErr_Occurred()) PyErr_SetString(PyExc_RuntimeError, "on_unrecorded did not raise");
+        return NULL;
+    }
+    double rs, rb;
+    nominal_risks(f, x, y, t, &rs, &rb);
+    return PyBool_FromLong(rs < 1.0 && rb < 1.0);
+}
+
+static PyObject *fast_propagate(Fast *f, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "propagate(start, control, duration, result)");
+        return NULL;
+    }
+    double xs, ys, th0, wl, wr, duration, out[3];
+    if (check_duration(f, args[2], &duration) || get_pose(args[0], &xs, &ys, &th0) || get_index(args[1], 0, &wl)
+        || get_index(args[1], 1, &wr))
+        return NULL;
+    Rec rec;
+    step(f, xs, ys, th0, wl, wr, duration, NULL, out, &rec);
+    PyObject *px = PyFloat_FromDouble(out[0]), *py = PyFloat_FromDouble(out[1]), *pt = PyFloat_FromDouble(out[2]);
+    if (px == NULL || py == NULL || pt == NULL) {
+        Py_XDECREF(px); Py_XDECREF(py); Py_XDECREF(pt);
+        return NULL;
+    }
+    PyObject *a1[3] = {args[3], px, py};
+    PyObject *r1 = PyObject_VectorcallMethod(s_setXY, a1, 3 | PY_VECTORCALL_ARGUMENTS_OFFSET, NULL);
+    PyObject *a2[2] = {args[3], pt};
+    PyObject *r2 = r1 ? PyObject_VectorcallMethod(s_setYaw, a2, 2 | PY_VECTORCALL_ARGUMENTS_OFFSET, NULL) : NULL;
+    Py_DECREF(px); Py_DECREF(py); Py_DECREF(pt);
+    Py_XDECREF(r1);
+    if (r2 == NULL) return NULL;
+    Py_DECREF(r2);
+    store_put(f, &rec);
+    Py_RETURN_NONE;
+}
+
+static PyObject *fast_record_step(Fast *f, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "record_step(start, omega_l, omega_r, duration, result)");
+        return NULL;
+    }
+    double xs, ys, th0, wl, wr, duration, end[3], out[3];
+    if (check_duration(f, args[3], &duration) || get_pose(args[0], &xs, &ys, &th0)
+        || get_pose(args[4], &end[0], &end[1], &end[2]))
+        return NULL;
+    wl = PyFloat_AsDouble(args[1]);
+    if (wl == -1.0 && PyErr_Occurred()) return NULL;
+    wr = PyFloat_AsDouble(args[2]);
+    if (wr == -1.0 && PyErr_Occurred()) return NULL;
+    Rec rec;
+    step(f, xs, ys, th0, wl, wr, duration, end, out, &rec);
+    store_put(f, &rec);
+    Py_RETURN_NONE;
+}
+
+static PyObject *fast_record(Fast *f, PyObject *const *args, Py_ssize_t nargs) {
+    double v[3];
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "record(x, y, yaw)");
+        return NULL;
+    }
+    for (int i = 0; i < 3; i++) {
+        v[i] = PyFloat_AsDouble(args[i]);
+        if (v[i] == -1.0 && PyErr_Occurred()) return NULL;
+    }
+    const Rec *r = find(f, v[0], v[1], v[2]);
+    if (r == NULL) Py_RETURN_NONE;
+    return PyObject_CallFunction(f->record_type, "dddddd", r->omega_l, r->omega_r, r->bound_s, r->bound_beta,
+                                 r->rho_s, r->rho_beta);
+}
+
+static PyObject *fast_pin(Fast *f, PyObject *args) {
+    Rec r;
+    if (!PyArg_ParseTuple(args, "ddd(dddddd)", &r.key[0], &r.key[1], &r.key[2], &r.omega_l, &r.omega_r, &r.bound_s,
+                          &r.bound_beta, &r.rho_s, &r.rho_beta))
+        return NULL;
+    if (f->npinned == f->pcap) {
+        Py_ssize_t pc = f->pcap ? 2 * f->pcap : 8;
+        Rec *p = PyMem_Realloc(f->pinned, pc * sizeof(Rec));
+        if (p == NULL) return PyErr_NoMemory();
+        f->pinned = p;
+        f->pcap = pc;
+    }
+    f->pinned[f->npinned++] = r;
+    Py_RETURN_NONE;
+}
+
+static PyObject *fast_set_on_unrecorded(Fast *f, PyObject *cb) {
+    Py_CLEAR(f->on_unrecorded);
+    if (cb != Py_None) {
+        Py_INCREF(cb);
+        f->on_unrecorded = cb;
+    }
+    Py_RETURN_NONE;
+}
+
+static void fast_dealloc(Fast *f) {
+    if (f->cells != NULL) PyBuffer_Release(&f->view);
+    PyMem_Free(f->recs);
+    PyMem_Free(f->slot);
+    PyMem_Free(f->pinned);
+    Py_XDECREF(f->on_long_step);
+    Py_XDECREF(f->on_unrecorded);
+    Py_XDECREF(f->record_type);
+    Py_TYPE(f)->tp_free((PyObject *)f);
+}
+
+static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
+    static char *names[] = {"cells", "capacity", "on_long_step", "on_unrecorded", "record_type",
+                            "x0", "y0", "inv_cell", "nx", "ny", "xmin", "ymin", "xmax", "ymax",
+                            "a3", "a5", "b3", "b5", "inv_s_up", "inv_s_low", "inv_beta", "bias_s", "bias_beta",
+                            "half_r", "r_over_d", "max_step", "max_length", "slip_mode", "straight", "zero",
+                            "ts_nom", "tb_nom", "both", NULL};
+    PyObject *cells, *on_long, *on_unrec, *rtype;
+    Py_ssize_t cap;
+    Model m;
+    memset(&m, 0, sizeof m);
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OnOOOdddnndddddddddddddddddpddddp", names, &cells, &cap, &on_long,
+                                     &on_unrec, &rtype, &m.x0, &m.y0, &m.inv_cell, &m.nx, &m.ny, &m.xmin, &m.ymin,
+                                     &m.xmax, &m.ymax, &m.a3, &m.a5, &m.b3, &m.b5, &m.inv_s_up, &m.inv_s_low,
+                                     &m.inv_beta, &m.bias_s, &m.bias_beta, &m.half_r, &m.r_over_d, &m.max_step,
+                                     &m.max_length, &m.slip_mode, &m.straight, &m.zero, &m.ts_nom, &m.tb_nom,
+                                     &m.both))
+        return NULL;
+    if (cap < 1 || cap > (1 << 28)) {
+        PyErr_SetString(PyExc_ValueError, "Fast: capacity must be in [1, 2**28]");
+        return NULL;
+    }
+    Fast *f = (Fast *)type->tp_alloc(type, 0);
+    if (f == NULL) return NULL;
+    f->m = m;
+    if (PyObject_GetBuffer(cells, &f->view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+        Py_DECREF(f);
+        return NULL;
+    }
+    f->cells = (const double *)f->view.buf;
+    if (f->view.itemsize != sizeof(double) || f->view.format == NULL || strcmp(f->view.format, "d") != 0
+        || f->view.len != m.nx * m.ny * 4 * (Py_ssize_t)sizeof(double)) {
+        PyErr_SetString(PyExc_ValueError, "Fast: cells must be a C-contiguous float64 array of nx * ny * 4 values");
+        Py_DECREF(f);
+        return NULL;
+    }
+    uint64_t nslot = 2;
+    while (nslot < 2 * (uint64_t)cap) nslot <<= 1;
+    f->cap = cap;
+    f->mask = nslot - 1;
+    f->recs = PyMem_Malloc(cap * sizeof(Rec));
+    f->slot = PyMem_Malloc(nslot * sizeof(int32_t));
+    if (f->recs == NULL || f->slot == NULL) {
+        Py_DECREF(f);
+        return PyErr_NoMemory();
+    }
+    memset(f->slot, 0xff, nslot * sizeof(int32_t));
+    Py_INCREF(on_long);
+    f->on_long_step = on_long;
+    if (on_unrec != Py_None) {
+        Py_INCREF(on_unrec);
+        f->on_unrecorded = on_unrec;
+    }
+    Py_INCREF(rtype);
+    f->record_type = rtype;
+    return (PyObject *)f;
+}
+
+static PyMethodDef fast_methods[] = {
+    {"is_valid", (PyCFunction)fast_is_valid, METH_O, "is_valid(state) -> bool"},
+    {"propagate", (PyCFunction)(void (*)(void))fast_propagate, METH_FASTCALL, "propagate(start, control, duration, result)"},
+    {"record_step", (PyCFunction)(void (*)(void))fast_record_step, METH_FASTCALL,
+     "record_step(start, omega_l, omega_r, duration, result)"},
+    {"record", (PyCFunction)(void (*)(void))fast_record, METH_FASTCALL, "record(x, y, yaw) -> StepRecord or None"},
+    {"pin", (PyCFunction)fast_pin, METH_VARARGS, "pin(x, y, yaw, record)"},
+    {"set_on_unrecorded", (PyCFunction)fast_set_on_unrecorded, METH_O, "set_on_unrecorded(callable or None)"},
+    {NULL, NULL, 0, NULL},
+};
+
+static PyTypeObject FastType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "ompl_slip.step_check._fast.Fast",
+    .tp_basicsize = sizeof(Fast),
+    .tp_dealloc = (destructor)fast_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "Compiled hot path of ompl_slip.step_check (see hot_path.py).",
+    .tp_methods = fast_methods,
+    .tp_new = fast_new,
+};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_fast", "Compiled hot path of ompl_slip.step_check.", -1,
+                                    NULL, NULL, NULL, NULL, NULL};
+
+PyMODINIT_FUNC PyInit__fast(void) {
+    if (PyType_Ready(&FastType) < 0) return NULL;
+    s_getX = PyUnicode_InternFromString("getX");
+    s_getY = PyUnicode_InternFromString("getY");
+    s_getYaw = PyUnicode_InternFromString("getYaw");
+    s_setXY = PyUnicode_InternFromString("setXY");
+    s_setYaw = PyUnicode_InternFromString("setYaw");
+    PyObject *m = PyModule_Create(&module);
+    if (m == NULL) return NULL;
+    Py_INCREF(&FastType);
+    if (PyModule_AddObject(m, "Fast", (PyObject *)&FastType) < 0) {
+        Py_DECREF(&FastType);
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}

@@ -1,0 +1,339 @@
+"""The step check's arithmetic in plain Python: the definition (see the package docstring).
+
+Everything here works on Python floats and a flat buffer of per-cell values
+(:func:`ompl_slip.risk_table.RiskTable.cell_view`: ``A, B, cos az, sin az`` per cell, ``A``
+NaN where the cell is not traversable). The compiled hot path (``_fast.c``) repeats these
+functions statement by statement; ``tests/step_check`` compares the two decision by decision.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+INF = math.inf
+#: Slack (in cosine/sine units) with which a critical heading counts as inside a swept arc:
+#: including one too many only raises the bound.
+ARC_SLACK = 1e-12
+#: Margin (m) added around a step's bounding box against rounding of the arc's points.
+BOX_MARGIN = 1e-9
+
+
+class Model(NamedTuple):
+    """The constants of one checker (passed by name to the compiled hot path)."""
+
+    x0: float            #: m, lower-left corner of cell (0, 0)
+    y0: float
+    inv_cell: float      #: 1/m
+    nx: int              #: raster columns (x)
+    ny: int              #: raster rows (y)
+    xmin: float          #: m, the state space's bounds
+    ymin: float
+    xmax: float
+    ymax: float
+    a3: float            #: Eq. 3 speed sensitivity and offset
+    a5: float
+    b3: float            #: Eq. 4 speed sensitivity and offset
+    b5: float
+    inv_s_up: float      #: 1 / thresholds of Eqs. 11-12
+    inv_s_low: float
+    inv_beta: float
+    bias_s: float        #: CVaR terms of Eq. 13
+    bias_beta: float
+    half_r: float        #: m, wheel radius / 2
+    r_over_d: float      #: wheel radius / track
+    max_step: float      #: s, longest propagation step
+    max_length: float    #: m, longest distance one step moves the rover
+    slip_mode: bool      #: slip-aware propagation
+    straight: float      #: rad, turns below this are integrated as straight lines
+    zero: float          #: rounding tolerance of the drift side
+    ts_nom: float        #: tanh(a3 omega), tanh(b3 omega) at the nominal speed
+    tb_nom: float
+    both: bool           #: nominal checks take the worse of both travel directions
+
+
+def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius: float, track: float,
+              step_size: float, max_length: float, slip_mode: bool, nominal_speed: float, both: bool,
+              straight: float, zero: float) -> Model:
+    """The :class:`Model` of a :class:`~ompl_slip.risk_table.RiskTable` for a rover (m), a
+    step (s), state-space ``bounds`` (xmin, ymin, xmax, ymax; m) and a nominal speed (m/s)."""
+    t = table
+    om = nominal_speed / wheel_radius
+    xmin, ymin, xmax, ymax = bounds
+    return Model(
+        x0=t.x0, y0=t.y0, inv_cell=t.inv_cell, nx=t.nx, ny=t.ny, xmin=xmin, ymin=ymin, xmax=xmax, ymax=ymax,
+        a3=t.a3, a5=t.a5, b3=t.b3, b5=t.b5, inv_s_up=t.inv_s_up, inv_s_low=t.inv_s_low, inv_beta=t.inv_beta,
+        bias_s=t.bias_s, bias_beta=t.bias_beta, half_r=0.5 * wheel_radius, r_over_d=wheel_radius / track,
+        max_step=step_size * (1.0 + 1e-9), max_length=max_length, slip_mode=bool(slip_mode), straight=straight,
+        zero=zero, ts_nom=math.tanh(t.a3 * om), tb_nom=math.tanh(t.b3 * om), both=bool(both),
+    )
+
+
+class StepRecord(NamedTuple):
+    """What the checker knows of the step that produced a state.
+
+    ``bound_*`` bound rho(R_s), rho(R_beta) over every point of the step (its first instant at
+    the start pose with the new control included); ``rho_*`` are the exact risks at the state
+    itself. A registered pose (no step) has bound = rho.
+    """
+
+    omega_l: float       #: rad/s, the step's wheel speeds
+    omega_r: float
+    bound_s: float
+    bound_beta: float
+    rho_s: float
+    rho_beta: float
+
+
+def speed_factors(m: Model, omega_l: float, omega_r: float) -> tuple[float, float]:
+    """``(tanh(a3 omega), tanh(b3 omega))`` with omega = |omega_l + omega_r| / 2 (rad/s)."""
+    om = 0.5 * (omega_l + omega_r)
+    if om < 0.0:
+        om = -om
+    return math.tanh(m.a3 * om), math.tanh(m.b3 * om)
+
+
+def cell_of(m: Model, x: float, y: float) -> int:
+    """Flat index of the raster cell under (x, y), or -1 off the raster or the bounds."""
+    u = (x - m.x0) * m.inv_cell
+    v = (y - m.y0) * m.inv_cell
+    if not (0.0 <= u < m.nx and 0.0 <= v < m.ny and m.xmin <= x <= m.xmax and m.ymin <= y <= m.ymax):
+        return -1
+    return int(v) * m.nx + int(u)
+
+
+def slip(m: Model, cells, k: int, c: float, s: float, ts: float, tb: float) -> tuple[float, float]:
+    """Exact (s, beta) of Eqs. 3-4 in cell ``k`` for travel heading (cos, sin) = (c, s)."""
+    A = cells[4 * k]
+    B = cells[4 * k + 1]
+    ca = cells[4 * k + 2]
+    sa = cells[4 * k + 3]
+    cd = c * ca + s * sa
+    sd = s * ca - c * sa
+    if sd < 0.0:
+        sd = -sd
+    return A * cd * ts + m.a5, (B * sd if cd >= 0.0 else -B * sd) * tb + m.b5
+
+
+def risk_s(m: Model, sv: float) -> float:
+    """rho(R_s) of Eqs. 11, 13 for a slip ratio (convex, piecewise linear)."""
+    return (sv * m.inv_s_up if sv >= 0.0 else -sv * m.inv_s_low) + m.bias_s
+
+
+def risk_beta(m: Model, bv: float) -> float:
+    """rho(R_beta) of Eqs. 12-13 for a slip angle (convex, piecewise linear)."""
+    return (bv if bv >= 0.0 else -bv) * m.inv_beta + m.bias_beta
+
+
+def pose_risks(m: Model, cells, x: float, y: float, c: float, s: float, ts: float, tb: float) -> tuple[float, float]:
+    """Exact (rho_s, rho_beta) at one pose with travel heading (c, s); inf where not traversable."""
+    k = cell_of(m, x, y)
+    if k < 0 or cells[4 * k] != cells[4 * k]:
+        return INF, INF
+    sv, bv = slip(m, cells, k, c, s, ts, tb)
+    return risk_s(m, sv), risk_beta(m, bv)
+
+
+def arc_risks(m: Model, cells, k: int, c0: float, s0: float, c1: float, s1: float, turns: bool,
+              ts: float, tb: float) -> tuple[float, float]:
+    """Largest (rho_s, rho_beta) in cell ``k`` over the travel headings swept
+    counter-clockwise from (c0, s0) to (c1, s1) (less than half a turn; one heading when not
+    ``turns``). Exact: the package docstring's extremes of cos(delta) and w(delta)."""
+    A = cells[4 * k]
+    if A != A:
+        return INF, INF
+    B = cells[4 * k + 1]
+    ca = cells[4 * k + 2]
+    sa = cells[4 * k + 3]
+    p0 = c0 * ca + s0 * sa   # cos, sin of delta at both ends
+    q0 = s0 * ca - c0 * sa
+    p1 = c1 * ca + s1 * sa
+    q1 = s1 * ca - c1 * sa
+    w0 = (q0 if q0 >= 0.0 else -q0) if p0 >= 0.0 else (-q0 if q0 >= 0.0 else q0)
+    w1 = (q1 if q1 >= 0.0 else -q1) if p1 >= 0.0 else (-q1 if q1 >= 0.0 else q1)
+    clo, chi = (p0, p1) if p0 <= p1 else (p1, p0)
+    wlo, whi = (w0, w1) if w0 <= w1 else (w1, w0)
+    if turns:
+        e = ARC_SLACK
+        if q0 <= e and q1 >= -e and (p0 > 0.0 or p1 > 0.0):     # delta = 0 inside: cos 1, w 0
+            chi = 1.0
+            wlo = wlo if wlo < 0.0 else 0.0
+            whi = whi if whi > 0.0 else 0.0
+        if q0 >= -e and q1 <= e and (p0 < 0.0 or p1 < 0.0):     # delta = pi: cos -1, w 0
+            clo = -1.0
+            wlo = wlo if wlo < 0.0 else 0.0
+            whi = whi if whi > 0.0 else 0.0
+        if (p0 >= -e and p1 <= e and (q0 > 0.0 or q1 > 0.0)) or (p0 <= e and p1 >= -e and (q0 < 0.0 or q1 < 0.0)):
+            wlo = -1.0                                           # delta = +-pi/2: w jumps +-1
+            whi = 1.0
+    a = A * ts
+    r1 = risk_s(m, a * clo + m.a5)
+    r2 = risk_s(m, a * chi + m.a5)
+    b = B * tb
+    g1 = risk_beta(m, b * wlo + m.b5)
+    g2 = risk_beta(m, b * whi + m.b5)
+    return (r1 if r1 > r2 else r2), (g1 if g1 > g2 else g2)
+
+
+def box_risks(m: Model, cells, xlo: float, ylo: float, xhi: float, yhi: float, c0: float, s0: float,
+              c1: float, s1: float, turns: bool, ts: float, tb: float) -> tuple[float, float]:
+    """Largest risks over every cell meeting the box [xlo, xhi] x [ylo, yhi] (m) and the
+    headings swept from (c0, s0) to (c1, s1); inf if the box leaves the raster or the bounds."""
+    if not (m.xmin <= xlo and xhi <= m.xmax and m.ymin <= ylo and yhi <= m.ymax):
+        return INF, INF
+    u0 = (xlo - m.x0) * m.inv_cell
+    v0 = (ylo - m.y0) * m.inv_cell
+    u1 = (xhi - m.x0) * m.inv_cell
+    v1 = (yhi - m.y0) * m.inv_cell
+    if not (u0 >= 0.0 and v0 >= 0.0 and u1 < m.nx and v1 < m.ny):
+        return INF, INF
+    bs = bb = -INF
+    for i in range(int(v0), int(v1) + 1):
+        for j in range(int(u0), int(u1) + 1):
+            rs, rb = arc_risks(m, cells, i * m.nx + j, c0, s0, c1, s1, turns, ts, tb)
+            if rs > bs:
+                bs = rs
+            if rb > bb:
+                bb = rb
+    return bs, bb
+
+
+def _contains(c0: float, s0: float, c1: float, s1: float, cx: float, cy: float) -> bool:
+    """Does the counter-clockwise arc (less than half a turn) from (c0, s0) to (c1, s1) contain
+    the unit direction (cx, cy)? (With slack: a direction on an end counts.)"""
+    e = ARC_SLACK
+    return (c0 * cy - s0 * cx) >= -e and (cx * s1 - cy * c1) >= -e and (c0 * cx + s0 * cy > 0.0 or c1 * cx + s1 * cy > 0.0)
+
+
+def step(m: Model, cells, xs: float, ys: float, th0: float, wl: float, wr: float, duration: float,
+         result: tuple[float, float, float] | None = None) -> tuple[float, float, float, StepRecord]:
+    """One propagation step and its record: ``(x1, y1, yaw1, record)``.
+
+    Integrates Eq. 14 exactly over ``duration`` s from (xs, ys, th0) with wheel speeds
+    (wl, wr) rad/s (a closed-form arc; with ``slip_mode`` the slip of the start cell drives the
+    arc), wraps the yaw to [-pi, pi), and bounds the risks over the whole step: every cell
+    meeting the bounding box of the arc, with every travel heading it sweeps. ``result``: the
+    end pose someone else's propagator wrote (``record_step``); the box and the headings then
+    also cover it, and that pose is the record's state.
+    """
+    half_r, r_over_d = m.half_r, m.r_over_d
+    v = half_r * (wl + wr)
+    w = r_over_d * (wr - wl)
+    ts, tb = speed_factors(m, wl, wr)
+    c0 = math.cos(th0)
+    s0 = math.sin(th0)
+    tc, tsn = (-c0, -s0) if v < 0.0 else (c0, s0)       # travel heading at the start
+    vx = v
+    vy = 0.0
+    dead = False                                          # a slip step from untraversable ground
+    if m.slip_mode:
+        k0 = cell_of(m, xs, ys)
+        if k0 < 0 or cells[4 * k0] != cells[4 * k0]:
+            dead = True                                   # (driven without slip, never accepted)
+        else:
+            s_ratio, beta = slip(m, cells, k0, tc, tsn, ts, tb)
+            side = s0 * cells[4 * k0 + 2] - c0 * cells[4 * k0 + 3]  # sin(yaw - az): downhill left if > 0
+            vx = v * (1.0 - s_ratio)
+            vy = vx * math.tan(beta)
+            if vy < 0.0:
+                vy = -vy
+            if side < -m.zero:
+                vy = -vy
+            elif side <= m.zero:
+                vy = 0.0
+    dth = w * duration
+    th1 = th0 + dth
+    c1 = math.cos(th1)
+    s1 = math.sin(th1)
+    straight = -m.straight < dth < m.straight
+    if straight:
+        c = c0 - 0.5 * dth * s0
+        s = s0 + 0.5 * dth * c0
+        x1 = xs + (vx * c - vy * s) * duration
+        y1 = ys + (vx * s + vy * c) * duration
+    else:
+        k = 1.0 / w
+        x1 = xs + (vx * (s1 - s0) + vy * (c1 - c0)) * k
+        y1 = ys + (vx * (c0 - c1) + vy * (s1 - s0)) * k
+    th1 = math.fmod(th1, 2.0 * math.pi)
+    if th1 < -math.pi:
+        th1 += 2.0 * math.pi
+    elif th1 >= math.pi:
+        th1 -= 2.0 * math.pi
+
+    # the box of the arc: its ends and the points where its velocity points along an axis
+    xlo, xhi = (xs, x1) if xs <= x1 else (x1, xs)
+    ylo, yhi = (ys, y1) if ys <= y1 else (y1, ys)
+    if straight:
+        pad = (abs(vx) + abs(vy)) * abs(duration * dth) + BOX_MARGIN   # >= the arc's sagitta
+    else:
+        pad = BOX_MARGIN
+        speed = math.hypot(vx, vy)
+        if speed > 0.0:
+            # velocity direction u = R(yaw) (vx, vy) / speed; position = centre + (speed / w) (u_y, -u_x)
+            ux0, uy0 = (vx * c0 - vy * s0) / speed, (vx * s0 + vy * c0) / speed
+            ux1, uy1 = (vx * c1 - vy * s1) / speed, (vx * s1 + vy * c1) / speed
+            r = speed / w
+            cx, cy = xs - r * uy0, ys + r * ux0
+            if w < 0.0:
+                ux0, uy0, ux1, uy1 = ux1, uy1, ux0, uy0  # sweep counter-clockwise
+            for dx, dy in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)):
+                if _contains(ux0, uy0, ux1, uy1, dx, dy):
+                    px, py = cx + r * dy, cy - r * dx
+                    xlo = px if px < xlo else xlo
+                    xhi = px if px > xhi else xhi
+                    ylo = py if py < ylo else ylo
+                    yhi = py if py > yhi else yhi
+    # travel headings swept, counter-clockwise: from th0 over dth (and to the result's yaw)
+    lo = dth if dth < 0.0 else 0.0
+    hi = dth if dth > 0.0 else 0.0
+    if result is not None:
+        x1, y1, th_r = result
+        xlo = x1 if x1 < xlo else xlo
+        xhi = x1 if x1 > xhi else xhi
+        ylo = y1 if y1 < ylo else ylo
+        yhi = y1 if y1 > yhi else yhi
+        d = math.remainder(th_r - th0, 2.0 * math.pi)
+        lo = d if d < lo else lo
+        hi = d if d > hi else hi
+        th1 = th_r
+    if dead or hi - lo >= math.pi:
+        bs = bb = INF
+    else:
+        sign = -1.0 if v < 0.0 else 1.0
+        if lo == 0.0 and hi == 0.0:
+            ha = (tc, tsn)
+            hb = ha
+        else:
+            ha = (sign * math.cos(th0 + lo), sign * math.sin(th0 + lo))
+            hb = (sign * math.cos(th0 + hi), sign * math.sin(th0 + hi))
+        bs, bb = box_risks(m, cells, xlo - pad, ylo - pad, xhi + pad, yhi + pad, ha[0], ha[1], hb[0], hb[1],
+                           hi > lo, ts, tb)
+    sign = -1.0 if v < 0.0 else 1.0
+    rs, rb = pose_risks(m, cells, x1, y1, sign * math.cos(th1), sign * math.sin(th1), ts, tb)
+    if rs > bs:
+        bs = rs   # the end pose is in the box; this only guards rounding
+    if rb > bb:
+        bb = rb
+    return x1, y1, th1, StepRecord(wl, wr, bs, bb, rs, rb)
+
+
+def nominal_risks(m: Model, cells, x: float, y: float, yaw: float) -> tuple[float, float]:
+    """(rho_s, rho_beta) at a pose at the nominal speed, forward (or the worse of both
+    directions with ``both``); inf where not traversable."""
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    rs, rb = pose_risks(m, cells, x, y, c, s, m.ts_nom, m.tb_nom)
+    if m.both:
+        rs2, rb2 = pose_risks(m, cells, x, y, -c, -s, m.ts_nom, m.tb_nom)
+        rs = rs if rs > rs2 else rs2
+        rb = rb if rb > rb2 else rb2
+    return rs, rb
+
+
+def standing_record(m: Model, cells, x: float, y: float, yaw: float, wl: float, wr: float) -> StepRecord:
+    """The record of a pose reached with (wl, wr) and no step before it (a registered start)."""
+    ts, tb = speed_factors(m, wl, wr)
+    sign = -1.0 if m.half_r * (wl + wr) < 0.0 else 1.0
+    rs, rb = pose_risks(m, cells, x, y, sign * math.cos(yaw), sign * math.sin(yaw), ts, tb)
+    return StepRecord(wl, wr, rs, rb, rs, rb)

@@ -1,0 +1,230 @@
+"""The step check: soundness and tightness of the step bound, and the two hot paths agreeing.
+
+Pure (no OMPL): the kernels on risk tables of the shipped terrains, compared with the models
+(``SlipModel``/``RiskModel`` via ``trajectory.simulate``/``evaluate``) evaluated densely along
+each step; the hot paths driven through a minimal SE2 state object.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ompl_slip import RiskModel, Rover, SlipModel
+from ompl_slip.risk_table import build_risk_table
+from ompl_slip.step_check import PyHotPath, StepRecord, hot_path, kernels
+from ompl_slip.step_check.hot_path import _fast
+from ompl_slip.tolerances import TOL
+from ompl_slip.trajectory import evaluate, simulate
+
+STEP = 0.25
+TERRAINS = ["slope15", "cross_slope", "crater", "rough"]
+needs_compiled = pytest.mark.skipif(_fast is None, reason="ompl_slip.step_check._fast was not built")
+
+
+def setup_for(terrain, rover=Rover(), model=SlipModel(), risk=RiskModel(), slip_mode=False):
+    t = build_risk_table(
+        terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin, terrain.cell_size,
+        a=model.a, b=model.b, k_m=rover.mass / model.reference_mass, max_slope=model.max_slope,
+        s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
+        bias_s=risk.slip_ratio_bias, bias_beta=risk.slip_angle_bias)
+    length = rover.max_speed * STEP * (1.3 if slip_mode else 1.0)
+    m = kernels.model_for(t, bounds=terrain.bounds, wheel_radius=rover.wheel_radius, track=rover.track,
+                          step_size=STEP, max_length=length, slip_mode=slip_mode, nominal_speed=rover.max_speed,
+                          both=False, straight=TOL.straight_arc, zero=TOL.zero)
+    return t, m, memoryview(t.cells).cast("B").cast("d")
+
+
+def dense_max(terrain, rover, model, risk, pose, control, slip_mode):
+    """Largest (rho_s, rho_beta) of the models at 200 points along the step (first instant included)."""
+    kw = dict(motion="slip", terrain=terrain, slip_model=model, step_size=STEP) if slip_mode else {}
+    pts, _ = simulate(pose, [control], [STEP], rover, dt=STEP / 200, **kw)
+    tr = evaluate(terrain, rover, model, risk, pts, [control])
+    return float(np.max(tr.rho_s)), float(np.max(tr.rho_beta))
+
+
+@pytest.mark.parametrize("slip_mode", [False, True])
+@pytest.mark.parametrize("name", TERRAINS)
+def test_bound_covers_every_point_of_the_step(name, slip_mode, request):
+    """Random 0.25 s steps with random wheel speeds (reverse too) from random poses: the bound is
+    >= the models at every one of 200 points along the step, and close to their maximum."""
+    terrain = request.getfixturevalue(name)
+    rover, model, risk = Rover(omega_min=-0.5), SlipModel(), RiskModel()
+    t, m, cells = setup_for(terrain, rover, model, risk, slip_mode)
+    rng = np.random.default_rng(11)
+    x0, y0, x1, y1 = terrain.bounds
+    checked = tight = 0
+    for _ in range(1500):
+        pose = (rng.uniform(x0 + 1, x1 - 1), rng.uniform(y0 + 1, y1 - 1), rng.uniform(-math.pi, math.pi))
+        wl, wr = rng.uniform(rover.omega_min, rover.omega_max, 2)
+        *end, rec = kernels.step(m, cells, *pose, wl, wr, STEP)
+        if not math.isfinite(rec.bound_s):
+            continue   # leaves the model's domain somewhere in its box: rejected
+        es, eb = dense_max(terrain, rover, model, risk, pose, (wl, wr), slip_mode)
+        assert es <= rec.bound_s + 1e-9 and eb <= rec.bound_beta + 1e-9, (pose, wl, wr, rec, es, eb)
+        tight += (rec.bound_s - es < 0.02) and (rec.bound_beta - eb < 0.02)
+        checked += 1
+    assert checked > 800
+    assert tight > 0.8 * checked   # exact but for heading/box corners a step does not reach
+
+
+def test_accepts_what_the_neighbourhood_bound_rejected(rough):
+    """On non-uniform terrain the bound follows what the step crosses: of the random steps that
+    are really safe (dense models), it accepts >= 95 % (the neighbourhood bound it replaces
+    accepted 38 % on `rough`: benchmarks/bench_acceptance.py, benchmarks/RESULTS.md), and none
+    that is not."""
+    rover, model, risk = Rover(), SlipModel(), RiskModel(alpha=0.7)
+    t, m, cells = setup_for(rough, rover, model, risk)
+    rng = np.random.default_rng(4)
+    safe = accepted_safe = 0
+    for _ in range(600):
+        pose = (rng.uniform(1, 19), rng.uniform(1, 19), rng.uniform(-math.pi, math.pi))
+        wl, wr = rng.uniform(rover.omega_min, rover.omega_max, 2)
+        *_, rec = kernels.step(m, cells, *pose, wl, wr, STEP)
+        ok = rec.bound_s < 1.0 and rec.bound_beta < 1.0
+        es, eb = dense_max(rough, rover, model, risk, pose, (wl, wr), False)
+        really = es < 1.0 and eb < 1.0
+        assert really or not ok
+        safe += really
+        accepted_safe += ok
+    assert safe > 300 and accepted_safe >= 0.95 * safe
+
+
+def test_straight_step_on_a_uniform_slope_is_exact(slope15):
+    """On the ramp's interior a straight step sees one slope and one heading: bound = exact risk."""
+    rover = Rover()
+    t, m, cells = setup_for(slope15, rover)
+    w = 1.2
+    *end, rec = kernels.step(m, cells, 10.0, 9.0, 1.0, w, w, STEP)
+    rs, rb = t.point_risk(10.0, 9.0, 1.0, w)
+    assert (rec.bound_s, rec.bound_beta) == pytest.approx((rs, rb), abs=1e-12)
+    assert (rec.rho_s, rec.rho_beta) == pytest.approx((rs, rb), abs=1e-12)
+
+
+def test_arc_extremes_hand_checked(flat_terrain):
+    """The extremes of cos(delta) and w(delta) over a swept arc (module proof, step 2), on a cell
+    of azimuth 0 built by hand: A = 0.2, B = -0.3, ts = tb = 1."""
+    m = kernels.Model(x0=0.0, y0=0.0, inv_cell=1.0, nx=1, ny=1, xmin=0.0, ymin=0.0, xmax=1.0, ymax=1.0,
+                      a3=1.0, a5=-0.0335, b3=1.0, b5=-0.0065, inv_s_up=10.0, inv_s_low=10.0, inv_beta=1.0 / 0.3,
+                      bias_s=0.0, bias_beta=0.0, half_r=0.084, r_over_d=0.4, max_step=0.25, max_length=0.1,
+                      slip_mode=False, straight=1e-5, zero=1e-12, ts_nom=1.0, tb_nom=1.0, both=False)
+    cells = memoryview(np.array([0.2, -0.3, 1.0, 0.0])).cast("B").cast("d")
+
+    def arc(a0, a1):
+        return kernels.arc_risks(m, cells, 0, math.cos(a0), math.sin(a0), math.cos(a1), math.sin(a1), True, 1.0, 1.0)
+
+    # from -0.3 to 0.3 rad: cos(delta) reaches 1 at delta = 0: s = 0.2 - 0.0335 = 0.1665, R_s = 1.665;
+    # w = |sin| in [0, sin 0.3 = 0.29552]: beta in [-0.3 * 0.29552 - 0.0065, -0.0065]: |beta| max 0.095156
+    rs, rb = arc(-0.3, 0.3)
+    assert rs == pytest.approx(1.665) and rb == pytest.approx(0.095156 / 0.3, abs=1e-6)
+    # across +pi/2 (1.4 to 1.8 rad): w jumps +1 -> -1: |beta| max = 0.3 + 0.0065 = 0.3065 (w = +1);
+    # cos in [cos 1.8, cos 1.4] = [-0.22720, 0.16997]: s max |.|: 0.2 * -0.22720 - 0.0335 = -0.07894
+    rs, rb = arc(1.4, 1.8)
+    assert rb == pytest.approx(0.3065 / 0.3) and rs == pytest.approx(0.078940 * 10.0, abs=1e-5)
+    # across pi (3.0 to 3.3 rad): cos reaches -1: s = -0.2 - 0.0335, R_s = 2.335; w reaches 0
+    rs, rb = arc(3.0, 3.3)
+    assert rs == pytest.approx(2.335)
+    # one heading (no sweep): the exact risk
+    rs, rb = kernels.arc_risks(m, cells, 0, 1.0, 0.0, 1.0, 0.0, False, 1.0, 1.0)
+    assert rs == pytest.approx(1.665) and rb == pytest.approx(0.0065 / 0.3)
+
+
+class State:
+    """The four methods of an OMPL SE2 state that the hot paths use."""
+
+    def __init__(self, x=0.0, y=0.0, yaw=0.0):
+        self.x, self.y, self.yaw = x, y, yaw
+
+    def getX(self):  # noqa: N802
+        return self.x
+
+    def getY(self):  # noqa: N802
+        return self.y
+
+    def getYaw(self):  # noqa: N802
+        return self.yaw
+
+    def setXY(self, x, y):  # noqa: N802
+        self.x, self.y = x, y
+
+    def setYaw(self, yaw):  # noqa: N802
+        self.yaw = yaw
+
+
+def _long(duration):
+    raise ValueError(f"too long: {duration}")
+
+
+@needs_compiled
+@pytest.mark.parametrize("slip_mode", [False, True])
+def test_compiled_and_python_hot_paths_agree_record_by_record(rough, slip_mode):
+    """The compiled path repeats the reference: the same end states bit for bit and the same
+    StepRecord (bounds and exact risks) for propagate and record_step, the same decisions."""
+    rover = Rover(omega_min=-0.5)
+    t, m, _ = setup_for(rough, rover, slip_mode=slip_mode)
+    kw = dict(cells=t.cells, model=m, capacity=1000, on_long_step=_long, on_unrecorded=None)
+    py, c = hot_path(compiled=False, **kw), hot_path(compiled=True, **kw)
+    assert isinstance(py, PyHotPath) and not isinstance(c, PyHotPath)
+    rng = np.random.default_rng(8)
+    decisions = set()
+    for _ in range(3000):
+        start = State(rng.uniform(0.5, 19.5), rng.uniform(0.5, 19.5), rng.uniform(-math.pi, math.pi))
+        control = tuple(rng.uniform(rover.omega_min, rover.omega_max, 2))
+        dt = float(rng.uniform(0.0, STEP))
+        ends = []
+        for hp in (py, c):
+            end = State()
+            hp.propagate(start, control, dt, end)
+            ends.append((end.x, end.y, end.yaw))
+        assert ends[0] == ends[1]
+        rp, rc = py.record(*ends[0]), c.record(*ends[0])
+        assert type(rc) is StepRecord and rp == rc
+        d = py.is_valid(State(*ends[0]))
+        assert c.is_valid(State(*ends[0])) is d
+        decisions.add(d)
+        other = State(ends[0][0] + 0.004, ends[0][1] - 0.003, ends[0][2] + 0.05)  # an Euler-ish end
+        for hp in (py, c):
+            hp.record_step(start, control[0], control[1], dt, other)
+        assert py.record(other.x, other.y, other.yaw) == c.record(other.x, other.y, other.yaw)
+    assert decisions == {True, False}
+    for hp in (py, c):
+        with pytest.raises(ValueError, match="too long"):
+            hp.propagate(State(5.0, 5.0, 0.0), (1.0, 1.0), 1.0, State())
+
+
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_compiled)])
+def test_record_step_covers_the_result_as_well(slope15, compiled):
+    """A user's end pose off the control's arc (an Euler step) widens the box and headings: its
+    bound is >= both the arc's and the result pose's own risk."""
+    rover = Rover()
+    t, m, cells = setup_for(slope15, rover)
+    hp = hot_path(cells=t.cells, model=m, capacity=10, on_long_step=_long, on_unrecorded=None, compiled=compiled)
+    start, arc_end = State(10.0, 9.0, 0.4), State()
+    hp.propagate(start, (1.0, 1.6), STEP, arc_end)
+    arc = hp.record(arc_end.x, arc_end.y, arc_end.yaw)
+    euler = State(10.0 + 0.0756 * math.cos(0.4), 9.0 + 0.0756 * math.sin(0.4), arc_end.yaw + 0.3)
+    hp.record_step(start, 1.0, 1.6, STEP, euler)
+    rec = hp.record(euler.x, euler.y, euler.yaw)
+    assert rec.bound_s >= arc.bound_s and rec.bound_beta >= arc.bound_beta
+    ts, tb = kernels.speed_factors(m, 1.0, 1.6)
+    own = kernels.pose_risks(m, cells, euler.x, euler.y, math.cos(euler.yaw), math.sin(euler.yaw), ts, tb)
+    assert (rec.rho_s, rec.rho_beta) == pytest.approx(own) and rec.bound_s >= own[0] and rec.bound_beta >= own[1]
+
+
+@pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_compiled)])
+def test_store_pushes_out_the_oldest_and_updates_in_place(flat_terrain, compiled):
+    t, m, _ = setup_for(flat_terrain)
+    hp = hot_path(cells=t.cells, model=m, capacity=3, on_long_step=_long, on_unrecorded=None, compiled=compiled)
+    ends = []
+    for k in range(5):
+        end = State()
+        hp.propagate(State(2.0 + k, 2.0, 0.0), (1.0, 1.0), STEP, end)
+        ends.append(end)
+    assert [hp.record(e.x, e.y, e.yaw) is not None for e in ends] == [False, False, True, True, True]
+    hp.propagate(State(4.0, 2.0, 0.0), (1.0, 1.0), STEP, State())  # same key again: in place
+    assert hp.record(ends[2].x, ends[2].y, ends[2].yaw) is not None
+    hp.pin(1.0, 1.0, 0.0, StepRecord(0.0, 0.0, 0.5, 0.2, 0.5, 0.2))
+    assert hp.record(1.0, 1.0, 0.0) == StepRecord(0.0, 0.0, 0.5, 0.2, 0.5, 0.2)
+    assert hp.is_valid(State(1.0, 1.0, 0.0)) is True
