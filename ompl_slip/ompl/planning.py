@@ -290,12 +290,12 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
     bs, bb, _, _ = checker.step_risks(x, y, yaw, checker.record_of(x, y, yaw))
     if not (bs < 1.0 and bb < 1.0):
         if not math.isfinite(bs):
-            raise PlanningError(f"start ({x:g}, {y:g}) is on or next to a slope outside the slip model's "
+            raise PlanningError(f"start ({x:g}, {y:g}) is on a slope outside the slip model's "
                                 f"domain (max {math.degrees(slip_model.max_slope):g} deg) or the terrain's edge")
         raise PlanningError(f"start ({x:g}, {y:g}) is already unsafe standing still: "
                             f"rho(R_s) = {bs:.3f}, rho(R_beta) = {bb:.3f} (both must be < 1)")
     if not checker.table.traversable(goal[0], goal[1]):
-        raise PlanningError(f"goal ({goal[0]:g}, {goal[1]:g}) is on or next to a slope outside the slip "
+        raise PlanningError(f"goal ({goal[0]:g}, {goal[1]:g}) is on a slope outside the slip "
                             f"model's domain or the terrain's edge: not traversable")
     s0 = space.allocState()
     s0.setXY(x, y)
