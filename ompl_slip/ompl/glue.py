@@ -75,6 +75,10 @@ UNRECORDED = ("error", "nominal")
 #: other steps were recorded since; OMPL's benchmark checks a whole interpolated path (one
 #: record per 0.25 s step) after planning, so this covers paths of several hours.
 RECORD_CAPACITY = 65_536
+#: Default ``record_margin`` (m): a propagator the checker did not write (``record_step``) may
+#: integrate the control differently from the arcs the rover drives (an explicit Euler step
+#: drifts 2-4 cm over a 20 m path); each such step's bound covers the cells within this margin.
+RECORD_MARGIN = 0.05
 
 
 def _se2_bounds(space: Any) -> tuple[float, float, float, float]:
@@ -131,13 +135,18 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
     record_capacity : int, optional
         Step records kept, newest first (default :data:`RECORD_CAPACITY`); a state checked
         after more than this many later steps were recorded counts as unrecorded.
+    record_margin : float, m, optional
+        How far the rover may really be from the states a propagator the checker did not write
+        plans (:meth:`record_step`; default :data:`RECORD_MARGIN`): each such step is checked
+        over every cell within this distance of its arc and result. 0 for an exact integrator.
     """
 
     def __init__(self, si: Any, terrain: Terrain, rover: Rover | None = None,
                  slip_model: SlipModel | None = None, risk: RiskModel | None = None, *,
                  step_size: float | None = None, nominal_speed: float | None = None,
                  direction: str | None = None, propagator: str = "ideal", compiled: bool | None = None,
-                 unrecorded: str | None = None, record_capacity: int = RECORD_CAPACITY) -> None:
+                 unrecorded: str | None = None, record_capacity: int = RECORD_CAPACITY,
+                 record_margin: float = RECORD_MARGIN) -> None:
         super().__init__(si)
         if not isinstance(terrain, Terrain):
             raise ParameterError(f"terrain must be an ompl_slip.Terrain, got {type(terrain).__name__}")
@@ -163,6 +172,9 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         if isinstance(record_capacity, bool) or not isinstance(record_capacity, int) or not 1 <= record_capacity <= 2**28:
             raise ParameterError(f"record_capacity must be an integer in [1, 2**28], got {record_capacity!r}")
         self.record_capacity = record_capacity
+        if not (isinstance(record_margin, (int, float)) and math.isfinite(record_margin) and record_margin >= 0.0):
+            raise ParameterError(f"record_margin must be a finite distance >= 0 m, got {record_margin!r}")
+        self.record_margin = float(record_margin)
         if step_size is None:
             get = getattr(si, "getPropagationStepSize", None)
             step_size = get() if get is not None else DEFAULT_STEP_SIZE
@@ -193,6 +205,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
                              on_unrecorded=_unrecorded_error if unrecorded == "error" else None,
                              compiled=self.compiled)
         self._cells = memoryview(self.table.cells).cast("B").cast("d")
+        self._propagate = self._hot.propagate
         self._target_samplers: list = []
         if isinstance(si, oc.SpaceInformation):
             si.setValidStateSamplerAllocator(_target_sampler_allocator(self._target_samplers))
@@ -225,7 +238,8 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         return kernels.model_for(self.table, bounds=self.bounds, wheel_radius=r.wheel_radius, track=r.track,
                                  step_size=self.step_size, max_length=self.max_step_length(),
                                  slip_mode=self.propagator_mode == "slip", nominal_speed=self.nominal_speed,
-                                 both=self.direction == "both", straight=TOL.straight_arc, zero=TOL.zero)
+                                 both=self.direction == "both", straight=TOL.straight_arc, zero=TOL.zero,
+                                 record_margin=self.record_margin)
 
     @property
     def unrecorded(self) -> str:
@@ -256,9 +270,10 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         ``propagate(start, control, duration, result)`` integrates Eq. 14 exactly over the step
         (closed-form arc; slip-aware when the checker was built with ``propagator="slip"``),
         wraps the yaw to [-pi, pi) like OMPL's SO2, and records the step (its risk bound) for
-        :meth:`isValid`. The hot path's own function, so OMPL calls it without a Python layer.
+        :meth:`isValid`. The hot path's own function (the same object at every access), so OMPL
+        calls it without a Python layer.
         """
-        return self._hot.propagate
+        return self._propagate
 
     # ------------------------------------------------------------------ records
     def record_step(self, start: Any, omega_l: float, omega_r: float, duration: float, result: Any) -> None:
@@ -269,8 +284,9 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         user's propagator). The step is taken to be driven with the wheel speeds
         ``(omega_l, omega_r)`` (rad/s) for ``duration`` s (at most ``step_size``): the bound
         covers the arc of that control from ``start`` (the checker's own motion model) and
-        ``result`` with the headings between, so a propagator that integrates the same control
-        a little differently (an Euler step) is covered too. A ``result`` farther from
+        ``result`` with the headings between, widened by ``record_margin`` (the rover driving
+        the control may drift from the planned states of a propagator that integrates it a
+        little differently, such as an Euler step). A ``result`` farther from
         ``start`` than one step can go raises :class:`~ompl_slip.errors.PlanningError`.
         """
         wl, wr, duration = float(omega_l), float(omega_r), float(duration)

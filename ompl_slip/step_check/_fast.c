@@ -31,6 +31,7 @@ typedef struct { /* kernels.Model */
     int slip_mode;
     double straight, zero, ts_nom, tb_nom;
     int both;
+    double record_margin;
 } Model;
 
 typedef struct { /* kernels.StepRecord, keyed by the state it produced */
@@ -245,6 +246,7 @@ static void step(const Fast *f, double xs, double ys, double th0, double wl, dou
     }
     double lo = dth < 0.0 ? dth : 0.0, hi = dth > 0.0 ? dth : 0.0;
     if (result != NULL) {
+        pad += m->record_margin;
         x1 = result[0];
         y1 = result[1];
         if (x1 < xlo) xlo = x1;
@@ -518,17 +520,17 @@ static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
                             "x0", "y0", "inv_cell", "nx", "ny", "xmin", "ymin", "xmax", "ymax",
                             "a3", "a5", "b3", "b5", "inv_s_up", "inv_s_low", "inv_beta", "bias_s", "bias_beta",
                             "half_r", "r_over_d", "max_step", "max_length", "slip_mode", "straight", "zero",
-                            "ts_nom", "tb_nom", "both", NULL};
+                            "ts_nom", "tb_nom", "both", "record_margin", NULL};
     PyObject *cells, *on_long, *on_unrec, *rtype;
     Py_ssize_t cap;
     Model m;
     memset(&m, 0, sizeof m);
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OnOOOdddnndddddddddddddddddpddddp", names, &cells, &cap, &on_long,
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OnOOOdddnndddddddddddddddddpddddpd", names, &cells, &cap, &on_long,
                                      &on_unrec, &rtype, &m.x0, &m.y0, &m.inv_cell, &m.nx, &m.ny, &m.xmin, &m.ymin,
                                      &m.xmax, &m.ymax, &m.a3, &m.a5, &m.b3, &m.b5, &m.inv_s_up, &m.inv_s_low,
                                      &m.inv_beta, &m.bias_s, &m.bias_beta, &m.half_r, &m.r_over_d, &m.max_step,
                                      &m.max_length, &m.slip_mode, &m.straight, &m.zero, &m.ts_nom, &m.tb_nom,
-                                     &m.both))
+                                     &m.both, &m.record_margin))
         return NULL;
     if (cap < 1 || cap > (1 << 28)) {
         PyErr_SetString(PyExc_ValueError, "Fast: capacity must be in [1, 2**28]");

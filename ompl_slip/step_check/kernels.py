@@ -50,11 +50,12 @@ class Model(NamedTuple):
     ts_nom: float        #: tanh(a3 omega), tanh(b3 omega) at the nominal speed
     tb_nom: float
     both: bool           #: nominal checks take the worse of both travel directions
+    record_margin: float = 0.0  #: m, widening of the box of a step someone else propagated (record_step)
 
 
 def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius: float, track: float,
               step_size: float, max_length: float, slip_mode: bool, nominal_speed: float, both: bool,
-              straight: float, zero: float) -> Model:
+              straight: float, zero: float, record_margin: float = 0.0) -> Model:
     """The :class:`Model` of a :class:`~ompl_slip.risk_table.RiskTable` for a rover (m), a
     step (s), state-space ``bounds`` (xmin, ymin, xmax, ymax; m) and a nominal speed (m/s)."""
     t = table
@@ -66,6 +67,7 @@ def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius:
         bias_s=t.bias_s, bias_beta=t.bias_beta, half_r=0.5 * wheel_radius, r_over_d=wheel_radius / track,
         max_step=step_size * (1.0 + 1e-9), max_length=max_length, slip_mode=bool(slip_mode), straight=straight,
         zero=zero, ts_nom=math.tanh(t.a3 * om), tb_nom=math.tanh(t.b3 * om), both=bool(both),
+        record_margin=float(record_margin),
     )
 
 
@@ -214,7 +216,8 @@ def step(m: Model, cells, xs: float, ys: float, th0: float, wl: float, wr: float
     arc), wraps the yaw to [-pi, pi), and bounds the risks over the whole step: every cell
     meeting the bounding box of the arc, with every travel heading it sweeps. ``result``: the
     end pose someone else's propagator wrote (``record_step``); the box and the headings then
-    also cover it, and that pose is the record's state.
+    also cover it, widened by ``record_margin`` (the other propagator's planned states may drift
+    from the arcs the rover really drives), and that pose is the record's state.
     """
     half_r, r_over_d = m.half_r, m.r_over_d
     v = half_r * (wl + wr)
@@ -288,6 +291,7 @@ def step(m: Model, cells, xs: float, ys: float, th0: float, wl: float, wr: float
     lo = dth if dth < 0.0 else 0.0
     hi = dth if dth > 0.0 else 0.0
     if result is not None:
+        pad += m.record_margin
         x1, y1, th_r = result
         xlo = x1 if x1 < xlo else xlo
         xhi = x1 if x1 > xhi else xhi

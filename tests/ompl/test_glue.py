@@ -298,7 +298,9 @@ def test_record_step_records_exactly_what_propagate_records(rough, compiled, pro
     rover = Rover(omega_min=-0.5)
     space, si = control_si(rough, rover)
     own = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=compiled)
-    other = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=compiled)
+    # record_margin 0: the "user's" propagator is the checker's own exact arc here (the default
+    # widens a recorded step by RECORD_MARGIN for integrators that drift from the real arcs)
+    other = SlipRiskValidityChecker(si, rough, rover, propagator=propagator, compiled=compiled, record_margin=0.0)
     rng = np.random.default_rng(21)
     a, b = space.allocState(), space.allocState()
     u = si.allocControl()

@@ -228,3 +228,19 @@ def test_store_pushes_out_the_oldest_and_updates_in_place(flat_terrain, compiled
     hp.pin(1.0, 1.0, 0.0, StepRecord(0.0, 0.0, 0.5, 0.2, 0.5, 0.2))
     assert hp.record(1.0, 1.0, 0.0) == StepRecord(0.0, 0.0, 0.5, 0.2, 0.5, 0.2)
     assert hp.is_valid(State(1.0, 1.0, 0.0)) is True
+
+
+def test_record_margin_widens_a_recorded_step_to_the_cells_nearby(slope15):
+    """A step recorded for another propagator is checked over the cells within record_margin:
+    3 cm below the ramp's lower edge (y = 6), a fast step up is checked on flat ground with
+    margin 0 and also on the 15 deg ramp with 5 cm."""
+    rover = Rover()
+    t, m0, cells = setup_for(slope15, rover)
+    m5 = m0._replace(record_margin=0.05)
+    start, end = State(10.0, 5.97, math.pi / 2), State()
+    hp = hot_path(cells=t.cells, model=m0, capacity=10, on_long_step=_long, on_unrecorded=None, compiled=False)
+    hp.propagate(start, (1.7, 1.7), 0.01, end)            # 1.4 mm up, still on flat ground
+    *_, r0 = kernels.step(m0, cells, 10.0, 5.97, math.pi / 2, 1.7, 1.7, 0.01, (end.x, end.y, end.yaw))
+    *_, r5 = kernels.step(m5, cells, 10.0, 5.97, math.pi / 2, 1.7, 1.7, 0.01, (end.x, end.y, end.yaw))
+    up, _ = t.point_risk(10.0, 6.05, math.pi / 2, 1.7)    # straight up the ramp at 0.29 m/s
+    assert r0.bound_s < up and r5.bound_s == pytest.approx(up)
