@@ -90,10 +90,12 @@ def test_slip_aware_plan_verifies_with_the_slip_model(slope15):
     assert r.solved and r.problem.propagator == "slip"
     tr = r.trajectory(0.05)
     # where the wheels clearly slip backwards (s > 0.02) the rover is predicted slower than its
-    # command (v (1 - s) forward, held per 0.25 s step); where s < 0 (a5 < 0: light slopes, low
-    # speed) faster
+    # command along its body axis (v (1 - s) forward, held per 0.25 s step; the lateral drift
+    # v (1 - s) tan(beta) comes on top, so the ground speed itself may exceed v); where s < 0
+    # (a5 < 0: light slopes, low speed) faster
     slipping = tr.s > 0.02
-    assert slipping.any() and np.all(tr.ground_speed[slipping] < np.abs(tr.v[slipping]))
+    forward = tr.ground_speed[slipping] * np.cos(tr.beta[slipping])
+    assert slipping.any() and np.all(forward < np.abs(tr.v[slipping]))
     # the same controls without slip end elsewhere: the prediction differs from Eq. 14
     ideal = replace(r, problem=replace(r.problem, propagator="ideal")).trajectory(0.05)
     assert math.hypot(ideal.x[-1] - tr.x[-1], ideal.y[-1] - tr.y[-1]) > 0.05
