@@ -57,8 +57,6 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
         arcs change with speed, so re-timing does not keep them).
     """
     budget = check_nonnegative("budget", budget, "s")
-    if not math.isfinite(budget):
-        raise ParameterError(f"budget must be finite, got {budget!r}")
     problem = result.problem
     if problem.propagator != "ideal":
         raise ParameterError("optimize needs propagator='ideal' (a slip-aware path's arcs change with its "
