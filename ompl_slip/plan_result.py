@@ -34,7 +34,7 @@ import csv
 import json
 import math
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import field, asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -80,6 +80,10 @@ class PlanResult:
         The lower bound on any safe path's duration for this problem
         (:func:`ompl_slip.lower_bound.lower_bound`), when the caller computed it; None: computed
         on first use of :attr:`duration_lower_bound_s`.
+    optimization : dict
+        What ``plan(optimize=...)`` did (empty otherwise): ``duration_before_s``,
+        ``duration_retimed_s``, ``duration_after_s`` [s], shortcut ``attempts`` and ``accepted``,
+        ``time_s`` spent (:class:`ompl_slip.optimize.OptimizeStats`).
     """
 
     problem: Problem
@@ -95,6 +99,7 @@ class PlanResult:
     seed: int | None = None
     message: str = ""
     lower_bound_s: float | None = None
+    optimization: dict = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
@@ -160,6 +165,7 @@ class PlanResult:
             "seed": self.seed, "duration_s": self.duration,
             "duration_lower_bound_s": self.duration_lower_bound_s, "duration_ratio": self.duration_ratio,
             "goal_distance_m": self.goal_distance,
+            "optimization": dict(self.optimization),
             **self.problem.metadata(),
         }
 

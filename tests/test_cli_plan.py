@@ -176,6 +176,9 @@ def test_scenario_shortcut(capsys, tmp_path):
     (["--time", "nan"], "--time must be a finite real number (in s), got nan"),
     (["--goal-tolerance", "-1"], "--goal-tolerance must be > 0 m, got -1.0"),
     (["--seed", "-1"], "--seed must be an integer in [0, 4294967294], got -1"),
+    (["--optimize", "-1"], "--optimize must be >= 0 s, got -1.0"),
+    (["--optimize", "inf"], "--optimize must be a finite real number (in s), got inf"),
+    (["--optimize", "1", "--propagator", "slip"], "--optimize needs --propagator ideal"),
     (["--propagator", "euler"], "unknown propagator 'euler'; valid: ideal, slip"),
     (["--resolution", "0"], "--resolution must be > 0 m"),
     (["--output", "plan.txt"], "--output plan.txt: unknown extension '.txt'; expected one of .json, .csv"),
@@ -228,3 +231,13 @@ def test_argparse_errors_exit_2(capsys, plane_ply):
                  ["plan", "--terrain", str(plane_ply), "--scenario", "slope15"]):
         code, _, err = _run(capsys, argv)
         assert code == 2 and "Traceback" not in err and "error:" in err
+
+
+def test_optimize_prints_and_records_the_durations(capsys, plane_ply):
+    code, out, err = _run(capsys, _plane(plane_ply, "--seed", "0", "--optimize", "1"))
+    assert code == 0, err
+    assert any(l.startswith("optimised") and "planned ->" in l and "re-timed ->" in l for l in out.splitlines())
+    code, out, err = _run(capsys, _plane(plane_ply, "--seed", "0", "--optimize", "1", "--json"))
+    assert code == 0, err
+    o = json.loads(out)["optimization"]
+    assert o["duration_after_s"] < o["duration_before_s"]

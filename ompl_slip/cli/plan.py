@@ -23,6 +23,10 @@ def configure(p: argparse.ArgumentParser) -> None:
                         "name lists the valid ones)")
     p.add_argument("--time", type=float, default=None, metavar="S",
                    help="time limit of the solve [s] (default 10)")
+    p.add_argument("--optimize", type=float, default=0.0, metavar="S",
+                   help="after a verified solution, spend S more seconds making the path faster "
+                        "(re-timing at the largest safe speed, shortcuts with the steering function); "
+                        "the result is verified again (default 0: the planner's path)")
     p.add_argument("--seed", type=int, default=None, metavar="N",
                    help="seed: the same seed and inputs give the same path")
     p.add_argument("--output", "-o", type=Path, default=None, metavar="PATH.json|.csv|.geojson",
@@ -38,10 +42,10 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def _check_plan_args(args: argparse.Namespace) -> None:
     """Everything that can be checked before loading files and planning (names the option)."""
-    from ompl_slip.errors import unknown_name
+    from ompl_slip.errors import ParameterError, unknown_name
     from ompl_slip.ompl.glue import PROPAGATORS
     from ompl_slip.ompl.registry import PLANNERS
-    from ompl_slip.validation import check_positive, check_seed
+    from ompl_slip.validation import check_nonnegative, check_positive, check_seed
 
     if args.planner not in PLANNERS:
         raise unknown_name("planner", args.planner, tuple(PLANNERS))
@@ -49,6 +53,9 @@ def _check_plan_args(args: argparse.Namespace) -> None:
         raise unknown_name("propagator", args.propagator, PROPAGATORS)
     if args.time is not None:
         check_positive("--time", args.time, "s")
+    check_nonnegative("--optimize", args.optimize, "s")
+    if args.optimize > 0.0 and args.propagator != "ideal":
+        raise ParameterError("--optimize needs --propagator ideal (a slip-aware path's arcs change with its speed)")
     if args.seed is not None:
         check_seed("--seed", args.seed)
     check_outputs(args, {"--output": (args.output, PLAN_OUTPUTS),
@@ -67,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
 
         raise ParameterError(f"--output {args.output}: GeoJSON needs a georeferenced terrain (a DEM with a CRS); "
                              f"{terrain.source} has none: write .json or .csv")
-    result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed)
+    result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed, optimize=args.optimize)
     has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
     ver = result.verify() if has_path else None
     warnings: list[str] = []
@@ -112,6 +119,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"status            : {result.status}" + (f" ({result.message})" if result.message else ""))
         print(f"planner ran       : {result.planner_ran} ({result.implementation})")
         print(f"solve time        : {result.solve_time:.3f} s")
+        if result.optimization:
+            o = result.optimization
+            print(f"optimised         : {o['duration_before_s']:.1f} s planned -> {o['duration_retimed_s']:.1f} s "
+                  f"re-timed -> {o['duration_after_s']:.1f} s ({o['accepted']} of {o['attempts']} shortcuts "
+                  f"kept, {o['time_s']:.1f} s)")
         if has_path:
             print(f"path              : {len(result.states)} states, duration {result.duration:.1f} s, "
                   f"ends {result.goal_distance:.3f} m from the goal")

@@ -36,7 +36,7 @@ from ompl_slip.rover import Rover
 from ompl_slip.steering import heading_speed_cap
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.validation import check_positive
+from ompl_slip.validation import check_nonnegative, check_positive
 
 __all__ = ["DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "PlanningOptions", "PositionGoal", "Problem", "Setup",
            "build_setup", "path_arrays", "plan", "solution_arrays", "planner_label", "run_isolated"]
@@ -103,7 +103,7 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
          rover: Rover | None = None, slip_model: SlipModel | None = None, risk: RiskModel | None = None,
          time_limit: float = DEFAULT_TIME_LIMIT, goal_tolerance: float | None = None,
          seed: int | None = None, propagator: str | None = None, options: PlanningOptions | None = None,
-         isolate: bool | str = "auto") -> PlanResult:
+         isolate: bool | str = "auto", optimize: float = 0.0) -> PlanResult:
     """Plan a risk-constrained kinodynamic path for the rover over a terrain.
 
     ``plan(problem, planner=...)`` solves a :class:`~ompl_slip.problem.Problem`;
@@ -145,6 +145,12 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
         Step size, control durations, nearest-neighbour metric, objective, ...
     isolate : bool or "auto"
         Run the plan in a fresh worker process. "auto": only when needed for a seeded run.
+    optimize : float, s
+        After an exact, verified solution, spend this many more seconds making the path faster
+        (:func:`ompl_slip.ompl.optimizing.optimize_result`: re-timing at the largest safe speed,
+        then seeded shortcuts with the steering function); the optimised path is verified like
+        the planned one, or the planned path is kept. 0 (default): the planner's path as it is.
+        Needs ``propagator="ideal"``. ``result.optimization`` reports the durations.
 
     Returns
     -------
@@ -164,11 +170,15 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
     if seed is not None:
         seeding.ompl_seed(seed)  # validates
     time_limit = check_positive("time_limit", time_limit, "s")
+    optimize = check_nonnegative("optimize", optimize, "s")
+    if optimize > 0.0 and problem.propagator != "ideal":
+        raise ParameterError("optimize needs propagator='ideal' (a slip-aware path's arcs change with its "
+                             f"speed), got propagator={problem.propagator!r}")
     if isinstance(planner, str) and planner not in PLANNERS:
         raise unknown_name("planner", planner, tuple(PLANNERS))
     if isolate not in (True, False, "auto"):
         raise ParameterError(f"isolate must be True, False or 'auto', got {isolate!r}")
-    args = dict(problem=problem, planner=planner, time_limit=time_limit, seed=seed)
+    args = dict(problem=problem, planner=planner, time_limit=time_limit, seed=seed, optimize=optimize)
     if isolate == "auto":
         isolate = seed is not None and _draws_ompl_rng(planner) and not seeding.fresh()
     if isolate:
@@ -197,7 +207,7 @@ def _draws_ompl_rng(planner: Any) -> bool:
 
 def _worker(args: dict) -> PlanResult:
     return plan(args["problem"], planner=args["planner"], time_limit=args["time_limit"], seed=args["seed"],
-                isolate=False)
+                isolate=False, optimize=args.get("optimize", 0.0))
 
 
 def run_isolated(args: dict) -> PlanResult:
@@ -323,7 +333,8 @@ def solution_arrays(setup: Setup, path: Any) -> tuple[np.ndarray, np.ndarray, np
     return states, controls, durations
 
 
-def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None) -> PlanResult:
+def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None,
+               optimize: float = 0.0) -> PlanResult:
     # seed OMPL's generator before any OMPL object that may draw a seed from it exists
     if seed is not None and _draws_ompl_rng(planner) and not seeding.seed_ompl(seed):
         log.warning("OMPL's generator was used before in this process: seed %s is not reproducible "
@@ -352,7 +363,9 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
     if pdef.hasSolution():
         states, controls, durations = solution_arrays(setup, ss.getSolutionPath())
     planner_ran = pl.getName()
-    del pl, ss, pdef, status, setup
+    del pl, ss, pdef, status
+    if not (exact and optimize > 0.0):
+        del setup
 
     result = PlanResult(
         problem=problem, status=status_name, solved=False, planner=planner_label(planner),
@@ -374,7 +387,15 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
         return replace(result, status="Exact solution (failed verification)",
                        message=f"re-simulation found max rho_s {ver.max_rho_s:.4f}, "
                                f"max rho_beta {ver.max_rho_beta:.4f}")
-    return replace(result, solved=True)
+    result = replace(result, solved=True)
+    if optimize > 0.0:
+        from ompl_slip.ompl.optimizing import optimize_result
+
+        result, stats = optimize_result(result, optimize, seed=seed, setup=setup)
+        del setup
+        if stats is not None:
+            result = replace(result, optimization=stats.as_dict())
+    return result
 
 
 def planner_label(planner: str | Callable[[Any], Any]) -> str:

@@ -112,3 +112,29 @@ def test_optimize_refuses_the_slip_propagator_and_a_bad_budget(crawl):
         optimize_result(crawl, -1.0)
     with pytest.raises(ParameterError, match="budget"):
         optimize_result(crawl, math.inf)
+
+
+def test_plan_optimize_is_verified_faster_and_reported(slope15):
+    # RRT's first path on slope15 (seed 1) and 3 s of optimisation on top (iterations are not capped:
+    # how far it gets depends on the machine; that it is faster, verified and reported does not)
+    from ompl_slip import plan
+
+    planned = plan(slope15, SLOPE15_START, SLOPE15_GOAL, "RRT", seed=1)
+    result = plan(slope15, SLOPE15_START, SLOPE15_GOAL, "RRT", seed=1, optimize=3.0)
+    assert result.solved and result.verify().passed
+    o = result.optimization
+    assert o["duration_before_s"] == pytest.approx(planned.duration)
+    assert result.duration == pytest.approx(o["duration_after_s"]) and result.duration < planned.duration
+    assert result.metadata()["optimization"] == o
+    assert planned.optimization == {}
+
+
+def test_plan_optimize_bad_values(slope15):
+    from ompl_slip import plan
+
+    with pytest.raises(ParameterError, match="optimize must be >= 0 s"):
+        plan(slope15, SLOPE15_START, SLOPE15_GOAL, optimize=-1.0)
+    with pytest.raises(ParameterError, match="optimize must be a finite"):
+        plan(slope15, SLOPE15_START, SLOPE15_GOAL, optimize=math.inf)
+    with pytest.raises(ParameterError, match="optimize needs propagator='ideal'"):
+        plan(slope15, SLOPE15_START, SLOPE15_GOAL, optimize=1.0, propagator="slip")
