@@ -102,7 +102,7 @@ from scipy.sparse import csgraph
 from ompl_slip.errors import ParameterError
 from ompl_slip.risk import RiskModel
 from ompl_slip.risk_table import slip_amplitudes
-from ompl_slip.riskmap import heading_omega_limits, risk_limits
+from ompl_slip.riskmap import checked_models, heading_omega_limits, risk_limits
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
@@ -320,13 +320,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     ParameterError
         A bad argument (named), the start or the goal without ground under it.
     """
-    rover = Rover() if rover is None else rover
-    slip_model = SlipModel() if slip_model is None else slip_model
-    risk = RiskModel() if risk is None else risk
-    for name, value, cls in (("terrain", terrain, Terrain), ("rover", rover, Rover),
-                             ("slip_model", slip_model, SlipModel), ("risk", risk, RiskModel)):
-        if not isinstance(value, cls):
-            raise ParameterError(f"{name} must be a {cls.__name__}, got {type(value).__name__}")
+    rover, slip_model, risk = checked_models(terrain, rover, slip_model, risk)
     if motion not in MOTIONS:
         raise ParameterError(f"motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
     n_q = check_int_at_least("sectors_per_quarter", sectors_per_quarter, 1)

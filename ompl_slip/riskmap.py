@@ -622,6 +622,24 @@ def _merge_bands(pieces: list[tuple[float, float]], azimuth: float) -> list[tupl
 _BLOCK = 1 << 16
 
 
+def checked_models(terrain, rover, slip_model, risk) -> tuple[Rover, SlipModel, RiskModel]:
+    """The rover and models a risk computation uses (the paper's defaults for None), type-checked.
+
+    Raises
+    ------
+    ParameterError
+        An argument of the wrong type, named.
+    """
+    rover = Rover() if rover is None else rover
+    slip_model = SlipModel() if slip_model is None else slip_model
+    risk = RiskModel() if risk is None else risk
+    for name, value, cls in (("terrain", terrain, Terrain), ("rover", rover, Rover),
+                             ("slip_model", slip_model, SlipModel), ("risk", risk, RiskModel)):
+        if not isinstance(value, cls):
+            raise ParameterError(f"{name} must be a {cls.__name__}, got {type(value).__name__}")
+    return rover, slip_model, risk
+
+
 def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipModel | None" = None,
              risk: "RiskModel | None" = None, *, speed: "float | None" = None,
              n_headings: int = 72) -> RiskMap:
@@ -650,13 +668,7 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
     ParameterError
         An argument of the wrong type, ``speed`` outside [0, max_speed], ``n_headings`` < 1.
     """
-    rover = Rover() if rover is None else rover
-    slip_model = SlipModel() if slip_model is None else slip_model
-    risk = RiskModel() if risk is None else risk
-    for name, value, cls in (("terrain", terrain, Terrain), ("rover", rover, Rover),
-                             ("slip_model", slip_model, SlipModel), ("risk", risk, RiskModel)):
-        if not isinstance(value, cls):
-            raise ParameterError(f"{name} must be a {cls.__name__}, got {type(value).__name__}")
+    rover, slip_model, risk = checked_models(terrain, rover, slip_model, risk)
     v_max = rover.max_speed
     if speed is None:
         speed = v_max
