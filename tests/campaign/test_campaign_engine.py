@@ -118,7 +118,11 @@ def test_a_killed_workers_run_is_recorded_and_retried(cluster, site, tmp_path):
     killed = rows[1]
     assert killed["status"] == "Exact solution" and killed["attempts"] == 2
     assert killed["failure"].startswith("attempt 1: its Dask worker died")
-    assert rows[0]["attempts"] == rows[2]["attempts"] == 1 and rows[0]["failure"] is None
+    for seed in (0, 2):   # a run that was queued on the killed worker (Dask assigns up to
+        other = rows[seed]  # worker-saturation x threads) dies with it and is retried the same way
+        assert other["status"] == "Exact solution"
+        assert (other["attempts"] == 1 and other["failure"] is None) or (
+            other["attempts"] == 2 and other["failure"].startswith("attempt 1: its Dask worker died"))
     assert [s.n_solved for s in res.stats] == [3]
 
 
