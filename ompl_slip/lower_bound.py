@@ -16,6 +16,17 @@ Everything else about the rover (its yaw rate, the time it takes to turn, the co
 the planner's propagation step) is left free: relaxing a constraint can only lower the minimum,
 so what follows bounds the real rover from below.
 
+The ground of a cell
+--------------------
+Safety is judged as the checker judges it (:mod:`ompl_slip.ground`): in cell c the rover may be
+on any ground of the cell's set, slopes in [γ_lo, γ_hi] and uphill azimuths in [az_lo, az_hi]
+(:attr:`Terrain.slope_sets`), and a velocity is safe there when it is safe for all of them. In
+particular it is safe for the steepest slope γ_hi at the centre azimuth (az_lo + az_hi) / 2, so
+the velocity set of that one plane contains the cell's safe velocities: that plane is what the
+polygons below are built from. So the bound holds for every path the checker can accept (and the
+package returns), the paths safe on every ground the definition allows. (A path safe only on one
+particular surface consistent with a crease cell, and unsafe on another, is not a safe path here.)
+
 The velocity set of a cell
 --------------------------
 In cell c the safe velocities are V_c = {v u(θ): 0 <= v < v_c(θ)}, v_c(θ) the top safe speed at
@@ -335,7 +346,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     ny, nx = terrain.shape
     h = terrain.cell_size
     ground = terrain.mask
-    gm = np.where(ground, terrain.slope_magnitude, np.inf)
+    sets = terrain.slope_sets                      # the cell's ground set (module docstring)
+    gm = np.where(ground & np.isfinite(sets[..., 1]), sets[..., 1], np.inf)
     in_domain = ground & (gm <= slip_model.max_slope)
     v_max = rover.max_speed
     free = in_domain & risk_limits(slip_model, risk).standstill_safe
@@ -353,7 +365,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
                           scale=1.0, method="unreachable", **common)
 
     cells = np.flatnonzero(reachable.ravel())
-    azimuth = np.nan_to_num(np.where(ground, terrain.uphill_azimuth, 0.0)).ravel()[cells]
+    azimuth = np.nan_to_num(0.5 * (sets[..., 2] + sets[..., 3])).ravel()[cells]
     polys = _Polygons(gm.ravel()[cells], azimuth, rover=rover, slip_model=slip_model, risk=risk,
                       sectors_per_quarter=n_q, motion=motion)
     phi = _search(terrain, cells, polys, goal_cells)

@@ -131,7 +131,7 @@ def verify_path(terrain: Terrain, states: Any, controls: Any, durations: Any, *,
     samples, ends = simulate(states[0], wheels, durations, rover, dt=dt, motion=motion, terrain=terrain,
                              slip_model=slip_model, step_size=step_size)
     traj = evaluate(terrain, rover, slip_model, risk, samples, wheels)
-    return judge(traj, ends, states, goal, dt)
+    return judge(traj, ends, states, goal, dt, terrain.ground.describe())
 
 
 def verify_geometric_path(terrain: Terrain, states: Any, *, speed: float, rover: Rover | None = None,
@@ -192,5 +192,5 @@ def verify_geometric_path(terrain: Terrain, states: Any, *, speed: float, rover:
         back = evaluate(terrain, rover, slip_model, risk, samples, np.full((k, 2), -omega))
         traj = replace(traj, rho_s=np.maximum(traj.rho_s, back.rho_s), rho_beta=np.maximum(traj.rho_beta, back.rho_beta))
     ends = states[1:] if len(states) > 1 else states
-    return judge(traj, ends, states, goal, spacing / speed)
+    return judge(traj, ends, states, goal, spacing / speed, terrain.ground.describe())
 

@@ -225,8 +225,8 @@ class Problem:
 
         Integrates the controls from ``states[0]`` with this problem's motion model (exact
         arcs; slip-aware with the slip held per propagation step when ``propagator="slip"``)
-        and evaluates slope, heading, slip and both risks with the terrain's and models' own
-        vectorised functions.
+        and evaluates slope (on the terrain's source surface), heading, slip and both risks with
+        the terrain's and models' own vectorised functions.
 
         Parameters
         ----------
@@ -245,14 +245,15 @@ class Problem:
         """Re-simulate a path's controls independently of the planner and check all of it.
 
         Passes when every sample, including the first instant of each control at the pose
-        where it starts, is on the terrain, inside the slip model's domain, and has
-        rho(R_s) < 1 and rho(R_beta) < 1. Also reports how far the re-simulated segment ends
+        where it starts, is on the terrain's source surface (the mesh's faces, the DEM between
+        its posts: :meth:`Terrain.source_slope`, not the raster), inside the slip model's
+        domain, and has rho(R_s) < 1 and rho(R_beta) < 1 there. Also reports how far the re-simulated segment ends
         are from ``states[1:]`` and from the goal.
         """
         samples, ends = self._simulate(states, controls, durations, dt)
         traj = evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples,
                         controls if len(controls) else np.zeros((1, 2)))
-        return judge(traj, ends, states, self.goal, dt)
+        return judge(traj, ends, states, self.goal, dt, self.terrain.ground.describe())
 
     # ------------------------------------------------------------------ files
     def metadata(self) -> dict[str, Any]:

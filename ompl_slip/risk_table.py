@@ -2,11 +2,18 @@
 
 The OMPL validity checker runs hundreds of thousands of times per plan, so everything that
 depends only on the terrain, the slip model and the rover's mass is computed here once, with
-numpy, and stored per raster cell in one float64 array (row-major, row = y index) of four
-values: the amplitudes ``A``, ``B`` and the uphill azimuth's ``cos``, ``sin``. ``A`` is NaN
-where the cell is not traversable (no ground, or steeper than the slip model's domain). The
-build is vectorised (no Python loop over cells); the compiled check reads the array in place.
-Nothing here imports OMPL.
+numpy, and stored per raster cell in one float64 array (row-major, row = y index) of
+:data:`STRIDE` values (:data:`CELL_FIELDS`):
+
+- the nominal plane's amplitudes ``A``, ``B`` and uphill azimuth ``cos``, ``sin`` (what the
+  slip-aware propagation drives with);
+- the cell's ground set (:attr:`ompl_slip.Terrain.slope_sets`, :mod:`ompl_slip.ground`): the
+  amplitudes' range ``A_lo..A_hi``, ``B_lo..B_hi`` over its slopes, the ``cos``, ``sin`` of the
+  centre of its azimuth interval and of its half-width hw (hw = 0 on a cell that holds one plane).
+
+``A`` is NaN where the cell is not traversable (no ground under the definition, or a slope of
+its set steeper than the slip model's domain). The build is vectorised (no Python loop over
+cells); the compiled check reads the array in place. Nothing here imports OMPL.
 
 The model, per cell
 -------------------
@@ -29,7 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 
 #: Columns of :attr:`RiskTable.cells`.
-CELL_FIELDS = ("A", "B", "cos_az", "sin_az")
+CELL_FIELDS = ("A", "B", "cos_az", "sin_az", "A_lo", "A_hi", "B_lo", "B_hi", "cos_mid", "sin_mid",
+               "cos_hw", "sin_hw")
+#: Floats per cell.
+STRIDE = len(CELL_FIELDS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,9 +56,9 @@ class RiskTable:
         Inverse cell size.
     nx, ny : int
         Raster shape (columns along x, rows along y).
-    cells : (ny * nx, 4) float64 array
-        ``A, B, cos az, sin az`` per cell (:data:`CELL_FIELDS`), row-major; ``A`` NaN where
-        the cell is not traversable. Read-only.
+    cells : (ny * nx, STRIDE) float64 array
+        :data:`CELL_FIELDS` per cell, row-major; ``A`` NaN where the cell is not traversable.
+        Read-only.
     a3, a5, b3, b5 : float
         Speed sensitivities and offsets of Eqs. 3-4.
     inv_s_up, inv_s_low, inv_beta : float
@@ -96,7 +106,9 @@ class RiskTable:
         return math.tanh(self.a3 * omega), math.tanh(self.b3 * omega)
 
     def point_risk(self, x: float, y: float, yaw: float, omega: float) -> tuple[float, float]:
-        """Exact (rho(R_s), rho(R_beta)) at one pose; ``(inf, inf)`` where not traversable.
+        """Exact (rho(R_s), rho(R_beta)) on the cell's *nominal* plane at one pose; ``(inf, inf)``
+        where not traversable. (The checker bounds the cell's whole ground set instead:
+        :func:`ompl_slip.step_check.kernels.pose_risks`.)
 
         Parameters
         ----------
@@ -109,7 +121,7 @@ class RiskTable:
         k = self.index(x, y)
         if k < 0 or math.isnan(self.cells[k, 0]):
             return math.inf, math.inf
-        A, B, ca, sa = (float(v) for v in self.cells[k])
+        A, B, ca, sa = (float(v) for v in self.cells[k, :4])
         ts, tb = self.speed_factors(omega)
         c, s = math.cos(yaw), math.sin(yaw)
         cd = c * ca + s * sa
@@ -131,7 +143,7 @@ def slip_amplitudes(slope_magnitude, a, b, k_m: float):
 def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, ground: np.ndarray,
                      origin: tuple[float, float], cell_size: float, *, a, b, k_m: float,
                      max_slope: float, s_th_up: float, s_th_low: float, beta_th: float,
-                     bias_s: float, bias_beta: float) -> RiskTable:
+                     bias_s: float, bias_beta: float, slope_sets: np.ndarray | None = None) -> RiskTable:
     """Build the per-cell risk table (vectorised numpy; see the module docstring).
 
     Parameters
@@ -154,6 +166,9 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
         Thresholds of Eqs. 11-12 (magnitudes).
     bias_s, bias_beta : float
         CVaR terms of Eq. 13.
+    slope_sets : (ny, nx, 4) array, rad, optional
+        ``gamma_lo, gamma_hi, az_lo, az_hi`` per cell (:attr:`ompl_slip.Terrain.slope_sets`); NaN rows are
+        not traversable. Default: each cell holds its nominal plane only.
 
     Returns
     -------
@@ -162,12 +177,34 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
     gm = np.asarray(slope_magnitude, dtype=float)
     ny, nx = gm.shape
     ok = np.asarray(ground, dtype=bool) & np.isfinite(gm) & (gm <= max_slope)
+    if slope_sets is None:
+        lo = hi = gm
+        az_lo = az_hi = np.asarray(uphill_azimuth, dtype=float)
+    else:
+        sets = np.asarray(slope_sets, dtype=float)
+        lo, hi, az_lo, az_hi = sets[..., 0], sets[..., 1], sets[..., 2], sets[..., 3]
+        ok &= np.isfinite(hi) & (hi <= max_slope)
+    cells = np.empty((ny * nx, STRIDE))
     g = np.where(ok, gm, 0.0)
-    cells = np.empty((ny * nx, 4))
     A, B = slip_amplitudes(g, a, b, k_m)
     cells[:, 0] = np.where(ok, A, np.nan).reshape(-1)
     cells[:, 1] = B.reshape(-1)
-    del A, B, g
+    # the amplitudes are monotone in the slope (tan on the domain): the range is at the ends
+    A0, B0 = slip_amplitudes(np.where(ok, lo, 0.0), a, b, k_m)
+    A1, B1 = slip_amplitudes(np.where(ok, hi, 0.0), a, b, k_m)
+    cells[:, 4] = np.minimum(A0, A1).reshape(-1)
+    cells[:, 5] = np.maximum(A0, A1).reshape(-1)
+    cells[:, 6] = np.minimum(B0, B1).reshape(-1)
+    cells[:, 7] = np.maximum(B0, B1).reshape(-1)
+    del A, B, g, A0, A1, B0, B1
+    half = np.where(ok, 0.5 * (az_hi - az_lo), 0.0).reshape(-1)
+    mid = np.where(ok, 0.5 * (az_lo + az_hi), 0.0).reshape(-1)
+    np.cos(mid, out=cells[:, 8])
+    np.sin(mid, out=cells[:, 9])
+    np.cos(half, out=cells[:, 10])
+    np.sin(half, out=cells[:, 11])
+    cells[half == 0.0, 10] = 1.0       # exactly: a one-plane cell takes the unwidened path
+    del half, mid
     # every sloped cell keeps its true azimuth, so the exact risks match the model everywhere
     az = np.where(ok & (gm > 0.0), np.asarray(uphill_azimuth, dtype=float), 0.0).reshape(-1)
     np.cos(az, out=cells[:, 2])

@@ -11,6 +11,20 @@ Nishishita & Ishigami (2025) evaluated over the whole raster at once:
 
 Pure numpy; nothing here imports OMPL or matplotlib.
 
+The ground of a cell
+--------------------
+A cell stands for a set of ground planes (:attr:`Terrain.slope_sets`, :mod:`ompl_slip.ground`):
+slopes in [γ_lo, γ_hi], uphill azimuths within hw of the centre of [az_lo, az_hi]. The map
+reports what is safe for *all* of them, as the planner's checker requires: the speed limits below
+are non-increasing in |A| and |B|, so the slope range's worst case is γ_hi (the map is computed
+at γ_hi); for the azimuth, a heading δ from the centre is safe when every δ' within hw of it is.
+Where hw > 0 the top safe speed is the worst case over the window of width 2 hw around the
+one-plane best heading δ* (by the monotonicity of ω_s and ω_β below, the window's slowest speed
+is min(ω_s, ω_β) at its ψ-ends on each branch it touches): a value never above the exact
+worst-case top speed, which is the largest such window value over all δ; the safe bands shrink by
+hw at each end that is not a mirror (ψ = 0) or a join of the two branches (ψ = π/2 on both).
+On cells that hold one plane (hw = 0, γ_lo = γ_hi) all of this is the exact one-plane map.
+
 The model, per cell
 -------------------
 With δ the direction of travel minus the cell's uphill azimuth, Table 1's convention (climbing
@@ -52,8 +66,8 @@ the fall line (uphill ± δ) have the same risk: the counter-clockwise one, uphi
 Safe bands at a speed are exact too: at fixed ω the slip-ratio condition is an interval of cos ψ
 and the slip-angle condition an interval of sin ψ, so each branch's safe set is one interval of ψ,
 [ψ_lo, ψ_hi] (``safe_psi``), and its mirror image. ``safe_heading_fraction`` is their total measure
-over 2π; ``safe_headings`` evaluates the models on a grid of headings instead, with the same
-functions the planner uses (:func:`ompl_slip.raster.slope_and_heading`, Eqs. 3-4, 11-13).
+over 2π; ``safe_headings`` evaluates the models on a grid of headings instead, as the planner's
+checker judges a pose (:func:`set_risks`: Eqs. 3-4, 11-13 at the worst of the cell's ground set).
 """
 
 from __future__ import annotations
@@ -74,7 +88,7 @@ from ompl_slip.outputs import atomic_write
 from ompl_slip.risk import RiskModel, slip_angle_risk_factor, slip_ratio_risk_factor
 from ompl_slip.risk_table import slip_amplitudes
 from ompl_slip.rover import Rover
-from ompl_slip.slip_model import SlipModel, slip_angle, slip_ratio
+from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.tolerances import TOL
 from ompl_slip.validation import check_finite, check_int_at_least
@@ -87,6 +101,7 @@ __all__ = [
     "risk_map",
     "heading_omega_limits",
     "safe_psi_intervals",
+    "set_risks",
     "top_safe_omega",
 ]
 
@@ -400,6 +415,112 @@ def safe_psi_intervals(A: Any, B: Any, omega: float, limits: RiskLimits) -> NDAr
     return np.where(empty[..., None], np.nan, np.stack([lo, hi], axis=-1))
 
 
+def set_risks(A0, A1, B0, B1, delta, half, omega: float, limits: RiskLimits):
+    """Largest (ρ(R_s), ρ(R_β)) over a ground set at one direction of travel (arrays, broadcast):
+    amplitudes between (A0, A1) and (B0, B1) (either order), travel ``delta`` (rad) from the
+    centre azimuth known within ``half`` (rad). The vectorised twin of the checker's pose check
+    (:func:`ompl_slip.step_check.kernels.arc_risks` with one heading): exact over the polar box."""
+    delta = np.asarray(delta, dtype=float)
+    half = np.asarray(half, dtype=float)
+    lo, hi = delta - half, delta + half
+    clo = np.minimum(np.cos(lo), np.cos(hi))
+    chi = np.maximum(np.cos(lo), np.cos(hi))
+
+    def w(a):
+        return np.where(np.cos(a) >= 0.0, np.abs(np.sin(a)), -np.abs(np.sin(a)))
+
+    wlo, whi = np.minimum(w(lo), w(hi)), np.maximum(w(lo), w(hi))
+
+    def contains(angle):   # does [lo, hi] contain angle + 2 k pi?
+        return np.ceil((lo - angle) / _TWO_PI) * _TWO_PI + angle <= hi
+
+    at0, atpi = contains(0.0), contains(math.pi)
+    chi = np.where(at0, 1.0, chi)
+    clo = np.where(atpi, -1.0, clo)
+    wlo = np.where(at0 | atpi, np.minimum(wlo, 0.0), wlo)
+    whi = np.where(at0 | atpi, np.maximum(whi, 0.0), whi)
+    jump = contains(_HALF_PI) | contains(-_HALF_PI)
+    wlo = np.where(jump, -1.0, wlo)
+    whi = np.where(jump, 1.0, whi)
+    full = half >= _HALF_PI
+    clo, wlo = np.where(full, -1.0, clo), np.where(full, -1.0, wlo)
+    chi, whi = np.where(full, 1.0, chi), np.where(full, 1.0, whi)
+    ts, tb = math.tanh(limits.a3 * omega), math.tanh(limits.b3 * omega)
+    rs = rb = -np.inf
+    for a in (A0, A1):
+        for c in (clo, chi):
+            s = np.asarray(a) * c * ts + limits.a5
+            rs = np.maximum(rs, np.asarray(slip_ratio_risk_factor(s, limits.s_th_up, limits.s_th_low)) + limits.bias_s)
+    for b in (B0, B1):
+        for c in (wlo, whi):
+            beta = np.asarray(b) * c * tb + limits.b5
+            rb = np.maximum(rb, np.asarray(slip_angle_risk_factor(beta, limits.beta_th)) + limits.bias_beta)
+    return rs, rb
+
+
+def _window_psi(lo: NDArray[np.float64], hi: NDArray[np.float64]):
+    """ψ-ranges per branch of the headings δ in [lo, hi] (from uphill; -π/2 <= lo <= hi <= 3π/2):
+    (n, 2, 2) ``[branch, (p, q)]``, NaN where the window misses the branch."""
+    out = np.full(lo.shape + (2, 2), np.nan)
+    for branch, (b_lo, b_hi, axis) in enumerate(((-_HALF_PI, _HALF_PI, 0.0), (_HALF_PI, 1.5 * math.pi, math.pi))):
+        a = np.maximum(lo, b_lo) - axis
+        b = np.minimum(hi, b_hi) - axis
+        touch = a <= b
+        across = (a <= 0.0) & (b >= 0.0)
+        p = np.where(across, 0.0, np.minimum(np.abs(a), np.abs(b)))
+        q = np.maximum(np.abs(a), np.abs(b))
+        out[touch, branch, 0] = np.minimum(p, _HALF_PI)[touch]
+        out[touch, branch, 1] = np.minimum(q, _HALF_PI)[touch]
+    return out
+
+
+def _window_top(A, B, A_lo, B_lo, offset, half, omega_top, omega_max: float, limits: RiskLimits):
+    """Worst-case wheel speed over headings within ``half`` of ``offset`` (δ from the centre
+    azimuth; NaN offset: any heading) for the steepest plane's amplitudes ``A``, ``B`` (the
+    safety conditions are monotone in them), and the worst-case max risk there, over both ends of
+    the amplitudes' range (``A_lo``, ``B_lo``: the risk's value is convex, not monotone, in them)."""
+    d = np.where(np.isfinite(offset), offset, 0.0)
+    whole = (half >= _HALF_PI) | ~np.isfinite(offset)
+    lo = np.where(whole, -_HALF_PI, d - half)
+    hi = np.where(whole, 1.5 * math.pi, d + half)
+    rng = _window_psi(lo, hi)                                         # (n, 2, 2)
+    P, Q = _branch_amplitudes(A, B, limits)
+    p = np.nan_to_num(rng[..., 0])
+    q = np.nan_to_num(rng[..., 1])
+    w = np.minimum(_omega_s(p, P, omega_max, limits), _omega_beta(q, Q, omega_max, limits))
+    w = np.where(np.isnan(rng[..., 0]), np.inf, w).min(axis=1)
+    w = np.minimum(np.where(np.isfinite(w), w, omega_max), omega_top)
+    if not limits.standstill_safe:
+        w = np.zeros_like(w)
+    # the risk there: the worst over the window's branch ends (risk is convex in cos, sin) and
+    # the amplitudes' ends (s and beta are affine in each, with the other fixed)
+    risk = -np.inf
+    for a in (A, A_lo):
+        for b in (B, B_lo):
+            Pw = (a * np.tanh(limits.a3 * w))[:, None] * _SIGMA
+            Qw = (b * np.tanh(limits.b3 * w))[:, None] * _SIGMA
+            risk = np.maximum(risk, np.maximum(_risk_max(Pw, Qw, p, limits), _risk_max(Pw, Qw, q, limits)))
+    risk = np.where(np.isnan(rng[..., 0]), -np.inf, risk).max(axis=1)
+    return w, risk
+
+
+def _erode_bands(psi: NDArray[np.float64], half: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Safe ψ-bands (n, 2, 2) shrunk by ``half`` (n,) at each end that is a real edge (not the
+    mirror at ψ = 0, not a join of both branches at ψ = π/2); NaN where nothing is left."""
+    out = psi.copy()
+    join = (psi[:, 0, 1] >= _HALF_PI - TOL.risk_map_heading) & (psi[:, 1, 1] >= _HALF_PI - TOL.risk_map_heading)
+    for b in range(2):
+        lo, hi = psi[:, b, 0], psi[:, b, 1]
+        new_lo = np.where(lo > 0.0, lo + half, lo)
+        new_hi = np.where(join, hi, hi - half)
+        gone = ~(new_lo < new_hi)
+        out[:, b, 0] = np.where(gone, np.nan, new_lo)
+        out[:, b, 1] = np.where(gone, np.nan, new_hi)
+    whole = half >= _HALF_PI
+    out[whole] = np.nan
+    return out
+
+
 # --------------------------------------------------------------------------------------------
 # The risk map
 # --------------------------------------------------------------------------------------------
@@ -491,21 +612,24 @@ class RiskMap:
     def safe_headings(self) -> NDArray[np.bool_]:
         """(ny, nx, n_headings) bool: is travel at ``headings[k]`` and ``speed`` safe? False where
         there is no ground or the slope is outside the model's domain. Computed on first access
-        with the planner's functions (Eqs. 3-4, 11-13 at each heading)."""
+        as the checker judges a pose: Eqs. 3-4, 11-13 at the worst of the cell's ground set
+        (:func:`set_risks`)."""
         t = self.terrain
-        gm = np.where(self.in_domain, t.slope_magnitude, 0.0).reshape(-1)
-        az = np.where(self.in_domain, t.uphill_azimuth, 0.0).reshape(-1)
+        sets = np.where(self.in_domain[..., None], t.slope_sets, 0.0).reshape(-1, 4)
         ok = self.in_domain.reshape(-1)
         omega = self.speed / self.rover.wheel_radius
         k_m = self.rover.mass / self.slip_model.reference_mass
-        out = np.zeros((gm.size, self.headings.size), dtype=bool)
+        limits = risk_limits(self.slip_model, self.risk)
+        A0, B0 = slip_amplitudes(sets[:, 0], self.slip_model.a, self.slip_model.b, k_m)
+        A1, B1 = slip_amplitudes(sets[:, 1], self.slip_model.a, self.slip_model.b, k_m)
+        mid, half = 0.5 * (sets[:, 2] + sets[:, 3]), 0.5 * (sets[:, 3] - sets[:, 2])
+        out = np.zeros((ok.size, self.headings.size), dtype=bool)
         step = max(1, _GRID_BLOCK // max(1, self.headings.size))
-        for i in range(0, gm.size, step):
-            g, psi = raster.slope_and_heading(gm[i:i + step, None], az[i:i + step, None],
-                                              self.headings[None, :])
-            s = slip_ratio(g, psi, omega, k_m, self.slip_model.a)
-            beta = slip_angle(g, psi, omega, k_m, self.slip_model.b)
-            out[i:i + step] = np.asarray(self.risk.traversable(s, beta)) & ok[i:i + step, None]
+        for i in range(0, ok.size, step):
+            sl = slice(i, i + step)
+            rs, rb = set_risks(A0[sl, None], A1[sl, None], B0[sl, None], B1[sl, None],
+                               self.headings[None, :] - mid[sl, None], half[sl, None], omega, limits)
+            out[sl] = (rs < 1.0) & (rb < 1.0) & ok[sl, None]
         return out.reshape(self.terrain.shape + (self.headings.size,))
 
     def bands_at(self, x: float, y: float) -> list[tuple[float, float]]:
@@ -686,7 +810,8 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
         log.warning("standstill is unsafe with these models (rho at s = a5, beta = b5 >= 1): "
                     "nothing is traversable")
     ground = terrain.mask
-    gm = terrain.slope_magnitude
+    sets = terrain.slope_sets
+    gm = np.where(np.isfinite(sets[..., 1]), sets[..., 1], np.inf)   # the set's steepest slope
     in_domain = ground & (np.where(ground, gm, np.inf) <= slip_model.max_slope)
     slopes, inverse = np.unique(gm[in_domain], return_inverse=True)
     k_m = rover.mass / slip_model.reference_mass
@@ -701,21 +826,32 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
         omega_top[sl] = top_safe_omega(A[sl], B[sl], omega_max, limits, TOL.risk_map_speed / r)
         offset[sl], best_risk[sl] = minimax_heading(A[sl], B[sl], omega_top[sl], limits)
         psi[sl] = safe_psi_intervals(A[sl], B[sl], speed / r, limits)
+    flat = slopes <= TOL.flat_slope
+    # per cell; then the cells whose azimuth is known only within hw > 0 (module docstring)
+    omega_top, offset, best_risk, psi = (v[inverse] for v in (omega_top, offset, best_risk, psi))
+    flat = flat[inverse]
+    half = (0.5 * (sets[..., 3] - sets[..., 2]))[in_domain]
+    wide = (half > 0.0) | (sets[..., 0][in_domain] < gm[in_domain])
+    if wide.any():
+        Aw, Bw = slip_amplitudes(gm[in_domain][wide], slip_model.a, slip_model.b, k_m)
+        Al, Bl = slip_amplitudes(sets[..., 0][in_domain][wide], slip_model.a, slip_model.b, k_m)
+        omega_top[wide], best_risk[wide] = _window_top(Aw, Bw, Al, Bl, offset[wide], half[wide],
+                                                       omega_top[wide], omega_max, limits)
+        psi[wide] = _erode_bands(psi[wide], half[wide])
     fraction = np.nansum(psi[..., 1] - psi[..., 0], axis=1) / math.pi
     moving = omega_top > 0.0
-    flat = slopes <= TOL.flat_slope
 
     def scatter(values, fill, off_domain):
         out = np.full(terrain.shape + np.shape(values)[1:], fill, dtype=float)
         out[ground] = off_domain
-        out[in_domain] = values[inverse]
+        out[in_domain] = values
         return out
 
     nan = math.nan
     offset = np.where(moving & ~flat, offset, nan)
     top = scatter(omega_top * r, nan, 0.0)
     from_uphill = scatter(offset, nan, nan)
-    uphill = np.where(ground, terrain.uphill_azimuth, 0.0)
+    uphill = np.where(ground, np.nan_to_num(0.5 * (sets[..., 2] + sets[..., 3])), 0.0)
     heading = np.where(np.isnan(from_uphill), nan, raster.wrap_angle(uphill + from_uphill))
     result = RiskMap(
         terrain=terrain, rover=rover, slip_model=slip_model, risk=risk, speed=speed,

@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ompl_slip import raster, terrain_io
 from ompl_slip.errors import TerrainError
+from ompl_slip.ground import DemGround, Ground, MeshGround, RasterGround
 from ompl_slip.exchange import dem as dem_io
 from ompl_slip.exchange import mesh as mesh_io
 from ompl_slip.georef import Georeference
@@ -97,6 +98,11 @@ class Terrain:
         Where the terrain came from (file path or a description), for messages.
     georef : Georeference, optional
         The CRS of x, y (a georeferenced DEM's); None for a local frame.
+    ground : ompl_slip.ground.Ground, optional
+        The source surface the raster stands for (:mod:`ompl_slip.ground`). Default: the
+        surface through the heights as DEM posts (:class:`~ompl_slip.ground.DemGround`), or the
+        raster's own planes when ``normals`` are given. Each cell's :attr:`slope_sets` bound
+        that ground; verification reads it.
 
     Raises
     ------
@@ -115,6 +121,7 @@ class Terrain:
         footprint: tuple[float, float] | None = None,
         source: str | None = None,
         georef: Georeference | None = None,
+        ground: Ground | None = None,
     ) -> None:
         try:
             z = np.array(heights, dtype=np.float64)
@@ -162,6 +169,13 @@ class Terrain:
             normals_arr[mask] = n[mask] / np.linalg.norm(n[mask], axis=-1, keepdims=True)
         slope = raster.slope_from_normals(normals_arr)
         azimuth = raster.azimuth_from_normals(normals_arr)
+        if ground is None:
+            ground = DemGround(z, h, (x0, y0)) if normals is None else RasterGround((x0, y0), h, surface_grad)
+        elif not isinstance(ground, Ground):
+            raise TerrainError(f"{name}: ground must be an ompl_slip.ground.Ground, got {type(ground).__name__}")
+        radius = 0.5 * math.hypot(*self._footprint) if self._footprint is not None else 0.0
+        sets = ground.cell_sets((x0, y0), z.shape, h, azimuth, radius)
+        sets[~mask] = np.nan
 
         self._source = name
         self._georef = georef
@@ -174,6 +188,8 @@ class Terrain:
         self._normals = _readonly(normals_arr)
         self._slope = _readonly(slope)
         self._azimuth = _readonly(azimuth)
+        self._ground = ground
+        self._slope_sets = _readonly(sets)
         self._build_scalar_tables()
 
     def _build_scalar_tables(self) -> None:
@@ -246,6 +262,7 @@ class Terrain:
         bounds: tuple[float, float, float, float] | None = None,
         footprint: tuple[float, float] | None = None,
         max_cells: int = DEFAULT_MAX_CELLS,
+        ground: Ground | None = None,
     ) -> "Terrain":
         """Terrain from a triangle mesh: the highest face over each cell centre, seen from above.
 
@@ -271,6 +288,9 @@ class Terrain:
             See :class:`Terrain`.
         max_cells : int
             Largest raster to build; beyond it the error says how much memory it would need.
+        ground : ompl_slip.ground.Ground, optional
+            The source the raster stands for; default the mesh's faces
+            (:class:`~ompl_slip.ground.MeshGround`).
 
         Raises
         ------
@@ -297,7 +317,8 @@ class Terrain:
             where = "in the window" if bounds is not None else f"with up_axis={up_axis!r}; try another up_axis"
             raise TerrainError(f"{name}: no ground seen from above {where}")
         log.debug("%s: %d faces -> raster %d x %d at %g m", name, len(mesh.faces), shape[0], shape[1], resolution)
-        return cls(heights, float(resolution), origin, normals=normals, footprint=footprint, source=name)
+        return cls(heights, float(resolution), origin, normals=normals, footprint=footprint, source=name,
+                   ground=ground if ground is not None else MeshGround(mesh.triangles, mesh.face_normals))
 
     @classmethod
     def from_dem(
@@ -335,7 +356,8 @@ class Terrain:
         if resolution is not None and not math.isclose(resolution, dem.cell_size, rel_tol=1e-9):
             log.info("%s: resampling the DEM from %g m to %g m cells", p, dem.cell_size, resolution)
             mesh = mesh_io.heightmap_mesh(dem.heights, dem.cell_size, dem.origin)
-            terrain = cls.from_mesh(mesh, resolution, footprint=footprint, max_cells=max_cells)
+            terrain = cls.from_mesh(mesh, resolution, footprint=footprint, max_cells=max_cells,
+                                    ground=DemGround(dem.heights, dem.cell_size, dem.origin))
             terrain._source = str(p)
             terrain._georef = georef
             return terrain
@@ -456,6 +478,35 @@ class Terrain:
     def footprint(self) -> tuple[float, float] | None:
         """(length, width) of the rover footprint the slopes were fitted over, m, or None."""
         return self._footprint
+
+    @property
+    def ground(self) -> Ground:
+        """The source surface the raster stands for (:mod:`ompl_slip.ground`)."""
+        return self._ground
+
+    @property
+    def slope_sets(self) -> NDArray[np.float64]:
+        """(ny, nx, 4) per cell: ``gamma_lo, gamma_hi, az_lo, az_hi`` (rad), a polar box that
+        holds the ground's slope and uphill azimuth everywhere in the cell: slope in [gamma_lo,
+        gamma_hi], azimuth in [az_lo, az_hi] (an interval of at most a whole turn, not wrapped;
+        with ``footprint``: the fitted plane's at any rover position in the cell). NaN where the ground definition gives no ground (a hole, a
+        DEM patch with a missing post, a cell not covered by the mesh). Read-only.
+        See :mod:`ompl_slip.ground` for the definition and its proof."""
+        return self._slope_sets
+
+    def source_slope(self, x: ArrayLike, y: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Slope magnitude and uphill azimuth (rad) of the *source* ground at points (arrays):
+        the face under each (a mesh), the DEM's bilinear surface between its posts, or with
+        ``footprint`` the plane fitted under it (:mod:`ompl_slip.ground`). NaN where none.
+        This is what verification reads; the planner reads the raster."""
+        if self._footprint is not None:
+            gx, gy = self._ground.footprint_gradient_at(x, y, 0.5 * math.hypot(*self._footprint))
+            shape = np.broadcast(np.asarray(x), np.asarray(y)).shape
+            gx, gy = gx.reshape(shape), gy.reshape(shape)
+        else:
+            gx, gy = self._ground.gradient_at(x, y)
+        n = raster.normals_from_gradient(np.stack([gx, gy], axis=-1))
+        return raster.slope_from_normals(n), raster.azimuth_from_normals(n)
 
     @property
     def heights(self) -> NDArray[np.float64]:

@@ -1,9 +1,12 @@
 """Re-simulate a plan's controls and evaluate slip and risk along it (pure numpy, no OMPL).
 
 This is the independent check of a planner's output: it integrates the controls again with
-:mod:`ompl_slip.rover`'s arc formulas, looks the terrain up with :class:`~ompl_slip.Terrain`'s
-own queries and evaluates :class:`~ompl_slip.SlipModel` and :class:`~ompl_slip.RiskModel`
-vectorised, sharing nothing with the OMPL callbacks but the terrain raster and the parameters.
+:mod:`ompl_slip.rover`'s arc formulas, reads the slope at every sample from the terrain's
+*source* surface (:meth:`Terrain.source_slope`: the mesh face under the point, the DEM's surface
+between its posts; :mod:`ompl_slip.ground`), not from the raster the planner used, and evaluates
+:class:`~ompl_slip.SlipModel` and :class:`~ompl_slip.RiskModel` vectorised, sharing nothing with
+the OMPL callbacks but the parameters. (The slip-aware *motion* is the planner's model: the slip
+held over each step is read from the raster's nominal plane, as the propagator does.)
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ompl_slip import raster
 from ompl_slip.errors import ParameterError
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover, arc_displacement, body_velocity, slip_body_velocity, wrap_angle
@@ -119,6 +123,8 @@ class Verification:
         Indices of the control segments (path segments) with a failing sample.
     first_unsafe : (t, x, y) or None
         Time (s) and position (m) of the first failing sample.
+    surface : str
+        The ground the risks were evaluated on (:meth:`ompl_slip.ground.Ground.describe`).
     """
 
     passed: bool
@@ -133,9 +139,11 @@ class Verification:
     unsafe_fraction: float = 0.0
     unsafe_segments: tuple[int, ...] = ()
     first_unsafe: tuple[float, float, float] | None = None
+    surface: str = ""
 
 
-def judge(traj: "Trajectory", ends: np.ndarray, states: np.ndarray, goal, dt: float) -> Verification:
+def judge(traj: "Trajectory", ends: np.ndarray, states: np.ndarray, goal, dt: float,
+          surface: str = "") -> Verification:
     """Judge a re-simulated, evaluated path (:func:`simulate`, then :func:`evaluate`).
 
     Parameters
@@ -149,6 +157,8 @@ def judge(traj: "Trajectory", ends: np.ndarray, states: np.ndarray, goal, dt: fl
         For ``goal_distance`` (NaN without a goal).
     dt : float, s
         The sampling step used.
+    surface : str
+        What the risks were evaluated on, for the report.
     """
     finite = np.isfinite(traj.rho_s) & np.isfinite(traj.rho_beta)
     unsafe = ~finite | (traj.rho_s >= 1.0) | (traj.rho_beta >= 1.0)
@@ -167,6 +177,7 @@ def judge(traj: "Trajectory", ends: np.ndarray, states: np.ndarray, goal, dt: fl
         unsafe_fraction=float(unsafe.mean()) if len(traj) else 1.0,
         unsafe_segments=tuple(int(k) for k in np.unique(traj.segment[unsafe])),
         first_unsafe=None if first is None else (float(traj.t[first]), float(traj.x[first]), float(traj.y[first])),
+        surface=surface,
     )
 
 
@@ -265,7 +276,8 @@ def _slip_at(terrain: Terrain, model: SlipModel, rover: Rover, x: float, y: floa
 
 def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskModel, samples: dict,
              controls) -> Trajectory:
-    """Slip and risk at every sample of :func:`simulate`."""
+    """Slip and risk at every sample of :func:`simulate`, on the terrain's source surface
+    (:meth:`Terrain.source_slope`)."""
     controls = np.asarray(controls, dtype=float).reshape(-1, 2)
     seg = samples["segment"]
     wl = controls[seg, 0] if seg.size else np.empty(0)
@@ -273,7 +285,8 @@ def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskMo
     v, _ = body_velocity(wl, wr, rover.wheel_radius, rover.track)
     x, y, yaw = samples["x"], samples["y"], samples["yaw"]
     travel = np.where(v >= 0.0, yaw, yaw + math.pi)
-    gamma, psi = terrain.slope_and_heading(x, y, travel)
+    gm, az = terrain.source_slope(x, y)
+    gamma, psi = raster.slope_and_heading(gm, az, travel)
     gamma, psi = np.asarray(gamma, dtype=float), np.asarray(psi, dtype=float)
     omega = np.abs(v) / rover.wheel_radius
     ok = np.isfinite(gamma) & np.asarray(slip_model.in_domain(np.where(np.isfinite(gamma), gamma, 0.0)))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ompl_slip import RiskModel, Rover, SlipModel, Terrain
-from ompl_slip.risk_table import build_risk_table, slip_amplitudes
+from ompl_slip.risk_table import STRIDE, build_risk_table, slip_amplitudes
 
 A2 = (0.3988, 3.6476, 1.4396, 1.5659, -0.0335)
 B2 = (0.4255, -3.3654, 1.3634, 1.1243, -0.0065)
@@ -44,7 +44,7 @@ def test_amplitudes_hand_computed_on_the_15_deg_ramp():
 
 def test_ramp_cell_risk_hand_computed(slope15):
     t = table_for(slope15)
-    A, B, ca, sa = t.cells[t.index(10.0, 10.0)]
+    A, B, ca, sa = t.cells[t.index(10.0, 10.0), :4]
     assert (A, B) == pytest.approx((0.152829, -0.202118), abs=1e-6)   # test above
     assert (ca, sa) == pytest.approx((0.0, 1.0), abs=1e-9)            # uphill = +y
     # straight up (travel yaw = uphill azimuth = pi/2) at top speed omega = 0.3 / 0.168 = 1.785714:
@@ -98,4 +98,4 @@ def test_untraversable_cells_are_nan(crater):
 def test_table_is_arrays_not_a_python_list(rough):
     t = table_for(rough)
     assert isinstance(t.cells, np.ndarray) and t.cells.dtype == np.float64
-    assert t.cells.shape == (t.nx * t.ny, 4) and not t.cells.flags.writeable
+    assert t.cells.shape == (t.nx * t.ny, STRIDE) and not t.cells.flags.writeable

@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 
+import ompl_slip.raster
 from ompl_slip import ParameterError, RiskModel, SlipModel, Terrain
 from ompl_slip.risk import cvar_coefficient
 from ompl_slip.risk_table import slip_amplitudes
@@ -37,10 +38,23 @@ def _fan(n: int = 40, h: float = 0.5, max_deg: float = 19.5) -> Terrain:
 
 def _scalar_risks(terrain: Terrain, x: float, y: float, yaw: float, speed: float,
                   mass: float = 50.0, alpha: float = 0.7) -> tuple[float, float]:
-    """rho(R_s), rho(R_beta) through the scalar path the planner uses (a second implementation)."""
-    gamma, psi = terrain.slope_and_heading(x, y, yaw)
-    s, beta = SlipModel().slip(gamma, psi, speed / 0.168, mass)
-    return RiskModel(alpha=alpha).risks(s, beta)
+    """rho(R_s), rho(R_beta) at the worst of the cell's ground set (Terrain.slope_sets), through
+    scalar SlipModel / RiskModel calls (a second implementation): the risk is monotone in the
+    amplitude's magnitude only piecewise but convex in it, so the slope range's ends; over the
+    azimuth interval the ends and the critical headings inside (fall line, contour) are the
+    candidates (module proof of ompl_slip.step_check)."""
+    i, j = terrain.cell_index(x, y)
+    lo, hi, az_lo, az_hi = (float(v) for v in terrain.slope_sets[i, j])
+    azs = [az_lo, az_hi] + [yaw - k * math.pi / 2 + 2 * math.pi * n for k in range(4) for n in (-1, 0, 1)
+                            if az_lo <= yaw - k * math.pi / 2 + 2 * math.pi * n <= az_hi]
+    worst = (-math.inf, -math.inf)
+    for g in (lo, hi):
+        for az in azs:
+            gamma, psi = ompl_slip.raster.slope_and_heading_scalar(g, az, yaw)
+            s, beta = SlipModel().slip(gamma, psi, speed / 0.168, mass)
+            rs, rb = RiskModel(alpha=alpha).risks(s, beta)
+            worst = (max(worst[0], float(rs)), max(worst[1], float(rb)))
+    return worst
 
 
 def _safe(terrain, x, y, yaw, speed, **kw) -> bool:
@@ -230,7 +244,8 @@ def test_off_domain_cells_are_untraversable():
 
 def test_crater_walls_are_zero_and_the_rest_is_not(crater):
     rm = risk_map(crater)
-    steep = crater.mask & (crater.slope_magnitude > SlipModel().max_slope)
+    # a cell is off the domain when any ground of its set is (its steepest slope, Terrain.slope_sets)
+    steep = crater.mask & ~(crater.slope_sets[..., 1] <= SlipModel().max_slope)
     assert steep.any()
     assert np.all(rm.top_safe_speed[steep] == 0.0)
     assert np.all(rm.traversable == (crater.mask & ~steep))
@@ -245,8 +260,12 @@ def test_holes_are_nan():
     hole = ~terrain.mask
     for name in ("top_safe_speed", "best_heading", "safe_heading_fraction", "best_heading_risk"):
         assert np.isnan(getattr(rm, name)[hole]).all(), name
-    assert np.all(rm.top_safe_speed[~hole] == V_MAX)
-    assert not rm.traversable[hole].any() and not rm.safe_headings[hole].any()
+    # the DEM's ground between posts is missing in every patch with a missing post: the cells that
+    # meet one (the ring around the hole, ompl_slip.ground) are ground but not traversable
+    ring = terrain.mask & ~np.isfinite(terrain.slope_sets[..., 1])
+    assert ring.sum() == 4 * 4 - 4 and np.all(rm.top_safe_speed[ring] == 0.0)   # rows 1-4 x cols 4-7, less the hole
+    assert np.all(rm.top_safe_speed[~hole & ~ring] == V_MAX)
+    assert not rm.traversable[hole | ring].any() and not rm.safe_headings[hole | ring].any()
     with pytest.raises(ParameterError, match=r"x, y: no ground at \(1\.4, 0\.6\)"):
         rm.bands_at(1.4, 0.6)
     with pytest.raises(ParameterError, match="no ground"):
@@ -279,6 +298,9 @@ def test_agrees_with_scalar_models_at_random_cells(rough):
         assert max(_scalar_risks(rough, x, y, best, top)) == pytest.approx(
             rm.best_heading_risk[i, j], abs=1e-9)
         assert 0.0 <= rm.best_heading_from_uphill[i, j] <= math.pi
+        lo, hi, az_lo, az_hi = rough.slope_sets[i, j]
+        if not (az_lo == az_hi and lo == hi):
+            continue   # a set of planes: the map's top is a value never above the worst case's (checked above)
         if top < V_MAX:                                       # risk-limited: nothing faster
             assert rm.best_heading_risk[i, j] == pytest.approx(1.0, abs=1e-6)
             assert not any(_safe(rough, x, y, yaw, top + 1e-4)
@@ -288,11 +310,10 @@ def test_agrees_with_scalar_models_at_random_cells(rough):
             # beta = +-B |sin(d)| T + b5 (T <= 1), max(rho) changes by at most
             # max(|A| / s_th, |B| / beta_th) per rad of heading d, so a 0.05 deg grid (half
             # step 4.4e-4 rad) comes within that times 4.4e-4 of the minimum
-            A, B = slip_amplitudes(rough.slope_magnitude[i, j], SlipModel().a, SlipModel().b,
-                                   50.0 / 60.0)
+            A, B = slip_amplitudes(hi, SlipModel().a, SlipModel().b, 50.0 / 60.0)
             bound = max(abs(A), abs(B)) / 0.1 * math.radians(0.025)
             yaws = np.radians(np.arange(0.0, 360.0, 0.05))
-            gamma, psi = rough.slope_and_heading(np.full(yaws.size, x), np.full(yaws.size, y), yaws)
+            gamma, psi = ompl_slip.raster.slope_and_heading(np.full(yaws.size, hi), np.full(yaws.size, az_lo), yaws)
             s, beta = SlipModel().slip(gamma, psi, V_MAX / 0.168, 50.0)
             grid_min = np.maximum(*RiskModel().risks(s, beta)).min()
             best_risk = rm.best_heading_risk[i, j]

@@ -230,7 +230,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
             t.slope_magnitude, t.uphill_azimuth, t.mask, t.origin, t.cell_size,
             a=m.a, b=m.b, k_m=self.rover.mass / m.reference_mass, max_slope=m.max_slope,
             s_th_up=r.s_th_up, s_th_low=r.s_th_low, beta_th=r.beta_th,
-            bias_s=r.slip_ratio_bias, bias_beta=r.slip_angle_bias,
+            bias_s=r.slip_ratio_bias, bias_beta=r.slip_angle_bias, slope_sets=t.slope_sets,
         )
 
     def _model(self) -> Model:

@@ -21,6 +21,7 @@
 
 #define ARC_SLACK 1e-12
 #define BOX_MARGIN 1e-9
+#define STRIDE 12 /* risk_table.STRIDE: A, B, cos az, sin az, A_lo, A_hi, B_lo, B_hi, cos/sin mid, cos/sin hw */
 
 typedef struct { /* kernels.Model */
     double x0, y0, inv_cell;
@@ -42,7 +43,7 @@ typedef struct { /* kernels.StepRecord, keyed by the state it produced */
 typedef struct {
     PyObject_HEAD
     Model m;
-    Py_buffer view;       /* the cells array, read in place: A, B, cos az, sin az per cell */
+    Py_buffer view;       /* the cells array, read in place: risk_table.CELL_FIELDS per cell */
     const double *cells;
     PyObject *on_long_step, *on_unrecorded, *record_type;
     Rec *recs;            /* FIFO of `cap` records ... */
@@ -88,37 +89,36 @@ static double risk_beta(const Model *m, double bv) {
     return (bv >= 0.0 ? bv : -bv) * m->inv_beta + m->bias_beta;
 }
 
-static void pose_risks(const Fast *f, double x, double y, double c, double s, double ts, double tb,
-                       double *rs, double *rb) {
-    Py_ssize_t k = cell_of(&f->m, x, y);
-    if (k < 0 || f->cells[4 * k] != f->cells[4 * k]) {
-        *rs = *rb = INFINITY;
-        return;
-    }
-    const double *e = f->cells + 4 * k;
-    double sv, bv;
-    slip(&f->m, e, c, s, ts, tb, &sv, &bv);
-    *rs = risk_s(&f->m, sv);
-    *rb = risk_beta(&f->m, bv);
-}
-
 static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double c1, double s1, int turns,
-                      double ts, double tb, double *rs, double *rb) {
+                      double half_sin, double ts, double tb, double *rs, double *rb) {
     const Model *m = &f->m;
-    const double *e = f->cells + 4 * k;
-    double A = e[0];
-    if (A != A) {
+    const double *e = f->cells + STRIDE * k;
+    if (e[0] != e[0]) {
         *rs = *rb = INFINITY;
         return;
     }
-    double B = e[1], ca = e[2], sa = e[3];
+    double ca = e[8], sa = e[9], ch = e[10];
     double p0 = c0 * ca + s0 * sa, q0 = s0 * ca - c0 * sa;
     double p1 = c1 * ca + s1 * sa, q1 = s1 * ca - c1 * sa;
+    int full = 0;
+    if (ch < 1.0) {
+        if (ch <= half_sin) {
+            full = 1;
+        } else {
+            double sh = e[11], t;
+            t = p0 * ch + q0 * sh; q0 = q0 * ch - p0 * sh; p0 = t;
+            t = p1 * ch - q1 * sh; q1 = q1 * ch + p1 * sh; p1 = t;
+            turns = 1;
+        }
+    }
     double w0 = p0 >= 0.0 ? fabs(q0) : -fabs(q0);
     double w1 = p1 >= 0.0 ? fabs(q1) : -fabs(q1);
     double clo = p0 <= p1 ? p0 : p1, chi = p0 <= p1 ? p1 : p0;
     double wlo = w0 <= w1 ? w0 : w1, whi = w0 <= w1 ? w1 : w0;
-    if (turns) {
+    if (full) {
+        clo = wlo = -1.0;
+        chi = whi = 1.0;
+    } else if (turns) {
         double eps = ARC_SLACK;
         if (q0 <= eps && q1 >= -eps && (p0 > 0.0 || p1 > 0.0)) {
             chi = 1.0;
@@ -135,15 +135,33 @@ static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double 
             whi = 1.0;
         }
     }
-    double a = A * ts, b = B * tb;
-    double r1 = risk_s(m, a * clo + m->a5), r2 = risk_s(m, a * chi + m->a5);
-    double g1 = risk_beta(m, b * wlo + m->b5), g2 = risk_beta(m, b * whi + m->b5);
-    *rs = r1 > r2 ? r1 : r2;
-    *rb = g1 > g2 ? g1 : g2;
+    double a_lo = e[4] * ts, a_hi = e[5] * ts, v;
+    double r = risk_s(m, a_lo * clo + m->a5);
+    v = risk_s(m, a_lo * chi + m->a5); if (v > r) r = v;
+    v = risk_s(m, a_hi * clo + m->a5); if (v > r) r = v;
+    v = risk_s(m, a_hi * chi + m->a5); if (v > r) r = v;
+    double b_lo = e[6] * tb, b_hi = e[7] * tb;
+    double g = risk_beta(m, b_lo * wlo + m->b5);
+    v = risk_beta(m, b_lo * whi + m->b5); if (v > g) g = v;
+    v = risk_beta(m, b_hi * wlo + m->b5); if (v > g) g = v;
+    v = risk_beta(m, b_hi * whi + m->b5); if (v > g) g = v;
+    *rs = r;
+    *rb = g;
+}
+
+static void pose_risks(const Fast *f, double x, double y, double c, double s, double ts, double tb,
+                       double *rs, double *rb) {
+    Py_ssize_t k = cell_of(&f->m, x, y);
+    if (k < 0) {
+        *rs = *rb = INFINITY;
+        return;
+    }
+    arc_risks(f, k, c, s, c, s, 0, 0.0, ts, tb, rs, rb);
 }
 
 static void box_risks(const Fast *f, double xlo, double ylo, double xhi, double yhi, double c0, double s0,
-                      double c1, double s1, int turns, double ts, double tb, double *bs, double *bb) {
+                      double c1, double s1, int turns, double half_sin, double ts, double tb, double *bs,
+                      double *bb) {
     const Model *m = &f->m;
     if (!(m->xmin <= xlo && xhi <= m->xmax && m->ymin <= ylo && yhi <= m->ymax)) {
         *bs = *bb = INFINITY;
@@ -158,7 +176,7 @@ static void box_risks(const Fast *f, double xlo, double ylo, double xhi, double 
     double s = -INFINITY, b = -INFINITY, rs, rb;
     for (Py_ssize_t i = (Py_ssize_t)v0; i <= (Py_ssize_t)v1; i++)
         for (Py_ssize_t j = (Py_ssize_t)u0; j <= (Py_ssize_t)u1; j++) {
-            arc_risks(f, i * m->nx + j, c0, s0, c1, s1, turns, ts, tb, &rs, &rb);
+            arc_risks(f, i * m->nx + j, c0, s0, c1, s1, turns, half_sin, ts, tb, &rs, &rb);
             if (rs > s) s = rs;
             if (rb > b) b = rb;
         }
@@ -183,10 +201,10 @@ static void step(const Fast *f, double xs, double ys, double th0, double wl, dou
     int dead = 0;
     if (m->slip_mode) {
         Py_ssize_t k0 = cell_of(m, xs, ys);
-        if (k0 < 0 || f->cells[4 * k0] != f->cells[4 * k0]) {
+        if (k0 < 0 || f->cells[STRIDE * k0] != f->cells[STRIDE * k0]) {
             dead = 1;
         } else {
-            const double *e0 = f->cells + 4 * k0;
+            const double *e0 = f->cells + STRIDE * k0;
             double s_ratio, beta;
             slip(m, e0, tc, tsn, ts, tb, &s_ratio, &beta);
             double side = s0 * e0[2] - c0 * e0[3];
@@ -272,7 +290,8 @@ static void step(const Fast *f, double xs, double ys, double th0, double wl, dou
             hb0 = sign * cos(th0 + hi);
             hb1 = sign * sin(th0 + hi);
         }
-        box_risks(f, xlo - pad, ylo - pad, xhi + pad, yhi + pad, ha0, ha1, hb0, hb1, hi > lo, ts, tb, &bs, &bb);
+        box_risks(f, xlo - pad, ylo - pad, xhi + pad, yhi + pad, ha0, ha1, hb0, hb1, hi > lo, sin(0.5 * (hi - lo)),
+                  ts, tb, &bs, &bb);
     }
     double rs, rb;
     pose_risks(f, x1, y1, sign * cos(th1), sign * sin(th1), ts, tb, &rs, &rb);
@@ -545,8 +564,8 @@ static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
     }
     f->cells = (const double *)f->view.buf;
     if (f->view.itemsize != sizeof(double) || f->view.format == NULL || strcmp(f->view.format, "d") != 0
-        || f->view.len != m.nx * m.ny * 4 * (Py_ssize_t)sizeof(double)) {
-        PyErr_SetString(PyExc_ValueError, "Fast: cells must be a C-contiguous float64 array of nx * ny * 4 values");
+        || f->view.len != m.nx * m.ny * STRIDE * (Py_ssize_t)sizeof(double)) {
+        PyErr_SetString(PyExc_ValueError, "Fast: cells must be a C-contiguous float64 array of nx * ny * 12 values");
         Py_DECREF(f);
         return NULL;
     }

@@ -1,8 +1,8 @@
 """The step check's arithmetic in plain Python: the definition (see the package docstring).
 
 Everything here works on Python floats and a flat buffer of per-cell values
-(:func:`ompl_slip.risk_table.RiskTable.cell_view`: ``A, B, cos az, sin az`` per cell, ``A``
-NaN where the cell is not traversable). The compiled hot path (``_fast.c``) repeats these
+(:data:`ompl_slip.risk_table.CELL_FIELDS`, :data:`STRIDE` per cell; ``A`` NaN where the cell is
+not traversable). The compiled hot path (``_fast.c``) repeats these
 functions statement by statement; ``tests/step_check`` compares the two decision by decision.
 """
 
@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 from typing import NamedTuple
+
+from ompl_slip.risk_table import STRIDE
 
 INF = math.inf
 #: Slack (in cosine/sine units) with which a critical heading counts as inside a swept arc:
@@ -105,11 +107,12 @@ def cell_of(m: Model, x: float, y: float) -> int:
 
 
 def slip(m: Model, cells, k: int, c: float, s: float, ts: float, tb: float) -> tuple[float, float]:
-    """Exact (s, beta) of Eqs. 3-4 in cell ``k`` for travel heading (cos, sin) = (c, s)."""
-    A = cells[4 * k]
-    B = cells[4 * k + 1]
-    ca = cells[4 * k + 2]
-    sa = cells[4 * k + 3]
+    """Exact (s, beta) of Eqs. 3-4 on cell ``k``'s nominal plane for travel heading (cos, sin) =
+    (c, s): what the slip-aware propagation drives with."""
+    A = cells[STRIDE * k]
+    B = cells[STRIDE * k + 1]
+    ca = cells[STRIDE * k + 2]
+    sa = cells[STRIDE * k + 3]
     cd = c * ca + s * sa
     sd = s * ca - c * sa
     if sd < 0.0:
@@ -128,34 +131,48 @@ def risk_beta(m: Model, bv: float) -> float:
 
 
 def pose_risks(m: Model, cells, x: float, y: float, c: float, s: float, ts: float, tb: float) -> tuple[float, float]:
-    """Exact (rho_s, rho_beta) at one pose with travel heading (c, s); inf where not traversable."""
+    """Largest (rho_s, rho_beta) over the ground set of the cell under (x, y) at one travel
+    heading (c, s) (exact on a one-plane cell); inf where not traversable."""
     k = cell_of(m, x, y)
-    if k < 0 or cells[4 * k] != cells[4 * k]:
+    if k < 0:
         return INF, INF
-    sv, bv = slip(m, cells, k, c, s, ts, tb)
-    return risk_s(m, sv), risk_beta(m, bv)
+    return arc_risks(m, cells, k, c, s, c, s, False, 0.0, ts, tb)
 
 
 def arc_risks(m: Model, cells, k: int, c0: float, s0: float, c1: float, s1: float, turns: bool,
-              ts: float, tb: float) -> tuple[float, float]:
-    """Largest (rho_s, rho_beta) in cell ``k`` over the travel headings swept
-    counter-clockwise from (c0, s0) to (c1, s1) (less than half a turn; one heading when not
-    ``turns``). Exact: the package docstring's extremes of cos(delta) and w(delta)."""
-    A = cells[4 * k]
-    if A != A:
+              half_sin: float, ts: float, tb: float) -> tuple[float, float]:
+    """Largest (rho_s, rho_beta) over cell ``k``'s ground set and the travel headings swept
+    counter-clockwise from (c0, s0) to (c1, s1) (less than half a turn, W; one heading when not
+    ``turns``); ``half_sin`` = sin(W / 2). Exact over the set's polar box: the package
+    docstring's extremes of cos(delta) and w(delta) over the arc widened by the cell's azimuth
+    half-width hw, at both ends of the amplitudes' ranges."""
+    e0 = STRIDE * k
+    if cells[e0] != cells[e0]:
         return INF, INF
-    B = cells[4 * k + 1]
-    ca = cells[4 * k + 2]
-    sa = cells[4 * k + 3]
+    ca = cells[e0 + 8]       # delta from the centre of the cell's azimuth interval
+    sa = cells[e0 + 9]
+    ch = cells[e0 + 10]
     p0 = c0 * ca + s0 * sa   # cos, sin of delta at both ends
     q0 = s0 * ca - c0 * sa
     p1 = c1 * ca + s1 * sa
     q1 = s1 * ca - c1 * sa
+    full = False
+    if ch < 1.0:             # the azimuth is known within hw: delta spans [d0 - hw, d1 + hw]
+        if ch <= half_sin:   # W + 2 hw >= pi: every heading
+            full = True
+        else:
+            sh = cells[e0 + 11]
+            p0, q0 = p0 * ch + q0 * sh, q0 * ch - p0 * sh
+            p1, q1 = p1 * ch - q1 * sh, q1 * ch + p1 * sh
+            turns = True
     w0 = (q0 if q0 >= 0.0 else -q0) if p0 >= 0.0 else (-q0 if q0 >= 0.0 else q0)
     w1 = (q1 if q1 >= 0.0 else -q1) if p1 >= 0.0 else (-q1 if q1 >= 0.0 else q1)
     clo, chi = (p0, p1) if p0 <= p1 else (p1, p0)
     wlo, whi = (w0, w1) if w0 <= w1 else (w1, w0)
-    if turns:
+    if full:
+        clo = wlo = -1.0
+        chi = whi = 1.0
+    elif turns:
         e = ARC_SLACK
         if q0 <= e and q1 >= -e and (p0 > 0.0 or p1 > 0.0):     # delta = 0 inside: cos 1, w 0
             chi = 1.0
@@ -168,17 +185,31 @@ def arc_risks(m: Model, cells, k: int, c0: float, s0: float, c1: float, s1: floa
         if (p0 >= -e and p1 <= e and (q0 > 0.0 or q1 > 0.0)) or (p0 <= e and p1 >= -e and (q0 < 0.0 or q1 < 0.0)):
             wlo = -1.0                                           # delta = +-pi/2: w jumps +-1
             whi = 1.0
-    a = A * ts
-    r1 = risk_s(m, a * clo + m.a5)
-    r2 = risk_s(m, a * chi + m.a5)
-    b = B * tb
-    g1 = risk_beta(m, b * wlo + m.b5)
-    g2 = risk_beta(m, b * whi + m.b5)
-    return (r1 if r1 > r2 else r2), (g1 if g1 > g2 else g2)
+    # s = A cos(delta) ts + a5 over A in [A_lo, A_hi], cos in [clo, chi]: the products' range
+    # has its ends at the corners, and the risk is convex in s: largest at a corner (same for beta)
+    a_lo = cells[e0 + 4] * ts
+    a_hi = cells[e0 + 5] * ts
+    r = risk_s(m, a_lo * clo + m.a5)
+    v = risk_s(m, a_lo * chi + m.a5)
+    r = v if v > r else r
+    v = risk_s(m, a_hi * clo + m.a5)
+    r = v if v > r else r
+    v = risk_s(m, a_hi * chi + m.a5)
+    r = v if v > r else r
+    b_lo = cells[e0 + 6] * tb
+    b_hi = cells[e0 + 7] * tb
+    g = risk_beta(m, b_lo * wlo + m.b5)
+    v = risk_beta(m, b_lo * whi + m.b5)
+    g = v if v > g else g
+    v = risk_beta(m, b_hi * wlo + m.b5)
+    g = v if v > g else g
+    v = risk_beta(m, b_hi * whi + m.b5)
+    g = v if v > g else g
+    return r, g
 
 
 def box_risks(m: Model, cells, xlo: float, ylo: float, xhi: float, yhi: float, c0: float, s0: float,
-              c1: float, s1: float, turns: bool, ts: float, tb: float) -> tuple[float, float]:
+              c1: float, s1: float, turns: bool, half_sin: float, ts: float, tb: float) -> tuple[float, float]:
     """Largest risks over every cell meeting the box [xlo, xhi] x [ylo, yhi] (m) and the
     headings swept from (c0, s0) to (c1, s1); inf if the box leaves the raster or the bounds."""
     if not (m.xmin <= xlo and xhi <= m.xmax and m.ymin <= ylo and yhi <= m.ymax):
@@ -192,7 +223,7 @@ def box_risks(m: Model, cells, xlo: float, ylo: float, xhi: float, yhi: float, c
     bs = bb = -INF
     for i in range(int(v0), int(v1) + 1):
         for j in range(int(u0), int(u1) + 1):
-            rs, rb = arc_risks(m, cells, i * m.nx + j, c0, s0, c1, s1, turns, ts, tb)
+            rs, rb = arc_risks(m, cells, i * m.nx + j, c0, s0, c1, s1, turns, half_sin, ts, tb)
             if rs > bs:
                 bs = rs
             if rb > bb:
@@ -231,11 +262,11 @@ def step(m: Model, cells, xs: float, ys: float, th0: float, wl: float, wr: float
     dead = False                                          # a slip step from untraversable ground
     if m.slip_mode:
         k0 = cell_of(m, xs, ys)
-        if k0 < 0 or cells[4 * k0] != cells[4 * k0]:
+        if k0 < 0 or cells[STRIDE * k0] != cells[STRIDE * k0]:
             dead = True                                   # (driven without slip, never accepted)
         else:
             s_ratio, beta = slip(m, cells, k0, tc, tsn, ts, tb)
-            side = s0 * cells[4 * k0 + 2] - c0 * cells[4 * k0 + 3]  # sin(yaw - az): downhill left if > 0
+            side = s0 * cells[STRIDE * k0 + 2] - c0 * cells[STRIDE * k0 + 3]  # sin(yaw - az): downhill left if > 0
             vx = v * (1.0 - s_ratio)
             vy = vx * math.tan(beta)
             if vy < 0.0:
@@ -312,7 +343,7 @@ def step(m: Model, cells, xs: float, ys: float, th0: float, wl: float, wr: float
             ha = (sign * math.cos(th0 + lo), sign * math.sin(th0 + lo))
             hb = (sign * math.cos(th0 + hi), sign * math.sin(th0 + hi))
         bs, bb = box_risks(m, cells, xlo - pad, ylo - pad, xhi + pad, yhi + pad, ha[0], ha[1], hb[0], hb[1],
-                           hi > lo, ts, tb)
+                           hi > lo, math.sin(0.5 * (hi - lo)), ts, tb)
     sign = -1.0 if v < 0.0 else 1.0
     rs, rb = pose_risks(m, cells, x1, y1, sign * math.cos(th1), sign * math.sin(th1), ts, tb)
     if rs > bs:

@@ -29,12 +29,18 @@ def setup_for(terrain, rover=Rover(), model=SlipModel(), risk=RiskModel(), slip_
         terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin, terrain.cell_size,
         a=model.a, b=model.b, k_m=rover.mass / model.reference_mass, max_slope=model.max_slope,
         s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
-        bias_s=risk.slip_ratio_bias, bias_beta=risk.slip_angle_bias)
+        bias_s=risk.slip_ratio_bias, bias_beta=risk.slip_angle_bias, slope_sets=terrain.slope_sets)
     length = rover.max_speed * STEP * (1.3 if slip_mode else 1.0)
     m = kernels.model_for(t, bounds=terrain.bounds, wheel_radius=rover.wheel_radius, track=rover.track,
                           step_size=STEP, max_length=length, slip_mode=slip_mode, nominal_speed=rover.max_speed,
                           both=False, straight=TOL.straight_arc, zero=TOL.zero)
     return t, m, memoryview(t.cells).cast("B").cast("d")
+
+
+def one_plane_cell(A, B, az=0.0):
+    """A table row (risk_table.CELL_FIELDS) of a cell that holds one plane."""
+    c, s = math.cos(az), math.sin(az)
+    return memoryview(np.array([A, B, c, s, A, A, B, B, c, s, 1.0, 0.0])).cast("B").cast("d")
 
 
 def dense_max(terrain, rover, model, risk, pose, control, slip_mode):
@@ -49,7 +55,8 @@ def dense_max(terrain, rover, model, risk, pose, control, slip_mode):
 @pytest.mark.parametrize("name", TERRAINS)
 def test_bound_covers_every_point_of_the_step(name, slip_mode, request):
     """Random 0.25 s steps with random wheel speeds (reverse too) from random poses: the bound is
-    >= the models at every one of 200 points along the step, and close to their maximum."""
+    >= the models at every one of 200 points along the step *on the mesh's faces* (the source,
+    not the raster: ``evaluate`` reads :meth:`Terrain.source_slope`), and close to their maximum."""
     terrain = request.getfixturevalue(name)
     rover, model, risk = Rover(omega_min=-0.5), SlipModel(), RiskModel()
     t, m, cells = setup_for(terrain, rover, model, risk, slip_mode)
@@ -67,7 +74,10 @@ def test_bound_covers_every_point_of_the_step(name, slip_mode, request):
         tight += (rec.bound_s - es < 0.02) and (rec.bound_beta - eb < 0.02)
         checked += 1
     assert checked > 800
-    assert tight > 0.8 * checked   # exact but for heading/box corners a step does not reach
+    # exact but for heading/box corners a step does not reach, and (crater, rough: faces of
+    # 0.1 m, ~1 deg apart) the faces of the box's cells that the step itself misses: measured
+    # 63 % within 0.02 on rough, 75 % on crater, > 95 % on the ramps
+    assert tight > 0.6 * checked
 
 
 def test_accepts_what_the_neighbourhood_bound_rejected(rough):
@@ -110,10 +120,11 @@ def test_arc_extremes_hand_checked(flat_terrain):
                       a3=1.0, a5=-0.0335, b3=1.0, b5=-0.0065, inv_s_up=10.0, inv_s_low=10.0, inv_beta=1.0 / 0.3,
                       bias_s=0.0, bias_beta=0.0, half_r=0.084, r_over_d=0.4, max_step=0.25, max_length=0.1,
                       slip_mode=False, straight=1e-5, zero=1e-12, ts_nom=1.0, tb_nom=1.0, both=False)
-    cells = memoryview(np.array([0.2, -0.3, 1.0, 0.0])).cast("B").cast("d")
+    cells = one_plane_cell(0.2, -0.3)
 
     def arc(a0, a1):
-        return kernels.arc_risks(m, cells, 0, math.cos(a0), math.sin(a0), math.cos(a1), math.sin(a1), True, 1.0, 1.0)
+        return kernels.arc_risks(m, cells, 0, math.cos(a0), math.sin(a0), math.cos(a1), math.sin(a1), True,
+                                 math.sin(0.5 * (a1 - a0)), 1.0, 1.0)
 
     # from -0.3 to 0.3 rad: cos(delta) reaches 1 at delta = 0: s = 0.2 - 0.0335 = 0.1665, R_s = 1.665;
     # w = |sin| in [0, sin 0.3 = 0.29552]: beta in [-0.3 * 0.29552 - 0.0065, -0.0065]: |beta| max 0.095156
@@ -127,7 +138,7 @@ def test_arc_extremes_hand_checked(flat_terrain):
     rs, rb = arc(3.0, 3.3)
     assert rs == pytest.approx(2.335)
     # one heading (no sweep): the exact risk
-    rs, rb = kernels.arc_risks(m, cells, 0, 1.0, 0.0, 1.0, 0.0, False, 1.0, 1.0)
+    rs, rb = kernels.arc_risks(m, cells, 0, 1.0, 0.0, 1.0, 0.0, False, 0.0, 1.0, 1.0)
     assert rs == pytest.approx(1.665) and rb == pytest.approx(0.0065 / 0.3)
 
 
