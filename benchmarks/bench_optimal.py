@@ -6,13 +6,22 @@ Arms (``--arms``):
   (:mod:`ompl_slip.optimize`: re-timing, then seeded shortcuts) for the rest of the budget;
 - ``RRTstar``: the registry's asymptotically optimal planner (OMPL's geometric RRT* with
   steered motions driven through the checker, :mod:`ompl_slip.ompl.optimal`) for the budget;
-- ``RRT``: the paper's RRT alone (the duration a user got before).
+- ``RRT``: the paper's RRT alone (the duration a user got before);
+- ``SST``, ``KPIECE1``: those registry planners alone (SST optimises for the whole budget).
 
 Cases (``--cases``): ``slope15`` at 50 kg (10 s budget), ``slope15@M`` at mass M kg (the Fig. 12a
 claim: mean heading from the fall line on the ramp), ``rough``, ``crater``, ``cross_slope``
 (30 s) and ``dem`` (30 s): a DEM-like 40 m x 40 m heightmap generated here (seeded spectral
 noise, 1/f^2.2, 0.2 m cells, scaled to a steepest cell of 18 deg; corner to corner), standing in
-for a real DEM patch (none ships with the package).
+for a real DEM patch (none ships with the package). Creases inside cells (issue 17,
+:mod:`ompl_slip.synthetic`): ``rot30`` (slope15 rotated 30 deg, 10 s), ``offset`` (slope15's
+creases 0.05 m off the cell edges, 10 s), ``demmesh`` (a 40 m DEM-like field as a mesh of 0.4 m
+faces split along random diagonals, rasterised at 0.1 m, 30 s) and ``geotiff`` (the same kind of
+field as a 0.5 m GeoTIFF, its posts' surface between them, 30 s).
+
+Safety is judged on the source (``PlanResult.verify`` reads the mesh's faces or the DEM's
+surface between posts); ``src>1`` counts the verification samples above 1 there, and for the
+GeoTIFF also on both triangulations of its posts.
 
 Each (arm, case, seed) runs in a fresh spawned process (OMPL's generator is seeded once per
 process). The budget counts **CPU seconds** of that process (the machine is shared, its wall time
@@ -44,28 +53,80 @@ import numpy as np
 
 from _common import fmt, loadavg, machine, median, print_machine, table, write_json
 
-BUDGET = {"slope15": 10.0, "rough": 30.0, "crater": 30.0, "cross_slope": 30.0, "dem": 30.0}
-TARGET = {"slope15": 1.3, "rough": 1.5, "crater": 1.5, "cross_slope": 1.5, "dem": 1.5}
+BUDGET = {"slope15": 10.0, "rough": 30.0, "crater": 30.0, "cross_slope": 30.0, "dem": 30.0,
+          "rot30": 10.0, "offset": 10.0, "demmesh": 30.0, "geotiff": 30.0}
+TARGET = {"slope15": 1.3, "rough": 1.5, "crater": 1.5, "cross_slope": 1.5, "dem": 1.5,
+          "rot30": 1.15, "offset": 1.15, "demmesh": 1.5, "geotiff": 1.5}
 #: The DEM-like terrain: size (m), cell (m), spectral exponent, steepest cell (deg), seed.
 DEM = dict(size=40.0, cell=0.2, beta=2.2, max_slope_deg=18.0, seed=2026)
+#: The DEM-like mesh (``demmesh``, 0.4 m faces) and GeoTIFF (``geotiff``, 0.5 m posts).
+DEM_MESH = dict(size=40.0, cell=0.4, seed=2026, diagonals=3)
+GEOTIFF = dict(size=40.0, cell=0.5, seed=2027)
 
 
 def dem_like_terrain():
     """The seeded DEM-like heightmap of the module docstring, as a Terrain."""
     from ompl_slip import Terrain
+    from ompl_slip.synthetic import dem_like_heights
 
     n = round(DEM["size"] / DEM["cell"])
-    rng = np.random.default_rng(DEM["seed"])
-    kx = np.fft.fftfreq(n)[None, :]
-    ky = np.fft.fftfreq(n)[:, None]
-    k = np.hypot(kx, ky)
-    k[0, 0] = 1.0
-    spectrum = (rng.standard_normal((n, n)) + 1j * rng.standard_normal((n, n))) / k ** (DEM["beta"] / 2 + 1)
-    spectrum[0, 0] = 0.0
-    z = np.real(np.fft.ifft2(spectrum))
-    gy, gx = np.gradient(z, DEM["cell"])
-    z *= math.tan(math.radians(DEM["max_slope_deg"])) / np.max(np.hypot(gx, gy))
+    z = dem_like_heights(n, DEM["cell"], beta=DEM["beta"], max_slope_deg=DEM["max_slope_deg"], seed=DEM["seed"])
     return Terrain.from_heightmap(z, DEM["cell"])
+
+
+def crease_terrain(name: str):
+    """The crease-crossing terrains of the module docstring: (terrain, start, goal)."""
+    import tempfile
+
+    from ompl_slip import Terrain
+    from ompl_slip.synthetic import (dem_like_heights, offset_ramp, rotated_ramp, rotated_ramp_scenario,
+                                     triangulated_mesh)
+
+    if name == "rot30":
+        start, goal = rotated_ramp_scenario(30.0)
+        return Terrain.from_mesh(rotated_ramp(30.0), 0.1), start, goal
+    if name == "offset":
+        return Terrain.from_mesh(offset_ramp(0.05), 0.1), (10.0, 3.0, math.pi / 2), (10.0, 17.0)
+    if name == "demmesh":
+        n = round(DEM_MESH["size"] / DEM_MESH["cell"]) + 1
+        z = dem_like_heights(n, DEM_MESH["cell"], max_slope_deg=DEM["max_slope_deg"], seed=DEM_MESH["seed"])
+        mesh = triangulated_mesh(z, DEM_MESH["cell"], seed=DEM_MESH["diagonals"])
+        s = DEM_MESH["size"]
+        return Terrain.from_mesh(mesh, 0.1), (2.0, 2.0, math.pi / 4), (s - 2.0, s - 2.0)
+    import rasterio
+    from rasterio.transform import from_origin
+
+    n = round(GEOTIFF["size"] / GEOTIFF["cell"])
+    z = dem_like_heights(n, GEOTIFF["cell"], max_slope_deg=DEM["max_slope_deg"], seed=GEOTIFF["seed"])
+    path = f"{tempfile.mkdtemp()}/site.tif"
+    with rasterio.open(path, "w", driver="GTiff", width=n, height=n, count=1, dtype="float64",
+                       transform=from_origin(0.0, GEOTIFF["size"], GEOTIFF["cell"], GEOTIFF["cell"])) as f:
+        f.write(z[::-1], 1)
+    s = GEOTIFF["size"]
+    return Terrain.load(path), (2.0, 2.0, math.pi / 4), (s - 2.0, s - 2.0)
+
+
+def source_exceedances(result) -> int:
+    """Samples of the verification whose risk is >= 1 on the source, and for a DEM on either
+    triangulation of its posts too."""
+    from ompl_slip import raster
+    from ompl_slip.ground import DemGround
+
+    ver = result.verify()
+    bad = round(ver.unsafe_fraction * ver.samples)
+    terrain, p = result.problem.terrain, result.problem
+    if not isinstance(terrain.ground, DemGround):
+        return bad
+    traj = result.trajectory()
+    travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
+    for surface in ("lower", "upper"):
+        gx, gy = terrain.ground.gradient_at(traj.x, traj.y, surface)
+        n = raster.normals_from_gradient(np.stack([gx, gy], -1))
+        gamma, psi = raster.slope_and_heading(raster.slope_from_normals(n), raster.azimuth_from_normals(n), travel)
+        ok = np.isfinite(gamma) & np.asarray(p.slip_model.in_domain(np.nan_to_num(gamma)))
+        rs, rb = p.risk.risks(*p.slip_model.slip(np.where(ok, gamma, 0.0), psi, traj.omega, p.rover.mass))
+        bad = max(bad, int((~ok | (np.asarray(rs) >= 1.0) | (np.asarray(rb) >= 1.0)).sum()))
+    return bad
 
 
 def case_problem(case: str):
@@ -74,6 +135,9 @@ def case_problem(case: str):
 
     name, _, mass = case.partition("@")
     mass = float(mass) if mass else 50.0
+    if name in ("rot30", "offset", "demmesh", "geotiff"):
+        terrain, start, goal = crease_terrain(name)
+        return name, terrain, start, goal, 0.5, mass
     if name == "dem":
         s = DEM["size"]
         return name, dem_like_terrain(), (2.0, 2.0, math.pi / 4), (s - 2.0, s - 2.0), 0.5, mass
@@ -99,7 +163,7 @@ def one_run(task: dict) -> dict:
     seeding.seed_ompl(task["seed"])
     arm, budget = task["arm"], task["budget"]
     c0, w0 = time.process_time(), time.perf_counter()
-    planner = "RRTstar" if arm == "RRTstar" else "RRT"
+    planner = "RRT" if arm == "RRT+opt" else arm
     result = plan(task["terrain"], task["start"], task["goal"], planner, rover=Rover(mass=task["mass"]),
                   goal_tolerance=task["tolerance"], time_limit=budget, seed=task["seed"], isolate=False)
     out = {"arm": arm, "seed": task["seed"], "solved": bool(result.solved), "planned": result.duration,
@@ -113,16 +177,16 @@ def one_run(task: dict) -> dict:
         ver = result.verify()
         traj = result.trajectory()
         ramp = np.abs(traj.gamma) > RAMP_SLOPE
-        out.update(duration=result.duration, verified=bool(ver.passed),
+        out.update(duration=result.duration, verified=bool(ver.passed), src_over=source_exceedances(result),
                    psi_ramp_deg=float(np.degrees(np.mean(traj.psi[ramp]))) if ramp.any() else math.nan)
     else:
-        out.update(duration=math.nan, verified=False, psi_ramp_deg=math.nan)
+        out.update(duration=math.nan, verified=False, psi_ramp_deg=math.nan, src_over=0)
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--arms", nargs="+", default=["RRT+opt"], choices=["RRT+opt", "RRTstar", "RRT"])
+    parser.add_argument("--arms", nargs="+", default=["RRT+opt"], choices=["RRT+opt", "RRTstar", "RRT", "SST", "KPIECE1"])
     parser.add_argument("--cases", nargs="+", default=["slope15"])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--first-seed", type=int, default=0)
@@ -153,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
                     runs.append(r)
                     print(f"  {arm:<8} seed {r['seed']:>3}: solved {r['solved']!s:<5} planned {fmt(r['planned'], '.1f'):>7} s "
                           f"-> {fmt(r['duration'], '.1f'):>6} s ({fmt(r['duration'] / bound, '.2f')}x)  psi {fmt(r['psi_ramp_deg'], '.1f')} "
-                          f"deg  cpu {r['cpu']:.1f} s wall {r['wall']:.1f} s  verified {r['verified']}", flush=True)
+                          f"deg  cpu {r['cpu']:.1f} s wall {r['wall']:.1f} s  verified {r['verified']}  src>1 {r['src_over']}", flush=True)
                 load1 = loadavg()[0]
                 ok = [r for r in runs if r["solved"] and r["verified"]]
                 durs = [r["duration"] for r in ok]
@@ -161,11 +225,12 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append([case, arm, f"{len(ok)}/{len(runs)}", fmt(bound, ".1f"), fmt(median([r["planned"] for r in runs]), ".1f"),
                              fmt(med, ".1f"), fmt(med / bound, ".2f"), str(TARGET.get(name, "-")),
                              fmt(median([r["psi_ramp_deg"] for r in ok]), ".1f"), fmt(median([r["cpu"] for r in runs]), ".1f"),
-                             fmt(median([r["wall"] for r in runs]), ".1f"), f"{load0:.1f}-{load1:.1f}"])
+                             fmt(median([r["wall"] for r in runs]), ".1f"), str(sum(r["src_over"] for r in runs)),
+                             f"{load0:.1f}-{load1:.1f}"])
                 doc["cases"].setdefault(case, {"bound_s": bound, "budget_s": budget, "mass": mass})[arm] = runs
     print()
     print(table(["case", "arm", "solved", "bound s", "planned s", "median s", "ratio", "target", "psi deg",
-                 "cpu s", "wall s", "load"], rows))
+                 "cpu s", "wall s", "src>1", "load"], rows))
     if args.json is not None:
         print("wrote", write_json("bench_optimal", args.json, doc))
     return 0

@@ -137,3 +137,49 @@ def test_both_directions_take_the_worse_one(slope15):
 def test_a_turn_on_the_spot_is_sampled_in_heading(slope15):
     ver = verify_geometric_path(slope15, [[10.0, 3.0, 0.0], [10.0, 3.0, 1.0]], speed=0.1, heading_step=0.01)
     assert ver.samples == 101  # 1 rad in steps of at most 0.01 rad
+
+
+# ---- verification reads the source, not the raster ------------------------------------------
+
+
+def _ridge_mesh():
+    """Level ground with a 0.15 m wide, 35 deg ridge at 4.30 <= x <= 4.45 m, 0 <= y <= 10 m: at a
+    0.5 m raster no cell centre (x = 4.25, 4.75) lies on it, so the raster is level everywhere."""
+    import trimesh
+
+    t = math.tan(math.radians(35.0))
+    xs = np.array([0.0, 4.30, 4.375, 4.45, 10.0])
+    zs = np.array([0.0, 0.0, 0.075 * t, 0.0, 0.0])
+    ys = np.array([0.0, 10.0])
+    v = np.array([[x, y, z] for y in ys for x, z in zip(xs, zs)])
+    n = xs.size
+    faces = []
+    for k in range(n - 1):
+        a, b, c, d = k, k + 1, n + k + 1, n + k
+        faces += [[a, b, c], [a, c, d]]
+    return trimesh.Trimesh(v, faces, process=False)
+
+
+def test_a_path_safe_on_the_raster_but_not_on_the_mesh_fails():
+    from ompl_slip import Terrain
+
+    terrain = Terrain.from_mesh(_ridge_mesh(), 0.5)
+    assert np.nanmax(terrain.slope_magnitude) == 0.0                 # the raster sees no ridge
+    states = np.array([[1.0, 5.0, 0.0], [8.0, 5.0, 0.0]])
+    ver = verify_path(terrain, states, [(0.1, 0.0)], [70.0], control="unicycle")
+    # on the mesh the ridge's 35 deg faces are outside the model's 20 deg domain
+    assert not ver.passed and ver.off_domain_samples > 0 and ver.surface.startswith("mesh faces")
+    assert 4.25 <= ver.first_unsafe[1] <= 4.45
+    # and the checker's ground sets see it too: the ridge's cells are not traversable
+    i, j = terrain.cell_index(np.array([4.35, 4.35]), np.array([2.0, 8.0]))
+    assert np.all(terrain.slope_sets[i, j, 1] > math.radians(34.9))
+
+
+def test_verification_names_the_surface(slope15):
+    from ompl_slip import Terrain
+
+    states, controls, durations = straight_up(0.05)
+    assert verify_path(slope15, states, controls, durations, control="unicycle").surface == "mesh faces (800 faces)"
+    dem = Terrain.from_heightmap(np.zeros((40, 40)), 0.5)
+    ver = verify_path(dem, np.array([[5.0, 5.0, 0.0], [9.0, 5.0, 0.0]]), [(0.1, 0.0)], [40.0], control="unicycle")
+    assert ver.passed and "between posts" in ver.surface

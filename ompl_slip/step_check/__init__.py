@@ -13,9 +13,13 @@ A step drives the constant wheel speeds (omega_l, omega_r) for ``duration`` s fr
 pose; the propagator integrates it exactly: an arc (with ``propagator="slip"`` the slip of the
 start cell, held over the step, tilts and scales the body velocity, which is still an arc, of
 the velocity direction turning at the yaw rate). Along the step the rover is somewhere on that
-arc with a travel heading in the interval the yaw sweeps (less than half a turn). The risk at a
-point is the model evaluated in the raster cell under it (per-cell slope and azimuth), at the
-step's speed.
+arc with a travel heading in the interval the yaw sweeps (less than half a turn, W). The risk
+at a point is the model evaluated on the *ground under that point* (the source surface: a mesh
+face, the DEM's surface between posts, or the footprint's fitted plane; :mod:`ompl_slip.ground`),
+at the step's speed. The checker never reads the source: each raster cell k carries a polar box
+that contains the slope and uphill azimuth of all the ground in the cell
+(:attr:`ompl_slip.Terrain.slope_sets`; the proof that it does is in :mod:`ompl_slip.ground`):
+slopes in [gamma_lo, gamma_hi], azimuths within hw of a centre az_k.
 
 1. *Cells.* The arc lies inside its axis-aligned bounding box: the hull of its two ends and of
    the points where its velocity points along an axis (those inside the swept directions).
@@ -23,19 +27,24 @@ step's speed.
    1e-9 m against rounding, and by the sagitta bound ``L |dtheta|`` for the arcs integrated as
    straight lines). A step shorter than a cell meets at most 2 x 2 cells; a step of k cells
    at most (k+1)^2: O(1).
-2. *Headings, in one cell.* With ``delta`` the travel heading minus the cell's uphill azimuth
-   (:mod:`ompl_slip.risk_table`), ``s = A ts cos(delta) + a5`` is affine in ``cos(delta)`` and
-   ``beta = B tb w(delta) + b5`` affine in ``w(delta) = sign(cos delta) |sin delta|``
-   (``ts, tb`` are constant: the control is). ``R_s = max(s / s_up, -s / s_low)`` and
-   ``R_beta = |beta| / beta_th`` are convex (piecewise linear) in s, beta, hence in
-   ``cos(delta)``, ``w(delta)``; a convex function of one variable over an interval is largest
-   at an end of it. Over the swept heading arc, ``cos(delta)`` takes exactly the interval
-   between its values at the arc's ends, widened to 1 if the arc contains delta = 0 and to -1
-   if it contains pi; ``w(delta)`` is continuous except at +-pi/2, where it jumps between +1
-   and -1, and its range lies between its end values, widened to 0 at delta = 0 or pi (its
-   local extremes there) and to [-1, 1] if the arc contains +-pi/2. The larger of the risks
-   at the two ends of each range is therefore the exact maximum over the arc's headings in
-   that cell (exact for the ranges; the supremum where w jumps).
+2. *Headings and grounds, in one cell.* With ``delta`` the travel heading minus a ground
+   plane's uphill azimuth (:mod:`ompl_slip.risk_table`), ``s = A ts cos(delta) + a5`` and
+   ``beta = B tb w(delta) + b5`` with ``w(delta) = sign(cos delta) |sin delta|`` (``ts, tb`` are
+   constant: the control is; A, B are the plane's amplitudes, monotone in its slope, so in
+   [A_lo, A_hi] and [B_lo, B_hi] over the box's slopes). Measured from the box's centre az_k,
+   delta of any ground of the cell and any swept heading lies in the swept arc widened by hw
+   at both ends: an arc of W + 2 hw (all of the circle when that is pi or more). Over that arc
+   ``cos(delta)`` takes exactly the interval between its values at the arc's ends, widened to
+   1 if the arc contains delta = 0 and to -1 if it contains pi; ``w(delta)`` is continuous
+   except at +-pi/2, where it jumps between +1 and -1, and its range lies between its end
+   values, widened to 0 at delta = 0 or pi (its local extremes there) and to [-1, 1] if the arc
+   contains +-pi/2. So (A, cos delta) lies in a rectangle, and ``A cos(delta)`` between the
+   smallest and largest product of its corners (a product is bilinear: its extremes over a
+   rectangle are at corners); likewise ``B w(delta)``. ``R_s = max(s / s_up, -s / s_low)`` and
+   ``R_beta = |beta| / beta_th`` are convex (piecewise linear) in s, beta, and a convex function
+   of one variable over an interval is largest at an end of it: the largest of the risks at the
+   four corners is a bound on every ground of the cell at every swept heading, and it is exact
+   where the cell holds one plane (A_lo = A_hi, hw = 0: the supremum where w jumps).
 3. The bound is the largest of these over the box's cells: at least the risk at every point of
    the step, including its first instant (start pose, start heading, new control: Algorithm
    1's new control seen at the old pose) and its end (the paper's check of the new state with
@@ -43,10 +52,13 @@ step's speed.
    w = 0 case of 2. A step whose box leaves the bounds or the raster, or meets an untraversable
    cell, is rejected.
 
-The only slack left is that every cell of the box is evaluated with the whole heading arc and
-that the box may include cells the arc misses near its corners. On a uniform slope a straight
-step is checked exactly. ``tests/step_check`` samples random steps on every shipped terrain and
-compares the models evaluated densely along each step with the bound.
+The slack left is that every cell of the box is evaluated with the whole heading arc and all
+of its ground (faces of the cell the step does not touch included), and that the box may
+include cells the arc misses near its corners. On a uniform slope a straight step is checked
+exactly. ``tests/step_check`` samples random steps on every shipped terrain and compares the
+models evaluated densely along each step *on the source surface* with the bound;
+``tests/test_ground.py`` checks the boxes against the source at random points of terrains whose
+creases cross cells (rotated and offset ramps, DEMs with both triangulations, footprints).
 """
 
 from ompl_slip.step_check.hot_path import PyHotPath, hot_path

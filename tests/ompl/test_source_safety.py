@@ -1,0 +1,92 @@
+"""Plans are safe on the ground the user gave, where creases cross raster cells (issue 17).
+
+Each plan is re-checked independently of the package's own verification: the controls are
+integrated again by fine explicit Euler steps and the models are evaluated on the source (the
+mesh's faces through :meth:`MeshGround.gradient_at`; a GeoTIFF's posts with the bilinear surface
+and both triangulations).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ompl_slip import Terrain, plan
+from ompl_slip.synthetic import dem_like_heights, offset_ramp, rotated_ramp, rotated_ramp_scenario
+
+
+def euler_samples(result, n_per_second=200):
+    """x, y, travel heading and |v| of the plan's controls integrated by explicit Euler."""
+    rover = result.problem.rover
+    x, y, th = result.states[0]
+    out = []
+    for (wl, wr), T in zip(result.controls, result.durations):
+        v, w = rover.velocity(wl, wr)
+        n = max(1, int(round(T * n_per_second)))
+        h = T / n
+        for _ in range(n + 1):
+            out.append((x, y, th if v >= 0 else th + math.pi, abs(v)))
+            x, y, th = x + v * math.cos(th) * h, y + v * math.sin(th) * h, th + w * h
+        x, y, th = out[-1][0], out[-1][1], out[-1][2] if v >= 0 else out[-1][2] - math.pi
+    return np.array(out)
+
+
+def source_max_risks(result, gradient_at):
+    """Largest (rho_s, rho_beta) of the models on a source surface along the Euler samples."""
+    p = result.problem
+    s = euler_samples(result)
+    gx, gy = gradient_at(s[:, 0], s[:, 1])
+    assert np.all(np.isfinite(gx)), "the path leaves the source surface"
+    gm = np.arctan(np.hypot(gx, gy))
+    az = np.arctan2(gy, gx)
+    delta = np.abs((s[:, 2] - az + math.pi) % (2 * math.pi) - math.pi)
+    up = delta <= math.pi / 2
+    gamma = np.where(up, gm, -gm)
+    psi = np.where(up, delta, math.pi - delta)
+    assert np.all(p.slip_model.in_domain(gamma))
+    rs, rb = p.risk.risks(*p.slip_model.slip(gamma, psi, s[:, 3] / p.rover.wheel_radius, p.rover.mass))
+    return float(np.max(rs)), float(np.max(rb))
+
+
+@pytest.mark.parametrize("planner", ["RRT", "KPIECE1"])
+def test_rotated_ramp_plans_are_safe_on_the_mesh(planner):
+    """The paper's ramp rotated 30 deg: before the ground sets, verify() passed such paths at
+    rho(R_s) 1.27 on the mesh (the issue's table)."""
+    terrain = Terrain.from_mesh(rotated_ramp(30.0), 0.1)
+    start, goal = rotated_ramp_scenario(30.0)
+    result = plan(terrain, start, goal, planner, time_limit=20.0, seed=3)
+    assert result.status == "Exact solution", result.message
+    ver = result.verify(dt=0.01)
+    assert ver.passed and ver.surface.startswith("mesh faces"), ver
+    rs, rb = source_max_risks(result, terrain.ground.gradient_at)
+    assert rs < 1.0 + 1e-3 and rb < 1.0 + 1e-3      # Euler drifts ~1e-4 m from the exact arcs
+
+
+def test_offset_ramp_optimised_plan_is_safe_on_the_mesh():
+    terrain = Terrain.from_mesh(offset_ramp(0.05), 0.1)
+    result = plan(terrain, (10.0, 3.0, math.pi / 2), (10.0, 17.0), "RRT", time_limit=10.0, seed=2, optimize=3.0)
+    assert result.status == "Exact solution", result.message
+    assert result.verify(dt=0.01).passed
+    rs, rb = source_max_risks(result, terrain.ground.gradient_at)
+    assert rs < 1.0 + 1e-3 and rb < 1.0 + 1e-3
+
+
+def test_geotiff_plan_is_safe_on_both_triangulations(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    from rasterio.transform import from_origin
+
+    z = dem_like_heights(60, 0.5, max_slope_deg=16.0, seed=12).astype("float64")
+    path = tmp_path / "site.tif"
+    with rasterio.open(path, "w", driver="GTiff", width=60, height=60, count=1, dtype="float64",
+                       transform=from_origin(0.0, 30.0, 0.5, 0.5)) as f:
+        f.write(z[::-1], 1)
+    terrain = Terrain.load(path)
+    result = plan(terrain, (3.0, 3.0, math.pi / 4), (27.0, 27.0), "RRT", time_limit=20.0, seed=1, optimize=3.0)
+    assert result.status == "Exact solution", result.message
+    ver = result.verify(dt=0.01)
+    assert ver.passed and "between posts" in ver.surface
+    for surface in ("bilinear", "lower", "upper"):
+        rs, rb = source_max_risks(result, lambda x, y: terrain.ground.gradient_at(x, y, surface))
+        assert rs < 1.0 + 1e-3 and rb < 1.0 + 1e-3, surface

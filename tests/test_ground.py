@@ -1,0 +1,230 @@
+"""The ground definition (ompl_slip.ground): each cell's polar box holds the source's slope and
+azimuth at every point of the cell, on terrains whose creases cross cells; the source lookups."""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from ompl_slip import Terrain
+from ompl_slip.ground import DemGround, MeshGround, polar_box
+from ompl_slip.rasterize import rasterize_triangles
+from ompl_slip.synthetic import dem_like_heights, offset_ramp, rotated_ramp, triangulated_mesh
+
+#: Rounding slack of the containment checks (rad).
+EPS = 1e-9
+
+
+def _slope_az(gx, gy):
+    return np.arctan(np.hypot(gx, gy)), np.arctan2(gy, gx)
+
+
+def assert_in_sets(terrain: Terrain, x, y, gx, gy):
+    """Every (x, y) with ground has its gradient (gx, gy) inside its cell's polar box."""
+    i, j = terrain.cell_index(x, y)
+    sets = terrain.slope_sets[i, j]
+    has = np.isfinite(gx) & np.isfinite(sets[:, 1])
+    g, az = _slope_az(gx[has], gy[has])
+    lo, hi, az_lo, az_hi = sets[has].T
+    assert np.all(g >= lo - EPS) and np.all(g <= hi + EPS)
+    mid, half = 0.5 * (az_lo + az_hi), 0.5 * (az_hi - az_lo)
+    off = np.abs((az - mid + math.pi) % (2 * math.pi) - math.pi)
+    tilted = g > 1e-9
+    assert np.all(off[tilted] <= half[tilted] + EPS)
+    return int(has.sum())
+
+
+def random_points(terrain: Terrain, n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = terrain.bounds
+    return rng.uniform(x0, x1, n), rng.uniform(y0, y1, n)
+
+
+# ---- the polar box by hand -------------------------------------------------------------------
+
+
+def test_polar_box_hand_computed():
+    # gradients of two 10 deg planes, rising along +x and along +y, seen from reference azimuth 0:
+    # |g| = tan 10 deg = 0.176327 for both; angles 0 and pi/2 -> az in [0, pi/2], span pi/2;
+    # gamma_lo = atan(0.176327 * cos(pi/4)) = atan(0.124682) = 7.1072 deg (the hull's nearest
+    # point to the origin, the chord's midpoint) = 7.1071 deg; gamma_hi = 10 deg
+    t = math.tan(math.radians(10.0))
+    out = polar_box(np.array([t]), np.array([t]), np.array([0.0]), np.array([math.pi / 2]),
+                    np.array([False]), np.array([0.0]))
+    lo, hi, az_lo, az_hi = out[0]
+    assert math.degrees(lo) == pytest.approx(7.1071, abs=1e-4)
+    assert math.degrees(hi) == pytest.approx(10.0)
+    assert (az_lo, az_hi) == pytest.approx((0.0, math.pi / 2))
+    # a span of pi or more is the whole turn, and the hull holds level ground: gamma_lo = 0
+    out = polar_box(np.array([t]), np.array([t]), np.array([-2.0]), np.array([1.2]), np.array([False]),
+                    np.array([0.5]))
+    assert out[0, 0] == 0.0 and (out[0, 2], out[0, 3]) == pytest.approx((0.5 - math.pi, 0.5 + math.pi))
+
+
+# ---- DEMs ------------------------------------------------------------------------------------
+
+
+def test_planar_dem_is_one_plane_per_cell(plane_height):
+    h = 0.5
+    c = (np.arange(30) + 0.5) * h
+    gx, gy = np.meshgrid(c, c)
+    terrain = Terrain.from_heightmap(plane_height(gx, gy, 12.0, 40.0), h)
+    s = terrain.slope_sets
+    assert np.allclose(s[..., 0], math.radians(12.0), atol=1e-12)
+    assert np.allclose(s[..., 1], math.radians(12.0), atol=1e-12)
+    assert np.allclose(s[..., 2], math.radians(40.0), atol=1e-12) and np.allclose(s[..., 3], s[..., 2], atol=1e-12)
+    x, y = random_points(terrain, 500, 1)
+    for surface in ("bilinear", "lower", "upper"):
+        g, az = _slope_az(*terrain.ground.gradient_at(x, y, surface))
+        assert np.allclose(g, math.radians(12.0), atol=1e-12) and np.allclose(az, math.radians(40.0), atol=1e-12)
+
+
+@pytest.mark.parametrize("surface", ["bilinear", "lower", "upper"])
+def test_dem_sets_hold_every_surface_through_the_posts(surface):
+    """A DEM-like field at 0.5 m posts: the bilinear surface and both triangulations, at 20k
+    random points (creases everywhere), lie in their cells' boxes."""
+    terrain = Terrain.from_heightmap(dem_like_heights(60, 0.5, seed=5), 0.5)
+    x, y = random_points(terrain, 20000, 2)
+    assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y, surface)) > 19000
+
+
+def test_dem_triangulations_are_corners_of_the_bilinear_box():
+    # one patch: posts z00 = 0, z01 = 1, z10 = 0, z11 = 3 at h = 1 (x along columns):
+    # gx on the lower edge 1, on the upper edge 3; gy on the left edge 0, on the right edge 2.
+    # bilinear at the centre (u = v = 0.5): (2, 1); "lower" (diagonal 00-11): below it (v < u)
+    # the triangle 00, 01, 11: (1, 2); "upper" (diagonal 01-10): below it the triangle 00, 01, 10: (1, 0)
+    g = DemGround(np.array([[0.0, 1.0], [0.0, 3.0]]), 1.0, (0.0, 0.0))
+    assert np.allclose(g.gradient_at(1.0, 1.0), (2.0, 1.0))
+    assert np.allclose(g.gradient_at(1.3, 0.7, "lower"), (1.0, 2.0))
+    assert np.allclose(g.gradient_at(0.7, 0.7, "upper"), (1.0, 0.0))
+    # beyond the posts (the raster's outer half cell) the gradient of the nearest hull point
+    assert np.allclose(g.gradient_at(0.1, 0.1), (1.0, 0.0))
+
+
+def test_dem_cells_meeting_a_missing_post_are_not_ground():
+    z = np.zeros((6, 6))
+    z[3, 3] = np.nan
+    terrain = Terrain.from_heightmap(z, 1.0)
+    dead = ~np.isfinite(terrain.slope_sets[..., 1])
+    # the four patches around post (3, 3) span posts 2-4: cells 2-4 in rows and columns
+    expected = np.zeros((6, 6), dtype=bool)
+    expected[2:5, 2:5] = True
+    assert np.array_equal(dead, expected)
+
+
+def test_geotiff_posts_both_triangulations(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    from rasterio.transform import from_origin
+
+    z = dem_like_heights(50, 0.5, seed=9).astype("float32")
+    path = tmp_path / "site.tif"
+    with rasterio.open(path, "w", driver="GTiff", width=50, height=50, count=1, dtype="float32",
+                       crs="EPSG:32633", transform=from_origin(500000.0, 4000025.0, 0.5, 0.5)) as f:
+        f.write(z[::-1], 1)   # north-up: row 0 is the northern edge
+    terrain = Terrain.load(path)
+    assert isinstance(terrain.ground, DemGround) and "between posts" in terrain.ground.describe()
+    x, y = random_points(terrain, 20000, 3)
+    for surface in ("bilinear", "lower", "upper"):
+        assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y, surface)) > 19000
+
+
+# ---- meshes ----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["rotated", "offset", "triangulated", "crater"])
+def test_mesh_sets_hold_the_face_under_every_point(name, crater):
+    if name == "crater":
+        terrain = crater
+    else:
+        mesh = {"rotated": lambda: rotated_ramp(30.0),
+                "offset": lambda: offset_ramp(0.05),
+                "triangulated": lambda: triangulated_mesh(dem_like_heights(61, 0.4, seed=4), 0.4, seed=1)}[name]()
+        terrain = Terrain.from_mesh(mesh, 0.1)
+    x, y = random_points(terrain, 30000, 4)
+    assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y)) > 15000
+
+
+def test_rotated_ramp_crease_cells_hold_both_faces():
+    """Cells on the rotated ramp's foot hold the level face and the 15 deg face: slope range
+    [0, 15 deg], one azimuth (level ground has none); the raster's centre plane has only one."""
+    terrain = Terrain.from_mesh(rotated_ramp(30.0), 0.1)
+    s = terrain.slope_sets
+    both = np.isfinite(s[..., 1]) & (s[..., 0] < 1e-9) & (np.abs(s[..., 1] - math.radians(15.0)) < 1e-9)
+    assert both.sum() > 100
+    assert np.allclose(s[both, 2], s[both, 3])                          # one uphill azimuth
+    assert np.allclose(s[both, 2], math.radians(120.0), atol=1e-9)       # +y rotated by 30 deg
+
+
+def test_cells_not_covered_by_the_mesh_are_not_ground():
+    # the rotated square leaves the bounding box's corners uncovered; a cell whose corner is off
+    # the mesh has no set, even where its centre is on it
+    terrain = Terrain.from_mesh(rotated_ramp(30.0), 0.1)
+    dead = terrain.mask & ~np.isfinite(terrain.slope_sets[..., 1])
+    assert dead.any()
+    i, j = np.argwhere(dead).T
+    xc, yc = terrain.cell_centres()
+    assert terrain.ground.face_at(xc[j], yc[i]).min() >= 0                # centres on the mesh
+    h = terrain.cell_size
+    corners = [terrain.ground.face_at(xc[j] + dx * h / 2, yc[i] + dy * h / 2)
+               for dx in (-1, 1) for dy in (-1, 1)]
+    assert np.all(np.min(corners, axis=0) < 0)                            # a corner off it
+
+
+def test_face_at_is_the_top_face_the_rasteriser_sees(crater):
+    """At 400 points the face face_at finds gives the height the rasteriser computes there (a
+    point on a shared edge may get either face: the same height)."""
+    g = crater.ground
+    x, y = random_points(crater, 400, 8)
+    top_z = np.empty(x.size)
+    for k in range(x.size):   # a one-cell raster centred on each point
+        z, _ = rasterize_triangles(g.tri, g._n, (x[k] - 0.05, y[k] - 0.05), (1, 1), 0.1)
+        top_z[k] = z[0, 0]
+    f = g.face_at(x, y)
+    assert np.array_equal(f >= 0, np.isfinite(top_z))
+    n, a = g._n[f], g.tri[f, 0]
+    z = a[:, 2] - (n[:, 0] * (x - a[:, 0]) + n[:, 1] * (y - a[:, 1])) / n[:, 2]
+    assert np.allclose(z, top_z, atol=1e-9)
+
+
+def test_mesh_ground_pickles_without_its_index(crater):
+    g = crater.ground
+    g.face_at([10.0], [10.0])
+    copy = pickle.loads(pickle.dumps(g))
+    assert copy._index is None
+    assert np.array_equal(copy.face_at([3.3, 10.0], [4.4, 10.0]), g.face_at([3.3, 10.0], [4.4, 10.0]))
+
+
+def test_mesh_ground_drops_vertical_faces():
+    tri = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 0, 0], [1, 0, 0], [1, 0, 1]]], dtype=float)
+    g = MeshGround(tri)
+    assert len(g.tri) == 1
+
+
+# ---- footprint -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kind", ["mesh", "dem"])
+def test_footprint_sets_hold_the_fitted_plane(kind):
+    """With a footprint the fitted plane's gradient (the weighted mean over the disc, by
+    quadrature on the source) at random points lies in the cell's footprint box."""
+    z = dem_like_heights(41, 0.5, seed=6)
+    if kind == "mesh":
+        terrain = Terrain.from_mesh(triangulated_mesh(z, 0.5, seed=2), 0.25, footprint=(0.8, 0.6))
+    else:
+        terrain = Terrain.from_heightmap(z, 0.5, footprint=(0.8, 0.6))
+    x, y = random_points(terrain, 4000, 7)
+    radius = 0.5 * math.hypot(0.8, 0.6)
+    gx, gy = terrain.ground.footprint_gradient_at(x, y, radius)
+    assert assert_in_sets(terrain, x, y, gx, gy) > 3000
+
+
+def test_footprint_mean_of_a_plane_is_the_plane(plane_height):
+    h = 0.5
+    c = (np.arange(20) + 0.5) * h
+    gx, gy = np.meshgrid(c, c)
+    terrain = Terrain.from_heightmap(plane_height(gx, gy, 9.0, -60.0), h, footprint=(0.7, 0.5))
+    g, az = terrain.source_slope(np.array([5.0, 3.3]), np.array([5.0, 6.1]))
+    assert np.allclose(g, math.radians(9.0), atol=1e-12) and np.allclose(az, math.radians(-60.0), atol=1e-12)
