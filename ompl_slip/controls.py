@@ -32,7 +32,10 @@ lies farther than the control can reach, or at another heading.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any, Callable
+
+import numpy as np
 
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
 from ompl_slip.rover import Rover, body_velocity, wheel_speeds, wrap_angle
@@ -45,7 +48,23 @@ _VALID = CONTROL_CONVENTIONS + ("a callable control -> (v, omega)",)
 WheelSpeeds = tuple[float, float]
 
 
-def wheel_converter(control: str | Callable[[Any], Any], rover: Rover) -> Callable[[Any], WheelSpeeds]:
+def control_pair(out: Any) -> tuple[float, float]:
+    """A user's control as two real numbers (not strings, bytes, booleans or complex);
+    TypeError otherwise."""
+    if isinstance(out, (str, bytes, bytearray)):
+        raise TypeError("a control must be two real numbers")
+    try:
+        a, b = out
+    except (TypeError, ValueError):
+        raise TypeError("a control must be two real numbers") from None
+    for q in (a, b):
+        if isinstance(q, (bool, np.bool_, str, bytes, complex, np.complexfloating)) or not isinstance(q, (numbers.Real, np.number)):
+            raise TypeError("a control must be two real numbers")
+    return float(a), float(b)
+
+
+def wheel_converter(control: str | Callable[[Any], Any], rover: Rover,
+                    check_limits: bool = True) -> Callable[[Any], WheelSpeeds]:
     """The function ``ctrl -> (omega_l, omega_r)`` (rad/s) for a control convention.
 
     Parameters
@@ -55,6 +74,9 @@ def wheel_converter(control: str | Callable[[Any], Any], rover: Rover) -> Callab
         m/s and rad/s.
     rover : Rover
         Its wheel radius and track convert ``(v, omega)``; its wheel limits bound the result.
+    check_limits : bool
+        False: return the wheel speeds whatever the limits (a caller that drops what the rover
+        cannot drive checks them itself).
 
     Returns
     -------
@@ -72,7 +94,7 @@ def wheel_converter(control: str | Callable[[Any], Any], rover: Rover) -> Callab
     isfinite = math.isfinite
 
     def drivable(wl: float, wr: float, what: str, *args: float) -> WheelSpeeds:
-        if lo <= wl <= hi and lo <= wr <= hi:
+        if (lo <= wl <= hi and lo <= wr <= hi) or (not check_limits and isfinite(wl) and isfinite(wr)):
             return wl, wr
         what = "control " + what.format(*args)
         if not (isfinite(wl) and isfinite(wr)):
@@ -89,10 +111,10 @@ def wheel_converter(control: str | Callable[[Any], Any], rover: Rover) -> Callab
         def from_callable(ctrl: Any) -> WheelSpeeds:
             out = user(ctrl)
             try:
-                v, w = (float(q) for q in out)
-            except (TypeError, ValueError):
-                raise ParameterError(f"the control callable must return (v, omega) in m/s and rad/s, "
-                                     f"got {out!r}") from None
+                v, w = control_pair(out)
+            except TypeError:
+                raise ParameterError(f"the control callable must return (v, omega) as two real numbers in m/s "
+                                     f"and rad/s, got {out!r}") from None
             return drivable(*wheel_speeds(v, w, r, d), "(v = {:.4g} m/s, omega = {:.4g} rad/s) from the control callable", v, w)
 
         return from_callable

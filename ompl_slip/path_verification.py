@@ -23,6 +23,7 @@ fraction of failing samples, the segments that fail and the first place it fails
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any, Callable
 
@@ -67,6 +68,9 @@ def _states(states: Any) -> np.ndarray:
     return a
 
 
+UNREACHABLE = ("fail", "error")
+
+
 def wheel_controls(controls: Any, control: str | Callable[[Any], Any], rover: Rover) -> np.ndarray:
     """Controls in a convention (:mod:`ompl_slip.controls`) as a (k, 2) array of wheel speeds, rad/s.
 
@@ -87,7 +91,7 @@ def verify_path(terrain: Terrain, states: Any, controls: Any, durations: Any, *,
                 control: str | Callable[[Any], Any] = "wheels", rover: Rover | None = None,
                 slip_model: SlipModel | None = None, risk: RiskModel | None = None, motion: str = "ideal",
                 step_size: float | None = None, goal: tuple[float, float] | None = None,
-                dt: float = DEFAULT_DT) -> Verification:
+                dt: float = DEFAULT_DT, unreachable: str = "fail") -> Verification:
     """Re-simulate a control path independently and check it (module docstring).
 
     Parameters
@@ -99,7 +103,7 @@ def verify_path(terrain: Terrain, states: Any, controls: Any, durations: Any, *,
         In the convention ``control``.
     durations : (n - 1,) array_like, s
     control : {"wheels", "unicycle"} or callable
-        See :mod:`ompl_slip.controls`; a control the rover cannot drive raises.
+        See :mod:`ompl_slip.controls`.
     rover, slip_model, risk
         Defaults: the paper's rover (50 kg), Table 2, Table 3 with alpha = 0.7.
     motion : {"ideal", "slip"}
@@ -109,14 +113,26 @@ def verify_path(terrain: Terrain, states: Any, controls: Any, durations: Any, *,
         For ``goal_distance`` (NaN without).
     dt : float, s
         Largest spacing between samples.
+    unreachable : {"fail", "error"}
+        A control the rover cannot drive: a failed verification whose ``reason`` names it
+        (``"fail"``), or a ParameterError (``"error"``).
 
     Returns
     -------
     Verification
     """
+    if unreachable not in UNREACHABLE:
+        raise unknown_name("unreachable", unreachable, UNREACHABLE)
     rover, slip_model, risk = _models(terrain, rover, slip_model, risk)
     states = _states(states)
-    wheels = wheel_controls(controls, control, rover)
+    try:
+        wheels = wheel_controls(controls, control, rover)
+    except ParameterError as exc:
+        if unreachable == "error" or "outside the rover's limits" not in str(exc):
+            raise
+        return Verification(passed=False, max_rho_s=math.inf, max_rho_beta=math.inf, min_margin=-math.inf,
+                            off_domain_samples=0, max_state_error=math.nan, goal_distance=math.nan, dt=float(dt),
+                            samples=0, unsafe_fraction=1.0, surface=terrain.ground.describe(), reason=str(exc))
     try:
         durations = np.asarray(durations, dtype=float).reshape(-1)
     except (TypeError, ValueError):

@@ -125,6 +125,9 @@ class Verification:
         Time (s) and position (m) of the first failing sample.
     surface : str
         The ground the risks were evaluated on (:meth:`ompl_slip.ground.Ground.describe`).
+    reason : str
+        Why a path failed without being simulated (a control the rover cannot drive); empty
+        otherwise.
     """
 
     passed: bool
@@ -140,6 +143,7 @@ class Verification:
     unsafe_segments: tuple[int, ...] = ()
     first_unsafe: tuple[float, float, float] | None = None
     surface: str = ""
+    reason: str = ""
 
 
 def judge(traj: "Trajectory", ends: np.ndarray, states: np.ndarray, goal, dt: float,

@@ -82,10 +82,13 @@ def test_state_error_measures_an_euler_propagator(slope15):
     assert 1e-3 < ver.max_state_error < 1e-2 and ver.passed
 
 
-def test_a_control_the_rover_cannot_drive_names_its_index(slope15):
+def test_a_control_the_rover_cannot_drive_fails_verification_naming_its_index(slope15):
     states = np.zeros((3, 3)) + (10.0, 3.0, 0.0)
+    ver = verify_path(slope15, states, [(0.1, 0.0), (0.3, 0.5)], [1.0, 1.0], control="unicycle")
+    assert not ver.passed and ver.samples == 0 and ver.max_rho_s == math.inf
+    assert ver.reason.startswith("controls[1]: control (v = 0.3 m/s, omega = 0.5 rad/s) needs wheel")
     with pytest.raises(ParameterError, match=r"controls\[1\]: control \(v = 0.3 m/s, omega = 0.5 rad/s\) needs wheel"):
-        verify_path(slope15, states, [(0.1, 0.0), (0.3, 0.5)], [1.0, 1.0], control="unicycle")
+        verify_path(slope15, states, [(0.1, 0.0), (0.3, 0.5)], [1.0, 1.0], control="unicycle", unreachable="error")
 
 
 @pytest.mark.parametrize("kwargs, match", [

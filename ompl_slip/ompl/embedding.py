@@ -7,13 +7,30 @@ control setup it then refuses the state: ``unrecorded="error"``). :func:`wrap` d
 
     ss.setStatePropagator(checker.wrap(propagate, control="unicycle"))
 
-After the user's ``propagate(start, control, duration, result)`` the wrapper converts the
-control to the rover's wheel speeds (:mod:`ompl_slip.controls`: ``"wheels"``, ``"unicycle"``
-(v, omega) or a callable ``control -> (v, omega)``; a control the rover cannot drive raises),
-checks that the result is a step that control can make in that time
-(:func:`~ompl_slip.controls.check_step`), and records it with
-:meth:`~ompl_slip.ompl.glue.SlipRiskValidityChecker.record_step`, so ``isValid(result)`` bounds
-the risk over the step exactly as for the checker's own steps.
+The wrapper converts the control to the rover's wheel speeds (:mod:`ompl_slip.controls`:
+``"wheels"``, ``"unicycle"`` (v, omega) or a callable ``control -> (v, omega)`` returning two
+real numbers), runs the user's ``propagate(start, control, duration, result)``, checks that the
+result is a step that control can make in that time and records it as
+:meth:`~ompl_slip.ompl.glue.SlipRiskValidityChecker.record_step` does, so ``isValid(result)``
+bounds the risk over the step exactly as for the checker's own steps. All of that after the
+user's function runs in the compiled hot path (``wrapped_step``; the Python reference
+:meth:`~ompl_slip.step_check.hot_path.PyHotPath.wrapped_step` is the definition).
+
+Controls the rover cannot drive
+-------------------------------
+OMPL's control spaces are boxes; a differential drive's reachable set is a diamond: with wheel
+limits ``[omega_min, omega_max]``, ``(v - omega d / 2) / r`` and ``(v + omega d / 2) / r`` both
+within them, i.e. ``|omega| d / 2 <= r omega_max - v`` (and ``>= ...`` for the lower limit). A box
+that covers the diamond holds unreachable corners; a box inside it gives up speed. OMPL's
+convention for a motion the system cannot make is an invalid motion that the planner discards,
+as for a collision: by default (``unreachable="drop"``) such a step's result is invalid
+(``isValid`` false, so ``propagateWhileValid`` stops there), and so is a result the control
+cannot reach (farther than ``|v| duration``, another heading than ``yaw + omega duration``, or
+more than ``record_margin`` from where the control's arc ends: another direction, the other side
+of the arc; with ``propagator="slip"`` plus the drift any safe slip adds). The checker counts
+them (:class:`WrapStats`, ``checker.wrap_stats``) and logs one warning the first time.
+``unreachable="error"`` raises instead (ParameterError for the control, PlanningError for the
+step), out of the planner's ``solve``.
 
 What moves the state, and what the check covers
 -----------------------------------------------
@@ -37,6 +54,7 @@ re-simulation (:mod:`ompl_slip.path_verification`).
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import Any, Callable, NamedTuple
 
@@ -45,13 +63,15 @@ from ompl import control as oc
 from ompl import geometric as og
 
 from ompl_slip.controls import check_step, wheel_converter
-from ompl_slip.errors import ParameterError
+from ompl_slip.errors import ParameterError, PlanningError, unknown_name
+from ompl_slip.step_check.kernels import WRAP_REASONS
 from ompl_slip.path_verification import verify_geometric_path, verify_path
 from ompl_slip.plan_result import DEFAULT_DT
 from ompl_slip.rover import wrap_angle
 from ompl_slip.trajectory import Verification
 
 Propagator = Callable[[Any, Any, float, Any], None]
+log = logging.getLogger(__name__)
 
 
 class _Pose(NamedTuple):
@@ -72,7 +92,35 @@ class _Pose(NamedTuple):
         return self.yaw
 
 
-def wrap(checker: Any, propagate: Propagator, control: str | Callable[[Any], Any] = "wheels") -> Propagator:
+UNREACHABLE = ("drop", "error")
+
+
+class WrapStats(NamedTuple):
+    """What a checker's wrapped propagators did: ``steps`` in all, ``dropped`` of them (their
+    results made invalid), and ``reasons``: count per reason (:data:`kernels.WRAP_REASONS`)."""
+
+    steps: int
+    dropped: int
+    reasons: dict
+
+    @classmethod
+    def of(cls, counts: list) -> "WrapStats":
+        from ompl_slip.step_check.kernels import WRAP_REASONS
+
+        return cls(int(sum(counts)), int(sum(counts[1:])),
+                   {WRAP_REASONS[k]: int(n) for k, n in enumerate(counts) if k and n})
+
+    def summary(self) -> str:
+        """One line: how many steps were dropped, their share, and why."""
+        if not self.dropped:
+            return f"checker.wrap: {self.steps} steps, none dropped"
+        why = "; ".join(f"{n} {reason}" for reason, n in self.reasons.items())
+        return (f"checker.wrap: dropped {self.dropped} of {self.steps} steps "
+                f"({100.0 * self.dropped / self.steps:.1f} %): {why}")
+
+
+def wrap(checker: Any, propagate: Propagator, control: str | Callable[[Any], Any] = "wheels",
+         unreachable: str = "drop") -> Propagator:
     """A state propagator that runs ``propagate`` and records each step for ``checker``.
 
     Parameters
@@ -84,46 +132,96 @@ def wrap(checker: Any, propagate: Propagator, control: str | Callable[[Any], Any
         convention (module docstring).
     control : {"wheels", "unicycle"} or callable
         The control space's convention (:mod:`ompl_slip.controls`).
+    unreachable : {"drop", "error"}
+        A step the rover cannot make: its result made invalid and counted (``"drop"``, module
+        docstring), or an error raised out of the planner's ``solve``.
 
     Returns
     -------
     callable
-        ``(start, control, duration, result)`` for ``ss.setStatePropagator``. It raises, out of
-        the planner's ``solve``, for a control the rover cannot drive (ParameterError) or a
-        step the control cannot make (PlanningError). A result yaw outside [-pi, pi) is
-        wrapped there (OMPL's SO2 distance assumes it), which leaves the pose unchanged.
+        ``(start, control, duration, result)`` for ``ss.setStatePropagator``. A result yaw
+        outside [-pi, pi) is wrapped there (OMPL's SO2 distance assumes it), which leaves the
+        pose unchanged. A control callable that does not return two real numbers raises
+        ParameterError.
     """
+    if unreachable not in UNREACHABLE:
+        raise unknown_name("unreachable", unreachable, UNREACHABLE)
     to_wheels = wheel_converter(control, checker.rover)
+    counts = checker._wrap_counts
+    strict = unreachable == "error"
     own = checker.propagate
     if propagate is own:
         if control == "wheels":
             return own
-
-        def propagate_own(start: Any, ctrl: Any, duration: float, result: Any) -> None:
-            own(start, to_wheels(ctrl), duration, result)
-
-        return propagate_own
+        return _own_motion(checker, wheel_converter(control, checker.rover, check_limits=False), to_wheels,
+                           counts, strict)
     if not callable(propagate):
         raise ParameterError(f"propagate must be a function (start, control, duration, result), "
                              f"got {type(propagate).__name__}")
-    record = checker.record_step
     rover = checker.rover
     reach = checker.max_step_length() / (rover.max_speed * checker.step_size)
-    pi = math.pi
+    mode, user = (2, control) if callable(control) else ((0, None) if control == "wheels" else (1, None))
+    hot_step = checker._hot.wrapped_step
 
     def wrapped(start: Any, ctrl: Any, duration: float, result: Any) -> None:
-        pose = _Pose(start.getX(), start.getY(), start.getYaw())
-        wl, wr = to_wheels(ctrl)
-        propagate(start, ctrl, duration, result)
-        yaw = result.getYaw()
-        if not -pi <= yaw < pi:
-            yaw = wrap_angle(yaw)
-            result.setYaw(yaw)
-        check_step(pose, (result.getX(), result.getY(), yaw), wl, wr, duration, rover, reach)
-        record(pose, wl, wr, duration, result)
+        if strict:   # the message needs the start pose, which the user's propagate may overwrite
+            pose = _Pose(start.getX(), start.getY(), start.getYaw())
+        try:
+            code = hot_step(start, ctrl, duration, result, propagate, mode, user, reach)
+        except TypeError as exc:
+            if mode == 2 and "two real numbers" in str(exc):
+                raise ParameterError(f"the control callable must return (v, omega) as two real numbers in m/s "
+                                     f"and rad/s, got {user(ctrl)!r}") from None
+            raise
+        counts[code] += 1
+        if code:
+            if strict:
+                _raise_unreachable(to_wheels, ctrl, pose, result, duration, rover, reach)
+            _warn_once(counts, code)
 
     wrapped.__wrapped__ = propagate  # type: ignore[attr-defined]
     return wrapped
+
+
+def _warn_once(counts: list, code: int) -> None:
+    if sum(counts[1:]) == 1:
+        log.warning("checker.wrap: dropping steps the rover cannot make (the first: %s); "
+                    "checker.wrap_stats counts them", WRAP_REASONS[code])
+
+
+def _own_motion(checker: Any, raw: Callable, to_wheels: Callable, counts: list, strict: bool) -> Propagator:
+    """The checker's own motion model driven in another control convention: the control's
+    wheel speeds (``raw``: not limited) drive and record the step exactly; one the rover cannot
+    drive makes the result invalid (``hot.reject``), or raises when ``strict``."""
+    own = checker.propagate
+    reject = checker._hot.reject
+    m = checker.model
+
+    def propagate_own(start: Any, ctrl: Any, duration: float, result: Any) -> None:
+        wl, wr = raw(ctrl)
+        if strict and not (m.omega_lo <= wl <= m.omega_hi and m.omega_lo <= wr <= m.omega_hi):
+            to_wheels(ctrl)   # raises, naming the control
+        pose = (start.getX(), start.getY(), start.getYaw())
+        own(start, (wl, wr), duration, result)
+        if m.omega_lo <= wl <= m.omega_hi and m.omega_lo <= wr <= m.omega_hi:
+            counts[0] += 1
+            return
+        counts[1] += 1
+        end = (result.getX(), result.getY(), result.getYaw())
+        if end != pose:
+            reject(*end)
+        _warn_once(counts, 1)
+
+    return propagate_own
+
+
+def _raise_unreachable(to_wheels, ctrl, pose, result, duration, rover, reach) -> None:
+    """The error of ``unreachable="error"``: the converter's for a control the rover cannot
+    drive, :func:`~ompl_slip.controls.check_step`'s for a step it cannot make."""
+    wl, wr = to_wheels(ctrl)
+    check_step(pose, (result.getX(), result.getY(), result.getYaw()), wl, wr, duration, rover, reach)
+    raise PlanningError("checker.wrap: the step's result is not where the control's arc ends "
+                        "(another direction, or the other side of the arc)")
 
 
 def _se2_states(states: Any) -> np.ndarray:
@@ -132,7 +230,8 @@ def _se2_states(states: Any) -> np.ndarray:
 
 def verify_ompl_path(path: Any, checker: Any, *, control: str | Callable[[Any], Any] = "wheels",
                      motion: str | None = None, goal: tuple[float, float] | None = None,
-                     dt: float = DEFAULT_DT, spacing: float | None = None) -> Verification:
+                     dt: float = DEFAULT_DT, spacing: float | None = None,
+                     unreachable: str = "fail") -> Verification:
     """Re-check an OMPL solution path with the checker's terrain, rover and models.
 
     Parameters
@@ -153,6 +252,9 @@ def verify_ompl_path(path: Any, checker: Any, *, control: str | Callable[[Any], 
         Sample spacing along a geometric path (default half a terrain cell); the path is first
         interpolated by its own state space (Dubins and Reeds-Shepp arcs) at that spacing,
         on a copy.
+    unreachable : {"fail", "error"}
+        A control the rover cannot drive in a control path: a failed verification with the
+        reason, or a ParameterError.
 
     Returns
     -------
@@ -165,7 +267,7 @@ def verify_ompl_path(path: Any, checker: Any, *, control: str | Callable[[Any], 
         durations = np.array(list(path.getControlDurations()), dtype=float)
         return verify_path(checker.terrain, states, controls, durations, control=control,
                            motion=checker.propagator_mode if motion is None else motion,
-                           step_size=checker.step_size, dt=dt, **common)
+                           step_size=checker.step_size, dt=dt, unreachable=unreachable, **common)
     if isinstance(path, og.PathGeometric):
         step = 0.5 * checker.terrain.cell_size if spacing is None else spacing
         dense = og.PathGeometric(path)

@@ -206,6 +206,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
                              compiled=self.compiled)
         self._cells = memoryview(self.table.cells).cast("B").cast("d")
         self._propagate = self._hot.propagate
+        self._wrap_counts = [0] * 6      # per kernels.WRAP_* code, over every wrap() of this checker
         self._target_samplers: list = []
         if isinstance(si, oc.SpaceInformation):
             si.setValidStateSamplerAllocator(_target_sampler_allocator(self._target_samplers))
@@ -239,7 +240,8 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
                                  step_size=self.step_size, max_length=self.max_step_length(),
                                  slip_mode=self.propagator_mode == "slip", nominal_speed=self.nominal_speed,
                                  both=self.direction == "both", straight=TOL.straight_arc, zero=TOL.zero,
-                                 record_margin=self.record_margin)
+                                 record_margin=self.record_margin,
+                                 omega_limits=(r.omega_min - TOL.control_bounds, r.omega_max + TOL.control_bounds))
 
     @property
     def unrecorded(self) -> str:
@@ -347,16 +349,27 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         bs, bb, _, _ = self.step_risks(x, y, yaw, rec)
         return 1.0 - max(bs, bb)
 
-    def wrap(self, propagate: Any, control: Any = "wheels") -> Any:
+    def wrap(self, propagate: Any, control: Any = "wheels", unreachable: str = "drop") -> Any:
         """Your ``propagate(start, control, duration, result)``, recording each step for this checker.
 
         ``ss.setStatePropagator(checker.wrap(propagate, control="unicycle"))``; ``control`` is
-        ``"wheels"``, ``"unicycle"`` (v, omega) or a callable ``control -> (v, omega)``. See
-        :func:`ompl_slip.ompl.embedding.wrap`.
+        ``"wheels"``, ``"unicycle"`` (v, omega) or a callable ``control -> (v, omega)``. A step the
+        rover cannot make (a control outside its wheel limits, a result the control cannot
+        reach) makes its result invalid and is counted in :attr:`wrap_stats`
+        (``unreachable="error"``: raise instead). See :func:`ompl_slip.ompl.embedding.wrap`.
         """
         from ompl_slip.ompl.embedding import wrap
 
-        return wrap(self, propagate, control)
+        return wrap(self, propagate, control, unreachable=unreachable)
+
+    @property
+    def wrap_stats(self) -> "Any":
+        """What the propagators of :meth:`wrap` did so far: a
+        :class:`~ompl_slip.ompl.embedding.WrapStats` (steps, dropped, per reason, and a
+        one-line :meth:`~ompl_slip.ompl.embedding.WrapStats.summary`)."""
+        from ompl_slip.ompl.embedding import WrapStats
+
+        return WrapStats.of(self._wrap_counts)
 
     def free_fraction(self, nx: int, ny: int) -> "np.ndarray":
         """Fraction of each cell of an ``nx`` x ``ny`` grid over the bounds that is traversable.

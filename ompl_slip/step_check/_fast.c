@@ -21,6 +21,10 @@
 
 #define ARC_SLACK 1e-12
 #define BOX_MARGIN 1e-9
+#define STEP_REACH 1e-9
+#define STEP_HEADING 1e-9
+#define STEP_PLACE 1e-6
+enum { WRAP_OK, WRAP_CONTROL, WRAP_NONFINITE, WRAP_FAR, WRAP_TURN, WRAP_PLACE }; /* kernels.WRAP_* */
 #define STRIDE 12 /* risk_table.STRIDE: A, B, cos az, sin az, A_lo, A_hi, B_lo, B_hi, cos/sin mid, cos/sin hw */
 
 typedef struct { /* kernels.Model */
@@ -32,7 +36,7 @@ typedef struct { /* kernels.Model */
     int slip_mode;
     double straight, zero, ts_nom, tb_nom;
     int both;
-    double record_margin;
+    double record_margin, wheel_radius, track, omega_lo, omega_hi;
 } Model;
 
 typedef struct { /* kernels.StepRecord, keyed by the state it produced */
@@ -189,6 +193,42 @@ static int contains(double c0, double s0, double c1, double s1, double cx, doubl
     return (c0 * cy - s0 * cx) >= -e && (cx * s1 - cy * c1) >= -e && (c0 * cx + s0 * cy > 0.0 || c1 * cx + s1 * cy > 0.0);
 }
 
+/* kernels.arc_end */
+static void arc_end(const Model *m, double xs, double ys, double c0, double s0, double c1, double s1, double vx,
+                    double vy, double w, double duration, double *x1, double *y1) {
+    double dth = w * duration;
+    if (-m->straight < dth && dth < m->straight) {
+        double c = c0 - 0.5 * dth * s0, s = s0 + 0.5 * dth * c0;
+        *x1 = xs + (vx * c - vy * s) * duration;
+        *y1 = ys + (vx * s + vy * c) * duration;
+    } else {
+        double k = 1.0 / w;
+        *x1 = xs + (vx * (s1 - s0) + vy * (c1 - c0)) * k;
+        *y1 = ys + (vx * (c0 - c1) + vy * (s1 - s0)) * k;
+    }
+}
+
+/* kernels.wrap_check */
+static int wrap_check(const Model *m, double xs, double ys, double th0, double wl, double wr, double duration,
+                      double x1, double y1, double th1, double reach) {
+    if (!(m->omega_lo <= wl && wl <= m->omega_hi && m->omega_lo <= wr && wr <= m->omega_hi)) return WRAP_CONTROL;
+    if (!(isfinite(x1) && isfinite(y1) && isfinite(th1))) return WRAP_NONFINITE;
+    double v = m->half_r * (wl + wr), w = m->r_over_d * (wr - wl);
+    double length = fabs(v * duration);
+    if (hypot(x1 - xs, y1 - ys) > reach * length * (1.0 + STEP_REACH) + m->zero) return WRAP_FAR;
+    if (fabs(remainder(th1 - th0 - w * duration, 2.0 * M_PI)) > STEP_HEADING) return WRAP_TURN;
+    double c0 = cos(th0), s0 = sin(th0), c1 = cos(th0 + w * duration), s1 = sin(th0 + w * duration), ex, ey;
+    arc_end(m, xs, ys, c0, s0, c1, s1, v, 0.0, w, duration, &ex, &ey);
+    double slack = length * (fabs(w * duration) + STEP_PLACE);
+    if (m->slip_mode) {
+        double s_max = m->inv_s_up < m->inv_s_low ? 1.0 / m->inv_s_up : 1.0 / m->inv_s_low;
+        double beta = 1.0 / m->inv_beta;
+        slack += length * (s_max + (1.0 + s_max) * tan(beta < 1.5 ? beta : 1.5));
+    }
+    if (hypot(x1 - ex, y1 - ey) > slack + m->zero) return WRAP_PLACE;
+    return WRAP_OK;
+}
+
 /* kernels.step; `result` NULL for the checker's own propagation */
 static void step(const Fast *f, double xs, double ys, double th0, double wl, double wr, double duration,
                  const double *result, double out[3], Rec *rec) {
@@ -218,15 +258,7 @@ static void step(const Fast *f, double xs, double ys, double th0, double wl, dou
     double dth = w * duration, th1 = th0 + dth;
     double c1 = cos(th1), s1 = sin(th1), x1, y1;
     int straight = -m->straight < dth && dth < m->straight;
-    if (straight) {
-        double c = c0 - 0.5 * dth * s0, s = s0 + 0.5 * dth * c0;
-        x1 = xs + (vx * c - vy * s) * duration;
-        y1 = ys + (vx * s + vy * c) * duration;
-    } else {
-        double k = 1.0 / w;
-        x1 = xs + (vx * (s1 - s0) + vy * (c1 - c0)) * k;
-        y1 = ys + (vx * (c0 - c1) + vy * (s1 - s0)) * k;
-    }
+    arc_end(m, xs, ys, c0, s0, c1, s1, vx, vy, w, duration, &x1, &y1);
     th1 = fmod(th1, 2.0 * M_PI);
     if (th1 < -M_PI) th1 += 2.0 * M_PI;
     else if (th1 >= M_PI) th1 -= 2.0 * M_PI;
@@ -482,6 +514,115 @@ static PyObject *fast_record_step(Fast *f, PyObject *const *args, Py_ssize_t nar
     Py_RETURN_NONE;
 }
 
+/* a user's control as two real numbers: hot_path.control_pair */
+static int control_pair(PyObject *obj, double *a, double *b) {
+    if (PyUnicode_Check(obj) || PyBytes_Check(obj) || PyByteArray_Check(obj)) goto bad;
+    PyObject *seq = PySequence_Fast(obj, "");
+    if (seq == NULL) goto bad;
+    if (PySequence_Fast_GET_SIZE(seq) != 2) {
+        Py_DECREF(seq);
+        goto bad;
+    }
+    for (int i = 0; i < 2; i++) {
+        PyObject *q = PySequence_Fast_GET_ITEM(seq, i);
+        const char *tn = Py_TYPE(q)->tp_name;
+        if (PyBool_Check(q) || PyUnicode_Check(q) || PyBytes_Check(q) || PyComplex_Check(q)
+            || strcmp(tn, "numpy.bool") == 0 || strcmp(tn, "numpy.bool_") == 0 || strncmp(tn, "numpy.complex", 13) == 0
+            || !(PyFloat_Check(q) || PyLong_Check(q) || PyNumber_Check(q))) {
+            Py_DECREF(seq);
+            goto bad;
+        }
+        double v = PyFloat_AsDouble(q);
+        if (v == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            goto bad;
+        }
+        if (i == 0) *a = v; else *b = v;
+    }
+    Py_DECREF(seq);
+    return 0;
+bad:
+    PyErr_Clear();
+    PyErr_SetString(PyExc_TypeError, "a control must be two real numbers");
+    return -1;
+}
+
+/* hot_path.PyHotPath.wrapped_step */
+static PyObject *fast_wrapped_step(Fast *f, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 8) {
+        PyErr_SetString(PyExc_TypeError, "wrapped_step(start, control, duration, result, propagate, mode, user, reach)");
+        return NULL;
+    }
+    double xs, ys, th0, a, b, duration, x1, y1, th1;
+    long mode = PyLong_AsLong(args[5]);
+    double reach = PyFloat_AsDouble(args[7]);
+    if (PyErr_Occurred() || check_duration(f, args[2], &duration) || get_pose(args[0], &xs, &ys, &th0)) return NULL;
+    if (mode == 2) {
+        PyObject *out = PyObject_CallOneArg(args[6], args[1]);
+        if (out == NULL) return NULL;
+        int bad = control_pair(out, &a, &b);
+        Py_DECREF(out);
+        if (bad) return NULL;
+    } else if (get_index(args[1], 0, &a) || get_index(args[1], 1, &b)) {
+        return NULL;
+    }
+    const Model *m = &f->m;
+    double wl = a, wr = b;
+    if (mode != 0) {
+        double half = 0.5 * m->track * b;
+        wl = (a - half) / m->wheel_radius;
+        wr = (a + half) / m->wheel_radius;
+    }
+    PyObject *r = PyObject_Vectorcall(args[4], args, 4, NULL);
+    if (r == NULL) return NULL;
+    Py_DECREF(r);
+    if (get_pose(args[3], &x1, &y1, &th1)) return NULL;
+    if (!(-M_PI <= th1 && th1 < M_PI)) {
+        th1 = fmod(th1 + M_PI, 2.0 * M_PI);   /* rover.wrap_angle: numpy's (a + pi) mod 2 pi - pi */
+        if (th1 < 0.0) th1 += 2.0 * M_PI;
+        th1 -= M_PI;
+        PyObject *pt = PyFloat_FromDouble(th1);
+        if (pt == NULL) return NULL;
+        PyObject *a2[2] = {args[3], pt};
+        PyObject *r2 = PyObject_VectorcallMethod(s_setYaw, a2, 2 | PY_VECTORCALL_ARGUMENTS_OFFSET, NULL);
+        Py_DECREF(pt);
+        if (r2 == NULL) return NULL;
+        Py_DECREF(r2);
+        if (get_double(args[3], s_getYaw, &th1)) return NULL;
+    }
+    int code = wrap_check(m, xs, ys, th0, wl, wr, duration, x1, y1, th1, reach);
+    Rec rec;
+    if (code != WRAP_OK) {
+        if (!(x1 == xs && y1 == ys && th1 == th0)) {   /* never over the start's own record */
+            rec.key[0] = x1; rec.key[1] = y1; rec.key[2] = th1;
+            rec.omega_l = wl; rec.omega_r = wr;
+            rec.bound_s = rec.bound_beta = rec.rho_s = rec.rho_beta = INFINITY;
+            store_put(f, &rec);
+        }
+        return PyLong_FromLong(code);
+    }
+    double end[3] = {x1, y1, th1}, out[3];
+    step(f, xs, ys, th0, wl, wr, duration, end, out, &rec);
+    store_put(f, &rec);
+    return PyLong_FromLong(WRAP_OK);
+}
+
+static PyObject *fast_reject(Fast *f, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "reject(x, y, yaw)");
+        return NULL;
+    }
+    Rec rec;
+    for (int i = 0; i < 3; i++) {
+        rec.key[i] = PyFloat_AsDouble(args[i]);
+        if (rec.key[i] == -1.0 && PyErr_Occurred()) return NULL;
+    }
+    rec.omega_l = rec.omega_r = NAN;
+    rec.bound_s = rec.bound_beta = rec.rho_s = rec.rho_beta = INFINITY;
+    store_put(f, &rec);
+    Py_RETURN_NONE;
+}
+
 static PyObject *fast_record(Fast *f, PyObject *const *args, Py_ssize_t nargs) {
     double v[3];
     if (nargs != 3) {
@@ -539,17 +680,19 @@ static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
                             "x0", "y0", "inv_cell", "nx", "ny", "xmin", "ymin", "xmax", "ymax",
                             "a3", "a5", "b3", "b5", "inv_s_up", "inv_s_low", "inv_beta", "bias_s", "bias_beta",
                             "half_r", "r_over_d", "max_step", "max_length", "slip_mode", "straight", "zero",
-                            "ts_nom", "tb_nom", "both", "record_margin", NULL};
+                            "ts_nom", "tb_nom", "both", "record_margin", "wheel_radius", "track", "omega_lo",
+                            "omega_hi", NULL};
     PyObject *cells, *on_long, *on_unrec, *rtype;
     Py_ssize_t cap;
     Model m;
     memset(&m, 0, sizeof m);
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OnOOOdddnndddddddddddddddddpddddpd", names, &cells, &cap, &on_long,
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OnOOOdddnndddddddddddddddddpddddpddddd", names, &cells, &cap, &on_long,
                                      &on_unrec, &rtype, &m.x0, &m.y0, &m.inv_cell, &m.nx, &m.ny, &m.xmin, &m.ymin,
                                      &m.xmax, &m.ymax, &m.a3, &m.a5, &m.b3, &m.b5, &m.inv_s_up, &m.inv_s_low,
                                      &m.inv_beta, &m.bias_s, &m.bias_beta, &m.half_r, &m.r_over_d, &m.max_step,
                                      &m.max_length, &m.slip_mode, &m.straight, &m.zero, &m.ts_nom, &m.tb_nom,
-                                     &m.both, &m.record_margin))
+                                     &m.both, &m.record_margin, &m.wheel_radius, &m.track, &m.omega_lo,
+                                     &m.omega_hi))
         return NULL;
     if (cap < 1 || cap > (1 << 28)) {
         PyErr_SetString(PyExc_ValueError, "Fast: capacity must be in [1, 2**28]");
@@ -597,6 +740,9 @@ static PyMethodDef fast_methods[] = {
     {"record_step", (PyCFunction)(void (*)(void))fast_record_step, METH_FASTCALL,
      "record_step(start, omega_l, omega_r, duration, result)"},
     {"record", (PyCFunction)(void (*)(void))fast_record, METH_FASTCALL, "record(x, y, yaw) -> StepRecord or None"},
+    {"reject", (PyCFunction)(void (*)(void))fast_reject, METH_FASTCALL, "reject(x, y, yaw): make a state invalid"},
+    {"wrapped_step", (PyCFunction)(void (*)(void))fast_wrapped_step, METH_FASTCALL,
+     "wrapped_step(start, control, duration, result, propagate, mode, user, reach) -> WRAP_* code"},
     {"pin", (PyCFunction)fast_pin, METH_VARARGS, "pin(x, y, yaw, record)"},
     {"set_on_unrecorded", (PyCFunction)fast_set_on_unrecorded, METH_O, "set_on_unrecorded(callable or None)"},
     {NULL, NULL, 0, NULL},

@@ -21,12 +21,16 @@ consume a record (an ``OrderedDict`` here; a FIFO with a hash index in C). Regis
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from typing import Any, Callable
 
 import numpy as np
 
-from ompl_slip.step_check.kernels import Model, StepRecord, nominal_risks, step
+from ompl_slip.controls import control_pair
+from ompl_slip.rover import wrap_angle
+
+from ompl_slip.step_check.kernels import INF, WRAP_OK, Model, StepRecord, nominal_risks, step, wheels_of, wrap_check
 
 try:  # the optional compiled hot path (built at install time when a C compiler is present)
     from ompl_slip.step_check import _fast
@@ -71,6 +75,40 @@ class PyHotPath:
         x1, y1, th1, rec = step(m, self._cells, start.getX(), start.getY(), start.getYaw(),
                                 omega_l, omega_r, duration, end)
         self._store(end, rec)
+
+    def wrapped_step(self, start: Any, control: Any, duration: float, result: Any, propagate: Callable,
+                     mode: int, user: Callable | None, reach: float) -> int:
+        """One step of a user's ``propagate`` (``checker.wrap``): the control's wheel speeds
+        (``mode`` 0 wheels, 1 unicycle, 2 ``user(control) -> (v, omega)``), the user's step, the
+        result's yaw wrapped to [-pi, pi), then :func:`~ompl_slip.step_check.kernels.wrap_check`:
+        a step the control can make is recorded like :meth:`record_step`'s; any other gets an
+        infinite bound (its result is invalid). Returns the ``WRAP_*`` code."""
+        m = self._model
+        if duration > m.max_step or duration < -m.max_step:
+            self._on_long_step(duration)
+        xs, ys, th0 = start.getX(), start.getY(), start.getYaw()
+        if mode == 2:
+            a, b = control_pair(user(control))
+        else:
+            a, b = float(control[0]), float(control[1])
+        wl, wr = wheels_of(m, mode, a, b)
+        propagate(start, control, duration, result)
+        x1, y1, th1 = result.getX(), result.getY(), result.getYaw()
+        if not -math.pi <= th1 < math.pi:
+            result.setYaw(float(wrap_angle(th1)))
+            th1 = result.getYaw()
+        code = wrap_check(m, xs, ys, th0, wl, wr, duration, x1, y1, th1, reach)
+        if code != WRAP_OK:
+            if (x1, y1, th1) != (xs, ys, th0):   # never over the start's own record
+                self._store((x1, y1, th1), StepRecord(wl, wr, INF, INF, INF, INF))
+            return code
+        *_, rec = step(m, self._cells, xs, ys, th0, wl, wr, duration, (x1, y1, th1))
+        self._store((x1, y1, th1), rec)
+        return WRAP_OK
+
+    def reject(self, x: float, y: float, yaw: float) -> None:
+        """Make the state (x, y, yaw) invalid: a step record with infinite bounds."""
+        self._store((x, y, yaw), StepRecord(math.nan, math.nan, INF, INF, INF, INF))
 
     def is_valid(self, state: Any) -> bool:
         key = (state.getX(), state.getY(), state.getYaw())

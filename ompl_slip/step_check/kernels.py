@@ -19,6 +19,24 @@ INF = math.inf
 ARC_SLACK = 1e-12
 #: Margin (m) added around a step's bounding box against rounding of the arc's points.
 BOX_MARGIN = 1e-9
+#: Relative and absolute (rad) slack of a user's step against the control's reach and turn
+#: (TOL.step_reach, TOL.step_heading; the compiled path has the same numbers).
+STEP_REACH = 1e-9
+STEP_HEADING = 1e-9
+#: Relative slack of a user's step's end against the control's arc end (beyond the sweep's angle).
+STEP_PLACE = 1e-6
+
+#: What a wrapped step of a user's propagator came to (:func:`wrap_check`, ``wrapped_step``):
+#: recorded, or the reason it was dropped (its result is then invalid).
+WRAP_OK, WRAP_CONTROL, WRAP_NONFINITE, WRAP_FAR, WRAP_TURN, WRAP_PLACE = range(6)
+WRAP_REASONS = (
+    "recorded",
+    "a control the rover cannot drive (wheel speeds outside its limits)",
+    "a non-finite result",
+    "a result farther than the control can reach in that time",
+    "a result at another heading than yaw + omega duration",
+    "a result away from where the control's arc ends (another direction, the other side of the arc)",
+)
 
 
 class Model(NamedTuple):
@@ -53,11 +71,16 @@ class Model(NamedTuple):
     tb_nom: float
     both: bool           #: nominal checks take the worse of both travel directions
     record_margin: float = 0.0  #: m, widening of the box of a step someone else propagated (record_step)
+    wheel_radius: float = 1.0   #: m (a user's unicycle controls to wheel speeds)
+    track: float = 1.0          #: m
+    omega_lo: float = -INF      #: rad/s, the rover's wheel-speed limits with TOL.control_bounds
+    omega_hi: float = INF
 
 
 def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius: float, track: float,
               step_size: float, max_length: float, slip_mode: bool, nominal_speed: float, both: bool,
-              straight: float, zero: float, record_margin: float = 0.0) -> Model:
+              straight: float, zero: float, record_margin: float = 0.0,
+              omega_limits: tuple[float, float] = (-INF, INF)) -> Model:
     """The :class:`Model` of a :class:`~ompl_slip.risk_table.RiskTable` for a rover (m), a
     step (s), state-space ``bounds`` (xmin, ymin, xmax, ymax; m) and a nominal speed (m/s)."""
     t = table
@@ -69,7 +92,8 @@ def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius:
         bias_s=t.bias_s, bias_beta=t.bias_beta, half_r=0.5 * wheel_radius, r_over_d=wheel_radius / track,
         max_step=step_size * (1.0 + 1e-9), max_length=max_length, slip_mode=bool(slip_mode), straight=straight,
         zero=zero, ts_nom=math.tanh(t.a3 * om), tb_nom=math.tanh(t.b3 * om), both=bool(both),
-        record_margin=float(record_margin),
+        record_margin=float(record_margin), wheel_radius=float(wheel_radius), track=float(track),
+        omega_lo=float(omega_limits[0]), omega_hi=float(omega_limits[1]),
     )
 
 
@@ -280,15 +304,7 @@ def step(m: Model, cells, xs: float, ys: float, th0: float, wl: float, wr: float
     c1 = math.cos(th1)
     s1 = math.sin(th1)
     straight = -m.straight < dth < m.straight
-    if straight:
-        c = c0 - 0.5 * dth * s0
-        s = s0 + 0.5 * dth * c0
-        x1 = xs + (vx * c - vy * s) * duration
-        y1 = ys + (vx * s + vy * c) * duration
-    else:
-        k = 1.0 / w
-        x1 = xs + (vx * (s1 - s0) + vy * (c1 - c0)) * k
-        y1 = ys + (vx * (c0 - c1) + vy * (s1 - s0)) * k
+    x1, y1 = arc_end(m, xs, ys, c0, s0, c1, s1, vx, vy, w, duration)
     th1 = math.fmod(th1, 2.0 * math.pi)
     if th1 < -math.pi:
         th1 += 2.0 * math.pi
@@ -351,6 +367,65 @@ def step(m: Model, cells, xs: float, ys: float, th0: float, wl: float, wr: float
     if rb > bb:
         bb = rb
     return x1, y1, th1, StepRecord(wl, wr, bs, bb, rs, rb)
+
+
+def arc_end(m: Model, xs: float, ys: float, c0: float, s0: float, c1: float, s1: float, vx: float, vy: float,
+            w: float, duration: float) -> tuple[float, float]:
+    """Where a constant body velocity (vx, vy) at yaw rate w takes the rover in ``duration``
+    from (xs, ys) at heading (c0, s0) to (c1, s1): the exact arc (its expansion about the
+    straight line for turns below ``m.straight``)."""
+    dth = w * duration
+    if -m.straight < dth < m.straight:
+        c = c0 - 0.5 * dth * s0
+        s = s0 + 0.5 * dth * c0
+        return xs + (vx * c - vy * s) * duration, ys + (vx * s + vy * c) * duration
+    k = 1.0 / w
+    return xs + (vx * (s1 - s0) + vy * (c1 - c0)) * k, ys + (vx * (c0 - c1) + vy * (s1 - s0)) * k
+
+
+def wheels_of(m: Model, mode: int, a: float, b: float) -> tuple[float, float]:
+    """Wheel speeds (rad/s) of a user's control: ``mode`` 0, (a, b) = (omega_l, omega_r);
+    otherwise (a, b) = (v, omega) in m/s, rad/s (:func:`ompl_slip.rover.wheel_speeds`)."""
+    if mode == 0:
+        return a, b
+    half = 0.5 * m.track * b
+    return (a - half) / m.wheel_radius, (a + half) / m.wheel_radius
+
+
+def wrap_check(m: Model, xs: float, ys: float, th0: float, wl: float, wr: float, duration: float,
+               x1: float, y1: float, th1: float, reach: float) -> int:
+    """Is (x1, y1, th1) a step that wheel speeds (wl, wr) can make from (xs, ys, th0) in
+    ``duration``? A ``WRAP_*`` code (:data:`WRAP_REASONS`).
+
+    The control is drivable (within ``omega_lo..omega_hi``); the result is finite, no farther
+    than ``reach |v| duration``, at heading ``th0 + omega duration``, and within
+    ``|v| duration (|omega duration| + STEP_PLACE)`` of where the control's ideal arc ends: any
+    integrator whose velocity keeps to the headings the step sweeps (explicit Euler, midpoint,
+    Runge-Kutta) ends there, since its chord differs from the arc's by at most the sweep's angle.
+    With ``slip_mode`` the drift any safe slip adds too: ``|v| duration (s_max + (1 + s_max) tan
+    beta_th)``, s_max the larger slip-ratio threshold.
+    """
+    if not (m.omega_lo <= wl <= m.omega_hi and m.omega_lo <= wr <= m.omega_hi):
+        return WRAP_CONTROL
+    if not (math.isfinite(x1) and math.isfinite(y1) and math.isfinite(th1)):
+        return WRAP_NONFINITE
+    v = m.half_r * (wl + wr)
+    w = m.r_over_d * (wr - wl)
+    length = abs(v * duration)
+    if math.hypot(x1 - xs, y1 - ys) > reach * length * (1.0 + STEP_REACH) + m.zero:
+        return WRAP_FAR
+    if abs(math.remainder(th1 - th0 - w * duration, 2.0 * math.pi)) > STEP_HEADING:
+        return WRAP_TURN
+    c0, s0 = math.cos(th0), math.sin(th0)
+    c1, s1 = math.cos(th0 + w * duration), math.sin(th0 + w * duration)
+    ex, ey = arc_end(m, xs, ys, c0, s0, c1, s1, v, 0.0, w, duration)
+    slack = length * (abs(w * duration) + STEP_PLACE)
+    if m.slip_mode:
+        s_max = 1.0 / m.inv_s_up if m.inv_s_up < m.inv_s_low else 1.0 / m.inv_s_low
+        slack += length * (s_max + (1.0 + s_max) * math.tan(min(1.0 / m.inv_beta, 1.5)))
+    if math.hypot(x1 - ex, y1 - ey) > slack + m.zero:
+        return WRAP_PLACE
+    return WRAP_OK
 
 
 def nominal_risks(m: Model, cells, x: float, y: float, yaw: float) -> tuple[float, float]:

@@ -11,7 +11,7 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import geometric as og
 
-from ompl_slip import ParameterError, PlanningError, Rover, SlipRiskValidityChecker, UnrecordedStateError
+from ompl_slip import ParameterError, PlanningError, Rover, SlipRiskValidityChecker, UnknownNameError, UnrecordedStateError
 from ompl_slip.ompl.embedding import verify_ompl_path
 from ompl_slip.path_verification import verify_geometric_path, verify_path
 from ompl_slip.rover import arc_displacement, wheel_speeds, wrap_angle
@@ -140,26 +140,68 @@ def test_a_result_yaw_beyond_pi_is_wrapped(make_setup):
     assert chk.isValid(r) is True
 
 
-def test_a_step_the_control_cannot_make_is_refused(make_setup):
+def twice_as_far(start, control, duration, result):
+    euler(start, (2 * control[0], control[1]), duration, result)
+
+
+def other_heading(start, control, duration, result):
+    euler(start, control, duration, result)
+    result.setYaw(result.getYaw() + 0.1)
+
+
+def sideways(start, control, duration, result):
+    """The issue's broken propagator: moves |v| dt perpendicular to the heading, turns omega dt."""
+    v, w, yaw = control[0], control[1], start.getYaw()
+    result.setX(start.getX() - abs(v) * duration * math.sin(yaw))
+    result.setY(start.getY() + abs(v) * duration * math.cos(yaw))
+    result.setYaw(yaw + w * duration)
+
+
+def test_a_step_the_rover_cannot_make_is_dropped_and_counted(make_setup):
+    """OMPL's convention for a motion the system cannot make: the result is invalid, the planner
+    drops it; the checker counts each reason."""
     st = make_setup()
     chk = st.checker
+    s = st.state()
+    for propagate, ctrl in ((twice_as_far, (0.2, 0.0)), (other_heading, (0.2, 0.0)), (sideways, (0.2, 0.0)),
+                            (euler, (0.3, 1.0))):   # (0.3, 1.0): wheels (0.3 -+ 0.25) / 0.168, beyond 0.425 / 0.168
+        r = st.state()
+        chk.wrap(propagate, control="unicycle")(s, ctrl, STEP, r)
+        assert chk.isValid(r) is False, propagate.__name__
+    r = st.state()
+    chk.wrap(euler, control="unicycle")(s, (0.2, 0.1), STEP, r)
+    assert chk.isValid(r) is True
+    stats = chk.wrap_stats
+    assert (stats.steps, stats.dropped) == (5, 4)
+    assert set(stats.reasons.values()) == {1}
+    assert any("cannot drive" in k for k in stats.reasons) and any("another direction" in k for k in stats.reasons)
+    assert stats.summary().startswith("checker.wrap: dropped 4 of 5 steps (80.0 %): ")
 
-    def twice_as_far(start, control, duration, result):
-        euler(start, (2 * control[0], control[1]), duration, result)
 
-    def other_heading(start, control, duration, result):
-        euler(start, control, duration, result)
-        result.setYaw(result.getYaw() + 0.1)
-
+def test_unreachable_error_keeps_the_raising_behaviour(make_setup):
+    st = make_setup()
+    chk = st.checker
     s, r = st.state(), st.state()
     with pytest.raises(PlanningError, match=r"moved the rover 0.04 m in 0.1 s, farther than the control can take it"):
-        chk.wrap(twice_as_far, control="unicycle")(s, (0.2, 0.0), STEP, r)
+        chk.wrap(twice_as_far, control="unicycle", unreachable="error")(s, (0.2, 0.0), STEP, r)
     with pytest.raises(PlanningError, match=r"0.1 rad away from yaw \+ omega duration"):
-        chk.wrap(other_heading, control="unicycle")(s, (0.2, 0.0), STEP, r)
+        chk.wrap(other_heading, control="unicycle", unreachable="error")(s, (0.2, 0.0), STEP, r)
+    with pytest.raises(PlanningError, match="not where the control's arc ends"):
+        chk.wrap(sideways, control="unicycle", unreachable="error")(s, (0.2, 0.0), STEP, r)
     with pytest.raises(PlanningError, match="longer than the checker's step_size"):
         chk.wrap(euler, control="unicycle")(s, (0.2, 0.0), 2 * STEP, r)
     with pytest.raises(ParameterError, match=r"control \(v = 0.3 m/s, omega = 1 rad/s\) needs wheel speeds"):
-        chk.wrap(euler, control="unicycle")(s, (0.3, 1.0), STEP, r)
+        chk.wrap(euler, control="unicycle", unreachable="error")(s, (0.3, 1.0), STEP, r)
+    with pytest.raises(UnknownNameError, match=r"unknown unreachable 'ignore'; valid: drop, error"):
+        chk.wrap(euler, control="unicycle", unreachable="ignore")
+
+
+@pytest.mark.parametrize("out", ["01", b"01", (True, 0.1), ("0.1", 0.0), (0.1, 1j), 3, (0.1,), None])
+def test_a_control_callable_must_return_two_real_numbers(make_setup, out):
+    st = make_setup()
+    s, r = st.state(), st.state()
+    with pytest.raises(ParameterError, match=r"the control callable must return \(v, omega\) as two real numbers"):
+        st.checker.wrap(euler, control=lambda c: out)(s, (0.1, 0.0), STEP, r)
 
 
 def test_a_slip_aware_checker_covers_a_user_model_that_outruns_the_wheels(make_setup):
@@ -172,8 +214,8 @@ def test_a_slip_aware_checker_covers_a_user_model_that_outruns_the_wheels(make_s
     s, r = slip.state(), slip.state()
     slip.checker.wrap(faster, control="unicycle")(s, (0.2, 0.0), STEP, r)
     assert slip.checker.isValid(r) is True
-    with pytest.raises(PlanningError, match="farther than the control can take it"):
-        ideal.checker.wrap(faster, control="unicycle")(s, (0.2, 0.0), STEP, r)
+    ideal.checker.wrap(faster, control="unicycle")(s, (0.2, 0.0), STEP, r)
+    assert ideal.checker.isValid(r) is False and ideal.checker.wrap_stats.dropped == 1
 
 
 def test_the_checkers_own_propagator_in_other_conventions(make_setup):
