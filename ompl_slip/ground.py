@@ -115,21 +115,25 @@ class _Fold:
 def polar_box(m_lo, m_hi, o_lo, o_hi, dead, ref) -> NDArray[np.float64]:
     """The polar box (module docstring) from folded statistics (min/max |g|, min/max angle from
     ``ref``): (n, 4) gamma_lo, gamma_hi, az_lo, az_hi, rad."""
-    out = np.full((np.size(m_lo), 4), np.nan)
+    m_lo, m_hi, o_lo, o_hi = (np.asarray(a, dtype=float) for a in (m_lo, m_hi, o_lo, o_hi))
+    out = np.empty((m_lo.size, 4))
     ok = np.isfinite(m_hi) & ~np.asarray(dead, dtype=bool)
     has_dir = np.isfinite(o_lo)
     lo_off = np.where(has_dir, o_lo, 0.0)
     hi_off = np.where(has_dir, o_hi, 0.0)
     span = hi_off - lo_off
     whole = span >= math.pi
-    lo_off = np.where(whole, -math.pi, lo_off)
-    hi_off = np.where(whole, math.pi, hi_off)
+    np.copyto(lo_off, -math.pi, where=whole)
+    np.copyto(hi_off, math.pi, where=whole)
     m = np.where(np.isfinite(m_lo), m_lo, 0.0)
-    lo = np.where(whole, 0.0, m * np.cos(0.5 * np.minimum(span, math.pi)))
-    out[ok, 0] = np.arctan(lo[ok])
-    out[ok, 1] = np.arctan(m_hi[ok])
-    out[ok, 2] = (ref + lo_off)[ok]
-    out[ok, 3] = (ref + hi_off)[ok]
+    np.multiply(m, np.cos(0.5 * np.minimum(span, math.pi)), out=m)
+    np.copyto(m, 0.0, where=whole)
+    nan = ~ok
+    out[:, 0] = np.arctan(m)
+    out[:, 1] = np.arctan(np.where(ok, m_hi, 0.0))
+    out[:, 2] = ref + lo_off
+    out[:, 3] = ref + hi_off
+    out[nan] = np.nan
     return out
 
 
@@ -266,22 +270,26 @@ class DemGround(Ground):
         self.z = np.asarray(heights, dtype=float)
         self.h = float(cell_size)
         self.origin = (float(origin[0]), float(origin[1]))
+
+    @property
+    def patches(self) -> tuple[int, int]:
+        """(rows, columns) of patches between the posts (0 when fewer than 2 x 2 posts)."""
         ny, nx = self.z.shape
-        z = self.z
-        h = self.h
-        if ny >= 2 and nx >= 2:
-            # per patch (ny - 1, nx - 1): gx on its lower and upper x-edges, gy on its left and right
-            self._gx = np.stack([(z[:-1, 1:] - z[:-1, :-1]) / h, (z[1:, 1:] - z[1:, :-1]) / h], -1)
-            self._gy = np.stack([(z[1:, :-1] - z[:-1, :-1]) / h, (z[1:, 1:] - z[:-1, 1:]) / h], -1)
-        else:   # fewer than 2 x 2 posts: no patch, no surface
-            self._gx = np.full((max(ny - 1, 0), max(nx - 1, 0), 2), np.nan)
-            self._gy = self._gx.copy()
+        return (ny - 1, nx - 1) if ny >= 2 and nx >= 2 else (0, 0)
+
+    def edge_gradients(self, pi, pj):
+        """Of patches (pi, pj) (arrays): gx on their lower and upper x-edges and gy on their left
+        and right y-edges, each (..., 2); NaN where a post is missing."""
+        z, h = self.z, self.h
+        z00, z01, z10, z11 = z[pi, pj], z[pi, pj + 1], z[pi + 1, pj], z[pi + 1, pj + 1]
+        return (np.stack([(z01 - z00) / h, (z11 - z10) / h], -1),
+                np.stack([(z10 - z00) / h, (z11 - z01) / h], -1))
 
     def _patch(self, x, y):
         """Patch (pi, pj) under points (clamped to the posts' hull) and the clamped local u, v."""
         px = (np.asarray(x, dtype=float) - self.origin[0]) / self.h - 0.5
         py = (np.asarray(y, dtype=float) - self.origin[1]) / self.h - 0.5
-        npy, npx = self._gx.shape[:2]
+        npy, npx = self.patches
         pj = np.clip(np.floor(np.nan_to_num(px, nan=-1.0)), 0, max(npx - 1, 0)).astype(np.int64)
         pi = np.clip(np.floor(np.nan_to_num(py, nan=-1.0)), 0, max(npy - 1, 0)).astype(np.int64)
         u = np.clip(px - pj, 0.0, 1.0)
@@ -296,11 +304,10 @@ class DemGround(Ground):
         other diagonal)."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         pi, pj, u, v, inside = self._patch(x, y)
-        if not self._gx.size:
+        if self.patches[0] == 0:
             nan = np.full(x.shape, np.nan)
             return nan, nan.copy()
-        gxe = self._gx[pi, pj]     # (..., 2): lower, upper x-edge
-        gye = self._gy[pi, pj]     # (..., 2): left, right y-edge
+        gxe, gye = self.edge_gradients(pi, pj)   # (..., 2): lower, upper x-edge; left, right y-edge
         if surface == "bilinear":
             gx = gxe[..., 0] * (1.0 - v) + gxe[..., 1] * v
             gy = gye[..., 0] * (1.0 - u) + gye[..., 1] * u
@@ -316,9 +323,77 @@ class DemGround(Ground):
             raise ValueError(f"surface must be 'bilinear', 'lower' or 'upper', got {surface!r}")
         return np.where(inside, gx, np.nan), np.where(inside, gy, np.nan)
 
+    def cell_sets(self, origin, shape, cell_size, reference, radius=0.0):
+        if radius == 0.0 and self._is_post_raster(origin, shape, cell_size) and self.patches[0] > 0:
+            return self._post_cell_sets(np.nan_to_num(np.asarray(reference, dtype=float), nan=0.0))
+        return super().cell_sets(origin, shape, cell_size, reference, radius)
+
+    def _is_post_raster(self, origin, shape, cell_size) -> bool:
+        return (tuple(shape) == self.z.shape and float(cell_size) == self.h
+                and (float(origin[0]), float(origin[1])) == self.origin)
+
+    def _post_cell_sets(self, ref: NDArray[np.float64]) -> NDArray[np.float64]:
+        """:meth:`cell_sets` of the raster whose cell centres are the posts, vectorised by patch:
+        cell (i, j) meets the patches (i - 1 .. i, j - 1 .. j), clamped at the edges. Each
+        patch's four box corners give its |g| range and an azimuth interval (measured from its
+        first tilted corner); a cell takes the union over its patches, measured from its own
+        reference. Sound like the general path (tests compare the two)."""
+        ny, nx = self.z.shape
+        z, h = self.z, self.h
+        gxe = ((z[:-1, 1:] - z[:-1, :-1]) / h, (z[1:, 1:] - z[1:, :-1]) / h)
+        gye = ((z[1:, :-1] - z[:-1, :-1]) / h, (z[1:, 1:] - z[:-1, 1:]) / h)
+        mags, angs = [], []
+        for gx in gxe:
+            for gy in gye:
+                mags.append(np.hypot(gx, gy))
+                angs.append(np.where(mags[-1] > TOL.zero, np.arctan2(gy, gx), np.nan))
+        del gxe, gye
+        m_lo = np.minimum(np.minimum(mags[0], mags[1]), np.minimum(mags[2], mags[3]))   # NaN propagates
+        m_hi = np.maximum(np.maximum(mags[0], mags[1]), np.maximum(mags[2], mags[3]))
+        del mags
+        base = angs[0]
+        for a in angs[1:]:
+            base = np.where(np.isnan(base), a, base)            # the first tilted corner's azimuth
+        p_lo = np.full(base.shape, np.nan)
+        p_hi = np.full(base.shape, np.nan)
+        for a in angs:
+            d = a - base                                          # in (-2 pi, 2 pi): wrap once
+            d -= 2.0 * math.pi * (d > math.pi)
+            d += 2.0 * math.pi * (d <= -math.pi)
+            np.fmin(p_lo, d, out=p_lo)
+            np.fmax(p_hi, d, out=p_hi)
+        del angs
+        p_lo += base                                              # the patch's interval, absolute
+        p_hi += base
+
+        def padded(a):   # row/column k + 1 is patch k, edge patches repeated: cell i sees i, i + 1
+            return np.pad(a, 1, mode="edge")
+
+        m_lo, m_hi, p_lo, p_hi = padded(m_lo), padded(m_hi), padded(p_lo), padded(p_hi)
+        c_lo = np.full((ny, nx), np.inf)
+        c_hi = np.full((ny, nx), -np.inf)
+        o_lo = np.full((ny, nx), np.inf)
+        o_hi = np.full((ny, nx), -np.inf)
+        lo = np.empty((ny, nx))
+        for di in (0, 1):
+            for dj in (0, 1):
+                window = (slice(di, di + ny), slice(dj, dj + nx))
+                np.minimum(c_lo, m_lo[window], out=c_lo)
+                np.maximum(c_hi, m_hi[window], out=c_hi)
+                np.subtract(p_lo[window], ref, out=lo)            # the interval from the cell's reference
+                lo += math.pi
+                np.mod(lo, 2.0 * math.pi, out=lo)
+                lo -= math.pi
+                np.fmin(o_lo, lo, out=o_lo)                       # fmin: a level patch has no direction
+                lo += p_hi[window] - p_lo[window]
+                np.fmax(o_hi, lo, out=o_hi)
+        dead = ~np.isfinite(c_hi)
+        return polar_box(c_lo.ravel(), c_hi.ravel(), o_lo.ravel(), o_hi.ravel(), dead.ravel(),
+                         ref.ravel()).reshape(ny, nx, 4)
+
     def _fold_cells(self, fold, origin, shape, h, pad, own):
         ny, nx = shape
-        npy, npx = self._gx.shape[:2]
+        npy, npx = self.patches
         if npy == 0 or npx == 0:
             fold.dead[:] = True
             return
@@ -346,7 +421,7 @@ class DemGround(Ground):
                 ok = oki[:, None] & (pj <= pj_hi)[None, :]
                 P, Q = np.broadcast_arrays(pi[:, None], pj[None, :])
                 c, P, Q = cell[ok], P[ok], Q[ok]
-                gxe, gye = self._gx[P, Q], self._gy[P, Q]
+                gxe, gye = self.edge_gradients(P, Q)
                 if not own:   # footprint: patches without ground are left out of the mean
                     fin = np.isfinite(gxe).all(-1) & np.isfinite(gye).all(-1)
                     c, gxe, gye = c[fin], gxe[fin], gye[fin]
