@@ -3,9 +3,15 @@
 1. ``control``: a control ``oc.SimpleSetup`` you build yourself on an SE2 state space, with the
    planner you choose (here ``oc.EST``), our checker and our propagator (wheel-speed controls).
 2. ``unicycle``: the structure of OMPL's own demo ``RigidBodyPlanningWithControls``: unicycle
-   controls (v, omega), your own ``propagate`` (an explicit Euler step, as the demo's), and our
-   checker wrapped around it (``checker.wrap(propagate, control="unicycle")``) so that it
-   checks every state at the speed and turn rate that really produced it.
+   controls (v, omega) in the demo's box, unchanged (v in [0, 0.3] m/s, omega in [-0.5, 0.5]
+   rad/s), your own ``propagate`` (an explicit Euler step, as the demo's), and our checker
+   wrapped around it (``checker.wrap(propagate, control="unicycle")``) so that it checks every
+   state at the speed and turn rate that really produced it, on the paper's rover. Its wheels
+   reach a diamond inside that box (both wheel speeds (v -+ omega d / 2) / r within [0, 1.786]
+   rad/s: |omega| <= 2 v / d and |omega| <= 2 (0.3 - v) / d): the wrapper drops the box's
+   corners the rover cannot drive, as OMPL drops a motion a system cannot make, and says how
+   many it dropped. ``--planner`` RRT, KPIECE1, EST (OMPL's) or SST (this package's, the wheel
+   has no SST constructor).
 3. ``geometric``: an ``og.SimpleSetup`` on a Dubins state space with ``og.RRTConnect``; with no
    controls, the checker evaluates each state at a nominal speed, and the path is safe only if
    it is driven at that speed.
@@ -47,13 +53,13 @@ UNICYCLE_STEP = 0.1         # s, the demo's propagation step
 # Controls held 1 to 100 steps (0.1 to 10 s; OMPL's default is 1 to 10): next to the ramp's
 # edges the step bound accepts only a few cm/s, and one slow control then crosses an edge.
 UNICYCLE_STEPS = (1, 100)
-# The paper's rover (r = 0.168 m, d = 0.5 m) with wheel motors that can drive that box: the
-# wheel speeds (v -+ omega d / 2) / r range from (0 - 0.125) / 0.168 = -0.744 rad/s (turning
-# on the spot) to (0.3 + 0.125) / 0.168 = 2.530 rad/s (the outer wheel of a fast turn). The
-# paper's own limits (0 .. 1.786 rad/s) cannot: checker.wrap refuses such controls.
-_PAPER = Rover()
-UNICYCLE_ROVER = Rover(mass=MASS, omega_min=_PAPER.wheel_speeds(V_RANGE[0], OMEGA_RANGE[1])[0],
-                       omega_max=_PAPER.wheel_speeds(V_RANGE[1], OMEGA_RANGE[1])[1])
+# The paper's rover (r = 0.168 m, d = 0.5 m, wheels 0 .. 0.3 / 0.168 = 1.786 rad/s): the box's
+# wheel speeds range from (0 - 0.125) / 0.168 = -0.744 rad/s (turning on the spot) to
+# (0.3 + 0.125) / 0.168 = 2.530 rad/s (the outer wheel of a fast turn), so part of the box is
+# out of its reach; checker.wrap drops those steps (their results are invalid).
+UNICYCLE_ROVER = Rover(mass=MASS)
+#: The planners of the unicycle case: OMPL's classes, and this package's SST.
+UNICYCLE_PLANNERS = ("RRT", "KPIECE1", "EST", "SST")
 
 
 def se2_bounds(space, terrain: Terrain) -> None:
@@ -128,10 +134,12 @@ def propagate(start, control, duration, state):
 
 
 def unicycle_setup(terrain: Terrain, planner: str = "RRT", time_limit: float = 20.0, *,
-                   rover: Rover = UNICYCLE_ROVER, wrap: bool = True, **checker_options) -> dict:
+                   rover: Rover = UNICYCLE_ROVER, wrap: bool = True, seed: int | None = None,
+                   unreachable: str = "drop", **checker_options) -> dict:
     """OMPL's RigidBodyPlanningWithControls structure on the terrain, with our checker.
 
-    ``planner`` names any OMPL control planner class (``oc.RRT``, ``oc.KPIECE1``, ``oc.EST``).
+    ``planner`` names an OMPL control planner class (``oc.RRT``, ``oc.KPIECE1``, ``oc.EST``) or
+    ``"SST"`` (:class:`ompl_slip.ompl.sst.SST`, seeded with ``seed``).
     ``wrap=False`` sets the bare propagator, as the issue that asked for ``wrap`` did: the
     checker then cannot see the controls and, in this control setup, refuses the first state
     it did not record (or checks it at ``nominal_speed`` with ``unrecorded="nominal"``).
@@ -154,12 +162,19 @@ def unicycle_setup(terrain: Terrain, planner: str = "RRT", time_limit: float = 2
     si.setMinMaxControlDuration(*UNICYCLE_STEPS)
     checker = SlipRiskValidityChecker(si, terrain, rover, **checker_options)
     ss.setStateValidityChecker(checker)
-    ss.setStatePropagator(checker.wrap(propagate, control="unicycle") if wrap else propagate)
+    ss.setStatePropagator(checker.wrap(propagate, control="unicycle", unreachable=unreachable) if wrap else propagate)
     start_and_goal(ss, space, checker)
-    ss.setPlanner(getattr(oc, planner)(si))
+    if planner == "SST":
+        from ompl_slip.ompl.sst import SST
+
+        ss.setPlanner(SST(si, seed=seed, selection_radius=0.2, pruning_radius=0.05, control_samples=10))
+    else:
+        ss.setPlanner(getattr(oc, planner)(si))
     # the bound's rover: forward only, up to the box's top speed V_RANGE[1] (0.3 m/s = the paper's)
     top_speed = Rover(mass=rover.mass, omega_min=0.0, omega_max=V_RANGE[1] / rover.wheel_radius)
     out = solved(ss, ss.solve(time_limit), checker, "unicycle", top_speed)
+    stats = checker.wrap_stats
+    out["dropped"] = f"{stats.dropped}/{stats.steps}"
     if out["exact"]:
         path = ss.getSolutionPath()
         out["states"] = [[s.getX(), s.getY(), s.getYaw()] for s in path.getStates()]
@@ -203,8 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=None, help="seed OMPL's generator (once per process)")
     parser.add_argument("--time", type=float, default=20.0, help="time limit per solve, s (default 20)")
     args = parser.parse_args(argv)
-    if args.planner not in ("RRT", "KPIECE1", "EST"):
-        parser.error(f"--planner: one of RRT, KPIECE1, EST, got {args.planner!r}")
+    if args.planner not in UNICYCLE_PLANNERS:
+        parser.error(f"--planner: one of {', '.join(UNICYCLE_PLANNERS)}, got {args.planner!r}")
     if args.seed is not None and not seeding.seed_ompl(args.seed):
         print(f"warning: OMPL's generator was used before in this process; seed {args.seed} has no effect")
     seeding.mark_used()
@@ -212,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     terrain = Terrain.load(TERRAIN)
     run = {
         "control (oc.EST)": lambda: control_setup(terrain, Rover(mass=MASS), args.time),
-        f"unicycle (oc.{args.planner}, wrapped)": lambda: unicycle_setup(terrain, args.planner, args.time),
+        f"unicycle ({args.planner}, wrapped)": lambda: unicycle_setup(terrain, args.planner, args.time, seed=args.seed),
         "geometric (Dubins, og.RRTConnect)": lambda: geometric_setup(terrain, args.time),
     }
     chosen = CASES if args.case == "all" else (args.case,)

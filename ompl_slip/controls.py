@@ -22,11 +22,11 @@ describe the rover's real wheel limits with ``Rover(omega_min=..., omega_max=...
 A user's step
 -------------
 The checker bounds the risk over a step from what the commanded control can do in that time:
-the rover stays within ``|v| duration`` of where it started (the step's cells) and its heading
-turns from ``yaw`` to ``yaw + omega duration`` (the swept headings). A propagator that is not
-an exact arc (explicit Euler, Runge-Kutta) still moves the rover no farther than that and
-through those headings, so the bound covers it; :func:`check_step` refuses a step whose result
-lies farther than the control can reach, or at another heading.
+the rover stays within ``|v| duration`` of where it started (the step's cells), its heading
+turns from ``yaw`` to ``yaw + omega duration`` (the swept headings), and it ends near the
+control's arc. A propagator that is not an exact arc (explicit Euler, Runge-Kutta) still does,
+so the bound covers it; :func:`ompl_slip.step_check.kernels.wrap_check` (the definition, run
+by ``checker.wrap``) refuses any other result.
 """
 
 from __future__ import annotations
@@ -37,8 +37,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ompl_slip.errors import ParameterError, PlanningError, unknown_name
-from ompl_slip.rover import Rover, body_velocity, wheel_speeds, wrap_angle
+from ompl_slip.errors import ParameterError, unknown_name
+from ompl_slip.rover import Rover, wheel_speeds
 from ompl_slip.tolerances import TOL
 
 #: The named control conventions (a callable ``control -> (v, omega)`` is the third kind).
@@ -131,49 +131,3 @@ def wheel_converter(control: str | Callable[[Any], Any], rover: Rover,
 
         return from_wheels
     raise unknown_name("control convention", control, _VALID)
-
-
-def check_step(start: tuple[float, float, float], result: tuple[float, float, float], omega_l: float,
-               omega_r: float, duration: float, rover: Rover, reach: float = 1.0) -> None:
-    """Refuse a propagated step the control could not have made (module docstring).
-
-    Parameters
-    ----------
-    start, result : (x, y, yaw)
-        Poses before and after the step, m, m, rad.
-    omega_l, omega_r : float, rad/s
-        The step's wheel speeds.
-    duration : float, s
-    rover : Rover
-    reach : float
-        How far the motion model may move the rover per metre commanded: 1 for the ideal
-        kinematics of Eq. 14, more for a slip-aware model that can outrun the wheels downhill
-        (see :meth:`SlipRiskValidityChecker.max_step_length`).
-
-    Raises
-    ------
-    PlanningError
-        The result is not finite, lies farther from the start than ``reach |v| |duration|``
-        (plus ``TOL.step_reach`` relative), or its heading differs from
-        ``yaw + omega duration`` by more than ``TOL.step_heading``.
-    """
-    x0, y0, th0 = start
-    x1, y1, th1 = result
-    if not (math.isfinite(x1) and math.isfinite(y1) and math.isfinite(th1)):
-        raise PlanningError(f"checker.wrap: your propagator returned a non-finite state ({x1!r}, {y1!r}, yaw {th1!r})")
-    v, w = body_velocity(omega_l, omega_r, rover.wheel_radius, rover.track)
-    moved = math.hypot(x1 - x0, y1 - y0)
-    can = reach * abs(v * duration)
-    if moved > can * (1.0 + TOL.step_reach) + TOL.zero:
-        raise PlanningError(
-            f"checker.wrap: your propagator moved the rover {moved:.6g} m in {duration:g} s, farther than the "
-            f"control can take it ({can:.6g} m at v = {v:.4g} m/s): the risk bound covers only what the "
-            f"control can reach, so this step is refused"
-        )
-    off = abs(wrap_angle(th1 - th0 - w * duration))
-    if off > TOL.step_heading:
-        raise PlanningError(
-            f"checker.wrap: your propagator turned the rover to yaw {th1:.6g} rad, {off:.3g} rad away from "
-            f"yaw + omega duration = {th0 + w * duration:.6g} rad: the risk bound covers only the headings "
-            f"the control sweeps, so this step is refused"
-        )

@@ -6,8 +6,10 @@ import math
 
 import pytest
 
-from ompl_slip import ParameterError, PlanningError, Rover, UnknownNameError
-from ompl_slip.controls import CONTROL_CONVENTIONS, check_step, wheel_converter
+from ompl_slip import ParameterError, Rover, UnknownNameError
+from ompl_slip.controls import CONTROL_CONVENTIONS, wheel_converter
+from ompl_slip.step_check import kernels
+from ompl_slip.tolerances import TOL
 from ompl_slip.rover import arc_displacement, body_velocity, wheel_speeds, wrap_angle
 
 PAPER = Rover()                      # r = 0.168 m, d = 0.5 m, wheels 0 .. 0.3 / 0.168 rad/s
@@ -65,11 +67,27 @@ def test_unknown_convention_lists_the_valid_ones():
         wheel_converter("ackermann", PAPER)
 
 
-# -- a user's step ----------------------------------------------------------------------------
+# -- a user's step (the definition: ompl_slip.step_check.kernels.wrap_check) ------------------
 
 START = (10.0, 3.0, math.pi / 2)
 V, W, T = 0.3, 0.5, 0.1
 WL, WR = wheel_speeds(V, W, DEMO.wheel_radius, DEMO.track)
+
+
+def model(rover=DEMO, slip_mode=False):
+    """A step-check model of the rover (its wheel limits with TOL.control_bounds); Table 3's
+    thresholds s_th 0.1 (both) and beta_th 0.3 rad for the slip-aware drift."""
+    r, d = rover.wheel_radius, rover.track
+    return kernels.Model(x0=0.0, y0=0.0, inv_cell=10.0, nx=200, ny=200, xmin=0.0, ymin=0.0, xmax=20.0, ymax=20.0,
+                         a3=1.0, a5=0.0, b3=1.0, b5=0.0, inv_s_up=10.0, inv_s_low=10.0, inv_beta=1.0 / 0.3,
+                         bias_s=0.0, bias_beta=0.0, half_r=0.5 * r, r_over_d=r / d, max_step=T, max_length=1.0,
+                         slip_mode=slip_mode, straight=TOL.straight_arc, zero=TOL.zero, ts_nom=0.0, tb_nom=0.0,
+                         both=False, wheel_radius=r, track=d, omega_lo=rover.omega_min - TOL.control_bounds,
+                         omega_hi=rover.omega_max + TOL.control_bounds)
+
+
+def check(result, wl=WL, wr=WR, reach=1.0, **kw):
+    return kernels.wrap_check(model(**kw), *START, wl, wr, T, *result, reach)
 
 
 def exact_arc():
@@ -84,27 +102,35 @@ def euler():
 
 @pytest.mark.parametrize("result", [exact_arc(), euler()])
 def test_exact_arcs_and_euler_steps_are_steps_the_control_can_make(result):
-    check_step(START, result, WL, WR, T, DEMO)
+    assert check(result) == kernels.WRAP_OK
 
 
 def test_a_step_farther_than_the_control_reaches_is_refused():
     x, y, yaw = euler()
     farther = (x, START[1] + 2 * V * T, yaw)  # 0.06 m in 0.1 s at 0.3 m/s: twice the reach of 0.03 m
-    with pytest.raises(PlanningError, match=r"moved the rover 0.06 m in 0.1 s, farther than the control can take "
-                                            r"it \(0.03 m at v = 0.3 m/s\)"):
-        check_step(START, farther, WL, WR, T, DEMO)
-    # a slip-aware checker's reach (here 2.5 x the commanded distance) covers it
-    check_step(START, farther, WL, WR, T, DEMO, reach=2.5)
+    assert check(farther) == kernels.WRAP_FAR
+    # a reach of 2.5 x the commanded distance covers the distance; the end is still 0.03 m
+    # from the arc's (more than |v| T |omega T| = 0.03 * 0.05 = 0.0015 m): not where it ends
+    assert check(farther, reach=2.5) == kernels.WRAP_PLACE
 
 
 def test_a_step_to_another_heading_is_refused():
     x, y, yaw = euler()
-    with pytest.raises(PlanningError, match=r"0.05 rad away from yaw \+ omega duration"):
-        check_step(START, (x, y, yaw - 0.05), WL, WR, T, DEMO)
-    # the same heading one turn away is the same heading
-    check_step(START, (x, y, yaw - 2 * math.pi), WL, WR, T, DEMO)
+    assert check((x, y, yaw - 0.05)) == kernels.WRAP_TURN
+    assert check((x, y, yaw - 2 * math.pi)) == kernels.WRAP_OK   # one turn away: the same heading
 
 
-def test_a_non_finite_result_is_refused():
-    with pytest.raises(PlanningError, match="non-finite state"):
-        check_step(START, (math.nan, 3.0, 0.0), WL, WR, T, DEMO)
+def test_a_step_in_another_direction_is_refused():
+    # the issue's propagator: |v| T perpendicular to the heading (to -x here), turned by omega T:
+    # as far as the control reaches and at its heading, but 0.03 * sqrt(2) = 0.042 m from the arc's end
+    x, y, yaw = START[0] - V * T, START[1], START[2] + W * T
+    assert check((x, y, yaw)) == kernels.WRAP_PLACE
+    # the slip-aware drift allows |v| T (s_max + (1 + s_max) tan beta_th) = 0.03 (0.1 + 1.1 * 0.3093)
+    # = 0.0132 m more: still refused
+    assert check((x, y, yaw), slip_mode=True) == kernels.WRAP_PLACE
+
+
+def test_a_non_finite_result_and_an_undrivable_control_are_refused():
+    assert check((math.nan, 3.0, 0.0)) == kernels.WRAP_NONFINITE
+    wl, wr = wheel_speeds(0.3, 1.0, PAPER.wheel_radius, PAPER.track)   # (0.3 -+ 0.25) / 0.168: 2.08 > 1.786
+    assert check(exact_arc(), wl, wr, rover=PAPER) == kernels.WRAP_CONTROL

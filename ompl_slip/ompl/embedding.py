@@ -54,6 +54,7 @@ re-simulation (:mod:`ompl_slip.path_verification`).
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Any, Callable, NamedTuple
@@ -62,9 +63,9 @@ import numpy as np
 from ompl import control as oc
 from ompl import geometric as og
 
-from ompl_slip.controls import check_step, wheel_converter
+from ompl_slip.controls import wheel_converter
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
-from ompl_slip.step_check.kernels import WRAP_REASONS
+from ompl_slip.step_check.kernels import WRAP_CONTROL, WRAP_OK, WRAP_REASONS
 from ompl_slip.path_verification import verify_geometric_path, verify_path
 from ompl_slip.plan_result import DEFAULT_DT
 from ompl_slip.rover import wrap_angle
@@ -105,7 +106,7 @@ class WrapStats(NamedTuple):
 
     @classmethod
     def of(cls, counts: list) -> "WrapStats":
-        from ompl_slip.step_check.kernels import WRAP_REASONS
+        from ompl_slip.step_check.kernels import WRAP_CONTROL, WRAP_OK, WRAP_REASONS
 
         return cls(int(sum(counts)), int(sum(counts[1:])),
                    {WRAP_REASONS[k]: int(n) for k, n in enumerate(counts) if k and n})
@@ -147,81 +148,78 @@ def wrap(checker: Any, propagate: Propagator, control: str | Callable[[Any], Any
     if unreachable not in UNREACHABLE:
         raise unknown_name("unreachable", unreachable, UNREACHABLE)
     to_wheels = wheel_converter(control, checker.rover)
-    counts = checker._wrap_counts
     strict = unreachable == "error"
     own = checker.propagate
     if propagate is own:
         if control == "wheels":
             return own
         return _own_motion(checker, wheel_converter(control, checker.rover, check_limits=False), to_wheels,
-                           counts, strict)
+                           strict)
     if not callable(propagate):
         raise ParameterError(f"propagate must be a function (start, control, duration, result), "
                              f"got {type(propagate).__name__}")
     rover = checker.rover
     reach = checker.max_step_length() / (rover.max_speed * checker.step_size)
     mode, user = (2, control) if callable(control) else ((0, None) if control == "wheels" else (1, None))
-    hot_step = checker._hot.wrapped_step
+    hot = checker._hot
 
-    def wrapped(start: Any, ctrl: Any, duration: float, result: Any) -> None:
-        if strict:   # the message needs the start pose, which the user's propagate may overwrite
-            pose = _Pose(start.getX(), start.getY(), start.getYaw())
-        try:
-            code = hot_step(start, ctrl, duration, result, propagate, mode, user, reach)
-        except TypeError as exc:
-            if mode == 2 and "two real numbers" in str(exc):
-                raise ParameterError(f"the control callable must return (v, omega) as two real numbers in m/s "
-                                     f"and rad/s, got {user(ctrl)!r}") from None
-            raise
-        counts[code] += 1
-        if code:
-            if strict:
-                _raise_unreachable(to_wheels, ctrl, pose, result, duration, rover, reach)
-            _warn_once(counts, code)
+    def on_drop(code: int, a: Any, b: float, c: float) -> None:
+        """Called by the hot path for a dropped step (code > 0, a, b, c the start pose) or a
+        control callable's bad output (code -1, a the output)."""
+        if code < 0:
+            raise ParameterError(f"the control callable must return (v, omega) as two real numbers in m/s "
+                                 f"and rad/s, got {a!r}")
+        if strict:
+            _raise_unreachable(code, _Pose(a, b, c), rover, reach)
+        _warn_once(hot, code)
 
+    wrapped = functools.partial(hot.wrapped_step, propagate, mode, user, reach, on_drop)
     wrapped.__wrapped__ = propagate  # type: ignore[attr-defined]
     return wrapped
 
 
-def _warn_once(counts: list, code: int) -> None:
-    if sum(counts[1:]) == 1:
+def _warn_once(hot: Any, code: int) -> None:
+    if sum(hot.wrap_counts()[1:]) == 1:
         log.warning("checker.wrap: dropping steps the rover cannot make (the first: %s); "
                     "checker.wrap_stats counts them", WRAP_REASONS[code])
 
 
-def _own_motion(checker: Any, raw: Callable, to_wheels: Callable, counts: list, strict: bool) -> Propagator:
+def _own_motion(checker: Any, raw: Callable, to_wheels: Callable, strict: bool) -> Propagator:
     """The checker's own motion model driven in another control convention: the control's
     wheel speeds (``raw``: not limited) drive and record the step exactly; one the rover cannot
     drive makes the result invalid (``hot.reject``), or raises when ``strict``."""
     own = checker.propagate
-    reject = checker._hot.reject
+    hot = checker._hot
     m = checker.model
 
     def propagate_own(start: Any, ctrl: Any, duration: float, result: Any) -> None:
         wl, wr = raw(ctrl)
-        if strict and not (m.omega_lo <= wl <= m.omega_hi and m.omega_lo <= wr <= m.omega_hi):
+        drivable = m.omega_lo <= wl <= m.omega_hi and m.omega_lo <= wr <= m.omega_hi
+        if strict and not drivable:
             to_wheels(ctrl)   # raises, naming the control
         pose = (start.getX(), start.getY(), start.getYaw())
         own(start, (wl, wr), duration, result)
-        if m.omega_lo <= wl <= m.omega_hi and m.omega_lo <= wr <= m.omega_hi:
-            counts[0] += 1
+        hot.count_wrapped(WRAP_OK if drivable else WRAP_CONTROL)
+        if drivable:
             return
-        counts[1] += 1
         end = (result.getX(), result.getY(), result.getYaw())
         if end != pose:
-            reject(*end)
-        _warn_once(counts, 1)
+            hot.reject(*end)
+        _warn_once(hot, WRAP_CONTROL)
 
     return propagate_own
 
 
-def _raise_unreachable(to_wheels, ctrl, pose, result, duration, rover, reach) -> None:
-    """The error of ``unreachable="error"``: the converter's for a control the rover cannot
-    drive, :func:`~ompl_slip.controls.check_step`'s for a step it cannot make."""
-    wl, wr = to_wheels(ctrl)
-    check_step(pose, (result.getX(), result.getY(), result.getYaw()), wl, wr, duration, rover, reach)
-    raise PlanningError("checker.wrap: the step's result is not where the control's arc ends "
-                        "(another direction, or the other side of the arc)")
+def _raise_unreachable(code: int, pose: "_Pose", rover: Any, reach: float) -> None:
+    """The error of ``unreachable="error"`` for a dropped step (``kernels.WRAP_*`` code)."""
+    if code == WRAP_CONTROL:
+        raise ParameterError(f"checker.wrap: {WRAP_REASONS[code]}: bound the control space to what the rover can "
+                             f"drive (r = {rover.wheel_radius:g} m, d = {rover.track:g} m, wheels in "
+                             f"[{rover.omega_min:.4g}, {rover.omega_max:.4g}] rad/s), or give its real limits with "
+                             f"Rover(omega_min=, omega_max=)")
+    raise PlanningError(f"checker.wrap: your propagator from ({pose.x:.6g}, {pose.y:.6g}, yaw {pose.yaw:.6g}) gave "
+                        f"{WRAP_REASONS[code]} (reach {reach:.4g} x |v| duration): the risk bound covers only what "
+                        f"the control can reach, so this step is refused")
 
 
 def _se2_states(states: Any) -> np.ndarray:

@@ -206,7 +206,6 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
                              compiled=self.compiled)
         self._cells = memoryview(self.table.cells).cast("B").cast("d")
         self._propagate = self._hot.propagate
-        self._wrap_counts = [0] * 6      # per kernels.WRAP_* code, over every wrap() of this checker
         self._target_samplers: list = []
         if isinstance(si, oc.SpaceInformation):
             si.setValidStateSamplerAllocator(_target_sampler_allocator(self._target_samplers))
@@ -369,7 +368,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         one-line :meth:`~ompl_slip.ompl.embedding.WrapStats.summary`)."""
         from ompl_slip.ompl.embedding import WrapStats
 
-        return WrapStats.of(self._wrap_counts)
+        return WrapStats.of(list(self._hot.wrap_counts()))
 
     def free_fraction(self, nx: int, ny: int) -> "np.ndarray":
         """Fraction of each cell of an ``nx`` x ``ny`` grid over the bounds that is traversable.

@@ -56,6 +56,7 @@ typedef struct {
     uint64_t mask;
     Rec *pinned;          /* registered poses, kept for the checker's lifetime */
     Py_ssize_t npinned, pcap;
+    Py_ssize_t wrap_counts[6]; /* wrapped steps per kernels.WRAP_* code */
 } Fast;
 
 static PyObject *s_getX, *s_getY, *s_getYaw, *s_setXY, *s_setYaw;
@@ -547,23 +548,41 @@ bad:
     return -1;
 }
 
+/* on_drop(code, a, b, c): code -1 with a = the control callable's output; else the start pose */
+static int call_on_drop(PyObject *on_drop, long code, PyObject *a, double x, double y, double t) {
+    if (on_drop == Py_None) return 0;
+    PyObject *r = a != NULL ? PyObject_CallFunction(on_drop, "lOdd", code, a, 0.0, 0.0)
+                            : PyObject_CallFunction(on_drop, "lddd", code, x, y, t);
+    if (r == NULL) return -1;
+    Py_DECREF(r);
+    return 0;
+}
+
 /* hot_path.PyHotPath.wrapped_step */
 static PyObject *fast_wrapped_step(Fast *f, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 8) {
-        PyErr_SetString(PyExc_TypeError, "wrapped_step(start, control, duration, result, propagate, mode, user, reach)");
+    if (nargs != 9) {
+        PyErr_SetString(PyExc_TypeError,
+                        "wrapped_step(propagate, mode, user, reach, on_drop, start, control, duration, result)");
         return NULL;
     }
+    PyObject *propagate = args[0], *user = args[2], *on_drop = args[4];
     double xs, ys, th0, a, b, duration, x1, y1, th1;
-    long mode = PyLong_AsLong(args[5]);
-    double reach = PyFloat_AsDouble(args[7]);
-    if (PyErr_Occurred() || check_duration(f, args[2], &duration) || get_pose(args[0], &xs, &ys, &th0)) return NULL;
+    long mode = PyLong_AsLong(args[1]);
+    double reach = PyFloat_AsDouble(args[3]);
+    if (PyErr_Occurred() || check_duration(f, args[7], &duration) || get_pose(args[5], &xs, &ys, &th0)) return NULL;
     if (mode == 2) {
-        PyObject *out = PyObject_CallOneArg(args[6], args[1]);
+        PyObject *out = PyObject_CallOneArg(user, args[6]);
         if (out == NULL) return NULL;
         int bad = control_pair(out, &a, &b);
+        if (bad) {
+            PyErr_Clear();
+            call_on_drop(on_drop, -1, out, 0.0, 0.0, 0.0);
+            Py_DECREF(out);
+            if (!PyErr_Occurred()) PyErr_SetString(PyExc_TypeError, "a control must be two real numbers");
+            return NULL;
+        }
         Py_DECREF(out);
-        if (bad) return NULL;
-    } else if (get_index(args[1], 0, &a) || get_index(args[1], 1, &b)) {
+    } else if (get_index(args[6], 0, &a) || get_index(args[6], 1, &b)) {
         return NULL;
     }
     const Model *m = &f->m;
@@ -573,25 +592,26 @@ static PyObject *fast_wrapped_step(Fast *f, PyObject *const *args, Py_ssize_t na
         wl = (a - half) / m->wheel_radius;
         wr = (a + half) / m->wheel_radius;
     }
-    PyObject *r = PyObject_Vectorcall(args[4], args, 4, NULL);
+    PyObject *r = PyObject_Vectorcall(propagate, args + 5, 4, NULL);
     if (r == NULL) return NULL;
     Py_DECREF(r);
-    if (get_pose(args[3], &x1, &y1, &th1)) return NULL;
+    if (get_pose(args[8], &x1, &y1, &th1)) return NULL;
     if (!(-M_PI <= th1 && th1 < M_PI)) {
-        th1 = fmod(th1 + M_PI, 2.0 * M_PI);   /* rover.wrap_angle: numpy's (a + pi) mod 2 pi - pi */
-        if (th1 < 0.0) th1 += 2.0 * M_PI;
-        th1 -= M_PI;
+        th1 = fmod(th1, 2.0 * M_PI);          /* rover.wrap_angle: OMPL's SO2 enforceBounds */
+        if (th1 < -M_PI) th1 += 2.0 * M_PI;
+        else if (th1 >= M_PI) th1 -= 2.0 * M_PI;
         PyObject *pt = PyFloat_FromDouble(th1);
         if (pt == NULL) return NULL;
-        PyObject *a2[2] = {args[3], pt};
+        PyObject *a2[2] = {args[8], pt};
         PyObject *r2 = PyObject_VectorcallMethod(s_setYaw, a2, 2 | PY_VECTORCALL_ARGUMENTS_OFFSET, NULL);
         Py_DECREF(pt);
         if (r2 == NULL) return NULL;
         Py_DECREF(r2);
-        if (get_double(args[3], s_getYaw, &th1)) return NULL;
+        if (get_double(args[8], s_getYaw, &th1)) return NULL;
     }
     int code = wrap_check(m, xs, ys, th0, wl, wr, duration, x1, y1, th1, reach);
     Rec rec;
+    f->wrap_counts[code]++;
     if (code != WRAP_OK) {
         if (!(x1 == xs && y1 == ys && th1 == th0)) {   /* never over the start's own record */
             rec.key[0] = x1; rec.key[1] = y1; rec.key[2] = th1;
@@ -599,12 +619,38 @@ static PyObject *fast_wrapped_step(Fast *f, PyObject *const *args, Py_ssize_t na
             rec.bound_s = rec.bound_beta = rec.rho_s = rec.rho_beta = INFINITY;
             store_put(f, &rec);
         }
-        return PyLong_FromLong(code);
+        if (call_on_drop(on_drop, code, NULL, xs, ys, th0)) return NULL;
+        Py_RETURN_NONE;
     }
     double end[3] = {x1, y1, th1}, out[3];
     step(f, xs, ys, th0, wl, wr, duration, end, out, &rec);
     store_put(f, &rec);
-    return PyLong_FromLong(WRAP_OK);
+    Py_RETURN_NONE;
+}
+
+static PyObject *fast_wrap_counts(Fast *f, PyObject *Py_UNUSED(ignored)) {
+    PyObject *t = PyTuple_New(6);
+    if (t == NULL) return NULL;
+    for (int i = 0; i < 6; i++) {
+        PyObject *v = PyLong_FromSsize_t(f->wrap_counts[i]);
+        if (v == NULL) {
+            Py_DECREF(t);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(t, i, v);
+    }
+    return t;
+}
+
+static PyObject *fast_count_wrapped(Fast *f, PyObject *arg) {
+    long code = PyLong_AsLong(arg);
+    if (code == -1 && PyErr_Occurred()) return NULL;
+    if (code < 0 || code > 5) {
+        PyErr_SetString(PyExc_ValueError, "count_wrapped: a WRAP_* code");
+        return NULL;
+    }
+    f->wrap_counts[code]++;
+    Py_RETURN_NONE;
 }
 
 static PyObject *fast_reject(Fast *f, PyObject *const *args, Py_ssize_t nargs) {
@@ -742,7 +788,9 @@ static PyMethodDef fast_methods[] = {
     {"record", (PyCFunction)(void (*)(void))fast_record, METH_FASTCALL, "record(x, y, yaw) -> StepRecord or None"},
     {"reject", (PyCFunction)(void (*)(void))fast_reject, METH_FASTCALL, "reject(x, y, yaw): make a state invalid"},
     {"wrapped_step", (PyCFunction)(void (*)(void))fast_wrapped_step, METH_FASTCALL,
-     "wrapped_step(start, control, duration, result, propagate, mode, user, reach) -> WRAP_* code"},
+     "wrapped_step(propagate, mode, user, reach, on_drop, start, control, duration, result)"},
+    {"wrap_counts", (PyCFunction)fast_wrap_counts, METH_NOARGS, "wrap_counts() -> steps per WRAP_* code"},
+    {"count_wrapped", (PyCFunction)fast_count_wrapped, METH_O, "count_wrapped(code)"},
     {"pin", (PyCFunction)fast_pin, METH_VARARGS, "pin(x, y, yaw, record)"},
     {"set_on_unrecorded", (PyCFunction)fast_set_on_unrecorded, METH_O, "set_on_unrecorded(callable or None)"},
     {NULL, NULL, 0, NULL},

@@ -50,6 +50,7 @@ class PyHotPath:
         self._on_unrecorded = on_unrecorded
         self._records: OrderedDict = OrderedDict()
         self._pinned: dict = {}
+        self._wrap_counts = [0] * 6
 
     def _store(self, key: tuple, rec: StepRecord) -> None:
         records = self._records
@@ -76,19 +77,29 @@ class PyHotPath:
                                 omega_l, omega_r, duration, end)
         self._store(end, rec)
 
-    def wrapped_step(self, start: Any, control: Any, duration: float, result: Any, propagate: Callable,
-                     mode: int, user: Callable | None, reach: float) -> int:
-        """One step of a user's ``propagate`` (``checker.wrap``): the control's wheel speeds
-        (``mode`` 0 wheels, 1 unicycle, 2 ``user(control) -> (v, omega)``), the user's step, the
-        result's yaw wrapped to [-pi, pi), then :func:`~ompl_slip.step_check.kernels.wrap_check`:
-        a step the control can make is recorded like :meth:`record_step`'s; any other gets an
-        infinite bound (its result is invalid). Returns the ``WRAP_*`` code."""
+    def wrapped_step(self, propagate: Callable, mode: int, user: Callable | None, reach: float,
+                     on_drop: Callable | None, start: Any, control: Any, duration: float, result: Any) -> None:
+        """One step of a user's ``propagate`` (``checker.wrap``; the leading arguments are bound
+        once with ``functools.partial``, so OMPL calls this directly): the control's wheel
+        speeds (``mode`` 0 wheels, 1 unicycle, 2 ``user(control) -> (v, omega)``), the user's
+        step, the result's yaw wrapped to [-pi, pi), then
+        :func:`~ompl_slip.step_check.kernels.wrap_check`: a step the control can make is recorded
+        like :meth:`record_step`'s; any other gets an infinite bound (its result is invalid) and
+        ``on_drop(code, x, y, yaw)`` of the start pose is called. Each outcome is counted
+        (:meth:`wrap_counts`). A callable's output that is not two real numbers calls
+        ``on_drop(-1, output, 0, 0)`` (which raises), else TypeError."""
         m = self._model
         if duration > m.max_step or duration < -m.max_step:
             self._on_long_step(duration)
         xs, ys, th0 = start.getX(), start.getY(), start.getYaw()
         if mode == 2:
-            a, b = control_pair(user(control))
+            out = user(control)
+            try:
+                a, b = control_pair(out)
+            except TypeError:
+                if on_drop is not None:
+                    on_drop(-1, out, 0.0, 0.0)
+                raise
         else:
             a, b = float(control[0]), float(control[1])
         wl, wr = wheels_of(m, mode, a, b)
@@ -98,13 +109,23 @@ class PyHotPath:
             result.setYaw(float(wrap_angle(th1)))
             th1 = result.getYaw()
         code = wrap_check(m, xs, ys, th0, wl, wr, duration, x1, y1, th1, reach)
+        self._wrap_counts[code] += 1
         if code != WRAP_OK:
             if (x1, y1, th1) != (xs, ys, th0):   # never over the start's own record
                 self._store((x1, y1, th1), StepRecord(wl, wr, INF, INF, INF, INF))
-            return code
+            if on_drop is not None:
+                on_drop(code, xs, ys, th0)
+            return
         *_, rec = step(m, self._cells, xs, ys, th0, wl, wr, duration, (x1, y1, th1))
         self._store((x1, y1, th1), rec)
-        return WRAP_OK
+
+    def wrap_counts(self) -> tuple[int, ...]:
+        """Wrapped steps so far per ``WRAP_*`` code."""
+        return tuple(self._wrap_counts)
+
+    def count_wrapped(self, code: int) -> None:
+        """Count a step wrapped elsewhere (the checker's own motion in another convention)."""
+        self._wrap_counts[code] += 1
 
     def reject(self, x: float, y: float, yaw: float) -> None:
         """Make the state (x, y, yaw) invalid: a step record with infinite bounds."""

@@ -182,16 +182,21 @@ def test_unreachable_error_keeps_the_raising_behaviour(make_setup):
     st = make_setup()
     chk = st.checker
     s, r = st.state(), st.state()
-    with pytest.raises(PlanningError, match=r"moved the rover 0.04 m in 0.1 s, farther than the control can take it"):
+    with pytest.raises(PlanningError, match=r"from \(10, 3, yaw 1.5708\) gave a result farther than the control can "
+                                            r"reach in that time"):
         chk.wrap(twice_as_far, control="unicycle", unreachable="error")(s, (0.2, 0.0), STEP, r)
-    with pytest.raises(PlanningError, match=r"0.1 rad away from yaw \+ omega duration"):
+    with pytest.raises(PlanningError, match=r"gave a result at another heading than yaw \+ omega duration"):
         chk.wrap(other_heading, control="unicycle", unreachable="error")(s, (0.2, 0.0), STEP, r)
-    with pytest.raises(PlanningError, match="not where the control's arc ends"):
+    with pytest.raises(PlanningError, match="gave a result away from where the control's arc ends"):
         chk.wrap(sideways, control="unicycle", unreachable="error")(s, (0.2, 0.0), STEP, r)
     with pytest.raises(PlanningError, match="longer than the checker's step_size"):
         chk.wrap(euler, control="unicycle")(s, (0.2, 0.0), 2 * STEP, r)
-    with pytest.raises(ParameterError, match=r"control \(v = 0.3 m/s, omega = 1 rad/s\) needs wheel speeds"):
+    with pytest.raises(ParameterError, match=r"checker.wrap: a control the rover cannot drive .*wheels in "
+                                             r"\[-0.744, 2.53\] rad/s"):
         chk.wrap(euler, control="unicycle", unreachable="error")(s, (0.3, 1.0), STEP, r)
+    own = chk.wrap(chk.propagate, control="unicycle", unreachable="error")
+    with pytest.raises(ParameterError, match=r"control \(v = 0.3 m/s, omega = 1 rad/s\) needs wheel speeds"):
+        own(s, (0.3, 1.0), STEP, r)
     with pytest.raises(UnknownNameError, match=r"unknown unreachable 'ignore'; valid: drop, error"):
         chk.wrap(euler, control="unicycle", unreachable="ignore")
 

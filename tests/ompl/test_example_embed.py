@@ -37,7 +37,10 @@ ou.setLogLevel(ou.LOG_ERROR)
 spec = importlib.util.spec_from_file_location("embed_in_ompl", path)
 ex = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(ex)
-out = ex.unicycle_setup(Terrain.load(ex.TERRAIN), planner, time_limit, rover=ex.UNICYCLE_ROVER.with_mass(mass), **options)
+from ompl_slip import Rover
+limits = options.pop("rover_limits", None)
+rover = ex.UNICYCLE_ROVER.with_mass(mass) if limits is None else Rover(mass=mass, omega_min=limits[0], omega_max=limits[1])
+out = ex.unicycle_setup(Terrain.load(ex.TERRAIN), planner, time_limit, rover=rover, seed=seed, **options)
 print("RESULT " + json.dumps(out))
 """
 
@@ -57,10 +60,10 @@ def run_seeded(planner: str, seed: int, mass: float, **options) -> dict:
     return json.loads(lines[-1][len("RESULT "):])
 
 
-def reverify(ex, out: dict, mass: float, terrain):
+def reverify(ex, out: dict, mass: float, terrain, rover=None):
     """This process's own re-simulation of the child's path at the controls' real speeds."""
     return verify_path(terrain, out["states"], out["controls"], out["durations"], control="unicycle",
-                       rover=ex.UNICYCLE_ROVER.with_mass(mass), goal=ex.GOAL)
+                       rover=(rover or ex.UNICYCLE_ROVER).with_mass(mass), goal=ex.GOAL)
 
 
 def assert_exact_and_safe(ex, out: dict, mass: float, terrain) -> None:
@@ -78,10 +81,16 @@ def assert_exact_and_safe(ex, out: dict, mass: float, terrain) -> None:
     controls = np.array(out["controls"])
     assert controls[:, 0].min() >= ex.V_RANGE[0] and controls[:, 0].max() <= ex.V_RANGE[1]
     assert np.abs(controls[:, 1]).max() <= ex.OMEGA_RANGE[1]
+    # every control of the path is one the paper's rover drives: both wheels in [0, 0.3 / 0.168] rad/s
+    wl, wr = ex.UNICYCLE_ROVER.wheel_speeds(controls[:, 0], controls[:, 1])
+    lo, hi = ex.UNICYCLE_ROVER.omega_min - 1e-9, ex.UNICYCLE_ROVER.omega_max + 1e-9
+    assert np.all((wl >= lo) & (wl <= hi) & (wr >= lo) & (wr <= hi))
+    dropped, steps = (int(v) for v in out["dropped"].split("/"))
+    assert 0 < dropped < steps   # the demo box's corners the rover cannot drive were dropped
     assert sum(out["durations"]) == pytest.approx(out["duration"])
 
 
-@pytest.mark.parametrize("planner, seed", [("RRT", 1), ("KPIECE1", 1)])
+@pytest.mark.parametrize("planner, seed", [("RRT", 1), ("KPIECE1", 1), ("SST", 1)])
 def test_wrapped_unicycle_setup_finds_exact_paths_safe_at_their_real_speeds(slope15, planner, seed):
     ex = load_example()
     assert_exact_and_safe(ex, run_seeded(planner, seed, ex.MASS), ex.MASS, slope15)
@@ -92,10 +101,11 @@ def test_issue_14_unwrapped_at_a_nominal_speed_accepts_an_unsafe_path(slope15):
     # controls): an exact solution that re-simulated at the controls' real speeds is unsafe. This
     # is what unrecorded="nominal" opts into; the default now refuses (next test).
     ex = load_example()
-    out = run_seeded("RRT", 1, 50.0, wrap=False, unrecorded="nominal", nominal_speed=0.1)
+    out = run_seeded("RRT", 1, 50.0, wrap=False, unrecorded="nominal", nominal_speed=0.1,
+                     rover_limits=[-0.125 / 0.168, 0.425 / 0.168])
     assert out["exact"] and not out["passed"]
-    ver = reverify(ex, out, 50.0, slope15)
-    assert not ver.passed and ver.max_rho_s > 1.2 and ver.max_rho_beta > 1.3 and ver.unsafe_fraction > 0.05
+    ver = reverify(ex, out, 50.0, slope15, Rover(omega_min=-0.125 / 0.168, omega_max=0.425 / 0.168))
+    assert not ver.passed and not ver.reason and ver.max_rho_s > 1.2 and ver.max_rho_beta > 1.3 and ver.unsafe_fraction > 0.05
 
 
 def test_issue_14_unwrapped_propagator_is_refused(slope15):
@@ -109,11 +119,12 @@ def test_issue_14_wrapped_at_50_kg_is_exact_and_safe(slope15):
     assert_exact_and_safe(ex, run_seeded("RRT", 1, 50.0), 50.0, slope15)
 
 
-def test_controls_the_rover_cannot_drive_stop_the_planner(slope15):
-    # the paper's wheel limits (0 .. 1.786 rad/s) cannot drive most of the demo's (v, omega) box
+def test_controls_the_rover_cannot_drive_stop_the_planner_only_when_asked(slope15):
+    # the paper's wheel limits (0 .. 1.786 rad/s) cannot drive the demo box's corners: by default
+    # those steps are dropped (the test above solves with them); unreachable="error" raises
     ex = load_example()
-    with pytest.raises(ParameterError, match=r"needs wheel speeds .* outside the rover's limits \[0, 1.786\] rad/s"):
-        ex.unicycle_setup(slope15, "RRT", 5.0, rover=Rover())
+    with pytest.raises(ParameterError, match=r"checker.wrap: a control the rover cannot drive .* wheels in \[0, 1.786\]"):
+        ex.unicycle_setup(slope15, "RRT", 5.0, rover=Rover(), unreachable="error")
 
 
 def test_example_runs_all_setups(capsys):

@@ -205,6 +205,65 @@ def test_compiled_and_python_hot_paths_agree_record_by_record(rough, slip_mode):
             hp.propagate(State(5.0, 5.0, 0.0), (1.0, 1.0), 1.0, State())
 
 
+def _euler(start, control, duration, result):
+    """A user's unicycle step: chord at the start heading, then the turn (yaw left unwrapped)."""
+    v, w, yaw = control[0], control[1], start.getYaw()
+    result.setXY(start.getX() + v * duration * math.cos(yaw), start.getY() + v * duration * math.sin(yaw))
+    result.setYaw(yaw + w * duration)
+
+
+def _sideways(start, control, duration, result):
+    v, w, yaw = control[0], control[1], start.getYaw()
+    result.setXY(start.getX() - abs(v) * duration * math.sin(yaw), start.getY() + abs(v) * duration * math.cos(yaw))
+    result.setYaw(yaw + w * duration)
+
+
+def _too_far(start, control, duration, result):
+    _euler(start, (1.5 * control[0], control[1]), duration, result)
+
+
+@needs_compiled
+@pytest.mark.parametrize("slip_mode", [False, True])
+def test_compiled_and_python_wrapped_steps_agree_record_by_record(rough, slip_mode):
+    """checker.wrap's step (a user's propagate inside the hot path): the same results, records,
+    drop decisions and counts from the reference and the compiled path, for controls inside and
+    outside the rover's wheel limits and for propagators that the control can or cannot make."""
+    rover = Rover()
+    t, m, _ = setup_for(rough, rover, slip_mode=slip_mode)
+    m = m._replace(omega_lo=rover.omega_min - TOL.control_bounds, omega_hi=rover.omega_max + TOL.control_bounds,
+                   wheel_radius=rover.wheel_radius, track=rover.track, record_margin=0.05)
+    kw = dict(cells=t.cells, model=m, capacity=5000, on_long_step=_long, on_unrecorded=None)
+    py, c = hot_path(compiled=False, **kw), hot_path(compiled=True, **kw)
+    drops = {id(py): [], id(c): []}
+    rng = np.random.default_rng(21)
+    for k in range(3000):
+        start = (rng.uniform(0.5, 19.5), rng.uniform(0.5, 19.5), rng.uniform(-math.pi, math.pi))
+        control = (float(rng.uniform(0.0, 0.3)), float(rng.uniform(-0.5, 0.5)))   # OMPL's demo box
+        dt = float(rng.uniform(0.01, STEP))
+        propagate = (_euler, _sideways, _too_far)[k % 3]
+        ends = []
+        for hp in (py, c):
+            end = State()
+            on_drop = (lambda log: lambda code, a, b, cc: log.append((code, a, b, cc)))(drops[id(hp)])
+            hp.wrapped_step(propagate, 1, None, 1.3 if slip_mode else 1.0, on_drop, State(*start), control, dt, end)
+            ends.append((end.x, end.y, end.yaw))
+        assert ends[0] == ends[1]
+        assert py.record(*ends[0]) == c.record(*ends[0])
+    assert py.wrap_counts() == c.wrap_counts() and drops[id(py)] == drops[id(c)]
+    counts = py.wrap_counts()
+    assert counts[kernels.WRAP_OK] > 500 and counts[kernels.WRAP_CONTROL] > 300 and counts[kernels.WRAP_PLACE] > 300
+    assert counts[kernels.WRAP_FAR] > 100 or slip_mode    # the slip reach (1.3) covers 1.5 x only in part
+    # a callable convention: (v, omega) from any object; a bad output goes to on_drop(-1, output)
+    for hp in (py, c):
+        seen = []
+        hp.wrapped_step(_euler, 2, lambda ctl: [ctl[0], ctl[1]], 1.0, lambda *a: seen.append(a), State(5.0, 5.0, 0.0),
+                        (0.1, 0.0), 0.1, State())
+        with pytest.raises(TypeError):
+            hp.wrapped_step(_euler, 2, lambda ctl: "01", 1.0, lambda *a: seen.append(a), State(5.0, 5.0, 0.0),
+                            (0.1, 0.0), 0.1, State())
+        assert seen == [(-1, "01", 0.0, 0.0)]
+
+
 @pytest.mark.parametrize("compiled", [False, pytest.param(True, marks=needs_compiled)])
 def test_record_step_covers_the_result_as_well(slope15, compiled):
     """A user's end pose off the control's arc (an Euler step) widens the box and headings: its
