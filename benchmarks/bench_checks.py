@@ -9,6 +9,9 @@ control space, :func:`~ompl_slip.ompl.planning.build_setup`) in the same process
   (``checker.propagate``: exact arc, step record for the checker) as ``plan()`` builds them,
   i.e. with the compiled hot path (``ompl_slip.step_check._fast``) where it was built;
 - **ours-python**: the same with ``compiled=False`` (the pure-Python closures);
+- **wrapped**: the slip-risk checker around a user's propagator (``checker.wrap`` of the
+  trivial arm's Python arc propagator, wheel-speed controls), as an embedding user runs it (issue
+  18: checks per second within 1.5x of ``ours``);
 - **trivial**: an always-valid checker and a plain ideal propagator (the same closed-form arc,
   nothing recorded).
 
@@ -111,7 +114,7 @@ def ideal_propagator(rover: Rover):
     return propagate
 
 
-ARMS = ("ours", "ours-python", "trivial")
+ARMS = ("ours", "ours-python", "wrapped", "trivial")
 
 
 def make_arm(kind: str, terrain, sc, planner: str, mode: str):
@@ -138,6 +141,10 @@ def make_arm(kind: str, terrain, sc, planner: str, mode: str):
         valid, prop = chk.isValid, chk.propagate
         keep.append(chk)
         hot = "python"
+    elif kind == "wrapped":
+        chk = setup.checker
+        valid, prop = chk.isValid, chk.wrap(ideal_propagator(rover), control="wheels")
+        hot = "wrapped"
     else:
         valid, prop = always_valid, ideal_propagator(rover)
         hot = "trivial"
@@ -311,6 +318,11 @@ def main(argv: list[str] | None = None) -> int:
               f"wall, {r['ours_checks_per_cpu_s']:,.0f} per CPU-s (target >= 200,000 on one core: "
               f"{'met' if best >= 2e5 else 'MISSED'}); overhead ratio {r['ours_ratio']:.2f} wall, "
               f"{r['ours_cpu_ratio']:.2f} CPU (target >= 0.5: {'met' if r['ours_cpu_ratio'] >= 0.5 else 'MISSED'})")
+    for r in ok:
+        if "wrapped_checks_per_cpu_s" in r and "ours_checks_per_cpu_s" in r:
+            slow = r["ours_checks_per_cpu_s"] / r["wrapped_checks_per_cpu_s"]
+            print(f"issue 18 target, {r['scenario']} {r['planner']}: wrapped {r['wrapped_checks_per_cpu_s']:,.0f} per "
+                  f"CPU-s, ours / wrapped = {slow:.2f}x (target <= 1.5x: {'met' if slow <= 1.5 else 'MISSED'})")
     end = loadavg()
     print(f"load average at the end: {' '.join(f'{v:.2f}' for v in end)}")
     if args.json is not None:
