@@ -18,7 +18,7 @@ import numpy as np
 
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
 from ompl_slip.risk import RiskModel
-from ompl_slip.rover import Rover
+from ompl_slip.rover import Rover, wrap_angle
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.trajectory import MOTION_MODELS, Trajectory, Verification, evaluate, judge, simulate
@@ -131,7 +131,8 @@ class Problem:
     terrain : Terrain
         Given as a Terrain, or a mesh/DEM path for :meth:`Terrain.load`.
     start : (x, y, yaw) : (m, m, rad)
-        The rover starts standing still. Inside the terrain's bounds, on ground.
+        The rover starts standing still. Inside the terrain's bounds, on ground. The yaw may be
+        any finite angle; it is kept wrapped to [-pi, pi) (OMPL's SO2 bounds).
     goal : (x, y) : m
         Goal position, two values (a yaw is refused: the goal heading is free, as in the
         paper). Inside the bounds, on ground.
@@ -163,7 +164,8 @@ class Problem:
     def __post_init__(self) -> None:
         put = object.__setattr__
         put(self, "terrain", _load_terrain(self.terrain))
-        put(self, "start", _pose("start", self.start, 3))
+        x, y, yaw = _pose("start", self.start, 3)
+        put(self, "start", (x, y, float(wrap_angle(yaw))))   # a heading is an angle: any value, kept in [-pi, pi)
         put(self, "goal", _pose("goal", self.goal, 2))
         for name, cls in (("rover", Rover), ("slip_model", SlipModel), ("risk", RiskModel),
                           ("options", PlanningOptions)):

@@ -263,6 +263,7 @@ class Terrain:
         footprint: tuple[float, float] | None = None,
         max_cells: int = DEFAULT_MAX_CELLS,
         ground: Ground | None = None,
+        name: str | None = None,
     ) -> "Terrain":
         """Terrain from a triangle mesh: the highest face over each cell centre, seen from above.
 
@@ -291,6 +292,8 @@ class Terrain:
         ground : ompl_slip.ground.Ground, optional
             The source the raster stands for; default the mesh's faces
             (:class:`~ompl_slip.ground.MeshGround`).
+        name : str, optional
+            What messages call the source (default: the file, or a description of the object).
 
         Raises
         ------
@@ -300,7 +303,7 @@ class Terrain:
             one cell, a window outside the mesh, a bad resolution or too many cells.
         """
         mesh = mesh_io.read_mesh(source, up_axis)
-        name = mesh_io.describe_source(source)
+        name = name or mesh_io.describe_source(source)
         mesh_io.check_up_facing(mesh, name, up_axis)
         lo, hi = (float(mesh.bounds[0, 0]), float(mesh.bounds[0, 1])), (float(mesh.bounds[1, 0]), float(mesh.bounds[1, 1]))
         if bounds is not None:
@@ -353,11 +356,16 @@ class Terrain:
                 map_crs=dem.source_crs or dem.crs,
                 map_name=dem_io.crs_name_of_wkt(dem.source_crs) if dem.source_crs else (dem.crs_name or ""),
             )
+        ny, nx = dem.heights.shape
+        if ny < 2 or nx < 2:
+            raise TerrainError(f"{p}: {ny} x {nx} posts; a DEM needs at least 2 x 2 posts to have ground "
+                               f"between them (a wider window with bounds=, or another file)")
         if resolution is not None and not math.isclose(resolution, dem.cell_size, rel_tol=1e-9):
             log.info("%s: resampling the DEM from %g m to %g m cells", p, dem.cell_size, resolution)
             mesh = mesh_io.heightmap_mesh(dem.heights, dem.cell_size, dem.origin)
             terrain = cls.from_mesh(mesh, resolution, footprint=footprint, max_cells=max_cells,
-                                    ground=DemGround(dem.heights, dem.cell_size, dem.origin))
+                                    ground=DemGround(dem.heights, dem.cell_size, dem.origin),
+                                    name=f"{p} resampled to {resolution:g} m")
             terrain._source = str(p)
             terrain._georef = georef
             return terrain

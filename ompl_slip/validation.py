@@ -96,3 +96,27 @@ def check_seed(name: str, value: Any) -> int:
     if not 0 <= v <= MAX_SEED:
         raise ParameterError(f"{name} must be an integer in [0, {MAX_SEED}], got {v}")
     return v
+
+
+#: Longest time budget accepted anywhere (``time_limit``, ``--time``, a campaign's
+#: ``timeout_margin``), s: 30 days. OMPL turns a budget into a deadline on a clock of
+#: nanoseconds since its epoch, which overflows for budgets from about 7.4e9 s (it then reports a
+#: timeout at once); a cap well below that keeps every budget honest, and a month is longer than
+#: any plan a mission desk waits for.
+MAX_TIME_LIMIT = 30 * 86400.0
+
+
+def check_time_limit(name: str, value: Any, *, zero: bool = False) -> float:
+    """Return ``value`` as a time budget in s, in (0, MAX_TIME_LIMIT] (``zero``: [0, ...])."""
+    v = check_nonnegative(name, value, "s") if zero else check_positive(name, value, "s")
+    if v > MAX_TIME_LIMIT:
+        raise ParameterError(f"{name} must be at most {MAX_TIME_LIMIT:g} s (30 days), got {v:g}")
+    return v
+
+
+#: Most seeds one campaign case runs, and most runs one campaign holds (``seeds``, ``--seeds``):
+#: checked before any run is listed, so that a mistyped count is a one-line error, not minutes of
+#: work and gigabytes of memory before the first run (a campaign of a million runs at 10 s each
+#: is four months of one core).
+MAX_CAMPAIGN_SEEDS = 100_000
+MAX_CAMPAIGN_RUNS = 1_000_000

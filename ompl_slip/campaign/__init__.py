@@ -24,7 +24,7 @@ import logging
 import os
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 from ompl_slip.campaign.engine import (CampaignProgress, Executor, dask_available, default_workers,
                                        execute_runs, finished_ids, open_executor)
@@ -84,7 +84,8 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
                  flush_every: float = 10.0, retries: int = 1,
                  progress: Callable[[CampaignProgress], None] | None = None,
                  on_executor: Callable[[Any], None] | None = None,
-                 task: Callable[..., Any] = run_fresh, bounds: bool = True) -> CampaignResult:
+                 task: Callable[..., Any] = run_fresh, bounds: bool = True,
+                 inputs: Mapping[str, Any] | None = None) -> CampaignResult:
     """Run a campaign and write its table.
 
     Parameters
@@ -122,6 +123,9 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
         Compute each case's lower bound on a safe path's duration (once per case, on the
         workers; ~1.5 s of CPU on slope15) for the ``duration_lower_bound_s`` and
         ``duration_ratio`` columns.
+    inputs : mapping, optional
+        ``{argument: path}`` of files the caller read (a campaign spec): neither the table nor
+        its Parquet copy may be one of them, nor a site's terrain file (after links).
 
     Returns
     -------
@@ -140,7 +144,10 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
         outs = {"output": (output, (".csv",))}
         if parquet:
             outs["output (Parquet copy)"] = (parquet_path(output), (".parquet",))
-        output = check_outputs(outs)["output"]
+        # neither the table nor its Parquet copy may be an input (after links): the spec, a site's file
+        ins = {f"site {s.name!r} file": s.file for s in campaign.sites if s.file}
+        ins.update(inputs or {})
+        output = check_outputs(outs, inputs=ins)["output"]
         if resume:
             previous = read_rows(output)
         else:

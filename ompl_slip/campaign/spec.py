@@ -35,7 +35,8 @@ from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.validation import check_finite, check_int_at_least, check_nonnegative, check_positive
+from ompl_slip.validation import (MAX_CAMPAIGN_RUNS, MAX_CAMPAIGN_SEEDS, check_finite, check_int_at_least,
+                                 check_positive, check_seed, check_time_limit)
 
 __all__ = ["Campaign", "RunSpec", "Site", "load_campaign", "campaign_from_dict"]
 
@@ -209,18 +210,30 @@ def _tuple(name: str, value: Any, kind: type) -> tuple:
     return tuple(out)
 
 
+def _seed_count(name: str, n: Any) -> int:
+    n = check_int_at_least(name, n, 1)
+    if n > MAX_CAMPAIGN_SEEDS:
+        raise ParameterError(f"{name}: {n} seeds is more than a campaign runs per case ({MAX_CAMPAIGN_SEEDS}); "
+                             f"split the study")
+    return n
+
+
 def _seeds(value: Any) -> tuple[int, ...]:
     if isinstance(value, Mapping):
         extra = set(value) - {"start", "count"}
         if extra:
             raise ParameterError(f"seeds: unknown key {sorted(extra)[0]!r}; valid: start, count")
-        start = check_int_at_least("seeds start", value.get("start", 0), 0)
-        return tuple(range(start, start + check_int_at_least("seeds count", value.get("count", 1), 1)))
+        start = check_seed("seeds start", value.get("start", 0))
+        n = _seed_count("seeds count", value.get("count", 1))
+        check_seed("seeds start + count - 1", start + n - 1)
+        return tuple(range(start, start + n))
     if isinstance(value, int) and not isinstance(value, bool):
-        return tuple(range(check_int_at_least("seeds", value, 1)))
+        return tuple(range(_seed_count("seeds", value)))
+    if isinstance(value, list | tuple) and len(value) > MAX_CAMPAIGN_SEEDS:
+        _seed_count("seeds", len(value))
     seeds = _tuple("seeds", value, int)
     for s in seeds:
-        check_int_at_least("seeds", s, 0)
+        check_seed("seeds", s)
     return seeds
 
 
@@ -289,8 +302,11 @@ class Campaign:
             if p not in PROPAGATORS:
                 raise unknown_name("propagator", p, tuple(PROPAGATORS))
         object.__setattr__(self, "seeds", _seeds(self.seeds))
-        check_positive("time_limit", _number("time_limit", self.time_limit), "s")
-        check_nonnegative("timeout_margin", _number("timeout_margin", self.timeout_margin), "s")
+        if self.n_cases * len(self.seeds) > MAX_CAMPAIGN_RUNS:
+            raise ParameterError(f"{self.n_cases} cases x {len(self.seeds)} seeds = {self.n_cases * len(self.seeds)} "
+                                 f"runs, more than a campaign holds ({MAX_CAMPAIGN_RUNS}); split the study")
+        check_time_limit("time_limit", _number("time_limit", self.time_limit))
+        check_time_limit("timeout_margin", _number("timeout_margin", self.timeout_margin), zero=True)
         check_positive("dt", _number("dt", self.dt), "s")
 
     @property
@@ -346,10 +362,13 @@ def _site(entry: Any, where: str, folder: Path | None, kind: str) -> Site:
     d = dict(entry)
     if kind == "scenario" and "scenario" not in d:
         raise ParameterError(f"{where}: a scenario entry needs 'scenario' (a name)")
+    for key in ("name", "scenario", "file"):
+        if key in d and not (isinstance(d[key], str) and d[key]):
+            raise ParameterError(f"{where} {key}: expected a non-empty string, got {_short(d[key])}")
     if kind == "terrain":
         if "file" not in d:
             raise ParameterError(f"{where}: a terrain entry needs 'file'")
-        f = Path(os.fspath(d["file"]))
+        f = Path(d["file"])
         d["file"] = str(f if f.is_absolute() or folder is None else folder / f)
     for key, n in (("start", 3), ("goal", 2)):
         if key in d:
@@ -358,8 +377,17 @@ def _site(entry: Any, where: str, folder: Path | None, kind: str) -> Site:
                 raise ParameterError(f"{where} {key}: expected {n} finite numbers"
                                      f"{' [x m, y m, yaw deg]' if n == 3 else ' [x m, y m]'}, got {v!r}")
             d[key] = tuple(float(x) for x in v)
+    if "start" in d:   # a heading is an angle: any value, kept in [-180, 180) deg
+        x, y, yaw = d["start"]
+        d["start"] = (x, y, (yaw + 180.0) % 360.0 - 180.0)
     d.setdefault("name", d.get("scenario") or Path(d["file"]).stem)
     return Site(**d)
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """``repr`` of a value cut to ``limit`` characters (a message never holds a whole structure)."""
+    text = repr(value) if not isinstance(value, (list, dict, tuple)) or len(value) < 50 else f"a {type(value).__name__} of {len(value)} items"
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def campaign_from_dict(doc: Mapping[str, Any], folder: str | os.PathLike[str] | None = None,

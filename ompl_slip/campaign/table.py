@@ -14,8 +14,12 @@ Writing (:class:`TableWriter`): every finished row is appended to a journal next
 table itself is rewritten atomically (:func:`ompl_slip.outputs.atomic_write`) every
 ``flush_every`` seconds and at the end, when the journal is removed. A crash loses at most the
 run in flight; :func:`read_rows` merges the table and a journal left behind (a torn last journal
-line is ignored), which is how a campaign resumes. CSV always; also Parquet (same stem) when
-``pyarrow`` is installed.
+line is ignored; every value is checked against its column's type), which is how a campaign
+resumes. A resumed writer starts a fresh journal with the rows it keeps (written beside and
+renamed into place), so a torn line never has records appended to it and the journal holds one
+record per run however often the campaign is resumed. A journal or table that cannot be written
+(a full disk) is an :class:`~ompl_slip.errors.OutputError` naming the file. CSV always; also
+Parquet (same stem) when ``pyarrow`` is installed.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from ompl_slip.errors import ParameterError
+from ompl_slip.errors import OutputError, ParameterError
 from ompl_slip.outputs import atomic_path, atomic_write
 
 __all__ = ["COLUMNS", "CaseStats", "TableWriter", "case_medians", "case_stats", "journal_path",
@@ -135,6 +139,32 @@ def _read_csv(path: Path) -> list[dict]:
         raise ParameterError(f"{path}: not a campaign table ({exc})") from None
 
 
+def _typed(value: Any, kind: str) -> bool:
+    """Is a JSON value of the column kind (None always is)?"""
+    if value is None:
+        return True
+    if kind == _S:
+        return isinstance(value, str)
+    if kind == _B:
+        return isinstance(value, bool)
+    if isinstance(value, bool):
+        return False
+    if kind == _I:
+        return isinstance(value, int) and -(2**63) <= value < 2**63
+    return isinstance(value, (int, float))
+
+
+def _check_record(rec: Any, where: str) -> dict:
+    if not isinstance(rec, dict) or not isinstance(rec.get("run_id"), str) or not rec["run_id"]:
+        raise ParameterError(f"{where}: not a journal record (no run_id)")
+    for name, kind in COLUMNS.items():
+        if not _typed(rec.get(name), kind):
+            shown = repr(rec.get(name))
+            raise ParameterError(f"{where}: column {name} must be a {kind}, got "
+                                 f"{shown if len(shown) <= 60 else shown[:57] + '...'}")
+    return normal_row(rec)
+
+
 def _read_journal(path: Path) -> list[dict]:
     rows = []
     try:
@@ -151,9 +181,7 @@ def _read_journal(path: Path) -> list[dict]:
                 log.warning("%s: ignoring a torn last line", path)
                 continue
             raise ParameterError(f"{path} line {i + 1}: not a journal record") from None
-        if not isinstance(rec, dict) or "run_id" not in rec:
-            raise ParameterError(f"{path} line {i + 1}: not a journal record")
-        rows.append(normal_row(rec))
+        rows.append(_check_record(rec, f"{path} line {i + 1}"))
     return rows
 
 
@@ -226,14 +254,22 @@ class TableWriter:
         self.flush_every = float(flush_every)
         self.parquet = parquet_available() if parquet is None else bool(parquet)
         self._last = time.monotonic()
-        self._fd = os.open(self.journal, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-        if self.rows:           # the journal alone must be enough to resume from
+        # a fresh journal with the kept rows (the journal alone must be enough to resume from),
+        # renamed over the old one: no record is ever appended to a torn line
+        with atomic_write(self.journal, what="the campaign journal") as fh:
             for r in self.rows.values():
-                self._journal(r)
+                fh.write(json.dumps(r, default=str) + "\n")
+        try:
+            self._fd = os.open(self.journal, os.O_WRONLY | os.O_APPEND)
+        except OSError as exc:
+            raise OutputError(f"{self.journal}: cannot write the campaign journal: {exc.strerror or exc}") from None
 
     def _journal(self, row: dict) -> None:
-        os.write(self._fd, (json.dumps(row, default=str) + "\n").encode("utf-8"))
-        os.fsync(self._fd)
+        try:
+            os.write(self._fd, (json.dumps(row, default=str) + "\n").encode("utf-8"))
+            os.fsync(self._fd)
+        except OSError as exc:
+            raise OutputError(f"{self.journal}: cannot write the campaign journal: {exc.strerror or exc}") from None
 
     def add(self, row: dict) -> None:
         """Record one finished row (journal first), and rewrite the table if it is time."""

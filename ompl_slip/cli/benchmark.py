@@ -80,10 +80,10 @@ def run(args: argparse.Namespace) -> int:
     from ompl_slip.errors import ParameterError
     from ompl_slip.ompl.benchmark import run_benchmark
     from ompl_slip.plotting import plot_benchmark
-    from ompl_slip.validation import check_int_at_least, check_positive, check_seed
+    from ompl_slip.validation import check_int_at_least, check_positive, check_seed, check_time_limit
 
     check_int_at_least("--runs", args.runs, 1)
-    check_positive("--time", args.time, "s")
+    check_time_limit("--time", args.time)
     check_positive("--memory", args.memory, "MB")
     if args.append and args.db is None:
         raise ParameterError("--append needs --db")

@@ -164,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = run_campaign(campaign, args.output, executor=args.executor, workers=args.workers,
                               scheduler=args.scheduler, dashboard=dashboard, resume=not args.fresh,
-                              progress=bar, on_executor=started)
+                              progress=bar, on_executor=started, inputs={"SPEC": args.spec})
     except KeyboardInterrupt:
         bar.close()
         print(f"{PROG}: interrupted; the finished runs are in {args.output}: run the same command "
@@ -187,11 +187,16 @@ def run(args: argparse.Namespace) -> int:
     print()
     print(f"wrote {', '.join(map(str, written))}; {result.wall_time:.0f} s on {result.executor} "
           f"({result.workers} at a time)")
-    failed = [r for r in result.rows if r["status"] in ("failed", "error")]
+    failed = [r for r in result.rows if r["status"] in NOT_RUN or str(r["status"]).startswith("Invalid")]
     for r in failed[:5]:
         print(f"{PROG}: warning: {r['case']} seed {r['seed']}: {r['status']}: {r['failure'] or r['message']}",
               file=sys.stderr)
     return 1 if failed else 0
+
+
+#: Statuses of runs that produced no plan because something is wrong (OMPL's "Invalid start",
+#: "Invalid goal" ... count too): the command then exits 1.
+NOT_RUN = ("failed", "error", "Crash", "Abort", "Unrecognized goal type")
 
 
 COMMAND = Command(help="run a campaign of seeded plans on Dask; one table row per run",

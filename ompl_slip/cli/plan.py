@@ -45,15 +45,15 @@ def _check_plan_args(args: argparse.Namespace) -> None:
     from ompl_slip.errors import ParameterError, unknown_name
     from ompl_slip.ompl.glue import PROPAGATORS
     from ompl_slip.ompl.registry import PLANNERS
-    from ompl_slip.validation import check_nonnegative, check_positive, check_seed
+    from ompl_slip.validation import check_seed, check_time_limit
 
     if args.planner not in PLANNERS:
         raise unknown_name("planner", args.planner, tuple(PLANNERS))
     if args.propagator not in PROPAGATORS:
         raise unknown_name("propagator", args.propagator, PROPAGATORS)
     if args.time is not None:
-        check_positive("--time", args.time, "s")
-    check_nonnegative("--optimize", args.optimize, "s")
+        check_time_limit("--time", args.time)
+    check_time_limit("--optimize", args.optimize, zero=True)
     if args.optimize > 0.0 and args.propagator != "ideal":
         raise ParameterError("--optimize needs --propagator ideal (a slip-aware path's arcs change with its speed)")
     if args.seed is not None:

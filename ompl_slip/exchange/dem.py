@@ -163,11 +163,43 @@ def read_dem(
     check_path(p)
     name = str(p)
     box = None if bounds is None else check_bounds(bounds, name)
+    cell_size = _length(name, "cell_size", cell_size)
+    resolution = _length(name, "resolution", resolution)
+    if origin is not None:
+        if isinstance(origin, str | bytes) or not hasattr(origin, "__len__") or len(origin) != 2 or not all(
+                _real(v) and math.isfinite(v) for v in origin):
+            raise TerrainError(f"{name}: origin must be (x0, y0), two finite numbers of metres, got {origin!r}")
+        origin = (float(origin[0]), float(origin[1]))
     if p.suffix.lower() == ".npy":
         if reproject:
             raise TerrainError(f"{name}: a .npy DEM has no CRS to reproject from")
         return _read_npy(p, cell_size, origin, box, max_cells)
     return _read_gdal(p, cell_size, origin, box, reproject, resolution, max_cells)
+
+
+def _real(v: Any) -> bool:
+    """A real number, not a string, boolean or complex (numpy reals included)."""
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
+def _length(name: str, what: str, value: Any) -> float | None:
+    """A positive finite length in metres (or None); strings are not numbers."""
+    if value is None:
+        return None
+    if not (_real(value) and math.isfinite(value) and value > 0):
+        raise TerrainError(f"{name}: {what} must be a positive finite number of metres, got {value!r}")
+    return float(value)
+
+
+#: Largest extent a DEM may span, m: more than any planetary body's circumference (Jupiter's is
+#: 4.5e8 m); beyond it the pixel size is a unit or file error, and coordinates would overflow.
+MAX_DEM_EXTENT_M = 1e9
+
+
+def _check_extent(name: str, raster: tuple[float, float, float, float], units: str) -> None:
+    if units == "m" and not all(math.isfinite(v) and abs(v) <= MAX_DEM_EXTENT_M for v in raster):
+        raise TerrainError(f"{name}: the raster spans ({raster[0]:.3g}, {raster[1]:.3g}) to ({raster[2]:.3g}, "
+                           f"{raster[3]:.3g}) m, beyond +-{MAX_DEM_EXTENT_M:g} m: check the pixel size and units")
 
 
 def _read_npy(
@@ -189,10 +221,9 @@ def _read_npy(
     if not (np.issubdtype(z.dtype, np.floating) or np.issubdtype(z.dtype, np.integer)):
         raise TerrainError(f"{name}: a .npy DEM must hold numbers, got dtype {z.dtype}")
     h = float(cell_size)
-    if not (math.isfinite(h) and h > 0):
-        raise TerrainError(f"{name}: cell_size must be a positive finite number of metres, got {cell_size!r}")
     x0, y0 = (0.0, 0.0) if origin is None else (float(origin[0]), float(origin[1]))
     ny, nx = z.shape
+    _check_extent(name, (x0, y0, x0 + nx * h, y0 + ny * h), "m")
     r0, r1, c0, c1 = 0, ny, 0, nx
     if box is not None:
         c0, c1, r0, r1 = _window(box, (x0, y0, x0 + nx * h, y0 + ny * h), (h, h), name, "m")
@@ -298,6 +329,9 @@ def _read_gdal(
         crs = src.crs
         geographic = crs is not None and crs.is_geographic
         units = "deg" if geographic else "m"
+        _check_extent(name, raster, units)
+        if np.dtype(src.dtypes[0]).kind == "c":
+            raise TerrainError(f"{name}: the band holds complex numbers ({src.dtypes[0]}); heights are real")
         if geographic and not reproject:
             raise TerrainError(
                 f"{name}: coordinates are geographic ({crs_name(crs)}, degrees); pass reproject=True "

@@ -81,7 +81,7 @@ from ompl_slip.outputs import atomic_path, check_outputs
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.validation import check_int_at_least, check_positive
+from ompl_slip.validation import check_int_at_least, check_positive, check_time_limit
 
 __all__ = ["BenchmarkProgress", "BenchmarkResult", "PlannerSummary", "RUN_PROPERTIES", "RunRecord",
            "run_benchmark", "write_database"]
@@ -498,7 +498,7 @@ def run_benchmark(terrain: Problem | Terrain | str | os.PathLike, start: Sequenc
     terrain, start, goal = problem.terrain, problem.start, problem.goal
     names = _check_planners(planners)
     runs = check_int_at_least("runs", runs, 1)
-    time_limit = check_positive("time_limit", time_limit, "s")
+    time_limit = check_time_limit("time_limit", time_limit)
     memory_limit = check_positive("memory_limit", memory_limit, "MB")
     verify_dt = check_positive("verify_dt", verify_dt, "s")
     if db_path is not None and log_path is None:

@@ -65,10 +65,9 @@ from ompl import geometric as og
 
 from ompl_slip.controls import wheel_converter
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
-from ompl_slip.step_check.kernels import WRAP_CONTROL, WRAP_OK, WRAP_REASONS
 from ompl_slip.path_verification import verify_geometric_path, verify_path
 from ompl_slip.plan_result import DEFAULT_DT
-from ompl_slip.rover import wrap_angle
+from ompl_slip.step_check.kernels import WRAP_CONTROL, WRAP_OK, WRAP_REASONS
 from ompl_slip.trajectory import Verification
 
 Propagator = Callable[[Any, Any, float, Any], None]
@@ -106,8 +105,6 @@ class WrapStats(NamedTuple):
 
     @classmethod
     def of(cls, counts: list) -> "WrapStats":
-        from ompl_slip.step_check.kernels import WRAP_CONTROL, WRAP_OK, WRAP_REASONS
-
         return cls(int(sum(counts)), int(sum(counts[1:])),
                    {WRAP_REASONS[k]: int(n) for k, n in enumerate(counts) if k and n})
 

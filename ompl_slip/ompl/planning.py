@@ -36,7 +36,7 @@ from ompl_slip.rover import Rover
 from ompl_slip.steering import heading_speed_cap
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.validation import check_nonnegative, check_positive
+from ompl_slip.validation import check_time_limit
 
 __all__ = ["DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "PlanningOptions", "PositionGoal", "Problem", "Setup",
            "build_setup", "path_arrays", "plan", "solution_arrays", "planner_label", "run_isolated"]
@@ -169,8 +169,8 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
                          slip_model=slip_model, risk=risk, propagator=propagator, options=options)
     if seed is not None:
         seeding.ompl_seed(seed)  # validates
-    time_limit = check_positive("time_limit", time_limit, "s")
-    optimize = check_nonnegative("optimize", optimize, "s")
+    time_limit = check_time_limit("time_limit", time_limit)
+    optimize = check_time_limit("optimize", optimize, zero=True)
     if optimize > 0.0 and problem.propagator != "ideal":
         raise ParameterError("optimize needs propagator='ideal' (a slip-aware path's arcs change with its "
                              f"speed), got propagator={problem.propagator!r}")

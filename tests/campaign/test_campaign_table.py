@@ -62,6 +62,59 @@ def test_journal_keeps_rows_a_crash_left_behind(tmp_path):
     assert [r["run_id"] for r in read_rows(out)] == ["r2", "r1", "r3"]
 
 
+def test_any_number_of_crash_resume_cycles_keeps_every_run_once(tmp_path):
+    """Issue 19.1: a torn journal line, resume, crash again, resume: the new records never follow
+    the fragment, every cycle reads back every run exactly once, the journal stays one record
+    per run."""
+    out = tmp_path / "runs.csv"
+    rows = []
+    for cycle in range(5):
+        w = TableWriter(out, rows, flush_every=1e9, parquet=False)
+        w.add(_row(cycle))
+        os.close(w._fd)                               # crash: no close(), and a torn write
+        with open(journal_path(out), "ab") as fh:
+            fh.write(b'{"run')
+        rows = read_rows(out)
+        assert sorted(r["run_id"] for r in rows) == [f"r{i}" for i in range(cycle + 1)]
+    lines = journal_path(out).read_bytes().split(b"\n")
+    assert len(lines) == 5 + 1 and lines[-1] == b'{"run'     # 4 kept rows + the 5th, then the fragment
+    w = TableWriter(out, rows, parquet=False)
+    w.close()
+    assert [r["run_id"] for r in read_rows(out)] == [f"r{i}" for i in range(5)]
+
+
+@pytest.mark.parametrize("record, match", [
+    ('{"run_id": ["x"]}', r"line 2: not a journal record \(no run_id\)"),
+    ('{"run_id": "r9", "seed": "abc"}', r"line 2: column seed must be a int, got 'abc'"),
+    ('{"run_id": "r9", "seed": 1e300}', r"line 2: column seed must be a int, got 1e\+300"),
+    ('{"run_id": "r9", "seed": 99999999999999999999}', r"line 2: column seed must be a int"),
+    ('{"run_id": "r9", "solved": 1}', r"line 2: column solved must be a bool, got 1"),
+    ('{"run_id": "r9", "duration_s": "fast"}', r"line 2: column duration_s must be a float, got 'fast'"),
+])
+def test_journal_records_with_wrong_types_are_named(tmp_path, record, match):
+    out = tmp_path / "runs.csv"
+    journal_path(out).write_text('{"run_id": "r1"}\n' + record + '\n{"run_id": "r2"}\n')
+    with pytest.raises(ParameterError, match=match):
+        read_rows(out)
+
+
+def test_a_full_disk_while_journaling_is_an_output_error(tmp_path, monkeypatch):
+    from ompl_slip.errors import OutputError
+
+    out = tmp_path / "runs.csv"
+    w = TableWriter(out, flush_every=1e9, parquet=False)
+    w.add(_row(1))
+
+    def full(fd, data):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "write", full)
+    with pytest.raises(OutputError, match=r"\.runs\.csv\.journal: cannot write the campaign journal: No space left"):
+        w.add(_row(2))
+    monkeypatch.undo()
+    assert [r["run_id"] for r in read_rows(out)] == ["r1"]
+
+
 def test_not_a_campaign_table(tmp_path):
     (tmp_path / "x.csv").write_text("a,b\n1,2\n")
     with pytest.raises(ParameterError, match=r"x.csv: not a campaign table \(no run_id column\)"):
