@@ -50,12 +50,64 @@ def test_campaign_writes_the_table_and_figure_and_resumes(spec, tmp_path, capsys
     (["--output", "{tmp}/r.csv", "--planners", "RTT"], "unknown planner 'RTT'; valid: RRT"),
     (["--output", "{tmp}/r.csv", "--seeds", "a"], "--seeds must be a count N or comma-separated seeds"),
     (["--output", "{tmp}/r.csv", "--time", "-1"], "time_limit must be > 0 s, got -1.0"),
+    # issue 19: counts and budgets with documented caps (docs/errors.md), refused before any work
+    (["--output", "{tmp}/r.csv", "--seeds", "1000000000000"],
+     "seeds: 1000000000000 seeds is more than a campaign runs per case (100000); split the study"),
+    (["--output", "{tmp}/r.csv", "--seeds", "1,99999999999999999999"], "seeds must be an integer in [0, 4294967294]"),
+    (["--output", "{tmp}/r.csv", "--time", "1e308"], "time_limit must be at most 2.592e+06 s (30 days), got 1e+308"),
+    (["--output", "{tmp}/r.csv", "--timeout-margin", "1e308"], "timeout_margin must be at most 2.592e+06 s"),
 ])
 def test_bad_input_is_one_line_and_exit_2(spec, tmp_path, capsys, argv, match):
     argv = [a.format(tmp=tmp_path) for a in argv]
     assert main(["campaign", str(spec), *argv, "--executor", "local"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("ompl-slip: error: ") and match.format(tmp=tmp_path) in err and "\n" not in err
+
+
+def _spec_with(tmp_path, **site) -> str:
+    y = (np.arange(32) + 0.5) * 0.25
+    np.save(tmp_path / "plane.npy", np.tile(math.tan(math.radians(8.0)) * y[:, None], (1, 32)))
+    entry = {"name": "plane", "file": "plane.npy", "cell_size": 0.25, "start": [4, 1, 90], "goal": [4, 7]}
+    entry.update(site)
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"terrains": [entry], "seeds": 1, "time_limit": 5}))
+    return str(path)
+
+
+@pytest.mark.parametrize("site, match", [
+    ({"file": 123}, r"terrains\[0\] file: expected a non-empty string, got 123"),
+    ({"file": None}, r"terrains\[0\] file: expected a non-empty string, got None"),
+    ({"name": ["a"]}, r"terrains\[0\] name: expected a non-empty string, got \['a'\]"),
+    ({"start": [4, 1, float("nan")]}, r"terrains\[0\] start: expected 3 finite numbers"),
+])
+def test_bad_site_values_are_one_line_errors(tmp_path, capsys, site, match):
+    spec = _spec_with(tmp_path, **site)
+    assert main(["campaign", spec, "-o", str(tmp_path / "r.csv"), "--executor", "local", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("ompl-slip: error: ") and "\n" not in err and "Traceback" not in err
+    import re
+    assert re.search(match, err), err
+
+
+def test_a_start_heading_outside_180_is_wrapped_and_runs(tmp_path, capsys):
+    # issue 19.2: [4, 1, 450] is the same heading as 90 deg; before, every run was "Invalid start", exit 0
+    spec = _spec_with(tmp_path, start=[4, 1, 450])
+    out = tmp_path / "r.csv"
+    assert main(["campaign", spec, "-o", str(out), "--executor", "local", "--no-progress"]) == 0, capsys.readouterr().err
+    with open(out, newline="") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert row["status"] == "Exact solution" and float(row["start_yaw_rad"]) == pytest.approx(math.pi / 2)
+
+
+def test_an_output_linked_onto_the_spec_is_refused_and_the_spec_untouched(tmp_path, capsys):
+    pytest.importorskip("pyarrow")
+    spec = _spec_with(tmp_path)
+    before = open(spec, "rb").read()
+    (tmp_path / "r.parquet").symlink_to(spec)
+    assert main(["campaign", spec, "-o", str(tmp_path / "r.csv"), "--executor", "local", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "output (Parquet copy)" in err and "the same file as the input SPEC" in err
+    assert open(spec, "rb").read() == before and not (tmp_path / "r.csv").exists()
 
 
 def test_needs_a_spec_or_scenarios(tmp_path, capsys):

@@ -174,6 +174,9 @@ def test_scenario_shortcut(capsys, tmp_path):
     (["--mass", "inf"], "--mass must be a finite real number (in kg), got inf"),
     (["--time", "0"], "--time must be > 0 s, got 0.0"),
     (["--time", "nan"], "--time must be a finite real number (in s), got nan"),
+    # beyond ~7.4e9 s OMPL's deadline overflowed into an instant "Timeout": a documented cap instead
+    (["--time", "1e10"], "--time must be at most 2.592e+06 s (30 days), got 1e+10"),
+    (["--optimize", "1e10"], "--optimize must be at most 2.592e+06 s (30 days), got 1e+10"),
     (["--goal-tolerance", "-1"], "--goal-tolerance must be > 0 m, got -1.0"),
     (["--seed", "-1"], "--seed must be an integer in [0, 4294967294], got -1"),
     (["--optimize", "-1"], "--optimize must be >= 0 s, got -1.0"),
@@ -205,6 +208,15 @@ def test_bad_terrain_files(capsys, tmp_path):
     for path, message in ((tmp_path / "missing.ply", "no such file"), (bad, str(bad))):
         code, _, err = _run(capsys, ["plan", "--terrain", str(path), "--start", *START, "--goal", *GOAL])
         _assert_usage_error(code, err, message)
+
+
+@pytest.mark.parametrize("yaw", ["450", "-270", "180", "-181"])
+def test_a_start_heading_is_an_angle_any_value_wraps(capsys, plane_ply, yaw):
+    # issue 19.2: 180, 181, 270, -181, 400 deg were OMPL's "invalid start state (invalid bounds)"
+    code, out, err = _run(capsys, _plane(plane_ply, "--start", "4", "1", yaw))
+    assert code in (0, 1) and "Invalid start" not in out and "invalid" not in err.lower(), err
+    wrapped = (float(yaw) + 180.0) % 360.0 - 180.0
+    assert f"start (4, 1, {wrapped:g} deg)" in out
 
 
 def test_terrain_needs_start_and_goal(capsys, plane_ply):

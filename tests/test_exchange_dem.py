@@ -243,3 +243,52 @@ def test_resampled_dem_keeps_its_crs(tmp_path):
     t = Terrain.load(tmp_path / "dem.tif", resolution=0.5)
     assert t.cell_size == 0.5 and t.crs == "EPSG:32633" and t.source == str(tmp_path / "dem.tif")
     np.testing.assert_allclose(t.slope_magnitude[t.mask], math.atan(math.hypot(0.05, 0.02)), atol=1e-9)
+
+
+# ---- issue 19: the Python API's own checks, and messages that name the file -------------------
+
+
+def test_dem_arguments_are_checked_at_the_boundary(tmp_path):
+    z = np.zeros((20, 20))
+    npy = tmp_path / "d.npy"
+    np.save(npy, z)
+    tif = tmp_path / "g.tif"
+    _write_tif(tif, z.astype("float32"), from_origin(UTM_X, UTM_Y, 0.5, 0.5))
+    cases = [
+        (lambda: Terrain.load(npy, cell_size="0.1"), r"d\.npy: cell_size must be a positive finite number of metres, got '0\.1'"),
+        (lambda: Terrain.load(npy, cell_size=True), r"cell_size must be a positive finite number of metres, got True"),
+        (lambda: Terrain.load(npy, cell_size=0.1, origin=("a", "b")), r"d\.npy: origin must be \(x0, y0\), two finite numbers"),
+        (lambda: Terrain.load(npy, cell_size=0.1, origin=(0.0, math.nan)), r"origin must be \(x0, y0\)"),
+        (lambda: Terrain.from_dem(tif, reproject=True, resolution=math.nan), r"g\.tif: resolution must be a positive finite"),
+        (lambda: Terrain.from_dem(tif, reproject=True, resolution="1"), r"resolution must be a positive finite number of metres, got '1'"),
+        (lambda: Terrain.from_dem(tif, reproject=True, resolution=-1), r"resolution must be a positive finite number of metres, got -1"),
+    ]
+    for call, match in cases:
+        with pytest.raises(TerrainError, match=match):
+            call()
+
+
+def test_complex_and_overflowing_rasters_are_refused_without_warnings(tmp_path):
+    import warnings
+
+    cplx, huge = tmp_path / "c.tif", tmp_path / "h.tif"
+    _write_tif(cplx, np.ones((4, 4)), from_origin(UTM_X, UTM_Y, 0.5, 0.5), dtype="complex64")
+    _write_tif(huge, np.ones((4, 4), "float32"), from_origin(0.0, 4e298, 1e298, 1e298))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")   # no ComplexWarning, no overflow RuntimeWarning
+        with pytest.raises(TerrainError, match=r"c\.tif: the band holds complex numbers \(complex64\); heights are real"):
+            Terrain.load(cplx)
+        with pytest.raises(TerrainError, match=r"h\.tif: the raster spans .* beyond \+-1e\+09 m: check the pixel size"):
+            Terrain.load(huge)
+
+
+def test_messages_name_the_file_not_a_mesh_object(tmp_path):
+    tif, row = tmp_path / "good.tif", tmp_path / "row.tif"
+    _write_tif(tif, np.zeros((100, 100), "float32"), from_origin(UTM_X, UTM_Y, 0.5, 0.5))
+    _write_tif(row, np.zeros((1, 50), "float32"), from_origin(UTM_X, UTM_Y, 0.5, 0.5))
+    with pytest.raises(TerrainError, match=r"good\.tif resampled to 1e-06 m: resolution 1e-06 m over") as info:
+        Terrain.load(tif, resolution=1e-6)
+    assert "Trimesh" not in str(info.value)
+    for kw in ({}, {"resolution": 0.2}):
+        with pytest.raises(TerrainError, match=r"row\.tif: 1 x 50 posts; a DEM needs at least 2 x 2 posts"):
+            Terrain.load(row, **kw)
