@@ -6,35 +6,33 @@ motion planning of cargo rover on extraterrestrial surface", Front. Robot. AI 12
 
 from __future__ import annotations
 
-from ompl_slip.errors import (
-    DatasetError,
-    ModelDomainError,
-    ModelFileError,
-    OmplSlipError,
-    ParameterError,
-    PlanningError,
-    TerrainError,
-    UnknownNameError,
-    UnrecordedStateError,
-)
-from ompl_slip.dataset import SlipDataset, read_dataset, synthetic_dataset, write_dataset
-from ompl_slip.fitting import FitResult, fit_slip_model
-from ompl_slip.risk import RiskModel, cvar_gaussian
-from ompl_slip.slip_model import TABLE2_A, TABLE2_B, SlipModel, slip_angle, slip_ratio
-from ompl_slip.plan_result import PlanResult
-from ompl_slip.problem import PlanningOptions, Problem
-from ompl_slip.rover import Rover
-from ompl_slip.terrain import Terrain
-from ompl_slip.trajectory import Trajectory, Verification
-
 __version__ = "0.1.0"
 
-# The OMPL side is imported on first use, so that the models, terrain and risk maps work (and
-# import fast) without touching OMPL.
+# Every public name is imported on first use (PEP 562), so that ``import ompl_slip`` (and the
+# ``ompl-slip`` command's start) costs almost nothing: a Ctrl-C then never lands in a half-done
+# import of numpy or OMPL, and the models, terrain and risk maps work without touching OMPL.
 _LAZY = {
     "plan": ("ompl_slip.ompl.planning", "plan"),
     "SlipRiskValidityChecker": ("ompl_slip.ompl.glue", "SlipRiskValidityChecker"),
     "PLANNERS": ("ompl_slip.ompl.registry", "PLANNERS"),
+    **{name: ("ompl_slip.errors", name) for name in (
+        "DatasetError", "ModelDomainError", "ModelFileError", "OmplSlipError", "ParameterError", "PlanningError",
+        "TerrainError", "UnknownNameError", "UnrecordedStateError")},
+    **{name: ("ompl_slip.dataset", name) for name in (
+        "SlipDataset", "read_dataset", "synthetic_dataset", "write_dataset")},
+    "FitResult": ("ompl_slip.fitting", "FitResult"),
+    "fit_slip_model": ("ompl_slip.fitting", "fit_slip_model"),
+    "RiskModel": ("ompl_slip.risk", "RiskModel"),
+    "cvar_gaussian": ("ompl_slip.risk", "cvar_gaussian"),
+    **{name: ("ompl_slip.slip_model", name) for name in (
+        "TABLE2_A", "TABLE2_B", "SlipModel", "slip_angle", "slip_ratio")},
+    "PlanResult": ("ompl_slip.plan_result", "PlanResult"),
+    "PlanningOptions": ("ompl_slip.problem", "PlanningOptions"),
+    "Problem": ("ompl_slip.problem", "Problem"),
+    "Rover": ("ompl_slip.rover", "Rover"),
+    "Terrain": ("ompl_slip.terrain", "Terrain"),
+    "Trajectory": ("ompl_slip.trajectory", "Trajectory"),
+    "Verification": ("ompl_slip.trajectory", "Verification"),
 }
 
 
@@ -47,6 +45,10 @@ def __getattr__(name: str):
         globals()[name] = value
         return value
     raise AttributeError(f"module 'ompl_slip' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = [
     "PLANNERS",

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from ompl_slip.errors import ParameterError
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["Georeference"]
@@ -73,8 +75,15 @@ class Georeference:
         from rasterio.crs import CRS
         from rasterio.warp import transform
 
-        tx, ty = transform(CRS.from_wkt(src), CRS.from_wkt(dst), xa.ravel().tolist(), ya.ravel().tolist())
-        return np.asarray(tx).reshape(xa.shape), np.asarray(ty).reshape(ya.shape)
+        try:
+            tx, ty = transform(CRS.from_wkt(src), CRS.from_wkt(dst), xa.ravel().tolist(), ya.ravel().tolist())
+        except Exception as exc:   # PROJ: an invalid latitude (lon and lat swapped), outside the projection
+            raise ParameterError(f"cannot transform {_points(xa, ya)} from {CRS.from_wkt(src).to_string() or 'the map CRS'} "
+                                 f"({' '.join(str(exc).split())})") from None
+        tx, ty = np.asarray(tx, dtype=float).reshape(xa.shape), np.asarray(ty, dtype=float).reshape(ya.shape)
+        if not (np.isfinite(tx).all() and np.isfinite(ty).all()):
+            raise ParameterError(f"cannot transform {_points(xa, ya)}: outside the domain of the terrain's projection")
+        return tx, ty
 
     def as_dict(self) -> dict[str, Any]:
         """What an output says about its coordinates: the CRS name and WKT of x, y, and of the map."""
@@ -82,3 +91,9 @@ class Georeference:
         if self.reprojected:
             out["map_crs"] = {"name": self.map_name, "wkt": self.map_crs}
         return out
+
+
+def _points(x: NDArray[np.float64], y: NDArray[np.float64]) -> str:
+    """The first few points, for a message."""
+    pts = [f"({a:.8g}, {b:.8g})" for a, b in zip(x.ravel()[:3], y.ravel()[:3])]
+    return ", ".join(pts) + (" ..." if x.size > 3 else "")

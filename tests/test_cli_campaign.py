@@ -126,3 +126,33 @@ def test_plot_campaign_draws_the_stats():
     out = plot_campaign(case_stats(rows))
     assert out["times"] == [[0.5, 1.5], [2.0, 5.0]] and out["durations"] == [[100.0, 120.0], [90.0]]
     assert out["success"] == [100.0, 50.0] and [b.get_height() for b in out["bars"]] == [100.0, 50.0]
+
+
+def _interrupted(tmp_path, delay, *extra):
+    """Run ompl-slip campaign in its own process group and send SIGINT to the whole group after
+    ``delay`` s, as a terminal's Ctrl-C does; (exit code, stderr)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    exe = os.path.join(os.path.dirname(sys.executable), "ompl-slip")
+    proc = subprocess.Popen([exe, "campaign", "--scenarios", "slope15", "--seeds", "4", "--time", "10",
+                             "--planners", "SST", "-o", str(tmp_path / "r.csv"), "--no-progress", *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    time.sleep(delay)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize("delay", [0.2, 6.0])   # during the package's import; during the runs
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path, delay):
+    """Issue 19.6: the run's fresh process (its own session) and Dask's workers (started with
+    SIGINT ignored) leave the Ctrl-C to this process: no traceback from any of them."""
+    code, err = _interrupted(tmp_path, delay, "--executor", "local")
+    assert code == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    lines = [line for line in err.splitlines() if not line.startswith("running on")]
+    assert len(lines) == 1 and lines[0].startswith("ompl-slip: interrupted"), err

@@ -24,10 +24,13 @@ scheduler, decides; an existing cluster applies its own setting first). Either i
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import importlib.util
 import logging
 import os
+import signal
 import sys
+import threading
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -115,7 +118,10 @@ class Executor:
     def __enter__(self) -> "Executor":
         return self
 
-    def __exit__(self, *exc: Any) -> None:
+    def __exit__(self, kind: Any, *exc: Any) -> None:
+        if kind is not None and issubclass(kind, KeyboardInterrupt):
+            # a Ctrl-C: the shutdown cancels runs and kills workers on purpose; say nothing of it
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
         self.close()
 
 
@@ -177,20 +183,23 @@ class DaskExecutor(Executor):
                 del main.__file__
             # the engine retries a task whose worker died (once, with the reason in the row),
             # so the scheduler must hand the loss back at once instead of re-running it itself
-            with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+            with dask.config.set({"distributed.scheduler.allowed-failures": 0}), sigint_ignored():
                 # no dashboard: Dask still serves its HTTP routes (health, metrics), on a free
                 # localhost port then rather than on 8787, which another cluster may hold
                 self._cluster = LocalCluster(
                     n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    silence_logs=logging.ERROR,   # workers' chatter (a cancelled task at Ctrl-C): the rows say it all
                     dashboard_address=dashboard if dashboard is not None else "127.0.0.1:0",
                     scheduler_kwargs={"dashboard": dashboard is not None})
                 self.client = Client(self._cluster)
             self.workers = workers
         else:
+            _check_address(scheduler)
             try:
                 self.client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise ParameterError(f"scheduler {scheduler}: cannot connect ({exc})") from None
+            except (OSError, TimeoutError, ValueError, TypeError) as exc:   # an address that is not one
+                raise ParameterError(f"scheduler {scheduler}: cannot connect ({' '.join(str(exc).split())[:200]}); "
+                                     "give the scheduler's address, e.g. tcp://127.0.0.1:8786") from None
             self.client.wait_for_workers(1, timeout=60)
             self.workers = sum(w["nthreads"] for w in self.client.scheduler_info()["workers"].values())
         try:
@@ -244,6 +253,39 @@ class DaskExecutor(Executor):
             if self._main_file is not None:
                 sys.modules["__main__"].__file__ = self._main_file
                 self._main_file = None
+
+
+@contextlib.contextmanager
+def sigint_ignored():
+    """Processes started in this block ignore SIGINT: a Ctrl-C in the terminal reaches the whole
+    foreground process group, and Dask's worker processes would each print a traceback (or die
+    half-started, "init_import_site"); this process alone handles it and shuts them down. Only
+    the main thread can change signal handlers; elsewhere this does nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _check_address(address: str) -> None:
+    """Refuse an address Dask cannot connect to before a Client exists (a half-made Client prints
+    a traceback when it is collected): a known scheme, a host and a port."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import backends
+
+    try:
+        scheme, loc = parse_address(address)
+        if scheme not in backends:
+            raise ValueError(f"unknown address scheme {scheme!r}; known: {', '.join(sorted(backends))}")
+        if scheme in ("tcp", "tls", "ws", "wss"):
+            parse_host_port(loc)
+    except (ValueError, TypeError) as exc:
+        raise ParameterError(f"scheduler {address}: not a Dask scheduler address ({' '.join(str(exc).split())[:200]}); "
+                             "give one like tcp://127.0.0.1:8786") from None
 
 
 def open_executor(executor: str = "auto", workers: int | None = None, scheduler: str | None = None,

@@ -139,6 +139,7 @@ def _quiet_dask(verbose: bool) -> None:
         warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
 
 
+
 def run(args: argparse.Namespace) -> int:
     from ompl_slip.campaign import run_campaign
     from ompl_slip.campaign.spec import seeds_text
@@ -170,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{PROG}: interrupted; the finished runs are in {args.output}: run the same command "
               "again to resume", file=sys.stderr)
         return 130
+
     bar.close()
     if result.resumed:
         print(f"resumed: {result.resumed} run(s) were already in {args.output}")

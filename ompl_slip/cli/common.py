@@ -184,8 +184,12 @@ def load_problem(args: argparse.Namespace):
         if terrain.georef is None:
             raise ParameterError(f"--map-coordinates: {terrain.source} has no CRS (not a georeferenced DEM)")
         g = terrain.georef
-        yaw = g.yaw_to_terrain(start[0], start[1], yaw)
-        xs, ys = g.to_terrain([start[0], goal[0]], [start[1], goal[1]])
+        try:
+            yaw = g.yaw_to_terrain(start[0], start[1], yaw)
+            xs, ys = g.to_terrain([start[0], goal[0]], [start[1], goal[1]])
+        except ParameterError as exc:
+            raise ParameterError(f"--map-coordinates: --start/--goal: {exc} (x, y in the file's CRS: "
+                                 f"longitude, latitude for a geographic DEM)") from None
         start, goal = (float(xs[0]), float(ys[0]), start[2]), (float(xs[1]), float(ys[1]))
     return Problem(terrain, (start[0], start[1], yaw), goal, tolerance, rover=rover,
                    slip_model=slip_model, risk=risk, propagator=args.propagator)

@@ -409,6 +409,17 @@ def _to_local_metric(
     name: str,
     max_cells: int,
 ) -> DemData:
+    """The DEM warped onto a local transverse Mercator (m); any PROJ/GDAL failure is one line."""
+    try:
+        return _to_local_metric_checked(z, origin, pixel, crs, resolution, name, max_cells)
+    except TerrainError:
+        raise
+    except Exception as exc:   # PROJ / GDAL: a window that leaves the projection's domain
+        raise TerrainError(f"{name}: cannot reproject to a local metric CRS ({one_line(exc)}); "
+                           f"cut a smaller window with bounds= (--bounds)") from None
+
+
+def _to_local_metric_checked(z, origin, pixel, crs, resolution, name, max_cells) -> DemData:
     from affine import Affine
     from rasterio.warp import Resampling, reproject, transform
 
@@ -421,7 +432,10 @@ def _to_local_metric(
     ex = np.concatenate([s * nx, np.full_like(s, nx), s[::-1] * nx, np.zeros_like(s)]) * pixel[0] + origin[0]
     ey = np.concatenate([np.zeros_like(s), s * ny, np.full_like(s, ny), s[::-1] * ny]) * pixel[1] + origin[1]
     px, py = transform(crs, dst_crs, ex.tolist(), ey.tolist())
-    px, py = np.asarray(px), np.asarray(py)
+    px, py = np.asarray(px, dtype=float), np.asarray(py, dtype=float)
+    if not (np.isfinite(px).all() and np.isfinite(py).all()):
+        raise TerrainError(f"{name}: the window leaves the domain of a local transverse Mercator; cut a smaller "
+                           f"window with bounds= (--bounds)")
     if resolution is None:
         # the native pixel in metres at the centre: the smaller side
         cx, cy = transform(crs, dst_crs, [lon_c, lon_c + pixel[0], lon_c], [lat_c, lat_c, lat_c + pixel[1]])

@@ -67,9 +67,11 @@ def call_in_fresh_process(module: str, function: str, *args: Any, timeout: float
         raise WorkerError(f"cannot send {module}.{function}'s arguments to a fresh process: {exc}") from None
     read_fd, write_fd = os.pipe()
     try:
+        # its own session: a Ctrl-C in the terminal reaches this process only (which kills the
+        # worker), not the worker too (which would print a KeyboardInterrupt traceback)
         proc = subprocess.Popen(
             [sys.executable, "-m", "ompl_slip.ompl.isolation", str(write_fd), str(os.getpid())],
-            stdin=subprocess.PIPE, pass_fds=(write_fd,))
+            stdin=subprocess.PIPE, pass_fds=(write_fd,), start_new_session=True)
     except BaseException:
         os.close(read_fd)
         os.close(write_fd)
