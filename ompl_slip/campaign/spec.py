@@ -189,7 +189,7 @@ class RunSpec:
 def _number(name: str, value: Any) -> float:
     """A finite real number (not a string that looks like one, not a bool)."""
     if not isinstance(value, int | float) or isinstance(value, bool):
-        raise ParameterError(f"{name} must be a finite real number, got {value!r}")
+        raise ParameterError(f"{name} must be a finite real number, got {_short(value)}")
     return check_finite(name, value)
 
 
@@ -203,9 +203,9 @@ def _tuple(name: str, value: Any, kind: type) -> tuple:
         if kind is float:
             v = _number(name, v)
         elif isinstance(v, bool) or not isinstance(v, kind):
-            raise ParameterError(f"{name} must be {kind.__name__} values, got {v!r}")
+            raise ParameterError(f"{name} must be {kind.__name__} values, got {_short(v)}")
         if v in out:
-            raise ParameterError(f"{name} has {v!r} twice")
+            raise ParameterError(f"{name} has {_short(v)} twice")
         out.append(v)
     return tuple(out)
 
@@ -355,10 +355,10 @@ def _site(entry: Any, where: str, folder: Path | None, kind: str) -> Site:
         return Site(name=entry, scenario=entry)
     if not isinstance(entry, Mapping):
         raise ParameterError(f"{where}: expected {'a scenario name or ' if kind == 'scenario' else ''}"
-                             f"an object, got {entry!r}")
+                             f"an object, got {_short(entry)}")
     extra = [k for k in entry if k not in SITE_KEYS]
     if extra:
-        raise ParameterError(f"{where}: unknown key {extra[0]!r}; valid: {', '.join(SITE_KEYS)}")
+        raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(SITE_KEYS)}")
     d = dict(entry)
     if kind == "scenario" and "scenario" not in d:
         raise ParameterError(f"{where}: a scenario entry needs 'scenario' (a name)")
@@ -375,7 +375,7 @@ def _site(entry: Any, where: str, folder: Path | None, kind: str) -> Site:
             v = d[key]
             if not (isinstance(v, list | tuple) and len(v) == n and all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
                 raise ParameterError(f"{where} {key}: expected {n} finite numbers"
-                                     f"{' [x m, y m, yaw deg]' if n == 3 else ' [x m, y m]'}, got {v!r}")
+                                     f"{' [x m, y m, yaw deg]' if n == 3 else ' [x m, y m]'}, got {_short(v)}")
             d[key] = tuple(float(x) for x in v)
     if "start" in d:   # a heading is an angle: any value, kept in [-180, 180) deg
         x, y, yaw = d["start"]
@@ -385,8 +385,12 @@ def _site(entry: Any, where: str, folder: Path | None, kind: str) -> Site:
 
 
 def _short(value: Any, limit: int = 60) -> str:
-    """``repr`` of a value cut to ``limit`` characters (a message never holds a whole structure)."""
-    text = repr(value) if not isinstance(value, (list, dict, tuple)) or len(value) < 50 else f"a {type(value).__name__} of {len(value)} items"
+    """A value for a message, at most ``limit`` characters: a message never holds a whole
+    structure (a YAML alias bomb expands to gigabytes), so a container is named by its type and
+    size, and anything else is ``repr`` cut short."""
+    if isinstance(value, (list, dict, tuple, set)):
+        return f"a {type(value).__name__} of {len(value)} items"
+    text = repr(value) if not isinstance(value, str) or len(value) <= limit else repr(value[:limit])
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
@@ -398,7 +402,7 @@ def campaign_from_dict(doc: Mapping[str, Any], folder: str | os.PathLike[str] | 
         raise ParameterError(f"{where}: expected an object of campaign keys, got {type(doc).__name__}")
     extra = [k for k in doc if k not in CAMPAIGN_KEYS]
     if extra:
-        raise ParameterError(f"{where}: unknown key {extra[0]!r}; valid: {', '.join(CAMPAIGN_KEYS)}")
+        raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(CAMPAIGN_KEYS)}")
     base = Path(folder) if folder is not None else None
     sites = []
     for key, kind in (("scenarios", "scenario"), ("terrains", "terrain")):
@@ -406,7 +410,7 @@ def campaign_from_dict(doc: Mapping[str, Any], folder: str | os.PathLike[str] | 
         if isinstance(entries, str | Mapping):
             entries = [entries]
         if not isinstance(entries, list):
-            raise ParameterError(f"{where} {key}: expected a list, got {entries!r}")
+            raise ParameterError(f"{where} {key}: expected a list, got {_short(entries)}")
         sites += [_site(e, f"{where} {key}[{i}]", base, kind) for i, e in enumerate(entries)]
     kw = {k: doc[k] for k in ("masses", "alphas", "planners", "propagators", "seeds", "time_limit",
                                "timeout_margin", "dt", "name") if k in doc}

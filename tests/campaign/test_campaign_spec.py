@@ -57,7 +57,7 @@ def test_json_and_yaml_files_and_relative_terrain_paths(tmp_path):
     ({"scenarios": ["slope15"], "masses": [-1]}, ParameterError, "masses must be > 0 kg"),
     ({"scenarios": ["slope15"], "planners": ["RTT"]}, UnknownNameError, "unknown planner 'RTT'; valid: RRT"),
     ({"scenarios": ["slope15"], "seeds": 0}, ParameterError, "seeds must be an integer >= 1"),
-    ({"scenarios": ["slope15"], "seeds": [1, -2]}, ParameterError, "seeds must be an integer >= 0"),
+    ({"scenarios": ["slope15"], "seeds": [1, -2]}, ParameterError, r"seeds must be an integer in \[0, 4294967294\], got -2"),
     ({"scenarios": ["slope15"], "time_limit": "5"}, ParameterError, "time_limit must be a finite real"),
     ({"terrains": [{"file": "x.ply", "goal": [1, 2]}]}, ParameterError, "needs a 'start'"),
     ({"terrains": [{"file": "x.ply", "start": [1, 2], "goal": [1, 2]}]}, ParameterError,
@@ -84,3 +84,19 @@ def test_site_needs_one_source_and_seeds_text():
         Site(name="x")
     assert seeds_text(range(0, 10)) == "0..9" and seeds_text([3, 1]) == "3, 1"
     assert Campaign(sites=(Site("s", scenario="slope15"),)).seeds == (0, 1, 2)
+
+
+def test_a_yaml_alias_bomb_is_a_short_message(tmp_path):
+    """Issue 19.4: masses holding 10**7 aliased numbers; the message names the container, it does
+    not expand it (82 s and 11 GB before)."""
+    pytest.importorskip("yaml")
+    from ompl_slip.campaign.spec import load_campaign
+
+    lines = ["scenarios: [slope15]", "masses:", "  - &a [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]"]
+    for prev, name in zip("abcdef", "bcdefg"):
+        lines.append(f"  - &{name} [{', '.join(['*' + prev] * 10)}]")
+    path = tmp_path / "bomb.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ParameterError, match=r"masses must be a finite real number, got a list of 10 items") as info:
+        load_campaign(path)
+    assert len(str(info.value)) < 300
