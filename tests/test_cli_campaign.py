@@ -64,6 +64,17 @@ def test_bad_input_is_one_line_and_exit_2(spec, tmp_path, capsys, argv, match):
     assert err.startswith("ompl-slip: error: ") and match.format(tmp=tmp_path) in err and "\n" not in err
 
 
+@pytest.mark.parametrize("address, match", [
+    ("not a url", "scheduler not a url: not a Dask scheduler address (missing port number"),
+    ("http://127.0.0.1:1", "scheduler http://127.0.0.1:1: not a Dask scheduler address (unknown address scheme 'http'"),
+])
+def test_a_scheduler_that_is_no_address_is_one_line(spec, tmp_path, capsys, address, match):
+    pytest.importorskip("distributed")
+    assert main(["campaign", str(spec), "-o", str(tmp_path / "r.csv"), "--scheduler", address, "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("ompl-slip: error: ") and match in err[-1] and not (tmp_path / "r.csv").exists()
+
+
 def _spec_with(tmp_path, **site) -> str:
     y = (np.arange(32) + 0.5) * 0.25
     np.save(tmp_path / "plane.npy", np.tile(math.tan(math.radians(8.0)) * y[:, None], (1, 32)))

@@ -253,3 +253,18 @@ def test_optimize_prints_and_records_the_durations(capsys, plane_ply):
     assert code == 0, err
     o = json.loads(out)["optimization"]
     assert o["duration_after_s"] < o["duration_before_s"]
+
+
+def test_map_coordinates_with_lon_and_lat_swapped_is_one_line(capsys, tmp_path):
+    # issue 19.7: PROJ's "Invalid latitude" was a traceback
+    rasterio = pytest.importorskip("rasterio")
+    from rasterio.transform import from_origin
+
+    tif = tmp_path / "geo.tif"
+    with rasterio.open(tif, "w", driver="GTiff", width=50, height=50, count=1, dtype="float32", crs="EPSG:4326",
+                       transform=from_origin(120.0, 45.001, 2e-5, 2e-5)) as f:
+        f.write(np.zeros((50, 50), "float32"), 1)
+    code, out, err = _run(capsys, ["plan", "--terrain", str(tif), "--reproject", "--map-coordinates", "--start", "45.0005",
+                                   "120.0002", "0", "--goal", "45.0006", "120.0006", "--time", "1"])
+    _assert_usage_error(code, err, "--map-coordinates: --start/--goal: cannot transform (45.0005, 120.0002)")
+    assert "Invalid latitude" in err
