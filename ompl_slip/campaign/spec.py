@@ -388,8 +388,11 @@ def _short(value: Any, limit: int = 60) -> str:
     """A value for a message, at most ``limit`` characters: a message never holds a whole
     structure (a YAML alias bomb expands to gigabytes), so a container is named by its type and
     size, and anything else is ``repr`` cut short."""
-    if isinstance(value, (list, dict, tuple, set)):
-        return f"a {type(value).__name__} of {len(value)} items"
+    containers = (list, dict, tuple, set)
+    if isinstance(value, containers):
+        items = value.values() if isinstance(value, dict) else value
+        if len(value) > 10 or any(isinstance(v, containers) for v in items):   # never expand a nest
+            return f"a {type(value).__name__} of {len(value)} items"
     text = repr(value) if not isinstance(value, str) or len(value) <= limit else repr(value[:limit])
     return text if len(text) <= limit else text[:limit - 3] + "..."
 

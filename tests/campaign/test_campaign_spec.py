@@ -97,6 +97,12 @@ def test_a_yaml_alias_bomb_is_a_short_message(tmp_path):
         lines.append(f"  - &{name} [{', '.join(['*' + prev] * 10)}]")
     path = tmp_path / "bomb.yaml"
     path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(ParameterError, match=r"masses must be a finite real number, got a list of 10 items") as info:
+    with pytest.raises(ParameterError, match=r"masses must be a finite real number, got \[1, 2, 3") as info:
         load_campaign(path)
     assert len(str(info.value)) < 300
+    from ompl_slip.campaign.spec import _short
+
+    nest = [[1, 2]] * 10
+    for _ in range(6):
+        nest = [nest] * 10          # 10**7 leaves, shared: repr() of it would not end in minutes
+    assert _short(nest) == "a list of 10 items" and _short([1, 2.5, "a"]) == "[1, 2.5, 'a']"
