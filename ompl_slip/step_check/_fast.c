@@ -94,6 +94,18 @@ static double risk_beta(const Model *m, double bv) {
     return (bv >= 0.0 ? bv : -bv) * m->inv_beta + m->bias_beta;
 }
 
+/* kernels.product_range */
+static void product_range(double x0, double x1, double c0, double c1, double *lo, double *hi) {
+    double p = x0 * c0, q = x0 * c1, r = x1 * c0, s = x1 * c1;
+    double l = p < q ? p : q, h = p > q ? p : q;
+    if (r < l) l = r;
+    if (s < l) l = s;
+    if (r > h) h = r;
+    if (s > h) h = s;
+    *lo = l;
+    *hi = h;
+}
+
 static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double c1, double s1, int turns,
                       double half_sin, double ts, double tb, double *rs, double *rb) {
     const Model *m = &f->m;
@@ -140,18 +152,13 @@ static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double 
             whi = 1.0;
         }
     }
-    double a_lo = e[4] * ts, a_hi = e[5] * ts, v;
-    double r = risk_s(m, a_lo * clo + m->a5);
-    v = risk_s(m, a_lo * chi + m->a5); if (v > r) r = v;
-    v = risk_s(m, a_hi * clo + m->a5); if (v > r) r = v;
-    v = risk_s(m, a_hi * chi + m->a5); if (v > r) r = v;
-    double b_lo = e[6] * tb, b_hi = e[7] * tb;
-    double g = risk_beta(m, b_lo * wlo + m->b5);
-    v = risk_beta(m, b_lo * whi + m->b5); if (v > g) g = v;
-    v = risk_beta(m, b_hi * wlo + m->b5); if (v > g) g = v;
-    v = risk_beta(m, b_hi * whi + m->b5); if (v > g) g = v;
-    *rs = r;
-    *rb = g;
+    double lo, hi;
+    product_range(e[4] * ts, e[5] * ts, clo, chi, &lo, &hi);
+    double r1 = risk_s(m, lo + m->a5), r2 = risk_s(m, hi + m->a5);
+    product_range(e[6] * tb, e[7] * tb, wlo, whi, &lo, &hi);
+    double g1 = risk_beta(m, lo + m->b5), g2 = risk_beta(m, hi + m->b5);
+    *rs = r1 > r2 ? r1 : r2;
+    *rb = g1 > g2 ? g1 : g2;
 }
 
 static void pose_risks(const Fast *f, double x, double y, double c, double s, double ts, double tb,

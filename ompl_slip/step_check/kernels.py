@@ -209,27 +209,28 @@ def arc_risks(m: Model, cells, k: int, c0: float, s0: float, c1: float, s1: floa
         if (p0 >= -e and p1 <= e and (q0 > 0.0 or q1 > 0.0)) or (p0 <= e and p1 >= -e and (q0 < 0.0 or q1 < 0.0)):
             wlo = -1.0                                           # delta = +-pi/2: w jumps +-1
             whi = 1.0
-    # s = A cos(delta) ts + a5 over A in [A_lo, A_hi], cos in [clo, chi]: the products' range
-    # has its ends at the corners, and the risk is convex in s: largest at a corner (same for beta)
-    a_lo = cells[e0 + 4] * ts
-    a_hi = cells[e0 + 5] * ts
-    r = risk_s(m, a_lo * clo + m.a5)
-    v = risk_s(m, a_lo * chi + m.a5)
-    r = v if v > r else r
-    v = risk_s(m, a_hi * clo + m.a5)
-    r = v if v > r else r
-    v = risk_s(m, a_hi * chi + m.a5)
-    r = v if v > r else r
-    b_lo = cells[e0 + 6] * tb
-    b_hi = cells[e0 + 7] * tb
-    g = risk_beta(m, b_lo * wlo + m.b5)
-    v = risk_beta(m, b_lo * whi + m.b5)
-    g = v if v > g else g
-    v = risk_beta(m, b_hi * wlo + m.b5)
-    g = v if v > g else g
-    v = risk_beta(m, b_hi * whi + m.b5)
-    g = v if v > g else g
-    return r, g
+    # s = A cos(delta) ts + a5 over A in [A_lo, A_hi], cos in [clo, chi]; the risk is convex in
+    # s: largest at an end of the products' range (same for beta)
+    lo, hi = product_range(cells[e0 + 4] * ts, cells[e0 + 5] * ts, clo, chi)
+    r1 = risk_s(m, lo + m.a5)
+    r2 = risk_s(m, hi + m.a5)
+    lo, hi = product_range(cells[e0 + 6] * tb, cells[e0 + 7] * tb, wlo, whi)
+    g1 = risk_beta(m, lo + m.b5)
+    g2 = risk_beta(m, hi + m.b5)
+    return (r1 if r1 > r2 else r2), (g1 if g1 > g2 else g2)
+
+
+def product_range(x0: float, x1: float, c0: float, c1: float) -> tuple[float, float]:
+    """Smallest and largest ``x c`` over x in {x0, x1}, c in {c0, c1}: the extremes of a
+    bilinear function on a rectangle are at its corners."""
+    p, q, r, s = x0 * c0, x0 * c1, x1 * c0, x1 * c1
+    lo = p if p < q else q
+    lo = r if r < lo else lo
+    lo = s if s < lo else lo
+    hi = p if p > q else q
+    hi = r if r > hi else hi
+    hi = s if s > hi else hi
+    return lo, hi
 
 
 def box_risks(m: Model, cells, xlo: float, ylo: float, xhi: float, yhi: float, c0: float, s0: float,
