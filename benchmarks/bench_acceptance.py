@@ -7,7 +7,8 @@ with the checker's own propagator and checked with ``isValid``. Printed per terr
 
 - **accepted**: the fraction of steps the checker accepts;
 - **safe**: the fraction that is really safe, the models (``SlipModel``/``RiskModel``)
-  evaluated at 200 points along the step (a sound check cannot accept more than this);
+  evaluated at 200 points along the step on the terrain's source (the mesh's faces: ``evaluate``
+  reads :meth:`Terrain.source_slope`; a sound check cannot accept more than this);
 - **tightness** = accepted / safe, and the number of accepted steps that are not safe (must
   be 0).
 
@@ -28,7 +29,8 @@ import numpy as np
 from _common import loadavg, machine, print_machine, table, write_json
 
 from ompl_slip import RiskModel, Rover, SlipModel
-from ompl_slip.ompl.planning import PlanningOptions, build_setup
+from ompl_slip.ompl.planning import build_setup
+from ompl_slip.problem import PlanningOptions, Problem
 from ompl_slip.trajectory import evaluate, simulate
 
 try:
@@ -43,9 +45,9 @@ def measure(name: str, samples: int, seed: int) -> dict:
     sc = load_scenario(name)
     terrain = sc.terrain()
     rover, model, risk = Rover(mass=50.0), SlipModel(), RiskModel(alpha=0.7)
-    setup = build_setup(terrain, (sc.start[0], sc.start[1], math.radians(sc.start[2])), sc.goal, rover=rover,
-                        slip_model=model, risk=risk, goal_tolerance=sc.goal_tolerance, propagator="ideal",
-                        options=PlanningOptions(step_size=STEP))
+    setup = build_setup(Problem(terrain, (sc.start[0], sc.start[1], math.radians(sc.start[2])), sc.goal,
+                                sc.goal_tolerance, rover=rover, slip_model=model, risk=risk, propagator="ideal",
+                                options=PlanningOptions(step_size=STEP)))
     space, si, chk = setup.ss.getStateSpace(), setup.si, setup.checker
     rng = np.random.default_rng(seed)
     a, b = space.allocState(), space.allocState()
