@@ -37,7 +37,7 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import geometric as og
 
-from ompl_slip.errors import ParameterError, PlanningError, unknown_name
+from ompl_slip.errors import PlanningError, unknown_name
 from ompl_slip.ompl.python_planner import as_termination_condition
 from ompl_slip.ompl.stepper import step_check
 from ompl_slip.riskmap import risk_map
@@ -174,7 +174,7 @@ class SteeredOptimalPlanner(ob.Planner):
         self.last_stats: dict[str, Any] = {}
 
     def solve(self, ptc: Any) -> "ob.PlannerStatus":
-        from ompl_slip.ompl.planning import PositionGoal
+        from ompl_slip.ompl.setup import PositionGoal
 
         ptc = as_termination_condition(ptc)
         if self._max_iterations is not None:

@@ -11,7 +11,6 @@ result it was given comes back unchanged (never an unsafe path).
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import replace
 from typing import Any
 
@@ -65,7 +64,7 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
         return result, None
     settings = settings if settings is not None else OptimizeSettings()
     if setup is None:
-        from ompl_slip.ompl.planning import build_setup
+        from ompl_slip.ompl.setup import build_setup
 
         setup = build_setup(problem, result.seed)
     cap = heading_speed_cap(problem.terrain, problem.rover, problem.slip_model, problem.risk)

@@ -16,31 +16,7 @@ from ompl import base as ob
 from ompl import control as oc
 
 from ompl_slip.errors import ParameterError, unknown_name
-
-
-@dataclass(frozen=True)
-class BuildContext:
-    """What a planner factory may use besides the SpaceInformation.
-
-    Attributes
-    ----------
-    checker : SlipRiskValidityChecker
-        For risk-aware parameters (Syclop's free-volume estimates, SST's risk-weighted cost).
-    seed : int or None
-        Seed for this package's Python planners (reproducible in-process).
-    objective : str
-        ``"time"`` or ``"risk"`` (see :func:`ompl_slip.plan`).
-    risk_weight : float
-        Weight of integrated risk in the ``"risk"`` objective (s per unit risk x s).
-    grid : int
-        Cells per side of Syclop's decomposition.
-    """
-
-    checker: Any
-    seed: int | None = None
-    objective: str = "time"
-    risk_weight: float = 1.0
-    grid: int = 20
+from ompl_slip.ompl.setup import BuildContext
 
 
 @dataclass(frozen=True)
