@@ -79,17 +79,23 @@ def add_terrain_args(p: argparse.ArgumentParser, *, scenario: bool) -> None:
                             "geographic DEM; a projected DEM's x, y are its map coordinates already)")
 
 
-def add_model_args(p: argparse.ArgumentParser, *, propagator: bool) -> None:
-    """--alpha, --mass, --slip-model (and --propagator)."""
+def add_model_args(p: argparse.ArgumentParser, *, propagator: bool, mass_required: bool = False) -> None:
+    """--alpha, --mass (``mass_required``: no default), --slip-model (and --propagator)."""
     p.add_argument("--alpha", type=float, default=None, metavar="A",
                    help="CVaR risk level in (0, 1) for both risks (default 0.7, Table 3 / Fig. 12)")
-    p.add_argument("--mass", type=float, default=None, metavar="KG",
-                   help="total mass [kg] (default 50, the paper's Section 4.3)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG", required=mass_required,
+                   help="total mass [kg]" + ("" if mass_required else " (default 50, the paper's Section 4.3)"))
     p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
                    help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
     if propagator:
         p.add_argument("--propagator", default="ideal", metavar="ideal|slip",
                        help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
+
+
+def add_wheel_radius_arg(p: argparse.ArgumentParser, what: str) -> None:
+    """--wheel-radius [m], which converts a speed to a wheel angular speed ``what`` for."""
+    p.add_argument("--wheel-radius", type=float, default=None, metavar="M",
+                   help=f"wheel radius [m] {what} (default 0.168)")
 
 
 def load_models(args: argparse.Namespace):

@@ -7,7 +7,8 @@ import math
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import PROG, Command, check_outputs, figure_extensions, print_json, save_figure
+from ompl_slip.cli.common import (PROG, Command, add_wheel_radius_arg, check_outputs, figure_extensions, print_json,
+                                  save_figure)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -22,8 +23,7 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="reference mass m0 of k_m = m / m0 [kg] (default 60)")
     p.add_argument("--max-slope", type=float, default=None, metavar="DEG",
                    help="domain |slope| <= this of the fitted model [deg] (default 20)")
-    p.add_argument("--wheel-radius", type=float, default=None, metavar="M",
-                   help="wheel radius [m] for a speed_mps column (default 0.168)")
+    add_wheel_radius_arg(p, "for a speed_mps column")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 

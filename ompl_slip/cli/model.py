@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 
-from ompl_slip.cli.common import Command, print_json
+from ompl_slip.cli.common import Command, add_model_args, add_wheel_radius_arg, print_json
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -18,13 +17,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     speed.add_argument("--speed", type=float, metavar="M/S",
                        help="linear velocity command [m/s] (omega = speed / wheel radius)")
     speed.add_argument("--omega", type=float, metavar="RAD/S", help="wheel angular speed [rad/s]")
-    p.add_argument("--mass", type=float, required=True, metavar="KG", help="total mass [kg]")
-    p.add_argument("--alpha", type=float, default=None, metavar="A",
-                   help="CVaR risk level in (0, 1) (default 0.7)")
-    p.add_argument("--slip-model", type=Path, default=None, metavar="FILE",
-                   help="model file from `ompl-slip fit` (default: Table 2, m0 = 60 kg)")
-    p.add_argument("--wheel-radius", type=float, default=None, metavar="M",
-                   help="wheel radius [m] for --speed (default 0.168)")
+    add_model_args(p, propagator=False, mass_required=True)
+    add_wheel_radius_arg(p, "for --speed")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
