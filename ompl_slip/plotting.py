@@ -177,6 +177,22 @@ def _image_extent(terrain: Any) -> tuple[float, float, float, float]:
     return (xmin, xmax, ymin, ymax)
 
 
+def _plan_view_axes(ax: Any, terrain: Any) -> None:
+    """Equal aspect, metre labels, at most 5 ticks per axis; a terrain in map coordinates (UTM's
+    500,000 m and more) is labelled from its origin, named in the axis label ("x - 500000 [m]"),
+    where its 6- and 7-digit coordinates would print overlapping tick labels."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    ax.set_aspect("equal")
+    for axis, name, base in ((ax.xaxis, "x", terrain.origin[0]), (ax.yaxis, "y", terrain.origin[1])):
+        axis.set_major_locator(MaxNLocator(nbins=5))
+        if abs(base) >= 1e4:
+            axis.set_major_formatter(FuncFormatter(lambda v, _pos, b=base: f"{v - b:.6g}"))
+            axis.set_label_text(f"{name} - {base:.10g} [m]")
+        else:
+            axis.set_label_text(f"{name} [m]")
+
+
 def _check_cases(trajectories: Sequence[Any], labels: Sequence[str]) -> None:
     if len(trajectories) != len(labels):
         raise ParameterError(f"labels must have one entry per trajectory: got {len(labels)} labels "
@@ -224,9 +240,7 @@ def plot_terrain(terrain: Any, ax: Any = None, *, cmap: str = "gist_earth", alph
             contours = ax.contour(xc, yc, np.ma.masked_invalid(z), levels=levels, colors="k",
                                   linewidths=0.5, alpha=0.5)
     cbar = ax.figure.colorbar(image, ax=ax, label="height [m]", shrink=0.85) if colorbar else None
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    _plan_view_axes(ax, terrain)
     return {"ax": ax, "image": image, "contours": contours, "colorbar": cbar}
 
 
@@ -299,9 +313,7 @@ def plot_risk_map(riskmap: Any, terrain: Any = None, what: str = "top_safe_speed
     if bad.any():
         ax.legend(handles=[Patch(color=_UNTRAVERSABLE_COLOR, label="untraversable")],
                   loc="upper right", fontsize="small")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    _plan_view_axes(ax, terrain)
     ax.set_title(f"α = {riskmap.alpha:g}, m = {riskmap.mass:g} kg"
                  + (", arrows: best heading" if quiver is not None else ""), fontsize="medium")
     return {"ax": ax, "image": image, "colorbar": cbar, "quiver": quiver,

@@ -181,3 +181,19 @@ def test_case_and_label_counts_must_match(ramp, cases):
         with pytest.raises(ParameterError, match="labels must have one entry per trajectory: "
                                                  "got 2 labels for 3 trajectories"):
             fn(*args, cases, LABELS[:2])
+
+
+def test_a_terrain_in_map_coordinates_is_labelled_from_its_origin():
+    """Issue 20: UTM coordinates (500,000 m east) printed overlapping 6-digit tick labels."""
+    import numpy as np
+
+    from ompl_slip import Terrain
+    from ompl_slip.plotting import plot_terrain
+
+    ax = plot_terrain(Terrain(np.zeros((400, 400)), 0.5, (500000.0, 4100000.0)))["ax"]
+    ax.figure.canvas.draw()
+    xs = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
+    assert ax.get_xlabel() == "x - 500000 [m]" and ax.get_ylabel() == "y - 4100000 [m]"
+    assert 2 <= len(xs) <= 6 and all(len(t) <= 4 for t in xs), xs      # 0 .. 200 m, not 500000 ..
+    ax = plot_terrain(Terrain(np.zeros((40, 40)), 0.5))["ax"]
+    assert ax.get_xlabel() == "x [m]"
