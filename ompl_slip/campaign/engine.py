@@ -218,16 +218,32 @@ class DaskExecutor(Executor):
                  f", dashboard {self.dashboard_link}" if self.dashboard_link else "")
 
     def share(self, terrains):
-        return {name: self.client.scatter(t, broadcast=True, hash=False) for name, t in terrains.items()}
+        """Scatter every terrain to every worker once; the handle is the site's name, so that a
+        terrain lost with the workers that held it (a killed worker before the others had a
+        copy) is scattered again for the runs that retry (:meth:`submit`)."""
+        self._terrains = dict(terrains)
+        self._scattered = {name: self.client.scatter(t, broadcast=True, hash=False) for name, t in terrains.items()}
+        return {name: name for name in terrains}
+
+    def _scattered_terrain(self, name):
+        fut = self._scattered[name]
+        if fut.status != "finished":          # lost with its workers: scatter it again
+            log.info("the terrain of %s was lost with a worker; scattering it again", name)
+            fut = self._scattered[name] = self.client.scatter(self._terrains[name], broadcast=True, hash=False)
+        return fut
 
     def submit(self, task, run, terrain, keep_path, attempt):
         key = f"run-{run.site}-{run.case_index}-s{run.seed}-a{attempt}-{uuid.uuid4().hex[:8]}"
-        return self.client.submit(task, run, terrain, keep_path, key=key, pure=False)
+        return self.client.submit(task, run, self._scattered_terrain(terrain), keep_path, key=key, pure=False)
 
     def wait(self, pending):
         from distributed import wait
 
-        done, rest = wait(list(pending), return_when="FIRST_COMPLETED")
+        try:
+            done, rest = wait(list(pending), return_when="FIRST_COMPLETED")
+        except Exception:   # noqa: BLE001 - a future cancelled for lost dependencies: an outcome too
+            done = {f for f in pending if f.status != "pending"}
+            rest = set(pending) - done
         return set(done), set(rest)
 
     def outcome(self, future, run):
