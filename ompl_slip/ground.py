@@ -333,59 +333,71 @@ class DemGround(Ground):
                 and (float(origin[0]), float(origin[1])) == self.origin)
 
     def _post_cell_sets(self, ref: NDArray[np.float64]) -> NDArray[np.float64]:
-        """:meth:`cell_sets` of the raster whose cell centres are the posts, vectorised by patch:
-        cell (i, j) meets the patches (i - 1 .. i, j - 1 .. j), clamped at the edges. Each
-        patch's four box corners give its |g| range and an azimuth interval (measured from its
-        first tilted corner); a cell takes the union over its patches, measured from its own
-        reference. Sound like the general path (tests compare the two)."""
+        """:meth:`cell_sets` of the raster whose cell centres are the posts, vectorised by patch.
+
+        Cell (i, j) meets four patches, a quarter of each: (i - 1 .. i, j - 1 .. j). In the
+        quarter next to post (i, j) the ground's gradient lies in the triangle of three of the
+        patch box's four corners: the corner made of the two edges *away* from the post is
+        missing. (Both triangulations' triangles there have gradients at the other three corners;
+        the bilinear patch's gradients over the quarter form the sub-box between the post's two
+        edges and the box's centre, which lies on the triangle's long side.) So each patch gives
+        the |g| range and the azimuth interval (from its first tilted corner) of those three
+        corners, and a cell takes the union over its quarters from its own reference. Where a
+        patch is clamped (the raster's outer half cell, beyond the posts) all four corners are
+        used. Sound like the general path, and tighter (tests compare the two)."""
         ny, nx = self.z.shape
         z, h = self.z, self.h
-        gxe = ((z[:-1, 1:] - z[:-1, :-1]) / h, (z[1:, 1:] - z[1:, :-1]) / h)
-        gye = ((z[1:, :-1] - z[:-1, :-1]) / h, (z[1:, 1:] - z[:-1, 1:]) / h)
+        gxe = ((z[:-1, 1:] - z[:-1, :-1]) / h, (z[1:, 1:] - z[1:, :-1]) / h)   # lower, upper x-edge
+        gye = ((z[1:, :-1] - z[:-1, :-1]) / h, (z[1:, 1:] - z[:-1, 1:]) / h)   # left, right y-edge
         mags, angs = [], []
-        for gx in gxe:
+        for gx in gxe:            # corner 2 a + b: (gx of x-edge a, gy of y-edge b)
             for gy in gye:
                 mags.append(np.hypot(gx, gy))
                 angs.append(np.where(mags[-1] > TOL.zero, np.arctan2(gy, gx), np.nan))
         del gxe, gye
-        m_lo = np.minimum(np.minimum(mags[0], mags[1]), np.minimum(mags[2], mags[3]))   # NaN propagates
-        m_hi = np.maximum(np.maximum(mags[0], mags[1]), np.maximum(mags[2], mags[3]))
-        del mags
-        base = angs[0]
-        for a in angs[1:]:
-            base = np.where(np.isnan(base), a, base)            # the first tilted corner's azimuth
-        p_lo = np.full(base.shape, np.nan)
-        p_hi = np.full(base.shape, np.nan)
-        for a in angs:
-            d = a - base                                          # in (-2 pi, 2 pi): wrap once
-            d -= 2.0 * math.pi * (d > math.pi)
-            d += 2.0 * math.pi * (d <= -math.pi)
-            np.fmin(p_lo, d, out=p_lo)
-            np.fmax(p_hi, d, out=p_hi)
-        del angs
-        p_lo += base                                              # the patch's interval, absolute
-        p_hi += base
 
-        def padded(a):   # row/column k + 1 is patch k, edge patches repeated: cell i sees i, i + 1
-            return np.pad(a, 1, mode="edge")
+        def aggregate(corners):
+            """|g| range and absolute azimuth interval of the given corners, per patch, padded
+            (row/column k + 1 is patch k, the edge patches repeated: cell i sees i and i + 1)."""
+            m = [mags[c] for c in corners]
+            m_lo, m_hi = m[0], m[0]
+            for v in m[1:]:
+                m_lo, m_hi = np.minimum(m_lo, v), np.maximum(m_hi, v)   # NaN propagates
+            base = angs[corners[0]]
+            for c in corners[1:]:
+                base = np.where(np.isnan(base), angs[c], base)            # the first tilted corner's
+            p_lo = np.full(base.shape, np.nan)
+            p_hi = np.full(base.shape, np.nan)
+            for c in corners:
+                d = angs[c] - base                                        # in (-2 pi, 2 pi): wrap once
+                d -= 2.0 * math.pi * (d > math.pi)
+                d += 2.0 * math.pi * (d <= -math.pi)
+                np.fmin(p_lo, d, out=p_lo)
+                np.fmax(p_hi, d, out=p_hi)
+            return [np.pad(a, 1, mode="edge") for a in (m_lo, m_hi, p_lo + base, p_hi + base)]
 
-        m_lo, m_hi, p_lo, p_hi = padded(m_lo), padded(m_hi), padded(p_lo), padded(p_hi)
+        full = aggregate([0, 1, 2, 3])
+        rows, cols = np.arange(ny)[:, None], np.arange(nx)[None, :]
         c_lo = np.full((ny, nx), np.inf)
         c_hi = np.full((ny, nx), -np.inf)
         o_lo = np.full((ny, nx), np.inf)
         o_hi = np.full((ny, nx), -np.inf)
         lo = np.empty((ny, nx))
-        for di in (0, 1):
-            for dj in (0, 1):
+        for di in (0, 1):          # 0: the patch below the post (the post on its upper edge), 1: above
+            for dj in (0, 1):      # 0: left of the post, 1: right
+                far = 2 * di + dj  # the corner of the two edges away from the post
+                part = aggregate([c for c in range(4) if c != far])
                 window = (slice(di, di + ny), slice(dj, dj + nx))
-                np.minimum(c_lo, m_lo[window], out=c_lo)
-                np.maximum(c_hi, m_hi[window], out=c_hi)
-                np.subtract(p_lo[window], ref, out=lo)            # the interval from the cell's reference
+                clamped = (rows == (0 if di == 0 else ny - 1)) | (cols == (0 if dj == 0 else nx - 1))
+                m_lo, m_hi, p_lo, p_hi = (np.where(clamped, f[window], q[window]) for f, q in zip(full, part))
+                np.minimum(c_lo, m_lo, out=c_lo)
+                np.maximum(c_hi, m_hi, out=c_hi)
+                np.subtract(p_lo, ref, out=lo)                   # the interval from the cell's reference
                 lo += math.pi
                 np.mod(lo, 2.0 * math.pi, out=lo)
                 lo -= math.pi
-                np.fmin(o_lo, lo, out=o_lo)                       # fmin: a level patch has no direction
-                lo += p_hi[window] - p_lo[window]
+                np.fmin(o_lo, lo, out=o_lo)                      # fmin: a level patch has no direction
+                lo += p_hi - p_lo
                 np.fmax(o_hi, lo, out=o_hi)
         dead = ~np.isfinite(c_hi)
         return polar_box(c_lo.ravel(), c_hi.ravel(), o_lo.ravel(), o_hi.ravel(), dead.ravel(),

@@ -228,3 +228,20 @@ def test_footprint_mean_of_a_plane_is_the_plane(plane_height):
     terrain = Terrain.from_heightmap(plane_height(gx, gy, 9.0, -60.0), h, footprint=(0.7, 0.5))
     g, az = terrain.source_slope(np.array([5.0, 3.3]), np.array([5.0, 6.1]))
     assert np.allclose(g, math.radians(9.0), atol=1e-12) and np.allclose(az, math.radians(-60.0), atol=1e-12)
+
+
+def test_the_post_raster_fast_path_is_inside_the_general_one():
+    """The fast path's quarter rule (three corners per patch) gives boxes inside the general
+    path's (four corners), tighter on a rough field; both hold every surface (tests above)."""
+    from ompl_slip.ground import Ground
+
+    z = dem_like_heights(80, 0.5, seed=11)
+    g = DemGround(z, 0.5, (0.0, 0.0))
+    ref = np.random.default_rng(3).uniform(-math.pi, math.pi, z.shape)
+    fast = g.cell_sets((0.0, 0.0), z.shape, 0.5, ref)
+    slow = Ground.cell_sets(g, (0.0, 0.0), z.shape, 0.5, ref)
+    assert np.array_equal(np.isnan(fast[..., 1]), np.isnan(slow[..., 1]))
+    ok = np.isfinite(slow[..., 1])
+    assert np.all(fast[ok, 1] <= slow[ok, 1] + EPS) and np.all(fast[ok, 0] >= slow[ok, 0] - EPS)
+    width_fast, width_slow = fast[ok, 3] - fast[ok, 2], slow[ok, 3] - slow[ok, 2]
+    assert np.all(width_fast <= width_slow + EPS) and np.mean(width_fast) < 0.95 * np.mean(width_slow)
