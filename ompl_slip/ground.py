@@ -23,7 +23,10 @@ the verification, not by the raster).
 is linear along the patch's edges: the bilinear patch, or either triangulation. The bilinear
 patch's gradient over the patch is the box ``gx in hull(gx on the two x-edges), gy in hull(gy on
 the two y-edges)``, and both triangulations' gradients are corners of that box, so the box's
-corners span all three. A cell meets up to four patches; its set is the union of their boxes.
+corners span all three. A cell meets up to four patches; its set is the union of their boxes
+(on the raster whose cells are centred on the posts, a quarter of each: there the corner made of
+the two edges away from the post is not reached, and each quarter gives the triangle of the
+other three; :meth:`DemGround._post_cell_sets`).
 Beyond the outermost posts (the raster's outer half cell) the ground keeps the gradient of the
 nearest point of the posts' hull (the edge patch's box covers it). A patch with a missing post
 (NaN) has no ground: a cell that meets one is not traversable.
