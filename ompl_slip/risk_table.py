@@ -25,7 +25,8 @@ psi = pi - |delta|) and the odd symmetry of tan turn Eqs. 3-4 into
     beta = B w(delta)   tanh(b3 omega) + b5,        B = b1 tan(b2 gamma_m) exp(-b4 k_m)
 
 with ``w(delta) = sign(cos delta) |sin delta|``. :mod:`ompl_slip.step_check` evaluates Eqs.
-3-4 and 11-13 exactly from ``(A, B, cos az, sin az)`` and bounds them over a whole step.
+3-4 and 11-13 from these per-cell values, at the worst of the cell's ground set (the amplitudes'
+ranges and the azimuth interval), and bounds them over a whole step.
 """
 
 from __future__ import annotations

@@ -101,8 +101,9 @@ class StepRecord(NamedTuple):
     """What the checker knows of the step that produced a state.
 
     ``bound_*`` bound rho(R_s), rho(R_beta) over every point of the step (its first instant at
-    the start pose with the new control included); ``rho_*`` are the exact risks at the state
-    itself. A registered pose (no step) has bound = rho.
+    the start pose with the new control included); ``rho_*`` are the risks at the state itself, the
+    worst of its cell's ground set (exact where the cell holds one plane). A registered pose (no
+    step) has bound = rho.
     """
 
     omega_l: float       #: rad/s, the step's wheel speeds
