@@ -1,0 +1,65 @@
+"""The ground a terrain stands for: its source surface, and what each raster cell may hold of it.
+
+A :class:`~ompl_slip.Terrain` is a raster of cells with one plane each (its *nominal* plane, what
+:meth:`Terrain.slope` answers). The ground the user gave is finer: a mesh's faces, or the surface
+a DEM's posts stand for. This package keeps that source and answers two questions about it:
+
+- ``gradient_at(x, y)``: the source's gradient (dz/dx, dz/dy) under points, for verification;
+- ``cell_sets(terrain geometry, reference azimuth, radius)``: for every raster cell, a *polar
+  box* ``[gamma_lo, gamma_hi] x [az_lo, az_hi]`` (slope magnitude, uphill azimuth) that contains the slope and azimuth of the ground everywhere in the cell (dilated by
+  ``radius`` for the footprint definition). The step check, the risk map and the lower bound
+  take the worst case over that box.
+
+The ground definition
+---------------------
+*Mesh.* The ground under a point is the highest face whose x-y projection contains it (what a
+vertical ray hits first). A cell's set is every face with |n_z| > TOL.zero whose projection
+meets the cell's interior (creases on a cell edge do not leak into the neighbour). A cell is
+ground only if its centre and its four corners are on the mesh (a convex hole-free mesh is then
+covered over the whole cell; a hole smaller than a cell that touches none of them is caught by
+the verification, not by the raster).
+
+*DEM.* Posts sit at the raster's cell centres. Between four posts the ground is any surface that
+is linear along the patch's edges: the bilinear patch, or either triangulation. The bilinear
+patch's gradient over the patch is the box ``gx in hull(gx on the two x-edges), gy in hull(gy on
+the two y-edges)``, and both triangulations' gradients are corners of that box, so the box's
+corners span all three. A cell meets up to four patches; its set is the union of their boxes
+(on the raster whose cells are centred on the posts, a quarter of each: there the corner made of
+the two edges away from the post is not reached, and each quarter gives the triangle of the
+other three; :meth:`DemGround._post_cell_sets`).
+Beyond the outermost posts (the raster's outer half cell) the ground keeps the gradient of the
+nearest point of the posts' hull (the edge patch's box covers it). A patch with a missing post
+(NaN) has no ground: a cell that meets one is not traversable.
+
+*Footprint* (``footprint=(length, width)``, R = hypot / 2): the rover rests on the plane fitted
+by least squares to the ground within R of its centre. For a continuous z over a full disc D
+around p, integration by parts gives that fit's gradient as a weighted mean of the ground's
+gradient: ``g_fit = int_D w grad z dA / int_D w dA`` with ``w = R^2 - |x - p|^2 >= 0`` (from
+``int_D z (x - p) dA = int_D (R^2 - |x - p|^2) / 2 grad z dA``, the boundary term vanishing where
+w = 0). That is the definition used (where part of the disc has no ground, the mean over the part
+that has). It is a convex combination of gradients of the ground within R of p, so for p in a cell
+it lies in the convex hull of the set of the cell dilated by R: the polar box of that hull is the
+cell's set. :meth:`Ground.footprint_gradient_at` evaluates it by quadrature (positive weights: a
+convex combination too, so the same box holds it).
+
+The polar box of a set of gradients
+-----------------------------------
+For gradients g_k (|g| = tan(slope)) the box is: ``gamma_hi = atan(max |g_k|)``;
+``[az_lo, az_hi]`` = ``az_ref +`` the range of ``angle(g_k) - az_ref`` (wrapped to (-pi, pi]) over
+the non-level ones (level gradients have no direction and only lower gamma_lo; a range of pi or
+more becomes the whole turn); ``gamma_lo = atan(min |g_k| cos(span / 2))`` with span the angular
+extent of the g_k, or 0 when span >= pi. The last is the distance from the origin to the convex
+hull of the g_k: the hull lies in the sector they span and on the far side of the chord at
+``min |g_k| cos(span / 2)`` from the origin (every g_k does, and that half-plane is convex). So the
+box contains the hull, hence every g_k and every convex combination of them.
+
+Modules: :mod:`~ompl_slip.ground.base` (the base class, the polar box of a set of gradients, the
+raster's own planes), :mod:`~ompl_slip.ground.dem` (a DEM's posts and the surfaces between them),
+:mod:`~ompl_slip.ground.mesh` (a mesh's faces).
+"""
+
+from ompl_slip.ground.base import Ground, RasterGround, polar_box
+from ompl_slip.ground.dem import DemGround
+from ompl_slip.ground.mesh import MeshGround
+
+__all__ = ["DemGround", "Ground", "MeshGround", "RasterGround", "polar_box"]
