@@ -187,10 +187,9 @@ class RasterGround(Ground):
         ny, nx = shape
         r = int(math.ceil(pad / h - 1e-9)) if pad > 0 else 0
         g = self.gradient
+        i, j = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
         for di in range(-r, r + 1):
             for dj in range(-r, r + 1):
-                i = np.arange(ny)[:, None] + np.zeros((1, nx), dtype=np.int64)
-                j = np.arange(nx)[None, :] + np.zeros((ny, 1), dtype=np.int64)
                 si, sj = i + di, j + dj
                 ok = (si >= 0) & (si < ny) & (sj >= 0) & (sj < nx)
                 cell = (i * nx + j)[ok]
