@@ -107,7 +107,7 @@ from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage, sparse
+from scipy import ndimage, sparse, spatial
 from scipy.sparse import csgraph
 
 from ompl_slip.errors import ParameterError
@@ -127,8 +127,14 @@ __all__ = ["LowerBound", "lower_bound", "speed_polygon"]
 DEFAULT_SECTORS = 96
 #: Default number of slab certificates (directions within 45 deg of the start-to-goal line).
 DEFAULT_SLAB_DIRECTIONS = 7
+#: Default most cells of the raster search's grid (2^18: a 512 x 512 raster is searched cell by
+#: cell; a 3.4 M-cell site over blocks of 4 x 4 cells).
+DEFAULT_SEARCH_CELLS = 1 << 18
 # Floats per block of the chunked polygon computations.
 _CHUNK = 1 << 21
+# Direction bins of the slabs' tabulated upper bound on a polygon's support function (the
+# bound exceeds the support by at most r_max * 2π / 4096 = 0.15 % of the polygon's radius).
+_UPPER_BINS = 4096
 
 _HALF_PI = 0.5 * math.pi
 # Lattice moves of the Dijkstra search (16-connected): (di, dj) in rows (y) and columns (x).
@@ -228,6 +234,8 @@ class LowerBound:
     terrain : Terrain
     reachable : (ny, nx) bool array
         Traversable cells 8-connected to the start's cell (where a safe path can go).
+    search_block : int
+        Side, in cells, of the blocks the raster search ran over (1: the cells themselves).
     """
 
     seconds: float
@@ -240,6 +248,7 @@ class LowerBound:
     max_speed: float
     terrain: Terrain
     reachable: NDArray[np.bool_]
+    search_block: int = 1
     _phi: "NDArray[np.float64] | None" = dataclass_field(default=None, repr=False)
     _levels: tuple = dataclass_field(default=(np.zeros(2), 1.0), repr=False)
     _slabs: tuple = dataclass_field(default=(), repr=False)
@@ -302,7 +311,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
                 goal_tolerance: float, *, rover: Rover | None = None,
                 slip_model: SlipModel | None = None, risk: RiskModel | None = None,
                 motion: str = "ideal", sectors_per_quarter: int = DEFAULT_SECTORS,
-                slab_directions: int = DEFAULT_SLAB_DIRECTIONS) -> LowerBound:
+                slab_directions: int = DEFAULT_SLAB_DIRECTIONS,
+                search_cells: int = DEFAULT_SEARCH_CELLS) -> LowerBound:
     """A lower bound on the duration of any safe path from ``start`` to the goal disc.
 
     Parameters
@@ -321,6 +331,11 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
         Heading sectors per quarter turn of the speed polygons (module docstring).
     slab_directions : int
         Number of slab certificates (directions within ±45° of the start-to-goal line; 0: none).
+    search_cells : int
+        Most cells of the raster search's grid: a larger raster is searched over square blocks
+        of cells (each as fast as its fastest cell), which keeps the search's cost bounded; the
+        certificate is still checked on every cell, so the result stays a bound. The block side
+        is reported as :attr:`LowerBound.search_block`.
 
     Returns
     -------
@@ -336,6 +351,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
         raise ParameterError(f"motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
     n_q = check_int_at_least("sectors_per_quarter", sectors_per_quarter, 1)
     n_slab = check_int_at_least("slab_directions", slab_directions, 0)
+    n_search = check_int_at_least("search_cells", search_cells, 1)
     sx, sy = _point("start", start)
     gx, gy = _point("goal", goal)
     tol = check_positive("goal_tolerance", goal_tolerance, "m")
@@ -368,11 +384,14 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     azimuth = np.nan_to_num(0.5 * (sets[..., 2] + sets[..., 3])).ravel()[cells]
     polys = _Polygons(gm.ravel()[cells], azimuth, rover=rover, slip_model=slip_model, risk=risk,
                       sectors_per_quarter=n_q, motion=motion)
-    phi = _search(terrain, cells, polys, goal_cells)
+    block = max(1, math.ceil(math.sqrt(ny * nx / n_search)))
+    phi = _search(terrain, cells, polys, goal_cells, block)
     table, width = _certify(terrain, cells, polys, phi, h / v_max)
     field = np.where(np.isfinite(phi), np.interp(phi, width * np.arange(table.size), table), np.inf)
-    slabs = tuple(_slab(terrain, cells, polys, (sx, sy), (gx, gy), tol, k, n_slab)
-                  for k in range(n_slab))
+    ci, cj = np.divmod(cells, nx)
+    centres = (terrain.origin[0] + (cj + 0.5) * h, terrain.origin[1] + (ci + 0.5) * h)
+    del ci, cj
+    slabs = _slabs(h, centres, polys, (sx, sy), (gx, gy), tol, n_slab)
     raw = _pl(phi, terrain, sx, sy)
     raster = _levels_at(raw, table, width)
     slab = max((_table_at(tg - (ex * sx + ey * sy), tb, w) for ex, ey, tg, w, tb in slabs),
@@ -382,8 +401,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     method = "raster" if seconds == raster else ("slab" if seconds == slab else "straight")
     scale = raw / raster if 0.0 < raster < math.inf else 1.0
     return LowerBound(seconds=float(seconds), field=_readonly(field), scale=float(scale),
-                      method=method, _phi=_readonly(phi), _levels=(table, width), _slabs=slabs,
-                      **common)
+                      method=method, search_block=block, _phi=_readonly(phi),
+                      _levels=(table, width), _slabs=slabs, **common)
 
 
 def _certify(terrain: Terrain, cells, polys: "_Polygons", phi, width: float):
@@ -421,16 +440,35 @@ def _pl(f, terrain: Terrain, x: float, y: float) -> float:
     return float(value) if value == value else math.inf
 
 
-def _search(terrain: Terrain, cells, polys: "_Polygons", goal_cells):
-    """Dijkstra from the goal's vertices over the 16-connected vertex lattice: (ny+1, nx+1)
-    values, inf where the goal is not reached. Any approximation would do: the certificate is
-    checked afterwards."""
+def _search(terrain: Terrain, cells, polys: "_Polygons", goal_cells, block: int):
+    """Dijkstra from the goal over the 16-connected vertex lattice of blocks of ``block`` x
+    ``block`` cells, each as fast in each direction as its fastest reachable cell; the result
+    (PL on the blocks' triangles) at the raster's (ny+1, nx+1) vertices, inf where the goal is
+    not reached. Any approximation would do: the certificate is checked afterwards, on the
+    cells' own triangles (each lies in one block's triangle, so the field is PL on them too)."""
     ny, nx = terrain.shape
-    h = terrain.cell_size
+    k = block
+    by, bx = -(-ny // k), -(-nx // k)
     moves = np.array(_MOVES)
-    gauge = np.full((ny * nx, len(_MOVES)), np.inf)
-    gauge[cells] = _search_gauges(polys, np.arctan2(moves[:, 0], moves[:, 1]))
-    gauge = gauge.reshape(ny, nx, len(_MOVES))
+    gauges = _search_gauges(polys, np.arctan2(moves[:, 0], moves[:, 1]))
+    gauge = np.empty((by, bx, len(_MOVES)))
+    flat = np.full(by * k * bx * k, np.inf)
+    ci, cj = np.divmod(cells, nx)
+    at = ci * (bx * k) + cj
+    for m in range(len(_MOVES)):
+        flat[at] = gauges(m)
+        gauge[..., m] = flat.reshape(by, k, bx, k).min(axis=3).min(axis=1)
+    gy, gx = np.nonzero(goal_cells)
+    goal = np.zeros((by, bx), dtype=bool)
+    goal[gy // k, gx // k] = True
+    coarse = _lattice_dijkstra(gauge, k * terrain.cell_size, goal)
+    return coarse if k == 1 else _upsample(coarse, k, ny, nx)
+
+
+def _lattice_dijkstra(gauge, h: float, goal):
+    """Shortest times to the goal blocks' vertices over the 16-connected lattice of a grid of
+    (ny, nx) blocks of side h with time per metre ``gauge[i, j, move]``; (ny+1, nx+1)."""
+    ny, nx = goal.shape
     rows, cols, costs = [], [], []
     nvx = nx + 1
     iv, jv = np.mgrid[0:ny + 1, 0:nx + 1]
@@ -461,41 +499,81 @@ def _search(terrain: Terrain, cells, polys: "_Polygons", goal_cells):
     n_v = (ny + 1) * nvx
     graph = sparse.csr_matrix((np.concatenate(costs), (np.concatenate(rows), np.concatenate(cols))),
                               shape=(n_v, n_v))
-    gi, gj = np.nonzero(goal_cells)
+    gi, gj = np.nonzero(goal)
     sources = np.unique(np.concatenate([(gi + di) * nvx + gj + dj
                                         for di in (0, 1) for dj in (0, 1)]))
     dist = csgraph.dijkstra(graph, directed=True, indices=sources, min_only=True)
     return dist.reshape(ny + 1, nx + 1)
 
 
-def _slab(terrain: Terrain, cells, polys: "_Polygons", start, goal, tol: float, k: int, n: int):
-    """Slab certificate k of n (module docstring): direction e within ±45° of start -> goal
-    (the middle one along it); returns (ex, ey, target level, level width, table of the time
-    ∫ dσ / R(σ) from the target level down, at depths 0, w, 2w, ...)."""
+def _upsample(coarse, k: int, ny: int, nx: int):
+    """The PL interpolant of vertex values on blocks of k x k cells (two triangles per block,
+    split from the lower-left corner) at the (ny+1, nx+1) cell vertices; inf where a corner
+    with a positive weight is inf."""
+    i = np.arange(ny + 1)
+    j = np.arange(nx + 1)
+    bi = np.minimum(i // k, coarse.shape[0] - 2)[:, None]
+    bj = np.minimum(j // k, coarse.shape[1] - 2)[None, :]
+    v = (i[:, None] - bi * k) / k
+    u = (j[None, :] - bj * k) / k
+    lower = u >= v                                   # weights of (00, 10, 11) or (00, 01, 11)
+    w00 = np.where(lower, 1.0 - u, 1.0 - v)
+    w10 = np.where(lower, u - v, 0.0)
+    w01 = np.where(lower, 0.0, v - u)
+    w11 = np.where(lower, v, u)
+    out = np.zeros((ny + 1, nx + 1))
+    for w, di, dj in ((w00, 0, 0), (w10, 0, 1), (w01, 1, 0), (w11, 1, 1)):
+        out += w * np.where(w > 0.0, coarse[bi + di, bj + dj], 0.0)
+    return out
+
+
+def _slabs(h: float, centres, polys: "_Polygons", start, goal, tol: float, n: int):
+    """The n slab certificates (module docstring) over the cells of side h centred at
+    ``centres`` (x, y arrays): directions e within ±45° of start -> goal (the middle one along
+    it), each cell's rate an upper bound on its support h_c(e) (:meth:`_Polygons.upper`).
+    Returns a tuple of (ex, ey, target level, level width, table of the time ∫ dσ / R(σ) from
+    the target level down, at depths 0, w, 2w, ...). The cells are taken in chunks, all
+    directions per chunk, so that the work stays in cache."""
+    if n == 0:
+        return ()
     base = math.atan2(goal[1] - start[1], goal[0] - start[0])
-    theta = base if n == 1 else base + math.radians(-45.0 + 90.0 * k / (n - 1))
-    ex, ey = math.cos(theta), math.sin(theta)
-    target = ex * goal[0] + ey * goal[1] - tol
-    h = terrain.cell_size
+    theta = [base] if n == 1 else [base + math.radians(-45.0 + 90.0 * k / (n - 1)) for k in range(n)]
     width = 0.5 * h
-    x0, y0 = terrain.origin
-    ci, cj = np.divmod(cells, terrain.shape[1])
-    centre = ex * (x0 + (cj + 0.5) * h) + ey * (y0 + (ci + 0.5) * h)
-    half = 0.5 * h * (abs(ex) + abs(ey))
-    deep = (target - (centre - half)) / width       # depths of the cell's projection, in bins
-    shallow = (target - (centre + half)) / width    # (bin j covers depths [j w, (j+1) w])
-    keep = deep > 0.0
-    j0 = np.maximum(np.ceil(shallow[keep] - 1.0), 0).astype(np.int64)
-    j1 = np.floor(deep[keep]).astype(np.int64)
-    rate = polys.support(np.flatnonzero(keep), np.full(j0.size, ex), np.full(j0.size, ey))
-    R = np.zeros(int(j1.max(initial=0)) + 1)
-    span = j1 - j0
-    for d in range(int(span.max(initial=0)) + 1):
-        sel = span >= d
-        np.maximum.at(R, j0[sel] + d, rate[sel])
-    with np.errstate(divide="ignore"):
-        step = np.where(R > 0.0, width / R, np.inf)
-    return ex, ey, target, width, np.concatenate([[0.0], np.cumsum(step)])
+    xc, yc = centres
+    corners = [(x, y) for x in (xc.min(initial=0.0), xc.max(initial=0.0))
+               for y in (yc.min(initial=0.0), yc.max(initial=0.0))]
+    out = []
+    for t in theta:
+        ex, ey = math.cos(t), math.sin(t)
+        target = ex * goal[0] + ey * goal[1] - tol
+        half = 0.5 * h * (abs(ex) + abs(ey))
+        depth = max(target - (ex * x + ey * y) for x, y in corners) + half
+        out.append([ex, ey, target, half, np.zeros(max(0, int(depth / width)) + 2), -1])
+    for sl in _chunks(xc.size, 1 << 16):
+        x, y = xc[sl], yc[sl]
+        at = np.arange(sl.start, sl.stop)
+        for slab, t in zip(out, theta):
+            ex, ey, target, half, R, _ = slab
+            centre = ex * x + ey * y
+            deep = (target + half - centre) / width     # depths of the cell's projection, in
+            keep = deep > 0.0                           # bins (bin j: depths [j w, (j+1) w])
+            if not keep.any():
+                continue
+            deep = deep[keep]
+            j0 = np.maximum(np.ceil(deep - 2.0 * half / width - 1.0), 0).astype(np.int64)
+            j1 = np.floor(deep).astype(np.int64)
+            rate = polys.upper(at[keep], t)
+            slab[5] = max(slab[5], int(j1.max()))
+            span = j1 - j0
+            for d in range(int(span.max(initial=0)) + 1):
+                sel = span >= d
+                np.maximum.at(R, j0[sel] + d, rate[sel])
+    slabs = []
+    for ex, ey, target, _, R, deepest in out:
+        with np.errstate(divide="ignore"):
+            step = np.where(R[:deepest + 1] > 0.0, width / R[:deepest + 1], np.inf)
+        slabs.append((ex, ey, target, width, np.concatenate([[0.0], np.cumsum(step)])))
+    return tuple(slabs)
 
 
 def _chunks(n: int, per: int):
@@ -539,27 +617,135 @@ class _Polygons:
                                                 slip_model=slip_model, risk=risk,
                                                 sectors_per_quarter=sectors_per_quarter,
                                                 motion=motion)
-        self.per = max(1, _CHUNK // self.angles.size)
+        self._hulls = _Hulls(self.angles, self.radii)
+
+    def upper(self, cells, theta: float):
+        """An upper bound on each cell's support at the unit direction ``theta`` (absolute,
+        rad): :meth:`_Hulls.upper`, at most 0.15 % of the polygon's radius above it."""
+        return self._hulls.upper(self.group[cells], theta - self.azimuth[cells])
 
     def support(self, cells, qx, qy):
         """max over the corners of each cell's polygon of q·w (q in absolute axes): exact."""
-        out = np.empty(cells.size)
-        cos_a, sin_a = np.cos(self.angles), np.sin(self.angles)
-        for sl in _chunks(cells.size, self.per):
-            c = cells[sl]
-            ca, sa = self._cos_az[c], self._sin_az[c]
-            a = qx[sl] * ca + qy[sl] * sa                      # q in the fall-line frame
-            b = -qx[sl] * sa + qy[sl] * ca
-            out[sl] = np.max(self.radii[self.group[c]] * (a[:, None] * cos_a + b[:, None] * sin_a),
-                             axis=1)
+        ca, sa = self._cos_az[cells], self._sin_az[cells]
+        return self._hulls.support(self.group[cells], qx * ca + qy * sa, -qx * sa + qy * ca)
+
+
+class _Hulls:
+    """The support functions h_K(q) = max(0, max_k q·w_k) of polygons with corners w_k at fixed
+    angles and per-polygon radii, evaluated exactly with a few candidates per query instead of
+    all m corners.
+
+    Each polygon's convex hull (with the origin) is found once. Its vertex v_i maximises q·w for
+    the directions of q between the outward normals of its two edges (its normal cone), and the
+    cones follow the hull round in order. The circle of directions is cut into ``bins`` equal
+    bins; for each polygon and bin the table holds the vertex whose cone contains the bin's
+    start. A query in that bin is maximised by that vertex or one of the next ``count`` (the
+    cones that start inside the bin); the value is the largest q·v over those, one more on each
+    side (so that rounding of the query's angle at a bin's edge cannot matter) and the origin.
+    Bins where more than ``cap`` cones start are answered over all corners.
+    """
+
+    def __init__(self, angles, radii, bins: int = 1024, cap: int = 2):
+        cos_a, sin_a = np.cos(angles), np.sin(angles)
+        self._angles, self._radii = angles, radii
+        self._bins, self._cap = bins, cap
+        edges = -math.pi + (2.0 * math.pi / bins) * np.arange(bins + 1)
+        vx, vy, base, over, offsets = [], [], [], [], []
+        count = 0
+        for r in radii:
+            hull = _hull(r * cos_a, r * sin_a)
+            n = hull.shape[0]
+            ex, ey = np.roll(hull[:, 0], -1) - hull[:, 0], np.roll(hull[:, 1], -1) - hull[:, 1]
+            # vertex i + 1 maximises for directions from the normal of edge i on
+            start = np.roll(np.arctan2(-ex, ey), 1) if n > 1 else np.array([-math.pi])
+            order = np.argsort(start, kind="stable")
+            start, hull = start[order], hull[order]
+            # [guard, sentinel, v_0 .. v_{n-1}, v_0 .. v_cap]: the sentinel is the cone that holds
+            # -π (the last one's, cyclic); v_i sits at i + 2
+            ext = hull[np.concatenate([[n - 2, n - 1], np.arange(n), np.arange(cap + 1)]) % n]
+            vx.append(ext[:, 0])
+            vy.append(ext[:, 1])
+            pos = np.searchsorted(start, edges, side="right")   # cones started by each edge
+            base.append(count + 1 + pos[:-1])
+            over.append(np.diff(pos) > cap)
+            offsets.append(count)
+            count += ext.shape[0]
+        self._vx, self._vy = np.concatenate(vx), np.concatenate(vy)
+        self._base = np.concatenate(base)
+        self._over = np.concatenate(over)
+        self._offsets = np.array(offsets, dtype=np.int64)
+        self._upper = None
+
+    def upper(self, group, phi):
+        """An upper bound on h of polygon ``group[i]`` at the unit direction of angle ``phi[i]``
+        (rad, any range), one table lookup each: the largest h over the direction's bin of
+        ``_UPPER_BINS``. Over a bin [φ0, φ1], h(φ) = max_v |v| cos(φ - α_v) is at most the larger
+        of h(φ0), h(φ1) and |v| for the hull vertices v at angles α_v inside the bin (each term
+        peaks at α_v, else at an end, where it is at most h there)."""
+        n_b = _UPPER_BINS
+        if self._upper is None:
+            n_g = self._radii.shape[0]
+            edge = -math.pi + (2.0 * math.pi / n_b) * np.arange(n_b + 1)
+            g = np.repeat(np.arange(n_g), n_b + 1)
+            at = self.support(g, np.tile(np.cos(edge), n_g), np.tile(np.sin(edge), n_g))
+            at = at.reshape(n_g, n_b + 1)
+            table = np.maximum(at[:, :-1], at[:, 1:])
+            vx, vy = self._vx, self._vy
+            owner = np.searchsorted(self._offsets, np.arange(vx.size), side="right") - 1
+            norm = np.hypot(vx, vy)
+            b = np.clip(((np.arctan2(vy, vx) + math.pi) * (n_b / (2.0 * math.pi))).astype(np.int64),
+                        0, n_b - 1)
+            np.maximum.at(table, (owner, b), norm)
+            self._upper = table.reshape(-1)
+        k = np.floor(np.mod(phi + math.pi, 2.0 * math.pi) * (n_b / (2.0 * math.pi))).astype(np.int64)
+        return self._upper[group * n_b + np.clip(k, 0, n_b - 1)]
+
+    def support(self, group, a, b):
+        """h of polygon ``group[i]`` at (a[i], b[i]) (in the polygons' own axes)."""
+        out = np.empty(group.size)
+        scale = self._bins / (2.0 * math.pi)
+        for sl in _chunks(group.size, _CHUNK):
+            g, qa, qb = group[sl], a[sl], b[sl]
+            cell = np.clip(((np.arctan2(qb, qa) + math.pi) * scale).astype(np.int64), 0,
+                           self._bins - 1) + g * self._bins
+            first = self._base[cell] - 1
+            best = np.zeros(g.size)
+            for d in range(self._cap + 3):
+                k = first + d
+                np.maximum(best, qa * self._vx[k] + qb * self._vy[k], out=best)
+            slow = np.flatnonzero(self._over[cell])
+            if slow.size:
+                r = self._radii[g[slow]]
+                best[slow] = np.maximum(0.0, np.max(r * (qa[slow, None] * np.cos(self._angles)
+                                                         + qb[slow, None] * np.sin(self._angles)),
+                                                    axis=1))
+            out[sl] = best
         return out
+
+
+def _hull(x, y):
+    """The convex hull of the points (x, y) and the origin, counter-clockwise, as an (n, 2)
+    array (Qhull; a segment or a point when the points are collinear or all coincide)."""
+    pts = np.column_stack([np.append(x, 0.0), np.append(y, 0.0)])
+    try:
+        return pts[spatial.ConvexHull(pts).vertices]              # counter-clockwise in 2-D
+    except spatial.QhullError:                                    # all on one line or a point
+        pts = np.unique(pts, axis=0)
+    if pts.shape[0] <= 2:
+        return pts
+    # collinear: the two extreme points along the line
+    d = pts - pts[0]
+    axis = d[np.argmax(np.hypot(d[:, 0], d[:, 1]))]
+    t = d @ axis
+    return pts[[int(np.argmin(t)), int(np.argmax(t))]]
 
 
 def _search_gauges(polys: _Polygons, directions, n_angles: int = 720, n_support: int = 96):
     """Time per metre to move in each absolute direction in each traversable cell, 1 / (radius
     of its polygon in that direction), for the search only (an approximation: radii tabulated
     on ``n_angles`` directions, from the support function on ``n_support`` directions; the
-    certificate is checked exactly afterwards)."""
+    certificate is checked exactly afterwards). Returns ``gauges(m)``: the (cells,) values for
+    ``directions[m]``, computed on demand (one direction's array at a time in memory)."""
     ang = polys.angles
     r = polys.radii
     e = np.linspace(-math.pi, math.pi, n_support, endpoint=False)
@@ -571,11 +757,15 @@ def _search_gauges(polys: _Polygons, directions, n_angles: int = 720, n_support:
         h = np.max(r[sl, None, :] * np.cos(ang[None, None, :] - e[None, :, None]), axis=2)
         with np.errstate(divide="ignore", invalid="ignore"):
             g[sl] = np.where(c[None] > 1e-9, c[None] / h[:, None, :], 0.0).max(axis=2)
-    out = np.empty((polys.group.size, len(directions)))
-    for k, theta in enumerate(directions):
-        idx = np.round((theta - polys.azimuth) / (2.0 * math.pi) * n_angles).astype(np.int64)
-        out[:, k] = g[polys.group, idx % n_angles]
-    return out
+    flat = g.ravel()
+    base = polys.group * n_angles
+    turn = np.rint(polys.azimuth * (n_angles / (2.0 * math.pi))).astype(np.int64)
+
+    def gauges(m: int):
+        offset = int(round(directions[m] * (n_angles / (2.0 * math.pi))))
+        return flat[base + (offset - turn) % n_angles]
+
+    return gauges
 
 
 def _level_scaling(lo, hi, lam, width: float):

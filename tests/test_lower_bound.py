@@ -130,3 +130,82 @@ def test_bad_arguments(slope15, kwargs, match):
     args = dict(terrain=slope15, start=START, goal=GOAL, goal_tolerance=TOL) | kwargs
     with pytest.raises(ParameterError, match=match):
         lower_bound(**args)
+
+
+def _polygons_for_tests(rng):
+    """Speed polygons of 30 slopes plus degenerate ones: all zero (nothing safe), one spike,
+    two opposite spikes (a segment through the origin), random sparse radii, near-circles."""
+    rover, model, risk = Rover(), SlipModel(), RiskModel()
+    A, B = slip_amplitudes(np.radians(np.linspace(0.0, 20.0, 30)), model.a, model.b, 1.0)
+    angles, radii = speed_polygon(A, B, rover=rover, slip_model=model, risk=risk, motion="slip")
+    m = angles.size
+    spike = np.where(np.arange(m) == 5, 1.0, 0.0)
+    pair = np.where(np.arange(m) % (m // 2) == 7, 1.0, 0.0)
+    sparse = rng.random((10, m)) * (rng.random((10, m)) < 0.2)
+    round_ = 1.0 + 1e-9 * rng.random((3, m))
+    return angles, np.vstack([radii, np.zeros(m), spike, pair, sparse, round_])
+
+
+def test_the_support_table_is_exact():
+    # against the definition h(q) = max(0, max_k r_k (q·u_k)) on 400k random and bin-edge
+    # directions (the table's candidates must always contain the maximising corner)
+    from ompl_slip.lower_bound import _Hulls
+    rng = np.random.default_rng(4)
+    angles, radii = _polygons_for_tests(rng)
+    hulls = _Hulls(angles, radii)
+    n = 400_000
+    group = rng.integers(0, radii.shape[0], n)
+    theta = rng.uniform(-math.pi, math.pi, n)
+    theta[: n // 2] = -math.pi + 2.0 * math.pi / 1024 * rng.integers(0, 1025, n // 2)
+    q = rng.uniform(0.1, 3.0, n)
+    a, b = q * np.cos(theta), q * np.sin(theta)
+    exact = np.maximum(0.0, np.max(radii[group] * (a[:, None] * np.cos(angles)
+                                                   + b[:, None] * np.sin(angles)), axis=1))
+    assert np.abs(hulls.support(group, a, b) - exact).max() <= 1e-12 * max(1.0, exact.max())
+
+
+def test_the_slabs_upper_table_bounds_the_support_tightly():
+    # the tabulated bound is never below the support and at most 2π/4096 of the polygon's
+    # largest radius above it (h is Lipschitz in the angle with constant max |v|)
+    from ompl_slip.lower_bound import _Hulls
+    rng = np.random.default_rng(5)
+    angles, radii = _polygons_for_tests(rng)
+    hulls = _Hulls(angles, radii)
+    n = 200_000
+    group = rng.integers(0, radii.shape[0], n)
+    phi = rng.uniform(-3.0 * math.pi, 3.0 * math.pi, n)
+    exact = hulls.support(group, np.cos(phi), np.sin(phi))
+    upper = hulls.upper(group, phi)
+    assert (upper >= exact).all()
+    assert (upper - exact <= 2.0 * math.pi / 4096 * radii.max(axis=1)[group] + 1e-12).all()
+
+
+@pytest.mark.parametrize("search_cells", [2500, 700])
+def test_a_search_over_blocks_still_certifies(slope15, search_cells):
+    # 40 000 cells searched over blocks of 4 x 4 (2500) and 8 x 8 (700): the field satisfies
+    # condition (1) on every reachable cell's triangles (checked here from the field, the
+    # cells' polygons brute force), and the raster value stays below the analytic bound
+    # (flat 3 m below the ramp + 2.5 m above it to the disc at 0.3 m/s = 18.3 s, plus the
+    # 8 m ramp at the best rate of climb)
+    from ompl_slip.lower_bound import _Polygons
+    rover, model, risk = Rover(), SlipModel(), RiskModel()
+    lb = lower_bound(slope15, START, GOAL, TOL, slab_directions=0, search_cells=search_cells)
+    assert lb.search_block == (4 if search_cells == 2500 else 8)
+    rate, _ = _best_climb_rate(15.0, rover, model, risk)
+    analytic = (2.5 + 3.0) / 0.3 + 8.0 / rate
+    assert 0.75 * analytic <= lb.seconds <= analytic
+    sets = slope15.slope_sets
+    cells = np.flatnonzero(lb.reachable.ravel())
+    polys = _Polygons(sets[..., 1].ravel()[cells], (0.5 * (sets[..., 2] + sets[..., 3])).ravel()[cells],
+                      rover=rover, slip_model=model, risk=risk, sectors_per_quarter=96,
+                      motion="ideal")
+    f = lb.field
+    h = slope15.cell_size
+    ci, cj = np.divmod(cells, slope15.shape[1])
+    cos_a, sin_a = np.cos(polys.angles), np.sin(polys.angles)
+    for gx, gy in (((f[ci, cj + 1] - f[ci, cj]) / h, (f[ci + 1, cj + 1] - f[ci, cj + 1]) / h),
+                   ((f[ci + 1, cj + 1] - f[ci + 1, cj]) / h, (f[ci + 1, cj] - f[ci, cj]) / h)):
+        ca, sa = np.cos(polys.azimuth), np.sin(polys.azimuth)
+        qa, qb = -gx * ca - gy * sa, gx * sa - gy * ca                 # -∇f in the cell's frame
+        lam = np.max(polys.radii[polys.group] * (qa[:, None] * cos_a + qb[:, None] * sin_a), axis=1)
+        assert lam.max() <= 1.0 + 1e-9
