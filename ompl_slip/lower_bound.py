@@ -77,14 +77,21 @@ too, at almost every instant the derivative along the path is that of one of the
 - **Raster.** A Dijkstra search over the raster's vertices (16-connected; each move costs its
   length divided by the radius of K_c in its direction, over the cells it crosses in proportion;
   along a cell side the slower of the two cells) from value 0 on the vertices of every
-  traversable cell that touches the goal disc, which gives (2). A graph search bends round the
+  traversable cell that touches the goal disc, which gives (2). A raster of more than
+  ``search_cells`` cells is searched over square blocks of cells instead, each block as fast
+  in each direction as its fastest reachable cell, and the result interpolated on the blocks'
+  triangles; each cell's two triangles lie inside one block triangle (the blocks split along
+  the same diagonal), so the field is still piecewise linear on the cells' triangles, and the
+  check below is made on those, cell by cell: the search's cost falls with the block's area
+  while the certificate loses nothing of its rigour. A graph search bends round the
   grid, so (1) is then *checked* on every triangle: λ_T = h_c(T)(-∇φ_T) exactly (the support
   function of K_c is a maximum over its corners). The field used is ψ(φ) with
   ψ(s) = ∫_0^s dσ / Λ(σ), Λ(σ) = max(1, λ_T over the triangles whose values span σ): on each
   triangle ψ' <= 1 / λ_T, so ψ(φ) satisfies (1), and ψ(0) = 0 keeps (2). Violations cost only
   at the levels where they occur; ``scale`` reports φ(start) / ψ(φ(start)).
 - **Slabs.** For a unit direction e, let R(σ) be the largest h_c(e) over the reachable cells
-  that meet the line e·p = σ (in bins of h/2, a cell counted in every bin its square meets), and
+  that meet the line e·p = σ (in bins of h/2, a cell counted in every bin its square meets; any
+  upper bound on h_c(e) will do, and a tabulated one within 0.15 % is used), and
   b = e·goal - tolerance. Then φ_e(p) = max(0, ∫_{e·p}^{b} dσ / R(σ)) satisfies (1) (-∇φ_e is
   e / R, so h_c(-∇φ_e) = h_c(e) / R <= 1) and (2) (e·p >= b on the disc). Any route must
   cross every level between the start's and the goal's: on slope15 with e uphill this is
