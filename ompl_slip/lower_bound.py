@@ -137,6 +137,10 @@ DEFAULT_SLAB_DIRECTIONS = 7
 #: Default most cells of the raster search's grid (2^18: a 512 x 512 raster is searched cell by
 #: cell; a 3.4 M-cell site over blocks of 4 x 4 cells).
 DEFAULT_SEARCH_CELLS = 1 << 18
+# Bounds kept per terrain (in the Terrain's own ``__dict__``: they go when it goes, and its
+# pickles leave them out), oldest dropped first.
+_CACHE_ATTR = "_lower_bounds"
+_CACHE_SIZE = 4
 # Floats per block of the chunked polygon computations.
 _CHUNK = 1 << 21
 # Direction bins of the slabs' tabulated upper bound on a polygon's support function (the
@@ -347,6 +351,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     Returns
     -------
     LowerBound
+        Computed once per terrain, models, motion, start, goal and settings: a second call
+        with the same arguments returns the same object (the last four kept per terrain).
 
     Raises
     ------
@@ -366,6 +372,19 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
         if not terrain.contains(px, py):
             raise ParameterError(f"{name}: no ground at ({px:g}, {py:g}) on {terrain.source}")
 
+    key = (rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search)
+    cache = terrain.__dict__.setdefault(_CACHE_ATTR, {})
+    if key in cache:
+        return cache[key]
+    bound = _compute(terrain, key)
+    while len(cache) >= _CACHE_SIZE:
+        cache.pop(next(iter(cache)))
+    cache[key] = bound
+    return bound
+
+
+def _compute(terrain: Terrain, key) -> LowerBound:
+    rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search = key
     ny, nx = terrain.shape
     h = terrain.cell_size
     ground = terrain.mask

@@ -10,7 +10,9 @@ deterministic, as trimesh meshes or height arrays (pure numpy, trimesh for the m
 - :func:`dem_like_heights`: a seeded spectral (fractal) height field scaled to a steepest slope,
   like a real DEM patch;
 - :func:`triangulated_mesh`: a height grid as a mesh with each square split along a random
-  diagonal (a real DEM turned into a mesh by some other tool).
+  diagonal (a real DEM turned into a mesh by some other tool);
+- :func:`dem_site`: a real-DEM-like site of a given size as such a mesh (0.5 m posts by
+  default: 201 m x 171.5 m is 276k faces, 3.4 M cells at the planner's 0.1 m).
 
 Each ``*_scenario`` helper returns the start (x, y, yaw rad) and goal (x, y) that go with it.
 """
@@ -24,7 +26,7 @@ from numpy.typing import NDArray
 
 from ompl_slip.exchange.mesh import grid_mesh
 
-__all__ = ["RAMP", "dem_like_heights", "offset_ramp", "ramp_heights", "rotated_ramp",
+__all__ = ["RAMP", "dem_like_heights", "dem_site", "offset_ramp", "ramp_heights", "rotated_ramp",
            "rotated_ramp_scenario", "triangulated_mesh"]
 
 #: The paper's ramp (Section 4.3; the geometry the paper leaves unstated is ours, as shipped in
@@ -120,3 +122,13 @@ def triangulated_mesh(heights: NDArray[np.float64], cell: float, *, seed: int | 
     t1 = np.where(flip[:, None], np.column_stack([a, b, c]), np.column_stack([a, b, d]))
     t2 = np.where(flip[:, None], np.column_stack([b, d, c]), np.column_stack([a, d, c]))
     return trimesh.Trimesh(vertices, np.vstack([t1, t2]), process=False)
+
+
+def dem_site(width: float = 201.0, height: float = 171.5, *, post: float = 0.5,
+             max_slope_deg: float = 18.0, seed: int = 7):
+    """A ``width`` x ``height`` m real-DEM-like site (:func:`dem_like_heights`, posts every
+    ``post`` m from the origin) as a randomly triangulated mesh (:func:`triangulated_mesh`)."""
+    nx = int(round(width / post)) + 1
+    ny = int(round(height / post)) + 1
+    z = dem_like_heights(max(nx, ny) + 1, post, max_slope_deg=max_slope_deg, seed=seed)[:ny, :nx]
+    return triangulated_mesh(z, post, seed=seed)

@@ -437,6 +437,12 @@ class Terrain:
         except Exception as exc:
             raise TerrainError(f"{p}: cannot export the terrain ({terrain_io.one_line(exc)})") from None
 
+    def __getstate__(self) -> dict:
+        # what is derived from the terrain on demand (the lower bounds' cache) stays here
+        state = self.__dict__.copy()
+        state.pop("_lower_bounds", None)
+        return state
+
     # ---------------------------------------------------------------------------------------
     # properties
 

@@ -209,3 +209,16 @@ def test_a_search_over_blocks_still_certifies(slope15, search_cells):
         qa, qb = -gx * ca - gy * sa, gx * sa - gy * ca                 # -∇f in the cell's frame
         lam = np.max(polys.radii[polys.group] * (qa[:, None] * cos_a + qb[:, None] * sin_a), axis=1)
         assert lam.max() <= 1.0 + 1e-9
+
+
+def test_a_bound_is_computed_once_and_not_pickled(slope15):
+    import pickle
+
+    first = lower_bound(slope15, START, GOAL, TOL)
+    assert lower_bound(slope15, START, GOAL, TOL) is first
+    heavier = lower_bound(slope15, START, GOAL, TOL, rover=Rover(mass=80.0))
+    assert heavier is not first and heavier.seconds < first.seconds     # 80 kg slips less
+    assert "_lower_bounds" not in pickle.loads(pickle.dumps(slope15)).__dict__
+    for k in range(6):                                      # at most four kept per terrain
+        lower_bound(slope15, START, (10.0, 16.0 - 0.1 * k), TOL)
+    assert len(slope15.__dict__["_lower_bounds"]) == 4
