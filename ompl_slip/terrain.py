@@ -207,6 +207,11 @@ class Terrain:
         ic = np.arange(ny)[:, None] + 0.5
         a = self._heights - bu * jc - bv * ic
         self._plane = tuple(np.ascontiguousarray(p) for p in (a, bu, bv))
+        self._build_flat_copies()
+
+    _FLAT = ("_t_a", "_t_bu", "_t_bv", "_t_slope", "_t_az", "_t_n", "_t_mask")
+
+    def _build_flat_copies(self) -> None:
         self._t_a, self._t_bu, self._t_bv = (array("d", p.ravel().tobytes()) for p in self._plane)
         self._t_slope = array("d", self._slope.ravel().tobytes())
         self._t_az = array("d", self._azimuth.ravel().tobytes())
@@ -437,11 +442,23 @@ class Terrain:
         except Exception as exc:
             raise TerrainError(f"{p}: cannot export the terrain ({terrain_io.one_line(exc)})") from None
 
+    #: A fresh worker process maps a terrain's arrays from memory instead of reading them
+    #: through a pipe (:mod:`ompl_slip.ompl.isolation`).
+    _share_by_memory = True
+
     def __getstate__(self) -> dict:
-        # what is derived from the terrain on demand (the lower bounds' cache) stays here
+        # what is derived from the terrain on demand (the lower bounds' cache) stays here, and
+        # the scalar path's flat copies are rebuilt from the arrays (which a fresh worker maps
+        # from memory, while these would go through its pipe)
         state = self.__dict__.copy()
         state.pop("_lower_bounds", None)
+        for name in self._FLAT:
+            state.pop(name, None)
         return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._build_flat_copies()
 
     # ---------------------------------------------------------------------------------------
     # properties

@@ -11,6 +11,17 @@ other users cannot swap it, and nothing is left behind): the call goes to the wo
 stdin, length-prefixed, and the pickled outcome comes back on a pipe whose write end the worker
 inherits (``pass_fds``). OMPL's console output goes to stdout and stderr, which stay the caller's.
 
+Big objects travel through memory, not the pipe: an object whose class sets
+``_share_by_memory = True`` (a :class:`~ompl_slip.terrain.Terrain`: hundreds of bytes a cell)
+is pickled apart with its arrays out of band (pickle protocol 5) into an anonymous in-memory file
+(Linux ``memfd_create``) that the worker inherits and maps copy-on-write, so its arrays are read
+in place instead of through a pipe. That file has no name: the kernel frees it when both
+processes have closed it, on every exit path (a normal end, an exception, Ctrl-C, a killed
+caller or worker), so nothing can be left behind. The result refers to such an object by its
+place in the call (a pickle persistent id), so a result that holds the terrain (a plan's
+``problem``) comes back holding the caller's own object, not a copy through the pipe. Where
+``memfd_create`` is missing (macOS), the objects go through the pipe as before.
+
 The worker dies with its caller: on Linux it asks the kernel for SIGKILL when its parent dies
 (``prctl(PR_SET_PDEATHSIG)``, which works even while OMPL's C++ code holds the interpreter), and
 everywhere a thread watches stdin, which the caller keeps open until it has the result: the end
@@ -23,6 +34,8 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import importlib
+import io
+import mmap
 import os
 import pickle
 import select
@@ -41,6 +54,8 @@ __all__ = ["WorkerError", "WorkerTimeout", "call_in_fresh_process"]
 
 _HEADER = struct.Struct("<Q")          # payload length in bytes
 _PR_SET_PDEATHSIG = 1                  # <linux/prctl.h>
+_SHARED = "ompl-slip-shared-1"         # tag of a call whose big objects are in a memory file
+_ALIGN = 64                            # byte alignment of each array in the memory file
 
 
 class WorkerError(OmplSlipError, RuntimeError):
@@ -61,21 +76,31 @@ def call_in_fresh_process(module: str, function: str, *args: Any, timeout: float
     running then and raise :class:`WorkerTimeout` (campaigns use it for runs that hang).
     Thread-safe: callers in several threads (a Dask worker's) each get their own process.
     """
+    shared: list = []
+    memory = -1
     try:
-        payload = pickle.dumps((module, function, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+        payload = _dumps((module, function, args, kwargs), shared)
+        if shared:
+            payload, memory = _share(module, function, payload, shared)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
         raise WorkerError(f"cannot send {module}.{function}'s arguments to a fresh process: {exc}") from None
+    except OSError as exc:
+        raise WorkerError(f"cannot share {module}.{function}'s arguments with a fresh process: {exc}") from None
     read_fd, write_fd = os.pipe()
+    fds = (write_fd,) if memory < 0 else (write_fd, memory)
     try:
         # its own session: a Ctrl-C in the terminal reaches this process only (which kills the
         # worker), not the worker too (which would print a KeyboardInterrupt traceback)
         proc = subprocess.Popen(
-            [sys.executable, "-m", "ompl_slip.ompl.isolation", str(write_fd), str(os.getpid())],
-            stdin=subprocess.PIPE, pass_fds=(write_fd,), start_new_session=True)
+            [sys.executable, "-m", "ompl_slip.ompl.isolation", str(write_fd), str(os.getpid()),
+             str(memory)], stdin=subprocess.PIPE, pass_fds=fds, start_new_session=True)
     except BaseException:
         os.close(read_fd)
         os.close(write_fd)
         raise
+    finally:
+        if memory >= 0:
+            os.close(memory)           # the worker holds its own descriptor of the memory file
     os.close(write_fd)                 # the worker holds the only write end: EOF when it exits
     deadline = None if timeout is None else time.monotonic() + float(timeout)
     try:
@@ -102,12 +127,90 @@ def call_in_fresh_process(module: str, function: str, *args: Any, timeout: float
     if not data:
         raise WorkerError(f"the fresh process for {module}.{function} exited with status "
                           f"{returncode} and no result")
-    kind, value = pickle.loads(data)
+    kind, value = _loads(data, shared)
     if kind == "ok":
         return value
     if kind == "error":
         raise value
     raise WorkerError(value)
+
+
+def _is_shared(obj: Any) -> bool:
+    return getattr(type(obj), "_share_by_memory", False) is True
+
+
+def _dumps(obj: Any, shared: list, grow: bool = True) -> bytes:
+    """``obj`` pickled with every shared object (:func:`_is_shared`) replaced by its index in
+    ``shared`` (appended to it on first sight if ``grow``, else pickled in full; the same
+    object twice is one entry)."""
+    seen = {id(o): k for k, o in enumerate(shared)}
+
+    class _Pickler(pickle.Pickler):
+        def persistent_id(self, o):
+            if not _is_shared(o) or (not grow and id(o) not in seen):
+                return None
+            if id(o) not in seen:
+                seen[id(o)] = len(shared)
+                shared.append(o)
+            return ("shared", seen[id(o)])
+
+    buf = io.BytesIO()
+    _Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
+    return buf.getvalue()
+
+
+def _loads(data: bytes, shared: list) -> Any:
+    """The inverse of :func:`_dumps`: a shared object's index becomes ``shared[index]``."""
+
+    class _Unpickler(pickle.Unpickler):
+        def persistent_load(self, pid):
+            kind, k = pid
+            if kind != "shared" or not 0 <= k < len(shared):
+                raise pickle.UnpicklingError(f"unknown persistent id {pid!r}")
+            return shared[k]
+
+    return _Unpickler(io.BytesIO(data)).load()
+
+
+def _share(module: str, function: str, payload: bytes, shared: list) -> tuple[bytes, int]:
+    """The shared objects pickled with their buffers out of band, the buffers written into an
+    anonymous memory file: (the message for the worker, the file's descriptor), or the objects
+    in the message itself and -1 where there is no ``memfd_create``."""
+    if not hasattr(os, "memfd_create"):
+        blob = pickle.dumps(shared, protocol=pickle.HIGHEST_PROTOCOL)
+        return pickle.dumps((_SHARED, module, function, payload, blob, None)), -1
+    buffers: list = []
+    blob = pickle.dumps(shared, protocol=5, buffer_callback=buffers.append)
+    views = [b.raw() for b in buffers]
+    layout, size = [], 0
+    for v in views:
+        layout.append((size, v.nbytes))
+        size += -(-v.nbytes // _ALIGN) * _ALIGN
+    fd = os.memfd_create("ompl-slip-call", os.MFD_CLOEXEC)
+    try:
+        os.ftruncate(fd, max(size, 1))
+        with mmap.mmap(fd, max(size, 1)) as mm:
+            for (offset, n), v in zip(layout, views):
+                mm[offset:offset + n] = v
+    except BaseException:
+        os.close(fd)
+        raise
+    return pickle.dumps((_SHARED, module, function, payload, blob, layout),
+                        protocol=pickle.HIGHEST_PROTOCOL), fd
+
+
+def _unshare(blob: bytes, layout, memory: int) -> list:
+    """The worker's side of :func:`_share`: the shared objects, their arrays mapped in place
+    (copy-on-write: the worker may write to them without touching the caller's)."""
+    if layout is None:
+        return pickle.loads(blob)
+    size = max((offset + n for offset, n in layout), default=0)
+    # private (copy-on-write) and populated at once: one bulk mapping, not a fault per page
+    mm = mmap.mmap(memory, max(size, 1), flags=mmap.MAP_PRIVATE | getattr(mmap, "MAP_POPULATE", 0),
+                   prot=mmap.PROT_READ | mmap.PROT_WRITE)
+    os.close(memory)
+    view = memoryview(mm)
+    return pickle.loads(blob, buffers=[view[offset:offset + n] for offset, n in layout])
 
 
 def _read_until_eof(fd: int, deadline: float | None) -> bytes:
@@ -159,7 +262,7 @@ def _watch_lifeline(fd: int) -> None:
     os._exit(1)
 
 
-def _child(result_fd: int, parent: int) -> int:
+def _child(result_fd: int, parent: int, memory: int = -1) -> int:
     _die_with_parent(parent)
     stdin = os.dup(0)                  # raw reads only; sys.stdin is never used
     header = _read_exactly(stdin, _HEADER.size)
@@ -167,13 +270,21 @@ def _child(result_fd: int, parent: int) -> int:
         return 1
     payload = _read_exactly(stdin, _HEADER.unpack(header)[0])
     threading.Thread(target=_watch_lifeline, args=(stdin,), daemon=True).start()
-    module, function, args, kwargs = pickle.loads(payload)
+    message = pickle.loads(payload)
+    shared: list = []
+    if message[0] == _SHARED:
+        _, module, function, call, blob, layout = message
+        shared = _unshare(blob, layout, memory)
+        _, _, args, kwargs = _loads(call, shared)
+    else:
+        module, function, args, kwargs = message
     try:
         outcome = ("ok", getattr(importlib.import_module(module), function)(*args, **kwargs))
     except BaseException as exc:  # noqa: BLE001 - everything goes back to the caller
         outcome = ("error", exc)
     try:
-        data = pickle.dumps(outcome, protocol=pickle.HIGHEST_PROTOCOL)
+        # the shared objects go back as their indices: the caller has them
+        data = _dumps(outcome, shared, grow=False)
     except Exception:  # noqa: BLE001 - an unpicklable result or exception
         data = pickle.dumps(("failed", "".join(traceback.format_exception(outcome[1]))
                              if outcome[0] == "error" else f"unpicklable result of {module}.{function}"))
@@ -183,4 +294,5 @@ def _child(result_fd: int, parent: int) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(_child(int(sys.argv[1]), int(sys.argv[2])))
+    raise SystemExit(_child(int(sys.argv[1]), int(sys.argv[2]),
+                            int(sys.argv[3]) if len(sys.argv) > 3 else -1))

@@ -143,3 +143,46 @@ def test_an_interrupted_worker_exits_cleanly_not_by_abort():
     rc, kind, error, fatal = proc.stdout.split()
     assert rc in ("0", "-2"), proc.stdout + proc.stderr       # -2: ended by its SIGINT; -6 was the abort
     assert (kind, error, fatal) == ("error", "KeyboardInterrupt", "False"), proc.stdout + proc.stderr
+
+
+@pytest.mark.parametrize("memfd", [True, False])
+def test_a_terrain_goes_through_memory_and_comes_back_as_the_callers_object(monkeypatch, memfd):
+    # a 300 x 200 heightmap: its arrays go out of band (a memory file, or the pipe where there
+    # is no memfd_create); the worker sees the same heights; the terrain in the result is the
+    # caller's own object, not a copy; no descriptor is left open in the caller
+    import numpy as np
+
+    from ompl_slip import Terrain
+    if not memfd:
+        monkeypatch.delattr(os, "memfd_create", raising=False)
+    elif not hasattr(os, "memfd_create"):
+        pytest.skip("no memfd_create here")
+    z = np.add.outer(np.linspace(0.0, 1.0, 200), np.linspace(0.0, 2.0, 300))
+    terrain = Terrain.from_heightmap(z, 0.1)
+    before = len(os.listdir("/proc/self/fd")) if Path("/proc/self/fd").exists() else None
+    # evaluated in the worker: the terrain back, the sum of the heights it sees, a list of it
+    back, total, extra = call_in_fresh_process("builtins", "eval", "(t, float(t.heights.sum()), [t])",
+                                               {"t": terrain})
+    assert back is terrain and extra == [terrain] and extra[0] is terrain
+    assert total == pytest.approx(float(terrain.heights.sum()), rel=1e-12)
+    if before is not None:
+        assert len(os.listdir("/proc/self/fd")) == before
+
+
+def test_the_worker_builds_nothing_from_a_pipe_copy_of_the_terrain():
+    # what crosses the pipe for a terrain is a few kB: its arrays (and the flat copies of the
+    # scalar path, rebuilt in the worker) stay out of the message
+    import numpy as np
+
+    from ompl_slip import Terrain
+    from ompl_slip.ompl import isolation
+
+    terrain = Terrain.from_heightmap(np.zeros((400, 500)), 0.1)
+    shared: list = []
+    payload = isolation._dumps(("m", "f", (terrain,), {}), shared)
+    message, fd = isolation._share("m", "f", payload, shared)
+    try:
+        assert shared == [terrain] and len(message) < 20_000
+    finally:
+        if fd >= 0:
+            os.close(fd)
