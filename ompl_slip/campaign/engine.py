@@ -218,12 +218,17 @@ class DaskExecutor(Executor):
                  f", dashboard {self.dashboard_link}" if self.dashboard_link else "")
 
     def share(self, terrains):
-        """Scatter every terrain to every worker once; the handle is the site's name, so that a
+        """Scatter every terrain to every worker once; the handle is a site's name, so that a
         terrain lost with the workers that held it (a killed worker before the others had a
         copy) is scattered again for the runs that retry (:meth:`submit`)."""
-        self._terrains = dict(terrains)
-        self._scattered = {name: self.client.scatter(t, broadcast=True, hash=False) for name, t in terrains.items()}
-        return {name: name for name in terrains}
+        first: dict[int, str] = {}              # one scatter per terrain object: sites on the
+        handles = {}                            # same terrain (Site.terrain_key) share it
+        for name, t in terrains.items():
+            handles[name] = first.setdefault(id(t), name)
+        self._terrains = {name: terrains[name] for name in first.values()}
+        self._scattered = {name: self.client.scatter(t, broadcast=True, hash=False)
+                           for name, t in self._terrains.items()}
+        return handles
 
     def _scattered_terrain(self, name):
         fut = self._scattered[name]
@@ -370,12 +375,41 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
         meta[fut] = (run, attempt)
         return fut
 
-    case_bounds = _bounds(todo, handles, executor) if bounds else {}
-    pending = {submit(run, 1) for run in todo}
+    # the bounds go first, one task per case, and the runs straight after: a row waits for its
+    # case's bound only if it finishes before it
+    bound_tasks = _bound_tasks(todo, handles, executor) if bounds else {}
+    case_bounds: dict[int, float | None] = {}
+    parked: dict[int, list] = {}
+    pending = set(bound_tasks) | {submit(run, 1) for run in todo}
+
+    def finish(run: RunSpec, outcome: RunOutcome) -> None:
+        nonlocal finished
+        row = outcome.row
+        if bounds:
+            with_bound(row, case_bounds.get(run.case_index))
+        out[run.run_id] = outcome
+        finished += 1
+        if writer is not None:
+            writer.add(row)
+        log.info("[%d/%d] %s seed %d: %s%s", finished, total, run.case, run.seed, row["status"],
+                 f" in {row['solve_time_s']:.2f} s" if row.get("solve_time_s") is not None else
+                 f" ({row.get('message')})")
+        if progress is not None:
+            progress(CampaignProgress(done=finished, total=total, row=row,
+                                      elapsed=time.perf_counter() - t0, outcome=outcome, run=run))
+        if stop_on_error and row["status"] == "error":
+            raise PlanningError(row["message"])
+
     try:
         while pending:
             ready, pending = executor.wait(pending)
             for fut in ready:
+                if fut in bound_tasks:
+                    case, first = bound_tasks.pop(fut)
+                    case_bounds[case] = _bound_of(fut, first)
+                    for run, outcome in parked.pop(case, []):
+                        finish(run, outcome)
+                    continue
                 run, attempt = meta.pop(fut)
                 outcome = executor.outcome(fut, run)
                 row = outcome.row
@@ -387,44 +421,30 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
                         continue
                 row["attempts"] = attempt
                 row["failure"] = "; ".join(book.failures.get(run.run_id, [])) or None
-                if bounds:
-                    with_bound(row, case_bounds.get(run.case_index))
-                out[run.run_id] = outcome
-                finished += 1
-                if writer is not None:
-                    writer.add(row)
-                log.info("[%d/%d] %s seed %d: %s%s", finished, total, run.case, run.seed, row["status"],
-                         f" in {row['solve_time_s']:.2f} s" if row.get("solve_time_s") is not None else
-                         f" ({row.get('message')})")
-                if progress is not None:
-                    progress(CampaignProgress(done=finished, total=total, row=row,
-                                              elapsed=time.perf_counter() - t0, outcome=outcome,
-                                              run=run))
-                if stop_on_error and row["status"] == "error":
-                    raise PlanningError(row["message"])
+                if bounds and run.case_index not in case_bounds:
+                    parked.setdefault(run.case_index, []).append((run, outcome))
+                else:
+                    finish(run, outcome)
     finally:
         if pending:
             executor.cancel(pending)
     return out
 
 
-def _bounds(runs: Sequence[RunSpec], handles: Mapping[str, Any], executor: Executor) -> dict[int, float | None]:
-    """``{case_index: lower bound (s) or None}``, one task per case on the executor."""
-    first = {}
+def _bound_tasks(runs: Sequence[RunSpec], handles: Mapping[str, Any], executor: Executor) -> dict:
+    """``{future: (case_index, its first run)}``: one lower-bound task per case."""
+    first: dict[int, RunSpec] = {}
     for r in runs:
         first.setdefault(r.case_index, r)
-    futures = {executor.submit(case_bound, r, handles[r.site], False, 1): i for i, r in first.items()}
-    out: dict[int, float | None] = {}
-    pending = set(futures)
-    while pending:
-        ready, pending = executor.wait(pending)
-        for f in ready:
-            try:
-                out[futures[f]] = f.result()
-            except Exception as exc:  # noqa: BLE001 - no bound is no ratio, not a lost campaign
-                log.warning("no lower bound for %s: %s: %s", first[futures[f]].case, type(exc).__name__, exc)
-                out[futures[f]] = None
-    return out
+    return {executor.submit(case_bound, r, handles[r.site], False, 1): (i, r) for i, r in first.items()}
+
+
+def _bound_of(future: Any, run: RunSpec) -> float | None:
+    try:
+        return future.result()
+    except Exception as exc:  # noqa: BLE001 - no bound is no ratio, not a lost campaign
+        log.warning("no lower bound for %s: %s: %s", run.case, type(exc).__name__, exc)
+        return None
 
 
 def finished_ids(rows: Sequence[dict]) -> list[str]:

@@ -106,7 +106,7 @@ def execute(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOutco
         result = plan(terrain, run.start, run.goal, run.planner, rover=run.rover,
                       slip_model=run.slip_model, risk=run.risk, time_limit=run.time_limit,
                       goal_tolerance=run.goal_tolerance, seed=run.seed, propagator=run.propagator,
-                      options=run.options, isolate=False)
+                      options=run.options, isolate=False, optimize=run.optimize)
     except OmplSlipError as exc:
         row.update(status=ERROR, solved=False, message=str(exc), finished_utc=_now(),
                    wall_time_s=time.perf_counter() - t0, cpu_time_s=time.process_time() - c0)
@@ -115,6 +115,12 @@ def execute(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOutco
                planner_ran=result.planner_ran, implementation=result.implementation,
                solve_time_s=result.solve_time, n_controls=len(result.controls),
                goal_distance_m=result.goal_distance)
+    opt = result.optimization
+    if opt:        # what the optimiser did: the planner's path, its re-timing, the shortcuts
+        row.update(planned_duration_s=opt.get("duration_before_s"),
+                   retimed_duration_s=opt.get("duration_retimed_s"),
+                   shortcut_attempts=opt.get("attempts"), shortcuts_accepted=opt.get("accepted"),
+                   optimize_time_s=opt.get("time_s"))
     traj = metrics = None
     if len(result.states):
         ver = result.verify(run.dt)

@@ -48,7 +48,7 @@ DEFAULT_TIMEOUT_MARGIN = 60.0
 #: Sampling step of the re-simulated trajectories (s), as PlanResult's default.
 DEFAULT_DT = 0.05
 CAMPAIGN_KEYS = ("name", "scenarios", "terrains", "masses", "alphas", "planners", "propagators",
-                 "seeds", "time_limit", "timeout_margin", "dt")
+                 "seeds", "time_limit", "optimize", "timeout_margin", "dt")
 SITE_KEYS = ("name", "scenario", "file", "start", "goal", "goal_tolerance", "resolution", "cell_size")
 
 
@@ -96,13 +96,28 @@ class Site:
             if getattr(self, key) is not None:
                 check_positive(f"site {self.name!r} {key}", getattr(self, key), "m")
 
-    def load(self) -> tuple[Terrain, tuple[float, float, float], tuple[float, float], float]:
-        """``(terrain, start (x m, y m, yaw rad), goal (x m, y m), goal tolerance m)``."""
+    def terrain_key(self) -> tuple:
+        """What the site's terrain is made of: the file's content (SHA-256) and the raster's
+        settings. Sites with the same key share one terrain, whatever their names."""
+        from ompl_slip.terrain_io import load_scenario
+
+        path = load_scenario(self.scenario).terrain_file if self.scenario is not None else self.file
+        return (_content_hash(path), self.resolution, self.cell_size)
+
+    def load(self, terrains: dict | None = None) -> tuple[Terrain, tuple[float, float, float],
+                                                          tuple[float, float], float]:
+        """``(terrain, start (x m, y m, yaw rad), goal (x m, y m), goal tolerance m)``;
+        ``terrains``: ``{terrain_key: Terrain}`` of the terrains already built (updated)."""
         from ompl_slip.terrain_io import load_scenario
 
         sc = load_scenario(self.scenario) if self.scenario is not None else None
         kw = {k: getattr(self, k) for k in ("resolution", "cell_size") if getattr(self, k) is not None}
-        terrain = sc.terrain(**kw) if sc is not None else Terrain.load(self.file, **kw)
+        key = self.terrain_key() if terrains is not None else None
+        terrain = terrains.get(key) if terrains is not None else None
+        if terrain is None:
+            terrain = sc.terrain(**kw) if sc is not None else Terrain.load(self.file, **kw)
+            if terrains is not None:
+                terrains[key] = terrain
         start = self.start if self.start is not None else sc.start
         goal = self.goal if self.goal is not None else sc.goal
         if self.goal_tolerance is not None:
@@ -148,7 +163,10 @@ class RunSpec:
     dt : float, s
         Sampling step of the re-simulation.
     timeout : float, s
-        Wall-clock limit of the whole run in its process (time limit + margin).
+        Wall-clock limit of the whole run in its process (time limit + optimisation + margin).
+    optimize : float, s
+        Seconds of path optimisation after a verified solution (``plan(optimize=...)``; 0: the
+        planner's path).
     """
 
     case: str
@@ -169,12 +187,14 @@ class RunSpec:
     options: Any = None
     dt: float = DEFAULT_DT
     timeout: float = DEFAULT_TIME_LIMIT + DEFAULT_TIMEOUT_MARGIN
+    optimize: float = 0.0
 
     @property
     def run_id(self) -> str:
         """The run's identity in an output table (resuming skips the ids already there)."""
+        opt = f"/o{self.optimize:g}" if self.optimize > 0.0 else ""
         return (f"{self.site}/m{self.rover.mass:g}/a{self.risk.alpha:g}/{self.planner}/"
-                f"{self.propagator}/t{self.time_limit:g}/s{self.seed}")
+                f"{self.propagator}/t{self.time_limit:g}{opt}/s{self.seed}")
 
     def parameters(self) -> dict[str, Any]:
         """The run's parameter columns of the output table."""
@@ -183,7 +203,8 @@ class RunSpec:
                 "start_yaw_rad": self.start[2], "goal_x_m": self.goal[0], "goal_y_m": self.goal[1],
                 "goal_tolerance_m": self.goal_tolerance, "mass_kg": self.rover.mass,
                 "alpha": self.risk.alpha, "planner": self.planner, "propagator": self.propagator,
-                "time_limit_s": self.time_limit, "seed": self.seed, "run": self.run}
+                "time_limit_s": self.time_limit, "optimize_s": self.optimize, "seed": self.seed,
+                "run": self.run}
 
 
 def _number(name: str, value: Any) -> float:
@@ -256,6 +277,9 @@ class Campaign:
         Run k of every case uses ``seeds[k]`` (default 0, 1, 2).
     time_limit : float, s
         Budget of one solve (default :data:`DEFAULT_TIME_LIMIT`).
+    optimize : float, s
+        Seconds of path optimisation after each verified solution (default 0: the planner's
+        path); needs the ideal propagator, as ``plan(optimize=...)`` does.
     timeout_margin : float, s
         A run whose process is still going ``time_limit + timeout_margin`` after it started is
         killed and recorded as failed (default :data:`DEFAULT_TIMEOUT_MARGIN`).
@@ -274,6 +298,7 @@ class Campaign:
     timeout_margin: float = DEFAULT_TIMEOUT_MARGIN
     dt: float = DEFAULT_DT
     name: str = "campaign"
+    optimize: float = 0.0
 
     def __post_init__(self) -> None:
         from ompl_slip.ompl.glue import PROPAGATORS
@@ -307,6 +332,10 @@ class Campaign:
                                  f"runs, more than a campaign holds ({MAX_CAMPAIGN_RUNS}); split the study")
         check_time_limit("time_limit", _number("time_limit", self.time_limit))
         check_time_limit("timeout_margin", _number("timeout_margin", self.timeout_margin), zero=True)
+        check_time_limit("optimize", _number("optimize", self.optimize), zero=True)
+        if self.optimize > 0.0 and self.propagators != ("ideal",):
+            raise ParameterError(f"optimize needs propagators ['ideal'] (a slip-aware path's arcs change "
+                                 f"with its speed), got {list(self.propagators)}")
         check_positive("dt", _number("dt", self.dt), "s")
 
     @property
@@ -342,12 +371,32 @@ class Campaign:
                                    time_limit=self.time_limit, seed=seed,
                                    rover=base_rover.with_mass(mass), risk=replace(base_risk, alpha=alpha),
                                    slip_model=model, options=options, dt=self.dt,
-                                   timeout=self.time_limit + self.timeout_margin))
+                                   timeout=self.time_limit + self.optimize + self.timeout_margin,
+                                   optimize=self.optimize))
         return out
 
     def load_sites(self) -> dict[str, tuple]:
-        """``{site name: (terrain, start, goal, goal_tolerance)}`` (each terrain built once)."""
-        return {s.name: s.load() for s in self.sites}
+        """``{site name: (terrain, start, goal, goal_tolerance)}``; each terrain built once,
+        and sites on the same file content at the same settings share it
+        (:meth:`Site.terrain_key`), so that it is shipped to the workers once."""
+        terrains: dict = {}
+        return {s.name: s.load(terrains) for s in self.sites}
+
+
+def _content_hash(path: Any) -> str:
+    """SHA-256 of a file's bytes (a folder, e.g. an ESRI grid, or an unreadable path: its
+    resolved name, so that loading it reports the real error)."""
+    import hashlib
+
+    p = Path(os.fspath(path))
+    try:
+        h = hashlib.sha256()
+        with open(p, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+        return h.hexdigest()
+    except OSError:
+        return f"path:{p.resolve()}"
 
 
 def _site(entry: Any, where: str, folder: Path | None, kind: str) -> Site:
@@ -416,7 +465,7 @@ def campaign_from_dict(doc: Mapping[str, Any], folder: str | os.PathLike[str] | 
             raise ParameterError(f"{where} {key}: expected a list, got {_short(entries)}")
         sites += [_site(e, f"{where} {key}[{i}]", base, kind) for i, e in enumerate(entries)]
     kw = {k: doc[k] for k in ("masses", "alphas", "planners", "propagators", "seeds", "time_limit",
-                               "timeout_margin", "dt", "name") if k in doc}
+                               "optimize", "timeout_margin", "dt", "name") if k in doc}
     try:
         return Campaign(sites=tuple(sites), **kw)
     except OmplSlipError as exc:

@@ -5,7 +5,9 @@ outcome (``status`` is OMPL's status name, ``"failed"`` when the run's process d
 ``"error"`` when the planner refused the request; ``attempts`` and ``failure`` say what happened to
 earlier attempts), times (UTC start and end, solve, wall and CPU time in the run's process, and
 the run's whole time with process start), the path (duration, the case's certified lower bound
-on any safe path's duration (:mod:`ompl_slip.lower_bound`) and ``duration / bound``, verification
+on any safe path's duration (:mod:`ompl_slip.lower_bound`) and ``duration / bound``; with
+``optimize`` the optimised path, and the planner's and the re-timed durations, the shortcuts
+tried and kept and the time spent by the optimiser), verification
 by re-simulation, max risks, the Section 4.3 statistics of :mod:`ompl_slip.campaign.metrics`) and where it ran
 (``worker``, ``host``, ``pid``).
 
@@ -50,11 +52,12 @@ _S, _F, _I, _B = "str", "float", "int", "bool"
 COLUMNS: dict[str, str] = {
     "run_id": _S, "case": _S, "site": _S, "terrain": _S, "start_x_m": _F, "start_y_m": _F,
     "start_yaw_rad": _F, "goal_x_m": _F, "goal_y_m": _F, "goal_tolerance_m": _F, "mass_kg": _F,
-    "alpha": _F, "planner": _S, "propagator": _S, "time_limit_s": _F, "seed": _I, "run": _I,
+    "alpha": _F, "planner": _S, "propagator": _S, "time_limit_s": _F, "optimize_s": _F, "seed": _I, "run": _I,
     "status": _S, "solved": _B, "message": _S, "attempts": _I, "failure": _S, "planner_ran": _S,
     "implementation": _S, "started_utc": _S, "finished_utc": _S, "solve_time_s": _F,
     "wall_time_s": _F, "cpu_time_s": _F, "run_time_s": _F, "duration_s": _F, "duration_lower_bound_s": _F,
-    "duration_ratio": _F, "n_controls": _I,
+    "duration_ratio": _F, "planned_duration_s": _F, "retimed_duration_s": _F, "shortcut_attempts": _I,
+    "shortcuts_accepted": _I, "optimize_time_s": _F, "n_controls": _I,
     "goal_distance_m": _F, "verified": _B, "min_margin": _F, "off_domain_samples": _I,
     "max_rho_s": _F, "max_rho_beta": _F, "ramp_time_s": _F, "ramp_top_speed_mps": _F,
     "ramp_mean_speed_mps": _F, "ramp_mean_psi_rad": _F, "flat_rho_s": _F, "flat_rho_beta": _F,

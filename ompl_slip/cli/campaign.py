@@ -60,6 +60,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", default=None, metavar="N|S,T,...",
                    help="a count N (seeds 0..N-1) or comma-separated seeds (default 3)")
     p.add_argument("--time", type=float, default=None, metavar="S", help="time limit of one run [s] (default 10)")
+    p.add_argument("--optimize", type=float, default=None, metavar="S",
+                   help="after each verified solution, spend S more seconds making the path faster "
+                        "(as plan --optimize; the rows hold the optimised path; default 0)")
     p.add_argument("--timeout-margin", type=float, default=None, metavar="S",
                    help="kill a run still going this long after its time limit (default 60)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
@@ -111,7 +114,8 @@ def _campaign(args: argparse.Namespace):
 
     overrides = {"masses": _numbers("--masses", args.masses), "alphas": _numbers("--alphas", args.alphas),
                  "planners": _names(args.planners), "propagators": _names(args.propagators),
-                 "seeds": _seeds(args.seeds), "time_limit": args.time, "timeout_margin": args.timeout_margin}
+                 "seeds": _seeds(args.seeds), "time_limit": args.time, "optimize": args.optimize,
+                 "timeout_margin": args.timeout_margin}
     overrides = {k: v for k, v in overrides.items() if v is not None}
     sites = tuple(Site(name=n, scenario=n) for n in _names(args.scenarios) or ())
     if args.spec is not None:
@@ -154,7 +158,8 @@ def run(args: argparse.Namespace) -> int:
     dashboard = None if args.dashboard.lower() == "none" else args.dashboard
     n = len(campaign.seeds) * campaign.n_cases
     print(f"{campaign.name}: {campaign.n_cases} case(s) x {len(campaign.seeds)} seed(s) "
-          f"({seeds_text(campaign.seeds)}) = {n} runs, {campaign.time_limit:g} s limit", flush=True)
+          f"({seeds_text(campaign.seeds)}) = {n} runs, {campaign.time_limit:g} s limit"
+          + (f" + {campaign.optimize:g} s optimisation" if campaign.optimize > 0.0 else ""), flush=True)
 
     def started(ex) -> None:
         where = f"Dask, {ex.workers} worker thread(s)" if ex.name == "dask" else f"{ex.workers} local thread(s)"

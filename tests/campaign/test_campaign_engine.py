@@ -98,6 +98,35 @@ def test_one_row_per_run_csv_and_parquet(cluster, site, tmp_path):
     assert pq.read_table(tmp_path / "runs.parquet").column("run_id").to_pylist() == ids
 
 
+def test_optimised_runs_report_the_optimiser_and_share_one_terrain(cluster, site, tmp_path):
+    # two sites on the same file (different goals): one terrain, scattered once; optimize=2
+    # gives rows with the optimiser's record, every path still verified and above the bound
+    from dataclasses import replace
+
+    other = replace(site, name="plane-short", goal=(4.0, 6.0))
+    c = Campaign(sites=(site, other), time_limit=3.0, optimize=2.0, seeds=(0,))
+    problems = c.load_sites()
+    assert problems["plane"][0] is problems["plane-short"][0]
+    run_campaign(c, tmp_path / "runs.csv", executor=cluster)
+    rows = read_rows(tmp_path / "runs.csv")
+    assert all(r["run_id"].endswith("/t3/o2/s0") for r in rows) and len(rows) == 2
+    for r in rows:
+        assert r["solved"] and r["verified"] and r["optimize_s"] == 2.0
+        assert r["shortcut_attempts"] >= 1 and 0.0 < r["optimize_time_s"] <= 2.0 + 1.0
+        # the optimiser keeps a path only if it is faster: after <= re-timed <= planned
+        assert r["duration_s"] <= r["retimed_duration_s"] + 1e-9 <= r["planned_duration_s"] + 2e-9
+        assert r["duration_lower_bound_s"] <= r["duration_s"]
+
+
+def test_optimize_needs_the_ideal_propagator():
+    from ompl_slip import ParameterError
+
+    with pytest.raises(ParameterError, match=r"optimize needs propagators \['ideal'\]"):
+        Campaign(sites=(Site(name="s", scenario="slope15"),), propagators=("slip",), optimize=5.0)
+    with pytest.raises(ParameterError, match="optimize"):
+        Campaign(sites=(Site(name="s", scenario="slope15"),), optimize=-1.0)
+
+
 def die_once(marker: str, seed: int, run, terrain, keep_path):
     """Kill this Dask worker (SIGKILL) the first time it gets the run of ``seed``."""
     if run.seed == seed and not os.path.exists(marker):
