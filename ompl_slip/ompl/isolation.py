@@ -77,15 +77,13 @@ def call_in_fresh_process(module: str, function: str, *args: Any, timeout: float
     Thread-safe: callers in several threads (a Dask worker's) each get their own process.
     """
     shared: list = []
-    memory = -1
     try:
         payload = _dumps((module, function, args, kwargs), shared)
-        if shared:
-            payload, memory = _share(module, function, payload, shared)
     except (pickle.PicklingError, AttributeError, TypeError) as exc:
         raise WorkerError(f"cannot send {module}.{function}'s arguments to a fresh process: {exc}") from None
-    except OSError as exc:
-        raise WorkerError(f"cannot share {module}.{function}'s arguments with a fresh process: {exc}") from None
+    # the memory file exists before the worker starts (it inherits it) and is filled while the
+    # worker starts its interpreter and imports ``module``
+    memory = os.memfd_create("ompl-slip-call", os.MFD_CLOEXEC) if shared and hasattr(os, "memfd_create") else -1
     read_fd, write_fd = os.pipe()
     fds = (write_fd,) if memory < 0 else (write_fd, memory)
     try:
@@ -93,17 +91,25 @@ def call_in_fresh_process(module: str, function: str, *args: Any, timeout: float
         # worker), not the worker too (which would print a KeyboardInterrupt traceback)
         proc = subprocess.Popen(
             [sys.executable, "-m", "ompl_slip.ompl.isolation", str(write_fd), str(os.getpid()),
-             str(memory)], stdin=subprocess.PIPE, pass_fds=fds, start_new_session=True)
+             str(memory), module], stdin=subprocess.PIPE, pass_fds=fds, start_new_session=True)
     except BaseException:
-        os.close(read_fd)
-        os.close(write_fd)
+        for fd in (read_fd, write_fd, memory):
+            if fd >= 0:
+                os.close(fd)
         raise
-    finally:
-        if memory >= 0:
-            os.close(memory)           # the worker holds its own descriptor of the memory file
     os.close(write_fd)                 # the worker holds the only write end: EOF when it exits
     deadline = None if timeout is None else time.monotonic() + float(timeout)
     try:
+        try:
+            if shared:
+                payload = _share(module, function, payload, shared, memory)
+        except (pickle.PicklingError, AttributeError, TypeError) as exc:
+            raise WorkerError(f"cannot send {module}.{function}'s arguments to a fresh process: {exc}") from None
+        except OSError as exc:
+            raise WorkerError(f"cannot share {module}.{function}'s arguments with a fresh process: {exc}") from None
+        finally:
+            if memory >= 0:
+                os.close(memory)       # the worker holds its own descriptor of the memory file
         try:
             proc.stdin.write(_HEADER.pack(len(payload)) + payload)
             proc.stdin.flush()
@@ -172,13 +178,13 @@ def _loads(data: bytes, shared: list) -> Any:
     return _Unpickler(io.BytesIO(data)).load()
 
 
-def _share(module: str, function: str, payload: bytes, shared: list) -> tuple[bytes, int]:
-    """The shared objects pickled with their buffers out of band, the buffers written into an
-    anonymous memory file: (the message for the worker, the file's descriptor), or the objects
-    in the message itself and -1 where there is no ``memfd_create``."""
-    if not hasattr(os, "memfd_create"):
+def _share(module: str, function: str, payload: bytes, shared: list, memory: int) -> bytes:
+    """The message for the worker: the shared objects pickled with their buffers out of band,
+    the buffers written into the memory file ``memory``; or, where there is none (-1), the
+    objects in the message itself."""
+    if memory < 0:
         blob = pickle.dumps(shared, protocol=pickle.HIGHEST_PROTOCOL)
-        return pickle.dumps((_SHARED, module, function, payload, blob, None)), -1
+        return pickle.dumps((_SHARED, module, function, payload, blob, None))
     buffers: list = []
     blob = pickle.dumps(shared, protocol=5, buffer_callback=buffers.append)
     views = [b.raw() for b in buffers]
@@ -186,17 +192,11 @@ def _share(module: str, function: str, payload: bytes, shared: list) -> tuple[by
     for v in views:
         layout.append((size, v.nbytes))
         size += -(-v.nbytes // _ALIGN) * _ALIGN
-    fd = os.memfd_create("ompl-slip-call", os.MFD_CLOEXEC)
-    try:
-        os.ftruncate(fd, max(size, 1))
-        with mmap.mmap(fd, max(size, 1)) as mm:
-            for (offset, n), v in zip(layout, views):
-                mm[offset:offset + n] = v
-    except BaseException:
-        os.close(fd)
-        raise
-    return pickle.dumps((_SHARED, module, function, payload, blob, layout),
-                        protocol=pickle.HIGHEST_PROTOCOL), fd
+    os.ftruncate(memory, max(size, 1))
+    with mmap.mmap(memory, max(size, 1)) as mm:
+        for (offset, n), v in zip(layout, views):
+            mm[offset:offset + n] = v
+    return pickle.dumps((_SHARED, module, function, payload, blob, layout), protocol=pickle.HIGHEST_PROTOCOL)
 
 
 def _unshare(blob: bytes, layout, memory: int) -> list:
@@ -262,8 +262,13 @@ def _watch_lifeline(fd: int) -> None:
     os._exit(1)
 
 
-def _child(result_fd: int, parent: int, memory: int = -1) -> int:
+def _child(result_fd: int, parent: int, memory: int = -1, module: str | None = None) -> int:
     _die_with_parent(parent)
+    if module:                         # while the caller writes the call (and its memory file)
+        try:
+            importlib.import_module(module)
+        except BaseException:  # noqa: BLE001 - the call imports it again and reports the error
+            pass
     stdin = os.dup(0)                  # raw reads only; sys.stdin is never used
     header = _read_exactly(stdin, _HEADER.size)
     if len(header) < _HEADER.size:
@@ -295,4 +300,5 @@ def _child(result_fd: int, parent: int, memory: int = -1) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(_child(int(sys.argv[1]), int(sys.argv[2]),
-                            int(sys.argv[3]) if len(sys.argv) > 3 else -1))
+                            int(sys.argv[3]) if len(sys.argv) > 3 else -1,
+                            sys.argv[4] if len(sys.argv) > 4 else None))

@@ -180,9 +180,12 @@ def test_the_worker_builds_nothing_from_a_pipe_copy_of_the_terrain():
     terrain = Terrain.from_heightmap(np.zeros((400, 500)), 0.1)
     shared: list = []
     payload = isolation._dumps(("m", "f", (terrain,), {}), shared)
-    message, fd = isolation._share("m", "f", payload, shared)
+    fd = os.memfd_create("test") if hasattr(os, "memfd_create") else -1
     try:
-        assert shared == [terrain] and len(message) < 20_000
+        message = isolation._share("m", "f", payload, shared, fd)
+        assert shared == [terrain]
+        if fd >= 0:
+            assert len(message) < 20_000 and os.fstat(fd).st_size >= terrain.heights.nbytes
     finally:
         if fd >= 0:
             os.close(fd)
