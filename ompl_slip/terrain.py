@@ -448,8 +448,8 @@ class Terrain:
 
     def __getstate__(self) -> dict:
         # what is derived from the terrain on demand (the lower bounds' cache) stays here, and
-        # the scalar path's flat copies are rebuilt from the arrays (which a fresh worker maps
-        # from memory, while these would go through its pipe)
+        # the scalar path's flat copies are rebuilt from the arrays on first use (a fresh worker
+        # maps the arrays from memory, while these would go through its pipe)
         state = self.__dict__.copy()
         state.pop("_lower_bounds", None)
         for name in self._FLAT:
@@ -458,7 +458,13 @@ class Terrain:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._build_flat_copies()
+
+    def __getattr__(self, name: str):
+        # only for attributes not found: the flat copies, rebuilt on first use after unpickling
+        if name in Terrain._FLAT and "_plane" in self.__dict__:
+            self._build_flat_copies()
+            return self.__dict__[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # ---------------------------------------------------------------------------------------
     # properties
