@@ -21,6 +21,14 @@ Two moves, both keeping every step accepted by the step check:
    rather than only straighten), and straight into the goal disc from a state (the path ends
    at the first state inside the disc).
 
+Where the pair ``i < j`` is drawn: uniformly over the path's states, or, given a cost-to-go
+lower bound c (:meth:`ompl_slip.lower_bound.LowerBound.cost_to_go`, the fastest any safe path
+could still reach the goal from a point), for a share ``guide`` of the attempts round where the
+path is slowest against it: each step k of the path wastes w_k = dt_k - (c(x_k) - c(x_k+1))
+seconds over the bound (its time minus the progress it makes on the bound), a step is drawn with
+probability proportional to w_k, and the pair spans it with a log-uniform length. A path as
+fast as the bound wastes nothing; the waste is where shortcuts can gain.
+
 A move is accepted only if it makes the path strictly faster, so the duration never increases.
 """
 
@@ -30,7 +38,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -69,6 +77,9 @@ class OptimizeSettings:
     clock : {"wall", "cpu"}
         What the budget counts: wall-clock seconds (an operator's time) or this process's CPU
         seconds (benchmarks on a shared machine, where wall time depends on the others' load).
+    guide : float
+        Share of the pair attempts drawn where the path wastes most time against the cost-to-go
+        (module docstring); the rest are uniform. Used only when a cost-to-go is given.
     """
 
     iterations: int | None = None
@@ -79,6 +90,7 @@ class OptimizeSettings:
     candidates: int = 2
     drive: DriveSettings = field(default_factory=DriveSettings)
     clock: str = "wall"
+    guide: float = 0.5
 
     def __post_init__(self) -> None:
         if self.clock not in CLOCKS:
@@ -87,6 +99,7 @@ class OptimizeSettings:
             check_int_at_least("iterations", self.iterations, 0)
         check_probability("perturb_probability", self.perturb_probability)
         check_probability("goal_probability", self.goal_probability)
+        check_probability("guide", self.guide)
         if self.perturb_probability + self.goal_probability > 1.0:
             raise ParameterError("perturb_probability + goal_probability must be <= 1, got "
                                  f"{self.perturb_probability + self.goal_probability:g}")
@@ -122,6 +135,30 @@ class OptimizeStats:
         return {"duration_before_s": self.duration_before, "duration_retimed_s": self.duration_retimed,
                 "duration_after_s": self.duration_after, "attempts": self.attempts,
                 "accepted": self.accepted, "time_s": self.time_s}
+
+
+class _Waste:
+    """The time each step of the path wastes against a cost-to-go bound (module docstring),
+    recomputed when the path changes; draws the shortcut pairs aimed at it."""
+
+    def __init__(self, cost_to_go: Callable[[float, float], float] | None) -> None:
+        self.cost_to_go = cost_to_go
+        self.key: tuple | None = None
+        self.weights = np.zeros(0)
+
+    def pair(self, path: "_Path", rng: np.random.Generator, fallback: tuple[int, int]) -> tuple[int, int]:
+        n = len(path.states)
+        key = (n, path.duration)
+        if key != self.key:
+            c = np.array([self.cost_to_go(float(x), float(y)) for x, y in path.states[:, :2]])
+            w = path.durations - (c[:-1] - c[1:])
+            self.weights = np.where(np.isfinite(w) & (w > 0.0), w, 0.0)
+            self.key = key
+        total = float(self.weights.sum())
+        if not total > 0.0:
+            return fallback
+        a, b = sorted(int(k) for k in rng.choice(n - 1, size=2, p=self.weights / total))
+        return a, b + 1                         # from the first wasteful step to the second's end
 
 
 def _replay(start: Sequence[float], controls: np.ndarray, durations: np.ndarray,
@@ -223,7 +260,8 @@ class _Path:
 def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarray, *, rover: Rover,
                   step_size: float, step: StepCheck, cap: SpeedCap, goal: Sequence[float],
                   goal_tolerance: float, budget: float, seed: int | None = None,
-                  settings: OptimizeSettings = OptimizeSettings()) -> tuple[Driven | None, OptimizeStats]:
+                  settings: OptimizeSettings = OptimizeSettings(),
+                  cost_to_go: Callable[[float, float], float] | None = None) -> tuple[Driven | None, OptimizeStats]:
     """Re-time, then shortcut a path until ``budget`` seconds have passed (module docstring).
 
     Parameters
@@ -246,6 +284,9 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
     seed : int, optional
         Seed of the shortcuts' random choices.
     settings : OptimizeSettings
+    cost_to_go : callable (x, y) -> s, optional
+        A lower bound on the time from a point to the goal disc (finite on the path), which
+        aims a share ``settings.guide`` of the shortcuts (module docstring).
 
     Returns
     -------
@@ -282,6 +323,7 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
         return connect(q0, q1, rover=rover, step_size=step_size, step=step, cap=cap, settings=ds,
                        candidates=settings.candidates, limit=limit)
 
+    waste = _Waste(cost_to_go)
     while clock() - t0 < budget and (settings.iterations is None or attempts < settings.iterations):
         n = len(path.states)
         if n < 2:
@@ -289,6 +331,8 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
         attempts += 1
         u = rng.random()
         i, j = sorted(rng.choice(n, size=2, replace=False).tolist()) if n > 2 else (0, 1)
+        if cost_to_go is not None and n > 2 and rng.random() < settings.guide:
+            i, j = waste.pair(path, rng, (i, j))
         if u < settings.goal_probability:
             i = int(rng.integers(0, n - 1))
             q0 = path.states[i]

@@ -3,7 +3,9 @@
 :func:`optimize_result` takes a solved :class:`~ompl_slip.PlanResult`, runs
 :func:`ompl_slip.optimize.optimize_path` with the checker's step check
 (:func:`ompl_slip.ompl.stepper.step_check`) and the risk model's safe speed per cell and heading
-(:func:`ompl_slip.steering.heading_speed_cap`) as the first guess of each step's speed, and re-checks the outcome independently with :meth:`PlanResult.verify`:
+(:func:`ompl_slip.steering.heading_speed_cap`) as the first guess of each step's speed, the
+problem's lower bound's cost-to-go to aim the shortcuts, and re-checks the outcome independently
+with :meth:`PlanResult.verify`:
 the optimised result is returned only if it passes and ends in the goal disc; otherwise the
 result it was given comes back unchanged (never an unsafe path).
 """
@@ -69,10 +71,12 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
         setup = build_setup(problem, result.seed)
     cap = heading_speed_cap(problem.terrain, problem.rover, problem.slip_model, problem.risk)
     step = step_check(setup.si, setup.checker)
+    guide = _cost_to_go(problem) if settings.guide > 0.0 else None
     path, stats = optimize_path(result.states, result.controls, result.durations, rover=problem.rover,
                                 step_size=problem.step_size, step=step, cap=cap, goal=problem.goal,
                                 goal_tolerance=problem.goal_tolerance, budget=budget,
-                                seed=result.seed if seed is None else seed, settings=settings)
+                                seed=result.seed if seed is None else seed, settings=settings,
+                                cost_to_go=guide)
     del step, setup
     if path is None or not stats.duration_after < stats.duration_before:
         return result, stats
@@ -84,3 +88,14 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
                   "goal distance %.3f m); returning the planned path", ver.max_rho_s, ver.max_rho_beta, goal_distance)
         return result, replace(stats, duration_after=stats.duration_before)
     return candidate, stats
+
+
+def _cost_to_go(problem):
+    """The problem's lower bound's cost-to-go (:mod:`ompl_slip.lower_bound`; computed once per
+    problem and cached with the terrain, where the result's ``duration / bound`` finds it)."""
+    from ompl_slip.lower_bound import lower_bound
+
+    bound = lower_bound(problem.terrain, problem.start, problem.goal, problem.goal_tolerance,
+                        rover=problem.rover, slip_model=problem.slip_model, risk=problem.risk,
+                        motion=problem.propagator)
+    return bound.cost_to_go if bound.seconds < float("inf") else None

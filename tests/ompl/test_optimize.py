@@ -138,3 +138,29 @@ def test_plan_optimize_bad_values(slope15):
         plan(slope15, SLOPE15_START, SLOPE15_GOAL, optimize=math.inf)
     with pytest.raises(ParameterError, match="optimize needs propagator='ideal'"):
         plan(slope15, SLOPE15_START, SLOPE15_GOAL, optimize=1.0, propagator="slip")
+
+
+def test_guided_pairs_span_the_steps_that_waste_time():
+    # a path of 6 states 1 m apart, 1 s steps; the cost-to-go at the states is 3, 2, 2, 1, 1, 0 s:
+    # steps 1 (2 -> 2) and 3 (1 -> 1) make no progress on the bound and waste 1 s each, the
+    # others make 1 s of progress in 1 s and waste nothing. So every guided pair starts at a
+    # wasteful step and ends after one: i in {1, 3}, j in {2, 4}, i < j
+    from ompl_slip.optimize import _Path, _Waste
+    from ompl_slip.steering import Driven
+
+    states = np.column_stack([np.arange(6.0), np.zeros(6), np.zeros(6)])
+    path = _Path(Driven(states, np.ones((5, 2)), np.ones(5)))
+    togo = dict(zip(range(6), (3.0, 2.0, 2.0, 1.0, 1.0, 0.0)))
+    waste = _Waste(lambda x, y: togo[int(x)])
+    rng = np.random.default_rng(0)
+    pairs = {waste.pair(path, rng, (0, 5)) for _ in range(200)}
+    assert waste.weights.tolist() == [0.0, 1.0, 0.0, 1.0, 0.0]
+    assert pairs == {(1, 2), (1, 4), (3, 4)}
+
+
+def test_a_guided_optimisation_is_verified_and_no_slower_than_retiming(crawl):
+    # the default settings aim half the pairs by the problem's lower bound's cost-to-go
+    optimised, stats = optimize_result(crawl, 60.0, seed=3, settings=OptimizeSettings(iterations=30, guide=1.0))
+    assert optimised.verify().passed and stats.attempts == 30
+    assert stats.duration_after <= stats.duration_retimed < stats.duration_before
+    assert stats.duration_after >= crawl.duration_lower_bound_s
