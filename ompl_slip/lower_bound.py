@@ -478,17 +478,30 @@ def _search(terrain: Terrain, cells, polys: "_Polygons", goal_cells, block: int)
     moves = np.array(_MOVES)
     gauges = _search_gauges(polys, np.arctan2(moves[:, 0], moves[:, 1]))
     gauge = np.empty((by, bx, len(_MOVES)))
-    flat = np.full(by * k * bx * k, np.inf)
+    flat = np.full(by * k * bx * k, np.inf, dtype=np.float32)    # an approximation: float32
     ci, cj = np.divmod(cells, nx)
     at = ci * (bx * k) + cj
     for m in range(len(_MOVES)):
         flat[at] = gauges(m)
-        gauge[..., m] = flat.reshape(by, k, bx, k).min(axis=3).min(axis=1)
+        gauge[..., m] = _block_min(flat.reshape(by, k, bx, k))
     gy, gx = np.nonzero(goal_cells)
     goal = np.zeros((by, bx), dtype=bool)
     goal[gy // k, gx // k] = True
     coarse = _lattice_dijkstra(gauge, k * terrain.cell_size, goal)
     return coarse if k == 1 else _upsample(coarse, k, ny, nx)
+
+
+def _block_min(a):
+    """min over axes 1 and 3 of a (by, k, bx, k) array, slice by slice (8x numpy's reduction
+    over a short inner axis)."""
+    k = a.shape[1]
+    m = a[:, :, :, 0].copy()
+    for q in range(1, k):
+        np.minimum(m, a[:, :, :, q], out=m)
+    out = m[:, 0].copy()
+    for q in range(1, k):
+        np.minimum(out, m[:, q], out=out)
+    return out
 
 
 def _lattice_dijkstra(gauge, h: float, goal):
@@ -783,7 +796,7 @@ def _search_gauges(polys: _Polygons, directions, n_angles: int = 720, n_support:
         h = np.max(r[sl, None, :] * np.cos(ang[None, None, :] - e[None, :, None]), axis=2)
         with np.errstate(divide="ignore", invalid="ignore"):
             g[sl] = np.where(c[None] > 1e-9, c[None] / h[:, None, :], 0.0).max(axis=2)
-    flat = g.ravel()
+    flat = g.ravel().astype(np.float32)
     base = polys.group * n_angles
     turn = np.rint(polys.azimuth * (n_angles / (2.0 * math.pi))).astype(np.int64)
 
@@ -803,8 +816,10 @@ def _level_scaling(lo, hi, lam, width: float):
     Lam = np.ones(n)
     b0 = np.clip(np.floor(lo / width).astype(np.int64), 0, n - 1)
     b1 = np.clip(np.floor(hi / width).astype(np.int64), 0, n - 1)
-    span = b1 - b0
-    for k in range(int(span.max(initial=0)) + 1):
+    np.maximum.at(Lam, b0, lam)
+    wide = np.flatnonzero(b1 > b0)                  # the few triangles over more than one level
+    b0, span, lam = b0[wide], (b1 - b0)[wide], lam[wide]
+    for k in range(1, int(span.max(initial=0)) + 1):
         sel = span >= k
         np.maximum.at(Lam, b0[sel] + k, lam[sel])
     psi = np.concatenate([[0.0], np.cumsum(width / Lam)])
