@@ -638,13 +638,19 @@ class _Polygons:
         k_m = rover.mass / slip_model.reference_mass
         A, B = slip_amplitudes(slopes, slip_model.a, slip_model.b, k_m)
         A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
-        distinct, inverse = np.unique(slopes, return_inverse=True)
-        if distinct.size <= max_groups:
-            group = inverse.reshape(-1)
+        levels = np.linspace(0, 1, max_groups + 1)[1:-1]
+        # a big raster's group edges from a regular sample of it (sorting millions of slopes
+        # costs seconds; any grouping is sound, see above)
+        sample = np.unique(slopes[::max(1, slopes.size >> 18)]) if slopes.size > (1 << 20) else None
+        if sample is not None and sample.size > max_groups:
+            group = np.searchsorted(np.quantile(sample, levels), slopes, side="right")
         else:
-            rank = np.searchsorted(np.quantile(distinct, np.linspace(0, 1, max_groups + 1)[1:-1]),
-                                   distinct, side="right")
-            group = rank[inverse.reshape(-1)]
+            distinct, inverse = np.unique(slopes, return_inverse=True)
+            if distinct.size <= max_groups:
+                group = inverse.reshape(-1)
+            else:
+                rank = np.searchsorted(np.quantile(distinct, levels), distinct, side="right")
+                group = rank[inverse.reshape(-1)]
         n = int(group.max(initial=-1)) + 1
         amp = np.full((2, n), np.inf)
         np.minimum.at(amp[0], group, np.abs(A))
@@ -796,13 +802,16 @@ def _search_gauges(polys: _Polygons, directions, n_angles: int = 720, n_support:
         h = np.max(r[sl, None, :] * np.cos(ang[None, None, :] - e[None, :, None]), axis=2)
         with np.errstate(divide="ignore", invalid="ignore"):
             g[sl] = np.where(c[None] > 1e-9, c[None] / h[:, None, :], 0.0).max(axis=2)
-    flat = g.ravel().astype(np.float32)
-    base = polys.group * n_angles
-    turn = np.rint(polys.azimuth * (n_angles / (2.0 * math.pi))).astype(np.int64)
+    # each polygon's row twice over, so that (offset - turn) mod n needs no mod per cell:
+    # row start + n - turn + (offset mod n) stays inside the doubled row
+    flat = np.concatenate([g, g], axis=1).astype(np.float32).ravel()
+    turn = np.rint(polys.azimuth * (n_angles / (2.0 * math.pi))).astype(np.int64) % n_angles
+    at = polys.group * (2 * n_angles) + n_angles - turn
+    del turn
 
     def gauges(m: int):
-        offset = int(round(directions[m] * (n_angles / (2.0 * math.pi))))
-        return flat[base + (offset - turn) % n_angles]
+        offset = int(round(directions[m] * (n_angles / (2.0 * math.pi)))) % n_angles
+        return flat[at + offset]
 
     return gauges
 
