@@ -13,12 +13,17 @@ Arms (each in a fresh process, one after the other):
   (the "fine" bound), which must agree within 2 %;
 - ``cli``: ``ompl-slip plan --terrain site.ply ... --time 10 --output plan.json`` as a user
   runs it, total wall time against the terrain's load time plus the planning budget;
+- ``campaign``: ``ompl-slip campaign`` of ``--runs`` seeds on the site with ``--time 5
+  --optimize 10`` on Dask's 2 workers; its overhead is the wall time minus the runs' budgets
+  (time limit + optimisation) divided by the workers, over that, and the rows' median
+  ``duration / bound``;
 - ``twice``: ``plan(..., optimize=5, seed=1)`` twice in one process: the second runs in a fresh
   worker (OMPL's generator is seeded once per process) and must give the same planner's path
   (the optimiser's own result depends on how much it gets done in its budget); its wall time
   over the first's.
 
-Usage: ``python benchmarks/bench_sites.py [--size W H] [--arms bound cli twice] [--json PATH]``.
+Usage: ``python benchmarks/bench_sites.py [--size W H] [--arms bound cli twice campaign]
+[--runs N] [--json PATH]``.
 """
 
 from __future__ import annotations
@@ -87,7 +92,9 @@ def _child(code: str, *args: str) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--size", type=float, nargs=2, default=(201.0, 171.5), metavar=("W", "H"))
-    ap.add_argument("--arms", nargs="+", default=["bound", "cli", "twice"], choices=["bound", "cli", "twice"])
+    ap.add_argument("--arms", nargs="+", default=["bound", "cli", "twice"],
+                    choices=["bound", "cli", "twice", "campaign"])
+    ap.add_argument("--runs", type=int, default=20, help="seeds of the campaign arm (default 20)")
     ap.add_argument("--json", nargs="?", const="", default=None, metavar="PATH")
     args = ap.parse_args()
     info = machine()
@@ -129,6 +136,28 @@ def main() -> None:
             print(f"\nplan(optimize=5, seed=1) twice in one process: first {t['first_s']:.2f} s, second "
                   f"(fresh worker) {t['second_s']:.2f} s = {t['second_s'] / t['first_s']:.2f}x; same planner's path: "
                   f"{t['same_path']}; solved {t['solved']}; duration / bound {t['ratio']:.3f}")
+        if "campaign" in args.arms:
+            spec = Path(tmp) / "campaign.json"
+            spec.write_text(json.dumps({"terrains": [{"name": "site", "file": str(site), "start": [start[0], start[1], 45],
+                                                       "goal": goal}], "seeds": args.runs,
+                                        "time_limit": 5, "optimize": 10}))
+            table_csv = Path(tmp) / "runs.csv"
+            t0 = time.perf_counter()
+            proc = subprocess.run(["ompl-slip", "campaign", str(spec), "-o", str(table_csv), "--workers", "2",
+                                   "--no-progress"], capture_output=True, text=True)
+            wall = time.perf_counter() - t0
+            import csv
+
+            rows = list(csv.DictReader(open(table_csv))) if table_csv.exists() else []
+            budget = args.runs * (5 + 10) / 2
+            ratios = sorted(float(r["duration_ratio"]) for r in rows if r.get("duration_ratio"))
+            doc["campaign"] = dict(wall_s=wall, rc=proc.returncode, budget_s=budget, rows=len(rows),
+                                   median_ratio=ratios[len(ratios) // 2] if ratios else None,
+                                   traceback="Traceback" in proc.stderr, run_time_s=[float(r["run_time_s"]) for r in rows])
+            print(f"\ncampaign of {args.runs} runs (--time 5 --optimize 10, 2 workers): {wall:.0f} s, "
+                  f"budgets / workers {budget:.0f} s: overhead {100 * (wall - budget) / budget:.0f} %; "
+                  f"{len(rows)} rows, median duration / bound {doc['campaign']['median_ratio']}; exit "
+                  f"{proc.returncode}; traceback on stderr: {doc['campaign']['traceback']}")
     doc["load_end"] = loadavg()
     print(f"\nload average at the end: {doc['load_end']}")
     if args.json is not None:
