@@ -137,8 +137,8 @@ DEFAULT_SLAB_DIRECTIONS = 7
 #: Default most cells of the raster search's grid (2^18: a 512 x 512 raster is searched cell by
 #: cell; a 3.4 M-cell site over blocks of 4 x 4 cells).
 DEFAULT_SEARCH_CELLS = 1 << 18
-# Bounds kept per terrain (in the Terrain's own ``__dict__``: they go when it goes, and its
-# pickles leave them out), oldest dropped first.
+# Bounds kept per terrain (in the Terrain's own ``__dict__``: they go when it goes, and go
+# with its pickles to a fresh worker), oldest dropped first.
 _CACHE_ATTR = "_lower_bounds"
 _CACHE_SIZE = 4
 # Floats per block of the chunked polygon computations.
@@ -323,7 +323,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
                 slip_model: SlipModel | None = None, risk: RiskModel | None = None,
                 motion: str = "ideal", sectors_per_quarter: int = DEFAULT_SECTORS,
                 slab_directions: int = DEFAULT_SLAB_DIRECTIONS,
-                search_cells: int = DEFAULT_SEARCH_CELLS) -> LowerBound:
+                search_cells: int = DEFAULT_SEARCH_CELLS, cached_only: bool = False) -> LowerBound:
     """A lower bound on the duration of any safe path from ``start`` to the goal disc.
 
     Parameters
@@ -347,6 +347,9 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
         of cells (each as fast as its fastest cell), which keeps the search's cost bounded; the
         certificate is still checked on every cell, so the result stays a bound. The block side
         is reported as :attr:`LowerBound.search_block`.
+    cached_only : bool
+        Return the bound only if it is already computed (None otherwise): for callers that use
+        it when it is free.
 
     Returns
     -------
@@ -376,6 +379,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     cache = terrain.__dict__.setdefault(_CACHE_ATTR, {})
     if key in cache:
         return cache[key]
+    if cached_only:
+        return None
     bound = _compute(terrain, key)
     while len(cache) >= _CACHE_SIZE:
         cache.pop(next(iter(cache)))

@@ -447,11 +447,10 @@ class Terrain:
     _share_by_memory = True
 
     def __getstate__(self) -> dict:
-        # what is derived from the terrain on demand (the lower bounds' cache) stays here, and
         # the scalar path's flat copies are rebuilt from the arrays on first use (a fresh worker
-        # maps the arrays from memory, while these would go through its pipe)
+        # maps the arrays from memory, while these would go through its pipe); the lower bounds
+        # computed on it go along (a campaign's case bound reaches each run's process)
         state = self.__dict__.copy()
-        state.pop("_lower_bounds", None)
         for name in self._FLAT:
             state.pop(name, None)
         return state

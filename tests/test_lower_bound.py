@@ -211,14 +211,17 @@ def test_a_search_over_blocks_still_certifies(slope15, search_cells):
         assert lam.max() <= 1.0 + 1e-9
 
 
-def test_a_bound_is_computed_once_and_not_pickled(slope15):
+def test_a_bound_is_computed_once_and_travels_with_its_terrain(slope15):
     import pickle
 
     first = lower_bound(slope15, START, GOAL, TOL)
     assert lower_bound(slope15, START, GOAL, TOL) is first
+    assert lower_bound(slope15, START, (10.0, 16.9), TOL, cached_only=True) is None
     heavier = lower_bound(slope15, START, GOAL, TOL, rover=Rover(mass=80.0))
     assert heavier is not first and heavier.seconds < first.seconds     # 80 kg slips less
-    assert "_lower_bounds" not in pickle.loads(pickle.dumps(slope15)).__dict__
+    copy = pickle.loads(pickle.dumps(slope15))                # what a fresh worker receives
+    again = lower_bound(copy, START, GOAL, TOL, cached_only=True)
+    assert again is not None and again.seconds == first.seconds and again.terrain is copy
     for k in range(6):                                      # at most four kept per terrain
         lower_bound(slope15, START, (10.0, 16.0 - 0.1 * k), TOL)
     assert len(slope15.__dict__["_lower_bounds"]) == 4

@@ -74,6 +74,12 @@ def run(args: argparse.Namespace) -> int:
 
         raise ParameterError(f"--output {args.output}: GeoJSON needs a georeferenced terrain (a DEM with a CRS); "
                              f"{terrain.source} has none: write .json or .csv")
+    if args.optimize > 0.0:
+        # the report needs the bound anyway: computed first, it also aims the optimiser
+        from ompl_slip.lower_bound import lower_bound
+
+        lower_bound(terrain, start, goal, problem.goal_tolerance, rover=rover, slip_model=problem.slip_model,
+                    risk=risk, motion=problem.propagator)
     result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed, optimize=args.optimize)
     has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
     ver = result.verify() if has_path else None

@@ -71,7 +71,7 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
         setup = build_setup(problem, result.seed)
     cap = heading_speed_cap(problem.terrain, problem.rover, problem.slip_model, problem.risk)
     step = step_check(setup.si, setup.checker)
-    guide = _cost_to_go(problem) if settings.guide > 0.0 else None
+    guide = _cost_to_go(problem, budget) if settings.guide > 0.0 else None
     path, stats = optimize_path(result.states, result.controls, result.durations, rover=problem.rover,
                                 step_size=problem.step_size, step=step, cap=cap, goal=problem.goal,
                                 goal_tolerance=problem.goal_tolerance, budget=budget,
@@ -90,12 +90,23 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
     return candidate, stats
 
 
-def _cost_to_go(problem):
-    """The problem's lower bound's cost-to-go (:mod:`ompl_slip.lower_bound`; computed once per
-    problem and cached with the terrain, where the result's ``duration / bound`` finds it)."""
+#: What a lower bound costs per cell (s; 1.3-1.5 us measured on 3.4-16 M cells, with margin).
+BOUND_SECONDS_PER_CELL = 2e-6
+
+
+def _cost_to_go(problem, budget: float):
+    """The problem's lower bound's cost-to-go (:mod:`ompl_slip.lower_bound`), to aim the
+    shortcuts: when it is computed already (cached with the terrain, where the result's
+    ``duration / bound`` finds it) or costs at most a quarter of the budget
+    (:data:`BOUND_SECONDS_PER_CELL`); None otherwise (uniform shortcuts), and when no safe
+    path exists."""
     from ompl_slip.lower_bound import lower_bound
 
-    bound = lower_bound(problem.terrain, problem.start, problem.goal, problem.goal_tolerance,
-                        rover=problem.rover, slip_model=problem.slip_model, risk=problem.risk,
-                        motion=problem.propagator)
-    return bound.cost_to_go if bound.seconds < float("inf") else None
+    ny, nx = problem.terrain.shape
+    args = (problem.terrain, problem.start, problem.goal, problem.goal_tolerance)
+    kw = dict(rover=problem.rover, slip_model=problem.slip_model, risk=problem.risk,
+              motion=problem.propagator)
+    bound = lower_bound(*args, **kw, cached_only=True)
+    if bound is None and ny * nx * BOUND_SECONDS_PER_CELL <= 0.25 * budget:
+        bound = lower_bound(*args, **kw)
+    return bound.cost_to_go if bound is not None and bound.seconds < float("inf") else None
