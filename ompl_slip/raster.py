@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ompl_slip.rover import wrap_angle  # the one wrap: OMPL's SO2 enforceBounds, [-pi, pi)
 from ompl_slip.tolerances import TOL
 
 __all__ = [
@@ -32,21 +33,6 @@ __all__ = [
 
 TWO_PI = 2.0 * math.pi
 HALF_PI = 0.5 * math.pi
-
-
-def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
-    """Wrap angles into [-pi, pi).
-
-    Parameters
-    ----------
-    angle : float or array, rad
-
-    Returns
-    -------
-    wrapped : float or array, rad
-        ``(angle + pi) mod 2 pi - pi``.
-    """
-    return np.mod(np.asarray(angle, dtype=float) + math.pi, TWO_PI) - math.pi
 
 
 def masked_gradient(z: NDArray[np.float64], mask: NDArray[np.bool_], cell_size: float) -> NDArray[np.float64]:
@@ -184,7 +170,7 @@ def slope_and_heading_scalar(slope_magnitude: float, uphill_azimuth: float, yaw:
     """Scalar twin of :func:`slope_and_heading` on Python floats (no numpy), same arithmetic."""
     if slope_magnitude != slope_magnitude:  # NaN: no ground
         return math.nan, math.nan
-    delta = abs((yaw - uphill_azimuth + math.pi) % TWO_PI - math.pi)
+    delta = abs(wrap_angle(yaw - uphill_azimuth))
     if delta <= HALF_PI:
         return slope_magnitude, delta
     if delta > HALF_PI:

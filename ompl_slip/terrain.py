@@ -49,9 +49,6 @@ log = logging.getLogger(__name__)
 #: Types that take the scalar fast path (Python and numpy scalars); anything else is an array.
 _SCALAR = frozenset((float, int, bool, np.float64, np.float32, np.int64, np.int32))
 _NAN = math.nan
-_PI = math.pi
-_HALF_PI = 0.5 * math.pi
-_TWO_PI = 2.0 * math.pi
 
 
 def _readonly(a: NDArray[Any]) -> NDArray[Any]:
@@ -746,12 +743,7 @@ class Terrain:
         if type(x) in _SCALAR and type(y) in _SCALAR and type(yaw) in _SCALAR:
             k = self._cell_at(x, y)[0]
             if k >= 0:
-                g = self._t_slope[k]
-                delta = abs((yaw - self._t_az[k] + _PI) % _TWO_PI - _PI)
-                if delta <= _HALF_PI:
-                    return g, delta
-                if delta > _HALF_PI:
-                    return 0.0 - g, _PI - delta
+                return raster.slope_and_heading_scalar(self._t_slope[k], self._t_az[k], yaw)
             return _NAN, _NAN
         g, az = self.slope(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         return raster.slope_and_heading(g, az, yaw)

@@ -20,6 +20,18 @@ def test_wrap_angle_range_and_values():
     assert raster.wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
 
 
+def test_one_wrap_angle_for_states_and_headings():
+    # the raster's headings and the rover's states wrap with the same function (OMPL's SO2
+    # enforceBounds: fmod, then one shift), so a yaw and its heading difference never round
+    # apart; its float and array paths agree bit for bit, at the ends of [-pi, pi) too
+    from ompl_slip import rover
+
+    assert raster.wrap_angle is rover.wrap_angle
+    edges = [math.pi, -math.pi, 3 * math.pi, -3 * math.pi, 2 * math.pi, math.nextafter(math.pi, 0.0),
+             math.nextafter(-math.pi, -4.0), 1e-300, -0.0, 7.5, -7.5]
+    assert [rover.wrap_angle(float(a)) for a in edges] == rover.wrap_angle(np.array(edges)).tolist()
+
+
 def test_scalar_and_array_slope_and_heading_agree_exactly():
     rng = np.random.default_rng(3)
     g = rng.uniform(0, 0.5, 2000)
