@@ -446,12 +446,19 @@ def _certify(terrain: Terrain, cells, polys: "_Polygons", phi, width: float):
     p01, p11 = phi[ci + 1, cj], phi[ci + 1, cj + 1]
     lo, hi, lam = [], [], []
     every = np.arange(cells.size)
+    top = 0.0
     for (gx, gy), tri in ((((p10 - p00) / h, (p11 - p10) / h), (p00, p10, p11)),
                           (((p11 - p01) / h, (p01 - p00) / h), (p00, p11, p01))):
-        lam.append(polys.support(every, -gx, -gy))
-        lo.append(np.minimum(np.minimum(tri[0], tri[1]), tri[2]))
-        hi.append(np.maximum(np.maximum(tri[0], tri[1]), tri[2]))
-    table, _ = _level_scaling(np.concatenate(lo), np.concatenate(hi), np.concatenate(lam), width)
+        rate = polys.support(every, -gx, -gy)
+        top = max(top, float(np.max(tri[1], initial=0.0)), float(np.max(tri[2], initial=0.0)))
+        # only a triangle where the field falls too fast (λ > 1) scales a level: Λ >= 1 anyway
+        bad = np.flatnonzero(rate > 1.0)
+        t0, t1, t2 = tri[0][bad], tri[1][bad], tri[2][bad]
+        lam.append(rate[bad])
+        lo.append(np.minimum(np.minimum(t0, t1), t2))
+        hi.append(np.maximum(np.maximum(t0, t1), t2))
+    top = max(top, float(np.max(p00, initial=0.0)))
+    table, _ = _level_scaling(np.concatenate(lo), np.concatenate(hi), np.concatenate(lam), width, top)
     return table, width
 
 
@@ -821,17 +828,18 @@ def _search_gauges(polys: _Polygons, directions, n_angles: int = 720, n_support:
     return gauges
 
 
-def _level_scaling(lo, hi, lam, width: float):
+def _level_scaling(lo, hi, lam, width: float, top: float):
     """The increasing map ψ(s) = ∫_0^s dσ / Λ(σ), Λ(σ) = max(1, λ_T over the triangles whose
-    range of values [lo_T, hi_T] meets the level σ), tabulated on levels k width: returns the
-    cumulative table (ψ at each level) and Λ per level interval."""
-    top = float(np.max(hi, initial=0.0))
+    range of values [lo_T, hi_T] meets the level σ), tabulated on levels k width up to ``top``
+    (at least the field's largest value): returns the cumulative table (ψ at each level) and
+    Λ per level interval. Triangles with λ_T <= 1 may be left out: they change no level."""
+    top = max(float(top), float(np.max(hi, initial=0.0)))
     n = int(math.ceil(top / width)) + 1
     Lam = np.ones(n)
     b0 = np.clip(np.floor(lo / width).astype(np.int64), 0, n - 1)
     b1 = np.clip(np.floor(hi / width).astype(np.int64), 0, n - 1)
     np.maximum.at(Lam, b0, lam)
-    wide = np.flatnonzero(b1 > b0)                  # the few triangles over more than one level
+    wide = np.flatnonzero(b1 > b0)                  # the triangles over more than one level
     b0, span, lam = b0[wide], (b1 - b0)[wide], lam[wide]
     for k in range(1, int(span.max(initial=0)) + 1):
         sel = span >= k
