@@ -581,7 +581,8 @@ def _upsample(coarse, k: int, ny: int, nx: int):
 def _slabs(h: float, centres, polys: "_Polygons", start, goal, tol: float, n: int):
     """The n slab certificates (module docstring) over the cells of side h centred at
     ``centres`` (x, y arrays): directions e within ±45° of start -> goal (the middle one along
-    it), each cell's rate an upper bound on its support h_c(e) (:meth:`_Polygons.upper`).
+    it), each cell's rate an upper bound on its support h_c(e) (:meth:`_Hulls.upper`, at most
+    0.15 % of the polygon's radius above it).
     Returns a tuple of (ex, ey, target level, level width, table of the time ∫ dσ / R(σ) from
     the target level down, at depths 0, w, 2w, ...). The cells are taken in chunks, all
     directions per chunk, so that the work stays in cache."""
@@ -602,7 +603,7 @@ def _slabs(h: float, centres, polys: "_Polygons", start, goal, tol: float, n: in
         out.append([ex, ey, target, half, np.zeros(max(0, int(depth / width)) + 2), -1])
     for sl in _chunks(xc.size, 1 << 16):
         x, y = xc[sl], yc[sl]
-        at = np.arange(sl.start, sl.stop)
+        group, azimuth = polys.group[sl], polys.azimuth[sl]
         for slab, t in zip(out, theta):
             ex, ey, target, half, R, _ = slab
             centre = ex * x + ey * y
@@ -613,7 +614,7 @@ def _slabs(h: float, centres, polys: "_Polygons", start, goal, tol: float, n: in
             deep = deep[keep]
             j0 = np.maximum(np.ceil(deep - 2.0 * half / width - 1.0), 0).astype(np.int64)
             j1 = np.floor(deep).astype(np.int64)
-            rate = polys.upper(at[keep], t)
+            rate = polys._hulls.upper(group[keep], t - azimuth[keep])
             slab[5] = max(slab[5], int(j1.max()))
             span = j1 - j0
             for d in range(int(span.max(initial=0)) + 1):
@@ -675,11 +676,6 @@ class _Polygons:
                                                 sectors_per_quarter=sectors_per_quarter,
                                                 motion=motion)
         self._hulls = _Hulls(self.angles, self.radii)
-
-    def upper(self, cells, theta: float):
-        """An upper bound on each cell's support at the unit direction ``theta`` (absolute,
-        rad): :meth:`_Hulls.upper`, at most 0.15 % of the polygon's radius above it."""
-        return self._hulls.upper(self.group[cells], theta - self.azimuth[cells])
 
     def support(self, cells, qx, qy):
         """max over the corners of each cell's polygon of q·w (q in absolute axes): exact."""
