@@ -29,7 +29,7 @@ import numpy as np
 from _common import loadavg, machine, print_machine, table, write_json
 
 from ompl_slip import RiskModel, Rover, SlipModel
-from ompl_slip.ompl.planning import build_setup
+from ompl_slip.ompl.planning.solve import build_setup
 from ompl_slip.problem import PlanningOptions, Problem
 from ompl_slip.trajectory import evaluate, simulate
 

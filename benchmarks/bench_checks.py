@@ -2,7 +2,7 @@
 
 For every terrain of ``terrains/scenarios.json`` and every planner of the registry, three arms
 run the same planner on the same problem (the terrain's bounds, start and goal, the rover's
-control space, :func:`~ompl_slip.ompl.planning.build_setup`) in the same process, alternating
+control space, :func:`~ompl_slip.ompl.planning.solve.build_setup`) in the same process, alternating
 ``--rounds`` times:
 
 - **ours**: the slip-risk checker (``SlipRiskValidityChecker.isValid``) and its propagator
@@ -44,10 +44,10 @@ from ompl import base as ob
 from ompl import util as ou
 
 from ompl_slip import RiskModel, Rover, SlipModel
-from ompl_slip.ompl.glue import SlipRiskValidityChecker
-from ompl_slip.ompl.planning import PlanningOptions, PositionGoal, build_setup
+from ompl_slip.ompl.checker.validity import SlipRiskValidityChecker
+from ompl_slip.ompl.planning.solve import PlanningOptions, PositionGoal, build_setup
 from ompl_slip.problem import Problem
-from ompl_slip.ompl.registry import build_planner, planner_names
+from ompl_slip.ompl.planning.registry import build_planner, planner_names
 from ompl_slip.terrain_io import load_scenario, scenario_names
 
 MASS = 50.0

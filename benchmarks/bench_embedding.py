@@ -33,7 +33,7 @@ CHILD = r"""
 import importlib.util, json, sys, time
 from ompl import util as ou
 from ompl_slip import Terrain
-from ompl_slip.ompl import seeding
+from ompl_slip.ompl.planning import seeding
 path, seed, planner, limit, mass = sys.argv[1], int(sys.argv[2]), sys.argv[3], float(sys.argv[4]), float(sys.argv[5])
 assert seeding.seed_ompl(seed)
 seeding.mark_used()

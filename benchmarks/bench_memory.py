@@ -6,7 +6,7 @@ as a user would:
 1. the terrain from a DEM file: a ``.npy`` of a smooth synthetic site at 0.5 m (``--source
    npy``, the default), a GeoTIFF of it through rasterio (``--source tif``) or a two-triangle
    mesh over the same square (``--source mesh``);
-2. the planner's problem on it (``ompl_slip.ompl.planning.build_setup``: SE2 space, checker with
+2. the planner's problem on it (``ompl_slip.ompl.planning.solve.build_setup``: SE2 space, checker with
    its per-cell risk table, propagator), as ``plan()`` builds it;
 3. its risk map (``ompl_slip.riskmap.risk_map``).
 
@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import resource
 import subprocess
 import sys
@@ -60,7 +59,7 @@ sys.path.insert(0, {bench!r})
 from bench_memory import _rss_kb
 import numpy as np
 from ompl_slip import Terrain
-from ompl_slip.ompl.planning import build_setup
+from ompl_slip.ompl.planning.solve import build_setup
 from ompl_slip.problem import Problem
 from ompl_slip.riskmap import risk_map
 base = _rss_kb("VmRSS")

@@ -105,7 +105,7 @@ def scalar_rows(n: int, repeat: int) -> list[dict]:
 
 def kernel_rows(n: int, repeat: int) -> list[dict]:
     """The checker's table kernels on slope15's sloped cells (OMPL imported here only)."""
-    from ompl_slip.ompl.planning import build_setup
+    from ompl_slip.ompl.planning.solve import build_setup
     from ompl_slip.problem import Problem
     from ompl_slip.terrain_io import load_scenario
 

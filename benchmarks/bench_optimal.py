@@ -5,7 +5,7 @@ Arms (``--arms``):
 - ``RRT+opt``: the paper's RRT to its first exact solution, then the path optimiser
   (:mod:`ompl_slip.optimize`: re-timing, then seeded shortcuts) for the rest of the budget;
 - ``RRTstar``: the registry's asymptotically optimal planner (OMPL's geometric RRT* with
-  steered motions driven through the checker, :mod:`ompl_slip.ompl.optimal`) for the budget;
+  steered motions driven through the checker, :mod:`ompl_slip.ompl.planners.optimal`) for the budget;
 - ``RRT``: the paper's RRT alone (the duration a user got before);
 - ``SST``, ``KPIECE1``: those registry planners alone (SST optimises for the whole budget).
 
@@ -151,8 +151,8 @@ def one_run(task: dict) -> dict:
     from ompl import util as ou
 
     from ompl_slip import Rover, plan
-    from ompl_slip.ompl import seeding
-    from ompl_slip.ompl.optimizing import optimize_result
+    from ompl_slip.ompl.planning import seeding
+    from ompl_slip.ompl.planning.optimizing import optimize_result
     from ompl_slip.optimize import OptimizeSettings
     try:
         from ompl_slip.trajectory import RAMP_SLOPE

@@ -4,7 +4,7 @@ The issue-4 problem by default: ``terrains/slope15`` (15 deg ramp), start (10, 3
 goal (10, 17) within 0.5 m, alpha = 0.7, 50 kg, the ideal propagator, a 10 s limit per run.
 
 Each (planner, seed) runs in a fresh spawned process, because OMPL's generator can be seeded
-only once per process (``ompl_slip.ompl.seeding``): seed k gives the same run on any machine
+only once per process (``ompl_slip.ompl.planning.seeding``): seed k gives the same run on any machine
 for native and Python planners alike, except where the time limit cuts it. A run stops at the
 first exact solution (OMPL's ``exactSolnPlannerTerminationCondition`` or'ed with the time
 limit), so optimising planners (SST) report their *first* solution time too; the time is
@@ -42,9 +42,9 @@ def one_run(task: dict) -> dict:
     from ompl import util as ou
 
     from ompl_slip import RiskModel, Rover, SlipModel
-    from ompl_slip.ompl import seeding
-    from ompl_slip.ompl.planning import build_setup, solution_arrays
-    from ompl_slip.ompl.registry import build_planner
+    from ompl_slip.ompl.planning import seeding
+    from ompl_slip.ompl.planning.solve import build_setup, solution_arrays
+    from ompl_slip.ompl.planning.registry import build_planner
     from ompl_slip.problem import PlanningOptions, Problem
 
     ou.setLogLevel(ou.LOG_WARN)
@@ -108,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="also write the results (default benchmarks/results/bench_planners.json)")
     args = parser.parse_args(argv)
 
-    from ompl_slip.ompl.registry import PLANNERS, planner_names
+    from ompl_slip.ompl.planning.registry import PLANNERS, planner_names
     from ompl_slip.terrain_io import load_scenario
 
     info = machine()

@@ -59,10 +59,10 @@ def one_run(task: dict) -> dict:
     from ompl import util as ou
 
     from ompl_slip import RiskModel, Rover, SlipModel
-    from ompl_slip.ompl import seeding
-    from ompl_slip.ompl.planning import build_setup, path_arrays
-    from ompl_slip.ompl.python_planner import PythonControlPlanner
-    from ompl_slip.ompl.registry import build_planner
+    from ompl_slip.ompl.planning import seeding
+    from ompl_slip.ompl.planning.solve import build_setup, path_arrays
+    from ompl_slip.ompl.planners.python_planner import PythonControlPlanner
+    from ompl_slip.ompl.planning.registry import build_planner
     from ompl_slip.problem import Problem
 
     ou.setLogLevel(ou.LOG_WARN)

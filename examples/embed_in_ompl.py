@@ -18,7 +18,7 @@
 
 All run on ``terrains/slope15.ply``, the paper's 15 deg ramp, from (10, 3) facing +y to
 (10, 17), and print what the planner found and the independent re-check of the path
-(:func:`ompl_slip.ompl.embedding.verify_ompl_path`): the largest risks and whether it passed.
+(:func:`ompl_slip.ompl.checker.embedding.verify_ompl_path`): the largest risks and whether it passed.
 
 Run: ``python examples/embed_in_ompl.py [--case all|control|unicycle|geometric]
 [--planner RRT] [--seed N] [--time S]``
@@ -38,8 +38,8 @@ from ompl import util as ou
 
 from ompl_slip import RiskModel, Rover, SlipModel, SlipRiskValidityChecker, Terrain
 from ompl_slip.lower_bound import lower_bound
-from ompl_slip.ompl import seeding
-from ompl_slip.ompl.embedding import verify_ompl_path
+from ompl_slip.ompl.planning import seeding
+from ompl_slip.ompl.checker.embedding import verify_ompl_path
 
 TERRAIN = Path(__file__).resolve().parents[1] / "terrains" / "slope15.ply"
 START, GOAL = (10.0, 3.0, math.pi / 2), (10.0, 17.0)
@@ -139,7 +139,7 @@ def unicycle_setup(terrain: Terrain, planner: str = "RRT", time_limit: float = 2
     """OMPL's RigidBodyPlanningWithControls structure on the terrain, with our checker.
 
     ``planner`` names an OMPL control planner class (``oc.RRT``, ``oc.KPIECE1``, ``oc.EST``) or
-    ``"SST"`` (:class:`ompl_slip.ompl.sst.SST`, seeded with ``seed``).
+    ``"SST"`` (:class:`ompl_slip.ompl.planners.sst.SST`, seeded with ``seed``).
     ``wrap=False`` sets the bare propagator, as the issue that asked for ``wrap`` did: the
     checker then cannot see the controls and, in this control setup, refuses the first state
     it did not record (or checks it at ``nominal_speed`` with ``unrecorded="nominal"``).
@@ -165,7 +165,7 @@ def unicycle_setup(terrain: Terrain, planner: str = "RRT", time_limit: float = 2
     ss.setStatePropagator(checker.wrap(propagate, control="unicycle", unreachable=unreachable) if wrap else propagate)
     start_and_goal(ss, space, checker)
     if planner == "SST":
-        from ompl_slip.ompl.sst import SST
+        from ompl_slip.ompl.planners.sst import SST
 
         ss.setPlanner(SST(si, seed=seed, selection_radius=0.2, pruning_radius=0.05, control_samples=10))
     else:

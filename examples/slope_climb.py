@@ -33,7 +33,7 @@ from the fall line) [deg], max rho(R_s), max rho(R_beta) over the path, and rho(
 on level ground.
 
 With ``--optimize S`` each Fig. 12 case's drawn path is also optimised for S seconds
-(:func:`ompl_slip.ompl.optimizing.optimize_result`: re-timed to the safe speed, shortcut with
+(:func:`ompl_slip.ompl.planning.optimizing.optimize_result`: re-timed to the safe speed, shortcut with
 steering, verified) and a second table gives, per case, the planner's and the optimised path's
 durations, the lower bound on any safe path's duration (:mod:`ompl_slip.lower_bound`), both
 ratios to it and the mean psi on the ramp of each; ``fig13_optimized.png`` draws the planner's
@@ -233,9 +233,9 @@ OPT_COLUMNS = ("case", "planner [s]", "optimised [s]", "lower bound [s]", "plann
 
 def optimize_cases(terrain, summaries, start, goal, tolerance: float, budget: float, propagator: str):
     """For each case's drawn (median-duration) run: the planner's PlanResult, the optimised one
-    (:func:`ompl_slip.ompl.optimizing.optimize_result`, ``budget`` s) and the lower bound on any
+    (:func:`ompl_slip.ompl.planning.optimizing.optimize_result`, ``budget`` s) and the lower bound on any
     safe path's duration; None for unsolved cases."""
-    from ompl_slip.ompl.optimizing import optimize_result
+    from ompl_slip.ompl.planning.optimizing import optimize_result
     from ompl_slip.plan_result import PlanResult
     from ompl_slip.problem import Problem
 

@@ -12,9 +12,9 @@ __version__ = "0.1.0"
 # ``ompl-slip`` command's start) costs almost nothing: a Ctrl-C then never lands in a half-done
 # import of numpy or OMPL, and the models, terrain and risk maps work without touching OMPL.
 _LAZY = {
-    "plan": ("ompl_slip.ompl.planning", "plan"),
-    "SlipRiskValidityChecker": ("ompl_slip.ompl.glue", "SlipRiskValidityChecker"),
-    "PLANNERS": ("ompl_slip.ompl.registry", "PLANNERS"),
+    "plan": ("ompl_slip.ompl.planning.solve", "plan"),
+    "SlipRiskValidityChecker": ("ompl_slip.ompl.checker.validity", "SlipRiskValidityChecker"),
+    "PLANNERS": ("ompl_slip.ompl.planning.registry", "PLANNERS"),
     **{name: ("ompl_slip.errors", name) for name in (
         "DatasetError", "ModelDomainError", "ModelFileError", "OmplSlipError", "ParameterError", "PlanningError",
         "TerrainError", "UnknownNameError", "UnrecordedStateError")},

@@ -1,6 +1,6 @@
 """Control conventions of a user's OMPL setup, and the check of a step a user's propagator made.
 
-Pure Python and numpy, no OMPL: :mod:`ompl_slip.ompl.embedding` uses these inside a user's
+Pure Python and numpy, no OMPL: :mod:`ompl_slip.ompl.checker.embedding` uses these inside a user's
 planner, :mod:`ompl_slip.path_verification` on a finished path.
 
 Conventions

@@ -1,7 +1,7 @@
 """Path optimisation after any planner: the same safety, less time (anytime, seeded).
 
 Pure numpy; nothing here imports OMPL. The step check is a callable (the OMPL glue's checker
-through :func:`ompl_slip.ompl.stepper.step_check`) and the speed cap a risk-map lookup
+through :func:`ompl_slip.ompl.checker.stepper.step_check`) and the speed cap a risk-map lookup
 (:func:`ompl_slip.steering.speed_cap_lookup`); :func:`ompl_slip.plan` wires them and re-checks
 the outcome with :meth:`ompl_slip.PlanResult.verify`, returning the un-optimised path if that fails.
 
@@ -274,7 +274,7 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
     step_size : float, s
         The checker's propagation step.
     step : callable
-        The step check (:func:`ompl_slip.ompl.stepper.step_check`).
+        The step check (:func:`ompl_slip.ompl.checker.stepper.step_check`).
     cap : callable
         Speed cap per position (:func:`ompl_slip.steering.speed_cap_lookup`).
     goal : (x, y), m

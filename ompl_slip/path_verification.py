@@ -1,7 +1,7 @@
 """Verify any path, from any OMPL setup, by the package's independent re-simulation (no OMPL).
 
 :meth:`PlanResult.verify` checks the package's own plans; these functions check yours, from
-plain arrays (:mod:`ompl_slip.ompl.embedding` turns an ``oc.PathControl`` or
+plain arrays (:mod:`ompl_slip.ompl.checker.embedding` turns an ``oc.PathControl`` or
 ``og.PathGeometric`` into them):
 
 - :func:`verify_path`: a control path, ``states`` + ``controls`` + ``durations`` in one of the

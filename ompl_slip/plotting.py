@@ -518,7 +518,7 @@ def plot_benchmark(result: Any, fig: Any = None) -> dict[str, Any]:
 
     Parameters
     ----------
-    result : ompl_slip.ompl.benchmark.BenchmarkResult
+    result : ompl_slip.ompl.benchmark.run.BenchmarkResult
     fig : matplotlib Figure, optional
         Drawn into (three axes are added); default a new ``Figure`` (no pyplot state).
 

@@ -46,7 +46,7 @@ OBJECTIVES = ("time", "risk")
 
 #: What the planner's two control coordinates mean (``PlanningOptions.control``): wheel speeds
 #: (the paper's Algorithm 1) or a fraction of the safe speed and of the yaw rate left
-#: (:mod:`ompl_slip.ompl.speed_control`).
+#: (:mod:`ompl_slip.ompl.planners.speed_control`).
 CONTROL_MODES = ("wheels", "safe_speed")
 
 
@@ -78,7 +78,7 @@ class PlanningOptions:
         What the planner's two control coordinates mean. ``"wheels"`` (default): the wheel
         speeds (rad/s), sampled uniformly, as in the paper's Algorithm 1. ``"safe_speed"``: a
         fraction of the top safe speed at the current heading and of the yaw rate left
-        (:mod:`ompl_slip.ompl.speed_control`); outputs hold wheel speeds either way.
+        (:mod:`ompl_slip.ompl.planners.speed_control`); outputs hold wheel speeds either way.
     speed_fraction_low : float
         Smallest speed fraction of the ``"safe_speed"`` mode, in [0, 1).
     """
@@ -124,7 +124,7 @@ class Problem:
     path, fills in the defaults for the models and options given as None, and raises a
     one-line error naming the argument for anything invalid. The start's safety and the
     goal's traversability need the risk table and are checked when the OMPL problem is built
-    (:func:`ompl_slip.ompl.planning.build_setup`).
+    (:func:`ompl_slip.ompl.planning.solve.build_setup`).
 
     Attributes
     ----------
@@ -188,7 +188,7 @@ class Problem:
         Problem of the parts; a part given as None takes its default.
 
         For functions that take either a whole problem or its parts (:func:`ompl_slip.plan`,
-        :func:`~ompl_slip.ompl.benchmark.run_benchmark`).
+        :func:`~ompl_slip.ompl.benchmark.run.run_benchmark`).
         """
         given = {k: v for k, v in parts.items() if v is not None}
         if isinstance(terrain, Problem):

@@ -23,7 +23,7 @@ of the cell and direction of travel from the risk model's exact safe-heading ban
 (:func:`heading_speed_cap`, built on :func:`ompl_slip.riskmap.safe_psi_intervals`; or the risk
 map's top safe speed over all headings, :func:`speed_cap_lookup`), capped by the wheel bounds;
 a refused step is bisected down. The step check itself is a callable the caller passes (the OMPL
-glue's checker, see :mod:`ompl_slip.ompl.stepper`): this module proposes, the checker decides,
+glue's checker, see :mod:`ompl_slip.ompl.checker.stepper`): this module proposes, the checker decides,
 and :meth:`ompl_slip.PlanResult.verify` re-checks the result.
 """
 

@@ -411,8 +411,8 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
         planner refuses in a worker, such as an unsafe start, is raised here and the remaining
         runs are cancelled).
     """
-    from ompl_slip.ompl.glue import PROPAGATORS
-    from ompl_slip.ompl.registry import PLANNERS
+    from ompl_slip.ompl.checker.validity import PROPAGATORS
+    from ompl_slip.ompl.planning.registry import PLANNERS
 
     cases = list(cases)
     if not cases:

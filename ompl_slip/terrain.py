@@ -440,7 +440,7 @@ class Terrain:
             raise TerrainError(f"{p}: cannot export the terrain ({terrain_io.one_line(exc)})") from None
 
     #: A fresh worker process maps a terrain's arrays from memory instead of reading them
-    #: through a pipe (:mod:`ompl_slip.ompl.isolation`).
+    #: through a pipe (:mod:`ompl_slip.ompl.planning.isolation`).
     _share_by_memory = True
 
     def __getstate__(self) -> dict:

@@ -137,7 +137,7 @@ def test_no_exact_solution_exits_1(capsys, wall_npy, tmp_path):
 
 def test_no_path_to_write_as_csv_is_a_warning(capsys, wall_npy, tmp_path, monkeypatch):
     """A run that ends with no path at all still exits 1 (not 2) and says why nothing was written."""
-    import ompl_slip.ompl.planning as planning
+    import ompl_slip.ompl.planning.solve as planning
     from dataclasses import replace
 
     real = planning.plan

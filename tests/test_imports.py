@@ -69,7 +69,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
 
 def test_the_import_graph_has_no_cycle():
     graph = import_graph()
-    assert len(graph) > 60 and "ompl_slip.ompl.setup" in graph["ompl_slip.ompl.planning"]
+    assert len(graph) > 60 and "ompl_slip.ompl.planning.setup" in graph["ompl_slip.ompl.planning.solve"]
     cycle = find_cycle(graph)
     assert cycle is None, " -> ".join(cycle)
 
@@ -77,3 +77,24 @@ def test_the_import_graph_has_no_cycle():
 def test_the_check_finds_a_cycle():
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+def test_every_ompl_module_is_in_a_room():
+    # ompl_slip/ompl/ holds only its rooms, each named for its concern (issue 20): a newcomer
+    # reads the file list as a table of contents
+    ompl = ROOT / "ompl"
+    assert sorted(p.name for p in ompl.glob("*.py")) == ["__init__.py"]
+    rooms = {p.name for p in ompl.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    assert rooms == {"benchmark", "checker", "planners", "planning"}
+    assert (ompl / "checker" / "validity.py").exists() and not (ompl / "glue.py").exists()
+
+
+def test_the_former_module_names_still_import():
+    # what users imported from the flat layout: the rooms' packages hand it on, lazily
+    from ompl_slip.ompl.benchmark import run_benchmark
+    from ompl_slip.ompl.benchmark.run import run_benchmark as run
+    from ompl_slip.ompl.planning import build_setup, plan
+    from ompl_slip.ompl.planning.setup import build_setup as setup
+    from ompl_slip.ompl.planning.solve import plan as solve
+
+    assert plan is solve and build_setup is setup and run_benchmark is run

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from ompl_slip import RiskModel, Rover, SlipModel, Terrain
+from ompl_slip import RiskModel, SlipModel, Terrain
 from ompl_slip.risk_table import STRIDE, build_risk_table, slip_amplitudes
 
 A2 = (0.3988, 3.6476, 1.4396, 1.5659, -0.0335)

@@ -1,9 +1,9 @@
 """One run of a campaign, where it runs: a fresh interpreter per run, and the row it reports.
 
 :func:`run_fresh` is what a Dask task (or a local thread) calls: it starts a fresh Python
-process (:func:`ompl_slip.ompl.isolation.call_in_fresh_process`) that runs :func:`execute` and
+process (:func:`ompl_slip.ompl.planning.isolation.call_in_fresh_process`) that runs :func:`execute` and
 returns its :class:`RunOutcome`. OMPL's generator can be seeded only before its first draw in a
-process (:mod:`ompl_slip.ompl.seeding`), and a Dask worker is a long-lived process that runs many
+process (:mod:`ompl_slip.ompl.planning.seeding`), and a Dask worker is a long-lived process that runs many
 tasks, so the run's planning never happens in the worker itself: each run gets an interpreter
 whose OMPL generator is fresh and is seeded with the run's seed (``seed + 1`` for OMPL) before
 anything draws from it. Same seed, same inputs -> same path, on any worker of any cluster (the
@@ -95,8 +95,8 @@ def execute(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOutco
     A planning request the package refuses (an unsafe start, a goal off the terrain) is a row
     with status :data:`ERROR` and the one-line reason; any other exception propagates.
     """
-    from ompl_slip.ompl import seeding
-    from ompl_slip.ompl.planning import plan
+    from ompl_slip.ompl.planning import seeding
+    from ompl_slip.ompl.planning.solve import plan
 
     started = _now()
     fresh = seeding.fresh()
@@ -150,7 +150,7 @@ def _worker_name() -> str:
 def run_fresh(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOutcome:
     """:func:`execute` in a fresh Python process, killed at ``run.timeout``; never raises for a
     failed run (it becomes a row with status :data:`FAILED` and the reason)."""
-    from ompl_slip.ompl.isolation import WorkerError, WorkerTimeout, call_in_fresh_process
+    from ompl_slip.ompl.planning.isolation import WorkerError, WorkerTimeout, call_in_fresh_process
 
     t0 = time.perf_counter()
     timeout = run.timeout if math.isfinite(run.timeout) else None

@@ -301,8 +301,8 @@ class Campaign:
     optimize: float = 0.0
 
     def __post_init__(self) -> None:
-        from ompl_slip.ompl.glue import PROPAGATORS
-        from ompl_slip.ompl.registry import PLANNERS
+        from ompl_slip.ompl.checker.validity import PROPAGATORS
+        from ompl_slip.ompl.planning.registry import PLANNERS
 
         sites = tuple(self.sites)
         if not sites:

@@ -78,7 +78,7 @@ class _ProgressBar:
 
 def run(args: argparse.Namespace) -> int:
     from ompl_slip.errors import ParameterError
-    from ompl_slip.ompl.benchmark import run_benchmark
+    from ompl_slip.ompl.benchmark.run import run_benchmark
     from ompl_slip.plotting import plot_benchmark
     from ompl_slip.validation import check_int_at_least, check_positive, check_seed, check_time_limit
 

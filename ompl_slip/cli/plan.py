@@ -43,8 +43,8 @@ def configure(p: argparse.ArgumentParser) -> None:
 def _check_plan_args(args: argparse.Namespace) -> None:
     """Everything that can be checked before loading files and planning (names the option)."""
     from ompl_slip.errors import ParameterError, unknown_name
-    from ompl_slip.ompl.glue import PROPAGATORS
-    from ompl_slip.ompl.registry import PLANNERS
+    from ompl_slip.ompl.checker.validity import PROPAGATORS
+    from ompl_slip.ompl.planning.registry import PLANNERS
     from ompl_slip.validation import check_seed, check_time_limit
 
     if args.planner not in PLANNERS:
@@ -63,7 +63,7 @@ def _check_plan_args(args: argparse.Namespace) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_slip.ompl.planning import DEFAULT_TIME_LIMIT, plan
+    from ompl_slip.ompl.planning.solve import DEFAULT_TIME_LIMIT, plan
 
     _check_plan_args(args)
     time_limit = DEFAULT_TIME_LIMIT if args.time is None else args.time

@@ -361,7 +361,7 @@ def slope15_run(slope15):
     for the registry), which should have an iteration budget: the time limit is a generous 120 s,
     so runs do not depend on the machine. Returns a :class:`Slope15Run`."""
     from ompl_slip import Rover
-    from ompl_slip.ompl.planning import build_setup, path_arrays
+    from ompl_slip.ompl.planning.solve import build_setup, path_arrays
     from ompl_slip.plan_result import PlanResult
     from ompl_slip.problem import Problem
 

@@ -1,4 +1,4 @@
-"""ompl_slip.ompl.benchmark: OMPL's Benchmark log -> OMPL's own reader -> Planner Arena's SQLite.
+"""ompl_slip.ompl.benchmark.run: OMPL's Benchmark log -> OMPL's own reader -> Planner Arena's SQLite.
 
 One small problem (an 8 deg plane, 8 m x 8 m; the rover climbs 6 m) benchmarked once per module
 with a native planner (RRT) and one of this package's Python planners (PDST), 2 runs each
@@ -20,13 +20,13 @@ matplotlib.use("Agg")
 
 from ompl_slip import Terrain  # noqa: E402
 from ompl_slip.errors import ParameterError, PlanningError, UnknownNameError  # noqa: E402
-from ompl_slip.ompl.benchmark import (  # noqa: E402
+from ompl_slip.ompl.benchmark.run import (  # noqa: E402
     RUN_PROPERTIES,
     BenchmarkResult,
     run_benchmark,
     write_database,
 )
-from ompl_slip.ompl.registry import planner_names  # noqa: E402
+from ompl_slip.ompl.planning.registry import planner_names  # noqa: E402
 from ompl_slip.plotting import plot_benchmark  # noqa: E402
 
 SLOPE_DEG = 8.0

@@ -1,4 +1,4 @@
-"""ompl_slip.ompl.benchmark_log and how the benchmark uses it: a log cut short (a full disk) is
+"""ompl_slip.ompl.benchmark.log and how the benchmark uses it: a log cut short (a full disk) is
 never reported as written, never replaces an existing log, and never reaches OMPL's reader
 (which loops forever on it).
 
@@ -20,8 +20,8 @@ from pathlib import Path
 import pytest
 
 from ompl_slip.errors import ParameterError
-from ompl_slip.ompl.benchmark import run_benchmark, write_database
-from ompl_slip.ompl.benchmark_log import BenchmarkLogError, check_log
+from ompl_slip.ompl.benchmark.run import run_benchmark, write_database
+from ompl_slip.ompl.benchmark.log import BenchmarkLogError, check_log
 
 START, GOAL = (4.0, 1.0, math.pi / 2), (4.0, 7.0)
 TERRAIN_CODE = """
@@ -128,7 +128,7 @@ def test_full_disk_while_ompl_writes_the_log(tmp_path: Path) -> None:
     code = TERRAIN_CODE + textwrap.dedent(f"""
         import resource, signal, sys
         from ompl_slip.errors import OutputError
-        from ompl_slip.ompl.benchmark import run_benchmark
+        from ompl_slip.ompl.benchmark.run import run_benchmark
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (4096, resource.RLIM_INFINITY))
         try:

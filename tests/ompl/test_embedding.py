@@ -12,7 +12,7 @@ from ompl import control as oc
 from ompl import geometric as og
 
 from ompl_slip import ParameterError, PlanningError, Rover, SlipRiskValidityChecker, UnknownNameError, UnrecordedStateError
-from ompl_slip.ompl.embedding import verify_ompl_path
+from ompl_slip.ompl.checker.embedding import verify_ompl_path
 from ompl_slip.path_verification import verify_geometric_path, verify_path
 from ompl_slip.rover import arc_displacement, wheel_speeds, wrap_angle
 

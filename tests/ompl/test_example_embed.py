@@ -1,7 +1,7 @@
 """examples/embed_in_ompl.py: every setup finds an exact, safe path; the unicycle case of issue 14.
 
 The seeded runs happen in a fresh process each (OMPL's generator seeds once per process,
-:mod:`ompl_slip.ompl.seeding`): the child loads the example, seeds OMPL, runs
+:mod:`ompl_slip.ompl.planning.seeding`): the child loads the example, seeds OMPL, runs
 ``unicycle_setup`` and prints the outcome with the path's arrays, which this process checks
 again with :func:`ompl_slip.path_verification.verify_path`.
 """
@@ -28,7 +28,7 @@ CHILD = r"""
 import importlib.util, json, sys
 from ompl import util as ou
 from ompl_slip import Terrain
-from ompl_slip.ompl import seeding
+from ompl_slip.ompl.planning import seeding
 
 path, seed, planner, time_limit, mass, options = sys.argv[1], int(sys.argv[2]), sys.argv[3], float(sys.argv[4]), float(sys.argv[5]), json.loads(sys.argv[6])
 assert seeding.seed_ompl(seed), "OMPL's generator was not fresh"

@@ -1,4 +1,4 @@
-"""ompl_slip.ompl.isolation: the fresh worker process gets its call and returns its outcome
+"""ompl_slip.ompl.planning.isolation: the fresh worker process gets its call and returns its outcome
 through pipes (no file in the temporary folder) and dies with its parent, even a SIGKILLed one.
 
 "A child that kills its parent" stands in for an operator's ``kill -9``: a middle process calls
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from ompl_slip.ompl.isolation import WorkerError, call_in_fresh_process
+from ompl_slip.ompl.planning.isolation import WorkerError, call_in_fresh_process
 
 
 def _alive(pid: int) -> bool:
@@ -65,7 +65,7 @@ def test_the_worker_dies_when_its_parent_is_killed(tmp_path: Path) -> None:
             "os.kill(os.getppid(), 9); time.sleep(60); open(%r, 'w').write('survived')"
             % str(tmp_path / "survived"))
     middle = textwrap.dedent(f"""
-        from ompl_slip.ompl.isolation import call_in_fresh_process
+        from ompl_slip.ompl.planning.isolation import call_in_fresh_process
         call_in_fresh_process("builtins", "exec", {work!r})
     """)
     proc = subprocess.run([sys.executable, "-c", middle], timeout=60, capture_output=True, text=True)
@@ -83,7 +83,7 @@ def test_the_worker_dies_without_prctl_through_its_stdin_lifeline(tmp_path: Path
     code = textwrap.dedent("""
         import os, struct, subprocess, sys, time, pickle
         r, w = os.pipe()
-        proc = subprocess.Popen([sys.executable, "-m", "ompl_slip.ompl.isolation", str(w),
+        proc = subprocess.Popen([sys.executable, "-m", "ompl_slip.ompl.planning.isolation", str(w),
                                  str(os.getpid())], stdin=subprocess.PIPE, pass_fds=(w,))
         os.close(w)
         payload = pickle.dumps(("time", "sleep", (60,), {}))
@@ -101,7 +101,7 @@ def test_the_worker_dies_without_prctl_through_its_stdin_lifeline(tmp_path: Path
 
 
 def test_a_worker_past_its_timeout_is_killed() -> None:
-    from ompl_slip.ompl.isolation import WorkerTimeout
+    from ompl_slip.ompl.planning.isolation import WorkerTimeout
 
     t0 = time.monotonic()
     with pytest.raises(WorkerTimeout, match=r"time.sleep was still running after 3 s and was killed"):
@@ -116,7 +116,7 @@ def test_an_interrupted_worker_exits_cleanly_not_by_abort():
     code = textwrap.dedent("""
         import os, pickle, signal, struct, subprocess, sys, time
         r, w = os.pipe()
-        proc = subprocess.Popen([sys.executable, "-m", "ompl_slip.ompl.isolation", str(w),
+        proc = subprocess.Popen([sys.executable, "-m", "ompl_slip.ompl.planning.isolation", str(w),
                                  str(os.getpid())], stdin=subprocess.PIPE, stderr=subprocess.PIPE,
                                 pass_fds=(w,))
         os.close(w)
@@ -175,7 +175,7 @@ def test_the_worker_builds_nothing_from_a_pipe_copy_of_the_terrain():
     import numpy as np
 
     from ompl_slip import Terrain
-    from ompl_slip.ompl import isolation
+    from ompl_slip.ompl.planning import isolation
 
     terrain = Terrain.from_heightmap(np.zeros((400, 500)), 0.1)
     shared: list = []

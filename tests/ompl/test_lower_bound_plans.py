@@ -46,7 +46,7 @@ def test_plan_results_report_the_bound_and_the_ratio(slope15, bound, tmp_path):
 
 
 def test_benchmark_runs_record_the_ratio(slope15, bound):
-    from ompl_slip.ompl.benchmark import RUN_PROPERTIES, run_benchmark
+    from ompl_slip.ompl.benchmark.run import RUN_PROPERTIES, run_benchmark
 
     assert RUN_PROPERTIES["duration ratio REAL"] == "duration_ratio"
     res = run_benchmark(slope15, START, GOAL, ["RRT"], runs=2, time_limit=10.0, seed=3)

@@ -12,7 +12,7 @@ import pytest
 from ompl import base as ob
 from ompl import control as oc
 
-from ompl_slip.ompl.native import (
+from ompl_slip.ompl.planning.native import (
     _make_grid_decomposition_class,
     native_constructible,
     native_syclop_guidance_works,
@@ -80,10 +80,10 @@ SCRIPT = textwrap.dedent("""
     sys.path.insert(0, {tests!r})
     import conftest as toy
     from ompl import base as ob
-    from ompl_slip.ompl.native import native_constructible, native_syclop_guidance_works
-    from ompl_slip.ompl.sst import SST
-    from ompl_slip.ompl.pdst import PDST
-    from ompl_slip.ompl.syclop import SyclopRRT, SyclopEST
+    from ompl_slip.ompl.planning.native import native_constructible, native_syclop_guidance_works
+    from ompl_slip.ompl.planners.sst import SST
+    from ompl_slip.ompl.planners.pdst import PDST
+    from ompl_slip.ompl.planners.syclop import SyclopRRT, SyclopEST
 
     def main():
         native_syclop_guidance_works()

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ompl_slip import PLANNERS, Rover, plan
-from ompl_slip.ompl.optimal import steered_planner
+from ompl_slip.ompl.planners.optimal import steered_planner
 
 START = (10.0, 3.0, 0.5 * math.pi)
 GOAL = (10.0, 17.0)
@@ -18,9 +18,9 @@ ITERATIONS = 100
 
 
 def test_registry_builds_rrtstar_as_the_steered_planner(slope15):
-    from ompl_slip.ompl.optimal import SteeredOptimalPlanner
-    from ompl_slip.ompl.planning import build_setup
-    from ompl_slip.ompl.registry import build_planner
+    from ompl_slip.ompl.planners.optimal import SteeredOptimalPlanner
+    from ompl_slip.ompl.planning.solve import build_setup
+    from ompl_slip.ompl.planning.registry import build_planner
     from ompl_slip.problem import Problem
 
     assert PLANNERS["RRTstar"].optimizing

@@ -11,8 +11,8 @@ import pytest
 
 from ompl_slip import Rover
 from ompl_slip.errors import ParameterError
-from ompl_slip.ompl.optimizing import optimize_result
-from ompl_slip.ompl.planning import build_setup
+from ompl_slip.ompl.planning.optimizing import optimize_result
+from ompl_slip.ompl.planning.solve import build_setup
 from ompl_slip.optimize import OptimizeSettings
 from ompl_slip.plan_result import PlanResult
 from ompl_slip.problem import Problem

@@ -10,7 +10,7 @@ from ompl import base as ob
 from ompl import tools as ot
 
 from ompl_slip.errors import ParameterError
-from ompl_slip.ompl.pdst import PDST
+from ompl_slip.ompl.planners.pdst import PDST
 
 EXACT = ob.PlannerStatus.EXACT_SOLUTION
 APPROX = ob.PlannerStatus.APPROXIMATE_SOLUTION

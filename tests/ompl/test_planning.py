@@ -16,8 +16,8 @@ from ompl import base as ob
 import ompl_slip
 from ompl_slip import (PLANNERS, ParameterError, PlanningError, PlanningOptions, RiskModel, Rover,
                        SlipModel, UnknownNameError, plan)
-from ompl_slip.ompl.planning import build_setup
-from ompl_slip.ompl.registry import build_planner
+from ompl_slip.ompl.planning.solve import build_setup
+from ompl_slip.ompl.planning.registry import build_planner
 from ompl_slip.problem import Problem
 
 START = (10.0, 3.0, math.pi / 2)
@@ -201,7 +201,7 @@ def test_risk_weighted_cost_hand_value(flat_terrain):
     """SST's "risk" objective: duration * (1 + weight * mean of max(rho_s, rho_beta))."""
     from ompl import control as oc
 
-    from ompl_slip.ompl.objectives import risk_weighted_cost
+    from ompl_slip.ompl.planners.objectives import risk_weighted_cost
 
     setup = build_setup(Problem(flat_terrain, (2.0, 2.0, 0.0), (8.0, 8.0), 0.5,
                                 options=PlanningOptions(objective="risk")))
@@ -239,7 +239,7 @@ def test_seeded_plan_from_a_main_module_that_cannot_be_reimported():
 
 
 def test_worker_errors_come_back_as_the_callers_exceptions():
-    from ompl_slip.ompl.isolation import WorkerError, call_in_fresh_process
+    from ompl_slip.ompl.planning.isolation import WorkerError, call_in_fresh_process
 
     assert call_in_fresh_process("math", "hypot", 3.0, 4.0) == 5.0
     with pytest.raises(ValueError, match="math domain error"):

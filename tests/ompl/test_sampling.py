@@ -1,4 +1,4 @@
-"""ompl_slip.ompl.sampling: the Python planners' seeded draws."""
+"""ompl_slip.ompl.planners.sampling: the Python planners' seeded draws."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ompl_slip.ompl.sampling import Sampler, UniformStream
+from ompl_slip.ompl.planners.sampling import Sampler, UniformStream
 
 
 def test_same_seed_same_draws_and_reseed_restarts():

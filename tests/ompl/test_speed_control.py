@@ -1,4 +1,4 @@
-"""The "safe_speed" control mode (ompl_slip.ompl.speed_control) with OMPL's native planners."""
+"""The "safe_speed" control mode (ompl_slip.ompl.planners.speed_control) with OMPL's native planners."""
 
 from __future__ import annotations
 

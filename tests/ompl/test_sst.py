@@ -11,9 +11,9 @@ from ompl import base as ob
 from ompl import tools as ot
 
 from ompl_slip.errors import ParameterError, PlanningError
-from ompl_slip.ompl.nearest import SE2Index
-from ompl_slip.ompl.python_planner import SE2Access
-from ompl_slip.ompl.sst import SST
+from ompl_slip.ompl.planners.nearest import SE2Index
+from ompl_slip.ompl.planners.python_planner import SE2Access
+from ompl_slip.ompl.planners.sst import SST
 
 # The toy world is 20 m across: OMPL's default radii (0.2, 0.1) suit unit-sized problems, so the
 # tests use radii scaled to it (the defaults are tested separately).

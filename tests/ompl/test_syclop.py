@@ -12,7 +12,7 @@ from ompl import base as ob
 from ompl import tools as ot
 
 from ompl_slip.errors import ParameterError, PlanningError
-from ompl_slip.ompl.syclop import GridDecomposition, SyclopEST, SyclopRRT
+from ompl_slip.ompl.planners.syclop import GridDecomposition, SyclopEST, SyclopRRT
 
 EXACT = ob.PlannerStatus.EXACT_SOLUTION
 APPROX = ob.PlannerStatus.APPROXIMATE_SOLUTION
@@ -281,7 +281,7 @@ def test_slope15_registry_syclop_solves_within_budget(slope15_run, name, seed):
     # built as ompl_slip.plan builds it: the registry's 20 x 20 grid with free volumes from the risk
     # table, and this module's defaults (10 directed controls per extension; these seeds solve at
     # ~2300 and ~1700 extensions)
-    from ompl_slip.ompl.registry import build_planner
+    from ompl_slip.ompl.planning.registry import build_planner
 
     def make(setup):
         planner, implementation = build_planner(name, setup.si, setup.context(seed))

@@ -1,11 +1,11 @@
 """The checker's step check as a plain function, for code that proposes motions outside a planner.
 
-:func:`step_check` turns a :class:`~ompl_slip.ompl.glue.SlipRiskValidityChecker` into
+:func:`step_check` turns a :class:`~ompl_slip.ompl.checker.validity.SlipRiskValidityChecker` into
 ``step(x, y, yaw, omega_l, omega_r, duration) -> end pose or None``: it propagates one step with
 the checker's own propagator (which records the step) and asks the checker's ``isValid`` about
 the state it reached, so the step is judged exactly as a control planner's step is, over the
 whole step and its first instant. The path optimiser (:mod:`ompl_slip.optimize`) and the
-geometric planners' motion validator (:mod:`ompl_slip.ompl.optimal`) use it; the steering
+geometric planners' motion validator (:mod:`ompl_slip.ompl.planners.optimal`) use it; the steering
 (:mod:`ompl_slip.steering`) only proposes.
 """
 

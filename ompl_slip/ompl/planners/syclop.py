@@ -28,7 +28,7 @@ accepts. Coverage is measured on a ``coverage_grid_length`` x ``coverage_grid_le
 128) over the decomposition's bounds.
 
 Differences from OMPL's native classes (which the ompl 2.0.1 wheel cannot guide, see
-:mod:`ompl_slip.ompl.native`): the status is ``EXACT_SOLUTION`` only for an exact solution
+:mod:`ompl_slip.ompl.planning.native`): the status is ``EXACT_SOLUTION`` only for an exact solution
 (native Syclop returns it for an approximate one too); shortest leads use Dijkstra with the
 current edge costs (OMPL: A* with edge costs updated only at some events).
 
@@ -61,8 +61,8 @@ from scipy.sparse.csgraph import dijkstra
 
 from ompl_slip.errors import ParameterError, PlanningError
 from ompl_slip.validation import check_int_at_least, check_probability
-from ompl_slip.ompl.nearest import SE2Index
-from ompl_slip.ompl.python_planner import PythonControlPlanner
+from ompl_slip.ompl.planners.nearest import SE2Index
+from ompl_slip.ompl.planners.python_planner import PythonControlPlanner
 
 __all__ = ["GridDecomposition", "SyclopEST", "SyclopRRT"]
 

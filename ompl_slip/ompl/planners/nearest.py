@@ -43,7 +43,7 @@ class SE2Index:
     @classmethod
     def over(cls, space) -> "SE2Index":
         """An empty index with the weights and position extent of ``space`` (an
-        :class:`~ompl_slip.ompl.python_planner.SE2Access`)."""
+        :class:`~ompl_slip.ompl.planners.python_planner.SE2Access`)."""
         return cls(space.pos_weight, space.rot_weight,
                    extent=math.hypot(space.high[0] - space.low[0], space.high[1] - space.low[1]))
 

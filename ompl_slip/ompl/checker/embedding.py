@@ -1,6 +1,6 @@
 """The checker inside someone else's OMPL setup: their propagator, their controls, their paths.
 
-:class:`~ompl_slip.ompl.glue.SlipRiskValidityChecker` checks each state with the control that
+:class:`~ompl_slip.ompl.checker.validity.SlipRiskValidityChecker` checks each state with the control that
 produced it. Its own ``propagate`` records that control; a propagator it did not write must
 have its steps recorded, or the checker cannot know the speed a state is reached with (in a
 control setup it then refuses the state: ``unrecorded="error"``). :func:`wrap` does that:
@@ -11,7 +11,7 @@ The wrapper converts the control to the rover's wheel speeds (:mod:`ompl_slip.co
 ``"wheels"``, ``"unicycle"`` (v, omega) or a callable ``control -> (v, omega)`` returning two
 real numbers), runs the user's ``propagate(start, control, duration, result)``, checks that the
 result is a step that control can make in that time and records it as
-:meth:`~ompl_slip.ompl.glue.SlipRiskValidityChecker.record_step` does, so ``isValid(result)``
+:meth:`~ompl_slip.ompl.checker.validity.SlipRiskValidityChecker.record_step` does, so ``isValid(result)``
 bounds the risk over the step exactly as for the checker's own steps. All of that after the
 user's function runs in the compiled hot path (``wrapped_step``; the Python reference
 :meth:`~ompl_slip.step_check.hot_path.PyHotPath.wrapped_step` is the definition).

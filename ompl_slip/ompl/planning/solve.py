@@ -23,10 +23,10 @@ from ompl import control as oc
 from ompl import util as ou
 
 from ompl_slip.errors import ParameterError, unknown_name
-from ompl_slip.ompl import interrupts, seeding
-from ompl_slip.ompl.registry import PLANNERS, build_planner
-# build_setup and its types live in ompl_slip.ompl.setup (re-exported here, the public place)
-from ompl_slip.ompl.setup import PositionGoal, Setup, build_setup, path_arrays, solution_arrays
+from ompl_slip.ompl.planning import interrupts, seeding
+from ompl_slip.ompl.planning.registry import PLANNERS, build_planner
+# build_setup and its types live in ompl_slip.ompl.planning.setup (re-exported here, the public place)
+from ompl_slip.ompl.planning.setup import PositionGoal, Setup, build_setup, path_arrays, solution_arrays
 from ompl_slip.plan_result import PlanResult
 from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, PlanningOptions, Problem
 from ompl_slip.risk import RiskModel
@@ -105,7 +105,7 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
         Run the plan in a fresh worker process. "auto": only when needed for a seeded run.
     optimize : float, s
         After an exact, verified solution, spend this many more seconds making the path faster
-        (:func:`ompl_slip.ompl.optimizing.optimize_result`: re-timing at the largest safe speed,
+        (:func:`ompl_slip.ompl.planning.optimizing.optimize_result`: re-timing at the largest safe speed,
         then seeded shortcuts with the steering function); the optimised path is verified like
         the planned one, or the planned path is kept. 0 (default): the planner's path as it is.
         Needs ``propagator="ideal"``. ``result.optimization`` reports the durations.
@@ -170,10 +170,10 @@ def _worker(args: dict) -> PlanResult:
 
 def run_isolated(args: dict) -> PlanResult:
     """Run :func:`plan` with ``args`` in a fresh Python process and return its result."""
-    from ompl_slip.ompl.isolation import WorkerError, call_in_fresh_process
+    from ompl_slip.ompl.planning.isolation import WorkerError, call_in_fresh_process
 
     try:
-        return call_in_fresh_process("ompl_slip.ompl.planning", "_worker", args)
+        return call_in_fresh_process("ompl_slip.ompl.planning.solve", "_worker", args)
     except WorkerError as exc:
         raise ParameterError(f"cannot run this plan in a fresh process ({exc}); pass a module-level "
                              f"planner factory, or seed=None, or isolate=False") from None
@@ -235,7 +235,7 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
                                f"max rho_beta {ver.max_rho_beta:.4f}")
     result = replace(result, solved=True)
     if optimize > 0.0:
-        from ompl_slip.ompl.optimizing import optimize_result
+        from ompl_slip.ompl.planning.optimizing import optimize_result
 
         result, stats = optimize_result(result, optimize, seed=seed, setup=setup)
         del setup

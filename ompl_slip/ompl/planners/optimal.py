@@ -10,7 +10,7 @@ motions between states; this module gives them the rover's motions:
   (:func:`ompl_slip.steering.connect`: Dubins at the rover's smallest radius, or turn-drive-turn)
   driven in propagation-step pieces at the largest speed the slip-risk checker accepts;
   the :class:`_MotionValidator` accepts it when every piece passes the checker's step check
-  (:func:`ompl_slip.ompl.stepper.step_check`), the same check every control planner's step
+  (:func:`ompl_slip.ompl.checker.stepper.step_check`), the same check every control planner's step
   passes;
 - the **cost** (:class:`_TimeObjective`) is travel time: a motion's cost is its driven duration
   once the validator has driven it, and before that the cheap estimate at the risk model's safe
@@ -38,8 +38,8 @@ from ompl import control as oc
 from ompl import geometric as og
 
 from ompl_slip.errors import PlanningError, unknown_name
-from ompl_slip.ompl.python_planner import as_termination_condition
-from ompl_slip.ompl.stepper import step_check
+from ompl_slip.ompl.planners.python_planner import as_termination_condition
+from ompl_slip.ompl.checker.stepper import step_check
 from ompl_slip.riskmap import risk_map
 from ompl_slip.steering import (DriveSettings, Driven, connect, estimate_duration, heading_speed_cap,
                                 speed_cap_lookup, steer)
@@ -159,7 +159,7 @@ class SteeredOptimalPlanner(ob.Planner):
         super().__init__(si, f"Steered{kind}")
         if not isinstance(si, oc.SpaceInformation):
             raise PlanningError(f"si: expected a control SpaceInformation, got {type(si).__name__}")
-        from ompl_slip.ompl.glue import SlipRiskValidityChecker
+        from ompl_slip.ompl.checker.validity import SlipRiskValidityChecker
 
         checker = si.getStateValidityChecker() if checker is None else checker
         if not isinstance(checker, SlipRiskValidityChecker):
@@ -174,7 +174,7 @@ class SteeredOptimalPlanner(ob.Planner):
         self.last_stats: dict[str, Any] = {}
 
     def solve(self, ptc: Any) -> "ob.PlannerStatus":
-        from ompl_slip.ompl.setup import PositionGoal
+        from ompl_slip.ompl.planning.setup import PositionGoal
 
         ptc = as_termination_condition(ptc)
         if self._max_iterations is not None:

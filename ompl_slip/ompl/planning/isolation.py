@@ -1,10 +1,10 @@
 """Run a function in a fresh Python process: a fresh OMPL random generator for seeded runs.
 
 OMPL's generator can be seeded only before its first draw in a process (see
-:mod:`ompl_slip.ompl.seeding`), so a reproducible seeded run of a native planner needs a process
+:mod:`ompl_slip.ompl.planning.seeding`), so a reproducible seeded run of a native planner needs a process
 of its own. ``multiprocessing``'s spawn start method re-imports the caller's ``__main__``, which
 fails (and a pool retries forever) when the caller is ``python -`` or another main module that
-cannot be imported again; this module starts ``python -m ompl_slip.ompl.isolation`` instead.
+cannot be imported again; this module starts ``python -m ompl_slip.ompl.planning.isolation`` instead.
 
 The hand-over uses pipes only, never a file reopened by name (so a temporary folder shared with
 other users cannot swap it, and nothing is left behind): the call goes to the worker on its
@@ -90,7 +90,7 @@ def call_in_fresh_process(module: str, function: str, *args: Any, timeout: float
         # its own session: a Ctrl-C in the terminal reaches this process only (which kills the
         # worker), not the worker too (which would print a KeyboardInterrupt traceback)
         proc = subprocess.Popen(
-            [sys.executable, "-m", "ompl_slip.ompl.isolation", str(write_fd), str(os.getpid()),
+            [sys.executable, "-m", "ompl_slip.ompl.planning.isolation", str(write_fd), str(os.getpid()),
              str(memory), module], stdin=subprocess.PIPE, pass_fds=fds, start_new_session=True)
     except BaseException:
         for fd in (read_fd, write_fd, memory):

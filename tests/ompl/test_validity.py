@@ -14,7 +14,7 @@ from ompl import control as oc
 from ompl import geometric as og
 
 from ompl_slip import ParameterError, PlanningError, RiskModel, Rover, SlipModel, UnknownNameError, UnrecordedStateError
-from ompl_slip.ompl.glue import SlipRiskValidityChecker
+from ompl_slip.ompl.checker.validity import SlipRiskValidityChecker
 from ompl_slip.step_check.hot_path import _fast
 from ompl_slip.rover import wrap_angle
 from ompl_slip.trajectory import evaluate, simulate

@@ -2,7 +2,7 @@
 
 :func:`optimize_result` takes a solved :class:`~ompl_slip.PlanResult`, runs
 :func:`ompl_slip.optimize.optimize_path` with the checker's step check
-(:func:`ompl_slip.ompl.stepper.step_check`) and the risk model's safe speed per cell and heading
+(:func:`ompl_slip.ompl.checker.stepper.step_check`) and the risk model's safe speed per cell and heading
 (:func:`ompl_slip.steering.heading_speed_cap`) as the first guess of each step's speed, the
 problem's lower bound's cost-to-go to aim the shortcuts, and re-checks the outcome independently
 with :meth:`PlanResult.verify`:
@@ -18,7 +18,7 @@ from typing import Any
 
 from ompl_slip.errors import ParameterError
 from ompl_slip.optimize import OptimizeSettings, OptimizeStats, optimize_path
-from ompl_slip.ompl.stepper import step_check
+from ompl_slip.ompl.checker.stepper import step_check
 from ompl_slip.plan_result import PlanResult
 from ompl_slip.steering import heading_speed_cap
 from ompl_slip.validation import check_nonnegative
@@ -66,7 +66,7 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
         return result, None
     settings = settings if settings is not None else OptimizeSettings()
     if setup is None:
-        from ompl_slip.ompl.setup import build_setup
+        from ompl_slip.ompl.planning.setup import build_setup
 
         setup = build_setup(problem, result.seed)
     cap = heading_speed_cap(problem.terrain, problem.rover, problem.slip_model, problem.risk)

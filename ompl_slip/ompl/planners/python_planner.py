@@ -1,7 +1,7 @@
 """The base of the pure-Python control planners (SST, PDST, Syclop): ``solve()`` and its bookkeeping.
 
 The ompl 2.0.1 wheel cannot construct ``oc.SST`` / ``oc.PDST`` and its Syclop guidance is broken
-(see :mod:`ompl_slip.ompl.native`), so this package carries its own implementations as
+(see :mod:`ompl_slip.ompl.planning.native`), so this package carries its own implementations as
 ``ob.Planner`` subclasses. As in OMPL's own ``Syclop``, the base class owns :meth:`solve`: the
 opening (termination condition, setup, the problem's new start states handed to the planner's
 ``_initialize``), the growth loop's budget, and the closing (the exact solution if there is one,
@@ -15,8 +15,8 @@ its paper and OMPL's class: ``_initialize``, ``_grow`` (the loop, with the steps
 * :class:`SE2Access`: reads the SE2 part of a state, for a plain ``ob.SE2StateSpace`` or a
   compound space whose first subspace is SE2;
 * :class:`GoalAccess`: one-call goal test with distance for every goal type the bindings expose;
-* :mod:`ompl_slip.ompl.nearest` (:class:`~ompl_slip.ompl.nearest.SE2Index`, exact nearest and
-  radius queries in OMPL's SE2 metric) and :mod:`ompl_slip.ompl.sampling` (the planner's own
+* :mod:`ompl_slip.ompl.planners.nearest` (:class:`~ompl_slip.ompl.planners.nearest.SE2Index`, exact nearest and
+  radius queries in OMPL's SE2 metric) and :mod:`ompl_slip.ompl.planners.sampling` (the planner's own
   seeded draws).
 
 Each planner's ``PUBLISHED`` dict holds the parameter values that give its algorithm as
@@ -49,8 +49,8 @@ from ompl import base as ob
 from ompl import control as oc
 
 from ompl_slip.errors import ParameterError, PlanningError
-from ompl_slip.ompl.nearest import SE2Index
-from ompl_slip.ompl.sampling import Sampler
+from ompl_slip.ompl.planners.nearest import SE2Index
+from ompl_slip.ompl.planners.sampling import Sampler
 from ompl_slip.validation import check_int_at_least, check_probability
 
 __all__ = ["GoalAccess", "PythonControlPlanner", "SE2Access", "as_termination_condition"]
@@ -270,7 +270,7 @@ class PythonControlPlanner(ob.Planner):
 
     @property
     def _uniform(self):
-        """The planner's U[0, 1) stream (:class:`~ompl_slip.ompl.sampling.UniformStream`)."""
+        """The planner's U[0, 1) stream (:class:`~ompl_slip.ompl.planners.sampling.UniformStream`)."""
         return self._sampler.uniform
 
     # -- ob.Planner interface -----------------------------------------------------------------

@@ -1,7 +1,7 @@
 """Benchmark planners with OMPL's own tools, and record the slip quantities of every run.
 
 :func:`run_benchmark` runs ``ompl.tools.Benchmark`` on the problem of :func:`ompl_slip.plan`
-(:func:`~ompl_slip.ompl.planning.build_setup`: same state space, checker, propagator, start and
+(:func:`~ompl_slip.ompl.planning.solve.build_setup`: same state space, checker, propagator, start and
 goal) with planners built through the registry, so this package's SST, PDST and Syclop run
 where the wheel cannot build or run the native classes. It writes OMPL's benchmark log
 (``Benchmark.saveResultsToFile``) and, on request, converts it with OMPL's own reader
@@ -41,7 +41,7 @@ Seeding
 -------
 Runs of one planner differ by design: each continues the planner's random stream. With
 ``seed``, OMPL's process-wide generator is seeded (it can be seeded only before its first
-draw in the process: :mod:`ompl_slip.ompl.seeding`) and this package's Python planners and the
+draw in the process: :mod:`ompl_slip.ompl.planning.seeding`) and this package's Python planners and the
 goal sampler are seeded too, so a fresh process (the CLI) repeats the whole benchmark: the same
 paths in the same order, provided no run stops at the time limit (where a run stops then
 depends on the machine's speed; optimising planners such as SST always run to the limit, so
@@ -70,10 +70,10 @@ from ompl import tools as ot
 
 from ompl_slip.errors import OmplSlipError, OutputError, ParameterError, unknown_name
 from ompl_slip.lower_bound import lower_bound
-from ompl_slip.ompl import seeding
-from ompl_slip.ompl.benchmark_log import BenchmarkLogError, check_log
-from ompl_slip.ompl.planning import build_setup, ompl_log_level, solution_arrays
-from ompl_slip.ompl.registry import PLANNERS, build_planner, planner_names
+from ompl_slip.ompl.planning import seeding
+from ompl_slip.ompl.benchmark.log import BenchmarkLogError, check_log
+from ompl_slip.ompl.planning.solve import build_setup, ompl_log_level, solution_arrays
+from ompl_slip.ompl.planning.registry import PLANNERS, build_planner, planner_names
 from ompl_slip.problem import DEFAULT_DT, PlanningOptions, Problem
 from ompl_slip.trajectory import RAMP_SLOPE
 from ompl_slip.risk import RiskModel
@@ -387,7 +387,7 @@ def _save_log(bench: Any, log_path: Path, recorded_runs: list[int]) -> None:
     """OMPL writes its log to a temporary file, checked complete before it replaces ``log_path``.
 
     ``saveResultsToFile`` returns true on a full disk with the log cut short
-    (:mod:`~ompl_slip.ompl.benchmark_log`), so its answer alone is not trusted.
+    (:mod:`~ompl_slip.ompl.benchmark.log`), so its answer alone is not trusted.
     """
     runs = recorded_runs[0] if recorded_runs and len(set(recorded_runs)) == 1 else None
 

@@ -64,7 +64,7 @@ from ompl import control as oc
 
 from ompl_slip.errors import ParameterError
 from ompl_slip.validation import check_int_at_least, check_probability
-from ompl_slip.ompl.python_planner import PythonControlPlanner
+from ompl_slip.ompl.planners.python_planner import PythonControlPlanner
 
 __all__ = ["PDST", "Cell", "Motion", "Path"]
 

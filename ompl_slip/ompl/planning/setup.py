@@ -2,7 +2,7 @@
 
 :func:`build_setup` makes the SE2 state space over the terrain, the rover's control space, the
 slip-risk checker and propagator, the start standing still and a :class:`PositionGoal`; the
-planners (:mod:`ompl_slip.ompl.registry`), :func:`ompl_slip.plan` and the optimisers all start
+planners (:mod:`ompl_slip.ompl.planning.registry`), :func:`ompl_slip.plan` and the optimisers all start
 from it. :class:`BuildContext` is what a registry factory may use besides the
 SpaceInformation. Nothing here imports the planning entry points, so every one of them can
 import this module (no import cycle).
@@ -19,8 +19,8 @@ from ompl import base as ob
 from ompl import control as oc
 
 from ompl_slip.errors import PlanningError
-from ompl_slip.ompl.glue import SlipRiskValidityChecker
-from ompl_slip.ompl.speed_control import SpeedControl, speed_control_space
+from ompl_slip.ompl.checker.validity import SlipRiskValidityChecker
+from ompl_slip.ompl.planners.speed_control import SpeedControl, speed_control_space
 from ompl_slip.problem import Problem
 from ompl_slip.riskmap import risk_limits
 from ompl_slip.steering import heading_speed_cap

@@ -16,7 +16,7 @@ from ompl import base as ob
 from ompl import control as oc
 
 from ompl_slip.errors import ParameterError, unknown_name
-from ompl_slip.ompl.setup import BuildContext
+from ompl_slip.ompl.planning.setup import BuildContext
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ def _always(_si: Any) -> bool:
 
 def _constructible(cls_name: str) -> Callable[[Any], bool]:
     def check(si: Any) -> bool:
-        from ompl_slip.ompl.native import native_constructible
+        from ompl_slip.ompl.planning.native import native_constructible
 
         return native_constructible(cls_name, si)
 
@@ -60,7 +60,7 @@ def _constructible(cls_name: str) -> Callable[[Any], bool]:
 
 
 def _syclop_guidance(_si: Any) -> bool:
-    from ompl_slip.ompl.native import native_syclop_guidance_works
+    from ompl_slip.ompl.planning.native import native_syclop_guidance_works
 
     return native_syclop_guidance_works()
 
@@ -68,7 +68,7 @@ def _syclop_guidance(_si: Any) -> bool:
 def _sst_cost(ctx: BuildContext):
     if ctx.objective == "time":
         return None  # SST's default: the duration of each motion (travel time)
-    from ompl_slip.ompl.objectives import risk_weighted_cost
+    from ompl_slip.ompl.planners.objectives import risk_weighted_cost
 
     return risk_weighted_cost(ctx.checker, ctx.risk_weight)
 
@@ -84,7 +84,7 @@ def _native_sst(si: Any, ctx: BuildContext) -> Any:
 #: only very slow motions (<= ~0.02 m/s at 50 kg, i.e. 0.1-0.3 m per motion); with larger radii
 #: a node that crawls over the edge lies within the pruning radius of its parent's witness, costs
 #: more, and is pruned: measured, (1.0, 0.5) never crosses the edge, (0.3, 0.15) solves 3/8 seeds,
-#: (0.2, 0.05) 20/20 (see ompl_slip/ompl/sst.py).
+#: (0.2, 0.05) 20/20 (see ompl_slip/ompl/planners/sst.py).
 SST_SELECTION_RADIUS = 0.2
 SST_PRUNING_RADIUS = 0.05
 #: Random (control, duration) pairs SST tries per extension, keeping the one that ends closest
@@ -93,20 +93,20 @@ SST_CONTROL_SAMPLES = 10
 
 
 def _py_sst(si: Any, ctx: BuildContext) -> Any:
-    from ompl_slip.ompl.sst import SST
+    from ompl_slip.ompl.planners.sst import SST
 
     return SST(si, seed=ctx.seed, motion_cost=_sst_cost(ctx), selection_radius=SST_SELECTION_RADIUS,
                pruning_radius=SST_PRUNING_RADIUS, control_samples=SST_CONTROL_SAMPLES)
 
 
 def _py_pdst(si: Any, ctx: BuildContext) -> Any:
-    from ompl_slip.ompl.pdst import PDST
+    from ompl_slip.ompl.planners.pdst import PDST
 
     return PDST(si, seed=ctx.seed)
 
 
 def _decomposition(si: Any, ctx: BuildContext):
-    from ompl_slip.ompl.syclop import GridDecomposition
+    from ompl_slip.ompl.planners.syclop import GridDecomposition
 
     x0, y0, x1, y1 = ctx.checker.bounds
     free = ctx.checker.free_fraction(ctx.grid, ctx.grid)
@@ -120,7 +120,7 @@ def _decomposition(si: Any, ctx: BuildContext):
 
 def _py_syclop(kind: str) -> Callable[[Any, BuildContext], Any]:
     def build(si: Any, ctx: BuildContext) -> Any:
-        from ompl_slip.ompl import syclop
+        from ompl_slip.ompl.planners import syclop
 
         cls = getattr(syclop, f"Syclop{kind}")
         return cls(si, _decomposition(si, ctx), seed=ctx.seed)
@@ -130,7 +130,7 @@ def _py_syclop(kind: str) -> Callable[[Any, BuildContext], Any]:
 
 def _steered(kind: str) -> Callable[[Any, BuildContext], Any]:
     def build(si: Any, ctx: BuildContext) -> Any:
-        from ompl_slip.ompl.optimal import SteeredOptimalPlanner
+        from ompl_slip.ompl.planners.optimal import SteeredOptimalPlanner
 
         if ctx.objective != "time":
             raise ParameterError(f"{kind}: only objective='time' (travel time of the steered motions)")

@@ -1,4 +1,4 @@
-"""OMPL glue: the slip-risk StateValidityChecker and the rover's StatePropagator.
+"""The checker: the slip-risk StateValidityChecker and the rover's StatePropagator.
 
 Only the :mod:`ompl_slip.ompl` subpackage imports :mod:`ompl`; the models, terrain and risk
 tables it wraps know nothing of OMPL.
@@ -355,18 +355,18 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         ``"wheels"``, ``"unicycle"`` (v, omega) or a callable ``control -> (v, omega)``. A step the
         rover cannot make (a control outside its wheel limits, a result the control cannot
         reach) makes its result invalid and is counted in :attr:`wrap_stats`
-        (``unreachable="error"``: raise instead). See :func:`ompl_slip.ompl.embedding.wrap`.
+        (``unreachable="error"``: raise instead). See :func:`ompl_slip.ompl.checker.embedding.wrap`.
         """
-        from ompl_slip.ompl.embedding import wrap
+        from ompl_slip.ompl.checker.embedding import wrap
 
         return wrap(self, propagate, control, unreachable=unreachable)
 
     @property
     def wrap_stats(self) -> "Any":
         """What the propagators of :meth:`wrap` did so far: a
-        :class:`~ompl_slip.ompl.embedding.WrapStats` (steps, dropped, per reason, and a
-        one-line :meth:`~ompl_slip.ompl.embedding.WrapStats.summary`)."""
-        from ompl_slip.ompl.embedding import WrapStats
+        :class:`~ompl_slip.ompl.checker.embedding.WrapStats` (steps, dropped, per reason, and a
+        one-line :meth:`~ompl_slip.ompl.checker.embedding.WrapStats.summary`)."""
+        from ompl_slip.ompl.checker.embedding import WrapStats
 
         return WrapStats.of(list(self._hot.wrap_counts()))
 
