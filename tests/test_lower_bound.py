@@ -146,15 +146,20 @@ def _polygons_for_tests(rng):
     return angles, np.vstack([radii, np.zeros(m), spike, pair, sparse, round_])
 
 
+def _hull_queries(seed: int, n: int):
+    """The test polygons, their hull table and n random polygon indices (seeded)."""
+    from ompl_slip.lower_bound import _Hulls
+
+    rng = np.random.default_rng(seed)
+    angles, radii = _polygons_for_tests(rng)
+    return rng, angles, radii, _Hulls(angles, radii), rng.integers(0, radii.shape[0], n)
+
+
 def test_the_support_table_is_exact():
     # against the definition h(q) = max(0, max_k r_k (q·u_k)) on 400k random and bin-edge
     # directions (the table's candidates must always contain the maximising corner)
-    from ompl_slip.lower_bound import _Hulls
-    rng = np.random.default_rng(4)
-    angles, radii = _polygons_for_tests(rng)
-    hulls = _Hulls(angles, radii)
-    n = 400_000
-    group = rng.integers(0, radii.shape[0], n)
+    rng, angles, radii, hulls, group = _hull_queries(4, 400_000)
+    n = group.size
     theta = rng.uniform(-math.pi, math.pi, n)
     theta[: n // 2] = -math.pi + 2.0 * math.pi / 1024 * rng.integers(0, 1025, n // 2)
     q = rng.uniform(0.1, 3.0, n)
@@ -167,12 +172,8 @@ def test_the_support_table_is_exact():
 def test_the_slabs_upper_table_bounds_the_support_tightly():
     # the tabulated bound is never below the support and at most 2π/4096 of the polygon's
     # largest radius above it (h is Lipschitz in the angle with constant max |v|)
-    from ompl_slip.lower_bound import _Hulls
-    rng = np.random.default_rng(5)
-    angles, radii = _polygons_for_tests(rng)
-    hulls = _Hulls(angles, radii)
-    n = 200_000
-    group = rng.integers(0, radii.shape[0], n)
+    rng, angles, radii, hulls, group = _hull_queries(5, 200_000)
+    n = group.size
     phi = rng.uniform(-3.0 * math.pi, 3.0 * math.pi, n)
     exact = hulls.support(group, np.cos(phi), np.sin(phi))
     upper = hulls.upper(group, phi)

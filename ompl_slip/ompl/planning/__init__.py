@@ -21,26 +21,6 @@ seeding, isolation, interrupts
 ``from ompl_slip.ompl.planning import plan`` (and the rest of ``solve``'s names) still works.
 """
 
+from ompl_slip._former import forward
 
-
-def _names():
-    import importlib
-
-    return importlib.import_module("ompl_slip.ompl.planning.solve")
-
-
-def __getattr__(name: str):
-    # the names of the former module ompl_slip.ompl.planning (``from ompl_slip.ompl.planning import
-    # plan``), imported on first use so that importing a sibling module does not import
-    # OMPL; a submodule's name is left to the import system
-    import importlib.util
-
-    if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is None:
-        mod = _names()
-        if name in mod.__all__:
-            return getattr(mod, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_names().__all__))
+__getattr__, __dir__ = forward(__name__, "ompl_slip.ompl.planning.solve")
