@@ -92,8 +92,13 @@ def test_slip_aware_plan_verifies_with_the_slip_model(slope15):
     # where the wheels clearly slip backwards (s > 0.02) the rover is predicted slower than its
     # command along its body axis (v (1 - s) forward, held per 0.25 s step; the lateral drift
     # v (1 - s) tan(beta) comes on top, so the ground speed itself may exceed v); where s < 0
-    # (a5 < 0: light slopes, low speed) faster
-    slipping = tr.s > 0.02
+    # (a5 < 0: light slopes, low speed) faster. The slip is held from the step's start, so a
+    # sample counts only when s > 0.02 over the whole 0.25 s before it (a step that starts on the
+    # flat, s = a5 < 0, and runs onto the ramp keeps its flat-ground speed to its end)
+    step = int(round(r.problem.step_size / 0.05))
+    held = np.full(tr.s.shape, -np.inf)
+    held[step:] = np.lib.stride_tricks.sliding_window_view(tr.s, step + 1).min(axis=1)
+    slipping = held > 0.02
     forward = tr.ground_speed[slipping] * np.cos(tr.beta[slipping])
     assert slipping.any() and np.all(forward < np.abs(tr.v[slipping]))
     # the same controls without slip end elsewhere: the prediction differs from Eq. 14
