@@ -21,7 +21,7 @@ import pytest
 from ompl_slip import ParameterError, Rover, UnrecordedStateError
 from ompl_slip.path_verification import verify_path
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "embed_in_ompl.py"
+EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "embed_in_ompl.py"
 TIME_LIMIT = 60.0  # s of wall time; the runs stop at their first exact solution (0.1-5 s of CPU here)
 
 CHILD = r"""

@@ -105,7 +105,7 @@ SCRIPT = textwrap.dedent("""
 
 
 def test_planning_script_exits_without_nanobind_leaks(tmp_path):
-    tests = str(Path(__file__).parent)
+    tests = str(Path(__file__).parents[1])          # tests/ompl: its conftest is the toy
     script = tmp_path / "plan_and_exit.py"
     script.write_text(SCRIPT.format(tests=tests))
     proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300)
