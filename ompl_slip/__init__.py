@@ -33,6 +33,8 @@ _LAZY = {
     "Terrain": ("ompl_slip.terrain", "Terrain"),
     "Trajectory": ("ompl_slip.trajectory", "Trajectory"),
     "Verification": ("ompl_slip.trajectory", "Verification"),
+    "InputUncertainty": ("ompl_slip.uncertainty", "InputUncertainty"),
+    "robustness": ("ompl_slip.robustness", "robustness"),
 }
 
 
@@ -51,6 +53,8 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 __all__ = [
+    "InputUncertainty",
+    "robustness",
     "PLANNERS",
     "PlanResult",
     "PlanningOptions",

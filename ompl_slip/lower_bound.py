@@ -125,6 +125,7 @@ from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.trajectory import MOTION_MODELS as MOTIONS
+from ompl_slip.uncertainty import uncertain_inputs
 from ompl_slip.validation import check_finite, check_int_at_least, check_positive
 
 __all__ = ["LowerBound", "lower_bound", "speed_polygon"]
@@ -323,7 +324,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
                 slip_model: SlipModel | None = None, risk: RiskModel | None = None,
                 motion: str = "ideal", sectors_per_quarter: int = DEFAULT_SECTORS,
                 slab_directions: int = DEFAULT_SLAB_DIRECTIONS,
-                search_cells: int = DEFAULT_SEARCH_CELLS, cached_only: bool = False) -> LowerBound:
+                search_cells: int = DEFAULT_SEARCH_CELLS, cached_only: bool = False,
+                uncertainty: Any = None) -> LowerBound:
     """A lower bound on the duration of any safe path from ``start`` to the goal disc.
 
     Parameters
@@ -350,6 +352,11 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     cached_only : bool
         Return the bound only if it is already computed (None otherwise): for callers that use
         it when it is free.
+    uncertainty : InputUncertainty, optional
+        Declared input errors (:mod:`ompl_slip.uncertainty`). With ``motion="ideal"`` the bound
+        relaxes the box's check (the widened sets' steepest plane, the amplitudes at their
+        largest); with ``"slip"`` the exact-input bound is returned (still a bound: the box's safe
+        set lies inside the exact one, and the slip-aware motion is the nominal model's).
 
     Returns
     -------
@@ -365,6 +372,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     rover, slip_model, risk = checked_models(terrain, rover, slip_model, risk)
     if motion not in MOTIONS:
         raise ParameterError(f"motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
+    if motion == "ideal":
+        terrain, slip_model, risk = uncertain_inputs(terrain, rover, slip_model, risk, uncertainty)
     n_q = check_int_at_least("sectors_per_quarter", sectors_per_quarter, 1)
     n_slab = check_int_at_least("slab_directions", slab_directions, 0)
     n_search = check_int_at_least("search_cells", search_cells, 1)

@@ -111,12 +111,7 @@ class PlanResult:
         """No safe path from the start to the goal disc is faster than this (s; inf when none
         exists): :func:`ompl_slip.lower_bound.lower_bound` for this problem, computed once."""
         if self.lower_bound_s is None:
-            from ompl_slip.lower_bound import lower_bound
-
-            p = self.problem
-            bound = lower_bound(p.terrain, p.start, p.goal, p.goal_tolerance, rover=p.rover,
-                                slip_model=p.slip_model, risk=p.risk, motion=p.propagator)
-            object.__setattr__(self, "lower_bound_s", bound.seconds)
+            object.__setattr__(self, "lower_bound_s", self.problem.lower_bound().seconds)
         return float(self.lower_bound_s)
 
     @property

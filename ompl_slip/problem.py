@@ -9,6 +9,7 @@ it independently of the planner that made the path.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 from dataclasses import asdict, dataclass, field
@@ -21,6 +22,7 @@ from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover, wrap_angle
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
+from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
 from ompl_slip.trajectory import MOTION_MODELS, Trajectory, Verification, evaluate, judge, simulate
 from ompl_slip.validation import (
     check_finite,
@@ -32,6 +34,8 @@ from ompl_slip.validation import (
 
 __all__ = ["DEFAULT_DT", "DEFAULT_GOAL_TOLERANCE", "DEFAULT_STEP_SIZE", "OBJECTIVES", "PlanningOptions",
            "Problem"]
+
+logger = logging.getLogger(__name__)
 
 #: Default goal tolerance (m): the paper does not state one; half a rover length.
 DEFAULT_GOAL_TOLERANCE = 0.5
@@ -149,6 +153,11 @@ class Problem:
         by 1 - s and drifts downhill by beta.
     options : PlanningOptions
         The settings the paper leaves unstated.
+    uncertainty : InputUncertainty, optional
+        Declared errors of the slope, heading, mass and wheel speed (:mod:`ompl_slip.uncertainty`):
+        the planner's check, the verification, the risk map and the lower bound take the CVaR over
+        them. Default None: exact inputs, the paper's problem (an InputUncertainty with every sigma
+        0 is the same).
     """
 
     terrain: Terrain
@@ -160,6 +169,7 @@ class Problem:
     risk: RiskModel = field(default_factory=RiskModel)
     propagator: str = "ideal"
     options: PlanningOptions = field(default_factory=PlanningOptions)
+    uncertainty: InputUncertainty | None = None
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -180,6 +190,15 @@ class Problem:
             raise unknown_name("propagator", self.propagator, MOTION_MODELS)
         _on_ground(self.terrain, "start", self.start[0], self.start[1])
         _on_ground(self.terrain, "goal", self.goal[0], self.goal[1])
+        unc = as_uncertainty(self.uncertainty)
+        put(self, "uncertainty", unc)
+        if unc is not None:
+            unc.slope_raster(self.terrain.shape)        # a raster of another shape is refused here
+            beyond = unc.outside_validated(self.risk.alpha)
+            if beyond:
+                logger.warning("declared input errors beyond the range the risk bound was checked against "
+                               "Monte Carlo on (%s; docs/uncertainty.md): the bound is still computed, its "
+                               "agreement there is not measured", "; ".join(beyond))
 
     @classmethod
     def of(cls, terrain: "Problem | Terrain | str | os.PathLike", start: Sequence[float] | None = None,
@@ -240,7 +259,7 @@ class Problem:
         """
         samples, _ = self._simulate(states, controls, durations, dt)
         return evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples,
-                        controls if len(controls) else np.zeros((1, 2)))
+                        controls if len(controls) else np.zeros((1, 2)), self.uncertainty)
 
     def verify(self, states: np.ndarray, controls: np.ndarray, durations: np.ndarray,
                dt: float = DEFAULT_DT) -> Verification:
@@ -254,8 +273,18 @@ class Problem:
         """
         samples, ends = self._simulate(states, controls, durations, dt)
         traj = evaluate(self.terrain, self.rover, self.slip_model, self.risk, samples,
-                        controls if len(controls) else np.zeros((1, 2)))
+                        controls if len(controls) else np.zeros((1, 2)), self.uncertainty)
         return judge(traj, ends, states, self.goal, dt, self.terrain.ground.describe())
+
+    def lower_bound(self, **settings: Any):
+        """:func:`ompl_slip.lower_bound.lower_bound` of this problem (its terrain, start, goal,
+        rover, models, motion and input errors); ``settings`` are that function's keywords
+        (``cached_only``, ``search_cells``...). Computed once per terrain and arguments."""
+        from ompl_slip.lower_bound import lower_bound
+
+        return lower_bound(self.terrain, self.start, self.goal, self.goal_tolerance, rover=self.rover,
+                           slip_model=self.slip_model, risk=self.risk, motion=self.propagator,
+                           uncertainty=self.uncertainty, **settings)
 
     # ------------------------------------------------------------------ files
     def metadata(self) -> dict[str, Any]:
@@ -270,6 +299,7 @@ class Problem:
             "step_size_s": self.step_size, "rover": asdict(self.rover),
             "slip_model": self.slip_model.to_dict(), "risk": asdict(self.risk),
             "options": asdict(self.options),
+            **({} if self.uncertainty is None else {"uncertainty": self.uncertainty.as_dict()}),
         }
 
 

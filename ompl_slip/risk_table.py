@@ -144,7 +144,8 @@ def slip_amplitudes(slope_magnitude, a, b, k_m: float):
 def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, ground: np.ndarray,
                      origin: tuple[float, float], cell_size: float, *, a, b, k_m: float,
                      max_slope: float, s_th_up: float, s_th_low: float, beta_th: float,
-                     bias_s: float, bias_beta: float, slope_sets: np.ndarray | None = None) -> RiskTable:
+                     bias_s: float, bias_beta: float, slope_sets: np.ndarray | None = None,
+                     amplitude_factors=None) -> RiskTable:
     """Build the per-cell risk table (vectorised numpy; see the module docstring).
 
     Parameters
@@ -170,6 +171,10 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
     slope_sets : (ny, nx, 4) array, rad, optional
         ``gamma_lo, gamma_hi, az_lo, az_hi`` per cell (:attr:`ompl_slip.Terrain.slope_sets`); NaN rows are
         not traversable. Default: each cell holds its nominal plane only.
+    amplitude_factors : ((float, float), (float, float)), optional
+        Ranges ``(lo, hi)`` of A'/A and B'/B that the ground set's amplitudes are widened by
+        (declared mass and speed errors, :func:`ompl_slip.uncertainty.amplitude_factors`); the
+        nominal ``A``, ``B`` are not scaled.
 
     Returns
     -------
@@ -193,10 +198,16 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
     # the amplitudes are monotone in the slope (tan on the domain): the range is at the ends
     A0, B0 = slip_amplitudes(np.where(ok, lo, 0.0), a, b, k_m)
     A1, B1 = slip_amplitudes(np.where(ok, hi, 0.0), a, b, k_m)
-    cells[:, 4] = np.minimum(A0, A1).reshape(-1)
-    cells[:, 5] = np.maximum(A0, A1).reshape(-1)
-    cells[:, 6] = np.minimum(B0, B1).reshape(-1)
-    cells[:, 7] = np.maximum(B0, B1).reshape(-1)
+    if amplitude_factors is None:
+        cells[:, 4] = np.minimum(A0, A1).reshape(-1)
+        cells[:, 5] = np.maximum(A0, A1).reshape(-1)
+        cells[:, 6] = np.minimum(B0, B1).reshape(-1)
+        cells[:, 7] = np.maximum(B0, B1).reshape(-1)
+    else:   # a product over a box is extreme at its corners
+        for col, (P0, P1), (f0, f1) in ((4, (A0, A1), amplitude_factors[0]), (6, (B0, B1), amplitude_factors[1])):
+            corners = (P0 * f0, P0 * f1, P1 * f0, P1 * f1)
+            cells[:, col] = np.minimum.reduce(corners).reshape(-1)
+            cells[:, col + 1] = np.maximum.reduce(corners).reshape(-1)
     del A, B, g, A0, A1, B0, B1
     half = np.where(ok, 0.5 * (az_hi - az_lo), 0.0).reshape(-1)
     mid = np.where(ok, 0.5 * (az_lo + az_hi), 0.0).reshape(-1)

@@ -91,6 +91,8 @@ from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.tolerances import TOL
+from ompl_slip.uncertainty import (InputUncertainty, amplitude_factors, box_width, effective_models,
+                                   uncertain_inputs)
 from ompl_slip.validation import check_finite, check_int_at_least
 
 __all__ = [
@@ -415,7 +417,7 @@ def safe_psi_intervals(A: Any, B: Any, omega: float, limits: RiskLimits) -> NDAr
     return np.where(empty[..., None], np.nan, np.stack([lo, hi], axis=-1))
 
 
-def set_risks(A0, A1, B0, B1, delta, half, omega: float, limits: RiskLimits):
+def set_risks(A0, A1, B0, B1, delta, half, omega, limits: RiskLimits):
     """Largest (ρ(R_s), ρ(R_β)) over a ground set at one direction of travel (arrays, broadcast):
     amplitudes between (A0, A1) and (B0, B1) (either order), travel ``delta`` (rad) from the
     centre azimuth known within ``half`` (rad). The vectorised twin of the checker's pose check
@@ -445,7 +447,7 @@ def set_risks(A0, A1, B0, B1, delta, half, omega: float, limits: RiskLimits):
     full = half >= _HALF_PI
     clo, wlo = np.where(full, -1.0, clo), np.where(full, -1.0, wlo)
     chi, whi = np.where(full, 1.0, chi), np.where(full, 1.0, whi)
-    ts, tb = math.tanh(limits.a3 * omega), math.tanh(limits.b3 * omega)
+    ts, tb = np.tanh(limits.a3 * np.asarray(omega, dtype=float)), np.tanh(limits.b3 * np.asarray(omega, dtype=float))
     rs = rb = -np.inf
     for a in (A0, A1):
         for c in (clo, chi):
@@ -456,6 +458,45 @@ def set_risks(A0, A1, B0, B1, delta, half, omega: float, limits: RiskLimits):
             beta = np.asarray(b) * c * tb + limits.b5
             rb = np.maximum(rb, np.asarray(slip_angle_risk_factor(beta, limits.beta_th)) + limits.bias_beta)
     return rs, rb
+
+
+def point_risks(slip_model: SlipModel, risk: RiskModel, unc: InputUncertainty | None, slope, delta, omega,
+                mass: float, slope_sigma=None):
+    """(ρ_u(R_s), ρ_u(R_β)) at points on planes of slope magnitude ``slope`` (rad), travelling
+    ``delta`` (rad) from the uphill azimuth at wheel speed ``omega`` (rad/s), arrays broadcast;
+    ``slope_sigma`` (rad) overrides the declared scalar slope sigma (a raster's value per point).
+    inf where the box's slopes leave the slip model's domain (as the checker's cell is then not
+    traversable).
+
+    The same box as the checker's: amplitudes over the widened slope range and the factors, the
+    heading known within k σ_δ (every heading where the slope range reaches level), evaluated
+    exactly over it (:func:`ompl_slip.riskmap.set_risks`). With ``unc`` None it is Eqs. 3-4 and
+    11-13 at the point."""
+    slope = np.asarray(slope, dtype=float)
+    delta = np.asarray(delta, dtype=float)
+    omega = np.abs(np.asarray(omega, dtype=float))
+    k_m = mass / slip_model.reference_mass
+    if unc is None:
+        A, B = slip_amplitudes(slope, slip_model.a, slip_model.b, k_m)
+        return set_risks(A, A, B, B, delta, np.zeros_like(delta), omega, risk_limits(slip_model, risk))
+    k = box_width(risk.alpha)
+    sg = k * (math.radians(unc.slope) if slope_sigma is None else np.asarray(slope_sigma, dtype=float))
+    lo = slope - sg
+    hi = slope + sg
+    flip = lo < 0.0
+    lo = np.maximum(lo, 0.0)
+    half = np.where(flip, math.pi, np.minimum(k * math.radians(unc.heading), math.pi))
+    (fa0, fa1), (fb0, fb1) = amplitude_factors(unc, k, slip_model)
+    A0, B0 = slip_amplitudes(lo, slip_model.a, slip_model.b, k_m)
+    A1, B1 = slip_amplitudes(hi, slip_model.a, slip_model.b, k_m)
+    amps = [np.minimum.reduce([A0 * fa0, A0 * fa1, A1 * fa0, A1 * fa1]),
+            np.maximum.reduce([A0 * fa0, A0 * fa1, A1 * fa0, A1 * fa1]),
+            np.minimum.reduce([B0 * fb0, B0 * fb1, B1 * fb0, B1 * fb1]),
+            np.maximum.reduce([B0 * fb0, B0 * fb1, B1 * fb0, B1 * fb1])]
+    _, eff = effective_models(unc, slip_model, risk, mass)
+    rs, rb = set_risks(*amps, delta, half, omega, risk_limits(slip_model, eff))
+    beyond = hi > slip_model.max_slope     # the box leaves the model's domain: not traversable
+    return np.where(beyond, np.inf, rs), np.where(beyond, np.inf, rb)
 
 
 def _window_psi(lo: NDArray[np.float64], hi: NDArray[np.float64]):
@@ -766,7 +807,7 @@ def checked_models(terrain, rover, slip_model, risk) -> tuple[Rover, SlipModel, 
 
 def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipModel | None" = None,
              risk: "RiskModel | None" = None, *, speed: "float | None" = None,
-             n_headings: int = 72) -> RiskMap:
+             n_headings: int = 72, uncertainty: Any = None) -> RiskMap:
     """Top safe speed, best heading and safe headings at ``speed`` for every cell of a terrain.
 
     Parameters
@@ -782,6 +823,9 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
         Speed of the safe-heading fraction and bands, in [0, rover.max_speed]. Default: max_speed.
     n_headings : int
         Size of the heading grid of ``safe_headings`` (>= 1).
+    uncertainty : InputUncertainty, optional
+        Declared input errors: the map is what is safe for every input in their box
+        (:mod:`ompl_slip.uncertainty`: the widened ground sets, the amplitudes at their largest).
 
     Returns
     -------
@@ -793,6 +837,7 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
         An argument of the wrong type, ``speed`` outside [0, max_speed], ``n_headings`` < 1.
     """
     rover, slip_model, risk = checked_models(terrain, rover, slip_model, risk)
+    terrain, slip_model, risk = uncertain_inputs(terrain, rover, slip_model, risk, uncertainty)
     v_max = rover.max_speed
     if speed is None:
         speed = v_max

@@ -279,9 +279,11 @@ def _slip_at(terrain: Terrain, model: SlipModel, rover: Rover, x: float, y: floa
 
 
 def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskModel, samples: dict,
-             controls) -> Trajectory:
+             controls, uncertainty=None) -> Trajectory:
     """Slip and risk at every sample of :func:`simulate`, on the terrain's source surface
-    (:meth:`Terrain.source_slope`)."""
+    (:meth:`Terrain.source_slope`). With declared input errors (an
+    :class:`~ompl_slip.uncertainty.InputUncertainty`) the risks are the box's on the source plane
+    under each sample (:func:`ompl_slip.riskmap.point_risks`); the slips stay nominal."""
     controls = np.asarray(controls, dtype=float).reshape(-1, 2)
     seg = samples["segment"]
     wl = controls[seg, 0] if seg.size else np.empty(0)
@@ -302,9 +304,18 @@ def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskMo
         beta[ok] = b_ok
     rho_s = np.full(x.shape, np.inf)
     rho_b = np.full(x.shape, np.inf)
-    if ok.any():
+    if ok.any() and uncertainty is None:
         rho_s[ok] = risk.slip_ratio_risk(s[ok])
         rho_b[ok] = risk.slip_angle_risk(beta[ok])
+    elif ok.any():
+        from ompl_slip.riskmap import point_risks
+
+        sigma = None
+        if np.ndim(uncertainty.slope):   # the raster's value in the cell under each sample
+            i, j = terrain.cell_index(x[ok], y[ok])
+            sigma = uncertainty.slope_raster(terrain.shape)[i, j]
+        rho_s[ok], rho_b[ok] = point_risks(slip_model, risk, uncertainty, gm[ok], travel[ok] - az[ok], omega[ok],
+                                           rover.mass, slope_sigma=sigma)
     z = np.asarray(terrain.height(x, y), dtype=float)
     return Trajectory(
         t=samples["t"], x=x, y=y, z=z, yaw=yaw, omega_l=wl, omega_r=wr, v=v,

@@ -92,6 +92,70 @@ def add_model_args(p: argparse.ArgumentParser, *, propagator: bool, mass_require
                        help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
 
 
+def add_uncertainty_args(p: argparse.ArgumentParser) -> None:
+    """The declared input errors (:mod:`ompl_slip.uncertainty`); none given: exact inputs."""
+    g = p.add_argument_group("input errors", "standard deviations of the slip model's inputs "
+                             "(the risk's CVaR is taken over them; docs/uncertainty.md)")
+    g.add_argument("--slope-sigma", type=float, default=None, metavar="DEG", help="slope error [deg]")
+    g.add_argument("--dem-error", type=float, default=None, metavar="M",
+                   help="vertical error of the terrain's heights [m]: a slope error of atan(err / (sqrt(2) "
+                        "cell size)) (instead of --slope-sigma)")
+    g.add_argument("--slope-sigma-raster", type=Path, default=None, metavar="FILE.npy",
+                   help="slope error per raster cell [deg] (.npy of the terrain's raster shape; instead of "
+                        "--slope-sigma)")
+    g.add_argument("--heading-sigma", type=float, default=None, metavar="DEG",
+                   help="error of the heading relative to the slope [deg]")
+    g.add_argument("--mass-sigma", type=float, default=None, metavar="KG", help="mass error [kg]")
+    g.add_argument("--speed-sigma", type=float, default=None, metavar="FRACTION",
+                   help="wheel-speed tracking error relative to the command (0.05 = 5 %%)")
+
+
+def load_uncertainty(args: argparse.Namespace, terrain):
+    """The :class:`~ompl_slip.uncertainty.InputUncertainty` of the input-error options, or None."""
+    import numpy as np
+
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.terrain_io import one_line
+    from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
+
+    slopes = [f for f, v in (("--slope-sigma", args.slope_sigma), ("--dem-error", args.dem_error),
+                              ("--slope-sigma-raster", args.slope_sigma_raster)) if v is not None]
+    if len(slopes) > 1:
+        raise ParameterError(f"give one of {', '.join(slopes)} (each sets the slope error)")
+    others = {}
+    for name, flag in (("heading", "--heading-sigma"), ("mass", "--mass-sigma"), ("speed", "--speed-sigma")):
+        value = getattr(args, flag[2:].replace("-", "_"))
+        if value is not None:
+            others[name] = _flag_sigma(flag, value)
+    if args.dem_error is not None:
+        unc = InputUncertainty.from_dem_error(_flag_sigma("--dem-error", args.dem_error), terrain.cell_size, **others)
+    elif args.slope_sigma_raster is not None:
+        path = args.slope_sigma_raster
+        try:
+            raster = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise ParameterError(f"--slope-sigma-raster {path}: not a readable .npy array ({one_line(exc)})") from None
+        try:
+            unc = InputUncertainty(slope=raster, **others)
+            unc.slope_raster(terrain.shape)
+        except ParameterError as exc:
+            raise ParameterError(f"--slope-sigma-raster {path}: {exc}") from None
+    else:
+        slope = 0.0 if args.slope_sigma is None else _flag_sigma("--slope-sigma", args.slope_sigma)
+        unc = InputUncertainty(slope=slope, **others)
+    return as_uncertainty(unc)
+
+
+def _flag_sigma(flag: str, value: float) -> float:
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.validation import check_finite
+
+    v = check_finite(flag, value)
+    if v < 0.0:
+        raise ParameterError(f"{flag} must be >= 0 (a standard deviation), got {value!r}")
+    return v
+
+
 def add_wheel_radius_arg(p: argparse.ArgumentParser, what: str) -> None:
     """--wheel-radius [m], which converts a speed to a wheel angular speed ``what`` for."""
     p.add_argument("--wheel-radius", type=float, default=None, metavar="M",
@@ -115,7 +179,7 @@ def load_models(args: argparse.Namespace):
 
 
 #: Input options whose files an output may not replace (the commands that have them).
-INPUT_OPTIONS = ("--terrain", "--slip-model")
+INPUT_OPTIONS = ("--terrain", "--slip-model", "--slope-sigma-raster")
 
 
 def figure_extensions() -> tuple[str, ...]:
@@ -197,8 +261,9 @@ def load_problem(args: argparse.Namespace):
             raise ParameterError(f"--map-coordinates: --start/--goal: {exc} (x, y in the file's CRS: "
                                  f"longitude, latitude for a geographic DEM)") from None
         start, goal = (float(xs[0]), float(ys[0]), start[2]), (float(xs[1]), float(ys[1]))
+    uncertainty = load_uncertainty(args, terrain) if hasattr(args, "slope_sigma") else None
     return Problem(terrain, (start[0], start[1], yaw), goal, tolerance, rover=rover,
-                   slip_model=slip_model, risk=risk, propagator=args.propagator)
+                   slip_model=slip_model, risk=risk, propagator=args.propagator, uncertainty=uncertainty)
 
 
 def load_terrain(args: argparse.Namespace, scenario=None):

@@ -7,8 +7,8 @@ import math
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_outputs,
-                                  figure_extensions, load_problem, print_json, save_figure)
+from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, add_uncertainty_args,
+                                  check_outputs, figure_extensions, load_problem, print_json, save_figure)
 
 
 #: Files ``plan --output`` writes, by extension.
@@ -18,6 +18,7 @@ PLAN_OUTPUTS = (".json", ".csv", ".geojson")
 def configure(p: argparse.ArgumentParser) -> None:
     add_terrain_args(p, scenario=True)
     add_model_args(p, propagator=True)
+    add_uncertainty_args(p)
     p.add_argument("--planner", default="RRT", metavar="NAME",
                    help="planner name of the registry (default RRT, the paper's Algorithm 1; an unknown "
                         "name lists the valid ones)")
@@ -76,10 +77,7 @@ def run(args: argparse.Namespace) -> int:
                              f"{terrain.source} has none: write .json or .csv")
     if args.optimize > 0.0:
         # the report needs the bound anyway: computed first, it also aims the optimiser
-        from ompl_slip.lower_bound import lower_bound
-
-        lower_bound(terrain, start, goal, problem.goal_tolerance, rover=rover, slip_model=problem.slip_model,
-                    risk=risk, motion=problem.propagator)
+        problem.lower_bound()
     result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed, optimize=args.optimize)
     has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
     ver = result.verify() if has_path else None

@@ -6,13 +6,15 @@ import argparse
 import math
 from pathlib import Path
 
-from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, check_outputs, figure_extensions,
-                                  load_models, load_terrain, print_json, save_figure)
+from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, add_uncertainty_args, check_outputs,
+                                  figure_extensions, load_models, load_terrain, load_uncertainty, print_json,
+                                  save_figure)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
     add_terrain_args(p, scenario=False)
     add_model_args(p, propagator=False)
+    add_uncertainty_args(p)
     p.add_argument("--speed", type=float, default=None, metavar="M/S",
                    help="speed of the safe-heading fraction [m/s], 0..0.3 (default 0.3, the top "
                         "speed)")
@@ -40,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     check_outputs(args, {"--output": (args.output, (".npz",)),
                          "--plot": (args.plot, figure_extensions() if args.plot else None)})
     terrain = load_terrain(args)
-    rm = risk_map(terrain, rover, model, risk, speed=speed)
+    rm = risk_map(terrain, rover, model, risk, speed=speed, uncertainty=load_uncertainty(args, terrain))
     if args.output is not None:
         rm.save(args.output)
     if args.plot is not None:

@@ -314,3 +314,44 @@ def test_record_margin_widens_a_recorded_step_to_the_cells_nearby(slope15):
     *_, r5 = kernels.step(m5, cells, 10.0, 5.97, math.pi / 2, 1.7, 1.7, 0.01, (end.x, end.y, end.yaw))
     up, _ = t.point_risk(10.0, 6.05, math.pi / 2, 1.7)    # straight up the ramp at 0.29 m/s
     assert r0.bound_s < up and r5.bound_s == pytest.approx(up)
+
+
+@pytest.mark.parametrize("name", ["rotated_ramp", "rough"])
+def test_bound_covers_every_point_of_the_step_under_input_errors(name, request):
+    """Declared input errors widen each cell's ground set and amplitudes (ompl_slip.uncertainty):
+    random steps' bounds are >= the box's risk (point_risks) on the *source* plane at 200 points
+    along each step, on a ramp whose creases cross cells (rotated 30 deg) and on rough ground."""
+    from ompl_slip.synthetic import rotated_ramp
+    from ompl_slip.terrain import Terrain
+    from ompl_slip.uncertainty import InputUncertainty, table_inputs
+
+    terrain = Terrain.from_mesh(rotated_ramp(30.0), 0.1) if name == "rotated_ramp" else request.getfixturevalue(name)
+    rover, model, risk = Rover(omega_min=-0.5), SlipModel(), RiskModel()
+    unc = InputUncertainty(slope=1.5, heading=3.0, mass=8.0, speed=0.05)
+    sets, factors, bias_beta = table_inputs(terrain, model, risk, rover.mass, unc)
+    t = build_risk_table(
+        terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin, terrain.cell_size,
+        a=model.a, b=model.b, k_m=rover.mass / model.reference_mass, max_slope=model.max_slope,
+        s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
+        bias_s=risk.slip_ratio_bias, bias_beta=bias_beta, slope_sets=sets, amplitude_factors=factors)
+    m = kernels.model_for(t, bounds=terrain.bounds, wheel_radius=rover.wheel_radius, track=rover.track,
+                          step_size=STEP, max_length=rover.max_speed * STEP, slip_mode=False,
+                          nominal_speed=rover.max_speed, both=False, straight=TOL.straight_arc, zero=TOL.zero)
+    cells = memoryview(t.cells).cast("B").cast("d")
+    rng = np.random.default_rng(5)
+    x0, y0, x1, y1 = terrain.bounds
+    checked = 0
+    for _ in range(600):
+        pose = (rng.uniform(x0 + 1, x1 - 1), rng.uniform(y0 + 1, y1 - 1), rng.uniform(-math.pi, math.pi))
+        wl, wr = rng.uniform(rover.omega_min, rover.omega_max, 2)
+        *end, rec = kernels.step(m, cells, *pose, wl, wr, STEP)
+        if not math.isfinite(rec.bound_s):
+            continue
+        pts, _ = simulate(pose, [(wl, wr)], [STEP], rover, dt=STEP / 200)
+        tr = evaluate(terrain, rover, model, risk, pts, [(wl, wr)], unc)
+        es, eb = float(np.max(tr.rho_s)), float(np.max(tr.rho_beta))
+        assert es <= rec.bound_s + 1e-9 and eb <= rec.bound_beta + 1e-9, (pose, wl, wr, rec, es, eb)
+        exact = evaluate(terrain, rover, model, risk, pts, [(wl, wr)])
+        assert es >= float(np.max(exact.rho_s)) - 1e-12      # the box is never below the exact risk
+        checked += 1
+    assert checked > 300

@@ -69,7 +69,6 @@ from ompl import base as ob
 from ompl import tools as ot
 
 from ompl_slip.errors import OmplSlipError, OutputError, ParameterError, unknown_name
-from ompl_slip.lower_bound import lower_bound
 from ompl_slip.ompl.planning import seeding
 from ompl_slip.ompl.benchmark.log import BenchmarkLogError, check_log
 from ompl_slip.ompl.planning.solve import build_setup, ompl_log_level, solution_arrays
@@ -546,9 +545,7 @@ def _run(problem, names, *, runs, time_limit, memory_limit, seed, name, params, 
     """Build the problem and the Benchmark, run it, merge the slip quantities, save the log."""
     setup = build_setup(problem, seed)
     ss = setup.ss
-    bound = lower_bound(problem.terrain, problem.start, problem.goal, problem.goal_tolerance,
-                        rover=problem.rover, slip_model=problem.slip_model, risk=problem.risk,
-                        motion=problem.propagator).seconds
+    bound = problem.lower_bound().seconds
     bench = ot.Benchmark(ss, name)
     for key, value in params.items():
         pname, ptype = key.rsplit(" ", 1)

@@ -58,6 +58,7 @@ from ompl_slip.errors import ParameterError, PlanningError, UnrecordedStateError
 from ompl_slip.risk import RiskModel
 from ompl_slip.problem import DEFAULT_STEP_SIZE
 from ompl_slip.risk_table import RiskTable, build_risk_table
+from ompl_slip.uncertainty import InputUncertainty, as_uncertainty, table_inputs
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.step_check import Model, StepRecord, hot_path, kernels
@@ -139,6 +140,10 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         How far the rover may really be from the states a propagator the checker did not write
         plans (:meth:`record_step`; default :data:`RECORD_MARGIN`): each such step is checked
         over every cell within this distance of its arc and result. 0 for an exact integrator.
+    uncertainty : InputUncertainty, optional
+        Declared errors of the slope, heading, mass and wheel speed (:mod:`ompl_slip.uncertainty`):
+        each cell's ground set is widened by the box and the risk's CVaR covers them. Default:
+        exact inputs (the paper's check).
     """
 
     def __init__(self, si: Any, terrain: Terrain, rover: Rover | None = None,
@@ -146,7 +151,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
                  step_size: float | None = None, nominal_speed: float | None = None,
                  direction: str | None = None, propagator: str = "ideal", compiled: bool | None = None,
                  unrecorded: str | None = None, record_capacity: int = RECORD_CAPACITY,
-                 record_margin: float = RECORD_MARGIN) -> None:
+                 record_margin: float = RECORD_MARGIN, uncertainty: InputUncertainty | None = None) -> None:
         super().__init__(si)
         if not isinstance(terrain, Terrain):
             raise ParameterError(f"terrain must be an ompl_slip.Terrain, got {type(terrain).__name__}")
@@ -154,6 +159,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         self.rover = rover if rover is not None else Rover()
         self.slip_model = slip_model if slip_model is not None else SlipModel()
         self.risk_model = risk if risk is not None else RiskModel()
+        self.uncertainty = as_uncertainty(uncertainty)
         space = si.getStateSpace()
         self.bounds = _se2_bounds(space)
         if direction is None:
@@ -226,11 +232,13 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
 
     def _build_table(self) -> RiskTable:
         t, m, r = self.terrain, self.slip_model, self.risk_model
+        # under declared errors the box of ompl_slip.uncertainty; the nominal planes stay for propagation
+        sets, factors, bias_beta = table_inputs(t, m, r, self.rover.mass, self.uncertainty)
         return build_risk_table(
             t.slope_magnitude, t.uphill_azimuth, t.mask, t.origin, t.cell_size,
             a=m.a, b=m.b, k_m=self.rover.mass / m.reference_mass, max_slope=m.max_slope,
             s_th_up=r.s_th_up, s_th_low=r.s_th_low, beta_th=r.beta_th,
-            bias_s=r.slip_ratio_bias, bias_beta=r.slip_angle_bias, slope_sets=t.slope_sets,
+            bias_s=r.slip_ratio_bias, bias_beta=bias_beta, slope_sets=sets, amplitude_factors=factors,
         )
 
     def _model(self) -> Model:

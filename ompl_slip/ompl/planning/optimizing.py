@@ -100,13 +100,8 @@ def _cost_to_go(problem, budget: float):
     ``duration / bound`` finds it) or costs at most a quarter of the budget
     (:data:`BOUND_SECONDS_PER_CELL`); None otherwise (uniform shortcuts), and when no safe
     path exists."""
-    from ompl_slip.lower_bound import lower_bound
-
     ny, nx = problem.terrain.shape
-    args = (problem.terrain, problem.start, problem.goal, problem.goal_tolerance)
-    kw = dict(rover=problem.rover, slip_model=problem.slip_model, risk=problem.risk,
-              motion=problem.propagator)
-    bound = lower_bound(*args, **kw, cached_only=True)
+    bound = problem.lower_bound(cached_only=True)
     if bound is None and ny * nx * BOUND_SECONDS_PER_CELL <= 0.25 * budget:
-        bound = lower_bound(*args, **kw)
+        bound = problem.lower_bound()
     return bound.cost_to_go if bound is not None and bound.seconds < float("inf") else None

@@ -24,6 +24,7 @@ from ompl_slip.ompl.planners.speed_control import SpeedControl, speed_control_sp
 from ompl_slip.problem import Problem
 from ompl_slip.riskmap import risk_limits
 from ompl_slip.steering import heading_speed_cap
+from ompl_slip.uncertainty import effective_models, widened_terrain
 
 __all__ = ["BuildContext", "PositionGoal", "Setup", "build_setup", "path_arrays", "solution_arrays"]
 
@@ -151,17 +152,23 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
     si.setPropagationStepSize(options.step_size)
     si.setMinMaxControlDuration(options.min_control_steps, options.max_control_steps)
     checker = SlipRiskValidityChecker(si, terrain, rover, slip_model, problem.risk,
-                                      nominal_speed=options.nominal_speed, propagator=problem.propagator)
+                                      nominal_speed=options.nominal_speed, propagator=problem.propagator,
+                                      uncertainty=problem.uncertainty)
+    # the models the speed cap and the standstill check judge with (the box's, under declared errors)
+    cap_terrain, cap_model, cap_risk = problem.terrain, slip_model, problem.risk
+    if problem.uncertainty is not None:
+        cap_terrain = widened_terrain(problem.terrain, problem.uncertainty, problem.risk.alpha)
+        cap_model, cap_risk = effective_models(problem.uncertainty, slip_model, problem.risk, rover.mass)
     ss.setStateValidityChecker(checker)
     speed = None
     if options.control == "safe_speed":
-        speed = SpeedControl(rover, heading_speed_cap(problem.terrain, rover, problem.slip_model, problem.risk),
+        speed = SpeedControl(rover, heading_speed_cap(cap_terrain, rover, cap_model, cap_risk),
                              checker.propagate, options.speed_fraction_low)
     ss.setStatePropagator(checker.propagate if speed is None else speed.propagate)
 
     # the start: standing still; refuse a start that is unsafe already
-    if not risk_limits(slip_model, problem.risk).standstill_safe:    # the same on every slope: say so
-        rs, rb = problem.risk.risks(slip_model.a[4], slip_model.b[4])
+    if not risk_limits(slip_model, cap_risk).standstill_safe:    # the same on every slope: say so
+        rs, rb = cap_risk.risks(slip_model.a[4], slip_model.b[4])
         raise PlanningError(f"standing still is unsafe everywhere with these models, so the start is "
                             f"already unsafe standing still: rho(R_s) = {rs:.3f}, rho(R_beta) = {rb:.3f} at "
                             f"s = a5 = {slip_model.a[4]:g}, beta = b5 = {slip_model.b[4]:g} (both must be "

@@ -1,0 +1,121 @@
+"""`ompl-slip plan` with input errors and `ompl-slip robustness`, in-process through main()."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ompl_slip.cli import COMMANDS, main
+
+
+def _run(capsys, argv):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _usage_error(code, err, message):
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ompl-slip: error: "), err
+    assert message in lines[0] and "Traceback" not in err
+
+
+@pytest.fixture(scope="module")
+def plans(tmp_path_factory):
+    """A nominal and an aware plan of slope15 (seeded), written by `ompl-slip plan`."""
+    d = tmp_path_factory.mktemp("robust")
+    nominal, aware = d / "nominal.json", d / "aware.json"
+    assert main(["plan", "--scenario", "slope15", "--seed", "3", "-o", str(nominal)]) == 0
+    assert main(["plan", "--scenario", "slope15", "--seed", "3", "--slope-sigma", "2", "--mass-sigma", "10",
+                 "-o", str(aware)]) == 0
+    return nominal, aware
+
+
+def test_registered():
+    assert "robustness" in COMMANDS
+
+
+def test_plan_file_records_the_declared_errors(plans):
+    nominal, aware = (json.loads(p.read_text()) for p in plans)
+    assert "uncertainty" not in nominal
+    assert aware["uncertainty"] == {"slope_deg": 2.0, "heading_deg": 0.0, "mass_kg": 10.0, "speed_relative": 0.0}
+    assert aware["verification"]["passed"]
+    assert aware["duration_lower_bound_s"] > nominal["duration_lower_bound_s"]
+
+
+def test_robustness_nominal_vs_aware(plans, capsys, tmp_path):
+    nominal, aware = plans
+    out_file = tmp_path / "r.json"
+    code, out, err = _run(capsys, ["robustness", str(nominal), "--scenario", "slope15", "--slope-sigma", "2",
+                                   "--mass-sigma", "10", "--runs", "400", "--json"])
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["runs"] == 400 and not doc["cvar_below_one"] and doc["exceed_runs"] > 0.5
+    code, out, err = _run(capsys, ["robustness", str(aware), "--scenario", "slope15", "--slope-sigma", "2",
+                                   "--mass-sigma", "10", "--runs", "400", "-o", str(out_file)])
+    assert code == 0, err
+    assert "below 1 within Monte-Carlo error" in out
+    saved = json.loads(out_file.read_text())
+    assert saved["cvar_below_one"] and len(saved["cvar_s"]) == saved["n_samples"]
+    assert max(max(saved["cvar_s"]), max(saved["cvar_beta"])) == pytest.approx(saved["max_cvar"])
+
+
+def test_robustness_needs_declared_errors(plans, capsys):
+    code, _, err = _run(capsys, ["robustness", str(plans[0]), "--scenario", "slope15"])
+    _usage_error(code, err, "declare the world's input errors")
+
+
+def test_robustness_bad_plan_file_and_output_over_input(plans, capsys, tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    code, _, err = _run(capsys, ["robustness", str(bad), "--scenario", "slope15", "--slope-sigma", "2"])
+    _usage_error(code, err, "not a readable plan file")
+    bad.write_text(json.dumps({"format": "something-else"}))
+    code, _, err = _run(capsys, ["robustness", str(bad), "--scenario", "slope15", "--slope-sigma", "2"])
+    _usage_error(code, err, "not a plan file")
+    before = plans[0].read_bytes()
+    code, _, err = _run(capsys, ["robustness", str(plans[0]), "--scenario", "slope15", "--slope-sigma", "2",
+                                 "-o", str(plans[0])])
+    assert code == 2 and "Traceback" not in err
+    assert plans[0].read_bytes() == before
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--slope-sigma", "-1"], "--slope-sigma must be >= 0"),
+    (["--heading-sigma", "nan"], "--heading-sigma must be a finite"),
+    (["--slope-sigma", "1", "--dem-error", "0.1"], "give one of --slope-sigma, --dem-error"),
+    (["--speed-sigma", "inf"], "--speed-sigma must be a finite"),
+])
+def test_plan_bad_sigmas_write_nothing(argv, message, capsys, tmp_path):
+    out_file = tmp_path / "p.json"
+    code, _, err = _run(capsys, ["plan", "--scenario", "slope15", *argv, "-o", str(out_file)])
+    _usage_error(code, err, message)
+    assert not out_file.exists()
+
+
+def test_plan_slope_sigma_raster_of_the_wrong_shape(capsys, tmp_path):
+    raster = tmp_path / "sigma.npy"
+    np.save(raster, np.ones((3, 4)))
+    code, _, err = _run(capsys, ["plan", "--scenario", "slope15", "--slope-sigma-raster", str(raster)])
+    _usage_error(code, err, "shape (3, 4)")
+    raster.write_bytes(b"not an array")
+    code, _, err = _run(capsys, ["plan", "--scenario", "slope15", "--slope-sigma-raster", str(raster)])
+    _usage_error(code, err, "not a readable .npy array")
+
+
+def test_riskmap_with_errors_is_slower(capsys, tmp_path):
+    dem = tmp_path / "ramp.npy"
+    c = (np.arange(20) + 0.5) * 0.5
+    np.save(dem, np.tile((np.clip(c - 3.0, 0.0, 4.0) * 0.2679)[:, None], (1, 20)))
+    base = ["riskmap", "--terrain", str(dem), "--cell-size", "0.5", "--json"]
+    code, out, err = _run(capsys, base)
+    assert code == 0, err
+    exact = json.loads(out)
+    code, out, err = _run(capsys, base + ["--dem-error", "0.02", "--mass-sigma", "10"])
+    assert code == 0, err
+    aware = json.loads(out)
+    key = next(k for k in exact if "speed" in k and isinstance(exact[k], (int, float)))
+    assert aware[key] <= exact[key]
