@@ -38,7 +38,7 @@ from ompl_slip.risk import slip_angle_risk_factor, slip_ratio_risk_factor
 from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
 from ompl_slip.validation import check_int_at_least, check_positive, check_seed
 
-__all__ = ["DEFAULT_CORRELATION_LENGTH", "DEFAULT_RUNS", "Robustness", "robustness"]
+__all__ = ["DEFAULT_CORRELATION_LENGTH", "DEFAULT_RUNS", "Robustness", "point_cvar", "realised_factors", "robustness"]
 
 #: Correlation length of the slope error field (m): "correlated over about a metre".
 DEFAULT_CORRELATION_LENGTH = 1.0
@@ -114,6 +114,37 @@ class Robustness:
         return doc
 
 
+def realised_factors(model, risk, slope, delta, omega, mass, noise):
+    """Realised (R_s, R_β): Eqs. 3-4 and 11-12 at true inputs (signed-magnitude ``slope`` along the
+    uphill azimuth and travel ``delta`` from it, rad; wheel speed ``omega``, rad/s; ``mass``, kg;
+    arrays broadcast) plus Eq. 13's model error, ``sigma * noise`` (standard normal draws)."""
+    a, b = model.a, model.b
+    c = np.cos(delta)
+    w = np.where(c >= 0.0, np.abs(np.sin(delta)), -np.abs(np.sin(delta)))
+    k_m = mass / model.reference_mass
+    om = np.abs(omega)
+    s = a[0] * np.tan(a[1] * slope) * c * np.tanh(a[2] * om) * np.exp(-a[3] * k_m) + a[4]
+    beta = b[0] * np.tan(b[1] * slope) * w * np.tanh(b[2] * om) * np.exp(-b[3] * k_m) + b[4]
+    return (slip_ratio_risk_factor(s, risk.s_th_up, risk.s_th_low) + risk.sigma_s * noise,
+            slip_angle_risk_factor(beta, risk.beta_th) + risk.sigma_beta * noise)
+
+
+def point_cvar(model, risk, uncertainty: InputUncertainty, slope: float, delta: float, omega: float, mass: float,
+               draws: np.ndarray) -> tuple[float, float]:
+    """Monte-Carlo CVaR at ``risk.alpha`` of the realised (R_s, R_β) at one point on a plane: the
+    inputs drawn from the declared errors (``draws``: (5, n) standard normals for slope, heading,
+    speed, mass and the model error; slopes clipped to the model's domain, masses to > 0). What the
+    package's box (:func:`ompl_slip.riskmap.point_risks`) is checked against."""
+    u = uncertainty
+    g = np.clip(slope + math.radians(u.slope) * draws[0], -model.max_slope, model.max_slope)
+    d = delta + math.radians(u.heading) * draws[1]
+    om = omega * (1.0 + u.speed * draws[2])
+    m = np.clip(mass + u.mass * draws[3], 1e-9, None)
+    rs, rb = realised_factors(model, risk, g, d, om, m, draws[4])
+    i = int(risk.alpha * draws.shape[1])
+    return float(np.sort(rs)[i:].mean()), float(np.sort(rb)[i:].mean())
+
+
 def _unit_field(rng: np.random.Generator, xy: np.ndarray, length: float, runs: int) -> np.ndarray:
     """(runs, n) draws of a unit-variance Gaussian field with correlation exp(-d²/(2 L²)) at points."""
     h = length / 4.0
@@ -186,7 +217,6 @@ def robustness(problem, states: Any, controls: Any, durations: Any, uncertainty:
     step = step - step.min()
     n_steps = int(step.max(initial=0)) + 1
     rng = np.random.default_rng(seed)
-    a, b = model.a, model.b
     m0, gmax = model.reference_mass, model.max_slope
     xy = np.stack([x, y], axis=1)
     cols_s, cols_b, counts = [], [], [0, 0, 0]
@@ -201,13 +231,7 @@ def robustness(problem, states: Any, controls: Any, durations: Any, uncertainty:
         delta = travel + head - np.where(flip, az + math.pi, az)
         speed = omega * (1.0 + unc.speed * rng.standard_normal((r, n_steps))[:, step])
         mass = np.clip(rover.mass + unc.mass * rng.standard_normal((r, 1)), 1e-9 * m0, model.max_mass_ratio * m0)
-        c = np.cos(delta)
-        w = np.where(c >= 0.0, np.abs(np.sin(delta)), -np.abs(np.sin(delta)))
-        k_m = mass / m0
-        s = a[0] * np.tan(a[1] * g) * c * np.tanh(a[2] * np.abs(speed)) * np.exp(-a[3] * k_m) + a[4]
-        beta = b[0] * np.tan(b[1] * g) * w * np.tanh(b[2] * np.abs(speed)) * np.exp(-b[3] * k_m) + b[4]
-        rs = slip_ratio_risk_factor(s, risk.s_th_up, risk.s_th_low) + risk.sigma_s * rng.standard_normal((r, n))
-        rb = slip_angle_risk_factor(beta, risk.beta_th) + risk.sigma_beta * rng.standard_normal((r, n))
+        rs, rb = realised_factors(model, risk, g, delta, speed, mass, rng.standard_normal((r, n)))
         over = (rs > 1.0) | (rb > 1.0)
         counts[0] += int(over.sum())
         counts[1] += int(over.any(axis=1).sum())

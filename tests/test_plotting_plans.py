@@ -197,3 +197,14 @@ def test_a_terrain_in_map_coordinates_is_labelled_from_its_origin():
     assert 2 <= len(xs) <= 6 and all(len(t) <= 4 for t in xs), xs      # 0 .. 200 m, not 500000 ..
     ax = plot_terrain(Terrain(np.zeros((40, 40)), 0.5))["ax"]
     assert ax.get_xlabel() == "x [m]"
+
+
+def test_robustness_tradeoff_plots_each_kind():
+    from ompl_slip.plotting import plot_robustness_tradeoff
+
+    pts = [{"alpha": 0.7, "slope_sigma": 2.0, "kind": "nominal", "duration_median_s": 200.0, "exceed_runs_median": 0.8},
+           {"alpha": 0.7, "slope_sigma": 2.0, "kind": "aware", "duration_median_s": 450.0, "exceed_runs_median": 0.1},
+           {"alpha": 0.9, "slope_sigma": 2.0, "kind": "aware", "duration_median_s": None, "exceed_runs_median": None}]
+    out = plot_robustness_tradeoff(pts)
+    assert out["artists"]["nominal"].get_offsets().tolist() == [[80.0, 200.0]]
+    assert out["artists"]["aware"].get_offsets().tolist() == [[10.0, 450.0]]   # the unsolved point is left out

@@ -14,6 +14,7 @@ from ompl_slip.lower_bound import lower_bound
 from ompl_slip.risk_table import slip_amplitudes
 from ompl_slip.riskmap import risk_map
 from ompl_slip.riskmap import point_risks
+from ompl_slip.robustness import point_cvar
 from ompl_slip.uncertainty import (InputUncertainty, amplitude_factors, as_uncertainty, box_width, fold_bias,
                                    widened_sets)
 
@@ -84,24 +85,6 @@ def test_widened_sets_flip_a_near_level_cell_to_every_azimuth():
 # ---------------------------------------------------------------- the risk against Monte Carlo
 
 
-def _monte_carlo(gamma, delta, omega, mass, unc, risk, z):
-    """CVaR at risk.alpha of the realised R_s, R_beta over the draws z (5, n): inputs drawn from
-    the declared errors (slopes clipped to the model's domain), plus Eq. 13's model error."""
-    a, b = MODEL.a, MODEL.b
-    g = np.clip(gamma + math.radians(unc.slope) * z[0], -MODEL.max_slope, MODEL.max_slope)
-    d = delta + math.radians(unc.heading) * z[1]
-    om = np.abs(omega * (1.0 + unc.speed * z[2]))
-    k = np.clip(mass + unc.mass * z[3], 1e-9, None) / MODEL.reference_mass
-    c = np.cos(d)
-    w = np.where(c >= 0.0, np.abs(np.sin(d)), -np.abs(np.sin(d)))
-    s = a[0] * np.tan(a[1] * g) * c * np.tanh(a[2] * om) * np.exp(-a[3] * k) + a[4]
-    beta = b[0] * np.tan(b[1] * g) * w * np.tanh(b[2] * om) * np.exp(-b[3] * k) + b[4]
-    rs = np.where(s >= 0.0, s / risk.s_th_up, -s / risk.s_th_low) + risk.sigma_s * z[4]
-    rb = np.abs(beta) / risk.beta_th + risk.sigma_beta * z[4]
-    i = int(risk.alpha * z.shape[1])
-    return np.sort(rs)[i:].mean(), np.sort(rb)[i:].mean()
-
-
 SIGMAS = [InputUncertainty(slope=2.0), InputUncertainty(heading=5.0), InputUncertainty(mass=10.0),
           InputUncertainty(speed=0.1), InputUncertainty(3.0, 5.0, 20.0, 0.1)]
 
@@ -123,7 +106,7 @@ def test_box_risk_is_never_below_a_monte_carlo_cvar(alpha, unc):
                     ps, pb = point_risks(MODEL, risk, unc, g, delta, omega, mass)
                     if not math.isfinite(ps):
                         continue
-                    ms, mb = _monte_carlo(g, delta, omega, mass, unc, risk, z)
+                    ms, mb = point_cvar(MODEL, risk, unc, g, delta, omega, mass, z)
                     worst = max(worst, ms - float(ps), mb - float(pb))
     assert worst <= 0.01
 
@@ -135,7 +118,7 @@ def test_fold_on_the_fall_line_needs_its_allowance():
     risk = RiskModel(alpha=0.1, sigma_s=0.0, sigma_beta=0.0)
     z = np.random.default_rng(1).standard_normal((5, 200_000))
     g, delta, omega, mass = math.radians(18.0), math.pi, 2.0, 80.0
-    _, mb = _monte_carlo(g, delta, omega, mass, unc, risk, z)
+    _, mb = point_cvar(MODEL, risk, unc, g, delta, omega, mass, z)
     _, pb = point_risks(MODEL, risk, unc, g, delta, omega, mass)
     extra = fold_bias(unc, box_width(0.1), MODEL, mass, risk.beta_th)
     assert extra > 0.0
