@@ -9,7 +9,7 @@ world from the declared errors (:class:`~ompl_slip.uncertainty.InputUncertainty`
   and a Gaussian correlation exp(-d² / (2 L²)) of length ``correlation_length`` L (default 1 m):
   white noise on a grid of spacing L / 4 over the path, smoothed by a Gaussian of L / √2 and
   rescaled to unit variance, read bilinearly at the samples;
-- one mass for the run;
+- one mass for the run (and, with ``slip_scale``/``angle_scale``, one soil: a1, b1 scaled);
 - a heading error and a relative wheel-speed error per propagation step (held over the step);
 - the model error of Eq. 13 on each risk factor at each sample, N(0, σ²).
 
@@ -145,6 +145,15 @@ def point_cvar(model, risk, uncertainty: InputUncertainty, slope: float, delta: 
     return float(np.sort(rs)[i:].mean()), float(np.sort(rb)[i:].mean())
 
 
+class _Scaled:
+    """A slip model's parameters with a1, b1 scaled per run (arrays broadcast in realised_factors)."""
+
+    def __init__(self, model, fa, fb):
+        self.a = (model.a[0] * fa,) + tuple(model.a[1:])
+        self.b = (model.b[0] * fb,) + tuple(model.b[1:])
+        self.reference_mass = model.reference_mass
+
+
 def _unit_field(rng: np.random.Generator, xy: np.ndarray, length: float, runs: int) -> np.ndarray:
     """(runs, n) draws of a unit-variance Gaussian field with correlation exp(-d²/(2 L²)) at points."""
     h = length / 4.0
@@ -231,7 +240,11 @@ def robustness(problem, states: Any, controls: Any, durations: Any, uncertainty:
         delta = travel + head - np.where(flip, az + math.pi, az)
         speed = omega * (1.0 + unc.speed * rng.standard_normal((r, n_steps))[:, step])
         mass = np.clip(rover.mass + unc.mass * rng.standard_normal((r, 1)), 1e-9 * m0, model.max_mass_ratio * m0)
-        rs, rb = realised_factors(model, risk, g, delta, speed, mass, rng.standard_normal((r, n)))
+        world = model
+        if unc.slip_scale or unc.angle_scale:     # one soil per run: the amplitudes scaled
+            world = _Scaled(model, 1.0 + unc.slip_scale * rng.standard_normal((r, 1)),
+                            1.0 + unc.angle_scale * rng.standard_normal((r, 1)))
+        rs, rb = realised_factors(world, risk, g, delta, speed, mass, rng.standard_normal((r, n)))
         over = (rs > 1.0) | (rb > 1.0)
         counts[0] += int(over.sum())
         counts[1] += int(over.any(axis=1).sum())

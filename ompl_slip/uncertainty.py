@@ -11,7 +11,9 @@ a fixed model error σ; the inputs themselves are exact. Here each input has a d
 - the direction of travel relative to the uphill azimuth δ (deg: the heading estimate's error and
   the DEM's azimuth error together);
 - the total mass m (kg: a load cell's or a manifest's error);
-- the wheel angular speed ω (relative: a controller's tracking error, ω' = ω (1 + e)).
+- the wheel angular speed ω (relative: a controller's tracking error, ω' = ω (1 + e));
+- and, for a model that is itself uncertain (:mod:`ompl_slip.online_estimator`), the slip
+  amplitudes a1 and b1 (relative: a1' = a1 (1 + e), the soil's looseness).
 
 The realised risk factor is R(γ', δ', ω', m') + ε, ε ~ N(0, σ²) the paper's model error, and the
 constraint is its CVaR at level α below 1.
@@ -115,12 +117,17 @@ class InputUncertainty:
         Of the rover's total mass.
     speed : float, 1
         Of the wheel angular speed, relative to the commanded one (0.05 = 5 %).
+    slip_scale, angle_scale : float, 1
+        Of the slip model's amplitudes a1 and b1, relative (0.3 = 30 %): a model whose soil is not
+        known exactly (an online estimate's standard errors).
     """
 
     slope: Any = 0.0
     heading: float = 0.0
     mass: float = 0.0
     speed: float = 0.0
+    slip_scale: float = 0.0
+    angle_scale: float = 0.0
 
     def __post_init__(self) -> None:
         put = object.__setattr__
@@ -141,6 +148,8 @@ class InputUncertainty:
         put(self, "heading", _sigma("heading sigma (deg)", self.heading))
         put(self, "mass", _sigma("mass sigma (kg)", self.mass))
         put(self, "speed", _sigma("speed sigma (relative)", self.speed))
+        put(self, "slip_scale", _sigma("slip_scale (relative sigma of a1)", self.slip_scale))
+        put(self, "angle_scale", _sigma("angle_scale (relative sigma of b1)", self.angle_scale))
 
     @classmethod
     def from_dem_error(cls, vertical_error: float, post_spacing: float, **others: float) -> "InputUncertainty":
@@ -157,7 +166,8 @@ class InputUncertainty:
     def declared(self) -> bool:
         """Any error declared (a zero raster counts as none)."""
         slope = np.nanmax(self.slope, initial=0.0) if np.ndim(self.slope) else self.slope
-        return bool(slope > 0.0 or self.heading > 0.0 or self.mass > 0.0 or self.speed > 0.0)
+        return bool(slope > 0.0 or self.heading > 0.0 or self.mass > 0.0 or self.speed > 0.0
+                    or self.slip_scale > 0.0 or self.angle_scale > 0.0)
 
     def key(self) -> tuple:
         """A hashable identity (the raster by its SHA-256)."""
@@ -165,7 +175,7 @@ class InputUncertainty:
             slope = ("raster", self.slope.shape, hashlib.sha256(np.ascontiguousarray(self.slope).tobytes()).hexdigest())
         else:
             slope = self.slope
-        return (slope, self.heading, self.mass, self.speed)
+        return (slope, self.heading, self.mass, self.speed, self.slip_scale, self.angle_scale)
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, InputUncertainty) and self.key() == other.key()
@@ -187,7 +197,10 @@ class InputUncertainty:
         slope: Any = self.slope
         if np.ndim(slope):
             slope = {"raster_shape": list(slope.shape), "max_deg": float(np.nanmax(slope, initial=0.0))}
-        return {"slope_deg": slope, "heading_deg": self.heading, "mass_kg": self.mass, "speed_relative": self.speed}
+        doc = {"slope_deg": slope, "heading_deg": self.heading, "mass_kg": self.mass, "speed_relative": self.speed}
+        if self.slip_scale or self.angle_scale:
+            doc.update(slip_scale=self.slip_scale, angle_scale=self.angle_scale)
+        return doc
 
     def outside_validated(self, alpha: float) -> list[str]:
         """What lies beyond the range the Monte-Carlo agreement was measured on (:data:`VALIDATED`)."""
@@ -220,13 +233,15 @@ def amplitude_factors(unc: InputUncertainty, k: float, slip_model: SlipModel) ->
 
     A' = A exp(-a4 e_k) with e_k in ±k σ_m / m0, times the speed factor in [1 - k σ_ω, 1 + k σ_ω]
     (floored at 0): tanh(a ω (1 + e)) / tanh(a ω) lies in [1 + e, 1] for e < 0 and [1, 1 + e] for
-    e > 0 (tanh concave through 0)."""
+    e > 0 (tanh concave through 0); and the amplitude's own factor 1 ± k σ (``slip_scale``,
+    ``angle_scale``; floored at 0)."""
     ek = k * unc.mass / slip_model.reference_mass
     sp = k * unc.speed
     out = []
-    for p4 in (slip_model.a[3], slip_model.b[3]):
+    for p4, scale in ((slip_model.a[3], unc.slip_scale), (slip_model.b[3], unc.angle_scale)):
         m_lo, m_hi = sorted((math.exp(-p4 * ek), math.exp(p4 * ek)))
-        out.append((m_lo * max(0.0, 1.0 - sp), m_hi * (1.0 + sp)))
+        f = k * scale
+        out.append((m_lo * max(0.0, 1.0 - sp) * max(0.0, 1.0 - f), m_hi * (1.0 + sp) * (1.0 + f)))
     return out[0], out[1]
 
 
@@ -257,7 +272,7 @@ def fold_bias(unc: InputUncertainty, k: float, slip_model: SlipModel, mass: floa
     k_lo = max(mass - k * unc.mass, 0.0) / slip_model.reference_mass
     k_hi = (mass + k * unc.mass) / slip_model.reference_mass
     g_max = abs(b[0] * math.tan(b[1] * slip_model.max_slope)) * max(math.exp(-b[3] * k_lo), math.exp(-b[3] * k_hi))
-    g_max *= 1.0 + k * unc.speed     # tanh(b3 ω) <= 1, scaled by the speed box
+    g_max *= (1.0 + k * unc.speed) * (1.0 + k * unc.angle_scale)   # tanh(b3 ω) <= 1; the speed and b1 boxes
     return min(2.0 * abs(b[4]), FOLD * g_max * math.radians(unc.heading)) / beta_th
 
 
@@ -277,9 +292,12 @@ def effective_models(unc: InputUncertainty, slip_model: SlipModel, risk: RiskMod
 
 def widened_terrain(terrain, unc: InputUncertainty, alpha: float):
     """A view of ``terrain`` whose :attr:`~ompl_slip.Terrain.slope_sets` are widened by the box at
-    level ``alpha`` (everything else shared, read-only); kept on the terrain, two views at most."""
+    level ``alpha`` (everything else shared, read-only); kept on the terrain, two views at most.
+    ``terrain`` itself when neither a slope nor a heading error is declared."""
+    if not (unc.heading > 0.0 or (np.nanmax(unc.slope, initial=0.0) if np.ndim(unc.slope) else unc.slope) > 0.0):
+        return terrain                     # only the amplitudes are uncertain: the sets stay
     views = terrain.__dict__.setdefault("_uncertain_views", {})
-    key = (unc.key(), float(alpha))
+    key = (unc.key()[:2], float(alpha))
     if key not in views:
         view = copy.copy(terrain)
         view.__dict__.pop("_lower_bounds", None)

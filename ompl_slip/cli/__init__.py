@@ -22,7 +22,7 @@ import signal
 import sys
 from typing import Sequence
 
-from ompl_slip.cli import benchmark, campaign, fit, model, plan, riskmap, robustness
+from ompl_slip.cli import benchmark, campaign, drive, fit, model, plan, riskmap, robustness
 from ompl_slip.cli.common import PROG, Command
 from ompl_slip.errors import OmplSlipError, OutputError
 
@@ -37,6 +37,7 @@ COMMANDS: dict[str, Command] = {
     "benchmark": benchmark.COMMAND,
     "campaign": campaign.COMMAND,
     "robustness": robustness.COMMAND,
+    "drive": drive.COMMAND,
 }
 
 

@@ -1,0 +1,142 @@
+"""Online adaptation (#22): drive, learn the soil, re-check, re-plan, against the fixed-model baseline.
+
+For slope15 and a 40 m real-DEM-like site (0.5 m posts; ``--terrains``), two truth worlds (a
+looser soil with 1.4 x the slip amplitudes, and the planner's own model) and ``--seeds`` seeds
+(default 20), each drive is run with adaptation and without (the fixed-model baseline: the same
+loop and re-checks, no learning). Per (terrain, world, mode): runs whose true risk stayed below 1
+at every executed step, arrivals, which runs stopped and why, median arrival time against the lower
+bound computed with the true model, re-plans and their worst latency; the estimator's update time;
+the parameter error against driven time; and a windowed SLSQP re-fit of all ten parameters on the
+same telemetry (the last 200 accepted observations) for comparison.
+
+Prints one JSON line per terrain. Run: ``python benchmarks/bench_adaptation.py [--seeds 20]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+
+from ompl_slip import SlipModel, Terrain
+from ompl_slip.dataset import SlipDataset
+from ompl_slip.drive import drive
+from ompl_slip.fitting import fit_slip_model
+from ompl_slip.lower_bound import lower_bound
+from ompl_slip.online_estimator import OnlineSlipEstimator
+from ompl_slip.scenarios import load_scenario
+from ompl_slip.synthetic import dem_site
+from ompl_slip.truth_world import TruthWorld, looser
+
+CHECKPOINTS = (10.0, 30.0, 60.0, 120.0, 240.0)
+
+
+def _terrains(names):
+    out = {}
+    if "slope15" in names:
+        out["slope15"] = (load_scenario("slope15").terrain(), (10.0, 3.0, math.pi / 2), (10.0, 17.0))
+    if "dem40" in names:
+        t = Terrain.from_mesh(dem_site(40.0, 40.0, post=0.5, max_slope_deg=15.0, seed=7), 0.25)
+        out["dem40"] = (t, (5.0, 5.0, math.radians(45.0)), (35.0, 35.0))
+    return out
+
+
+def _errors(result, truth):
+    """Relative error of a1 and b1 at the checkpoints of driven time."""
+    rows = {}
+    for c in CHECKPOINTS:
+        before = [p for t, p in result.estimates if t <= c]
+        if before:
+            p = before[-1]
+            rows[f"{c:g}s"] = (abs(p["a1"] / truth.a[0] - 1.0), abs(p["b1"] / truth.b[0] - 1.0))
+    return rows
+
+
+def _window_fit(result, model, n=200):
+    """SLSQP re-fit of all ten on the last n accepted-looking observations (finite, |s| < 0.9, moving)."""
+    tel = [x for x in result.telemetry if all(math.isfinite(v) for v in (x.slip_ratio, x.slip_angle))
+           and abs(x.slip_ratio) < 0.9 and x.omega > 0.0][-n:]
+    if len(tel) < 20:
+        return None
+    data = SlipDataset(slope=np.array([x.slope for x in tel]), heading=np.array([x.heading for x in tel]),
+                       omega=np.array([x.omega for x in tel]), mass=np.array([x.mass for x in tel]),
+                       slip_ratio=np.array([x.slip_ratio for x in tel]), slip_angle=np.array([x.slip_angle for x in tel]))
+    w = time.perf_counter()
+    fit = fit_slip_model(data, initial=model)
+    return time.perf_counter() - w, fit
+
+
+def _update_time(result, model):
+    est = OnlineSlipEstimator(model)
+    tel = result.telemetry
+    w = time.perf_counter()
+    for x in tel:
+        est.update(x)
+    return (time.perf_counter() - w) / max(1, len(tel))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--terrains", default="slope15,dem40")
+    args = ap.parse_args()
+    prior = SlipModel()
+    for name, (terrain, start, goal) in _terrains(args.terrains.split(",")).items():
+        out = {"terrain": name, "seeds": args.seeds, "worlds": {}}
+        for world, factor in (("looser_1.4", 1.4), ("equal", 1.0)):
+            truth_model = looser(prior, factor)
+            bound = lower_bound(terrain, start, goal, 0.5, slip_model=truth_model, motion="slip").seconds
+            modes = {}
+            for adapt in (True, False):
+                rows, errs, fits, updates = [], [], [], []
+                for seed in range(args.seeds):
+                    tw = TruthWorld(terrain, truth_model, seed=seed)
+                    w = time.perf_counter()
+                    try:
+                        r = drive(terrain, start, goal, tw, adapt=adapt, seed=seed, plan_time=60.0,
+                                  replan_budget=1.0 if name == "slope15" else 5.0)
+                    except Exception as exc:          # noqa: BLE001 - a benchmark records what failed
+                        rows.append({"seed": seed, "error": str(exc)})
+                        continue
+                    rows.append({"seed": seed, "safe": r.safe, "arrived": r.arrived, "stopped": r.stopped,
+                                 "time_s": r.time_s, "first_plan_s": r.first_plan_duration_s,
+                                 "max_true_rho": r.max_true_rho, "replans": len(r.replans),
+                                 "max_latency_s": max((x["latency_s"] for x in r.replans), default=0.0),
+                                 "wall_s": time.perf_counter() - w})
+                    if adapt:
+                        errs.append(_errors(r, truth_model))
+                        updates.append(_update_time(r, prior))
+                        if seed < 5:
+                            wf = _window_fit(r, prior)
+                            if wf is not None:
+                                fits.append({"seconds": wf[0], "a1_error": abs(wf[1].model.a[0] / truth_model.a[0] - 1),
+                                             "b1_error": abs(wf[1].model.b[0] / truth_model.b[0] - 1),
+                                             "online_a1_error": abs(r.estimates[-1][1]["a1"] / truth_model.a[0] - 1),
+                                             "online_b1_error": abs(r.estimates[-1][1]["b1"] / truth_model.b[0] - 1)})
+                ok = [x for x in rows if "error" not in x]
+                arrived = [x for x in ok if x["arrived"]]
+                modes["adaptive" if adapt else "fixed"] = {
+                    "runs": len(rows), "errors": [x for x in rows if "error" in x],
+                    "safe": sum(x["safe"] for x in ok), "arrived": len(arrived),
+                    "stopped": [(x["seed"], x["stopped"]) for x in ok if not x["arrived"]],
+                    "time_median_s": float(np.median([x["time_s"] for x in arrived])) if arrived else None,
+                    "time_over_true_bound_median": float(np.median([x["time_s"] / bound for x in arrived])) if arrived else None,
+                    "time_over_first_plan_median": float(np.median([x["time_s"] / x["first_plan_s"] for x in arrived])) if arrived else None,
+                    "max_true_rho_median": float(np.median([x["max_true_rho"] for x in ok])) if ok else None,
+                    "replans_median": float(np.median([x["replans"] for x in ok])) if ok else None,
+                    "max_latency_s": max((x["max_latency_s"] for x in ok), default=0.0),
+                    "wall_median_s": float(np.median([x["wall_s"] for x in ok])) if ok else None,
+                    **({"update_us_median": 1e6 * float(np.median(updates)),
+                        "param_error_median": {c: [float(np.median([e[c][k] for e in errs if c in e])) for k in (0, 1)]
+                                               for c in (f"{c:g}s" for c in CHECKPOINTS) if any(c in e for e in errs)},
+                        "window_refit": fits} if adapt else {}),
+                }
+            out["worlds"][world] = {"true_bound_s": bound, **modes}
+        print(json.dumps(out), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,91 @@
+"""``ompl-slip drive``: drive a plan through a truth world, learning the soil and re-planning."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, check_outputs, load_problem,
+                                  print_json)
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    add_terrain_args(p, scenario=True)
+    add_model_args(p, propagator=False)
+    truth = p.add_mutually_exclusive_group(required=True)
+    truth.add_argument("--truth-model", type=Path, metavar="FILE",
+                       help="the true soil: a model file (the format `ompl-slip fit` writes)")
+    truth.add_argument("--truth-looser", type=float, metavar="FACTOR",
+                       help="the true soil is the planner's model with FACTOR x its slip amplitudes a1, b1 "
+                            "(1.4: 40 %% more slip at the same inputs)")
+    p.add_argument("--no-adapt", action="store_true",
+                   help="the fixed-model baseline: no estimation, no re-check (re-plans only off the plan)")
+    p.add_argument("--prior-sd", type=float, default=None, metavar="FRACTION",
+                   help="prior standard deviation of the slip amplitudes a1, b1, relative (default 0.3)")
+    p.add_argument("--planner", default="RRT", metavar="NAME", help="planner name of the registry (default RRT)")
+    p.add_argument("--time", type=float, default=None, metavar="S", help="time limit of the first plan [s] (default 30)")
+    p.add_argument("--replan-budget", type=float, default=None, metavar="S",
+                   help="time limit of each re-plan [s] (default 1; doubled on each retry)")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the truth world's noise and the plans")
+    p.add_argument("--output", "-o", type=Path, default=None, metavar="DRIVE.json",
+                   help="write what was executed: states, wheel-speed controls (rad/s), durations, the true "
+                        "risk per step, the estimates and every re-plan")
+    p.add_argument("--json", action="store_true", help="print one JSON object (the summary)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ompl_slip.drive import drive
+    from ompl_slip.online_estimator import Prior
+    from ompl_slip.slip_model import SlipModel
+    from ompl_slip.truth_world import TruthWorld
+    from ompl_slip.validation import check_nonnegative, check_positive, check_seed, check_time_limit
+
+    seed = check_seed("--seed", args.seed)
+    plan_time = 30.0 if args.time is None else check_time_limit("--time", args.time)
+    budget = 1.0 if args.replan_budget is None else check_time_limit("--replan-budget", args.replan_budget)
+    prior = Prior() if args.prior_sd is None else Prior(amplitude=check_nonnegative("--prior-sd", args.prior_sd))
+    check_outputs(args, {"--output": (args.output, (".json",))}, inputs={"--truth-model": args.truth_model})
+    args.propagator = "slip"
+    problem = load_problem(args)
+    if args.truth_model is not None:
+        truth_model = SlipModel.load(args.truth_model)
+    else:
+        from ompl_slip.truth_world import looser
+
+        truth_model = looser(problem.slip_model, check_positive("--truth-looser", args.truth_looser))
+    truth = TruthWorld(problem.terrain, truth_model, rover=problem.rover, risk=problem.risk, seed=seed)
+    result = drive(problem.terrain, problem.start, problem.goal, truth, model=problem.slip_model,
+                   rover=problem.rover, risk=problem.risk, adapt=not args.no_adapt, prior=prior,
+                   planner=args.planner, plan_time=plan_time, replan_budget=budget, seed=seed,
+                   goal_tolerance=problem.goal_tolerance)
+    if args.output is not None:
+        result.to_json(args.output)
+    doc = result.as_dict()
+    summary = {k: doc[k] for k in ("adapt", "arrived", "stopped", "time_s", "safe", "max_true_rho",
+                                   "first_plan_duration_s", "n_replans", "rejected_telemetry")}
+    if result.estimates:
+        summary["final_estimate"] = result.estimates[-1][1]
+    if args.json:
+        print_json(summary)
+    else:
+        mode = "adaptive" if result.adapt else "fixed model"
+        where = f"arrived after {result.time_s:.1f} s" if result.arrived else f"stopped after {result.time_s:.1f} s: {result.stopped}"
+        print(f"{mode}: {where} (first plan {result.first_plan_duration_s:.1f} s), {len(result.replans)} re-plans")
+        print(f"largest true risk along the driven path: {result.max_true_rho:.3f} "
+              f"({'safe' if result.safe else 'UNSAFE'}: threshold 1)")
+        if result.estimates:
+            p = result.estimates[-1][1]
+            print(f"estimate: a1 = {p['a1']:.4g} +- {p['sd_a1']:.2g}, b1 = {p['b1']:.4g} +- {p['sd_b1']:.2g} "
+                  f"(truth a1 = {truth_model.a[0]:.4g}, b1 = {truth_model.b[0]:.4g})")
+        if args.output is not None:
+            print(f"wrote {args.output}")
+    return 0 if result.arrived else 1
+
+
+COMMAND = Command(
+    help="drive through a truth world: learn the soil, re-check, re-plan",
+    configure=configure, run=run,
+    description="Plan with the current slip model, drive the wheel speeds through a simulated world with a "
+                "true soil the planner does not know, update the model from the measured slip after each "
+                "step, re-check the rest of the plan and re-plan when it is no longer safe (docs/adaptation.md). "
+                "Exit 1 when the rover stopped short of the goal.")
