@@ -194,7 +194,7 @@ class Problem:
         put(self, "uncertainty", unc)
         if unc is not None:
             unc.slope_raster(self.terrain.shape)        # a raster of another shape is refused here
-            beyond = unc.outside_validated(self.risk.alpha)
+            beyond = unc.outside_validated(self.risk.alpha, min(self.risk.sigma_s, self.risk.sigma_beta))
             if beyond:
                 logger.warning("declared input errors beyond the range the risk bound was checked against "
                                "Monte Carlo on (%s; docs/uncertainty.md): the bound is still computed, its "

@@ -83,9 +83,10 @@ __all__ = ["FOLD", "VALIDATED", "InputUncertainty", "amplitude_factors", "as_unc
 #: α in docs/uncertainty.md gave 0.1231), rounded up.
 FOLD = 0.125
 #: The sigmas the Monte-Carlo agreement was measured over (docs/uncertainty.md): slope deg,
-#: heading deg, mass kg, speed (relative), and the risk levels. Larger values are accepted with a
-#: logged warning (:meth:`InputUncertainty.check_validated`).
-VALIDATED = {"slope_deg": 3.0, "heading_deg": 5.0, "mass_kg": 20.0, "speed": 0.1, "alpha": (0.05, 0.95)}
+#: heading deg, mass kg, speed (relative), the risk levels and the least model error (Eq. 13's
+#: sigma). Values beyond are accepted with a logged warning (:meth:`InputUncertainty.outside_validated`).
+VALIDATED = {"slope_deg": 3.0, "heading_deg": 5.0, "mass_kg": 20.0, "speed": 0.1, "alpha": (0.05, 0.95),
+             "model_sigma": 0.05}
 
 _N = NormalDist()
 
@@ -202,8 +203,9 @@ class InputUncertainty:
             doc.update(slip_scale=self.slip_scale, angle_scale=self.angle_scale)
         return doc
 
-    def outside_validated(self, alpha: float) -> list[str]:
-        """What lies beyond the range the Monte-Carlo agreement was measured on (:data:`VALIDATED`)."""
+    def outside_validated(self, alpha: float, model_sigma: float | None = None) -> list[str]:
+        """What lies beyond the range the Monte-Carlo agreement was measured on (:data:`VALIDATED`);
+        ``model_sigma``: the smaller of the risk model's sigma_s, sigma_beta."""
         slope = float(np.nanmax(self.slope, initial=0.0)) if np.ndim(self.slope) else self.slope
         out = [f"{name} sigma {v:g} > {VALIDATED[key]:g}" for name, key, v in (
             ("slope", "slope_deg", slope), ("heading", "heading_deg", self.heading),
@@ -211,6 +213,8 @@ class InputUncertainty:
         lo, hi = VALIDATED["alpha"]
         if self.declared and not lo <= alpha <= hi:
             out.append(f"alpha {alpha:g} outside [{lo:g}, {hi:g}]")
+        if self.declared and model_sigma is not None and model_sigma < VALIDATED["model_sigma"]:
+            out.append(f"model error sigma {model_sigma:g} < {VALIDATED['model_sigma']:g}")
         return out
 
 

@@ -85,8 +85,8 @@ def test_widened_sets_flip_a_near_level_cell_to_every_azimuth():
 # ---------------------------------------------------------------- the risk against Monte Carlo
 
 
-SIGMAS = [InputUncertainty(slope=2.0), InputUncertainty(heading=5.0), InputUncertainty(mass=10.0),
-          InputUncertainty(speed=0.1), InputUncertainty(3.0, 5.0, 20.0, 0.1)]
+SIGMAS = [InputUncertainty(slope=3.0), InputUncertainty(heading=5.0), InputUncertainty(mass=20.0),
+          InputUncertainty(speed=0.1), InputUncertainty(3.0, 5.0, 20.0, 0.1)]     # the validated maxima
 
 
 @pytest.mark.parametrize("alpha", [0.1, 0.7, 0.95])
@@ -94,10 +94,11 @@ SIGMAS = [InputUncertainty(slope=2.0), InputUncertainty(heading=5.0), InputUncer
 def test_box_risk_is_never_below_a_monte_carlo_cvar(alpha, unc):
     """On a grid of slopes, headings (fall line, across, diagonal), speeds and masses, a
     Monte-Carlo CVaR of 1e5 draws never exceeds the package's value by more than 0.01 (1 % of the
-    threshold rho = 1; docs/uncertainty.md has the whole-domain table: at most 0.006)."""
+    threshold rho = 1) with Table 3's model error, 0.02 without (docs/uncertainty.md has the
+    whole-domain table: 0.003 and 0.018)."""
     z = np.random.default_rng(7).standard_normal((5, 100_000))
-    worst = -math.inf
-    for sigma in (0.0, 0.1):
+    for sigma, allowed in ((0.0, 0.02), (0.1, 0.01)):
+        worst = -math.inf
         risk = RiskModel(alpha=alpha, sigma_s=sigma, sigma_beta=sigma)
         for gdeg in (0.0, 5.0, 15.0):
             for delta in (0.0, 0.5, math.pi / 2, 2.0, math.pi):
@@ -108,7 +109,7 @@ def test_box_risk_is_never_below_a_monte_carlo_cvar(alpha, unc):
                         continue
                     ms, mb = point_cvar(MODEL, risk, unc, g, delta, omega, mass, z)
                     worst = max(worst, ms - float(ps), mb - float(pb))
-    assert worst <= 0.01
+        assert worst <= allowed, (sigma, worst)
 
 
 def test_fold_on_the_fall_line_needs_its_allowance():
