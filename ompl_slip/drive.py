@@ -30,6 +30,8 @@ every re-plan with its latency. Nothing here imports OMPL (the planner is called
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import math
 import os
 import time
@@ -63,8 +65,8 @@ class DriveResult:
 
     adapt: bool
     states: np.ndarray                 #: (n + 1, 3) executed poses at the step boundaries
-    controls: np.ndarray               #: (n, 2) wheel speeds, rad/s
-    durations: np.ndarray              #: (n,) s
+    controls: np.ndarray               #: (n, 2) wheel speeds, rad/s ((0, 0): standing while re-planning)
+    durations: np.ndarray              #: (n,) s: the propagation step, or the time stood
     true_rho_s: np.ndarray             #: (n,) the true soil's rho(R_s) at each step's start
     true_rho_beta: np.ndarray
     arrived: bool
@@ -141,6 +143,19 @@ class _Recheck:
         return None, poses
 
 
+@contextlib.contextmanager
+def _generator_already_seeded():
+    """Silence plan()'s warning that OMPL's generator cannot be seeded again: the drive seeded it
+    with its first plan on purpose, and every re-plan draws from it in turn."""
+    log = logging.getLogger("ompl_slip.ompl.planning.solve")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
+
+
 def _quantised(model: SlipModel, risk: RiskModel, unc) -> tuple:
     """The estimate rounded to 0.5 % in the amplitudes, 1e-4 in the offsets and 5 % in the box
     and sigmas: a re-check is redone only when this changes."""
@@ -177,7 +192,7 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
           plan_time: float = 30.0, replan_budget: float = 1.0, replan_attempts: int = 3, seed: int = 0,
           goal_tolerance: float = 0.5, deviation: float = 0.3, max_time: float | None = None,
           uncertainty: InputUncertainty | None = None, step_size: float | None = None,
-          recheck_every: int = 4, lookahead: int = 8) -> DriveResult:
+          recheck_every: int = 4, lookahead: int = 8, isolate: bool | str = "auto") -> DriveResult:
     """Drive from ``start`` to the goal disc through ``truth`` (module docstring).
 
     Parameters
@@ -201,7 +216,7 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
     replan_attempts : int
         Retries (doubling the budget, from standstill) before the rover stops.
     seed : int
-        Seeds every plan (plan k gets seed + k).
+        Seeds the first plan (and so OMPL's generator, from which every re-plan draws).
     goal_tolerance, deviation : float, m
     max_time : float, s, optional
         Give up after this much (default: 4 x the first plan's duration + 300 s).
@@ -215,7 +230,36 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
         (default 4: once a second at 0.25 s steps).
     lookahead : int
         Steps re-checked after every step from the rover's actual pose (default 8: 2 s).
+    isolate : bool or "auto"
+        Run the whole drive in a fresh process. The first plan seeds OMPL's generator with
+        ``seed`` and every re-plan draws from it in turn, in this process (no process start per
+        re-plan), so the drive is reproducible only in a process whose generator is still fresh:
+        "auto" isolates when it is not.
     """
+    from ompl_slip.ompl.planning import seeding
+
+    if isolate not in (True, False, "auto"):
+        raise ParameterError(f"isolate must be True, False or 'auto', got {isolate!r}")
+    kwargs = dict(model=model, rover=rover, risk=risk, adapt=adapt, prior=prior, planner=planner,
+                  plan_time=plan_time, replan_budget=replan_budget, replan_attempts=replan_attempts, seed=seed,
+                  goal_tolerance=goal_tolerance, deviation=deviation, max_time=max_time, uncertainty=uncertainty,
+                  step_size=step_size, recheck_every=recheck_every, lookahead=lookahead)
+    if isolate == "auto":
+        isolate = not seeding.fresh()
+    if isolate:
+        from ompl_slip.ompl.planning.isolation import call_in_fresh_process
+
+        return call_in_fresh_process("ompl_slip.drive", "_drive_here", terrain, start, goal, truth, **kwargs)
+    return _drive_here(terrain, start, goal, truth, **kwargs)
+
+
+def _drive_here(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = None, rover: Rover | None = None,
+          risk: RiskModel | None = None, adapt: bool = True, prior: Prior | None = None, planner: str = "RRT",
+          plan_time: float = 30.0, replan_budget: float = 1.0, replan_attempts: int = 3, seed: int = 0,
+          goal_tolerance: float = 0.5, deviation: float = 0.3, max_time: float | None = None,
+          uncertainty: InputUncertainty | None = None, step_size: float | None = None,
+          recheck_every: int = 4, lookahead: int = 8) -> DriveResult:
+    """The drive in this process (:func:`drive`)."""
     from ompl_slip import Problem, plan
     from ompl_slip.problem import DEFAULT_STEP_SIZE, PlanningOptions
 
@@ -252,7 +296,14 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
         problem = Problem(terrain, tuple(pose), goal, goal_tolerance, rover=rover, slip_model=m, risk=r,
                           propagator="slip", options=options, uncertainty=u)
         wall = time.perf_counter()
-        res = plan(problem, planner=planner, time_limit=limit, seed=(seed + n_plans[0]) % (2 ** 32 - 1))
+        # the first plan seeds OMPL's generator; the re-plans draw from it in turn, here, and their
+        # own seeds (seed + k) seed the package's generators (the goal samples): reproducible
+        if n_plans[0] == 0:
+            res = plan(problem, planner=planner, time_limit=limit, seed=seed)
+        else:
+            with _generator_already_seeded():
+                res = plan(problem, planner=planner, time_limit=limit, isolate=False,
+                           seed=(seed + n_plans[0]) % (2 ** 32 - 1))
         n_plans[0] += 1
         return res, time.perf_counter() - wall
 
@@ -267,7 +318,8 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
         max_time = 4.0 * first.duration + 300.0
     controls, predicted = _steps(first, h)
     executed = [pose.copy()]
-    done_controls, rho_s, rho_b = [], [], []
+    done_controls, done_durations, rho_s, rho_b = [], [], [], []
+    stand_s, stand_b = truth.risk.risks(truth.model.a[4], truth.model.b[4])   # standing still: s = a5, beta = b5
     out = DriveResult(adapt=adapt, states=np.empty((0, 3)), controls=np.empty((0, 2)), durations=np.empty(0),
                       true_rho_s=np.empty(0), true_rho_beta=np.empty(0), arrived=False, time_s=0.0,
                       first_plan_duration_s=first.duration, truth=truth.as_dict())
@@ -281,6 +333,7 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
         new, tel = truth.step(pose, control, h, t)
         out.telemetry.append(tel)
         done_controls.append([float(control[0]), float(control[1])])
+        done_durations.append(h)
         rho_s.append(tel.true_rho_s)
         rho_b.append(tel.true_rho_beta)
         pose = np.array(new)
@@ -302,14 +355,24 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
             except PlanningError as exc:         # e.g. the predicted start is off the ground
                 res, latency = None, 0.0
                 reason = f"{reason}; {exc}"
-            record = {"t": t, "reason": reason, "latency_s": latency, "attempt": attempt + 1,
-                      "prefix_steps": prefix, "solved": bool(res is not None and res.solved),
+            record = {"t": t, "step": len(done_controls), "reason": reason, "latency_s": latency,
+                      "budget_s": budget, "solve_time_s": float(res.solve_time) if res is not None else None,
+                      "attempt": attempt + 1, "prefix_steps": prefix, "solved": bool(res is not None and res.solved),
                       "duration_s": float(res.duration) if res is not None and res.solved else None}
             out.replans.append(record)
             for _ in range(prefix):              # the prefix is driven while the planner works
                 drive_one(controls[i])
                 i += 1
-            t += max(0.0, latency - prefix * h)  # standing still for the rest of the latency
+            # standing still for the rest of the planner's budget (the budget, not the measured
+            # latency: deterministic, and never less than the planner may take)
+            wait = max(0.0, budget - prefix * h)
+            if wait > 0.0:                         # recorded as a standstill control
+                done_controls.append([0.0, 0.0])
+                done_durations.append(wait)
+                rho_s.append(float(stand_s))
+                rho_b.append(float(stand_b))
+                executed.append(pose.copy())
+                t += wait
             prefix = 0
             if res is not None and res.solved and faster is not None and res.duration >= 0.95 * faster:
                 record["kept"] = "the current plan (the new one is not faster)"
@@ -369,7 +432,7 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
                 plan_box[0] = u
     out.states = np.array(executed)
     out.controls = np.array(done_controls).reshape(-1, 2)
-    out.durations = np.full(out.controls.shape[0], h)
+    out.durations = np.array(done_durations, dtype=float)
     out.true_rho_s = np.array(rho_s)
     out.true_rho_beta = np.array(rho_b)
     out.time_s = t

@@ -667,10 +667,10 @@ def plot_drive(drives: Sequence[Any], labels: Sequence[str], truth: Any, terrain
         c = f"C{k}"
         st = np.asarray(d.states)
         ax_p.plot(st[:, 0], st[:, 1], color=c, lw=1.5, label=label)
+        t = np.concatenate([[0.0], np.cumsum(d.durations)])[:-1]   # each executed step's start
         for r in d.replans:
-            j = min(int(round(r["t"] / d.durations[0])) if len(d.durations) else 0, len(st) - 1)
+            j = min(int(np.searchsorted(t, r["t"])), len(st) - 1)
             ax_p.plot(st[j, 0], st[j, 1], "x", color=c, ms=6)
-        t = np.cumsum(d.durations) - (d.durations[0] if len(d.durations) else 0.0)
         ax_r.plot(t, np.maximum(d.true_rho_s, d.true_rho_beta), color=c, lw=1, label=label)
         for r in d.replans:
             ax_r.axvline(r["t"], color=c, lw=0.5, ls=":")

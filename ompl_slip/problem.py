@@ -22,8 +22,8 @@ from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover, wrap_angle
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
 from ompl_slip.trajectory import MOTION_MODELS, Trajectory, Verification, evaluate, judge, simulate
+from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
 from ompl_slip.validation import (
     check_finite,
     check_int_at_least,

@@ -52,6 +52,20 @@ slopes in [gamma_lo, gamma_hi], azimuths within hw of a centre az_k.
    w = 0 case of 2. A step whose box leaves the bounds or the raster, or meets an untraversable
    cell, is rejected.
 
+Under declared input errors (:mod:`ompl_slip.uncertainty`) the risk at a point is the box's:
+the largest Eqs. 3-4 and 11-12 over slopes within k sigma_gamma of the ground's, headings within
+k sigma_delta, masses within k sigma_m and wheel speeds within omega (1 +- k sigma_omega), plus Eq. 13's
+term and the fold allowance. Each cell's table row is built from the *widened* ground set (slopes
+[gamma_lo - k sigma, gamma_hi + k sigma], every azimuth where the lower end reaches level, the
+azimuth half-width hw + k sigma_delta) and amplitude ranges scaled by the mass and speed factors'
+range [f_lo, f_hi] (:func:`~ompl_slip.uncertainty.amplitude_factors`; tanh is concave through 0,
+so tanh(a omega (1 + e)) lies between (1 + e) tanh(a omega) and tanh(a omega) for e < 0 and the
+other way round for e > 0, a factor of the constant ts). So a point's box lies inside its cell's
+widened polar box with amplitudes in the widened ranges, and 1.-3. hold verbatim with those:
+the rectangle (A, cos delta) is still a rectangle, its corners still bound the product. The kernel
+and its cost do not change; ``tests/step_check`` samples steps under errors on a rotated ramp and
+on rough ground against the box on the source plane.
+
 The slack left is that every cell of the box is evaluated with the whole heading arc and all
 of its ground (faces of the cell the step does not touch included), and that the box may
 include cells the arc misses near its corners. On a uniform slope a straight step is checked

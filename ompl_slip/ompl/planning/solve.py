@@ -61,7 +61,7 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
          rover: Rover | None = None, slip_model: SlipModel | None = None, risk: RiskModel | None = None,
          time_limit: float = DEFAULT_TIME_LIMIT, goal_tolerance: float | None = None,
          seed: int | None = None, propagator: str | None = None, options: PlanningOptions | None = None,
-         isolate: bool | str = "auto", optimize: float = 0.0) -> PlanResult:
+         isolate: bool | str = "auto", optimize: float = 0.0, uncertainty: Any = None) -> PlanResult:
     """Plan a risk-constrained kinodynamic path for the rover over a terrain.
 
     ``plan(problem, planner=...)`` solves a :class:`~ompl_slip.problem.Problem`;
@@ -109,6 +109,9 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
         then seeded shortcuts with the steering function); the optimised path is verified like
         the planned one, or the planned path is kept. 0 (default): the planner's path as it is.
         Needs ``propagator="ideal"``. ``result.optimization`` reports the durations.
+    uncertainty : InputUncertainty, optional
+        Declared errors of the slope, heading, mass and wheel speed: the check takes the CVaR
+        over them (:mod:`ompl_slip.uncertainty`). Default: exact inputs.
 
     Returns
     -------
@@ -124,7 +127,8 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
         Bad argument values, unknown planner or propagator names.
     """
     problem = Problem.of(terrain, start, goal, goal_tolerance=goal_tolerance, rover=rover,
-                         slip_model=slip_model, risk=risk, propagator=propagator, options=options)
+                         slip_model=slip_model, risk=risk, propagator=propagator, options=options,
+                         uncertainty=uncertainty)
     if seed is not None:
         seeding.ompl_seed(seed)  # validates
     time_limit = check_time_limit("time_limit", time_limit)

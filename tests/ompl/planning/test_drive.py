@@ -60,10 +60,30 @@ def test_drive_file_and_exit_codes(tmp_path, capsys):
     assert doc["format"] == "ompl-slip-drive" and not doc["adapt"]
     n = len(doc["controls"])
     assert len(doc["states"]) == n + 1 and len(doc["durations"]) == n == len(doc["true_rho_s"])
-    assert len(doc["telemetry"]["slip_ratio"]) == n
+    driven = sum(1 for d in doc["durations"] if d == 0.25)      # the rest: standing while re-planning
+    assert len(doc["telemetry"]["slip_ratio"]) == driven
+    stood = [c for c, d in zip(doc["controls"], doc["durations"]) if d != 0.25]
+    assert all(c == [0.0, 0.0] for c in stood)
+    assert sum(doc["durations"]) == pytest.approx(doc["time_s"])
     before = out.read_bytes()
     code = main(["drive", "--scenario", "slope15", "--truth-looser", "0", "-o", str(out)])
     err = capsys.readouterr().err
     assert code == 2 and "--truth-looser must be > 0" in err and out.read_bytes() == before
     code = main(["drive", "--scenario", "slope15", "--truth-model", str(tmp_path / "missing.json")])
     assert code == 2 and "no such model file" in capsys.readouterr().err
+
+
+def test_same_seed_same_drive(slope15):
+    """The first plan seeds OMPL's generator and the re-plans draw from it in turn, in one fresh
+    process per drive: two drives with the same seed execute the same controls, up to the first
+    re-plan that ran out of its time budget (a time-limited solve depends on the clock; every
+    plan that solves within its budget is the same)."""
+    truth = looser(SlipModel(), 1.4)
+    a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=3), adapt=False, seed=3)
+    b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=3), adapt=False, seed=3)
+    assert a.replans                                           # the re-plans' draws are covered too
+    clocked = [r["step"] for r in a.replans + b.replans if not r["solved"] or r["solve_time_s"] >= 0.5 * r["budget_s"]]
+    upto = min(clocked, default=len(a.controls))
+    assert upto > 100
+    np.testing.assert_array_equal(a.controls[:upto], b.controls[:upto])
+    np.testing.assert_array_equal(a.states[:upto + 1], b.states[:upto + 1])

@@ -64,7 +64,7 @@ def test_aware_plan_is_exact_safe_under_the_box_and_robust(slope15):
 
 def test_zero_sigmas_give_the_exact_input_path(slope15):
     a = plan(Problem(slope15, START, GOAL), planner="RRT", time_limit=30.0, seed=4)
-    b = plan(Problem(slope15, START, GOAL, uncertainty=InputUncertainty()), planner="RRT", time_limit=30.0, seed=4)
+    b = plan(slope15, START, GOAL, "RRT", uncertainty=InputUncertainty(), time_limit=30.0, seed=4)   # plan()'s parts
     np.testing.assert_array_equal(a.states, b.states)
     np.testing.assert_array_equal(a.controls, b.controls)
 
