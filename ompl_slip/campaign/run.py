@@ -103,10 +103,8 @@ def execute(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOutco
     t0, c0 = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {**run.parameters(), "started_utc": started, "fresh_rng": fresh, **_where()}
     try:
-        result = plan(terrain, run.start, run.goal, run.planner, rover=run.rover,
-                      slip_model=run.slip_model, risk=run.risk, time_limit=run.time_limit,
-                      goal_tolerance=run.goal_tolerance, seed=run.seed, propagator=run.propagator,
-                      options=run.options, isolate=False, optimize=run.optimize)
+        result = plan(run.problem(terrain), planner=run.planner, time_limit=run.time_limit, seed=run.seed,
+                      isolate=False, optimize=run.optimize)
     except OmplSlipError as exc:
         row.update(status=ERROR, solved=False, message=str(exc), finished_utc=_now(),
                    wall_time_s=time.perf_counter() - t0, cpu_time_s=time.process_time() - c0)
@@ -174,10 +172,7 @@ def case_bound(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> float
     """The certified lower bound (s) on the duration of any safe path of ``run``'s case
     (:func:`ompl_slip.lower_bound.lower_bound`; inf if no safe path exists). Pure numpy: it
     runs in the worker itself, once per case (every seed of a case has the same bound)."""
-    from ompl_slip.lower_bound import lower_bound
-
-    return float(lower_bound(terrain, run.start, run.goal, run.goal_tolerance, rover=run.rover,
-                             slip_model=run.slip_model, risk=run.risk, motion=run.propagator).seconds)
+    return float(run.problem(terrain).lower_bound().seconds)
 
 
 def with_bound(row: dict, bound: float | None) -> dict:

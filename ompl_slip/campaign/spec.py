@@ -189,6 +189,15 @@ class RunSpec:
     timeout: float = DEFAULT_TIME_LIMIT + DEFAULT_TIMEOUT_MARGIN
     optimize: float = 0.0
 
+    def problem(self, terrain: Terrain):
+        """The :class:`~ompl_slip.problem.Problem` of this run on its site's ``terrain`` (the
+        engine ships the terrain apart; everything else of the problem is here)."""
+        from ompl_slip.problem import Problem
+
+        return Problem(terrain, self.start, self.goal, self.goal_tolerance, rover=self.rover,
+                       slip_model=self.slip_model, risk=self.risk, propagator=self.propagator,
+                       options=self.options)
+
     @property
     def run_id(self) -> str:
         """The run's identity in an output table (resuming skips the ids already there)."""
