@@ -187,9 +187,10 @@ class CaseSummary:
     n_solved, n_runs : int
     solve_time : float, s
         Median over all runs.
-    duration, ramp_top_speed, ramp_mean_speed, ramp_mean_psi, max_rho_s, max_rho_beta,
-    flat_rho_s, flat_rho_beta : float
-        Medians over the solved runs (NaN when none solved); units as in :class:`RunMetrics`.
+    medians : RunMetrics
+        Per path statistic, the median over the solved runs (NaN when none solved; ramp time and
+        top speed are not summarised: NaN). Each is also an attribute of the summary:
+        ``summary.duration`` is ``summary.medians.duration``.
     representative : RunResult or None
         The median-duration solved run (lower median), the one to plot.
     planners_ran : tuple of str
@@ -201,16 +202,15 @@ class CaseSummary:
     n_solved: int
     n_runs: int
     solve_time: float
-    duration: float
-    ramp_top_speed: float
-    ramp_mean_speed: float
-    ramp_mean_psi: float
-    max_rho_s: float
-    max_rho_beta: float
-    flat_rho_s: float
-    flat_rho_beta: float
+    medians: RunMetrics
     representative: RunResult | None
     planners_ran: tuple[str, ...] = ()
+
+    def __getattr__(self, name: str) -> float:
+        medians = self.__dict__.get("medians")
+        if medians is not None and name in METRIC_COLUMNS:
+            return getattr(medians, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def values(self, name: str) -> np.ndarray:
         """One statistic of :class:`RunMetrics` over the solved runs, in run order."""
@@ -236,12 +236,9 @@ def summarize(case: Case, runs: Sequence[RunResult]) -> CaseSummary:
         by_duration = sorted(solved, key=lambda r: (r.metrics.duration, r.run))
         representative = by_duration[(len(by_duration) - 1) // 2]
     ran = tuple(dict.fromkeys(f"{r.planner_ran} ({r.implementation})" for r in runs if r.planner_ran))
+    medians = RunMetrics(**{name: med.get(col, math.nan) for name, col in METRIC_COLUMNS.items()})
     return CaseSummary(case=case, runs=runs, n_solved=len(solved), n_runs=len(runs),
-                       solve_time=med["solve_time_s"], duration=med["duration_s"],
-                       ramp_top_speed=med["ramp_top_speed_mps"], ramp_mean_speed=med["ramp_mean_speed_mps"],
-                       ramp_mean_psi=med["ramp_mean_psi_rad"], max_rho_s=med["max_rho_s"],
-                       max_rho_beta=med["max_rho_beta"], flat_rho_s=med["flat_rho_s"],
-                       flat_rho_beta=med["flat_rho_beta"], representative=representative,
+                       solve_time=med["solve_time_s"], medians=medians, representative=representative,
                        planners_ran=ran)
 
 
