@@ -184,13 +184,20 @@ class InputUncertainty:
     def __hash__(self) -> int:
         return hash(self.key())
 
-    def slope_raster(self, shape: tuple[int, int]) -> np.ndarray:
-        """Slope sigma per cell (rad) for a raster of ``shape``; refuses a raster of another shape."""
+    def slope_raster(self, shape: tuple[int, int], ground: np.ndarray | None = None) -> np.ndarray:
+        """Slope sigma per cell (rad) for a raster of ``shape``; refuses a raster of another shape,
+        and with ``ground`` (the terrain's mask) a NaN where there is ground."""
         if np.ndim(self.slope) == 0:
             return np.full(shape, math.radians(self.slope))
         if self.slope.shape != tuple(shape):
             raise ParameterError(f"slope sigma raster has shape {self.slope.shape}, the terrain's raster is "
                                  f"{tuple(shape)} (rows, columns)")
+        if ground is not None:
+            missing = np.isnan(self.slope) & np.asarray(ground, dtype=bool)
+            if missing.any():
+                i, j = (int(v[0]) for v in np.nonzero(missing))
+                raise ParameterError(f"slope sigma raster is NaN at {int(missing.sum())} cells with ground "
+                                     f"(first: row {i}, column {j}): give every cell with ground a sigma")
         return np.radians(np.nan_to_num(self.slope, nan=0.0))
 
     def as_dict(self) -> dict[str, Any]:

@@ -43,9 +43,16 @@ def test_none_declared_is_the_exact_input_path():
         as_uncertainty({"slope": 2})
 
 
-def test_raster_of_the_wrong_shape_is_refused():
+def test_raster_of_the_wrong_shape_or_nan_on_ground_is_refused():
     with pytest.raises(ParameterError, match=r"shape \(3, 4\).*\(5, 5\)"):
         InputUncertainty(slope=np.ones((3, 4))).slope_raster((5, 5))
+    raster = np.ones((2, 2))
+    raster[1, 0] = np.nan
+    ground = np.array([[True, True], [True, False]])
+    with pytest.raises(ParameterError, match="NaN at 1 cells with ground .first: row 1, column 0"):
+        InputUncertainty(slope=raster).slope_raster((2, 2), ground)
+    ok = InputUncertainty(slope=raster).slope_raster((2, 2), ground=~np.isnan(raster))   # NaN off the ground
+    assert ok[1, 0] == 0.0 and ok[0, 0] == pytest.approx(math.radians(1.0))
 
 
 def test_dem_error_to_slope_sigma_by_hand():
