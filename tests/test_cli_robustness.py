@@ -119,3 +119,12 @@ def test_riskmap_with_errors_is_slower(capsys, tmp_path):
     aware = json.loads(out)
     key = next(k for k in exact if "speed" in k and isinstance(exact[k], (int, float)))
     assert aware[key] <= exact[key]
+
+
+def test_errors_that_leave_no_safe_path_say_so_and_write_nothing(capsys, tmp_path):
+    """8 deg of slope error widens the 15 deg ramp's cells beyond the 20 deg domain: the lower
+    bound is infinite, so no safe path exists; one line, exit 1, no file."""
+    out = tmp_path / "p.json"
+    code, _, err = _run(capsys, ["plan", "--scenario", "slope15", "--slope-sigma", "8", "-o", str(out)])
+    assert code == 1 and "no safe path from the start to the goal exists" in err and "Traceback" not in err
+    assert not out.exists()

@@ -75,9 +75,16 @@ def run(args: argparse.Namespace) -> int:
 
         raise ParameterError(f"--output {args.output}: GeoJSON needs a georeferenced terrain (a DEM with a CRS); "
                              f"{terrain.source} has none: write .json or .csv")
-    if args.optimize > 0.0:
-        # the report needs the bound anyway: computed first, it also aims the optimiser
-        problem.lower_bound()
+    if args.optimize > 0.0 or problem.uncertainty is not None:
+        # the report needs the bound anyway: computed first, it also aims the optimiser, and under
+        # declared input errors it says at once when they leave no safe path at all
+        bound = problem.lower_bound()
+        if bound.seconds == math.inf:
+            print(f"{PROG}: no safe path from the start to the goal exists under these models"
+                  f"{' and input errors' if problem.uncertainty is not None else ''} (the lower bound is "
+                  f"infinite: no cell path the rover may drive reaches the goal); nothing planned or written",
+                  file=sys.stderr)
+            return 1
     result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed, optimize=args.optimize)
     has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
     ver = result.verify() if has_path else None
