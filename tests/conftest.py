@@ -95,3 +95,29 @@ def flat_terrain() -> Terrain:
 def pytest_configure(config) -> None:
     """Markers of this suite (deselect with ``-m "not slow"``)."""
     config.addinivalue_line("markers", "slow: runs the planner many times (tens of seconds)")
+
+
+@pytest.fixture
+def cli(capsys) -> Callable[[list], tuple]:
+    """``cli(argv) -> (exit code, stdout, stderr)``: the ``ompl-slip`` command run in-process."""
+    from ompl_slip.cli import main
+
+    def run(argv):
+        code = main(argv)
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def usage_error() -> Callable[[int, str, str], None]:
+    """``usage_error(code, err, message)``: exit 2 with one ``ompl-slip: error:`` line holding ``message``."""
+
+    def check(code, err, message):
+        assert code == 2
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("ompl-slip: error: "), err
+        assert message in lines[0] and "Traceback" not in err
+
+    return check
