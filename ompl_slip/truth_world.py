@@ -7,9 +7,10 @@ inputs, or one fitted to data with ``ompl-slip fit``), the model error of Eqs. 1
 the true slip, and measurement noise on what the rover observes. It drives a control for one
 propagation step with slip-aware motion (:mod:`ompl_slip.rover`: the true slip held over the
 step tilts and scales the body velocity; the slope is the *source* surface's under the rover) and
-reports :class:`Telemetry` at the control rate: the inputs as the rover knows them (its raster's
-slope and heading, the commanded wheel speed, its mass) and the slip it measures (wheel odometry
-against a visual-odometry ground speed: the true slip plus noise).
+reports :class:`Telemetry` at the control rate: the inputs as the rover knows them (the slope and
+heading of the ground it stands on, from its attitude: the source plane under it, not the map's
+raster cell, whose plane can differ on real ground; the commanded wheel speed; its mass) and the
+slip it measures (wheel odometry against a visual-odometry ground speed: the true slip plus noise).
 
 Faults can be scheduled (``faults``): ``"stuck"`` (a wheel reports slip ratio 1.0 and no slip
 angle), ``"nan"`` (telemetry drop-out). Reproducible by ``seed``. Pure numpy; no OMPL.
@@ -52,7 +53,7 @@ class Telemetry(NamedTuple):
     x: float              #: m, pose at the step's start
     y: float
     yaw: float            #: rad
-    slope: float          #: rad, signed slope along travel (Table 1), from the rover's raster
+    slope: float          #: rad, signed slope along travel (Table 1), as the rover measures it (attitude)
     heading: float        #: rad, relative to the fall line, [0, pi/2]
     omega: float          #: rad/s, commanded wheel speed |omega_l + omega_r| / 2
     mass: float           #: kg
@@ -127,12 +128,12 @@ class TruthWorld:
         v, w = body_velocity(wl, wr, rover.wheel_radius, rover.track)
         omega = abs(v) / rover.wheel_radius
         travel = yaw if v >= 0.0 else yaw + math.pi
-        # what the rover knows: its raster's slope and heading
-        slope, heading = self.terrain.slope_and_heading(x, y, travel)
-        # the truth: the source surface's plane under the rover
+        # the ground under the rover: the source surface's plane, which the rover also measures
+        # (its attitude from the IMU: pitch and roll give the slope and heading it drives on)
         gm, az = self.terrain.source_slope(np.array([x]), np.array([y]))
         g_true, psi_true = raster.slope_and_heading(gm, az, np.array([travel]))
         g_true, psi_true = float(g_true[0]), float(psi_true[0])
+        slope, heading = g_true, psi_true
         rng = self._rng
         e = rng.standard_normal(4)
         if not (math.isfinite(g_true) and self.model.in_domain(g_true)):
