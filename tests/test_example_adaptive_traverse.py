@@ -16,7 +16,7 @@ def test_example_drives_both_modes_and_draws(tmp_path, capsys):
     out = capsys.readouterr().out
     adaptive = next(ln for ln in out.splitlines() if "adaptive" in ln and "slope15" in ln)
     fixed = next(ln for ln in out.splitlines() if "fixed model" in ln)
-    assert "arrived" in adaptive and "(safe)" in adaptive          # seed 1: measured 0.954
+    assert "arrived" in adaptive and "(safe)" in adaptive          # seed 1: measured 0.927
     assert "(UNSAFE)" in fixed                                      # seed 1: measured 1.474
     png = tmp_path / "adaptive_slope15.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
