@@ -105,9 +105,11 @@ class DriveResult:
 
     def to_json(self, path: "str | os.PathLike[str]") -> None:
         """Write :meth:`as_dict` (atomically)."""
-        from ompl_slip.plan_result import _write_text, json_text
+        from ompl_slip.outputs import atomic_write
+        from ompl_slip.plan_result import json_text
 
-        _write_text(path, json_text(self.as_dict(), indent=1) + "\n")
+        with atomic_write(path, what="the drive") as fh:
+            fh.write(json_text(self.as_dict(), indent=1) + "\n")
 
 
 class _Recheck:

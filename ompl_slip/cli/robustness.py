@@ -81,9 +81,11 @@ def run(args: argparse.Namespace) -> int:
     summary = {"plan": str(args.plan), "duration_s": float(sum(doc["durations"])),
                "planned_uncertainty": doc.get("uncertainty"), **result.as_dict()}
     if args.output is not None:
-        from ompl_slip.plan_result import _write_text, json_text
+        from ompl_slip.outputs import atomic_write
+        from ompl_slip.plan_result import json_text
 
-        _write_text(args.output, json_text({**summary, **result.as_dict(samples=True)}, indent=1) + "\n")
+        with atomic_write(args.output, what="the robustness result") as fh:
+            fh.write(json_text({**summary, **result.as_dict(samples=True)}, indent=1) + "\n")
     if args.json:
         print_json(summary)
     else:
