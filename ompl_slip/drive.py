@@ -43,14 +43,14 @@ import numpy as np
 from ompl_slip.errors import ParameterError, PlanningError
 from ompl_slip.online_estimator import OnlineSlipEstimator, Prior
 from ompl_slip.risk import RiskModel
-from ompl_slip.risk_table import build_risk_table
+from ompl_slip.risk_table import terrain_risk_table
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.step_check import kernels
 from ompl_slip.tolerances import TOL
 from ompl_slip.trajectory import simulate
 from ompl_slip.truth_world import TruthWorld
-from ompl_slip.uncertainty import InputUncertainty, table_inputs
+from ompl_slip.uncertainty import InputUncertainty
 from ompl_slip.validation import check_int_at_least, check_positive, check_seed, check_time_limit
 
 __all__ = ["DRIVE_FILE_FORMAT", "DriveResult", "drive"]
@@ -116,12 +116,7 @@ class _Recheck:
     """The step check of the rest of a plan under one model (the planner's table and kernel)."""
 
     def __init__(self, terrain, rover: Rover, model: SlipModel, risk: RiskModel, unc, step: float) -> None:
-        sets, factors, bias_beta = table_inputs(terrain, model, risk, rover.mass, unc)
-        t = build_risk_table(terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin,
-                             terrain.cell_size, a=model.a, b=model.b, k_m=rover.mass / model.reference_mass,
-                             max_slope=model.max_slope, s_th_up=risk.s_th_up, s_th_low=risk.s_th_low,
-                             beta_th=risk.beta_th, bias_s=risk.slip_ratio_bias, bias_beta=bias_beta,
-                             slope_sets=sets, amplitude_factors=factors)
+        t = terrain_risk_table(terrain, rover, model, risk, unc)
         length = rover.max_speed * step * (1.0 + risk.s_th_low) / math.cos(min(risk.beta_th, 1.5))
         self.m = kernels.model_for(t, bounds=terrain.bounds, wheel_radius=rover.wheel_radius, track=rover.track,
                                    step_size=step, max_length=length, slip_mode=True,

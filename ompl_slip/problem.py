@@ -193,7 +193,7 @@ class Problem:
         unc = as_uncertainty(self.uncertainty)
         put(self, "uncertainty", unc)
         if unc is not None:
-            unc.slope_raster(self.terrain.shape, self.terrain.mask)   # a raster of another shape, or NaN on ground: refused
+            unc.check_raster(self.terrain.shape, self.terrain.mask)   # a raster of another shape, or NaN on ground: refused
             beyond = unc.outside_validated(self.risk.alpha, min(self.risk.sigma_s, self.risk.sigma_beta))
             if beyond:
                 logger.warning("declared input errors beyond the range the risk bound was checked against "

@@ -141,6 +141,30 @@ def slip_amplitudes(slope_magnitude, a, b, k_m: float):
     return A, B
 
 
+def amplitude_range(p0, p1, factors=(1.0, 1.0)):
+    """(lo, hi) of p f over p between ``p0`` and ``p1`` (either order; arrays broadcast) and f in
+    ``factors`` (lo, hi): a product over a box is extreme at its corners (factors 1: the ends)."""
+    f0, f1 = factors
+    corners = (p0 * f0, p0 * f1, p1 * f0, p1 * f1)
+    return np.minimum.reduce(corners), np.maximum.reduce(corners)
+
+
+def terrain_risk_table(terrain, rover, slip_model, risk, uncertainty=None) -> RiskTable:
+    """The :class:`RiskTable` of a terrain's raster and ground sets for a rover, slip model and
+    risk model, under declared input errors (:func:`ompl_slip.uncertainty.table_inputs`: the
+    widened sets, the amplitudes' factors, the fold allowance) when given: what the checker reads."""
+    from ompl_slip.uncertainty import table_inputs
+
+    t, m, r = terrain, slip_model, risk
+    sets, factors, bias_beta = table_inputs(t, m, r, rover.mass, uncertainty)
+    return build_risk_table(
+        t.slope_magnitude, t.uphill_azimuth, t.mask, t.origin, t.cell_size,
+        a=m.a, b=m.b, k_m=rover.mass / m.reference_mass, max_slope=m.max_slope,
+        s_th_up=r.s_th_up, s_th_low=r.s_th_low, beta_th=r.beta_th,
+        bias_s=r.slip_ratio_bias, bias_beta=bias_beta, slope_sets=sets, amplitude_factors=factors,
+    )
+
+
 def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, ground: np.ndarray,
                      origin: tuple[float, float], cell_size: float, *, a, b, k_m: float,
                      max_slope: float, s_th_up: float, s_th_low: float, beta_th: float,
@@ -198,16 +222,11 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
     # the amplitudes are monotone in the slope (tan on the domain): the range is at the ends
     A0, B0 = slip_amplitudes(np.where(ok, lo, 0.0), a, b, k_m)
     A1, B1 = slip_amplitudes(np.where(ok, hi, 0.0), a, b, k_m)
-    if amplitude_factors is None:
-        cells[:, 4] = np.minimum(A0, A1).reshape(-1)
-        cells[:, 5] = np.maximum(A0, A1).reshape(-1)
-        cells[:, 6] = np.minimum(B0, B1).reshape(-1)
-        cells[:, 7] = np.maximum(B0, B1).reshape(-1)
-    else:   # a product over a box is extreme at its corners
-        for col, (P0, P1), (f0, f1) in ((4, (A0, A1), amplitude_factors[0]), (6, (B0, B1), amplitude_factors[1])):
-            corners = (P0 * f0, P0 * f1, P1 * f0, P1 * f1)
-            cells[:, col] = np.minimum.reduce(corners).reshape(-1)
-            cells[:, col + 1] = np.maximum.reduce(corners).reshape(-1)
+    fa, fb = amplitude_factors if amplitude_factors is not None else ((1.0, 1.0), (1.0, 1.0))
+    for col, ends, factors in ((4, (A0, A1), fa), (6, (B0, B1), fb)):
+        lo_amp, hi_amp = amplitude_range(*ends, factors)
+        cells[:, col] = lo_amp.reshape(-1)
+        cells[:, col + 1] = hi_amp.reshape(-1)
     del A, B, g, A0, A1, B0, B1
     half = np.where(ok, 0.5 * (az_hi - az_lo), 0.0).reshape(-1)
     mid = np.where(ok, 0.5 * (az_lo + az_hi), 0.0).reshape(-1)

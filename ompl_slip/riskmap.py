@@ -86,7 +86,7 @@ from ompl_slip import raster
 from ompl_slip.errors import ParameterError
 from ompl_slip.outputs import atomic_write
 from ompl_slip.risk import RiskModel, slip_angle_risk_factor, slip_ratio_risk_factor
-from ompl_slip.risk_table import slip_amplitudes
+from ompl_slip.risk_table import amplitude_range, slip_amplitudes
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
@@ -489,10 +489,7 @@ def point_risks(slip_model: SlipModel, risk: RiskModel, unc: InputUncertainty | 
     (fa0, fa1), (fb0, fb1) = amplitude_factors(unc, k, slip_model)
     A0, B0 = slip_amplitudes(lo, slip_model.a, slip_model.b, k_m)
     A1, B1 = slip_amplitudes(hi, slip_model.a, slip_model.b, k_m)
-    amps = [np.minimum.reduce([A0 * fa0, A0 * fa1, A1 * fa0, A1 * fa1]),
-            np.maximum.reduce([A0 * fa0, A0 * fa1, A1 * fa0, A1 * fa1]),
-            np.minimum.reduce([B0 * fb0, B0 * fb1, B1 * fb0, B1 * fb1]),
-            np.maximum.reduce([B0 * fb0, B0 * fb1, B1 * fb0, B1 * fb1])]
+    amps = [*amplitude_range(A0, A1, (fa0, fa1)), *amplitude_range(B0, B1, (fb0, fb1))]
     _, eff = effective_models(unc, slip_model, risk, mass)
     rs, rb = set_risks(*amps, delta, half, omega, risk_limits(slip_model, eff))
     beyond = hi > slip_model.max_slope     # the box leaves the model's domain: not traversable

@@ -221,7 +221,8 @@ def robustness(problem, states: Any, controls: Any, durations: Any, uncertainty:
     travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
     omega = np.abs(traj.omega)
     i, j = terrain.cell_index(x, y)
-    sig_g = unc.slope_raster(terrain.shape)[i, j]
+    unc.check_raster(terrain.shape, terrain.mask)     # a raster of another shape is refused
+    sig_g = unc.slope_at(i, j)
     step = np.floor(traj.t / problem.step_size + 1e-9).astype(int)
     step = step - step.min()
     n_steps = int(step.max(initial=0)) + 1

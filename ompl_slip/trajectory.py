@@ -313,7 +313,7 @@ def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskMo
         sigma = None
         if np.ndim(uncertainty.slope):   # the raster's value in the cell under each sample
             i, j = terrain.cell_index(x[ok], y[ok])
-            sigma = uncertainty.slope_raster(terrain.shape)[i, j]
+            sigma = uncertainty.slope_at(i, j)
         rho_s[ok], rho_b[ok] = point_risks(slip_model, risk, uncertainty, gm[ok], travel[ok] - az[ok], omega[ok],
                                            rover.mass, slope_sigma=sigma)
     z = np.asarray(terrain.height(x, y), dtype=float)

@@ -184,11 +184,11 @@ class InputUncertainty:
     def __hash__(self) -> int:
         return hash(self.key())
 
-    def slope_raster(self, shape: tuple[int, int], ground: np.ndarray | None = None) -> np.ndarray:
-        """Slope sigma per cell (rad) for a raster of ``shape``; refuses a raster of another shape,
-        and with ``ground`` (the terrain's mask) a NaN where there is ground."""
+    def check_raster(self, shape: tuple[int, int], ground: np.ndarray | None = None) -> None:
+        """Refuse a slope-sigma raster of another shape than ``shape``, and with ``ground`` (the
+        terrain's mask) one that is NaN where there is ground; nothing to check for a scalar."""
         if np.ndim(self.slope) == 0:
-            return np.full(shape, math.radians(self.slope))
+            return
         if self.slope.shape != tuple(shape):
             raise ParameterError(f"slope sigma raster has shape {self.slope.shape}, the terrain's raster is "
                                  f"{tuple(shape)} (rows, columns)")
@@ -198,7 +198,19 @@ class InputUncertainty:
                 i, j = (int(v[0]) for v in np.nonzero(missing))
                 raise ParameterError(f"slope sigma raster is NaN at {int(missing.sum())} cells with ground "
                                      f"(first: row {i}, column {j}): give every cell with ground a sigma")
+
+    def slope_raster(self, shape: tuple[int, int], ground: np.ndarray | None = None) -> np.ndarray:
+        """Slope sigma per cell (rad) for a raster of ``shape`` (:meth:`check_raster` first)."""
+        self.check_raster(shape, ground)
+        if np.ndim(self.slope) == 0:
+            return np.full(shape, math.radians(self.slope))
         return np.radians(np.nan_to_num(self.slope, nan=0.0))
+
+    def slope_at(self, i, j) -> np.ndarray:
+        """Slope sigma (rad) at raster cells (i, j) (arrays), without building the whole raster."""
+        if np.ndim(self.slope) == 0:
+            return np.full(np.shape(i), math.radians(self.slope))
+        return np.radians(np.nan_to_num(self.slope[i, j], nan=0.0))
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready: a raster is summarised (its shape and largest value)."""
@@ -337,6 +349,6 @@ def uncertain_inputs(terrain, rover, slip_model: SlipModel, risk: RiskModel, unc
     unc = as_uncertainty(uncertainty)
     if unc is None:
         return terrain, slip_model, risk
-    unc.slope_raster(terrain.shape)
+    unc.check_raster(terrain.shape, terrain.mask)
     model, eff = effective_models(unc, slip_model, risk, rover.mass)
     return widened_terrain(terrain, unc, risk.alpha), model, eff

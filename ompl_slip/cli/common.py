@@ -137,7 +137,7 @@ def load_uncertainty(args: argparse.Namespace, terrain):
             raise ParameterError(f"--slope-sigma-raster {path}: not a readable .npy array ({one_line(exc)})") from None
         try:
             unc = InputUncertainty(slope=raster, **others)
-            unc.slope_raster(terrain.shape, terrain.mask)
+            unc.check_raster(terrain.shape, terrain.mask)
         except ParameterError as exc:
             raise ParameterError(f"--slope-sigma-raster {path}: {exc}") from None
     else:

@@ -57,8 +57,8 @@ from ompl import control as oc
 from ompl_slip.errors import ParameterError, PlanningError, UnrecordedStateError, unknown_name
 from ompl_slip.risk import RiskModel
 from ompl_slip.problem import DEFAULT_STEP_SIZE
-from ompl_slip.risk_table import RiskTable, build_risk_table
-from ompl_slip.uncertainty import InputUncertainty, as_uncertainty, table_inputs
+from ompl_slip.risk_table import RiskTable, terrain_risk_table
+from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.step_check import Model, StepRecord, hot_path, kernels
@@ -231,15 +231,8 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         return length
 
     def _build_table(self) -> RiskTable:
-        t, m, r = self.terrain, self.slip_model, self.risk_model
         # under declared errors the box of ompl_slip.uncertainty; the nominal planes stay for propagation
-        sets, factors, bias_beta = table_inputs(t, m, r, self.rover.mass, self.uncertainty)
-        return build_risk_table(
-            t.slope_magnitude, t.uphill_azimuth, t.mask, t.origin, t.cell_size,
-            a=m.a, b=m.b, k_m=self.rover.mass / m.reference_mass, max_slope=m.max_slope,
-            s_th_up=r.s_th_up, s_th_low=r.s_th_low, beta_th=r.beta_th,
-            bias_s=r.slip_ratio_bias, bias_beta=bias_beta, slope_sets=sets, amplitude_factors=factors,
-        )
+        return terrain_risk_table(self.terrain, self.rover, self.slip_model, self.risk_model, self.uncertainty)
 
     def _model(self) -> Model:
         r = self.rover
