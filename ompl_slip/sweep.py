@@ -1,106 +1,43 @@
-"""Parameter sweeps of :func:`ompl_slip.plan`: many seeded runs per case, with the statistics of
-the paper's Section 4.3 (Figs. 11-12), kept in memory with their paths.
+"""Parameter sweeps of :func:`ompl_slip.plan`: a campaign on one site whose cases are listed and
+whose paths are kept, with the statistics of the paper's Section 4.3 (Figs. 11-12).
 
 A :class:`Case` fixes the risk level, the mass, the planner, its time limit and the propagator.
 :func:`run_sweep` runs every case ``runs`` times on one scenario, run ``k`` with seed
-``base_seed + k`` (the same seeds for every case), on the campaign engine
-(:mod:`ompl_slip.campaign`): a Dask ``LocalCluster`` when Dask is installed (or an existing
-cluster by ``scheduler``), else local threads; each run plans in a fresh Python process, so the
-same seeds give the same paths wherever they run. It returns per-run results (with the path
-and its re-simulated trajectory) and per-case medians. The statistics are defined in
+``base_seed + k`` (the same seeds for every case), as :func:`ompl_slip.campaign.run_campaign`
+does any campaign: a Dask ``LocalCluster`` when Dask is installed (or an existing cluster by
+``scheduler``), else local threads; each run plans in a fresh Python process, so the same seeds
+give the same paths wherever they run. It returns a :class:`SweepResult`, the campaign's result
+with per-run paths (:class:`RunResult`, with the re-simulated trajectory) and per-case medians
+(:class:`CaseSummary`, :mod:`ompl_slip.campaign.results`). The statistics are defined in
 :mod:`ompl_slip.campaign.metrics`.
-
-Per case (:class:`CaseSummary`): solved k of N (exact solutions that passed the independent
-re-simulation), the median solve time over all runs (an unsolved run counts with the time it
-took), and the medians of the path statistics over the solved runs
-(:func:`ompl_slip.campaign.table.case_medians`). The representative run of a case (the one to
-plot) is its median-duration solved run (the lower median for an even count).
 
 No plotting here; the example ``examples/slope_climb.py`` draws the figures.
 """
 
 from __future__ import annotations
 
-import contextlib
 import logging
-import math
 import os
-import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
-import numpy as np
-
-from ompl_slip.campaign.engine import Executor, default_workers, execute_runs, open_executor
+from ompl_slip.campaign import run_campaign
+from ompl_slip.campaign.engine import default_workers
 from ompl_slip.campaign.metrics import RAMP_SLOPE, RunMetrics, ramp_band, trajectory_metrics
-from ompl_slip.campaign.run import METRIC_COLUMNS, RunOutcome
-from ompl_slip.campaign.spec import DEFAULT_DT, DEFAULT_TIMEOUT_MARGIN, RunSpec
-from ompl_slip.campaign.table import (NO_RESULT, TableWriter, case_medians, journal_path,
-                                      parquet_available, parquet_path)
-from ompl_slip.errors import ParameterError, unknown_name
-from ompl_slip.outputs import check_outputs
+from ompl_slip.campaign.results import CampaignResult, CaseSummary, RunResult, summarize
+from ompl_slip.campaign.spec import DEFAULT_DT, DEFAULT_TIMEOUT_MARGIN, Campaign, Case, Site, check_cases
+from ompl_slip.errors import ParameterError
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
-from ompl_slip.trajectory import Trajectory
-from ompl_slip.validation import check_int_at_least, check_positive
+from ompl_slip.validation import check_int_at_least, check_seed
 
 __all__ = ["RAMP_SLOPE", "Case", "CaseSummary", "RunMetrics", "RunResult", "SweepProgress",
            "SweepResult", "alpha_cases", "default_workers", "mass_cases", "ramp_band", "run_sweep",
            "summarize", "trajectory_metrics"]
 
 log = logging.getLogger(__name__)
-
-#: Default time limit of one run (s): RRT solves slope15 in ~0.2-3 s (20 kg is the slowest).
-DEFAULT_TIME_LIMIT = 30.0
-
-
-# --------------------------------------------------------------------------------------------
-# Cases
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Case:
-    """One configuration of a sweep.
-
-    Attributes
-    ----------
-    label : str
-        Name in tables and legends (e.g. "α = 0.7").
-    alpha : float, 1
-        CVaR risk level of both risks, in (0, 1).
-    mass : float, kg
-        Total mass of the rover.
-    planner : str
-        A name from :data:`ompl_slip.PLANNERS`.
-    time_limit : float, s
-        Budget of one solve.
-    propagator : {"ideal", "slip"}
-    """
-
-    label: str
-    alpha: float = 0.7
-    mass: float = 50.0
-    planner: str = "RRT"
-    time_limit: float = DEFAULT_TIME_LIMIT
-    propagator: str = "ideal"
-
-    def __post_init__(self) -> None:
-        RiskModel(alpha=self.alpha)          # validates alpha in (0, 1)
-        Rover(mass=self.mass)                # validates mass > 0
-        check_positive("time_limit", self.time_limit, "s")
-        if not isinstance(self.planner, str):
-            raise ParameterError(f"planner must be a registry name (str), got {self.planner!r}")
-
-    def rover(self, base: Rover | None = None) -> Rover:
-        """The rover of this case: ``base`` (default: the paper's) carrying :attr:`mass`."""
-        return (base if base is not None else Rover()).with_mass(self.mass)
-
-    def risk(self, base: RiskModel | None = None) -> RiskModel:
-        """The risk model of this case: ``base`` (default: Table 3) at level :attr:`alpha`."""
-        return replace(base if base is not None else RiskModel(), alpha=self.alpha)
 
 
 def alpha_cases(alphas: Sequence[float] = (0.5, 0.7, 0.9, 0.95), mass: float = 50.0,
@@ -115,170 +52,45 @@ def mass_cases(masses: Sequence[float] = (20.0, 40.0, 60.0, 80.0), alpha: float 
     return [Case(f"m = {m:g} kg", alpha=alpha, mass=m, **kwargs) for m in masses]
 
 
-# --------------------------------------------------------------------------------------------
-# Runs and summaries
-# --------------------------------------------------------------------------------------------
-
-
 @dataclass(frozen=True, eq=False)
-class RunResult:
-    """One run of a case: what :func:`ompl_slip.plan` returned, without the terrain.
+class SweepResult(CampaignResult):
+    """Outcome of :func:`run_sweep`: the campaign's result (``cases`` holds each case's
+    :class:`CaseSummary` with its runs and paths) and the problem it ran on.
 
     Attributes
     ----------
-    case : Case
-    case_index : int
-        Position of the case in the sweep.
-    run : int
-        Run index within the case (0-based).
-    seed : int
-        ``base_seed + run``.
-    status : str
-        OMPL's status ("Exact solution", "Approximate solution", "Timeout", ...).
-    solved : bool
-        Exact solution that passed the independent re-simulation.
-    planner_ran : str
-    implementation : {"native", "python", "custom"}
-    solve_time : float, s
-    wall_time : float, s
-        Whole run in its worker (setup, solve, re-simulation).
-    message : str
-    states : (n, 3) array
-    controls : (n - 1, 2) array, rad/s
-    durations : (n - 1,) array, s
-    trajectory : Trajectory or None
-        Re-simulated every ``dt``; None when there is no path.
-    metrics : RunMetrics or None
-        None when there is no path.
+    problem : Problem
+        The site's problem (terrain, start, goal, goal tolerance).
     """
 
-    case: Case
-    case_index: int
-    run: int
-    seed: int
-    status: str
-    solved: bool
-    planner_ran: str
-    implementation: str
-    solve_time: float
-    wall_time: float
-    message: str
-    states: np.ndarray
-    controls: np.ndarray
-    durations: np.ndarray
-    trajectory: Trajectory | None
-    metrics: RunMetrics | None
+    problem: Any = field(default=None, repr=False)
 
     @property
-    def duration(self) -> float:
-        """Travel time of the path (s), NaN without a path."""
-        return float(np.sum(self.durations)) if len(self.durations) else math.nan
+    def scenario(self) -> str:
+        """Name (or terrain source) of the problem."""
+        return self.campaign.sites[0].name
 
+    @property
+    def start(self) -> tuple[float, float, float]:
+        """(x m, y m, yaw rad)."""
+        return self.problem.start
 
-@dataclass(frozen=True, eq=False)
-class CaseSummary:
-    """Medians over the runs of one case (see the module docstring).
+    @property
+    def goal(self) -> tuple[float, float]:
+        return self.problem.goal
 
-    Attributes
-    ----------
-    case : Case
-    runs : tuple of RunResult
-        In run order.
-    n_solved, n_runs : int
-    solve_time : float, s
-        Median over all runs.
-    medians : RunMetrics
-        Per path statistic, the median over the solved runs (NaN when none solved; ramp time and
-        top speed are not summarised: NaN). Each is also an attribute of the summary:
-        ``summary.duration`` is ``summary.medians.duration``.
-    representative : RunResult or None
-        The median-duration solved run (lower median), the one to plot.
-    planners_ran : tuple of str
-        Distinct planners that ran, with their implementation ("RRT (native)").
-    """
+    @property
+    def goal_tolerance(self) -> float:
+        return self.problem.goal_tolerance
 
-    case: Case
-    runs: tuple[RunResult, ...]
-    n_solved: int
-    n_runs: int
-    solve_time: float
-    medians: RunMetrics
-    representative: RunResult | None
-    planners_ran: tuple[str, ...] = ()
+    @property
+    def base_seed(self) -> int:
+        return self.campaign.seeds[0]
 
-    def __getattr__(self, name: str) -> float:
-        medians = self.__dict__.get("medians")
-        if medians is not None and name in METRIC_COLUMNS:
-            return getattr(medians, name)
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-
-    def values(self, name: str) -> np.ndarray:
-        """One statistic of :class:`RunMetrics` over the solved runs, in run order."""
-        return np.array([getattr(r.metrics, name) for r in self.runs if r.solved], dtype=float)
-
-
-def _row(r: RunResult) -> dict:
-    """The columns of :func:`case_medians` of one run."""
-    row = {"status": r.status, "solved": r.solved and r.metrics is not None,
-           "solve_time_s": None if r.status in NO_RESULT else r.solve_time}
-    if r.metrics is not None:
-        row.update({col: getattr(r.metrics, name) for name, col in METRIC_COLUMNS.items()})
-    return row
-
-
-def summarize(case: Case, runs: Sequence[RunResult]) -> CaseSummary:
-    """Medians of a case's runs (module docstring) and its representative run."""
-    runs = tuple(sorted(runs, key=lambda r: r.run))
-    solved = [r for r in runs if r.solved and r.metrics is not None]
-    med = case_medians([_row(r) for r in runs])
-    representative = None
-    if solved:
-        by_duration = sorted(solved, key=lambda r: (r.metrics.duration, r.run))
-        representative = by_duration[(len(by_duration) - 1) // 2]
-    ran = tuple(dict.fromkeys(f"{r.planner_ran} ({r.implementation})" for r in runs if r.planner_ran))
-    medians = RunMetrics(**{name: med.get(col, math.nan) for name, col in METRIC_COLUMNS.items()})
-    return CaseSummary(case=case, runs=runs, n_solved=len(solved), n_runs=len(runs),
-                       solve_time=med["solve_time_s"], medians=medians, representative=representative,
-                       planners_ran=ran)
-
-
-@dataclass(frozen=True, eq=False)
-class SweepResult:
-    """Outcome of :func:`run_sweep`.
-
-    Attributes
-    ----------
-    cases : tuple of CaseSummary
-        In the order the cases were given.
-    scenario : str
-        Name (or terrain source) of the problem.
-    start : (x, y, yaw) : (m, m, rad)
-    goal : (x, y) : (m, m)
-    goal_tolerance : float, m
-    base_seed : int
-    runs : int
-        Runs per case.
-    workers : int
-        Runs at a time.
-    wall_time : float, s
-    executor : str
-        ``"dask"`` or ``"local"``.
-    """
-
-    cases: tuple[CaseSummary, ...]
-    scenario: str
-    start: tuple[float, float, float]
-    goal: tuple[float, float]
-    goal_tolerance: float
-    base_seed: int
-    runs: int
-    workers: int
-    wall_time: float
-    executor: str = "local"
-
-    def all_runs(self) -> list[RunResult]:
-        """Every run of every case."""
-        return [r for c in self.cases for r in c.runs]
+    @property
+    def runs(self) -> int:
+        """Runs per case."""
+        return len(self.campaign.seeds)
 
 
 @dataclass(frozen=True)
@@ -301,46 +113,21 @@ class SweepProgress:
     elapsed: float
 
 
-# --------------------------------------------------------------------------------------------
-# On the campaign engine
-# --------------------------------------------------------------------------------------------
-
-
-def _result(case: Case, run: RunSpec, outcome: RunOutcome) -> RunResult:
-    """A :class:`RunResult` from the engine's outcome of one run."""
-    row = outcome.row
-    empty = outcome.states is None
-    return RunResult(
-        case=case, case_index=run.case_index, run=run.run, seed=run.seed, status=row["status"],
-        solved=bool(row.get("solved")), planner_ran=row.get("planner_ran") or "",
-        implementation=row.get("implementation") or "",
-        solve_time=float(row["solve_time_s"]) if row.get("solve_time_s") is not None else math.nan,
-        wall_time=float(row.get("run_time_s") or math.nan), message=row.get("message") or "",
-        states=np.empty((0, 3)) if empty else outcome.states,
-        controls=np.empty((0, 2)) if empty else outcome.controls,
-        durations=np.empty(0) if empty else outcome.durations,
-        trajectory=outcome.trajectory, metrics=outcome.metrics)
-
-
-def _resolve_problem(scenario: str | None, terrain: Terrain | None, start, goal,
-                     goal_tolerance: float | None):
-    from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE
+def _site(scenario: str | None, terrain: Terrain | None, start, goal, goal_tolerance: float | None) -> Site:
+    """The sweep's one site: the scenario's, with the given parts in its place."""
+    from ompl_slip.problem import Problem
     from ompl_slip.terrain_io import load_scenario
 
     sc = load_scenario(scenario) if scenario is not None else None
     if sc is None and (terrain is None or start is None or goal is None):
         raise ParameterError("run_sweep needs a scenario name, or terrain, start and goal")
-    if terrain is None:
-        terrain = sc.terrain()
-    if start is None:
-        start = (sc.start[0], sc.start[1], sc.start_yaw)
-    if goal is None:
-        goal = sc.goal
-    if goal_tolerance is None:
-        goal_tolerance = sc.goal_tolerance if sc is not None else DEFAULT_GOAL_TOLERANCE
-    name = sc.name if sc is not None else terrain.source
-    return name, terrain, tuple(float(v) for v in start), tuple(float(v) for v in goal[:2]), \
-        check_positive("goal_tolerance", goal_tolerance, "m")
+    start = start if start is not None else (sc.start[0], sc.start[1], sc.start_yaw)
+    if goal_tolerance is None and sc is not None:
+        goal_tolerance = sc.goal_tolerance
+    parts = {"goal_tolerance": goal_tolerance} if goal_tolerance is not None else {}
+    problem = Problem(terrain if terrain is not None else sc.terrain(), start,
+                      goal[:2] if goal is not None else sc.goal, **parts)
+    return Site(name=sc.name if sc is not None else str(problem.terrain.source), problem=problem)
 
 
 def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: int = 3,
@@ -349,7 +136,7 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
               goal_tolerance: float | None = None, rover: Rover | None = None,
               slip_model: SlipModel | None = None, risk: RiskModel | None = None,
               options: Any = None, workers: int | None = None, dt: float = DEFAULT_DT,
-              progress: Callable[[SweepProgress], None] | None = None, executor: str = "auto",
+              progress: Callable[[SweepProgress], None] | None = None, executor: Any = "auto",
               scheduler: str | None = None, timeout_margin: float = DEFAULT_TIMEOUT_MARGIN,
               output: str | os.PathLike[str] | None = None) -> SweepResult:
     """Run every case ``runs`` times and summarise each case.
@@ -357,6 +144,7 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
     Parameters
     ----------
     cases : sequence of Case
+        Distinct labels and parameters.
     scenario : str or None
         A scenario of ``terrains/scenarios.json`` (terrain, start, goal, goal tolerance); the
         other arguments override its parts. None: give ``terrain``, ``start`` and ``goal``.
@@ -408,71 +196,28 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
         planner refuses in a worker, such as an unsafe start, is raised here and the remaining
         runs are cancelled).
     """
-    from ompl_slip.ompl.checker.validity import PROPAGATORS
-    from ompl_slip.ompl.planning.registry import PLANNERS
-
     cases = list(cases)
-    if not cases:
-        raise ParameterError("cases must not be empty")
-    for c in cases:
-        if not isinstance(c, Case):
-            raise ParameterError(f"cases must be ompl_slip.sweep.Case objects, got {type(c).__name__}")
-        if c.planner not in PLANNERS:
-            raise unknown_name("planner", c.planner, tuple(PLANNERS))
-        if c.propagator not in PROPAGATORS:
-            raise unknown_name("propagator", c.propagator, tuple(PROPAGATORS))
     runs = check_int_at_least("runs", runs, 1)
     base_seed = check_int_at_least("base_seed", base_seed, 0)
+    check_seed("base_seed + runs - 1", base_seed + runs - 1)
     if workers is not None:
         workers = check_int_at_least("workers", workers, 1)
-    dt = check_positive("dt", dt, "s")
-    if output is not None:
-        outs = {"output": (output, (".csv",))}
-        if parquet_available():
-            outs["output (Parquet copy)"] = (parquet_path(output), (".parquet",))
-        output = check_outputs(outs)["output"]
-    name, terrain, start, goal, goal_tolerance = _resolve_problem(scenario, terrain, start, goal,
-                                                                  goal_tolerance)
-    slip_model = slip_model if slip_model is not None else SlipModel()
-    specs = [RunSpec(case=c.label, case_index=i, run=k, site=name, terrain_source=str(terrain.source),
-                     start=start, goal=goal, goal_tolerance=goal_tolerance, planner=c.planner,
-                     propagator=c.propagator, time_limit=c.time_limit, seed=base_seed + k,
-                     rover=c.rover(rover), risk=c.risk(risk), slip_model=slip_model, options=options,
-                     dt=dt, timeout=c.time_limit + timeout_margin)
-             for k in range(runs) for i, c in enumerate(cases)]
-    if workers is not None and scheduler is None:
-        workers = min(workers, len(specs))
-    t0 = time.perf_counter()
-    results: list[RunResult] = []
+        if scheduler is None:
+            workers = min(workers, len(cases) * runs)
+    cases = check_cases(cases)          # before the terrain is built (slope15: a few seconds)
+    site = _site(scenario, terrain, start, goal, goal_tolerance)
+    campaign = Campaign(sites=(site,), cases=cases, seeds=tuple(range(base_seed, base_seed + runs)), dt=dt,
+                        timeout_margin=timeout_margin, name=f"sweep on {site.name}")
+    log.info("sweep on %s: %d cases x %d runs", site.name, len(cases), runs)
+    by_case = {i: c for i, (_, c) in enumerate(campaign.site_cases())}
 
-    def collect(p) -> None:
-        r = _result(cases[p.run.case_index], p.run, p.outcome)
-        results.append(r)
+    def report(p) -> None:
         if progress is not None:
-            progress(SweepProgress(done=p.done, total=p.total, run=r, elapsed=p.elapsed))
+            progress(SweepProgress(done=p.done, total=p.total, elapsed=p.elapsed,
+                                   run=RunResult.of(by_case[p.run.case_index], p.run, p.outcome)))
 
-    if isinstance(executor, Executor):
-        context = contextlib.nullcontext(executor)
-    else:
-        context = open_executor(executor, workers, scheduler)
-    with context as ex:
-        log.info("sweep on %s: %d cases x %d runs, %s executor, %d at a time", name, len(cases), runs,
-                 ex.name, ex.workers)
-        writer = None
-        if output is not None:
-            journal_path(output).unlink(missing_ok=True)
-            writer = TableWriter(output, order=[r.run_id for r in specs])
-        complete = False
-        try:
-            execute_runs(specs, {name: terrain}, ex, writer=writer, keep_paths=True,
-                         stop_on_error=True, progress=collect)
-            complete = True
-        finally:
-            if writer is not None:
-                writer.close(complete=complete)
-        n_workers, ex_name = ex.workers, ex.name
-    summaries = tuple(summarize(c, [r for r in results if r.case_index == i])
-                      for i, c in enumerate(cases))
-    return SweepResult(cases=summaries, scenario=name, start=start, goal=goal,
-                       goal_tolerance=goal_tolerance, base_seed=base_seed, runs=runs,
-                       workers=n_workers, wall_time=time.perf_counter() - t0, executor=ex_name)
+    base = {"rover": rover, "risk": risk, "slip_model": slip_model, "options": options}
+    res = run_campaign(campaign, output, executor=executor, workers=workers, scheduler=scheduler,
+                       resume=False, progress=report, bounds=False, keep_paths=True, stop_on_error=True,
+                       base=base)
+    return SweepResult(**{f: getattr(res, f) for f in res.__dataclass_fields__}, problem=site.problem)

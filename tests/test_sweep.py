@@ -9,7 +9,8 @@ from dataclasses import astuple, fields
 import numpy as np
 import pytest
 
-from ompl_slip import ParameterError, Terrain, UnknownNameError
+from ompl_slip import ParameterError, PlanningError, Terrain, UnknownNameError
+from ompl_slip.campaign import CampaignResult
 from ompl_slip.sweep import (RAMP_SLOPE, Case, RunMetrics, RunResult, alpha_cases, default_workers,
                              mass_cases, ramp_band, run_sweep, summarize, trajectory_metrics)
 from ompl_slip.trajectory import Trajectory
@@ -124,6 +125,10 @@ def test_run_sweep_validates(plane):
         run_sweep([Case("x")], runs=0, **problem)
     with pytest.raises(ParameterError, match="cases must not be empty"):
         run_sweep([], **problem)
+    with pytest.raises(ParameterError, match="two cases are labelled 'x'"):
+        run_sweep([Case("x"), Case("x", mass=80.0)], **problem)
+    with pytest.raises(PlanningError, match=r"start \(40, 1\) is outside the terrain's bounds"):
+        run_sweep([Case("x")], **{**problem, "start": (40, 1, 0)})
     with pytest.raises(ParameterError, match="needs a scenario name, or terrain, start and goal"):
         run_sweep([Case("x")], scenario=None, terrain=plane)
     with pytest.raises(UnknownNameError, match="unknown scenario 'moon'"):
@@ -148,3 +153,9 @@ def test_seeded_runs_are_reproducible_and_small(plane):
         assert not any(isinstance(v, Terrain) for v in vars(x).values())
         assert len(pickle.dumps(x)) < 200_000          # no terrain inside
     assert not np.array_equal(ra[0].states, ra[1].states)  # different seeds, different paths
+    # a sweep is a campaign on one site: its table rows and case statistics are the campaign's
+    assert isinstance(a, CampaignResult) and a.scenario == a.campaign.sites[0].name == "heightmap array 32x32"
+    assert [row["seed"] for row in a.rows] == [5, 6] and {row["case"] for row in a.rows} == {"x"}
+    assert [st.n_solved for st in a.stats] == [c.n_solved for c in a.cases] == [2]
+    assert [row["duration_s"] for row in a.rows] == pytest.approx([r.duration for r in ra], abs=1e-9)
+    assert a.start == (4.0, 1.0, math.pi / 2) and a.goal == (4.0, 7.0) and a.goal_tolerance == 0.5

@@ -11,10 +11,12 @@ The parts, each its own module:
   cluster, or local threads), retries, progress;
 - :mod:`~ompl_slip.campaign.table`: the table's columns, journal, atomic CSV/Parquet writes,
   resume, per-case medians;
-- :mod:`~ompl_slip.campaign.metrics`: the Section 4.3 statistics of one path.
+- :mod:`~ompl_slip.campaign.metrics`: the Section 4.3 statistics of one path;
+- :mod:`~ompl_slip.campaign.results`: what comes back (rows, per-case statistics, and with
+  ``keep_paths`` each run's path and each case's medians).
 
-:func:`run_campaign` puts them together; :mod:`ompl_slip.sweep` (and the example) use the same
-engine for in-memory sweeps that keep the paths.
+:func:`run_campaign` puts them together. A sweep (:func:`ompl_slip.sweep.run_sweep`, the example)
+is a campaign on one site whose cases are listed and whose paths are kept.
 """
 
 from __future__ import annotations
@@ -23,59 +25,22 @@ import contextlib
 import logging
 import os
 import time
-from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 from ompl_slip.campaign.engine import (CampaignProgress, Executor, dask_available, default_workers,
                                        execute_runs, finished_ids, open_executor)
+from ompl_slip.campaign.results import CampaignResult, CaseSummary, RunResult, summarize
 from ompl_slip.campaign.run import run_fresh
-from ompl_slip.campaign.spec import Campaign, RunSpec, Site, campaign_from_dict, load_campaign
-from ompl_slip.campaign.table import (CaseStats, TableWriter, case_stats, journal_path,
-                                      markdown_table, normal_row, parquet_available, parquet_path, read_rows,
-                                      summary_rows, SUMMARY_HEADER)
+from ompl_slip.campaign.spec import Campaign, Case, RunSpec, Site, campaign_from_dict, load_campaign
+from ompl_slip.campaign.table import (CaseStats, TableWriter, case_stats, journal_path, normal_row,
+                                      parquet_available, parquet_path, read_rows)
 from ompl_slip.outputs import check_outputs
 
-__all__ = ["Campaign", "CampaignProgress", "CampaignResult", "CaseStats", "RunSpec", "Site",
-           "campaign_from_dict", "dask_available", "default_workers", "load_campaign",
-           "run_campaign"]
+__all__ = ["Campaign", "CampaignProgress", "CampaignResult", "Case", "CaseStats", "CaseSummary",
+           "RunResult", "RunSpec", "Site", "campaign_from_dict", "dask_available", "default_workers",
+           "load_campaign", "run_campaign"]
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True, eq=False)
-class CampaignResult:
-    """Outcome of :func:`run_campaign`.
-
-    Attributes
-    ----------
-    campaign : Campaign
-    rows : list of dict
-        One per run of the campaign, in run order (resumed rows included).
-    stats : list of CaseStats
-        Per case, in case order (computed; :func:`ompl_slip.plotting.plot_campaign` draws them).
-    outputs : list of Path
-        Files written (the CSV, and the Parquet copy when pyarrow is installed).
-    resumed : int
-        Runs found already finished in the output table.
-    executor : str
-    workers : int
-    dashboard_link : str or None
-    wall_time : float, s
-    """
-
-    campaign: Campaign
-    rows: list
-    stats: list
-    outputs: list
-    resumed: int
-    executor: str
-    workers: int
-    dashboard_link: str | None
-    wall_time: float
-
-    def summary_table(self) -> str:
-        """Medians per case as a Markdown table."""
-        return markdown_table(SUMMARY_HEADER, summary_rows(self.stats))
 
 
 def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = None, *,
@@ -85,7 +50,8 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
                  progress: Callable[[CampaignProgress], None] | None = None,
                  on_executor: Callable[[Any], None] | None = None,
                  task: Callable[..., Any] = run_fresh, bounds: bool = True,
-                 inputs: Mapping[str, Any] | None = None) -> CampaignResult:
+                 inputs: Mapping[str, Any] | None = None, keep_paths: bool = False,
+                 stop_on_error: bool = False, base: Mapping[str, Any] | None = None) -> CampaignResult:
     """Run a campaign and write its table.
 
     Parameters
@@ -126,6 +92,15 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
     inputs : mapping, optional
         ``{argument: path}`` of files the caller read (a campaign spec): neither the table nor
         its Parquet copy may be one of them, nor a site's terrain file (after links).
+    keep_paths : bool
+        Bring every run's path and re-simulated trajectory back (``CampaignResult.cases``:
+        per case its :class:`RunResult` s, medians and representative run).
+    stop_on_error : bool
+        The first run the planner refuses (an ``"error"`` row: an unsafe start, say) cancels the
+        rest and raises :class:`~ompl_slip.errors.PlanningError` (default: recorded as a row).
+    base : mapping, optional
+        ``{"rover": ..., "risk": ..., "slip_model": ..., "options": ...}``: the bases of every
+        case (:meth:`Campaign.runs`; default the site problems' own).
 
     Returns
     -------
@@ -145,7 +120,7 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
         if parquet:
             outs["output (Parquet copy)"] = (parquet_path(output), (".parquet",))
         # neither the table nor its Parquet copy may be an input (after links): the spec, a site's file
-        ins = {f"site {s.name!r} file": s.file for s in campaign.sites if s.file}
+        ins = {f"site {s.name!r} file": s.terrain_file() for s in campaign.sites if s.terrain_file()}
         ins.update(inputs or {})
         output = check_outputs(outs, inputs=ins)["output"]
         if resume:
@@ -154,7 +129,7 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
             journal_path(output).unlink(missing_ok=True)
     t0 = time.perf_counter()
     problems = campaign.load_sites()
-    runs = campaign.runs(problems)
+    runs = campaign.runs(problems, **(base or {}))
     wanted = {r.run_id for r in runs}
     done = [i for i in finished_ids(previous) if i in wanted]
     if done:
@@ -162,7 +137,7 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
     stray = [r for r in previous if r["run_id"] not in wanted]
     if stray:
         log.warning("%s: %d row(s) of other runs kept as they are", output, len(stray))
-    terrains = {name: p[0] for name, p in problems.items()}
+    terrains = {name: p.terrain for name, p in problems.items()}
     writer = None
     if isinstance(executor, Executor):
         context = contextlib.nullcontext(executor)
@@ -177,7 +152,8 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
         complete = False
         try:
             outcomes = execute_runs(runs, terrains, ex, writer=writer, done=done, retries=retries,
-                                    progress=progress, task=task, bounds=bounds)
+                                    progress=progress, task=task, bounds=bounds, keep_paths=keep_paths,
+                                    stop_on_error=stop_on_error)
             complete = True
         finally:
             written = writer.close(complete=complete) if writer is not None else []
@@ -186,6 +162,11 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
     by_id.update({i: normal_row(o.row) for i, o in outcomes.items()})
     rows = [by_id[r.run_id] for r in runs if r.run_id in by_id]
     stats = case_stats(rows, list(dict.fromkeys(r.case for r in runs)))
+    cases: tuple = ()
+    if keep_paths:
+        pairs = campaign.site_cases()
+        kept = [RunResult.of(pairs[r.case_index][1], r, outcomes[r.run_id]) for r in runs if r.run_id in outcomes]
+        cases = tuple(summarize(case, [k for k in kept if k.case_index == i]) for i, (_, case) in enumerate(pairs))
     return CampaignResult(campaign=campaign, rows=rows, stats=stats, outputs=written,
                           resumed=len(done), executor=name, workers=n, dashboard_link=link,
-                          wall_time=time.perf_counter() - t0)
+                          wall_time=time.perf_counter() - t0, cases=cases)

@@ -16,8 +16,15 @@ the spec file, with a start ``[x m, y m, yaw deg]`` and a goal ``[x m, y m]`` (y
 ``{"start": S, "count": N}``. Every key but one of ``scenarios``/``terrains`` has a default
 (:class:`Campaign`). Unknown keys are refused, naming the valid ones.
 
-No OMPL here: :meth:`Campaign.runs` expands the grid into :class:`RunSpec` s, each carrying
-everything a run needs except the terrain.
+Instead of the grid (``masses`` x ``alphas`` x ``planners`` x ``propagators``), ``cases`` lists
+the cases one by one, each a :class:`Case`: ``[{"label": "light", "mass": 20}, {"mass": 80,
+"alpha": 0.9, "planner": "KPIECE1", "time_limit": 20}]`` (a missing key takes the campaign's
+default; a missing label is made from the parameters). A sweep (:func:`ompl_slip.sweep.run_sweep`)
+is such a campaign on one site.
+
+No OMPL here: :meth:`Campaign.runs` expands the cases into :class:`RunSpec` s, each built from
+its case's :class:`~ompl_slip.problem.Problem` and carrying everything a run needs except the
+terrain.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ import json
 import math
 import os
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -38,7 +46,7 @@ from ompl_slip.terrain import Terrain
 from ompl_slip.validation import (MAX_CAMPAIGN_RUNS, MAX_CAMPAIGN_SEEDS, check_finite, check_int_at_least,
                                  check_positive, check_seed, check_time_limit)
 
-__all__ = ["Campaign", "RunSpec", "Site", "load_campaign", "campaign_from_dict"]
+__all__ = ["Campaign", "Case", "RunSpec", "Site", "check_cases", "load_campaign", "campaign_from_dict"]
 
 #: Default time limit of one run (s): RRT solves slope15 in ~0.1-3 s.
 DEFAULT_TIME_LIMIT = 10.0
@@ -48,13 +56,18 @@ DEFAULT_TIMEOUT_MARGIN = 60.0
 #: Sampling step of the re-simulated trajectories (s), as PlanResult's default.
 DEFAULT_DT = 0.05
 CAMPAIGN_KEYS = ("name", "scenarios", "terrains", "masses", "alphas", "planners", "propagators",
-                 "seeds", "time_limit", "optimize", "timeout_margin", "dt")
+                 "cases", "seeds", "time_limit", "optimize", "timeout_margin", "dt")
+CASE_KEYS = ("label", "mass", "alpha", "planner", "propagator", "time_limit")
+#: The grid's defaults (:class:`Campaign`): the paper's rover (50 kg), Table 3's level, its RRT.
+GRID_DEFAULTS = {"masses": (50.0,), "alphas": (0.7,), "planners": ("RRT",), "propagators": ("ideal",)}
+GRID_FIELDS = {"masses": "mass", "alphas": "alpha", "planners": "planner", "propagators": "propagator"}
 SITE_KEYS = ("name", "scenario", "file", "start", "goal", "goal_tolerance", "resolution", "cell_size")
 
 
 @dataclass(frozen=True)
 class Site:
-    """A terrain with a start and a goal: a shipped scenario, or a terrain file.
+    """A terrain with a start and a goal: a shipped scenario, a terrain file, or a
+    :class:`~ompl_slip.problem.Problem` built in Python.
 
     Attributes
     ----------
@@ -65,6 +78,10 @@ class Site:
         resolution are the defaults of the fields below.
     file : str or None
         A terrain file for :meth:`Terrain.load` (absolute, or relative to the working folder).
+    problem : Problem or None
+        A problem already made (its terrain, start, goal and goal tolerance; its rover, models
+        and options are the bases of :meth:`Campaign.runs`); no other field but the name may be
+        given with it.
     start : (x, y, yaw) : (m, m, deg), optional
     goal : (x, y) : (m, m), optional
     goal_tolerance : float, m, optional
@@ -83,8 +100,20 @@ class Site:
     goal_tolerance: float | None = None
     resolution: float | None = None
     cell_size: float | None = None
+    problem: Any = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
+        if self.problem is not None:
+            from ompl_slip.problem import Problem
+
+            if not isinstance(self.problem, Problem):
+                raise ParameterError(f"site {self.name!r}: problem must be an ompl_slip.Problem, got "
+                                     f"{type(self.problem).__name__}")
+            given = [k for k in SITE_KEYS[1:] if getattr(self, k) is not None]
+            if given:
+                raise ParameterError(f"site {self.name!r}: a problem site takes no {given[0]!r} (the "
+                                     "problem holds its terrain, start and goal)")
+            return
         if (self.scenario is None) == (self.file is None):
             raise ParameterError(f"site {self.name!r}: give exactly one of 'scenario' and 'file'")
         if self.file is not None and (self.start is None or self.goal is None):
@@ -98,18 +127,33 @@ class Site:
 
     def terrain_key(self) -> tuple:
         """What the site's terrain is made of: the file's content (SHA-256) and the raster's
-        settings. Sites with the same key share one terrain, whatever their names."""
+        settings (a problem site: its terrain object). Sites with the same key share one
+        terrain, whatever their names."""
         from ompl_slip.terrain_io import load_scenario
 
+        if self.problem is not None:
+            return ("terrain", id(self.problem.terrain))
         path = load_scenario(self.scenario).terrain_file if self.scenario is not None else self.file
         return (_content_hash(path), self.resolution, self.cell_size)
 
-    def load(self, terrains: dict | None = None) -> tuple[Terrain, tuple[float, float, float],
-                                                          tuple[float, float], float]:
-        """``(terrain, start (x m, y m, yaw rad), goal (x m, y m), goal tolerance m)``;
+    def terrain_file(self) -> str | None:
+        """The file the site's terrain is read from (a problem site: its terrain's source, when
+        that is a file), for keeping outputs off it; None for a terrain made in memory."""
+        if self.file is not None:
+            return self.file
+        if self.problem is not None:
+            source = str(self.problem.terrain.source)
+            return source if os.path.isfile(source) else None
+        return None
+
+    def load(self, terrains: dict | None = None):
+        """The site's :class:`~ompl_slip.problem.Problem` (the paper's rover and models);
         ``terrains``: ``{terrain_key: Terrain}`` of the terrains already built (updated)."""
+        from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, Problem
         from ompl_slip.terrain_io import load_scenario
 
+        if self.problem is not None:
+            return self.problem
         sc = load_scenario(self.scenario) if self.scenario is not None else None
         kw = {k: getattr(self, k) for k in ("resolution", "cell_size") if getattr(self, k) is not None}
         key = self.terrain_key() if terrains is not None else None
@@ -122,14 +166,83 @@ class Site:
         goal = self.goal if self.goal is not None else sc.goal
         if self.goal_tolerance is not None:
             tol = self.goal_tolerance
-        elif sc is not None:
-            tol = sc.goal_tolerance
         else:
-            from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE
+            tol = sc.goal_tolerance if sc is not None else DEFAULT_GOAL_TOLERANCE
+        try:
+            return Problem(terrain, (float(start[0]), float(start[1]), math.radians(float(start[2]))),
+                           (float(goal[0]), float(goal[1])), float(tol))
+        except OmplSlipError as exc:
+            raise type(exc)(f"site {self.name!r}: {exc}") from None
 
-            tol = DEFAULT_GOAL_TOLERANCE
-        return (terrain, (float(start[0]), float(start[1]), math.radians(float(start[2]))),
-                (float(goal[0]), float(goal[1])), float(tol))
+
+@dataclass(frozen=True)
+class Case:
+    """One case: the rover's mass, the risk level, the planner, its time limit, the motion model.
+
+    A campaign's cases are its grid (:class:`Campaign`) or a list of these; a sweep
+    (:func:`ompl_slip.sweep.run_sweep`) is a list of these on one site.
+
+    Attributes
+    ----------
+    label : str
+        Name in tables and legends (e.g. "α = 0.7").
+    alpha : float, 1
+        CVaR risk level of both risks, in (0, 1).
+    mass : float, kg
+        Total mass of the rover.
+    planner : str
+        A name from :data:`ompl_slip.PLANNERS`.
+    time_limit : float, s
+        Budget of one solve (default :data:`DEFAULT_TIME_LIMIT`).
+    propagator : {"ideal", "slip"}
+    """
+
+    label: str
+    alpha: float = 0.7
+    mass: float = 50.0
+    planner: str = "RRT"
+    time_limit: float = DEFAULT_TIME_LIMIT
+    propagator: str = "ideal"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.label, str) or not self.label:
+            raise ParameterError(f"a case's label must be a non-empty string, got {_short(self.label)}")
+        RiskModel(alpha=self.alpha)          # validates alpha in (0, 1)
+        Rover(mass=self.mass)                # validates mass > 0
+        check_time_limit("time_limit", _number("time_limit", self.time_limit))
+        if not isinstance(self.planner, str):
+            raise ParameterError(f"planner must be a registry name (str), got {self.planner!r}")
+        if not isinstance(self.propagator, str):
+            raise ParameterError(f"propagator must be 'ideal' or 'slip' (str), got {self.propagator!r}")
+
+    def check_names(self) -> "Case":
+        """This case, once its planner and propagator are known names (OMPL's registry)."""
+        from ompl_slip.ompl.checker.validity import PROPAGATORS
+        from ompl_slip.ompl.planning.registry import PLANNERS
+
+        if self.planner not in PLANNERS:
+            raise unknown_name("planner", self.planner, tuple(PLANNERS))
+        if self.propagator not in PROPAGATORS:
+            raise unknown_name("propagator", self.propagator, tuple(PROPAGATORS))
+        return self
+
+    def rover(self, base: Rover | None = None) -> Rover:
+        """The rover of this case: ``base`` (default: the paper's) carrying :attr:`mass`."""
+        return (base if base is not None else Rover()).with_mass(self.mass)
+
+    def risk(self, base: RiskModel | None = None) -> RiskModel:
+        """The risk model of this case: ``base`` (default: Table 3) at level :attr:`alpha`."""
+        return replace(base if base is not None else RiskModel(), alpha=self.alpha)
+
+    def problem(self, site_problem, *, rover: Rover | None = None, risk: RiskModel | None = None,
+                slip_model: SlipModel | None = None, options: Any = None):
+        """The case's :class:`~ompl_slip.problem.Problem` on a site's problem: its mass, level
+        and motion model on the given bases (default: the site problem's own)."""
+        base = site_problem
+        return replace(base, rover=self.rover(rover if rover is not None else base.rover),
+                       risk=self.risk(risk if risk is not None else base.risk),
+                       slip_model=slip_model if slip_model is not None else base.slip_model,
+                       options=options if options is not None else base.options, propagator=self.propagator)
 
 
 @dataclass(frozen=True, eq=False)
@@ -188,6 +301,24 @@ class RunSpec:
     dt: float = DEFAULT_DT
     timeout: float = DEFAULT_TIME_LIMIT + DEFAULT_TIMEOUT_MARGIN
     optimize: float = 0.0
+
+    @classmethod
+    def from_problem(cls, problem, *, case: str, case_index: int, run: int, site: str, planner: str,
+                     time_limit: float, seed: int, dt: float = DEFAULT_DT,
+                     timeout: float | None = None, optimize: float = 0.0) -> "RunSpec":
+        """The run of ``problem`` (a :class:`~ompl_slip.problem.Problem`): its start, goal, goal
+        tolerance, rover, models, motion model and options, without its terrain (shipped apart).
+        A problem with input errors is refused: a campaign's runs do not carry them yet."""
+        if problem.uncertainty is not None:
+            raise ParameterError(f"site {site!r}: a campaign does not carry declared input errors "
+                                 "(Problem.uncertainty) yet; plan such a problem with ompl_slip.plan")
+        return cls(case=case, case_index=case_index, run=run, site=site,
+                   terrain_source=str(problem.terrain.source), start=problem.start, goal=problem.goal,
+                   goal_tolerance=problem.goal_tolerance, planner=planner, propagator=problem.propagator,
+                   time_limit=time_limit, seed=seed, rover=problem.rover, risk=problem.risk,
+                   slip_model=problem.slip_model, options=problem.options, dt=dt,
+                   timeout=time_limit + optimize + DEFAULT_TIMEOUT_MARGIN if timeout is None else timeout,
+                   optimize=optimize)
 
     def problem(self, terrain: Terrain):
         """The :class:`~ompl_slip.problem.Problem` of this run on its site's ``terrain`` (the
@@ -269,7 +400,8 @@ def _seeds(value: Any) -> tuple[int, ...]:
 
 @dataclass(frozen=True)
 class Campaign:
-    """A campaign: every site x mass x alpha x planner x propagator, once per seed.
+    """A campaign: every site x case, once per seed. The cases are the grid mass x alpha x
+    planner x propagator, or the list ``cases``.
 
     Attributes
     ----------
@@ -282,37 +414,41 @@ class Campaign:
         Names from :data:`ompl_slip.PLANNERS` (default the paper's RRT).
     propagators : tuple of str
         ``"ideal"`` (Eq. 14) and/or ``"slip"``.
+    cases : tuple of Case
+        The cases one by one, instead of the grid (then the four fields above are left at their
+        defaults and become the distinct values the cases use). Their labels are the table's
+        ``case`` column (prefixed by the site's name when there are several sites).
     seeds : tuple of int
         Run k of every case uses ``seeds[k]`` (default 0, 1, 2).
     time_limit : float, s
-        Budget of one solve (default :data:`DEFAULT_TIME_LIMIT`).
+        Budget of one solve of the grid's cases (default :data:`DEFAULT_TIME_LIMIT`); a listed
+        case has its own.
     optimize : float, s
         Seconds of path optimisation after each verified solution (default 0: the planner's
         path); needs the ideal propagator, as ``plan(optimize=...)`` does.
     timeout_margin : float, s
-        A run whose process is still going ``time_limit + timeout_margin`` after it started is
-        killed and recorded as failed (default :data:`DEFAULT_TIMEOUT_MARGIN`).
+        A run whose process is still going ``time_limit + optimize + timeout_margin`` after it
+        started is killed and recorded as failed (default :data:`DEFAULT_TIMEOUT_MARGIN`).
     dt : float, s
         Sampling step of the re-simulated paths (default :data:`DEFAULT_DT`).
     name : str
     """
 
     sites: tuple[Site, ...]
-    masses: tuple[float, ...] = (50.0,)
-    alphas: tuple[float, ...] = (0.7,)
-    planners: tuple[str, ...] = ("RRT",)
-    propagators: tuple[str, ...] = ("ideal",)
+    masses: tuple[float, ...] = GRID_DEFAULTS["masses"]
+    alphas: tuple[float, ...] = GRID_DEFAULTS["alphas"]
+    planners: tuple[str, ...] = GRID_DEFAULTS["planners"]
+    propagators: tuple[str, ...] = GRID_DEFAULTS["propagators"]
     seeds: tuple[int, ...] = (0, 1, 2)
     time_limit: float = DEFAULT_TIME_LIMIT
     timeout_margin: float = DEFAULT_TIMEOUT_MARGIN
     dt: float = DEFAULT_DT
     name: str = "campaign"
     optimize: float = 0.0
+    cases: tuple[Case, ...] = ()
 
     def __post_init__(self) -> None:
-        from ompl_slip.ompl.checker.validity import PROPAGATORS
-        from ompl_slip.ompl.planning.registry import PLANNERS
-
+        put = partial(object.__setattr__, self)
         sites = tuple(self.sites)
         if not sites:
             raise ParameterError("a campaign needs at least one site (scenarios or terrains)")
@@ -320,22 +456,18 @@ class Campaign:
         for n in names:
             if names.count(n) > 1:
                 raise ParameterError(f"two sites are named {n!r}; give them distinct 'name's")
-        object.__setattr__(self, "sites", sites)
-        object.__setattr__(self, "masses", _tuple("masses", self.masses, float))
-        for m in self.masses:
-            check_positive("masses", m, "kg")
-        object.__setattr__(self, "alphas", _tuple("alphas", self.alphas, float))
-        for a in self.alphas:
-            RiskModel(alpha=a)                      # alpha in (0, 1)
-        object.__setattr__(self, "planners", _tuple("planners", self.planners, str))
-        for p in self.planners:
-            if p not in PLANNERS:
-                raise unknown_name("planner", p, tuple(PLANNERS))
-        object.__setattr__(self, "propagators", _tuple("propagators", self.propagators, str))
-        for p in self.propagators:
-            if p not in PROPAGATORS:
-                raise unknown_name("propagator", p, tuple(PROPAGATORS))
-        object.__setattr__(self, "seeds", _seeds(self.seeds))
+        put("sites", sites)
+        if self.cases:
+            put("cases", check_cases(self.cases))
+            for key, default in GRID_DEFAULTS.items():
+                if tuple(getattr(self, key)) != default:
+                    raise ParameterError(f"give the cases or the grid ({', '.join(GRID_DEFAULTS)}), not "
+                                         f"both (got cases and {key})")
+                put(key, tuple(dict.fromkeys(getattr(c, GRID_FIELDS[key]) for c in self.cases)))
+        else:
+            put("cases", ())
+            self._check_grid()
+        put("seeds", _seeds(self.seeds))
         if self.n_cases * len(self.seeds) > MAX_CAMPAIGN_RUNS:
             raise ParameterError(f"{self.n_cases} cases x {len(self.seeds)} seeds = {self.n_cases * len(self.seeds)} "
                                  f"runs, more than a campaign holds ({MAX_CAMPAIGN_RUNS}); split the study")
@@ -347,11 +479,40 @@ class Campaign:
                                  f"with its speed), got {list(self.propagators)}")
         check_positive("dt", _number("dt", self.dt), "s")
 
+    def _check_grid(self) -> None:
+        put = partial(object.__setattr__, self)
+        put("masses", _tuple("masses", self.masses, float))
+        for m in self.masses:
+            check_positive("masses", m, "kg")
+        put("alphas", _tuple("alphas", self.alphas, float))
+        for a in self.alphas:
+            RiskModel(alpha=a)                      # alpha in (0, 1)
+        put("planners", _tuple("planners", self.planners, str))
+        put("propagators", _tuple("propagators", self.propagators, str))
+        for planner, prop in itertools.product(self.planners, self.propagators):
+            Case("grid", planner=planner, propagator=prop).check_names()
+
     @property
     def n_cases(self) -> int:
-        return len(self.sites) * len(self.masses) * len(self.alphas) * len(self.planners) * len(self.propagators)
+        per_site = len(self.cases) or len(self.masses) * len(self.alphas) * len(self.planners) * len(self.propagators)
+        return len(self.sites) * per_site
 
-    def runs(self, problems: Mapping[str, tuple], *, rover: Rover | None = None,
+    def site_cases(self) -> list[tuple[Site, Case]]:
+        """Every (site, case), in case order: per site, the listed cases or the grid (mass,
+        then alpha, planner, propagator)."""
+        if self.cases:
+            several = len(self.sites) > 1
+            return [(s, replace(c, label=f"{s.name} {c.label}") if several else c)
+                    for s in self.sites for c in self.cases]
+        out = []
+        for site, mass, alpha, planner, prop in itertools.product(self.sites, self.masses, self.alphas,
+                                                                  self.planners, self.propagators):
+            label = f"{site.name} m={mass:g} a={alpha:g} {planner}" + (f" {prop}" if len(self.propagators) > 1 else "")
+            out.append((site, Case(label, alpha=alpha, mass=mass, planner=planner, time_limit=self.time_limit,
+                                   propagator=prop)))
+        return out
+
+    def runs(self, problems: Mapping[str, Any], *, rover: Rover | None = None,
              risk: RiskModel | None = None, slip_model: SlipModel | None = None,
              options: Any = None) -> list[RunSpec]:
         """Every run, seed by seed (the first seed of every case first, so a partial campaign
@@ -360,36 +521,86 @@ class Campaign:
         Parameters
         ----------
         problems : mapping
-            ``{site name: (terrain, start, goal, goal_tolerance)}``, as :meth:`Site.load` gives.
+            ``{site name: Problem}``, as :meth:`load_sites` gives.
         rover, risk, slip_model : optional
-            Bases (default: the paper's); each case sets the mass and alpha.
+            Bases (default: the site problem's); each case sets the mass and alpha.
         options : PlanningOptions, optional
-        """
-        base_rover = rover if rover is not None else Rover()
-        base_risk = risk if risk is not None else RiskModel()
-        model = slip_model if slip_model is not None else SlipModel()
-        grid = list(itertools.product(self.sites, self.masses, self.alphas, self.planners, self.propagators))
-        out = []
-        for k, seed in enumerate(self.seeds):
-            for i, (site, mass, alpha, planner, prop) in enumerate(grid):
-                terrain, start, goal, tol = problems[site.name]
-                label = f"{site.name} m={mass:g} a={alpha:g} {planner}" + (f" {prop}" if len(self.propagators) > 1 else "")
-                out.append(RunSpec(case=label, case_index=i, run=k, site=site.name,
-                                   terrain_source=str(terrain.source), start=start, goal=goal,
-                                   goal_tolerance=tol, planner=planner, propagator=prop,
-                                   time_limit=self.time_limit, seed=seed,
-                                   rover=base_rover.with_mass(mass), risk=replace(base_risk, alpha=alpha),
-                                   slip_model=model, options=options, dt=self.dt,
-                                   timeout=self.time_limit + self.optimize + self.timeout_margin,
-                                   optimize=self.optimize))
-        return out
+            Default: the site problem's.
 
-    def load_sites(self) -> dict[str, tuple]:
-        """``{site name: (terrain, start, goal, goal_tolerance)}``; each terrain built once,
-        and sites on the same file content at the same settings share it
-        (:meth:`Site.terrain_key`), so that it is shipped to the workers once."""
+        Raises
+        ------
+        ParameterError, PlanningError
+            A case that makes no valid problem on its site (a mass outside the slip model's
+            domain), naming the case.
+        """
+        pairs = self.site_cases()
+        made = []
+        for site, case in pairs:
+            try:
+                made.append(case.problem(problems[site.name], rover=rover, risk=risk, slip_model=slip_model,
+                                         options=options))
+            except OmplSlipError as exc:
+                raise type(exc)(f"case {case.label!r}: {exc}") from None
+        return [RunSpec.from_problem(problem, case=case.label, case_index=i, run=k, site=site.name,
+                                     planner=case.planner, time_limit=case.time_limit, seed=seed, dt=self.dt,
+                                     timeout=case.time_limit + self.optimize + self.timeout_margin,
+                                     optimize=self.optimize)
+                for k, seed in enumerate(self.seeds) for i, ((site, case), problem) in enumerate(zip(pairs, made))]
+
+    def load_sites(self) -> dict[str, Any]:
+        """``{site name: Problem}``; each terrain built once, and sites on the same file content
+        at the same settings share it (:meth:`Site.terrain_key`), so that it is shipped to the
+        workers once."""
         terrains: dict = {}
         return {s.name: s.load(terrains) for s in self.sites}
+
+
+def check_cases(cases: Any) -> tuple[Case, ...]:
+    """A campaign's listed cases, checked: Case objects with known names, distinct labels and
+    distinct parameters (two cases with the same parameters would be the same runs)."""
+    out = tuple(cases)
+    if not out:
+        raise ParameterError("cases must not be empty")
+    seen: dict = {}
+    for c in out:
+        if not isinstance(c, Case):
+            raise ParameterError(f"cases must be ompl_slip.campaign.Case objects, got {type(c).__name__}")
+        c.check_names()
+        key = (c.mass, c.alpha, c.planner, c.propagator, c.time_limit)
+        if key in seen:
+            raise ParameterError(f"cases {seen[key]!r} and {c.label!r} have the same parameters (they "
+                                 "would be the same runs)")
+        seen[key] = c.label
+    labels = [c.label for c in out]
+    for label in labels:
+        if labels.count(label) > 1:
+            raise ParameterError(f"two cases are labelled {label!r}; give them distinct labels")
+    return out
+
+
+def _case(entry: Any, where: str, time_limit: Any) -> Case:
+    """A listed case of a campaign file (``cases``: module docstring)."""
+    if not isinstance(entry, Mapping):
+        raise ParameterError(f"{where}: expected an object of case keys, got {_short(entry)}")
+    extra = [k for k in entry if k not in CASE_KEYS]
+    if extra:
+        raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(CASE_KEYS)}")
+    kw: dict[str, Any] = {"time_limit": time_limit}
+    for key in ("mass", "alpha", "time_limit"):
+        if key in entry:
+            kw[key] = _number(f"{where} {key}", entry[key])
+    for key in ("planner", "propagator", "label"):
+        if key in entry:
+            if not (isinstance(entry[key], str) and entry[key]):
+                raise ParameterError(f"{where} {key}: expected a non-empty string, got {_short(entry[key])}")
+            kw[key] = entry[key]
+    if "label" not in kw:
+        d = {"mass": 50.0, "alpha": 0.7, "planner": "RRT", "propagator": "ideal", **kw}
+        kw["label"] = f"m={d['mass']:g} a={d['alpha']:g} {d['planner']} {d['propagator']} t={d['time_limit']:g}"
+    try:
+        return Case(**kw)
+    except OmplSlipError as exc:
+        raise type(exc)(f"{where}: {exc}") from None
 
 
 def _content_hash(path: Any) -> str:
@@ -475,6 +686,12 @@ def campaign_from_dict(doc: Mapping[str, Any], folder: str | os.PathLike[str] | 
         sites += [_site(e, f"{where} {key}[{i}]", base, kind) for i, e in enumerate(entries)]
     kw = {k: doc[k] for k in ("masses", "alphas", "planners", "propagators", "seeds", "time_limit",
                                "optimize", "timeout_margin", "dt", "name") if k in doc}
+    if "cases" in doc:
+        entries = doc["cases"]
+        if not isinstance(entries, list) or not entries:
+            raise ParameterError(f"{where} cases: expected a non-empty list of case objects, got {_short(entries)}")
+        limit = doc.get("time_limit", DEFAULT_TIME_LIMIT)
+        kw["cases"] = tuple(_case(e, f"{where} cases[{i}]", limit) for i, e in enumerate(entries))
     try:
         return Campaign(sites=tuple(sites), **kw)
     except OmplSlipError as exc:

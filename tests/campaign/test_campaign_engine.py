@@ -55,9 +55,9 @@ def test_same_paths_as_the_in_process_path(cluster, site):
     c = _campaign(site, masses=(50.0, 80.0), seeds=(3, 4))
     problems = c.load_sites()
     runs = c.runs(problems)
-    out = execute_runs(runs, {"plane": problems["plane"][0]}, cluster, keep_paths=True)
+    out = execute_runs(runs, {"plane": problems["plane"].terrain}, cluster, keep_paths=True)
     assert len(out) == 4
-    terrain = problems["plane"][0]
+    terrain = problems["plane"].terrain
     for run in runs:
         o = out[run.run_id]
         assert o.row["status"] == "Exact solution" and o.row["solved"] and o.row["fresh_rng"]
@@ -106,7 +106,7 @@ def test_optimised_runs_report_the_optimiser_and_share_one_terrain(cluster, site
     other = replace(site, name="plane-short", goal=(4.0, 6.0))
     c = Campaign(sites=(site, other), time_limit=3.0, optimize=2.0, seeds=(0,))
     problems = c.load_sites()
-    assert problems["plane"][0] is problems["plane-short"][0]
+    assert problems["plane"].terrain is problems["plane-short"].terrain
     run_campaign(c, tmp_path / "runs.csv", executor=cluster)
     rows = read_rows(tmp_path / "runs.csv")
     assert all(r["run_id"].endswith("/t3/o2/s0") for r in rows) and len(rows) == 2

@@ -4,17 +4,20 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from ompl_slip import ParameterError, Terrain, UnknownNameError
-from ompl_slip.campaign.spec import Campaign, Site, campaign_from_dict, load_campaign, seeds_text
+from ompl_slip import ParameterError, PlanningOptions, Problem, Rover, Terrain, UnknownNameError
+from ompl_slip.campaign.spec import Campaign, Case, Site, campaign_from_dict, load_campaign, seeds_text
+from ompl_slip.errors import ModelDomainError, OmplSlipError
+from ompl_slip.uncertainty import InputUncertainty
 
 
 def _problems(campaign):
     flat = Terrain.from_heightmap(np.zeros((8, 8)), 1.0)
-    return {s.name: (flat, (1.0, 1.0, 0.0), (6.0, 6.0), 0.5) for s in campaign.sites}
+    return {s.name: Problem(flat, (1.0, 1.0, 0.0), (6.0, 6.0), 0.5) for s in campaign.sites}
 
 
 def test_grid_seed_by_seed_with_the_cases_parameters():
@@ -43,10 +46,11 @@ def test_json_and_yaml_files_and_relative_terrain_paths(tmp_path):
         (site,) = c.sites
         assert site.name == "dem" and site.file == str(tmp_path / "dem.npy")
         assert site.start == (1.0, 2.0, 90.0) and c.seeds == (3, 1) and c.planners == ("RRT", "KPIECE1")
-    np.save(tmp_path / "dem.npy", np.zeros((12, 12)))
-    terrain, start, goal, tol = site.load()
-    assert terrain.cell_size == 0.5 and start == (1.0, 2.0, math.pi / 2) and goal == (5.0, 6.0)
-    assert tol == 0.5                                 # DEFAULT_GOAL_TOLERANCE without a scenario
+    np.save(tmp_path / "dem.npy", np.zeros((14, 14)))     # 7 m x 7 m at 0.5 m: the goal is on it
+    problem = site.load()
+    assert problem.terrain.cell_size == 0.5 and problem.start == (1.0, 2.0, math.pi / 2)
+    assert problem.goal == (5.0, 6.0)
+    assert problem.goal_tolerance == 0.5              # DEFAULT_GOAL_TOLERANCE without a scenario
 
 
 @pytest.mark.parametrize("doc, error, match", [
@@ -106,3 +110,61 @@ def test_a_yaml_alias_bomb_is_a_short_message(tmp_path):
     for _ in range(6):
         nest = [nest] * 10          # 10**7 leaves, shared: repr() of it would not end in minutes
     assert _short(nest) == "a list of 10 items" and _short([1, 2.5, "a"]) == "[1, 2.5, 'a']"
+
+
+def test_listed_cases_from_a_file_take_the_campaigns_defaults():
+    """Two sites x two listed cases = 4 cases; a case without a time limit takes the campaign's
+    (4 s), one without a label gets one made of its parameters, labels get the site's name."""
+    c = campaign_from_dict({"scenarios": ["slope15", "crater"], "time_limit": 4, "seeds": 2,
+                            "cases": [{"label": "light", "mass": 20},
+                                      {"mass": 80, "alpha": 0.9, "planner": "KPIECE1", "time_limit": 9}]})
+    assert c.n_cases == 4 and c.masses == (20.0, 80.0) and c.planners == ("RRT", "KPIECE1")
+    runs = c.runs(_problems(c))
+    assert len(runs) == 8 and [r.case_index for r in runs[:4]] == [0, 1, 2, 3]
+    assert [r.case for r in runs[:4]] == ["slope15 light", "slope15 m=80 a=0.9 KPIECE1 ideal t=9",
+                                          "crater light", "crater m=80 a=0.9 KPIECE1 ideal t=9"]
+    light, heavy = runs[0], runs[1]
+    assert (light.rover.mass, light.risk.alpha, light.planner, light.time_limit) == (20.0, 0.7, "RRT", 4.0)
+    assert (heavy.rover.mass, heavy.risk.alpha, heavy.planner, heavy.time_limit) == (80.0, 0.9, "KPIECE1", 9.0)
+    assert heavy.timeout == 9.0 + 60.0               # its own limit + the default margin
+    assert len({r.run_id for r in runs}) == 8
+
+
+@pytest.mark.parametrize("doc, match", [
+    ({"cases": [{"mas": 20}]}, r"cases\[0\]: unknown key 'mas'; valid: label, mass, alpha"),
+    ({"cases": [{"mass": "20"}]}, r"cases\[0\] mass must be a finite real number"),
+    ({"cases": [{"alpha": 1.5}]}, r"cases\[0\]: alpha must lie in the open interval"),
+    ({"cases": [{"planner": "RTT"}]}, "unknown planner 'RTT'"),
+    ({"cases": []}, "cases: expected a non-empty list"),
+    ({"cases": [{"mass": 20}], "masses": [20, 40]}, "give the cases or the grid"),
+    ({"cases": [{"label": "a", "mass": 20}, {"label": "a", "mass": 40}]}, "two cases are labelled 'a'"),
+    ({"cases": [{"label": "a"}, {"label": "b"}]}, "cases 'a' and 'b' have the same parameters"),
+])
+def test_bad_listed_cases_are_named(doc, match):
+    with pytest.raises(OmplSlipError, match=match):
+        campaign_from_dict({"scenarios": ["slope15"], **doc}, where="c.json")
+
+
+def test_a_problem_site_gives_its_problem_and_bases():
+    """A site made of a Problem: its terrain, start, goal and tolerance; its rover (with each
+    case's mass) and options are the bases; each case's problem is validated once, naming it."""
+    flat = Terrain.from_heightmap(np.zeros((8, 8)), 1.0)
+    problem = Problem(flat, (1.0, 1.0, 0.3), (6.0, 6.0), 0.7, rover=Rover(track=0.6),
+                      options=PlanningOptions(step_size=0.5))
+    site = Site("mine", problem=problem)
+    c = Campaign(sites=(site,), cases=(Case("a", mass=30.0), Case("b", mass=70.0, propagator="slip")),
+                 seeds=(4,))
+    assert c.load_sites()["mine"] is problem and site.terrain_file() is None
+    a, b = c.runs(c.load_sites())
+    assert (a.start, a.goal, a.goal_tolerance, a.case, a.seed) == ((1.0, 1.0, 0.3), (6.0, 6.0), 0.7, "a", 4)
+    assert a.rover.track == 0.6 and a.rover.mass == 30.0 and b.rover.mass == 70.0
+    assert a.options.step_size == 0.5 and b.propagator == "slip"
+    assert a.problem(flat).rover == a.rover
+    with pytest.raises(ParameterError, match="a problem site takes no 'goal'"):
+        Site("mine", problem=problem, goal=(1.0, 1.0))
+    heavy = Campaign(sites=(site,), cases=(Case("too heavy", mass=700.0),), seeds=(0,))
+    with pytest.raises(ModelDomainError, match="case 'too heavy': rover mass 700 kg is outside"):
+        heavy.runs(heavy.load_sites())
+    errs = Site("e", problem=replace(problem, uncertainty=InputUncertainty(slope=1.0)))
+    with pytest.raises(ParameterError, match="does not carry declared input errors"):
+        Campaign(sites=(errs,), seeds=(0,)).runs({"e": errs.problem})
