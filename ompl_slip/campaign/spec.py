@@ -207,9 +207,10 @@ class Case:
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not self.label:
             raise ParameterError(f"a case's label must be a non-empty string, got {_short(self.label)}")
-        RiskModel(alpha=self.alpha)          # validates alpha in (0, 1)
-        Rover(mass=self.mass)                # validates mass > 0
-        check_time_limit("time_limit", _number("time_limit", self.time_limit))
+        put = partial(object.__setattr__, self)
+        put("alpha", RiskModel(alpha=_number("alpha", self.alpha)).alpha)     # in (0, 1)
+        put("mass", Rover(mass=_number("mass", self.mass)).mass)               # > 0
+        put("time_limit", check_time_limit("time_limit", _number("time_limit", self.time_limit)))
         if not isinstance(self.planner, str):
             raise ParameterError(f"planner must be a registry name (str), got {self.planner!r}")
         if not isinstance(self.propagator, str):
