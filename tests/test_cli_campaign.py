@@ -167,3 +167,27 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path, delay):
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
     lines = [line for line in err.splitlines() if not line.startswith("running on")]
     assert len(lines) == 1 and lines[0].startswith("ompl-slip: interrupted"), err
+
+
+def test_a_spec_that_lists_its_cases(tmp_path, cli, usage_error):
+    """Two listed cases, each with its own mass and time limit: one row each, labelled as listed;
+    the grid's flags and --time are refused with such a spec, in one line."""
+    y = (np.arange(32) + 0.5) * 0.25
+    np.save(tmp_path / "plane.npy", np.tile(math.tan(math.radians(8.0)) * y[:, None], (1, 32)))
+    spec = tmp_path / "c.json"
+    spec.write_text(json.dumps({"terrains": [{"name": "plane", "file": "plane.npy", "cell_size": 0.25,
+                                              "start": [4, 1, 90], "goal": [4, 7]}], "seeds": 1,
+                                "cases": [{"label": "light", "mass": 20, "time_limit": 4},
+                                          {"label": "heavy", "mass": 80, "time_limit": 6}]}))
+    out = tmp_path / "runs.csv"
+    code, stdout, err = cli(["campaign", str(spec), "-o", str(out), "--executor", "local", "--no-progress"])
+    assert code == 0, err
+    assert "2 case(s) x 1 seed(s) (0) = 2 runs, 4/6 s limit" in stdout
+    with open(out, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["case"], r["mass_kg"], r["time_limit_s"], r["status"]) for r in rows] == [
+        ("light", "20.0", "4.0", "Exact solution"), ("heavy", "80.0", "6.0", "Exact solution")]
+    usage_error(*cli(["campaign", str(spec), "-o", str(out), "--time", "3"])[::2],
+                f"--time: {spec} lists its cases, each with its own time_limit")
+    usage_error(*cli(["campaign", str(spec), "-o", str(out), "--masses", "20,40"])[::2],
+                "give the cases or the grid (masses, alphas, planners, propagators), not both")

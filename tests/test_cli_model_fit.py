@@ -210,3 +210,14 @@ def test_fit_not_converged_exits_1(capsys, tmp_path, data_csv, monkeypatch):
     assert f"{model} was not written" in err
     assert model.read_text() == "the user's good model\n"    # issue 13.2: untouched
     assert "wrote model" not in out
+
+
+def test_each_command_is_described_by_its_module_docstring():
+    """Command.of: the docstring's first line is the one-line help, its next paragraph the
+    description of NAME --help (one text, not two that drift apart)."""
+    import importlib
+
+    for name, cmd in COMMANDS.items():
+        doc = importlib.import_module(f"ompl_slip.cli.{name}").__doc__
+        assert doc.startswith(f"``ompl-slip {name}``: {cmd.help}.")
+        assert len(cmd.description) > 80 and cmd.description.split()[0] in doc.split("\n\n")[1]

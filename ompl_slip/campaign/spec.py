@@ -461,10 +461,11 @@ class Campaign:
         if self.cases:
             put("cases", check_cases(self.cases))
             for key, default in GRID_DEFAULTS.items():
-                if tuple(getattr(self, key)) != default:
+                used = tuple(dict.fromkeys(getattr(c, GRID_FIELDS[key]) for c in self.cases))
+                if tuple(getattr(self, key)) not in (default, used):    # (used: a replace() of one)
                     raise ParameterError(f"give the cases or the grid ({', '.join(GRID_DEFAULTS)}), not "
                                          f"both (got cases and {key})")
-                put(key, tuple(dict.fromkeys(getattr(c, GRID_FIELDS[key]) for c in self.cases)))
+                put(key, used)
         else:
             put("cases", ())
             self._check_grid()

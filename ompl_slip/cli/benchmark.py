@@ -1,4 +1,10 @@
-"""``ompl-slip benchmark``: OMPL's Benchmark over registry planners: log, Planner Arena database, summary, plot."""
+"""``ompl-slip benchmark``: benchmark planners with OMPL's Benchmark: log, Planner Arena database, summary, plot.
+
+Run ompl.tools.Benchmark over registry planners on a terrain, start and goal; write OMPL's
+benchmark log (with max rho_s, max rho_beta, path duration, top speed on slopes and the re-
+simulation verdict as run properties), optionally convert it with OMPL's reader into Planner
+Arena's SQLite database, print a summary per planner and plot it.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +13,8 @@ import math
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, check_outputs,
-                                  figure_extensions, load_problem, print_json, save_figure)
+from ompl_slip.cli.common import (PROG, Command, add_model_args, add_output_args, add_terrain_args, check_outputs,
+                                  figure_output, load_problem, print_json, print_written, save_figure)
 
 #: Extensions of --output (OMPL's log) and --db (SQLite).
 LOG_EXTENSIONS = (".log",)
@@ -33,16 +39,13 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=None, metavar="N",
                    help="seed OMPL's generator and this package's planners: the benchmark repeats "
                         "(except runs that stop at the time limit, and optimising planners)")
-    p.add_argument("--output", "-o", type=Path, default=None, metavar="LOG",
-                   help="OMPL benchmark log to write (default benchmark-<terrain>.log)")
+    add_output_args(p, output=("LOG", "OMPL benchmark log to write (default benchmark-<terrain>.log)"),
+                    plot=("PNG", "write a figure: time to solution, success rate and path duration per planner"),
+                    json="print one JSON object instead of the table", progress=True)
     p.add_argument("--db", type=Path, default=None, metavar="SQLITE",
                    help="also convert the log with OMPL's reader into Planner Arena's SQLite database "
                         "(replaced if it exists, unless --append)")
     p.add_argument("--append", action="store_true", help="add to an existing --db instead of replacing it")
-    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
-                   help="write a figure: time to solution, success rate and path duration per planner")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
 
 
 class _ProgressBar:
@@ -92,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     label = args.scenario or args.terrain.stem
     output = args.output if args.output is not None else Path(f"benchmark-{label}.log")
     check_outputs(args, {"--output": (output, LOG_EXTENSIONS), "--db": (args.db, DB_EXTENSIONS),
-                         "--plot": (args.plot, figure_extensions() if args.plot else None)})
+                         "--plot": figure_output(args.plot)})
     problem = load_problem(args)
     terrain, start, goal = problem.terrain, problem.start, problem.goal
     bar = None if args.no_progress else _ProgressBar()
@@ -117,11 +120,8 @@ def run(args: argparse.Namespace) -> int:
               f"(start {start[0]:g} {start[1]:g} {math.degrees(start[2]):g} deg, goal {goal[0]:g} {goal[1]:g}), "
               f"{result.total_time:.1f} s")
         print(result.summary_table())
-        print(f"wrote OMPL's benchmark log to {result.log_path}")
-        if result.db_path is not None:
-            print(f"wrote Planner Arena database to {result.db_path}")
-        if args.plot is not None:
-            print(f"wrote plot to {args.plot}")
+        print_written(("OMPL's benchmark log", result.log_path), ("Planner Arena database", result.db_path),
+                      ("plot", args.plot))
         if args.seed is not None and not result.seeded:
             print(f"{PROG}: warning: OMPL's generator could not be seeded in this process", file=sys.stderr)
     if bad:
@@ -131,11 +131,4 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMAND = Command(
-    help="benchmark planners with OMPL's Benchmark: log, Planner Arena database, summary, plot",
-    configure=configure, run=run,
-    description="Run ompl.tools.Benchmark over registry planners on a terrain, start and goal; "
-                "write OMPL's benchmark log (with max rho_s, max rho_beta, path duration, top "
-                "speed on slopes and the re-simulation verdict as run properties), optionally "
-                "convert it with OMPL's reader into Planner Arena's SQLite database, print a "
-                "summary per planner and plot it.")
+COMMAND = Command.of(__doc__, configure, run)

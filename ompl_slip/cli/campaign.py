@@ -1,4 +1,15 @@
-"""``ompl-slip campaign``: many seeded runs on Dask, one row per run, resumable; medians and a figure."""
+"""``ompl-slip campaign``: run a campaign of seeded plans on Dask; one table row per run.
+
+Run a campaign (sites x masses x alphas x planners x propagators, or x the cases SPEC lists, once
+per seed) on Dask: an embedded LocalCluster of --workers processes by default, or an existing
+cluster with --scheduler (or DASK_SCHEDULER_ADDRESS). The campaign comes from SPEC (a JSON or YAML
+file; docs/campaigns.md) and/or the flags, which override the file's values. Every run plans in a
+fresh process (same seed, same path, on any worker) and becomes one row of --output (CSV; a Parquet
+copy when pyarrow is installed). A run whose process dies or hangs past its limit is recorded as
+failed and retried once. Running the same command again resumes: finished runs are kept, the rest
+are run. Exit status 0 when every run gave a result, 1 when some failed, 2 on bad input, 130 when
+interrupted (the finished rows are kept).
+"""
 
 from __future__ import annotations
 
@@ -6,18 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import PROG, Command, save_figure
-
-DESCRIPTION = """\
-Run a campaign (sites x masses x alphas x planners x propagators, once per seed) on Dask: an
-embedded LocalCluster of --workers processes by default, or an existing cluster with --scheduler
-(or DASK_SCHEDULER_ADDRESS). The campaign comes from SPEC (a JSON or YAML file; docs/campaigns.md)
-and/or the flags, which override the file's values. Every run plans in a fresh process (same seed,
-same path, on any worker) and becomes one row of --output (CSV; a Parquet copy when pyarrow is
-installed). A run whose process dies or hangs past its limit is recorded as failed and retried
-once. Running the same command again resumes: finished runs are kept, the rest are run.
-Exit status 0 when every run gave a result, 1 when some failed, 2 on bad input, 130 when
-interrupted (the finished rows are kept)."""
+from ompl_slip.cli.common import PROG, Command, add_output_args, save_figure
 
 
 def _names(text: str | None) -> list[str] | None:
@@ -75,9 +75,8 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="address of the embedded cluster's dashboard (default 127.0.0.1:8787; "
                         "needs bokeh; 'none' turns it off)")
     p.add_argument("--fresh", action="store_true", help="start afresh instead of resuming --output")
-    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
-                   help="write a figure: solve time, success rate and path duration per case")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_output_args(p, plot=("PNG", "write a figure: solve time, success rate and path duration per case"),
+                    json=None, progress=True)
 
 
 class _Bar:
@@ -120,6 +119,8 @@ def _campaign(args: argparse.Namespace):
     sites = tuple(Site(name=n, scenario=n) for n in _names(args.scenarios) or ())
     if args.spec is not None:
         c = load_campaign(args.spec)
+        if c.cases and args.time is not None:
+            raise ParameterError(f"--time: {args.spec} lists its cases, each with its own time_limit (set them there)")
         return replace(c, **overrides, **({"sites": sites} if sites else {}))
     if not sites:
         raise ParameterError("give a campaign file SPEC or --scenarios")
@@ -143,7 +144,6 @@ def _quiet_dask(verbose: bool) -> None:
         warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
 
 
-
 def run(args: argparse.Namespace) -> int:
     from ompl_slip.campaign import run_campaign
     from ompl_slip.campaign.spec import seeds_text
@@ -156,9 +156,10 @@ def run(args: argparse.Namespace) -> int:
                       inputs={"--output": args.output, "SPEC": args.spec})
     check_outputs({"--output": (args.output, (".csv",))}, inputs={"SPEC": args.spec})
     dashboard = None if args.dashboard.lower() == "none" else args.dashboard
+    limits = sorted({case.time_limit for _, case in campaign.site_cases()})
     n = len(campaign.seeds) * campaign.n_cases
     print(f"{campaign.name}: {campaign.n_cases} case(s) x {len(campaign.seeds)} seed(s) "
-          f"({seeds_text(campaign.seeds)}) = {n} runs, {campaign.time_limit:g} s limit"
+          f"({seeds_text(campaign.seeds)}) = {n} runs, {'/'.join(f'{t:g}' for t in limits)} s limit"
           + (f" + {campaign.optimize:g} s optimisation" if campaign.optimize > 0.0 else ""), flush=True)
 
     def started(ex) -> None:
@@ -206,5 +207,4 @@ def run(args: argparse.Namespace) -> int:
 NOT_RUN = ("failed", "error", "Crash", "Abort", "Unrecognized goal type")
 
 
-COMMAND = Command(help="run a campaign of seeded plans on Dask; one table row per run",
-                  configure=configure, run=run, description=DESCRIPTION)
+COMMAND = Command.of(__doc__, configure, run)

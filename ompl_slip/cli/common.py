@@ -15,8 +15,9 @@ from typing import Callable, Sequence
 
 from ompl_slip.errors import OmplSlipError
 
-__all__ = ["PROG", "Command", "add_model_args", "add_terrain_args", "check_outputs", "figure_extensions",
-           "load_models", "load_problem", "load_terrain", "print_json", "save_figure"]
+__all__ = ["PROG", "Command", "add_model_args", "add_output_args", "add_planner_arg", "add_terrain_args",
+           "check_outputs", "figure_extensions", "figure_output", "load_models", "load_problem", "load_terrain",
+           "print_json", "print_written", "save_figure"]
 
 PROG = "ompl-slip"
 
@@ -42,6 +43,50 @@ class Command:
     configure: Callable[[argparse.ArgumentParser], None]
     run: Callable[[argparse.Namespace], int]
     description: str = ""
+
+    @classmethod
+    def of(cls, doc: str, configure: Callable[[argparse.ArgumentParser], None],
+           run: Callable[[argparse.Namespace], int]) -> "Command":
+        """The command a module's docstring describes: its first line ````ompl-slip NAME``: HELP.``
+        gives the help, the paragraphs after it the description (the module's docs are its
+        ``--help``)."""
+        first, _, rest = doc.strip().partition("\n\n")
+        help = " ".join(first.split()).split(": ", 1)[-1].rstrip(".")
+        return cls(help=help, configure=configure, run=run, description=" ".join(rest.split()))
+
+
+def add_planner_arg(p: argparse.ArgumentParser) -> None:
+    """--planner: one name of the registry."""
+    p.add_argument("--planner", default="RRT", metavar="NAME",
+                   help="planner name of the registry (default RRT, the paper's Algorithm 1; an unknown "
+                        "name lists the valid ones)")
+
+
+def add_output_args(p: argparse.ArgumentParser, *, output: "tuple[str, str] | None" = None,
+                    plot: "tuple[str, str] | None" = None, json: "str | None" = "print one JSON object",
+                    progress: bool = False) -> None:
+    """The output options a command has: --output/-o and --plot as (METAVAR, help), --json with
+    its help, --no-progress."""
+    if output is not None:
+        p.add_argument("--output", "-o", type=Path, default=None, metavar=output[0], help=output[1])
+    if plot is not None:
+        p.add_argument("--plot", type=Path, default=None, metavar=plot[0], help=plot[1])
+    if progress:
+        p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    if json is not None:
+        p.add_argument("--json", action="store_true", help=json)
+
+
+def figure_output(path: "Path | None") -> "tuple[Path | None, Sequence[str] | None]":
+    """``(path, the image extensions)`` of a --plot option for :func:`check_outputs`."""
+    return path, figure_extensions() if path is not None else None
+
+
+def print_written(*files: "tuple[str, Path | None]") -> None:
+    """``wrote WHAT to PATH`` for each (what, path) given a path."""
+    for what, path in files:
+        if path is not None:
+            print(f"wrote {what} to {path}")
 
 
 def add_terrain_args(p: argparse.ArgumentParser, *, scenario: bool) -> None:

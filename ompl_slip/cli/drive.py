@@ -1,12 +1,18 @@
-"""``ompl-slip drive``: drive a plan through a truth world, learning the soil and re-planning."""
+"""``ompl-slip drive``: drive through a truth world: learn the soil, re-check, re-plan.
+
+Plan with the current slip model, drive the wheel speeds through a simulated world with a true soil
+the planner does not know, update the model from the measured slip after each step, re-check the
+rest of the plan and re-plan when it is no longer safe (docs/adaptation.md). Exit 1 when the rover
+stopped short of the goal.
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, check_outputs, load_problem,
-                                  print_json)
+from ompl_slip.cli.common import (Command, add_model_args, add_output_args, add_planner_arg, add_terrain_args,
+                                  check_outputs, load_problem, print_json, print_written)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -22,15 +28,14 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="the fixed-model baseline: no estimation, no re-check (re-plans only off the plan)")
     p.add_argument("--prior-sd", type=float, default=None, metavar="FRACTION",
                    help="prior standard deviation of the slip amplitudes a1, b1, relative (default 0.3)")
-    p.add_argument("--planner", default="RRT", metavar="NAME", help="planner name of the registry (default RRT)")
+    add_planner_arg(p)
     p.add_argument("--time", type=float, default=None, metavar="S", help="time limit of the first plan [s] (default 30)")
     p.add_argument("--replan-budget", type=float, default=None, metavar="S",
                    help="time limit of each re-plan [s] (default 1; doubled on each retry)")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the truth world's noise and the plans")
-    p.add_argument("--output", "-o", type=Path, default=None, metavar="DRIVE.json",
-                   help="write what was executed: states, wheel-speed controls (rad/s), durations, the true "
-                        "risk per step, the estimates and every re-plan")
-    p.add_argument("--json", action="store_true", help="print one JSON object (the summary)")
+    add_output_args(p, output=("DRIVE.json", "write what was executed: states, wheel-speed controls (rad/s), "
+                                             "durations, the true risk per step, the estimates and every re-plan"),
+                    json="print one JSON object (the summary)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -77,15 +82,8 @@ def run(args: argparse.Namespace) -> int:
             p = result.estimates[-1][1]
             print(f"estimate: a1 = {p['a1']:.4g} +- {p['sd_a1']:.2g}, b1 = {p['b1']:.4g} +- {p['sd_b1']:.2g} "
                   f"(truth a1 = {truth_model.a[0]:.4g}, b1 = {truth_model.b[0]:.4g})")
-        if args.output is not None:
-            print(f"wrote {args.output}")
+        print_written(("the drive", args.output))
     return 0 if result.arrived else 1
 
 
-COMMAND = Command(
-    help="drive through a truth world: learn the soil, re-check, re-plan",
-    configure=configure, run=run,
-    description="Plan with the current slip model, drive the wheel speeds through a simulated world with a "
-                "true soil the planner does not know, update the model from the measured slip after each "
-                "step, re-check the rest of the plan and re-plan when it is no longer safe (docs/adaptation.md). "
-                "Exit 1 when the rover stopped short of the goal.")
+COMMAND = Command.of(__doc__, configure, run)

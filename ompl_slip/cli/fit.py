@@ -1,4 +1,8 @@
-"""``ompl-slip fit``: fit the slip model to a dataset CSV (Eqs. 9-10) and write a model file."""
+"""``ompl-slip fit``: fit the slip model to a dataset CSV and write a model file.
+
+Fit a1..a5 and b1..b5 (Eqs. 9-10) by least squares with SLSQP; print them and the RMSEs, write the
+model file, optionally plot model vs data.
+"""
 
 from __future__ import annotations
 
@@ -7,24 +11,21 @@ import math
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import (PROG, Command, add_wheel_radius_arg, check_outputs, figure_extensions, print_json,
-                                  save_figure)
+from ompl_slip.cli.common import (PROG, Command, add_output_args, add_wheel_radius_arg, check_outputs, figure_output,
+                                  print_json, print_written, save_figure)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("data", type=Path, metavar="DATA.csv",
                    help="slip dataset (columns slope_deg, heading_deg, speed_mps or omega_radps, "
                         "mass_kg, slip_ratio, slip_angle_rad)")
-    p.add_argument("--output", "-o", type=Path, default=None, metavar="MODEL.json",
-                   help="model file to write (default: DATA.model.json beside the data)")
-    p.add_argument("--plot", type=Path, default=None, metavar="FIT.png",
-                   help="also write a plot of model vs data (slip vs slope per heading)")
     p.add_argument("--reference-mass", type=float, default=None, metavar="KG",
                    help="reference mass m0 of k_m = m / m0 [kg] (default 60)")
     p.add_argument("--max-slope", type=float, default=None, metavar="DEG",
                    help="domain |slope| <= this of the fitted model [deg] (default 20)")
     add_wheel_radius_arg(p, "for a speed_mps column")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_output_args(p, output=("MODEL.json", "model file to write (default: DATA.model.json beside the data)"),
+                    plot=("FIT.png", "also write a plot of model vs data (slip vs slope per heading)"))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,8 +34,7 @@ def run(args: argparse.Namespace) -> int:
     from ompl_slip.slip_model import DEFAULT_MAX_SLOPE, DEFAULT_REFERENCE_MASS
 
     output = args.output if args.output is not None else args.data.with_suffix(".model.json")
-    check_outputs(args, {"--output": (output, (".json",)),
-                         "--plot": (args.plot, figure_extensions() if args.plot else None)},
+    check_outputs(args, {"--output": (output, (".json",)), "--plot": figure_output(args.plot)},
                   inputs={"DATA.csv": args.data})
     data = read_dataset(args.data, wheel_radius=(DEFAULT_WHEEL_RADIUS if args.wheel_radius is None
                                                  else args.wheel_radius))
@@ -66,10 +66,7 @@ def run(args: argparse.Namespace) -> int:
         print("b = " + "  ".join(f"{v:.6g}" for v in m.b))
         print(f"RMSE slip ratio = {result.rmse_slip_ratio:.6g}, "
               f"RMSE slip angle = {result.rmse_slip_angle:.6g} rad")
-        if result.success:
-            print(f"wrote model to {output}")
-        if args.plot is not None:
-            print(f"wrote plot to {args.plot}")
+        print_written(("model", output if result.success else None), ("plot", args.plot))
     if not result.success:
         print(f"{PROG}: warning: the fit did not converge ({'; '.join(result.messages)}); "
               f"{output} was not written", file=sys.stderr)
@@ -77,8 +74,4 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMAND = Command(
-    help="fit the slip model to a dataset CSV and write a model file",
-    configure=configure, run=run,
-    description="Fit a1..a5 and b1..b5 (Eqs. 9-10) by least squares with SLSQP; print them "
-                "and the RMSEs, write the model file, optionally plot model vs data.")
+COMMAND = Command.of(__doc__, configure, run)

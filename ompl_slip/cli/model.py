@@ -1,11 +1,15 @@
-"""``ompl-slip model``: slip ratio, slip angle and both risks for one state (Eqs. 3-4, 11-13)."""
+"""``ompl-slip model``: evaluate slip ratio, slip angle and both risks for one state.
+
+Evaluate the slip model (Eqs. 3-4) and the CVaR risk model (Eqs. 11-13) for one slope, heading,
+speed and mass, and say whether it is traversable.
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
 
-from ompl_slip.cli.common import Command, add_model_args, add_wheel_radius_arg, print_json
+from ompl_slip.cli.common import Command, add_model_args, add_output_args, add_wheel_radius_arg, print_json
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -19,7 +23,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     speed.add_argument("--omega", type=float, metavar="RAD/S", help="wheel angular speed [rad/s]")
     add_model_args(p, propagator=False, mass_required=True)
     add_wheel_radius_arg(p, "for --speed")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_output_args(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -71,8 +75,4 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMAND = Command(
-    help="evaluate slip ratio, slip angle and both risks for one state",
-    configure=configure, run=run,
-    description="Evaluate the slip model (Eqs. 3-4) and the CVaR risk model (Eqs. 11-13) "
-                "for one slope, heading, speed and mass, and say whether it is traversable.")
+COMMAND = Command.of(__doc__, configure, run)

@@ -1,4 +1,11 @@
-"""``ompl-slip plan``: a risk-constrained path over a terrain (the paper's Algorithm 1 by default)."""
+"""``ompl-slip plan``: plan a risk-constrained path for the rover over a terrain (the paper's Algorithm 1 by default).
+
+Plan with a registry planner (default RRT) under the slip-risk constraints rho(R_s) < 1 and
+rho(R_beta) < 1 from a start pose to a goal position; print the status, the planner that ran, solve
+time, path duration, the path's max risks and its independent re-simulation; --output writes the
+plan as JSON or CSV, --plot draws the path over the terrain with velocity and risks. Exit 0 when an
+exact, verified solution was found, 1 when not, 2 on bad input.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +14,9 @@ import math
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import (PROG, Command, add_model_args, add_terrain_args, add_uncertainty_args,
-                                  check_outputs, figure_extensions, load_problem, print_json, save_figure)
+from ompl_slip.cli.common import (PROG, Command, add_model_args, add_output_args, add_planner_arg, add_terrain_args,
+                                  add_uncertainty_args, check_outputs, figure_output, load_problem, print_json,
+                                  print_written, save_figure)
 
 
 #: Files ``plan --output`` writes, by extension.
@@ -19,9 +27,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     add_terrain_args(p, scenario=True)
     add_model_args(p, propagator=True)
     add_uncertainty_args(p)
-    p.add_argument("--planner", default="RRT", metavar="NAME",
-                   help="planner name of the registry (default RRT, the paper's Algorithm 1; an unknown "
-                        "name lists the valid ones)")
+    add_planner_arg(p)
     p.add_argument("--time", type=float, default=None, metavar="S",
                    help="time limit of the solve [s] (default 10)")
     p.add_argument("--optimize", type=float, default=0.0, metavar="S",
@@ -30,15 +36,12 @@ def configure(p: argparse.ArgumentParser) -> None:
                         "the result is verified again (default 0: the planner's path)")
     p.add_argument("--seed", type=int, default=None, metavar="N",
                    help="seed: the same seed and inputs give the same path")
-    p.add_argument("--output", "-o", type=Path, default=None, metavar="PATH.json|.csv|.geojson",
-                   help="write the plan: JSON (states, controls, dense trajectory, verification), "
-                        "CSV (the dense trajectory, metadata as # comment lines; both name the CRS of x, y) "
-                        "or GeoJSON (the path as a LineString in the DEM's map CRS, for QGIS)")
-    p.add_argument("--plot", type=Path, default=None, metavar="PATH.png",
-                   help="write a figure: the path over the terrain, linear velocity and both risks "
-                        "against time")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-
+    add_output_args(p, output=("PATH.json|.csv|.geojson",
+                               "write the plan: JSON (states, controls, dense trajectory, verification), CSV (the "
+                               "dense trajectory, metadata as # comment lines; both name the CRS of x, y) or "
+                               "GeoJSON (the path as a LineString in the DEM's map CRS, for QGIS)"),
+                    plot=("PATH.png", "write a figure: the path over the terrain, linear velocity and both risks "
+                                      "against time"))
 
 
 def _check_plan_args(args: argparse.Namespace) -> None:
@@ -59,8 +62,7 @@ def _check_plan_args(args: argparse.Namespace) -> None:
         raise ParameterError("--optimize needs --propagator ideal (a slip-aware path's arcs change with its speed)")
     if args.seed is not None:
         check_seed("--seed", args.seed)
-    check_outputs(args, {"--output": (args.output, PLAN_OUTPUTS),
-                         "--plot": (args.plot, figure_extensions() if args.plot else None)})
+    check_outputs(args, {"--output": (args.output, PLAN_OUTPUTS), "--plot": figure_output(args.plot)})
 
 
 def run(args: argparse.Namespace) -> int:
@@ -147,21 +149,11 @@ def run(args: argparse.Namespace) -> int:
                   f"segment ends within {ver.max_state_error:.1e} m of the planner's states)")
         else:
             print("path              : none")
-        if args.output is not None and not any(str(args.output) in w for w in warnings):
-            print(f"wrote plan to {args.output}")
-        if args.plot is not None and has_path:
-            print(f"wrote plot to {args.plot}")
+        written = args.output is not None and not any(str(args.output) in w for w in warnings)
+        print_written(("plan", args.output if written else None), ("plot", args.plot if has_path else None))
     for w in warnings:
         print(f"{PROG}: warning: {w}", file=sys.stderr)
     return 0 if result.solved else 1
 
 
-COMMAND = Command(
-    help="plan a risk-constrained path for the rover over a terrain (the paper's Algorithm 1 by default)",
-    configure=configure, run=run,
-    description="Plan with a registry planner (default RRT) under the slip-risk constraints "
-                "rho(R_s) < 1 and rho(R_beta) < 1 from a start pose to a goal position; print "
-                "the status, the planner that ran, solve time, path duration, the path's max "
-                "risks and its independent re-simulation; --output writes the plan as JSON or "
-                "CSV, --plot draws the path over the terrain with velocity and risks. Exit 0 "
-                "when an exact, verified solution was found, 1 when not, 2 on bad input.")
+COMMAND = Command.of(__doc__, configure, run)

@@ -1,14 +1,18 @@
-"""``ompl-slip riskmap``: top safe speed, best heading and safe headings for every place on a terrain."""
+"""``ompl-slip riskmap``: top safe speed, best heading and safe headings for every place on a terrain.
+
+What an operator wants to see before planning: for every raster cell the largest speed at which
+some heading keeps both risks below 1, the heading that achieves it, and the fraction of headings
+safe at --speed. Prints a summary; --plot draws it over the terrain, --output writes the arrays.
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 
-from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, add_uncertainty_args, check_outputs,
-                                  figure_extensions, load_models, load_terrain, load_uncertainty, print_json,
-                                  save_figure)
+from ompl_slip.cli.common import (Command, add_model_args, add_output_args, add_terrain_args, add_uncertainty_args,
+                                  check_outputs, figure_output, load_models, load_terrain, load_uncertainty,
+                                  print_json, print_written, save_figure)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -18,29 +22,23 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed", type=float, default=None, metavar="M/S",
                    help="speed of the safe-heading fraction [m/s], 0..0.3 (default 0.3, the top "
                         "speed)")
-    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
-                   help="write a figure: top safe speed and safe-heading fraction over the "
-                        "terrain, with best-heading arrows")
-    p.add_argument("--output", "-o", type=Path, default=None, metavar="PATH.npz",
-                   help="write the arrays (numpy .npz, see RiskMap.save; the name must end in .npz)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_output_args(p, output=("PATH.npz", "write the arrays (numpy .npz, see RiskMap.save; the name must end in "
+                                           ".npz)"),
+                    plot=("PNG", "write a figure: top safe speed and safe-heading fraction over the terrain, with "
+                                 "best-heading arrows"))
 
 
 def run(args: argparse.Namespace) -> int:
     from ompl_slip.errors import ParameterError
     from ompl_slip.riskmap import risk_map
-    from ompl_slip.validation import check_finite, check_positive
+    from ompl_slip.validation import check_finite
 
     rover, model, risk = load_models(args)
     speed = rover.max_speed if args.speed is None else check_finite("--speed", args.speed, "m/s")
     if not 0.0 <= speed <= rover.max_speed:
         raise ParameterError(f"--speed must lie in [0, {rover.max_speed:g}] m/s (the rover's top "
                              f"speed), got {args.speed!r}")
-    for flag, value in (("--resolution", args.resolution), ("--cell-size", args.cell_size)):
-        if value is not None:
-            check_positive(flag, value, "m")
-    check_outputs(args, {"--output": (args.output, (".npz",)),
-                         "--plot": (args.plot, figure_extensions() if args.plot else None)})
+    check_outputs(args, {"--output": (args.output, (".npz",)), "--plot": figure_output(args.plot)})
     terrain = load_terrain(args)
     rm = risk_map(terrain, rover, model, risk, speed=speed, uncertainty=load_uncertainty(args, terrain))
     if args.output is not None:
@@ -88,17 +86,8 @@ def run(args: argparse.Namespace) -> int:
         print("top safe speed    : 0 everywhere (nothing is safe, not even standstill)")
     print(f"{f'safe at {rm.speed:g} m/s':<18}: {100 * st['safe_at_speed']:.1f} % of the ground at some "
           f"heading; {100 * st['mean_safe_heading_fraction']:.1f} % of headings on average")
-    if args.output is not None:
-        print(f"wrote arrays to {args.output}")
-    if args.plot is not None:
-        print(f"wrote plot to {args.plot}")
+    print_written(("arrays", args.output), ("plot", args.plot))
     return 0
 
 
-COMMAND = Command(
-    help="top safe speed, best heading and safe headings for every place on a terrain",
-    configure=configure, run=run,
-    description="What an operator wants to see before planning: for every raster cell the "
-                "largest speed at which some heading keeps both risks below 1, the heading "
-                "that achieves it, and the fraction of headings safe at --speed. Prints a "
-                "summary; --plot draws it over the terrain, --output writes the arrays.")
+COMMAND = Command.of(__doc__, configure, run)

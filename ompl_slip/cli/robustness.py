@@ -1,4 +1,10 @@
-"""``ompl-slip robustness``: a plan driven in Monte-Carlo worlds drawn from declared input errors."""
+"""``ompl-slip robustness``: drive a plan in Monte-Carlo worlds drawn from declared input errors.
+
+Re-simulate a plan file's path and evaluate its realised risk factors over runs whose slope (a
+correlated error field), mass, heading and wheel speed are drawn from the declared errors, plus the
+model error of Eq. 13: the CVaR at level alpha per sample and the share of samples and runs
+exceeding 1 (docs/uncertainty.md).
+"""
 
 from __future__ import annotations
 
@@ -7,8 +13,8 @@ import json
 import math
 from pathlib import Path
 
-from ompl_slip.cli.common import (Command, add_model_args, add_terrain_args, add_uncertainty_args, check_outputs,
-                                  load_problem, load_uncertainty, print_json)
+from ompl_slip.cli.common import (Command, add_model_args, add_output_args, add_terrain_args, add_uncertainty_args,
+                                  check_outputs, load_problem, load_uncertainty, print_json, print_written)
 
 #: Largest plan file read (bytes).
 MAX_PLAN_BYTES = 256 << 20
@@ -23,9 +29,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the draws (default 0)")
     p.add_argument("--correlation-length", type=float, default=None, metavar="M",
                    help="correlation length of the slope error field [m] (default 1)")
-    p.add_argument("--output", "-o", type=Path, default=None, metavar="R.json",
-                   help="write the result with the per-sample CVaR along the path")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_output_args(p, output=("R.json", "write the result with the per-sample CVaR along the path"))
 
 
 def _read_plan(path: Path) -> dict:
@@ -93,15 +97,8 @@ def run(args: argparse.Namespace) -> int:
               f"{result.max_cvar:.3f} ({'below 1' if result.cvar_below_one else 'ABOVE 1'} within Monte-Carlo "
               f"error, z = {result.worst_z:.1f}); exceeds 1 in {100 * result.exceed_samples:.2f} % of samples and "
               f"{100 * result.exceed_runs:.1f} % of runs")
-        if args.output is not None:
-            print(f"wrote {args.output}")
+        print_written(("the result", args.output))
     return 0
 
 
-COMMAND = Command(
-    help="drive a plan in Monte-Carlo worlds drawn from declared input errors",
-    configure=configure, run=run,
-    description="Re-simulate a plan file's path and evaluate its realised risk factors over runs whose "
-                "slope (a correlated error field), mass, heading and wheel speed are drawn from the declared "
-                "errors, plus the model error of Eq. 13: the CVaR at level alpha per sample and the share of "
-                "samples and runs exceeding 1 (docs/uncertainty.md).")
+COMMAND = Command.of(__doc__, configure, run)
