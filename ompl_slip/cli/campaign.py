@@ -20,31 +20,47 @@ from pathlib import Path
 from ompl_slip.cli.common import PROG, Command, add_output_args, save_figure
 
 
-def _names(text: str | None) -> list[str] | None:
-    return None if text is None else [t.strip() for t in text.split(",") if t.strip()]
+def _names(option: str, text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
 
 
-def _numbers(option: str, text: str | None) -> list[float] | None:
+def _numbers(option: str, text: str) -> list[float]:
     from ompl_slip.errors import ParameterError
 
-    if text is None:
-        return None
     try:
-        return [float(t) for t in _names(text)]
+        return [float(t) for t in _names(option, text)]
     except ValueError:
         raise ParameterError(f"{option} must be comma-separated numbers, got {text!r}") from None
 
 
-def _seeds(text: str | None):
+def _seeds(option: str, text: str):
     from ompl_slip.errors import ParameterError
 
-    if text is None:
-        return None
     try:
-        values = [int(t) for t in _names(text)]
+        values = [int(t) for t in _names(option, text)]
     except ValueError:
-        raise ParameterError(f"--seeds must be a count N or comma-separated seeds, got {text!r}") from None
+        raise ParameterError(f"{option} must be a count N or comma-separated seeds, got {text!r}") from None
     return values[0] if len(values) == 1 and "," not in text else values
+
+
+def _number(option: str, value: float) -> float:
+    return value                        # argparse read it (type=float)
+
+
+#: The flags that set a field of the campaign (over SPEC's value): flag -> (field, reader of the
+#: flag's value, METAVAR, help). One table for the parser and for the campaign.
+OVERRIDES = {
+    "--masses": ("masses", _numbers, "KG,...", "total masses [kg] (default 50)"),
+    "--alphas": ("alphas", _numbers, "A,...", "CVaR risk levels in (0, 1) (default 0.7)"),
+    "--planners": ("planners", _names, "A,B", "registry planner names (default RRT)"),
+    "--propagators": ("propagators", _names, "ideal,slip", "motion models (default ideal)"),
+    "--seeds": ("seeds", _seeds, "N|S,T,...", "a count N (seeds 0..N-1) or comma-separated seeds (default 3)"),
+    "--time": ("time_limit", _number, "S", "time limit of one run [s] (default 10)"),
+    "--optimize": ("optimize", _number, "S", "after each verified solution, spend S more seconds making the "
+                   "path faster (as plan --optimize; the rows hold the optimised path; default 0)"),
+    "--timeout-margin": ("timeout_margin", _number, "S", "kill a run still going this long after its time "
+                         "limit (default 60)"),
+}
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -53,18 +69,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--output", "-o", type=Path, required=True, metavar="CSV",
                    help="the table, one row per run (resumed if it exists, unless --fresh)")
     p.add_argument("--scenarios", default=None, metavar="A,B", help="shipped scenarios (e.g. slope15,crater)")
-    p.add_argument("--masses", default=None, metavar="KG,...", help="total masses [kg] (default 50)")
-    p.add_argument("--alphas", default=None, metavar="A,...", help="CVaR risk levels in (0, 1) (default 0.7)")
-    p.add_argument("--planners", default=None, metavar="A,B", help="registry planner names (default RRT)")
-    p.add_argument("--propagators", default=None, metavar="ideal,slip", help="motion models (default ideal)")
-    p.add_argument("--seeds", default=None, metavar="N|S,T,...",
-                   help="a count N (seeds 0..N-1) or comma-separated seeds (default 3)")
-    p.add_argument("--time", type=float, default=None, metavar="S", help="time limit of one run [s] (default 10)")
-    p.add_argument("--optimize", type=float, default=None, metavar="S",
-                   help="after each verified solution, spend S more seconds making the path faster "
-                        "(as plan --optimize; the rows hold the optimised path; default 0)")
-    p.add_argument("--timeout-margin", type=float, default=None, metavar="S",
-                   help="kill a run still going this long after its time limit (default 60)")
+    for flag, (_, read, metavar, text) in OVERRIDES.items():
+        p.add_argument(flag, default=None, metavar=metavar, help=text, type=float if read is _number else str)
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the embedded LocalCluster (default min(2, CPUs))")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -111,12 +117,12 @@ def _campaign(args: argparse.Namespace):
     from ompl_slip.campaign import Campaign, Site, load_campaign
     from ompl_slip.errors import ParameterError
 
-    overrides = {"masses": _numbers("--masses", args.masses), "alphas": _numbers("--alphas", args.alphas),
-                 "planners": _names(args.planners), "propagators": _names(args.propagators),
-                 "seeds": _seeds(args.seeds), "time_limit": args.time, "optimize": args.optimize,
-                 "timeout_margin": args.timeout_margin}
-    overrides = {k: v for k, v in overrides.items() if v is not None}
-    sites = tuple(Site(name=n, scenario=n) for n in _names(args.scenarios) or ())
+    overrides = {}
+    for flag, (key, read, _, _) in OVERRIDES.items():
+        value = getattr(args, flag.lstrip("-").replace("-", "_"))
+        if value is not None:
+            overrides[key] = read(flag, value)
+    sites = tuple(Site(name=n, scenario=n) for n in _names("--scenarios", args.scenarios or ""))
     if args.spec is not None:
         c = load_campaign(args.spec)
         if c.cases and args.time is not None:
