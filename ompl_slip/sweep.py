@@ -216,8 +216,7 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
             progress(SweepProgress(done=p.done, total=p.total, elapsed=p.elapsed,
                                    run=RunResult.of(by_case[p.run.case_index], p.run, p.outcome)))
 
-    base = {"rover": rover, "risk": risk, "slip_model": slip_model, "options": options}
     res = run_campaign(campaign, output, executor=executor, workers=workers, scheduler=scheduler,
                        resume=False, progress=report, bounds=False, keep_paths=True, stop_on_error=True,
-                       base=base)
+                       rover=rover, risk=risk, slip_model=slip_model, options=options)
     return SweepResult(**{f: getattr(res, f) for f in res.__dataclass_fields__}, problem=site.problem)

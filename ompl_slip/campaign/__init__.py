@@ -51,7 +51,8 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
                  on_executor: Callable[[Any], None] | None = None,
                  task: Callable[..., Any] = run_fresh, bounds: bool = True,
                  inputs: Mapping[str, Any] | None = None, keep_paths: bool = False,
-                 stop_on_error: bool = False, base: Mapping[str, Any] | None = None) -> CampaignResult:
+                 stop_on_error: bool = False, rover: Any = None, risk: Any = None, slip_model: Any = None,
+                 options: Any = None) -> CampaignResult:
     """Run a campaign and write its table.
 
     Parameters
@@ -98,9 +99,10 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
     stop_on_error : bool
         The first run the planner refuses (an ``"error"`` row: an unsafe start, say) cancels the
         rest and raises :class:`~ompl_slip.errors.PlanningError` (default: recorded as a row).
-    base : mapping, optional
-        ``{"rover": ..., "risk": ..., "slip_model": ..., "options": ...}``: the bases of every
-        case (:meth:`Campaign.runs`; default the site problems' own).
+    rover, risk, slip_model, options : optional
+        The bases of every case (:meth:`Campaign.runs`: each case sets the mass, alpha and
+        motion model on them; default the site problems' own, the paper's for shipped and file
+        sites).
 
     Returns
     -------
@@ -129,7 +131,7 @@ def run_campaign(campaign: Campaign, output: str | os.PathLike[str] | None = Non
             journal_path(output).unlink(missing_ok=True)
     t0 = time.perf_counter()
     problems = campaign.load_sites()
-    runs = campaign.runs(problems, **(base or {}))
+    runs = campaign.runs(problems, rover=rover, risk=risk, slip_model=slip_model, options=options)
     wanted = {r.run_id for r in runs}
     done = [i for i in finished_ids(previous) if i in wanted]
     if done:

@@ -239,11 +239,11 @@ class Case:
                 slip_model: SlipModel | None = None, options: Any = None):
         """The case's :class:`~ompl_slip.problem.Problem` on a site's problem: its mass, level
         and motion model on the given bases (default: the site problem's own)."""
-        base = site_problem
-        return replace(base, rover=self.rover(rover if rover is not None else base.rover),
-                       risk=self.risk(risk if risk is not None else base.risk),
-                       slip_model=slip_model if slip_model is not None else base.slip_model,
-                       options=options if options is not None else base.options, propagator=self.propagator)
+        site = site_problem
+        return replace(site, rover=self.rover(rover if rover is not None else site.rover),
+                       risk=self.risk(risk if risk is not None else site.risk),
+                       slip_model=slip_model if slip_model is not None else site.slip_model,
+                       options=options if options is not None else site.options, propagator=self.propagator)
 
 
 @dataclass(frozen=True, eq=False)
