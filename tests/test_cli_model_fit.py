@@ -221,3 +221,21 @@ def test_each_command_is_described_by_its_module_docstring():
         doc = importlib.import_module(f"ompl_slip.cli.{name}").__doc__
         assert doc.startswith(f"``ompl-slip {name}``: {cmd.help}.")
         assert len(cmd.description) > 80 and cmd.description.split()[0] in doc.split("\n\n")[1]
+
+
+def test_a_reader_that_goes_away_is_exit_141_without_a_traceback():
+    """``ompl-slip model ... | head -c0``: stdout is a pipe whose reader has closed; the command
+    stops quietly with 141 (128 + SIGPIPE, what a shell tool reports), nothing on stderr."""
+    import os
+    import subprocess
+    import sys
+
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        p = subprocess.run([sys.executable, "-m", "ompl_slip.cli", "model", "--slope", "10", "--heading", "0",
+                            "--speed", "0.1", "--mass", "50"], stdout=w, stderr=subprocess.PIPE, text=True,
+                           timeout=120)
+    finally:
+        os.close(w)
+    assert p.returncode == 141 and p.stderr == ""

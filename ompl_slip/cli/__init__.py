@@ -11,13 +11,15 @@ lazily, so ``ompl-slip model`` never imports OMPL.
 Exit codes: 0 success, 1 the work ran but did not succeed (e.g. a fit that did not converge)
 or an output could not be written (a full disk: the existing file is untouched), 2 bad input
 (a one-line ``ompl-slip: error: ...`` on stderr, no traceback), 130 interrupted (Ctrl-C: one
-line, no traceback; outputs are written atomically, so existing files are intact).
+line, no traceback; outputs are written atomically, so existing files are intact), 141 stdout
+closed by the reader (``| head``: no traceback).
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 from typing import Sequence
@@ -71,9 +73,28 @@ def main(argv: "Sequence[str] | None" = None) -> int:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        if not _stdout_closed():
+            raise                       # another pipe (a worker's): not the reader going away
+        # stdout went away (``ompl-slip ... | head``): stop quietly, as a shell tool does; stdout
+        # goes to /dev/null so that the interpreter's final flush does not raise again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except OutputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 1
     except OmplSlipError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _stdout_closed() -> bool:
+    """Whether stdout is a pipe whose reader has gone (poll reports an error on it)."""
+    import select
+
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & (select.POLLERR | select.POLLHUP) for _, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):      # no poll, or stdout is no file
+        return False
