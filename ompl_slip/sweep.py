@@ -138,7 +138,7 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
               options: Any = None, workers: int | None = None, dt: float = DEFAULT_DT,
               progress: Callable[[SweepProgress], None] | None = None, executor: Any = "auto",
               scheduler: str | None = None, timeout_margin: float = DEFAULT_TIMEOUT_MARGIN,
-              output: str | os.PathLike[str] | None = None) -> SweepResult:
+              output: str | os.PathLike[str] | None = None, uncertainty: Any = None) -> SweepResult:
     """Run every case ``runs`` times and summarise each case.
 
     Parameters
@@ -184,6 +184,9 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
         Also write the campaign table (:mod:`ompl_slip.campaign.table`: one row per run, CSV,
         and Parquet when pyarrow is installed), journaled as the runs finish; an existing file
         is replaced (a sweep does not resume).
+    uncertainty : InputUncertainty, optional
+        Declared input errors (scalar sigmas) of every case that gives none
+        (:mod:`ompl_slip.uncertainty`): the runs plan and verify under them.
 
     Returns
     -------
@@ -207,7 +210,7 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
     cases = check_cases(cases)          # before the terrain is built (slope15: a few seconds)
     site = _site(scenario, terrain, start, goal, goal_tolerance)
     campaign = Campaign(sites=(site,), cases=cases, seeds=tuple(range(base_seed, base_seed + runs)), dt=dt,
-                        timeout_margin=timeout_margin, name=f"sweep on {site.name}")
+                        timeout_margin=timeout_margin, name=f"sweep on {site.name}", uncertainty=uncertainty)
     log.info("sweep on %s: %d cases x %d runs", site.name, len(cases), runs)
     by_case = {i: c for i, (_, c) in enumerate(campaign.site_cases())}
 

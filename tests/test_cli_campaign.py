@@ -188,6 +188,6 @@ def test_a_spec_that_lists_its_cases(tmp_path, cli, usage_error):
     assert [(r["case"], r["mass_kg"], r["time_limit_s"], r["status"]) for r in rows] == [
         ("light", "20.0", "4.0", "Exact solution"), ("heavy", "80.0", "6.0", "Exact solution")]
     usage_error(*cli(["campaign", str(spec), "-o", str(out), "--time", "3"])[::2],
-                f"--time: {spec} lists its cases, each with its own time_limit")
+                f"--time: case 'light' of {spec} has its own time_limit")
     usage_error(*cli(["campaign", str(spec), "-o", str(out), "--masses", "20,40"])[::2],
                 "give the cases or the grid (masses, alphas, planners, propagators), not both")

@@ -159,3 +159,25 @@ def test_seeded_runs_are_reproducible_and_small(plane):
     assert [st.n_solved for st in a.stats] == [c.n_solved for c in a.cases] == [2]
     assert [row["duration_s"] for row in a.rows] == pytest.approx([r.duration for r in ra], abs=1e-9)
     assert a.start == (4.0, 1.0, math.pi / 2) and a.goal == (4.0, 7.0) and a.goal_tolerance == 0.5
+
+
+def test_a_sweep_under_declared_input_errors(plane):
+    """Issue 21's errors in a sweep: the case with errors plans and verifies under them (the
+    verification's risk is the CVaR over the errors' box, below 1 on the whole path), and its
+    row records them; the exact case has empty sigma columns. Its duration is never below the
+    exact-input lower bound (lower_bound with errors under the ideal motion is at least that)."""
+    from ompl_slip import InputUncertainty, Problem
+
+    errors = InputUncertainty(slope=2.0, mass=10.0)
+    res = run_sweep([Case("exact", time_limit=5.0), Case("errors", time_limit=5.0, uncertainty=errors)],
+                    scenario=None, terrain=plane, start=(4, 1, math.pi / 2), goal=(4, 7), runs=1,
+                    executor="local", workers=2)
+    exact_row, errors_row = res.rows
+    assert exact_row["solved"] and errors_row["solved"] and errors_row["verified"]
+    assert exact_row["slope_sigma_deg"] is None and (errors_row["slope_sigma_deg"], errors_row["mass_sigma_kg"]) == (2.0, 10.0)
+    assert errors_row["max_rho_s"] < 1 and errors_row["max_rho_beta"] < 1
+    run = res.cases[1].runs[0]
+    problem = Problem(plane, (4, 1, math.pi / 2), (4, 7), uncertainty=errors)
+    again = problem.verify(run.states, run.controls, run.durations)
+    assert again.passed and again.max_rho_s == pytest.approx(errors_row["max_rho_s"], abs=1e-9)
+    assert run.duration >= problem.lower_bound().seconds >= Problem(plane, (4, 1, math.pi / 2), (4, 7)).lower_bound().seconds

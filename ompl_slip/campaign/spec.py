@@ -19,8 +19,13 @@ the spec file, with a start ``[x m, y m, yaw deg]`` and a goal ``[x m, y m]`` (y
 Instead of the grid (``masses`` x ``alphas`` x ``planners`` x ``propagators``), ``cases`` lists
 the cases one by one, each a :class:`Case`: ``[{"label": "light", "mass": 20}, {"mass": 80,
 "alpha": 0.9, "planner": "KPIECE1", "time_limit": 20}]`` (a missing key takes the campaign's
-default; a missing label is made from the parameters). A sweep (:func:`ompl_slip.sweep.run_sweep`)
+default, ``time_limit`` the campaign's; a missing label is made from the parameters). A sweep (:func:`ompl_slip.sweep.run_sweep`)
 is such a campaign on one site.
+
+``uncertainty`` declares input errors (:mod:`ompl_slip.uncertainty`) for every case, as standard
+deviations ``{"slope_deg": 2, "heading_deg": 5, "mass_kg": 10, "speed_relative": 0.05}`` (a key
+left out is 0); a listed case may give its own. The runs plan and verify under them, and the
+table records them (``slope_sigma_deg`` ... ``speed_sigma``).
 
 No OMPL here: :meth:`Campaign.runs` expands the cases into :class:`RunSpec` s, each built from
 its case's :class:`~ompl_slip.problem.Problem` and carrying everything a run needs except the
@@ -37,6 +42,8 @@ from dataclasses import dataclass, field, replace
 from functools import partial
 from pathlib import Path
 from typing import Any, Mapping, Sequence
+
+import numpy as np
 
 from ompl_slip.errors import OmplSlipError, ParameterError, unknown_name
 from ompl_slip.risk import RiskModel
@@ -56,8 +63,10 @@ DEFAULT_TIMEOUT_MARGIN = 60.0
 #: Sampling step of the re-simulated trajectories (s), as PlanResult's default.
 DEFAULT_DT = 0.05
 CAMPAIGN_KEYS = ("name", "scenarios", "terrains", "masses", "alphas", "planners", "propagators",
-                 "cases", "seeds", "time_limit", "optimize", "timeout_margin", "dt")
-CASE_KEYS = ("label", "mass", "alpha", "planner", "propagator", "time_limit")
+                 "cases", "seeds", "time_limit", "optimize", "timeout_margin", "dt", "uncertainty")
+CASE_KEYS = ("label", "mass", "alpha", "planner", "propagator", "time_limit", "uncertainty")
+#: Keys of a campaign file's ``uncertainty`` (as ``InputUncertainty.as_dict`` writes them) -> field.
+UNCERTAINTY_KEYS = {"slope_deg": "slope", "heading_deg": "heading", "mass_kg": "mass", "speed_relative": "speed"}
 #: The grid's defaults (:class:`Campaign`): the paper's rover (50 kg), Table 3's level, its RRT.
 GRID_DEFAULTS = {"masses": (50.0,), "alphas": (0.7,), "planners": ("RRT",), "propagators": ("ideal",)}
 GRID_FIELDS = {"masses": "mass", "alphas": "alpha", "planners": "planner", "propagators": "propagator"}
@@ -192,17 +201,22 @@ class Case:
         Total mass of the rover.
     planner : str
         A name from :data:`ompl_slip.PLANNERS`.
-    time_limit : float, s
-        Budget of one solve (default :data:`DEFAULT_TIME_LIMIT`).
+    time_limit : float or None, s
+        Budget of one solve; None (default): the campaign's ``time_limit``.
     propagator : {"ideal", "slip"}
+    uncertainty : InputUncertainty, optional
+        The case's declared input errors (scalar sigmas; a per-cell slope raster is not shipped
+        with every run: plan it with :func:`ompl_slip.plan`). None: the campaign's, else the
+        site problem's, else exact inputs.
     """
 
     label: str
     alpha: float = 0.7
     mass: float = 50.0
     planner: str = "RRT"
-    time_limit: float = DEFAULT_TIME_LIMIT
+    time_limit: float | None = None
     propagator: str = "ideal"
+    uncertainty: Any = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not self.label:
@@ -210,11 +224,13 @@ class Case:
         put = partial(object.__setattr__, self)
         put("alpha", RiskModel(alpha=_number("alpha", self.alpha)).alpha)     # in (0, 1)
         put("mass", Rover(mass=_number("mass", self.mass)).mass)               # > 0
-        put("time_limit", check_time_limit("time_limit", _number("time_limit", self.time_limit)))
+        if self.time_limit is not None:
+            put("time_limit", check_time_limit("time_limit", _number("time_limit", self.time_limit)))
         if not isinstance(self.planner, str):
             raise ParameterError(f"planner must be a registry name (str), got {self.planner!r}")
         if not isinstance(self.propagator, str):
             raise ParameterError(f"propagator must be 'ideal' or 'slip' (str), got {self.propagator!r}")
+        put("uncertainty", scalar_uncertainty(f"case {self.label!r}", self.uncertainty))
 
     def check_names(self) -> "Case":
         """This case, once its planner and propagator are known names (OMPL's registry)."""
@@ -236,14 +252,16 @@ class Case:
         return replace(base if base is not None else RiskModel(), alpha=self.alpha)
 
     def problem(self, site_problem, *, rover: Rover | None = None, risk: RiskModel | None = None,
-                slip_model: SlipModel | None = None, options: Any = None):
-        """The case's :class:`~ompl_slip.problem.Problem` on a site's problem: its mass, level
-        and motion model on the given bases (default: the site problem's own)."""
+                slip_model: SlipModel | None = None, options: Any = None, uncertainty: Any = None):
+        """The case's :class:`~ompl_slip.problem.Problem` on a site's problem: its mass, level,
+        motion model and input errors on the given bases (default: the site problem's own)."""
         site = site_problem
+        errors = next((u for u in (self.uncertainty, uncertainty, site.uncertainty) if u is not None), None)
         return replace(site, rover=self.rover(rover if rover is not None else site.rover),
                        risk=self.risk(risk if risk is not None else site.risk),
                        slip_model=slip_model if slip_model is not None else site.slip_model,
-                       options=options if options is not None else site.options, propagator=self.propagator)
+                       options=options if options is not None else site.options, propagator=self.propagator,
+                       uncertainty=errors)
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,24 +320,22 @@ class RunSpec:
     dt: float = DEFAULT_DT
     timeout: float = DEFAULT_TIME_LIMIT + DEFAULT_TIMEOUT_MARGIN
     optimize: float = 0.0
+    uncertainty: Any = None
 
     @classmethod
     def from_problem(cls, problem, *, case: str, case_index: int, run: int, site: str, planner: str,
                      time_limit: float, seed: int, dt: float = DEFAULT_DT,
                      timeout: float | None = None, optimize: float = 0.0) -> "RunSpec":
         """The run of ``problem`` (a :class:`~ompl_slip.problem.Problem`): its start, goal, goal
-        tolerance, rover, models, motion model and options, without its terrain (shipped apart).
-        A problem with input errors is refused: a campaign's runs do not carry them yet."""
-        if problem.uncertainty is not None:
-            raise ParameterError(f"site {site!r}: a campaign does not carry declared input errors "
-                                 "(Problem.uncertainty) yet; plan such a problem with ompl_slip.plan")
+        tolerance, rover, models, motion model, options and input errors (scalar sigmas), without
+        its terrain (shipped apart)."""
         return cls(case=case, case_index=case_index, run=run, site=site,
                    terrain_source=str(problem.terrain.source), start=problem.start, goal=problem.goal,
                    goal_tolerance=problem.goal_tolerance, planner=planner, propagator=problem.propagator,
                    time_limit=time_limit, seed=seed, rover=problem.rover, risk=problem.risk,
                    slip_model=problem.slip_model, options=problem.options, dt=dt,
                    timeout=time_limit + optimize + DEFAULT_TIMEOUT_MARGIN if timeout is None else timeout,
-                   optimize=optimize)
+                   optimize=optimize, uncertainty=scalar_uncertainty(f"site {site!r}", problem.uncertainty))
 
     def problem(self, terrain: Terrain):
         """The :class:`~ompl_slip.problem.Problem` of this run on its site's ``terrain`` (the
@@ -328,14 +344,16 @@ class RunSpec:
 
         return Problem(terrain, self.start, self.goal, self.goal_tolerance, rover=self.rover,
                        slip_model=self.slip_model, risk=self.risk, propagator=self.propagator,
-                       options=self.options)
+                       options=self.options, uncertainty=self.uncertainty)
 
     @property
     def run_id(self) -> str:
         """The run's identity in an output table (resuming skips the ids already there)."""
         opt = f"/o{self.optimize:g}" if self.optimize > 0.0 else ""
+        u = self.uncertainty
+        errors = "" if u is None else "/u" + ",".join(f"{v:g}" for v in u.key())
         return (f"{self.site}/m{self.rover.mass:g}/a{self.risk.alpha:g}/{self.planner}/"
-                f"{self.propagator}/t{self.time_limit:g}{opt}/s{self.seed}")
+                f"{self.propagator}/t{self.time_limit:g}{opt}{errors}/s{self.seed}")
 
     def parameters(self) -> dict[str, Any]:
         """The run's parameter columns of the output table."""
@@ -345,7 +363,7 @@ class RunSpec:
                 "goal_tolerance_m": self.goal_tolerance, "mass_kg": self.rover.mass,
                 "alpha": self.risk.alpha, "planner": self.planner, "propagator": self.propagator,
                 "time_limit_s": self.time_limit, "optimize_s": self.optimize, "seed": self.seed,
-                "run": self.run}
+                "run": self.run, **sigma_columns(self.uncertainty)}
 
 
 def _number(name: str, value: Any) -> float:
@@ -418,12 +436,12 @@ class Campaign:
     cases : tuple of Case
         The cases one by one, instead of the grid (then the four fields above are left at their
         defaults and become the distinct values the cases use). Their labels are the table's
-        ``case`` column (prefixed by the site's name when there are several sites).
+        ``case`` column (prefixed by the site's name when there are several sites); a case
+        without a time limit takes ``time_limit``.
     seeds : tuple of int
         Run k of every case uses ``seeds[k]`` (default 0, 1, 2).
     time_limit : float, s
-        Budget of one solve of the grid's cases (default :data:`DEFAULT_TIME_LIMIT`); a listed
-        case has its own.
+        Budget of one solve (default :data:`DEFAULT_TIME_LIMIT`); a listed case may give its own.
     optimize : float, s
         Seconds of path optimisation after each verified solution (default 0: the planner's
         path); needs the ideal propagator, as ``plan(optimize=...)`` does.
@@ -433,6 +451,9 @@ class Campaign:
     dt : float, s
         Sampling step of the re-simulated paths (default :data:`DEFAULT_DT`).
     name : str
+    uncertainty : InputUncertainty, optional
+        Declared input errors of every case that gives none (scalar sigmas; default: the site
+        problem's, else exact inputs).
     """
 
     sites: tuple[Site, ...]
@@ -447,9 +468,11 @@ class Campaign:
     name: str = "campaign"
     optimize: float = 0.0
     cases: tuple[Case, ...] = ()
+    uncertainty: Any = None
 
     def __post_init__(self) -> None:
         put = partial(object.__setattr__, self)
+        put("uncertainty", scalar_uncertainty("campaign", self.uncertainty))
         sites = tuple(self.sites)
         if not sites:
             raise ParameterError("a campaign needs at least one site (scenarios or terrains)")
@@ -459,7 +482,7 @@ class Campaign:
                 raise ParameterError(f"two sites are named {n!r}; give them distinct 'name's")
         put("sites", sites)
         if self.cases:
-            put("cases", check_cases(self.cases))
+            put("cases", check_cases(self.cases, self.time_limit))
             for key, default in GRID_DEFAULTS.items():
                 used = tuple(dict.fromkeys(getattr(c, GRID_FIELDS[key]) for c in self.cases))
                 if tuple(getattr(self, key)) not in (default, used):    # (used: a replace() of one)
@@ -503,8 +526,9 @@ class Campaign:
         """Every (site, case), in case order: per site, the listed cases or the grid (mass,
         then alpha, planner, propagator)."""
         if self.cases:
-            several = len(self.sites) > 1
-            return [(s, replace(c, label=f"{s.name} {c.label}") if several else c)
+            prefix = len(self.sites) > 1
+            return [(s, replace(c, label=f"{s.name} {c.label}" if prefix else c.label,
+                                time_limit=self.time_limit if c.time_limit is None else c.time_limit))
                     for s in self.sites for c in self.cases]
         out = []
         for site, mass, alpha, planner, prop in itertools.product(self.sites, self.masses, self.alphas,
@@ -540,7 +564,7 @@ class Campaign:
         for site, case in pairs:
             try:
                 made.append(case.problem(problems[site.name], rover=rover, risk=risk, slip_model=slip_model,
-                                         options=options))
+                                         options=options, uncertainty=self.uncertainty))
             except OmplSlipError as exc:
                 raise type(exc)(f"case {case.label!r}: {exc}") from None
         return [RunSpec.from_problem(problem, case=case.label, case_index=i, run=k, site=site.name,
@@ -557,9 +581,10 @@ class Campaign:
         return {s.name: s.load(terrains) for s in self.sites}
 
 
-def check_cases(cases: Any) -> tuple[Case, ...]:
+def check_cases(cases: Any, time_limit: float = DEFAULT_TIME_LIMIT) -> tuple[Case, ...]:
     """A campaign's listed cases, checked: Case objects with known names, distinct labels and
-    distinct parameters (two cases with the same parameters would be the same runs)."""
+    distinct parameters (two cases with the same parameters, a case without a time limit taking
+    ``time_limit``, would be the same runs)."""
     out = tuple(cases)
     if not out:
         raise ParameterError("cases must not be empty")
@@ -568,7 +593,8 @@ def check_cases(cases: Any) -> tuple[Case, ...]:
         if not isinstance(c, Case):
             raise ParameterError(f"cases must be ompl_slip.campaign.Case objects, got {type(c).__name__}")
         c.check_names()
-        key = (c.mass, c.alpha, c.planner, c.propagator, c.time_limit)
+        key = (c.mass, c.alpha, c.planner, c.propagator, time_limit if c.time_limit is None else c.time_limit,
+               c.uncertainty)
         if key in seen:
             raise ParameterError(f"cases {seen[key]!r} and {c.label!r} have the same parameters (they "
                                  "would be the same runs)")
@@ -580,17 +606,55 @@ def check_cases(cases: Any) -> tuple[Case, ...]:
     return out
 
 
-def _case(entry: Any, where: str, time_limit: Any) -> Case:
+def scalar_uncertainty(where: str, value: Any):
+    """``value`` as a campaign carries input errors: None when nothing is declared, else an
+    InputUncertainty of scalar sigmas (a slope raster is refused, naming ``where``)."""
+    from ompl_slip.uncertainty import as_uncertainty
+
+    unc = as_uncertainty(value)
+    if unc is not None and np.ndim(unc.slope):
+        raise ParameterError(f"{where}: a campaign's input errors are scalar sigmas (a per-cell slope raster "
+                             "is not shipped with every run; plan such a problem with ompl_slip.plan)")
+    return unc
+
+
+def sigma_columns(unc: Any) -> dict[str, float | None]:
+    """The table's columns of a run's declared input errors (None: exact inputs)."""
+    names = ("slope_sigma_deg", "heading_sigma_deg", "mass_sigma_kg", "speed_sigma")
+    if unc is None:
+        return dict.fromkeys(names)
+    return dict(zip(names, (float(unc.slope), unc.heading, unc.mass, unc.speed)))
+
+
+def _uncertainty(entry: Any, where: str):
+    """The InputUncertainty of a campaign file's ``uncertainty`` object (module docstring)."""
+    from ompl_slip.uncertainty import InputUncertainty
+
+    if not isinstance(entry, Mapping):
+        raise ParameterError(f"{where}: expected an object of sigmas "
+                             f"({', '.join(UNCERTAINTY_KEYS)}), got {_short(entry)}")
+    extra = [k for k in entry if k not in UNCERTAINTY_KEYS]
+    if extra:
+        raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(UNCERTAINTY_KEYS)}")
+    try:
+        return InputUncertainty(**{UNCERTAINTY_KEYS[k]: _number(f"{where} {k}", v) for k, v in entry.items()})
+    except OmplSlipError as exc:
+        raise type(exc)(f"{where}: {exc}") from None
+
+
+def _case(entry: Any, where: str) -> Case:
     """A listed case of a campaign file (``cases``: module docstring)."""
     if not isinstance(entry, Mapping):
         raise ParameterError(f"{where}: expected an object of case keys, got {_short(entry)}")
     extra = [k for k in entry if k not in CASE_KEYS]
     if extra:
         raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(CASE_KEYS)}")
-    kw: dict[str, Any] = {"time_limit": time_limit}
+    kw: dict[str, Any] = {}
     for key in ("mass", "alpha", "time_limit"):
         if key in entry:
             kw[key] = _number(f"{where} {key}", entry[key])
+    if "uncertainty" in entry:
+        kw["uncertainty"] = _uncertainty(entry["uncertainty"], f"{where} uncertainty")
     for key in ("planner", "propagator", "label"):
         if key in entry:
             if not (isinstance(entry[key], str) and entry[key]):
@@ -598,7 +662,11 @@ def _case(entry: Any, where: str, time_limit: Any) -> Case:
             kw[key] = entry[key]
     if "label" not in kw:
         d = {"mass": 50.0, "alpha": 0.7, "planner": "RRT", "propagator": "ideal", **kw}
-        kw["label"] = f"m={d['mass']:g} a={d['alpha']:g} {d['planner']} {d['propagator']} t={d['time_limit']:g}"
+        kw["label"] = f"m={d['mass']:g} a={d['alpha']:g} {d['planner']} {d['propagator']}"
+        if "time_limit" in kw:
+            kw["label"] += f" t={kw['time_limit']:g}"
+        if kw.get("uncertainty") is not None:
+            kw["label"] += " u=" + ",".join(f"{v:g}" for v in kw["uncertainty"].key()[:4])
     try:
         return Case(**kw)
     except OmplSlipError as exc:
@@ -688,12 +756,13 @@ def campaign_from_dict(doc: Mapping[str, Any], folder: str | os.PathLike[str] | 
         sites += [_site(e, f"{where} {key}[{i}]", base, kind) for i, e in enumerate(entries)]
     kw = {k: doc[k] for k in ("masses", "alphas", "planners", "propagators", "seeds", "time_limit",
                                "optimize", "timeout_margin", "dt", "name") if k in doc}
+    if "uncertainty" in doc:
+        kw["uncertainty"] = _uncertainty(doc["uncertainty"], f"{where} uncertainty")
     if "cases" in doc:
         entries = doc["cases"]
         if not isinstance(entries, list) or not entries:
             raise ParameterError(f"{where} cases: expected a non-empty list of case objects, got {_short(entries)}")
-        limit = doc.get("time_limit", DEFAULT_TIME_LIMIT)
-        kw["cases"] = tuple(_case(e, f"{where} cases[{i}]", limit) for i, e in enumerate(entries))
+        kw["cases"] = tuple(_case(e, f"{where} cases[{i}]") for i, e in enumerate(entries))
     try:
         return Campaign(sites=tuple(sites), **kw)
     except OmplSlipError as exc:

@@ -1,6 +1,7 @@
 """The campaign's tidy table: one row per run, written so that no finished row is lost.
 
-Columns (:data:`COLUMNS`, units in the names): the run's parameters (``run_id`` ... ``seed``), its
+Columns (:data:`COLUMNS`, units in the names): the run's parameters (``run_id`` ... ``seed``, with
+the standard deviations of its declared input errors, empty for exact inputs), its
 outcome (``status`` is OMPL's status name, ``"failed"`` when the run's process died or hung and
 ``"error"`` when the planner refused the request; ``attempts`` and ``failure`` say what happened to
 earlier attempts), times (UTC start and end, solve, wall and CPU time in the run's process, and
@@ -52,7 +53,8 @@ _S, _F, _I, _B = "str", "float", "int", "bool"
 COLUMNS: dict[str, str] = {
     "run_id": _S, "case": _S, "site": _S, "terrain": _S, "start_x_m": _F, "start_y_m": _F,
     "start_yaw_rad": _F, "goal_x_m": _F, "goal_y_m": _F, "goal_tolerance_m": _F, "mass_kg": _F,
-    "alpha": _F, "planner": _S, "propagator": _S, "time_limit_s": _F, "optimize_s": _F, "seed": _I, "run": _I,
+    "alpha": _F, "planner": _S, "propagator": _S, "time_limit_s": _F, "optimize_s": _F,
+    "slope_sigma_deg": _F, "heading_sigma_deg": _F, "mass_sigma_kg": _F, "speed_sigma": _F, "seed": _I, "run": _I,
     "status": _S, "solved": _B, "message": _S, "attempts": _I, "failure": _S, "planner_ran": _S,
     "implementation": _S, "started_utc": _S, "finished_utc": _S, "solve_time_s": _F,
     "wall_time_s": _F, "cpu_time_s": _F, "run_time_s": _F, "duration_s": _F, "duration_lower_bound_s": _F,

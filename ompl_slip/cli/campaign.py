@@ -125,8 +125,9 @@ def _campaign(args: argparse.Namespace):
     sites = tuple(Site(name=n, scenario=n) for n in _names("--scenarios", args.scenarios or ""))
     if args.spec is not None:
         c = load_campaign(args.spec)
-        if c.cases and args.time is not None:
-            raise ParameterError(f"--time: {args.spec} lists its cases, each with its own time_limit (set them there)")
+        own = [case.label for case in c.cases if case.time_limit is not None]
+        if own and args.time is not None:
+            raise ParameterError(f"--time: case {own[0]!r} of {args.spec} has its own time_limit (set it there)")
         return replace(c, **overrides, **({"sites": sites} if sites else {}))
     if not sites:
         raise ParameterError("give a campaign file SPEC or --scenarios")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -165,6 +164,43 @@ def test_a_problem_site_gives_its_problem_and_bases():
     heavy = Campaign(sites=(site,), cases=(Case("too heavy", mass=700.0),), seeds=(0,))
     with pytest.raises(ModelDomainError, match="case 'too heavy': rover mass 700 kg is outside"):
         heavy.runs(heavy.load_sites())
-    errs = Site("e", problem=replace(problem, uncertainty=InputUncertainty(slope=1.0)))
-    with pytest.raises(ParameterError, match="does not carry declared input errors"):
-        Campaign(sites=(errs,), seeds=(0,)).runs({"e": errs.problem})
+
+
+
+def test_input_errors_go_with_every_run_case_first():
+    """A case's declared errors beat the campaign's, which beat the site problem's; each run
+    carries them into its problem, its run_id and the table's sigma columns. A per-cell raster is
+    refused (it would be shipped with every run)."""
+    flat = Terrain.from_heightmap(np.zeros((8, 8)), 1.0)
+    site_errors, campaign_errors, case_errors = (InputUncertainty(slope=1.0), InputUncertainty(mass=10.0),
+                                                 InputUncertainty(heading=5.0, speed=0.05))
+    site = Site("e", problem=Problem(flat, (1.0, 1.0, 0.0), (6.0, 6.0), uncertainty=site_errors))
+    a, b = Campaign(sites=(site,), cases=(Case("own", uncertainty=case_errors), Case("inherits")),
+                    seeds=(0,)).runs({"e": site.problem})
+    assert a.uncertainty == case_errors and b.uncertainty == site_errors
+    assert "/u0,5,0,0.05,0,0/s0" in a.run_id and "/u1,0,0,0,0,0/s0" in b.run_id
+    cols = a.parameters()
+    assert (cols["slope_sigma_deg"], cols["heading_sigma_deg"], cols["mass_sigma_kg"], cols["speed_sigma"]) == \
+        (0.0, 5.0, 0.0, 0.05)
+    assert a.problem(flat).uncertainty == case_errors
+    (c,) = Campaign(sites=(site,), seeds=(0,), uncertainty=campaign_errors).runs({"e": site.problem})
+    assert c.uncertainty == campaign_errors
+    (exact,) = Campaign(sites=(Site("x", problem=Problem(flat, (1.0, 1.0, 0.0), (6.0, 6.0))),),
+                        seeds=(0,)).runs({"x": Problem(flat, (1.0, 1.0, 0.0), (6.0, 6.0))})
+    assert exact.uncertainty is None and "/u" not in exact.run_id and exact.parameters()["slope_sigma_deg"] is None
+    raster = InputUncertainty(slope=np.ones((8, 8)))
+    with pytest.raises(ParameterError, match="case 'r': a campaign's input errors are scalar sigmas"):
+        Case("r", uncertainty=raster)
+
+
+def test_input_errors_in_a_campaign_file():
+    c = campaign_from_dict({"scenarios": ["slope15"], "uncertainty": {"slope_deg": 2, "mass_kg": 10},
+                            "cases": [{"label": "campaign's"}, {"mass": 80, "uncertainty": {"heading_deg": 5}}]})
+    assert c.uncertainty == InputUncertainty(slope=2.0, mass=10.0)
+    assert c.cases[0].uncertainty is None and c.cases[1].uncertainty == InputUncertainty(heading=5.0)
+    assert c.cases[1].label == "m=80 a=0.7 RRT ideal u=0,5,0,0"
+    for doc, match in (({"uncertainty": {"slope": 2}}, r"uncertainty: unknown key 'slope'; valid: slope_deg"),
+                       ({"uncertainty": {"mass_kg": -1}}, r"uncertainty: mass sigma \(kg\) must be"),
+                       ({"uncertainty": 2}, "uncertainty: expected an object of sigmas")):
+        with pytest.raises(ParameterError, match=match):
+            campaign_from_dict({"scenarios": ["slope15"], **doc}, where="c.json")
