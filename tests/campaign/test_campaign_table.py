@@ -33,6 +33,23 @@ def test_csv_round_trip_is_exact(tmp_path):
     assert back[0]["seed"] == 1 and back[0]["solved"] is True and back[1]["solved"] is False
 
 
+def test_a_table_from_before_the_sigma_columns_still_reads(tmp_path):
+    """A table written before the input-error columns existed: its rows read back with those
+    columns empty (exact inputs), so such a campaign resumes."""
+    sigma = ("slope_sigma_deg", "heading_sigma_deg", "mass_sigma_kg", "speed_sigma")
+    write_table(tmp_path / "t.csv", [_row(1, mass_sigma_kg=10.0)], parquet=False)
+    with open(tmp_path / "t.csv", newline="") as fh:
+        records = list(csv.DictReader(fh))
+    old = [name for name in COLUMNS if name not in sigma]
+    with open(tmp_path / "old.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=old, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(records)
+    (back,) = read_rows(tmp_path / "old.csv")
+    assert back["run_id"] == "r1" and all(back[name] is None for name in sigma) and back["solved"] is True
+    assert read_rows(tmp_path / "t.csv")[0]["mass_sigma_kg"] == 10.0
+
+
 def test_parquet_copy_has_the_same_rows(tmp_path):
     pq = pytest.importorskip("pyarrow.parquet")
     paths = write_table(tmp_path / "t.csv", [_row(1), _row(2)], parquet=True)
