@@ -191,3 +191,17 @@ def test_a_spec_that_lists_its_cases(tmp_path, cli, usage_error):
                 f"--time: case 'light' of {spec} has its own time_limit")
     usage_error(*cli(["campaign", str(spec), "-o", str(out), "--masses", "20,40"])[::2],
                 "give the cases or the grid (masses, alphas, planners, propagators), not both")
+
+
+def test_input_error_flags_set_every_case(spec, tmp_path, cli, usage_error):
+    out = tmp_path / "runs.csv"
+    code, stdout, err = cli(["campaign", str(spec), "-o", str(out), "--slope-sigma", "1", "--mass-sigma", "10",
+                             "--executor", "local", "--no-progress"])
+    assert code == 0, err
+    assert "; input errors slope_deg 1, mass_kg 10" in stdout
+    with open(out, newline="") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert row["run_id"] == "plane/m50/a0.7/RRT/ideal/t5/u1,0,10,0,0,0/s0" and row["status"] == "Exact solution"
+    assert (row["slope_sigma_deg"], row["heading_sigma_deg"], row["mass_sigma_kg"]) == ("1.0", "0.0", "10.0")
+    usage_error(*cli(["campaign", str(spec), "-o", str(out), "--speed-sigma", "-0.1"])[::2],
+                "--speed-sigma must be >= 0 (a standard deviation)")

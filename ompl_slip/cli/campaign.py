@@ -17,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import PROG, Command, add_output_args, save_figure
+from ompl_slip.cli.common import PROG, Command, add_output_args, add_uncertainty_args, save_figure, scalar_sigmas
 
 
 def _names(option: str, text: str) -> list[str]:
@@ -71,6 +71,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenarios", default=None, metavar="A,B", help="shipped scenarios (e.g. slope15,crater)")
     for flag, (_, read, metavar, text) in OVERRIDES.items():
         p.add_argument(flag, default=None, metavar=metavar, help=text, type=float if read is _number else str)
+    add_uncertainty_args(p, per_terrain=False)
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the embedded LocalCluster (default min(2, CPUs))")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -122,6 +123,11 @@ def _campaign(args: argparse.Namespace):
         value = getattr(args, flag.lstrip("-").replace("-", "_"))
         if value is not None:
             overrides[key] = read(flag, value)
+    sigmas = scalar_sigmas(args)
+    if sigmas:                          # every case's errors (a listed case's own still wins)
+        from ompl_slip.uncertainty import InputUncertainty
+
+        overrides["uncertainty"] = InputUncertainty(**sigmas)
     sites = tuple(Site(name=n, scenario=n) for n in _names("--scenarios", args.scenarios or ""))
     if args.spec is not None:
         c = load_campaign(args.spec)
@@ -167,7 +173,10 @@ def run(args: argparse.Namespace) -> int:
     n = len(campaign.seeds) * campaign.n_cases
     print(f"{campaign.name}: {campaign.n_cases} case(s) x {len(campaign.seeds)} seed(s) "
           f"({seeds_text(campaign.seeds)}) = {n} runs, {'/'.join(f'{t:g}' for t in limits)} s limit"
-          + (f" + {campaign.optimize:g} s optimisation" if campaign.optimize > 0.0 else ""), flush=True)
+          + (f" + {campaign.optimize:g} s optimisation" if campaign.optimize > 0.0 else "")
+          + ("" if campaign.uncertainty is None else
+             "; input errors " + ", ".join(f"{k} {v:g}" for k, v in campaign.uncertainty.as_dict().items() if v)),
+          flush=True)
 
     def started(ex) -> None:
         where = f"Dask, {ex.workers} worker thread(s)" if ex.name == "dask" else f"{ex.workers} local thread(s)"

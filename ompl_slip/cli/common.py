@@ -137,17 +137,19 @@ def add_model_args(p: argparse.ArgumentParser, *, propagator: bool, mass_require
                        help="motion model: ideal (Eq. 14, the paper's; default) or slip (slip-aware)")
 
 
-def add_uncertainty_args(p: argparse.ArgumentParser) -> None:
-    """The declared input errors (:mod:`ompl_slip.uncertainty`); none given: exact inputs."""
+def add_uncertainty_args(p: argparse.ArgumentParser, *, per_terrain: bool = True) -> None:
+    """The declared input errors (:mod:`ompl_slip.uncertainty`); none given: exact inputs.
+    ``per_terrain``: also --dem-error and --slope-sigma-raster, which need the terrain."""
     g = p.add_argument_group("input errors", "standard deviations of the slip model's inputs "
                              "(the risk's CVaR is taken over them; docs/uncertainty.md)")
     g.add_argument("--slope-sigma", type=float, default=None, metavar="DEG", help="slope error [deg]")
-    g.add_argument("--dem-error", type=float, default=None, metavar="M",
-                   help="vertical error of the terrain's heights [m]: a slope error of atan(err / (sqrt(2) "
-                        "cell size)) (instead of --slope-sigma)")
-    g.add_argument("--slope-sigma-raster", type=Path, default=None, metavar="FILE.npy",
-                   help="slope error per raster cell [deg] (.npy of the terrain's raster shape; instead of "
-                        "--slope-sigma)")
+    if per_terrain:
+        g.add_argument("--dem-error", type=float, default=None, metavar="M",
+                       help="vertical error of the terrain's heights [m]: a slope error of atan(err / (sqrt(2) "
+                            "cell size)) (instead of --slope-sigma)")
+        g.add_argument("--slope-sigma-raster", type=Path, default=None, metavar="FILE.npy",
+                       help="slope error per raster cell [deg] (.npy of the terrain's raster shape; instead of "
+                            "--slope-sigma)")
     g.add_argument("--heading-sigma", type=float, default=None, metavar="DEG",
                    help="error of the heading relative to the slope [deg]")
     g.add_argument("--mass-sigma", type=float, default=None, metavar="KG", help="mass error [kg]")
@@ -167,11 +169,7 @@ def load_uncertainty(args: argparse.Namespace, terrain):
                               ("--slope-sigma-raster", args.slope_sigma_raster)) if v is not None]
     if len(slopes) > 1:
         raise ParameterError(f"give one of {', '.join(slopes)} (each sets the slope error)")
-    others = {}
-    for name, flag in (("heading", "--heading-sigma"), ("mass", "--mass-sigma"), ("speed", "--speed-sigma")):
-        value = getattr(args, flag[2:].replace("-", "_"))
-        if value is not None:
-            others[name] = _flag_sigma(flag, value)
+    others = scalar_sigmas(args, ("heading", "mass", "speed"))
     if args.dem_error is not None:
         unc = InputUncertainty.from_dem_error(_flag_sigma("--dem-error", args.dem_error), terrain.cell_size, **others)
     elif args.slope_sigma_raster is not None:
@@ -189,6 +187,16 @@ def load_uncertainty(args: argparse.Namespace, terrain):
         slope = 0.0 if args.slope_sigma is None else _flag_sigma("--slope-sigma", args.slope_sigma)
         unc = InputUncertainty(slope=slope, **others)
     return as_uncertainty(unc)
+
+
+def scalar_sigmas(args: argparse.Namespace, names=("slope", "heading", "mass", "speed")) -> dict[str, float]:
+    """``{name: sigma}`` of the --NAME-sigma options given (each checked, naming its flag)."""
+    out = {}
+    for name in names:
+        value = getattr(args, f"{name}_sigma")
+        if value is not None:
+            out[name] = _flag_sigma(f"--{name}-sigma", value)
+    return out
 
 
 def _flag_sigma(flag: str, value: float) -> float:
