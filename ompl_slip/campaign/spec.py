@@ -626,16 +626,21 @@ def sigma_columns(unc: Any) -> dict[str, float | None]:
     return dict(zip(names, (float(unc.slope), unc.heading, unc.mass, unc.speed)))
 
 
+def _check_keys(entry: Any, where: str, keys: Any, what: str) -> None:
+    """``entry`` is an object (a mapping) whose keys are all among ``keys`` (else one line
+    naming ``where``, the first unknown key and the valid ones)."""
+    if not isinstance(entry, Mapping):
+        raise ParameterError(f"{where}: expected an object of {what}, got {_short(entry)}")
+    extra = [k for k in entry if k not in keys]
+    if extra:
+        raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(keys)}")
+
+
 def _uncertainty(entry: Any, where: str):
     """The InputUncertainty of a campaign file's ``uncertainty`` object (module docstring)."""
     from ompl_slip.uncertainty import InputUncertainty
 
-    if not isinstance(entry, Mapping):
-        raise ParameterError(f"{where}: expected an object of sigmas "
-                             f"({', '.join(UNCERTAINTY_KEYS)}), got {_short(entry)}")
-    extra = [k for k in entry if k not in UNCERTAINTY_KEYS]
-    if extra:
-        raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(UNCERTAINTY_KEYS)}")
+    _check_keys(entry, where, UNCERTAINTY_KEYS, f"sigmas ({', '.join(UNCERTAINTY_KEYS)})")
     try:
         return InputUncertainty(**{UNCERTAINTY_KEYS[k]: _number(f"{where} {k}", v) for k, v in entry.items()})
     except OmplSlipError as exc:
@@ -644,11 +649,7 @@ def _uncertainty(entry: Any, where: str):
 
 def _case(entry: Any, where: str) -> Case:
     """A listed case of a campaign file (``cases``: module docstring)."""
-    if not isinstance(entry, Mapping):
-        raise ParameterError(f"{where}: expected an object of case keys, got {_short(entry)}")
-    extra = [k for k in entry if k not in CASE_KEYS]
-    if extra:
-        raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(CASE_KEYS)}")
+    _check_keys(entry, where, CASE_KEYS, "case keys")
     kw: dict[str, Any] = {}
     for key in ("mass", "alpha", "time_limit"):
         if key in entry:
@@ -695,9 +696,7 @@ def _site(entry: Any, where: str, folder: Path | None, kind: str) -> Site:
     if not isinstance(entry, Mapping):
         raise ParameterError(f"{where}: expected {'a scenario name or ' if kind == 'scenario' else ''}"
                              f"an object, got {_short(entry)}")
-    extra = [k for k in entry if k not in SITE_KEYS]
-    if extra:
-        raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(SITE_KEYS)}")
+    _check_keys(entry, where, SITE_KEYS, "site keys")
     d = dict(entry)
     if kind == "scenario" and "scenario" not in d:
         raise ParameterError(f"{where}: a scenario entry needs 'scenario' (a name)")
@@ -740,11 +739,7 @@ def campaign_from_dict(doc: Mapping[str, Any], folder: str | os.PathLike[str] | 
                        where: str = "campaign") -> Campaign:
     """A :class:`Campaign` from a parsed spec (module docstring); ``folder`` anchors relative
     terrain files; ``where`` names the source in error messages."""
-    if not isinstance(doc, Mapping):
-        raise ParameterError(f"{where}: expected an object of campaign keys, got {type(doc).__name__}")
-    extra = [k for k in doc if k not in CAMPAIGN_KEYS]
-    if extra:
-        raise ParameterError(f"{where}: unknown key {_short(extra[0])}; valid: {', '.join(CAMPAIGN_KEYS)}")
+    _check_keys(doc, where, CAMPAIGN_KEYS, "campaign keys")
     base = Path(folder) if folder is not None else None
     sites = []
     for key, kind in (("scenarios", "scenario"), ("terrains", "terrain")):

@@ -204,3 +204,14 @@ def test_input_errors_in_a_campaign_file():
                        ({"uncertainty": 2}, "uncertainty: expected an object of sigmas")):
         with pytest.raises(ParameterError, match=match):
             campaign_from_dict({"scenarios": ["slope15"], **doc}, where="c.json")
+
+
+@pytest.mark.parametrize("doc, match", [
+    ([1, 2], r"c.json: expected an object of campaign keys, got \[1, 2\]"),
+    ({"terrains": [{"file": "x.npy", "start": [1, 2, 0], "goal": [3, 4], "cellsize": 1}]},
+     r"terrains\[0\]: unknown key 'cellsize'; valid: name, scenario, file"),
+    ({"scenarios": ["slope15"], "cases": [3]}, r"cases\[0\]: expected an object of case keys, got 3"),
+])
+def test_every_object_of_a_campaign_file_names_its_keys(doc, match):
+    with pytest.raises(ParameterError, match=match):
+        campaign_from_dict(doc, where="c.json")
