@@ -121,3 +121,23 @@ def test_subprocess_exits_clean(plane_ply, tmp_path):
     assert "nanobind" not in proc.stderr, proc.stderr
     assert (tmp_path / "benchmark-plane8.log").exists()  # the default log name, in the working directory
     assert not list(tmp_path.glob("*.console"))          # OMPL's console capture stays off
+
+
+def test_declared_input_errors_are_planned_verified_and_logged(plane_ply, tmp_path, capsys):
+    """--slope-sigma / --mass-sigma: the runs plan and verify under the errors (every solved run's
+    re-simulation has max rho < 1 with the CVaR over them), and the log records the sigmas as
+    experiment parameters (Planner Arena shows them); exact inputs log none."""
+    log = tmp_path / "e.log"
+    rc = main(BASE + ["--terrain", str(plane_ply), "--runs", "2", "--seed", "3", "--no-progress", "--json",
+                      "--slope-sigma", "2", "--mass-sigma", "10", "-o", str(log)])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    doc = json.loads(out)
+    assert doc["parameters"]["slope_sigma_deg"] == 2.0 and doc["parameters"]["mass_sigma_kg"] == 10.0
+    solved = [r for r in doc["runs"] if r["solved"]]
+    assert solved and all(r["verify_passed"] and r["max_rho_s"] < 1 and r["max_rho_beta"] < 1 for r in solved)
+    text = log.read_text()
+    assert "slope_sigma_deg REAL = 2.0" in text and "mass_sigma_kg REAL = 10.0" in text
+    assert main(BASE + ["--terrain", str(plane_ply), "--runs", "1", "--no-progress", "-o", str(tmp_path / "x.log")]) == 0
+    capsys.readouterr()
+    assert "sigma" not in (tmp_path / "x.log").read_text()

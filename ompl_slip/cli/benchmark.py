@@ -13,8 +13,8 @@ import math
 import sys
 from pathlib import Path
 
-from ompl_slip.cli.common import (PROG, Command, add_model_args, add_output_args, add_terrain_args, check_outputs,
-                                  figure_output, load_problem, print_json, print_written, save_figure)
+from ompl_slip.cli.common import (PROG, Command, add_model_args, add_output_args, add_terrain_args, add_uncertainty_args,
+                                  check_outputs, figure_output, load_problem, print_json, print_written, save_figure)
 
 #: Extensions of --output (OMPL's log) and --db (SQLite).
 LOG_EXTENSIONS = (".log",)
@@ -28,6 +28,7 @@ DB_EXTENSIONS = (".db", ".sqlite", ".sqlite3")
 def configure(p: argparse.ArgumentParser) -> None:
     add_terrain_args(p, scenario=True)
     add_model_args(p, propagator=True)
+    add_uncertainty_args(p)
     p.add_argument("--planners", default="RRT", metavar="A,B,...",
                    help="comma-separated planner names of the registry (default RRT; an unknown name "
                         "lists the valid ones)")

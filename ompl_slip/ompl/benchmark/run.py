@@ -448,7 +448,9 @@ def run_benchmark(terrain: Problem | Terrain | str | os.PathLike, start: Sequenc
     Parameters
     ----------
     terrain : Problem, Terrain or path
-        The whole problem (then give none of its parts), or its terrain.
+        The whole problem (then give none of its parts), or its terrain. A Problem with declared
+        input errors (``uncertainty``) is planned, verified and bounded under them, and its
+        sigmas are experiment parameters of the log.
     start : (x, y, yaw)
         m, m, rad; the rover starts standing still.
     goal : (x, y)
@@ -524,6 +526,7 @@ def run_benchmark(terrain: Problem | Terrain | str | os.PathLike, start: Sequenc
         "mass REAL": problem.rover.mass, "propagator TEXT": problem.propagator,
         "step_size REAL": problem.step_size,
         "verify_dt REAL": verify_dt, "user_seed INTEGER": -1 if seed is None else seed,
+        **_error_parameters(problem.uncertainty),
     }
     with ompl_log_level():
         t0 = time.perf_counter()
@@ -538,6 +541,16 @@ def run_benchmark(terrain: Problem | Terrain | str | os.PathLike, start: Sequenc
                            time_limit=time_limit, memory_limit=memory_limit, seed=seed,
                            seeded=seeded, total_time=total, log_path=log_path, db_path=db_path,
                            parameters={k.rsplit(" ", 1)[0]: v for k, v in params.items()})
+
+
+def _error_parameters(unc) -> dict[str, float]:
+    """The experiment parameters of declared input errors (none for exact inputs; a slope
+    raster by its largest sigma)."""
+    if unc is None:
+        return {}
+    slope = float(np.nanmax(unc.slope, initial=0.0)) if np.ndim(unc.slope) else float(unc.slope)
+    return {"slope_sigma_deg REAL": slope, "heading_sigma_deg REAL": unc.heading, "mass_sigma_kg REAL": unc.mass,
+            "speed_sigma REAL": unc.speed}
 
 
 def _run(problem, names, *, runs, time_limit, memory_limit, seed, name, params, log_path, verify_dt,
