@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import logging
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from ompl_slip.campaign import run_campaign
@@ -55,15 +55,13 @@ def mass_cases(masses: Sequence[float] = (20.0, 40.0, 60.0, 80.0), alpha: float 
 @dataclass(frozen=True, eq=False)
 class SweepResult(CampaignResult):
     """Outcome of :func:`run_sweep`: the campaign's result (``cases`` holds each case's
-    :class:`CaseSummary` with its runs and paths) and the problem it ran on.
+    :class:`CaseSummary` with its runs and paths) on its one site, whose problem, start, goal
+    and seeds are attributes."""
 
-    Attributes
-    ----------
-    problem : Problem
-        The site's problem (terrain, start, goal, goal tolerance).
-    """
-
-    problem: Any = field(default=None, repr=False)
+    @property
+    def problem(self):
+        """The site's :class:`~ompl_slip.problem.Problem` (terrain, start, goal, goal tolerance)."""
+        return self.campaign.sites[0].problem
 
     @property
     def scenario(self) -> str:
@@ -222,4 +220,4 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
     res = run_campaign(campaign, output, executor=executor, workers=workers, scheduler=scheduler,
                        resume=False, progress=report, bounds=False, keep_paths=True, stop_on_error=True,
                        rover=rover, risk=risk, slip_model=slip_model, options=options)
-    return SweepResult(**{f: getattr(res, f) for f in res.__dataclass_fields__}, problem=site.problem)
+    return SweepResult(**{f: getattr(res, f) for f in res.__dataclass_fields__})

@@ -234,13 +234,7 @@ class Case:
 
     def check_names(self) -> "Case":
         """This case, once its planner and propagator are known names (OMPL's registry)."""
-        from ompl_slip.ompl.checker.validity import PROPAGATORS
-        from ompl_slip.ompl.planning.registry import PLANNERS
-
-        if self.planner not in PLANNERS:
-            raise unknown_name("planner", self.planner, tuple(PLANNERS))
-        if self.propagator not in PROPAGATORS:
-            raise unknown_name("propagator", self.propagator, tuple(PROPAGATORS))
+        _check_names(self.planner, self.propagator)
         return self
 
     def rover(self, base: Rover | None = None) -> Rover:
@@ -514,8 +508,10 @@ class Campaign:
             RiskModel(alpha=a)                      # alpha in (0, 1)
         put("planners", _tuple("planners", self.planners, str))
         put("propagators", _tuple("propagators", self.propagators, str))
-        for planner, prop in itertools.product(self.planners, self.propagators):
-            Case("grid", planner=planner, propagator=prop).check_names()
+        for planner in self.planners:
+            _check_names(planner=planner)
+        for prop in self.propagators:
+            _check_names(propagator=prop)
 
     @property
     def n_cases(self) -> int:
@@ -579,6 +575,17 @@ class Campaign:
         workers once."""
         terrains: dict = {}
         return {s.name: s.load(terrains) for s in self.sites}
+
+
+def _check_names(planner: str | None = None, propagator: str | None = None) -> None:
+    """A planner and a propagator known to OMPL's registry (else one line listing the valid ones)."""
+    from ompl_slip.ompl.checker.validity import PROPAGATORS
+    from ompl_slip.ompl.planning.registry import PLANNERS
+
+    if planner is not None and planner not in PLANNERS:
+        raise unknown_name("planner", planner, tuple(PLANNERS))
+    if propagator is not None and propagator not in PROPAGATORS:
+        raise unknown_name("propagator", propagator, tuple(PROPAGATORS))
 
 
 def check_cases(cases: Any, time_limit: float = DEFAULT_TIME_LIMIT) -> tuple[Case, ...]:
