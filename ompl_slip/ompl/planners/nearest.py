@@ -22,6 +22,23 @@ __all__ = ["SE2Index"]
 TWO_PI = 2.0 * math.pi
 
 
+def yaw_gaps(t: np.ndarray, yaw: float) -> np.ndarray:
+    """SO2 distances of yaws ``t`` to ``yaw`` (all in [-pi, pi)): ``min(|a - b|, 2 pi - |a - b|)``, rad."""
+    dth = np.abs(t - yaw)
+    np.minimum(dth, TWO_PI - dth, out=dth)
+    return dth
+
+
+def squared_gaps(x: np.ndarray, y: np.ndarray, qx: float, qy: float) -> np.ndarray:
+    """Squared position distances of the points ``(x, y)`` to ``(qx, qy)`` (a new array), m^2."""
+    dx = x - qx
+    dy = y - qy
+    dx *= dx
+    dy *= dy
+    dx += dy
+    return dx
+
+
 class SE2Index:
     """Growable set of SE2 points with exact nearest / radius queries in OMPL's SE2 metric.
 
@@ -103,13 +120,9 @@ class SE2Index:
 
     def distances(self, idx: np.ndarray, q: Sequence[float]) -> np.ndarray:
         """Exact SE2 distances from points ``idx`` to ``q``."""
-        dx = self.x[idx] - q[0]
-        dy = self.y[idx] - q[1]
-        d = self.wp * np.sqrt(dx * dx + dy * dy)
+        d = self.wp * np.sqrt(squared_gaps(self.x[idx], self.y[idx], q[0], q[1]))
         if self.wr != 0.0:
-            dth = np.abs(self.t[idx] - q[2])
-            np.minimum(dth, TWO_PI - dth, out=dth)
-            d += self.wr * dth
+            d += self.wr * yaw_gaps(self.t[idx], q[2])
         return d
 
     def _squared_positions(self, q: Sequence[float]) -> np.ndarray:
@@ -129,17 +142,12 @@ class SE2Index:
 
     def _all_distances(self, q: Sequence[float]) -> np.ndarray:
         n = self.n
-        dx = self.x[:n] - q[0]
-        dy = self.y[:n] - q[1]
-        dx *= dx
-        dy *= dy
-        dx += dy
+        dx = squared_gaps(self.x[:n], self.y[:n], q[0], q[1])
         np.sqrt(dx, out=dx)
         if self.wp != 1.0:
             dx *= self.wp
         if self.wr != 0.0:   # a position-only metric (heading weight 0) skips the yaw terms
-            dth = np.abs(self.t[:n] - q[2])
-            np.minimum(dth, TWO_PI - dth, out=dth)
+            dth = yaw_gaps(self.t[:n], q[2])
             dth *= self.wr
             dx += dth
         return dx
@@ -155,12 +163,7 @@ class SE2Index:
             head = np.empty(0, dtype=np.intp)
             b = 0
         if b < n:
-            dx = self.x[b:n] - qx
-            dy = self.y[b:n] - qy
-            dx *= dx
-            dy *= dy
-            dx += dy
-            tail = np.flatnonzero(dx <= radius * radius)
+            tail = np.flatnonzero(squared_gaps(self.x[b:n], self.y[b:n], qx, qy) <= radius * radius)
             if tail.size:
                 tail += b
                 return np.concatenate([head, tail]) if head.size else tail
@@ -170,16 +173,10 @@ class SE2Index:
         """(indices, distances) of every point with SE2 distance <= ``radius`` from ``q``."""
         if self._kd is None:   # one pass: position prefilter over all points, SE2 on the candidates
             n = self.n
-            dx = self.x[:n] - q[0]
-            dy = self.y[:n] - q[1]
-            dx *= dx
-            dy *= dy
-            dx += dy
+            dx = squared_gaps(self.x[:n], self.y[:n], q[0], q[1])
             rp = radius / self.wp
             idx = np.flatnonzero(dx <= rp * rp)
-            dth = np.abs(self.t[idx] - q[2])
-            np.minimum(dth, TWO_PI - dth, out=dth)
-            d = self.wp * np.sqrt(dx[idx]) + self.wr * dth
+            d = self.wp * np.sqrt(dx[idx]) + self.wr * yaw_gaps(self.t[idx], q[2])
         else:
             idx = self._within_position(q, radius / self.wp)
             d = self.distances(idx, q)

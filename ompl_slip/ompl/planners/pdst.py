@@ -63,8 +63,8 @@ from ompl import base as ob
 from ompl import control as oc
 
 from ompl_slip.errors import ParameterError
-from ompl_slip.validation import check_int_at_least, check_probability
-from ompl_slip.ompl.planners.python_planner import PythonControlPlanner
+from ompl_slip.validation import check_probability
+from ompl_slip.ompl.planners.python_planner import PythonControlPlanner, at_least, planner_param
 
 __all__ = ["PDST", "Cell", "Motion", "Path"]
 
@@ -179,20 +179,12 @@ class PDST(PythonControlPlanner):
         self._reset()
 
     # -- parameters -------------------------------------------------------------------------------
-    def setGoalControlSamples(self, k: int) -> None:
-        """Random controls tried per goal-directed expansion (>= 1)."""
-        self._goal_controls = check_int_at_least("goal_control_samples", k, 1)
-
-    def getGoalControlSamples(self) -> int:
-        return self._goal_controls
-
-    def setVoronoiBias(self, p: float) -> None:
-        """Probability of an RRT-like selection (the path end nearest to a random target) instead
-        of the priority queue's top segment (0: PDST as published)."""
-        self._voronoi_bias = check_probability("voronoi_bias", p)
-
-    def getVoronoiBias(self) -> float:
-        return self._voronoi_bias
+    setGoalControlSamples, getGoalControlSamples = planner_param(
+        "goal_control_samples", at_least(1), "Random controls tried per goal-directed expansion (>= 1).")
+    setVoronoiBias, getVoronoiBias = planner_param(
+        "voronoi_bias", check_probability,
+        "Probability of an RRT-like selection (the path end nearest to a random target) instead of "
+        "the priority queue's top segment (0: PDST as published).")
 
     def setProjection(self, projection: ProjectionFn | None,
                       bounds: tuple[Sequence[float], Sequence[float]] | None = None) -> None:
@@ -456,7 +448,7 @@ class PDST(PythonControlPlanner):
         n_controls = self._control_samples
         voronoi = self._voronoi_bias
         gstate = si.allocState()
-        goal_k = self._goal_controls
+        goal_k = self._goal_control_samples
 
         def goal_distance(state):
             return check(state)[1]

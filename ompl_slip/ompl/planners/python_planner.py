@@ -53,9 +53,40 @@ from ompl_slip.ompl.planners.nearest import SE2Index
 from ompl_slip.ompl.planners.sampling import Sampler
 from ompl_slip.validation import check_int_at_least, check_probability
 
-__all__ = ["GoalAccess", "PythonControlPlanner", "SE2Access", "as_termination_condition"]
+__all__ = ["GoalAccess", "PythonControlPlanner", "SE2Access", "as_termination_condition", "at_least", "optional",
+           "planner_param"]
 
 log = logging.getLogger(__name__)
+
+
+def planner_param(name: str, check: Callable[[str, Any], Any], doc: str) -> tuple[Callable, Callable]:
+    """OMPL-style ``set<Name>`` / ``get<Name>`` of one validated planner parameter.
+
+    The value is checked by ``check(name, value)`` (the check names the argument in its error)
+    and kept in ``self._<name>``; a planner declares each parameter once in its class body:
+    ``setPruningRadius, getPruningRadius = planner_param("pruning_radius", check_nonnegative, doc)``.
+    """
+    attr = "_" + name
+
+    def setter(self, value) -> None:
+        setattr(self, attr, check(name, value))
+
+    def getter(self):
+        return getattr(self, attr)
+
+    setter.__doc__ = doc
+    getter.__doc__ = f"The planner's ``{name}`` (see the setter)."
+    return setter, getter
+
+
+def at_least(minimum: int) -> Callable[[str, Any], int]:
+    """The check of an integer parameter >= ``minimum``, for :func:`planner_param`."""
+    return lambda name, value: check_int_at_least(name, value, minimum)
+
+
+def optional(check: Callable[[str, Any], Any]) -> Callable[[str, Any], Any]:
+    """``check``, with None accepted as None (no budget), for :func:`planner_param`."""
+    return lambda name, value: None if value is None else check(name, value)
 
 TWO_PI = 2.0 * math.pi
 
@@ -233,26 +264,13 @@ class PythonControlPlanner(ob.Planner):
         self._approx: tuple[Any, float] | None = None
 
     # -- parameters ---------------------------------------------------------------------------
-    def setGoalBias(self, goal_bias: float) -> None:
-        """Set the goal bias (probability in [0, 1])."""
-        self._goal_bias = check_probability("goal_bias", goal_bias)
-
-    def getGoalBias(self) -> float:
-        return self._goal_bias
-
-    def setMaxIterations(self, max_iterations: int | None) -> None:
-        """Set the per-solve iteration budget (None: unlimited)."""
-        self._max_iterations = None if max_iterations is None else check_int_at_least("max_iterations", max_iterations, 1)
-
-    def getMaxIterations(self) -> int | None:
-        return self._max_iterations
-
-    def setControlSamples(self, k: int) -> None:
-        """Random controls tried per directed expansion (>= 1; OMPL's ``setNumControlSamples``)."""
-        self._control_samples = check_int_at_least("control_samples", k, 1)
-
-    def getControlSamples(self) -> int:
-        return self._control_samples
+    setGoalBias, getGoalBias = planner_param(
+        "goal_bias", check_probability, "Set the goal bias (probability in [0, 1]).")
+    setMaxIterations, getMaxIterations = planner_param(
+        "max_iterations", optional(at_least(1)), "Set the per-solve iteration budget (None: unlimited).")
+    setControlSamples, getControlSamples = planner_param(
+        "control_samples", at_least(1),
+        "Random controls tried per directed expansion (>= 1; OMPL's ``setNumControlSamples``).")
 
     @property
     def seed(self) -> int | None:

@@ -70,7 +70,7 @@ from ompl import control as oc
 
 from ompl_slip.errors import ParameterError
 from ompl_slip.validation import check_nonnegative, check_positive
-from ompl_slip.ompl.planners.python_planner import PythonControlPlanner
+from ompl_slip.ompl.planners.python_planner import PythonControlPlanner, planner_param
 
 __all__ = ["SST"]
 
@@ -138,19 +138,10 @@ class SST(PythonControlPlanner):
         self._reset_tree()
 
     # -- parameters -----------------------------------------------------------------------------
-    def setSelectionRadius(self, radius: float) -> None:
-        """delta_BN: radius of the best-first selection (> 0)."""
-        self._selection_radius = check_positive("selection_radius", radius)
-
-    def getSelectionRadius(self) -> float:
-        return self._selection_radius
-
-    def setPruningRadius(self, radius: float) -> None:
-        """delta_s: radius of a witness's region (>= 0; 0 disables pruning)."""
-        self._pruning_radius = check_nonnegative("pruning_radius", radius)
-
-    def getPruningRadius(self) -> float:
-        return self._pruning_radius
+    setSelectionRadius, getSelectionRadius = planner_param(
+        "selection_radius", check_positive, "delta_BN: radius of the best-first selection (> 0).")
+    setPruningRadius, getPruningRadius = planner_param(
+        "pruning_radius", check_nonnegative, "delta_s: radius of a witness's region (>= 0; 0 disables pruning).")
 
     def setPropagation(self, propagation: str) -> None:
         """'whole' (the paper's MonteCarlo-Prop: keep a motion only if all its steps are valid) or

@@ -62,7 +62,7 @@ from scipy.sparse.csgraph import dijkstra
 from ompl_slip.errors import ParameterError, PlanningError
 from ompl_slip.validation import check_int_at_least, check_probability
 from ompl_slip.ompl.planners.nearest import SE2Index
-from ompl_slip.ompl.planners.python_planner import PythonControlPlanner
+from ompl_slip.ompl.planners.python_planner import PythonControlPlanner, at_least, planner_param
 
 __all__ = ["GridDecomposition", "SyclopEST", "SyclopRRT"]
 
@@ -188,47 +188,23 @@ class _Syclop(PythonControlPlanner):
         self._reset()
 
     # -- parameters (OMPL's setter names) ------------------------------------------------------------
-    def setNumFreeVolumeSamples(self, n: int) -> None:
-        """States sampled to estimate free volumes (OMPL param ``free_volume_samples``)."""
-        self._num_free_volume_samples = check_int_at_least("num_free_volume_samples", n, 0)
-
-    def getNumFreeVolumeSamples(self) -> int:
-        return self._num_free_volume_samples
-
-    def setProbShortestPathLead(self, p: float) -> None:
-        """Probability that a lead is the shortest path (else a random one)."""
-        self._prob_shortest = check_probability("prob_shortest_path_lead", p)
-
-    def getProbShortestPathLead(self) -> float:
-        return self._prob_shortest
-
-    def setProbAddingToAvailableRegions(self, p: float) -> None:
-        """Probability of adding each further lead region to the available ones."""
-        self._prob_keep_adding = check_probability("prob_add_available_regions", p)
-
-    def getProbAddingToAvailableRegions(self) -> float:
-        return self._prob_keep_adding
-
-    def setNumRegionExpansions(self, n: int) -> None:
-        """Region selections per lead."""
-        self._num_region_expansions = check_int_at_least("num_region_expansions", n, 1)
-
-    def getNumRegionExpansions(self) -> int:
-        return self._num_region_expansions
-
-    def setNumTreeExpansions(self, n: int) -> None:
-        """Tree extensions per region selection (OMPL param ``num_tree_expansions``)."""
-        self._num_tree_selections = check_int_at_least("num_tree_selections", n, 1)
-
-    def getNumTreeExpansions(self) -> int:
-        return self._num_tree_selections
-
-    def setProbAbandonLeadEarly(self, p: float) -> None:
-        """Probability of dropping the lead after an expansion that did not improve coverage."""
-        self._prob_abandon = check_probability("prob_abandon_lead_early", p)
-
-    def getProbAbandonLeadEarly(self) -> float:
-        return self._prob_abandon
+    setNumFreeVolumeSamples, getNumFreeVolumeSamples = planner_param(
+        "num_free_volume_samples", at_least(0),
+        "States sampled to estimate free volumes (OMPL param ``free_volume_samples``).")
+    setProbShortestPathLead, getProbShortestPathLead = planner_param(
+        "prob_shortest_path_lead", check_probability,
+        "Probability that a lead is the shortest path (else a random one).")
+    setProbAddingToAvailableRegions, getProbAddingToAvailableRegions = planner_param(
+        "prob_add_available_regions", check_probability,
+        "Probability of adding each further lead region to the available ones.")
+    setNumRegionExpansions, getNumRegionExpansions = planner_param(
+        "num_region_expansions", at_least(1), "Region selections per lead.")
+    setNumTreeExpansions, getNumTreeExpansions = planner_param(
+        "num_tree_selections", at_least(1),
+        "Tree extensions per region selection (OMPL param ``num_tree_expansions``).")
+    setProbAbandonLeadEarly, getProbAbandonLeadEarly = planner_param(
+        "prob_abandon_lead_early", check_probability,
+        "Probability of dropping the lead after an expansion that did not improve coverage.")
 
     @property
     def decomposition(self) -> GridDecomposition | None:
@@ -378,7 +354,7 @@ class _Syclop(PythonControlPlanner):
         if start == goal:
             return [start]
         if shortest is None:
-            shortest = self._uniform() < self._prob_shortest
+            shortest = self._uniform() < self._prob_shortest_path_lead
         n = self._decomposition.num_regions
         lead: list[int] = []
         if shortest:
@@ -428,7 +404,7 @@ class _Syclop(PythonControlPlanner):
         for r in reversed(lead):
             if self._region_motions[r]:
                 avail[r] = self.region_weight(r)
-                if self._uniform() >= self._prob_keep_adding:
+                if self._uniform() >= self._prob_add_available_regions:
                     break
         return avail
 
@@ -631,7 +607,7 @@ class _Syclop(PythonControlPlanner):
                         avail[nr] = self.region_weight(nr)
                 if solved:
                     break
-                if not improved and u() < self._prob_abandon:
+                if not improved and u() < self._prob_abandon_lead_early:
                     break
 
         self._spare = None

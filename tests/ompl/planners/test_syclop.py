@@ -148,11 +148,13 @@ def test_exact_solution_well_within_the_time_limit(make_toy, toy_lib, cls):
     toy = make_toy()
     planner = cls(toy.si, seed=1)
     limit = 60.0
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     status = plan(toy, planner, limit)
-    elapsed = time.perf_counter() - t0
+    cpu = time.process_time() - t0
     toy_lib.assert_exact_and_valid(toy, status)
-    assert elapsed < limit / 6, elapsed   # about a CPU second here; native Syclop runs to the limit
+    # it stops at its solution, about a CPU second here (native Syclop runs to the limit); CPU
+    # time, not wall time, so that a loaded machine does not fail it
+    assert cpu < limit / 6, cpu
     assert len(planner.leads) >= 1 and planner.getName() == "py" + cls.__name__
 
 
