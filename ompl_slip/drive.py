@@ -42,6 +42,7 @@ import numpy as np
 
 from ompl_slip.errors import ParameterError, PlanningError
 from ompl_slip.online_estimator import OnlineSlipEstimator, Prior
+from ompl_slip.pose import as_radians
 from ompl_slip.risk import RiskModel
 from ompl_slip.risk_table import terrain_risk_table
 from ompl_slip.rover import Rover
@@ -196,7 +197,9 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
     ----------
     terrain : Terrain
         The map the rover plans on (the truth world's terrain).
-    start : (x, y, yaw), goal : (x, y)
+    start : (x, y, yaw) : (m, m, rad), or Pose
+        A :class:`~ompl_slip.pose.Pose` (a scenario's start) carries its unit.
+    goal : (x, y) : (m, m)
     truth : TruthWorld
     model : SlipModel, optional
         The planner's model before the drive (default Table 2): the estimator's prior mean.
@@ -237,6 +240,7 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
 
     if isolate not in (True, False, "auto"):
         raise ParameterError(f"isolate must be True, False or 'auto', got {isolate!r}")
+    start = as_radians(start)
     kwargs = dict(model=model, rover=rover, risk=risk, adapt=adapt, prior=prior, planner=planner,
                   plan_time=plan_time, replan_budget=replan_budget, replan_attempts=replan_attempts, seed=seed,
                   goal_tolerance=goal_tolerance, deviation=deviation, max_time=max_time, uncertainty=uncertainty,

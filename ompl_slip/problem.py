@@ -18,6 +18,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
+from ompl_slip.pose import as_radians
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover, wrap_angle
 from ompl_slip.slip_model import SlipModel
@@ -134,9 +135,11 @@ class Problem:
     ----------
     terrain : Terrain
         Given as a Terrain, or a mesh/DEM path for :meth:`Terrain.load`.
-    start : (x, y, yaw) : (m, m, rad)
+    start : (x, y, yaw) : (m, m, rad), or Pose
         The rover starts standing still. Inside the terrain's bounds, on ground. The yaw may be
-        any finite angle; it is kept wrapped to [-pi, pi) (OMPL's SO2 bounds).
+        any finite angle; it is kept wrapped to [-pi, pi) (OMPL's SO2 bounds). A
+        :class:`~ompl_slip.pose.Pose` carries its unit (a scenario's start, ``Pose.degrees``) and
+        is converted; the attribute is always the plain tuple in radians.
     goal : (x, y) : m
         Goal position, two values (a yaw is refused: the goal heading is free, as in the
         paper). Inside the bounds, on ground.
@@ -174,7 +177,7 @@ class Problem:
     def __post_init__(self) -> None:
         put = object.__setattr__
         put(self, "terrain", _load_terrain(self.terrain))
-        x, y, yaw = _pose("start", self.start, 3)
+        x, y, yaw = _pose("start", as_radians(self.start), 3)   # a Pose in degrees (a scenario's) converted
         put(self, "start", (x, y, float(wrap_angle(yaw))))   # a heading is an angle: any value, kept in [-pi, pi)
         put(self, "goal", _pose("goal", self.goal, 2))
         for name, cls in (("rover", Rover), ("slip_model", SlipModel), ("risk", RiskModel),

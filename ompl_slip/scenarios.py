@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ompl_slip.errors import TerrainError, unknown_name
+from ompl_slip.pose import Pose
 from ompl_slip.terrain import Terrain
 from ompl_slip.terrain_io import one_line
 
@@ -38,8 +39,10 @@ class Scenario:
     name : str
     terrain_file : pathlib.Path
         Mesh file, absolute.
-    start : (x, y, yaw_deg) : (m, m, deg)
-        Yaw is the direction of travel, counter-clockwise from +x.
+    start : Pose, (x, y, yaw_deg) : (m, m, deg)
+        Yaw is the direction of travel, counter-clockwise from +x, in degrees as in the file; the
+        :class:`~ompl_slip.pose.Pose` carries that unit, so ``plan(sc.terrain(), sc.start, sc.goal)``
+        (and every entry point that takes a pose) reads it right; ``sc.start[2]`` is degrees.
     goal : (x, y) : (m, m)
     goal_tolerance : float, m
         Radius around the goal within which a path counts as arriving.
@@ -51,7 +54,7 @@ class Scenario:
 
     name: str
     terrain_file: Path
-    start: tuple[float, float, float]
+    start: Pose
     goal: tuple[float, float]
     goal_tolerance: float
     resolution: float
@@ -106,7 +109,7 @@ def load_scenario(name: str, directory: str | os.PathLike[str] | None = None) ->
         scenario = Scenario(
             name=name,
             terrain_file=(path.parent / e["file"]).resolve(),
-            start=(sx, sy, syaw),
+            start=Pose.degrees(sx, sy, syaw),
             goal=(gx, gy),
             goal_tolerance=float(e.get("goal_tolerance_m", DEFAULT_GOAL_TOLERANCE)),
             resolution=float(e.get("resolution_m", 0.1)),

@@ -119,7 +119,7 @@ def _site(scenario: str | None, terrain: Terrain | None, start, goal, goal_toler
     sc = load_scenario(scenario) if scenario is not None else None
     if sc is None and (terrain is None or start is None or goal is None):
         raise ParameterError("run_sweep needs a scenario name, or terrain, start and goal")
-    start = start if start is not None else (sc.start[0], sc.start[1], sc.start_yaw)
+    start = start if start is not None else sc.start   # a Pose in degrees: Problem converts it
     if goal_tolerance is None and sc is not None:
         goal_tolerance = sc.goal_tolerance
     parts = {"goal_tolerance": goal_tolerance} if goal_tolerance is not None else {}
@@ -152,7 +152,7 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
         >= 0.
     terrain : Terrain, optional
         Pass one already built to save rebuilding it (slope15: a few seconds).
-    start : (x, y, yaw) : (m, m, rad), optional
+    start : (x, y, yaw) : (m, m, rad), or Pose, optional
     goal : (x, y) : (m, m), optional
     goal_tolerance : float, m, optional
     rover : Rover, optional

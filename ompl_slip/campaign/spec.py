@@ -38,6 +38,7 @@ import itertools
 import json
 import math
 import os
+import warnings
 from dataclasses import dataclass, field, replace
 from functools import partial
 from pathlib import Path
@@ -46,6 +47,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ompl_slip.errors import OmplSlipError, ParameterError, unknown_name
+from ompl_slip.pose import Pose
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
@@ -91,7 +93,10 @@ class Site:
         A problem already made (its terrain, start, goal and goal tolerance; its rover, models
         and options are the bases of :meth:`Campaign.runs`); no other field but the name may be
         given with it.
-    start : (x, y, yaw) : (m, m, deg), optional
+    start : Pose or (x, y, yaw) : (m, m, deg), optional
+        A :class:`~ompl_slip.pose.Pose` carries its unit (a campaign file's start is read as
+        ``Pose.degrees``); a plain tuple is read in degrees, deprecated (a ``DeprecationWarning``:
+        everywhere else in the Python API a plain yaw is radians).
     goal : (x, y) : (m, m), optional
     goal_tolerance : float, m, optional
         Default: the scenario's, else :data:`ompl_slip.problem.DEFAULT_GOAL_TOLERANCE`.
@@ -128,6 +133,15 @@ class Site:
         if self.file is not None and (self.start is None or self.goal is None):
             raise ParameterError(f"site {self.name!r}: a terrain file needs a 'start' [x, y, yaw_deg] "
                                  "and a 'goal' [x, y]")
+        if self.start is not None and not isinstance(self.start, Pose):
+            warnings.warn(f"site {self.name!r}: a start given as a plain tuple is read in degrees, unlike "
+                          "the rest of the Python API (radians); pass Pose.degrees(x, y, yaw_deg) or "
+                          "Pose(x, y, yaw_rad) (ompl_slip.pose)", DeprecationWarning, stacklevel=3)
+            try:
+                object.__setattr__(self, "start", Pose.degrees(*self.start))
+            except (TypeError, ValueError):
+                raise ParameterError(f"site {self.name!r} start: expected 3 finite numbers [x m, y m, yaw deg], "
+                                     f"got {self.start!r}") from None
         if self.goal_tolerance is not None:
             check_positive(f"site {self.name!r} goal_tolerance", self.goal_tolerance, "m")
         for key in ("resolution", "cell_size"):
@@ -178,8 +192,7 @@ class Site:
         else:
             tol = sc.goal_tolerance if sc is not None else DEFAULT_GOAL_TOLERANCE
         try:
-            return Problem(terrain, (float(start[0]), float(start[1]), math.radians(float(start[2]))),
-                           (float(goal[0]), float(goal[1])), float(tol))
+            return Problem(terrain, start, (float(goal[0]), float(goal[1])), float(tol))
         except OmplSlipError as exc:
             raise type(exc)(f"site {self.name!r}: {exc}") from None
 
@@ -724,7 +737,7 @@ def _site(entry: Any, where: str, folder: Path | None, kind: str) -> Site:
             d[key] = tuple(float(x) for x in v)
     if "start" in d:   # a heading is an angle: any value, kept in [-180, 180) deg
         x, y, yaw = d["start"]
-        d["start"] = (x, y, (yaw + 180.0) % 360.0 - 180.0)
+        d["start"] = Pose.degrees(x, y, (yaw + 180.0) % 360.0 - 180.0)
     d.setdefault("name", d.get("scenario") or Path(d["file"]).stem)
     return Site(**d)
 

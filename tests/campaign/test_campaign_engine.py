@@ -20,11 +20,12 @@ import pytest
 
 from ompl_slip import Rover, RiskModel, plan
 from ompl_slip.campaign import Campaign, Site, run_campaign
+from ompl_slip.pose import Pose
 from ompl_slip.campaign.engine import execute_runs, open_executor
 from ompl_slip.campaign.run import run_fresh
 from ompl_slip.campaign.table import COLUMNS, journal_path, read_rows
 
-START, GOAL = (4.0, 1.0, 90.0), (4.0, 7.0)
+START, GOAL = Pose.degrees(4.0, 1.0, 90.0), (4.0, 7.0)   # the site's start as a campaign file gives it
 
 
 @pytest.fixture(scope="module")

@@ -452,7 +452,8 @@ def run_benchmark(terrain: Problem | Terrain | str | os.PathLike, start: Sequenc
         input errors (``uncertainty``) is planned, verified and bounded under them, and its
         sigmas are experiment parameters of the log.
     start : (x, y, yaw)
-        m, m, rad; the rover starts standing still.
+        m, m, rad; the rover starts standing still (or a :class:`~ompl_slip.pose.Pose`, which
+        carries its unit).
     goal : (x, y)
         m.
     planners : sequence of str, or a comma-separated str

@@ -73,7 +73,8 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
         The whole problem (then give none of its parts below), a terrain, or a mesh/DEM file
         for :meth:`Terrain.load`.
     start : (x, y, yaw)
-        Start pose in m, m, rad; the rover starts standing still.
+        Start pose in m, m, rad; the rover starts standing still. A :class:`~ompl_slip.pose.Pose`
+        carries its unit (a scenario's start is in degrees and is passed as it is).
     goal : (x, y)
         Goal position in m (two values: the goal heading is free, as in the paper).
     planner : str or callable
