@@ -29,7 +29,7 @@ ARMS = ("local-1", "local-2", "dask-1", "dask-2")
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, default=8, help="runs per arm (default 8)")
     p.add_argument("--time", type=float, default=10.0, help="time limit of one run [s]")
     p.add_argument("--arms", default=",".join(ARMS), help=f"comma-separated arms of {', '.join(ARMS)}")

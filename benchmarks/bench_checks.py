@@ -225,7 +225,7 @@ def _ratio(a: float, b: float) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", nargs="+", default=None, help="default: every scenario")
     parser.add_argument("--planners", nargs="+", default=None, help="default: every registry planner")
     parser.add_argument("--slice", type=float, default=1.5, help="seconds per arm per round (default 1.5)")

@@ -61,7 +61,7 @@ def run(planner: str, seed: int, limit: float, mass: float) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--planners", nargs="+", default=["RRT", "KPIECE1"])
     parser.add_argument("--masses", nargs="+", type=float, default=[50.0, 80.0])
     parser.add_argument("--seeds", type=int, default=10)

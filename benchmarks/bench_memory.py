@@ -148,7 +148,7 @@ def run_plan(folder: Path) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--cells", type=int, nargs="+", default=[250_000, 1_000_000, 4_000_000, 16_000_000])
     parser.add_argument("--source", choices=["npy", "tif", "mesh"], default="npy")
     parser.add_argument("--phases", nargs="*", choices=PHASES, default=list(PHASES),

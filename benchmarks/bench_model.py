@@ -190,7 +190,7 @@ def batch_rows(sizes: list[int], repeat: int) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--scalar", type=int, default=100_000, help="states per scalar pass")
     parser.add_argument("--batch", type=int, nargs="+", default=[1_000, 100_000, 1_000_000])
     parser.add_argument("--repeat", type=int, default=7, help="passes per timing (median)")

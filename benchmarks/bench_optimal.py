@@ -185,7 +185,7 @@ def one_run(task: dict) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--arms", nargs="+", default=["RRT+opt"], choices=["RRT+opt", "RRTstar", "RRT", "SST", "KPIECE1"])
     parser.add_argument("--cases", nargs="+", default=["slope15"])
     parser.add_argument("--seeds", type=int, default=20)

@@ -128,7 +128,7 @@ def _parse_set(items: list[str]) -> dict[str, dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=list(PLANNERS))
     parser.add_argument("--masses", nargs="+", type=float, default=[50.0, 80.0], help="kg (default 50 80)")
     parser.add_argument("--seeds", type=int, default=20)

@@ -60,7 +60,7 @@ def centres(shape):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--faces", type=int, nargs="+", default=[80_000, 1_000_000])
     parser.add_argument("--rtree", action="store_true", help="also time the rtree ray cast (slow)")
     parser.add_argument("--json", type=Path)

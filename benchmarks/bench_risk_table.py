@@ -46,7 +46,7 @@ print(json.dumps({"cells": side * side, "wall_s": wall, "cpu_s": cpu, "rss_befor
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--sides", type=int, nargs="+", default=[500, 1000, 2000, 4000])
     parser.add_argument("--json", nargs="?", const="", default=None, metavar="PATH")
     args = parser.parse_args(argv)

@@ -90,7 +90,7 @@ def _child(code: str, *args: str) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.split("\n")[0])
     ap.add_argument("--size", type=float, nargs=2, default=(201.0, 171.5), metavar=("W", "H"))
     ap.add_argument("--arms", nargs="+", default=["bound", "cli", "twice"],
                     choices=["bound", "cli", "twice", "campaign"])

@@ -118,7 +118,7 @@ def time_vector(terrain: Terrain, n: int, seed: int = 2) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--faces", type=int, nargs="+", default=[1_000, 10_000, 100_000, 1_000_000])
     parser.add_argument("--resolution", type=float, default=0.1, help="raster cell size, m (default 0.1)")
     parser.add_argument("--scalar-points", type=int, default=100_000)

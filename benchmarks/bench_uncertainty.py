@@ -146,7 +146,7 @@ def arm_sweep(seeds: int, runs: int, figure: str | None) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     ap.add_argument("--arm", choices=("agreement", "plans", "sweep"), default=None)
     ap.add_argument("--quick", action="store_true", help="coarser agreement grid")
     ap.add_argument("--seeds", type=int, default=20)

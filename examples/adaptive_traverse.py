@@ -34,7 +34,7 @@ def _terrain(name):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     ap.add_argument("--terrain", choices=("slope15", "dem40", "both"), default="both")
     ap.add_argument("--looser", type=float, default=1.4, help="true slip amplitudes / the planner's (default 1.4)")
     ap.add_argument("--seed", type=int, default=1)

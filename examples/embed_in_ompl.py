@@ -212,7 +212,7 @@ CASES = ("control", "unicycle", "geometric")
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     parser.add_argument("--case", choices=("all",) + CASES, default="all", help="which setup to run (default all)")
     parser.add_argument("--planner", default="RRT", help="OMPL control planner of the unicycle case (default RRT)")
     parser.add_argument("--seed", type=int, default=None, help="seed OMPL's generator (once per process)")

@@ -69,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The example's options."""
     from ompl_slip import PLANNERS
 
-    p = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0],
+    p = argparse.ArgumentParser(allow_abbrev=False, prog=PROG, description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--planner", default="RRT", choices=list(PLANNERS), metavar="NAME",
                    help=f"planner of the registry (default RRT, the paper's): {', '.join(PLANNERS)}")

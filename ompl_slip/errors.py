@@ -50,5 +50,14 @@ class UnknownNameError(OmplSlipError, ValueError):
 
 
 def unknown_name(kind: str, name: object, valid: "list[str] | tuple[str, ...]") -> UnknownNameError:
-    """Build the error for an unknown ``name`` of ``kind``, listing the ``valid`` names."""
-    return UnknownNameError(f"unknown {kind} {name!r}; valid: {', '.join(valid)}")
+    """Build the error for an unknown ``name`` of ``kind``, listing the ``valid`` names and, when
+    one is close (``difflib``, ignoring case), suggesting it."""
+    import difflib
+
+    message = f"unknown {kind} {name!r}; valid: {', '.join(valid)}"
+    if isinstance(name, str):
+        folded = {v.lower(): v for v in map(str, valid)}
+        close = difflib.get_close_matches(name.lower(), list(folded), n=1, cutoff=0.6)
+        if close:
+            message += f"; did you mean {folded[close[0]]!r}?"
+    return UnknownNameError(message)

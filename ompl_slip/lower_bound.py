@@ -118,6 +118,7 @@ from scipy import ndimage, sparse, spatial
 from scipy.sparse import csgraph
 
 from ompl_slip.errors import ParameterError
+from ompl_slip.formatting import coord
 from ompl_slip.risk import RiskModel
 from ompl_slip.risk_table import slip_amplitudes
 from ompl_slip.riskmap import checked_models, heading_omega_limits, risk_limits
@@ -382,7 +383,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     tol = check_positive("goal_tolerance", goal_tolerance, "m")
     for name, (px, py) in (("start", (sx, sy)), ("goal", (gx, gy))):
         if not terrain.contains(px, py):
-            raise ParameterError(f"{name}: no ground at ({px:g}, {py:g}) on {terrain.source}")
+            raise ParameterError(f"{name}: no ground at ({coord(px)}, {coord(py)}) on {terrain.source}")
 
     key = (rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search)
     cache = terrain.__dict__.setdefault(_CACHE_ATTR, {})

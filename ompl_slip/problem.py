@@ -18,6 +18,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
+from ompl_slip.formatting import coord
 from ompl_slip.pose import as_radians
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover, wrap_angle
@@ -331,7 +332,7 @@ def _pose(name: str, value: Any, n: int) -> tuple[float, ...]:
 def _on_ground(terrain: Terrain, name: str, x: float, y: float) -> None:
     xmin, ymin, xmax, ymax = terrain.bounds
     if not (xmin <= x < xmax and ymin <= y < ymax):
-        raise PlanningError(f"{name} ({x:g}, {y:g}) is outside the terrain's bounds "
-                            f"x in [{xmin:g}, {xmax:g}), y in [{ymin:g}, {ymax:g})")
+        raise PlanningError(f"{name} ({coord(x)}, {coord(y)}) is outside the terrain's bounds "
+                            f"x in [{coord(xmin)}, {coord(xmax)}), y in [{coord(ymin)}, {coord(ymax)})")
     if not terrain.contains(x, y):
-        raise PlanningError(f"{name} ({x:g}, {y:g}) has no ground under it (a hole in {terrain.source})")
+        raise PlanningError(f"{name} ({coord(x)}, {coord(y)}) has no ground under it (a hole in {terrain.source})")

@@ -707,8 +707,10 @@ class RiskMap:
         Returns
         -------
         dict
-            ``ground_cells``; fractions of the ground ``traversable``, ``off_domain`` and
-            ``safe_at_speed`` (some heading safe at ``speed``); ``top_speed_median``, ``_min`` and
+            ``ground_cells``; fractions of the ground ``traversable``, ``off_domain`` (of
+            which ``unbounded``: cells beside nodata or an edge of the ground, whose slope set
+            the ground does not bound, and ``steep``: the rest, steeper than the slip model's
+            domain) and ``safe_at_speed`` (some heading safe at ``speed``); ``top_speed_median``, ``_min`` and
             ``_max`` [m/s] over the traversable cells (NaN if none); ``mean_safe_heading_fraction``;
             ``alpha``, ``mass`` [kg], ``speed`` and ``max_speed`` [m/s].
         """
@@ -716,6 +718,7 @@ class RiskMap:
         n = int(ground.sum())
         top = self.top_safe_speed[self.traversable]
         frac = self.safe_heading_fraction[ground]
+        unbounded = ~np.isfinite(self.terrain.slope_sets[..., 1])
 
         def stat(fn):
             return float(fn(top)) if top.size else math.nan
@@ -724,6 +727,8 @@ class RiskMap:
             "ground_cells": n,
             "traversable": float(self.traversable.sum() / n),
             "off_domain": float((ground & ~self.in_domain).sum() / n),
+            "unbounded": float((ground & ~self.in_domain & unbounded).sum() / n),
+            "steep": float((ground & ~self.in_domain & ~unbounded).sum() / n),
             "top_speed_median": stat(np.median),
             "top_speed_min": stat(np.min),
             "top_speed_max": stat(np.max),

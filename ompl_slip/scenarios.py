@@ -92,6 +92,8 @@ def scenario_names(directory: str | os.PathLike[str] | None = None) -> tuple[str
 def load_scenario(name: str, directory: str | os.PathLike[str] | None = None) -> Scenario:
     """Read one scenario from ``scenarios.json`` in ``directory`` (default: the shipped ones, :data:`SCENARIOS_DIR`).
 
+    ``name`` is matched exactly, else ignoring case (``"Slope15"`` is slope15).
+
     Raises
     ------
     UnknownNameError
@@ -100,8 +102,11 @@ def load_scenario(name: str, directory: str | os.PathLike[str] | None = None) ->
         The file is missing or malformed, or the scenario's terrain file is missing.
     """
     path, entries = _read_scenarios(directory)
-    if name not in entries:
-        raise unknown_name("scenario", name, tuple(entries))
+    if name not in entries:   # names are matched ignoring case when that leaves one ("Slope15")
+        folded = [n for n in entries if isinstance(name, str) and n.lower() == name.lower()]
+        if len(folded) != 1:
+            raise unknown_name("scenario", name, tuple(entries))
+        name = folded[0]
     e = entries[name]
     try:
         sx, sy, syaw = (float(v) for v in e["start"])

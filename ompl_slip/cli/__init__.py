@@ -45,13 +45,13 @@ COMMANDS: dict[str, Command] = {
 
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser with one subparser per entry of :data:`COMMANDS`."""
-    parser = argparse.ArgumentParser(
+    parser = argparse.ArgumentParser(   # no prefixes: --tim 2 is an error, not --time 2
         prog=PROG, description="Slip-aware, risk-constrained motion planning for wheeled rovers "
-                               "(Nishishita & Ishigami 2025) on OMPL.")
+                               "(Nishishita & Ishigami 2025) on OMPL.", allow_abbrev=False)
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, cmd in COMMANDS.items():
-        p = sub.add_parser(name, help=cmd.help, description=cmd.description or cmd.help)
+        p = sub.add_parser(name, help=cmd.help, description=cmd.description or cmd.help, allow_abbrev=False)
         cmd.configure(p)
     return parser
 

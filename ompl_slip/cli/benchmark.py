@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ompl_slip.cli.common import (PROG, Command, add_model_args, add_output_args, add_terrain_args, add_uncertainty_args,
                                   check_outputs, figure_output, load_problem, print_json, print_written, save_figure)
+from ompl_slip.formatting import coord
 
 #: Extensions of --output (OMPL's log) and --db (SQLite).
 LOG_EXTENSIONS = (".log",)
@@ -52,18 +53,37 @@ def configure(p: argparse.ArgumentParser) -> None:
 class _ProgressBar:
     """A one-line text bar on stderr (redrawn in place on a terminal; a line per planner otherwise)."""
 
-    def __init__(self, stream=None, width: int = 30) -> None:
+    def __init__(self, stream=None, width: int = 30, time_limit: float = math.nan) -> None:
         self.stream = stream if stream is not None else sys.stderr
         self.width = width
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.shown = False
+        self.time_limit = time_limit
+        self.runs: dict[str, list[float]] = {}   # planner -> durations of its finished runs, s
+        self._run_started = 0.0
+
+    def eta(self, p) -> float:
+        """Seconds left: each planner's remaining runs at its mean so far, and a planner that has
+        not run yet at the time limit per run (a fast planner first says nothing of SST's runs,
+        which take the whole limit: the mean over all runs said "~1 s left" before 50 s more)."""
+        planners = round(p.total / p.runs_per_planner) if p.runs_per_planner else 0
+        left = (planners - len(self.runs)) * p.runs_per_planner * self.time_limit
+        for times in self.runs.values():
+            per_run = sum(times) / len(times) if times else self.time_limit
+            left += (p.runs_per_planner - len(times)) * per_run
+        return left
 
     def __call__(self, p) -> None:
+        times = self.runs.setdefault(p.planner, [])
+        if p.finished:
+            times.append(max(p.elapsed - self._run_started, 0.0))
+        else:
+            self._run_started = p.elapsed
         if not self.tty and not (p.finished and p.run + 1 == p.runs_per_planner):
             return
         frac = p.done / p.total if p.total else 1.0
         fill = round(self.width * frac)
-        eta = p.elapsed / p.done * (p.total - p.done) if p.done else math.nan
+        eta = self.eta(p)
         what = f"{p.planner} run {p.run + 1}/{p.runs_per_planner}" + (" done" if p.finished else "")
         text = (f"[{'#' * fill}{'-' * (self.width - fill)}] {p.done}/{p.total} {what}, {p.elapsed:.0f} s"
                 + (f", ~{eta:.0f} s left" if math.isfinite(eta) and p.done < p.total else ""))
@@ -99,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
                          "--plot": figure_output(args.plot)})
     problem = load_problem(args)
     terrain, start, goal = problem.terrain, problem.start, problem.goal
-    bar = None if args.no_progress else _ProgressBar()
+    bar = None if args.no_progress else _ProgressBar(time_limit=args.time)
     try:
         result = run_benchmark(
             problem, planners=args.planners, runs=args.runs, time_limit=args.time,
@@ -118,7 +138,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{result.name}: {len(result.planners)} planners x {result.run_count} runs, "
               f"{result.time_limit:g} s each, on {terrain.source} "
-              f"(start {start[0]:g} {start[1]:g} {math.degrees(start[2]):g} deg, goal {goal[0]:g} {goal[1]:g}), "
+              f"(start {coord(start[0])} {coord(start[1])} {math.degrees(start[2]):g} deg, goal {coord(goal[0])} "
+              f"{coord(goal[1])}), "
               f"{result.total_time:.1f} s")
         print(result.summary_table())
         print_written(("OMPL's benchmark log", result.log_path), ("Planner Arena database", result.db_path),

@@ -17,6 +17,8 @@ from pathlib import Path
 from ompl_slip.cli.common import (PROG, Command, add_model_args, add_output_args, add_planner_arg, add_terrain_args,
                                   add_uncertainty_args, check_outputs, figure_output, load_problem, print_json,
                                   print_written, save_figure)
+from ompl_slip.formatting import coord, sigmas
+from ompl_slip.formatting import risk as fmt_risk
 
 
 #: Files ``plan --output`` writes, by extension.
@@ -126,9 +128,11 @@ def run(args: argparse.Namespace) -> int:
         if terrain.crs is not None:
             print(f"x, y in {terrain.crs}" + (f" (map coordinates: {terrain.georef.map_name})"
                                                if terrain.georef.reprojected else ""))
-        print(f"start ({start[0]:g}, {start[1]:g}, {math.degrees(start[2]):g} deg), goal ({goal[0]:g}, "
-              f"{goal[1]:g}) within {problem.goal_tolerance:g} m; alpha {risk.alpha:g}, mass {rover.mass:g} kg, "
-              f"{args.propagator} propagator, {time_limit:g} s limit{seed}")
+        print(f"start ({coord(start[0])}, {coord(start[1])}, {math.degrees(start[2]):g} deg), goal "
+              f"({coord(goal[0])}, {coord(goal[1])}) within {problem.goal_tolerance:g} m; alpha {risk.alpha:g}, "
+              f"mass {rover.mass:g} kg, {args.propagator} propagator, {time_limit:g} s limit{seed}")
+        if problem.uncertainty is not None:
+            print(f"input errors      : {sigmas(problem.uncertainty)} (planned and verified under them)")
         print(f"status            : {result.status}" + (f" ({result.message})" if result.message else ""))
         print(f"planner ran       : {result.planner_ran} ({result.implementation})")
         print(f"solve time        : {result.solve_time:.3f} s")
@@ -142,8 +146,8 @@ def run(args: argparse.Namespace) -> int:
                   f"ends {result.goal_distance:.3f} m from the goal")
             print(f"duration / bound  : {result.duration_ratio:.2f} (no safe path is faster than "
                   f"{result.duration_lower_bound_s:.1f} s: ompl_slip.lower_bound)")
-            print(f"max risks         : rho(R_s) {ver.max_rho_s:.4f}, rho(R_beta) {ver.max_rho_beta:.4f} "
-                  f"(threshold 1)")
+            print(f"max risks         : rho(R_s) {fmt_risk(ver.max_rho_s)}, rho(R_beta) "
+                  f"{fmt_risk(ver.max_rho_beta)} (safe below 1)")
             print(f"verification      : {'passed' if ver.passed else 'FAILED'} (re-simulated, {ver.samples} "
                   f"samples every {ver.dt:g} s or finer; {ver.off_domain_samples} off the model's domain; "
                   f"segment ends within {ver.max_state_error:.1e} m of the planner's states)")

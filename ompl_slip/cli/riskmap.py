@@ -76,9 +76,10 @@ def run(args: argparse.Namespace) -> int:
           f"{st['ground_cells']} with ground")
     print(f"alpha {rm.alpha:g}, mass {rm.mass:g} kg, max speed {rm.max_speed:g} m/s"
           + (f", slip model {args.slip_model}" if args.slip_model else ""))
-    print(f"traversable       : {100 * st['traversable']:.1f} % of the ground "
-          f"({100 * st['off_domain']:.1f} % steeper than the model's "
-          f"{math.degrees(model.max_slope):g} deg domain)")
+    off = [f"{100 * st['steep']:.1f} % steeper than the model's {math.degrees(model.max_slope):g} deg domain"]
+    if st["unbounded"] > 0.0:   # next to a hole the ground between posts is unknown: not a slope
+        off.append(f"{100 * st['unbounded']:.1f} % beside nodata, where the ground is not known")
+    print(f"traversable       : {100 * st['traversable']:.1f} % of the ground ({'; '.join(off)})")
     if st["traversable"] > 0.0:
         print(f"top safe speed    : median {st['top_speed_median']:.3f}, min "
               f"{st['top_speed_min']:.3f}, max {st['top_speed_max']:.3f} m/s (traversable cells)")
