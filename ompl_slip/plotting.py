@@ -369,13 +369,14 @@ def plot_paths(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str],
     xmin, ymin, xmax, ymax = terrain.bounds
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
-    ax.legend(fontsize="small", loc="best")
+    # below the axes: inside, 'best' still lands on some path (4 cases on slope15 cover the map)
+    ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, frameon=False)
     return {"ax": ax, "terrain": background, "lines": lines, "start": marks["start"],
             "goal": marks["goal"], "ramp": ramp_artists}
 
 
 def plot_velocity(trajectories: Sequence[Any], labels: Sequence[str],
-                  ax: Any = None) -> dict[str, Any]:
+                  ax: Any = None, *, legend: bool = True) -> dict[str, Any]:
     """Commanded linear velocity v = r (ω_l + ω_r) / 2 against time, one line per case (the
     paper's Figs. 11b and 12b).
 
@@ -385,6 +386,8 @@ def plot_velocity(trajectories: Sequence[Any], labels: Sequence[str],
         ``t`` and ``v`` are drawn.
     labels : sequence of str
     ax : matplotlib Axes, optional
+    legend : bool
+        Draw the legend of the cases.
 
     Returns
     -------
@@ -401,12 +404,13 @@ def plot_velocity(trajectories: Sequence[Any], labels: Sequence[str],
     ax.set_ylabel("linear velocity [m/s]")
     ax.set_ylim(bottom=0.0)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
+    if legend:
+        ax.legend(fontsize="small")
     return {"ax": ax, "lines": lines}
 
 
 def plot_risks(trajectories: Sequence[Any], labels: Sequence[str],
-               ax: Any = None) -> dict[str, Any]:
+               ax: Any = None, *, colors: "Sequence[str] | None" = None, legend: bool = True) -> dict[str, Any]:
     """ρ(R_s) (solid) and ρ(R_β) (dashed) against time, one colour per case, with the
     threshold 1 (the paper's Figs. 11c and 12c).
 
@@ -416,21 +420,23 @@ def plot_risks(trajectories: Sequence[Any], labels: Sequence[str],
         ``t``, ``rho_s`` and ``rho_beta`` are drawn (inf, off the model's domain, leaves a gap).
     labels : sequence of str
     ax : matplotlib Axes, optional
+    colors : sequence of str, optional
+        One per case (default ``C{i}``).
+    legend : bool
+        Draw the legend (cases and line styles) outside the axes, on the right.
 
     Returns
     -------
     dict
         ``"ax"``, ``"rho_s"`` and ``"rho_beta"`` (one Line2D per case each), ``"threshold"`` (the
-        horizontal Line2D at 1).
+        horizontal Line2D at 1), ``"top"`` (the largest finite risk drawn, at least 1).
     """
-    from matplotlib.lines import Line2D
-
     _check_cases(trajectories, labels)
     ax = _new_axes(ax, (6, 4))
     rho_s, rho_b = [], []
     top = 1.0
     for i, (traj, label) in enumerate(zip(trajectories, labels)):
-        color = f"C{i % 10}"
+        color = colors[i] if colors is not None else f"C{i % 10}"
         (ls,) = ax.plot(traj.t, traj.rho_s, "-", color=color, lw=1.2, label=label)
         (lb,) = ax.plot(traj.t, traj.rho_beta, "--", color=color, lw=1.2)
         rho_s.append(ls)
@@ -444,12 +450,19 @@ def plot_risks(trajectories: Sequence[Any], labels: Sequence[str],
     ax.set_xlabel("time [s]")
     ax.set_ylabel("risk ρ [-]")
     ax.grid(True, alpha=0.3)
-    handles = rho_s + [Line2D([], [], color="0.3", ls="-", label="ρ(R_s)"),
-                       Line2D([], [], color="0.3", ls="--", label="ρ(R_β)"),
-                       Line2D([], [], color="k", ls=":", label="threshold 1")]
-    # outside the axes: inside it would cover the threshold line the panel is about
-    ax.legend(handles=handles, fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    return {"ax": ax, "rho_s": rho_s, "rho_beta": rho_b, "threshold": threshold}
+    if legend:
+        # outside the axes: inside it would cover the threshold line the panel is about
+        ax.legend(handles=rho_s + _risk_styles(), fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return {"ax": ax, "rho_s": rho_s, "rho_beta": rho_b, "threshold": threshold, "top": top}
+
+
+def _risk_styles() -> list[Any]:
+    """Legend entries of :func:`plot_risks`' line styles."""
+    from matplotlib.lines import Line2D
+
+    return [Line2D([], [], color="0.3", ls="-", label="ρ(R_s)"),
+            Line2D([], [], color="0.3", ls="--", label="ρ(R_β)"),
+            Line2D([], [], color="k", ls=":", label="threshold 1")]
 
 
 def plot_sweep(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str], *,
@@ -457,7 +470,9 @@ def plot_sweep(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str],
                goal: "Sequence[float] | None" = None, ramp: "tuple[float, float] | None" = None,
                fig: Any = None) -> tuple[Any, Any]:
     """One figure for a parameter sweep, laid out like the paper's Figs. 11-12: (a) the paths,
-    (b) linear velocity against time, (c) ρ(R_s) and ρ(R_β) against time with the threshold.
+    (b) linear velocity against time, (c) ρ(R_s) and ρ(R_β) against time with the threshold:
+    one panel for one or two cases, small multiples (a panel per case, one risk scale) for more,
+    where 2 x 4 lines in one panel hide each other.
 
     Parameters
     ----------
@@ -476,18 +491,40 @@ def plot_sweep(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str],
     Returns
     -------
     fig : matplotlib Figure
-    axes : (3,) array of Axes
-        Panels (a), (b), (c), left to right.
+    axes : (3,) or (2 + n,) array of Axes
+        Panels (a), (b), then (c): its one panel, or its n small multiples from the top (one per
+        case, in case order).
     """
     _check_cases(trajectories, labels)
     if fig is None:
         from matplotlib.figure import Figure
 
         fig = Figure(figsize=(17, 5.2), layout="constrained")
+    from matplotlib.lines import Line2D
+
     axes = fig.subplots(1, 3, width_ratios=[1.15, 1.0, 1.0])
     plot_paths(terrain, trajectories, labels, start=start, goal=goal, ramp=ramp, ax=axes[0])
-    plot_velocity(trajectories, labels, ax=axes[1])
-    plot_risks(trajectories, labels, ax=axes[2])
+    plot_velocity(trajectories, labels, ax=axes[1], legend=len(trajectories) == 1)   # (a)'s legend keys the colours
+    if len(trajectories) <= 2:
+        plot_risks(trajectories, labels, ax=axes[2])
+    else:
+        spec = axes[2].get_subplotspec()
+        axes[2].remove()
+        multiples = list(spec.subgridspec(len(trajectories), 1, hspace=0.0).subplots(sharex=True, squeeze=False)[:, 0])
+        tops = []
+        for k, (ax, traj, label) in enumerate(zip(multiples, trajectories, labels)):
+            color = f"C{k % 10}"
+            tops.append(plot_risks([traj], [label], ax=ax, colors=[color], legend=False)["top"])
+            ax.set_ylabel("ρ [-]")
+            if k < len(multiples) - 1:
+                ax.set_xlabel("")
+            # each panel's key on its right, titled by its case (inside it would cover the risks)
+            styles = [Line2D([], [], color=color, ls=ls, label=name) for ls, name in (("-", "ρ(R_s)"), ("--", "ρ(R_β)"))]
+            ax.legend(handles=styles + (_risk_styles()[2:] if k == 0 else []), title=label, fontsize="x-small",
+                      title_fontsize="small", loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False)
+        for ax in multiples:
+            ax.set_ylim(0.0, 1.08 * max(tops))
+        axes = np.array([axes[0], axes[1], *multiples], dtype=object)
     for ax, name in zip(axes, ("(a) paths", "(b) linear velocity", "(c) risk metrics")):
         ax.set_title(name, loc="left", fontsize="medium")
     if title:
@@ -495,22 +532,40 @@ def plot_sweep(terrain: Any, trajectories: Sequence[Any], labels: Sequence[str],
     return fig, axes
 
 
-def _boxes(ax: Any, data: Sequence[Sequence[float]], names: Sequence[str], ylabel: str, title: str) -> None:
-    """One box (and its points) per name at x = 1, 2, ...; "none solved" where there is no data."""
+def _boxes(ax: Any, data: Sequence[Sequence[float]], names: Sequence[str], ylabel: str, title: str,
+           *, horizontal: bool = False) -> None:
+    """One box (and its points) per name at x = 1, 2, ...; "none solved" where there is no data.
+    ``horizontal``: the boxes along y (names top to bottom; ``ylabel`` then labels x)."""
     pos = np.arange(1, len(names) + 1)
     present = [i for i, d in enumerate(data) if len(d)]
     if present:
-        ax.boxplot([data[i] for i in present], positions=pos[present], widths=0.5)
+        import matplotlib
+
+        # matplotlib 3.10 names the direction 'orientation' (3.11 deprecates 'vert')
+        way = ({"orientation": "horizontal" if horizontal else "vertical"}
+               if tuple(int(v) for v in matplotlib.__version__.split(".")[:2]) >= (3, 10) else {"vert": not horizontal})
+        ax.boxplot([data[i] for i in present], positions=pos[present], widths=0.5, **way)
     for i, d in enumerate(data):
-        ax.plot(np.full(len(d), pos[i]), d, ".", color="C0", alpha=0.5)
+        xy = (d, np.full(len(d), pos[i])) if horizontal else (np.full(len(d), pos[i]), d)
+        ax.plot(*xy, ".", color="C0", alpha=0.5)
         if not len(d):
-            ax.text(pos[i], 0.5, "none solved", transform=ax.get_xaxis_transform(),
-                    ha="center", va="center", rotation=90, color="0.4", fontsize="small")
-    ax.set_xticks(pos, names, rotation=30, ha="right")
-    ax.set_xlim(0.4, len(names) + 0.6)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(True, axis="y", alpha=0.3)
+            if horizontal:
+                ax.text(0.5, pos[i], "none solved", transform=ax.get_yaxis_transform(),
+                        ha="center", va="center", color="0.4", fontsize="small")
+            else:
+                ax.text(pos[i], 0.5, "none solved", transform=ax.get_xaxis_transform(),
+                        ha="center", va="center", rotation=90, color="0.4", fontsize="small")
+    if horizontal:
+        ax.set_yticks(pos, names)
+        ax.set_ylim(len(names) + 0.6, 0.4)           # the first case on top
+        ax.set_xlabel(ylabel)
+        ax.grid(True, axis="x", alpha=0.3)
+    else:
+        ax.set_xticks(pos, names, rotation=30, ha="right")
+        ax.set_xlim(0.4, len(names) + 0.6)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, axis="y", alpha=0.3)
+    ax.set_title(title, fontsize="medium")
 
 
 def plot_benchmark(result: Any, fig: Any = None) -> dict[str, Any]:
@@ -570,27 +625,31 @@ def plot_campaign(stats: Sequence[Any], fig: Any = None, title: str = "campaign"
     Returns
     -------
     dict
-        ``"figure"``, ``"axes"`` (solve time, success, duration), ``"times"`` and
-        ``"durations"`` (per case, the plotted values), ``"success"`` (bar heights, %), ``"bars"``.
+        ``"figure"``, ``"axes"`` (solve time, success, duration; one row per case, the first on
+        top, sharing y), ``"times"`` and ``"durations"`` (per case, the plotted values),
+        ``"success"`` (bar widths, %), ``"bars"``.
     """
     if fig is None:
         from matplotlib.figure import Figure
 
-        fig = Figure(figsize=(max(9.0, 1.1 * len(stats) + 6.0), 4.5), layout="constrained")
-    ax_t, ax_s, ax_d = fig.subplots(1, 3)
+        # one row per case, its name written once, level, on the left (rotated names under three
+        # panels ran off the figure's edges)
+        fig = Figure(figsize=(12.0, max(3.2, 0.45 * len(stats) + 1.8)), layout="constrained")
+    ax_t, ax_s, ax_d = fig.subplots(1, 3, sharey=True)
     names = [s.case for s in stats]
     times = [list(s.solve_times) for s in stats]
     durations = [list(s.durations) for s in stats]
     success = [100.0 * s.n_solved / s.n_runs if s.n_runs else 0.0 for s in stats]
-    _boxes(ax_t, times, names, "solve time [s]", "solve time (every run that ran)")
+    _boxes(ax_t, times, names, "solve time [s]", "solve time (every run that ran)", horizontal=True)
     pos = np.arange(1, len(names) + 1)
-    bars = ax_s.bar(pos, success, color="C2")
-    ax_s.set_xticks(pos, names, rotation=30, ha="right")
-    ax_s.set_ylim(0, 105)
-    ax_s.set_ylabel("solved [%]")
-    ax_s.set_title("exact, verified solutions")
-    ax_s.grid(True, axis="y", alpha=0.3)
-    _boxes(ax_d, durations, names, "path duration [s]", "path duration (solved runs)")
+    bars = ax_s.barh(pos, success, color="C2", height=0.6)
+    ax_s.set_xlim(0, 105)
+    ax_s.set_xlabel("solved [%]")
+    ax_s.set_title("exact, verified solutions", fontsize="medium")
+    ax_s.grid(True, axis="x", alpha=0.3)
+    _boxes(ax_d, durations, names, "path duration [s]", "path duration (solved runs)", horizontal=True)
+    for ax in (ax_s, ax_d):
+        ax.tick_params(axis="y", labelleft=False)
     fig.suptitle(title)
     return {"figure": fig, "axes": (ax_t, ax_s, ax_d), "times": times, "durations": durations,
             "success": success, "bars": bars}
@@ -662,7 +721,10 @@ def plot_drive(drives: Sequence[Any], labels: Sequence[str], truth: Any, terrain
         fig = Figure(figsize=(13, 8.5), layout="constrained")
     (ax_p, ax_e), (ax_r, ax_t) = fig.subplots(2, 2)
     if terrain is not None:
-        plot_terrain(terrain, ax=ax_p, alpha=0.6)
+        # as plot_paths: greys from white (the lowest ground, level ground included) on a colour
+        # bar; gist_earth's lowest colour is black, a sliver of its bar, so level ground read as
+        # a grey on no bar
+        plot_terrain(terrain, ax=ax_p, cmap="Greys", alpha=0.55)
     for k, (d, label) in enumerate(zip(drives, labels)):
         c = f"C{k}"
         st = np.asarray(d.states)

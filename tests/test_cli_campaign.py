@@ -136,7 +136,7 @@ def test_plot_campaign_draws_the_stats():
     rows.append({"run_id": "b1", "case": "b", "status": "Timeout", "solved": False, "solve_time_s": 5.0})
     out = plot_campaign(case_stats(rows))
     assert out["times"] == [[0.5, 1.5], [2.0, 5.0]] and out["durations"] == [[100.0, 120.0], [90.0]]
-    assert out["success"] == [100.0, 50.0] and [b.get_height() for b in out["bars"]] == [100.0, 50.0]
+    assert out["success"] == [100.0, 50.0] and [b.get_width() for b in out["bars"]] == [100.0, 50.0]   # one row per case
 
 
 def _interrupted(tmp_path, delay, *extra):

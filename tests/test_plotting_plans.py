@@ -157,6 +157,8 @@ def test_plot_risks_with_off_domain_samples(cases):
 
 
 def test_plot_sweep_layout(ramp, cases):
+    # two cases share one risk panel (more get small multiples: test_plotting_extents.py)
+    cases, LABELS = cases[:2], globals()["LABELS"][:2]
     fig, axes = plot_sweep(ramp, cases, LABELS, title="alpha sweep", start=(5, 1), goal=(5, 9),
                            ramp=(3, 7))
     assert len(axes) == 3 and fig.get_suptitle() == "alpha sweep"
@@ -170,7 +172,7 @@ def test_plot_sweep_layout(ramp, cases):
     assert len(paths.get_lines()) == len(cases) + 4
     # (b) one line per case; (c) two per case and the threshold at 1
     assert len(velocity.get_lines()) == len(cases)
-    np.testing.assert_array_equal(velocity.get_lines()[2].get_ydata(), cases[2].v)
+    np.testing.assert_array_equal(velocity.get_lines()[1].get_ydata(), cases[1].v)
     assert len(risks.get_lines()) == 2 * len(cases) + 1
     assert list(risks.get_lines()[-1].get_ydata()) == [1.0, 1.0]
     fig.canvas.draw()                                         # renders under Agg

@@ -15,13 +15,19 @@ from ompl_slip.cli.common import (Command, add_model_args, add_output_args, add_
                                   print_json, print_written, save_figure)
 
 
+#: Default ``--speed`` as a fraction of the rover's top speed: the safe-heading panel then shows how
+#: much of the circle is safe (slope15's ramp: 21 % of headings at 0.1 m/s; at 0.3 m/s every cell
+#: is 0 or 1, the ramp's top safe speed being 0.171 m/s).
+DEFAULT_SPEED_FRACTION = 1.0 / 3.0
+
+
 def configure(p: argparse.ArgumentParser) -> None:
     add_terrain_args(p, scenario=False)
     add_model_args(p, propagator=False)
     add_uncertainty_args(p)
     p.add_argument("--speed", type=float, default=None, metavar="M/S",
-                   help="speed of the safe-heading fraction [m/s], 0..0.3 (default 0.3, the top "
-                        "speed)")
+                   help="speed of the safe-heading fraction [m/s], 0..0.3 (default 0.1, a third of the "
+                        "top speed: at the top speed the fraction is only 0 or 1 on the shipped terrains)")
     add_output_args(p, output=("PATH.npz", "write the arrays (numpy .npz, see RiskMap.save; the name must end in "
                                            ".npz)"),
                     plot=("PNG", "write a figure: top safe speed and safe-heading fraction over the terrain, with "
@@ -34,7 +40,8 @@ def run(args: argparse.Namespace) -> int:
     from ompl_slip.validation import check_finite
 
     rover, model, risk = load_models(args)
-    speed = rover.max_speed if args.speed is None else check_finite("--speed", args.speed, "m/s")
+    speed = (DEFAULT_SPEED_FRACTION * rover.max_speed if args.speed is None
+             else check_finite("--speed", args.speed, "m/s"))
     if not 0.0 <= speed <= rover.max_speed:
         raise ParameterError(f"--speed must lie in [0, {rover.max_speed:g}] m/s (the rover's top "
                              f"speed), got {args.speed!r}")
