@@ -23,6 +23,9 @@ from ompl_slip.path_verification import verify_path
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "embed_in_ompl.py"
 TIME_LIMIT = 60.0  # s of wall time; the runs stop at their first exact solution (0.1-5 s of CPU here)
+#: The package's SST optimises until its time limit (it took the whole 60 s); its first exact
+#: solution came within 4 s of wall time at a load average of 13 on 2 cores.
+TIME_LIMITS = {"SST": 8.0}
 
 CHILD = r"""
 import importlib.util, json, sys
@@ -53,7 +56,8 @@ def load_example():
 
 
 def run_seeded(planner: str, seed: int, mass: float, **options) -> dict:
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(EXAMPLE), str(seed), planner, str(TIME_LIMIT), str(mass),
+    limit = TIME_LIMITS.get(planner, TIME_LIMIT)
+    proc = subprocess.run([sys.executable, "-c", CHILD, str(EXAMPLE), str(seed), planner, str(limit), str(mass),
                            json.dumps(options)], capture_output=True, text=True, timeout=10 * TIME_LIMIT, check=False)
     lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
     assert proc.returncode == 0 and lines, proc.stderr[-3000:]
