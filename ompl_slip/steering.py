@@ -36,6 +36,7 @@ from typing import Callable, NamedTuple, Sequence
 import numpy as np
 
 from ompl_slip.errors import ParameterError
+from ompl_slip.pose import as_radians
 from ompl_slip.risk import RiskModel
 from ompl_slip.risk_table import slip_amplitudes
 from ompl_slip.riskmap import risk_limits, safe_psi_intervals
@@ -373,7 +374,7 @@ def drive(start: Sequence[float], pieces: Sequence[tuple[float, float, float]], 
     Driven or None
         None when some sub-step is refused down to ``settings.min_scale``, or over ``limit``.
     """
-    x, y, yaw = float(start[0]), float(start[1]), float(start[2])
+    x, y, yaw = (float(v) for v in as_radians(start))   # a Pose in degrees (a scenario's) converted
     states = [(x, y, yaw)]
     controls: list[tuple[float, float]] = []
     durations: list[float] = []

@@ -18,6 +18,7 @@ import numpy as np
 
 from ompl_slip import raster
 from ompl_slip.errors import ParameterError
+from ompl_slip.pose import as_radians
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover, arc_displacement, body_velocity, slip_body_velocity, wrap_angle
 from ompl_slip.slip_model import SlipModel
@@ -198,7 +199,7 @@ def simulate(start, controls, durations, rover: Rover, *, dt: float, motion: str
     Parameters
     ----------
     start : (3,) array_like
-        ``(x, y, yaw)`` in m, m, rad.
+        ``(x, y, yaw)`` in m, m, rad (a :class:`~ompl_slip.pose.Pose` in its own unit).
     controls : (k, 2) array_like, rad/s
         Wheel speeds ``(omega_l, omega_r)`` per segment.
     durations : (k,) array_like, s
@@ -227,7 +228,7 @@ def simulate(start, controls, durations, rover: Rover, *, dt: float, motion: str
         raise ParameterError(f"controls ({controls.shape[0]}) and durations ({durations.shape[0]}) differ in length")
     if motion == "slip" and (terrain is None or slip_model is None or step_size is None):
         raise ParameterError("motion='slip' needs terrain, slip_model and step_size")
-    x, y, yaw = (float(v) for v in start)
+    x, y, yaw = (float(v) for v in as_radians(start))   # a Pose in degrees (a scenario's) converted
     out = {k: [] for k in ("t", "x", "y", "yaw", "segment", "vx", "vy")}
     ends = np.empty((controls.shape[0], 3))
     t0 = 0.0

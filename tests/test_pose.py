@@ -63,3 +63,15 @@ def test_drive_and_sweep_convert(monkeypatch):
     assert seen["start"] == pytest.approx((10, 3, math.pi / 2))
     site = sw._site("slope15", None, None, None, None)
     assert site.problem.start[2] == pytest.approx(math.pi / 2)
+
+
+def test_low_level_kinematics_read_the_unit_too():
+    """simulate (and steering.drive) take a start pose as well: a Pose in degrees is converted."""
+    from ompl_slip.rover import Rover
+    from ompl_slip.trajectory import simulate
+
+    w = 0.1 / Rover().wheel_radius
+    deg, _ = simulate(Pose.degrees(0, 0, 90), [(w, w)], [1.0], Rover(), dt=0.5)
+    rad, _ = simulate((0, 0, math.pi / 2), [(w, w)], [1.0], Rover(), dt=0.5)
+    assert deg["y"][-1] == pytest.approx(0.1) and deg["x"][-1] == pytest.approx(0.0, abs=1e-12)   # 0.1 m/s x 1 s north
+    assert list(deg["yaw"]) == list(rad["yaw"])
