@@ -603,7 +603,7 @@ def plot_benchmark(result: Any, fig: Any = None) -> dict[str, Any]:
     ax_s.set_xticks(pos, names, rotation=30, ha="right")
     ax_s.set_ylim(0, 105)
     ax_s.set_ylabel("solved [%]")
-    ax_s.set_title(f"success rate ({result.run_count} runs, {result.time_limit:g} s)")
+    ax_s.set_title(f"success rate ({result.run_count} runs, {result.time_limit:g} s)", fontsize="medium")
     ax_s.grid(True, axis="y", alpha=0.3)
     _boxes(ax_d, durations, names, "path duration [s]", "path duration (solved runs)")
     fig.suptitle(result.name)
