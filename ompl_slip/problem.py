@@ -18,6 +18,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
+from ompl_slip.formatting import coord
+from ompl_slip.pose import as_radians
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover, wrap_angle
 from ompl_slip.slip_model import SlipModel
@@ -134,9 +136,11 @@ class Problem:
     ----------
     terrain : Terrain
         Given as a Terrain, or a mesh/DEM path for :meth:`Terrain.load`.
-    start : (x, y, yaw) : (m, m, rad)
+    start : (x, y, yaw) : (m, m, rad), or Pose
         The rover starts standing still. Inside the terrain's bounds, on ground. The yaw may be
-        any finite angle; it is kept wrapped to [-pi, pi) (OMPL's SO2 bounds).
+        any finite angle; it is kept wrapped to [-pi, pi) (OMPL's SO2 bounds). A
+        :class:`~ompl_slip.pose.Pose` carries its unit (a scenario's start, ``Pose.degrees``) and
+        is converted; the attribute is always the plain tuple in radians.
     goal : (x, y) : m
         Goal position, two values (a yaw is refused: the goal heading is free, as in the
         paper). Inside the bounds, on ground.
@@ -174,7 +178,7 @@ class Problem:
     def __post_init__(self) -> None:
         put = object.__setattr__
         put(self, "terrain", _load_terrain(self.terrain))
-        x, y, yaw = _pose("start", self.start, 3)
+        x, y, yaw = _pose("start", as_radians(self.start), 3)   # a Pose in degrees (a scenario's) converted
         put(self, "start", (x, y, float(wrap_angle(yaw))))   # a heading is an angle: any value, kept in [-pi, pi)
         put(self, "goal", _pose("goal", self.goal, 2))
         for name, cls in (("rover", Rover), ("slip_model", SlipModel), ("risk", RiskModel),
@@ -328,7 +332,7 @@ def _pose(name: str, value: Any, n: int) -> tuple[float, ...]:
 def _on_ground(terrain: Terrain, name: str, x: float, y: float) -> None:
     xmin, ymin, xmax, ymax = terrain.bounds
     if not (xmin <= x < xmax and ymin <= y < ymax):
-        raise PlanningError(f"{name} ({x:g}, {y:g}) is outside the terrain's bounds "
-                            f"x in [{xmin:g}, {xmax:g}), y in [{ymin:g}, {ymax:g})")
+        raise PlanningError(f"{name} ({coord(x)}, {coord(y)}) is outside the terrain's bounds "
+                            f"x in [{coord(xmin)}, {coord(xmax)}), y in [{coord(ymin)}, {coord(ymax)})")
     if not terrain.contains(x, y):
-        raise PlanningError(f"{name} ({x:g}, {y:g}) has no ground under it (a hole in {terrain.source})")
+        raise PlanningError(f"{name} ({coord(x)}, {coord(y)}) has no ground under it (a hole in {terrain.source})")
