@@ -1,0 +1,286 @@
+"""Prioritised planning of a fleet: each leg alone, tight; then the rovers in priority order,
+each scheduled in time around the ones before it; re-ordering when one cannot be.
+
+Two stages (docs/fleet.md says why and what each costs):
+
+1. **Alone** (:func:`plan_alone`): every rover's legs in order, each a single-rover
+   :func:`ompl_slip.plan` at the leg's mass from where the previous leg ended, with the spec's
+   planner, budget and path optimiser, and its certified lower bound. Each leg runs in a fresh
+   process (OMPL's generator is seeded once per process), rovers in parallel on ``workers``
+   threads. Every leg is an exact solution verified on the source before it is used.
+2. **In time** (:func:`coordinate`): rovers in priority order (default: the longest chain alone
+   first), each one's whole chain scheduled stop-and-go around the space-time reservations of the
+   rovers before it (:func:`ompl_slip.fleet.reservations.earliest_schedule`); a scheduled rover
+   becomes a reservation, standing at its last goal forever once done. The paths are kept: a
+   stand is a zero-speed control, safe wherever the rover stands (its risk at zero speed is
+   checked at every sample, and is 0.451 / 0.181 on every slope of the default model's domain:
+   docs/fleet.md). When a rover cannot be scheduled (its start is swept by an earlier rover
+   before it can leave, or an earlier rover stands for good on its way) it moves to the front of
+   the order and the schedule starts again, up to ``max_reorders`` times.
+
+Stands change no arc, so a leg with stands is still the exact, verified solution it was alone
+(:func:`ompl_slip.fleet.verify.verify_fleet` re-checks it). Pure numpy but for the planning of
+the legs alone (which runs :func:`ompl_slip.plan` in fresh processes).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ompl_slip.errors import PlanningError
+from ompl_slip.fleet.reservations import (Reservations, clearance, earliest_schedule, grid_samples,
+                                          insert_waits)
+from ompl_slip.fleet.result import FleetLeg, FleetPlan, RoverPlan
+from ompl_slip.fleet.spec import FleetSpec
+from ompl_slip.problem import Problem
+from ompl_slip.rover import Rover
+from ompl_slip.trajectory import evaluate
+
+__all__ = ["AloneLeg", "DEFAULT_ATTEMPTS", "DEFAULT_WORKERS", "coordinate", "plan_alone", "plan_fleet",
+           "standing_risk"]
+
+log = logging.getLogger(__name__)
+
+#: Threads (each driving one fresh planning process) of :func:`plan_alone`: the machine's cores, at most 2.
+DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
+#: Seeds tried per leg alone before the fleet is refused (seed, seed + 500, ...).
+DEFAULT_ATTEMPTS = 3
+
+
+@dataclass(frozen=True, eq=False)
+class AloneLeg:
+    """One leg planned alone: its verified path (a plan's arrays), lower bound (s), seed, planner."""
+
+    mass: float
+    cargo: float
+    states: np.ndarray
+    controls: np.ndarray
+    durations: np.ndarray
+    lower_bound_s: float
+    seed: int
+    planner: str
+    wall_s: float
+
+    @property
+    def duration(self) -> float:
+        return float(np.sum(self.durations))
+
+
+def _plan_leg(args: dict) -> tuple:
+    """In a fresh process: plan one leg, and its lower bound when solved."""
+    from ompl_slip.ompl.planning.solve import plan
+
+    r = plan(args["problem"], planner=args["planner"], time_limit=args["time_limit"], seed=args["seed"],
+             optimize=args["optimize"], isolate=False)
+    bound = r.duration_lower_bound_s if r.solved else float("nan")
+    return r.solved, r.status, r.message, r.states, r.controls, r.durations, bound, r.planner_ran
+
+
+def _plan_chain(spec: FleetSpec, i: int, attempts: int) -> list[AloneLeg]:
+    from ompl_slip.ompl.planning.isolation import call_in_fresh_process
+
+    rover = spec.rovers[i]
+    start = rover.start
+    legs = []
+    for k in range(len(rover.legs)):
+        problem = spec.problem(rover, k, start)
+        why = ""
+        for a in range(attempts):
+            seed = spec.leg_seed(i, k) + 500 * a
+            w0 = time.perf_counter()
+            solved, status, message, states, controls, durations, bound, ran = call_in_fresh_process(
+                __name__, "_plan_leg", dict(problem=problem, planner=spec.planner, time_limit=spec.time_limit,
+                                            seed=seed, optimize=spec.optimize))
+            wall = time.perf_counter() - w0
+            if solved:
+                break
+            why = f"{status}: {message}" if message else status
+            log.info("rover %r leg %d seed %d: %s", rover.name, k + 1, seed, why)
+        else:
+            raise PlanningError(f"rover {rover.name!r} leg {k + 1}: no exact verified solution alone at "
+                                f"{rover.leg_mass(k):g} kg in {attempts} seeds ({why}); raise time_limit")
+        label = ran + ("+opt" if spec.optimize > 0 else "")
+        legs.append(AloneLeg(rover.leg_mass(k), rover.legs[k].cargo, np.asarray(states), np.asarray(controls),
+                             np.asarray(durations), float(bound), seed, label, wall))
+        log.info("rover %r leg %d alone: %.1f s (bound %.1f s), %.1f s wall", rover.name, k + 1,
+                 legs[-1].duration, bound, wall)
+        start = tuple(float(v) for v in states[-1])
+    return legs
+
+
+def plan_alone(spec: FleetSpec, *, workers: int = DEFAULT_WORKERS,
+               attempts: int = DEFAULT_ATTEMPTS) -> list[list[AloneLeg]]:
+    """Every rover's legs planned alone (module docstring, stage 1), in the spec's rover order.
+
+    Raises
+    ------
+    PlanningError
+        A leg without an exact, verified solution in ``attempts`` seeds (names the rover and leg).
+    """
+    with ThreadPoolExecutor(max_workers=max(1, int(workers))) as pool:
+        futures = [pool.submit(_plan_chain, spec, i, attempts) for i in range(len(spec.rovers))]
+        return [f.result() for f in futures]
+
+
+def standing_risk(problem: Problem, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """rho(R_s), rho(R_beta) of the problem's rover standing (zero wheel speeds) at ``poses``
+    ((n, 3): x m, y m, yaw rad), on the terrain's source surface; inf off the model's domain."""
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    z = np.zeros(len(poses))
+    samples = {"t": z, "x": poses[:, 0], "y": poses[:, 1], "yaw": poses[:, 2],
+               "segment": np.zeros(len(poses), dtype=np.int64), "vx": z, "vy": z}
+    traj = evaluate(problem.terrain, problem.rover, problem.slip_model, problem.risk, samples, np.zeros((1, 2)),
+                    problem.uncertainty)
+    return traj.rho_s, traj.rho_beta
+
+
+@dataclass(frozen=True, eq=False)
+class _Chain:
+    """A rover's legs as one chain of grid samples."""
+
+    xy: np.ndarray          # (N, 2) positions
+    wait_ok: np.ndarray     # (N,) may stand there
+    first: list[int]        # first sample of each leg
+    tau: list[np.ndarray]   # path times of each leg's samples
+
+
+def _chain(spec: FleetSpec, i: int, legs: Sequence[AloneLeg]) -> _Chain:
+    rover = spec.rovers[i]
+    dt = spec.grid_dt
+    xy, ok, first, taus = [], [], [], []
+    n = 0
+    for k, leg in enumerate(legs):
+        tau, poses = grid_samples(leg.states[0], leg.controls, leg.durations, Rover().with_mass(leg.mass), dt)
+        problem = spec.problem(rover, k, tuple(leg.states[0]))
+        rs, rb = standing_risk(problem, poses)
+        safe = np.isfinite(rs) & np.isfinite(rb) & (rs < 1.0) & (rb < 1.0)
+        if k == 0:
+            xy.append(poses[:, :2]); ok.append(safe); first.append(0)
+            n = len(poses)
+        else:                                   # the previous leg's last sample is this leg's first
+            ok[-1][-1] &= safe[0]
+            xy.append(poses[1:, :2]); ok.append(safe[1:]); first.append(n - 1)
+            n += len(poses) - 1
+        taus.append(tau)
+    return _Chain(np.vstack(xy), np.concatenate(ok), first, taus)
+
+
+def coordinate(spec: FleetSpec, alone: Sequence[Sequence[AloneLeg]], *, order: Sequence[str] | None = None,
+               max_reorders: int | None = None) -> FleetPlan:
+    """Schedule the legs planned alone in time (module docstring, stage 2).
+
+    Parameters
+    ----------
+    spec : FleetSpec
+    alone : list of lists of AloneLeg
+        :func:`plan_alone`'s result.
+    order : sequence of str, optional
+        Priority order by rover name (default: the longest chain alone first).
+    max_reorders : int, optional
+        Re-orderings tried when a rover cannot be scheduled (default: twice the number of rovers).
+
+    Raises
+    ------
+    PlanningError
+        No order found within ``max_reorders`` (names the rover that could not be scheduled, and why).
+    """
+    t_start = time.perf_counter()
+    names = [r.name for r in spec.rovers]
+    by_name = {r.name: i for i, r in enumerate(spec.rovers)}
+    if order is None:
+        order = sorted(names, key=lambda n: -sum(leg.duration for leg in alone[by_name[n]]))
+    order = list(order)
+    if sorted(order) != sorted(names):
+        raise PlanningError(f"order must list every rover once ({', '.join(names)}), got {', '.join(order)}")
+    max_reorders = 2 * len(names) if max_reorders is None else int(max_reorders)
+    v_max = Rover().max_speed
+    clear = clearance(spec.separation, v_max, spec.grid_dt)
+    chains = [_chain(spec, i, alone[i]) for i in range(len(names))]
+    for i, c in enumerate(chains):
+        if not c.wait_ok[0]:
+            raise PlanningError(f"rover {names[i]!r}: standing at its start has risk >= 1 (docs/fleet.md)")
+    tried = {tuple(order)}
+    reorders = 0
+    while True:
+        res = Reservations(clear)
+        schedules: dict[str, np.ndarray] = {}
+        failed = None
+        for name in order:
+            c = chains[by_name[name]]
+            sched = earliest_schedule(c.xy, c.wait_ok, res)
+            if sched.index is None:
+                failed = (name, sched)
+                break
+            schedules[name] = sched.index
+            res.add(name, c.xy[sched.index])
+        if failed is None:
+            break
+        name, sched = failed
+        log.info("rover %r cannot be scheduled after %s: %s", name, ", ".join(order[:order.index(name)]),
+                 sched.reason)
+        new = [name] + [n for n in order if n != name]
+        if reorders >= max_reorders or tuple(new) in tried:
+            blockers = f" (stands of {', '.join(sched.stands)} on its way)" if sched.stands else ""
+            raise PlanningError(f"rover {name!r}: no schedule around {', '.join(order[:order.index(name)]) or 'none'}: "
+                                f"{sched.reason}{blockers}; {reorders} re-orderings tried")
+        tried.add(tuple(new))
+        order = new
+        reorders += 1
+    rovers = tuple(_rover_plan(spec, by_name[n], alone[by_name[n]], chains[by_name[n]], schedules[n])
+                   for n in names)
+    stats = {"coordinate_s": time.perf_counter() - t_start, "reorders": reorders, "clearance_m": clear,
+             "grid_dt_s": spec.grid_dt, "v_max_m_s": v_max}
+    return FleetPlan(spec=spec, rovers=rovers, order=tuple(order), stats=stats)
+
+
+def _rover_plan(spec: FleetSpec, i: int, alone: Sequence[AloneLeg], chain: _Chain, index: np.ndarray) -> RoverPlan:
+    dt = spec.grid_dt
+    counts = np.bincount(index, minlength=len(chain.xy))
+    legs = []
+    for k, leg in enumerate(alone):
+        a = chain.first[k]
+        b = a + len(chain.tau[k]) - 1
+        at_a = np.flatnonzero(index == a)
+        t0 = float(at_a[-1] if b > a else at_a[0]) * dt
+        waits = [(chain.tau[k][j - a], (counts[j] - 1) * dt) for j in range(a + 1, b) if counts[j] > 1]
+        states, controls, durations = insert_waits(leg.states, leg.controls, leg.durations,
+                                                   Rover().with_mass(leg.mass), waits)
+        legs.append(FleetLeg(t0=t0, mass=leg.mass, cargo=leg.cargo, states=states, controls=controls,
+                             durations=durations, alone_s=leg.duration, lower_bound_s=leg.lower_bound_s,
+                             seed=leg.seed, planner=leg.planner))
+    return RoverPlan(name=spec.rovers[i].name, legs=tuple(legs))
+
+
+def plan_fleet(spec: FleetSpec, *, workers: int = DEFAULT_WORKERS, attempts: int = DEFAULT_ATTEMPTS,
+               order: Sequence[str] | None = None, max_reorders: int | None = None) -> FleetPlan:
+    """Plan a fleet: :func:`plan_alone`, then :func:`coordinate` (module docstring).
+
+    Parameters
+    ----------
+    spec : FleetSpec
+    workers : int
+        Rovers planned alone at once (each leg in its own fresh process).
+    attempts : int
+        Seeds tried per leg alone.
+    order, max_reorders
+        As :func:`coordinate`.
+
+    Returns
+    -------
+    FleetPlan
+        ``stats["alone_s"]`` holds the wall time of stage 1, ``stats["coordinate_s"]`` of stage 2.
+    """
+    t0 = time.perf_counter()
+    alone = plan_alone(spec, workers=workers, attempts=attempts)
+    alone_s = time.perf_counter() - t0
+    fleet = coordinate(spec, alone, order=order, max_reorders=max_reorders)
+    fleet.stats.update(alone_s=alone_s, workers=int(workers),
+                       leg_wall_s=[[leg.wall_s for leg in legs] for legs in alone])
+    return fleet
