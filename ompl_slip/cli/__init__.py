@@ -24,7 +24,7 @@ import signal
 import sys
 from typing import Sequence
 
-from ompl_slip.cli import benchmark, campaign, drive, fit, model, plan, riskmap, robustness
+from ompl_slip.cli import benchmark, campaign, drive, fit, fleet, model, plan, riskmap, robustness
 from ompl_slip.cli.common import PROG, Command
 from ompl_slip.errors import OmplSlipError, OutputError
 
@@ -40,6 +40,7 @@ COMMANDS: dict[str, Command] = {
     "campaign": campaign.COMMAND,
     "robustness": robustness.COMMAND,
     "drive": drive.COMMAND,
+    "fleet": fleet.COMMAND,
 }
 
 

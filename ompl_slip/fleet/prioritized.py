@@ -67,6 +67,7 @@ class AloneLeg:
     seed: int
     planner: str
     wall_s: float
+    status: str = "Exact solution"
 
     @property
     def duration(self) -> float:
@@ -108,7 +109,7 @@ def _plan_chain(spec: FleetSpec, i: int, attempts: int) -> list[AloneLeg]:
                                 f"{rover.leg_mass(k):g} kg in {attempts} seeds ({why}); raise time_limit")
         label = ran + ("+opt" if spec.optimize > 0 else "")
         legs.append(AloneLeg(rover.leg_mass(k), rover.legs[k].cargo, np.asarray(states), np.asarray(controls),
-                             np.asarray(durations), float(bound), seed, label, wall))
+                             np.asarray(durations), float(bound), seed, label, wall, status))
         log.info("rover %r leg %d alone: %.1f s (bound %.1f s), %.1f s wall", rover.name, k + 1,
                  legs[-1].duration, bound, wall)
         start = tuple(float(v) for v in states[-1])
@@ -254,7 +255,7 @@ def _rover_plan(spec: FleetSpec, i: int, alone: Sequence[AloneLeg], chain: _Chai
                                                    Rover().with_mass(leg.mass), waits)
         legs.append(FleetLeg(t0=t0, mass=leg.mass, cargo=leg.cargo, states=states, controls=controls,
                              durations=durations, alone_s=leg.duration, lower_bound_s=leg.lower_bound_s,
-                             seed=leg.seed, planner=leg.planner))
+                             seed=leg.seed, planner=leg.planner, status=leg.status))
     return RoverPlan(name=spec.rovers[i].name, legs=tuple(legs))
 
 

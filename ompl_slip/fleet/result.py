@@ -46,6 +46,8 @@ class FleetLeg:
         Seed of its single-rover plan.
     planner : str
         The planner that ran (and ``+opt`` when the optimiser ran after it).
+    status : str
+        Its single-rover plan's status (``"Exact solution"``: OMPL's EXACT_SOLUTION, verified).
     """
 
     t0: float
@@ -58,6 +60,7 @@ class FleetLeg:
     lower_bound_s: float
     seed: int
     planner: str = ""
+    status: str = "Exact solution"
 
     @property
     def duration(self) -> float:
@@ -78,7 +81,7 @@ class FleetLeg:
     def as_dict(self) -> dict[str, Any]:
         return {"t0": self.t0, "mass": self.mass, "cargo": self.cargo, "duration_s": self.duration,
                 "end_s": self.end, "alone_s": self.alone_s, "lower_bound_s": self.lower_bound_s,
-                "stands_s": self.stands_s, "seed": self.seed, "planner": self.planner,
+                "stands_s": self.stands_s, "seed": self.seed, "planner": self.planner, "status": self.status,
                 "states": self.states.tolist(), "controls": self.controls.tolist(),
                 "durations": self.durations.tolist()}
 
@@ -110,6 +113,24 @@ class RoverPlan:
         """Time it stands before it is done (s): ``finish`` minus its chain alone."""
         return self.finish - self.alone_s
 
+    def timeline(self) -> list[tuple[float, float, str, int]]:
+        """``(t_start s, t_end s, kind, leg)`` from 0 to :attr:`finish`, ``kind`` "drive" or "stand"
+        (zero wheel speeds inside a leg, or the gap before a leg), ``leg`` 0-based."""
+        out: list[tuple[float, float, str, int]] = []
+        t = 0.0
+        for k, leg in enumerate(self.legs):
+            if leg.t0 > t + 1e-9:
+                out.append((t, leg.t0, "stand", k))
+            t = leg.t0
+            for c, d in zip(leg.controls, leg.durations):
+                kind = "stand" if c[0] == 0.0 and c[1] == 0.0 else "drive"
+                if out and out[-1][2] == kind and out[-1][3] == k and abs(out[-1][1] - t) < 1e-9:
+                    out[-1] = (out[-1][0], t + d, kind, k)
+                else:
+                    out.append((t, t + d, kind, k))
+                t += d
+        return out
+
 
 @dataclass(frozen=True, eq=False)
 class FleetPlan:
@@ -136,6 +157,29 @@ class FleetPlan:
     def makespan(self) -> float:
         """When the last rover ends its last leg (s)."""
         return max(r.finish for r in self.rovers)
+
+    def positions(self, times: Any, dt: float = 0.025) -> np.ndarray:
+        """Every rover's centre at ``times`` (s): (rovers, len(times), 2) m, from a re-simulation of
+        each leg's controls sampled every ``dt`` s (standing before each leg and after the last)."""
+        from ompl_slip.rover import Rover
+        from ompl_slip.trajectory import simulate
+
+        times = np.asarray(times, dtype=float).reshape(-1)
+        out = np.empty((len(self.rovers), len(times), 2))
+        for r, rp in enumerate(self.rovers):
+            tt, xx, yy = [], [], []
+            for leg in rp.legs:
+                if len(leg.controls):
+                    samples, _ = simulate(leg.states[0], leg.controls, leg.durations,
+                                          Rover().with_mass(leg.mass), dt=dt)
+                    tt.append(leg.t0 + samples["t"]); xx.append(samples["x"]); yy.append(samples["y"])
+                else:
+                    tt.append([leg.t0]); xx.append([leg.states[0][0]]); yy.append([leg.states[0][1]])
+            t = np.concatenate(tt)
+            order = np.argsort(t, kind="stable")      # between legs np.interp holds the ends: standing
+            out[r, :, 0] = np.interp(times, t[order], np.concatenate(xx)[order])
+            out[r, :, 1] = np.interp(times, t[order], np.concatenate(yy)[order])
+        return out
 
     def summary(self) -> dict[str, Any]:
         """:func:`ompl_slip.fleet.summary.throughput` of this plan."""

@@ -7,7 +7,8 @@ the end within the goal tolerance); the legs must chain (each starts where the p
 ended, not before it ended; the first at the rover's start); standing is checked where the rover
 stands between legs (its risk at zero speed); and every pair of rovers' centres is measured at
 every instant of a fine time grid (default every 0.1 s, from 0 to the makespan, standing rovers
-included), the positions from :func:`ompl_slip.trajectory.simulate`'s dense re-simulation.
+included), the positions from :func:`ompl_slip.trajectory.simulate`'s dense re-simulation
+(:meth:`FleetPlan.positions`).
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from typing import Any
 import numpy as np
 
 from ompl_slip.fleet.result import FleetPlan
-from ompl_slip.rover import Rover
 from ompl_slip.trajectory import simulate
 
 __all__ = ["DEFAULT_CHECK_DT", "FleetVerification", "verify_fleet"]
@@ -73,27 +73,6 @@ class FleetVerification:
         return d
 
 
-def _positions(plan: FleetPlan, times: np.ndarray, dt: float) -> np.ndarray:
-    """(rovers, len(times), 2): every rover's centre at ``times`` (s), from a dense re-simulation."""
-    out = np.empty((len(plan.rovers), len(times), 2))
-    fine = dt / 4.0
-    for r, rp in enumerate(plan.rovers):
-        tt, xx, yy = [], [], []
-        for leg in rp.legs:
-            rover = Rover().with_mass(leg.mass)
-            if len(leg.controls):
-                samples, _ = simulate(leg.states[0], leg.controls, leg.durations, rover, dt=fine)
-                tt.append(leg.t0 + samples["t"]); xx.append(samples["x"]); yy.append(samples["y"])
-            else:
-                tt.append([leg.t0]); xx.append([leg.states[0][0]]); yy.append([leg.states[0][1]])
-        t = np.concatenate(tt)
-        order = np.argsort(t, kind="stable")       # the stands between legs: interp holds the ends
-        t, x, y = t[order], np.concatenate(xx)[order], np.concatenate(yy)[order]
-        out[r, :, 0] = np.interp(times, t, x)
-        out[r, :, 1] = np.interp(times, t, y)
-    return out
-
-
 def verify_fleet(plan: FleetPlan, dt: float = DEFAULT_CHECK_DT) -> FleetVerification:
     """Re-check a fleet plan independently of its planner (module docstring).
 
@@ -145,7 +124,7 @@ def verify_fleet(plan: FleetPlan, dt: float = DEFAULT_CHECK_DT) -> FleetVerifica
             prev_end, prev_t = ends[-1], leg.end
     makespan = plan.makespan
     times = np.arange(0.0, makespan + dt, dt)
-    pos = _positions(plan, times, dt)
+    pos = plan.positions(times, dt / 4.0)
     best, closest = math.inf, (math.nan, "", "")
     for a in range(len(plan.rovers)):
         for b in range(a + 1, len(plan.rovers)):
