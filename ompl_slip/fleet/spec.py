@@ -211,11 +211,12 @@ def _numbers(where: str, value: Any, n: int, names: Sequence[str]) -> tuple[floa
 
 def _rover(entry: Any, i: int) -> RoverSpec:
     where = f"rover {i + 1}"
-    _check_keys(entry, where, ROVER_KEYS, "rover keys")
-    name = entry.get("name", f"r{i + 1}")
-    if not (isinstance(name, str) and name):
+    name = entry.get("name", f"r{i + 1}") if isinstance(entry, Mapping) else None
+    if isinstance(entry, Mapping) and not (isinstance(name, str) and name):
         raise ParameterError(f"{where} name: expected a non-empty string, got {name!r}")
-    where = f"rover {name!r}"
+    if name is not None:
+        where = f"rover {name!r}"
+    _check_keys(entry, where, ROVER_KEYS, "rover keys")
     for key in ("start", "legs"):
         if key not in entry:
             raise ParameterError(f"{where}: missing key {key!r}")
