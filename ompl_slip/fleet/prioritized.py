@@ -41,10 +41,11 @@ from ompl_slip.fleet.result import FleetLeg, FleetPlan, RoverPlan
 from ompl_slip.fleet.spec import FleetSpec
 from ompl_slip.problem import Problem
 from ompl_slip.rover import Rover
+from ompl_slip.terrain import Terrain
 from ompl_slip.trajectory import evaluate
 
-__all__ = ["AloneLeg", "DEFAULT_ATTEMPTS", "DEFAULT_WORKERS", "coordinate", "plan_alone", "plan_fleet",
-           "standing_risk"]
+__all__ = ["AloneLeg", "DEFAULT_ATTEMPTS", "DEFAULT_WORKERS", "Unschedulable", "coordinate", "holed_terrain",
+           "plan_alone", "plan_fleet", "standing_risk"]
 
 log = logging.getLogger(__name__)
 
@@ -80,25 +81,47 @@ def _plan_leg(args: dict) -> tuple:
 
     r = plan(args["problem"], planner=args["planner"], time_limit=args["time_limit"], seed=args["seed"],
              optimize=args["optimize"], isolate=False)
-    bound = r.duration_lower_bound_s if r.solved else float("nan")
+    if not r.solved:
+        bound = float("nan")
+    elif args.get("bound_problem") is not None:        # the bound of the real site (no holes)
+        bound = args["bound_problem"].lower_bound().seconds
+    else:
+        bound = r.duration_lower_bound_s
     return r.solved, r.status, r.message, r.states, r.controls, r.durations, bound, r.planner_ran
 
 
-def _plan_chain(spec: FleetSpec, i: int, attempts: int) -> list[AloneLeg]:
+def _plan_chain(spec: FleetSpec, i: int, attempts: int, *, first: int = 0, start=None,
+                avoid: Sequence[Sequence[float]] = ()) -> list[AloneLeg]:
+    """Rover ``i``'s legs from leg ``first`` (from ``start``, default its start) planned alone;
+    with ``avoid``, on a terrain without ground within the clearance of those points (plus half a
+    cell's diagonal), bounds still from the real site."""
+    from dataclasses import replace
+
     from ompl_slip.ompl.planning.isolation import call_in_fresh_process
 
     rover = spec.rovers[i]
-    start = rover.start
+    start = rover.start if start is None else start
     legs = []
-    for k in range(len(rover.legs)):
+    holed = None
+    if avoid:
+        radius = clearance(spec.separation, Rover().max_speed, spec.grid_dt) + spec.terrain.cell_size * 0.75
+        holed = holed_terrain(spec.terrain, avoid, radius)
+    for k in range(first, len(rover.legs)):
         problem = spec.problem(rover, k, start)
+        if holed is not None:
+            try:
+                problem = replace(problem, terrain=holed)
+            except PlanningError:
+                raise PlanningError(f"rover {rover.name!r} leg {k + 1}: cannot re-plan around the rovers standing "
+                                    f"for good on its way: its start or goal is within their clearance") from None
         why = ""
         for a in range(attempts):
             seed = spec.leg_seed(i, k) + 500 * a
             w0 = time.perf_counter()
             solved, status, message, states, controls, durations, bound, ran = call_in_fresh_process(
                 __name__, "_plan_leg", dict(problem=problem, planner=spec.planner, time_limit=spec.time_limit,
-                                            seed=seed, optimize=spec.optimize))
+                                            seed=seed, optimize=spec.optimize, bound_problem=(
+                                                None if holed is None else spec.problem(rover, k, start))))
             wall = time.perf_counter() - w0
             if solved:
                 break
@@ -173,6 +196,30 @@ def _chain(spec: FleetSpec, i: int, legs: Sequence[AloneLeg]) -> _Chain:
     return _Chain(np.vstack(xy), np.concatenate(ok), first, taus)
 
 
+class Unschedulable(PlanningError):
+    """No priority order within the re-orderings schedules every rover (names the rover and why).
+
+    Attributes
+    ----------
+    rover : str
+        The rover that could not be scheduled last.
+    stands : dict
+        name -> (x, y) m: final standing positions of rovers before it that block its path.
+    first_blocked_leg : int
+        Its first leg (0-based) whose path such a stand blocks (-1: none).
+    blockers : tuple of str
+        When it was shut in (no stand in the way): the rovers around it then.
+    at : (x, y) or None
+        Where it was shut in (the farthest sample of its path it could reach), m.
+    """
+
+    def __init__(self, message: str, rover: str, stands: dict, first_blocked_leg: int,
+                 blockers: tuple = (), at: tuple | None = None) -> None:
+        super().__init__(message)
+        self.rover, self.stands, self.first_blocked_leg = rover, stands, first_blocked_leg
+        self.blockers, self.at = blockers, at
+
+
 def coordinate(spec: FleetSpec, alone: Sequence[Sequence[AloneLeg]], *, order: Sequence[str] | None = None,
                max_reorders: int | None = None) -> FleetPlan:
     """Schedule the legs planned alone in time (module docstring, stage 2).
@@ -189,7 +236,7 @@ def coordinate(spec: FleetSpec, alone: Sequence[Sequence[AloneLeg]], *, order: S
 
     Raises
     ------
-    PlanningError
+    Unschedulable
         No order found within ``max_reorders`` (names the rover that could not be scheduled, and why).
     """
     t_start = time.perf_counter()
@@ -205,8 +252,9 @@ def coordinate(spec: FleetSpec, alone: Sequence[Sequence[AloneLeg]], *, order: S
     clear = clearance(spec.separation, v_max, spec.grid_dt)
     chains = [_chain(spec, i, alone[i]) for i in range(len(names))]
     for i, c in enumerate(chains):
-        if not c.wait_ok[0]:
-            raise PlanningError(f"rover {names[i]!r}: standing at its start has risk >= 1 (docs/fleet.md)")
+        if not (c.wait_ok[0] and c.wait_ok[-1]):
+            raise PlanningError(f"rover {names[i]!r}: standing at its start or its last goal has risk >= 1 "
+                                f"(docs/fleet.md)")
     tried = {tuple(order)}
     reorders = 0
     while True:
@@ -224,13 +272,17 @@ def coordinate(spec: FleetSpec, alone: Sequence[Sequence[AloneLeg]], *, order: S
         if failed is None:
             break
         name, sched = failed
-        log.info("rover %r cannot be scheduled after %s: %s", name, ", ".join(order[:order.index(name)]),
-                 sched.reason)
+        before = order[:order.index(name)]
+        log.info("rover %r cannot be scheduled after %s: %s", name, ", ".join(before), sched.reason)
         new = [name] + [n for n in order if n != name]
         if reorders >= max_reorders or tuple(new) in tried:
-            blockers = f" (stands of {', '.join(sched.stands)} on its way)" if sched.stands else ""
-            raise PlanningError(f"rover {name!r}: no schedule around {', '.join(order[:order.index(name)]) or 'none'}: "
-                                f"{sched.reason}{blockers}; {reorders} re-orderings tried")
+            c = chains[by_name[name]]
+            leg = -1 if sched.first_blocked < 0 else int(np.searchsorted(c.first, sched.first_blocked, "right") - 1)
+            blockers = f" (the last stands of {', '.join(sched.stands)} are on its way)" if sched.stands else ""
+            raise Unschedulable(f"rover {name!r}: no schedule around {', '.join(before) or 'none'}: {sched.reason}"
+                                f"{blockers}; {reorders} re-orderings tried", name,
+                                {n: tuple(res.tracks[n][-1]) for n in sched.stands}, leg, sched.blockers,
+                                tuple(c.xy[max(sched.reached, 0)]))
         tried.add(tuple(new))
         order = new
         reorders += 1
@@ -260,8 +312,11 @@ def _rover_plan(spec: FleetSpec, i: int, alone: Sequence[AloneLeg], chain: _Chai
 
 
 def plan_fleet(spec: FleetSpec, *, workers: int = DEFAULT_WORKERS, attempts: int = DEFAULT_ATTEMPTS,
-               order: Sequence[str] | None = None, max_reorders: int | None = None) -> FleetPlan:
-    """Plan a fleet: :func:`plan_alone`, then :func:`coordinate` (module docstring).
+               order: Sequence[str] | None = None, max_reorders: int | None = None,
+               max_replans: int | None = None) -> FleetPlan:
+    """Plan a fleet: :func:`plan_alone`, then :func:`coordinate`; when no order schedules every rover
+    because finished rovers stand on a rover's way, re-plan that rover's legs from the first blocked
+    one around those stands (module docstring).
 
     Parameters
     ----------
@@ -272,16 +327,82 @@ def plan_fleet(spec: FleetSpec, *, workers: int = DEFAULT_WORKERS, attempts: int
         Seeds tried per leg alone.
     order, max_reorders
         As :func:`coordinate`.
+    max_replans : int, optional
+        Re-plannings around stands (default: the number of rovers).
 
     Returns
     -------
     FleetPlan
-        ``stats["alone_s"]`` holds the wall time of stage 1, ``stats["coordinate_s"]`` of stage 2.
+        ``stats``: ``alone_s`` (wall s of stage 1), ``coordinate_s`` (of the last stage 2),
+        ``replans`` and ``replan_s`` (what re-planning around stands did and cost).
     """
     t0 = time.perf_counter()
     alone = plan_alone(spec, workers=workers, attempts=attempts)
     alone_s = time.perf_counter() - t0
-    fleet = coordinate(spec, alone, order=order, max_reorders=max_reorders)
-    fleet.stats.update(alone_s=alone_s, workers=int(workers),
+    max_replans = len(spec.rovers) if max_replans is None else int(max_replans)
+    replans, replan_s, avoid = 0, 0.0, {}
+    while True:
+        try:
+            fleet = coordinate(spec, alone, order=order, max_reorders=max_reorders)
+            break
+        except Unschedulable as exc:
+            if replans >= max_replans:
+                raise
+            names = [r.name for r in spec.rovers]
+            w = time.perf_counter()
+            if exc.stands and exc.first_blocked_leg >= 0:
+                # finished rovers stand on its way: it goes round them
+                i, k = names.index(exc.rover), exc.first_blocked_leg
+                avoid.setdefault(i, {}).update(exc.stands)
+                log.info("re-planning rover %r from leg %d around the stands of %s", exc.rover, k + 1,
+                         ", ".join(exc.stands))
+                alone[i] = alone[i][:k] + _plan_chain(spec, i, attempts, first=k, start=_leg_start(spec, i, alone[i], k),
+                                                      avoid=list(avoid[i].values()))
+            elif exc.blockers and exc.at is not None:
+                # shut in where it stood (its start swept by the others): they go round that place
+                for name in exc.blockers:
+                    i = names.index(name)
+                    avoid.setdefault(i, {})[exc.rover] = exc.at
+                    k = _first_leg_near(spec, alone[i], exc.at)
+                    if k < 0:
+                        continue
+                    log.info("re-planning rover %r from leg %d around rover %r at (%.2f, %.2f)", name, k + 1,
+                             exc.rover, *exc.at)
+                    alone[i] = alone[i][:k] + _plan_chain(spec, i, attempts, first=k,
+                                                          start=_leg_start(spec, i, alone[i], k),
+                                                          avoid=list(avoid[i].values()))
+            else:
+                raise
+            replan_s += time.perf_counter() - w
+            replans += 1
+    fleet.stats.update(alone_s=alone_s, workers=int(workers), replans=replans, replan_s=replan_s,
                        leg_wall_s=[[leg.wall_s for leg in legs] for legs in alone])
     return fleet
+
+
+def _first_leg_near(spec: FleetSpec, legs: Sequence[AloneLeg], point) -> int:
+    """The first of ``legs`` whose path comes within the clearance of ``point`` (-1: none)."""
+    clear = clearance(spec.separation, Rover().max_speed, spec.grid_dt)
+    for k, leg in enumerate(legs):
+        _, poses = grid_samples(leg.states[0], leg.controls, leg.durations, Rover().with_mass(leg.mass),
+                                spec.grid_dt)
+        if np.min(np.hypot(poses[:, 0] - point[0], poses[:, 1] - point[1])) < clear:
+            return k
+    return -1
+
+
+def _leg_start(spec: FleetSpec, i: int, legs: Sequence[AloneLeg], k: int) -> tuple[float, float, float]:
+    return spec.rovers[i].start if k == 0 else tuple(float(v) for v in legs[k - 1].states[-1])
+
+
+def holed_terrain(terrain: Terrain, centres: Sequence[Sequence[float]], radius: float) -> Terrain:
+    """``terrain`` with no ground (NaN heights) in every cell whose centre lies within ``radius``
+    (m) of one of ``centres`` ((x, y), m): the planner's raster then refuses the discs (its checker
+    refuses cells without ground), while the source ground is the same (verification reads it)."""
+    xc, yc = terrain.cell_centres()
+    gx, gy = np.meshgrid(xc, yc)
+    z = np.array(terrain.heights)
+    for cx, cy in centres:
+        z[np.hypot(gx - cx, gy - cy) < radius] = np.nan
+    return Terrain(z, terrain.cell_size, terrain.origin, normals=terrain.normals, footprint=terrain.footprint,
+                   source=terrain.source, georef=terrain.georef, ground=terrain.ground)

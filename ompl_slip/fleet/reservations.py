@@ -167,6 +167,17 @@ class Reservations:
         return ([np.concatenate(a) if a else np.empty(0, np.int64) for a in at], from_t, stands)
 
 
+    def who_blocks(self, points: np.ndarray, t: int) -> tuple[str, ...]:
+        """Names of the tracks within the clearance of any of ``points`` ((n, 2), m) at grid time ``t``."""
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = []
+        for name, xy in self.tracks.items():
+            p = xy[min(t, len(xy) - 1)]
+            if points.size and np.min(np.hypot(*(points - p).T)) < self.clearance:
+                out.append(name)
+        return tuple(out)
+
+
 @dataclass(frozen=True)
 class Schedule:
     """Outcome of :func:`earliest_schedule`.
@@ -180,11 +191,20 @@ class Schedule:
         Why there is none ("" when there is one).
     stands : tuple of str
         Tracks whose final standing position is within the clearance of the chain.
+    first_blocked : int
+        The first chain sample such a stand blocks (-1 when none does).
+    blockers : tuple of str
+        When the rover was shut in: the tracks around the samples it could still be at.
+    reached : int
+        The farthest chain sample it could reach (-1 with a schedule).
     """
 
     index: np.ndarray | None
     reason: str = ""
     stands: tuple[str, ...] = ()
+    first_blocked: int = -1
+    blockers: tuple[str, ...] = ()
+    reached: int = -1
 
 
 def earliest_schedule(chain: np.ndarray, wait_ok: np.ndarray, reservations: Reservations) -> Schedule:
@@ -209,12 +229,16 @@ def earliest_schedule(chain: np.ndarray, wait_ok: np.ndarray, reservations: Rese
     wait_ok = np.asarray(wait_ok, dtype=bool)
     at, from_t, stands = reservations.blocked(chain)
     stand_names = tuple(stands)
+    first = min((int(v.min()) for v in stands.values()), default=-1)
+
+    def none(reason: str, blockers: tuple[str, ...] = (), reached: int = 0) -> Schedule:
+        return Schedule(None, reason, stand_names, first, blockers, reached)
+
     h = reservations.horizon
     if from_t[0] == 0 or (h and 0 in at[0]):
-        return Schedule(None, "its start is within the clearance of another rover at t = 0", stand_names)
+        return none("its start is within the clearance of another rover at t = 0")
     if from_t[-1] <= 0:
-        return Schedule(None, "its last goal is within the clearance of another rover standing there",
-                        stand_names)
+        return none("its last goal is within the clearance of another rover standing there")
     free = np.ones(n, dtype=bool)
     reach = np.zeros(n, dtype=bool)
     reach[0] = True
@@ -229,14 +253,15 @@ def earliest_schedule(chain: np.ndarray, wait_ok: np.ndarray, reservations: Rese
             free[at[t]] = False
         nxt &= free
         if not nxt.any():
-            return Schedule(None, f"no sample of its path is reachable and clear at t = {t} steps "
-                                  f"(every way is blocked by another rover)", stand_names)
+            where = np.flatnonzero(reach)
+            near = np.unique(np.concatenate([where, np.minimum(where + 1, n - 1)]))
+            return none(f"no sample of its path is reachable and clear at t = {t} steps (every way is "
+                        f"blocked by another rover)", reservations.who_blocks(chain[near], t), int(where.max()))
         history.append(nxt)
         reach = nxt
         if reach[-1] and t >= end_clear_from:
-            return Schedule(_walk_back(history, wait_ok), "", stand_names)
-    return Schedule(None, "it cannot reach its last goal: the way is blocked by a rover standing for good",
-                    stand_names)
+            return Schedule(_walk_back(history, wait_ok), "", stand_names, first)
+    return none("it cannot reach its last goal: the way is blocked by a rover standing for good")
 
 
 def _walk_back(history: list[np.ndarray], wait_ok: np.ndarray) -> np.ndarray:
