@@ -61,6 +61,7 @@ def run_one(terrain, n: int, seed: int, time_limit: float, optimize: float, work
     s = fleet.summary()
     return dict(rovers=n, seed=seed, solved=ver.passed, wall_s=wall, alone_s=fleet.stats["alone_s"],
                 coordinate_s=fleet.stats["coordinate_s"], reorders=fleet.stats["reorders"],
+                replans=fleet.stats["replans"], replan_s=fleet.stats["replan_s"],
                 makespan_s=s["makespan_s"], longest_alone_s=s["longest_chain_alone_s"],
                 longest_bound_s=s["longest_chain_bound_s"], over_alone=s["makespan_over_alone"],
                 over_bound=s["makespan_over_bound"], kg_per_hour=s["kg_per_hour"],

@@ -6,7 +6,7 @@ import pytest
 
 
 def spec_file(tmp_path, terrains_dir, **changes):
-    doc = {"terrain": str(terrains_dir / "slope15.ply"), "time_limit": 1.0, "optimize": 0.0, "seed": 1,
+    doc = {"terrain": str(terrains_dir / "slope15.ply"), "time_limit": 1.0, "optimize": 0.3, "seed": 1,
            "rovers": [{"name": "a", "start": [4.5, 3, 0], "mass": 30, "legs": [{"goal": [10, 3], "cargo": 30}]},
                       {"name": "b", "start": [7, 0.8, 90], "mass": 30, "legs": [{"goal": [7, 5.5], "cargo": 20}]}]}
     doc.update(changes)
@@ -22,6 +22,7 @@ def test_fleet_end_to_end(cli, tmp_path, terrains_dir):
                              "--plot", str(tmp_path / "out" / "fleet.png")])
     assert code == 0, err
     assert "2 rovers, 2 legs: makespan" in stdout and "check passed: 2/2 legs" in stdout
+    assert "re-orderings" in stdout and "re-plannings around reserved places" in stdout
     doc = json.loads(out.read_text())
     assert doc["verification"]["passed"] and doc["delivered_kg"] == 50.0
     assert [leg["mass"] for r in doc["rovers"] for leg in r["legs"]] == [60.0, 50.0]

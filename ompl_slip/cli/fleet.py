@@ -77,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
               f"({summary['makespan_over_alone']:.3f}x the longest chain alone, {summary['makespan_over_bound']:.3f}x "
               f"its lower bounds), {summary['delivered_kg']:g} kg delivered, {summary['kg_per_hour']:.0f} kg/h; "
               f"planned in {fleet.stats['alone_s']:.1f} s alone + {fleet.stats['coordinate_s']:.1f} s in time "
-              f"({fleet.stats['reorders']} re-orderings)")
+              f"({fleet.stats['reorders']} re-orderings, {fleet.stats['replans']} re-plannings around reserved places)")
         for r in fleet.rovers:
             print(f"  {r.name}: finishes at {r.finish:.1f} s, waits {r.waiting_s:.1f} s")
         state = "passed" if ver.passed else "FAILED"
