@@ -28,19 +28,11 @@ from _common import loadavg, machine, print_machine, table, write_json  # noqa: 
 SITE = dict(width=40.0, height=40.0, post=0.5, max_slope_deg=18.0, seed=7)
 
 
-def crossing_spec(n: int, *, size: float = 40.0, margin: float = 4.0) -> dict:
-    """``n`` rovers (n even), half west -> east on rows, half south -> north on columns, each
-    carrying 30 kg across and coming back empty (the fleet spec as a dict, without the terrain)."""
-    half = n // 2
-    lanes = [margin + (size - 2 * margin) * (k + 1) / (half + 1) for k in range(half)]
-    rovers = []
-    for k, y in enumerate(lanes):
-        rovers.append({"name": f"we{k + 1}", "start": [margin, y, 0.0], "mass": 30,
-                       "legs": [{"goal": [size - margin, y], "cargo": 30}, {"goal": [margin, y], "cargo": 0}]})
-    for k, x in enumerate(lanes):
-        rovers.append({"name": f"sn{k + 1}", "start": [x, margin, 90.0], "mass": 30,
-                       "legs": [{"goal": [x, size - margin], "cargo": 30}, {"goal": [x, margin], "cargo": 0}]})
-    return {"separation": 1.5, "goal_tolerance": 0.5, "alpha": 0.7, "rovers": rovers}
+def crossing_spec(n: int) -> dict:
+    """The fleet spec (without the terrain) of ``n`` crossing rovers: :func:`ompl_slip.fleet.campaign.crossing_fleet`."""
+    from ompl_slip.fleet.campaign import crossing_fleet
+
+    return {**crossing_fleet(n, size=40.0, margin=4.0), "separation": 1.5, "goal_tolerance": 0.5, "alpha": 0.7}
 
 
 def run_one(terrain, n: int, seed: int, time_limit: float, optimize: float, workers: int) -> dict:
