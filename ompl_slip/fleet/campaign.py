@@ -82,6 +82,11 @@ def fleet_campaign(specs: Mapping[str, Any], *, executor: str = "auto", workers:
     workers : int
     scheduler : str, optional
         ``tcp://host:port`` of an existing Dask scheduler.
+
+    Notes
+    -----
+    Dask's worker processes re-import the caller's main module: call this from a script under
+    ``if __name__ == "__main__":`` (not from ``python -``).
     """
     from ompl_slip.campaign.engine import EXECUTORS, dask_available
     from ompl_slip.validation import check_int_at_least
@@ -103,8 +108,10 @@ def fleet_campaign(specs: Mapping[str, Any], *, executor: str = "auto", workers:
 
     cluster = None
     if scheduler is None:
+        # as the campaigns' engine (ompl_slip.campaign.engine): one thread a worker, on localhost, no dashboard
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None)
+                               silence_logs=logging.ERROR, dashboard_address="127.0.0.1:0",
+                               scheduler_kwargs={"dashboard": False})
     try:
         with Client(scheduler or cluster) as client:
             futures = [client.submit(fleet_row, k, specs[k], pure=False) for k in labels]
