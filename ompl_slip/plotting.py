@@ -745,8 +745,9 @@ def plot_fleet(plan: Any, ax: Any = None, *, terrain: bool = True) -> dict[str, 
 
 
 def plot_fleet_timeline(plan: Any, ax: Any = None) -> dict[str, Any]:
-    """A fleet's timeline: one row per rover, its legs' driving as bars (coloured by leg) and its
-    stands (waits) grey, from 0 to its finish; a line at the makespan.
+    """A fleet's timeline: one row per rover, its legs' driving as bars in the rover's colour of
+    :func:`plot_fleet` (full when loaded, light when empty, a white edge between legs) and its stands
+    (waits) grey, from 0 to its finish; a line at the makespan.
 
     Returns
     -------
@@ -759,22 +760,26 @@ def plot_fleet_timeline(plan: Any, ax: Any = None) -> dict[str, Any]:
         spans: dict[str, list] = {"drive": [], "stand": []}
         for t0, t1, kind, leg in rp.timeline():
             spans[kind].append((t0, t1 - t0))
-            ax.broken_barh([(t0, t1 - t0)], (row - 0.35, 0.7),
-                           facecolors=f"C{leg % 10}" if kind == "drive" else "0.8")
+            loaded = rp.legs[leg].cargo > 0
+            ax.broken_barh([(t0, t1 - t0)], (row - 0.35, 0.7), edgecolors="white", linewidth=0.8,
+                           facecolors=f"C{row % 10}" if kind == "drive" else "0.8",
+                           alpha=1.0 if kind == "stand" or loaded else 0.45)
         bars[rp.name] = spans
     ax.axvline(plan.makespan, color="k", lw=0.8, ls="--")
     ax.set_yticks(range(len(plan.rovers)), [r.name for r in plan.rovers])
     ax.invert_yaxis()
     ax.set_xlabel("time [s]")
-    ax.set_title(f"legs (colour: leg 1, 2, ...) and waits (grey); makespan {plan.makespan:.1f} s")
+    ax.set_title(f"legs (full: loaded, light: empty) and waits (grey); makespan {plan.makespan:.1f} s")
     ax.grid(True, axis="x", alpha=0.3)
     return {"ax": ax, "bars": bars}
 
 
-def animate_fleet(plan: Any, *, fps: int = 10, speedup: float = 20.0, fig: Any = None) -> dict[str, Any]:
+def animate_fleet(plan: Any, *, fps: int = 10, speedup: float = 20.0, fig: Any = None,
+                  terrain: bool = True) -> dict[str, Any]:
     """A matplotlib animation of the fleet: every rover's centre and its separation disc (radius
     separation / 2: two discs never overlap) over the terrain, ``speedup`` plan seconds per second
-    of video at ``fps`` frames per second. Save it with ``result["animation"].save(path)``.
+    of video at ``fps`` frames per second (``terrain``: draw the site under the paths). Save it with
+    ``result["animation"].save(path)``.
 
     Returns
     -------
@@ -791,7 +796,7 @@ def animate_fleet(plan: Any, *, fps: int = 10, speedup: float = 20.0, fig: Any =
     if fig is None:
         fig = Figure(figsize=(6, 6), layout="constrained")
     ax = fig.add_subplot()
-    plot_fleet(plan, ax=ax)
+    plot_fleet(plan, ax=ax, terrain=terrain)
     times = np.arange(0.0, plan.makespan + speedup / fps, speedup / fps)
     pos = plan.positions(times)
     radius = plan.spec.separation / 2.0
