@@ -9,7 +9,6 @@ is a zero-speed control; a stand between legs is the gap from one leg's end to t
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
 from typing import Any
@@ -204,7 +203,3 @@ class FleetPlan:
         with atomic_write(path, what="the fleet plan") as fh:
             fh.write(json_text(doc, indent=1) + "\n")
 
-
-def ratio(a: float, b: float) -> float:
-    """``a / b``, NaN when b is 0 or not finite."""
-    return a / b if b > 0.0 and math.isfinite(b) else math.nan

@@ -15,11 +15,15 @@ Pure arithmetic on a :class:`~ompl_slip.fleet.result.FleetPlan`:
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
-from ompl_slip.fleet.result import ratio
+__all__ = ["ratio", "throughput"]
 
-__all__ = ["throughput"]
+
+def ratio(a: float, b: float) -> float:
+    """``a / b``, NaN when b is 0 or not finite."""
+    return a / b if b > 0.0 and math.isfinite(b) else math.nan
 
 
 def throughput(plan) -> dict[str, Any]:
