@@ -31,9 +31,8 @@ def configure(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from ompl_slip.errors import ParameterError, PlanningError
     from ompl_slip.fleet import load_fleet_spec, plan_fleet, verify_fleet
-    from ompl_slip.fleet.prioritized import DEFAULT_WORKERS
+    from ompl_slip.fleet.prioritized import DEFAULT_WORKERS, LegNotSolved, Unschedulable
     from ompl_slip.fleet.verify import DEFAULT_CHECK_DT
     from ompl_slip.validation import check_int_at_least, check_positive
 
@@ -44,9 +43,7 @@ def run(args: argparse.Namespace) -> int:
     spec = load_fleet_spec(args.spec)
     try:
         fleet = plan_fleet(spec, workers=workers)
-    except PlanningError as exc:
-        if isinstance(exc, ParameterError):
-            raise
+    except (LegNotSolved, Unschedulable) as exc:       # the work ran and found no plan: exit 1
         print(f"ompl-slip: no fleet plan: {exc}", file=sys.stderr)
         return 1
     ver = verify_fleet(fleet, dt=check_dt)

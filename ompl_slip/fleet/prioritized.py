@@ -34,7 +34,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ompl_slip.errors import PlanningError
+from ompl_slip.errors import OmplSlipError, PlanningError
 from ompl_slip.fleet.reservations import (Reservations, clearance, earliest_schedule, grid_samples,
                                           insert_waits)
 from ompl_slip.fleet.result import FleetLeg, FleetPlan, RoverPlan
@@ -44,7 +44,7 @@ from ompl_slip.rover import Rover
 from ompl_slip.terrain import Terrain
 from ompl_slip.trajectory import evaluate
 
-__all__ = ["AloneLeg", "DEFAULT_ATTEMPTS", "DEFAULT_WORKERS", "Unschedulable", "coordinate", "holed_terrain",
+__all__ = ["AloneLeg", "DEFAULT_ATTEMPTS", "DEFAULT_WORKERS", "LegNotSolved", "Unschedulable", "coordinate", "holed_terrain",
            "plan_alone", "plan_fleet", "standing_risk"]
 
 log = logging.getLogger(__name__)
@@ -73,6 +73,10 @@ class AloneLeg:
     @property
     def duration(self) -> float:
         return float(np.sum(self.durations))
+
+
+class LegNotSolved(PlanningError):
+    """A leg without an exact, verified solution alone in the seeds tried (names the rover and leg)."""
 
 
 def _plan_leg(args: dict) -> tuple:
@@ -118,17 +122,20 @@ def _plan_chain(spec: FleetSpec, i: int, attempts: int, *, first: int = 0, start
         for a in range(attempts):
             seed = spec.leg_seed(i, k) + 500 * a
             w0 = time.perf_counter()
-            solved, status, message, states, controls, durations, bound, ran = call_in_fresh_process(
-                __name__, "_plan_leg", dict(problem=problem, planner=spec.planner, time_limit=spec.time_limit,
-                                            seed=seed, optimize=spec.optimize, bound_problem=(
-                                                None if holed is None else spec.problem(rover, k, start))))
+            try:
+                solved, status, message, states, controls, durations, bound, ran = call_in_fresh_process(
+                    __name__, "_plan_leg", dict(problem=problem, planner=spec.planner, time_limit=spec.time_limit,
+                                                seed=seed, optimize=spec.optimize, bound_problem=(
+                                                    None if holed is None else spec.problem(rover, k, start))))
+            except OmplSlipError as exc:        # an unsafe start, an untraversable goal: name the leg
+                raise type(exc)(f"rover {rover.name!r} leg {k + 1}: {exc}") from None
             wall = time.perf_counter() - w0
             if solved:
                 break
             why = f"{status}: {message}" if message else status
             log.info("rover %r leg %d seed %d: %s", rover.name, k + 1, seed, why)
         else:
-            raise PlanningError(f"rover {rover.name!r} leg {k + 1}: no exact verified solution alone at "
+            raise LegNotSolved(f"rover {rover.name!r} leg {k + 1}: no exact verified solution alone at "
                                 f"{rover.leg_mass(k):g} kg in {attempts} seeds ({why}); raise time_limit")
         label = ran + ("+opt" if spec.optimize > 0 else "")
         legs.append(AloneLeg(rover.leg_mass(k), rover.legs[k].cargo, np.asarray(states), np.asarray(controls),

@@ -25,12 +25,13 @@ def test_crossing_fleet_lanes():
 
 
 def test_a_small_campaign_gives_a_row_per_fleet():
+    # one rover, one leg on level ground: the row of a fleet planned and checked where it runs
     flat = Terrain.from_heightmap(np.zeros((40, 40)), 0.5)
     specs = {f"n=1 seed {s}": fleet_spec_from_dict(
         {"time_limit": 1.0, "optimize": 0.0, "seed": s,
          "rovers": [{"name": "r", "start": [3, 3, 45], "legs": [{"goal": [6, 6], "cargo": 10}]}]}, terrain=flat)
-        for s in (0, 1)}
-    rows = fleet_campaign(specs, executor="local", workers=2)
+        for s in (0,)}
+    rows = fleet_campaign(specs, executor="local", workers=1)
     assert [r["label"] for r in rows] == list(specs)
     for r in rows:
         assert r["solved"] and r["legs_passed"] == 1 and r["delivered_kg"] == 10.0

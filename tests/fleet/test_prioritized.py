@@ -89,7 +89,7 @@ def test_standing_still_is_safe_on_any_slope_of_the_domain(crossing, slope15):
 @pytest.fixture(scope="module")
 def planned(slope15):
     """Two rovers shuttling 30 kg across each other's way on slope15's level part (y < 6), planned for real."""
-    doc = {"time_limit": 1.0, "optimize": 0.5, "seed": 3, "rovers": [
+    doc = {"time_limit": 1.0, "optimize": 0.3, "seed": 3, "rovers": [
         {"name": "a", "start": [4.5, 3, 0], "mass": 30, "legs": [{"goal": [12, 3], "cargo": 30}, {"goal": [4.5, 3]}]},
         {"name": "b", "start": [7, 0.8, 90], "mass": 30, "legs": [{"goal": [7, 5.5], "cargo": 30}, {"goal": [7, 0.8]}]}]}
     spec = fleet_spec_from_dict(doc, terrain=slope15)
@@ -136,3 +136,15 @@ def test_an_unknown_order_is_refused(crossing):
     spec, alone = crossing
     with pytest.raises(PlanningError, match="order must list every rover once"):
         coordinate(spec, alone, order=["A"])
+
+
+def test_holed_terrain_refuses_the_discs_only(crossing):
+    from ompl_slip.fleet.prioritized import holed_terrain
+
+    spec, _ = crossing
+    t = holed_terrain(spec.terrain, [(5.0, 5.0)], 1.6)
+    # 0.5 m cells: the centre (5.25, 5.25) is 0.35 m from (5, 5): a hole; (6.75, 5.25) is 1.77 m: ground
+    assert not t.contains(5.2, 5.2) and t.contains(6.8, 5.2) and spec.terrain.contains(5.2, 5.2)
+    assert t.ground is spec.terrain.ground and t.shape == spec.terrain.shape
+    assert int((~t.mask).sum()) == int(np.sum(np.hypot(*np.meshgrid(np.arange(40) * 0.5 + 0.25 - 5.0,
+                                                                      np.arange(40) * 0.5 + 0.25 - 5.0)) < 1.6))
