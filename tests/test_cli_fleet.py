@@ -50,3 +50,16 @@ def test_bad_specs_exit_2_naming_the_rover_and_leg(cli, usage_error, tmp_path, t
 def test_outputs_are_checked_before_the_work(cli, usage_error, tmp_path, terrains_dir):
     code, _, err = cli(["fleet", str(spec_file(tmp_path, terrains_dir)), "-o", str(tmp_path / "f.csv")])
     usage_error(code, err, "--output")
+
+
+def test_a_leg_without_a_safe_path_is_exit_1(cli, tmp_path, terrains_dir):
+    # the crater's floor behind walls up to 42 deg: the certified lower bound is infinite, so the
+    # leg is refused without planning (no seeds wasted)
+    spec = tmp_path / "crater.json"
+    spec.write_text(json.dumps({"terrain": str(terrains_dir / "crater.ply"), "time_limit": 1.0, "optimize": 0.0,
+                                "rovers": [{"name": "a", "start": [10, 1, 90], "legs": [{"goal": [10, 10],
+                                                                                      "cargo": 10}]}]}))
+    code, _, err = cli(["fleet", str(spec), "-o", str(tmp_path / "f.json")])
+    assert code == 1 and not (tmp_path / "f.json").exists()
+    assert err.strip() == ("ompl-slip: no fleet plan: rover 'a' leg 1: no safe path exists at this mass "
+                           "(the certified lower bound is infinite)")

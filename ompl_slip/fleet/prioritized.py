@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -80,22 +81,24 @@ class LegNotSolved(PlanningError):
 
 
 def _plan_leg(args: dict) -> tuple:
-    """In a fresh process: plan one leg, and its lower bound when solved."""
+    """In a fresh process: one leg's lower bound (of the real site), then the leg planned alone
+    unless the bound proves that no safe path exists."""
+    import math
+
     from ompl_slip.ompl.planning.solve import plan
 
+    bound = (args.get("bound_problem") or args["problem"]).lower_bound().seconds
+    if math.isinf(bound):
+        empty = (np.empty((0, 3)), np.empty((0, 2)), np.empty(0))
+        return (False, "No solution", "no safe path exists at this mass (the certified lower bound is infinite)",
+                *empty, bound, "")
     r = plan(args["problem"], planner=args["planner"], time_limit=args["time_limit"], seed=args["seed"],
              optimize=args["optimize"], isolate=False)
-    if not r.solved:
-        bound = float("nan")
-    elif args.get("bound_problem") is not None:        # the bound of the real site (no holes)
-        bound = args["bound_problem"].lower_bound().seconds
-    else:
-        bound = r.duration_lower_bound_s
     return r.solved, r.status, r.message, r.states, r.controls, r.durations, bound, r.planner_ran
 
 
 def _plan_chain(spec: FleetSpec, i: int, attempts: int, *, first: int = 0, start=None,
-                avoid: Sequence[Sequence[float]] = ()) -> list[AloneLeg]:
+                avoid: Sequence[Sequence[float]] = (), stop: threading.Event | None = None) -> list[AloneLeg]:
     """Rover ``i``'s legs from leg ``first`` (from ``start``, default its start) planned alone;
     with ``avoid``, on a terrain without ground within the clearance of those points (plus half a
     cell's diagonal), bounds still from the real site."""
@@ -120,6 +123,8 @@ def _plan_chain(spec: FleetSpec, i: int, attempts: int, *, first: int = 0, start
                                     f"for good on its way: its start or goal is within their clearance") from None
         why = ""
         for a in range(attempts):
+            if stop is not None and stop.is_set():
+                raise PlanningError(f"rover {rover.name!r} leg {k + 1}: not planned (the fleet's planning stopped)")
             seed = spec.leg_seed(i, k) + 500 * a
             w0 = time.perf_counter()
             try:
@@ -134,6 +139,8 @@ def _plan_chain(spec: FleetSpec, i: int, attempts: int, *, first: int = 0, start
                 break
             why = f"{status}: {message}" if message else status
             log.info("rover %r leg %d seed %d: %s", rover.name, k + 1, seed, why)
+            if bound == float("inf"):
+                raise LegNotSolved(f"rover {rover.name!r} leg {k + 1}: {message}")
         else:
             raise LegNotSolved(f"rover {rover.name!r} leg {k + 1}: no exact verified solution alone at "
                                 f"{rover.leg_mass(k):g} kg in {attempts} seeds ({why}); raise time_limit")
@@ -155,9 +162,16 @@ def plan_alone(spec: FleetSpec, *, workers: int = DEFAULT_WORKERS,
     PlanningError
         A leg without an exact, verified solution in ``attempts`` seeds (names the rover and leg).
     """
-    with ThreadPoolExecutor(max_workers=max(1, int(workers))) as pool:
-        futures = [pool.submit(_plan_chain, spec, i, attempts) for i in range(len(spec.rovers))]
+    stop = threading.Event()            # set on an error or Ctrl-C here: no thread starts another leg
+    pool = ThreadPoolExecutor(max_workers=max(1, int(workers)))
+    try:
+        futures = [pool.submit(_plan_chain, spec, i, attempts, stop=stop) for i in range(len(spec.rovers))]
         return [f.result() for f in futures]
+    except BaseException:
+        stop.set()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def standing_risk(problem: Problem, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

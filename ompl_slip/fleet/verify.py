@@ -5,7 +5,7 @@ on the terrain's source surface at the leg's mass (:meth:`ompl_slip.problem.Prob
 single-rover verification: every sample's risk below 1, the segment ends where the states say,
 the end within the goal tolerance); the legs must chain (each starts where the previous one
 ended, not before it ended; the first at the rover's start); standing is checked where the rover
-stands between legs (its risk at zero speed); and every pair of rovers' centres is measured at
+stands before each leg and at its last goal (its risk at zero speed); and every pair of rovers' centres is measured at
 every instant of a fine time grid (default every 0.1 s, from 0 to the makespan, standing rovers
 included), the positions from :func:`ompl_slip.trajectory.simulate`'s dense re-simulation
 (:meth:`FleetPlan.positions`).
@@ -122,6 +122,10 @@ def verify_fleet(plan: FleetPlan, dt: float = DEFAULT_CHECK_DT) -> FleetVerifica
                                 f"{ver.max_state_error:.2g} m)")
             samples, ends = simulate(leg.states[0], leg.controls, leg.durations, problem.rover, dt=1e9)
             prev_end, prev_t = ends[-1], leg.end
+        rs, rb = standing_risk(problem, np.asarray(prev_end)[None, :3])     # standing at the last goal for good
+        max_s, max_b = max(max_s, float(rs[0])), max(max_b, float(rb[0]))
+        if not (rs[0] < 1.0 and rb[0] < 1.0):
+            problems.append(f"rover {rp.name!r}: standing at its last goal has risk >= 1")
     makespan = plan.makespan
     times = np.arange(0.0, makespan + dt, dt)
     pos = plan.positions(times, dt / 4.0)
