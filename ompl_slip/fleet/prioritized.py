@@ -17,6 +17,10 @@ Two stages (docs/fleet.md says why and what each costs):
    docs/fleet.md). When a rover cannot be scheduled (its start is swept by an earlier rover
    before it can leave, or an earlier rover stands for good on its way) it moves to the front of
    the order and the schedule starts again, up to ``max_reorders`` times.
+3. **Around reserved places** (:func:`plan_fleet`), when no order works: the blocked rover's legs
+   are planned alone again on the site with holes where finished rovers stand on its way
+   (:func:`holed_terrain`), or the rovers that shut it in where it stood are planned again around
+   that place; then stage 2 again, up to ``max_replans`` times.
 
 Stands change no arc, so a leg with stands is still the exact, verified solution it was alone
 (:func:`ompl_slip.fleet.verify.verify_fleet` re-checks it). Pure numpy but for the planning of
@@ -45,8 +49,8 @@ from ompl_slip.rover import Rover
 from ompl_slip.terrain import Terrain
 from ompl_slip.trajectory import evaluate
 
-__all__ = ["AloneLeg", "DEFAULT_ATTEMPTS", "DEFAULT_WORKERS", "LegNotSolved", "Unschedulable", "coordinate", "holed_terrain",
-           "plan_alone", "plan_fleet", "standing_risk"]
+__all__ = ["AloneLeg", "DEFAULT_ATTEMPTS", "DEFAULT_WORKERS", "LegNotSolved", "Unschedulable", "coordinate",
+           "holed_terrain", "plan_alone", "plan_fleet", "standing_risk"]
 
 log = logging.getLogger(__name__)
 
@@ -335,9 +339,8 @@ def _rover_plan(spec: FleetSpec, i: int, alone: Sequence[AloneLeg], chain: _Chai
 def plan_fleet(spec: FleetSpec, *, workers: int = DEFAULT_WORKERS, attempts: int = DEFAULT_ATTEMPTS,
                order: Sequence[str] | None = None, max_reorders: int | None = None,
                max_replans: int | None = None) -> FleetPlan:
-    """Plan a fleet: :func:`plan_alone`, then :func:`coordinate`; when no order schedules every rover
-    because finished rovers stand on a rover's way, re-plan that rover's legs from the first blocked
-    one around those stands (module docstring).
+    """Plan a fleet: :func:`plan_alone`, then :func:`coordinate`; when no order schedules every rover,
+    re-plan around the reserved places (module docstring, stage 3) and coordinate again.
 
     Parameters
     ----------
@@ -349,7 +352,14 @@ def plan_fleet(spec: FleetSpec, *, workers: int = DEFAULT_WORKERS, attempts: int
     order, max_reorders
         As :func:`coordinate`.
     max_replans : int, optional
-        Re-plannings around stands (default: the number of rovers).
+        Re-plannings around reserved places (default: the number of rovers).
+
+    Raises
+    ------
+    LegNotSolved
+        A leg without an exact, verified solution alone (names the rover and leg).
+    Unschedulable
+        No schedule within the re-orderings and re-plannings (names the rover and why).
 
     Returns
     -------
@@ -377,10 +387,13 @@ def plan_fleet(spec: FleetSpec, *, workers: int = DEFAULT_WORKERS, attempts: int
                 avoid.setdefault(i, {}).update(exc.stands)
                 log.info("re-planning rover %r from leg %d around the stands of %s", exc.rover, k + 1,
                          ", ".join(exc.stands))
-                alone[i] = alone[i][:k] + _plan_chain(spec, i, attempts, first=k, start=_leg_start(spec, i, alone[i], k),
+                alone[i] = alone[i][:k] + _plan_chain(spec, i, attempts, first=k,
+                                                      start=_leg_start(spec, i, alone[i], k),
                                                       avoid=list(avoid[i].values()))
             elif exc.blockers and exc.at is not None:
                 # shut in where it stood (its start swept by the others): they go round that place
+                if all(_first_leg_near(spec, alone[names.index(n)], exc.at) < 0 for n in exc.blockers):
+                    raise
                 for name in exc.blockers:
                     i = names.index(name)
                     avoid.setdefault(i, {})[exc.rover] = exc.at
