@@ -122,6 +122,11 @@ class OptimizeStats:
         Shortcut attempts and accepted shortcuts.
     time_s : float, s
         Time spent, on the settings' clock.
+    history : tuple of (time_s, duration_s)
+        The path's duration after re-timing and after each accepted shortcut, with the time
+        (on the settings' clock, from the call) it was reached: the time-to-quality curve.
+    reached_target : bool
+        The optimisation stopped because the path was at most ``target`` long.
     """
 
     duration_before: float
@@ -130,6 +135,8 @@ class OptimizeStats:
     attempts: int
     accepted: int
     time_s: float
+    history: tuple = ()
+    reached_target: bool = False
 
     def as_dict(self) -> dict[str, float]:
         return {"duration_before_s": self.duration_before, "duration_retimed_s": self.duration_retimed,
@@ -261,7 +268,8 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
                   step_size: float, step: StepCheck, cap: SpeedCap, goal: Sequence[float],
                   goal_tolerance: float, budget: float, seed: int | None = None,
                   settings: OptimizeSettings = OptimizeSettings(),
-                  cost_to_go: Callable[[float, float], float] | None = None) -> tuple[Driven | None, OptimizeStats]:
+                  cost_to_go: Callable[[float, float], float] | None = None,
+                  target: float | None = None) -> tuple[Driven | None, OptimizeStats]:
     """Re-time, then shortcut a path until ``budget`` seconds have passed (module docstring).
 
     Parameters
@@ -287,6 +295,9 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
     cost_to_go : callable (x, y) -> s, optional
         A lower bound on the time from a point to the goal disc (finite on the path), which
         aims a share ``settings.guide`` of the shortcuts (module docstring).
+    target : float, s, optional
+        Stop as soon as the path is at most this long (an anytime caller's "good enough": within
+        a tolerance of a proven lower bound); None: use the whole budget.
 
     Returns
     -------
@@ -305,9 +316,13 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
     goal2 = (float(goal[0]), float(goal[1]))
     ds = settings.drive
 
+    history: list[tuple[float, float]] = []
+    stop_at = -math.inf if target is None else float(target)
+
     def stats(path: "_Path | None", retimed: float, attempts: int, accepted: int) -> OptimizeStats:
-        return OptimizeStats(before, retimed, path.duration if path is not None else before, attempts,
-                             accepted, clock() - t0)
+        after = path.duration if path is not None else before
+        return OptimizeStats(before, retimed, after, attempts, accepted, clock() - t0, tuple(history),
+                             path is not None and after <= stop_at)
 
     first = retime(states, controls, durations, rover=rover, step_size=step_size, step=step, cap=cap, settings=ds)
     if first is None:
@@ -316,6 +331,7 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
     path = _Path(first)
     path.truncate(goal2, goal_tolerance)
     retimed = path.duration
+    history.append((clock() - t0, retimed))
     rng = np.random.default_rng(seed)
     attempts = accepted = 0
 
@@ -324,7 +340,8 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
                        candidates=settings.candidates, limit=limit)
 
     waste = _Waste(cost_to_go)
-    while clock() - t0 < budget and (settings.iterations is None or attempts < settings.iterations):
+    while (clock() - t0 < budget and (settings.iterations is None or attempts < settings.iterations)
+           and path.duration > stop_at):
         n = len(path.states)
         if n < 2:
             break
@@ -350,6 +367,7 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
                 path.t = np.concatenate([[0.0], np.cumsum(path.durations)])
                 path.truncate(goal2, goal_tolerance)
                 accepted += 1
+                history.append((clock() - t0, path.duration))
             continue
         if u < settings.goal_probability + settings.perturb_probability and j - i >= 2:
             k = int(rng.integers(i + 1, j))
@@ -377,6 +395,7 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
         path.splice(i, j, mid, tail)
         path.truncate(goal2, goal_tolerance)
         accepted += 1
+        history.append((clock() - t0, path.duration))
     log.info("optimize: %.1f s planned -> %.1f s re-timed -> %.1f s after %d/%d shortcuts",
              before, retimed, path.duration, accepted, attempts)
     return path.driven(), stats(path, retimed, attempts, accepted)

@@ -11,7 +11,10 @@ JSON (``to_json``)::
      "status": "Exact solution", "solved": true,
      "planner": "RRT", "planner_ran": "RRT", "implementation": "native",
      "solve_time_s": 0.41, "seed": 3, "duration_s": 286.0,
-     "duration_lower_bound_s": 69.9, "duration_ratio": 4.09,    # duration / bound (null unsolved)
+     "duration_lower_bound_s": 69.9, "duration_ratio": 1.08,    # duration / bound (null unsolved)
+     "anytime": {"time_to_first_s": 0.2, "first_duration_s": 216.8, "improvements": 74,
+                 "history": [[t_s, duration_s], ...], "final_ratio": 1.08,
+                 "stop_reason": "budget used", ...},   # what the budget bought (AnytimeRecord)
      "terrain": {"source": "terrains/slope15.ply", "cell_size_m": 0.1, "bounds_m": [x0, y0, x1, y1],
                  "crs": null or {"name": "EPSG:32633", "wkt": "...", ["map_crs": {"name", "wkt"}]}},
      "start": [x, y, yaw_rad], "goal": [x, y], "goal_tolerance_m": 0.5,
@@ -84,6 +87,9 @@ class PlanResult:
         What ``plan(optimize=...)`` did (empty otherwise): ``duration_before_s``,
         ``duration_retimed_s``, ``duration_after_s`` [s], shortcut ``attempts`` and ``accepted``,
         ``time_s`` spent (:class:`ompl_slip.optimize.OptimizeStats`).
+    anytime : AnytimeRecord or None
+        What the budget bought (:class:`ompl_slip.anytime.AnytimeRecord`): the time to the first
+        solution, the improvements, the final ratio to the bound and why the plan stopped.
     """
 
     problem: Problem
@@ -100,6 +106,7 @@ class PlanResult:
     message: str = ""
     lower_bound_s: float | None = None
     optimization: dict = field(default_factory=dict)
+    anytime: Any = None
 
     @property
     def duration(self) -> float:
@@ -161,6 +168,7 @@ class PlanResult:
             "duration_lower_bound_s": self.duration_lower_bound_s, "duration_ratio": self.duration_ratio,
             "goal_distance_m": self.goal_distance,
             "optimization": dict(self.optimization),
+            "anytime": self.anytime.as_dict() if self.anytime is not None else None,
             **self.problem.metadata(),
         }
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import logging
+import math
 import os
 import time
 from dataclasses import replace
@@ -22,6 +23,8 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import util as ou
 
+from ompl_slip.anytime import (STOP_FIRST, STOP_NO_IMPROVER, STOP_NONE, STOP_UNREACHABLE, UNREACHABLE,
+                               UNREACHABLE_MESSAGE, AnytimeOptions, AnytimeRecord)
 from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.ompl.planning import interrupts, seeding
 from ompl_slip.ompl.planning.registry import PLANNERS, build_planner
@@ -35,12 +38,12 @@ from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.validation import check_time_limit
 
-__all__ = ["DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "PlanningOptions", "PositionGoal", "Problem", "Setup",
+__all__ = ["AnytimeOptions", "DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "PlanningOptions", "PositionGoal", "Problem", "Setup",
            "build_setup", "path_arrays", "plan", "solution_arrays", "planner_label", "run_isolated"]
 
 log = logging.getLogger(__name__)
 
-#: Default time limit of one solve (s).
+#: Default time limit of one plan (s): the budget of the anytime phases (:mod:`ompl_slip.anytime`).
 DEFAULT_TIME_LIMIT = 10.0
 
 
@@ -61,7 +64,9 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
          rover: Rover | None = None, slip_model: SlipModel | None = None, risk: RiskModel | None = None,
          time_limit: float = DEFAULT_TIME_LIMIT, goal_tolerance: float | None = None,
          seed: int | None = None, propagator: str | None = None, options: PlanningOptions | None = None,
-         isolate: bool | str = "auto", optimize: float = 0.0, uncertainty: Any = None) -> PlanResult:
+         isolate: bool | str = "auto", optimize: float = 0.0, uncertainty: Any = None,
+         first_solution: bool | None = None, anytime: AnytimeOptions | None = None,
+         incumbent: Sequence[np.ndarray] | None = None) -> PlanResult:
     """Plan a risk-constrained kinodynamic path for the rover over a terrain.
 
     ``plan(problem, planner=...)`` solves a :class:`~ompl_slip.problem.Problem`;
@@ -86,7 +91,9 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
     risk : RiskModel, optional
         Default: Table 3, alpha = 0.7.
     time_limit : float, s
-        Wall-clock budget of the solve (> 0).
+        Wall-clock budget of the plan (> 0): the lower bound, the planner's first solution,
+        then improvement until the budget is used or the path is within a tolerance of the bound
+        (:mod:`ompl_slip.anytime`). With ``first_solution=True``: the planner's time limit.
     goal_tolerance : float, m
         Radius of the goal disc (> 0; default :data:`~ompl_slip.problem.DEFAULT_GOAL_TOLERANCE`
         = 0.5 m, our choice: the paper gives none).
@@ -104,20 +111,31 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
     isolate : bool or "auto"
         Run the plan in a fresh worker process. "auto": only when needed for a seeded run.
     optimize : float, s
-        After an exact, verified solution, spend this many more seconds making the path faster
-        (:func:`ompl_slip.ompl.planning.optimizing.optimize_result`: re-timing at the largest safe speed,
-        then seeded shortcuts with the steering function); the optimised path is verified like
-        the planned one, or the planned path is kept. 0 (default): the planner's path as it is.
-        Needs ``propagator="ideal"``. ``result.optimization`` reports the durations.
+        The former explicit split (kept working): the planner gets ``time_limit`` for its first
+        solution, then the improvement phase gets exactly this many more seconds. 0 (default):
+        one budget, ``time_limit``, split by the anytime phases. Needs ``propagator="ideal"``.
+        ``result.optimization`` reports the optimiser's durations.
     uncertainty : InputUncertainty, optional
         Declared errors of the slope, heading, mass and wheel speed: the check takes the CVaR
         over them (:mod:`ompl_slip.uncertainty`). Default: exact inputs.
+    first_solution : bool, optional
+        True: the paper's Algorithm 1, the planner's first exact solution as it is, no
+        improvement (shorthand for ``anytime=AnytimeOptions(first_solution=True)``). Default:
+        ``anytime``'s (False: the budget buys the best path found within it).
+    anytime : AnytimeOptions, optional
+        How the budget is spent: the early stop's tolerance to the bound (default 5 %), the
+        seed search's share, the optimiser's settings (:class:`ompl_slip.anytime.AnytimeOptions`).
+    incumbent : (states, controls, durations), optional
+        A path from the start to the goal to improve on (e.g. the rest of a previous plan): a
+        candidate of the improvement phase when the step check still accepts it.
 
     Returns
     -------
     PlanResult
         ``solved`` is True only for an exact solution that passed :meth:`PlanResult.verify`.
-        No solution within the time limit is a result whose status says so, not an error.
+        No solution within the time limit is a result whose status says so, not an error; nor is
+        an unreachable goal (status :data:`ompl_slip.anytime.UNREACHABLE`, returned at once).
+        ``result.anytime`` records what the budget bought (:class:`~ompl_slip.anytime.AnytimeRecord`).
 
     Raises
     ------
@@ -136,11 +154,21 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
     if optimize > 0.0 and problem.propagator != "ideal":
         raise ParameterError("optimize needs propagator='ideal' (a slip-aware path's arcs change with its "
                              f"speed), got propagator={problem.propagator!r}")
+    anytime = anytime if anytime is not None else AnytimeOptions()
+    if not isinstance(anytime, AnytimeOptions):
+        raise ParameterError(f"anytime must be an AnytimeOptions, got {type(anytime).__name__}")
+    if first_solution is not None:
+        if not isinstance(first_solution, bool):
+            raise ParameterError(f"first_solution must be True or False, got {first_solution!r}")
+        anytime = replace(anytime, first_solution=first_solution)
+    if anytime.first_solution and optimize > 0.0:
+        raise ParameterError("first_solution=True keeps the planner's first path: it cannot take optimize > 0")
     if isinstance(planner, str) and planner not in PLANNERS:
         raise unknown_name("planner", planner, tuple(PLANNERS))
     if isolate not in (True, False, "auto"):
         raise ParameterError(f"isolate must be True, False or 'auto', got {isolate!r}")
-    args = dict(problem=problem, planner=planner, time_limit=time_limit, seed=seed, optimize=optimize)
+    args = dict(problem=problem, planner=planner, time_limit=time_limit, seed=seed, optimize=optimize,
+                anytime=anytime, incumbent=incumbent)
     if isolate == "auto":
         isolate = seed is not None and _draws_ompl_rng(planner) and not seeding.fresh()
     if isolate:
@@ -169,7 +197,8 @@ def _draws_ompl_rng(planner: Any) -> bool:
 
 def _worker(args: dict) -> PlanResult:
     return plan(args["problem"], planner=args["planner"], time_limit=args["time_limit"], seed=args["seed"],
-                isolate=False, optimize=args.get("optimize", 0.0))
+                isolate=False, optimize=args.get("optimize", 0.0), anytime=args.get("anytime"),
+                incumbent=args.get("incumbent"))
 
 
 def run_isolated(args: dict) -> PlanResult:
@@ -184,7 +213,23 @@ def run_isolated(args: dict) -> PlanResult:
 
 
 def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None,
-               optimize: float = 0.0) -> PlanResult:
+               optimize: float = 0.0, anytime: AnytimeOptions | None = None,
+               incumbent: Sequence[np.ndarray] | None = None) -> PlanResult:
+    anytime = anytime if anytime is not None else AnytimeOptions()
+    t_call = time.perf_counter()
+    budget = time_limit + optimize
+    bound = problem.lower_bound(cached_only=True)
+    if bound is None:
+        bound = problem.lower_bound()
+    bound_time = time.perf_counter() - t_call
+    record = AnytimeRecord(budget_s=budget, bound_s=bound.seconds, bound_time_s=bound_time,
+                           tolerance=anytime.tolerance)
+    if bound.seconds == math.inf:       # no chain of traversable cells reaches the goal: say so at once
+        record = replace(record, stop_reason=STOP_UNREACHABLE, elapsed_s=bound_time)
+        return PlanResult(problem=problem, status=UNREACHABLE, solved=False, planner=planner_label(planner),
+                          planner_ran="none", implementation="none", solve_time=0.0, states=np.empty((0, 3)),
+                          controls=np.empty((0, 2)), durations=np.empty(0), seed=seed,
+                          message=UNREACHABLE_MESSAGE, lower_bound_s=math.inf, anytime=record)
     # seed OMPL's generator before any OMPL object that may draw a seed from it exists
     if seed is not None and _draws_ompl_rng(planner) and not seeding.seed_ompl(seed):
         log.warning("OMPL's generator was used before in this process: seed %s is not reproducible "
@@ -198,8 +243,11 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
     ss.setPlanner(pl)
     ss.setup()
 
+    # Algorithm 1 and the explicit split give the planner the whole time limit; the anytime
+    # default gives it what the bound left of the one budget
+    solve_limit = time_limit if (anytime.first_solution or optimize > 0.0) else time_limit - bound_time
     t0 = time.perf_counter()
-    status = interrupts.solve(ss, time_limit)   # Ctrl-C stops the planner, then raises
+    status = interrupts.solve(ss, max(solve_limit, 1e-3))   # Ctrl-C stops the planner, then raises
     solve_time = time.perf_counter() - t0
     pdef = ss.getProblemDefinition()
     exact = bool(pdef.hasExactSolution())
@@ -214,38 +262,59 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
         states, controls, durations = solution_arrays(setup, ss.getSolutionPath())
     planner_ran = pl.getName()
     del pl, ss, pdef, status
-    if not (exact and optimize > 0.0):
-        del setup
 
     result = PlanResult(
         problem=problem, status=status_name, solved=False, planner=planner_label(planner),
         planner_ran=planner_ran, implementation=implementation, solve_time=solve_time,
-        states=states, controls=controls, durations=durations, seed=seed)
+        states=states, controls=controls, durations=durations, seed=seed, lower_bound_s=bound.seconds)
+    elapsed = time.perf_counter() - t_call
     if not exact:
-        return replace(result, message=f"no exact solution within {time_limit:g} s")
+        del setup
+        return replace(result, message=f"no exact solution within {time_limit:g} s",
+                       anytime=replace(record, stop_reason=STOP_NONE, elapsed_s=elapsed))
     goal_distance, goal_tolerance = result.goal_distance, problem.goal_tolerance
     if goal_distance > goal_tolerance * (1.0 + 1e-9):
+        del setup
         log.error("%s reported an exact solution %.3f m from the goal (tolerance %.3f m)",
                   planner_ran, goal_distance, goal_tolerance)
         return replace(result, status="Exact solution (goal check failed)",
-                       message=f"the path ends {goal_distance:.3f} m from the goal")
+                       message=f"the path ends {goal_distance:.3f} m from the goal",
+                       anytime=replace(record, stop_reason=STOP_NONE, elapsed_s=elapsed))
     ver = result.verify()
     if not ver.passed:
+        del setup
         log.error("%s: exact solution failed re-simulation: max rho_s %.4f, max rho_beta %.4f, "
                   "%d samples off the model's domain", planner_ran, ver.max_rho_s, ver.max_rho_beta,
                   ver.off_domain_samples)
         return replace(result, status="Exact solution (failed verification)",
                        message=f"re-simulation found max rho_s {ver.max_rho_s:.4f}, "
-                               f"max rho_beta {ver.max_rho_beta:.4f}")
+                               f"max rho_beta {ver.max_rho_beta:.4f}",
+                       anytime=replace(record, stop_reason=STOP_NONE, elapsed_s=time.perf_counter() - t_call))
     result = replace(result, solved=True)
-    if optimize > 0.0:
-        from ompl_slip.ompl.planning.optimizing import optimize_result
-
-        result, stats = optimize_result(result, optimize, seed=seed, setup=setup)
+    t_first = time.perf_counter() - t_call
+    record = replace(record, time_to_first_s=t_first, first_duration_s=result.duration,
+                     final_duration_s=result.duration, history=((t_first, result.duration),))
+    if anytime.first_solution:
         del setup
-        if stats is not None:
-            result = replace(result, optimization=stats.as_dict())
-    return result
+        return replace(result, anytime=replace(record, stop_reason=STOP_FIRST, elapsed_s=t_first))
+    if problem.propagator != "ideal":
+        del setup
+        log.info("anytime: the slip propagator's arcs change with speed; the planner's path is kept")
+        return replace(result, anytime=replace(record, stop_reason=STOP_NO_IMPROVER, elapsed_s=t_first))
+    from ompl_slip.ompl.planning.anytime import improve
+
+    deadline = (time.perf_counter() + optimize) if optimize > 0.0 else t_call + time_limit
+    before = result.duration
+    improved, done = improve(result, setup, bound, deadline=deadline, t_call=t_call, options=anytime,
+                             seed=seed, incumbent=incumbent)
+    del setup
+    elapsed = time.perf_counter() - t_call
+    attempts = done.pop("attempts")
+    record = replace(record, final_duration_s=improved.duration, elapsed_s=elapsed, **done)
+    optimization = {"duration_before_s": before, "duration_retimed_s": done["candidates"][0][1],
+                    "duration_after_s": improved.duration, "attempts": attempts,
+                    "accepted": record.improvements, "time_s": elapsed - t_first}
+    return replace(improved, anytime=record, optimization=optimization)
 
 
 def planner_label(planner: str | Callable[[Any], Any]) -> str:

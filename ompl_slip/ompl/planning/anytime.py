@@ -1,0 +1,142 @@
+"""The improvement phase of an anytime plan (:mod:`ompl_slip.anytime`), wired to the checker.
+
+:func:`improve` takes the planner's first exact, verified solution and what is left of the
+budget: it builds the candidates (the planner's path re-timed, the lower bound's route joined by
+the steering function under the checker's step check, an incumbent path given by the caller),
+runs the path optimiser on the fastest with the bound's cost-to-go as its guide and
+``(1 + tolerance) x bound`` as its target, and re-checks the outcome with
+:meth:`PlanResult.verify`: the improved result is returned only when it passes and ends in the
+goal disc; otherwise the best verified candidate, in the end the planner's own path.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import replace
+from typing import Any, Sequence
+
+import numpy as np
+
+from ompl_slip.anytime import (STOP_BUDGET, STOP_TOLERANCE, AnytimeOptions, bound_waypoints, seed_path)
+from ompl_slip.ompl.checker.stepper import step_check
+from ompl_slip.optimize import _replay, _split, optimize_path, retime
+from ompl_slip.plan_result import PlanResult
+from ompl_slip.steering import Driven, connect, heading_speed_cap
+
+__all__ = ["improve"]
+
+log = logging.getLogger(__name__)
+
+
+def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_call: float,
+            options: AnytimeOptions, seed: int | None = None,
+            incumbent: Sequence[np.ndarray] | None = None) -> tuple[PlanResult, dict[str, Any]]:
+    """Make a solved plan faster until ``deadline`` (module docstring).
+
+    Parameters
+    ----------
+    result : PlanResult
+        Solved (exact and verified), ideal propagator.
+    setup : planning.Setup
+        The OMPL problem it was planned on (its checker makes the step check).
+    bound : LowerBound
+        The problem's lower bound (finite).
+    deadline, t_call : float, s
+        ``time.perf_counter()`` values: when the budget ends, and when the plan began (the
+        record's times count from it).
+    options : AnytimeOptions
+    seed : int, optional
+        Seed of the optimiser's random choices.
+    incumbent : (states, controls, durations), optional
+        A path to improve on (a previous plan's remainder): a candidate when the step check
+        still accepts it from the start and it ends in the goal disc.
+
+    Returns
+    -------
+    result : PlanResult
+        The best verified result (``result`` itself when nothing faster passed).
+    record : dict
+        ``candidates``, ``improvements``, ``history`` (from ``t_call``) and ``stop_reason`` of
+        :class:`ompl_slip.anytime.AnytimeRecord`, and the optimiser's shortcut ``attempts``.
+    """
+    problem = result.problem
+    rover, h, tol = problem.rover, problem.step_size, problem.goal_tolerance
+    gx, gy = problem.goal
+    budget = max(0.0, deadline - t_call)
+    settings = options.optimizer
+    cap = heading_speed_cap(problem.terrain, rover, problem.slip_model, problem.risk)
+    step = step_check(setup.si, setup.checker)
+    now = time.perf_counter
+
+    def in_goal(d: Driven) -> bool:
+        return math.hypot(d.states[-1][0] - gx, d.states[-1][1] - gy) <= tol * (1.0 - 1e-9)
+
+    def leg(q0, q1) -> Driven | None:
+        return connect(q0, q1, rover=rover, step_size=h, step=step, cap=cap, settings=settings.drive,
+                       candidates=settings.candidates)
+
+    history = [(now() - t_call, result.duration)]
+    candidates: list[tuple[str, Driven]] = []
+    re = retime(result.states, result.controls, result.durations, rover=rover, step_size=h, step=step, cap=cap,
+                settings=settings.drive)
+    if re is not None and in_goal(re) and re.duration < result.duration:
+        candidates.append(("planner", re))
+    else:
+        candidates.append(("planner", Driven(result.states, result.controls, result.durations)))
+    if incumbent is not None:
+        states, controls, durations = (np.asarray(a, float) for a in incumbent)
+        c, d = _split(controls.reshape(-1, 2), durations.reshape(-1), h)
+        st = _replay(problem.start, c, d, step) if len(d) else None
+        if st is not None and in_goal(Driven(st, c, d)):
+            candidates.append(("incumbent", Driven(st, c, d)))
+        else:
+            log.info("anytime: the incumbent is no longer accepted from the start; not a candidate")
+    if options.seed_share > 0.0:
+        wps = bound_waypoints(bound.field, problem.terrain.origin, problem.terrain.cell_size, problem.start,
+                              problem.goal, tol, options.waypoint_spacing)
+        seed_end = min(deadline, now() + options.seed_share * budget)
+        s = seed_path(problem.start, wps, leg, deadline=lambda: now() > seed_end) if wps is not None else None
+        if s is not None and in_goal(s):
+            candidates.append(("bound seed", s))
+        else:
+            log.info("anytime: no seed along the bound's route within its share of the budget")
+    best_name, best = min(candidates, key=lambda c: c[1].duration)
+    history.append((now() - t_call, min(result.duration, best.duration)))
+    target = (1.0 + options.tolerance) * bound.seconds
+    t_opt = now()
+    path, stats = optimize_path(best.states, best.controls, best.durations, rover=rover, step_size=h, step=step,
+                                cap=cap, goal=problem.goal, goal_tolerance=tol, budget=max(0.0, deadline - t_opt),
+                                seed=seed, settings=settings, cost_to_go=bound.cost_to_go, target=target)
+    history.extend((t_opt - t_call + t, d) for t, d in stats.history)
+    del step, setup
+    record = dict(candidates=tuple((n, float(c.duration)) for n, c in candidates), improvements=stats.accepted,
+                  attempts=stats.attempts)
+    tried = [path] if path is not None else []
+    tried += [c for n, c in sorted(candidates, key=lambda c: c[1].duration)]
+    for path in tried:
+        if not path.duration < result.duration:
+            break
+        candidate = replace(result, states=path.states, controls=path.controls, durations=path.durations)
+        ver = candidate.verify()
+        if ver.passed and candidate.goal_distance <= tol * (1.0 + 1e-9):
+            best_duration = candidate.duration
+            stop = STOP_TOLERANCE if best_duration <= target else STOP_BUDGET
+            history = _running_min(history, best_duration)
+            return candidate, dict(record, history=tuple(history), stop_reason=stop)
+        log.error("anytime: an improved path failed re-simulation (max rho_s %.4f, max rho_beta %.4f, goal "
+                  "distance %.3f m); trying the next", ver.max_rho_s, ver.max_rho_beta, candidate.goal_distance)
+    stop = STOP_TOLERANCE if result.duration <= target else STOP_BUDGET
+    return result, dict(record, improvements=0, history=tuple(_running_min(history[:1], result.duration)),
+                        stop_reason=stop)
+
+
+def _running_min(history: list[tuple[float, float]], final: float) -> list[tuple[float, float]]:
+    """The best duration over time (points where it fell), ending at the returned ``final``."""
+    out: list[tuple[float, float]] = []
+    for t, d in history:
+        d = max(d, final)
+        if not out or d < out[-1][1] - 1e-12:
+            out.append((float(t), float(d)))
+    return out
