@@ -6,6 +6,8 @@ up the slope (+y), to (10, 17) over a 15 deg ramp (here y = 6..14 m), and show t
 - **Fig. 11**: the risk level alpha in {0.5, 0.7, 0.9, 0.95} (both risks), mass 50 kg;
 - **Fig. 12**: the total mass in {20, 40, 60, 80} kg, alpha = 0.7.
 
+Every run is the paper's Algorithm 1 (RRT's first solution: ``run_sweep(..., first_solution=True)``;
+the package's default spends the time limit improving the path, see ``--optimize``).
 This script runs every case ``--runs`` times (seeds ``--seed`` + 0, 1, ...) on the campaign
 engine (:mod:`ompl_slip.sweep` over :mod:`ompl_slip.campaign`: a Dask LocalCluster of two workers
 when Dask is installed, ``--scheduler`` for an existing cluster, else two local threads; every run
@@ -356,7 +358,7 @@ def main(argv: "list[str] | None" = None) -> int:
               f"({scenario.goal[0]:g}, {scenario.goal[1]:g}), {args.planner}, {args.runs} run(s) per "
               f"case (seeds {args.seed}..{args.seed + args.runs - 1}), {args.time:g} s limit, "
               f"{args.propagator} propagator", flush=True)
-        result = run_sweep(fig11 + fig12, SCENARIO, runs=args.runs, base_seed=args.seed,
+        result = run_sweep(fig11 + fig12, SCENARIO, runs=args.runs, base_seed=args.seed, first_solution=True,
                            terrain=terrain, workers=args.workers, scheduler=args.scheduler,
                            progress=progress_printer(args.runs), output=args.out / "runs.csv")
     except KeyboardInterrupt:

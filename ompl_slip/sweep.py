@@ -136,7 +136,8 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
               options: Any = None, workers: int | None = None, dt: float = DEFAULT_DT,
               progress: Callable[[SweepProgress], None] | None = None, executor: Any = "auto",
               scheduler: str | None = None, timeout_margin: float = DEFAULT_TIMEOUT_MARGIN,
-              output: str | os.PathLike[str] | None = None, uncertainty: Any = None) -> SweepResult:
+              output: str | os.PathLike[str] | None = None, uncertainty: Any = None,
+              first_solution: bool = False) -> SweepResult:
     """Run every case ``runs`` times and summarise each case.
 
     Parameters
@@ -185,6 +186,9 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
     uncertainty : InputUncertainty, optional
         Declared input errors (scalar sigmas) of every case that gives none
         (:mod:`ompl_slip.uncertainty`): the runs plan and verify under them.
+    first_solution : bool
+        The paper's Algorithm 1 in every run (``plan(first_solution=True)``); default False:
+        each run's time limit buys the best path found within it.
 
     Returns
     -------
@@ -208,7 +212,8 @@ def run_sweep(cases: Sequence[Case], scenario: str | None = "slope15", *, runs: 
     cases = check_cases(cases)          # before the terrain is built (slope15: a few seconds)
     site = _site(scenario, terrain, start, goal, goal_tolerance)
     campaign = Campaign(sites=(site,), cases=cases, seeds=tuple(range(base_seed, base_seed + runs)), dt=dt,
-                        timeout_margin=timeout_margin, name=f"sweep on {site.name}", uncertainty=uncertainty)
+                        timeout_margin=timeout_margin, name=f"sweep on {site.name}", uncertainty=uncertainty,
+                        first_solution=first_solution)
     log.info("sweep on %s: %d cases x %d runs", site.name, len(cases), runs)
     by_case = {i: c for i, (_, c) in enumerate(campaign.site_cases())}
 

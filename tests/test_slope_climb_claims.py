@@ -48,7 +48,7 @@ CASES = (Case("α = 0.5", alpha=0.5, mass=50.0), Case("α = 0.95", alpha=0.95, m
 
 @pytest.fixture(scope="module")
 def sweep(slope15):
-    return run_sweep(CASES, "slope15", runs=SEEDS, base_seed=0, terrain=slope15)
+    return run_sweep(CASES, "slope15", runs=SEEDS, base_seed=0, terrain=slope15, first_solution=True)
 
 
 @pytest.fixture(scope="module")

@@ -104,7 +104,7 @@ def execute(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOutco
     row: dict[str, Any] = {**run.parameters(), "started_utc": started, "fresh_rng": fresh, **_where()}
     try:
         result = plan(run.problem(terrain), planner=run.planner, time_limit=run.time_limit, seed=run.seed,
-                      isolate=False, optimize=run.optimize)
+                      isolate=False, optimize=run.optimize, first_solution=run.first_solution)
     except OmplSlipError as exc:
         row.update(status=ERROR, solved=False, message=str(exc), finished_utc=_now(),
                    wall_time_s=time.perf_counter() - t0, cpu_time_s=time.process_time() - c0)
@@ -119,6 +119,10 @@ def execute(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOutco
                    retimed_duration_s=opt.get("duration_retimed_s"),
                    shortcut_attempts=opt.get("attempts"), shortcuts_accepted=opt.get("accepted"),
                    optimize_time_s=opt.get("time_s"))
+    rec = result.anytime
+    if rec is not None:   # what the budget bought (ompl_slip.anytime)
+        row.update(time_to_first_s=rec.time_to_first_s, first_duration_s=rec.first_duration_s,
+                   improvements=rec.improvements, stop_reason=rec.stop_reason)
     traj = metrics = None
     if len(result.states):
         ver = result.verify(run.dt)

@@ -63,7 +63,8 @@ DEFAULT_TIMEOUT_MARGIN = 60.0
 #: Sampling step of the re-simulated trajectories (s), as PlanResult's default.
 DEFAULT_DT = 0.05
 CAMPAIGN_KEYS = ("name", "scenarios", "terrains", "masses", "alphas", "planners", "propagators",
-                 "cases", "seeds", "time_limit", "optimize", "timeout_margin", "dt", "uncertainty")
+                 "cases", "seeds", "time_limit", "optimize", "first_solution", "timeout_margin", "dt",
+                 "uncertainty")
 CASE_KEYS = ("label", "mass", "alpha", "planner", "propagator", "time_limit", "uncertainty")
 #: Keys of a campaign file's ``uncertainty`` (as ``InputUncertainty.as_dict`` writes them) -> field.
 UNCERTAINTY_KEYS = {"slope_deg": "slope", "heading_deg": "heading", "mass_kg": "mass", "speed_relative": "speed"}
@@ -292,7 +293,9 @@ class RunSpec:
         Wall-clock limit of the whole run in its process (time limit + optimisation + margin).
     optimize : float, s
         Seconds of path optimisation after a verified solution (``plan(optimize=...)``; 0: the
-        planner's path).
+        one budget ``time_limit``, spent by the anytime phases).
+    first_solution : bool
+        The paper's Algorithm 1: the planner's first solution as it is (``plan(first_solution=True)``).
     """
 
     case: str
@@ -315,11 +318,13 @@ class RunSpec:
     timeout: float = DEFAULT_TIME_LIMIT + DEFAULT_TIMEOUT_MARGIN
     optimize: float = 0.0
     uncertainty: Any = None
+    first_solution: bool = False
 
     @classmethod
     def from_problem(cls, problem, *, case: str, case_index: int, run: int, site: str, planner: str,
                      time_limit: float, seed: int, dt: float = DEFAULT_DT,
-                     timeout: float | None = None, optimize: float = 0.0) -> "RunSpec":
+                     timeout: float | None = None, optimize: float = 0.0,
+                     first_solution: bool = False) -> "RunSpec":
         """The run of ``problem`` (a :class:`~ompl_slip.problem.Problem`): its start, goal, goal
         tolerance, rover, models, motion model, options and input errors (scalar sigmas), without
         its terrain (shipped apart)."""
@@ -329,7 +334,8 @@ class RunSpec:
                    time_limit=time_limit, seed=seed, rover=problem.rover, risk=problem.risk,
                    slip_model=problem.slip_model, options=problem.options, dt=dt,
                    timeout=time_limit + optimize + DEFAULT_TIMEOUT_MARGIN if timeout is None else timeout,
-                   optimize=optimize, uncertainty=scalar_uncertainty(f"site {site!r}", problem.uncertainty))
+                   optimize=optimize, uncertainty=scalar_uncertainty(f"site {site!r}", problem.uncertainty),
+                   first_solution=first_solution)
 
     def problem(self, terrain: Terrain):
         """The :class:`~ompl_slip.problem.Problem` of this run on its site's ``terrain`` (the
@@ -343,7 +349,7 @@ class RunSpec:
     @property
     def run_id(self) -> str:
         """The run's identity in an output table (resuming skips the ids already there)."""
-        opt = f"/o{self.optimize:g}" if self.optimize > 0.0 else ""
+        opt = f"/o{self.optimize:g}" if self.optimize > 0.0 else ("/first" if self.first_solution else "")
         u = self.uncertainty
         errors = "" if u is None else "/u" + ",".join(f"{v:g}" for v in u.key())
         return (f"{self.site}/m{self.rover.mass:g}/a{self.risk.alpha:g}/{self.planner}/"
@@ -356,7 +362,8 @@ class RunSpec:
                 "start_yaw_rad": self.start[2], "goal_x_m": self.goal[0], "goal_y_m": self.goal[1],
                 "goal_tolerance_m": self.goal_tolerance, "mass_kg": self.rover.mass,
                 "alpha": self.risk.alpha, "planner": self.planner, "propagator": self.propagator,
-                "time_limit_s": self.time_limit, "optimize_s": self.optimize, "seed": self.seed,
+                "time_limit_s": self.time_limit, "optimize_s": self.optimize,
+                "first_solution": self.first_solution, "seed": self.seed,
                 "run": self.run, **sigma_columns(self.uncertainty)}
 
 
@@ -437,8 +444,12 @@ class Campaign:
     time_limit : float, s
         Budget of one solve (default :data:`DEFAULT_TIME_LIMIT`); a listed case may give its own.
     optimize : float, s
-        Seconds of path optimisation after each verified solution (default 0: the planner's
-        path); needs the ideal propagator, as ``plan(optimize=...)`` does.
+        The former explicit split: the planner's ``time_limit``, then this many seconds of
+        improvement (default 0: the one budget ``time_limit``, spent by the anytime phases of
+        :func:`ompl_slip.plan`); needs the ideal propagator, as ``plan(optimize=...)`` does.
+    first_solution : bool
+        The paper's Algorithm 1 in every run: the planner's first solution as it is (default
+        False: the budget buys the best path found within it).
     timeout_margin : float, s
         A run whose process is still going ``time_limit + optimize + timeout_margin`` after it
         started is killed and recorded as failed (default :data:`DEFAULT_TIMEOUT_MARGIN`).
@@ -462,6 +473,7 @@ class Campaign:
     name: str = "campaign"
     optimize: float = 0.0
     cases: tuple[Case, ...] = ()
+    first_solution: bool = False
     uncertainty: Any = None
 
     def __post_init__(self) -> None:
@@ -493,6 +505,10 @@ class Campaign:
         check_time_limit("time_limit", _number("time_limit", self.time_limit))
         check_time_limit("timeout_margin", _number("timeout_margin", self.timeout_margin), zero=True)
         check_time_limit("optimize", _number("optimize", self.optimize), zero=True)
+        if not isinstance(self.first_solution, bool):
+            raise ParameterError(f"first_solution must be true or false, got {_short(self.first_solution)}")
+        if self.first_solution and self.optimize > 0.0:
+            raise ParameterError("first_solution keeps the planner's first path: give it or optimize, not both")
         if self.optimize > 0.0 and self.propagators != ("ideal",):
             raise ParameterError(f"optimize needs propagators ['ideal'] (a slip-aware path's arcs change "
                                  f"with its speed), got {list(self.propagators)}")
@@ -566,7 +582,7 @@ class Campaign:
         return [RunSpec.from_problem(problem, case=case.label, case_index=i, run=k, site=site.name,
                                      planner=case.planner, time_limit=case.time_limit, seed=seed, dt=self.dt,
                                      timeout=case.time_limit + self.optimize + self.timeout_margin,
-                                     optimize=self.optimize)
+                                     optimize=self.optimize, first_solution=self.first_solution)
                 for k, seed in enumerate(self.seeds) for i, ((site, case), problem) in enumerate(zip(pairs, made))]
 
     def load_sites(self) -> dict[str, Any]:
@@ -757,7 +773,7 @@ def campaign_from_dict(doc: Mapping[str, Any], folder: str | os.PathLike[str] | 
             raise ParameterError(f"{where} {key}: expected a list, got {_short(entries)}")
         sites += [_site(e, f"{where} {key}[{i}]", base, kind) for i, e in enumerate(entries)]
     kw = {k: doc[k] for k in ("masses", "alphas", "planners", "propagators", "seeds", "time_limit",
-                               "optimize", "timeout_margin", "dt", "name") if k in doc}
+                               "optimize", "first_solution", "timeout_margin", "dt", "name") if k in doc}
     if "uncertainty" in doc:
         kw["uncertainty"] = _uncertainty(doc["uncertainty"], f"{where} uncertainty")
     if "cases" in doc:

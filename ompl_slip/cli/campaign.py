@@ -55,9 +55,10 @@ OVERRIDES = {
     "--planners": ("planners", _names, "A,B", "registry planner names (default RRT)"),
     "--propagators": ("propagators", _names, "ideal,slip", "motion models (default ideal)"),
     "--seeds": ("seeds", _seeds, "N|S,T,...", "a count N (seeds 0..N-1) or comma-separated seeds (default 3)"),
-    "--time": ("time_limit", _number, "S", "time limit of one run [s] (default 10)"),
-    "--optimize": ("optimize", _number, "S", "after each verified solution, spend S more seconds making the "
-                   "path faster (as plan --optimize; the rows hold the optimised path; default 0)"),
+    "--time": ("time_limit", _number, "S", "budget of one run [s] (default 10): the best path found within it, "
+               "as plan's"),
+    "--optimize": ("optimize", _number, "S", "the explicit split (as plan --optimize): the planner's --time, "
+                   "then S more seconds of improvement (default 0: one budget, --time)"),
     "--timeout-margin": ("timeout_margin", _number, "S", "kill a run still going this long after its time "
                          "limit (default 60)"),
 }
@@ -71,6 +72,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenarios", default=None, metavar="A,B", help="shipped scenarios (e.g. slope15,crater)")
     for flag, (_, read, metavar, text) in OVERRIDES.items():
         p.add_argument(flag, default=None, metavar=metavar, help=text, type=float if read is _number else str)
+    p.add_argument("--first-solution", action="store_true", default=None,
+                   help="the paper's Algorithm 1 in every run: the planner's first solution as it is")
     add_uncertainty_args(p, per_terrain=False)
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the embedded LocalCluster (default min(2, CPUs))")
@@ -123,6 +126,8 @@ def _campaign(args: argparse.Namespace):
         value = getattr(args, flag.lstrip("-").replace("-", "_"))
         if value is not None:
             overrides[key] = read(flag, value)
+    if args.first_solution:
+        overrides["first_solution"] = True
     sigmas = scalar_sigmas(args)
     if sigmas:                          # every case's errors (a listed case's own still wins)
         from ompl_slip.uncertainty import InputUncertainty
@@ -173,7 +178,8 @@ def run(args: argparse.Namespace) -> int:
     n = len(campaign.seeds) * campaign.n_cases
     print(f"{campaign.name}: {campaign.n_cases} case(s) x {len(campaign.seeds)} seed(s) "
           f"({seeds_text(campaign.seeds)}) = {n} runs, {'/'.join(f'{t:g}' for t in limits)} s limit"
-          + (f" + {campaign.optimize:g} s optimisation" if campaign.optimize > 0.0 else "")
+          + (f" + {campaign.optimize:g} s optimisation" if campaign.optimize > 0.0 else
+             " (first solution)" if campaign.first_solution else " (anytime)")
           + ("" if campaign.uncertainty is None else
              "; input errors " + ", ".join(f"{k} {v:g}" for k, v in campaign.uncertainty.as_dict().items() if v)),
           flush=True)

@@ -1,10 +1,13 @@
-"""``ompl-slip plan``: plan a risk-constrained path for the rover over a terrain (the paper's Algorithm 1 by default).
+"""``ompl-slip plan``: plan a risk-constrained path for the rover over a terrain, the best found within --time.
 
-Plan with a registry planner (default RRT) under the slip-risk constraints rho(R_s) < 1 and
-rho(R_beta) < 1 from a start pose to a goal position; print the status, the planner that ran, solve
-time, path duration, the path's max risks and its independent re-simulation; --output writes the
-plan as JSON or CSV, --plot draws the path over the terrain with velocity and risks. Exit 0 when an
-exact, verified solution was found, 1 when not, 2 on bad input.
+Plan with a registry planner (default RRT, the paper's Algorithm 1) under the slip-risk constraints
+rho(R_s) < 1 and rho(R_beta) < 1 from a start pose to a goal position, then spend the rest of the
+time limit improving the path (anytime: a seed along the lower bound's route, the path optimiser),
+stopping early within --bound-tolerance of the certified lower bound; --first-solution keeps RRT's
+first path as it is. Print the status, the planner that ran, what the budget bought, path
+duration, the path's max risks and its independent re-simulation; --output writes the plan as JSON
+or CSV, --plot draws the path over the terrain with velocity and risks. Exit 0 when an exact,
+verified solution was found, 1 when not (or when the goal is unreachable: said at once), 2 on bad input.
 """
 
 from __future__ import annotations
@@ -29,11 +32,17 @@ def configure(p: argparse.ArgumentParser) -> None:
     add_uncertainty_args(p)
     add_planner_arg(p)
     p.add_argument("--time", type=float, default=None, metavar="S",
-                   help="time limit of the solve [s] (default 10)")
+                   help="budget of the plan [s] (default 10): the lower bound, a first solution, then "
+                        "improvement until the budget is used or the path is within --bound-tolerance "
+                        "of the bound")
+    p.add_argument("--first-solution", action="store_true",
+                   help="the paper's Algorithm 1: the planner's first solution as it is, no improvement")
+    p.add_argument("--bound-tolerance", type=float, default=None, metavar="F",
+                   help="stop improving once the path is at most (1 + F) x the certified lower bound "
+                        "(default 0.05; 0: use the whole budget)")
     p.add_argument("--optimize", type=float, default=0.0, metavar="S",
-                   help="after a verified solution, spend S more seconds making the path faster "
-                        "(re-timing at the largest safe speed, shortcuts with the steering function); "
-                        "the result is verified again (default 0: the planner's path)")
+                   help="the explicit split: the planner gets --time for its first solution, then S "
+                        "more seconds of improvement (default 0: one budget, --time, split by the plan)")
     p.add_argument("--seed", type=int, default=None, metavar="N",
                    help="seed: the same seed and inputs give the same path")
     add_output_args(p, output=("PATH.json|.csv|.geojson",
@@ -58,6 +67,12 @@ def _check_plan_args(args: argparse.Namespace) -> None:
     if args.time is not None:
         check_time_limit("--time", args.time)
     check_time_limit("--optimize", args.optimize, zero=True)
+    if args.first_solution and args.optimize > 0.0:
+        raise ParameterError("--first-solution keeps the planner's first path: give it or --optimize, not both")
+    if args.bound_tolerance is not None:
+        from ompl_slip.validation import check_nonnegative
+
+        check_nonnegative("--bound-tolerance", args.bound_tolerance)
     if args.optimize > 0.0 and args.propagator != "ideal":
         raise ParameterError("--optimize needs --propagator ideal (a slip-aware path's arcs change with its speed)")
     if args.seed is not None:
@@ -77,17 +92,22 @@ def run(args: argparse.Namespace) -> int:
 
         raise ParameterError(f"--output {args.output}: GeoJSON needs a georeferenced terrain (a DEM with a CRS); "
                              f"{terrain.source} has none: write .json or .csv")
-    if args.optimize > 0.0 or problem.uncertainty is not None:
-        # the report needs the bound anyway: computed first, it also aims the optimiser, and under
-        # declared input errors it says at once when they leave no safe path at all
-        bound = problem.lower_bound()
-        if bound.seconds == math.inf:
-            print(f"{PROG}: no safe path from the start to the goal exists under these models"
-                  f"{' and input errors' if problem.uncertainty is not None else ''} (the lower bound is "
-                  f"infinite: no cell path the rover may drive reaches the goal); nothing planned or written",
-                  file=sys.stderr)
-            return 1
-    result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed, optimize=args.optimize)
+    # the report needs the bound anyway: computed first (it aims the improvement too), it says at
+    # once when no chain of traversable cells reaches the goal, and no budget is spent
+    bound = problem.lower_bound()
+    if bound.seconds == math.inf:
+        from ompl_slip.anytime import UNREACHABLE_MESSAGE
+
+        errors = " under these input errors" if problem.uncertainty is not None else ""
+        print(f"{PROG}: {UNREACHABLE_MESSAGE}{errors} (the certified lower bound is infinite); nothing planned "
+              f"or written", file=sys.stderr)
+        return 1
+    from ompl_slip.anytime import AnytimeOptions
+
+    anytime = AnytimeOptions(first_solution=args.first_solution,
+                             **({} if args.bound_tolerance is None else {"tolerance": args.bound_tolerance}))
+    result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed, optimize=args.optimize,
+                  anytime=anytime)
     has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
     ver = result.verify() if has_path else None
     warnings: list[str] = []
@@ -128,11 +148,13 @@ def run(args: argparse.Namespace) -> int:
                                                if terrain.georef.reprojected else ""))
         print(f"start ({start[0]:g}, {start[1]:g}, {math.degrees(start[2]):g} deg), goal ({goal[0]:g}, "
               f"{goal[1]:g}) within {problem.goal_tolerance:g} m; alpha {risk.alpha:g}, mass {rover.mass:g} kg, "
-              f"{args.propagator} propagator, {time_limit:g} s limit{seed}")
+              f"{args.propagator} propagator, {_budget_text(time_limit, args.optimize, anytime)}{seed}")
         print(f"status            : {result.status}" + (f" ({result.message})" if result.message else ""))
         print(f"planner ran       : {result.planner_ran} ({result.implementation})")
         print(f"solve time        : {result.solve_time:.3f} s")
-        if result.optimization:
+        if result.anytime is not None and result.anytime.time_to_first_s is not None:
+            print(f"budget bought     : {result.anytime.summary()}")
+        if result.optimization and args.optimize > 0.0:
             o = result.optimization
             print(f"optimised         : {o['duration_before_s']:.1f} s planned -> {o['duration_retimed_s']:.1f} s "
                   f"re-timed -> {o['duration_after_s']:.1f} s ({o['accepted']} of {o['attempts']} shortcuts "
@@ -144,7 +166,9 @@ def run(args: argparse.Namespace) -> int:
                   f"{result.duration_lower_bound_s:.1f} s: ompl_slip.lower_bound)")
             print(f"max risks         : rho(R_s) {ver.max_rho_s:.4f}, rho(R_beta) {ver.max_rho_beta:.4f} "
                   f"(threshold 1)")
-            print(f"verification      : {'passed' if ver.passed else 'FAILED'} (re-simulated, {ver.samples} "
+            verdict = ("passed" if result.solved else "not a solution (the path does not reach the goal; its "
+                       "samples are safe)") if ver.passed else "FAILED"
+            print(f"verification      : {verdict} (re-simulated, {ver.samples} "
                   f"samples every {ver.dt:g} s or finer; {ver.off_domain_samples} off the model's domain; "
                   f"segment ends within {ver.max_state_error:.1e} m of the planner's states)")
         else:
@@ -154,6 +178,15 @@ def run(args: argparse.Namespace) -> int:
     for w in warnings:
         print(f"{PROG}: warning: {w}", file=sys.stderr)
     return 0 if result.solved else 1
+
+
+def _budget_text(time_limit: float, optimize: float, anytime) -> str:
+    """How the header names the budget."""
+    if anytime.first_solution:
+        return f"{time_limit:g} s limit, first solution (Algorithm 1)"
+    if optimize > 0.0:
+        return f"{time_limit:g} s limit + {optimize:g} s improvement"
+    return f"{time_limit:g} s budget (anytime, stops within {anytime.tolerance:.0%} of the bound)"
 
 
 COMMAND = Command.of(__doc__, configure, run)
