@@ -21,7 +21,7 @@ def spec(tmp_path):
     np.save(tmp_path / "plane.npy", np.tile(math.tan(math.radians(8.0)) * y[:, None], (1, 32)))
     doc = {"name": "tiny", "terrains": [{"name": "plane", "file": "plane.npy", "cell_size": 0.25,
                                          "start": [4, 1, 90], "goal": [4, 7]}],
-           "seeds": 1, "time_limit": 5}
+           "seeds": 1, "time_limit": 5, "first_solution": True}
     path = tmp_path / "c.json"
     path.write_text(json.dumps(doc))
     return path
@@ -81,7 +81,7 @@ def _spec_with(tmp_path, **site) -> str:
     entry = {"name": "plane", "file": "plane.npy", "cell_size": 0.25, "start": [4, 1, 90], "goal": [4, 7]}
     entry.update(site)
     path = tmp_path / "c.json"
-    path.write_text(json.dumps({"terrains": [entry], "seeds": 1, "time_limit": 5}))
+    path.write_text(json.dumps({"terrains": [entry], "seeds": 1, "time_limit": 5, "first_solution": True}))
     return str(path)
 
 
@@ -177,7 +177,7 @@ def test_a_spec_that_lists_its_cases(tmp_path, cli, usage_error):
     spec = tmp_path / "c.json"
     spec.write_text(json.dumps({"terrains": [{"name": "plane", "file": "plane.npy", "cell_size": 0.25,
                                               "start": [4, 1, 90], "goal": [4, 7]}], "seeds": 1,
-                                "cases": [{"label": "light", "mass": 20, "time_limit": 4},
+                                "first_solution": True, "cases": [{"label": "light", "mass": 20, "time_limit": 4},
                                           {"label": "heavy", "mass": 80, "time_limit": 6}]}))
     out = tmp_path / "runs.csv"
     code, stdout, err = cli(["campaign", str(spec), "-o", str(out), "--executor", "local", "--no-progress"])

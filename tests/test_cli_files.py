@@ -69,7 +69,8 @@ def _error(capsys, argv, message: str) -> None:
 
 
 def _plan(terrain: Path, *extra: str) -> list[str]:
-    return ["plan", "--terrain", str(terrain), "--start", *START, "--goal", *GOAL, "--time", "5", *extra]
+    return ["plan", "--terrain", str(terrain), "--start", *START, "--goal", *GOAL, "--time", "5", "--first-solution",
+            *extra]
 
 
 # -- validated before any work, old files untouched (13.2) ---------------------------------------
@@ -198,12 +199,13 @@ def test_full_disk_keeps_the_old_output(tmp_path, plane_ply, name, extra):
 
 # -- Ctrl-C (13.6) ------------------------------------------------------------------------------
 
-def test_ctrl_c_is_one_line_and_exit_130(tmp_path, wall_npy):
-    """SIGINT while RRT searches a problem with no solution (the 60 s limit is never reached)."""
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path, plane_ply):
+    """SIGINT while a plan spends its 60 s budget (RRT's first solution comes in well under a
+    second, then the improvement phase runs; --bound-tolerance 0: no early stop)."""
     out = _old(tmp_path / "plan.json")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "ompl_slip.cli", "-v", "plan", "--terrain", str(wall_npy), "--cell-size",
-         "0.25", "--start", "5", "2", "90", "--goal", "5", "8", "--time", "60", "--output", str(out)],
+        [sys.executable, "-m", "ompl_slip.cli", "-v", "plan", "--terrain", str(plane_ply), "--start", *START,
+         "--goal", *GOAL, "--time", "60", "--bound-tolerance", "0", "--output", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ, MPLBACKEND="Agg"))
     for line in proc.stdout:              # planning has started when OMPL says so (on stdout)
         if "Starting planning" in line:

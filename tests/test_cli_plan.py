@@ -47,7 +47,9 @@ def _run(capsys, argv):
 
 
 def _plane(plane_ply, *extra):
-    return ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL, "--time", "5", *extra]
+    """A plan on the plane; Algorithm 1 (seeded: the same path every time) unless --optimize is asked."""
+    first = [] if "--optimize" in extra else ["--first-solution"]
+    return ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL, "--time", "5", *first, *extra]
 
 
 def _assert_usage_error(code, err, message):
@@ -122,20 +124,37 @@ def test_json_summary(capsys, plane_ply):
     assert doc["goal_distance_m"] <= 0.8 and doc["n_states"] >= 2
 
 
-def test_no_exact_solution_exits_1(capsys, wall_npy, tmp_path):
-    """No path crosses the step: approximate (or no) solution, exit 1, JSON still written."""
+def test_unreachable_goal_says_so_at_once_and_exits_1(capsys, wall_npy, tmp_path):
+    """Issue 32.3: no path crosses the step (its cells are beyond the model's domain), so the
+    certified lower bound is infinite: one line, exit 1, no budget spent (a 60 s limit, back in
+    far less), nothing written, no "verification: passed"."""
+    import time
+
     js = tmp_path / "none.json"
+    t0 = time.perf_counter()
     code, out, err = _run(capsys, ["plan", "--terrain", str(wall_npy), "--cell-size", "0.25",
-                                   "--start", "5", "2", "90", "--goal", "5", "8", "--time", "0.5",
+                                   "--start", "5", "2", "90", "--goal", "5", "8", "--time", "60",
                                    "--output", str(js)])
+    assert time.perf_counter() - t0 < 30.0          # not the 60 s budget
+    assert code == 1, err
+    assert "goal unreachable: no chain of traversable cells reaches it" in err and "Traceback" not in err
+    assert "passed" not in out and not js.exists()
+
+
+def test_no_exact_solution_exits_1(capsys, plane_ply, tmp_path):
+    """A reachable goal but no solution within a 1 ms limit: exit 1, JSON still written."""
+    js = tmp_path / "none.json"
+    code, out, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
+                                   "--first-solution", "--time", "0.001", "--output", str(js)])
     assert code == 1, err
     assert "status            : Exact solution" not in out
-    assert "no exact solution within 0.5 s" in out
+    assert "no exact solution within 0.001 s" in out
     doc = json.loads(js.read_text())
     assert doc["solved"] is False and doc["status"] != "Exact solution"
+    assert doc["anytime"]["stop_reason"] == "no exact solution" and doc["anytime"]["time_to_first_s"] is None
 
 
-def test_no_path_to_write_as_csv_is_a_warning(capsys, wall_npy, tmp_path, monkeypatch):
+def test_no_path_to_write_as_csv_is_a_warning(capsys, plane_ply, tmp_path, monkeypatch):
     """A run that ends with no path at all still exits 1 (not 2) and says why nothing was written."""
     import ompl_slip.ompl.planning.solve as planning
     from dataclasses import replace
@@ -148,9 +167,8 @@ def test_no_path_to_write_as_csv_is_a_warning(capsys, wall_npy, tmp_path, monkey
 
     monkeypatch.setattr(planning, "plan", no_path)
     cs, png = tmp_path / "none.csv", tmp_path / "none.png"
-    code, out, err = _run(capsys, ["plan", "--terrain", str(wall_npy), "--cell-size", "0.25",
-                                   "--start", "5", "2", "90", "--goal", "5", "8", "--time", "0.2",
-                                   "--output", str(cs), "--plot", str(png)])
+    code, out, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
+                                   "--first-solution", "--time", "0.001", "--output", str(cs), "--plot", str(png)])
     assert code == 1
     assert "path              : none" in out
     assert f"no path to write to {cs}" in err and f"no path to plot to {png}" in err
@@ -160,7 +178,7 @@ def test_no_path_to_write_as_csv_is_a_warning(capsys, wall_npy, tmp_path, monkey
 def test_scenario_shortcut(capsys, tmp_path):
     """--scenario gives terrain, start, goal and tolerance; --goal overrides the scenario's."""
     code, out, err = _run(capsys, ["plan", "--scenario", "cross_slope", "--goal", "10", "6", "--time", "10",
-                                   "--seed", "0"])
+                                   "--seed", "0", "--first-solution"])
     assert code == 0, err
     assert "start (10, 2, 90 deg), goal (10, 6) within 0.5 m" in out
 

@@ -15,9 +15,9 @@ def plans(tmp_path_factory):
     """A nominal and an aware plan of slope15 (seeded), written by `ompl-slip plan`."""
     d = tmp_path_factory.mktemp("robust")
     nominal, aware = d / "nominal.json", d / "aware.json"
-    assert main(["plan", "--scenario", "slope15", "--seed", "3", "-o", str(nominal)]) == 0
-    assert main(["plan", "--scenario", "slope15", "--seed", "3", "--slope-sigma", "2", "--mass-sigma", "10",
-                 "-o", str(aware)]) == 0
+    assert main(["plan", "--scenario", "slope15", "--seed", "3", "--first-solution", "-o", str(nominal)]) == 0
+    assert main(["plan", "--scenario", "slope15", "--seed", "3", "--first-solution", "--slope-sigma", "2",
+                 "--mass-sigma", "10", "-o", str(aware)]) == 0
     return nominal, aware
 
 

@@ -32,7 +32,7 @@ def utm_dem(tmp_path_factory):
 
 
 def _plan(capsys, argv):
-    code = main(["plan", *argv, "--seed", "1", "--time", "10"])
+    code = main(["plan", *argv, "--seed", "1", "--time", "10", "--first-solution"])
     return code, capsys.readouterr()
 
 

@@ -140,8 +140,8 @@ def test_seeded_runs_are_reproducible_and_small(plane):
     seen = []
     problem = dict(scenario=None, terrain=plane, start=(4, 1, math.pi / 2), goal=(4, 7), runs=2,
                    base_seed=5)
-    a = run_sweep([Case("x", time_limit=10.0)], progress=seen.append, **problem)
-    b = run_sweep([Case("x", time_limit=10.0)], **problem)
+    a = run_sweep([Case("x", time_limit=10.0)], progress=seen.append, first_solution=True, **problem)
+    b = run_sweep([Case("x", time_limit=10.0)], first_solution=True, **problem)
     assert [p.done for p in seen] == [1, 2] and all(p.total == 2 for p in seen)
     ra, rb = a.cases[0].runs, b.cases[0].runs
     assert [r.seed for r in ra] == [5, 6] and a.base_seed == 5 and a.runs == 2
@@ -171,7 +171,7 @@ def test_a_sweep_under_declared_input_errors(plane):
     errors = InputUncertainty(slope=2.0, mass=10.0)
     res = run_sweep([Case("exact", time_limit=5.0), Case("errors", time_limit=5.0, uncertainty=errors)],
                     scenario=None, terrain=plane, start=(4, 1, math.pi / 2), goal=(4, 7), runs=1,
-                    executor="local", workers=2)
+                    executor="local", workers=2, first_solution=True)
     exact_row, errors_row = res.rows
     assert exact_row["solved"] and errors_row["solved"] and errors_row["verified"]
     assert exact_row["slope_sigma_deg"] is None and (errors_row["slope_sigma_deg"], errors_row["mass_sigma_kg"]) == (2.0, 10.0)

@@ -92,22 +92,21 @@ def run(args: argparse.Namespace) -> int:
 
         raise ParameterError(f"--output {args.output}: GeoJSON needs a georeferenced terrain (a DEM with a CRS); "
                              f"{terrain.source} has none: write .json or .csv")
-    # the report needs the bound anyway: computed first (it aims the improvement too), it says at
-    # once when no chain of traversable cells reaches the goal, and no budget is spent
-    bound = problem.lower_bound()
-    if bound.seconds == math.inf:
-        from ompl_slip.anytime import UNREACHABLE_MESSAGE
-
-        errors = " under these input errors" if problem.uncertainty is not None else ""
-        print(f"{PROG}: {UNREACHABLE_MESSAGE}{errors} (the certified lower bound is infinite); nothing planned "
-              f"or written", file=sys.stderr)
-        return 1
-    from ompl_slip.anytime import AnytimeOptions
+    from ompl_slip.anytime import UNREACHABLE, UNREACHABLE_MESSAGE, AnytimeOptions
 
     anytime = AnytimeOptions(first_solution=args.first_solution,
                              **({} if args.bound_tolerance is None else {"tolerance": args.bound_tolerance}))
+    # plan() computes the bound first (the report needs it too): when no chain of traversable
+    # cells reaches the goal it returns at once (status UNREACHABLE), spending no budget
     result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed, optimize=args.optimize,
                   anytime=anytime)
+    if result.status == UNREACHABLE:
+        if args.json:
+            print_json({**result.metadata(), "n_states": 0, "verification": None, "output": None, "plot": None})
+        errors = " under these input errors" if problem.uncertainty is not None else ""
+        print(f"{PROG}: {UNREACHABLE_MESSAGE}{errors}: no safe path from the start to the goal exists (the "
+              f"certified lower bound is infinite); nothing planned or written", file=sys.stderr)
+        return 1
     has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)
     ver = result.verify() if has_path else None
     warnings: list[str] = []

@@ -46,6 +46,7 @@ def site(tmp_path_factory):
 
 def _campaign(site, **kw) -> Campaign:
     kw.setdefault("time_limit", 5.0)
+    kw.setdefault("first_solution", kw.get("optimize", 0.0) == 0.0)   # Algorithm 1: seeded paths compared
     return Campaign(sites=(site,), **kw)
 
 
@@ -63,7 +64,7 @@ def test_same_paths_as_the_in_process_path(cluster, site):
         assert o.row["status"] == "Exact solution" and o.row["solved"] and o.row["fresh_rng"]
         assert o.row["worker"].startswith("tcp://127.0.0.1:")
         ref = plan(terrain, run.start, run.goal, "RRT", rover=Rover(mass=run.rover.mass),
-                   risk=RiskModel(alpha=0.7), time_limit=5.0, seed=run.seed)
+                   risk=RiskModel(alpha=0.7), time_limit=5.0, seed=run.seed, first_solution=True)
         assert ref.solved
         np.testing.assert_array_equal(o.states, ref.states)
         np.testing.assert_array_equal(o.durations, ref.durations)

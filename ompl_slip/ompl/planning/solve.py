@@ -217,25 +217,22 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
                incumbent: Sequence[np.ndarray] | None = None) -> PlanResult:
     anytime = anytime if anytime is not None else AnytimeOptions()
     t_call = time.perf_counter()
-    budget = time_limit + optimize
-    bound = problem.lower_bound(cached_only=True)
-    if bound is None:
-        bound = problem.lower_bound()
-    bound_time = time.perf_counter() - t_call
-    record = AnytimeRecord(budget_s=budget, bound_s=bound.seconds, bound_time_s=bound_time,
-                           tolerance=anytime.tolerance)
-    if bound.seconds == math.inf:       # no chain of traversable cells reaches the goal: say so at once
-        record = replace(record, stop_reason=STOP_UNREACHABLE, elapsed_s=bound_time)
-        return PlanResult(problem=problem, status=UNREACHABLE, solved=False, planner=planner_label(planner),
-                          planner_ran="none", implementation="none", solve_time=0.0, states=np.empty((0, 3)),
-                          controls=np.empty((0, 2)), durations=np.empty(0), seed=seed,
-                          message=UNREACHABLE_MESSAGE, lower_bound_s=math.inf, anytime=record)
     # seed OMPL's generator before any OMPL object that may draw a seed from it exists
     if seed is not None and _draws_ompl_rng(planner) and not seeding.seed_ompl(seed):
         log.warning("OMPL's generator was used before in this process: seed %s is not reproducible "
                     "here (use isolate=True)", seed)
     seeding.mark_used()
-    setup = build_setup(problem, seed)
+    setup = build_setup(problem, seed)        # refuses an unsafe start or an untraversable goal first
+    t_bound = time.perf_counter()
+    bound = problem.lower_bound(cached_only=True)
+    if bound is None:
+        bound = problem.lower_bound()
+    bound_time = time.perf_counter() - t_bound
+    record = AnytimeRecord(budget_s=time_limit + optimize, bound_s=bound.seconds, bound_time_s=bound_time,
+                           tolerance=anytime.tolerance)
+    if bound.seconds == math.inf:       # no chain of traversable cells reaches the goal: say so at once
+        del setup
+        return _unreachable(problem, planner, seed, replace(record, elapsed_s=time.perf_counter() - t_call))
     ss = setup.ss
     pl, implementation = build_planner(planner, setup.si, setup.context(seed))
     if hasattr(pl, "setGoalBias"):
@@ -245,7 +242,8 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
 
     # Algorithm 1 and the explicit split give the planner the whole time limit; the anytime
     # default gives it what the bound left of the one budget
-    solve_limit = time_limit if (anytime.first_solution or optimize > 0.0) else time_limit - bound_time
+    solve_limit = (time_limit if (anytime.first_solution or optimize > 0.0)
+                   else time_limit - (time.perf_counter() - t_call))
     t0 = time.perf_counter()
     status = interrupts.solve(ss, max(solve_limit, 1e-3))   # Ctrl-C stops the planner, then raises
     solve_time = time.perf_counter() - t0
@@ -315,6 +313,14 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
                     "duration_after_s": improved.duration, "attempts": attempts,
                     "accepted": record.improvements, "time_s": elapsed - t_first}
     return replace(improved, anytime=record, optimization=optimization)
+
+
+def _unreachable(problem: Problem, planner, seed: int | None, record: AnytimeRecord) -> PlanResult:
+    """The result of a problem whose lower bound is infinite: no planner ran, no budget spent."""
+    return PlanResult(problem=problem, status=UNREACHABLE, solved=False, planner=planner_label(planner),
+                      planner_ran="none", implementation="none", solve_time=0.0, states=np.empty((0, 3)),
+                      controls=np.empty((0, 2)), durations=np.empty(0), seed=seed, message=UNREACHABLE_MESSAGE,
+                      lower_bound_s=math.inf, anytime=replace(record, stop_reason=STOP_UNREACHABLE))
 
 
 def planner_label(planner: str | Callable[[Any], Any]) -> str:

@@ -33,7 +33,7 @@ def test_registry_builds_rrtstar_as_the_steered_planner(slope15):
 
 def run(slope15, seed):
     return plan(slope15, START, GOAL, functools.partial(steered_planner, max_iterations=ITERATIONS),
-                time_limit=300.0, seed=seed)
+                time_limit=300.0, seed=seed, first_solution=True)
 
 
 def test_rrtstar_solves_slope15_with_a_verified_wheel_speed_path(slope15):

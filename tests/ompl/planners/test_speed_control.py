@@ -18,7 +18,7 @@ GOAL = (10.0, 17.0)
 @pytest.mark.parametrize("name", ["RRT", "EST"])
 def test_safe_speed_plans_report_wheel_speeds_and_verify(slope15, name):
     result = plan(slope15, START, GOAL, name, seed=1, time_limit=30.0,
-                  options=PlanningOptions(control="safe_speed"))
+                  options=PlanningOptions(control="safe_speed"), first_solution=True)
     assert result.status == "Exact solution" and result.solved, result.message
     ver = result.verify(dt=0.01)
     assert ver.passed and ver.max_state_error < 1e-9 and ver.goal_distance <= 0.5

@@ -22,7 +22,7 @@ def bound(slope15):
 @pytest.mark.parametrize("name, seed", [("RRT", 1), ("RRT", 2), ("RRT", 3), ("SST", 1),
                                         ("EST", 1)])
 def test_verified_plans_are_no_faster_than_the_bound(slope15, bound, name, seed):
-    result = plan(slope15, START, GOAL, name, time_limit=8.0 if name == "SST" else 30.0, seed=seed)
+    result = plan(slope15, START, GOAL, name, time_limit=8.0 if name == "SST" else 30.0, seed=seed, first_solution=True)
     assert result.status == "Exact solution", result.message
     assert result.verify(dt=0.01).passed
     assert result.duration >= bound.seconds > 60.0
@@ -34,14 +34,14 @@ def test_verified_plans_are_no_faster_than_the_bound(slope15, bound, name, seed)
 
 
 def test_plan_results_report_the_bound_and_the_ratio(slope15, bound, tmp_path):
-    result = plan(slope15, START, GOAL, "RRT", time_limit=30.0, seed=1)
+    result = plan(slope15, START, GOAL, "RRT", time_limit=30.0, seed=1, first_solution=True)
     assert result.solved
     assert result.duration_lower_bound_s == bound.seconds
     assert result.duration_ratio == pytest.approx(result.duration / bound.seconds) and result.duration_ratio >= 1.0
     meta = result.metadata()
     assert meta["duration_lower_bound_s"] == bound.seconds and meta["duration_ratio"] == result.duration_ratio
     # an unsolved run has no ratio (null in JSON)
-    unsolved = plan(slope15, START, GOAL, "RRT", time_limit=0.01, rover=result.problem.rover.with_mass(20.0))
+    unsolved = plan(slope15, START, GOAL, "RRT", time_limit=0.01, rover=result.problem.rover.with_mass(20.0), first_solution=True)
     assert not unsolved.solved and math.isnan(unsolved.duration_ratio)
 
 

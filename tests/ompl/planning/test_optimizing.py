@@ -119,7 +119,7 @@ def test_plan_optimize_is_verified_faster_and_reported(slope15):
     # how far it gets depends on the machine; that it is faster, verified and reported does not)
     from ompl_slip import plan
 
-    planned = plan(slope15, SLOPE15_START, SLOPE15_GOAL, "RRT", seed=1)
+    planned = plan(slope15, SLOPE15_START, SLOPE15_GOAL, "RRT", seed=1, first_solution=True)
     result = plan(slope15, SLOPE15_START, SLOPE15_GOAL, "RRT", seed=1, optimize=3.0)
     assert result.solved and result.verify().passed
     o = result.optimization

@@ -54,7 +54,7 @@ def fine_euler_check(result, n_per_second=400):
 @pytest.mark.parametrize("name", list(PLANNERS))
 def test_every_planner_returns_verified_exact_solutions(slope15, name):
     """Each registry planner on the paper's scenario: the 15 deg ramp at 50 kg, alpha 0.7."""
-    result = plan(slope15, START, GOAL, name, time_limit=TIME.get(name, 30.0), seed=11)
+    result = plan(slope15, START, GOAL, name, time_limit=TIME.get(name, 30.0), seed=11, first_solution=True)
     assert result.status == "Exact solution" and result.solved, result.message
     assert result.implementation in ("native", "python")
     ver = result.verify(dt=0.01)
@@ -76,17 +76,17 @@ def test_ompl_status_of_the_papers_rrt(slope15):
 
 
 def test_seeded_runs_are_reproducible(slope15):
-    a = plan(slope15, START, GOAL, "RRT", seed=5, time_limit=30.0)
-    b = plan(slope15, START, GOAL, "RRT", seed=5, time_limit=30.0)
+    a = plan(slope15, START, GOAL, "RRT", seed=5, time_limit=30.0, first_solution=True)
+    b = plan(slope15, START, GOAL, "RRT", seed=5, time_limit=30.0, first_solution=True)
     assert a.solved and np.array_equal(a.states, b.states) and np.array_equal(a.controls, b.controls)
     # this package's planners are reproducible in-process, without a worker
-    c = plan(slope15, START, GOAL, "SyclopEST", seed=5, time_limit=30.0, rover=Rover(mass=80.0), isolate=False)
-    d = plan(slope15, START, GOAL, "SyclopEST", seed=5, time_limit=30.0, rover=Rover(mass=80.0), isolate=False)
+    c = plan(slope15, START, GOAL, "SyclopEST", seed=5, time_limit=30.0, rover=Rover(mass=80.0), isolate=False, first_solution=True)
+    d = plan(slope15, START, GOAL, "SyclopEST", seed=5, time_limit=30.0, rover=Rover(mass=80.0), isolate=False, first_solution=True)
     assert c.solved and np.array_equal(c.states, d.states)
 
 
 def test_slip_aware_plan_verifies_with_the_slip_model(slope15):
-    r = plan(slope15, START, GOAL, "RRT", propagator="slip", rover=Rover(mass=80.0), time_limit=30.0)
+    r = plan(slope15, START, GOAL, "RRT", propagator="slip", rover=Rover(mass=80.0), time_limit=30.0, first_solution=True)
     assert r.solved and r.problem.propagator == "slip"
     tr = r.trajectory(0.05)
     # where the wheels clearly slip backwards (s > 0.02) the rover is predicted slower than its
@@ -107,7 +107,7 @@ def test_slip_aware_plan_verifies_with_the_slip_model(slope15):
 
 
 def test_no_solution_in_time_is_a_status_not_an_error(slope15):
-    r = plan(slope15, START, GOAL, "RRT", rover=Rover(mass=20.0), time_limit=0.01)
+    r = plan(slope15, START, GOAL, "RRT", rover=Rover(mass=20.0), time_limit=0.01, first_solution=True)
     assert not r.solved and r.status != "Exact solution" and "no exact solution" in r.message
 
 
@@ -149,7 +149,7 @@ def test_unsafe_start_is_refused(slope15):
     # the standstill risk is the same on every slope, and the message says so (issue 13.8)
     with pytest.raises(PlanningError, match=r"^standing still is unsafe everywhere with these models, so "
                                             r"the start is already unsafe standing still: rho\(R_s\) = 1.030"):
-        plan(slope15, START, GOAL, risk=RiskModel(sigma_s=0.6))
+        plan(slope15, START, GOAL, risk=RiskModel(sigma_s=0.6), first_solution=True)
 
 
 def test_start_next_to_an_untraversable_slope_is_refused(crater):
@@ -158,11 +158,11 @@ def test_start_next_to_an_untraversable_slope_is_refused(crater):
         steep = np.argwhere(crater.slope_magnitude > math.radians(30))[0]
         x = crater.origin[0] + (steep[1] + 0.5) * crater.cell_size
         y = crater.origin[1] + (steep[0] + 0.5) * crater.cell_size
-        plan(crater, (x, y, 0.0), (10.0, 19.0))
+        plan(crater, (x, y, 0.0), (10.0, 19.0), first_solution=True)
 
 
 def test_json_and_csv_files(slope15, tmp_path):
-    r = plan(slope15, START, GOAL, "RRT", rover=Rover(mass=80.0), time_limit=30.0, seed=2)
+    r = plan(slope15, START, GOAL, "RRT", rover=Rover(mass=80.0), time_limit=30.0, seed=2, first_solution=True)
     r.to_json(tmp_path / "p.json")
     doc = json.loads((tmp_path / "p.json").read_text())
     assert doc["format"] == "ompl-slip-plan" and doc["version"] == 1
@@ -186,7 +186,7 @@ def test_no_nanobind_leak_report_at_exit(tmp_path):
     script.write_text(textwrap.dedent("""
         import math, ompl_slip
         r = ompl_slip.plan("terrains/slope15.ply", (10, 3, math.pi / 2), (10, 17), "RRT",
-                           rover=ompl_slip.Rover(mass=80.0), time_limit=20)
+                           rover=ompl_slip.Rover(mass=80.0), time_limit=2)   # anytime: the optimiser too
         print(r.status)
     """))
     out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=180,
@@ -232,9 +232,9 @@ def test_seeded_plan_from_a_main_module_that_cannot_be_reimported():
         import math, ompl_slip
         t = ompl_slip.Terrain.load("terrains/slope15.ply")
         a = ompl_slip.plan(t, (10, 3, math.pi / 2), (10, 17), "RRT", rover=ompl_slip.Rover(mass=80.0),
-                           time_limit=20, seed=4)
+                           time_limit=20, seed=4, first_solution=True)
         b = ompl_slip.plan(t, (10, 3, math.pi / 2), (10, 17), "RRT", rover=ompl_slip.Rover(mass=80.0),
-                           time_limit=20, seed=4)
+                           time_limit=20, seed=4, first_solution=True)
         print(a.status, (a.states == b.states).all())
     """)
     out = subprocess.run([sys.executable, "-"], input=code, capture_output=True, text=True, timeout=180,
@@ -255,7 +255,7 @@ def test_worker_errors_come_back_as_the_callers_exceptions():
 
 def test_json_of_a_result_without_a_path(slope15, tmp_path):
     """No path: the file still writes, with null for the infinite goal distance (JSON has no inf)."""
-    r = plan(slope15, START, GOAL, "RRT", rover=Rover(mass=20.0), time_limit=0.01)
+    r = plan(slope15, START, GOAL, "RRT", rover=Rover(mass=20.0), time_limit=0.01, first_solution=True)
     empty = replace(r, states=np.empty((0, 3)), controls=np.empty((0, 2)), durations=np.empty(0))
     assert empty.goal_distance == math.inf
     empty.to_json(tmp_path / "none.json")
@@ -268,7 +268,7 @@ def test_json_of_a_result_without_a_path(slope15, tmp_path):
 
 def test_start_inside_the_goal_region(slope15, tmp_path):
     """A start 0.2 m from the goal: solved by standing still (no controls), verified at rest."""
-    r = plan(slope15, START, (10.0, 3.2), "SST", time_limit=1.0, isolate=False)
+    r = plan(slope15, START, (10.0, 3.2), "SST", time_limit=1.0, isolate=False, first_solution=True)
     assert r.solved and len(r.controls) == 0 and r.duration == 0.0
     ver = r.verify()
     # standing still on flat ground: rho_s = |a5| / 0.1 + CVaR term = 0.335 + 0.115898

@@ -56,7 +56,7 @@ def test_rotated_ramp_plans_are_safe_on_the_mesh(planner):
     rho(R_s) 1.27 on the mesh (the issue's table)."""
     terrain = Terrain.from_mesh(rotated_ramp(30.0), 0.1)
     start, goal = rotated_ramp_scenario(30.0)
-    result = plan(terrain, start, goal, planner, time_limit=20.0, seed=3)
+    result = plan(terrain, start, goal, planner, time_limit=20.0, seed=3, first_solution=True)
     assert result.status == "Exact solution", result.message
     ver = result.verify(dt=0.01)
     assert ver.passed and ver.surface.startswith("mesh faces"), ver

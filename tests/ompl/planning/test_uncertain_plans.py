@@ -42,8 +42,8 @@ def test_aware_plan_is_exact_safe_under_the_box_and_robust(slope15):
     assert setup.ss.solve(30.0) == ob.PlannerStatus.EXACT_SOLUTION
     del setup, planner
 
-    aware = plan(aware_problem, planner="RRT", time_limit=30.0, seed=3)
-    nominal = plan(nominal_problem, planner="RRT", time_limit=30.0, seed=3)
+    aware = plan(aware_problem, planner="RRT", time_limit=30.0, seed=3, first_solution=True)
+    nominal = plan(nominal_problem, planner="RRT", time_limit=30.0, seed=3, first_solution=True)
     assert aware.status == "Exact solution" and aware.solved, aware.message
     assert nominal.solved
     rs, rb = _independent_check(aware_problem, aware, ERRORS)
@@ -63,8 +63,8 @@ def test_aware_plan_is_exact_safe_under_the_box_and_robust(slope15):
 
 
 def test_zero_sigmas_give_the_exact_input_path(slope15):
-    a = plan(Problem(slope15, START, GOAL), planner="RRT", time_limit=30.0, seed=4)
-    b = plan(slope15, START, GOAL, "RRT", uncertainty=InputUncertainty(), time_limit=30.0, seed=4)   # plan()'s parts
+    a = plan(Problem(slope15, START, GOAL), planner="RRT", time_limit=30.0, seed=4, first_solution=True)
+    b = plan(slope15, START, GOAL, "RRT", uncertainty=InputUncertainty(), time_limit=30.0, seed=4, first_solution=True)   # plan()'s parts
     np.testing.assert_array_equal(a.states, b.states)
     np.testing.assert_array_equal(a.controls, b.controls)
 
@@ -74,7 +74,7 @@ def test_aware_plan_on_a_ramp_whose_creases_cross_cells():
     start, goal = rotated_ramp_scenario(30.0)
     unc = InputUncertainty(slope=1.0, heading=3.0, mass=5.0, speed=0.05)
     problem = Problem(terrain, start, goal, uncertainty=unc)
-    result = plan(problem, planner="RRT", time_limit=60.0, seed=2)
+    result = plan(problem, planner="RRT", time_limit=60.0, seed=2, first_solution=True)
     assert result.status == "Exact solution" and result.solved, result.message
     ver = problem.verify(result.states, result.controls, result.durations, dt=0.01)
     assert ver.passed
@@ -92,4 +92,4 @@ def test_errors_so_large_that_standing_still_is_unsafe_are_one_clear_error(slope
     assert risk.slip_angle_risk(-0.0065) < 1.0           # exact inputs: standing still is safe
     with pytest.raises(PlanningError, match="standing still is unsafe everywhere"):
         plan(Problem(slope15, START, GOAL, risk=risk, uncertainty=InputUncertainty(heading=30.0)),
-             planner="RRT", time_limit=5.0, seed=1)
+             planner="RRT", time_limit=5.0, seed=1, first_solution=True)
