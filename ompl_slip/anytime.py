@@ -191,6 +191,7 @@ class AnytimeRecord:
 #: The 16-connected moves of the bound's vertex lattice (di, dj).
 _MOVES = np.array([(di, dj) for di in range(-2, 3) for dj in range(-2, 3)
                    if (di, dj) != (0, 0) and math.gcd(abs(di), abs(dj)) == 1])
+_LENGTHS = np.hypot(_MOVES[:, 0], _MOVES[:, 1])
 
 
 def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: float, start: Sequence[float],
@@ -198,9 +199,11 @@ def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: flo
                     ) -> np.ndarray | None:
     """Poses along the steepest descent of a cost-to-go field on the raster's vertices.
 
-    From the vertex nearest the start, move to the 16-connected neighbour of least value (each
-    value of a Dijkstra field has a smaller neighbour until 0, so the walk ends), keep a pose every
-    ``spacing`` m of the route, heading along it, and end on the goal disc's rim towards the route.
+    From the vertex nearest the start, move to the 16-connected neighbour where the value falls
+    fastest per metre (the field strictly falls at every move, so the walk ends) until a vertex
+    within 0.9 ``goal_tolerance`` of the goal (or 0), keep a pose every ``spacing`` m of the route,
+    heading along it; a walk that ends outside the disc gets a last pose 0.8 ``goal_tolerance``
+    from the goal, towards the route.
 
     Parameters
     ----------
@@ -237,8 +240,11 @@ def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: flo
         ni, nj = i + _MOVES[:, 0], j + _MOVES[:, 1]
         ok = (ni >= 0) & (ni < ny1) & (nj >= 0) & (nj < nx1)
         ni, nj = ni[ok], nj[ok]
-        k = int(np.argmin(f[ni, nj]))
-        if not f[ni[k], nj[k]] < f[i, j]:
+        with np.errstate(invalid="ignore"):
+            rate = (f[ni, nj] - f[i, j]) / _LENGTHS[ok]     # seconds of cost-to-go per metre (< 0: descent)
+        rate = np.where(np.isfinite(rate), rate, np.inf)
+        k = int(np.argmin(rate))
+        if not rate[k] < 0.0:
             break
         i, j = int(ni[k]), int(nj[k])
         route.append((x0 + j * h, y0 + i * h))
@@ -248,8 +254,6 @@ def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: flo
     d = math.hypot(dx, dy)
     if d > 0.9 * goal_tolerance:
         pts = np.vstack([pts, (gx + dx * 0.8 * goal_tolerance / d, gy + dy * 0.8 * goal_tolerance / d)])
-    elif d > 0.0:
-        pts[-1] = (gx + dx * min(1.0, 0.8 * goal_tolerance / d), gy + dy * min(1.0, 0.8 * goal_tolerance / d))
     seg = np.hypot(*np.diff(pts, axis=0).T)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     if s[-1] <= 0.0:
