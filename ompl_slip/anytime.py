@@ -13,8 +13,8 @@ budget B, wall-clock seconds from the call) in four phases (the OMPL side is
 3. **Seeds from other homotopy classes** (at most ``seed_share`` of B): the lower bound's raster
    field is a cost-to-go over the cells the checker can traverse, so descending it from the start
    follows the fastest *cell* route, which need not be the class RRT found (round a hill rather
-   than over it). :func:`bound_waypoints` turns the descent into poses every
-   ``waypoint_spacing`` m, :func:`seed_path` joins them with the steering function under the
+   than over it). :func:`bound_waypoints` turns the descent (two rules) into poses every
+   ``waypoint_spacings`` m, :func:`seed_path` joins them with the steering function under the
    checker's step check; every candidate (RRT's path re-timed, each seed) is a path the checker
    accepts step by step, and the fastest goes on.
 4. **Improvement**: the path optimiser (:func:`ompl_slip.optimize.optimize_path`: re-timing at
@@ -38,7 +38,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ompl_slip.errors import ParameterError
+from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.optimize import OptimizeSettings
 from ompl_slip.rover import wrap_angle
 from ompl_slip.steering import Driven
@@ -56,6 +56,12 @@ DEFAULT_BOUND_TOLERANCE = 0.05
 DEFAULT_SEED_SHARE = 0.15
 #: Default spacing of the seed's waypoints along the bound's cell route (m).
 DEFAULT_WAYPOINT_SPACING = 1.5
+#: Default spacings of the seeds tried (m): a seed per spacing and descent rule (0.04-0.1 s each on
+#: the shipped scenarios), the fastest goes on.
+DEFAULT_WAYPOINT_SPACINGS = (1.0, 2.0, 4.0)
+#: How the descent picks the next vertex: where the field falls fastest per metre ("rate"), or
+#: the neighbour of least value ("value": longer moves, a coarser route).
+DESCENT_RULES = ("rate", "value")
 
 #: Status of a problem whose lower bound is infinite.
 UNREACHABLE = "Goal unreachable"
@@ -85,8 +91,10 @@ class AnytimeOptions:
     seed_share : float
         Largest share of the budget for seed paths from the bound's field (0: none;
         default :data:`DEFAULT_SEED_SHARE`).
-    waypoint_spacing : float, m
-        Spacing of a seed's waypoints along the bound's route (default 1.5 m).
+    waypoint_spacings : tuple of float, m
+        Spacings of the seeds' waypoints along the bound's routes: one seed per spacing and
+        descent rule (:data:`DESCENT_RULES`), each with the steering function under the step
+        check; the fastest is a candidate (default :data:`DEFAULT_WAYPOINT_SPACINGS`).
     optimizer : OptimizeSettings
         Settings of the improvement phase's path optimiser.
     """
@@ -94,7 +102,7 @@ class AnytimeOptions:
     first_solution: bool = False
     tolerance: float = DEFAULT_BOUND_TOLERANCE
     seed_share: float = DEFAULT_SEED_SHARE
-    waypoint_spacing: float = DEFAULT_WAYPOINT_SPACING
+    waypoint_spacings: tuple = DEFAULT_WAYPOINT_SPACINGS
     optimizer: OptimizeSettings = field(default_factory=OptimizeSettings)
 
     def __post_init__(self) -> None:
@@ -102,7 +110,12 @@ class AnytimeOptions:
             raise ParameterError(f"first_solution must be True or False, got {self.first_solution!r}")
         check_nonnegative("tolerance", self.tolerance)
         check_probability("seed_share", self.seed_share)
-        check_positive("waypoint_spacing", self.waypoint_spacing, "m")
+        spacings = tuple(self.waypoint_spacings)
+        if not spacings:
+            raise ParameterError("waypoint_spacings must hold at least one spacing (m)")
+        for s in spacings:
+            check_positive("waypoint_spacings", s, "m")
+        object.__setattr__(self, "waypoint_spacings", spacings)
         if not isinstance(self.optimizer, OptimizeSettings):
             raise ParameterError(f"optimizer must be an OptimizeSettings, got {type(self.optimizer).__name__}")
 
@@ -195,8 +208,8 @@ _LENGTHS = np.hypot(_MOVES[:, 0], _MOVES[:, 1])
 
 
 def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: float, start: Sequence[float],
-                    goal: Sequence[float], goal_tolerance: float, spacing: float = DEFAULT_WAYPOINT_SPACING
-                    ) -> np.ndarray | None:
+                    goal: Sequence[float], goal_tolerance: float, spacing: float = DEFAULT_WAYPOINT_SPACING,
+                    rule: str = "rate") -> np.ndarray | None:
     """Poses along the steepest descent of a cost-to-go field on the raster's vertices.
 
     From the vertex nearest the start, move to the 16-connected neighbour where the value falls
@@ -216,6 +229,8 @@ def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: flo
     goal : (x, y), m
     goal_tolerance : float, m
     spacing : float, m
+    rule : {"rate", "value"}
+        The next vertex: where the value falls fastest per metre, or the neighbour of least value.
 
     Returns
     -------
@@ -223,6 +238,8 @@ def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: flo
         Waypoints (x, y, yaw) after the start, the last on the goal disc; None when the start's
         vertex has no finite value (the field does not reach the goal from there).
     """
+    if rule not in DESCENT_RULES:
+        raise unknown_name("rule", rule, DESCENT_RULES)
     f = np.asarray(field_s, float)
     h = float(cell_size)
     x0, y0 = float(origin[0]), float(origin[1])
@@ -242,6 +259,8 @@ def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: flo
         ni, nj = ni[ok], nj[ok]
         with np.errstate(invalid="ignore"):
             rate = (f[ni, nj] - f[i, j]) / _LENGTHS[ok]     # seconds of cost-to-go per metre (< 0: descent)
+        if rule == "value":
+            rate = np.where(rate < 0.0, f[ni, nj] - f[i, j], np.inf)
         rate = np.where(np.isfinite(rate), rate, np.inf)
         k = int(np.argmin(rate))
         if not rate[k] < 0.0:

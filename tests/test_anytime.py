@@ -9,7 +9,7 @@ import pytest
 
 from ompl_slip.anytime import (STOP_BUDGET, STOP_FIRST, STOP_TOLERANCE, STOP_UNREACHABLE, UNREACHABLE_MESSAGE,
                                AnytimeOptions, AnytimeRecord, bound_waypoints, seed_path)
-from ompl_slip.errors import ParameterError
+from ompl_slip.errors import ParameterError, UnknownNameError
 from ompl_slip.steering import Driven
 
 
@@ -22,6 +22,8 @@ def test_options_defaults_and_validation():
         AnytimeOptions(seed_share=1.5)
     with pytest.raises(ParameterError, match="first_solution must be True or False"):
         AnytimeOptions(first_solution="yes")
+    with pytest.raises(ParameterError, match="waypoint_spacings must be > 0"):
+        AnytimeOptions(waypoint_spacings=(1.0, 0.0))
     with pytest.raises(ParameterError, match="optimizer must be an OptimizeSettings"):
         AnytimeOptions(optimizer={"iterations": 3})
 
@@ -64,6 +66,19 @@ def test_bound_waypoints_follow_the_descent_to_the_goal_disc():
     np.testing.assert_allclose(np.diff(np.concatenate([[1.0], wps[:, 1]])), 7.75 / 6, atol=1e-9)
     np.testing.assert_allclose(wps[:, 2], math.pi / 2, atol=1e-12)        # heading along the route
     assert math.hypot(wps[-1, 0] - 5.0, wps[-1, 1] - 9.0) == pytest.approx(0.25, abs=1e-9)
+
+
+def test_bound_waypoints_value_rule_takes_longer_moves():
+    """The "value" rule goes to the neighbour of least value, which favours the lattice's longest
+    moves: towards +y the knight's moves (+-1, 2) (0.559 m) fall by 2 x 0.25 = 0.5 m of distance
+    against 0.25 m for (0, 1), so on the plane its route zig-zags about x = 5; the "rate" rule's
+    (0.5 / 0.559 = 0.89 against 1 per metre) is straight."""
+    f = _distance_field()
+    value = bound_waypoints(f, (0.0, 0.0), 0.25, (5.0, 1.0, 0.0), (5.0, 9.0), 0.5, spacing=0.25, rule="value")
+    rate = bound_waypoints(f, (0.0, 0.0), 0.25, (5.0, 1.0, 0.0), (5.0, 9.0), 0.5, spacing=0.25, rule="rate")
+    assert np.ptp(value[:, 0]) > 0.1 and np.ptp(rate[:, 0]) < 1e-9
+    with pytest.raises(UnknownNameError, match="unknown rule .steep.; valid: rate, value"):
+        bound_waypoints(f, (0.0, 0.0), 0.25, (5.0, 1.0, 0.0), (5.0, 9.0), 0.5, rule="steep")
 
 
 def test_bound_waypoints_none_where_the_field_does_not_reach():

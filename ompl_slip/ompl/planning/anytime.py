@@ -19,7 +19,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ompl_slip.anytime import (STOP_BUDGET, STOP_TOLERANCE, AnytimeOptions, bound_waypoints, seed_path)
+from ompl_slip.anytime import (DESCENT_RULES, STOP_BUDGET, STOP_TOLERANCE, AnytimeOptions, bound_waypoints,
+                               seed_path)
 from ompl_slip.ompl.checker.stepper import step_check
 from ompl_slip.optimize import _replay, _split, optimize_path, retime
 from ompl_slip.plan_result import PlanResult
@@ -94,12 +95,19 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
         else:
             log.info("anytime: the incumbent is no longer accepted from the start; not a candidate")
     if options.seed_share > 0.0:
-        wps = bound_waypoints(bound.field, problem.terrain.origin, problem.terrain.cell_size, problem.start,
-                              problem.goal, tol, options.waypoint_spacing)
         seed_end = min(deadline, now() + options.seed_share * budget)
-        s = seed_path(problem.start, wps, leg, deadline=lambda: now() > seed_end) if wps is not None else None
-        if s is not None and in_goal(s):
-            candidates.append(("bound seed", s))
+        seeds = []
+        for rule in DESCENT_RULES:
+            for spacing in options.waypoint_spacings:
+                if now() > seed_end:
+                    break
+                wps = bound_waypoints(bound.field, problem.terrain.origin, problem.terrain.cell_size, problem.start,
+                                      problem.goal, tol, spacing, rule)
+                s = seed_path(problem.start, wps, leg, deadline=lambda: now() > seed_end) if wps is not None else None
+                if s is not None and in_goal(s):
+                    seeds.append(s)
+        if seeds:
+            candidates.append(("bound seed", min(seeds, key=lambda d: d.duration)))
         else:
             log.info("anytime: no seed along the bound's route within its share of the budget")
     best_name, best = min(candidates, key=lambda c: c[1].duration)
