@@ -61,7 +61,7 @@ def test_benchmark_runs_record_the_ratio(slope15, bound):
 def test_cli_plan_prints_the_ratio(capsys):
     from ompl_slip.cli import main
 
-    code = main(["plan", "--scenario", "slope15", "--seed", "1", "--time", "30"])
+    code = main(["plan", "--scenario", "slope15", "--seed", "1", "--time", "2"])
     out = capsys.readouterr().out
     assert code == 0
     line = next(ln for ln in out.splitlines() if ln.startswith("duration / bound"))
