@@ -201,7 +201,7 @@ def test_input_error_flags_set_every_case(spec, tmp_path, cli, usage_error):
     assert "; input errors slope_deg 1, mass_kg 10" in stdout
     with open(out, newline="") as fh:
         (row,) = list(csv.DictReader(fh))
-    assert row["run_id"] == "plane/m50/a0.7/RRT/ideal/t5/u1,0,10,0,0,0/s0" and row["status"] == "Exact solution"
+    assert row["run_id"] == "plane/m50/a0.7/RRT/ideal/t5/first/u1,0,10,0,0,0/s0" and row["status"] == "Exact solution"
     assert (row["slope_sigma_deg"], row["heading_sigma_deg"], row["mass_sigma_kg"]) == ("1.0", "0.0", "10.0")
     usage_error(*cli(["campaign", str(spec), "-o", str(out), "--speed-sigma", "-0.1"])[::2],
                 "--speed-sigma must be >= 0 (a standard deviation)")

@@ -113,7 +113,9 @@ def test_optimised_runs_report_the_optimiser_and_share_one_terrain(cluster, site
     assert all(r["run_id"].endswith("/t3/o2/s0") for r in rows) and len(rows) == 2
     for r in rows:
         assert r["solved"] and r["verified"] and r["optimize_s"] == 2.0
-        assert r["shortcut_attempts"] >= 1 and 0.0 < r["optimize_time_s"] <= 2.0 + 1.0
+        # shortcuts, unless a seed was already within 5 % of the bound (on this plane it can be)
+        assert r["shortcut_attempts"] >= 1 or r["stop_reason"] == "within tolerance of the bound"
+        assert 0.0 < r["optimize_time_s"] <= 2.0 + 1.0 and r["time_to_first_s"] > 0.0
         # the optimiser keeps a path only if it is faster: after <= re-timed <= planned
         assert r["duration_s"] <= r["retimed_duration_s"] + 1e-9 <= r["planned_duration_s"] + 2e-9
         assert r["duration_lower_bound_s"] <= r["duration_s"]
