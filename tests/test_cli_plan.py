@@ -198,6 +198,8 @@ def test_scenario_shortcut(capsys, tmp_path):
     (["--goal-tolerance", "-1"], "--goal-tolerance must be > 0 m, got -1.0"),
     (["--seed", "-1"], "--seed must be an integer in [0, 4294967294], got -1"),
     (["--optimize", "-1"], "--optimize must be >= 0 s, got -1.0"),
+    (["--first-solution", "--optimize", "1"], "--first-solution keeps the planner's first path: give it or --optimize"),
+    (["--bound-tolerance", "-0.1"], "--bound-tolerance must be >= 0"),
     (["--optimize", "inf"], "--optimize must be a finite real number (in s), got inf"),
     (["--optimize", "1", "--propagator", "slip"], "--optimize needs --propagator ideal"),
     (["--propagator", "euler"], "unknown propagator 'euler'; valid: ideal, slip"),
@@ -269,8 +271,27 @@ def test_optimize_prints_and_records_the_durations(capsys, plane_ply):
     assert any(l.startswith("optimised") and "planned ->" in l and "re-timed ->" in l for l in out.splitlines())
     code, out, err = _run(capsys, _plane(plane_ply, "--seed", "0", "--optimize", "1", "--json"))
     assert code == 0, err
-    o = json.loads(out)["optimization"]
+    doc = json.loads(out)
+    o = doc["optimization"]
     assert o["duration_after_s"] < o["duration_before_s"]
+    a = doc["anytime"]                                        # what the budget (1 s + 1 s here) bought
+    assert a["budget_s"] == 6.0 and a["first_duration_s"] == o["duration_before_s"]
+    assert a["final_duration_s"] == doc["duration_s"] and a["final_ratio"] == pytest.approx(doc["duration_ratio"])
+    assert 0.0 < a["time_to_first_s"] < a["elapsed_s"] and a["stop_reason"] in ("budget used",
+                                                                                 "within tolerance of the bound")
+
+
+def test_the_default_says_what_the_budget_bought(capsys, plane_ply):
+    """No flag but a 2 s budget: the header names the anytime budget, the 'budget bought' line
+    the first solution, the improvements, the ratio and why it stopped."""
+    code, out, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
+                                   "--time", "2", "--seed", "1"])
+    assert code == 0, err
+    assert "2 s budget (anytime, stops within 5% of the bound)" in out
+    line = next(ln for ln in out.splitlines() if ln.startswith("budget bought     : first solution "))
+    assert "improvements ->" in line and "x the bound);" in line
+    assert line.endswith(" s") and ("budget used" in line or "within 5% of the bound: stopped after" in line)
+    assert "verification      : passed" in out
 
 
 def test_map_coordinates_with_lon_and_lat_swapped_is_one_line(capsys, tmp_path):
