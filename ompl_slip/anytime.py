@@ -9,7 +9,8 @@ budget B, wall-clock seconds from the call) in four phases (the OMPL side is
    traversable cells reaches the goal: the plan stops at once (status :data:`UNREACHABLE`),
    spending nothing more.
 2. **A first solution**: the planner (RRT by default, the paper's Algorithm 1) with what is left
-   of B; RRT returns at its first exact solution, verified on the source as always.
+   of B, but at least ``min_solve_share`` of B; RRT returns at its first exact solution, verified
+   on the source as always.
 3. **Seeds from other homotopy classes** (at most ``seed_share`` of B): the lower bound's raster
    field is a cost-to-go over the cells the checker can traverse, so descending it from the start
    follows the fastest *cell* route, which need not be the class RRT found (round a hill rather
@@ -54,6 +55,10 @@ __all__ = ["AnytimeOptions", "AnytimeRecord", "DEFAULT_BOUND_TOLERANCE", "DEFAUL
 DEFAULT_BOUND_TOLERANCE = 0.05
 #: Default largest share of the budget spent building seed paths from the bound's field.
 DEFAULT_SEED_SHARE = 0.15
+#: Default least share of the budget the planner gets for its first solution, however long the
+#: setup and the bound took (on a loaded machine they can take most of a short budget; the plan
+#: then overruns the budget rather than give the planner nothing).
+DEFAULT_MIN_SOLVE_SHARE = 0.5
 #: Default spacing of the seed's waypoints along the bound's cell route (m).
 DEFAULT_WAYPOINT_SPACING = 1.5
 #: Default spacings of the seeds tried (m): a seed per spacing and descent rule (0.04-0.1 s each on
@@ -91,6 +96,9 @@ class AnytimeOptions:
     seed_share : float
         Largest share of the budget for seed paths from the bound's field (0: none;
         default :data:`DEFAULT_SEED_SHARE`).
+    min_solve_share : float
+        Least share of the budget the planner gets for its first solution after the setup and
+        the bound (default :data:`DEFAULT_MIN_SOLVE_SHARE` = 0.5).
     waypoint_spacings : tuple of float, m
         Spacings of the seeds' waypoints along the bound's routes: one seed per spacing and
         descent rule (:data:`DESCENT_RULES`), each with the steering function under the step
@@ -102,6 +110,7 @@ class AnytimeOptions:
     first_solution: bool = False
     tolerance: float = DEFAULT_BOUND_TOLERANCE
     seed_share: float = DEFAULT_SEED_SHARE
+    min_solve_share: float = DEFAULT_MIN_SOLVE_SHARE
     waypoint_spacings: tuple = DEFAULT_WAYPOINT_SPACINGS
     optimizer: OptimizeSettings = field(default_factory=OptimizeSettings)
 
@@ -110,6 +119,7 @@ class AnytimeOptions:
             raise ParameterError(f"first_solution must be True or False, got {self.first_solution!r}")
         check_nonnegative("tolerance", self.tolerance)
         check_probability("seed_share", self.seed_share)
+        check_probability("min_solve_share", self.min_solve_share)
         spacings = tuple(self.waypoint_spacings)
         if not spacings:
             raise ParameterError("waypoint_spacings must hold at least one spacing (m)")

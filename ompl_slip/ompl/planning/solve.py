@@ -243,7 +243,8 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
     # Algorithm 1, the explicit split and the slip propagator (nothing can improve its path) give
     # the planner the whole time limit; the anytime default gives it what setup and bound left
     whole = anytime.first_solution or optimize > 0.0 or problem.propagator != "ideal"
-    solve_limit = time_limit if whole else time_limit - (time.perf_counter() - t_call)
+    solve_limit = time_limit if whole else max(time_limit - (time.perf_counter() - t_call),
+                                               anytime.min_solve_share * time_limit)
     t0 = time.perf_counter()
     status = interrupts.solve(ss, max(solve_limit, 1e-3))   # Ctrl-C stops the planner, then raises
     solve_time = time.perf_counter() - t0
