@@ -131,7 +131,7 @@ def run_plan(folder: Path) -> dict:
     path = folder / "site_plan.npy"
     np.save(path, site_heights(n))
     cmd = [sys.executable, "-m", "ompl_slip.cli", "plan", "--terrain", str(path), "--cell-size", str(CELL),
-           "--start", "250", "500", "0", "--goal", "750", "500", "--time", "120", "--seed", "1"]
+           "--start", "250", "500", "0", "--goal", "750", "500", "--time", "120", "--seed", "1", "--first-solution"]
     load = loadavg()[0]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     w = time.perf_counter()

@@ -165,7 +165,8 @@ def one_run(task: dict) -> dict:
     c0, w0 = time.process_time(), time.perf_counter()
     planner = "RRT" if arm == "RRT+opt" else arm
     result = plan(task["terrain"], task["start"], task["goal"], planner, rover=Rover(mass=task["mass"]),
-                  goal_tolerance=task["tolerance"], time_limit=budget, seed=task["seed"], isolate=False)
+                  goal_tolerance=task["tolerance"], time_limit=budget, seed=task["seed"], isolate=False,
+                  first_solution=True)   # the arms split the budget themselves
     out = {"arm": arm, "seed": task["seed"], "solved": bool(result.solved), "planned": result.duration,
            "solve_cpu": time.process_time() - c0, "retimed": math.nan, "attempts": 0}
     if result.solved and arm == "RRT+opt":

@@ -82,7 +82,7 @@ def _one(problem_nominal, problem_aware, seed, runs, time_limit):
     row = {}
     for name, prob in (("nominal", problem_nominal), ("aware", problem_aware)):
         t0 = time.perf_counter()
-        r = plan(prob, planner="RRT", time_limit=time_limit, seed=seed)
+        r = plan(prob, planner="RRT", time_limit=time_limit, seed=seed, first_solution=True)
         wall = time.perf_counter() - t0
         if not r.solved:
             row[name] = {"solved": False, "plan_s": wall}
