@@ -117,3 +117,12 @@ def test_an_incumbent_still_accepted_is_a_candidate(slope15, pair):
     assert names["incumbent"] == pytest.approx(default.duration, rel=1e-6)
     assert r.duration <= default.duration + 1e-6
     np.testing.assert_allclose(r.states[0], START, atol=1e-12)
+
+
+def test_first_solution_and_optimize_exclude_each_other(slope15):
+    from ompl_slip import ParameterError
+
+    with pytest.raises(ParameterError, match="first_solution=True keeps the planner's first path"):
+        plan(slope15, START, GOAL, first_solution=True, optimize=1.0)
+    with pytest.raises(ParameterError, match="anytime must be an AnytimeOptions"):
+        plan(slope15, START, GOAL, anytime={"tolerance": 0.1})
