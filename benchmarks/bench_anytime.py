@@ -56,6 +56,12 @@ def best_at(history, t: float) -> float:
     return best
 
 
+def _seed_won(rec) -> bool:
+    """Whether the bound's seed was faster than the planner's re-timed path."""
+    seeds = [d for c, d in rec.candidates if c == "bound seed"]
+    return bool(seeds) and seeds[0] < rec.candidates[0][1]
+
+
 def run_plans(names, seeds, budget):
     import ompl_slip
 
@@ -86,7 +92,7 @@ def run_plans(names, seeds, budget):
                      f"{median(final):.3f} / {max(final):.3f}",
                      f"{median([x[1].time_to_first_s for x in solved]):.2f}",
                      f"{median([x[1].improvements for x in solved]):.0f}",
-                     f"{sum(1 for x in solved if x[1].candidates[-1][0] == 'bound seed' and x[1].candidates[-1][1] < x[1].candidates[0][1])}/{len(solved)}",
+                     f"{sum(1 for x in solved if _seed_won(x[1]))}/{len(solved)}",
                      ", ".join(f"{k}: {v}" for k, v in stops.items()),
                      f"{median([x[2] for x in recs]):.1f} / {max(x[2] for x in recs):.1f}",
                      f"{sum(1 for x in solved if x[3].passed)}/{len(solved)}"])

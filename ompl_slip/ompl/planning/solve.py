@@ -38,8 +38,8 @@ from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.validation import check_time_limit
 
-__all__ = ["AnytimeOptions", "DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "PlanningOptions", "PositionGoal", "Problem", "Setup",
-           "build_setup", "path_arrays", "plan", "solution_arrays", "planner_label", "run_isolated"]
+__all__ = ["AnytimeOptions", "DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "PlanningOptions", "PositionGoal",
+           "Problem", "Setup", "build_setup", "path_arrays", "plan", "solution_arrays", "planner_label", "run_isolated"]
 
 log = logging.getLogger(__name__)
 

@@ -80,8 +80,10 @@ def test_seeded_runs_are_reproducible(slope15):
     b = plan(slope15, START, GOAL, "RRT", seed=5, time_limit=30.0, first_solution=True)
     assert a.solved and np.array_equal(a.states, b.states) and np.array_equal(a.controls, b.controls)
     # this package's planners are reproducible in-process, without a worker
-    c = plan(slope15, START, GOAL, "SyclopEST", seed=5, time_limit=30.0, rover=Rover(mass=80.0), isolate=False, first_solution=True)
-    d = plan(slope15, START, GOAL, "SyclopEST", seed=5, time_limit=30.0, rover=Rover(mass=80.0), isolate=False, first_solution=True)
+    c = plan(slope15, START, GOAL, "SyclopEST", seed=5, time_limit=30.0, rover=Rover(mass=80.0), isolate=False,
+             first_solution=True)
+    d = plan(slope15, START, GOAL, "SyclopEST", seed=5, time_limit=30.0, rover=Rover(mass=80.0), isolate=False,
+             first_solution=True)
     assert c.solved and np.array_equal(c.states, d.states)
 
 
