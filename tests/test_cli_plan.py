@@ -47,7 +47,9 @@ def _run(capsys, argv):
 
 
 def _plane(plane_ply, *extra):
-    return ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL, "--time", "5", *extra]
+    """A plan on the plane; Algorithm 1 (seeded: the same path every time) unless --optimize is asked."""
+    first = [] if "--optimize" in extra else ["--first-solution"]
+    return ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL, "--time", "5", *first, *extra]
 
 
 def _assert_usage_error(code, err, message):
@@ -122,20 +124,37 @@ def test_json_summary(capsys, plane_ply):
     assert doc["goal_distance_m"] <= 0.8 and doc["n_states"] >= 2
 
 
-def test_no_exact_solution_exits_1(capsys, wall_npy, tmp_path):
-    """No path crosses the step: approximate (or no) solution, exit 1, JSON still written."""
+def test_unreachable_goal_says_so_at_once_and_exits_1(capsys, wall_npy, tmp_path):
+    """Issue 32.3: no path crosses the step (its cells are beyond the model's domain), so the
+    certified lower bound is infinite: one line, exit 1, no budget spent (a 60 s limit, back in
+    far less), nothing written, no "verification: passed"."""
+    import time
+
     js = tmp_path / "none.json"
+    t0 = time.perf_counter()
     code, out, err = _run(capsys, ["plan", "--terrain", str(wall_npy), "--cell-size", "0.25",
-                                   "--start", "5", "2", "90", "--goal", "5", "8", "--time", "0.5",
+                                   "--start", "5", "2", "90", "--goal", "5", "8", "--time", "60",
                                    "--output", str(js)])
+    assert time.perf_counter() - t0 < 30.0          # not the 60 s budget
+    assert code == 1, err
+    assert "goal unreachable: no chain of traversable cells reaches it" in err and "Traceback" not in err
+    assert "passed" not in out and not js.exists()
+
+
+def test_no_exact_solution_exits_1(capsys, plane_ply, tmp_path):
+    """A reachable goal but no solution within a 1 ms limit: exit 1, JSON still written."""
+    js = tmp_path / "none.json"
+    code, out, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
+                                   "--first-solution", "--time", "0.001", "--output", str(js)])
     assert code == 1, err
     assert "status            : Exact solution" not in out
-    assert "no exact solution within 0.5 s" in out
+    assert "no exact solution within 0.001 s" in out
     doc = json.loads(js.read_text())
     assert doc["solved"] is False and doc["status"] != "Exact solution"
+    assert doc["anytime"]["stop_reason"] == "no exact solution" and doc["anytime"]["time_to_first_s"] is None
 
 
-def test_no_path_to_write_as_csv_is_a_warning(capsys, wall_npy, tmp_path, monkeypatch):
+def test_no_path_to_write_as_csv_is_a_warning(capsys, plane_ply, tmp_path, monkeypatch):
     """A run that ends with no path at all still exits 1 (not 2) and says why nothing was written."""
     import ompl_slip.ompl.planning.solve as planning
     from dataclasses import replace
@@ -148,9 +167,8 @@ def test_no_path_to_write_as_csv_is_a_warning(capsys, wall_npy, tmp_path, monkey
 
     monkeypatch.setattr(planning, "plan", no_path)
     cs, png = tmp_path / "none.csv", tmp_path / "none.png"
-    code, out, err = _run(capsys, ["plan", "--terrain", str(wall_npy), "--cell-size", "0.25",
-                                   "--start", "5", "2", "90", "--goal", "5", "8", "--time", "0.2",
-                                   "--output", str(cs), "--plot", str(png)])
+    code, out, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
+                                   "--first-solution", "--time", "0.001", "--output", str(cs), "--plot", str(png)])
     assert code == 1
     assert "path              : none" in out
     assert f"no path to write to {cs}" in err and f"no path to plot to {png}" in err
@@ -160,7 +178,7 @@ def test_no_path_to_write_as_csv_is_a_warning(capsys, wall_npy, tmp_path, monkey
 def test_scenario_shortcut(capsys, tmp_path):
     """--scenario gives terrain, start, goal and tolerance; --goal overrides the scenario's."""
     code, out, err = _run(capsys, ["plan", "--scenario", "cross_slope", "--goal", "10", "6", "--time", "10",
-                                   "--seed", "0"])
+                                   "--seed", "0", "--first-solution"])
     assert code == 0, err
     assert "start (10, 2, 90 deg), goal (10, 6) within 0.5 m" in out
 
@@ -180,6 +198,8 @@ def test_scenario_shortcut(capsys, tmp_path):
     (["--goal-tolerance", "-1"], "--goal-tolerance must be > 0 m, got -1.0"),
     (["--seed", "-1"], "--seed must be an integer in [0, 4294967294], got -1"),
     (["--optimize", "-1"], "--optimize must be >= 0 s, got -1.0"),
+    (["--first-solution", "--optimize", "1"], "--first-solution keeps the planner's first path: give it or --optimize"),
+    (["--bound-tolerance", "-0.1"], "--bound-tolerance must be >= 0"),
     (["--optimize", "inf"], "--optimize must be a finite real number (in s), got inf"),
     (["--optimize", "1", "--propagator", "slip"], "--optimize needs --propagator ideal"),
     (["--propagator", "euler"], "unknown propagator 'euler'; valid: ideal, slip"),
@@ -251,8 +271,27 @@ def test_optimize_prints_and_records_the_durations(capsys, plane_ply):
     assert any(l.startswith("optimised") and "planned ->" in l and "re-timed ->" in l for l in out.splitlines())
     code, out, err = _run(capsys, _plane(plane_ply, "--seed", "0", "--optimize", "1", "--json"))
     assert code == 0, err
-    o = json.loads(out)["optimization"]
+    doc = json.loads(out)
+    o = doc["optimization"]
     assert o["duration_after_s"] < o["duration_before_s"]
+    a = doc["anytime"]                                        # what the budget (1 s + 1 s here) bought
+    assert a["budget_s"] == 6.0 and a["first_duration_s"] == o["duration_before_s"]
+    assert a["final_duration_s"] == doc["duration_s"] and a["final_ratio"] == pytest.approx(doc["duration_ratio"])
+    assert 0.0 < a["time_to_first_s"] < a["elapsed_s"] and a["stop_reason"] in ("budget used",
+                                                                                 "within tolerance of the bound")
+
+
+def test_the_default_says_what_the_budget_bought(capsys, plane_ply):
+    """No flag but a 2 s budget: the header names the anytime budget, the 'budget bought' line
+    the first solution, the improvements, the ratio and why it stopped."""
+    code, out, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
+                                   "--time", "2", "--seed", "1"])
+    assert code == 0, err
+    assert "2 s budget (anytime, stops within 5% of the bound)" in out
+    line = next(ln for ln in out.splitlines() if ln.startswith("budget bought     : first solution "))
+    assert "improvements ->" in line and "x the bound);" in line
+    assert line.endswith(" s") and ("budget used" in line or "within 5% of the bound: stopped after" in line)
+    assert "verification      : passed" in out
 
 
 def test_map_coordinates_with_lon_and_lat_swapped_is_one_line(capsys, tmp_path):

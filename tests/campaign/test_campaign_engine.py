@@ -47,6 +47,7 @@ def site(tmp_path_factory):
 
 def _campaign(site, **kw) -> Campaign:
     kw.setdefault("time_limit", 5.0)
+    kw.setdefault("first_solution", kw.get("optimize", 0.0) == 0.0)   # Algorithm 1: seeded paths compared
     return Campaign(sites=(site,), **kw)
 
 
@@ -64,7 +65,7 @@ def test_same_paths_as_the_in_process_path(cluster, site):
         assert o.row["status"] == "Exact solution" and o.row["solved"] and o.row["fresh_rng"]
         assert o.row["worker"].startswith("tcp://127.0.0.1:")
         ref = plan(terrain, run.start, run.goal, "RRT", rover=Rover(mass=run.rover.mass),
-                   risk=RiskModel(alpha=0.7), time_limit=5.0, seed=run.seed)
+                   risk=RiskModel(alpha=0.7), time_limit=5.0, seed=run.seed, first_solution=True)
         assert ref.solved
         np.testing.assert_array_equal(o.states, ref.states)
         np.testing.assert_array_equal(o.durations, ref.durations)
@@ -113,7 +114,9 @@ def test_optimised_runs_report_the_optimiser_and_share_one_terrain(cluster, site
     assert all(r["run_id"].endswith("/t3/o2/s0") for r in rows) and len(rows) == 2
     for r in rows:
         assert r["solved"] and r["verified"] and r["optimize_s"] == 2.0
-        assert r["shortcut_attempts"] >= 1 and 0.0 < r["optimize_time_s"] <= 2.0 + 1.0
+        # shortcuts, unless a seed was already within 5 % of the bound (on this plane it can be)
+        assert r["shortcut_attempts"] >= 1 or r["stop_reason"] == "within tolerance of the bound"
+        assert 0.0 < r["optimize_time_s"] <= 2.0 + 1.0 and r["time_to_first_s"] > 0.0
         # the optimiser keeps a path only if it is faster: after <= re-timed <= planned
         assert r["duration_s"] <= r["retimed_duration_s"] + 1e-9 <= r["planned_duration_s"] + 2e-9
         assert r["duration_lower_bound_s"] <= r["duration_s"]
