@@ -541,6 +541,20 @@ class Terrain:
         n = raster.normals_from_gradient(np.stack([gx, gy], axis=-1))
         return raster.slope_from_normals(n), raster.azimuth_from_normals(n)
 
+    def source_continuous(self, x0: ArrayLike, y0: ArrayLike, x1: ArrayLike, y1: ArrayLike, pad: float | ArrayLike = 0.0,
+                          length: ArrayLike | None = None, max_slope: float | None = None) -> NDArray[np.bool_]:
+        """Whether the *source* ground is continuous along x-y segments (arrays, m): no wall or
+        step within ``pad`` (m; with ``footprint`` plus its radius: the body would touch it) and,
+        given ``max_slope`` (rad), no change of height between the ends that ground up to that
+        slope cannot make over ``length`` (m, default the segment's; without ``footprint``).
+        :meth:`ompl_slip.ground.Ground.continuous`; what verification asks between samples."""
+        grade = None
+        if self._footprint is not None:
+            pad = np.asarray(pad, dtype=float) + 0.5 * math.hypot(*self._footprint)
+        elif max_slope is not None:
+            grade = math.tan(max_slope)
+        return self._ground.continuous(x0, y0, x1, y1, pad=pad, length=length, max_grade=grade)
+
     @property
     def heights(self) -> NDArray[np.float64]:
         """(ny, nx) heights at cell centres, m; NaN where there is no ground. Read-only."""

@@ -82,6 +82,11 @@ class Tolerances:
     step_heading : float, rad
         Largest difference between a user's propagated heading and ``yaw + omega duration``
         (both wrapped): the step check covers only the headings the control sweeps.
+    ground_weld : float, m
+        Vertices of a mesh's faces closer than this are one vertex when the ground's continuity
+        is judged (:mod:`ompl_slip.ground`, "Continuity"): the edges of an unwelded mesh, or of
+        one written with rounding, are shared edges. So a step lower than 1 um is continuous
+        ground, and a path that passes within 1 um of a wall or a step touches it.
     """
 
     zero: float = 1e-12
@@ -103,6 +108,7 @@ class Tolerances:
     control_bounds: float = 1e-9
     step_reach: float = 1e-9
     step_heading: float = 1e-9
+    ground_weld: float = 1e-6
 
 
 TOL = Tolerances()

@@ -3,7 +3,9 @@
 This is the independent check of a planner's output: it integrates the controls again with
 :mod:`ompl_slip.rover`'s arc formulas, reads the slope at every sample from the terrain's
 *source* surface (:meth:`Terrain.source_slope`: the mesh face under the point, the DEM's surface
-between its posts; :mod:`ompl_slip.ground`), not from the raster the planner used, and evaluates
+between its posts; :mod:`ompl_slip.ground`), not from the raster the planner used, asks the source
+whether the ground is continuous between consecutive samples (:meth:`Terrain.source_continuous`:
+no wall or step crossed; a sample after one has infinite risks), and evaluates
 :class:`~ompl_slip.SlipModel` and :class:`~ompl_slip.RiskModel` vectorised, sharing nothing with
 the OMPL callbacks but the parameters. (The slip-aware *motion* is the planner's model: the slip
 held over each step is read from the raster's nominal plane, as the propagator does.)
@@ -12,7 +14,7 @@ held over each step is read from the raster's nominal plane, as the propagator d
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -62,6 +64,10 @@ class Trajectory:
     segment : int
         Index of the control segment each sample belongs to. A segment's first sample sits at
         the pose where its control starts, so each boundary appears once per control.
+    broken : bool, optional
+        True at the samples the ground is not continuous up to from the previous one (a wall or
+        a step crossed: :meth:`Terrain.source_continuous`); their risks are inf. Not a column
+        (None: not evaluated).
     """
 
     t: np.ndarray
@@ -81,11 +87,12 @@ class Trajectory:
     rho_s: np.ndarray
     rho_beta: np.ndarray
     segment: np.ndarray
+    broken: np.ndarray | None = field(default=None, compare=False, metadata={"column": False})
 
     @classmethod
     def columns(cls) -> tuple[str, ...]:
         """Names of the arrays, in CSV column order."""
-        return tuple(f.name for f in fields(cls))
+        return tuple(f.name for f in fields(cls) if f.metadata.get("column", True))
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """The arrays by name."""
@@ -126,8 +133,13 @@ class Verification:
     surface : str
         The ground the risks were evaluated on (:meth:`ompl_slip.ground.Ground.describe`).
     reason : str
-        Why a path failed without being simulated (a control the rover cannot drive); empty
-        otherwise.
+        Why a path failed without being simulated (a control the rover cannot drive), or where
+        it crosses a wall or a step; empty otherwise.
+    ground_breaks : int
+        Samples the ground is not continuous up to from the previous one (a wall or a step
+        crossed, :meth:`Terrain.source_continuous`); each is also unsafe.
+    first_break : (t, x, y) or None
+        Time (s) and position (m) of the first of them.
     """
 
     passed: bool
@@ -144,6 +156,8 @@ class Verification:
     first_unsafe: tuple[float, float, float] | None = None
     surface: str = ""
     reason: str = ""
+    ground_breaks: int = 0
+    first_break: tuple[float, float, float] | None = None
 
 
 def judge(traj: "Trajectory", ends: np.ndarray, states: np.ndarray, goal, dt: float,
@@ -173,6 +187,9 @@ def judge(traj: "Trajectory", ends: np.ndarray, states: np.ndarray, goal, dt: fl
     end = ends[-1]
     goal_distance = math.nan if goal is None else float(math.hypot(end[0] - goal[0], end[1] - goal[1]))
     first = int(np.argmax(unsafe)) if unsafe.any() else None
+    broken = traj.broken if traj.broken is not None else np.zeros(len(traj), dtype=bool)
+    k = int(np.argmax(broken)) if broken.any() else None
+    where = None if k is None else (float(traj.t[k]), float(traj.x[k]), float(traj.y[k]))
     return Verification(
         passed=bool(len(traj) > 0 and not unsafe.any()),
         max_rho_s=max_s, max_rho_beta=max_b, min_margin=1.0 - max(max_s, max_b),
@@ -182,6 +199,9 @@ def judge(traj: "Trajectory", ends: np.ndarray, states: np.ndarray, goal, dt: fl
         unsafe_segments=tuple(int(k) for k in np.unique(traj.segment[unsafe])),
         first_unsafe=None if first is None else (float(traj.t[first]), float(traj.x[first]), float(traj.y[first])),
         surface=surface,
+        reason="" if where is None else (f"the ground is not continuous at x, y = {where[1]:.3f}, {where[2]:.3f} m, "
+                                         f"t = {where[0]:.3f} s (a wall or a step: docs/ground.md)"),
+        ground_breaks=int(broken.sum()), first_break=where,
     )
 
 
@@ -316,9 +336,39 @@ def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskMo
             sigma = uncertainty.slope_at(i, j)
         rho_s[ok], rho_b[ok] = point_risks(slip_model, risk, uncertainty, gm[ok], travel[ok] - az[ok], omega[ok],
                                            rover.mass, slope_sigma=sigma)
+    broken = ground_breaks(terrain, x, y, yaw, slip_model.max_slope)
+    rho_s[broken] = np.inf
+    rho_b[broken] = np.inf
     z = np.asarray(terrain.height(x, y), dtype=float)
     return Trajectory(
         t=samples["t"], x=x, y=y, z=z, yaw=yaw, omega_l=wl, omega_r=wr, v=v,
         ground_speed=np.hypot(samples["vx"], samples["vy"]), omega=omega, gamma=gamma, psi=psi,
-        s=s, beta=beta, rho_s=rho_s, rho_beta=rho_b, segment=seg,
+        s=s, beta=beta, rho_s=rho_s, rho_beta=rho_b, segment=seg, broken=broken,
     )
+
+
+def ground_breaks(terrain: Terrain, x, y, yaw, max_slope: float) -> np.ndarray:
+    """Samples the ground is not continuous up to from the previous one (the first sample: at
+    its own point), on the terrain's source (:meth:`Terrain.source_continuous`).
+
+    Consecutive samples are joined by the arc the rover drives (constant body velocity and yaw
+    rate: a circle through both with the yaw change ``dth`` between them), so the chord is
+    checked with a pad of the arc's sagitta ``c tan(|dth| / 4) / 2`` (chord ``c``), and the
+    height change against the arc's length ``c (dth / 2) / sin(dth / 2)`` at the slope
+    ``max_slope`` (rad, the slip model's domain: steeper ground is refused anyway).
+
+    Returns
+    -------
+    (n,) bool array
+    """
+    x, y, yaw = (np.asarray(v, dtype=float).reshape(-1) for v in (x, y, yaw))
+    if x.size == 0:
+        return np.zeros(0, dtype=bool)
+    x0, y0 = np.append(x[:1], x[:-1]), np.append(y[:1], y[:-1])
+    dth = np.abs(wrap_angle(yaw - np.append(yaw[:1], yaw[:-1])))
+    chord = np.hypot(x - x0, y - y0)
+    sagitta = 0.5 * chord * np.tan(0.25 * np.minimum(dth, math.pi))
+    half = 0.5 * np.minimum(dth, math.pi)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        length = np.where(half > TOL.straight_arc, chord * half / np.sin(half), chord)
+    return ~terrain.source_continuous(x0, y0, x, y, pad=sagitta, length=length, max_slope=max_slope)

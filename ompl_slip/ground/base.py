@@ -104,6 +104,19 @@ class Ground:
         """(dz/dx, dz/dy) of the ground under points (arrays), NaN where there is none."""
         raise NotImplementedError
 
+    def continuous(self, x0: Any, y0: Any, x1: Any, y1: Any, pad: float = 0.0, length: Any = None,
+                   max_grade: float | None = None) -> NDArray[np.bool_]:
+        """Whether the ground is continuous along x-y segments (the module docstring's
+        "Continuity"): no wall or step within ``pad`` of the segment from ``(x0, y0)`` to
+        ``(x1, y1)`` (arrays, m), and with ``max_grade`` (dz per m of ``length``, m; default:
+        the segment's length) no change of height a slope up to ``atan(max_grade)`` cannot
+        make. This is what verification asks between consecutive samples.
+
+        Here (a DEM's surface, the raster's planes): True everywhere; a surface through posts
+        is continuous by definition. :class:`~ompl_slip.ground.MeshGround` answers from its
+        faces."""
+        return np.ones(np.broadcast(np.asarray(x0), np.asarray(y0), np.asarray(x1), np.asarray(y1)).size, dtype=bool)
+
     def footprint_gradient_at(self, x: Any, y: Any, radius: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The footprint plane's gradient at points: the (R^2 - r^2)-weighted mean of
         :meth:`gradient_at` over the disc of ``radius`` (m) around each, by a polar quadrature
