@@ -218,6 +218,10 @@ def robustness(problem, states: Any, controls: Any, durations: Any, uncertainty:
     gm, az = terrain.source_slope(x, y)
     if not np.isfinite(gm).all():
         raise ParameterError("the path leaves the ground (a sample without a source surface): not a path of this terrain")
+    if traj.broken is not None and traj.broken.any():     # a wall or a step crossed: no world drives it
+        k = int(np.argmax(traj.broken))
+        raise ParameterError(f"the path crosses a wall or a step (the ground is not continuous) at x, y = "
+                             f"{x[k]:.3f}, {y[k]:.3f} m, t = {traj.t[k]:.3f} s: not a path a rover can drive")
     travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
     omega = np.abs(traj.omega)
     i, j = terrain.cell_index(x, y)

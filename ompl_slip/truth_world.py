@@ -31,6 +31,7 @@ from ompl_slip.rover import Rover, arc_displacement, body_velocity, slip_body_ve
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.tolerances import TOL
+from ompl_slip.trajectory import ground_breaks
 from ompl_slip.validation import check_nonnegative, check_positive, check_seed
 
 __all__ = ["FAULTS", "Telemetry", "TruthWorld", "looser"]
@@ -120,8 +121,10 @@ class TruthWorld:
 
     def step(self, pose: Sequence[float], control: Sequence[float], duration: float, t: float) -> tuple[tuple[float, float, float], Telemetry]:
         """Drive wheel speeds ``control`` (rad/s) for ``duration`` s from ``pose`` at time ``t``:
-        the new pose and the step's telemetry. Off the ground or the true model's domain the rover
-        does not move (reported with NaN slips)."""
+        the new pose and the step's telemetry. Off the ground or the true model's domain, or where
+        a wall or a step is on the step's arc (the source ground is not continuous along it,
+        :func:`ompl_slip.trajectory.ground_breaks`), the rover does not move (reported with NaN
+        slips and infinite risks)."""
         x, y, yaw = (float(v) for v in pose)
         wl, wr = (float(v) for v in control)
         rover = self.rover
@@ -149,6 +152,12 @@ class TruthWorld:
         vx, vy = slip_body_velocity(v, min(s_true, 1.0), b_true, lateral)
         dx, dy = arc_displacement(np.array([yaw]), vx, vy, w, np.array([duration]))
         new = (x + float(dx[0]), y + float(dy[0]), float(wrap_angle(yaw + w * duration)))
+        # a wall or a step on the way (the ground not continuous along the arc): the rover stops
+        if ground_breaks(self.terrain, np.array([x, new[0]]), np.array([y, new[1]]), np.array([yaw, new[2]]),
+                         self.model.max_slope).any():
+            nan = math.nan
+            return (x, y, yaw), Telemetry(t, x, y, yaw, float(slope), float(heading), omega, rover.mass, nan, nan,
+                                          nan, nan, math.inf, math.inf, "a wall or a step (the ground is not continuous)")
         s_obs = s_true + self.measurement_noise[0] * e[2]
         b_obs = b_true + self.measurement_noise[1] * e[3]
         fault = self._fault(t)

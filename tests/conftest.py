@@ -92,6 +92,65 @@ def flat_terrain() -> Terrain:
     return Terrain.from_heightmap(np.zeros((20, 20)), 0.5)
 
 
+def _scene(name: str) -> "trimesh.Trimesh":
+    """Hostile meshes over [0, 20]^2 m (issue 33), built in code: ground plus walls and steps.
+
+    ``box``: level ground (2 m grid) and a 2 x 2 x 1 m box (trimesh.creation.box, vertical
+    sides) on [9, 11]^2. ``wall_mid`` / ``wall_edge``: level ground and a zero-thickness wall,
+    two vertical triangles 1 m high in the plane x = 10.05 (the middle of a 0.1 m cell) or
+    x = 10.0 (a cell edge), from the mesh's edge y = 0 to y = 14. ``step``: ground z = 0 on
+    x <= 10 and z = 0.3 on x >= 10, two unwelded grids and no riser. ``thin_riser``: one welded
+    grid, level at z = 0 to x = 10 and at z = 1 from x = 10.001 (an 89.94 deg face 1 mm wide,
+    not vertical). ``bridge``: a floor rising 5 deg in +x and a deck slab (a box) on
+    x in [8, 12], y in [6, 14], z in [1.5, 1.7], above the floor. ``smooth`` /
+    ``smooth_unwelded``: z = 0.3 sin(x / 3) cos(y / 4) on a 0.5 m grid, with shared vertices
+    or with three vertices of its own per face (the same surface)."""
+    import trimesh
+
+    xs = np.linspace(0.0, 20.0, 11)
+    level = grid_mesh(xs, xs, np.zeros((11, 11)))
+
+    def wall(x: float) -> "trimesh.Trimesh":
+        v = np.array([[x, 0.0, 0.0], [x, 14.0, 0.0], [x, 14.0, 1.0], [x, 0.0, 1.0]])
+        return trimesh.Trimesh(vertices=v, faces=[[0, 1, 2], [0, 2, 3]], process=False)
+
+    if name == "box":
+        box = trimesh.creation.box(extents=(2.0, 2.0, 1.0))
+        box.apply_translation((10.0, 10.0, 0.5))
+        return trimesh.util.concatenate([level, box])
+    if name in ("wall_mid", "wall_edge"):
+        return trimesh.util.concatenate([level, wall(10.05 if name == "wall_mid" else 10.0)])
+    if name == "step":
+        half = np.linspace(0.0, 10.0, 6)
+        low = grid_mesh(half, xs, np.zeros((11, 6)))
+        high = grid_mesh(half + 10.0, xs, np.full((11, 6), 0.3))
+        return trimesh.util.concatenate([low, high])
+    if name == "thin_riser":
+        cols = np.array([0.0, 10.0, 10.001, 20.0])
+        return grid_mesh(cols, xs, np.tile([0.0, 0.0, 1.0, 1.0], (11, 1)))
+    if name == "bridge":
+        gx, _ = np.meshgrid(xs, xs)
+        floor = grid_mesh(xs, xs, math.tan(math.radians(5.0)) * gx)
+        deck = trimesh.creation.box(extents=(4.0, 8.0, 0.2))
+        deck.apply_translation((10.0, 10.0, 1.6))
+        return trimesh.util.concatenate([floor, deck])
+    if name in ("smooth", "smooth_unwelded"):
+        g = np.linspace(0.0, 20.0, 41)
+        gx, gy = np.meshgrid(g, g)
+        mesh = grid_mesh(g, g, 0.3 * np.sin(gx / 3.0) * np.cos(gy / 4.0))
+        if name == "smooth":
+            return mesh
+        tri = mesh.triangles.reshape(-1, 3)
+        return trimesh.Trimesh(vertices=tri, faces=np.arange(len(tri)).reshape(-1, 3), process=False)
+    raise KeyError(name)
+
+
+@pytest.fixture(scope="session")
+def scene() -> Callable[[str], "trimesh.Trimesh"]:
+    """``scene(name)``: a hostile mesh with walls, steps or an overhang (see ``_scene``)."""
+    return _scene
+
+
 def pytest_configure(config) -> None:
     """Markers of this suite (deselect with ``-m "not slow"``)."""
     config.addinivalue_line("markers", "slow: runs the planner many times (tens of seconds)")

@@ -268,3 +268,22 @@ def test_map_coordinates_with_lon_and_lat_swapped_is_one_line(capsys, tmp_path):
                                    "120.0002", "0", "--goal", "45.0006", "120.0006", "--time", "1"])
     _assert_usage_error(code, err, "--map-coordinates: --start/--goal: cannot transform (45.0005, 120.0002)")
     assert "Invalid latitude" in err
+
+
+def test_a_box_on_the_ground_is_driven_round(capsys, scene, tmp_path):
+    """Issue 33: ``plan --terrain box.ply --start 2 10 0 --goal 18 10 --seed 1`` never drives
+    over the 2 x 2 x 1 m box on [9, 11]^2 (vertical sides): the plan goes round it."""
+    box, js = tmp_path / "box.ply", tmp_path / "plan.json"
+    write_ply(scene("box"), box)
+    code, out, err = _run(capsys, ["plan", "--terrain", str(box), "--start", "2", "10", "0", "--goal", "18", "10",
+                                   "--seed", "1", "--output", str(js)])
+    assert code == 0, err
+    assert "status            : Exact solution" in out and "verification      : passed" in out
+    doc = json.loads(js.read_text())
+    x, y = np.asarray(doc["trajectory"]["x"]), np.asarray(doc["trajectory"]["y"])
+    assert len(x) > 100
+    # no sample on the footprint, nor a chord through it (samples at most 0.3 m/s * 0.05 s apart,
+    # so a chord that cut a corner would put a sample within 0.015 m of it)
+    gap = np.maximum(np.abs(x - 10.0), np.abs(y - 10.0)) - 1.0
+    assert gap.min() > 0.015
+    assert doc["verification"]["ground_breaks"] == 0 and doc["verification"]["first_break"] is None

@@ -147,6 +147,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"verification      : {'passed' if ver.passed else 'FAILED'} (re-simulated, {ver.samples} "
                   f"samples every {ver.dt:g} s or finer; {ver.off_domain_samples} off the model's domain; "
                   f"segment ends within {ver.max_state_error:.1e} m of the planner's states)")
+            if ver.ground_breaks:
+                print(f"ground            : {ver.reason}")
         else:
             print("path              : none")
         written = args.output is not None and not any(str(args.output) in w for w in warnings)
