@@ -6,7 +6,8 @@ box in cell units, tested with barycentric coordinates (a centre on an edge belo
 that shares it), and given the height of the face's plane there. Where several faces cover a
 centre the highest wins (the top surface of an overhang or a closed solid); centres no face covers
 are holes. Faces at exactly the same height (a centre on a shared edge) resolve to the lowest
-face index, so the result does not depend on the chunking. Faces with ``|n_z| <= TOL.zero`` are left out: they have no area seen from above.
+face index, so the result does not depend on the chunking. Faces with ``|n_z| <= TOL.zero`` are left out: they have no area seen from above
+(they are walls: :attr:`ompl_slip.ground.MeshGround.breaks` makes the cells they touch untraversable).
 
 Work is proportional to the number of (face, candidate cell) pairs, processed in chunks of
 ``chunk`` pairs so that memory stays bounded whatever the faces' sizes (two triangles over a

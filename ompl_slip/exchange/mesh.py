@@ -197,7 +197,8 @@ def rasterize_mesh(
     :func:`ompl_slip.rasterize.rasterize_triangles` finds, for every cell centre, the highest
     face whose x-y projection covers it (what a downward ray through the centre hits first), in
     float64 and without a ray per cell; the cell takes that face's height at the centre and its
-    normal, turned up. Vertical faces have no area seen from above and are left out.
+    normal, turned up. Vertical faces have no area seen from above and are left out here; they
+    are walls (:attr:`ompl_slip.ground.MeshGround.breaks`: the cells they touch are not traversable).
 
     Parameters
     ----------

@@ -42,6 +42,51 @@ it lies in the convex hull of the set of the cell dilated by R: the polar box of
 cell's set. :meth:`Ground.footprint_gradient_at` evaluates it by quadrature (positive weights: a
 convex combination too, so the same box holds it).
 
+Continuity: walls and steps
+---------------------------
+A rover climbs no step and drives through no wall. On a mesh the ground can jump: a vertical
+face (the side of a box, a thin wall) has no area from above, and a face can end above or below
+another (a step, the edge of an overhang). Let B, the *breaks*, be the x-y projections of
+
+- every vertical face (``|n_z| <= TOL.zero``), and
+- every *step edge*: an edge of a face F that no other face continues (no face G on the other
+  side of the edge that has the same edge in 3-D, vertices welded within ``TOL.ground_weld``)
+  and that another face's projection meets anywhere but at an end vertex the two share (a face
+  beyond the edge at another height). A free edge that nothing else meets is the ground's own
+  border (a hole, the mesh's edge): there is no ground beyond, which the cell rule above and
+  verification's "no face under the point" already refuse.
+
+*Claim.* The top surface z(x, y) (the highest face over the point) is continuous, on the points
+that have ground, at every point p not in B; so is every sheet of faces that continue each other
+(the floor under a bridge, the deck above it). *Proof.* Only the faces whose closed projection
+contains p matter near p (the others are at a positive distance), each a plane continuous on
+its triangle, so limsup z(q) <= max_F z_F(p) = z(p) as q -> p. If p is on no free edge, take a
+top face F at p: every face edge through p is continued by a face on its other side at the same
+3-D points, so walking round p from F across those edges gives faces whose wedges at p follow
+each other and, faces being finitely many, close the full turn: a continuous sheet through
+(p, z(p)) over a whole neighbourhood of p, hence liminf z(q) >= z(p). If p is on a free edge e
+that is not a step edge: inside e, no other face contains p (it would meet e), so near p the
+ground is F alone; at an end vertex of e every other face containing p shares that vertex, so
+all of them have the height z(p) there. Either way z(q) -> z(p). A path that avoids B is
+therefore a continuous curve on continuous ground, on whichever sheet the rover is.
+
+*The rule.* A cell whose closed square (the footprint definition: dilated by R, as the sets are)
+meets B is not traversable (its set is NaN): for the checker, the risk map and the lower bound
+alike. Closed, so that a wall exactly on a cell edge removes both cells; clipped to the raster's
+own extent, since nothing on or beyond its border is driven over. A path the checker accepts
+stays in traversable cells, so it never meets B. Breaks lie on faces' edges and vertical faces,
+so a mesh without vertical faces whose faces continue each other (any welded or unwelded
+triangulation of a continuous surface) has none: no cell changes.
+
+*Verification* asks :meth:`Ground.continuous` between consecutive samples: no break within the
+sagitta of the arc the rover drives between them (plus R with a footprint) of their chord, and
+the height change no larger than ground at the model's steepest slope allows over the arc's
+length (a face too steep to drive but too narrow for any sample to land on). A sample after a
+break has infinite risks; :class:`~ompl_slip.trajectory.Verification` names the first.
+An overhang is one ground per cell to the raster: the set of a cell under a bridge holds the
+floor's faces and the deck's, and the deck's outline is a break for both, so the rover neither
+drives off the deck nor under its edge (verification reads the top face, the deck, under it).
+
 The polar box of a set of gradients
 -----------------------------------
 For gradients g_k (|g| = tan(slope)) the box is: ``gamma_hi = atan(max |g_k|)``;
