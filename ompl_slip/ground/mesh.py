@@ -231,7 +231,11 @@ class MeshGround(Ground):
                 near = _segment_distance(P[sl][q], Q[sl][q], br[b, 0], br[b, 1]) <= r[sl][q]
                 ok[k0 + q[near]] = False
         if max_grade is not None:
-            z0, z1 = self.height_at(x0, y0), self.height_at(x1, y1)
+            if x0.size > 1 and np.array_equal(x0[1:], x1[:-1]) and np.array_equal(y0[1:], y1[:-1]):
+                z = self.height_at(np.append(x0[:1], x1), np.append(y0[:1], y1))    # a chain of samples
+                z0, z1 = z[:-1], z[1:]
+            else:
+                z0, z1 = self.height_at(x0, y0), self.height_at(x1, y1)
             run = np.hypot(x1 - x0, y1 - y0) if length is None else np.asarray(length, dtype=float).reshape(-1)
             ok &= ~(np.abs(z1 - z0) > float(max_grade) * run + TOL.ground_weld)
         return ok
@@ -344,13 +348,19 @@ def _weld(points: NDArray[np.float64], tol: float) -> NDArray[np.int64]:
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
-    uniq, inv = np.unique(points, axis=0, return_inverse=True)
+    order = np.lexsort(points.T[::-1])             # equal points first (faster than unique(axis=0))
+    ordered = points[order]
+    new = np.ones(len(points), dtype=bool)
+    new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
+    inv = np.empty(len(points), dtype=np.int64)
+    inv[order] = np.cumsum(new) - 1
+    uniq = ordered[new]
     pairs = cKDTree(uniq).query_pairs(tol, output_type="ndarray")
     if len(pairs) == 0:
-        return inv.reshape(-1).astype(np.int64)
+        return inv
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(uniq), len(uniq)))
     _, label = connected_components(graph, directed=False)
-    return label[inv.reshape(-1)].astype(np.int64)
+    return label[inv].astype(np.int64)
 
 
 def _buckets(lo: NDArray[np.float64], hi: NDArray[np.float64]):
