@@ -165,6 +165,32 @@ def test_bridge_the_floor_under_it_and_the_drop_off_it(terrains):
     assert not verify_path(t, *straight(10.0, 4.0, 16.0)).passed
 
 
+def test_with_a_footprint_the_body_keeps_its_radius_from_the_box(scene, terrains):
+    t = Terrain.from_mesh(scene("box"), resolution=H, footprint=(0.6, 0.5))   # R = hypot / 2 = 0.39 m
+    # the cells whose closed square dilated by R meets the outline: 4 more columns on each side
+    # (x = 9 - 0.39 = 8.61 is in column 86), so column 86 goes and column 85 stays at y = 10
+    assert dead(t)[100, 86] and not dead(t)[100, 85] and dead(t)[100, 113] and not dead(t)[100, 114]
+    # a path 0.2 m beside the box: the point rover passes, the body (R = 0.39 m) would touch it
+    beside = straight(8.8)
+    assert verify_path(terrains["box"], *beside).passed
+    v = verify_path(t, *beside)
+    assert not v.passed and v.first_break[1] == pytest.approx(9.0 - math.sqrt(0.39**2 - 0.2**2), abs=0.02)
+
+
+def test_the_risk_map_and_the_lower_bound_see_the_wall(terrains):
+    from ompl_slip.lower_bound import lower_bound
+    from ompl_slip.riskmap import risk_map
+
+    wall, level = terrains["wall_mid"], terrains["smooth"]
+    rm = risk_map(wall)
+    assert np.all(rm.top_safe_speed[:141, 100] == 0.0) and np.all(rm.top_safe_speed[:141, 99] > 0.0)
+    # from (5, 5) to (15, 5) the rover must go round the wall's end at y = 14: at least
+    # 2 hypot(5, 9) - 0.5 = 20.1 m instead of 9.5 m (0.3 m/s: 67 s instead of 31.7 s)
+    bound = lower_bound(wall, (5.0, 5.0, 0.0), (15.0, 5.0), 0.5).seconds
+    assert bound > 1.5 * 9.5 / 0.3
+    assert bound <= 20.1 / 0.3 + 1e-9
+
+
 def test_welded_and_unwelded_meshes_of_one_surface_have_no_breaks(terrains):
     welded, unwelded = terrains["smooth"], terrains["smooth_unwelded"]
     assert len(welded.ground.breaks) == 0 and len(unwelded.ground.breaks) == 0

@@ -179,12 +179,13 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
     if not (bs < 1.0 and bb < 1.0):
         if not math.isfinite(bs):
             raise PlanningError(f"start ({x:g}, {y:g}) is on a slope outside the slip model's "
-                                f"domain (max {math.degrees(slip_model.max_slope):g} deg) or the terrain's edge")
+                                f"domain (max {math.degrees(slip_model.max_slope):g} deg), the terrain's edge, "
+                                f"or a wall or a step (docs/ground.md)")
         raise PlanningError(f"start ({x:g}, {y:g}) is already unsafe standing still: "
                             f"rho(R_s) = {bs:.3f}, rho(R_beta) = {bb:.3f} (both must be < 1)")
     if not checker.table.traversable(goal[0], goal[1]):
         raise PlanningError(f"goal ({goal[0]:g}, {goal[1]:g}) is on a slope outside the slip "
-                            f"model's domain or the terrain's edge: not traversable")
+                            f"model's domain, the terrain's edge, or a wall or a step: not traversable")
     s0 = space.allocState()
     s0.setXY(x, y)
     s0.setYaw(yaw)
