@@ -16,7 +16,7 @@ Three parts (``--parts``):
   (``PYTHONPATH=/path/to/other``) and compare the lines: identical lines, identical planning.
 
 Usage: ``python benchmarks/bench_walls.py [--parts scenes cost fingerprint] [--seeds 5]
-[--faces 1000000] [--json [PATH]]``.
+[--optimize S] [--faces 1000000] [--json [PATH]]``.
 """
 
 from __future__ import annotations
@@ -73,7 +73,7 @@ def _through_wall(x, y) -> bool:
     return bool(np.any(y[k] + w * (y[k + 1] - y[k]) <= 14.0))
 
 
-def scenes(seeds: int) -> list[dict]:
+def scenes(seeds: int, optimize: float = 0.0) -> list[dict]:
     import ompl_slip
     from ompl_slip import Terrain
 
@@ -82,10 +82,10 @@ def scenes(seeds: int) -> list[dict]:
                                        ("wall", (5.0, 5.0, 0.0), (15.0, 5.0), _through_wall)):
         terrain = Terrain.from_mesh(_scene(name), resolution=0.1)
         for seed in range(1, seeds + 1):
-            c0 = time.process_time()
-            res = ompl_slip.plan(terrain, start, goal, "RRT", seed=seed, time_limit=30.0)
+            w0 = time.perf_counter()
+            res = ompl_slip.plan(terrain, start, goal, "RRT", seed=seed, time_limit=30.0, optimize=optimize)
             exact = res.status == "Exact solution"
-            row = {"scene": name, "seed": seed, "exact": exact, "cpu_s": time.process_time() - c0}
+            row = {"scene": name, "seed": seed, "exact": exact, "wall_s": time.perf_counter() - w0}
             if exact:
                 traj = res.trajectory(dt=0.05)
                 ver = res.verify()
@@ -144,17 +144,18 @@ def main(argv=None) -> int:
                     choices=["scenes", "cost", "fingerprint"])
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--faces", type=int, default=1_000_000)
+    ap.add_argument("--optimize", type=float, default=0.0, help="seconds of the path optimiser after RRT (scenes)")
     ap.add_argument("--json", nargs="?", const="", default=None)
     args = ap.parse_args(argv)
     info = machine()
     print_machine(info)
     result: dict = {"machine": info}
     if "scenes" in args.parts:
-        rows = scenes(args.seeds)
+        rows = scenes(args.seeds, args.optimize)
         result["scenes"] = rows
-        print(table(["scene", "seed", "exact", "verified", "through", "duration s", "/ bound", "CPU s"],
+        print(table(["scene", "seed", "exact", "verified", "through", "duration s", "/ bound", "wall s"],
                     [[r["scene"], r["seed"], r["exact"], r.get("verified", "-"), r.get("through", "-"),
-                      f"{r.get('duration_s', math.nan):.1f}", f"{r.get('ratio', math.nan):.2f}", f"{r['cpu_s']:.2f}"]
+                      f"{r.get('duration_s', math.nan):.1f}", f"{r.get('ratio', math.nan):.2f}", f"{r['wall_s']:.2f}"]
                      for r in rows]))
     if "cost" in args.parts:
         c = cost(args.faces)
