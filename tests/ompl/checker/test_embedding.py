@@ -287,3 +287,32 @@ def test_verify_a_geometric_path_at_the_checkers_nominal_speed(slope15):
         verify_ompl_path([(10.0, 3.0, 0.0)], slow)
     del path, s, si
     gc.collect()
+
+
+def test_verify_ompl_path_fails_a_path_over_a_box_and_says_where(scene):
+    """Issue 33: a PathControl driven straight over a 2 x 2 x 1 m box on [9, 11]^2 (vertical
+    sides) fails, at the box's side x = 9 after (9 - 6) / 0.3 = 10 s; the checker refuses a state
+    on the box's outline."""
+    from ompl_slip import Terrain
+
+    st = Setup(Terrain.from_mesh(scene("box"), resolution=0.1), rover=ROVER.with_mass(50.0))
+    chk = st.checker
+    path = oc.PathControl(st.si)
+    s = st.state(6.0, 10.0, 0.0)
+    path.append(s)
+    for k in range(1, 5):                    # 4 controls of 0.3 m/s for 2 s: to x = 8.4 m
+        c = st.cspace.allocControl()
+        c[0], c[1] = 0.3, 0.0
+        path.append(st.state(6.0 + 0.6 * k, 10.0, 0.0), c, 2.0)
+    assert verify_ompl_path(path, chk, control="unicycle").passed      # short of the box
+    for k in range(5, 11):                   # on to x = 12 m, over it
+        c = st.cspace.allocControl()
+        c[0], c[1] = 0.3, 0.0
+        path.append(st.state(6.0 + 0.6 * k, 10.0, 0.0), c, 2.0)
+    ver = verify_ompl_path(path, chk, control="unicycle")
+    assert not ver.passed and ver.first_break == pytest.approx((10.0, 9.0, 10.0), abs=1e-9)
+    chk.register(8.5, 10.0, 0.0)             # standing still: beside the box, and on its outline
+    chk.register(8.95, 10.0, 0.0)
+    assert chk.isValid(st.state(8.5, 10.0, 0.0)) and not chk.isValid(st.state(8.95, 10.0, 0.0))
+    del path, chk, st
+    gc.collect()
