@@ -17,7 +17,8 @@ vertical ray hits first). A cell's set is every face with |n_z| > TOL.zero whose
 meets the cell's interior (creases on a cell edge do not leak into the neighbour). A cell is
 ground only if its centre and its four corners are on the mesh (a convex hole-free mesh is then
 covered over the whole cell; a hole smaller than a cell that touches none of them is caught by
-the verification, not by the raster).
+the verification, not by the raster), and if no wall or step meets its closed square
+("Continuity" below).
 
 *DEM.* Posts sit at the raster's cell centres. Between four posts the ground is any surface that
 is linear along the patch's edges: the bilinear patch, or either triangulation. The bilinear
