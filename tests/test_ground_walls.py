@@ -209,9 +209,15 @@ def test_unwelded_vertices_within_the_weld_tolerance_are_one(scene):
         assert (len(g.breaks) > 0) == broken
 
 
-def test_shipped_terrains_have_no_breaks(slope15, cross_slope, crater, rough):
+def test_shipped_and_generated_terrains_have_no_breaks(slope15, cross_slope, crater, rough):
+    from ompl_slip import synthetic
+
     for t in (slope15, cross_slope, crater, rough):
         assert len(t.ground.breaks) == 0
+    # a rotated ramp's border cuts cells diagonally: free edges that nothing else meets, no step
+    for mesh in (synthetic.rotated_ramp(), synthetic.offset_ramp(),
+                 synthetic.triangulated_mesh(synthetic.dem_like_heights(40, 0.5), 0.5)):
+        assert len(MeshGround(mesh.triangles).breaks) == 0
 
 
 def test_robustness_and_the_truth_world_refuse_a_wall(terrains):
