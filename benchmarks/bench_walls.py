@@ -89,7 +89,7 @@ def scenes(seeds: int, optimize: float = 0.0) -> list[dict]:
             if exact:
                 traj = res.trajectory(dt=0.05)
                 ver = res.verify()
-                row.update(verified=ver.passed, breaks=ver.ground_breaks, through=crosses(traj.x, traj.y),
+                row.update(verified=ver.passed, breaks=getattr(ver, "ground_breaks", None), through=crosses(traj.x, traj.y),
                            duration_s=res.duration, ratio=res.duration_ratio)
             rows.append(row)
     return rows
