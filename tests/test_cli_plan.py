@@ -271,12 +271,13 @@ def test_map_coordinates_with_lon_and_lat_swapped_is_one_line(capsys, tmp_path):
 
 
 def test_a_box_on_the_ground_is_driven_round(capsys, scene, tmp_path):
-    """Issue 33: ``plan --terrain box.ply --start 2 10 0 --goal 18 10 --seed 1`` never drives
-    over the 2 x 2 x 1 m box on [9, 11]^2 (vertical sides): the plan goes round it."""
+    """Issue 33: ``plan --terrain box.ply --start 2 10 0 --goal 18 10 --seed 2`` never drives
+    over the 2 x 2 x 1 m box on [9, 11]^2 (vertical sides): the plan goes round it. (On main
+    0a8222c this seed drove 0.65 m into the box's footprint and passed verification.)"""
     box, js = tmp_path / "box.ply", tmp_path / "plan.json"
     write_ply(scene("box"), box)
     code, out, err = _run(capsys, ["plan", "--terrain", str(box), "--start", "2", "10", "0", "--goal", "18", "10",
-                                   "--seed", "1", "--output", str(js)])
+                                   "--seed", "2", "--output", str(js)])
     assert code == 0, err
     assert "status            : Exact solution" in out and "verification      : passed" in out
     doc = json.loads(js.read_text())

@@ -258,8 +258,8 @@ def _chords_cross_rectangle(x, y, lo, hi) -> bool:
 def test_plans_go_round_the_box(terrains):
     import ompl_slip
 
-    t = terrains["box"]
-    res = ompl_slip.plan(t, (2.0, 10.0, 0.0), (18.0, 10.0), "RRT", seed=1, time_limit=20.0)
+    t = terrains["box"]                 # on main 0a8222c, seed 5 drove over the box, "verified"
+    res = ompl_slip.plan(t, (2.0, 10.0, 0.0), (18.0, 10.0), "RRT", seed=5, time_limit=20.0)
     assert res.status == "Exact solution" and res.solved, res.message
     traj = res.trajectory(dt=0.05)
     assert not _chords_cross_rectangle(traj.x, traj.y, 9.0, 11.0)   # never over the box's footprint
@@ -272,7 +272,7 @@ def test_plans_go_round_the_box(terrains):
 def test_plans_go_round_a_wall_from_the_edge(terrains):
     import ompl_slip
 
-    t = terrains["wall_mid"]
+    t = terrains["wall_mid"]            # on main 0a8222c, seed 1 drove through the wall, "verified"
     res = ompl_slip.plan(t, (5.0, 5.0, 0.0), (15.0, 5.0), "RRT", seed=1, time_limit=30.0)
     assert res.status == "Exact solution" and res.solved, res.message
     traj = res.trajectory(dt=0.05)
