@@ -301,7 +301,8 @@ def _slip_at(terrain: Terrain, model: SlipModel, rover: Rover, x: float, y: floa
 def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskModel, samples: dict,
              controls, uncertainty=None) -> Trajectory:
     """Slip and risk at every sample of :func:`simulate`, on the terrain's source surface
-    (:meth:`Terrain.source_slope`). With declared input errors (an
+    (:meth:`Terrain.source_slope`; under an overhang the risks are the worst of the top face's
+    and those of the faces under it, the slips the top face's). With declared input errors (an
     :class:`~ompl_slip.uncertainty.InputUncertainty`) the risks are the box's on the source plane
     under each sample (:func:`ompl_slip.riskmap.point_risks`); the slips stay nominal."""
     controls = np.asarray(controls, dtype=float).reshape(-1, 2)
@@ -312,9 +313,31 @@ def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskMo
     x, y, yaw = samples["x"], samples["y"], samples["yaw"]
     travel = np.where(v >= 0.0, yaw, yaw + math.pi)
     gm, az = terrain.source_slope(x, y)
+    omega = np.abs(v) / rover.wheel_radius
+    gamma, psi, s, beta, rho_s, rho_b = _on_planes(terrain, rover, slip_model, risk, uncertainty, x, y, gm, az,
+                                                   travel, omega)
+    k, lgm, laz = _lower_layers(terrain, x, y)
+    if k.size:       # an overhang: the rover may be on a face under the top one (the floor under a deck)
+        *_, ls, lb = _on_planes(terrain, rover, slip_model, risk, uncertainty, x[k], y[k], lgm, laz, travel[k],
+                                omega[k])
+        np.maximum.at(rho_s, k, ls)
+        np.maximum.at(rho_b, k, lb)
+    broken = ground_breaks(terrain, x, y, yaw, slip_model.max_slope)
+    rho_s[broken] = np.inf
+    rho_b[broken] = np.inf
+    z = np.asarray(terrain.height(x, y), dtype=float)
+    return Trajectory(
+        t=samples["t"], x=x, y=y, z=z, yaw=yaw, omega_l=wl, omega_r=wr, v=v,
+        ground_speed=np.hypot(samples["vx"], samples["vy"]), omega=omega, gamma=gamma, psi=psi,
+        s=s, beta=beta, rho_s=rho_s, rho_beta=rho_b, segment=seg, broken=broken,
+    )
+
+
+def _on_planes(terrain, rover, slip_model, risk, uncertainty, x, y, gm, az, travel, omega):
+    """gamma, psi, s, beta, rho_s, rho_beta of samples on planes of slope ``gm`` and uphill
+    azimuth ``az`` (rad), as :func:`evaluate` defines them."""
     gamma, psi = raster.slope_and_heading(gm, az, travel)
     gamma, psi = np.asarray(gamma, dtype=float), np.asarray(psi, dtype=float)
-    omega = np.abs(v) / rover.wheel_radius
     ok = np.isfinite(gamma) & np.asarray(slip_model.in_domain(np.where(np.isfinite(gamma), gamma, 0.0)))
     s = np.full(x.shape, np.nan)
     beta = np.full(x.shape, np.nan)
@@ -336,15 +359,18 @@ def evaluate(terrain: Terrain, rover: Rover, slip_model: SlipModel, risk: RiskMo
             sigma = uncertainty.slope_at(i, j)
         rho_s[ok], rho_b[ok] = point_risks(slip_model, risk, uncertainty, gm[ok], travel[ok] - az[ok], omega[ok],
                                            rover.mass, slope_sigma=sigma)
-    broken = ground_breaks(terrain, x, y, yaw, slip_model.max_slope)
-    rho_s[broken] = np.inf
-    rho_b[broken] = np.inf
-    z = np.asarray(terrain.height(x, y), dtype=float)
-    return Trajectory(
-        t=samples["t"], x=x, y=y, z=z, yaw=yaw, omega_l=wl, omega_r=wr, v=v,
-        ground_speed=np.hypot(samples["vx"], samples["vy"]), omega=omega, gamma=gamma, psi=psi,
-        s=s, beta=beta, rho_s=rho_s, rho_beta=rho_b, segment=seg, broken=broken,
-    )
+    return gamma, psi, s, beta, rho_s, rho_b
+
+
+def _lower_layers(terrain: Terrain, x, y):
+    """(k, slope, azimuth): the faces under the top one at samples ``k`` (an overhang's floor;
+    :meth:`ompl_slip.ground.Ground.lower_gradients_at`); none with a footprint (its plane is fitted
+    to the top surface)."""
+    if terrain.footprint is not None:
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
+    k, gx, gy = terrain.ground.lower_gradients_at(x, y)
+    n = raster.normals_from_gradient(np.stack([gx, gy], axis=-1))
+    return k, raster.slope_from_normals(n), raster.azimuth_from_normals(n)
 
 
 def ground_breaks(terrain: Terrain, x, y, yaw, max_slope: float) -> np.ndarray:

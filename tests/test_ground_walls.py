@@ -283,3 +283,26 @@ def test_plans_go_round_a_wall_from_the_edge(terrains):
     w = (10.05 - x[k]) / (x[k + 1] - x[k])
     assert np.all(y[k] + w * (y[k + 1] - y[k]) > 14.0)         # past its end, never through it
     assert res.verify().passed
+
+
+def test_under_the_deck_verification_reads_the_floor_too(scene, terrains):
+    """The bridge's floor rises 5 deg in +x; under the deck (level) a rover on the floor drives
+    across that slope. A path under the deck along +y at 0.2 m/s has, at every sample, the worse
+    of the floor's and the deck's risks: those of the same path on the floor alone and on a level
+    plate alone."""
+    import trimesh
+
+    from ompl_slip.exchange.mesh import grid_mesh
+
+    xs = np.linspace(0.0, 20.0, 11)
+    gx, _ = np.meshgrid(xs, xs)
+    floor = Terrain.from_mesh(grid_mesh(xs, xs, math.tan(math.radians(5.0)) * gx), resolution=H)
+    deck = trimesh.creation.box(extents=(20.0, 20.0, 0.2))        # a level plate alone
+    deck.apply_translation((10.0, 10.0, 1.5))
+    level = Terrain.from_mesh(deck, resolution=H)
+    path = (np.array([[10.0, 8.0, math.pi / 2], [10.0, 12.0, math.pi / 2]]), [[W, W]], [4.0 / SPEED])
+    under, on_floor, on_level = (verify_path(t, *path) for t in (terrains["bridge"], floor, level))
+    assert under.passed
+    assert on_floor.max_rho_beta > on_level.max_rho_beta          # the floor's cross slope matters
+    assert under.max_rho_beta == pytest.approx(on_floor.max_rho_beta, rel=1e-12)
+    assert under.max_rho_s == pytest.approx(max(on_floor.max_rho_s, on_level.max_rho_s), rel=1e-12)

@@ -86,7 +86,8 @@ length (a face too steep to drive but too narrow for any sample to land on). A s
 break has infinite risks; :class:`~ompl_slip.trajectory.Verification` names the first.
 An overhang is one ground per cell to the raster: the set of a cell under a bridge holds the
 floor's faces and the deck's, and the deck's outline is a break for both, so the rover neither
-drives off the deck nor under its edge (verification reads the top face, the deck, under it).
+drives off the deck nor under its edge; verification takes the worse risks of the top face and
+of the faces under it (:meth:`Ground.lower_gradients_at`).
 
 The polar box of a set of gradients
 -----------------------------------

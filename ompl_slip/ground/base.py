@@ -117,6 +117,11 @@ class Ground:
         faces."""
         return np.ones(np.broadcast(np.asarray(x0), np.asarray(y0), np.asarray(x1), np.asarray(y1)).size, dtype=bool)
 
+    def lower_gradients_at(self, x: Any, y: Any) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+        """(k, dz/dx, dz/dy): the gradients of the ground *under* the top one at points ``k``
+        of ``x, y`` (an overhang's floor: the rover may be on it). Here none: one surface."""
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
+
     def footprint_gradient_at(self, x: Any, y: Any, radius: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The footprint plane's gradient at points: the (R^2 - r^2)-weighted mean of
         :meth:`gradient_at` over the disc of ``radius`` (m) around each, by a polar quadrature

@@ -58,18 +58,37 @@ class MeshGround(Ground):
     def face_at(self, x, y) -> NDArray[np.int64]:
         """Index (into :attr:`tri`) of the highest face whose projection contains each point
         (a point on a shared edge: any of them); -1 where none does."""
+        x = np.asarray(x, dtype=float).reshape(-1)
+        out = np.full(x.size, -1, dtype=np.int64)
+        pq, f, z, best = self._containing(x, y)
+        top = z >= best[pq]
+        out[pq[top]] = f[top]
+        return out
+
+    def lower_gradients_at(self, x, y):
+        """(k, dz/dx, dz/dy) of the faces containing point ``k`` more than ``TOL.ground_weld``
+        below its top face (an overhang's floor, a closed solid's bottom), one row per face."""
+        pq, f, z, best = self._containing(x, y)
+        low = z < best[pq] - TOL.ground_weld
+        g = self.grad[f[low]]
+        return pq[low], g[:, 0], g[:, 1]
+
+    def _containing(self, x, y):
+        """(point, face, the face's height there, each point's top height) for every face whose
+        closed projection contains a point (1e-9 in barycentric coordinates)."""
         if self._index is None:
             self._build_index()
         org, b, nbx, nby, faces, start = self._index
         x = np.asarray(x, dtype=float).reshape(-1)
         y = np.asarray(y, dtype=float).reshape(-1)
-        out = np.full(x.size, -1, dtype=np.int64)
+        best = np.full(x.size, -np.inf)
+        empty = np.zeros(0, dtype=np.int64)
         bj = np.floor((np.nan_to_num(x, nan=-1e300) - org[0]) / b)
         bi = np.floor((np.nan_to_num(y, nan=-1e300) - org[1]) / b)
         ok = (bj >= 0) & (bj < nbx) & (bi >= 0) & (bi < nby)
         q = np.flatnonzero(ok)
         if q.size == 0:
-            return out
+            return empty, empty, np.zeros(0), best
         key = (bi[q] * nbx + bj[q]).astype(np.int64)
         n = start[key + 1] - start[key]
         pq = np.repeat(q, n)
@@ -89,11 +108,8 @@ class MeshGround(Ground):
         pq, f, dx, dy = pq[inside], f[inside], dx[inside], dy[inside]
         nf = self._n[f]
         z = self.tri[f, 0, 2] - (nf[:, 0] * dx + nf[:, 1] * dy) / nf[:, 2]
-        best = np.full(x.size, -np.inf)
         np.maximum.at(best, pq, z)
-        top = z >= best[pq]
-        out[pq[top]] = f[top]
-        return out
+        return pq, f, z, best
 
     def height_at(self, x, y) -> NDArray[np.float64]:
         """Height (m) of the ground under points: the plane of :meth:`face_at`'s face; NaN where
