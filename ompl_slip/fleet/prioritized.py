@@ -97,7 +97,7 @@ def _plan_leg(args: dict) -> tuple:
         return (False, "No solution", "no safe path exists at this mass (the certified lower bound is infinite)",
                 *empty, bound, "")
     r = plan(args["problem"], planner=args["planner"], time_limit=args["time_limit"], seed=args["seed"],
-             optimize=args["optimize"], isolate=False)
+             optimize=args["optimize"], first_solution=args.get("first_solution", False), isolate=False)
     return r.solved, r.status, r.message, r.states, r.controls, r.durations, bound, r.planner_ran
 
 
@@ -134,7 +134,8 @@ def _plan_chain(spec: FleetSpec, i: int, attempts: int, *, first: int = 0, start
             try:
                 solved, status, message, states, controls, durations, bound, ran = call_in_fresh_process(
                     __name__, "_plan_leg", dict(problem=problem, planner=spec.planner, time_limit=spec.time_limit,
-                                                seed=seed, optimize=spec.optimize, bound_problem=(
+                                                seed=seed, optimize=spec.optimize,
+                                                first_solution=spec.first_solution, bound_problem=(
                                                     None if holed is None else spec.problem(rover, k, start))))
             except OmplSlipError as exc:        # an unsafe start, an untraversable goal: name the leg
                 raise type(exc)(f"rover {rover.name!r} leg {k + 1}: {exc}") from None

@@ -45,7 +45,8 @@ DEFAULTS: dict[str, Any] = {
     "resolution": None,       # m, raster cell of a mesh terrain (None: Terrain.load's default, 0.1)
     "planner": "RRT",         # each leg alone: the paper's Algorithm 1 ...
     "time_limit": 3.0,        # s, ... with this budget ...
-    "optimize": 5.0,          # s, ... then this much of the path optimiser (docs/planning.md)
+    "optimize": 5.0,          # s, ... then this much of the path optimiser (0: the budget is anytime, docs/planning.md)
+    "first_solution": False,  # True: each leg keeps RRT's first path (Algorithm 1, no improvement)
     "seed": 0,                # base seed; leg k of rover i is planned with seed + 1000 i + k
     "grid_dt": 0.1,           # s, the coordination's time grid (waits are multiples of it)
     "mass": 50.0,             # kg, a rover's own mass (the paper's rover)
@@ -54,7 +55,7 @@ DEFAULTS: dict[str, Any] = {
 
 #: Keys of a fleet spec, of one rover, of one leg.
 SPEC_KEYS = ("terrain", "resolution", "alpha", "separation", "goal_tolerance", "planner", "time_limit",
-             "optimize", "seed", "grid_dt", "rovers")
+             "optimize", "first_solution", "seed", "grid_dt", "rovers")
 ROVER_KEYS = ("name", "start", "mass", "legs")
 LEG_KEYS = ("goal", "cargo")
 
@@ -98,7 +99,10 @@ class FleetSpec:
     planner : str
         Registry name of the planner of each leg alone (:data:`ompl_slip.PLANNERS`).
     time_limit, optimize : float, s
-        Budget of each leg's planner and of the path optimiser after it (``plan(optimize=)``).
+        Budget of each leg's planner and of the path optimiser after it (``plan(optimize=)``);
+        ``optimize=0``: the leg's planning is anytime within ``time_limit`` (``plan()``'s default).
+    first_solution : bool
+        Each leg keeps its planner's first path (the paper's Algorithm 1; needs ``optimize=0``).
     seed : int
         Base seed: leg ``k`` of rover ``i`` (0-based) is planned with ``seed + 1000 i + k``.
     grid_dt : float, s
@@ -114,6 +118,7 @@ class FleetSpec:
     planner: str = DEFAULTS["planner"]
     time_limit: float = DEFAULTS["time_limit"]
     optimize: float = DEFAULTS["optimize"]
+    first_solution: bool = DEFAULTS["first_solution"]
     seed: int = DEFAULTS["seed"]
     grid_dt: float = DEFAULTS["grid_dt"]
     slip_model: SlipModel = field(default_factory=SlipModel)
@@ -134,6 +139,10 @@ class FleetSpec:
             raise unknown_name("planner", self.planner, tuple(PLANNERS))
         put(self, "time_limit", check_time_limit("time_limit", self.time_limit))
         put(self, "optimize", check_time_limit("optimize", self.optimize, zero=True))
+        if not isinstance(self.first_solution, bool):
+            raise ParameterError(f"first_solution must be true or false, got {self.first_solution!r}")
+        if self.first_solution and self.optimize > 0.0:
+            raise ParameterError("first_solution keeps each leg's first path: set optimize to 0")
         put(self, "seed", check_seed("seed", self.seed))
         put(self, "grid_dt", check_positive("grid_dt", self.grid_dt, "s"))
         rovers = tuple(self.rovers)
@@ -189,7 +198,7 @@ class FleetSpec:
         """The spec as JSON values (the terrain by its source; yaw in degrees as in a spec file)."""
         return {"terrain": self.terrain.source, "alpha": self.alpha, "separation": self.separation,
                 "goal_tolerance": self.goal_tolerance, "planner": self.planner, "time_limit": self.time_limit,
-                "optimize": self.optimize, "seed": self.seed, "grid_dt": self.grid_dt,
+                "optimize": self.optimize, "first_solution": self.first_solution, "seed": self.seed, "grid_dt": self.grid_dt,
                 "rovers": [{"name": r.name, "start": [r.start[0], r.start[1], math.degrees(r.start[2])],
                             "mass": r.mass, "legs": [{"goal": list(leg.goal), "cargo": leg.cargo} for leg in r.legs]}
                            for r in self.rovers]}
@@ -273,6 +282,8 @@ def fleet_spec_from_dict(doc: Any, base: str | os.PathLike | None = None, *,
             kw[key] = check_finite(f"fleet spec {key}", doc[key])
     if "planner" in doc:
         kw["planner"] = doc["planner"]
+    if "first_solution" in doc:
+        kw["first_solution"] = doc["first_solution"]
     if "seed" in doc:
         kw["seed"] = doc["seed"]
     return FleetSpec(terrain=terrain, rovers=tuple(_rover(r, i) for i, r in enumerate(rovers)), **kw)

@@ -154,7 +154,7 @@ def test_holed_terrain_refuses_the_discs_only(crossing):
 def test_rovers_that_shut_each_other_in_are_re_planned_around_the_place(slope15):
     # seeded RRT paths without the optimiser wander: a's path sweeps b's start, and b's sweeps a's,
     # so neither order can be scheduled; a is planned again on slope15 with a hole at b's start
-    doc = {"time_limit": 5.0, "optimize": 0.0, "seed": 1,
+    doc = {"time_limit": 5.0, "optimize": 0.0, "first_solution": True, "seed": 1,
            "rovers": [{"name": "a", "start": [4.5, 3, 0], "mass": 30, "legs": [{"goal": [10, 3], "cargo": 30}]},
                       {"name": "b", "start": [7, 0.8, 90], "mass": 30, "legs": [{"goal": [7, 5.5], "cargo": 20}]}]}
     fleet = plan_fleet(fleet_spec_from_dict(doc, terrain=slope15), workers=2)
