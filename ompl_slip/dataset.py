@@ -31,6 +31,7 @@ from typing import Any, Sequence, Union
 import numpy as np
 
 from ompl_slip.errors import DatasetError, ParameterError
+from ompl_slip.inputs import check_input_file
 from ompl_slip.outputs import atomic_write
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.tolerances import TOL
@@ -176,6 +177,7 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     """
     radius = check_positive("wheel_radius", wheel_radius, "m")
     name = os.fspath(path)
+    check_input_file(path, "dataset file", DatasetError)
     try:
         fh = open(path, newline="", encoding="utf-8-sig")  # a BOM (Excel) is not part of the header
     except FileNotFoundError:
@@ -214,6 +216,9 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     values = {c: np.empty(len(numbered) - 1) for c in columns}
     for k, (line, row) in enumerate(numbered[1:]):
         where = f"{name}: row {k + 1} (line {line})"
+        if len(row) > len(header) and any(cell.strip() for cell in row[len(header):]):
+            raise DatasetError(f"{where}: {len(row)} cells, the header has {len(header)} (a stray comma or a "
+                               "value without a column)")
         parsed: dict[str, float] = {}
         for c in columns:
             j = index[c]

@@ -292,6 +292,7 @@ class Problem:
         t = self.terrain
         return {
             "terrain": {"source": t.source, "cell_size_m": t.cell_size, "bounds_m": list(t.bounds),
+                        "sha256": t.content_hash,       # what `ompl-slip robustness` checks its terrain by
                         # the CRS of every x, y in a plan file (states, start, goal, trajectory)
                         "crs": None if t.georef is None else t.georef.as_dict()},
             "start": list(self.start), "goal": list(self.goal),

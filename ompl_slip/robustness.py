@@ -38,7 +38,8 @@ from ompl_slip.risk import slip_angle_risk_factor, slip_ratio_risk_factor
 from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
 from ompl_slip.validation import check_int_at_least, check_positive, check_seed
 
-__all__ = ["DEFAULT_CORRELATION_LENGTH", "DEFAULT_RUNS", "Robustness", "point_cvar", "realised_factors", "robustness"]
+__all__ = ["DEFAULT_CORRELATION_LENGTH", "DEFAULT_RUNS", "DEFAULT_CAPS", "Robustness", "RobustnessCaps", "check_path",
+           "point_cvar", "realised_factors", "robustness"]
 
 #: Correlation length of the slope error field (m): "correlated over about a metre".
 DEFAULT_CORRELATION_LENGTH = 1.0
@@ -46,6 +47,94 @@ DEFAULT_CORRELATION_LENGTH = 1.0
 DEFAULT_RUNS = 2000
 #: Runs drawn at once (memory: samples x this x a few floats).
 _CHUNK = 250
+#: Float arrays of (chunk, samples) alive at once while a chunk of runs is drawn (slope, its flip,
+#: heading, travel, speed, mass, the factors and their temporaries in realised_factors).
+_CHUNK_ARRAYS = 16
+
+
+@dataclass(frozen=True)
+class RobustnessCaps:
+    """Limits on the work :func:`robustness` takes on, checked before any draw (docs/errors.md).
+
+    An evaluation beyond one is refused at once with a one-line error that gives the estimate and
+    the limit, instead of running for hours or ending in a MemoryError. The defaults allow 100 times
+    the default evaluation of a long plan (2000 runs of 10,000 samples) on a laptop.
+
+    Attributes
+    ----------
+    max_controls : int
+        Controls of the path (a planner's path has tens to hundreds; 50,000 re-simulated is ~10 s).
+    max_samples : int
+        Samples along the path (duration / dt summed over the controls, plus one per control).
+    max_runs : int
+        Monte-Carlo runs.
+    max_bytes : int, bytes
+        Memory the evaluation needs: runs x samples x 2 factors kept (and joined), a chunk of runs being drawn
+        and the slope error field's grid (default 2 GiB).
+    max_field_cells : int
+        Cells of the slope error field's grid over the path (one grid per run: spacing L / 4 over
+        the path's box plus 3 L on each side; a tiny correlation length asks for a huge grid).
+    max_field_work : int
+        Grid cells filtered over all runs (runs x max_field_cells is the time of the field: about
+        10^8 cells per second per core).
+    """
+
+    max_controls: int = 50_000
+    max_samples: int = 2_000_000
+    max_runs: int = 1_000_000
+    max_bytes: int = 2 << 30
+    max_field_cells: int = 16_000_000
+    max_field_work: int = 20_000_000_000
+
+
+#: The caps :func:`robustness` uses unless given others.
+DEFAULT_CAPS = RobustnessCaps()
+
+
+def check_path(states: Any, controls: Any, durations: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The path as float arrays (n, 3), (n - 1, 2), (n - 1,), or a one-line ParameterError naming
+    the argument: not numbers (text, booleans, None, ragged rows), not finite, the wrong shape,
+    ``len(states) != len(controls) + 1`` or a negative duration."""
+    out = []
+    for name, value, width in (("states", states, 3), ("controls", controls, 2), ("durations", durations, 0)):
+        if value is None or isinstance(value, str | bytes):
+            raise ParameterError(f"{name} must be an array of numbers, got {value!r}")
+        try:
+            a = np.asarray(value)
+        except ValueError:
+            raise ParameterError(f"{name} must be a rectangular array of numbers (ragged rows)") from None
+        if a.dtype.kind not in "iuf" or a.dtype == object:
+            raise ParameterError(f"{name} must hold real numbers (not text, booleans or None), got dtype {a.dtype}")
+        a = a.astype(float)
+        want = (a.ndim == 2 and a.shape[1] == width) if width else a.ndim == 1
+        if not want:
+            raise ParameterError((f"{name} must have shape (n, {width})" if width else f"{name} must be 1-d")
+                                 + f", got shape {a.shape}")
+        finite = np.isfinite(a).all(axis=-1) if width else np.isfinite(a)
+        if not finite.all():
+            raise ParameterError(f"{name} must be finite, got a NaN or inf at index {int(np.argmin(finite))}")
+        out.append(a)
+    s, c, d = out
+    if len(s) != len(c) + 1 or len(c) != len(d):
+        raise ParameterError(f"a path has one state more than controls and as many durations as controls, got "
+                             f"{len(s)} states, {len(c)} controls, {len(d)} durations")
+    if (d < 0.0).any():
+        raise ParameterError(f"durations must be >= 0 s, got {float(d.min()):g} at index {int(np.argmin(d))}")
+    return s, c, d
+
+
+def _refuse(what: str, estimate: float, limit: float, unit: str = "", hint: str = "") -> None:
+    raise ParameterError(f"robustness: {what} {estimate:.4g}{unit} exceeds the limit {limit:.4g}{unit} "
+                         f"(ompl_slip.robustness.RobustnessCaps){hint}")
+
+
+def _field_shape(xy_lo: np.ndarray, xy_hi: np.ndarray, length: float) -> tuple[int, int]:
+    """(rows, cols) of the slope error field's grid over a box (as :func:`_unit_field` builds it)."""
+    h = length / 4.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        n = np.ceil((xy_hi - xy_lo + 6.0 * length) / h) + 2
+    n = np.where(np.isfinite(n), n, np.inf)
+    return float(n[1]), float(n[0])
 
 
 @dataclass(frozen=True)
@@ -182,7 +271,7 @@ def _cvar(values: np.ndarray, alpha: float) -> tuple[np.ndarray, np.ndarray]:
 
 def robustness(problem, states: Any, controls: Any, durations: Any, uncertainty: InputUncertainty | None = None, *,
                runs: int = DEFAULT_RUNS, seed: int = 0, correlation_length: float = DEFAULT_CORRELATION_LENGTH,
-               dt: float | None = None) -> Robustness:
+               dt: float | None = None, caps: RobustnessCaps = DEFAULT_CAPS) -> Robustness:
     """Monte-Carlo execution of a path under declared input errors (module docstring).
 
     Parameters
@@ -201,6 +290,14 @@ def robustness(problem, states: Any, controls: Any, durations: Any, uncertainty:
         Of the slope error field.
     dt : float, s, optional
         Sampling step along the path (default: the problem's propagation step).
+    caps : RobustnessCaps
+        Limits on the work and memory, checked before any draw (default :data:`DEFAULT_CAPS`).
+
+    Raises
+    ------
+    ParameterError
+        A malformed path (:func:`check_path`), a bad argument, or work beyond ``caps`` (the
+        message gives the estimate and the limit).
     """
     unc = as_uncertainty(problem.uncertainty if uncertainty is None else uncertainty)
     if unc is None:
@@ -210,9 +307,32 @@ def robustness(problem, states: Any, controls: Any, durations: Any, uncertainty:
     seed = check_seed("seed", seed)
     length = check_positive("correlation_length", correlation_length, "m")
     dt = problem.step_size if dt is None else check_positive("dt", dt, "s")
+    if not isinstance(caps, RobustnessCaps):
+        raise ParameterError(f"caps must be a RobustnessCaps, got {type(caps).__name__}")
+    states, controls, durations = check_path(states, controls, durations)
+    # the work and memory asked for, estimated before any of it is done
+    if len(controls) > caps.max_controls:
+        _refuse("the path's controls", len(controls), caps.max_controls)
+    with np.errstate(over="ignore"):
+        n_est = float(np.sum(np.ceil(durations / dt))) + len(controls) + 1
+    if n_est > caps.max_samples:
+        _refuse("samples along the path", n_est, caps.max_samples,
+                hint=f" (duration {float(durations.sum()):.4g} s sampled every {dt:g} s)")
+    if runs > caps.max_runs:
+        _refuse("runs", runs, caps.max_runs)
+    rows, cols = _field_shape(states[:, :2].min(axis=0) - 1.0, states[:, :2].max(axis=0) + 1.0, length)
+    cells = rows * cols
+    if cells > caps.max_field_cells:
+        _refuse("cells of the slope error field's grid", cells, caps.max_field_cells,
+                hint=f" (correlation length {length:g} m: a grid of spacing {length / 4:g} m over the path)")
+    if runs * cells > caps.max_field_work:
+        _refuse("runs x cells of the slope error field", runs * cells, caps.max_field_work)
+    need = 8.0 * (4.0 * runs * n_est + _CHUNK_ARRAYS * min(runs, _CHUNK) * n_est + 2.0 * cells)
+    if need > caps.max_bytes:
+        _refuse("memory needed", need / 2**20, caps.max_bytes / 2**20, " MiB",
+                f" ({runs} runs x {n_est:.0f} samples; fewer --runs or a coarser dt)")
     terrain, rover, model, risk = problem.terrain, problem.rover, problem.slip_model, problem.risk
-    traj = problem.trajectory(np.asarray(states, dtype=float), np.asarray(controls, dtype=float),
-                              np.asarray(durations, dtype=float), dt=dt)
+    traj = problem.trajectory(states, controls, durations, dt=dt)
     x, y = traj.x, traj.y
     n = x.size
     gm, az = terrain.source_slope(x, y)

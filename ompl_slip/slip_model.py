@@ -37,6 +37,7 @@ from typing import Any, Sequence, Union
 import numpy as np
 
 from ompl_slip.errors import ModelDomainError, ModelFileError, ParameterError
+from ompl_slip.inputs import check_input_file
 from ompl_slip.outputs import atomic_write
 from ompl_slip.tolerances import TOL
 from ompl_slip.validation import check_finite, check_positive
@@ -53,6 +54,8 @@ __all__ = [
     "slip_ratio",
     "slip_angle",
     "read_model_file",
+    "model_from_dict",
+    "MODEL_FILE_KEYS",
 ]
 
 logger = logging.getLogger(__name__)
@@ -530,6 +533,7 @@ def read_model_file(path: "str | os.PathLike[str]") -> tuple[SlipModel, dict[str
         One line naming the file: missing, not JSON, wrong format/version, missing or bad field.
     """
     name = os.fspath(path)
+    check_input_file(path, "model file", ModelFileError)
     try:
         with open(path, "rb") as fh:
             data = fh.read(MAX_MODEL_FILE_BYTES + 1)
@@ -548,12 +552,27 @@ def read_model_file(path: "str | os.PathLike[str]") -> tuple[SlipModel, dict[str
         raise ModelFileError(f"{name}: not a model file (JSON nested too deeply)") from None
     except ValueError as exc:           # an integer of more than 4300 digits
         raise ModelFileError(f"{name}: not a model file ({str(exc).splitlines()[0]})") from None
+    return model_from_dict(doc, name)
+
+
+#: The keys of a model file (:meth:`SlipModel.save`); any other is refused, naming the valid ones
+#: (a misspelt ``"refrence_mass_kg"`` would otherwise leave the default in place silently).
+MODEL_FILE_KEYS = ("format", "version", "a", "b", "reference_mass_kg", "max_slope_deg", "max_mass_ratio", "metadata")
+
+
+def model_from_dict(doc: Any, name: str = "model") -> tuple[SlipModel, dict[str, Any]]:
+    """The model and metadata of a model file's content (:meth:`SlipModel.to_dict`), or a one-line
+    ModelFileError prefixed with ``name`` (the file, or ``PLAN.json: slip_model``)."""
     if not isinstance(doc, dict) or doc.get("format") != MODEL_FILE_FORMAT:
         raise ModelFileError(f"{name}: not an ompl-slip model file (expected \"format\": "
                              f"\"{MODEL_FILE_FORMAT}\")")
     if doc.get("version") != MODEL_FILE_VERSION:
         raise ModelFileError(f"{name}: unsupported model file version {doc.get('version')!r} "
                              f"(this code reads version {MODEL_FILE_VERSION})")
+    unknown = [k for k in doc if k not in MODEL_FILE_KEYS]
+    if unknown:
+        raise ModelFileError(f"{name}: unknown key(s) {', '.join(repr(k)[:60] for k in unknown[:5])}; "
+                             f"valid: {', '.join(MODEL_FILE_KEYS)}")
     missing = [k for k in ("a", "b", "reference_mass_kg", "max_slope_deg") if k not in doc]
     if missing:
         raise ModelFileError(f"{name}: model file lacks field(s) {', '.join(missing)}")

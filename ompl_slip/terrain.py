@@ -552,6 +552,24 @@ class Terrain:
         return self._mask
 
     @property
+    def content_hash(self) -> str:
+        """SHA-256 (hex) of the terrain's content: raster shape, cell size, origin, mask and heights.
+
+        Two loads of the same ground at the same resolution and window hash alike whatever the
+        file is called; another ground, resolution or window does not. A plan file records it
+        (``terrain.sha256``) so that ``ompl-slip robustness`` can tell the plan's terrain from another.
+        """
+        digest = self.__dict__.get("_content_hash")
+        if digest is None:
+            import hashlib
+
+            h = hashlib.sha256(np.array([*self._shape, self._cell_size, *self._origin], dtype="<f8").tobytes())
+            h.update(np.ascontiguousarray(self._mask, dtype=np.uint8).tobytes())
+            h.update(np.ascontiguousarray(np.where(self._mask, self._heights, 0.0), dtype="<f8").tobytes())
+            digest = self.__dict__["_content_hash"] = h.hexdigest()
+        return digest
+
+    @property
     def gradient(self) -> NDArray[np.float64]:
         """(ny, nx, 2) ground gradient (dz/dx, dz/dy) used by :meth:`height`; NaN in holes. Read-only.
         Not affected by ``footprint``."""

@@ -58,7 +58,11 @@ def one_line(exc: BaseException) -> str:
 
 
 def check_path(path: Path) -> None:
-    """Raise a TerrainError if ``path`` does not exist or is a directory."""
+    """Raise a TerrainError if ``path`` does not exist, is a directory or is a special file (a FIFO,
+    ``/dev/zero``: :func:`ompl_slip.inputs.check_input_file`)."""
+    from ompl_slip.inputs import check_input_file
+
+    check_input_file(path, "terrain file", TerrainError)
     try:
         os.stat(path)
     except FileNotFoundError:

@@ -76,7 +76,7 @@ from ompl_slip.risk import RiskModel
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.validation import check_finite
 
-__all__ = ["FOLD", "VALIDATED", "InputUncertainty", "amplitude_factors", "as_uncertainty", "box_width",
+__all__ = ["FOLD", "MAX_SIGMA", "VALIDATED", "InputUncertainty", "amplitude_factors", "as_uncertainty", "box_width",
            "effective_models", "fold_bias", "table_inputs", "uncertain_inputs", "widened_sets", "widened_terrain"]
 
 #: Largest CVaR excess of |b + g |Z|| over its box, in units of |g| σ (a 1-d scan over b / g and
@@ -96,10 +96,19 @@ def box_width(alpha: float) -> float:
     return 2.0 * _N.pdf(_N.inv_cdf(0.5 * (1.0 + alpha))) / (1.0 - alpha)
 
 
-def _sigma(name: str, value: Any) -> float:
+#: Largest sigma accepted for each input (a standard deviation beyond is not an error model but a
+#: typo, and 1e308 overflows the arithmetic): a slope error of 90 deg spans every slope there is, a
+#: heading error of 360 deg every direction, a mass error of 10^6 kg and relative errors of 10
+#: (1000 %) are far beyond any rover. ``--slope-sigma 1e308`` is a one-line error naming the flag.
+MAX_SIGMA = {"slope": 90.0, "heading": 360.0, "mass": 1e6, "speed": 10.0, "slip_scale": 10.0, "angle_scale": 10.0}
+
+
+def _sigma(name: str, value: Any, limit: float = math.inf, unit: str = "") -> float:
     v = check_finite(name, value)
     if v < 0.0:
         raise ParameterError(f"{name} must be >= 0 (a standard deviation), got {v!r}")
+    if v > limit:
+        raise ParameterError(f"{name} must be at most {limit:g}{unit} (ompl_slip.uncertainty.MAX_SIGMA), got {v:g}")
     return v
 
 
@@ -132,25 +141,32 @@ class InputUncertainty:
 
     def __post_init__(self) -> None:
         put = object.__setattr__
-        if np.ndim(self.slope) == 0:
-            put(self, "slope", _sigma("slope sigma (deg)", self.slope))
+        try:
+            raw = self.slope if isinstance(self.slope, np.ndarray) else np.asarray(self.slope)
+        except (TypeError, ValueError):         # ragged nested lists
+            raise ParameterError("slope sigma must be a number or a 2-d array of real numbers (deg), got a ragged "
+                                 "sequence (rows of different lengths)") from None
+        if raw.ndim == 0:
+            put(self, "slope", _sigma("slope sigma (deg)", self.slope, MAX_SIGMA["slope"], " deg"))
         else:
-            try:
-                arr = np.array(self.slope, dtype=float)
-            except (TypeError, ValueError):
-                raise ParameterError("slope sigma raster must be an array of real numbers (deg)") from None
+            if raw.dtype.kind not in "iuf":     # booleans are not sigmas; complex would lose its imaginary part
+                raise ParameterError(f"slope sigma raster must hold real numbers (deg), got dtype {raw.dtype}")
+            arr = np.array(raw, dtype=float)
             if arr.ndim != 2:
                 raise ParameterError(f"slope sigma raster must be 2-d (one value per cell), got shape {arr.shape}")
             finite = np.isfinite(arr)
             if (arr[finite] < 0.0).any() or np.isinf(arr).any():
                 raise ParameterError("slope sigma raster must hold finite values >= 0 (deg) (NaN only off the ground)")
+            if (arr[finite] > MAX_SIGMA["slope"]).any():
+                raise ParameterError(f"slope sigma raster must hold values <= {MAX_SIGMA['slope']:g} deg "
+                                     f"(ompl_slip.uncertainty.MAX_SIGMA), got {float(arr[finite].max()):g}")
             arr.flags.writeable = False
             put(self, "slope", arr)
-        put(self, "heading", _sigma("heading sigma (deg)", self.heading))
-        put(self, "mass", _sigma("mass sigma (kg)", self.mass))
-        put(self, "speed", _sigma("speed sigma (relative)", self.speed))
-        put(self, "slip_scale", _sigma("slip_scale (relative sigma of a1)", self.slip_scale))
-        put(self, "angle_scale", _sigma("angle_scale (relative sigma of b1)", self.angle_scale))
+        put(self, "heading", _sigma("heading sigma (deg)", self.heading, MAX_SIGMA["heading"], " deg"))
+        put(self, "mass", _sigma("mass sigma (kg)", self.mass, MAX_SIGMA["mass"], " kg"))
+        put(self, "speed", _sigma("speed sigma (relative)", self.speed, MAX_SIGMA["speed"]))
+        put(self, "slip_scale", _sigma("slip_scale (relative sigma of a1)", self.slip_scale, MAX_SIGMA["slip_scale"]))
+        put(self, "angle_scale", _sigma("angle_scale (relative sigma of b1)", self.angle_scale, MAX_SIGMA["angle_scale"]))
 
     @classmethod
     def from_dem_error(cls, vertical_error: float, post_spacing: float, **others: float) -> "InputUncertainty":

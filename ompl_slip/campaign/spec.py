@@ -46,6 +46,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ompl_slip.errors import OmplSlipError, ParameterError, unknown_name
+from ompl_slip.inputs import check_input_file
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
@@ -780,6 +781,7 @@ def load_campaign(path: str | os.PathLike[str]) -> Campaign:
         Naming the file: missing, unreadable, malformed, or a bad key or value.
     """
     p = Path(os.fspath(path))
+    check_input_file(p, "campaign file")
     suffix = p.suffix.lower()
     if suffix not in (".json", ".yaml", ".yml"):
         raise ParameterError(f"{p}: unknown campaign file type {p.suffix or '(none)'!r}; expected .json, .yaml or .yml")

@@ -89,12 +89,12 @@ def print_written(*files: "tuple[str, Path | None]") -> None:
             print(f"wrote {what} to {path}")
 
 
-def add_terrain_args(p: argparse.ArgumentParser, *, scenario: bool) -> None:
+def add_terrain_args(p: argparse.ArgumentParser, *, scenario: bool, required: bool = True) -> None:
     """--terrain (or --scenario), --resolution, --cell-size, --bounds, --reproject; with ``scenario`` the
-    pose options and --map-coordinates too."""
+    pose options and --map-coordinates too (``required``: one of --terrain/--scenario must be given)."""
     terrain_help = "terrain mesh (PLY, STL, OBJ, GLB...) or DEM (.npy, .tif, PDS3 .img, ISIS3 .cub, .vrt...)"
     if scenario:
-        where = p.add_mutually_exclusive_group(required=True)
+        where = p.add_mutually_exclusive_group(required=required)
         where.add_argument("--terrain", type=Path, metavar="FILE", help=terrain_help + "; needs --start and --goal")
         where.add_argument("--scenario", metavar="NAME",
                            help="a shipped scenario of terrains/scenarios.json (slope15, cross_slope, crater, "
@@ -162,6 +162,7 @@ def load_uncertainty(args: argparse.Namespace, terrain):
     import numpy as np
 
     from ompl_slip.errors import ParameterError
+    from ompl_slip.inputs import check_input_file
     from ompl_slip.terrain_io import one_line
     from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
 
@@ -174,6 +175,7 @@ def load_uncertainty(args: argparse.Namespace, terrain):
         unc = InputUncertainty.from_dem_error(_flag_sigma("--dem-error", args.dem_error), terrain.cell_size, **others)
     elif args.slope_sigma_raster is not None:
         path = args.slope_sigma_raster
+        check_input_file(path, ".npy array", lambda m: ParameterError(f"--slope-sigma-raster {m}"))
         try:
             raster = np.load(path, allow_pickle=False)
         except (OSError, ValueError) as exc:
@@ -201,11 +203,17 @@ def scalar_sigmas(args: argparse.Namespace, names=("slope", "heading", "mass", "
 
 def _flag_sigma(flag: str, value: float) -> float:
     from ompl_slip.errors import ParameterError
+    from ompl_slip.uncertainty import MAX_SIGMA
     from ompl_slip.validation import check_finite
 
     v = check_finite(flag, value)
     if v < 0.0:
         raise ParameterError(f"{flag} must be >= 0 (a standard deviation), got {value!r}")
+    name = flag[2:].removesuffix("-sigma")
+    if name in MAX_SIGMA and v > MAX_SIGMA[name]:
+        unit = {"slope": " deg", "heading": " deg", "mass": " kg"}.get(name, "")
+        raise ParameterError(f"{flag} must be at most {MAX_SIGMA[name]:g}{unit} "
+                             f"(ompl_slip.uncertainty.MAX_SIGMA), got {v:g}")
     return v
 
 
@@ -215,8 +223,9 @@ def add_wheel_radius_arg(p: argparse.ArgumentParser, what: str) -> None:
                    help=f"wheel radius [m] {what} (default 0.168)")
 
 
-def load_models(args: argparse.Namespace):
-    """(rover, slip model, risk model) from --mass, --slip-model and --alpha (names the option)."""
+def load_models(args: argparse.Namespace, slip_model=None):
+    """(rover, slip model, risk model) from --mass, --slip-model and --alpha (names the option);
+    ``slip_model``: the model to use when --slip-model is not given (default Table 2's)."""
     from ompl_slip.errors import ParameterError
     from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
     from ompl_slip.rover import Rover
@@ -227,7 +236,7 @@ def load_models(args: argparse.Namespace):
     if not 0.0 < alpha < 1.0:
         raise ParameterError(f"--alpha must lie in the open interval (0, 1), got {args.alpha!r}")
     rover = Rover() if args.mass is None else Rover(mass=check_positive("--mass", args.mass, "kg"))
-    model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()
+    model = SlipModel.load(args.slip_model) if args.slip_model else slip_model or SlipModel()
     return rover, model, RiskModel(alpha=alpha)
 
 
@@ -282,15 +291,15 @@ def print_json(doc) -> None:
     print(json_text(doc))
 
 
-def load_problem(args: argparse.Namespace):
+def load_problem(args: argparse.Namespace, slip_model=None):
     """The :class:`~ompl_slip.problem.Problem` of --terrain/--scenario, the pose options, the
-    models (:func:`load_models`) and --propagator."""
+    models (:func:`load_models`; ``slip_model`` without --slip-model) and --propagator."""
     from ompl_slip.errors import ParameterError
     from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, Problem
     from ompl_slip.scenarios import load_scenario
     from ompl_slip.validation import check_finite, check_positive
 
-    rover, slip_model, risk = load_models(args)
+    rover, slip_model, risk = load_models(args, slip_model)
     scenario = load_scenario(args.scenario) if args.scenario else None
     if scenario is None and (args.start is None or args.goal is None):
         raise ParameterError("--terrain needs --start X Y YAW_DEG and --goal X Y")
