@@ -134,6 +134,8 @@ def atomic_path(path: "str | os.PathLike[str]", verify: "Callable[[Path], None] 
             os.chmod(tmp, mode)
             os.replace(tmp, target)
             done = True
+        except OutputError:             # already said (atomic_write's): an OSError too, not wrapped twice
+            raise
         except OSError as exc:
             raise _write_error(target, exc, what) from None
         _fsync_dir(target.parent)

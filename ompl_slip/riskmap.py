@@ -188,7 +188,7 @@ def _omega_limit(x: NDArray[np.float64], offset: float, lo: float, hi: float, ra
     if rate == 0.0:
         return np.full(np.shape(x), omega_max)
     t_cap = math.tanh(rate * omega_max)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):      # x of 1e-310: t = inf
         t = np.where(x > 0.0, (hi - offset) / x, np.where(x < 0.0, (lo - offset) / x, np.inf))
         return np.where(t >= t_cap, omega_max, np.arctanh(np.minimum(t, t_cap)) / rate)
 

@@ -15,6 +15,18 @@ from ompl_slip.cli.common import (Command, add_model_args, add_output_args, add_
                                   check_outputs, load_problem, print_json, print_written)
 
 
+#: Shortest time budget of a plan or re-plan in a drive (s): building the OMPL problem and the
+#: planner's first samples take milliseconds, so a budget below this buys no search at all and
+#: would end in "no safe path remained" although no path was looked for. ``--replan-budget 1e-9``
+#: and ``--time 1e-9`` are one-line errors.
+MIN_DRIVE_BUDGET = 0.05
+#: Largest relative prior standard deviation of the slip amplitudes (--prior-sd): 10 = 1000 %;
+#: beyond, the prior carries no information and its square overflows (1e300).
+MAX_PRIOR_SD = 10.0
+#: Largest --truth-looser factor: a true soil with 100 x the planner's slip amplitudes.
+MAX_TRUTH_LOOSER = 100.0
+
+
 def configure(p: argparse.ArgumentParser) -> None:
     add_terrain_args(p, scenario=True)
     add_model_args(p, propagator=False)
@@ -46,9 +58,12 @@ def run(args: argparse.Namespace) -> int:
     from ompl_slip.validation import check_nonnegative, check_positive, check_seed, check_time_limit
 
     seed = check_seed("--seed", args.seed)
-    plan_time = 30.0 if args.time is None else check_time_limit("--time", args.time)
-    budget = 1.0 if args.replan_budget is None else check_time_limit("--replan-budget", args.replan_budget)
-    prior = Prior() if args.prior_sd is None else Prior(amplitude=check_nonnegative("--prior-sd", args.prior_sd))
+    plan_time = 30.0 if args.time is None else _budget("--time", args.time)
+    budget = 1.0 if args.replan_budget is None else _budget("--replan-budget", args.replan_budget)
+    prior = Prior() if args.prior_sd is None else Prior(amplitude=_at_most("--prior-sd", check_nonnegative(
+        "--prior-sd", args.prior_sd), MAX_PRIOR_SD))
+    if args.truth_looser is not None:
+        _at_most("--truth-looser", check_positive("--truth-looser", args.truth_looser), MAX_TRUTH_LOOSER)
     check_outputs(args, {"--output": (args.output, (".json",))}, inputs={"--truth-model": args.truth_model})
     args.propagator = "slip"
     problem = load_problem(args)
@@ -84,6 +99,25 @@ def run(args: argparse.Namespace) -> int:
                   f"(truth a1 = {truth_model.a[0]:.4g}, b1 = {truth_model.b[0]:.4g})")
         print_written(("the drive", args.output))
     return 0 if result.arrived else 1
+
+
+def _budget(flag: str, value: float) -> float:
+    from ompl_slip.errors import ParameterError
+    from ompl_slip.validation import check_time_limit
+
+    v = check_time_limit(flag, value)
+    if v < MIN_DRIVE_BUDGET:
+        raise ParameterError(f"{flag} must be at least {MIN_DRIVE_BUDGET:g} s (the planner needs that to search "
+                             f"at all: ompl_slip.cli.drive.MIN_DRIVE_BUDGET), got {v:g}")
+    return v
+
+
+def _at_most(flag: str, value: float, limit: float) -> float:
+    from ompl_slip.errors import ParameterError
+
+    if value > limit:
+        raise ParameterError(f"{flag} must be at most {limit:g}, got {value:g}")
+    return value
 
 
 COMMAND = Command.of(__doc__, configure, run)

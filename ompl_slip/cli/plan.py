@@ -82,10 +82,16 @@ def run(args: argparse.Namespace) -> int:
         # declared input errors it says at once when they leave no safe path at all
         bound = problem.lower_bound()
         if bound.seconds == math.inf:
-            print(f"{PROG}: no safe path from the start to the goal exists under these models"
-                  f"{' and input errors' if problem.uncertainty is not None else ''} (the lower bound is "
-                  f"infinite: no cell path the rover may drive reaches the goal); nothing planned or written",
-                  file=sys.stderr)
+            message = (f"no safe path from the start to the goal exists under these models"
+                       f"{' and input errors' if problem.uncertainty is not None else ''} (the lower bound is "
+                       f"infinite: no cell path the rover may drive reaches the goal); nothing planned or written")
+            if args.json:               # every outcome of --json is one JSON object on stdout
+                from ompl_slip.plan_result import PLAN_FILE_FORMAT, PLAN_FILE_VERSION
+
+                print_json({"format": PLAN_FILE_FORMAT, "version": PLAN_FILE_VERSION, "status": "No safe path",
+                            "solved": False, "message": message, "duration_lower_bound_s": bound.seconds,
+                            **problem.metadata(), "n_states": 0, "verification": None, "output": None, "plot": None})
+            print(f"{PROG}: {message}", file=sys.stderr)
             return 1
     result = plan(problem, planner=args.planner, time_limit=time_limit, seed=args.seed, optimize=args.optimize)
     has_path = len(result.controls) > 0 or (result.solved and len(result.states) > 0)

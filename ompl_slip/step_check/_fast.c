@@ -24,7 +24,7 @@
 #define STEP_REACH 1e-9
 #define STEP_HEADING 1e-9
 #define STEP_PLACE 1e-6
-enum { WRAP_OK, WRAP_CONTROL, WRAP_NONFINITE, WRAP_FAR, WRAP_TURN, WRAP_PLACE }; /* kernels.WRAP_* */
+enum { WRAP_OK, WRAP_CONTROL, WRAP_NONFINITE, WRAP_FAR, WRAP_TURN, WRAP_PLACE, WRAP_DURATION, N_WRAP }; /* kernels.WRAP_* */
 #define STRIDE 12 /* risk_table.STRIDE: A, B, cos az, sin az, A_lo, A_hi, B_lo, B_hi, cos/sin mid, cos/sin hw */
 
 typedef struct { /* kernels.Model */
@@ -56,7 +56,7 @@ typedef struct {
     uint64_t mask;
     Rec *pinned;          /* registered poses, kept for the checker's lifetime */
     Py_ssize_t npinned, pcap;
-    Py_ssize_t wrap_counts[6]; /* wrapped steps per kernels.WRAP_* code */
+    Py_ssize_t wrap_counts[N_WRAP]; /* wrapped steps per kernels.WRAP_* code */
 } Fast;
 
 static PyObject *s_getX, *s_getY, *s_getYaw, *s_setXY, *s_setYaw;
@@ -219,6 +219,7 @@ static void arc_end(const Model *m, double xs, double ys, double c0, double s0, 
 /* kernels.wrap_check */
 static int wrap_check(const Model *m, double xs, double ys, double th0, double wl, double wr, double duration,
                       double x1, double y1, double th1, double reach) {
+    if (!(duration >= 0.0)) return WRAP_DURATION;
     if (!(m->omega_lo <= wl && wl <= m->omega_hi && m->omega_lo <= wr && wr <= m->omega_hi)) return WRAP_CONTROL;
     if (!(isfinite(x1) && isfinite(y1) && isfinite(th1))) return WRAP_NONFINITE;
     double v = m->half_r * (wl + wr), w = m->r_over_d * (wr - wl);
@@ -462,6 +463,7 @@ static int check_duration(Fast *f, PyObject *arg, double *duration) {
 static PyObject *fast_is_valid(Fast *f, PyObject *state) {
     double x, y, t;
     if (get_pose(state, &x, &y, &t)) return NULL;
+    if (!isfinite(x + y + t)) Py_RETURN_FALSE;     /* a NaN pose is nowhere: invalid, never unrecorded */
     const Rec *rec = find(f, x, y, t);
     if (rec != NULL) return PyBool_FromLong(rec->bound_s < 1.0 && rec->bound_beta < 1.0);
     if (f->on_unrecorded != NULL) {
@@ -620,7 +622,8 @@ static PyObject *fast_wrapped_step(Fast *f, PyObject *const *args, Py_ssize_t na
     Rec rec;
     f->wrap_counts[code]++;
     if (code != WRAP_OK) {
-        if (!(x1 == xs && y1 == ys && th1 == th0)) {   /* never over the start's own record */
+        /* never over the start's own record; a NaN key could never be found again */
+        if (!(x1 == xs && y1 == ys && th1 == th0) && isfinite(x1 + y1 + th1)) {
             rec.key[0] = x1; rec.key[1] = y1; rec.key[2] = th1;
             rec.omega_l = wl; rec.omega_r = wr;
             rec.bound_s = rec.bound_beta = rec.rho_s = rec.rho_beta = INFINITY;
@@ -636,9 +639,9 @@ static PyObject *fast_wrapped_step(Fast *f, PyObject *const *args, Py_ssize_t na
 }
 
 static PyObject *fast_wrap_counts(Fast *f, PyObject *Py_UNUSED(ignored)) {
-    PyObject *t = PyTuple_New(6);
+    PyObject *t = PyTuple_New(N_WRAP);
     if (t == NULL) return NULL;
-    for (int i = 0; i < 6; i++) {
+    for (int i = 0; i < N_WRAP; i++) {
         PyObject *v = PyLong_FromSsize_t(f->wrap_counts[i]);
         if (v == NULL) {
             Py_DECREF(t);
@@ -652,7 +655,7 @@ static PyObject *fast_wrap_counts(Fast *f, PyObject *Py_UNUSED(ignored)) {
 static PyObject *fast_count_wrapped(Fast *f, PyObject *arg) {
     long code = PyLong_AsLong(arg);
     if (code == -1 && PyErr_Occurred()) return NULL;
-    if (code < 0 || code > 5) {
+    if (code < 0 || code >= N_WRAP) {
         PyErr_SetString(PyExc_ValueError, "count_wrapped: a WRAP_* code");
         return NULL;
     }

@@ -30,7 +30,8 @@ import numpy as np
 from ompl_slip.controls import control_pair
 from ompl_slip.rover import wrap_angle
 
-from ompl_slip.step_check.kernels import INF, WRAP_OK, Model, StepRecord, nominal_risks, step, wheels_of, wrap_check
+from ompl_slip.step_check.kernels import (INF, WRAP_OK, WRAP_REASONS, Model, StepRecord, nominal_risks, step, wheels_of,
+                                         wrap_check)
 
 try:  # the optional compiled hot path (built at install time when a C compiler is present)
     from ompl_slip.step_check import _fast
@@ -50,7 +51,7 @@ class PyHotPath:
         self._on_unrecorded = on_unrecorded
         self._records: OrderedDict = OrderedDict()
         self._pinned: dict = {}
-        self._wrap_counts = [0] * 6
+        self._wrap_counts = [0] * len(WRAP_REASONS)
 
     def _store(self, key: tuple, rec: StepRecord) -> None:
         records = self._records
@@ -111,7 +112,8 @@ class PyHotPath:
         code = wrap_check(m, xs, ys, th0, wl, wr, duration, x1, y1, th1, reach)
         self._wrap_counts[code] += 1
         if code != WRAP_OK:
-            if (x1, y1, th1) != (xs, ys, th0):   # never over the start's own record
+            # never over the start's own record; a NaN key could never be found again
+            if (x1, y1, th1) != (xs, ys, th0) and math.isfinite(x1 + y1 + th1):
                 self._store((x1, y1, th1), StepRecord(wl, wr, INF, INF, INF, INF))
             if on_drop is not None:
                 on_drop(code, xs, ys, th0)
@@ -133,6 +135,8 @@ class PyHotPath:
 
     def is_valid(self, state: Any) -> bool:
         key = (state.getX(), state.getY(), state.getYaw())
+        if not math.isfinite(key[0] + key[1] + key[2]):      # a NaN pose is nowhere: invalid, never unrecorded
+            return False
         rec = self._records.get(key)
         if rec is None:
             rec = self._pinned.get(key)

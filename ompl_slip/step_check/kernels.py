@@ -28,7 +28,7 @@ STEP_PLACE = 1e-6
 
 #: What a wrapped step of a user's propagator came to (:func:`wrap_check`, ``wrapped_step``):
 #: recorded, or the reason it was dropped (its result is then invalid).
-WRAP_OK, WRAP_CONTROL, WRAP_NONFINITE, WRAP_FAR, WRAP_TURN, WRAP_PLACE = range(6)
+WRAP_OK, WRAP_CONTROL, WRAP_NONFINITE, WRAP_FAR, WRAP_TURN, WRAP_PLACE, WRAP_DURATION = range(7)
 WRAP_REASONS = (
     "recorded",
     "a control the rover cannot drive (wheel speeds outside its limits)",
@@ -36,6 +36,7 @@ WRAP_REASONS = (
     "a result farther than the control can reach in that time",
     "a result at another heading than yaw + omega duration",
     "a result away from where the control's arc ends (another direction, the other side of the arc)",
+    "a duration that is NaN or negative (the rover would end behind where its control drives it)",
 )
 
 
@@ -406,7 +407,10 @@ def wrap_check(m: Model, xs: float, ys: float, th0: float, wl: float, wr: float,
     Runge-Kutta) ends there, since its chord differs from the arc's by at most the sweep's angle.
     With ``slip_mode`` the drift any safe slip adds too: ``|v| duration (s_max + (1 + s_max) tan
     beta_th)``, s_max the larger slip-ratio threshold.
+    A NaN or negative ``duration`` is no step at all (``WRAP_DURATION``).
     """
+    if not duration >= 0.0:
+        return WRAP_DURATION
     if not (m.omega_lo <= wl <= m.omega_hi and m.omega_lo <= wr <= m.omega_hi):
         return WRAP_CONTROL
     if not (math.isfinite(x1) and math.isfinite(y1) and math.isfinite(th1)):

@@ -66,7 +66,7 @@ from ompl_slip.step_check.hot_path import _fast
 from ompl_slip.terrain import Terrain
 from ompl_slip.tolerances import TOL
 from ompl_slip.trajectory import MOTION_MODELS as PROPAGATORS
-from ompl_slip.validation import check_positive
+from ompl_slip.validation import check_finite, check_positive
 
 DIRECTIONS = ("forward", "both")
 #: What :meth:`SlipRiskValidityChecker.isValid` does with a state no recorded step produced.
@@ -308,8 +308,11 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         """Record that the state (x, y, yaw) is reached with wheel speeds (omega_l, omega_r).
 
         :func:`ompl_slip.plan` registers its start state as standing still. The record is
-        kept for the checker's lifetime.
+        kept for the checker's lifetime. Every value must be a finite number (a NaN pose could
+        never be looked up again).
         """
+        x, y, yaw, omega_l, omega_r = (check_finite(name, v) for name, v in (
+            ("x", x), ("y", y), ("yaw", yaw), ("omega_l", omega_l), ("omega_r", omega_r)))
         self._hot.pin(x, y, yaw, kernels.standing_record(self.model, self._cells, x, y, yaw,
                                                          float(omega_l), float(omega_r)))
 

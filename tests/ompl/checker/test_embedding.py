@@ -287,3 +287,87 @@ def test_verify_a_geometric_path_at_the_checkers_nominal_speed(slope15):
         verify_ompl_path([(10.0, 3.0, 0.0)], slow)
     del path, s, si
     gc.collect()
+
+
+# --- hostile propagators (issue 34, class 7): invalid motions, the solve goes on ---------------
+
+def nan_result(start, control, duration, result):
+    result.setXY(math.nan, start.getY())
+    result.setYaw(start.getYaw())
+
+
+def backwards_in_time(start, control, duration, result):
+    """A forward control over a negative duration: the rover ends behind its start."""
+    euler(start, control, -abs(duration), result)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_nan_and_negative_duration_steps_are_invalid_motions(make_setup, compiled):
+    from ompl_slip.step_check.hot_path import _fast
+
+    if compiled and _fast is None:
+        pytest.skip("ompl_slip.step_check._fast was not built")
+    st = make_setup(compiled=compiled)
+    chk = st.checker
+    s = st.state()
+    cases = [(nan_result, (0.2, 0.0), STEP), (euler, (math.nan, 0.0), STEP), (euler, (0.2, math.nan), STEP),
+             (euler, (0.2, 0.0), math.nan), (backwards_in_time, (0.2, 0.0), STEP), (euler, (0.2, 0.0), -STEP)]
+    for propagate, ctrl, duration in cases:
+        r = st.state()
+        chk.wrap(propagate, control="unicycle")(s, ctrl, duration, r)
+        # no UnrecordedStateError telling the user to wrap an already wrapped propagator
+        assert chk.isValid(r) is False, (propagate.__name__, ctrl, duration)
+    stats = chk.wrap_stats
+    assert (stats.steps, stats.dropped) == (6, 6)
+    # NaN and -STEP durations; the NaN result; the NaN controls (not drivable); backwards_in_time's result
+    # behind a forward control's arc (away from where it ends)
+    assert stats.reasons == {"a duration that is NaN or negative (the rover would end behind where its control "
+                             "drives it)": 2, "a non-finite result": 1,
+                             "a control the rover cannot drive (wheel speeds outside its limits)": 2,
+                             "a result away from where the control's arc ends (another direction, the other side "
+                             "of the arc)": 1}
+
+
+def test_a_solve_goes_on_past_hostile_steps(make_setup):
+    """An RRT whose propagator sometimes returns NaN or steps backwards in time still solves:
+    those steps are invalid motions, the planner drops them."""
+    st = make_setup(rover=ROVER.with_mass(20.0))
+    calls = [0]
+
+    def flaky(start, control, duration, result):
+        calls[0] += 1
+        if calls[0] % 10 == 0:
+            nan_result(start, control, duration, result)
+        elif calls[0] % 10 == 5:
+            backwards_in_time(start, control, duration, result)
+        else:
+            arc(start, control, duration, result)
+
+    cb = ob.RealVectorBounds(2)
+    cb.setLow(0, 0.0)
+    cb.setHigh(0, 0.3)
+    cb.setLow(1, -0.5)
+    cb.setHigh(1, 0.5)
+    st.cspace.setBounds(cb)
+    ss = oc.SimpleSetup(st.si)
+    ss.setStateValidityChecker(st.checker)
+    ss.setStatePropagator(st.checker.wrap(flaky, control="unicycle"))
+    start, goal = st.state(10.0, 2.0, math.pi / 2), st.state(10.0, 3.0, math.pi / 2)
+    st.checker.register(10.0, 2.0, math.pi / 2)
+    ss.setStartAndGoalStates(start, goal, 0.5)
+    ss.setPlanner(oc.RRT(st.si))
+    status = ss.solve(10.0)
+    assert status == ob.PlannerStatus.EXACT_SOLUTION
+    reasons = st.checker.wrap_stats.reasons
+    assert reasons["a non-finite result"] > 0 and len(reasons) >= 2      # NaN results, backward steps
+    path = ss.getSolutionPath()
+    ver = verify_ompl_path(path, st.checker, control="unicycle", goal=(10.0, 3.0))
+    assert ver.passed and ver.max_state_error < 1e-6      # the kept steps are exact arcs
+
+
+def test_register_refuses_non_finite_values(make_setup):
+    chk = make_setup().checker
+    with pytest.raises(ParameterError, match="x must be a finite real number, got nan"):
+        chk.register(math.nan, 3.0, 0.0)
+    with pytest.raises(ParameterError, match="omega_r must be a finite real number"):
+        chk.register(10.0, 3.0, 0.0, 0.0, math.inf)
