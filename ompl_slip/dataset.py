@@ -213,8 +213,45 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     speed_col = speed_cols[0]
     columns = INPUT_COLUMNS + (speed_col,) + OUTPUT_COLUMNS
     index = {c: header.index(c) for c in columns}
-    values = {c: np.empty(len(numbered) - 1) for c in columns}
-    for k, (line, row) in enumerate(numbered[1:]):
+    values = _parse_fast(numbered[1:], columns, index, len(header), speed_col)
+    if values is None:                  # a bad cell somewhere: the row-by-row reading names it
+        values = _parse_rows(name, numbered[1:], columns, index, len(header), speed_col)
+    n = len(numbered) - 1
+    if n < MIN_ROWS:
+        raise DatasetError(f"{name}: {n} data row(s); need at least {MIN_ROWS} to fit the 5 "
+                           "hyperparameters of each of the slip-ratio and slip-angle models")
+    omega = values[speed_col] / radius if speed_col == "speed_mps" else values[speed_col]
+    logger.info("read %d slip cases from %s (%s)", n, name, speed_col)
+    return SlipDataset(slope=np.radians(values["slope_deg"]), heading=np.radians(values["heading_deg"]),
+                       omega=omega, mass=values["mass_kg"], slip_ratio=values["slip_ratio"],
+                       slip_angle=values["slip_angle_rad"], source=name)
+
+
+def _parse_fast(numbered: list, columns: tuple, index: dict, n_header: int,
+                speed_col: str) -> "dict[str, np.ndarray] | None":
+    """The columns parsed by numpy at once (10^6 rows in a second or two), or None when any cell
+    or row would be refused (then :func:`_parse_rows` finds and names it)."""
+    rows = [row for _, row in numbered]
+    if rows and max(map(len, rows)) > n_header:
+        return None
+    try:
+        values = {c: np.array([row[index[c]] for row in rows], dtype=float) for c in columns}
+    except (IndexError, ValueError, TypeError):
+        return None
+    if not all(np.isfinite(v).all() for v in values.values()):
+        return None
+    v = values
+    ok = ((v["heading_deg"] >= 0.0) & (v["heading_deg"] <= 90.0) & (np.abs(v["slope_deg"]) < 90.0)
+          & (v[speed_col] >= 0.0) & (v["mass_kg"] > 0.0))
+    return values if ok.all() else None
+
+
+def _parse_rows(name: str, numbered: list, columns: tuple, index: dict, n_header: int,
+                speed_col: str) -> dict[str, np.ndarray]:
+    """The columns parsed cell by cell; raises DatasetError naming the row, line and column."""
+    header = range(n_header)
+    values = {c: np.empty(len(numbered)) for c in columns}
+    for k, (line, row) in enumerate(numbered):
         where = f"{name}: row {k + 1} (line {line})"
         if len(row) > len(header) and any(cell.strip() for cell in row[len(header):]):
             raise DatasetError(f"{where}: {len(row)} cells, the header has {len(header)} (a stray comma or a "
@@ -233,15 +270,7 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
                 raise DatasetError(f"{where}, column {c}: {cell!r} is not a finite number")
             values[c][k] = parsed[c] = v
         _check_row(where, parsed, speed_col)
-    n = len(numbered) - 1
-    if n < MIN_ROWS:
-        raise DatasetError(f"{name}: {n} data row(s); need at least {MIN_ROWS} to fit the 5 "
-                           "hyperparameters of each of the slip-ratio and slip-angle models")
-    omega = values[speed_col] / radius if speed_col == "speed_mps" else values[speed_col]
-    logger.info("read %d slip cases from %s (%s)", n, name, speed_col)
-    return SlipDataset(slope=np.radians(values["slope_deg"]), heading=np.radians(values["heading_deg"]),
-                       omega=omega, mass=values["mass_kg"], slip_ratio=values["slip_ratio"],
-                       slip_angle=values["slip_angle_rad"], source=name)
+    return values
 
 
 def _check_row(where: str, row: dict[str, float], speed_col: str) -> None:

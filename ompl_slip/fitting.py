@@ -10,6 +10,11 @@ points (p2 of both signs and two magnitudes, two values each of p3 and p4; p1 an
 by linear least squares), keeps the best, and reports the result in the canonical sign form
 p1 >= 0, p3 >= 0 (the form of Table 2). |p2| is bounded so that tan(p2·γ) stays finite over both
 the data's slopes and the model's domain ``max_slope``.
+
+Large datasets: the starts are screened on an evenly spaced subsample of ``screen_rows`` rows
+(default :data:`DEFAULT_SCREEN_ROWS`, 20,000), and only the best start's result is refined on
+every row; below that size every start runs on every row, as before. A start costs about 70
+evaluations of the objective, so 10^6 rows take two refinements instead of 34 full runs.
 """
 
 from __future__ import annotations
@@ -38,9 +43,10 @@ from ompl_slip.slip_model import (
     _check_params,
 )
 from ompl_slip.tolerances import TOL
-from ompl_slip.validation import check_positive
+from ompl_slip.validation import check_int_at_least, check_positive
 
 __all__ = [
+    "DEFAULT_SCREEN_ROWS",
     "ComponentFit",
     "FitResult",
     "fit_slip_model",
@@ -58,6 +64,8 @@ _START_P4 = (0.0, 1.5)
 # |p4| bound: keeps exp(-p4·k_m) finite for any k_m the data can hold (loose; Table 2 has ~1.5).
 _P4_BOUND = 50.0
 _MAX_ITER = 500
+#: Rows above which the starts are screened on a subsample (module docstring).
+DEFAULT_SCREEN_ROWS = 20_000
 
 
 @dataclass(frozen=True)
@@ -193,7 +201,8 @@ def _canonical(params: np.ndarray) -> np.ndarray:
 
 def _fit_component(quantity: str, slope: np.ndarray, direction: np.ndarray, omega: np.ndarray,
                    k_m: np.ndarray, y: np.ndarray, p2_bound: float,
-                   initial: "Sequence[float] | None") -> ComponentFit:
+                   initial: "Sequence[float] | None", screen_rows: int = DEFAULT_SCREEN_ROWS,
+                   progress: "Any" = None) -> ComponentFit:
     """Least-squares fit of y = p1·tan(p2·γ)·direction·tanh(p3·ω)·exp(-p4·k_m) + p5 by SLSQP.
 
     ``direction`` is cos(ψ) for the slip ratio, sin(ψ) for the slip angle. Runs from ``initial``
@@ -201,13 +210,24 @@ def _fit_component(quantity: str, slope: np.ndarray, direction: np.ndarray, omeg
     """
     from scipy.optimize import minimize
 
-    # Scale the objective to O(1) so SLSQP's absolute ftol acts as a relative one.
-    scale = max(float(np.sum((y - y.mean()) ** 2)), TOL.zero)
+    n_all = slope.size
+    full = (slope, direction, omega, k_m, y)
+    if n_all > screen_rows:             # screen the starts on an evenly spaced subsample
+        pick = np.linspace(0, n_all - 1, screen_rows).round().astype(np.intp)
+        slope, direction, omega, k_m, y = (a[pick] for a in full)
 
-    def objective(p: np.ndarray) -> tuple[float, np.ndarray]:
-        f, jac = _design(p, slope, direction, omega, k_m)
-        r = f - y
-        return float(r @ r) / scale, (2.0 / scale) * (jac.T @ r)
+    def make_objective(slope, direction, omega, k_m, y):
+        # Scale the objective to O(1) so SLSQP's absolute ftol acts as a relative one.
+        scale = max(float(np.sum((y - y.mean()) ** 2)), TOL.zero)
+
+        def objective(p: np.ndarray) -> tuple[float, np.ndarray]:
+            f, jac = _design(p, slope, direction, omega, k_m)
+            r = f - y
+            return float(r @ r) / scale, (2.0 / scale) * (jac.T @ r)
+
+        return objective
+
+    objective = make_objective(slope, direction, omega, k_m, y)
 
     omega_med = float(np.median(omega[omega > 0.0])) if (omega > 0.0).any() else 1.0
     starts = []
@@ -224,7 +244,10 @@ def _fit_component(quantity: str, slope: np.ndarray, direction: np.ndarray, omeg
               (None, None)]
     best = None
     n_converged = 0
-    for p0 in starts:
+    for k, p0 in enumerate(starts):
+        if progress is not None:
+            progress(f"{quantity}: start {k + 1} of {len(starts)}"
+                     + (f" (on {slope.size} of {n_all} rows)" if slope.size < n_all else ""))
         res = minimize(objective, p0, jac=True, method="SLSQP", bounds=bounds,
                        options={"ftol": TOL.fit_ftol, "maxiter": _MAX_ITER})
         if not np.all(np.isfinite(res.x)) or not np.isfinite(res.fun):
@@ -235,6 +258,14 @@ def _fit_component(quantity: str, slope: np.ndarray, direction: np.ndarray, omeg
     if best is None:
         return ComponentFit(quantity, tuple([math.nan] * 5), math.nan, False,
                             "no starting point gave a finite fit", len(starts), 0)
+    slope, direction, omega, k_m, y = full
+    if n_all > screen_rows:             # refine the best start's result on every row
+        if progress is not None:
+            progress(f"{quantity}: refining the best start on all {n_all} rows")
+        res = minimize(make_objective(*full), best.x, jac=True, method="SLSQP", bounds=bounds,
+                       options={"ftol": TOL.fit_ftol, "maxiter": _MAX_ITER})
+        if np.all(np.isfinite(res.x)) and np.isfinite(res.fun):
+            best = res
     params = _canonical(best.x)
     f, _ = _design(params, slope, direction, omega, k_m)
     rmse = float(np.sqrt(np.mean((f - y) ** 2)))
@@ -265,7 +296,8 @@ def fit_slip_model(data: "SlipDataset | str | os.PathLike[str]",
                    reference_mass: float = DEFAULT_REFERENCE_MASS,
                    max_slope: float = DEFAULT_MAX_SLOPE,
                    initial: "SlipModel | tuple[Sequence[float], Sequence[float]] | None" = None, *,
-                   wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> FitResult:
+                   wheel_radius: float = DEFAULT_WHEEL_RADIUS, screen_rows: int = DEFAULT_SCREEN_ROWS,
+                   progress: "Any" = None) -> FitResult:
     """Fit a1..a5 (Eq. 9) and b1..b5 (Eq. 10) by least squares with SLSQP.
 
     Parameters
@@ -281,6 +313,11 @@ def fit_slip_model(data: "SlipDataset | str | os.PathLike[str]",
         An extra starting point, tried before the built-in ones.
     wheel_radius : float, m
         For a CSV with a speed_mps column: omega = v / wheel_radius (default 0.168 m).
+    screen_rows : int
+        Above this many rows the starts are screened on an evenly spaced subsample of this size
+        and the best refined on all rows (module docstring; default 20,000, >= 100).
+    progress : callable, optional
+        Called with a one-line description of each stage (``"slip_ratio: start 3 of 17"``).
 
     Returns
     -------
@@ -295,6 +332,7 @@ def fit_slip_model(data: "SlipDataset | str | os.PathLike[str]",
         A bad reference_mass, max_slope, wheel_radius or initial.
     """
     m0 = check_positive("reference_mass", reference_mass, "kg")
+    screen_rows = check_int_at_least("screen_rows", screen_rows, 100)
     max_slope = check_positive("max_slope", max_slope, "rad")
     if max_slope >= 0.5 * math.pi:
         raise ParameterError(f"max_slope must be < pi/2 rad (90 deg), got {max_slope!r} rad")
@@ -320,9 +358,9 @@ def fit_slip_model(data: "SlipDataset | str | os.PathLike[str]",
     p2_bound = 0.5 * math.pi * (1.0 - TOL.fit_tan_margin) / span
     k_m = ds.mass / m0
     fit_a = _fit_component("slip_ratio", ds.slope, np.cos(ds.heading), ds.omega, k_m,
-                           ds.slip_ratio, p2_bound, init_a)
+                           ds.slip_ratio, p2_bound, init_a, screen_rows, progress)
     fit_b = _fit_component("slip_angle", ds.slope, np.sin(ds.heading), ds.omega, k_m,
-                           ds.slip_angle, p2_bound, init_b)
+                           ds.slip_angle, p2_bound, init_b, screen_rows, progress)
     for fit in (fit_a, fit_b):
         if not all(math.isfinite(v) for v in fit.params):
             raise DatasetError(f"{ds.source or 'dataset'}: the {fit.quantity} fit found no finite "

@@ -375,12 +375,27 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
         meta[fut] = (run, attempt)
         return fut
 
-    # the bounds go first, one task per case, and the runs straight after: a row waits for its
-    # case's bound only if it finishes before it
-    bound_tasks = _bound_tasks(todo, handles, executor) if bounds else {}
+    # each case's bound goes right after the case's first run (one task per distinct bound
+    # problem, shared by the cases that pose it), so the first run starts at once however many
+    # cases there are (1,000 listed cases used to queue 1,000 bounds ahead of any run); a row
+    # waits for its case's bound only if it finishes before it
+    bound_tasks: dict[Any, tuple[list[int], RunSpec]] = {}
     case_bounds: dict[int, float | None] = {}
     parked: dict[int, list] = {}
-    pending = set(bound_tasks) | {submit(run, 1) for run in todo}
+    pending = set()
+    by_key: dict[str, Any] = {}
+    seen: set[int] = set()
+    for run in todo:
+        pending.add(submit(run, 1))
+        if bounds and run.case_index not in seen:
+            seen.add(run.case_index)
+            key = _bound_key(run)
+            fut = by_key.get(key)
+            if fut is None:
+                fut = by_key[key] = executor.submit(case_bound, run, handles[run.site], False, 1)
+                bound_tasks[fut] = ([], run)
+                pending.add(fut)
+            bound_tasks[fut][0].append(run.case_index)
 
     def finish(run: RunSpec, outcome: RunOutcome) -> None:
         nonlocal finished
@@ -405,10 +420,12 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
             ready, pending = executor.wait(pending)
             for fut in ready:
                 if fut in bound_tasks:
-                    case, first = bound_tasks.pop(fut)
-                    case_bounds[case] = _bound_of(fut, first)
-                    for run, outcome in parked.pop(case, []):
-                        finish(run, outcome)
+                    cases, first = bound_tasks.pop(fut)
+                    value = _bound_of(fut, first)
+                    for case in cases:
+                        case_bounds[case] = value
+                        for run, outcome in parked.pop(case, []):
+                            finish(run, outcome)
                     continue
                 run, attempt = meta.pop(fut)
                 outcome = executor.outcome(fut, run)
@@ -431,12 +448,11 @@ def execute_runs(runs: Sequence[RunSpec], terrains: Mapping[str, Any], executor:
     return out
 
 
-def _bound_tasks(runs: Sequence[RunSpec], handles: Mapping[str, Any], executor: Executor) -> dict:
-    """``{future: (case_index, its first run)}``: one lower-bound task per case."""
-    first: dict[int, RunSpec] = {}
-    for r in runs:
-        first.setdefault(r.case_index, r)
-    return {executor.submit(case_bound, r, handles[r.site], False, 1): (i, r) for i, r in first.items()}
+def _bound_key(run: RunSpec) -> str:
+    """What a case's lower bound depends on (the planner, seed and time limit do not enter it):
+    cases with the same key share one bound task."""
+    return repr((run.site, run.start, run.goal, run.goal_tolerance, run.propagator, run.rover, run.risk,
+                 run.slip_model.to_dict(), run.options, None if run.uncertainty is None else run.uncertainty.key()))
 
 
 def _bound_of(future: Any, run: RunSpec) -> float | None:

@@ -25,23 +25,37 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="domain |slope| <= this of the fitted model [deg] (default 20)")
     add_wheel_radius_arg(p, "for a speed_mps column")
     add_output_args(p, output=("MODEL.json", "model file to write (default: DATA.model.json beside the data)"),
-                    plot=("FIT.png", "also write a plot of model vs data (slip vs slope per heading)"))
+                    plot=("FIT.png", "also write a plot of model vs data (slip vs slope per heading)"),
+                    progress=True)
 
 
 def run(args: argparse.Namespace) -> int:
     from ompl_slip.dataset import DEFAULT_WHEEL_RADIUS, read_dataset
-    from ompl_slip.fitting import fit_slip_model
+    from ompl_slip.fitting import DEFAULT_SCREEN_ROWS, fit_slip_model
     from ompl_slip.slip_model import DEFAULT_MAX_SLOPE, DEFAULT_REFERENCE_MASS
 
     output = args.output if args.output is not None else args.data.with_suffix(".model.json")
     check_outputs(args, {"--output": (output, (".json",)), "--plot": figure_output(args.plot)},
                   inputs={"DATA.csv": args.data})
+    try:
+        size = args.data.stat().st_size
+    except OSError:
+        size = 0                        # read_dataset says what is wrong with the file
+    if size > 8 << 20 and not args.no_progress:
+        print(f"{PROG}: fit {args.data}: reading {size / 2**20:.0f} MiB", file=sys.stderr, flush=True)
     data = read_dataset(args.data, wheel_radius=(DEFAULT_WHEEL_RADIUS if args.wheel_radius is None
                                                  else args.wheel_radius))
     max_slope = DEFAULT_MAX_SLOPE if args.max_slope is None else math.radians(args.max_slope)
+    long_fit = len(data) > DEFAULT_SCREEN_ROWS and not args.no_progress     # a long fit says where it is
+
+    def progress(stage: str) -> None:
+        print(f"{PROG}: fit {args.data}: {stage}", file=sys.stderr, flush=True)
+
+    if long_fit:
+        progress(f"{len(data)} rows read; fitting")
     result = fit_slip_model(
         data, reference_mass=DEFAULT_REFERENCE_MASS if args.reference_mass is None
-        else args.reference_mass, max_slope=max_slope)
+        else args.reference_mass, max_slope=max_slope, progress=progress if long_fit else None)
     if result.success:                  # a fit that did not converge never replaces a model file
         result.save(output)
     if args.plot is not None:
