@@ -8,8 +8,8 @@ fit on a 200,000-row slice without screening when ``--compare`` is given.
 
 campaign: 1,000 listed cases on slope15 (masses 20 + 0.06 i kg, so 1,000 distinct lower
 bounds), one seed, a 1 s budget, the local executor with 2 workers: the time from
-`run_campaign` to its first finished row (an upper bound of when the first run started), after
-which the campaign is stopped.
+`run_campaign` to the first run handed to a worker, and to its first finished row (the run's
+fresh process, its 1 s plan and the case's bound), after which the campaign is stopped.
 
     python benchmarks/bench_scale.py                   # both, 10^6 rows
     python benchmarks/bench_scale.py --rows 100000 --only fit
@@ -70,6 +70,15 @@ def bench_fit(rows: int, folder: Path, compare: bool) -> dict:
 
 def bench_campaign(cases: int) -> dict:
     from ompl_slip.campaign import Campaign, Case, Site, run_campaign
+    from ompl_slip.campaign.engine import LocalExecutor
+
+    class Timed(LocalExecutor):
+        """The local executor, noting when the first run (not a bound) is handed to a worker."""
+
+        def submit(self, task, run, terrain, keep_path, attempt):
+            if task.__name__ != "case_bound" and "submitted" not in first:
+                first["submitted"] = time.perf_counter() - t0
+            return super().submit(task, run, terrain, keep_path, attempt)
 
     campaign = Campaign(sites=(Site("slope15", scenario="slope15"),), seeds=(0,), time_limit=1.0,
                         cases=tuple(Case(f"c{i}", mass=20.0 + 0.06 * i) for i in range(cases)))
@@ -83,10 +92,12 @@ def bench_campaign(cases: int) -> dict:
 
     load0 = loadavg()[0]
     try:
-        run_campaign(campaign, executor="local", workers=2, progress=progress, parquet=False)
+        with Timed(2) as ex:
+            run_campaign(campaign, executor=ex, progress=progress, parquet=False)
     except _FirstRow:
         pass
-    return {"cases": cases, "first_row_s": first.get("t"), "first_status": first.get("status"),
+    return {"cases": cases, "first_submitted_s": first.get("submitted"), "first_row_s": first.get("t"),
+            "first_status": first.get("status"),
             "stopped_after_s": time.perf_counter() - t0, "load_before": load0, "load_after": loadavg()[0]}
 
 
@@ -103,7 +114,8 @@ def main(argv=None) -> int:
     doc = {"machine": info}
     if args.only in (None, "campaign"):
         doc["campaign"] = c = bench_campaign(args.cases)
-        print(f"campaign of {c['cases']} listed cases: first row after {c['first_row_s']:.1f} s "
+        print(f"campaign of {c['cases']} listed cases: first run submitted after {c['first_submitted_s']:.2f} s, "
+              f"first row after {c['first_row_s']:.1f} s "
               f"({c['first_status']}), stopped after {c['stopped_after_s']:.1f} s; load {c['load_before']:.1f} -> "
               f"{c['load_after']:.1f}", flush=True)
     if args.only in (None, "fit"):

@@ -25,6 +25,7 @@ from ompl_slip.terrain import Terrain
 from ompl_slip.trajectory import MOTION_MODELS, Trajectory, Verification, evaluate, judge, simulate
 from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
 from ompl_slip.validation import (
+    MAX_TIME_LIMIT,
     check_finite,
     check_int_at_least,
     check_nonnegative,
@@ -237,6 +238,14 @@ class Problem:
             raise ParameterError("there is no path to re-simulate")
         if len(controls) == 0:  # the start is in the goal region: the rover stands still
             controls, durations = np.zeros((1, 2)), np.zeros(1)
+        for name, value, limit, unit in (("controls", controls, MAX_WHEEL_SPEED, "rad/s"),
+                                         ("durations", durations, MAX_TIME_LIMIT, "s")):
+            try:
+                finite = bool((np.abs(np.asarray(value, dtype=float)) <= limit).all())
+            except (TypeError, ValueError):
+                finite = False
+            if not finite:          # an inf wheel speed would reach numpy as inf * 0 = NaN, with a warning
+                raise ParameterError(f"{name} must be finite real numbers of magnitude at most {limit:g} {unit}")
         return simulate(states[0], controls, durations, self.rover, dt=dt, motion=self.propagator,
                         terrain=self.terrain, slip_model=self.slip_model, step_size=self.step_size)
 
@@ -302,6 +311,11 @@ class Problem:
             "options": asdict(self.options),
             **({} if self.uncertainty is None else {"uncertainty": self.uncertainty.as_dict()}),
         }
+
+
+#: Largest wheel speed a path to re-simulate may hold (rad/s): a million radians a second is beyond
+#: any wheel, and 1e308 overflows the kinematics (inf * 0 = NaN, with numpy's warning).
+MAX_WHEEL_SPEED = 1e6
 
 
 def _load_terrain(terrain: Any) -> Terrain:

@@ -68,3 +68,20 @@ def test_a_full_disk_is_said_once(tmp_path):
     text = str(info.value)
     assert text.count("No space left on device") == 1 and text.count("cannot write") == 1, text
     assert target.read_text() == "old"
+
+
+@pytest.mark.parametrize("control", [[float("inf"), 1.0], [1e308, 1e308], [float("nan"), 0.0]])
+def test_infinite_controls_are_one_error_without_numpy_warnings(control, slope15):
+    import math
+
+    import numpy as np
+
+    from ompl_slip import Problem
+    from ompl_slip.errors import ParameterError
+
+    problem = Problem(slope15, (10.0, 3.0, math.pi / 2), (10.0, 17.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        with pytest.raises(ParameterError, match="controls must be finite real numbers of magnitude at most 1e"):
+            problem.verify(np.array([[10.0, 3.0, math.pi / 2], [10.0, 3.1, math.pi / 2]]), np.array([control]),
+                           np.array([0.25]))
