@@ -73,6 +73,13 @@ OUTPUT_COLUMNS: tuple[str, ...] = ("slip_ratio", "slip_angle_rad")
 #: Fewest data rows accepted: twice the 5 hyperparameters of each model, so that a fit leaves
 #: residual degrees of freedom (with 5 rows it would interpolate and report RMSE 0).
 MIN_ROWS: int = 10
+#: Largest dataset file read (bytes): 1 GiB, about 13 million rows. Reading holds the parsed rows
+#: as Python strings, about 7 times the file's size (a 78 MB file of 10^6 rows: ~0.5 GB), so a
+#: larger file is refused before it is read, with its size and this limit
+#: (``read_dataset(max_bytes=)`` sets another).
+MAX_DATASET_BYTES: int = 1 << 30
+#: Memory of the parsed rows per byte of file (measured: 10^6 rows, 78 MB, ~0.5 GB).
+_ROW_MEMORY_FACTOR = 7
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -153,7 +160,8 @@ class SlipDataset:
 # --------------------------------------------------------------------------------------------
 
 
-def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> SlipDataset:
+def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS, *,
+                 max_bytes: int = MAX_DATASET_BYTES) -> SlipDataset:
     """Read a slip dataset CSV (schema in the module docstring and the README).
 
     Parameters
@@ -163,6 +171,8 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     wheel_radius : float, m
         Converts a ``speed_mps`` column to omega = v / wheel_radius (ignored for ``omega_radps``).
         Default 0.168 m, the paper's.
+    max_bytes : int
+        Largest file read (default :data:`MAX_DATASET_BYTES`); a larger one is refused unread.
 
     Returns
     -------
@@ -178,6 +188,14 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     radius = check_positive("wheel_radius", wheel_radius, "m")
     name = os.fspath(path)
     check_input_file(path, "dataset file", DatasetError)
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        size = 0                        # open() says what is wrong
+    if size > max_bytes:
+        raise DatasetError(f"{name}: {size / 2**20:.3g} MiB, larger than the limit {max_bytes / 2**20:.3g} MiB "
+                           f"(ompl_slip.dataset.MAX_DATASET_BYTES; reading would need about "
+                           f"{_ROW_MEMORY_FACTOR * size / 2**30:.1f} GiB): fit a subsample")
     try:
         fh = open(path, newline="", encoding="utf-8-sig")  # a BOM (Excel) is not part of the header
     except FileNotFoundError:

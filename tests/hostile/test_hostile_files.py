@@ -93,3 +93,15 @@ def test_csv_rows_with_more_cells_than_the_header(tmp_path, cli, usage_error):
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(DatasetError, match=r"d.csv: row 5 \(line 6\): 7 cells, the header has 6"):
         read_dataset(path)
+
+
+def test_a_dataset_beyond_the_size_cap_is_refused_unread(tmp_path):
+    from ompl_slip.dataset import read_dataset, synthetic_dataset, write_dataset
+    from ompl_slip.errors import DatasetError
+
+    path = tmp_path / "d.csv"
+    write_dataset(synthetic_dataset(), path)          # 840 rows, ~60 kB
+    with pytest.raises(DatasetError, match=r"d.csv: 0.0[0-9]+ MiB, larger than the limit 0.000954 MiB \(ompl_slip.dataset."
+                                           r"MAX_DATASET_BYTES"):
+        read_dataset(path, max_bytes=1000)
+    assert len(read_dataset(path)) == 840
