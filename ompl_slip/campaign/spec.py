@@ -687,7 +687,11 @@ def _content_hash(path: Any) -> str:
     resolved name, so that loading it reports the real error)."""
     import hashlib
 
+    from ompl_slip.inputs import special_kind
+
     p = Path(os.fspath(path))
+    if special_kind(p) is not None:     # a FIFO would block here: the terrain loader refuses it
+        return f"path:{p.resolve()}"
     try:
         h = hashlib.sha256()
         with open(p, "rb") as fh:

@@ -105,3 +105,12 @@ def test_a_dataset_beyond_the_size_cap_is_refused_unread(tmp_path):
                                            r"MAX_DATASET_BYTES"):
         read_dataset(path, max_bytes=1000)
     assert len(read_dataset(path)) == 840
+
+
+def test_a_campaign_site_file_that_is_a_fifo(fifo, tmp_path, cli, usage_error):
+    """The site's terrain is hashed (the campaign's identity) and loaded: neither may block."""
+    spec = tmp_path / "c.json"
+    spec.write_text(json.dumps({"terrains": [{"name": "pipe", "file": str(fifo), "start": [1, 1, 0],
+                                              "goal": [2, 2]}], "seeds": 1, "time_limit": 1}))
+    code, _, err = cli(["campaign", str(spec), "--output", str(tmp_path / "t.csv"), "--no-progress"])
+    usage_error(code, err, "is a FIFO (named pipe), not a regular file: not a terrain file")
