@@ -128,3 +128,15 @@ def test_the_api_refuses_beyond_its_caps(slope15):
         robustness(problem, states, controls, durations, runs=100, caps=RobustnessCaps(max_runs=50))
     with pytest.raises(ParameterError, match=r"states must be an array of numbers"):
         robustness(problem, None, controls, durations, runs=10)
+
+
+def test_content_hash_is_the_ground_not_the_file_name(slope15, tmp_path):
+    import shutil
+
+    from ompl_slip import Terrain
+
+    copy = tmp_path / "renamed.ply"
+    shutil.copy(slope15.source, copy)
+    same = Terrain.load(copy, resolution=0.1)
+    assert same.content_hash == slope15.content_hash and len(slope15.content_hash) == 64
+    assert Terrain.load(copy, resolution=0.2).content_hash != slope15.content_hash
