@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from ompl_slip.online_estimator import Prior
     from ompl_slip.slip_model import SlipModel
     from ompl_slip.truth_world import TruthWorld
-    from ompl_slip.validation import check_nonnegative, check_positive, check_seed, check_time_limit
+    from ompl_slip.validation import check_nonnegative, check_positive, check_seed
 
     seed = check_seed("--seed", args.seed)
     plan_time = 30.0 if args.time is None else _budget("--time", args.time)
