@@ -57,13 +57,14 @@ class RobustnessCaps:
     """Limits on the work :func:`robustness` takes on, checked before any draw (docs/errors.md).
 
     An evaluation beyond one is refused at once with a one-line error that gives the estimate and
-    the limit, instead of running for hours or ending in a MemoryError. The defaults allow 100 times
-    the default evaluation of a long plan (2000 runs of 10,000 samples) on a laptop.
+    the limit, instead of running for hours or ending in a MemoryError. With the defaults, the
+    default 2000 runs fit in memory for a path of up to ~22,000 samples (90 minutes of driving
+    sampled every 0.25 s), 8 bytes x (4 x 2000 + 16 x 250) per sample.
 
     Attributes
     ----------
     max_controls : int
-        Controls of the path (a planner's path has tens to hundreds; 50,000 re-simulated is ~10 s).
+        Controls of the path (a planner's path has tens to hundreds).
     max_samples : int
         Samples along the path (duration / dt summed over the controls, plus one per control).
     max_runs : int
