@@ -76,8 +76,8 @@ class RobustnessCaps:
         Cells of the slope error field's grid over the path (one grid per run: spacing L / 4 over
         the path's box plus 3 L on each side; a tiny correlation length asks for a huge grid).
     max_field_work : int
-        Grid cells filtered over all runs (runs x max_field_cells is the time of the field: about
-        10^8 cells per second per core).
+        Grid cells drawn and filtered over all runs (runs x cells is the time of the field: about
+        3 x 10^7 cells per second per core, so the default is about a minute).
     """
 
     max_controls: int = 50_000
@@ -85,7 +85,7 @@ class RobustnessCaps:
     max_runs: int = 1_000_000
     max_bytes: int = 2 << 30
     max_field_cells: int = 16_000_000
-    max_field_work: int = 20_000_000_000
+    max_field_work: int = 2_000_000_000
 
 
 #: The caps :func:`robustness` uses unless given others.
