@@ -31,6 +31,7 @@ from typing import Any, Sequence, Union
 import numpy as np
 
 from ompl_slip.errors import DatasetError, ParameterError
+from ompl_slip.inputs import check_input_file
 from ompl_slip.outputs import atomic_write
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.tolerances import TOL
@@ -72,6 +73,13 @@ OUTPUT_COLUMNS: tuple[str, ...] = ("slip_ratio", "slip_angle_rad")
 #: Fewest data rows accepted: twice the 5 hyperparameters of each model, so that a fit leaves
 #: residual degrees of freedom (with 5 rows it would interpolate and report RMSE 0).
 MIN_ROWS: int = 10
+#: Largest dataset file read (bytes): 1 GiB, about 13 million rows. Reading holds the parsed rows
+#: as Python strings, about 7 times the file's size (a 78 MB file of 10^6 rows: ~0.5 GB), so a
+#: larger file is refused before it is read, with its size and this limit
+#: (``read_dataset(max_bytes=)`` sets another).
+MAX_DATASET_BYTES: int = 1 << 30
+#: Memory of the parsed rows per byte of file (measured: 10^6 rows, 78 MB, ~0.5 GB).
+_ROW_MEMORY_FACTOR = 7
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -152,7 +160,8 @@ class SlipDataset:
 # --------------------------------------------------------------------------------------------
 
 
-def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> SlipDataset:
+def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS, *,
+                 max_bytes: int = MAX_DATASET_BYTES) -> SlipDataset:
     """Read a slip dataset CSV (schema in the module docstring and the README).
 
     Parameters
@@ -162,6 +171,8 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     wheel_radius : float, m
         Converts a ``speed_mps`` column to omega = v / wheel_radius (ignored for ``omega_radps``).
         Default 0.168 m, the paper's.
+    max_bytes : int
+        Largest file read (default :data:`MAX_DATASET_BYTES`); a larger one is refused unread.
 
     Returns
     -------
@@ -176,6 +187,15 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     """
     radius = check_positive("wheel_radius", wheel_radius, "m")
     name = os.fspath(path)
+    check_input_file(path, "dataset file", DatasetError)
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        size = 0                        # open() says what is wrong
+    if size > max_bytes:
+        raise DatasetError(f"{name}: {size / 2**20:.3g} MiB, larger than the limit {max_bytes / 2**20:.3g} MiB "
+                           f"(ompl_slip.dataset.MAX_DATASET_BYTES; reading would need about "
+                           f"{_ROW_MEMORY_FACTOR * size / 2**30:.1f} GiB): fit a subsample")
     try:
         fh = open(path, newline="", encoding="utf-8-sig")  # a BOM (Excel) is not part of the header
     except FileNotFoundError:
@@ -211,9 +231,49 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
     speed_col = speed_cols[0]
     columns = INPUT_COLUMNS + (speed_col,) + OUTPUT_COLUMNS
     index = {c: header.index(c) for c in columns}
-    values = {c: np.empty(len(numbered) - 1) for c in columns}
-    for k, (line, row) in enumerate(numbered[1:]):
+    values = _parse_fast(numbered[1:], columns, index, len(header), speed_col)
+    if values is None:                  # a bad cell somewhere: the row-by-row reading names it
+        values = _parse_rows(name, numbered[1:], columns, index, len(header), speed_col)
+    n = len(numbered) - 1
+    if n < MIN_ROWS:
+        raise DatasetError(f"{name}: {n} data row(s); need at least {MIN_ROWS} to fit the 5 "
+                           "hyperparameters of each of the slip-ratio and slip-angle models")
+    omega = values[speed_col] / radius if speed_col == "speed_mps" else values[speed_col]
+    logger.info("read %d slip cases from %s (%s)", n, name, speed_col)
+    return SlipDataset(slope=np.radians(values["slope_deg"]), heading=np.radians(values["heading_deg"]),
+                       omega=omega, mass=values["mass_kg"], slip_ratio=values["slip_ratio"],
+                       slip_angle=values["slip_angle_rad"], source=name)
+
+
+def _parse_fast(numbered: list, columns: tuple, index: dict, n_header: int,
+                speed_col: str) -> "dict[str, np.ndarray] | None":
+    """The columns parsed by numpy at once (10^6 rows in a second or two), or None when any cell
+    or row would be refused (then :func:`_parse_rows` finds and names it)."""
+    rows = [row for _, row in numbered]
+    if rows and max(map(len, rows)) > n_header:
+        return None
+    try:
+        values = {c: np.array([row[index[c]] for row in rows], dtype=float) for c in columns}
+    except (IndexError, ValueError, TypeError):
+        return None
+    if not all(np.isfinite(v).all() for v in values.values()):
+        return None
+    v = values
+    ok = ((v["heading_deg"] >= 0.0) & (v["heading_deg"] <= 90.0) & (np.abs(v["slope_deg"]) < 90.0)
+          & (v[speed_col] >= 0.0) & (v["mass_kg"] > 0.0))
+    return values if ok.all() else None
+
+
+def _parse_rows(name: str, numbered: list, columns: tuple, index: dict, n_header: int,
+                speed_col: str) -> dict[str, np.ndarray]:
+    """The columns parsed cell by cell; raises DatasetError naming the row, line and column."""
+    header = range(n_header)
+    values = {c: np.empty(len(numbered)) for c in columns}
+    for k, (line, row) in enumerate(numbered):
         where = f"{name}: row {k + 1} (line {line})"
+        if len(row) > len(header) and any(cell.strip() for cell in row[len(header):]):
+            raise DatasetError(f"{where}: {len(row)} cells, the header has {len(header)} (a stray comma or a "
+                               "value without a column)")
         parsed: dict[str, float] = {}
         for c in columns:
             j = index[c]
@@ -228,15 +288,7 @@ def read_dataset(path: PathLike, wheel_radius: float = DEFAULT_WHEEL_RADIUS) -> 
                 raise DatasetError(f"{where}, column {c}: {cell!r} is not a finite number")
             values[c][k] = parsed[c] = v
         _check_row(where, parsed, speed_col)
-    n = len(numbered) - 1
-    if n < MIN_ROWS:
-        raise DatasetError(f"{name}: {n} data row(s); need at least {MIN_ROWS} to fit the 5 "
-                           "hyperparameters of each of the slip-ratio and slip-angle models")
-    omega = values[speed_col] / radius if speed_col == "speed_mps" else values[speed_col]
-    logger.info("read %d slip cases from %s (%s)", n, name, speed_col)
-    return SlipDataset(slope=np.radians(values["slope_deg"]), heading=np.radians(values["heading_deg"]),
-                       omega=omega, mass=values["mass_kg"], slip_ratio=values["slip_ratio"],
-                       slip_angle=values["slip_angle_rad"], source=name)
+    return values
 
 
 def _check_row(where: str, row: dict[str, float], speed_col: str) -> None:

@@ -15,7 +15,7 @@ JSON (``to_json``)::
      "anytime": {"time_to_first_s": 0.2, "first_duration_s": 216.8, "improvements": 74,
                  "history": [[t_s, duration_s], ...], "final_ratio": 1.08,
                  "stop_reason": "budget used", ...},   # what the budget bought (AnytimeRecord)
-     "terrain": {"source": "terrains/slope15.ply", "cell_size_m": 0.1, "bounds_m": [x0, y0, x1, y1],
+     "terrain": {"source": "terrains/slope15.ply", "cell_size_m": 0.1, "bounds_m": [x0, y0, x1, y1], "sha256": "...",
                  "crs": null or {"name": "EPSG:32633", "wkt": "...", ["map_crs": {"name", "wkt"}]}},
      "start": [x, y, yaw_rad], "goal": [x, y], "goal_tolerance_m": 0.5,
      "propagator": "ideal", "step_size_s": 0.25,

@@ -48,6 +48,7 @@ import numpy as np
 
 from ompl_slip.errors import OmplSlipError, ParameterError, unknown_name
 from ompl_slip.pose import Pose
+from ompl_slip.inputs import check_input_file
 from ompl_slip.risk import RiskModel
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
@@ -715,7 +716,11 @@ def _content_hash(path: Any) -> str:
     resolved name, so that loading it reports the real error)."""
     import hashlib
 
+    from ompl_slip.inputs import special_kind
+
     p = Path(os.fspath(path))
+    if special_kind(p) is not None:     # a FIFO would block here: the terrain loader refuses it
+        return f"path:{p.resolve()}"
     try:
         h = hashlib.sha256()
         with open(p, "rb") as fh:
@@ -809,6 +814,7 @@ def load_campaign(path: str | os.PathLike[str]) -> Campaign:
         Naming the file: missing, unreadable, malformed, or a bad key or value.
     """
     p = Path(os.fspath(path))
+    check_input_file(p, "campaign file")
     suffix = p.suffix.lower()
     if suffix not in (".json", ".yaml", ".yml"):
         raise ParameterError(f"{p}: unknown campaign file type {p.suffix or '(none)'!r}; expected .json, .yaml or .yml")
