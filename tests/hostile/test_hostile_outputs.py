@@ -44,7 +44,7 @@ def test_plan_json_prints_one_object_when_no_safe_path_exists(cli):
     code, out, err = cli(["plan", "--scenario", "slope15", "--slope-sigma", "8", "--json"])
     assert code == 1 and "no safe path" in err
     doc = json.loads(out)
-    assert out.count("\n") == 1 and doc["solved"] is False and doc["status"] == "No safe path"
+    assert out.count("\n") == 1 and doc["solved"] is False and doc["status"] == "Goal unreachable"
     assert doc["duration_lower_bound_s"] is None        # inf in strict JSON
     assert doc["uncertainty"]["slope_deg"] == 8.0
 
