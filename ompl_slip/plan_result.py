@@ -13,6 +13,7 @@ JSON (``to_json``)::
      "solve_time_s": 0.41, "seed": 3, "duration_s": 286.0,
      "duration_lower_bound_s": 69.9, "duration_ratio": 4.09,    # duration / bound (null unsolved)
      "terrain": {"source": "terrains/slope15.ply", "cell_size_m": 0.1, "bounds_m": [x0, y0, x1, y1],
+                 "surface": null or "any" | "bilinear" | "sw-ne" | "nw-se",   # a DEM's declared surface
                  "crs": null or {"name": "EPSG:32633", "wkt": "...", ["map_crs": {"name", "wkt"}]}},
      "start": [x, y, yaw_rad], "goal": [x, y], "goal_tolerance_m": 0.5,
      "propagator": "ideal", "step_size_s": 0.25,

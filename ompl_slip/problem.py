@@ -292,6 +292,8 @@ class Problem:
         t = self.terrain
         return {
             "terrain": {"source": t.source, "cell_size_m": t.cell_size, "bounds_m": list(t.bounds),
+                        # the declared surface between a DEM's posts (null: a mesh), for re-verification
+                        "surface": t.surface,
                         # the CRS of every x, y in a plan file (states, start, goal, trajectory)
                         "crs": None if t.georef is None else t.georef.as_dict()},
             "start": list(self.start), "goal": list(self.goal),

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from ompl_slip import raster, terrain_io
 from ompl_slip.errors import TerrainError
 from ompl_slip.ground import DemGround, Ground, MeshGround, RasterGround
+from ompl_slip.ground.dem import DEFAULT_SURFACE, TRIANGULATIONS, check_surface
 from ompl_slip.exchange import dem as dem_io
 from ompl_slip.exchange import mesh as mesh_io
 from ompl_slip.georef import Georeference
@@ -228,6 +229,7 @@ class Terrain:
         footprint: tuple[float, float] | None = None,
         source: str | None = None,
         max_cells: int = DEFAULT_MAX_CELLS,
+        surface: str = DEFAULT_SURFACE,
     ) -> "Terrain":
         """Terrain from a 2-D height array ``z[i, j]`` at cell centres (row ``i`` goes with +y).
 
@@ -246,13 +248,48 @@ class Terrain:
             Description for messages.
         max_cells : int
             Largest raster to build (see :func:`ompl_slip.terrain_io.check_cells`).
+        surface : {"any", "bilinear", "sw-ne", "nw-se"}
+            What the heights stand for between them, as DEM posts (:meth:`from_dem`).
         """
         shape = np.shape(z)
         if len(shape) == 2:
             ny, nx = int(shape[0]), int(shape[1])
             terrain_io.check_cells(ny * nx, source or "heightmap", max_cells, f"the heightmap has {ny} x {nx} =",
                                    window_hint=False)
+        surface = check_surface(surface)
+        if surface != DEFAULT_SURFACE:
+            return cls._declared_dem(np.asarray(z, dtype=float), cell_size, origin, surface, footprint=footprint,
+                                     source=source or "heightmap", max_cells=max_cells)
         return cls(z, cell_size, origin, footprint=footprint, source=source)
+
+    @classmethod
+    def _declared_dem(cls, heights, cell_size, origin, surface: str, *, footprint, source: str, max_cells: int,
+                      resolution: float | None = None, georef=None) -> "Terrain":
+        """A DEM's posts with a declared ``surface`` other than "any", or resampled to
+        ``resolution`` (:meth:`from_dem`), on a raster whose cells are aligned to the patches
+        (one patch each at the post spacing; a cell then meets one patch instead of four quarters):
+        a triangulation (or a resampling) on the raster of its mesh, the bilinear patch with each
+        cell's plane the patch's at its centre (height the mean of the four posts, gradient the
+        mean of the edges')."""
+        ground = DemGround(heights, cell_size, origin, surface)
+        h = float(cell_size)
+        if surface in TRIANGULATIONS or resolution is not None:
+            mesh = mesh_io.heightmap_mesh(heights, h, origin,
+                                          diagonal=surface if surface in TRIANGULATIONS else "sw-ne")
+            terrain = cls.from_mesh(mesh, h if resolution is None else float(resolution),
+                                    footprint=footprint, max_cells=max_cells, ground=ground, name=source)
+            terrain._georef = georef
+            return terrain
+        z = np.asarray(heights, dtype=float)
+        if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
+            raise TerrainError(f"{source}: surface={surface!r} needs at least 2 x 2 posts, got shape {z.shape}")
+        centre = 0.25 * (z[:-1, :-1] + z[:-1, 1:] + z[1:, :-1] + z[1:, 1:])
+        grad = np.stack([0.5 * (z[:-1, 1:] - z[:-1, :-1] + z[1:, 1:] - z[1:, :-1]) / h,
+                         0.5 * (z[1:, :-1] - z[:-1, :-1] + z[1:, 1:] - z[:-1, 1:]) / h], axis=-1)
+        normals = raster.normals_from_gradient(grad)
+        normals[~np.isfinite(centre)] = (0.0, 0.0, 1.0)    # holes: ignored, but checked finite
+        return cls(centre, h, (float(origin[0]) + 0.5 * h, float(origin[1]) + 0.5 * h), normals=normals,
+                   footprint=footprint, source=source, georef=georef, ground=ground)
 
     @classmethod
     def from_mesh(
@@ -337,6 +374,7 @@ class Terrain:
         resolution: float | None = None,
         footprint: tuple[float, float] | None = None,
         max_cells: int = DEFAULT_MAX_CELLS,
+        surface: str = DEFAULT_SURFACE,
     ) -> "Terrain":
         """Terrain from a DEM raster file: ``.npy`` (needs ``cell_size``) or anything GDAL reads
         (GeoTIFF, PDS3 IMG, ISIS3 cubes, VRT, ...; the ``dem`` extra, rasterio).
@@ -347,8 +385,19 @@ class Terrain:
         ``resolution``). With a ``resolution`` other than the DEM's own (and no reprojection) the
         DEM is resampled: the mesh through its cell centres is rasterised at ``resolution``.
         The terrain keeps the DEM's CRS (:attr:`georef`).
+
+        ``surface`` declares what the posts stand for between them (:data:`ompl_slip.ground.dem.SURFACES`,
+        docs/ground.md): "any" (default) surface linear along the patches' edges; the "bilinear"
+        patch; or the triangulation along the "sw-ne" or "nw-se" diagonals. The cells' ground sets,
+        the risk map, the lower bound and verification all read the declared surface. A
+        triangulation is planned on the raster of its mesh (:meth:`from_mesh` of the posts'
+        triangles at the post spacing, cells aligned to the patches: each holds the two triangles
+        of one patch, as for the mesh file of that triangulation), the bilinear patch on cells
+        aligned to the patches too (each the patch's plane at its centre): both cover the posts'
+        hull, half a cell less per side than the default raster, which is centred on the posts.
         """
         p = Path(path)
+        surface = check_surface(surface)
         dem = dem_io.read_dem(p, cell_size, origin, bounds=bounds, reproject=reproject,
                               resolution=resolution, max_cells=max_cells)
         georef = None
@@ -362,14 +411,15 @@ class Terrain:
         if ny < 2 or nx < 2:
             raise TerrainError(f"{p}: {ny} x {nx} posts; a DEM needs at least 2 x 2 posts to have ground "
                                f"between them (a wider window with bounds=, or another file)")
-        if resolution is not None and not math.isclose(resolution, dem.cell_size, rel_tol=1e-9):
+        resample = resolution is not None and not math.isclose(resolution, dem.cell_size, rel_tol=1e-9)
+        if resample:
             log.info("%s: resampling the DEM from %g m to %g m cells", p, dem.cell_size, resolution)
-            mesh = mesh_io.heightmap_mesh(dem.heights, dem.cell_size, dem.origin)
-            terrain = cls.from_mesh(mesh, resolution, footprint=footprint, max_cells=max_cells,
-                                    ground=DemGround(dem.heights, dem.cell_size, dem.origin),
-                                    name=f"{p} resampled to {resolution:g} m")
+        if resample or surface != DEFAULT_SURFACE:
+            terrain = cls._declared_dem(dem.heights, dem.cell_size, dem.origin, surface, footprint=footprint,
+                                        source=f"{p} resampled to {resolution:g} m" if resample else str(p),
+                                        max_cells=max_cells, resolution=resolution if resample else None,
+                                        georef=georef)
             terrain._source = str(p)
-            terrain._georef = georef
             return terrain
         return cls(dem.heights, dem.cell_size, dem.origin, footprint=footprint, source=str(p), georef=georef)
 
@@ -386,6 +436,7 @@ class Terrain:
         reproject: bool = False,
         footprint: tuple[float, float] | None = None,
         max_cells: int = DEFAULT_MAX_CELLS,
+        surface: str | None = None,
     ) -> "Terrain":
         """Terrain from any file :meth:`from_mesh` or :meth:`from_dem` takes, chosen by extension.
 
@@ -393,14 +444,18 @@ class Terrain:
         ``.cub``, ``.vrt``, ...) go to :meth:`from_dem` (``cell_size``, ``origin``,
         ``reproject`` apply; ``up_axis`` must be "z"; ``resolution`` resamples). Everything else
         is a mesh (``resolution`` default 0.1 m, ``up_axis`` apply). ``bounds`` cuts a window out
-        of either, in the file's coordinates.
+        of either, in the file's coordinates. ``surface`` (a DEM's only; default "any") declares
+        what the posts stand for between them (:meth:`from_dem`).
         """
         p = Path(path)
         if p.suffix.lower() in DEM_EXTENSIONS:
             if up_axis != "z":
                 raise TerrainError(f"{p}: up_axis={up_axis!r} does not apply to a DEM raster (its heights are z)")
             return cls.from_dem(p, cell_size, origin, bounds=bounds, reproject=reproject, resolution=resolution,
-                                footprint=footprint, max_cells=max_cells)
+                                footprint=footprint, max_cells=max_cells,
+                                surface=DEFAULT_SURFACE if surface is None else surface)
+        if surface is not None:
+            raise TerrainError(f"{p}: surface={surface!r} applies to DEM rasters only; a mesh's surface is its faces")
         if cell_size is not None or origin is not None:
             raise TerrainError(f"{p}: cell_size and origin apply to DEM rasters only; a mesh takes resolution")
         if reproject:
@@ -516,6 +571,12 @@ class Terrain:
     def ground(self) -> Ground:
         """The source surface the raster stands for (:mod:`ompl_slip.ground`)."""
         return self._ground
+
+    @property
+    def surface(self) -> str | None:
+        """The declared surface between a DEM's posts ("any", "bilinear", "sw-ne", "nw-se"), or
+        None when the ground is not a DEM's (a mesh's faces, the raster's own planes)."""
+        return getattr(self._ground, "surface", None) if isinstance(self._ground, DemGround) else None
 
     @property
     def slope_sets(self) -> NDArray[np.float64]:

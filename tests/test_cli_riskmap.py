@@ -129,3 +129,21 @@ def test_missing_terrain_and_help(capsys):
     assert code == 2 and "--terrain" in err
     code, out, _ = _run(capsys, ["riskmap", "--help"])
     assert code == 0 and "--plot PNG" in out and "--speed M/S" in out
+
+
+def test_surface_option(capsys, ramp_npy):
+    """--surface declares a DEM's surface (issue 36): the map is the library's on that terrain;
+    a bad name and a mesh are one-line usage errors naming the option or the file."""
+    from ompl_slip.terrain_io import TERRAINS_DIR
+
+    code, out, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
+                                   "--surface", "sw-ne", "--speed", "0.1", "--json"])
+    assert code == 0 and err == ""
+    doc = json.loads(out)
+    st = risk_map(Terrain.load(ramp_npy, cell_size=0.5, surface="sw-ne"), speed=0.1).summary()
+    assert doc["shape"] == [19, 19]   # cells aligned to the patches: the posts' hull
+    assert doc["top_safe_speed_mps"]["median"] == st["top_speed_median"]
+    code, _, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5", "--surface", "diag"])
+    _assert_usage_error(code, err, "--surface must be one of any, bilinear, sw-ne, nw-se, got 'diag'")
+    code, _, err = _run(capsys, ["riskmap", "--terrain", str(TERRAINS_DIR / "slope15.ply"), "--surface", "bilinear"])
+    _assert_usage_error(code, err, "applies to DEM rasters only")

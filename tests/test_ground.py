@@ -245,3 +245,101 @@ def test_the_post_raster_fast_path_is_inside_the_general_one():
     assert np.all(fast[ok, 1] <= slow[ok, 1] + EPS) and np.all(fast[ok, 0] >= slow[ok, 0] - EPS)
     width_fast, width_slow = fast[ok, 3] - fast[ok, 2], slow[ok, 3] - slow[ok, 2]
     assert np.all(width_fast <= width_slow + EPS) and np.mean(width_fast) < 0.95 * np.mean(width_slow)
+
+
+# ---- declared DEM surfaces (issue 36) --------------------------------------------------------
+
+
+@pytest.mark.parametrize("surface", ["bilinear", "sw-ne", "nw-se"])
+def test_declared_surface_sets_hold_it_and_are_tighter(surface):
+    """A declared surface's cells (aligned to the patches) hold that surface at 20k random points,
+    and their azimuth intervals are much narrower than the default's ("any", cells on the posts:
+    each meets four patches). Measured on this field: mean widths 100 deg (any), 37 (bilinear),
+    22-23 (each triangulation); asserted with slack."""
+    z = dem_like_heights(60, 0.5, seed=5)
+    any_ = Terrain.from_heightmap(z, 0.5)
+    terrain = Terrain.from_heightmap(z, 0.5, surface=surface)
+    assert terrain.surface == surface and any_.surface == "any"
+    assert terrain.shape == (59, 59) and terrain.origin == (0.25, 0.25)   # the posts' hull
+    assert surface in terrain.ground.describe()
+    x, y = random_points(terrain, 20000, 2)
+    assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y)) > 19000
+    width = lambda t: np.nanmean(t.slope_sets[..., 3] - t.slope_sets[..., 2])   # noqa: E731
+    assert width(terrain) < 0.5 * width(any_)
+
+
+@pytest.mark.parametrize("surface", ["sw-ne", "nw-se"])
+def test_declared_triangulation_is_the_mesh_of_that_triangulation(surface):
+    """A DEM declared as a triangulation has the raster, planes and ground sets of the mesh of that
+    triangulation (so it plans as that mesh does), and verification reads the same faces."""
+    from ompl_slip.exchange.mesh import heightmap_mesh
+
+    z = dem_like_heights(40, 0.5, seed=8)
+    dem = Terrain.from_heightmap(z, 0.5, surface=surface)
+    mesh = Terrain.from_mesh(heightmap_mesh(z, 0.5, (0.0, 0.0), diagonal=surface), 0.5)
+    assert dem.shape == mesh.shape and dem.origin == mesh.origin
+    assert np.allclose(dem.slope_sets, mesh.slope_sets, atol=1e-12, equal_nan=True)
+    assert np.allclose(dem.normals, mesh.normals, atol=1e-12, equal_nan=True)
+    x, y = random_points(dem, 5000, 4)
+    off_diagonal = np.abs(((x - 0.25) % 0.5) - ((y - 0.25) % 0.5)) > 1e-6    # not on a sw-ne edge
+    off_diagonal &= np.abs(((x - 0.25) % 0.5) + ((y - 0.25) % 0.5) - 0.5) > 1e-6
+    g_dem = np.stack(dem.ground.gradient_at(x, y))[:, off_diagonal]
+    g_mesh = np.stack(mesh.ground.gradient_at(x, y))[:, off_diagonal]
+    assert np.allclose(g_dem, g_mesh, atol=1e-9)
+
+
+def test_triangulation_quarters_on_the_post_raster_by_hand():
+    """On the raster centred on the posts, a cell holds the triangles that meet its four quarters.
+    Posts 3 x 3 at h = 1, z = x^2 (x = 0, 1, 2 columns), plus y on the upper row: the centre cell
+    (1, 1) meets four patches. gx on x-edges: lower row (0 -> 1) 1, (1 -> 4) 3; upper row the same;
+    gy on y-edges: 1 everywhere (z rises by 1 from row 1 to row 2, 0 from row 0 to 1 -> 0 there).
+    So the gradients (gx, gy) of the sw-ne triangles around post (1, 1) are (1 or 3, 0 or 1); the
+    set's largest |g| is hypot(3, 1) = 3.1623 -> 72.45 deg, its smallest hypot(1, 0) = 1 -> 45 deg
+    (before the hull's chord correction, which only lowers gamma_lo)."""
+    x = np.array([0.0, 1.0, 4.0])
+    z = np.stack([x, x, x + 1.0])
+    g = DemGround(z, 1.0, (0.0, 0.0), "sw-ne")
+    s = g.cell_sets((0.0, 0.0), (3, 3), 1.0, np.zeros((3, 3)))[1, 1]
+    assert math.degrees(s[1]) == pytest.approx(math.degrees(math.atan(math.hypot(3.0, 1.0))), abs=1e-9)
+    assert s[0] <= math.atan(1.0) + EPS
+    # the quarter rule is inside the general path (all four patches' both triangles)
+    from ompl_slip.ground import Ground
+
+    general = Ground.cell_sets(g, (0.0, 0.0), (3, 3), 1.0, np.zeros((3, 3)))[1, 1]
+    assert s[1] <= general[1] + EPS and s[0] >= general[0] - EPS and s[3] - s[2] <= general[3] - general[2] + EPS
+
+
+@pytest.mark.parametrize("surface", ["any", "bilinear", "sw-ne", "nw-se"])
+def test_declared_surface_on_the_post_raster_holds_it(surface):
+    """A DemGround of any declared surface given to the raster centred on the posts (the quarter
+    rule) holds that surface at random points, beyond the posts too, and sits inside the general path."""
+    from ompl_slip.ground import Ground
+
+    z = dem_like_heights(50, 0.5, seed=12)
+    ground = DemGround(z, 0.5, (0.0, 0.0), surface)
+    terrain = Terrain(z, 0.5, ground=ground)
+    x, y = random_points(terrain, 20000, 6)
+    assert assert_in_sets(terrain, x, y, *ground.gradient_at(x, y)) > 19000
+    ref = np.nan_to_num(terrain.uphill_azimuth)
+    fast = ground.cell_sets((0.0, 0.0), z.shape, 0.5, ref)
+    slow = Ground.cell_sets(ground, (0.0, 0.0), z.shape, 0.5, ref)
+    ok = np.isfinite(slow[..., 1])
+    assert np.all(fast[ok, 1] <= slow[ok, 1] + EPS)   # |g| is convex: largest at the box's corners
+    if surface != "bilinear":   # subsets of the corners (bilinear's quarter adds the box's centre,
+        assert np.all(fast[ok, 0] >= slow[ok, 0] - EPS)   # whose chord bound may lie lower: still sound)
+
+
+def test_surface_errors_name_the_argument(tmp_path):
+    from ompl_slip.errors import TerrainError
+    from ompl_slip.terrain_io import TERRAINS_DIR
+
+    with pytest.raises(TerrainError, match="surface must be one of 'any', 'bilinear', 'sw-ne', 'nw-se', got 'diag'"):
+        Terrain.from_heightmap(np.zeros((4, 4)), 1.0, surface="diag")
+    with pytest.raises(TerrainError, match="applies to DEM rasters only"):
+        Terrain.load(TERRAINS_DIR / "slope15.ply", surface="sw-ne")
+    path = tmp_path / "z.npy"
+    np.save(path, dem_like_heights(20, 0.5, seed=1))
+    t = Terrain.load(path, cell_size=0.5, surface="nw-se")
+    assert t.surface == "nw-se" and t.source == str(path) and t.shape == (19, 19)
+    # pickles keep the declared surface
+    assert pickle.loads(pickle.dumps(t)).ground.surface == "nw-se"

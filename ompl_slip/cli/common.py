@@ -115,6 +115,10 @@ def add_terrain_args(p: argparse.ArgumentParser, *, scenario: bool) -> None:
     p.add_argument("--bounds", type=float, nargs=4, default=None, metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
                    help="plan in this window only, in the terrain file's coordinates (a DEM's CRS, degrees "
                         "for a geographic DEM); only that part of a DEM is read")
+    p.add_argument("--surface", default=None, metavar="any|bilinear|sw-ne|nw-se",
+                   help="what a DEM's posts stand for between them (docs/ground.md): any surface linear "
+                        "along the cell edges (default), the bilinear patch, or the triangulation along the "
+                        "sw-ne or nw-se diagonals; the checker, risk map, lower bound and verification use it")
     p.add_argument("--reproject", action="store_true",
                    help="warp a geographic DEM (degrees) onto a local transverse Mercator (metres) on its "
                         "own body; without it such a DEM is refused")
@@ -320,7 +324,8 @@ def load_problem(args: argparse.Namespace):
 
 
 def load_terrain(args: argparse.Namespace, scenario=None):
-    """The terrain of --terrain (or of a scenario) with --resolution, --cell-size, --bounds, --reproject."""
+    """The terrain of --terrain (or of a scenario) with --resolution, --cell-size, --bounds, --reproject,
+    --surface (a DEM's only: a mesh refuses it, naming the file)."""
     from ompl_slip.terrain import Terrain
     from ompl_slip.validation import check_positive
 
@@ -332,6 +337,13 @@ def load_terrain(args: argparse.Namespace, scenario=None):
         kwargs["bounds"] = tuple(args.bounds)
     if args.reproject:
         kwargs["reproject"] = True
+    if getattr(args, "surface", None) is not None:
+        from ompl_slip.errors import ParameterError
+        from ompl_slip.ground.dem import SURFACES
+
+        if args.surface not in SURFACES:
+            raise ParameterError(f"--surface must be one of {', '.join(SURFACES)}, got {args.surface!r}")
+        kwargs["surface"] = args.surface
     if scenario is not None:
         if args.resolution is not None:
             kwargs["resolution"] = args.resolution

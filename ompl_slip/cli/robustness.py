@@ -68,6 +68,9 @@ def run(args: argparse.Namespace) -> int:
         args.alpha = (doc.get("risk") or {}).get("alpha")
     if args.mass is None:
         args.mass = (doc.get("rover") or {}).get("mass")
+    declared = (doc.get("terrain") or {}).get("surface")   # the plan's DEM surface (null: a mesh)
+    if getattr(args, "surface", None) is None and declared not in (None, "any"):
+        args.surface = declared
     if args.propagator == "ideal" and doc.get("propagator") == "slip":
         args.propagator = "slip"
     problem = load_problem(args)

@@ -259,14 +259,18 @@ def grid_mesh(xs: NDArray[np.float64], ys: NDArray[np.float64], z: NDArray[np.fl
 
 
 def heightmap_mesh(
-    heights: NDArray[np.float64], cell_size: float, origin: tuple[float, float]
+    heights: NDArray[np.float64], cell_size: float, origin: tuple[float, float], diagonal: str = "sw-ne"
 ) -> "trimesh.Trimesh":
     """Triangle mesh through the cell centres of a height raster.
 
     One vertex per cell with ground, at its centre; two triangles per 2 x 2 block of cells with
-    ground, one where only three have. The mesh therefore spans the cell centres: half a cell
-    less than the raster on each side. Faces wind counter-clockwise seen from above (normals up).
+    ground, split along the block's ``diagonal`` ("sw-ne": from its south-west centre (i, j) to
+    (i + 1, j + 1); "nw-se": from (i + 1, j) to (i, j + 1)), one where only three have. The mesh
+    therefore spans the cell centres: half a cell less than the raster on each side. Faces wind
+    counter-clockwise seen from above (normals up).
     """
+    if diagonal not in ("sw-ne", "nw-se"):
+        raise ValueError(f"diagonal must be 'sw-ne' or 'nw-se', got {diagonal!r}")
     import trimesh
 
     ny, nx = heights.shape
@@ -282,7 +286,10 @@ def heightmap_mesh(
     a, b, c, d = (v.ravel() for v in (a, b, c, d))
     faces = []
     full = (a >= 0) & (b >= 0) & (c >= 0) & (d >= 0)
-    faces += [np.column_stack([a, b, c])[full], np.column_stack([a, c, d])[full]]
+    if diagonal == "sw-ne":
+        faces += [np.column_stack([a, b, c])[full], np.column_stack([a, c, d])[full]]
+    else:
+        faces += [np.column_stack([a, b, d])[full], np.column_stack([b, c, d])[full]]
     # Blocks with exactly one cell missing keep the triangle of the other three.
     for tri, missing in (((b, c, d), a), ((a, c, d), b), ((a, b, d), c), ((a, b, c), d)):
         sel = (missing < 0) & (tri[0] >= 0) & (tri[1] >= 0) & (tri[2] >= 0)

@@ -10,7 +10,34 @@ from numpy.typing import NDArray
 from ompl_slip.ground.base import Ground, polar_box
 from ompl_slip.tolerances import TOL
 
-__all__ = ["DemGround"]
+__all__ = ["DEFAULT_SURFACE", "DemGround", "SURFACES", "TRIANGULATIONS", "check_surface"]
+
+#: The surfaces a DEM's posts may be declared to stand for (``Terrain.load(..., surface=...)``):
+#: "any" surface linear along the patches' edges (the default promise), the "bilinear" patch, or
+#: the triangulation whose diagonals run south-west to north-east ("sw-ne": posts (i, j) and
+#: (i + 1, j + 1)) or north-west to south-east ("nw-se": posts (i + 1, j) and (i, j + 1)).
+SURFACES = ("any", "bilinear", "sw-ne", "nw-se")
+#: The declared surfaces that are triangulations (planned on cells aligned to the patches).
+TRIANGULATIONS = ("sw-ne", "nw-se")
+DEFAULT_SURFACE = "any"
+#: Former names of the triangulations (``gradient_at(..., "lower")``), kept working.
+_ALIASES = {"lower": "sw-ne", "upper": "nw-se"}
+#: Patch corners (2 a + b: gx of x-edge a, 0 lower / 1 upper; gy of y-edge b, 0 left / 1 right)
+#: that are gradients of each triangulation's triangles: sw-ne's triangle below its diagonal
+#: (v <= u) has the lower x-edge and the right y-edge (corner 1), the one above corner 2; nw-se's
+#: below (u + v <= 1) corner 0, above corner 3.
+_TRIANGLE_CORNERS = {"sw-ne": (1, 2), "nw-se": (0, 3)}
+
+
+def check_surface(surface, name: str = "surface") -> str:
+    """``surface`` as one of :data:`SURFACES` (the former "lower"/"upper" too); a clear error
+    naming ``name`` and the valid ones otherwise."""
+    from ompl_slip.errors import TerrainError
+
+    s = _ALIASES.get(surface, surface) if isinstance(surface, str) else surface
+    if s not in SURFACES:
+        raise TerrainError(f"{name} must be one of {', '.join(repr(v) for v in SURFACES)}, got {surface!r}")
+    return s
 
 
 class DemGround(Ground):
@@ -24,14 +51,33 @@ class DemGround(Ground):
         Post spacing h.
     origin : (x0, y0), m
         Lower-left corner of the raster whose cell centres the posts are.
+    surface : {"any", "bilinear", "sw-ne", "nw-se"}
+        What the posts stand for between them (:data:`SURFACES`): the cell sets bound that
+        surface, verification reads it ("any": the bilinear patch, whose gradients the sets of
+        "any" hold with both triangulations').
     """
 
     kind = "DEM surface between posts (bilinear and both triangulations)"
 
-    def __init__(self, heights, cell_size: float, origin) -> None:
+    def __init__(self, heights, cell_size: float, origin, surface: str = DEFAULT_SURFACE) -> None:
         self.z = np.asarray(heights, dtype=float)
         self.h = float(cell_size)
         self.origin = (float(origin[0]), float(origin[1]))
+        self.surface = check_surface(surface)
+
+    def describe(self) -> str:
+        if self.surface == "any":
+            return self.kind
+        what = "bilinear patches" if self.surface == "bilinear" else f"{self.surface} triangulation"
+        return f"DEM surface between posts (declared: {what})"
+
+    def __setstate__(self, state):
+        state.setdefault("surface", DEFAULT_SURFACE)   # pickles of before the declared surfaces
+        self.__dict__.update(state)
+
+    def _corners(self) -> tuple[int, ...]:
+        """The patch-box corners whose hull holds this surface's gradients over a whole patch."""
+        return _TRIANGLE_CORNERS.get(self.surface, (0, 1, 2, 3))
 
     @property
     def patches(self) -> tuple[int, int]:
@@ -60,10 +106,14 @@ class DemGround(Ground):
         inside = (px >= -0.5) & (px < nx - 0.5) & (py >= -0.5) & (py < ny - 0.5) & (npx > 0) & (npy > 0)
         return pi, pj, u, v, inside
 
-    def gradient_at(self, x, y, surface: str = "bilinear"):
-        """Gradient of the DEM's ground at points; ``surface`` "bilinear" (default), "lower"
-        (triangles split along the diagonal from the lower-left post) or "upper" (along the
-        other diagonal)."""
+    def gradient_at(self, x, y, surface: str | None = None):
+        """Gradient of the DEM's ground at points, on ``surface``: "bilinear", "sw-ne"
+        (triangles split along the diagonal from the patch's south-west post; former name
+        "lower") or "nw-se" (along the other diagonal; "upper"). Default: the declared surface
+        (the bilinear patch for "any")."""
+        surface = self.surface if surface is None else _ALIASES.get(surface, surface)
+        if surface == "any":
+            surface = "bilinear"
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         pi, pj, u, v, inside = self._patch(x, y)
         if self.patches[0] == 0:
@@ -73,16 +123,16 @@ class DemGround(Ground):
         if surface == "bilinear":
             gx = gxe[..., 0] * (1.0 - v) + gxe[..., 1] * v
             gy = gye[..., 0] * (1.0 - u) + gye[..., 1] * u
-        elif surface == "lower":   # diagonal (0,0)-(1,1): below it the triangle with the lower edge
+        elif surface == "sw-ne":   # diagonal (0,0)-(1,1): below it the triangle with the lower edge
             below = v <= u
             gx = np.where(below, gxe[..., 0], gxe[..., 1])
             gy = np.where(below, gye[..., 1], gye[..., 0])
-        elif surface == "upper":   # diagonal (0,1)-(1,0)
+        elif surface == "nw-se":   # diagonal (0,1)-(1,0)
             below = u + v <= 1.0
             gx = np.where(below, gxe[..., 0], gxe[..., 1])
             gy = np.where(below, gye[..., 0], gye[..., 1])
         else:
-            raise ValueError(f"surface must be 'bilinear', 'lower' or 'upper', got {surface!r}")
+            raise ValueError(f"surface must be 'bilinear', 'sw-ne' or 'nw-se', got {surface!r}")
         return np.where(inside, gx, np.nan), np.where(inside, gy, np.nan)
 
     def cell_sets(self, origin, shape, cell_size, reference, radius=0.0):
@@ -97,48 +147,68 @@ class DemGround(Ground):
     def _post_cell_sets(self, ref: NDArray[np.float64]) -> NDArray[np.float64]:
         """:meth:`cell_sets` of the raster whose cell centres are the posts, vectorised by patch.
 
-        Cell (i, j) meets four patches, a quarter of each: (i - 1 .. i, j - 1 .. j). In the
-        quarter next to post (i, j) the ground's gradient lies in the triangle of three of the
-        patch box's four corners: the corner made of the two edges *away* from the post is
-        missing. (Both triangulations' triangles there have gradients at the other three corners;
-        the bilinear patch's gradients over the quarter form the sub-box between the post's two
-        edges and the box's centre, which lies on the triangle's long side.) So each patch gives
-        the |g| range and the azimuth interval (from its first tilted corner) of those three
-        corners, and a cell takes the union over its quarters from its own reference. Where a
-        patch is clamped (the raster's outer half cell, beyond the posts) all four corners are
-        used. Sound like the general path, and tighter (tests compare the two)."""
+        Cell (i, j) meets four patches, a quarter of each: (i - 1 .. i, j - 1 .. j). Over the
+        quarter next to post (i, j) the ground's gradients lie in the hull of a few points of the
+        patch's gradient box (corners ``(gx of x-edge a, gy of y-edge b)``):
+
+        - "any": the triangle of three of the box's four corners, the corner made of the two edges
+          *away* from the post missing (both triangulations' triangles there have gradients at the
+          other three corners; the bilinear patch's gradients over the quarter form the sub-box
+          below, whose far corner, the box's centre, lies on the triangle's long side);
+        - "bilinear": the sub-box between the post's two edges and the box's centre (gx is linear
+          in v, gy in u, and the quarter spans half of each from the post);
+        - a triangulation: the one or two triangles that meet the quarter (both where the post is
+          an end of the patch's diagonal, else the one that holds the post), each one gradient.
+
+        So each patch gives the |g| range and the azimuth interval (from its first tilted point) of
+        those points, and a cell takes the union over its quarters from its own reference. Where a
+        patch is clamped (the raster's outer half cell, beyond the posts) the whole patch's points
+        are used (:meth:`_corners`). Sound like the general path, and tighter (tests compare the two)."""
         ny, nx = self.z.shape
         z, h = self.z, self.h
         gxe = ((z[:-1, 1:] - z[:-1, :-1]) / h, (z[1:, 1:] - z[1:, :-1]) / h)   # lower, upper x-edge
         gye = ((z[1:, :-1] - z[:-1, :-1]) / h, (z[1:, 1:] - z[:-1, 1:]) / h)   # left, right y-edge
-        mags, angs = [], []
-        for gx in gxe:            # corner 2 a + b: (gx of x-edge a, gy of y-edge b)
-            for gy in gye:
-                mags.append(np.hypot(gx, gy))
-                angs.append(np.where(mags[-1] > TOL.zero, np.arctan2(gy, gx), np.nan))
-        del gxe, gye
+        gx_mid, gy_mid = 0.5 * (gxe[0] + gxe[1]), 0.5 * (gye[0] + gye[1])
+        corner = [(gxe[c >> 1], gye[c & 1]) for c in range(4)]
 
-        def aggregate(corners):
-            """|g| range and absolute azimuth interval of the given corners, per patch, padded
-            (row/column k + 1 is patch k, the edge patches repeated: cell i sees i and i + 1)."""
-            m = [mags[c] for c in corners]
-            m_lo, m_hi = m[0], m[0]
-            for v in m[1:]:
+        def aggregate(points):
+            """|g| range and absolute azimuth interval of the given (gx, gy) points, per patch,
+            padded (row/column k + 1 is patch k, the edge patches repeated: cell i sees i and i + 1)."""
+            mags = [np.hypot(gx, gy) for gx, gy in points]
+            angs = [np.where(m > TOL.zero, np.arctan2(gy, gx), np.nan) for m, (gx, gy) in zip(mags, points)]
+            m_lo, m_hi = mags[0], mags[0]
+            for v in mags[1:]:
                 m_lo, m_hi = np.minimum(m_lo, v), np.maximum(m_hi, v)   # NaN propagates
-            base = angs[corners[0]]
-            for c in corners[1:]:
-                base = np.where(np.isnan(base), angs[c], base)            # the first tilted corner's
+            base = angs[0]
+            for a in angs[1:]:
+                base = np.where(np.isnan(base), a, base)                  # the first tilted point's
             p_lo = np.full(base.shape, np.nan)
             p_hi = np.full(base.shape, np.nan)
-            for c in corners:
-                d = angs[c] - base                                        # in (-2 pi, 2 pi): wrap once
+            for a in angs:
+                d = a - base                                              # in (-2 pi, 2 pi): wrap once
                 d -= 2.0 * math.pi * (d > math.pi)
                 d += 2.0 * math.pi * (d <= -math.pi)
                 np.fmin(p_lo, d, out=p_lo)
                 np.fmax(p_hi, d, out=p_hi)
             return [np.pad(a, 1, mode="edge") for a in (m_lo, m_hi, p_lo + base, p_hi + base)]
 
-        full = aggregate([0, 1, 2, 3])
+        def quarter(di, dj):
+            """The points of the quarter of a patch next to its post at corner (a, b) = (1 - di, 1 - dj)."""
+            a, b = 1 - di, 1 - dj
+            if self.surface == "any":
+                return [corner[c] for c in range(4) if c != 2 * di + dj]
+            if self.surface == "bilinear":
+                return [(gx, gy) for gx in (gxe[a], gx_mid) for gy in (gye[b], gy_mid)]
+            # the post's patch coordinates (u, v) = (b, a): on sw-ne's diagonal when u = v, on
+            # nw-se's when u != v; off it, the triangle holding the post (corner 2 a + b's side)
+            on_diagonal = (a == b) == (self.surface == "sw-ne")
+            tri = _TRIANGLE_CORNERS[self.surface]
+            if on_diagonal:
+                return [corner[c] for c in tri]
+            below = b > a if self.surface == "sw-ne" else a + b == 0   # v < u, or u + v < 1
+            return [corner[tri[0] if below else tri[1]]]
+
+        full = aggregate([corner[c] for c in self._corners()])
         rows, cols = np.arange(ny)[:, None], np.arange(nx)[None, :]
         c_lo = np.full((ny, nx), np.inf)
         c_hi = np.full((ny, nx), -np.inf)
@@ -147,8 +217,7 @@ class DemGround(Ground):
         lo = np.empty((ny, nx))
         for di in (0, 1):          # 0: the patch below the post (the post on its upper edge), 1: above
             for dj in (0, 1):      # 0: left of the post, 1: right
-                far = 2 * di + dj  # the corner of the two edges away from the post
-                part = aggregate([c for c in range(4) if c != far])
+                part = aggregate(quarter(di, dj))
                 window = (slice(di, di + ny), slice(dj, dj + nx))
                 clamped = (rows == (0 if di == 0 else ny - 1)) | (cols == (0 if dj == 0 else nx - 1))
                 m_lo, m_hi, p_lo, p_hi = (np.where(clamped, f[window], q[window]) for f, q in zip(full, part))
@@ -199,6 +268,5 @@ class DemGround(Ground):
                 if not own:   # footprint: patches without ground are left out of the mean
                     fin = np.isfinite(gxe).all(-1) & np.isfinite(gye).all(-1)
                     c, gxe, gye = c[fin], gxe[fin], gye[fin]
-                for a in range(2):
-                    for b in range(2):
-                        fold.add(c, gxe[:, a], gye[:, b], unique=True)
+                for k in self._corners():   # the whole patch's points (any, bilinear: its box)
+                    fold.add(c, gxe[:, k >> 1], gye[:, k & 1], unique=True)

@@ -90,3 +90,25 @@ def test_geotiff_plan_is_safe_on_both_triangulations(tmp_path):
     for surface in ("bilinear", "lower", "upper"):
         rs, rb = source_max_risks(result, lambda x, y: terrain.ground.gradient_at(x, y, surface))
         assert rs < 1.0 + 1e-3 and rb < 1.0 + 1e-3, surface
+
+
+def test_declared_triangulation_plan_is_safe_on_it_and_recorded(tmp_path):
+    """A DEM declared as its sw-ne triangulation (issue 36): the plan is checked, verified and
+    bounded on that surface, its JSON records it, and an independent re-check on the triangles
+    (fine Euler steps) stays below risk 1."""
+    import json
+
+    z = dem_like_heights(60, 0.5, max_slope_deg=16.0, seed=12)
+    path = tmp_path / "site.npy"
+    np.save(path, z)
+    terrain = Terrain.load(path, cell_size=0.5, surface="sw-ne")
+    result = plan(terrain, (3.0, 3.0, math.pi / 4), (27.0, 27.0), "RRT", time_limit=10.0, seed=1, optimize=2.0)
+    assert result.status == "Exact solution", result.message
+    ver = result.verify(dt=0.01)
+    assert ver.passed and "sw-ne triangulation" in ver.surface, ver
+    rs, rb = source_max_risks(result, lambda x, y: terrain.ground.gradient_at(x, y, "sw-ne"))
+    assert rs < 1.0 + 1e-3 and rb < 1.0 + 1e-3
+    assert result.duration >= result.duration_lower_bound_s - 1e-9
+    assert result.metadata()["terrain"]["surface"] == "sw-ne"
+    result.to_json(tmp_path / "plan.json")
+    assert json.loads((tmp_path / "plan.json").read_text())["terrain"]["surface"] == "sw-ne"
