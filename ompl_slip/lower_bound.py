@@ -20,10 +20,12 @@ The ground of a cell
 --------------------
 Safety is judged as the checker judges it (:mod:`ompl_slip.ground`): in cell c the rover may be
 on any ground of the cell's set, slopes in [γ_lo, γ_hi] and uphill azimuths in [az_lo, az_hi]
-(:attr:`Terrain.slope_sets`), and a velocity is safe there when it is safe for all of them. In
-particular it is safe for the steepest slope γ_hi at the centre azimuth (az_lo + az_hi) / 2, so
-the velocity set of that one plane contains the cell's safe velocities: that plane is what the
-polygons below are built from. So the bound holds for every path the checker can accept (and the
+(:attr:`Terrain.slope_sets`), and a velocity is safe there when it is safe for all of them. The
+checker bounds the set part by part (:attr:`Terrain.ground_sets`: a polar box per part, every
+ground of the cell in one of them), so a velocity it accepts is safe for every plane of every
+part's box; in particular for the set's steepest slope γ_hi (the largest of the parts') at the
+centre azimuth (az_lo + az_hi) / 2 of the part it comes from. So the velocity set of that one
+plane contains the cell's safe velocities: that plane is what the polygons below are built from. So the bound holds for every path the checker can accept (and the
 package returns), the paths safe on every ground the definition allows. (A path safe only on one
 particular surface consistent with a crease cell, and unsafe on another, is not a safe path here.)
 
@@ -421,7 +423,13 @@ def _compute(terrain: Terrain, key) -> LowerBound:
                           scale=1.0, method="unreachable", **common)
 
     cells = np.flatnonzero(reachable.ravel())
-    azimuth = np.nan_to_num(0.5 * (sets[..., 2] + sets[..., 3])).ravel()[cells]
+    # the plane: the steepest slope of the set at the centre azimuth of the part that holds it
+    # (the checker bounds each part's box: module docstring); the parts' steepest is the set's
+    parts = terrain.ground_sets
+    steep = np.argmax(np.nan_to_num(parts[..., 1], nan=-np.inf), axis=2)[..., None, None]
+    part = np.take_along_axis(parts, steep, axis=2)[:, :, 0, :]
+    azimuth = np.nan_to_num(0.5 * (part[..., 2] + part[..., 3])).ravel()[cells]
+    del parts, part, steep
     polys = _Polygons(gm.ravel()[cells], azimuth, rover=rover, slip_model=slip_model, risk=risk,
                       sectors_per_quarter=n_q, motion=motion)
     block = max(1, math.ceil(math.sqrt(ny * nx / n_search)))

@@ -7,9 +7,12 @@ numpy, and stored per raster cell in one float64 array (row-major, row = y index
 
 - the nominal plane's amplitudes ``A``, ``B`` and uphill azimuth ``cos``, ``sin`` (what the
   slip-aware propagation drives with);
-- the cell's ground set (:attr:`ompl_slip.Terrain.slope_sets`, :mod:`ompl_slip.ground`): the
-  amplitudes' range ``A_lo..A_hi``, ``B_lo..B_hi`` over its slopes, the ``cos``, ``sin`` of the
-  centre of its azimuth interval and of its half-width hw (hw = 0 on a cell that holds one plane).
+- the cell's ground set (:attr:`ompl_slip.Terrain.ground_sets`, :mod:`ompl_slip.ground`), one
+  row per *part* of it (:attr:`RiskTable.slots` rows per cell, row ``cell * slots + part``; the
+  nominal fields repeated on each): the part's amplitudes' range ``A_lo..A_hi``, ``B_lo..B_hi``
+  over its slopes, the ``cos``, ``sin`` of the centre of its azimuth interval and of its
+  half-width hw (hw = 0 on a part that holds one plane). Every ground gradient of the cell lies
+  in one part's box, so the largest risk over the parts bounds the cell.
 
 ``A`` is NaN where the cell is not traversable (no ground under the definition, or a slope of
 its set steeper than the slip model's domain). The build is vectorised (no Python loop over
@@ -57,15 +60,17 @@ class RiskTable:
         Inverse cell size.
     nx, ny : int
         Raster shape (columns along x, rows along y).
-    cells : (ny * nx, STRIDE) float64 array
-        :data:`CELL_FIELDS` per cell, row-major; ``A`` NaN where the cell is not traversable.
-        Read-only.
+    cells : (ny * nx * slots, STRIDE) float64 array
+        :data:`CELL_FIELDS` per cell and part (row ``cell * slots + part``, cells row-major);
+        ``A`` NaN (on every row of the cell) where the cell is not traversable. Read-only.
     a3, a5, b3, b5 : float
         Speed sensitivities and offsets of Eqs. 3-4.
     inv_s_up, inv_s_low, inv_beta : float
         Inverses of the thresholds of Eqs. 11-12.
     bias_s, bias_beta : float
         CVaR terms ``sigma * phi(Phi^-1(alpha)) / (1 - alpha)`` of Eq. 13.
+    slots : int
+        Rows per cell: the parts of its ground set (1: one polar box per cell).
     """
 
     x0: float
@@ -83,6 +88,7 @@ class RiskTable:
     inv_beta: float
     bias_s: float
     bias_beta: float
+    slots: int = 1
 
     def index(self, x: float, y: float) -> int:
         """Flat index of the cell containing (x, y), or -1 off the raster."""
@@ -95,12 +101,12 @@ class RiskTable:
     def traversable(self, x: float, y: float) -> bool:
         """Is the cell under (x, y) on the raster, with ground, inside the slip model's domain?"""
         k = self.index(x, y)
-        return k >= 0 and not math.isnan(self.cells[k, 0])
+        return k >= 0 and not math.isnan(self.cells[k * self.slots, 0])
 
     @property
     def traversable_mask(self) -> np.ndarray:
         """(ny, nx) bool array of the traversable cells."""
-        return np.isfinite(self.cells[:, 0]).reshape(self.ny, self.nx)
+        return np.isfinite(self.cells[::self.slots, 0]).reshape(self.ny, self.nx)
 
     def speed_factors(self, omega: float) -> tuple[float, float]:
         """``(tanh(a3 omega), tanh(b3 omega))`` for a wheel angular speed omega (rad/s)."""
@@ -120,9 +126,9 @@ class RiskTable:
             Wheel angular speed (>= 0).
         """
         k = self.index(x, y)
-        if k < 0 or math.isnan(self.cells[k, 0]):
+        if k < 0 or math.isnan(self.cells[k * self.slots, 0]):
             return math.inf, math.inf
-        A, B, ca, sa = (float(v) for v in self.cells[k, :4])
+        A, B, ca, sa = (float(v) for v in self.cells[k * self.slots, :4])
         ts, tb = self.speed_factors(omega)
         c, s = math.cos(yaw), math.sin(yaw)
         cd = c * ca + s * sa
@@ -192,9 +198,11 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
         Thresholds of Eqs. 11-12 (magnitudes).
     bias_s, bias_beta : float
         CVaR terms of Eq. 13.
-    slope_sets : (ny, nx, 4) array, rad, optional
-        ``gamma_lo, gamma_hi, az_lo, az_hi`` per cell (:attr:`ompl_slip.Terrain.slope_sets`); NaN rows are
-        not traversable. Default: each cell holds its nominal plane only.
+    slope_sets : (ny, nx, 4) or (ny, nx, P, 4) array, rad, optional
+        ``gamma_lo, gamma_hi, az_lo, az_hi`` per cell (:attr:`ompl_slip.Terrain.slope_sets`), or
+        per part of each cell's set (:attr:`ompl_slip.Terrain.ground_sets`: P rows per cell in the
+        table); a cell with a NaN row is not traversable. Default: each cell holds its nominal
+        plane only.
     amplitude_factors : ((float, float), (float, float)), optional
         Ranges ``(lo, hi)`` of A'/A and B'/B that the ground set's amplitudes are widened by
         (declared mass and speed errors, :func:`ompl_slip.uncertainty.amplitude_factors`); the
@@ -208,43 +216,46 @@ def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, gr
     ny, nx = gm.shape
     ok = np.asarray(ground, dtype=bool) & np.isfinite(gm) & (gm <= max_slope)
     if slope_sets is None:
-        lo = hi = gm
-        az_lo = az_hi = np.asarray(uphill_azimuth, dtype=float)
+        sets = np.stack([gm, gm, uphill_azimuth, uphill_azimuth], -1)[:, :, None, :]
     else:
         sets = np.asarray(slope_sets, dtype=float)
-        lo, hi, az_lo, az_hi = sets[..., 0], sets[..., 1], sets[..., 2], sets[..., 3]
-        ok &= np.isfinite(hi) & (hi <= max_slope)
-    cells = np.empty((ny * nx, STRIDE))
+        if sets.ndim == 3:
+            sets = sets[:, :, None, :]
+        ok &= (np.isfinite(sets[..., 1]) & (sets[..., 1] <= max_slope)).all(-1)
+    slots = sets.shape[2]
+    okp = np.broadcast_to(ok[:, :, None], sets.shape[:3])        # per part row
+    lo, hi, az_lo, az_hi = sets[..., 0], sets[..., 1], sets[..., 2], sets[..., 3]
+    cells = np.empty((ny * nx * slots, STRIDE))
     g = np.where(ok, gm, 0.0)
     A, B = slip_amplitudes(g, a, b, k_m)
-    cells[:, 0] = np.where(ok, A, np.nan).reshape(-1)
-    cells[:, 1] = B.reshape(-1)
+    cells[:, 0] = np.repeat(np.where(ok, A, np.nan).reshape(-1), slots)
+    cells[:, 1] = np.repeat(B.reshape(-1), slots)
     # the amplitudes are monotone in the slope (tan on the domain): the range is at the ends
-    A0, B0 = slip_amplitudes(np.where(ok, lo, 0.0), a, b, k_m)
-    A1, B1 = slip_amplitudes(np.where(ok, hi, 0.0), a, b, k_m)
+    A0, B0 = slip_amplitudes(np.where(okp, lo, 0.0), a, b, k_m)
+    A1, B1 = slip_amplitudes(np.where(okp, hi, 0.0), a, b, k_m)
     fa, fb = amplitude_factors if amplitude_factors is not None else ((1.0, 1.0), (1.0, 1.0))
     for col, ends, factors in ((4, (A0, A1), fa), (6, (B0, B1), fb)):
         lo_amp, hi_amp = amplitude_range(*ends, factors)
         cells[:, col] = lo_amp.reshape(-1)
         cells[:, col + 1] = hi_amp.reshape(-1)
     del A, B, g, A0, A1, B0, B1
-    half = np.where(ok, 0.5 * (az_hi - az_lo), 0.0).reshape(-1)
-    mid = np.where(ok, 0.5 * (az_lo + az_hi), 0.0).reshape(-1)
+    half = np.where(okp, 0.5 * (az_hi - az_lo), 0.0).reshape(-1)
+    mid = np.where(okp, 0.5 * (az_lo + az_hi), 0.0).reshape(-1)
     np.cos(mid, out=cells[:, 8])
     np.sin(mid, out=cells[:, 9])
     np.cos(half, out=cells[:, 10])
     np.sin(half, out=cells[:, 11])
-    cells[half == 0.0, 10] = 1.0       # exactly: a one-plane cell takes the unwidened path
+    cells[half == 0.0, 10] = 1.0       # exactly: a one-plane part takes the unwidened path
     del half, mid
     # every sloped cell keeps its true azimuth, so the exact risks match the model everywhere
     az = np.where(ok & (gm > 0.0), np.asarray(uphill_azimuth, dtype=float), 0.0).reshape(-1)
-    np.cos(az, out=cells[:, 2])
-    np.sin(az, out=cells[:, 3])
+    cells[:, 2] = np.repeat(np.cos(az), slots)
+    cells[:, 3] = np.repeat(np.sin(az), slots)
     del az
     cells.flags.writeable = False
     return RiskTable(
         x0=float(origin[0]), y0=float(origin[1]), inv_cell=1.0 / cell_size, nx=int(nx), ny=int(ny),
         cells=cells, a3=float(a[2]), a5=float(a[4]), b3=float(b[2]), b5=float(b[4]),
         inv_s_up=1.0 / s_th_up, inv_s_low=1.0 / s_th_low, inv_beta=1.0 / beta_th,
-        bias_s=float(bias_s), bias_beta=float(bias_beta),
+        bias_s=float(bias_s), bias_beta=float(bias_beta), slots=int(slots),
     )

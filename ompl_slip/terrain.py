@@ -172,8 +172,9 @@ class Terrain:
         elif not isinstance(ground, Ground):
             raise TerrainError(f"{name}: ground must be an ompl_slip.ground.Ground, got {type(ground).__name__}")
         radius = 0.5 * math.hypot(*self._footprint) if self._footprint is not None else 0.0
-        sets = ground.cell_sets((x0, y0), z.shape, h, azimuth, radius)
+        sets, parts = ground.cell_parts((x0, y0), z.shape, h, azimuth, radius)
         sets[~mask] = np.nan
+        parts[~mask] = np.nan
 
         self._source = name
         self._georef = georef
@@ -188,6 +189,7 @@ class Terrain:
         self._azimuth = _readonly(azimuth)
         self._ground = ground
         self._slope_sets = _readonly(sets)
+        self._ground_sets = _readonly(parts)
         self._build_scalar_tables()
 
     def _build_scalar_tables(self) -> None:
@@ -587,6 +589,16 @@ class Terrain:
         DEM patch with a missing post, a cell not covered by the mesh). Read-only.
         See :mod:`ompl_slip.ground` for the definition and its proof."""
         return self._slope_sets
+
+    @property
+    def ground_sets(self) -> NDArray[np.float64]:
+        """(ny, nx, P, 4) polar boxes of the parts of each cell's ground set, rad: every ground
+        gradient of the cell lies in one part's box (a mesh cell's faces, a DEM patch's triangles
+        or quarters; :meth:`Ground.cell_parts`). What the step check and the lower bound read:
+        tighter than :attr:`slope_sets`, the box of their union, which joins one part's steepest
+        slope with another's azimuths. NaN rows where there is no ground."""
+        sets = self.__dict__.get("_ground_sets")
+        return self._slope_sets[:, :, None, :] if sets is None else sets   # pickles of before the parts
 
     def source_slope(self, x: ArrayLike, y: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Slope magnitude and uphill azimuth (rad) of the *source* ground at points (arrays):

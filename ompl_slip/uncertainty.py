@@ -269,10 +269,12 @@ def amplitude_factors(unc: InputUncertainty, k: float, slip_model: SlipModel) ->
 
 
 def widened_sets(slope_sets: np.ndarray, unc: InputUncertainty, k: float) -> np.ndarray:
-    """A terrain's (ny, nx, 4) slope sets widened by the box: slopes by k σ_γ (a cell whose lower
-    end falls below level takes every azimuth: its planes tilt any way), azimuths by k σ_δ."""
+    """A terrain's (ny, nx, 4) slope sets (or (ny, nx, P, 4) ground sets, each part alike)
+    widened by the box: slopes by k σ_γ (a cell whose lower end falls below level takes every
+    azimuth: its planes tilt any way), azimuths by k σ_δ."""
     sets = np.array(slope_sets, dtype=float)
     dg = k * unc.slope_raster(sets.shape[:2])
+    dg = np.reshape(dg, np.shape(dg) + (1,) * (sets.ndim - 3)) if np.ndim(dg) else dg
     da = k * math.radians(unc.heading)
     lo = sets[..., 0] - dg
     flip = lo < 0.0
@@ -326,6 +328,7 @@ def widened_terrain(terrain, unc: InputUncertainty, alpha: float):
         view.__dict__.pop("_lower_bounds", None)
         view.__dict__.pop("_uncertain_views", None)
         view._slope_sets = widened_sets(terrain.slope_sets, unc, box_width(alpha))
+        view._ground_sets = widened_sets(terrain.ground_sets, unc, box_width(alpha))
         while len(views) >= 2:
             views.pop(next(iter(views)))
         views[key] = view
@@ -334,12 +337,12 @@ def widened_terrain(terrain, unc: InputUncertainty, alpha: float):
 
 def table_inputs(terrain, slip_model: SlipModel, risk: RiskModel, mass: float, uncertainty: Any):
     """(slope_sets, amplitude_factors, bias_beta) of :func:`ompl_slip.risk_table.build_risk_table` for the
-    step check: the widened sets, the amplitudes' whole range and Δ_β in the bias (the terrain's own
+    step check: the widened ground sets (:attr:`~ompl_slip.Terrain.ground_sets`, each part), the amplitudes' whole range and Δ_β in the bias (the terrain's own
     sets, None and Eq. 13's bias without declared errors)."""
     unc = as_uncertainty(uncertainty)
     if unc is None:
-        return terrain.slope_sets, None, risk.slip_angle_bias
-    return (widened_terrain(terrain, unc, risk.alpha).slope_sets, amplitude_factors(unc, box_width(risk.alpha), slip_model),
+        return terrain.ground_sets, None, risk.slip_angle_bias
+    return (widened_terrain(terrain, unc, risk.alpha).ground_sets, amplitude_factors(unc, box_width(risk.alpha), slip_model),
             effective_models(unc, slip_model, risk, mass)[1].slip_angle_bias)
 
 

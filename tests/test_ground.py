@@ -22,18 +22,24 @@ def _slope_az(gx, gy):
     return np.arctan(np.hypot(gx, gy)), np.arctan2(gy, gx)
 
 
+def _inside(sets, g, az):
+    """Is (slope g, azimuth az) inside the polar boxes ``sets`` (..., 4)? (level ground has no azimuth)"""
+    lo, hi, az_lo, az_hi = np.moveaxis(sets, -1, 0)
+    mid, half = 0.5 * (az_lo + az_hi), 0.5 * (az_hi - az_lo)
+    off = np.abs((az - mid + math.pi) % (2 * math.pi) - math.pi)
+    return (g >= lo - EPS) & (g <= hi + EPS) & ((off <= half + EPS) | (g <= 1e-9))
+
+
 def assert_in_sets(terrain: Terrain, x, y, gx, gy):
-    """Every (x, y) with ground has its gradient (gx, gy) inside its cell's polar box."""
+    """Every (x, y) with ground has its gradient (gx, gy) inside its cell's polar box, and inside
+    one of its parts' (:attr:`Terrain.ground_sets`, what the checker reads)."""
     i, j = terrain.cell_index(x, y)
     sets = terrain.slope_sets[i, j]
     has = np.isfinite(gx) & np.isfinite(sets[:, 1])
     g, az = _slope_az(gx[has], gy[has])
-    lo, hi, az_lo, az_hi = sets[has].T
-    assert np.all(g >= lo - EPS) and np.all(g <= hi + EPS)
-    mid, half = 0.5 * (az_lo + az_hi), 0.5 * (az_hi - az_lo)
-    off = np.abs((az - mid + math.pi) % (2 * math.pi) - math.pi)
-    tilted = g > 1e-9
-    assert np.all(off[tilted] <= half[tilted] + EPS)
+    assert np.all(_inside(sets[has], g, az))
+    parts = terrain.ground_sets[i, j][has]                      # (n, P, 4)
+    assert np.all(_inside(parts, g[:, None], az[:, None]).any(axis=1))
     return int(has.sum())
 
 
@@ -239,7 +245,7 @@ def test_the_post_raster_fast_path_is_inside_the_general_one():
     g = DemGround(z, 0.5, (0.0, 0.0))
     ref = np.random.default_rng(3).uniform(-math.pi, math.pi, z.shape)
     fast = g.cell_sets((0.0, 0.0), z.shape, 0.5, ref)
-    slow = Ground.cell_sets(g, (0.0, 0.0), z.shape, 0.5, ref)
+    slow = Ground.cell_parts(g, (0.0, 0.0), z.shape, 0.5, ref)[0]
     assert np.array_equal(np.isnan(fast[..., 1]), np.isnan(slow[..., 1]))
     ok = np.isfinite(slow[..., 1])
     assert np.all(fast[ok, 1] <= slow[ok, 1] + EPS) and np.all(fast[ok, 0] >= slow[ok, 0] - EPS)
@@ -305,7 +311,7 @@ def test_triangulation_quarters_on_the_post_raster_by_hand():
     # the quarter rule is inside the general path (all four patches' both triangles)
     from ompl_slip.ground import Ground
 
-    general = Ground.cell_sets(g, (0.0, 0.0), (3, 3), 1.0, np.zeros((3, 3)))[1, 1]
+    general = Ground.cell_parts(g, (0.0, 0.0), (3, 3), 1.0, np.zeros((3, 3)))[0][1, 1]
     assert s[1] <= general[1] + EPS and s[0] >= general[0] - EPS and s[3] - s[2] <= general[3] - general[2] + EPS
 
 
@@ -322,7 +328,7 @@ def test_declared_surface_on_the_post_raster_holds_it(surface):
     assert assert_in_sets(terrain, x, y, *ground.gradient_at(x, y)) > 19000
     ref = np.nan_to_num(terrain.uphill_azimuth)
     fast = ground.cell_sets((0.0, 0.0), z.shape, 0.5, ref)
-    slow = Ground.cell_sets(ground, (0.0, 0.0), z.shape, 0.5, ref)
+    slow = Ground.cell_parts(ground, (0.0, 0.0), z.shape, 0.5, ref)[0]
     ok = np.isfinite(slow[..., 1])
     assert np.all(fast[ok, 1] <= slow[ok, 1] + EPS)   # |g| is convex: largest at the box's corners
     if surface != "bilinear":   # subsets of the corners (bilinear's quarter adds the box's centre,

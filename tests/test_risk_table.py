@@ -99,3 +99,37 @@ def test_table_is_arrays_not_a_python_list(rough):
     t = table_for(rough)
     assert isinstance(t.cells, np.ndarray) and t.cells.dtype == np.float64
     assert t.cells.shape == (t.nx * t.ny, STRIDE) and not t.cells.flags.writeable
+
+
+def test_a_cell_of_two_planes_is_bounded_by_the_two_planes():
+    """Issue 36: a cell holding two 15 deg planes rising along +x and along +y. As one polar box
+    the set is slopes [atan(tan 15 cos 45), 15] = [10.73, 15] deg at azimuths [0, 90] deg, which
+    holds the 15 deg plane rising along 45 deg (not there); as two parts (one plane each) the
+    bound is the larger of the two planes' risks, exactly. Travelling at 45 deg (delta 45 deg from
+    either plane) at top speed: on each plane s = A cos 45 tanh(a3 omega) + a5 = 0.152829 * 0.707107
+    * 0.988369 - 0.0335 = 0.106810 - 0.0335 = 0.073310 -> rho_s = 0.73310 + 0.115898; the box's worst (delta 0) is the
+    ramp's straight-up 1.17551 + 0.115898 (test above)."""
+    from ompl_slip.step_check import kernels
+
+    g = math.radians(15.0)
+    planes = np.array([[g, g, 0.0, 0.0], [g, g, math.pi / 2, math.pi / 2]])[None, None]   # (1, 1, 2, 4)
+    model, risk = SlipModel(), RiskModel()
+    kw = dict(a=model.a, b=model.b, k_m=50.0 / 60.0, max_slope=model.max_slope, s_th_up=risk.s_th_up,
+              s_th_low=risk.s_th_low, beta_th=risk.beta_th, bias_s=risk.slip_ratio_bias,
+              bias_beta=risk.slip_angle_bias)
+    args = (np.array([[g]]), np.array([[math.pi / 4]]), np.array([[True]]), (0.0, 0.0), 1.0)
+    parts = build_risk_table(*args, slope_sets=planes, **kw)
+    box = build_risk_table(*args, slope_sets=np.array([[[math.atan(math.tan(g) * math.cos(math.pi / 4)), g,
+                                                         0.0, math.pi / 2]]]), **kw)
+    assert parts.slots == 2 and parts.cells.shape == (2, STRIDE) and box.slots == 1
+    results = []
+    for t in (parts, box):
+        m = kernels.model_for(t, bounds=(0.0, 0.0, 1.0, 1.0), wheel_radius=0.168, track=0.5, step_size=1.0,
+                              max_length=1.0, slip_mode=False, nominal_speed=0.3, both=False, straight=1e-6, zero=1e-12)
+        cells = memoryview(t.cells).cast("B").cast("d")
+        ts, tb = kernels.speed_factors(m, 0.3 / 0.168, 0.3 / 0.168)
+        c = math.cos(math.pi / 4)
+        results.append(kernels.pose_risks(m, cells, 0.5, 0.5, c, c, ts, tb))
+    (rs_parts, _), (rs_box, _) = results
+    assert rs_parts == pytest.approx(0.73310 + 0.115898, abs=1e-5)
+    assert rs_box == pytest.approx(1.17551 + 0.115898, abs=1e-5)

@@ -5,10 +5,20 @@ A :class:`~ompl_slip.Terrain` is a raster of cells with one plane each (its *nom
 a DEM's posts stand for. This package keeps that source and answers two questions about it:
 
 - ``gradient_at(x, y)``: the source's gradient (dz/dx, dz/dy) under points, for verification;
-- ``cell_sets(terrain geometry, reference azimuth, radius)``: for every raster cell, a *polar
+- ``cell_parts(terrain geometry, reference azimuth, radius)``: for every raster cell, a *polar
   box* ``[gamma_lo, gamma_hi] x [az_lo, az_hi]`` (slope magnitude, uphill azimuth) that contains the slope and azimuth of the ground everywhere in the cell (dilated by
-  ``radius`` for the footprint definition). The step check, the risk map and the lower bound
-  take the worst case over that box.
+  ``radius`` for the footprint definition), and the polar boxes of a few *parts* of that set
+  (at most :attr:`Ground.parts`), every ground gradient of the cell in one part's box. The step
+  check and the lower bound take the worst case over the parts' boxes (:attr:`Terrain.ground_sets`),
+  the risk map over the whole box (:attr:`Terrain.slope_sets`: never less safe than the checker).
+
+Why parts: one polar box of two faces joins the steeper face's slope with the other face's
+azimuth (and every azimuth between), a plane that is not there; the risk over it can be far above
+the risk on either face. A part per face (a mesh cell's first three faces one each, the rest
+together), per triangle of a declared triangulation (one gradient each: the check is exact on
+them), per quarter of a DEM patch's gradient box (the bilinear patch and "any" surface: a
+quarter's gradients span half the box's range in gx and in gy), or per quarter-patch a cell
+centred on a post meets, bounds the same ground with boxes that hold only what is there.
 
 The ground definition
 ---------------------
@@ -52,6 +62,17 @@ extent of the g_k, or 0 when span >= pi. The last is the distance from the origi
 hull of the g_k: the hull lies in the sector they span and on the far side of the chord at
 ``min |g_k| cos(span / 2)`` from the origin (every g_k does, and that half-plane is convex). So the
 box contains the hull, hence every g_k and every convex combination of them.
+
+The parts of a set
+------------------
+A part is a subset of a cell's ground gradients; the parts cover them (every gradient of the
+cell's set is in at least one part), and each part gets the polar box above of what it holds
+(so the box holds the part's hull: a part that is a quarter of a patch's gradient box is given
+its four corners, the box's corner, its edges' midpoints and centre; gx is linear in v and gy in
+u across the patch, so a quarter of the patch has its gradients in that quarter box). Where a
+part would be given more than it may hold (a fourth face, a fifth patch) the rest goes into the
+last part, whose box then holds all of it: sound, only less tight. The footprint's set is one
+part (its fitted planes are convex combinations across faces, so the hull cannot be split).
 
 Modules: :mod:`~ompl_slip.ground.base` (the base class, the polar box of a set of gradients, the
 raster's own planes), :mod:`~ompl_slip.ground.dem` (a DEM's posts and the surfaces between them),

@@ -21,24 +21,30 @@ _FOOT_SPOKES = 16
 
 
 class _Fold:
-    """Running polar-box statistics per cell: min/max |g| and min/max angle from a reference."""
+    """Running polar-box statistics per cell and part: min/max |g| and min/max angle from a
+    reference (the cell's), in ``parts`` columns (a gradient goes into the part it is added to)."""
 
-    def __init__(self, n: int, ref: NDArray[np.float64]) -> None:
+    def __init__(self, n: int, ref: NDArray[np.float64], parts: int = 1) -> None:
         self.ref_c, self.ref_s = np.cos(ref), np.sin(ref)
-        self.m_lo = np.full(n, np.inf)
-        self.m_hi = np.full(n, -np.inf)
-        self.o_lo = np.full(n, np.inf)
-        self.o_hi = np.full(n, -np.inf)
+        self.parts = int(parts)
+        self.m_lo = np.full((n, self.parts), np.inf)
+        self.m_hi = np.full((n, self.parts), -np.inf)
+        self.o_lo = np.full((n, self.parts), np.inf)
+        self.o_hi = np.full((n, self.parts), -np.inf)
         self.dead = np.zeros(n, dtype=bool)
 
     def add(self, cell: NDArray[np.int64], gx: NDArray[np.float64], gy: NDArray[np.float64],
-            unique: bool = False) -> None:
-        """Fold gradients ``(gx, gy)`` into the cells ``cell`` (``unique``: no cell twice in
-        this call, a faster path); NaN kills a cell."""
+            unique: bool = False, part: Any = 0) -> None:
+        """Fold gradients ``(gx, gy)`` into the cells ``cell``, in ``part`` (an int or an array
+        like ``cell``, clipped to the last part; ``unique``: no (cell, part) twice in this call, a
+        faster path); NaN kills a cell."""
+        part = np.minimum(np.asarray(part, dtype=np.int64), self.parts - 1)
         bad = ~(np.isfinite(gx) & np.isfinite(gy))
         if bad.any():
             self.dead[cell[bad]] = True
             cell, gx, gy = cell[~bad], gx[~bad], gy[~bad]
+            if part.ndim:
+                part = part[~bad]
         m = np.hypot(gx, gy)
         tilted = m > TOL.zero
         c, s = self.ref_c[cell], self.ref_s[cell]
@@ -46,20 +52,29 @@ class _Fold:
         off = np.arctan2(c * gy - s * gx, c * gx + s * gy)
         off_lo = np.where(tilted, off, np.inf)
         off_hi = np.where(tilted, off, -np.inf)
+        at = (cell, part)
         if unique:
-            self.m_lo[cell] = np.minimum(self.m_lo[cell], m)
-            self.m_hi[cell] = np.maximum(self.m_hi[cell], m)
-            self.o_lo[cell] = np.minimum(self.o_lo[cell], off_lo)
-            self.o_hi[cell] = np.maximum(self.o_hi[cell], off_hi)
+            self.m_lo[at] = np.minimum(self.m_lo[at], m)
+            self.m_hi[at] = np.maximum(self.m_hi[at], m)
+            self.o_lo[at] = np.minimum(self.o_lo[at], off_lo)
+            self.o_hi[at] = np.maximum(self.o_hi[at], off_hi)
         else:
-            np.minimum.at(self.m_lo, cell, m)
-            np.maximum.at(self.m_hi, cell, m)
-            np.minimum.at(self.o_lo, cell, off_lo)
-            np.maximum.at(self.o_hi, cell, off_hi)
+            np.minimum.at(self.m_lo, at, m)
+            np.maximum.at(self.m_hi, at, m)
+            np.minimum.at(self.o_lo, at, off_lo)
+            np.maximum.at(self.o_hi, at, off_hi)
 
-    def finish(self, ref: NDArray[np.float64]) -> NDArray[np.float64]:
-        """(n, 4): gamma_lo, gamma_hi, az_lo, az_hi (rad); NaN rows where no ground."""
-        return polar_box(self.m_lo, self.m_hi, self.o_lo, self.o_hi, self.dead, ref)
+    def finish(self, ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """((n, 4) the union's polar box, (n, parts, 4) each part's): gamma_lo, gamma_hi, az_lo,
+        az_hi (rad); NaN rows where no ground. A part that received nothing repeats part 0
+        (every cell with ground has a part 0: the first face or patch goes there)."""
+        stats = [self.m_lo, self.m_hi, self.o_lo, self.o_hi]
+        union = polar_box(self.m_lo.min(1), self.m_hi.max(1), self.o_lo.min(1), self.o_hi.max(1), self.dead, ref)
+        empty = ~np.isfinite(self.m_hi)
+        stats = [np.where(empty, a[:, :1], a) for a in stats]
+        n, k = self.m_lo.shape
+        parts = polar_box(*(a.reshape(-1) for a in stats), np.repeat(self.dead, k), np.repeat(ref, k))
+        return union, parts.reshape(n, k, 4)
 
 
 def polar_box(m_lo, m_hi, o_lo, o_hi, dead, ref) -> NDArray[np.float64]:
@@ -128,9 +143,21 @@ class Ground:
         centre = np.isfinite(cx) & (tot > 0.0)
         return np.where(centre, fx, np.nan), np.where(centre, fy, np.nan)
 
+    #: Parts a cell's set is split into (:meth:`cell_parts`): each part's polar box is checked on
+    #: its own, so a cell holding two faces is bounded by the two faces, not by one box joining
+    #: the steeper slope with the other's azimuth.
+    parts: int = 1
+
     def cell_sets(self, origin: tuple[float, float], shape: tuple[int, int], cell_size: float,
                   reference: NDArray[np.float64], radius: float = 0.0) -> NDArray[np.float64]:
-        """Polar boxes of the raster's cells: (ny, nx, 4) gamma_lo, gamma_hi, az_lo, az_hi (rad).
+        """The polar box of each cell's whole set: (ny, nx, 4) (:meth:`cell_parts`' first value)."""
+        return self.cell_parts(origin, shape, cell_size, reference, radius)[0]
+
+    def cell_parts(self, origin: tuple[float, float], shape: tuple[int, int], cell_size: float,
+                   reference: NDArray[np.float64], radius: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Polar boxes of the raster's cells: the union's, (ny, nx, 4) gamma_lo, gamma_hi, az_lo,
+        az_hi (rad), and its parts', (ny, nx, P, 4): every ground gradient of the cell lies in
+        (the hull of the gradients of) one part, so a bound over each part's box bounds the cell.
 
         Parameters
         ----------
@@ -144,18 +171,20 @@ class Ground:
 
         Returns
         -------
-        (ny, nx, 4) array; NaN rows where the definition gives no ground (not traversable).
+        (ny, nx, 4) and (ny, nx, P, 4) arrays; NaN rows where the definition gives no ground (not
+        traversable). With ``radius`` > 0 one part (the footprint's set is a hull: module docstring).
         """
         ny, nx = shape
         ref = np.nan_to_num(np.asarray(reference, dtype=float), nan=0.0).reshape(-1)
-        fold = _Fold(ny * nx, ref)
+        fold = _Fold(ny * nx, ref, self.parts if radius == 0.0 else 1)
         self._fold_cells(fold, origin, shape, float(cell_size), 0.0, own=True)
         if radius > 0.0:
-            own_dead = fold.dead | ~np.isfinite(fold.m_hi)
-            fold = _Fold(ny * nx, ref)
+            own_dead = fold.dead | ~np.isfinite(fold.m_hi[:, 0])
+            fold = _Fold(ny * nx, ref, 1)
             self._fold_cells(fold, origin, shape, float(cell_size), float(radius), own=False)
             fold.dead |= own_dead
-        return fold.finish(ref).reshape(ny, nx, 4)
+        union, parts = fold.finish(ref)
+        return union.reshape(ny, nx, 4), parts.reshape(ny, nx, -1, 4)
 
     def _fold_cells(self, fold: _Fold, origin, shape, h: float, pad: float, own: bool) -> None:
         raise NotImplementedError

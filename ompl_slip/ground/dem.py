@@ -135,10 +135,16 @@ class DemGround(Ground):
             raise ValueError(f"surface must be 'bilinear', 'sw-ne' or 'nw-se', got {surface!r}")
         return np.where(inside, gx, np.nan), np.where(inside, gy, np.nan)
 
-    def cell_sets(self, origin, shape, cell_size, reference, radius=0.0):
+    #: A cell's parts: the four quarters of patches it meets on the posts' raster; on a raster
+    #: whose cells meet one patch each, the patch's four quarter gradient boxes ("any",
+    #: "bilinear") or its two triangles (each one gradient: exact); else one part per patch met.
+    parts = 4
+
+    def cell_parts(self, origin, shape, cell_size, reference, radius=0.0):
         if radius == 0.0 and self._is_post_raster(origin, shape, cell_size) and self.patches[0] > 0:
-            return self._post_cell_sets(np.nan_to_num(np.asarray(reference, dtype=float), nan=0.0))
-        return super().cell_sets(origin, shape, cell_size, reference, radius)
+            ref = np.nan_to_num(np.asarray(reference, dtype=float), nan=0.0)
+            return self._post_cell_sets(ref)
+        return super().cell_parts(origin, shape, cell_size, reference, radius)
 
     def _is_post_raster(self, origin, shape, cell_size) -> bool:
         return (tuple(shape) == self.z.shape and float(cell_size) == self.h
@@ -214,7 +220,7 @@ class DemGround(Ground):
         c_hi = np.full((ny, nx), -np.inf)
         o_lo = np.full((ny, nx), np.inf)
         o_hi = np.full((ny, nx), -np.inf)
-        lo = np.empty((ny, nx))
+        quarters = []               # each quarter's (m_lo, m_hi, offset lo, offset hi), a part
         for di in (0, 1):          # 0: the patch below the post (the post on its upper edge), 1: above
             for dj in (0, 1):      # 0: left of the post, 1: right
                 part = aggregate(quarter(di, dj))
@@ -223,16 +229,20 @@ class DemGround(Ground):
                 m_lo, m_hi, p_lo, p_hi = (np.where(clamped, f[window], q[window]) for f, q in zip(full, part))
                 np.minimum(c_lo, m_lo, out=c_lo)
                 np.maximum(c_hi, m_hi, out=c_hi)
-                np.subtract(p_lo, ref, out=lo)                   # the interval from the cell's reference
+                lo = p_lo - ref                                  # the interval from the cell's reference
                 lo += math.pi
                 np.mod(lo, 2.0 * math.pi, out=lo)
                 lo -= math.pi
+                hi = lo + (p_hi - p_lo)
                 np.fmin(o_lo, lo, out=o_lo)                      # fmin: a level patch has no direction
-                lo += p_hi - p_lo
-                np.fmax(o_hi, lo, out=o_hi)
+                np.fmax(o_hi, hi, out=o_hi)
+                quarters.append((m_lo, m_hi, np.where(np.isnan(lo), np.inf, lo), np.where(np.isnan(hi), -np.inf, hi)))
         dead = ~np.isfinite(c_hi)
-        return polar_box(c_lo.ravel(), c_hi.ravel(), o_lo.ravel(), o_hi.ravel(), dead.ravel(),
-                         ref.ravel()).reshape(ny, nx, 4)
+        union = polar_box(c_lo.ravel(), c_hi.ravel(), o_lo.ravel(), o_hi.ravel(), dead.ravel(),
+                          ref.ravel()).reshape(ny, nx, 4)
+        stats = [np.stack([q[k] for q in quarters], -1).reshape(-1) for k in range(4)]
+        parts = polar_box(*stats, np.repeat(dead.ravel(), 4), np.repeat(ref.ravel(), 4)).reshape(ny, nx, 4, 4)
+        return union, parts
 
     def _fold_cells(self, fold, origin, shape, h, pad, own):
         ny, nx = shape
@@ -256,6 +266,10 @@ class DemGround(Ground):
         span_j = int((pj_hi - pj_lo).max()) + 1
         span_i = int((pi_hi - pi_lo).max()) + 1
         cell = (i[:, None] * nx + j[None, :])
+        # the parts (class attribute): a cell meeting one patch splits it (its quarters' gradient
+        # boxes, or a triangulation's two gradients), else one part per patch met (the last one
+        # takes the rest: a part's box holds all it is given, so clipping is sound)
+        alone = span_i * span_j == 1 and fold.parts >= 4
         for di in range(span_i):
             pi = pi_lo + di
             oki = pi <= pi_hi
@@ -268,5 +282,15 @@ class DemGround(Ground):
                 if not own:   # footprint: patches without ground are left out of the mean
                     fin = np.isfinite(gxe).all(-1) & np.isfinite(gye).all(-1)
                     c, gxe, gye = c[fin], gxe[fin], gye[fin]
-                for k in self._corners():   # the whole patch's points (any, bilinear: its box)
-                    fold.add(c, gxe[:, k >> 1], gye[:, k & 1], unique=True)
+                if alone and self.surface in TRIANGULATIONS:
+                    for n, k in enumerate(self._corners()):   # each triangle's gradient, one part
+                        fold.add(c, gxe[:, k >> 1], gye[:, k & 1], unique=True, part=n)
+                elif alone:   # the four quarters' boxes (corner and the centre's: gx, gy are linear)
+                    gxm, gym = gxe.mean(-1), gye.mean(-1)
+                    for q in range(4):
+                        for gx in (gxe[:, q >> 1], gxm):
+                            for gy in (gye[:, q & 1], gym):
+                                fold.add(c, gx, gy, unique=True, part=q)
+                else:
+                    for k in self._corners():   # the whole patch's points (any, bilinear: its box)
+                        fold.add(c, gxe[:, k >> 1], gye[:, k & 1], unique=True, part=di * span_j + dj)

@@ -21,6 +21,8 @@ class MeshGround(Ground):
     """
 
     kind = "mesh faces"
+    #: A cell's parts: its first three faces one each, the rest together (:meth:`Ground.cell_parts`).
+    parts = 4
 
     def __init__(self, triangles, normals=None) -> None:
         tri = np.asarray(triangles, dtype=np.float64).reshape(-1, 3, 3)
@@ -144,6 +146,7 @@ class MeshGround(Ground):
         area2 = ((a2[:, 1, 0] - a2[:, 0, 0]) * (a2[:, 2, 1] - a2[:, 0, 1])
                  - (a2[:, 1, 1] - a2[:, 0, 1]) * (a2[:, 2, 0] - a2[:, 0, 0]))
         orient = np.where(area2 >= 0.0, 1.0, -1.0)
+        seen = np.zeros(ny * nx, dtype=np.int64)     # faces folded into each cell so far: its part
         for k0 in range(0, total, _CHUNK):
             k = np.arange(k0, min(k0 + _CHUNK, total), dtype=np.int64)
             f = np.searchsorted(ends, k, side="right")
@@ -169,4 +172,10 @@ class MeshGround(Ground):
             if keep.any():
                 cell = i[keep] * nx + j[keep]
                 g = self.grad[f[keep]]
-                fold.add(cell, g[:, 0], g[:, 1])
+                order = np.argsort(cell, kind="stable")
+                first = np.searchsorted(cell[order], cell[order], side="left")
+                part = np.empty_like(cell)
+                part[order] = np.arange(cell.size) - first
+                part += seen[cell]
+                np.add.at(seen, cell, 1)
+                fold.add(cell, g[:, 0], g[:, 1], part=part)

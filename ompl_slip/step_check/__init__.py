@@ -16,10 +16,12 @@ the velocity direction turning at the yaw rate). Along the step the rover is som
 arc with a travel heading in the interval the yaw sweeps (less than half a turn, W). The risk
 at a point is the model evaluated on the *ground under that point* (the source surface: a mesh
 face, the DEM's surface between posts, or the footprint's fitted plane; :mod:`ompl_slip.ground`),
-at the step's speed. The checker never reads the source: each raster cell k carries a polar box
-that contains the slope and uphill azimuth of all the ground in the cell
-(:attr:`ompl_slip.Terrain.slope_sets`; the proof that it does is in :mod:`ompl_slip.ground`):
-slopes in [gamma_lo, gamma_hi], azimuths within hw of a centre az_k.
+at the step's speed. The checker never reads the source: each raster cell k carries the polar
+boxes of a few parts of its ground set (:attr:`ompl_slip.Terrain.ground_sets`, ``Model.slots``
+rows per cell of the table), every ground gradient of the cell in one of them (the proof is in
+:mod:`ompl_slip.ground`): part p has slopes in [gamma_lo, gamma_hi], azimuths within hw of a
+centre az_kp. Point 2 below bounds the risk over one part's box; the cell's bound is the largest
+over its parts (every ground of the cell is in one, so that is at least the risk on all of it).
 
 1. *Cells.* The arc lies inside its axis-aligned bounding box: the hull of its two ends and of
    the points where its velocity points along an axis (those inside the swept directions).
@@ -27,12 +29,12 @@ slopes in [gamma_lo, gamma_hi], azimuths within hw of a centre az_k.
    1e-9 m against rounding, and by the sagitta bound ``L |dtheta|`` for the arcs integrated as
    straight lines). A step shorter than a cell meets at most 2 x 2 cells; a step of k cells
    at most (k+1)^2: O(1).
-2. *Headings and grounds, in one cell.* With ``delta`` the travel heading minus a ground
+2. *Headings and grounds, in one part of a cell.* With ``delta`` the travel heading minus a ground
    plane's uphill azimuth (:mod:`ompl_slip.risk_table`), ``s = A ts cos(delta) + a5`` and
    ``beta = B tb w(delta) + b5`` with ``w(delta) = sign(cos delta) |sin delta|`` (``ts, tb`` are
    constant: the control is; A, B are the plane's amplitudes, monotone in its slope, so in
-   [A_lo, A_hi] and [B_lo, B_hi] over the box's slopes). Measured from the box's centre az_k,
-   delta of any ground of the cell and any swept heading lies in the swept arc widened by hw
+   [A_lo, A_hi] and [B_lo, B_hi] over the box's slopes). Measured from the box's centre az_kp,
+   delta of any ground of the part and any swept heading lies in the swept arc widened by hw
    at both ends: an arc of W + 2 hw (all of the circle when that is pi or more). Over that arc
    ``cos(delta)`` takes exactly the interval between its values at the arc's ends, widened to
    1 if the arc contains delta = 0 and to -1 if it contains pi; ``w(delta)`` is continuous
@@ -43,8 +45,10 @@ slopes in [gamma_lo, gamma_hi], azimuths within hw of a centre az_k.
    rectangle are at corners); likewise ``B w(delta)``. ``R_s = max(s / s_up, -s / s_low)`` and
    ``R_beta = |beta| / beta_th`` are convex (piecewise linear) in s, beta, and a convex function
    of one variable over an interval is largest at an end of it: the largest of the risks at the
-   four corners is a bound on every ground of the cell at every swept heading, and it is exact
-   where the cell holds one plane (A_lo = A_hi, hw = 0: the supremum where w jumps).
+   four corners is a bound on every ground of the part at every swept heading, and it is exact
+   where the part holds one plane (A_lo = A_hi, hw = 0: the supremum where w jumps). The largest
+   over the cell's parts bounds every ground of the cell; it is exact where each part holds one
+   plane (a cell of one, two or three faces, a declared triangulation's patch).
 3. The bound is the largest of these over the box's cells: at least the risk at every point of
    the step, including its first instant (start pose, start heading, new control: Algorithm
    1's new control seen at the old pose) and its end (the paper's check of the new state with
@@ -57,7 +61,7 @@ the largest Eqs. 3-4 and 11-12 over slopes within k sigma_gamma of the ground's,
 k sigma_delta, masses within k sigma_m and wheel speeds within omega (1 +- k sigma_omega), plus Eq. 13's
 term and the fold allowance. Each cell's table row is built from the *widened* ground set (slopes
 [gamma_lo - k sigma, gamma_hi + k sigma], every azimuth where the lower end reaches level, the
-azimuth half-width hw + k sigma_delta) and amplitude ranges scaled by the mass and speed factors'
+azimuth half-width hw + k sigma_delta; each part alike) and amplitude ranges scaled by the mass and speed factors'
 range [f_lo, f_hi] (:func:`~ompl_slip.uncertainty.amplitude_factors`; tanh is concave through 0,
 so tanh(a omega (1 + e)) lies between (1 + e) tanh(a omega) and tanh(a omega) for e < 0 and the
 other way round for e > 0, a factor of the constant ts). So a point's box lies inside its cell's

@@ -37,6 +37,7 @@ typedef struct { /* kernels.Model */
     double straight, zero, ts_nom, tb_nom;
     int both;
     double record_margin, wheel_radius, track, omega_lo, omega_hi;
+    Py_ssize_t slots; /* rows per cell: the parts of its ground set */
 } Model;
 
 typedef struct { /* kernels.StepRecord, keyed by the state it produced */
@@ -106,14 +107,9 @@ static void product_range(double x0, double x1, double c0, double c1, double *lo
     *hi = h;
 }
 
-static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double c1, double s1, int turns,
-                      double half_sin, double ts, double tb, double *rs, double *rb) {
-    const Model *m = &f->m;
-    const double *e = f->cells + STRIDE * k;
-    if (e[0] != e[0]) {
-        *rs = *rb = INFINITY;
-        return;
-    }
+/* kernels.part_risks: the part at e */
+static void part_risks(const Model *m, const double *e, double c0, double s0, double c1, double s1, int turns,
+                       double half_sin, double ts, double tb, double *rs, double *rb) {
     double ca = e[8], sa = e[9], ch = e[10];
     double p0 = c0 * ca + s0 * sa, q0 = s0 * ca - c0 * sa;
     double p1 = c1 * ca + s1 * sa, q1 = s1 * ca - c1 * sa;
@@ -159,6 +155,24 @@ static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double 
     double g1 = risk_beta(m, lo + m->b5), g2 = risk_beta(m, hi + m->b5);
     *rs = r1 > r2 ? r1 : r2;
     *rb = g1 > g2 ? g1 : g2;
+}
+
+/* kernels.arc_risks: the largest over the cell's parts */
+static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double c1, double s1, int turns,
+                      double half_sin, double ts, double tb, double *rs, double *rb) {
+    const Model *m = &f->m;
+    const double *e = f->cells + STRIDE * m->slots * k;
+    if (e[0] != e[0]) {
+        *rs = *rb = INFINITY;
+        return;
+    }
+    part_risks(m, e, c0, s0, c1, s1, turns, half_sin, ts, tb, rs, rb);
+    for (Py_ssize_t p = 1; p < m->slots; p++) {
+        double r1, r2;
+        part_risks(m, e + STRIDE * p, c0, s0, c1, s1, turns, half_sin, ts, tb, &r1, &r2);
+        if (r1 > *rs) *rs = r1;
+        if (r2 > *rb) *rb = r2;
+    }
 }
 
 static void pose_risks(const Fast *f, double x, double y, double c, double s, double ts, double tb,
@@ -249,10 +263,10 @@ static void step(const Fast *f, double xs, double ys, double th0, double wl, dou
     int dead = 0;
     if (m->slip_mode) {
         Py_ssize_t k0 = cell_of(m, xs, ys);
-        if (k0 < 0 || f->cells[STRIDE * k0] != f->cells[STRIDE * k0]) {
+        if (k0 < 0 || f->cells[STRIDE * m->slots * k0] != f->cells[STRIDE * m->slots * k0]) {
             dead = 1;
         } else {
-            const double *e0 = f->cells + STRIDE * k0;
+            const double *e0 = f->cells + STRIDE * m->slots * k0;
             double s_ratio, beta;
             slip(m, e0, tc, tsn, ts, tb, &s_ratio, &beta);
             double side = s0 * e0[2] - c0 * e0[3];
@@ -734,19 +748,23 @@ static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
                             "a3", "a5", "b3", "b5", "inv_s_up", "inv_s_low", "inv_beta", "bias_s", "bias_beta",
                             "half_r", "r_over_d", "max_step", "max_length", "slip_mode", "straight", "zero",
                             "ts_nom", "tb_nom", "both", "record_margin", "wheel_radius", "track", "omega_lo",
-                            "omega_hi", NULL};
+                            "omega_hi", "slots", NULL};
     PyObject *cells, *on_long, *on_unrec, *rtype;
     Py_ssize_t cap;
     Model m;
     memset(&m, 0, sizeof m);
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OnOOOdddnndddddddddddddddddpddddpddddd", names, &cells, &cap, &on_long,
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OnOOOdddnndddddddddddddddddpddddpdddddn", names, &cells, &cap, &on_long,
                                      &on_unrec, &rtype, &m.x0, &m.y0, &m.inv_cell, &m.nx, &m.ny, &m.xmin, &m.ymin,
                                      &m.xmax, &m.ymax, &m.a3, &m.a5, &m.b3, &m.b5, &m.inv_s_up, &m.inv_s_low,
                                      &m.inv_beta, &m.bias_s, &m.bias_beta, &m.half_r, &m.r_over_d, &m.max_step,
                                      &m.max_length, &m.slip_mode, &m.straight, &m.zero, &m.ts_nom, &m.tb_nom,
                                      &m.both, &m.record_margin, &m.wheel_radius, &m.track, &m.omega_lo,
-                                     &m.omega_hi))
+                                     &m.omega_hi, &m.slots))
         return NULL;
+    if (m.slots < 1) {
+        PyErr_SetString(PyExc_ValueError, "Fast: slots must be >= 1");
+        return NULL;
+    }
     if (cap < 1 || cap > (1 << 28)) {
         PyErr_SetString(PyExc_ValueError, "Fast: capacity must be in [1, 2**28]");
         return NULL;
@@ -760,8 +778,8 @@ static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
     }
     f->cells = (const double *)f->view.buf;
     if (f->view.itemsize != sizeof(double) || f->view.format == NULL || strcmp(f->view.format, "d") != 0
-        || f->view.len != m.nx * m.ny * STRIDE * (Py_ssize_t)sizeof(double)) {
-        PyErr_SetString(PyExc_ValueError, "Fast: cells must be a C-contiguous float64 array of nx * ny * 12 values");
+        || f->view.len != m.nx * m.ny * m.slots * STRIDE * (Py_ssize_t)sizeof(double)) {
+        PyErr_SetString(PyExc_ValueError, "Fast: cells must be a C-contiguous float64 array of nx * ny * slots * 12 values");
         Py_DECREF(f);
         return NULL;
     }

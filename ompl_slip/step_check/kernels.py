@@ -75,6 +75,7 @@ class Model(NamedTuple):
     track: float = 1.0          #: m
     omega_lo: float = -INF      #: rad/s, the rover's wheel-speed limits with TOL.control_bounds
     omega_hi: float = INF
+    slots: int = 1              #: rows per cell of the table: the parts of its ground set
 
 
 def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius: float, track: float,
@@ -93,7 +94,7 @@ def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius:
         max_step=step_size * (1.0 + 1e-9), max_length=max_length, slip_mode=bool(slip_mode), straight=straight,
         zero=zero, ts_nom=math.tanh(t.a3 * om), tb_nom=math.tanh(t.b3 * om), both=bool(both),
         record_margin=float(record_margin), wheel_radius=float(wheel_radius), track=float(track),
-        omega_lo=float(omega_limits[0]), omega_hi=float(omega_limits[1]),
+        omega_lo=float(omega_limits[0]), omega_hi=float(omega_limits[1]), slots=int(t.slots),
     )
 
 
@@ -134,10 +135,11 @@ def cell_of(m: Model, x: float, y: float) -> int:
 def slip(m: Model, cells, k: int, c: float, s: float, ts: float, tb: float) -> tuple[float, float]:
     """Exact (s, beta) of Eqs. 3-4 on cell ``k``'s nominal plane for travel heading (cos, sin) =
     (c, s): what the slip-aware propagation drives with."""
-    A = cells[STRIDE * k]
-    B = cells[STRIDE * k + 1]
-    ca = cells[STRIDE * k + 2]
-    sa = cells[STRIDE * k + 3]
+    e0 = STRIDE * m.slots * k
+    A = cells[e0]
+    B = cells[e0 + 1]
+    ca = cells[e0 + 2]
+    sa = cells[e0 + 3]
     cd = c * ca + s * sa
     sd = s * ca - c * sa
     if sd < 0.0:
@@ -168,13 +170,28 @@ def arc_risks(m: Model, cells, k: int, c0: float, s0: float, c1: float, s1: floa
               half_sin: float, ts: float, tb: float) -> tuple[float, float]:
     """Largest (rho_s, rho_beta) over cell ``k``'s ground set and the travel headings swept
     counter-clockwise from (c0, s0) to (c1, s1) (less than half a turn, W; one heading when not
-    ``turns``); ``half_sin`` = sin(W / 2). Exact over the set's polar box: the package
-    docstring's extremes of cos(delta) and w(delta) over the arc widened by the cell's azimuth
-    half-width hw, at both ends of the amplitudes' ranges."""
-    e0 = STRIDE * k
+    ``turns``); ``half_sin`` = sin(W / 2): the largest of :func:`part_risks` over the cell's
+    ``m.slots`` parts (every ground of the cell is in one of them)."""
+    e0 = STRIDE * m.slots * k
     if cells[e0] != cells[e0]:
         return INF, INF
-    ca = cells[e0 + 8]       # delta from the centre of the cell's azimuth interval
+    rs, rb = part_risks(m, cells, e0, c0, s0, c1, s1, turns, half_sin, ts, tb)
+    for p in range(1, m.slots):
+        r1, r2 = part_risks(m, cells, e0 + STRIDE * p, c0, s0, c1, s1, turns, half_sin, ts, tb)
+        if r1 > rs:
+            rs = r1
+        if r2 > rb:
+            rb = r2
+    return rs, rb
+
+
+def part_risks(m: Model, cells, e0: int, c0: float, s0: float, c1: float, s1: float, turns: bool,
+               half_sin: float, ts: float, tb: float) -> tuple[float, float]:
+    """Largest (rho_s, rho_beta) over the part of a cell's ground set at offset ``e0`` of the
+    table and the swept headings (:func:`arc_risks`). Exact over the part's polar box: the package
+    docstring's extremes of cos(delta) and w(delta) over the arc widened by the part's azimuth
+    half-width hw, at both ends of the amplitudes' ranges."""
+    ca = cells[e0 + 8]       # delta from the centre of the part's azimuth interval
     sa = cells[e0 + 9]
     ch = cells[e0 + 10]
     p0 = c0 * ca + s0 * sa   # cos, sin of delta at both ends
@@ -288,11 +305,12 @@ def step(m: Model, cells, xs: float, ys: float, th0: float, wl: float, wr: float
     dead = False                                          # a slip step from untraversable ground
     if m.slip_mode:
         k0 = cell_of(m, xs, ys)
-        if k0 < 0 or cells[STRIDE * k0] != cells[STRIDE * k0]:
+        e0 = STRIDE * m.slots * k0
+        if k0 < 0 or cells[e0] != cells[e0]:
             dead = True                                   # (driven without slip, never accepted)
         else:
             s_ratio, beta = slip(m, cells, k0, tc, tsn, ts, tb)
-            side = s0 * cells[STRIDE * k0 + 2] - c0 * cells[STRIDE * k0 + 3]  # sin(yaw - az): downhill left if > 0
+            side = s0 * cells[e0 + 2] - c0 * cells[e0 + 3]  # sin(yaw - az): downhill left if > 0
             vx = v * (1.0 - s_ratio)
             vy = vx * math.tan(beta)
             if vy < 0.0:

@@ -95,7 +95,10 @@ def test_geotiff_plan_is_safe_on_both_triangulations(tmp_path):
 def test_declared_triangulation_plan_is_safe_on_it_and_recorded(tmp_path):
     """A DEM declared as its sw-ne triangulation (issue 36): the plan is checked, verified and
     bounded on that surface, its JSON records it, and an independent re-check on the triangles
-    (fine Euler steps) stays below risk 1."""
+    stays below risk 1. The re-check samples the exact arcs (the trajectory, every 2 ms), not
+    fine Euler steps: with one gradient per triangle the plan runs within 1e-4 m of cell edges,
+    and Euler's 2e-4 m drift put one sample (seed 1) in the neighbouring cell, on a steeper
+    triangle the step never touches (risk 1.014 there; 0.998 on the arcs)."""
     import json
 
     z = dem_like_heights(60, 0.5, max_slope_deg=16.0, seed=12)
@@ -106,8 +109,15 @@ def test_declared_triangulation_plan_is_safe_on_it_and_recorded(tmp_path):
     assert result.status == "Exact solution", result.message
     ver = result.verify(dt=0.01)
     assert ver.passed and "sw-ne triangulation" in ver.surface, ver
-    rs, rb = source_max_risks(result, lambda x, y: terrain.ground.gradient_at(x, y, "sw-ne"))
-    assert rs < 1.0 + 1e-3 and rb < 1.0 + 1e-3
+    p, traj = result.problem, result.trajectory(dt=0.002)
+    gx, gy = terrain.ground.gradient_at(traj.x, traj.y, "sw-ne")
+    gm, az = np.arctan(np.hypot(gx, gy)), np.arctan2(gy, gx)
+    travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
+    delta = np.abs((travel - az + math.pi) % (2 * math.pi) - math.pi)
+    up = delta <= math.pi / 2
+    rs, rb = p.risk.risks(*p.slip_model.slip(np.where(up, gm, -gm), np.where(up, delta, math.pi - delta),
+                                             traj.omega, p.rover.mass))
+    assert np.max(rs) < 1.0 and np.max(rb) < 1.0
     assert result.duration >= result.duration_lower_bound_s - 1e-9
     assert result.metadata()["terrain"]["surface"] == "sw-ne"
     result.to_json(tmp_path / "plan.json")

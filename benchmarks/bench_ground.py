@@ -1,0 +1,151 @@
+"""Tight on the ground (issue 36): declared DEM surfaces, ground sets by parts, and footprints.
+
+One generated site with real-DEM-like relief (:func:`ompl_slip.synthetic.dem_like_heights`: a
+spectral field, 0.5 m posts, steepest slope 18 deg; ``--size`` metres, default 40 m, smaller than
+the issue's 200 m x 170 m GeoTIFF so that every arm gets the same budget on a loaded machine),
+start (2, 2, 45 deg), goal (size - 2, size - 2) within 0.5 m, 50 kg, alpha 0.7. Its arms, each
+planned with RRT ``--time`` s then the optimiser ``--time`` s, seeds ``--seeds``:
+
+- ``mesh``: the mesh of the posts' sw-ne triangulation (``Terrain.from_mesh``, 0.1 m cells: what
+  ``Terrain.load(site.ply)`` gives);
+- ``sw-ne``, ``nw-se``, ``bilinear``, ``any``: the DEM with that declared surface
+  (``Terrain.from_heightmap(z, 0.5, surface=...)``; "any" is the default);
+- ``any+fp``: the default surface with ``footprint=(0.6, 0.5)``;
+- ``sw-ne/box``, ``any/box``: the same terrains with each cell's ground set as one polar box (the
+  representation before the parts: ``Terrain.ground_sets`` replaced by ``slope_sets``), to see
+  what the parts buy.
+
+Per run: the planned duration, the lower bound (:func:`ompl_slip.lower_bound.lower_bound`), the
+verification on the declared surface, and the samples at risk >= 1 on every surface the arm
+promises (a triangulation: itself; "bilinear": itself; "any" and the mesh: the bilinear patch and
+both triangulations of the posts). Durations depend on the load (a fixed wall-clock budget):
+the load average is printed next to them.
+
+Usage: ``python benchmarks/bench_ground.py [--size M] [--time S] [--seeds N ...] [--arms ...]
+[--json PATH]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import loadavg, machine, print_machine, table, write_json  # noqa: E402
+
+ARMS = ("mesh", "sw-ne", "nw-se", "bilinear", "any", "any+fp", "sw-ne/box", "any/box")
+#: The site: post spacing (m), steepest slope (deg), seed.
+SITE = dict(post=0.5, max_slope_deg=18.0, seed=2036)
+FOOTPRINT = (0.6, 0.5)
+
+
+def site_heights(size: float) -> np.ndarray:
+    from ompl_slip.synthetic import dem_like_heights
+
+    n = int(round(size / SITE["post"])) + 1
+    return dem_like_heights(n, SITE["post"], max_slope_deg=SITE["max_slope_deg"], seed=SITE["seed"])
+
+
+def arm_terrain(arm: str, z: np.ndarray):
+    """The terrain of an arm, and the surfaces its plans must be safe on."""
+    from ompl_slip import Terrain
+    from ompl_slip.exchange.mesh import heightmap_mesh
+
+    h = SITE["post"]
+    every = ("bilinear", "sw-ne", "nw-se")
+    if arm == "mesh":
+        return Terrain.from_mesh(heightmap_mesh(z, h, (0.0, 0.0), diagonal="sw-ne"), 0.1), ("sw-ne",)
+    name, _, box = arm.partition("/")
+    if name == "any+fp":
+        terrain = Terrain.from_heightmap(z, h, footprint=FOOTPRINT)
+    else:
+        terrain = Terrain.from_heightmap(z, h, surface=name)
+    if box:
+        terrain._ground_sets = terrain.slope_sets[:, :, None, :]   # one polar box per cell
+    return terrain, (every if name.startswith("any") else (name,))
+
+
+def over_on(result, dem_ground, surface: str) -> int:
+    """Samples of the result's trajectory at risk >= 1 (or off the model's domain) on a surface
+    of the site's posts."""
+    from ompl_slip import raster
+
+    p = result.problem
+    traj = result.trajectory()
+    travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
+    if p.terrain.footprint is not None:
+        from ompl_slip.ground import DemGround
+
+        g = DemGround(dem_ground.z, dem_ground.h, dem_ground.origin, surface)
+        gx, gy = g.footprint_gradient_at(traj.x, traj.y, 0.5 * math.hypot(*p.terrain.footprint))
+    else:
+        gx, gy = dem_ground.gradient_at(traj.x, traj.y, surface)
+    n = raster.normals_from_gradient(np.stack([gx, gy], -1))
+    gamma, psi = raster.slope_and_heading(raster.slope_from_normals(n), raster.azimuth_from_normals(n), travel)
+    ok = np.isfinite(gamma) & np.asarray(p.slip_model.in_domain(np.nan_to_num(gamma)))
+    rs, rb = p.risk.risks(*p.slip_model.slip(np.where(ok, gamma, 0.0), psi, traj.omega, p.rover.mass))
+    return int((~ok | (np.asarray(rs) >= 1.0) | (np.asarray(rb) >= 1.0)).sum())
+
+
+def run_arm(arm: str, z: np.ndarray, size: float, budget: float, seed: int) -> dict:
+    from ompl_slip import Rover, plan
+    from ompl_slip.ground import DemGround
+
+    terrain, surfaces = arm_terrain(arm, z)
+    start, goal = (2.0, 2.0, math.pi / 4), (size - 2.0, size - 2.0)
+    c0 = time.perf_counter()
+    result = plan(terrain, start, goal, "RRT", rover=Rover(mass=50.0), goal_tolerance=0.5, time_limit=budget,
+                  seed=seed, optimize=budget)
+    wall = time.perf_counter() - c0
+    out = {"arm": arm, "seed": seed, "solved": bool(result.solved), "wall_s": wall,
+           "cells": int(terrain.mask.sum()), "load": loadavg()[0]}
+    bound = result.duration_lower_bound_s
+    out["bound_s"] = bound
+    if result.solved:
+        ver = result.verify()
+        posts = DemGround(z, SITE["post"], (0.0, 0.0))
+        over = {s: over_on(result, posts, s) for s in surfaces}
+        out.update(duration_s=result.duration, ratio=result.duration / bound, verified=bool(ver.passed),
+                   max_rho=max(ver.max_rho_s, ver.max_rho_beta), over=over, surface=ver.surface)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=float, default=40.0)
+    parser.add_argument("--time", type=float, default=15.0)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1])
+    parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=ARMS)
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args(argv)
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_WARN)
+    info = machine()
+    print_machine(info)
+    z = site_heights(args.size)
+    rows, runs = [], []
+    for arm in args.arms:
+        for seed in args.seeds:
+            r = run_arm(arm, z, args.size, args.time, seed)
+            runs.append(r)
+            print(r, flush=True)
+            over = ", ".join(f"{k} {v}" for k, v in r.get("over", {}).items())
+            rows.append([arm, str(seed), f"{r['bound_s']:.1f}", f"{r.get('duration_s', math.nan):.1f}",
+                         f"{r.get('ratio', math.nan):.3f}", str(r.get("verified", False)),
+                         f"{r.get('max_rho', math.nan):.3f}", over, f"{r['load']:.1f}"])
+    print()
+    print(table(["arm", "seed", "bound s", "duration s", "ratio", "verified", "max rho", "samples >= 1", "load"], rows))
+    print(f"load average at the end: {' '.join(f'{v:.2f}' for v in loadavg())}")
+    if args.json:
+        write_json("bench_ground", args.json, {"machine": info, "args": vars(args) | {"json": str(args.json)}, "runs": runs})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
