@@ -10,10 +10,19 @@ planned with RRT ``--time`` s then the optimiser ``--time`` s, seeds ``--seeds``
   ``Terrain.load(site.ply)`` gives);
 - ``sw-ne``, ``nw-se``, ``bilinear``, ``any``: the DEM with that declared surface
   (``Terrain.from_heightmap(z, 0.5, surface=...)``; "any" is the default);
+- ``sw-ne@0.1``: the sw-ne triangulation declared and resampled to 0.1 m cells (what
+  ``Terrain.load(site.tif, resolution=0.1, surface="sw-ne")`` builds: the mesh's raster);
+- ``any@patches``: the default surface on cells aligned to the patches (as the declared surfaces
+  are; not what ``Terrain.load`` builds for "any", whose cells are centred on the posts);
 - ``any+fp``: the default surface with ``footprint=(0.6, 0.5)``;
 - ``sw-ne/box``, ``any/box``: the same terrains with each cell's ground set as one polar box (the
   representation before the parts: ``Terrain.ground_sets`` replaced by ``slope_sets``), to see
   what the parts buy.
+
+The independent reference (``--reference``, :mod:`lattice_reference`: a lattice search with its own
+safety check on the source, then verified like a plan), once safe on the sw-ne triangulation and
+once safe on all three surfaces (the "any" promise), gives the feasible durations the plans are
+compared with.
 
 Per run: the planned duration, the lower bound (:func:`ompl_slip.lower_bound.lower_bound`), the
 verification on the declared surface, and the samples at risk >= 1 on every surface the arm
@@ -38,7 +47,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import loadavg, machine, print_machine, table, write_json  # noqa: E402
 
-ARMS = ("mesh", "sw-ne", "nw-se", "bilinear", "any", "any+fp", "sw-ne/box", "any/box")
+ARMS = ("mesh", "sw-ne", "sw-ne@0.1", "nw-se", "bilinear", "any", "any@patches", "any+fp", "sw-ne/box", "any/box")
 #: The site: post spacing (m), steepest slope (deg), seed.
 SITE = dict(post=0.5, max_slope_deg=18.0, seed=2036)
 FOOTPRINT = (0.6, 0.5)
@@ -60,6 +69,12 @@ def arm_terrain(arm: str, z: np.ndarray):
     every = ("bilinear", "sw-ne", "nw-se")
     if arm == "mesh":
         return Terrain.from_mesh(heightmap_mesh(z, h, (0.0, 0.0), diagonal="sw-ne"), 0.1), ("sw-ne",)
+    if arm == "sw-ne@0.1":   # what Terrain.load(site.tif, resolution=0.1, surface="sw-ne") builds
+        return Terrain._declared_dem(z, h, (0.0, 0.0), "sw-ne", footprint=None, source="site", max_cells=10**8,
+                                     resolution=0.1), ("sw-ne",)
+    if arm == "any@patches":   # the default surface on cells aligned to the patches (not the default raster)
+        return Terrain._declared_dem(z, h, (0.0, 0.0), "any", footprint=None, source="site",
+                                     max_cells=10**8), ("bilinear", "sw-ne", "nw-se")
     name, _, box = arm.partition("/")
     if name == "any+fp":
         terrain = Terrain.from_heightmap(z, h, footprint=FOOTPRINT)
@@ -115,6 +130,35 @@ def run_arm(arm: str, z: np.ndarray, size: float, budget: float, seed: int) -> d
     return out
 
 
+def run_reference(arm: str, z: np.ndarray, size: float, spacing: float) -> dict:
+    """The lattice reference on the arm's terrain, safe on the arm's surfaces, verified."""
+    from lattice_reference import plan_lattice
+
+    from ompl_slip import Rover
+    from ompl_slip.ground import DemGround
+    from ompl_slip.problem import Problem
+
+    terrain, surfaces = arm_terrain(arm, z)
+    posts = DemGround(z, SITE["post"], (0.0, 0.0))
+    fns = [lambda x, y, s=s: posts.gradient_at(x, y, s) for s in surfaces]
+    problem = Problem(terrain, (2.0, 2.0, math.pi / 4), (size - 2.0, size - 2.0), 0.5, rover=Rover(mass=50.0))
+    c0 = time.perf_counter()
+    states, controls, durations = plan_lattice(problem, fns, spacing=spacing)
+    search = time.perf_counter() - c0
+    ver = problem.verify(states, controls, durations, dt=0.01)
+    traj = problem.trajectory(states, controls, durations, dt=0.01)
+    over = {}
+    for s in surfaces:
+        gx, gy = posts.gradient_at(traj.x, traj.y, s)
+        from lattice_reference import risk_at
+        travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
+        rs, rb = risk_at([lambda x, y, s=s: posts.gradient_at(x, y, s)], problem, traj.x, traj.y, travel, traj.omega)
+        over[s] = int(((rs >= 1.0) | (rb >= 1.0)).sum())
+    return {"duration_s": float(np.sum(durations)), "verified": bool(ver.passed),
+            "max_rho": max(ver.max_rho_s, ver.max_rho_beta), "goal_distance": ver.goal_distance,
+            "over": over, "search_s": search, "spacing": spacing}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=float, default=40.0)
@@ -122,6 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
     parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=ARMS)
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--reference", action="store_true", help="also the lattice reference paths")
+    parser.add_argument("--spacing", type=float, default=1.0, help="the reference lattice's spacing [m]")
     args = parser.parse_args(argv)
     from ompl import util as ou
 
@@ -130,6 +176,11 @@ def main(argv: list[str] | None = None) -> int:
     print_machine(info)
     z = site_heights(args.size)
     rows, runs = [], []
+    refs = {}
+    if args.reference:
+        for name, arm in (("sw-ne", "sw-ne"), ("all three", "any")):
+            refs[name] = r = run_reference(arm, z, args.size, args.spacing)
+            print({"reference": name, **r}, flush=True)
     for arm in args.arms:
         for seed in args.seeds:
             r = run_arm(arm, z, args.size, args.time, seed)
@@ -141,9 +192,13 @@ def main(argv: list[str] | None = None) -> int:
                          f"{r.get('max_rho', math.nan):.3f}", over, f"{r['load']:.1f}"])
     print()
     print(table(["arm", "seed", "bound s", "duration s", "ratio", "verified", "max rho", "samples >= 1", "load"], rows))
+    for name, r in refs.items():
+        print(f"reference safe on {name}: {r['duration_s']:.1f} s, verified {r['verified']}, max rho "
+              f"{r['max_rho']:.3f}, samples >= 1: {r['over']}, search {r['search_s']:.0f} s")
     print(f"load average at the end: {' '.join(f'{v:.2f}' for v in loadavg())}")
     if args.json:
-        write_json("bench_ground", args.json, {"machine": info, "args": vars(args) | {"json": str(args.json)}, "runs": runs})
+        write_json("bench_ground", args.json, {"machine": info, "args": vars(args) | {"json": str(args.json)},
+                                               "runs": runs, "references": refs})
     return 0
 
 

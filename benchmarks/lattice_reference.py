@@ -7,7 +7,8 @@ heading steps at the point, on the tightest arc the rover drives (one wheel stop
 track / 2, the arc inside the corner, tangent to both segments), then drives straight to the next
 lattice point in the new heading. Each straight segment is driven at the largest speed of a grid
 that is safe (rho(R_s) < 1 and rho(R_beta) < 1, Eqs. 3-4, 11-13) at every sample along it
-(every ``sample`` m) on every surface given; each arc at the largest safe speed of the turning
+(every ``sample`` m, each on the faces within 1e-6 m: a segment along a crease has both) on every
+surface given; each arc at the largest safe speed of the turning
 wheel the same way (the slip model's omega is the wheels' mean). Dijkstra over (point,
 heading) with those durations; the path's controls (straight segments shortened by the arcs'
 tangent lengths, and the arcs) are then re-simulated and verified like any plan
@@ -25,6 +26,8 @@ import numpy as np
 DIRS = np.array([(1, 0), (2, 1), (1, 1), (1, 2), (0, 1), (-1, 2), (-1, 1), (-2, 1),
                  (-1, 0), (-2, -1), (-1, -1), (-1, -2), (0, -1), (1, -2), (1, -1), (2, -1)], dtype=float)
 ANGLES = np.arctan2(DIRS[:, 1], DIRS[:, 0])
+#: Offset (m) of the four points each sample is evaluated at: the faces on both sides of an edge.
+EDGE = 1e-6
 
 
 def risk_at(surfaces, p, x, y, travel, omega):
@@ -32,8 +35,10 @@ def risk_at(surfaces, p, x, y, travel, omega):
     any has no ground or is off the slip model's domain."""
     rs_all = np.full(np.shape(x), -np.inf)
     rb_all = np.full(np.shape(x), -np.inf)
-    for grad in surfaces:
-        gx, gy = grad(x, y)
+    # a point on an edge between faces stands on both (a segment along a crease): every face
+    # within EDGE of the point counts
+    for (ex, ey), grad in ((e, g) for g in surfaces for e in ((EDGE, EDGE), (EDGE, -EDGE), (-EDGE, EDGE), (-EDGE, -EDGE))):
+        gx, gy = grad(x + ex, y + ey)
         gm = np.arctan(np.hypot(gx, gy))
         az = np.arctan2(gy, gx)
         delta = np.abs((travel - az + math.pi) % (2 * math.pi) - math.pi)
