@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--size", type=float, default=40.0)
     parser.add_argument("--time", type=float, default=15.0)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
-    parser.add_argument("--arms", nargs="+", default=list(ARMS), choices=ARMS)
+    parser.add_argument("--arms", nargs="*", default=list(ARMS), choices=ARMS)
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--reference", action="store_true", help="also the lattice reference paths")
     parser.add_argument("--spacing", type=float, default=1.0, help="the reference lattice's spacing [m]")

@@ -349,3 +349,21 @@ def test_surface_errors_name_the_argument(tmp_path):
     assert t.surface == "nw-se" and t.source == str(path) and t.shape == (19, 19)
     # pickles keep the declared surface
     assert pickle.loads(pickle.dumps(t)).ground.surface == "nw-se"
+
+
+@pytest.mark.parametrize("surface", ["bilinear", "sw-ne", "nw-se"])
+@pytest.mark.parametrize("resolution", [0.1, 0.3])
+def test_resampled_declared_surface_holds_it(tmp_path, surface, resolution):
+    """A declared DEM resampled finer (0.1 m: cells inside one patch) or across patches (0.3 m):
+    every cell is ground and its parts hold the surface; at 0.1 m a triangulation's cell holds
+    only the triangles it meets (most hold one: mean azimuth width 0) and the bilinear patch the
+    sub-box of the part it covers."""
+    path = tmp_path / "z.npy"
+    np.save(path, dem_like_heights(24, 0.5, seed=4))
+    t = Terrain.load(path, cell_size=0.5, resolution=resolution, surface=surface)
+    assert t.surface == surface and not (t.mask & ~np.isfinite(t.slope_sets[..., 1])).any()
+    x, y = random_points(t, 20000, 9)
+    assert assert_in_sets(t, x, y, *t.ground.gradient_at(x, y)) > 18500   # 0.3 m: the raster's last
+    if resolution == 0.1:                                                # 0.2 m are past the posts
+        width = t.ground_sets[..., 3] - t.ground_sets[..., 2]
+        assert np.nanmean(width) < math.radians(1.0 if surface != "bilinear" else 8.0)

@@ -66,15 +66,16 @@ class _Fold:
 
     def finish(self, ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """((n, 4) the union's polar box, (n, parts, 4) each part's): gamma_lo, gamma_hi, az_lo,
-        az_hi (rad); NaN rows where no ground. A part that received nothing repeats part 0
-        (every cell with ground has a part 0: the first face or patch goes there); the parts past
+        az_hi (rad); NaN rows where no ground. A part that received nothing repeats the cell's
+        first part that did (a triangulation's cell may meet only its second triangle); the parts past
         the last one any cell uses are left out (a cell of one face each: one part, no memory)."""
         used = np.flatnonzero(np.isfinite(self.m_hi).any(0))
         keep = int(used[-1]) + 1 if used.size else 1       # parts no cell uses are dropped (memory)
         stats = [a[:, :keep] for a in (self.m_lo, self.m_hi, self.o_lo, self.o_hi)]
         union = polar_box(self.m_lo.min(1), self.m_hi.max(1), self.o_lo.min(1), self.o_hi.max(1), self.dead, ref)
         empty = ~np.isfinite(stats[1])
-        stats = [np.where(empty, a[:, :1], a) for a in stats]
+        first = np.argmax(~empty, axis=1)[:, None]            # the cell's first part that has ground
+        stats = [np.where(empty, np.take_along_axis(a, first, axis=1), a) for a in stats]
         n, k = stats[0].shape
         parts = polar_box(*(a.reshape(-1) for a in stats), np.repeat(self.dead, k), np.repeat(ref, k))
         return union, parts.reshape(n, k, 4)

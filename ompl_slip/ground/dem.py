@@ -282,14 +282,35 @@ class DemGround(Ground):
                 if not own:   # footprint: patches without ground are left out of the mean
                     fin = np.isfinite(gxe).all(-1) & np.isfinite(gye).all(-1)
                     c, gxe, gye = c[fin], gxe[fin], gye[fin]
-                if alone and self.surface in TRIANGULATIONS:
-                    for n, k in enumerate(self._corners()):   # each triangle's gradient, one part
-                        fold.add(c, gxe[:, k >> 1], gye[:, k & 1], unique=True, part=n)
-                elif alone:   # the four quarters' boxes (corner and the centre's: gx, gy are linear)
-                    gxm, gym = gxe.mean(-1), gye.mean(-1)
+                # the part of the patch the (padded) cell covers, in its coordinates (u, v) in [0, 1]:
+                # beyond the posts the ground is the nearest hull point's, so clamping is exact
+                jc, ic = c % nx, c // nx
+                u0 = np.clip(cx0 + jc * h / hd - Q, 0.0, 1.0)
+                u1 = np.clip(cx0 + jc * h / hd + w - Q, 0.0, 1.0)
+                v0 = np.clip(cy0 + ic * h / hd - P, 0.0, 1.0)
+                v1 = np.clip(cy0 + ic * h / hd + w - P, 0.0, 1.0)
+                if self.surface in TRIANGULATIONS:
+                    # the triangles the cell meets (closed: one touching its edge counts): sw-ne's
+                    # below its diagonal (v <= u) iff v0 <= u1, above iff v1 >= u0; nw-se's below
+                    # (u + v <= 1) iff u0 + v0 <= 1, above iff u1 + v1 >= 1
+                    meets = ((v0 <= u1, v1 >= u0) if self.surface == "sw-ne" else (u0 + v0 <= 1.0, u1 + v1 >= 1.0))
+                    for n, (k, m) in enumerate(zip(self._corners(), meets)):
+                        part = n if alone else di * span_j + dj   # alone: each triangle's gradient, one part
+                        fold.add(c[m], gxe[m, k >> 1], gye[m, k & 1], unique=True, part=part)
+                elif alone:
+                    # four quarters of the gradients over the covered part: "any" the patch's box
+                    # (its definition), "bilinear" exactly the sub-box of the covered part (gx is
+                    # linear in v, gy in u), each quarter the box of its corner and the centre's
+                    if self.surface == "any":
+                        u0, u1, v0, v1 = 0.0, 1.0, 0.0, 1.0
+                    vs = (v0, 0.5 * (v0 + v1), v1)
+                    us = (u0, 0.5 * (u0 + u1), u1)
+                    gx_at = [gxe[:, 0] * (1.0 - v) + gxe[:, 1] * v for v in vs]
+                    gy_at = [gye[:, 0] * (1.0 - u) + gye[:, 1] * u for u in us]
                     for q in range(4):
-                        for gx in (gxe[:, q >> 1], gxm):
-                            for gy in (gye[:, q & 1], gym):
+                        a, b = 2 * (q >> 1), 2 * (q & 1)      # the quarter's corner: an end of each range
+                        for gx in (gx_at[a], gx_at[1]):
+                            for gy in (gy_at[b], gy_at[1]):
                                 fold.add(c, gx, gy, unique=True, part=q)
                 else:
                     for k in self._corners():   # the whole patch's points (any, bilinear: its box)
