@@ -268,3 +268,21 @@ def test_map_coordinates_with_lon_and_lat_swapped_is_one_line(capsys, tmp_path):
                                    "120.0002", "0", "--goal", "45.0006", "120.0006", "--time", "1"])
     _assert_usage_error(code, err, "--map-coordinates: --start/--goal: cannot transform (45.0005, 120.0002)")
     assert "Invalid latitude" in err
+
+
+def test_surface_is_recorded_in_the_plan_file(capsys, tmp_path):
+    """--surface (issue 36): the plan is made and verified on the declared surface, and the plan
+    file records it for whoever re-verifies it (`robustness` reads it back)."""
+    import json
+
+    c = (np.arange(20) + 0.5) * 0.5
+    x, _ = np.meshgrid(c, c)
+    dem = tmp_path / "tilt.npy"
+    np.save(dem, 0.05 * x)                         # 2.9 deg rising along +x
+    out = tmp_path / "plan.json"
+    code, text, err = _run(capsys, ["plan", "--terrain", str(dem), "--cell-size", "0.5", "--surface", "nw-se",
+                                    "--start", "1", "5", "0", "--goal", "8", "5", "--seed", "1", "-o", str(out)])
+    assert code == 0, err
+    doc = json.loads(out.read_text())
+    assert doc["terrain"]["surface"] == "nw-se" and doc["verification"]["passed"]
+    assert "nw-se triangulation" in doc["verification"]["surface"]

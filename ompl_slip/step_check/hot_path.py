@@ -159,7 +159,7 @@ def hot_path(*, cells: np.ndarray, model: Model, capacity: int, on_long_step: Ca
              on_unrecorded: Callable | None, compiled: bool) -> Any:
     """The compiled hot path (``compiled=True``) or :class:`PyHotPath`, from the same arguments.
 
-    ``cells``: (n, STRIDE) float64 array of :data:`~ompl_slip.risk_table.CELL_FIELDS` per cell (``A`` NaN where not
+    ``cells``: (n, STRIDE) float64 array of :data:`~ompl_slip.risk_table.CELL_FIELDS` per cell and part (``A`` NaN where not
     traversable), read in place by the compiled path.
     """
     if compiled:

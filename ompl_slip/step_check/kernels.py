@@ -1,8 +1,8 @@
 """The step check's arithmetic in plain Python: the definition (see the package docstring).
 
 Everything here works on Python floats and a flat buffer of per-cell values
-(:data:`ompl_slip.risk_table.CELL_FIELDS`, :data:`STRIDE` per cell; ``A`` NaN where the cell is
-not traversable). The compiled hot path (``_fast.c``) repeats these
+(:data:`ompl_slip.risk_table.CELL_FIELDS`, :data:`STRIDE` per cell and part of its ground set,
+``Model.slots`` parts per cell; ``A`` NaN where the cell is not traversable). The compiled hot path (``_fast.c``) repeats these
 functions statement by statement; ``tests/step_check`` compares the two decision by decision.
 """
 
