@@ -105,7 +105,7 @@ def test_declared_triangulation_plan_is_safe_on_it_and_recorded(tmp_path):
     path = tmp_path / "site.npy"
     np.save(path, z)
     terrain = Terrain.load(path, cell_size=0.5, surface="sw-ne")
-    result = plan(terrain, (3.0, 3.0, math.pi / 4), (27.0, 27.0), "RRT", time_limit=10.0, seed=1, optimize=2.0)
+    result = plan(terrain, (3.0, 3.0, math.pi / 4), (27.0, 27.0), "RRT", time_limit=10.0, seed=1, optimize=1.0)
     assert result.status == "Exact solution", result.message
     ver = result.verify(dt=0.01)
     assert ver.passed and "sw-ne triangulation" in ver.surface, ver
