@@ -166,7 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
     parser.add_argument("--arms", nargs="*", default=list(ARMS), choices=ARMS)
     parser.add_argument("--json", type=Path, default=None)
-    parser.add_argument("--reference", action="store_true", help="also the lattice reference paths")
+    parser.add_argument("--reference", nargs="*", default=None, choices=("sw-ne", "all"),
+                        help="also the lattice reference paths: safe on sw-ne, on all three surfaces (default both)")
     parser.add_argument("--spacing", type=float, default=1.0, help="the reference lattice's spacing [m]")
     args = parser.parse_args(argv)
     from ompl import util as ou
@@ -177,8 +178,10 @@ def main(argv: list[str] | None = None) -> int:
     z = site_heights(args.size)
     rows, runs = [], []
     refs = {}
-    if args.reference:
-        for name, arm in (("sw-ne", "sw-ne"), ("all three", "any")):
+    if args.reference is not None:
+        args.reference = [("sw-ne", "sw-ne") if r == "sw-ne" else ("all three", "any")
+                          for r in (args.reference or ["sw-ne", "all"])]
+        for name, arm in args.reference:
             refs[name] = r = run_reference(arm, z, args.size, args.spacing)
             print({"reference": name, **r}, flush=True)
     for arm in args.arms:

@@ -46,7 +46,7 @@ def risk_at(surfaces, p, x, y, travel, omega):
         gamma = np.where(up, gm, -gm)
         psi = np.where(up, delta, math.pi - delta)
         ok = np.isfinite(gamma) & np.asarray(p.slip_model.in_domain(np.nan_to_num(gamma)))
-        rs, rb = p.risk.risks(*p.slip_model.slip(np.where(ok, gamma, 0.0), psi, omega, p.rover.mass))
+        rs, rb = p.risk.risks(*p.slip_model.slip(np.where(ok, gamma, 0.0), np.where(ok, psi, 0.0), omega, p.rover.mass))
         rs_all = np.maximum(rs_all, np.where(ok, rs, np.inf))
         rb_all = np.maximum(rb_all, np.where(ok, rb, np.inf))
     return rs_all, rb_all
