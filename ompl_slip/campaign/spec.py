@@ -70,7 +70,7 @@ UNCERTAINTY_KEYS = {"slope_deg": "slope", "heading_deg": "heading", "mass_kg": "
 #: The grid's defaults (:class:`Campaign`): the paper's rover (50 kg), Table 3's level, its RRT.
 GRID_DEFAULTS = {"masses": (50.0,), "alphas": (0.7,), "planners": ("RRT",), "propagators": ("ideal",)}
 GRID_FIELDS = {"masses": "mass", "alphas": "alpha", "planners": "planner", "propagators": "propagator"}
-SITE_KEYS = ("name", "scenario", "file", "start", "goal", "goal_tolerance", "resolution", "cell_size")
+SITE_KEYS = ("name", "scenario", "file", "start", "goal", "goal_tolerance", "resolution", "cell_size", "surface")
 
 
 @dataclass(frozen=True)
@@ -99,6 +99,8 @@ class Site:
         Raster cell size; default the scenario's, else :meth:`Terrain.load`'s.
     cell_size : float, m, optional
         Cell size of a ``.npy`` DEM file (which does not record it).
+    surface : {"any", "bilinear", "sw-ne", "nw-se"}, optional
+        What a DEM file's posts stand for between them (:meth:`Terrain.load`; default "any").
     """
 
     name: str
@@ -109,6 +111,7 @@ class Site:
     goal_tolerance: float | None = None
     resolution: float | None = None
     cell_size: float | None = None
+    surface: str | None = None
     problem: Any = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -133,6 +136,12 @@ class Site:
         for key in ("resolution", "cell_size"):
             if getattr(self, key) is not None:
                 check_positive(f"site {self.name!r} {key}", getattr(self, key), "m")
+        if self.surface is not None:
+            from ompl_slip.ground.dem import SURFACES
+
+            if self.surface not in SURFACES:
+                raise ParameterError(f"site {self.name!r} surface: expected one of {', '.join(SURFACES)}, "
+                                     f"got {self.surface!r}")
 
     def terrain_key(self) -> tuple:
         """What the site's terrain is made of: the file's content (SHA-256) and the raster's
@@ -143,7 +152,7 @@ class Site:
         if self.problem is not None:
             return ("terrain", id(self.problem.terrain))
         path = load_scenario(self.scenario).terrain_file if self.scenario is not None else self.file
-        return (_content_hash(path), self.resolution, self.cell_size)
+        return (_content_hash(path), self.resolution, self.cell_size, self.surface)
 
     def terrain_file(self) -> str | None:
         """The file the site's terrain is read from (a problem site: its terrain's source, when
@@ -164,7 +173,7 @@ class Site:
         if self.problem is not None:
             return self.problem
         sc = load_scenario(self.scenario) if self.scenario is not None else None
-        kw = {k: getattr(self, k) for k in ("resolution", "cell_size") if getattr(self, k) is not None}
+        kw = {k: getattr(self, k) for k in ("resolution", "cell_size", "surface") if getattr(self, k) is not None}
         key = self.terrain_key() if terrains is not None else None
         terrain = terrains.get(key) if terrains is not None else None
         if terrain is None:

@@ -215,3 +215,20 @@ def test_input_errors_in_a_campaign_file():
 def test_every_object_of_a_campaign_file_names_its_keys(doc, match):
     with pytest.raises(ParameterError, match=match):
         campaign_from_dict(doc, where="c.json")
+
+
+def test_a_site_declares_its_dem_surface(tmp_path):
+    """A DEM site's ``surface`` (issue 36) reaches Terrain.load; a bad one names the site."""
+    import numpy as np
+
+    from ompl_slip.campaign.spec import Site
+    from ompl_slip.errors import ParameterError
+
+    path = tmp_path / "z.npy"
+    np.save(path, np.zeros((12, 12)))
+    site = Site(name="flat", file=str(path), start=(1.0, 1.0, 0.0), goal=(4.0, 4.0), cell_size=0.5, surface="sw-ne")
+    assert site.load().terrain.surface == "sw-ne"
+    assert site.terrain_key() != Site(name="flat", file=str(path), start=(1.0, 1.0, 0.0), goal=(4.0, 4.0),
+                                      cell_size=0.5).terrain_key()
+    with pytest.raises(ParameterError, match="site 'flat' surface: expected one of any, bilinear, sw-ne, nw-se"):
+        Site(name="flat", file=str(path), start=(1.0, 1.0, 0.0), goal=(4.0, 4.0), surface="diag")
