@@ -16,6 +16,7 @@ JSON (``to_json``)::
                  "history": [[t_s, duration_s], ...], "final_ratio": 1.08,
                  "stop_reason": "budget used", ...},   # what the budget bought (AnytimeRecord)
      "terrain": {"source": "terrains/slope15.ply", "cell_size_m": 0.1, "bounds_m": [x0, y0, x1, y1], "sha256": "...",
+                 "surface": null or "any" | "bilinear" | "sw-ne" | "nw-se",   # a DEM's declared surface
                  "crs": null or {"name": "EPSG:32633", "wkt": "...", ["map_crs": {"name", "wkt"}]}},
      "start": [x, y, yaw_rad], "goal": [x, y], "goal_tolerance_m": 0.5,
      "propagator": "ideal", "step_size_s": 0.25,

@@ -327,3 +327,21 @@ def test_a_box_on_the_ground_is_driven_round(capsys, scene, tmp_path):
     gap = np.maximum(np.abs(x - 10.0), np.abs(y - 10.0)) - 1.0
     assert gap.min() > 0.015
     assert doc["verification"]["ground_breaks"] == 0 and doc["verification"]["first_break"] is None
+
+
+def test_surface_is_recorded_in_the_plan_file(capsys, tmp_path):
+    """--surface (issue 36): the plan is made and verified on the declared surface, and the plan
+    file records it for whoever re-verifies it (`robustness` reads it back)."""
+    import json
+
+    c = (np.arange(20) + 0.5) * 0.5
+    x, _ = np.meshgrid(c, c)
+    dem = tmp_path / "tilt.npy"
+    np.save(dem, 0.05 * x)                         # 2.9 deg rising along +x
+    out = tmp_path / "plan.json"
+    code, text, err = _run(capsys, ["plan", "--terrain", str(dem), "--cell-size", "0.5", "--surface", "nw-se",
+                                    "--start", "1", "5", "0", "--goal", "8", "5", "--seed", "1", "-o", str(out)])
+    assert code == 0, err
+    doc = json.loads(out.read_text())
+    assert doc["terrain"]["surface"] == "nw-se" and doc["verification"]["passed"]
+    assert "nw-se triangulation" in doc["verification"]["surface"]

@@ -215,6 +215,9 @@ def run(args: argparse.Namespace) -> int:
         args.alpha = _get(doc, "risk.alpha")
     if args.mass is None:
         args.mass = _get(doc, "rover.mass")
+    declared = (doc.get("terrain") or {}).get("surface")   # the plan's DEM surface (null: a mesh)
+    if getattr(args, "surface", None) is None and declared not in (None, "any"):
+        args.surface = declared
     if args.propagator == "ideal" and doc.get("propagator") == "slip":
         args.propagator = "slip"
     slip_model = None
