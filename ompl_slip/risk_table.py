@@ -32,7 +32,7 @@ ranges and the azimuth interval), and bounds them over a whole step.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -83,6 +83,9 @@ class RiskTable:
     inv_beta: float
     bias_s: float
     bias_beta: float
+    #: Under declared input errors: the moment bound's fields of the step check's Model
+    #: (:func:`ompl_slip.uncertainty.moment_tables`, its per-cell ``moments`` included); None without.
+    moment_model: dict | None = None
 
     def index(self, x: float, y: float) -> int:
         """Flat index of the cell containing (x, y), or -1 off the raster."""
@@ -152,17 +155,18 @@ def amplitude_range(p0, p1, factors=(1.0, 1.0)):
 def terrain_risk_table(terrain, rover, slip_model, risk, uncertainty=None) -> RiskTable:
     """The :class:`RiskTable` of a terrain's raster and ground sets for a rover, slip model and
     risk model, under declared input errors (:func:`ompl_slip.uncertainty.table_inputs`: the
-    widened sets, the amplitudes' factors, the fold allowance) when given: what the checker reads."""
+    ground sets within the domain rule and the moment bound's data) when given: what the checker reads."""
     from ompl_slip.uncertainty import table_inputs
 
     t, m, r = terrain, slip_model, risk
-    sets, factors, bias_beta = table_inputs(t, m, r, rover.mass, uncertainty)
-    return build_risk_table(
+    sets, moments = table_inputs(t, m, r, rover.mass, uncertainty)
+    table = build_risk_table(
         t.slope_magnitude, t.uphill_azimuth, t.mask, t.origin, t.cell_size,
         a=m.a, b=m.b, k_m=rover.mass / m.reference_mass, max_slope=m.max_slope,
         s_th_up=r.s_th_up, s_th_low=r.s_th_low, beta_th=r.beta_th,
-        bias_s=r.slip_ratio_bias, bias_beta=bias_beta, slope_sets=sets, amplitude_factors=factors,
+        bias_s=r.slip_ratio_bias, bias_beta=r.slip_angle_bias, slope_sets=sets,
     )
+    return table if moments is None else replace(table, moment_model=moments)
 
 
 def build_risk_table(slope_magnitude: np.ndarray, uphill_azimuth: np.ndarray, ground: np.ndarray,

@@ -86,13 +86,12 @@ from ompl_slip import raster
 from ompl_slip.errors import ParameterError
 from ompl_slip.outputs import atomic_write
 from ompl_slip.risk import RiskModel, slip_angle_risk_factor, slip_ratio_risk_factor
-from ompl_slip.risk_table import amplitude_range, slip_amplitudes
+from ompl_slip.risk_table import slip_amplitudes
 from ompl_slip.rover import Rover
 from ompl_slip.slip_model import SlipModel
 from ompl_slip.terrain import Terrain
 from ompl_slip.tolerances import TOL
-from ompl_slip.uncertainty import (InputUncertainty, amplitude_factors, box_width, effective_models,
-                                   uncertain_inputs)
+from ompl_slip.uncertainty import InputUncertainty, box_width, point_bound, uncertain_inputs
 from ompl_slip.validation import check_finite, check_int_at_least
 
 __all__ = [
@@ -465,35 +464,24 @@ def point_risks(slip_model: SlipModel, risk: RiskModel, unc: InputUncertainty | 
     """(ρ_u(R_s), ρ_u(R_β)) at points on planes of slope magnitude ``slope`` (rad), travelling
     ``delta`` (rad) from the uphill azimuth at wheel speed ``omega`` (rad/s), arrays broadcast;
     ``slope_sigma`` (rad) overrides the declared scalar slope sigma (a raster's value per point).
-    inf where the box's slopes leave the slip model's domain (as the checker's cell is then not
-    traversable).
 
-    The same box as the checker's: amplitudes over the widened slope range and the factors, the
-    heading known within k σ_δ (every heading where the slope range reaches level), evaluated
-    exactly over it (:func:`ompl_slip.riskmap.set_risks`). With ``unc`` None it is Eqs. 3-4 and
-    11-13 at the point."""
+    With ``unc`` None it is Eqs. 3-4 and 11-13 at the point. Under declared errors it is the
+    checker's value on one plane: the larger of that and the moment bound of the CVaR under the
+    errors (:func:`ompl_slip.uncertainty.point_bound`, docs/uncertainty.md); inf where the slope
+    widened by k(α) σ_γ leaves the slip model's domain (as the checker's cell is then not
+    traversable)."""
     slope = np.asarray(slope, dtype=float)
     delta = np.asarray(delta, dtype=float)
     omega = np.abs(np.asarray(omega, dtype=float))
     k_m = mass / slip_model.reference_mass
+    A, B = slip_amplitudes(slope, slip_model.a, slip_model.b, k_m)
+    rs, rb = set_risks(A, A, B, B, delta, np.zeros_like(delta), omega, risk_limits(slip_model, risk))
     if unc is None:
-        A, B = slip_amplitudes(slope, slip_model.a, slip_model.b, k_m)
-        return set_risks(A, A, B, B, delta, np.zeros_like(delta), omega, risk_limits(slip_model, risk))
-    k = box_width(risk.alpha)
-    sg = k * (math.radians(unc.slope) if slope_sigma is None else np.asarray(slope_sigma, dtype=float))
-    lo = slope - sg
-    hi = slope + sg
-    flip = lo < 0.0
-    lo = np.maximum(lo, 0.0)
-    half = np.where(flip, math.pi, np.minimum(k * math.radians(unc.heading), math.pi))
-    (fa0, fa1), (fb0, fb1) = amplitude_factors(unc, k, slip_model)
-    A0, B0 = slip_amplitudes(lo, slip_model.a, slip_model.b, k_m)
-    A1, B1 = slip_amplitudes(hi, slip_model.a, slip_model.b, k_m)
-    amps = [*amplitude_range(A0, A1, (fa0, fa1)), *amplitude_range(B0, B1, (fb0, fb1))]
-    _, eff = effective_models(unc, slip_model, risk, mass)
-    rs, rb = set_risks(*amps, delta, half, omega, risk_limits(slip_model, eff))
-    beyond = hi > slip_model.max_slope     # the box leaves the model's domain: not traversable
-    return np.where(beyond, np.inf, rs), np.where(beyond, np.inf, rb)
+        return rs, rb
+    us, ub = point_bound(slip_model, risk, unc, slope, delta, omega, mass, slope_sigma)
+    sg = box_width(risk.alpha) * (math.radians(unc.slope) if slope_sigma is None else np.asarray(slope_sigma, dtype=float))
+    beyond = slope + sg > slip_model.max_slope     # the domain rule: not traversable
+    return np.where(beyond, np.inf, np.maximum(rs, us)), np.where(beyond, np.inf, np.maximum(rb, ub))
 
 
 def _window_psi(lo: NDArray[np.float64], hi: NDArray[np.float64]):

@@ -333,22 +333,216 @@ def widened_terrain(terrain, unc: InputUncertainty, alpha: float):
 
 
 def table_inputs(terrain, slip_model: SlipModel, risk: RiskModel, mass: float, uncertainty: Any):
-    """(slope_sets, amplitude_factors, bias_beta) of :func:`ompl_slip.risk_table.build_risk_table` for the
-    step check: the widened sets, the amplitudes' whole range and Δ_β in the bias (the terrain's own
-    sets, None and Eq. 13's bias without declared errors)."""
+    """(slope_sets, moment_model) of :func:`ompl_slip.risk_table.terrain_risk_table` for the step
+    check: the terrain's own sets and None without declared errors, :func:`moment_tables` with."""
     unc = as_uncertainty(uncertainty)
     if unc is None:
-        return terrain.slope_sets, None, risk.slip_angle_bias
-    return (widened_terrain(terrain, unc, risk.alpha).slope_sets, amplitude_factors(unc, box_width(risk.alpha), slip_model),
-            effective_models(unc, slip_model, risk, mass)[1].slip_angle_bias)
+        return terrain.slope_sets, None
+    unc.check_raster(terrain.shape, terrain.mask)
+    return moment_tables(terrain, slip_model, risk, mass, unc)
 
 
 def uncertain_inputs(terrain, rover, slip_model: SlipModel, risk: RiskModel, uncertainty: Any):
-    """(terrain, slip_model, risk) as the risk map and the lower bound evaluate them: the widened
-    view and the effective models under declared errors, the inputs themselves without."""
+    """(terrain, slip_model, risk) as the risk map and the lower bound evaluate them under declared
+    errors: the inputs themselves (the raster checked). The checker's risk under errors is the larger
+    of the exact-input risk and the moment bound, so the exact-input safe set contains the checker's
+    and its speed limits bound the checker's from above: a relaxation, as the lower bound and the
+    optimiser's speed cap need."""
     unc = as_uncertainty(uncertainty)
-    if unc is None:
-        return terrain, slip_model, risk
-    unc.check_raster(terrain.shape, terrain.mask)
-    model, eff = effective_models(unc, slip_model, risk, rover.mass)
-    return widened_terrain(terrain, unc, risk.alpha), model, eff
+    if unc is not None:
+        unc.check_raster(terrain.shape, terrain.mask)
+    return terrain, slip_model, risk
+
+
+# --------------------------------------------------------------------------------------------
+# The moment bound (docs/uncertainty.md, "The risk under the errors")
+# --------------------------------------------------------------------------------------------
+
+#: Columns of the moment data per cell (the ``moments`` of the step check's Model), over the
+#: cell's ground set: the range of E[A' M_a'] (signed) and an upper bound of Var(A' M_a'); the range
+#: of E|B' M_b'| and an upper bound of Var|B' M_b'| (A', B' the amplitudes' slope factors
+#: p1 tan(p2 g') at the drawn slope, M' the mass factors exp(-p4 m' / m0) at the drawn mass, times
+#: the soil factor's).
+MOMENT_FIELDS = ("EA_lo", "EA_hi", "VA_hi", "EB_lo", "EB_hi", "VB_hi")
+#: Standard-normal intervals of the rigorous sums (:func:`monotone_moments`): edges on [-Z_EDGE, Z_EDGE].
+Z_EDGE = 8.5
+Z_INTERVALS = 1700
+#: Slopes are rounded outwards to this grid (rad) before the sums: fewer distinct values, a
+#: larger set (still a bound).
+SLOPE_GRID = math.radians(0.01)
+_PHI0 = 1.0 / math.sqrt(2.0 * math.pi)
+
+
+def _edges() -> tuple[np.ndarray, np.ndarray, float]:
+    z = np.linspace(-Z_EDGE, Z_EDGE, Z_INTERVALS + 1)
+    cdf = np.array([_N.cdf(v) for v in z])
+    return z, np.diff(cdf), float(_N.cdf(-Z_EDGE))
+
+
+_Z, _P, _TAIL = _edges()
+
+
+def monotone_moments(f_lo, f_hi, lo_value: float, hi_value: float):
+    """Rigorous bounds of the moments of f(x, Z) over x in a set, Z standard normal, for f monotone in
+    z and in x (``f_lo(z)``, ``f_hi(z)``: f at the set's two ends, broadcast over a leading axis of
+    points; ``lo_value``, ``hi_value``: f's bounds). [-Z_EDGE, Z_EDGE] is cut into Z_INTERVALS
+    intervals; on each a monotone f takes its extremes at the ends, and (f - c)^2 and |f|
+    (quasi-convex: monotone on both sides of a level) take their largest at an end, over the
+    interval and over the set; |f| its least at an end or 0 where f changes sign; the tails carry
+    their probability at f's bounds. Returns (mean_lo, mean_hi, abs_lo, abs_hi, var_hi, absvar_hi):
+    E f and E|f| over the set within [mean_lo, mean_hi] and [abs_lo, abs_hi], Var f and Var |f| at
+    most var_hi and absvar_hi at every x of the set (E (f - c)^2 >= Var f for any c)."""
+    v0, v1 = f_lo(_Z), f_hi(_Z)                       # (..., n + 1)
+    lo_e, hi_e = np.minimum(v0, v1), np.maximum(v0, v1)
+    a_lo = np.minimum(lo_e[..., :-1], lo_e[..., 1:])
+    a_hi = np.maximum(hi_e[..., :-1], hi_e[..., 1:])
+    lo_v, hi_v = min(lo_value, hi_value), max(lo_value, hi_value)
+    big = max(abs(lo_v), abs(hi_v))
+    t = _TAIL
+    mean_lo = a_lo @ _P + 2.0 * t * lo_v
+    mean_hi = a_hi @ _P + 2.0 * t * hi_v
+    cross = (a_lo < 0.0) & (a_hi > 0.0)
+    abs_hi_i = np.maximum(np.abs(a_lo), np.abs(a_hi))
+    abs_lo_i = np.where(cross, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
+    abs_lo = abs_lo_i @ _P
+    abs_hi = abs_hi_i @ _P + 2.0 * t * big
+    out = []
+    for lo_i, hi_i, m_lo, m_hi, top in ((a_lo, a_hi, mean_lo, mean_hi, big), (abs_lo_i, abs_hi_i, abs_lo, abs_hi, big)):
+        c = 0.5 * (m_lo + m_hi)[..., None]
+        dev = np.maximum(np.abs(lo_i - c), np.abs(hi_i - c))
+        out.append((dev * dev) @ _P + 2.0 * t * (top + np.abs(c[..., 0])) ** 2)
+    return mean_lo, mean_hi, abs_lo, abs_hi, out[0], out[1]
+
+
+def mass_moments(unc: InputUncertainty, slip_model: SlipModel, mass: float) -> tuple[tuple[float, float, float], ...]:
+    """((lo, hi) of E M', upper bound of Var M') for the slip ratio's and the slip angle's mass
+    factors M' = exp(-p4 m' / m0) at the drawn mass m' = m + sigma_m Z (clipped to [1e-9 m0,
+    max_mass_ratio m0] as the Monte Carlo does), times the soil factor S = 1 + sigma Z (mean 1,
+    variance sigma^2; E|S| in [1, sqrt(1 + sigma^2)], Var |S| <= sigma^2): a product of
+    independents, Var(M S) = (E M^2)(E S^2) - (E M)^2 (E S)^2."""
+    m0 = slip_model.reference_mass
+    lo_m, hi_m = 1e-9 * m0, slip_model.max_mass_ratio * m0
+    out = []
+    for p4, scale, signed in ((slip_model.a[3], unc.slip_scale, True), (slip_model.b[3], unc.angle_scale, False)):
+        def f(z, p4=p4):
+            return np.exp(-p4 * np.clip(mass + unc.mass * z, lo_m, hi_m) / m0)
+        ends = (math.exp(-p4 * lo_m / m0), math.exp(-p4 * hi_m / m0))
+        mean_lo, mean_hi, _, _, var_hi, _ = monotone_moments(f, f, min(ends), max(ends))
+        mean_lo, mean_hi, var_hi = float(mean_lo), float(mean_hi), float(var_hi)
+        s_hi = 1.0 if signed else math.sqrt(1.0 + scale * scale)
+        out.append((mean_lo, mean_hi * s_hi, (mean_hi ** 2 + var_hi) * (1.0 + scale * scale) - mean_lo ** 2))
+    return tuple(out)
+
+
+def slope_moments(gamma_lo: np.ndarray, gamma_hi: np.ndarray, sigma: np.ndarray, p1: float, p2: float,
+                  max_slope: float):
+    """:func:`monotone_moments` of p1 tan(p2 g') at the drawn signed slope g' = clip(gamma + sigma Z,
+    -max_slope, max_slope) over gamma in [gamma_lo, gamma_hi] (rad; arrays of one shape; rounded
+    outwards to :data:`SLOPE_GRID`, computed once per distinct set and sigma)."""
+    shape = np.shape(gamma_lo)
+    lo = np.floor(np.ravel(gamma_lo) / SLOPE_GRID) * SLOPE_GRID
+    hi = np.ceil(np.ravel(gamma_hi) / SLOPE_GRID) * SLOPE_GRID
+    s = np.broadcast_to(np.asarray(sigma, dtype=float), shape).ravel()
+    keys, inverse = np.unique(np.stack([lo, hi, s], axis=1), axis=0, return_inverse=True)
+    inverse = np.asarray(inverse).ravel()
+    ends = (p1 * math.tan(-p2 * max_slope), p1 * math.tan(p2 * max_slope))
+    out = np.empty((6, keys.shape[0]))
+    chunk = 512
+    for start in range(0, keys.shape[0], chunk):
+        g0, g1, sp = (keys[start:start + chunk, i:i + 1] for i in range(3))
+        res = monotone_moments(lambda z: p1 * np.tan(p2 * np.clip(g0 + sp * z, -max_slope, max_slope)),
+                               lambda z: p1 * np.tan(p2 * np.clip(g1 + sp * z, -max_slope, max_slope)),
+                               min(ends), max(ends))
+        for i, r in enumerate(res):
+            out[i, start:start + chunk] = np.ravel(r)
+    return tuple(o[inverse].reshape(shape) for o in out)
+
+
+def moment_model(unc: InputUncertainty, slip_model: SlipModel, risk: RiskModel) -> dict[str, float]:
+    """The scalar constants of the moment bound for :class:`ompl_slip.step_check.kernels.Model`
+    (``mo_*``): the heading error's cos moments, the wheel speed error's, the model errors and the
+    risk level's coefficients (docs/uncertainty.md)."""
+    sd = math.radians(unc.heading)
+    sw = unc.speed
+    alpha = risk.alpha
+    ey = 0.0 if sw == 0.0 else 2.0 * sw * _N.pdf(1.0 / sw) - 2.0 * _N.cdf(-1.0 / sw)
+    tau = min(0.5, 6.0 * sw)
+    return {"mo_e1": math.exp(-0.5 * sd * sd), "mo_e2": math.exp(-2.0 * sd * sd), "mo_sey": max(ey, 0.0),
+            "mo_slo": 1.0 - tau, "mo_sptail": 0.0 if sw == 0.0 else _N.cdf(-tau / sw),
+            "mo_svar": sw * sw, "mo_sig_s": risk.sigma_s, "mo_sig_b": risk.sigma_beta,
+            "mo_kappa": math.sqrt(alpha / (1.0 - alpha)), "mo_c": risk.cvar_coefficient,
+            "mo_quad": _PHI0 / (2.0 * (1.0 - alpha))}
+
+
+def cell_moments(gamma_lo: np.ndarray, gamma_hi: np.ndarray, slope_sigma: np.ndarray, unc: InputUncertainty,
+                 slip_model: SlipModel, mass: float) -> np.ndarray:
+    """(n, 6) :data:`MOMENT_FIELDS` of cells whose slope magnitudes span [gamma_lo, gamma_hi] (rad;
+    NaN: not traversable, zeros) with a slope sigma (rad) each. The products of independents:
+    E[XY] = E X E Y, Var(XY) = (E X^2)(E Y^2) - (E X)^2 (E Y)^2 <= (M_X + V_X)(M_Y + V_Y) - M_X M_Y with
+    M the largest squared mean and V the largest variance (the expansion's terms are all positive)."""
+    lo = np.ravel(gamma_lo)
+    hi = np.ravel(gamma_hi)
+    sg = np.broadcast_to(np.ravel(slope_sigma), lo.shape)
+    ok = np.isfinite(lo) & np.isfinite(hi)
+    lo, hi, sg = np.where(ok, lo, 0.0), np.where(ok, hi, 0.0), np.where(ok, sg, 0.0)
+    (ma_lo, ma_hi, va), (mb_lo, mb_hi, vb) = mass_moments(unc, slip_model, mass)
+    out = np.zeros((lo.size, 6))
+    gmax = slip_model.max_slope
+    a, b = slip_model.a, slip_model.b
+    from ompl_slip.risk_table import amplitude_range
+    e_lo, e_hi, _, _, v_a, _ = slope_moments(lo, hi, sg, a[0], a[1], gmax)
+    out[:, 0], out[:, 1] = amplitude_range(e_lo, e_hi, (ma_lo, ma_hi))
+    m2 = np.maximum(e_lo * e_lo, e_hi * e_hi)
+    out[:, 2] = (m2 + v_a) * (ma_hi ** 2 + va) - m2 * ma_hi ** 2
+    _, _, b_lo, b_hi, _, v_b = slope_moments(lo, hi, sg, b[0], b[1], gmax)
+    out[:, 3] = b_lo * mb_lo
+    out[:, 4] = b_hi * mb_hi
+    out[:, 5] = (b_hi * b_hi + v_b) * (mb_hi ** 2 + vb) - (b_hi * mb_hi) ** 2
+    out[~ok] = 0.0
+    return out
+
+
+def moment_tables(terrain, slip_model: SlipModel, risk: RiskModel, mass: float, unc: InputUncertainty):
+    """(slope_sets, moment_model) of :func:`ompl_slip.risk_table.terrain_risk_table` under declared
+    errors: the terrain's own ground sets, NaN where the slopes widened by k(alpha) sigma_gamma leave
+    the slip model's domain (the domain rule), and the :class:`~ompl_slip.step_check.kernels.Model`
+    fields of the moment bound, its ``moments`` array included (flat, read-only)."""
+    sets = np.array(terrain.slope_sets, dtype=float)
+    sig = unc.slope_raster(sets.shape[:2])
+    beyond = sets[..., 1] + box_width(risk.alpha) * sig > slip_model.max_slope
+    sets[beyond] = np.nan
+    sets.flags.writeable = False
+    mo = cell_moments(sets[..., 0], sets[..., 1], sig, unc, slip_model, mass).reshape(-1)
+    mo.flags.writeable = False
+    model = moment_model(unc, slip_model, risk)
+    model["moments"] = memoryview(mo).cast("B").cast("d")
+    return sets, model
+
+
+def point_bound(slip_model: SlipModel, risk: RiskModel, unc: InputUncertainty, slope, delta, omega, mass: float,
+                slope_sigma=None) -> tuple[np.ndarray, np.ndarray]:
+    """The moment bound of (CVaR R_s, CVaR R_beta) under the errors at points (slope magnitude, rad;
+    travel ``delta`` from the uphill azimuth, rad; wheel speed, rad/s; arrays broadcast), by the
+    step check's own arithmetic (:func:`ompl_slip.step_check.kernels.moment_risks`) on one plane
+    and one heading. ``slope_sigma`` (rad) overrides the declared scalar slope sigma. Not the
+    checker's value by itself: that is the larger of this and the exact-input risk
+    (:func:`ompl_slip.riskmap.point_risks`)."""
+    from types import SimpleNamespace
+
+    from ompl_slip.step_check.kernels import moment_risks
+
+    slope, delta, omega = np.broadcast_arrays(np.asarray(slope, dtype=float), np.asarray(delta, dtype=float),
+                                              np.abs(np.asarray(omega, dtype=float)))
+    sig = np.full(slope.shape, math.radians(unc.slope)) if slope_sigma is None else \
+        np.broadcast_to(np.asarray(slope_sigma, dtype=float), slope.shape)
+    mo = cell_moments(slope, slope, sig, unc, slip_model, mass).reshape(-1).tolist()
+    a, b = slip_model.a, slip_model.b
+    m = SimpleNamespace(a5=a[4], b5=b[4], inv_s_up=1.0 / risk.s_th_up, inv_s_low=1.0 / risk.s_th_low,
+                        inv_beta=1.0 / risk.beta_th, **moment_model(unc, slip_model, risk))
+    rs = np.empty(slope.size)
+    rb = np.empty(slope.size)
+    for k, (d, om) in enumerate(zip(delta.ravel().tolist(), omega.ravel().tolist())):
+        c, s = math.cos(d), abs(math.sin(d))
+        w = s if c >= 0.0 else -s
+        rs[k], rb[k] = moment_risks(m, mo, k, c, c, w, w, math.tanh(a[2] * om), math.tanh(b[2] * om))
+    return rs.reshape(slope.shape), rb.reshape(slope.shape)

@@ -119,18 +119,16 @@ def test_box_risk_is_never_below_a_monte_carlo_cvar(alpha, unc):
         assert worst <= allowed, (sigma, worst)
 
 
-def test_fold_on_the_fall_line_needs_its_allowance():
+def test_fold_on_the_fall_line_is_covered_without_an_allowance():
     """Downhill on the fall line with a heading error, beta = b5 + |B| tanh |sin e| dips through 0
-    (b5 < 0): the plain box misses the CVaR by more than 0.01; with Delta_beta it holds."""
+    (b5 < 0): the old box missed the CVaR there without its fold allowance; the moment bound reads
+    |beta| <= |B'| |sin delta'| tanh + |b5| and covers it as it is."""
     unc = InputUncertainty(heading=5.0)
     risk = RiskModel(alpha=0.1, sigma_s=0.0, sigma_beta=0.0)
     z = np.random.default_rng(1).standard_normal((5, 200_000))
     g, delta, omega, mass = math.radians(18.0), math.pi, 2.0, 80.0
     _, mb = point_cvar(MODEL, risk, unc, g, delta, omega, mass, z)
     _, pb = point_risks(MODEL, risk, unc, g, delta, omega, mass)
-    extra = fold_bias(unc, box_width(0.1), MODEL, mass, risk.beta_th)
-    assert extra > 0.0
-    assert mb > float(pb) - extra + 0.01        # the box alone falls short
     assert mb <= float(pb)
 
 
@@ -151,14 +149,13 @@ def test_box_leaving_the_domain_is_not_traversable():
 # ---------------------------------------------------------------- risk map and lower bound
 
 
-def test_risk_map_under_errors_is_no_faster_anywhere(rough):
+def test_risk_map_under_errors_is_the_exact_inputs_relaxation(rough):
+    """The checker's risk under errors is the larger of the exact one and the moment bound: the
+    exact-input map bounds its speeds from above (what the speed cap and the lower bound need)."""
     rover = Rover()
     exact = risk_map(rough, rover)
     aware = risk_map(rough, rover, uncertainty=InputUncertainty(slope=1.0, heading=3.0, mass=5.0))
-    a, e = aware.top_safe_speed, exact.top_safe_speed
-    both = np.isfinite(a) & np.isfinite(e)
-    assert (a[both] <= e[both] + 1e-12).all()
-    assert (a[both] < e[both] - 1e-3).mean() > 0.2      # and it does cost speed (measured: 28 % of the cells)
+    np.testing.assert_array_equal(aware.top_safe_speed, exact.top_safe_speed)
 
 
 def test_exact_inputs_give_the_same_risk_map(rough):
@@ -167,11 +164,11 @@ def test_exact_inputs_give_the_same_risk_map(rough):
     np.testing.assert_array_equal(exact.top_safe_speed, none.top_safe_speed)
 
 
-def test_lower_bound_under_errors_is_at_least_the_exact_one(slope15):
+def test_lower_bound_under_errors_is_the_exact_one(slope15):
     args = (slope15, (10.0, 3.0), (10.0, 17.0), 0.5)
     exact = lower_bound(*args)
     aware = lower_bound(*args, uncertainty=InputUncertainty(slope=2.0, mass=10.0))
-    assert aware.seconds > exact.seconds
+    assert aware.seconds == exact.seconds           # the relaxation (uncertain_inputs)
     assert lower_bound(*args, uncertainty=InputUncertainty()) is exact
     # slip-aware motion: the exact-input bound (still a bound; docstring)
     assert (lower_bound(*args, motion="slip", uncertainty=InputUncertainty(slope=2.0)).seconds
@@ -194,3 +191,53 @@ def test_verification_reads_the_box_on_the_source(slope15):
     assert (tr.rho_s > exact.rho_s + 0.1).all()
     A, _ = slip_amplitudes(math.radians(15.0), MODEL.a, MODEL.b, 50.0 / 60.0)
     assert exact.rho_s[0] == pytest.approx((A * math.tanh(MODEL.a[2] * 0.6) + MODEL.a[4]) / 0.1 + p.risk.slip_ratio_bias)
+
+
+# ---------------------------------------------------------------- the moment bound over the domain
+
+
+def _mc_cvar(risk, unc, slope, delta, omega, mass, z):
+    """Per point: the Monte-Carlo CVaR of the realised (R_s, R_beta) (robustness.realised_factors
+    at inputs drawn as point_cvar draws them, vectorised over points) and its standard error."""
+    from ompl_slip.robustness import realised_factors
+
+    g = np.clip(slope[:, None] + math.radians(unc.slope) * z[0], -MODEL.max_slope, MODEL.max_slope)
+    d = delta[:, None] + math.radians(unc.heading) * z[1]
+    om = omega[:, None] * (1.0 + unc.speed * z[2])
+    m = np.clip(mass[:, None] + unc.mass * z[3], 1e-9, None)
+    out = []
+    n = z.shape[1]
+    k = int(math.ceil((1.0 - risk.alpha) * n))
+    for r in realised_factors(MODEL, risk, g, d, om, m, z[4][None, :]):
+        tail = np.partition(r, n - k, axis=1)[:, n - k:]
+        out.append((tail.mean(axis=1), tail.std(axis=1, ddof=1) / math.sqrt(k)))
+    return out
+
+
+def test_moment_bound_is_never_below_a_monte_carlo_cvar_over_the_domain():
+    """Over a grid of the model's domain (slopes 0-17 deg, 7 headings over [0, pi], two speeds, two
+    masses; the issue's sigmas, the validated maxima and a small set; alpha 0.3, 0.7, 0.9; model
+    error 0.1 and 0.05) the checker's point value is never below the Monte-Carlo CVaR of 20 000
+    draws by more than 3 of its standard errors, and its median over the MC value is 1.107 here
+    (benchmarks/bench_uncertainty.py --arm domain sweeps a larger grid: median 1.085)."""
+    z = np.random.default_rng(11).standard_normal((5, 20_000))
+    g, d, om, ms = (a.ravel() for a in np.meshgrid(np.radians([0.0, 5.0, 12.0, 17.0]), np.linspace(0.0, math.pi, 7),
+                                                   [0.3, 1.5], [40.0, 80.0], indexing="ij"))
+    ratios, worst = [], -math.inf
+    for alpha in (0.3, 0.7, 0.9):
+        for sigma in (0.1, 0.05):
+            risk = RiskModel(alpha=alpha, sigma_s=sigma, sigma_beta=sigma)
+            for unc in (InputUncertainty(2.0, 3.0, 10.0, 0.05), InputUncertainty(3.0, 5.0, 20.0, 0.1),
+                        InputUncertainty(1.0, 2.0, 5.0, 0.02)):
+                for mass in (40.0, 80.0):
+                    sel = ms == mass
+                    ps, pb = point_risks(MODEL, risk, unc, g[sel], d[sel], om[sel], mass)
+                    ok = np.isfinite(ps)
+                    (cs, ss), (cb, sb) = _mc_cvar(risk, unc, g[sel][ok], d[sel][ok], om[sel][ok], ms[sel][ok], z)
+                    for bound, mc, se in ((ps[ok], cs, ss), (pb[ok], cb, sb)):
+                        worst = max(worst, float(np.max(mc - 3.0 * se - bound)))
+                        ratios.append(bound / mc)
+    ratios = np.concatenate(ratios)
+    assert ratios.size > 2000
+    assert worst <= 0.0, worst
+    assert np.median(ratios) <= 1.12, np.median(ratios)   # measured 1.107 on this grid

@@ -37,6 +37,8 @@ typedef struct { /* kernels.Model */
     double straight, zero, ts_nom, tb_nom;
     int both;
     double record_margin, wheel_radius, track, omega_lo, omega_hi;
+    const double *mo; /* kernels.Model.moments (NULL without declared errors) */
+    double mo_e1, mo_e2, mo_sey, mo_slo, mo_sptail, mo_svar, mo_sig_s, mo_sig_b, mo_kappa, mo_c, mo_quad;
 } Model;
 
 typedef struct { /* kernels.StepRecord, keyed by the state it produced */
@@ -48,6 +50,8 @@ typedef struct {
     PyObject_HEAD
     Model m;
     Py_buffer view;       /* the cells array, read in place: risk_table.CELL_FIELDS per cell */
+    Py_buffer mview;      /* the moments (uncertainty.MOMENT_FIELDS per cell), when declared */
+    int has_mview;
     const double *cells;
     PyObject *on_long_step, *on_unrecorded, *record_type;
     Rec *recs;            /* FIFO of `cap` records ... */
@@ -106,6 +110,97 @@ static void product_range(double x0, double x1, double c0, double c1, double *lo
     *hi = h;
 }
 
+/* kernels.speed_moments */
+static void speed_moments(const Model *m, double t, double *lo, double *hi, double *var) {
+    if (m->mo_svar == 0.0) {
+        *lo = *hi = t;
+        *var = 0.0;
+        return;
+    }
+    if (t >= 1.0) {
+        *lo = 0.0;
+        *hi = *var = 1.0;
+        return;
+    }
+    double x = atanh(t);
+    double b = x * (1.0 - t * t);
+    double h = t + b * m->mo_sey;
+    double l = t - 0.38490017945975052 * x * x * m->mo_svar;
+    double u = tanh(x * m->mo_slo);
+    double d = x * (1.0 - u * u);
+    *var = d * d * m->mo_svar + t * t * m->mo_sptail;
+    *lo = l > 0.0 ? l : 0.0;
+    *hi = h < 1.0 ? h : 1.0;
+}
+
+static double clip(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+/* kernels.cvar_bound */
+static double cvar_bound(const Model *m, double mu_lo, double mu_hi, double w, double sig) {
+    double root = w > 0.0 ? sqrt(w) : 0.0;
+    double hi = mu_hi < root ? mu_hi : root;
+    double lo = mu_lo < hi ? mu_lo : hi;
+    double k = m->mo_kappa, c = m->mo_c;
+    double v = w + sig * sig;
+    double x = clip(sqrt(v / (1.0 + k * k)), lo, hi);
+    double r = x + k * sqrt(v - x * x);
+    x = clip(root / sqrt(1.0 + k * k), lo, hi);
+    double d = w - x * x;
+    double r2 = x + k * sqrt(d > 0.0 ? d : 0.0) + c * sig;
+    if (r2 < r) r = r2;
+    if (sig > 0.0) {
+        x = clip(sig / (2.0 * m->mo_quad), lo, hi);
+        d = w - x * x;
+        double r3 = x + c * sig + m->mo_quad * (d > 0.0 ? d : 0.0) / sig;
+        if (r3 < r) r = r3;
+    }
+    return r;
+}
+
+static void product_range(double x0, double x1, double c0, double c1, double *lo, double *hi);
+
+/* kernels.moment_risks */
+static void moment_risks(const Model *m, Py_ssize_t k, double clo, double chi, double wlo, double whi, double ts,
+                         double tb, double *rs, double *rb) {
+    const double *o = m->mo + 6 * k;
+    double ea_lo = o[0], ea_hi = o[1], va = o[2], eb_lo = o[3], eb_hi = o[4], vb = o[5];
+    double e1 = m->mo_e1, e2 = m->mo_e2, tl, th, vt, lo, hi;
+    speed_moments(m, ts, &tl, &th, &vt);
+    product_range(ea_lo, ea_hi, e1 * clo, e1 * chi, &lo, &hi);
+    double p_lo = lo * tl < lo * th ? lo * tl : lo * th;
+    double p_hi = hi * tl > hi * th ? hi * tl : hi * th;
+    double ma = ea_lo * ea_lo > ea_hi * ea_hi ? ea_lo * ea_lo : ea_hi * ea_hi;
+    double c2 = clo * clo > chi * chi ? clo * clo : chi * chi;
+    double c2min = (clo <= 0.0 && 0.0 <= chi) ? 0.0 : (clo * clo > chi * chi ? chi * chi : clo * clo);
+    double mc = e1 * e1 * c2;
+    double vc = 0.5 * (1.0 - e2) + (e2 - e1 * e1) * c2min;
+    double mt = th * th;
+    double var = (ma + va) * (mc + vc) * (mt + vt) - ma * mc * mt;
+    if (!(var > 0.0)) var = 0.0;
+    double a5 = m->a5, m_lo = a5 + p_lo, m_hi = a5 + p_hi;
+    double m2 = m_lo * m_lo > m_hi * m_hi ? m_lo * m_lo : m_hi * m_hi;
+    double root = sqrt(m2 + var);
+    int straddle = m_lo <= 0.0 && 0.0 <= m_hi;
+    double minm = straddle ? 0.0 : (m_hi < 0.0 ? -m_hi : m_lo);
+    double f1 = m_lo >= 0.0 ? m_lo * m->inv_s_up : -m_lo * m->inv_s_low;
+    double f2 = m_hi >= 0.0 ? m_hi * m->inv_s_up : -m_hi * m->inv_s_low;
+    double lip = m->inv_s_up > m->inv_s_low ? m->inv_s_up : m->inv_s_low;
+    double d = root - minm;
+    double mean = (f1 > f2 ? f1 : f2) + 0.5 * (m->inv_s_up + m->inv_s_low) * (d > 0.0 ? d : 0.0);
+    double least = straddle ? 0.0 : (f1 < f2 ? f1 : f2);
+    *rs = cvar_bound(m, least, mean, lip * lip * (m2 + var), m->mo_sig_s);
+    speed_moments(m, tb, &tl, &th, &vt);
+    double w2 = wlo * wlo > whi * whi ? wlo * wlo : whi * whi;
+    double w2min = (wlo <= 0.0 && 0.0 <= whi) ? 0.0 : (wlo * wlo > whi * whi ? whi * whi : wlo * wlo);
+    double ew2 = 0.5 * (1.0 - e2) + e2 * w2;
+    double ew_hi = sqrt(ew2);
+    if (!(ew_hi < 1.0)) ew_hi = 1.0;
+    double ib = m->inv_beta;
+    double w = (eb_hi * eb_hi + vb) * ew2 * (th * th + vt) * ib * ib;
+    double off = m->b5 >= 0.0 ? m->b5 * ib : -m->b5 * ib;
+    *rb = off + cvar_bound(m, eb_lo * e1 * sqrt(w2min) * tl * ib, eb_hi * ew_hi * th * ib, w, m->mo_sig_b);
+}
+
 static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double c1, double s1, int turns,
                       double half_sin, double ts, double tb, double *rs, double *rb) {
     const Model *m = &f->m;
@@ -159,6 +254,12 @@ static void arc_risks(const Fast *f, Py_ssize_t k, double c0, double s0, double 
     double g1 = risk_beta(m, lo + m->b5), g2 = risk_beta(m, hi + m->b5);
     *rs = r1 > r2 ? r1 : r2;
     *rb = g1 > g2 ? g1 : g2;
+    if (m->mo != NULL) { /* under declared errors: the larger of both */
+        double us, ub;
+        moment_risks(m, k, clo, chi, wlo, whi, ts, tb, &us, &ub);
+        if (us > *rs) *rs = us;
+        if (ub > *rb) *rb = ub;
+    }
 }
 
 static void pose_risks(const Fast *f, double x, double y, double c, double s, double ts, double tb,
@@ -719,6 +820,7 @@ static PyObject *fast_set_on_unrecorded(Fast *f, PyObject *cb) {
 
 static void fast_dealloc(Fast *f) {
     if (f->cells != NULL) PyBuffer_Release(&f->view);
+    if (f->has_mview) PyBuffer_Release(&f->mview);
     PyMem_Free(f->recs);
     PyMem_Free(f->slot);
     PyMem_Free(f->pinned);
@@ -734,18 +836,20 @@ static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
                             "a3", "a5", "b3", "b5", "inv_s_up", "inv_s_low", "inv_beta", "bias_s", "bias_beta",
                             "half_r", "r_over_d", "max_step", "max_length", "slip_mode", "straight", "zero",
                             "ts_nom", "tb_nom", "both", "record_margin", "wheel_radius", "track", "omega_lo",
-                            "omega_hi", NULL};
-    PyObject *cells, *on_long, *on_unrec, *rtype;
+                            "omega_hi", "moments", "mo_e1", "mo_e2", "mo_sey", "mo_slo", "mo_sptail", "mo_svar", "mo_sig_s",
+                            "mo_sig_b", "mo_kappa", "mo_c", "mo_quad", NULL};
+    PyObject *cells, *on_long, *on_unrec, *rtype, *moments = Py_None;
     Py_ssize_t cap;
     Model m;
     memset(&m, 0, sizeof m);
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OnOOOdddnndddddddddddddddddpddddpddddd", names, &cells, &cap, &on_long,
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OnOOOdddnndddddddddddddddddpddddpddddd|Oddddddddddd", names, &cells, &cap, &on_long,
                                      &on_unrec, &rtype, &m.x0, &m.y0, &m.inv_cell, &m.nx, &m.ny, &m.xmin, &m.ymin,
                                      &m.xmax, &m.ymax, &m.a3, &m.a5, &m.b3, &m.b5, &m.inv_s_up, &m.inv_s_low,
                                      &m.inv_beta, &m.bias_s, &m.bias_beta, &m.half_r, &m.r_over_d, &m.max_step,
                                      &m.max_length, &m.slip_mode, &m.straight, &m.zero, &m.ts_nom, &m.tb_nom,
                                      &m.both, &m.record_margin, &m.wheel_radius, &m.track, &m.omega_lo,
-                                     &m.omega_hi))
+                                     &m.omega_hi, &moments, &m.mo_e1, &m.mo_e2, &m.mo_sey, &m.mo_slo, &m.mo_sptail, &m.mo_svar,
+                                     &m.mo_sig_s, &m.mo_sig_b, &m.mo_kappa, &m.mo_c, &m.mo_quad))
         return NULL;
     if (cap < 1 || cap > (1 << 28)) {
         PyErr_SetString(PyExc_ValueError, "Fast: capacity must be in [1, 2**28]");
@@ -764,6 +868,21 @@ static PyObject *fast_new(PyTypeObject *type, PyObject *args, PyObject *kwds) {
         PyErr_SetString(PyExc_ValueError, "Fast: cells must be a C-contiguous float64 array of nx * ny * 12 values");
         Py_DECREF(f);
         return NULL;
+    }
+    f->m.mo = NULL;
+    if (moments != Py_None) {
+        if (PyObject_GetBuffer(moments, &f->mview, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+            Py_DECREF(f);
+            return NULL;
+        }
+        f->has_mview = 1;
+        if (f->mview.itemsize != sizeof(double) || f->mview.format == NULL || strcmp(f->mview.format, "d") != 0
+            || f->mview.len != m.nx * m.ny * 6 * (Py_ssize_t)sizeof(double)) {
+            PyErr_SetString(PyExc_ValueError, "Fast: moments must be a C-contiguous float64 array of nx * ny * 6 values");
+            Py_DECREF(f);
+            return NULL;
+        }
+        f->m.mo = (const double *)f->mview.buf;
     }
     uint64_t nslot = 2;
     while (nslot < 2 * (uint64_t)cap) nslot <<= 1;

@@ -75,6 +75,20 @@ class Model(NamedTuple):
     track: float = 1.0          #: m
     omega_lo: float = -INF      #: rad/s, the rover's wheel-speed limits with TOL.control_bounds
     omega_hi: float = INF
+    #: Under declared input errors: the cells' moment data (:data:`ompl_slip.uncertainty.MOMENT_FIELDS`
+    #: per cell, flat float64), None without (then nothing below is read).
+    moments: object = None
+    mo_e1: float = 1.0          #: exp(-sigma_delta^2 / 2), exp(-2 sigma_delta^2): E cos, E cos^2 of the heading error
+    mo_e2: float = 1.0
+    mo_sey: float = 0.0         #: E|1 + sigma_omega Z| - 1, 1 - tau, Phi(-tau / sigma_omega), sigma_omega^2 (wheel speed)
+    mo_slo: float = 1.0
+    mo_sptail: float = 0.0
+    mo_svar: float = 0.0
+    mo_sig_s: float = 0.0       #: Eq. 13's model errors sigma_s, sigma_beta
+    mo_sig_b: float = 0.0
+    mo_kappa: float = 0.0       #: sqrt(alpha / (1 - alpha)), phi(Phi^-1(alpha)) / (1 - alpha), phi(0) / (2 (1 - alpha))
+    mo_c: float = 0.0
+    mo_quad: float = 0.0
 
 
 def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius: float, track: float,
@@ -86,6 +100,7 @@ def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius:
     t = table
     om = nominal_speed / wheel_radius
     xmin, ymin, xmax, ymax = bounds
+    extra = {} if t.moment_model is None else t.moment_model
     return Model(
         x0=t.x0, y0=t.y0, inv_cell=t.inv_cell, nx=t.nx, ny=t.ny, xmin=xmin, ymin=ymin, xmax=xmax, ymax=ymax,
         a3=t.a3, a5=t.a5, b3=t.b3, b5=t.b5, inv_s_up=t.inv_s_up, inv_s_low=t.inv_s_low, inv_beta=t.inv_beta,
@@ -93,7 +108,7 @@ def model_for(table, *, bounds: tuple[float, float, float, float], wheel_radius:
         max_step=step_size * (1.0 + 1e-9), max_length=max_length, slip_mode=bool(slip_mode), straight=straight,
         zero=zero, ts_nom=math.tanh(t.a3 * om), tb_nom=math.tanh(t.b3 * om), both=bool(both),
         record_margin=float(record_margin), wheel_radius=float(wheel_radius), track=float(track),
-        omega_lo=float(omega_limits[0]), omega_hi=float(omega_limits[1]),
+        omega_lo=float(omega_limits[0]), omega_hi=float(omega_limits[1]), **extra,
     )
 
 
@@ -218,7 +233,113 @@ def arc_risks(m: Model, cells, k: int, c0: float, s0: float, c1: float, s1: floa
     lo, hi = product_range(cells[e0 + 6] * tb, cells[e0 + 7] * tb, wlo, whi)
     g1 = risk_beta(m, lo + m.b5)
     g2 = risk_beta(m, hi + m.b5)
-    return (r1 if r1 > r2 else r2), (g1 if g1 > g2 else g2)
+    rs = r1 if r1 > r2 else r2
+    rb = g1 if g1 > g2 else g2
+    if m.moments is not None:          # under declared errors: the larger of both
+        us, ub = moment_risks(m, m.moments, k, clo, chi, wlo, whi, ts, tb)
+        rs = us if us > rs else rs
+        rb = ub if ub > rb else rb
+    return rs, rb
+
+
+def speed_moments(m: Model, t: float) -> tuple[float, float, float]:
+    """(lo, hi) of E T' and an upper bound of Var T' for T' = tanh(x |1 + sigma Z|), t = tanh(x) >= 0
+    (docs/uncertainty.md): the tangent at |y| = 1 bounds the concave u -> tanh(x u) from above, the
+    tangent less half its largest curvature (x^2 4 / (3 sqrt 3)) from below; Var T' <= E (T' - t)^2,
+    with tanh's slope at most x sech^2(x (1 - tau)) where |y| >= 1 - tau, and |T' - t| <= t elsewhere."""
+    if m.mo_svar == 0.0:
+        return t, t, 0.0
+    if t >= 1.0:
+        return 0.0, 1.0, 1.0
+    x = math.atanh(t)
+    b = x * (1.0 - t * t)
+    hi = t + b * m.mo_sey
+    lo = t - 0.38490017945975052 * x * x * m.mo_svar
+    u = math.tanh(x * m.mo_slo)
+    d = x * (1.0 - u * u)
+    var = d * d * m.mo_svar + t * t * m.mo_sptail
+    return (lo if lo > 0.0 else 0.0), (hi if hi < 1.0 else 1.0), var
+
+
+def cvar_bound(m: Model, mu_lo: float, mu_hi: float, w: float, sig: float) -> float:
+    """Bound of CVaR_alpha(R + sig eps), eps standard normal independent of R, for E R in [mu_lo,
+    mu_hi] and E R^2 <= w (docs/uncertainty.md): the least over three bounds of each one's largest
+    value over the means (each concave in the mean: the maximiser clipped to the interval):
+    Cantelli on the sum, E X + sqrt(alpha / (1 - alpha)) sd X; Cantelli on R plus Eq. 13's term;
+    Eq. 13's term plus the stop-loss curvature, E R + c sig + phi(0) Var R / (2 (1 - alpha) sig)."""
+    root = math.sqrt(w) if w > 0.0 else 0.0
+    hi = mu_hi if mu_hi < root else root
+    lo = mu_lo if mu_lo < hi else hi
+    k, c = m.mo_kappa, m.mo_c
+    v = w + sig * sig
+    x = math.sqrt(v / (1.0 + k * k))
+    x = lo if x < lo else (hi if x > hi else x)
+    r = x + k * math.sqrt(v - x * x)
+    x = root / math.sqrt(1.0 + k * k)
+    x = lo if x < lo else (hi if x > hi else x)
+    d = w - x * x
+    r2 = x + k * math.sqrt(d if d > 0.0 else 0.0) + c * sig
+    r = r2 if r2 < r else r
+    if sig > 0.0:
+        x = sig / (2.0 * m.mo_quad)
+        x = lo if x < lo else (hi if x > hi else x)
+        d = w - x * x
+        r3 = x + c * sig + m.mo_quad * (d if d > 0.0 else 0.0) / sig
+        r = r3 if r3 < r else r
+    return r
+
+
+def moment_risks(m: Model, mo, k: int, clo: float, chi: float, wlo: float, whi: float, ts: float,
+                 tb: float) -> tuple[float, float]:
+    """Bounds of the CVaR of the realised (R_s, R_beta) under the declared errors at every point of
+    cell ``k``'s ground set with cos(delta) in [clo, chi], w(delta) in [wlo, whi] and nominal speed
+    factors ``ts``, ``tb`` (docs/uncertainty.md: the moments of independent factors, then a
+    mean-variance bound of the CVaR)."""
+    o = 6 * k
+    ea_lo, ea_hi, va, eb_lo, eb_hi, vb = mo[o], mo[o + 1], mo[o + 2], mo[o + 3], mo[o + 4], mo[o + 5]
+    e1, e2 = m.mo_e1, m.mo_e2
+    tl, th, vt = speed_moments(m, ts)
+    lo, hi = product_range(ea_lo, ea_hi, e1 * clo, e1 * chi)
+    p_lo = lo * tl if lo * tl < lo * th else lo * th
+    p_hi = hi * tl if hi * tl > hi * th else hi * th
+    ma = ea_lo * ea_lo if ea_lo * ea_lo > ea_hi * ea_hi else ea_hi * ea_hi
+    c2 = clo * clo if clo * clo > chi * chi else chi * chi
+    c2min = 0.0 if clo <= 0.0 <= chi else (chi * chi if clo * clo > chi * chi else clo * clo)
+    mc = e1 * e1 * c2
+    vc = 0.5 * (1.0 - e2) + (e2 - e1 * e1) * c2min
+    mt = th * th
+    var = (ma + va) * (mc + vc) * (mt + vt) - ma * mc * mt
+    var = var if var > 0.0 else 0.0
+    a5 = m.a5
+    m_lo = a5 + p_lo
+    m_hi = a5 + p_hi
+    m2 = m_lo * m_lo if m_lo * m_lo > m_hi * m_hi else m_hi * m_hi
+    root = math.sqrt(m2 + var)
+    if m_lo <= 0.0 <= m_hi:
+        minm = 0.0
+    else:
+        minm = -m_hi if m_hi < 0.0 else m_lo
+    f1 = m_lo * m.inv_s_up if m_lo >= 0.0 else -m_lo * m.inv_s_low
+    f2 = m_hi * m.inv_s_up if m_hi >= 0.0 else -m_hi * m.inv_s_low
+    lip = m.inv_s_up if m.inv_s_up > m.inv_s_low else m.inv_s_low
+    d = root - minm
+    mean = (f1 if f1 > f2 else f2) + 0.5 * (m.inv_s_up + m.inv_s_low) * (d if d > 0.0 else 0.0)
+    if m_lo <= 0.0 <= m_hi:
+        least = 0.0
+    else:
+        least = f1 if f1 < f2 else f2
+    rs = cvar_bound(m, least, mean, lip * lip * (m2 + var), m.mo_sig_s)
+    tl, th, vt = speed_moments(m, tb)
+    w2 = wlo * wlo if wlo * wlo > whi * whi else whi * whi
+    w2min = 0.0 if wlo <= 0.0 <= whi else (whi * whi if wlo * wlo > whi * whi else wlo * wlo)
+    ew2 = 0.5 * (1.0 - e2) + e2 * w2          # E sin^2 of the drawn heading, at most
+    ew_hi = math.sqrt(ew2)
+    ew_hi = ew_hi if ew_hi < 1.0 else 1.0
+    ib = m.inv_beta
+    w = (eb_hi * eb_hi + vb) * ew2 * (th * th + vt) * ib * ib
+    off = m.b5 * ib if m.b5 >= 0.0 else -m.b5 * ib
+    rb = off + cvar_bound(m, eb_lo * e1 * math.sqrt(w2min) * tl * ib, eb_hi * ew_hi * th * ib, w, m.mo_sig_b)
+    return rs, rb
 
 
 def product_range(x0: float, x1: float, c0: float, c1: float) -> tuple[float, float]:

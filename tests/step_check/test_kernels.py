@@ -24,12 +24,17 @@ TERRAINS = ["slope15", "cross_slope", "crater", "rough"]
 needs_compiled = pytest.mark.skipif(_fast is None, reason="ompl_slip.step_check._fast was not built")
 
 
-def setup_for(terrain, rover=Rover(), model=SlipModel(), risk=RiskModel(), slip_mode=False):
-    t = build_risk_table(
-        terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin, terrain.cell_size,
-        a=model.a, b=model.b, k_m=rover.mass / model.reference_mass, max_slope=model.max_slope,
-        s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
-        bias_s=risk.slip_ratio_bias, bias_beta=risk.slip_angle_bias, slope_sets=terrain.slope_sets)
+def setup_for(terrain, rover=Rover(), model=SlipModel(), risk=RiskModel(), slip_mode=False, uncertainty=None):
+    if uncertainty is not None:
+        from ompl_slip.risk_table import terrain_risk_table
+
+        t = terrain_risk_table(terrain, rover, model, risk, uncertainty)
+    else:
+        t = build_risk_table(
+            terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin, terrain.cell_size,
+            a=model.a, b=model.b, k_m=rover.mass / model.reference_mass, max_slope=model.max_slope,
+            s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
+            bias_s=risk.slip_ratio_bias, bias_beta=risk.slip_angle_bias, slope_sets=terrain.slope_sets)
     length = rover.max_speed * STEP * (1.3 if slip_mode else 1.0)
     m = kernels.model_for(t, bounds=terrain.bounds, wheel_radius=rover.wheel_radius, track=rover.track,
                           step_size=STEP, max_length=length, slip_mode=slip_mode, nominal_speed=rover.max_speed,
@@ -169,12 +174,17 @@ def _long(duration):
 
 
 @needs_compiled
-@pytest.mark.parametrize("slip_mode", [False, True])
-def test_compiled_and_python_hot_paths_agree_record_by_record(rough, slip_mode):
+@pytest.mark.parametrize("slip_mode,errors", [(False, False), (True, False), (False, True)])
+def test_compiled_and_python_hot_paths_agree_record_by_record(rough, slip_mode, errors):
     """The compiled path repeats the reference: the same end states bit for bit and the same
-    StepRecord (bounds and exact risks) for propagate and record_step, the same decisions."""
+    StepRecord (bounds and exact risks) for propagate and record_step, the same decisions (with and
+    without declared input errors: the moment bound's arithmetic too)."""
+    from ompl_slip.uncertainty import InputUncertainty
+
     rover = Rover(omega_min=-0.5)
-    t, m, _ = setup_for(rough, rover, slip_mode=slip_mode)
+    unc = InputUncertainty(slope=1.5, heading=3.0, mass=8.0, speed=0.05) if errors else None
+    t, m, _ = setup_for(rough, rover, slip_mode=slip_mode, uncertainty=unc)
+    assert (m.moments is not None) is errors
     kw = dict(cells=t.cells, model=m, capacity=1000, on_long_step=_long, on_unrecorded=None)
     py, c = hot_path(compiled=False, **kw), hot_path(compiled=True, **kw)
     assert isinstance(py, PyHotPath) and not isinstance(c, PyHotPath)
@@ -318,22 +328,19 @@ def test_record_margin_widens_a_recorded_step_to_the_cells_nearby(slope15):
 
 @pytest.mark.parametrize("name", ["rotated_ramp", "rough"])
 def test_bound_covers_every_point_of_the_step_under_input_errors(name, request):
-    """Declared input errors widen each cell's ground set and amplitudes (ompl_slip.uncertainty):
-    random steps' bounds are >= the box's risk (point_risks) on the *source* plane at 200 points
-    along each step, on a ramp whose creases cross cells (rotated 30 deg) and on rough ground."""
+    """Under declared input errors each cell's row carries the moment data of its ground set
+    (ompl_slip.uncertainty.moment_tables): random steps' bounds are >= the point bound
+    (point_risks: the larger of the exact risk and the moment bound) on the *source* plane at 200
+    points along each step, on a ramp whose creases cross cells (rotated 30 deg) and on rough ground."""
+    from ompl_slip.risk_table import terrain_risk_table
     from ompl_slip.synthetic import rotated_ramp
     from ompl_slip.terrain import Terrain
-    from ompl_slip.uncertainty import InputUncertainty, table_inputs
+    from ompl_slip.uncertainty import InputUncertainty
 
     terrain = Terrain.from_mesh(rotated_ramp(30.0), 0.1) if name == "rotated_ramp" else request.getfixturevalue(name)
     rover, model, risk = Rover(omega_min=-0.5), SlipModel(), RiskModel()
     unc = InputUncertainty(slope=1.5, heading=3.0, mass=8.0, speed=0.05)
-    sets, factors, bias_beta = table_inputs(terrain, model, risk, rover.mass, unc)
-    t = build_risk_table(
-        terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin, terrain.cell_size,
-        a=model.a, b=model.b, k_m=rover.mass / model.reference_mass, max_slope=model.max_slope,
-        s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
-        bias_s=risk.slip_ratio_bias, bias_beta=bias_beta, slope_sets=sets, amplitude_factors=factors)
+    t = terrain_risk_table(terrain, rover, model, risk, unc)
     m = kernels.model_for(t, bounds=terrain.bounds, wheel_radius=rover.wheel_radius, track=rover.track,
                           step_size=STEP, max_length=rover.max_speed * STEP, slip_mode=False,
                           nominal_speed=rover.max_speed, both=False, straight=TOL.straight_arc, zero=TOL.zero)
@@ -352,6 +359,6 @@ def test_bound_covers_every_point_of_the_step_under_input_errors(name, request):
         es, eb = float(np.max(tr.rho_s)), float(np.max(tr.rho_beta))
         assert es <= rec.bound_s + 1e-9 and eb <= rec.bound_beta + 1e-9, (pose, wl, wr, rec, es, eb)
         exact = evaluate(terrain, rover, model, risk, pts, [(wl, wr)])
-        assert es >= float(np.max(exact.rho_s)) - 1e-12      # the box is never below the exact risk
+        assert es >= float(np.max(exact.rho_s)) - 1e-12      # never below the exact risk
         checked += 1
     assert checked > 300
