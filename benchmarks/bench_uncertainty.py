@@ -13,6 +13,15 @@ Arms (all by default; ``--arm NAME`` for one):
   duration and duration / bound, nominal vs aware; and planning time.
 - ``sweep``: slope15, alpha in {0.5, 0.7, 0.9} x slope sigma in {1, 2} deg (mass sigma 10 kg),
   5 seeds: duration against exceedance for nominal and aware plans, drawn to ``--figure``.
+- ``domain`` (issue 30): the moment bound (the checker's point value) over a Monte-Carlo CVaR of
+  20 000 draws (with 3 of its standard errors) on a grid over the model's domain (slopes 0-17 deg,
+  9 headings, 3 speeds, 40 and 80 kg), six sets of sigmas, alpha in {0.3, 0.7, 0.9}, model error
+  0.1 and 0.05: the worst excess, the median, 90th percentile and largest ratio bound / MC.
+- ``margin`` (issue 30): slope15, cross12 (the cross_slope scenario) and dem40 under slope 2 deg,
+  heading 3 deg, mass 10 kg, wheel speed 5 % (alpha 0.7, 50 kg), ``--seeds`` seeds, RRT
+  ``--rrt`` s + optimise ``--opt`` s: the aware plan's duration, realised CVaR and lower-bound
+  ratio against the nominal plan slowed uniformly (wheel speeds x f, durations / f) until its
+  realised CVaR is 0.95, and (slope15) the straight climb at the MC-safe ramp speed.
 
 Prints one JSON line per arm. Run: ``python benchmarks/bench_uncertainty.py [--arm plans]``.
 """
@@ -145,9 +154,128 @@ def arm_sweep(seeds: int, runs: int, figure: str | None) -> dict:
     return {"arm": "sweep", "points": points, "figure": figure}
 
 
+def arm_domain() -> dict:
+    from ompl_slip.robustness import realised_factors
+
+    z = np.random.default_rng(3).standard_normal((5, 20_000))
+    g, d, om, ms = (a.ravel() for a in np.meshgrid(np.radians([0, 2, 5, 10, 15, 17]), np.linspace(0, math.pi, 9),
+                                                   [0.3, 1.0, 2.0], [40.0, 80.0], indexing="ij"))
+    sigmas = [InputUncertainty(2.0, 3.0, 10.0, 0.05), InputUncertainty(3.0, 5.0, 20.0, 0.1),
+              InputUncertainty(1.0, 2.0, 5.0, 0.02), InputUncertainty(slope=3.0), InputUncertainty(mass=20.0),
+              InputUncertainty(heading=5.0)]
+    ratios, worst, t0 = [], -math.inf, time.perf_counter()
+    n = z.shape[1]
+    for alpha in (0.3, 0.7, 0.9):
+        k = int(math.ceil((1.0 - alpha) * n))
+        for sig in (0.1, 0.05):
+            risk = RiskModel(alpha=alpha, sigma_s=sig, sigma_beta=sig)
+            for u in sigmas:
+                for mass in (40.0, 80.0):
+                    sel = ms == mass
+                    ps, pb = point_risks(MODEL, risk, u, g[sel], d[sel], om[sel], mass)
+                    ok = np.isfinite(ps)
+                    G = np.clip(g[sel][ok][:, None] + math.radians(u.slope) * z[0], -MODEL.max_slope, MODEL.max_slope)
+                    D = d[sel][ok][:, None] + math.radians(u.heading) * z[1]
+                    O = om[sel][ok][:, None] * (1.0 + u.speed * z[2])
+                    M = np.clip(mass + u.mass * z[3], 1e-9, None)[None, :]
+                    for bound, r in zip((ps[ok], pb[ok]), realised_factors(MODEL, risk, G, D, O, M, z[4][None, :])):
+                        tail = np.partition(r, n - k, axis=1)[:, n - k:]
+                        mc, se = tail.mean(axis=1), tail.std(axis=1, ddof=1) / math.sqrt(k)
+                        worst = max(worst, float(np.max(mc - 3.0 * se - bound)))
+                        ratios.append(bound / mc)
+    r = np.concatenate(ratios)
+    return {"arm": "domain", "cases": int(r.size), "draws": n, "worst_excess_over_3se": worst,
+            "ratio_median": float(np.median(r)), "ratio_p90": float(np.quantile(r, 0.9)), "ratio_max": float(r.max()),
+            "ratio_min": float(r.min()), "seconds": time.perf_counter() - t0}
+
+
+MARGIN_ERRORS = InputUncertainty(slope=2.0, heading=3.0, mass=10.0, speed=0.05)
+
+
+def _realised(problem, states, controls, durations, runs, seed=1):
+    return robustness(problem, states, controls, durations, runs=runs, seed=seed).max_cvar
+
+
+def _slowed(problem, r, runs, target=0.95):
+    """The largest uniform factor f (wheel speeds x f, durations / f) whose realised CVaR <= target
+    (bisection, 7 steps, common random numbers): (duration / f, f, its realised CVaR)."""
+    states, c, d = r.states, np.asarray(r.controls), np.asarray(r.durations)
+    lo, hi, best = 0.0, 1.0, None
+    if _realised(problem, states, c, d, runs) <= target:
+        return float(d.sum()), 1.0, _realised(problem, states, c, d, runs)
+    for _ in range(7):
+        f = 0.5 * (lo + hi)
+        v = _realised(problem, states, c * f, d / f, runs)
+        if v <= target:
+            lo, best = f, v
+        else:
+            hi = f
+    return float(d.sum() / lo) if lo > 0 else math.inf, lo, best
+
+
+def _straight_climb(problem, runs, target=0.95):
+    """slope15 straight up x = 10: the flats at the rover's top speed, the ramp (y 5.9 to 14.1) at the
+    largest constant speed whose realised CVaR <= target (bisection): (duration, ramp speed, CVaR)."""
+    rover = problem.rover
+    r, top = rover.wheel_radius, rover.omega_max
+    y0, y1 = problem.start[1], problem.goal[1] - 0.5 * problem.goal_tolerance
+
+    def path(om):
+        legs = [(y0, 5.9, top), (5.9, 14.1, om), (14.1, y1, top)]
+        states = [[10.0, y0, math.pi / 2]] + [[10.0, b, math.pi / 2] for _, b, _ in legs]
+        return (np.array(states), np.array([[w, w] for *_, w in legs]),
+                np.array([(b - a) / (w * r) for a, b, w in legs]))
+
+    lo, hi, best = 0.0, top, None
+    for _ in range(9):
+        om = 0.5 * (lo + hi)
+        v = _realised(problem, *path(om), runs)
+        if v <= target:
+            lo, best = om, v
+        else:
+            hi = om
+    return float(path(lo)[2].sum()), lo * r, best
+
+
+def arm_margin(seeds: int, runs: int, rrt: float, opt: float) -> dict:
+    import os
+
+    sc, cross = load_scenario("slope15"), load_scenario("cross_slope")
+    cases = (("slope15", sc.terrain(), (10.0, 3.0, math.pi / 2), (10.0, 17.0), rrt),
+             ("cross12", cross.terrain(), (10.0, 2.0, math.pi / 2), (10.0, 18.0), rrt),
+             ("dem40", *_site(), 3.0 * rrt))
+    out = {"arm": "margin", "errors": MARGIN_ERRORS.as_dict(), "runs": runs, "rrt_s": rrt, "optimize_s": opt,
+           "load_average": os.getloadavg(), "cases": {}}
+    for name, terrain, start, goal, limit in cases:
+        nominal = Problem(terrain, start, goal)
+        aware = Problem(terrain, start, goal, uncertainty=MARGIN_ERRORS)
+        rows = []
+        for seed in range(seeds):
+            row = {"seed": seed}
+            ra = plan(aware, planner="RRT", time_limit=limit, seed=seed, optimize=opt)
+            if ra.solved:
+                row.update(aware_s=ra.duration, aware_cvar=_realised(aware, ra.states, ra.controls, ra.durations, runs),
+                           aware_bound_ratio=ra.duration / ra.duration_lower_bound_s)
+            rn = plan(nominal, planner="RRT", time_limit=limit, seed=seed, optimize=opt)
+            if rn.solved:
+                row["nominal_s"] = rn.duration
+                row["nominal_cvar"] = _realised(aware, rn.states, rn.controls, rn.durations, runs)
+                row["slowed_s"], row["slowed_factor"], row["slowed_cvar"] = _slowed(aware, rn, runs)
+            print(json.dumps({name: row}), flush=True)
+            rows.append(row)
+        entry = {"rows": rows, "lower_bound_s": aware.lower_bound().seconds}
+        if name == "slope15":
+            entry["straight_s"], entry["straight_ramp_speed_mps"], entry["straight_cvar"] = _straight_climb(aware, runs)
+        out["cases"][name] = entry
+    out["load_average_end"] = os.getloadavg()
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--arm", choices=("agreement", "plans", "sweep"), default=None)
+    ap.add_argument("--arm", choices=("agreement", "plans", "sweep", "domain", "margin"), default=None)
+    ap.add_argument("--rrt", type=float, default=10.0, help="margin arm: RRT time limit (s; dem40 3x)")
+    ap.add_argument("--opt", type=float, default=10.0, help="margin arm: optimisation budget (s)")
     ap.add_argument("--quick", action="store_true", help="coarser agreement grid")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--runs", type=int, default=2000)
@@ -159,6 +287,10 @@ def main() -> None:
             res = arm_agreement(args.quick)
         elif arm == "plans":
             res = arm_plans(args.seeds, args.runs)
+        elif arm == "domain":
+            res = arm_domain()
+        elif arm == "margin":
+            res = arm_margin(args.seeds, args.runs, args.rrt, args.opt)
         else:
             res = arm_sweep(min(args.seeds, 5), min(args.runs, 1000), args.figure)
         print(json.dumps(res), flush=True)

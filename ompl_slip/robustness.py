@@ -88,6 +88,12 @@ class Robustness:
         return float(max(np.max(self.cvar_s, initial=0.0), np.max(self.cvar_beta, initial=0.0)))
 
     @property
+    def unused_margin(self) -> float:
+        """1 - :attr:`max_cvar`: how much of the allowed CVaR (1) the path leaves unused at its
+        worst sample (negative: the CVaR exceeds 1 there). A tight aware plan sits near 0."""
+        return 1.0 - self.max_cvar
+
+    @property
     def worst_z(self) -> float:
         """max over samples and factors of (CVaR - 1) / standard error: above 2, the CVaR exceeds 1
         beyond Monte-Carlo error somewhere."""
@@ -105,7 +111,7 @@ class Robustness:
         """JSON-ready summary (and the per-sample arrays with ``samples``)."""
         doc = {"alpha": self.alpha, "runs": self.runs, "seed": self.seed,
                "correlation_length_m": self.correlation_length, "uncertainty": self.uncertainty.as_dict(),
-               "max_cvar": self.max_cvar, "worst_z": self.worst_z, "cvar_below_one": self.cvar_below_one,
+               "max_cvar": self.max_cvar, "unused_margin": self.unused_margin, "worst_z": self.worst_z, "cvar_below_one": self.cvar_below_one,
                "exceed_samples": self.exceed_samples, "exceed_runs": self.exceed_runs,
                "clipped_slope_draws": self.clipped, "n_samples": int(self.t.size)}
         if samples:

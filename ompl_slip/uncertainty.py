@@ -18,41 +18,29 @@ a fixed model error σ; the inputs themselves are exact. Here each input has a d
 The realised risk factor is R(γ', δ', ω', m') + ε, ε ~ N(0, σ²) the paper's model error, and the
 constraint is its CVaR at level α below 1.
 
-The risk under it: a box with a fold allowance
-----------------------------------------------
-With ``k = k(α) = 2 φ(Φ⁻¹((1 + α) / 2)) / (1 - α)`` (the CVaR at level α of |Z|, Z standard
-normal: 1.554 at α = 0.7), the package's risk is
+The risk under it: a moment bound of the CVaR
+---------------------------------------------
+(docs/uncertainty.md has the proof.) The factors of Eqs. 3-4 are independent functions of
+independent inputs, so the mean and the variance of their product follow from each factor's:
+rigorous sums over the standard normal for the slope (per cell, over its ground set) and the mass
+(:func:`monotone_moments`, :func:`slope_moments`, :func:`mass_moments`), closed forms for the
+heading and the wheel speed. From E h and Var h: bounds of E R and E R^2 (Jensen below, the sharp
+two-moment bound of E(-h)^+ above; for the slip angle |beta| <= |B'| |sin delta'| tanh M' + |b5|),
+then the least of three bounds of CVaR_alpha(R + sigma eps) given them (Cantelli on the sum,
+Cantelli plus Eq. 13's term, Eq. 13's term plus the stop-loss curvature of the Gaussian model
+error), each at its worst mean. The checker's value is the larger of that and the exact-input
+risk: its safe set lies inside the exact one, so the exact-input risk map, lower bound and speed
+caps are relaxations (:func:`uncertain_inputs`). The step check evaluates the same arithmetic
+with ranges over a cell's ground set and a step's headings
+(:func:`ompl_slip.step_check.kernels.moment_risks`, the C kernel likewise) from six moment values
+per cell (:data:`MOMENT_FIELDS`, :func:`moment_tables`); the verification evaluates it at each
+sample on the source plane (:func:`point_bound` through :func:`ompl_slip.riskmap.point_risks`).
+A cell whose slopes widened by k(alpha) sigma_gamma (:func:`box_width`) leave the slip model's
+domain is not traversable (the domain rule).
 
-    ρ_u = max R over the box  γ ± k σ_γ,  δ ± k σ_δ,  ω (1 ± k σ_ω),  m ± k σ_m
-          + σ φ(Φ⁻¹(α)) / (1 - α)                      (Eq. 13's model term, unchanged)
-          + Δ_β on the slip angle only (below).
-
-Why this bounds the CVaR: CVaR is subadditive, so CVaR(R(θ') + ε) <= CVaR(R(θ')) + CVaR(ε), the
-second term being Eq. 13's. For the first: where R is affine in the errors, R = R0 + Σ g_i e_i,
-CVaR_α = R0 + c(α) ||g σ||₂ <= R0 + c(α) Σ |g_i| σ_i, the box at c(α) = φ(Φ⁻¹(α)) / (1 - α);
-where R folds (|.| of an affine function: the risk factors' own |s|, |β|, or β's heading factor
-|sin δ| on the fall line), the CVaR of |g e| is k(α) |g| σ, the box at k(α) >= c(α). Curvature
-(tan(a2 γ), exp(-a4 k_m), tanh) is covered by the slack of the first line (an L1 box for an L2
-spread, plus σ added to the inputs' spread rather than in quadrature), measured, not proven: the
-table in docs/uncertainty.md compares ρ_u with a Monte-Carlo CVaR of 10⁵ draws over the model's
-domain and the validated sigmas (:data:`VALIDATED`), and ``tests/test_uncertainty.py`` repeats a
-grid of it.
-
-The one place a box misses is a fold with an offset: on the fall line β = b5 + G |sin e| with G
-and b5 of opposite signs, |β| dips to 0 and rises again (a W in e), and its CVaR exceeds the box
-by up to 0.123 |G| σ_δ (all α; a 1-d scan in docs) and never by more than 2 |b5|. ``Δ_β =
-min(2 |b5|, FOLD |G|max σ_δ) / β_th`` with |G|max the largest |B| tanh(b3 ω) in the domain is
-added to the slip angle's bias when a heading error is declared.
-
-What the box is, for the checker: the cell's ground set (:attr:`~ompl_slip.Terrain.slope_sets`)
-widened by k σ_γ in slope (a cell within k σ_γ of level takes every azimuth: a negative slope is
-the opposite azimuth's positive one) and by k σ_δ in azimuth, and the amplitudes A, B scaled by
-the mass and speed factors' range (:func:`amplitude_factors`; a cell whose widened slopes leave
-the slip model's domain is not traversable, as one beyond it is without errors; tanh is concave through 0, so
-tanh(a ω (1 + e)) lies within (1 ± |e|) tanh(a ω)). The step check's proof then holds verbatim on
-the widened sets (:mod:`ompl_slip.step_check`); the risk map and the lower bound read the same
-widened sets (:func:`widened_terrain`) with the amplitudes at their largest (:func:`effective_models`); the verification evaluates the
-box at each sample on the source plane (:func:`ompl_slip.riskmap.point_risks`).
+The k(alpha)-sigma box of earlier versions (:func:`widened_sets`, :func:`amplitude_factors`,
+:func:`fold_bias`, :func:`effective_models`, :func:`widened_terrain`) is kept as functions: no
+part of the package evaluates it any more.
 
 With no error declared (``InputUncertainty()`` or None) nothing changes: every function here
 returns its inputs, and every result is bit-identical to the exact-input package.

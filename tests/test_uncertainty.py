@@ -141,6 +141,17 @@ def test_no_uncertainty_is_eqs_3_4_and_13_at_the_point():
     assert float(pb) == pytest.approx(risk.slip_angle_risk(beta), abs=1e-12)
 
 
+def test_standing_still_the_errors_change_nothing():
+    """At omega = 0 every slip term is 0 whatever the drawn inputs (tanh(0) = 0): the realised
+    factors are |a5| / s_th and |b5| / beta_th plus the model error, and the bound is the exact
+    risk: 0.335 + 0.1159 and 0.065 + 0.1159 at alpha = 0.7 (c = phi(0.5244) / 0.3 = 1.1590)."""
+    risk = RiskModel()
+    big = InputUncertainty(3.0, 30.0, 20.0, 0.1)
+    ps, pb = point_risks(MODEL, risk, big, math.radians(15.0), 1.0, 0.0, 50.0)
+    assert float(ps) == pytest.approx(0.335 + 0.1 * 1.1590, abs=1e-4)
+    assert float(pb) == pytest.approx(0.065 + 0.1 * 1.1590, abs=1e-4)
+
+
 def test_box_leaving_the_domain_is_not_traversable():
     ps, pb = point_risks(MODEL, RiskModel(), InputUncertainty(slope=2.0), math.radians(19.0), 0.0, 1.0, 50.0)
     assert ps == math.inf and pb == math.inf      # 19 + 1.55 * 2 > 20 deg

@@ -95,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{args.plan}: {result.runs} runs, alpha {result.alpha:g}: largest CVaR of a realised risk factor "
               f"{result.max_cvar:.3f} ({'below 1' if result.cvar_below_one else 'ABOVE 1'} within Monte-Carlo "
-              f"error, z = {result.worst_z:.1f}); exceeds 1 in {100 * result.exceed_samples:.2f} % of samples and "
+              f"error, z = {result.worst_z:.1f}; unused margin 1 - {result.max_cvar:.3f} = {result.unused_margin:.3f}"
+              f"); exceeds 1 in {100 * result.exceed_samples:.2f} % of samples and "
               f"{100 * result.exceed_runs:.1f} % of runs")
         print_written(("the result", args.output))
     return 0

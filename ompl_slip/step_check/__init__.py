@@ -52,19 +52,16 @@ slopes in [gamma_lo, gamma_hi], azimuths within hw of a centre az_k.
    w = 0 case of 2. A step whose box leaves the bounds or the raster, or meets an untraversable
    cell, is rejected.
 
-Under declared input errors (:mod:`ompl_slip.uncertainty`) the risk at a point is the box's:
-the largest Eqs. 3-4 and 11-12 over slopes within k sigma_gamma of the ground's, headings within
-k sigma_delta, masses within k sigma_m and wheel speeds within omega (1 +- k sigma_omega), plus Eq. 13's
-term and the fold allowance. Each cell's table row is built from the *widened* ground set (slopes
-[gamma_lo - k sigma, gamma_hi + k sigma], every azimuth where the lower end reaches level, the
-azimuth half-width hw + k sigma_delta) and amplitude ranges scaled by the mass and speed factors'
-range [f_lo, f_hi] (:func:`~ompl_slip.uncertainty.amplitude_factors`; tanh is concave through 0,
-so tanh(a omega (1 + e)) lies between (1 + e) tanh(a omega) and tanh(a omega) for e < 0 and the
-other way round for e > 0, a factor of the constant ts). So a point's box lies inside its cell's
-widened polar box with amplitudes in the widened ranges, and 1.-3. hold verbatim with those:
-the rectangle (A, cos delta) is still a rectangle, its corners still bound the product. The kernel
-and its cost do not change; ``tests/step_check`` samples steps under errors on a rotated ramp and
-on rough ground against the box on the source plane.
+Under declared input errors (:mod:`ompl_slip.uncertainty`) the risk at a point is the larger of
+the exact one and a moment bound of the CVaR of the realised factors (docs/uncertainty.md): each
+cell's row keeps its own ground set, and a second array of six moment values per cell (the range
+of the slip amplitude's mean and its variance bound, the same for the slip angle's) is read with
+the ranges of cos(delta) and w(delta) computed above (their squares' extremes too) and the step's
+speed (:func:`~ompl_slip.step_check.kernels.moment_risks`): every ingredient is bounded over the
+cell's ground set and the swept headings, so the step's bound is at least the point value at each
+of its points. The cost per cell is a few more flops and one tanh; ``tests/step_check`` compares
+the compiled and Python kernels under errors and samples steps on a rotated ramp and on rough
+ground against the point value on the source plane.
 
 The slack left is that every cell of the box is evaluated with the whole heading arc and all
 of its ground (faces of the cell the step does not touch included), and that the box may

@@ -24,7 +24,7 @@ from ompl_slip.ompl.planners.speed_control import SpeedControl, speed_control_sp
 from ompl_slip.problem import Problem
 from ompl_slip.riskmap import risk_limits
 from ompl_slip.steering import heading_speed_cap
-from ompl_slip.uncertainty import effective_models, widened_terrain
+from ompl_slip.uncertainty import uncertain_inputs
 
 __all__ = ["BuildContext", "PositionGoal", "Setup", "build_setup", "path_arrays", "solution_arrays"]
 
@@ -154,11 +154,10 @@ def build_setup(problem: Problem, seed: int | None = None) -> Setup:
     checker = SlipRiskValidityChecker(si, terrain, rover, slip_model, problem.risk,
                                       nominal_speed=options.nominal_speed, propagator=problem.propagator,
                                       uncertainty=problem.uncertainty)
-    # the models the speed cap and the standstill check judge with (the box's, under declared errors)
-    cap_terrain, cap_model, cap_risk = problem.terrain, slip_model, problem.risk
-    if problem.uncertainty is not None:
-        cap_terrain = widened_terrain(problem.terrain, problem.uncertainty, problem.risk.alpha)
-        cap_model, cap_risk = effective_models(problem.uncertainty, slip_model, problem.risk, rover.mass)
+    # the models the speed cap and the standstill check judge with: the exact inputs (under declared
+    # errors a relaxation of the checker's safe set, and the same at standstill: uncertain_inputs)
+    cap_terrain, cap_model, cap_risk = uncertain_inputs(problem.terrain, rover, slip_model, problem.risk,
+                                                        problem.uncertainty)
     ss.setStateValidityChecker(checker)
     speed = None
     if options.control == "safe_speed":

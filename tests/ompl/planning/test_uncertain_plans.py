@@ -1,5 +1,5 @@
-"""Plans under declared input errors: real OMPL planners, the box's check, independent re-checks,
-and the Monte-Carlo execution of ompl_slip.robustness (nominal vs aware)."""
+"""Plans under declared input errors: real OMPL planners, the moment bound's check, independent
+re-checks, and the Monte-Carlo execution of ompl_slip.robustness (nominal vs aware)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ ERRORS = InputUncertainty(slope=2.0, mass=10.0)      # the issue's declared erro
 
 
 def _independent_check(problem, result, unc):
-    """The box's risk re-evaluated here from the source slope at 0.02 s samples of the
+    """The checker's point value re-evaluated here from the source slope at 0.02 s samples of the
     re-simulated path (not Problem.verify's own loop): both below 1 everywhere."""
     traj = problem.trajectory(result.states, result.controls, result.durations, dt=0.02)
     gm, az = problem.terrain.source_slope(traj.x, traj.y)
@@ -33,7 +33,7 @@ def _independent_check(problem, result, unc):
     return float(np.max(rs)), float(np.max(rb))
 
 
-def test_aware_plan_is_exact_safe_under_the_box_and_robust(slope15):
+def test_aware_plan_is_safe_under_the_bound_and_robust(slope15):
     nominal_problem = Problem(slope15, START, GOAL)
     aware_problem = Problem(slope15, START, GOAL, uncertainty=ERRORS)
     setup = build_setup(aware_problem)
@@ -48,11 +48,12 @@ def test_aware_plan_is_exact_safe_under_the_box_and_robust(slope15):
     assert nominal.solved
     rs, rb = _independent_check(aware_problem, aware, ERRORS)
     assert rs < 1.0 and rb < 1.0
-    # the nominal plan is safe with exact inputs but not under the box
+    # the nominal plan is safe with exact inputs but not under the bound
     rs, rb = _independent_check(aware_problem, nominal, ERRORS)
     assert max(rs, rb) > 1.0
-    # the box costs time: the aware path is no faster than its own (higher) bound
-    assert aware.duration >= aware.duration_lower_bound_s > nominal.duration_lower_bound_s
+    # the errors cost time; the lower bound is the exact-input relaxation
+    assert aware.duration > nominal.duration
+    assert aware.duration >= aware.duration_lower_bound_s == nominal.duration_lower_bound_s
 
     mc_aware = robustness(aware_problem, aware.states, aware.controls, aware.durations, runs=600, seed=1)
     mc_nominal = robustness(nominal_problem, nominal.states, nominal.controls, nominal.durations, ERRORS,
@@ -80,16 +81,3 @@ def test_aware_plan_on_a_ramp_whose_creases_cross_cells():
     assert ver.passed
     rs, rb = _independent_check(problem, result, unc)
     assert rs < 1.0 and rb < 1.0
-
-
-def test_errors_so_large_that_standing_still_is_unsafe_are_one_clear_error(slope15):
-    # standing still, beta = b5: rho(R_beta) = |b5| / beta_th + sigma_beta c(alpha) = 0.065 + 0.4 * 2.0627
-    # = 0.890 at alpha = 0.95 (c = phi(1.6449) / 0.05 = 2.0627). A 30 deg heading error adds the fold
-    # allowance min(2 |b5|, 0.125 |G|max sigma) / beta_th = min(0.013, 0.026) / 0.1 = 0.13: 1.02 >= 1
-    from ompl_slip import RiskModel
-
-    risk = RiskModel(alpha=0.95, sigma_beta=0.4)
-    assert risk.slip_angle_risk(-0.0065) < 1.0           # exact inputs: standing still is safe
-    with pytest.raises(PlanningError, match="standing still is unsafe everywhere"):
-        plan(Problem(slope15, START, GOAL, risk=risk, uncertainty=InputUncertainty(heading=30.0)),
-             planner="RRT", time_limit=5.0, seed=1)
