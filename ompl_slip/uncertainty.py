@@ -330,16 +330,43 @@ def table_inputs(terrain, slip_model: SlipModel, risk: RiskModel, mass: float, u
     return moment_tables(terrain, slip_model, risk, mass, unc)
 
 
+def domain_terrain(terrain, unc: InputUncertainty, alpha: float, max_slope: float):
+    """``terrain``, or a view of it (kept on the terrain, two at most) whose cells under the domain
+    rule (slopes widened by k(alpha) sigma_gamma beyond ``max_slope``, rad) have that widened
+    steepest slope in their ground set: outside the slip model's domain for the risk map and the
+    lower bound, as the checker treats them; every other cell's set is the terrain's own."""
+    sets = terrain.slope_sets
+    widened = sets[..., 1] + box_width(alpha) * unc.slope_raster(sets.shape[:2])
+    beyond = np.isfinite(sets[..., 1]) & (widened > max_slope)
+    if not beyond.any():
+        return terrain
+    views = terrain.__dict__.setdefault("_uncertain_views", {})
+    key = ("domain", unc.key()[0], float(alpha), float(max_slope))
+    if key not in views:
+        view = copy.copy(terrain)
+        view.__dict__.pop("_lower_bounds", None)
+        view.__dict__.pop("_uncertain_views", None)
+        out = np.array(sets, dtype=float)
+        out[beyond, 1] = widened[beyond]
+        out.flags.writeable = False
+        view._slope_sets = out
+        while len(views) >= 2:
+            views.pop(next(iter(views)))
+        views[key] = view
+    return views[key]
+
+
 def uncertain_inputs(terrain, rover, slip_model: SlipModel, risk: RiskModel, uncertainty: Any):
     """(terrain, slip_model, risk) as the risk map and the lower bound evaluate them under declared
-    errors: the inputs themselves (the raster checked). The checker's risk under errors is the larger
-    of the exact-input risk and the moment bound, so the exact-input safe set contains the checker's
-    and its speed limits bound the checker's from above: a relaxation, as the lower bound and the
-    optimiser's speed cap need."""
+    errors: the exact inputs, with the domain rule's cells out of the domain (:func:`domain_terrain`).
+    The checker's risk under errors is the larger of the exact-input risk and the moment bound, so
+    the exact-input safe set contains the checker's and its speed limits bound the checker's from
+    above: a relaxation, as the lower bound and the optimiser's speed cap need."""
     unc = as_uncertainty(uncertainty)
-    if unc is not None:
-        unc.check_raster(terrain.shape, terrain.mask)
-    return terrain, slip_model, risk
+    if unc is None:
+        return terrain, slip_model, risk
+    unc.check_raster(terrain.shape, terrain.mask)
+    return domain_terrain(terrain, unc, risk.alpha, slip_model.max_slope), slip_model, risk
 
 
 # --------------------------------------------------------------------------------------------

@@ -30,7 +30,7 @@ def test_plan_file_records_the_declared_errors(plans):
     assert "uncertainty" not in nominal
     assert aware["uncertainty"] == {"slope_deg": 2.0, "heading_deg": 0.0, "mass_kg": 10.0, "speed_relative": 0.0}
     assert aware["verification"]["passed"]
-    assert aware["duration_lower_bound_s"] > nominal["duration_lower_bound_s"]
+    assert aware["duration_lower_bound_s"] == nominal["duration_lower_bound_s"]   # the exact-input relaxation
 
 
 def test_robustness_nominal_vs_aware(plans, cli, tmp_path):
@@ -48,6 +48,8 @@ def test_robustness_nominal_vs_aware(plans, cli, tmp_path):
     saved = json.loads(out_file.read_text())
     assert saved["cvar_below_one"] and len(saved["cvar_s"]) == saved["n_samples"]
     assert max(max(saved["cvar_s"]), max(saved["cvar_beta"])) == pytest.approx(saved["max_cvar"])
+    assert saved["unused_margin"] == pytest.approx(1.0 - saved["max_cvar"]) and saved["unused_margin"] > 0.0
+    assert f"unused margin 1 - {saved['max_cvar']:.3f} = {saved['unused_margin']:.3f}" in out
 
 
 def test_robustness_needs_declared_errors(plans, cli, usage_error):

@@ -166,7 +166,11 @@ def test_risk_map_under_errors_is_the_exact_inputs_relaxation(rough):
     rover = Rover()
     exact = risk_map(rough, rover)
     aware = risk_map(rough, rover, uncertainty=InputUncertainty(slope=1.0, heading=3.0, mass=5.0))
-    np.testing.assert_array_equal(aware.top_safe_speed, exact.top_safe_speed)
+    inside = rough.slope_sets[..., 1] + box_width(0.7) * math.radians(1.0) <= MODEL.max_slope
+    a, e = aware.top_safe_speed, exact.top_safe_speed
+    np.testing.assert_array_equal(a[inside], e[inside])
+    beyond = ~inside & rough.mask      # the domain rule: the checker's cells there are not traversable
+    assert beyond.any() and not (np.nan_to_num(a[beyond]) > 0.0).any()
 
 
 def test_exact_inputs_give_the_same_risk_map(rough):
