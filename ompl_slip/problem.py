@@ -196,9 +196,9 @@ class Problem:
             unc.check_raster(self.terrain.shape, self.terrain.mask)   # a raster of another shape, or NaN on ground: refused
             beyond = unc.outside_validated(self.risk.alpha, min(self.risk.sigma_s, self.risk.sigma_beta))
             if beyond:
-                logger.warning("declared input errors beyond the range the risk bound was checked against "
-                               "Monte Carlo on (%s; docs/uncertainty.md): the bound is still computed, its "
-                               "agreement there is not measured", "; ".join(beyond))
+                logger.info("declared input errors beyond the range the Monte-Carlo test of the risk bound "
+                            "covers (%s; docs/uncertainty.md): the bound is proven for any sigmas, its "
+                            "tightness there is not measured", "; ".join(beyond))
 
     @classmethod
     def of(cls, terrain: "Problem | Terrain | str | os.PathLike", start: Sequence[float] | None = None,

@@ -70,9 +70,9 @@ __all__ = ["FOLD", "VALIDATED", "InputUncertainty", "amplitude_factors", "as_unc
 #: Largest CVaR excess of |b + g |Z|| over its box, in units of |g| σ (a 1-d scan over b / g and
 #: α in docs/uncertainty.md gave 0.1231), rounded up.
 FOLD = 0.125
-#: The sigmas the Monte-Carlo agreement was measured over (docs/uncertainty.md): slope deg,
-#: heading deg, mass kg, speed (relative), the risk levels and the least model error (Eq. 13's
-#: sigma). Values beyond are accepted with a logged warning (:meth:`InputUncertainty.outside_validated`).
+#: The sigmas the Monte-Carlo tests cover (docs/uncertainty.md): slope deg, heading deg, mass kg,
+#: speed (relative), the risk levels and the least model error (Eq. 13's sigma). The moment bound
+#: is proven for any; values beyond are logged (:meth:`InputUncertainty.outside_validated`).
 VALIDATED = {"slope_deg": 3.0, "heading_deg": 5.0, "mass_kg": 20.0, "speed": 0.1, "alpha": (0.05, 0.95),
              "model_sigma": 0.05}
 
