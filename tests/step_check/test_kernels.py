@@ -362,3 +362,60 @@ def test_bound_covers_every_point_of_the_step_under_input_errors(name, request):
         assert es >= float(np.max(exact.rho_s)) - 1e-12      # never below the exact risk
         checked += 1
     assert checked > 300
+
+
+# ---------------------------------------------------------------- the moment bound's pieces
+
+
+def _moment_model(alpha=0.7, sw=0.05):
+    from ompl_slip.uncertainty import InputUncertainty, moment_model
+
+    return kernels.Model(*([0.0] * 5), *([0.0] * 4), a3=1.0, a5=0.0, b3=1.0, b5=0.0, inv_s_up=10.0,
+                         inv_s_low=10.0, inv_beta=10.0, bias_s=0.0, bias_beta=0.0, half_r=0.1, r_over_d=0.5,
+                         max_step=1.0, max_length=1.0, slip_mode=False, straight=1e-6, zero=1e-12, ts_nom=0.0,
+                         tb_nom=0.0, both=False,
+                         **moment_model(InputUncertainty(speed=sw), SlipModel(), RiskModel(alpha=alpha)))
+
+
+def test_cvar_bound_by_hand():
+    """R constant (E R^2 = (E R)^2): Eq. 13 exactly, mu + sigma c(alpha) (c(0.7) = 1.1590). R in {0, 1}
+    with P(1) = 0.3 and no model error: CVaR_0.7 = 1, and Cantelli's bound is sharp there:
+    0.3 + sqrt(0.7 / 0.3) sqrt(0.3 - 0.09) = 0.3 + sqrt(0.49) = 1.0."""
+    m = _moment_model()
+    assert kernels.cvar_bound(m, 0.4, 0.4, 0.16, 0.1) == pytest.approx(0.4 + 0.1 * 1.1590, abs=1e-4)
+    assert kernels.cvar_bound(m, 0.3, 0.3, 0.3, 0.0) == pytest.approx(1.0, abs=1e-12)
+    # a mean only known within [0.2, 0.3]: the worst mean of the interval, never less than either end's
+    wide = kernels.cvar_bound(m, 0.2, 0.3, 0.3, 0.0)
+    assert wide >= kernels.cvar_bound(m, 0.3, 0.3, 0.3, 0.0) and wide >= kernels.cvar_bound(m, 0.2, 0.2, 0.3, 0.0)
+
+
+@pytest.mark.parametrize("sw", [0.05, 0.1])
+def test_speed_moments_bracket_a_monte_carlo(sw):
+    """E tanh(x |1 + sigma Z|) lies within (lo, hi) and its variance below the bound (10^6 draws;
+    the MC's own error is below 1e-4 here). The variance bound takes tanh's slope at 1 - tau
+    (tau = min(0.5, 6 sigma)): 1.0-1.3 times the variance at x <= 0.4 (the slow speeds of steep
+    ground), 2.3-3.4 at x = 1, and loose where tanh saturates (17-78 at x = 2.5, on ground where
+    the amplitudes it multiplies are small)."""
+    m = _moment_model(sw=sw)
+    z = np.random.default_rng(2).standard_normal(1_000_000)
+    for x in (0.05, 0.4, 1.0, 2.5):
+        t = math.tanh(x)
+        lo, hi, var = kernels.speed_moments(m, t)
+        draws = np.tanh(x * np.abs(1.0 + sw * z))
+        assert lo - 1e-4 <= draws.mean() <= hi + 1e-4 and hi - lo < 0.03 * t
+        assert draws.var() <= var * 1.01
+        if x <= 0.4:
+            assert var < 1.3 * draws.var()
+
+
+def test_monotone_moments_bracket_the_lognormal_exactly():
+    """exp(s Z): E = exp(s^2 / 2), Var = exp(2 s^2) - exp(s^2) (s = 0.26, the mass factor of 10 kg at
+    60 kg and a4 = 1.5659); the sums bracket both, within 0.3 % and 2 %."""
+    from ompl_slip.uncertainty import monotone_moments
+
+    s = 0.26
+    f = lambda z: np.exp(s * z)    # noqa: E731
+    mean_lo, mean_hi, _, _, var_hi, _ = monotone_moments(f, f, 0.0, math.exp(s * 8.5))
+    mean, var = math.exp(s * s / 2), math.exp(2 * s * s) - math.exp(s * s)
+    assert mean_lo <= mean <= mean_hi and mean_hi - mean_lo < 0.003 * mean
+    assert var <= var_hi < 1.02 * var
