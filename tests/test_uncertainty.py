@@ -15,7 +15,7 @@ from ompl_slip.risk_table import slip_amplitudes
 from ompl_slip.riskmap import risk_map
 from ompl_slip.riskmap import point_risks
 from ompl_slip.robustness import point_cvar
-from ompl_slip.uncertainty import (InputUncertainty, amplitude_factors, as_uncertainty, box_width, fold_bias,
+from ompl_slip.uncertainty import (InputUncertainty, amplitude_factors, as_uncertainty, box_width,
                                    widened_sets)
 
 MODEL = SlipModel()
