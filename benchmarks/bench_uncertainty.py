@@ -237,7 +237,7 @@ def _straight_climb(problem, runs, target=0.95):
     return float(path(lo)[2].sum()), lo * r, best
 
 
-def arm_margin(seeds: int, runs: int, rrt: float, opt: float) -> dict:
+def arm_margin(seeds: int, runs: int, rrt: float, opt: float, only=None, first_seed: int = 0) -> dict:
     import os
 
     sc, cross = load_scenario("slope15"), load_scenario("cross_slope")
@@ -247,10 +247,12 @@ def arm_margin(seeds: int, runs: int, rrt: float, opt: float) -> dict:
     out = {"arm": "margin", "errors": MARGIN_ERRORS.as_dict(), "runs": runs, "rrt_s": rrt, "optimize_s": opt,
            "load_average": os.getloadavg(), "cases": {}}
     for name, terrain, start, goal, limit in cases:
+        if only and name not in only:
+            continue
         nominal = Problem(terrain, start, goal)
         aware = Problem(terrain, start, goal, uncertainty=MARGIN_ERRORS)
         rows = []
-        for seed in range(seeds):
+        for seed in range(first_seed, first_seed + seeds):
             row = {"seed": seed}
             ra = plan(aware, planner="RRT", time_limit=limit, seed=seed, optimize=opt)
             if ra.solved:
@@ -276,6 +278,8 @@ def main() -> None:
     ap.add_argument("--arm", choices=("agreement", "plans", "sweep", "domain", "margin"), default=None)
     ap.add_argument("--rrt", type=float, default=10.0, help="margin arm: RRT time limit (s; dem40 3x)")
     ap.add_argument("--opt", type=float, default=10.0, help="margin arm: optimisation budget (s)")
+    ap.add_argument("--cases", nargs="*", default=None, help="margin arm: slope15 cross12 dem40 (default all)")
+    ap.add_argument("--first-seed", type=int, default=0, help="margin arm: the first seed")
     ap.add_argument("--quick", action="store_true", help="coarser agreement grid")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--runs", type=int, default=2000)
@@ -290,7 +294,7 @@ def main() -> None:
         elif arm == "domain":
             res = arm_domain()
         elif arm == "margin":
-            res = arm_margin(args.seeds, args.runs, args.rrt, args.opt)
+            res = arm_margin(args.seeds, args.runs, args.rrt, args.opt, args.cases, args.first_seed)
         else:
             res = arm_sweep(min(args.seeds, 5), min(args.runs, 1000), args.figure)
         print(json.dumps(res), flush=True)
