@@ -449,25 +449,64 @@ def mass_moments(unc: InputUncertainty, slip_model: SlipModel, mass: float) -> t
     return tuple(out)
 
 
+def _range_max(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """max(values[lo:hi + 1]) per pair (lo <= hi), by a sparse table (O(1) per query)."""
+    levels = [values]
+    while (1 << len(levels)) <= values.size:
+        prev, half = levels[-1], 1 << (len(levels) - 1)
+        levels.append(np.maximum(prev[:-half], prev[half:]))
+    span = hi - lo + 1
+    k = np.floor(np.log2(span)).astype(int)
+    out = np.empty(lo.shape)
+    for level in np.unique(k):
+        sel = k == level
+        table = levels[level]
+        out[sel] = np.maximum(table[lo[sel]], table[hi[sel] - (1 << level) + 1])
+    return out
+
+
+def _slope_function(p1: float, p2: float, max_slope: float, sigma):
+    def at(g):
+        return lambda z: p1 * np.tan(p2 * np.clip(g + sigma * z, -max_slope, max_slope))
+    return at
+
+
 def slope_moments(gamma_lo: np.ndarray, gamma_hi: np.ndarray, sigma: np.ndarray, p1: float, p2: float,
                   max_slope: float):
     """:func:`monotone_moments` of p1 tan(p2 g') at the drawn signed slope g' = clip(gamma + sigma Z,
-    -max_slope, max_slope) over gamma in [gamma_lo, gamma_hi] (rad; arrays of one shape; rounded
-    outwards to :data:`SLOPE_GRID`, computed once per distinct set and sigma)."""
+    -max_slope, max_slope) over gamma in [gamma_lo, gamma_hi] (rad; arrays of one shape), slopes
+    rounded outwards to :data:`SLOPE_GRID`. With one sigma for all, the sums are done once per
+    grid interval [j G, (j + 1) G] of [0, max_slope] (valid over it: f is monotone in gamma), and a
+    set's values are the extremes over the intervals it covers (the means at its end intervals, the
+    variances' largest by a sparse table); with a sigma per cell, once per distinct set and sigma."""
     shape = np.shape(gamma_lo)
-    lo = np.floor(np.ravel(gamma_lo) / SLOPE_GRID) * SLOPE_GRID
-    hi = np.ceil(np.ravel(gamma_hi) / SLOPE_GRID) * SLOPE_GRID
+    jlo = np.floor(np.ravel(gamma_lo) / SLOPE_GRID).astype(np.int64)
+    jhi = np.maximum(np.ceil(np.ravel(gamma_hi) / SLOPE_GRID).astype(np.int64) - 1, jlo)
     s = np.broadcast_to(np.asarray(sigma, dtype=float), shape).ravel()
-    keys, inverse = np.unique(np.stack([lo, hi, s], axis=1), axis=0, return_inverse=True)
-    inverse = np.asarray(inverse).ravel()
     ends = (p1 * math.tan(-p2 * max_slope), p1 * math.tan(p2 * max_slope))
+    lo_v, hi_v = min(ends), max(ends)
+    if s.size and np.all(s == s[0]):
+        n = int(jhi.max(initial=0)) + 1
+        g = np.arange(n + 1, dtype=float)[:, None] * SLOPE_GRID
+        at = _slope_function(p1, p2, max_slope, float(s[0]) if s.size else 0.0)
+        res = [np.empty(n) for _ in range(6)]
+        for start in range(0, n, 256):
+            stop = min(n, start + 256)
+            for k, r in enumerate(monotone_moments(at(g[start:stop]), at(g[start + 1:stop + 1]), lo_v, hi_v)):
+                res[k][start:stop] = np.ravel(r)
+        m_lo, m_hi, a_lo, a_hi, v, av = res
+        out = (np.minimum(m_lo[jlo], m_lo[jhi]), np.maximum(m_hi[jlo], m_hi[jhi]),
+               np.minimum(a_lo[jlo], a_lo[jhi]), np.maximum(a_hi[jlo], a_hi[jhi]),
+               _range_max(v, jlo, jhi), _range_max(av, jlo, jhi))
+        return tuple(o.reshape(shape) for o in out)
+    keys, inverse = np.unique(np.stack([jlo, jhi + 1, s], axis=1), axis=0, return_inverse=True)
+    inverse = np.asarray(inverse).ravel()
     out = np.empty((6, keys.shape[0]))
     chunk = 512
     for start in range(0, keys.shape[0], chunk):
         g0, g1, sp = (keys[start:start + chunk, i:i + 1] for i in range(3))
-        res = monotone_moments(lambda z: p1 * np.tan(p2 * np.clip(g0 + sp * z, -max_slope, max_slope)),
-                               lambda z: p1 * np.tan(p2 * np.clip(g1 + sp * z, -max_slope, max_slope)),
-                               min(ends), max(ends))
+        at = _slope_function(p1, p2, max_slope, sp)
+        res = monotone_moments(at(g0 * SLOPE_GRID), at(g1 * SLOPE_GRID), lo_v, hi_v)
         for i, r in enumerate(res):
             out[i, start:start + chunk] = np.ravel(r)
     return tuple(o[inverse].reshape(shape) for o in out)
