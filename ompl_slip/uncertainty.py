@@ -18,41 +18,29 @@ a fixed model error σ; the inputs themselves are exact. Here each input has a d
 The realised risk factor is R(γ', δ', ω', m') + ε, ε ~ N(0, σ²) the paper's model error, and the
 constraint is its CVaR at level α below 1.
 
-The risk under it: a box with a fold allowance
-----------------------------------------------
-With ``k = k(α) = 2 φ(Φ⁻¹((1 + α) / 2)) / (1 - α)`` (the CVaR at level α of |Z|, Z standard
-normal: 1.554 at α = 0.7), the package's risk is
+The risk under it: a moment bound of the CVaR
+---------------------------------------------
+(docs/uncertainty.md has the proof.) The factors of Eqs. 3-4 are independent functions of
+independent inputs, so the mean and the variance of their product follow from each factor's:
+rigorous sums over the standard normal for the slope (per cell, over its ground set) and the mass
+(:func:`monotone_moments`, :func:`slope_moments`, :func:`mass_moments`), closed forms for the
+heading and the wheel speed. From E h and Var h: bounds of E R and E R^2 (Jensen below, the sharp
+two-moment bound of E(-h)^+ above; for the slip angle |beta| <= |B'| |sin delta'| tanh M' + |b5|),
+then the least of three bounds of CVaR_alpha(R + sigma eps) given them (Cantelli on the sum,
+Cantelli plus Eq. 13's term, Eq. 13's term plus the stop-loss curvature of the Gaussian model
+error), each at its worst mean. The checker's value is the larger of that and the exact-input
+risk: its safe set lies inside the exact one, so the exact-input risk map, lower bound and speed
+caps are relaxations (:func:`uncertain_inputs`). The step check evaluates the same arithmetic
+with ranges over a cell's ground set and a step's headings
+(:func:`ompl_slip.step_check.kernels.moment_risks`, the C kernel likewise) from six moment values
+per cell (:data:`MOMENT_FIELDS`, :func:`moment_tables`); the verification evaluates it at each
+sample on the source plane (:func:`point_bound` through :func:`ompl_slip.riskmap.point_risks`).
+A cell whose slopes widened by k(alpha) sigma_gamma (:func:`box_width`) leave the slip model's
+domain is not traversable (the domain rule).
 
-    ρ_u = max R over the box  γ ± k σ_γ,  δ ± k σ_δ,  ω (1 ± k σ_ω),  m ± k σ_m
-          + σ φ(Φ⁻¹(α)) / (1 - α)                      (Eq. 13's model term, unchanged)
-          + Δ_β on the slip angle only (below).
-
-Why this bounds the CVaR: CVaR is subadditive, so CVaR(R(θ') + ε) <= CVaR(R(θ')) + CVaR(ε), the
-second term being Eq. 13's. For the first: where R is affine in the errors, R = R0 + Σ g_i e_i,
-CVaR_α = R0 + c(α) ||g σ||₂ <= R0 + c(α) Σ |g_i| σ_i, the box at c(α) = φ(Φ⁻¹(α)) / (1 - α);
-where R folds (|.| of an affine function: the risk factors' own |s|, |β|, or β's heading factor
-|sin δ| on the fall line), the CVaR of |g e| is k(α) |g| σ, the box at k(α) >= c(α). Curvature
-(tan(a2 γ), exp(-a4 k_m), tanh) is covered by the slack of the first line (an L1 box for an L2
-spread, plus σ added to the inputs' spread rather than in quadrature), measured, not proven: the
-table in docs/uncertainty.md compares ρ_u with a Monte-Carlo CVaR of 10⁵ draws over the model's
-domain and the validated sigmas (:data:`VALIDATED`), and ``tests/test_uncertainty.py`` repeats a
-grid of it.
-
-The one place a box misses is a fold with an offset: on the fall line β = b5 + G |sin e| with G
-and b5 of opposite signs, |β| dips to 0 and rises again (a W in e), and its CVaR exceeds the box
-by up to 0.123 |G| σ_δ (all α; a 1-d scan in docs) and never by more than 2 |b5|. ``Δ_β =
-min(2 |b5|, FOLD |G|max σ_δ) / β_th`` with |G|max the largest |B| tanh(b3 ω) in the domain is
-added to the slip angle's bias when a heading error is declared.
-
-What the box is, for the checker: the cell's ground set (:attr:`~ompl_slip.Terrain.slope_sets`)
-widened by k σ_γ in slope (a cell within k σ_γ of level takes every azimuth: a negative slope is
-the opposite azimuth's positive one) and by k σ_δ in azimuth, and the amplitudes A, B scaled by
-the mass and speed factors' range (:func:`amplitude_factors`; a cell whose widened slopes leave
-the slip model's domain is not traversable, as one beyond it is without errors; tanh is concave through 0, so
-tanh(a ω (1 + e)) lies within (1 ± |e|) tanh(a ω)). The step check's proof then holds verbatim on
-the widened sets (:mod:`ompl_slip.step_check`); the risk map and the lower bound read the same
-widened sets (:func:`widened_terrain`) with the amplitudes at their largest (:func:`effective_models`); the verification evaluates the
-box at each sample on the source plane (:func:`ompl_slip.riskmap.point_risks`).
+The k(alpha)-sigma box of earlier versions (:func:`widened_sets`, :func:`amplitude_factors`,
+:func:`fold_bias`, :func:`effective_models`, :func:`widened_terrain`) is kept as functions: no
+part of the package evaluates it any more.
 
 With no error declared (``InputUncertainty()`` or None) nothing changes: every function here
 returns its inputs, and every result is bit-identical to the exact-input package.
@@ -82,9 +70,9 @@ __all__ = ["FOLD", "MAX_SIGMA", "VALIDATED", "InputUncertainty", "amplitude_fact
 #: Largest CVaR excess of |b + g |Z|| over its box, in units of |g| σ (a 1-d scan over b / g and
 #: α in docs/uncertainty.md gave 0.1231), rounded up.
 FOLD = 0.125
-#: The sigmas the Monte-Carlo agreement was measured over (docs/uncertainty.md): slope deg,
-#: heading deg, mass kg, speed (relative), the risk levels and the least model error (Eq. 13's
-#: sigma). Values beyond are accepted with a logged warning (:meth:`InputUncertainty.outside_validated`).
+#: The sigmas the Monte-Carlo tests cover (docs/uncertainty.md): slope deg, heading deg, mass kg,
+#: speed (relative), the risk levels and the least model error (Eq. 13's sigma). The moment bound
+#: is proven for any; values beyond are logged (:meth:`InputUncertainty.outside_validated`).
 VALIDATED = {"slope_deg": 3.0, "heading_deg": 5.0, "mass_kg": 20.0, "speed": 0.1, "alpha": (0.05, 0.95),
              "model_sigma": 0.05}
 
@@ -352,22 +340,289 @@ def widened_terrain(terrain, unc: InputUncertainty, alpha: float):
 
 
 def table_inputs(terrain, slip_model: SlipModel, risk: RiskModel, mass: float, uncertainty: Any):
-    """(slope_sets, amplitude_factors, bias_beta) of :func:`ompl_slip.risk_table.build_risk_table` for the
-    step check: the widened ground sets (:attr:`~ompl_slip.Terrain.ground_sets`, each part), the amplitudes' whole range and Δ_β in the bias (the terrain's own
-    sets, None and Eq. 13's bias without declared errors)."""
+    """(ground sets, moment_model) of :func:`ompl_slip.risk_table.terrain_risk_table` for the step
+    check: the terrain's own sets (:attr:`~ompl_slip.Terrain.ground_sets`, each part) and None
+    without declared errors, :func:`moment_tables` with."""
     unc = as_uncertainty(uncertainty)
     if unc is None:
-        return terrain.ground_sets, None, risk.slip_angle_bias
-    return (widened_terrain(terrain, unc, risk.alpha).ground_sets, amplitude_factors(unc, box_width(risk.alpha), slip_model),
-            effective_models(unc, slip_model, risk, mass)[1].slip_angle_bias)
+        return terrain.ground_sets, None
+    unc.check_raster(terrain.shape, terrain.mask)
+    return moment_tables(terrain, slip_model, risk, mass, unc)
+
+
+def domain_terrain(terrain, unc: InputUncertainty, alpha: float, max_slope: float):
+    """``terrain``, or a view of it (kept on the terrain, two at most) whose cells under the domain
+    rule (slopes widened by k(alpha) sigma_gamma beyond ``max_slope``, rad) have that widened
+    steepest slope in their ground set: outside the slip model's domain for the risk map and the
+    lower bound, as the checker treats them; every other cell's set is the terrain's own."""
+    sets = terrain.slope_sets
+    widened = sets[..., 1] + box_width(alpha) * unc.slope_raster(sets.shape[:2])
+    beyond = np.isfinite(sets[..., 1]) & (widened > max_slope)
+    if not beyond.any():
+        return terrain
+    views = terrain.__dict__.setdefault("_uncertain_views", {})
+    key = ("domain", unc.key()[0], float(alpha), float(max_slope))
+    if key not in views:
+        view = copy.copy(terrain)
+        view.__dict__.pop("_lower_bounds", None)
+        view.__dict__.pop("_uncertain_views", None)
+        out = np.array(sets, dtype=float)
+        out[beyond, 1] = widened[beyond]
+        out.flags.writeable = False
+        view._slope_sets = out
+        while len(views) >= 2:
+            views.pop(next(iter(views)))
+        views[key] = view
+    return views[key]
 
 
 def uncertain_inputs(terrain, rover, slip_model: SlipModel, risk: RiskModel, uncertainty: Any):
-    """(terrain, slip_model, risk) as the risk map and the lower bound evaluate them: the widened
-    view and the effective models under declared errors, the inputs themselves without."""
+    """(terrain, slip_model, risk) as the risk map and the lower bound evaluate them under declared
+    errors: the exact inputs, with the domain rule's cells out of the domain (:func:`domain_terrain`).
+    The checker's risk under errors is the larger of the exact-input risk and the moment bound, so
+    the exact-input safe set contains the checker's and its speed limits bound the checker's from
+    above: a relaxation, as the lower bound and the optimiser's speed cap need."""
     unc = as_uncertainty(uncertainty)
     if unc is None:
         return terrain, slip_model, risk
     unc.check_raster(terrain.shape, terrain.mask)
-    model, eff = effective_models(unc, slip_model, risk, rover.mass)
-    return widened_terrain(terrain, unc, risk.alpha), model, eff
+    return domain_terrain(terrain, unc, risk.alpha, slip_model.max_slope), slip_model, risk
+
+
+# --------------------------------------------------------------------------------------------
+# The moment bound (docs/uncertainty.md, "The risk under the errors")
+# --------------------------------------------------------------------------------------------
+
+#: Columns of the moment data per cell (the ``moments`` of the step check's Model), over the
+#: cell's ground set: the range of E[A' M_a'] (signed) and an upper bound of Var(A' M_a'); the range
+#: of E|B' M_b'| and an upper bound of Var|B' M_b'| (A', B' the amplitudes' slope factors
+#: p1 tan(p2 g') at the drawn slope, M' the mass factors exp(-p4 m' / m0) at the drawn mass, times
+#: the soil factor's).
+MOMENT_FIELDS = ("EA_lo", "EA_hi", "VA_hi", "EB_lo", "EB_hi", "VB_hi")
+#: Standard-normal intervals of the rigorous sums (:func:`monotone_moments`): edges on [-Z_EDGE, Z_EDGE].
+Z_EDGE = 8.5
+Z_INTERVALS = 1700
+#: Slopes are rounded outwards to this grid (rad) before the sums: fewer distinct values, a
+#: larger set (still a bound).
+SLOPE_GRID = math.radians(0.01)
+_PHI0 = 1.0 / math.sqrt(2.0 * math.pi)
+
+
+def _edges() -> tuple[np.ndarray, np.ndarray, float]:
+    z = np.linspace(-Z_EDGE, Z_EDGE, Z_INTERVALS + 1)
+    cdf = np.array([_N.cdf(v) for v in z])
+    return z, np.diff(cdf), float(_N.cdf(-Z_EDGE))
+
+
+_Z, _P, _TAIL = _edges()
+
+
+def monotone_moments(f_lo, f_hi, lo_value: float, hi_value: float):
+    """Rigorous bounds of the moments of f(x, Z) over x in a set, Z standard normal, for f monotone in
+    z and in x (``f_lo(z)``, ``f_hi(z)``: f at the set's two ends, broadcast over a leading axis of
+    points; ``lo_value``, ``hi_value``: f's bounds). [-Z_EDGE, Z_EDGE] is cut into Z_INTERVALS
+    intervals; on each a monotone f takes its extremes at the ends, and (f - c)^2 and |f|
+    (quasi-convex: monotone on both sides of a level) take their largest at an end, over the
+    interval and over the set; |f| its least at an end or 0 where f changes sign; the tails carry
+    their probability at f's bounds. Returns (mean_lo, mean_hi, abs_lo, abs_hi, var_hi, absvar_hi):
+    E f and E|f| over the set within [mean_lo, mean_hi] and [abs_lo, abs_hi], Var f and Var |f| at
+    most var_hi and absvar_hi at every x of the set (E (f - c)^2 >= Var f for any c)."""
+    v0, v1 = f_lo(_Z), f_hi(_Z)                       # (..., n + 1)
+    lo_e, hi_e = np.minimum(v0, v1), np.maximum(v0, v1)
+    a_lo = np.minimum(lo_e[..., :-1], lo_e[..., 1:])
+    a_hi = np.maximum(hi_e[..., :-1], hi_e[..., 1:])
+    lo_v, hi_v = min(lo_value, hi_value), max(lo_value, hi_value)
+    big = max(abs(lo_v), abs(hi_v))
+    t = _TAIL
+    mean_lo = a_lo @ _P + 2.0 * t * lo_v
+    mean_hi = a_hi @ _P + 2.0 * t * hi_v
+    cross = (a_lo < 0.0) & (a_hi > 0.0)
+    abs_hi_i = np.maximum(np.abs(a_lo), np.abs(a_hi))
+    abs_lo_i = np.where(cross, 0.0, np.minimum(np.abs(a_lo), np.abs(a_hi)))
+    abs_lo = abs_lo_i @ _P
+    abs_hi = abs_hi_i @ _P + 2.0 * t * big
+    out = []
+    for lo_i, hi_i, m_lo, m_hi, top in ((a_lo, a_hi, mean_lo, mean_hi, big), (abs_lo_i, abs_hi_i, abs_lo, abs_hi, big)):
+        c = 0.5 * (m_lo + m_hi)[..., None]
+        dev = np.maximum(np.abs(lo_i - c), np.abs(hi_i - c))
+        out.append((dev * dev) @ _P + 2.0 * t * (top + np.abs(c[..., 0])) ** 2)
+    return mean_lo, mean_hi, abs_lo, abs_hi, out[0], out[1]
+
+
+def mass_moments(unc: InputUncertainty, slip_model: SlipModel, mass: float) -> tuple[tuple[float, float, float], ...]:
+    """((lo, hi) of E M', upper bound of Var M') for the slip ratio's and the slip angle's mass
+    factors M' = exp(-p4 m' / m0) at the drawn mass m' = m + sigma_m Z (clipped to [1e-9 m0,
+    max_mass_ratio m0] as the Monte Carlo does), times the soil factor S = 1 + sigma Z (mean 1,
+    variance sigma^2; E|S| in [1, sqrt(1 + sigma^2)], Var |S| <= sigma^2): a product of
+    independents, Var(M S) = (E M^2)(E S^2) - (E M)^2 (E S)^2."""
+    m0 = slip_model.reference_mass
+    lo_m, hi_m = 1e-9 * m0, slip_model.max_mass_ratio * m0
+    out = []
+    for p4, scale, signed in ((slip_model.a[3], unc.slip_scale, True), (slip_model.b[3], unc.angle_scale, False)):
+        def f(z, p4=p4):
+            return np.exp(-p4 * np.clip(mass + unc.mass * z, lo_m, hi_m) / m0)
+        ends = (math.exp(-p4 * lo_m / m0), math.exp(-p4 * hi_m / m0))
+        mean_lo, mean_hi, _, _, var_hi, _ = monotone_moments(f, f, min(ends), max(ends))
+        mean_lo, mean_hi, var_hi = float(mean_lo), float(mean_hi), float(var_hi)
+        s_hi = 1.0 if signed else math.sqrt(1.0 + scale * scale)
+        out.append((mean_lo, mean_hi * s_hi, (mean_hi ** 2 + var_hi) * (1.0 + scale * scale) - mean_lo ** 2))
+    return tuple(out)
+
+
+def _range_max(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """max(values[lo:hi + 1]) per pair (lo <= hi), by a sparse table (O(1) per query)."""
+    levels = [values]
+    while (1 << len(levels)) <= values.size:
+        prev, half = levels[-1], 1 << (len(levels) - 1)
+        levels.append(np.maximum(prev[:-half], prev[half:]))
+    span = hi - lo + 1
+    k = np.floor(np.log2(span)).astype(int)
+    out = np.empty(lo.shape)
+    for level in np.unique(k):
+        sel = k == level
+        table = levels[level]
+        out[sel] = np.maximum(table[lo[sel]], table[hi[sel] - (1 << level) + 1])
+    return out
+
+
+def _slope_function(p1: float, p2: float, max_slope: float, sigma):
+    def at(g):
+        return lambda z: p1 * np.tan(p2 * np.clip(g + sigma * z, -max_slope, max_slope))
+    return at
+
+
+def slope_moments(gamma_lo: np.ndarray, gamma_hi: np.ndarray, sigma: np.ndarray, p1: float, p2: float,
+                  max_slope: float):
+    """:func:`monotone_moments` of p1 tan(p2 g') at the drawn signed slope g' = clip(gamma + sigma Z,
+    -max_slope, max_slope) over gamma in [gamma_lo, gamma_hi] (rad; arrays of one shape), slopes
+    rounded outwards to :data:`SLOPE_GRID`. With one sigma for all, the sums are done once per
+    grid interval [j G, (j + 1) G] of [0, max_slope] (valid over it: f is monotone in gamma), and a
+    set's values are the extremes over the intervals it covers (the means at its end intervals, the
+    variances' largest by a sparse table); with a sigma per cell, once per distinct set and sigma."""
+    shape = np.shape(gamma_lo)
+    jlo = np.floor(np.ravel(gamma_lo) / SLOPE_GRID).astype(np.int64)
+    jhi = np.maximum(np.ceil(np.ravel(gamma_hi) / SLOPE_GRID).astype(np.int64) - 1, jlo)
+    s = np.broadcast_to(np.asarray(sigma, dtype=float), shape).ravel()
+    ends = (p1 * math.tan(-p2 * max_slope), p1 * math.tan(p2 * max_slope))
+    lo_v, hi_v = min(ends), max(ends)
+    if s.size and np.all(s == s[0]):
+        n = int(jhi.max(initial=0)) + 1
+        g = np.arange(n + 1, dtype=float)[:, None] * SLOPE_GRID
+        at = _slope_function(p1, p2, max_slope, float(s[0]) if s.size else 0.0)
+        res = [np.empty(n) for _ in range(6)]
+        for start in range(0, n, 256):
+            stop = min(n, start + 256)
+            for k, r in enumerate(monotone_moments(at(g[start:stop]), at(g[start + 1:stop + 1]), lo_v, hi_v)):
+                res[k][start:stop] = np.ravel(r)
+        m_lo, m_hi, a_lo, a_hi, v, av = res
+        out = (np.minimum(m_lo[jlo], m_lo[jhi]), np.maximum(m_hi[jlo], m_hi[jhi]),
+               np.minimum(a_lo[jlo], a_lo[jhi]), np.maximum(a_hi[jlo], a_hi[jhi]),
+               _range_max(v, jlo, jhi), _range_max(av, jlo, jhi))
+        return tuple(o.reshape(shape) for o in out)
+    keys, inverse = np.unique(np.stack([jlo, jhi + 1, s], axis=1), axis=0, return_inverse=True)
+    inverse = np.asarray(inverse).ravel()
+    out = np.empty((6, keys.shape[0]))
+    chunk = 512
+    for start in range(0, keys.shape[0], chunk):
+        g0, g1, sp = (keys[start:start + chunk, i:i + 1] for i in range(3))
+        at = _slope_function(p1, p2, max_slope, sp)
+        res = monotone_moments(at(g0 * SLOPE_GRID), at(g1 * SLOPE_GRID), lo_v, hi_v)
+        for i, r in enumerate(res):
+            out[i, start:start + chunk] = np.ravel(r)
+    return tuple(o[inverse].reshape(shape) for o in out)
+
+
+def moment_model(unc: InputUncertainty, slip_model: SlipModel, risk: RiskModel) -> dict[str, float]:
+    """The scalar constants of the moment bound for :class:`ompl_slip.step_check.kernels.Model`
+    (``mo_*``): the heading error's cos moments, the wheel speed error's, the model errors and the
+    risk level's coefficients (docs/uncertainty.md)."""
+    sd = math.radians(unc.heading)
+    sw = unc.speed
+    alpha = risk.alpha
+    ey = 0.0 if sw == 0.0 else 2.0 * sw * _N.pdf(1.0 / sw) - 2.0 * _N.cdf(-1.0 / sw)
+    tau = min(0.5, 6.0 * sw)
+    return {"mo_e1": math.exp(-0.5 * sd * sd), "mo_e2": math.exp(-2.0 * sd * sd), "mo_sey": max(ey, 0.0),
+            "mo_slo": 1.0 - tau, "mo_sptail": 0.0 if sw == 0.0 else _N.cdf(-tau / sw),
+            "mo_svar": sw * sw, "mo_sig_s": risk.sigma_s, "mo_sig_b": risk.sigma_beta,
+            "mo_kappa": math.sqrt(alpha / (1.0 - alpha)), "mo_c": risk.cvar_coefficient,
+            "mo_quad": _PHI0 / (2.0 * (1.0 - alpha))}
+
+
+def cell_moments(gamma_lo: np.ndarray, gamma_hi: np.ndarray, slope_sigma: np.ndarray, unc: InputUncertainty,
+                 slip_model: SlipModel, mass: float) -> np.ndarray:
+    """(n, 6) :data:`MOMENT_FIELDS` of cells whose slope magnitudes span [gamma_lo, gamma_hi] (rad;
+    NaN: not traversable, zeros) with a slope sigma (rad) each. The products of independents:
+    E[XY] = E X E Y, Var(XY) = (E X^2)(E Y^2) - (E X)^2 (E Y)^2 <= (M_X + V_X)(M_Y + V_Y) - M_X M_Y with
+    M the largest squared mean and V the largest variance (the expansion's terms are all positive)."""
+    lo = np.ravel(gamma_lo)
+    hi = np.ravel(gamma_hi)
+    sg = np.broadcast_to(np.ravel(slope_sigma), lo.shape)
+    ok = np.isfinite(lo) & np.isfinite(hi)
+    lo, hi, sg = np.where(ok, lo, 0.0), np.where(ok, hi, 0.0), np.where(ok, sg, 0.0)
+    (ma_lo, ma_hi, va), (mb_lo, mb_hi, vb) = mass_moments(unc, slip_model, mass)
+    out = np.zeros((lo.size, 6))
+    gmax = slip_model.max_slope
+    a, b = slip_model.a, slip_model.b
+    from ompl_slip.risk_table import amplitude_range
+    e_lo, e_hi, _, _, v_a, _ = slope_moments(lo, hi, sg, a[0], a[1], gmax)
+    out[:, 0], out[:, 1] = amplitude_range(e_lo, e_hi, (ma_lo, ma_hi))
+    m2 = np.maximum(e_lo * e_lo, e_hi * e_hi)
+    out[:, 2] = (m2 + v_a) * (ma_hi ** 2 + va) - m2 * ma_hi ** 2
+    _, _, b_lo, b_hi, _, v_b = slope_moments(lo, hi, sg, b[0], b[1], gmax)
+    out[:, 3] = b_lo * mb_lo
+    out[:, 4] = b_hi * mb_hi
+    out[:, 5] = (b_hi * b_hi + v_b) * (mb_hi ** 2 + vb) - (b_hi * mb_hi) ** 2
+    out[~ok] = 0.0
+    return out
+
+
+def moment_tables(terrain, slip_model: SlipModel, risk: RiskModel, mass: float, unc: InputUncertainty):
+    """(slope_sets, moment_model) of :func:`ompl_slip.risk_table.terrain_risk_table` under declared
+    errors: the terrain's own ground sets, NaN where the slopes widened by k(alpha) sigma_gamma leave
+    the slip model's domain (the domain rule), and the :class:`~ompl_slip.step_check.kernels.Model`
+    fields of the moment bound, its ``moments`` array included (flat, read-only).
+
+    The ground sets keep their parts (:attr:`~ompl_slip.Terrain.ground_sets`); a cell's moments
+    and its domain rule are taken over the union of its parts (:attr:`~ompl_slip.Terrain.slope_sets`),
+    which holds every ground of the cell, so they hold for each part."""
+    union = np.array(terrain.slope_sets, dtype=float)
+    sig = unc.slope_raster(union.shape[:2])
+    beyond = union[..., 1] + box_width(risk.alpha) * sig > slip_model.max_slope
+    union[beyond] = np.nan
+    mo = cell_moments(union[..., 0], union[..., 1], sig, unc, slip_model, mass).reshape(-1)
+    mo.flags.writeable = False
+    model = moment_model(unc, slip_model, risk)
+    model["moments"] = memoryview(mo).cast("B").cast("d")
+    sets = np.array(terrain.ground_sets, dtype=float)
+    sets[beyond] = np.nan
+    sets.flags.writeable = False
+    return sets, model
+
+
+def point_bound(slip_model: SlipModel, risk: RiskModel, unc: InputUncertainty, slope, delta, omega, mass: float,
+                slope_sigma=None) -> tuple[np.ndarray, np.ndarray]:
+    """The moment bound of (CVaR R_s, CVaR R_beta) under the errors at points (slope magnitude, rad;
+    travel ``delta`` from the uphill azimuth, rad; wheel speed, rad/s; arrays broadcast), by the
+    step check's own arithmetic (:func:`ompl_slip.step_check.kernels.moment_risks`) on one plane
+    and one heading. ``slope_sigma`` (rad) overrides the declared scalar slope sigma. Not the
+    checker's value by itself: that is the larger of this and the exact-input risk
+    (:func:`ompl_slip.riskmap.point_risks`)."""
+    from types import SimpleNamespace
+
+    from ompl_slip.step_check.kernels import moment_risks
+
+    slope, delta, omega = np.broadcast_arrays(np.asarray(slope, dtype=float), np.asarray(delta, dtype=float),
+                                              np.abs(np.asarray(omega, dtype=float)))
+    sig = np.full(slope.shape, math.radians(unc.slope)) if slope_sigma is None else \
+        np.broadcast_to(np.asarray(slope_sigma, dtype=float), slope.shape)
+    mo = cell_moments(slope, slope, sig, unc, slip_model, mass).reshape(-1).tolist()
+    a, b = slip_model.a, slip_model.b
+    m = SimpleNamespace(a5=a[4], b5=b[4], inv_s_up=1.0 / risk.s_th_up, inv_s_low=1.0 / risk.s_th_low,
+                        inv_beta=1.0 / risk.beta_th, **moment_model(unc, slip_model, risk))
+    rs = np.empty(slope.size)
+    rb = np.empty(slope.size)
+    for k, (d, om) in enumerate(zip(delta.ravel().tolist(), omega.ravel().tolist())):
+        c, s = math.cos(d), abs(math.sin(d))
+        w = s if c >= 0.0 else -s
+        rs[k], rb[k] = moment_risks(m, mo, k, c, c, w, w, math.tanh(a[2] * om), math.tanh(b[2] * om))
+    return rs.reshape(slope.shape), rb.reshape(slope.shape)

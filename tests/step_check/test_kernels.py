@@ -24,12 +24,17 @@ TERRAINS = ["slope15", "cross_slope", "crater", "rough"]
 needs_compiled = pytest.mark.skipif(_fast is None, reason="ompl_slip.step_check._fast was not built")
 
 
-def setup_for(terrain, rover=Rover(), model=SlipModel(), risk=RiskModel(), slip_mode=False):
-    t = build_risk_table(
-        terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin, terrain.cell_size,
-        a=model.a, b=model.b, k_m=rover.mass / model.reference_mass, max_slope=model.max_slope,
-        s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
-        bias_s=risk.slip_ratio_bias, bias_beta=risk.slip_angle_bias, slope_sets=terrain.slope_sets)
+def setup_for(terrain, rover=Rover(), model=SlipModel(), risk=RiskModel(), slip_mode=False, uncertainty=None):
+    if uncertainty is not None:
+        from ompl_slip.risk_table import terrain_risk_table
+
+        t = terrain_risk_table(terrain, rover, model, risk, uncertainty)
+    else:
+        t = build_risk_table(
+            terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin, terrain.cell_size,
+            a=model.a, b=model.b, k_m=rover.mass / model.reference_mass, max_slope=model.max_slope,
+            s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
+            bias_s=risk.slip_ratio_bias, bias_beta=risk.slip_angle_bias, slope_sets=terrain.slope_sets)
     length = rover.max_speed * STEP * (1.3 if slip_mode else 1.0)
     m = kernels.model_for(t, bounds=terrain.bounds, wheel_radius=rover.wheel_radius, track=rover.track,
                           step_size=STEP, max_length=length, slip_mode=slip_mode, nominal_speed=rover.max_speed,
@@ -169,12 +174,17 @@ def _long(duration):
 
 
 @needs_compiled
-@pytest.mark.parametrize("slip_mode", [False, True])
-def test_compiled_and_python_hot_paths_agree_record_by_record(rough, slip_mode):
+@pytest.mark.parametrize("slip_mode,errors", [(False, False), (True, False), (False, True)])
+def test_compiled_and_python_hot_paths_agree_record_by_record(rough, slip_mode, errors):
     """The compiled path repeats the reference: the same end states bit for bit and the same
-    StepRecord (bounds and exact risks) for propagate and record_step, the same decisions."""
+    StepRecord (bounds and exact risks) for propagate and record_step, the same decisions (with and
+    without declared input errors: the moment bound's arithmetic too)."""
+    from ompl_slip.uncertainty import InputUncertainty
+
     rover = Rover(omega_min=-0.5)
-    t, m, _ = setup_for(rough, rover, slip_mode=slip_mode)
+    unc = InputUncertainty(slope=1.5, heading=3.0, mass=8.0, speed=0.05) if errors else None
+    t, m, _ = setup_for(rough, rover, slip_mode=slip_mode, uncertainty=unc)
+    assert (m.moments is not None) is errors
     kw = dict(cells=t.cells, model=m, capacity=1000, on_long_step=_long, on_unrecorded=None)
     py, c = hot_path(compiled=False, **kw), hot_path(compiled=True, **kw)
     assert isinstance(py, PyHotPath) and not isinstance(c, PyHotPath)
@@ -318,22 +328,19 @@ def test_record_margin_widens_a_recorded_step_to_the_cells_nearby(slope15):
 
 @pytest.mark.parametrize("name", ["rotated_ramp", "rough"])
 def test_bound_covers_every_point_of_the_step_under_input_errors(name, request):
-    """Declared input errors widen each cell's ground set and amplitudes (ompl_slip.uncertainty):
-    random steps' bounds are >= the box's risk (point_risks) on the *source* plane at 200 points
-    along each step, on a ramp whose creases cross cells (rotated 30 deg) and on rough ground."""
+    """Under declared input errors each cell's row carries the moment data of its ground set
+    (ompl_slip.uncertainty.moment_tables): random steps' bounds are >= the point bound
+    (point_risks: the larger of the exact risk and the moment bound) on the *source* plane at 200
+    points along each step, on a ramp whose creases cross cells (rotated 30 deg) and on rough ground."""
+    from ompl_slip.risk_table import terrain_risk_table
     from ompl_slip.synthetic import rotated_ramp
     from ompl_slip.terrain import Terrain
-    from ompl_slip.uncertainty import InputUncertainty, table_inputs
+    from ompl_slip.uncertainty import InputUncertainty
 
     terrain = Terrain.from_mesh(rotated_ramp(30.0), 0.1) if name == "rotated_ramp" else request.getfixturevalue(name)
     rover, model, risk = Rover(omega_min=-0.5), SlipModel(), RiskModel()
     unc = InputUncertainty(slope=1.5, heading=3.0, mass=8.0, speed=0.05)
-    sets, factors, bias_beta = table_inputs(terrain, model, risk, rover.mass, unc)
-    t = build_risk_table(
-        terrain.slope_magnitude, terrain.uphill_azimuth, terrain.mask, terrain.origin, terrain.cell_size,
-        a=model.a, b=model.b, k_m=rover.mass / model.reference_mass, max_slope=model.max_slope,
-        s_th_up=risk.s_th_up, s_th_low=risk.s_th_low, beta_th=risk.beta_th,
-        bias_s=risk.slip_ratio_bias, bias_beta=bias_beta, slope_sets=sets, amplitude_factors=factors)
+    t = terrain_risk_table(terrain, rover, model, risk, unc)
     m = kernels.model_for(t, bounds=terrain.bounds, wheel_radius=rover.wheel_radius, track=rover.track,
                           step_size=STEP, max_length=rover.max_speed * STEP, slip_mode=False,
                           nominal_speed=rover.max_speed, both=False, straight=TOL.straight_arc, zero=TOL.zero)
@@ -352,6 +359,63 @@ def test_bound_covers_every_point_of_the_step_under_input_errors(name, request):
         es, eb = float(np.max(tr.rho_s)), float(np.max(tr.rho_beta))
         assert es <= rec.bound_s + 1e-9 and eb <= rec.bound_beta + 1e-9, (pose, wl, wr, rec, es, eb)
         exact = evaluate(terrain, rover, model, risk, pts, [(wl, wr)])
-        assert es >= float(np.max(exact.rho_s)) - 1e-12      # the box is never below the exact risk
+        assert es >= float(np.max(exact.rho_s)) - 1e-12      # never below the exact risk
         checked += 1
     assert checked > 300
+
+
+# ---------------------------------------------------------------- the moment bound's pieces
+
+
+def _moment_model(alpha=0.7, sw=0.05):
+    from ompl_slip.uncertainty import InputUncertainty, moment_model
+
+    return kernels.Model(*([0.0] * 5), *([0.0] * 4), a3=1.0, a5=0.0, b3=1.0, b5=0.0, inv_s_up=10.0,
+                         inv_s_low=10.0, inv_beta=10.0, bias_s=0.0, bias_beta=0.0, half_r=0.1, r_over_d=0.5,
+                         max_step=1.0, max_length=1.0, slip_mode=False, straight=1e-6, zero=1e-12, ts_nom=0.0,
+                         tb_nom=0.0, both=False,
+                         **moment_model(InputUncertainty(speed=sw), SlipModel(), RiskModel(alpha=alpha)))
+
+
+def test_cvar_bound_by_hand():
+    """R constant (E R^2 = (E R)^2): Eq. 13 exactly, mu + sigma c(alpha) (c(0.7) = 1.1590). R in {0, 1}
+    with P(1) = 0.3 and no model error: CVaR_0.7 = 1, and Cantelli's bound is sharp there:
+    0.3 + sqrt(0.7 / 0.3) sqrt(0.3 - 0.09) = 0.3 + sqrt(0.49) = 1.0."""
+    m = _moment_model()
+    assert kernels.cvar_bound(m, 0.4, 0.4, 0.16, 0.1) == pytest.approx(0.4 + 0.1 * 1.1590, abs=1e-4)
+    assert kernels.cvar_bound(m, 0.3, 0.3, 0.3, 0.0) == pytest.approx(1.0, abs=1e-12)
+    # a mean only known within [0.2, 0.3]: the worst mean of the interval, never less than either end's
+    wide = kernels.cvar_bound(m, 0.2, 0.3, 0.3, 0.0)
+    assert wide >= kernels.cvar_bound(m, 0.3, 0.3, 0.3, 0.0) and wide >= kernels.cvar_bound(m, 0.2, 0.2, 0.3, 0.0)
+
+
+@pytest.mark.parametrize("sw", [0.05, 0.1])
+def test_speed_moments_bracket_a_monte_carlo(sw):
+    """E tanh(x |1 + sigma Z|) lies within (lo, hi) and its variance below the bound (10^6 draws;
+    the MC's own error is below 1e-4 here). The variance bound takes tanh's slope at 1 - tau
+    (tau = min(0.5, 6 sigma)): 1.0-1.3 times the variance at x <= 0.4 (the slow speeds of steep
+    ground), 2.3-3.4 at x = 1, and loose where tanh saturates (17-78 at x = 2.5, on ground where
+    the amplitudes it multiplies are small)."""
+    m = _moment_model(sw=sw)
+    z = np.random.default_rng(2).standard_normal(1_000_000)
+    for x in (0.05, 0.4, 1.0, 2.5):
+        t = math.tanh(x)
+        lo, hi, var = kernels.speed_moments(m, t)
+        draws = np.tanh(x * np.abs(1.0 + sw * z))
+        assert lo - 1e-4 <= draws.mean() <= hi + 1e-4 and hi - lo < 0.03 * t
+        assert draws.var() <= var * 1.01
+        if x <= 0.4:
+            assert var < 1.3 * draws.var()
+
+
+def test_monotone_moments_bracket_the_lognormal_exactly():
+    """exp(s Z): E = exp(s^2 / 2), Var = exp(2 s^2) - exp(s^2) (s = 0.26, the mass factor of 10 kg at
+    60 kg and a4 = 1.5659); the sums bracket both, within 0.3 % and 2 %."""
+    from ompl_slip.uncertainty import monotone_moments
+
+    s = 0.26
+    f = lambda z: np.exp(s * z)    # noqa: E731
+    mean_lo, mean_hi, _, _, var_hi, _ = monotone_moments(f, f, 0.0, math.exp(s * 8.5))
+    mean, var = math.exp(s * s / 2), math.exp(2 * s * s) - math.exp(s * s)
+    assert mean_lo <= mean <= mean_hi and mean_hi - mean_lo < 0.003 * mean
+    assert var <= var_hi < 1.02 * var
