@@ -30,6 +30,12 @@ probability proportional to w_k, and the pair spans it with a log-uniform length
 fast as the bound wastes nothing; the waste is where shortcuts can gain.
 
 A move is accepted only if it makes the path strictly faster, so the duration never increases.
+
+A slip-aware path (the step check propagating with slip, ``propagator="slip"``) is optimised the
+same way with re-aimed legs (``OptimizeSettings.aims``): its arcs shorten and drift with the slip,
+which grows with the speed, so a leg driven at the safe speed ends short of where it was aimed and
+is aimed again; every shortcut's end and the tail replayed from it are checked as always, and a
+re-timed path that ends short of the goal disc is joined to it by one more leg.
 """
 
 from __future__ import annotations
@@ -80,6 +86,11 @@ class OptimizeSettings:
     guide : float
         Share of the pair attempts drawn where the path wastes most time against the cost-to-go
         (module docstring); the rest are uniform. Used only when a cost-to-go is given.
+    aims, reach : int, float m
+        Steering attempts per leg and how close a re-aimed leg must end to its target
+        (:func:`ompl_slip.steering.connect`). 1 (default) for the ideal motion, whose legs end
+        where aimed; a slip-aware path needs more (3 in :mod:`ompl_slip.drive`): its legs end
+        short of the target, by the slip at the speed chosen.
     """
 
     iterations: int | None = None
@@ -91,6 +102,8 @@ class OptimizeSettings:
     drive: DriveSettings = field(default_factory=DriveSettings)
     clock: str = "wall"
     guide: float = 0.5
+    aims: int = 1
+    reach: float = 0.05
 
     def __post_init__(self) -> None:
         if self.clock not in CLOCKS:
@@ -106,6 +119,8 @@ class OptimizeSettings:
         check_nonnegative("perturb_xy", self.perturb_xy)
         check_nonnegative("perturb_yaw", self.perturb_yaw)
         check_int_at_least("candidates", self.candidates, 1)
+        check_int_at_least("aims", self.aims, 1)
+        check_positive("reach", self.reach, "m")
         if not isinstance(self.drive, DriveSettings):
             raise ParameterError(f"drive must be a DriveSettings, got {type(self.drive).__name__}")
 
@@ -226,6 +241,34 @@ def retime(states: np.ndarray, controls: np.ndarray, durations: np.ndarray, *, r
                   np.concatenate(parts_d) if parts_d else np.empty(0))
 
 
+def _ends_in_goal(path: "_Path", states: np.ndarray, controls: np.ndarray, durations: np.ndarray, leg,
+                  goal: tuple[float, float], tolerance: float, step_size: float, step: StepCheck) -> "_Path | None":
+    """A re-timed ``path`` that misses the goal disc joined to it by a leg from its state nearest
+    the goal (aimed 0.9 tolerance inside the rim); failing that, the planned path in steps, replayed
+    through ``step`` (None if it is refused or misses the disc too)."""
+    d = np.hypot(path.states[:, 0] - goal[0], path.states[:, 1] - goal[1])
+    k = int(np.argmin(d))
+    q0 = path.states[k]
+    dx, dy = q0[0] - goal[0], q0[1] - goal[1]
+    dist = math.hypot(dx, dy)
+    if dist > 0.0:
+        rim = 0.9 * tolerance / dist
+        mid = leg(q0, (goal[0] + dx * rim, goal[1] + dy * rim, math.atan2(-dy, -dx)), math.inf)
+        if mid is not None and math.hypot(mid.states[-1, 0] - goal[0], mid.states[-1, 1] - goal[1]) <= tolerance * (1.0 - 1e-9):
+            path.states = np.concatenate([path.states[:k], mid.states])
+            path.controls = np.concatenate([path.controls[:k], mid.controls])
+            path.durations = np.concatenate([path.durations[:k], mid.durations])
+            path.t = np.concatenate([[0.0], np.cumsum(path.durations)])
+            return path
+    c0, d0 = _split(controls, durations, step_size)
+    st = _replay(states[0], c0, d0, step)
+    if st is None or math.hypot(st[-1, 0] - goal[0], st[-1, 1] - goal[1]) > tolerance * (1.0 - 1e-9):
+        return None
+    out = _Path(Driven(st, c0, d0))
+    out.truncate(goal, tolerance)
+    return out
+
+
 class _Path:
     """The path being optimised: step-sized controls, their states and cumulative times."""
 
@@ -313,15 +356,24 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
     if first is None:
         log.info("optimize: re-timing refused; keeping the planned path")
         return None, stats(None, before, 0, 0)
+    def leg(q0, q1, limit: float) -> Driven | None:
+        return connect(q0, q1, rover=rover, step_size=step_size, step=step, cap=cap, settings=ds,
+                       candidates=settings.candidates, limit=limit, aims=settings.aims, reach=settings.reach)
+
+    def inside(q) -> bool:
+        return math.hypot(q[0] - goal2[0], q[1] - goal2[1]) <= goal_tolerance * (1.0 - 1e-9)
+
     path = _Path(first)
     path.truncate(goal2, goal_tolerance)
+    if not inside(path.states[-1]):
+        # slip-aware motion: faster steps slip more and the re-timed arcs end short of the goal
+        path = _ends_in_goal(path, states, controls, durations, leg, goal2, goal_tolerance, step_size, step)
+        if path is None:
+            log.info("optimize: the re-timed path misses the goal and the planned one does not replay; keeping it")
+            return None, stats(None, before, 0, 0)
     retimed = path.duration
     rng = np.random.default_rng(seed)
     attempts = accepted = 0
-
-    def leg(q0, q1, limit: float) -> Driven | None:
-        return connect(q0, q1, rover=rover, step_size=step_size, step=step, cap=cap, settings=ds,
-                       candidates=settings.candidates, limit=limit)
 
     waste = _Waste(cost_to_go)
     while clock() - t0 < budget and (settings.iterations is None or attempts < settings.iterations):
@@ -343,7 +395,7 @@ def optimize_path(states: np.ndarray, controls: np.ndarray, durations: np.ndarra
             rim = 0.9 * goal_tolerance / dist
             target = (goal2[0] + dx * rim, goal2[1] + dy * rim, math.atan2(-dy, -dx))
             mid = leg(q0, target, path.duration - path.t[i])
-            if mid is not None and mid.duration < path.duration - path.t[i] - 1e-9:
+            if mid is not None and mid.duration < path.duration - path.t[i] - 1e-9 and inside(mid.states[-1]):
                 path.states, path.controls, path.durations = (
                     np.concatenate([path.states[:i], mid.states]), np.concatenate([path.controls[:i], mid.controls]),
                     np.concatenate([path.durations[:i], mid.durations]))

@@ -521,7 +521,7 @@ def heading_speed_cap(terrain: Terrain, rover: Rover, slip_model: SlipModel, ris
 
 def connect(q0: Sequence[float], q1: Sequence[float], *, rover: Rover, step_size: float, step: StepCheck,
             cap: SpeedCap, settings: DriveSettings = DriveSettings(), candidates: int = 2,
-            limit: float = math.inf) -> Driven | None:
+            limit: float = math.inf, aims: int = 1, reach: float = 0.05) -> Driven | None:
     """The quickest of the first ``candidates`` paths of :func:`steer`, each driven by :func:`drive`.
 
     Parameters
@@ -531,19 +531,52 @@ def connect(q0: Sequence[float], q1: Sequence[float], *, rover: Rover, step_size
         As :func:`drive` (``limit`` tightens to the best duration found so far).
     candidates : int
         How many steering candidates (quickest on flat ground first) to drive.
+    aims : int
+        Steering attempts towards ``q1`` (>= 1). With the ideal motion (Eq. 14) the driven path
+        ends at ``q1`` and one is enough. With slip-aware propagation the step check's arcs
+        shorten and drift with the slip, which grows with the speed the drive chooses, so the
+        path ends short of ``q1``: each further aim moves the target (x, y) by what the last
+        end missed by (the yaw is the wheels' alone, slip does not change it), and with
+        ``aims > 1`` only paths ending within ``reach`` of ``q1`` count.
+    reach : float, m
+        How close a re-aimed path must end to ``q1`` (used when ``aims > 1``).
 
     Returns
     -------
     Driven or None
-        None when no candidate is accepted within ``limit``.
+        None when no candidate is accepted within ``limit`` (and, re-aiming, within ``reach``).
     """
     best = None
-    for pieces in steer(q0, q1, rover)[:candidates]:
+    for word, pieces in enumerate(steer(q0, q1, rover)[:candidates]):
         d = drive(q0, pieces, rover=rover, step_size=step_size, step=step, cap=cap, settings=settings,
                   limit=limit if best is None else min(limit, best.duration))
+        if d is not None and aims > 1:
+            d = _reaim(q0, q1, d, word, rover=rover, step_size=step_size, step=step, cap=cap, settings=settings,
+                       limit=limit if best is None else min(limit, best.duration), aims=aims, reach=reach)
         if d is not None and (best is None or d.duration < best.duration):
             best = d
     return best
+
+
+def _reaim(q0: Sequence[float], q1: Sequence[float], first: Driven, word: int, *, rover: Rover, step_size: float,
+           step: StepCheck, cap: SpeedCap, settings: DriveSettings, limit: float, aims: int,
+           reach: float) -> Driven | None:
+    """``first`` (driven towards ``q1``) or a re-aimed drive ending within ``reach`` of ``q1``
+    (:func:`connect`'s ``aims``): the ``word``-th quickest path towards the moved target each time."""
+    d, target = first, (float(q1[0]), float(q1[1]), float(q1[2]))
+    for _ in range(aims - 1):
+        ex, ey = q1[0] - d.states[-1, 0], q1[1] - d.states[-1, 1]
+        if math.hypot(ex, ey) <= reach:
+            return d
+        target = (target[0] + float(ex), target[1] + float(ey), target[2])
+        words = steer(q0, target, rover)
+        if not words:
+            return None
+        d = drive(q0, words[min(word, len(words) - 1)], rover=rover, step_size=step_size, step=step, cap=cap, settings=settings, limit=limit)
+        if d is None:
+            return None
+    ok = math.hypot(q1[0] - d.states[-1, 0], q1[1] - d.states[-1, 1]) <= reach
+    return d if ok else None
 
 
 def estimate_duration(q0: Sequence[float], pieces: Sequence[tuple[float, float, float]], *, rover: Rover,

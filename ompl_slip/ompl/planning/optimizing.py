@@ -55,16 +55,18 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
     ------
     ParameterError
         ``budget`` negative or not finite, or a slip-aware result (``propagator="slip"``: its
-        arcs change with speed, so re-timing does not keep them).
+        arcs change with speed, so re-timing does not keep them) with ``settings.aims`` < 2
+        (legs that are not re-aimed, :class:`~ompl_slip.optimize.OptimizeSettings`).
     """
     budget = check_nonnegative("budget", budget, "s")
     problem = result.problem
-    if problem.propagator != "ideal":
+    settings = settings if settings is not None else OptimizeSettings()
+    if problem.propagator != "ideal" and settings.aims < 2:
         raise ParameterError("optimize needs propagator='ideal' (a slip-aware path's arcs change with its "
-                             f"speed), got propagator={problem.propagator!r}")
+                             f"speed), got propagator={problem.propagator!r}; or settings with aims >= 2 "
+                             "(re-aimed legs, as the drive uses)")
     if not result.solved or len(result.controls) == 0:
         return result, None
-    settings = settings if settings is not None else OptimizeSettings()
     if setup is None:
         from ompl_slip.ompl.planning.setup import build_setup
 
