@@ -2,8 +2,10 @@
 
 Plan with the current slip model, drive the wheel speeds through a simulated world with a true soil
 the planner does not know, update the model from the measured slip after each step, re-check the
-rest of the plan and re-plan when it is no longer safe (docs/adaptation.md). Exit 1 when the rover
-stopped short of the goal.
+rest of the plan and re-plan when it is no longer safe (docs/adaptation.md). Every plan is anytime
+within its budget; the output ends with the true-soil bound and the arrival's ratio to it.
+Exit 1 when the rover stopped short of the goal (safely), 3 when the driven path exceeded risk 1
+in the true soil (arrived or not).
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ from pathlib import Path
 
 from ompl_slip.cli.common import (Command, add_model_args, add_output_args, add_planner_arg, add_terrain_args,
                                   check_outputs, load_problem, print_json, print_written)
+
+#: Exit status of a drive that exceeded risk 1 in the true soil (0, 1, 2, 130, 141 are taken: docs/errors.md).
+EXIT_UNSAFE = 3
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -25,13 +30,18 @@ def configure(p: argparse.ArgumentParser) -> None:
                        help="the true soil is the planner's model with FACTOR x its slip amplitudes a1, b1 "
                             "(1.4: 40 %% more slip at the same inputs)")
     p.add_argument("--no-adapt", action="store_true",
-                   help="the fixed-model baseline: no estimation, no re-check (re-plans only off the plan)")
+                   help="the fixed-model baseline: no learning; the same loop, re-checks and re-plans under the "
+                        "planner's model")
     p.add_argument("--prior-sd", type=float, default=None, metavar="FRACTION",
                    help="prior standard deviation of the slip amplitudes a1, b1, relative (default 0.3)")
     add_planner_arg(p)
-    p.add_argument("--time", type=float, default=None, metavar="S", help="time limit of the first plan [s] (default 30)")
+    p.add_argument("--time", type=float, default=None, metavar="S",
+                   help="budget of the first plan [s], before the rover moves (default 30): a first solution, then "
+                        "the path optimiser")
     p.add_argument("--replan-budget", type=float, default=None, metavar="S",
-                   help="time limit of each re-plan [s] (default 1; doubled on each retry)")
+                   help="budget of each re-plan [s] (default 1; doubled on each retry)")
+    p.add_argument("--first-solution", action="store_true",
+                   help="every plan is RRT's first solution (the paper's Algorithm 1), nothing improved while driving")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the truth world's noise and the plans")
     add_output_args(p, output=("DRIVE.json", "write what was executed: states, wheel-speed controls (rad/s), "
                                              "durations, the true risk per step, the estimates and every re-plan"),
@@ -39,7 +49,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_slip.drive import drive
+    from ompl_slip.drive import AnytimeSettings, drive
     from ompl_slip.online_estimator import Prior
     from ompl_slip.slip_model import SlipModel
     from ompl_slip.truth_world import TruthWorld
@@ -62,12 +72,13 @@ def run(args: argparse.Namespace) -> int:
     result = drive(problem.terrain, problem.start, problem.goal, truth, model=problem.slip_model,
                    rover=problem.rover, risk=problem.risk, adapt=not args.no_adapt, prior=prior,
                    planner=args.planner, plan_time=plan_time, replan_budget=budget, seed=seed,
-                   goal_tolerance=problem.goal_tolerance)
+                   goal_tolerance=problem.goal_tolerance, anytime=AnytimeSettings(first_solution=args.first_solution))
     if args.output is not None:
         result.to_json(args.output)
     doc = result.as_dict()
     summary = {k: doc[k] for k in ("adapt", "arrived", "stopped", "time_s", "safe", "max_true_rho",
-                                   "first_plan_duration_s", "n_replans", "rejected_telemetry")}
+                                   "first_plan_duration_s", "true_bound_s", "time_over_true_bound", "n_replans",
+                                   "n_improvements", "rejected_telemetry")}
     if result.estimates:
         summary["final_estimate"] = result.estimates[-1][1]
     if args.json:
@@ -75,14 +86,20 @@ def run(args: argparse.Namespace) -> int:
     else:
         mode = "adaptive" if result.adapt else "fixed model"
         where = f"arrived after {result.time_s:.1f} s" if result.arrived else f"stopped after {result.time_s:.1f} s: {result.stopped}"
-        print(f"{mode}: {where} (first plan {result.first_plan_duration_s:.1f} s), {len(result.replans)} re-plans")
+        print(f"{mode}: {where} (first plan {result.first_plan_duration_s:.1f} s), {len(result.replans)} re-plans, "
+              f"{doc['n_improvements']} improvements while driving")
         print(f"largest true risk along the driven path: {result.max_true_rho:.3f} "
               f"({'safe' if result.safe else 'UNSAFE'}: threshold 1)")
+        ratio = f"{result.bound_ratio:.2f}" if result.arrived else "- (not arrived)"
+        print(f"true-soil bound: {result.true_bound_s:.1f} s (no drive safe in the true soil is faster); "
+              f"arrival / bound: {ratio}")
         if result.estimates:
             p = result.estimates[-1][1]
             print(f"estimate: a1 = {p['a1']:.4g} +- {p['sd_a1']:.2g}, b1 = {p['b1']:.4g} +- {p['sd_b1']:.2g} "
                   f"(truth a1 = {truth_model.a[0]:.4g}, b1 = {truth_model.b[0]:.4g})")
         print_written(("the drive", args.output))
+    if not result.safe:
+        return EXIT_UNSAFE
     return 0 if result.arrived else 1
 
 

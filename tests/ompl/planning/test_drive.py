@@ -1,5 +1,6 @@
 """The adaptive loop (ompl_slip.drive) with the real planner: a looser soil learnt while driving,
-the fixed-model baseline that it beats, bad telemetry mid-drive, and the drive file."""
+the fixed-model baseline that it beats, bad telemetry mid-drive, the drive file and its exit codes,
+the loop's steps one by one, and the anytime plan from the incumbent."""
 
 from __future__ import annotations
 
@@ -11,10 +12,12 @@ import pytest
 
 from ompl_slip import RiskModel, SlipModel, raster
 from ompl_slip.cli import main
-from ompl_slip.drive import drive
+from ompl_slip.drive import AnytimeSettings, _Drive, drive, plan_anytime
+from ompl_slip.lower_bound import lower_bound
 from ompl_slip.truth_world import TruthWorld, looser
 
 START, GOAL = (10.0, 3.0, math.pi / 2), (10.0, 17.0)
+FIRST_SOLUTION = AnytimeSettings(first_solution=True)   # the drive before anytime planning (fast)
 
 
 def _true_risk(terrain, truth, result):
@@ -33,8 +36,11 @@ def _true_risk(terrain, truth, result):
 def test_adaptive_loop_learns_a_looser_soil_and_stays_safe_where_the_fixed_model_does_not(slope15):
     truth = looser(SlipModel(), 1.4)
     faults = [(60.0, 65.0, "stuck"), (70.0, 71.0, "nan")]      # 5 s of a stuck wheel, 1 s of drop-out
-    adaptive = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=1, faults=faults), adapt=True, seed=1)
-    fixed = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=1), adapt=False, seed=1)
+    # the learning and the re-checks with the paper's planner (RRT's first solutions): fast, and
+    # what the loop's safety rests on whatever the planner
+    adaptive = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=1, faults=faults), adapt=True, seed=1,
+                     anytime=FIRST_SOLUTION)
+    fixed = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=1), adapt=False, seed=1, anytime=FIRST_SOLUTION)
     assert adaptive.arrived and fixed.arrived
     assert math.hypot(adaptive.states[-1][0] - GOAL[0], adaptive.states[-1][1] - GOAL[1]) <= 0.5
     risk_adaptive, risk_fixed = _true_risk(slope15, truth, adaptive), _true_risk(slope15, truth, fixed)
@@ -50,20 +56,28 @@ def test_adaptive_loop_learns_a_looser_soil_and_stays_safe_where_the_fixed_model
     assert adaptive.rejected.get("non-finite telemetry", 0) >= 3
 
 
-def test_drive_file_and_exit_codes(tmp_path, capsys):
+def test_drive_file_and_exit_codes(slope15, tmp_path, capsys):
+    # the fixed model in a soil 45 % looser, anytime plans (short budgets): it arrives, but its
+    # plans are fast up to the prior's risk limit, so in the true soil the risk exceeds 1: exit 3
     out = tmp_path / "drive.json"
-    code = main(["drive", "--scenario", "slope15", "--truth-looser", "1.4", "--no-adapt", "--seed", "2",
-                 "-o", str(out), "--json"])
+    code = main(["drive", "--scenario", "slope15", "--truth-looser", "1.45", "--no-adapt", "--seed", "2",
+                 "--time", "1", "--replan-budget", "0.5", "-o", str(out), "--json"])
     summary = json.loads(capsys.readouterr().out)
-    assert code == 0 and summary["arrived"] and not summary["safe"]
+    assert summary["arrived"] and not summary["safe"] and summary["max_true_rho"] >= 1.0
+    assert code == 3
+    # the true-soil bound: the certified bound with the true soil and the slip-aware motion, and the ratio
+    bound = lower_bound(slope15, START, GOAL, 0.5, slip_model=looser(SlipModel(), 1.45), motion="slip").seconds
+    assert summary["true_bound_s"] == pytest.approx(bound, rel=1e-12)
+    assert summary["time_over_true_bound"] == pytest.approx(summary["time_s"] / bound, rel=1e-12)
     doc = json.loads(out.read_text())
     assert doc["format"] == "ompl-slip-drive" and not doc["adapt"]
+    assert doc["true_bound_s"] == summary["true_bound_s"] and doc["time_over_true_bound"] == summary["time_over_true_bound"]
     n = len(doc["controls"])
     assert len(doc["states"]) == n + 1 and len(doc["durations"]) == n == len(doc["true_rho_s"])
-    driven = sum(1 for d in doc["durations"] if d == 0.25)      # the rest: standing while re-planning
-    assert len(doc["telemetry"]["slip_ratio"]) == driven
-    stood = [c for c, d in zip(doc["controls"], doc["durations"]) if d != 0.25]
-    assert all(c == [0.0, 0.0] for c in stood)
+    # standing while re-planning is a (0, 0) control; every other step was driven and measured
+    # (an optimised plan's steps last at most the 0.25 s propagation step)
+    moving = [d for c, d in zip(doc["controls"], doc["durations"]) if c != [0.0, 0.0]]
+    assert len(doc["telemetry"]["slip_ratio"]) == len(moving) and max(moving) <= 0.25 + 1e-12
     assert sum(doc["durations"]) == pytest.approx(doc["time_s"])
     before = out.read_bytes()
     code = main(["drive", "--scenario", "slope15", "--truth-looser", "0", "-o", str(out)])
@@ -79,11 +93,86 @@ def test_same_seed_same_drive(slope15):
     re-plan that ran out of its time budget (a time-limited solve depends on the clock; every
     plan that solves within its budget is the same)."""
     truth = looser(SlipModel(), 1.4)
-    a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=3), adapt=False, seed=3)
-    b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=3), adapt=False, seed=3)
+    a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=3), adapt=False, seed=3, anytime=FIRST_SOLUTION)
+    b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=3), adapt=False, seed=3, anytime=FIRST_SOLUTION)
     assert a.replans                                           # the re-plans' draws are covered too
     clocked = [r["step"] for r in a.replans + b.replans if not r["solved"] or r["solve_time_s"] >= 0.5 * r["budget_s"]]
     upto = min(clocked, default=len(a.controls))
     assert upto > 100
     np.testing.assert_array_equal(a.controls[:upto], b.controls[:upto])
     np.testing.assert_array_equal(a.states[:upto + 1], b.states[:upto + 1])
+
+
+def test_same_seed_same_anytime_drive(slope15):
+    """Anytime plans count the optimiser's work in attempts, not seconds: the same seed executes
+    the same controls, up to a plan that hit its wall-clock cap (or a planner that ran out of
+    its budget)."""
+    truth = looser(SlipModel(), 1.4)
+    kw = dict(adapt=True, seed=4, plan_time=1.0, replan_budget=0.5)
+    a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
+    b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
+    assert a.improvements                                       # the improvements while driving are covered
+    clocked = [r["step"] for r in a.replans + b.replans + a.improvements + b.improvements
+               if r.get("capped") or not r.get("solved", True)
+               or (r.get("solve_time_s") or 0.0) >= 0.5 * r["budget_s"]]
+    upto = min(clocked, default=len(a.controls))
+    assert upto > 50
+    np.testing.assert_array_equal(a.controls[:upto], b.controls[:upto])
+    np.testing.assert_array_equal(a.states[:upto + 1], b.states[:upto + 1])
+
+
+def test_plan_anytime_optimises_the_incumbent(slope15):
+    """A re-plan from the incumbent: the rest of the current plan (here RRT's first solution) is
+    optimised, not planned anew, for round(50 / s x 2 s) = 100 shortcut attempts; the result is
+    faster, verified on the source and ends in the goal disc."""
+    from ompl_slip import Problem, plan
+
+    problem = Problem(slope15, START, GOAL, 0.5, propagator="slip")
+    first = plan(problem, time_limit=10.0, seed=1)
+    assert first.status == "Exact solution" and first.solved
+    out, record = plan_anytime(problem, 2.0, seed=1, incumbent=first)
+    assert record["from"] == "incumbent" and record["first_duration_s"] == first.duration
+    assert record["attempts"] == 100 or record["capped"]
+    assert out.solved and out.duration < first.duration
+    assert out.verify().passed and out.goal_distance <= 0.5
+    # the paper's drive: the incumbent comes back as it is
+    same, rec = plan_anytime(problem, 2.0, seed=1, incumbent=first, settings=AnytimeSettings(first_solution=True))
+    assert same is first and rec["attempts"] == 0
+
+
+def test_the_loop_steps_one_by_one(slope15):
+    """plan, drive a step (measure, update), re-check, improve, and off the plan with the rest of
+    the plan still safe from there (kept and improved, no re-plan) or not (a re-plan)."""
+    truth = TruthWorld(slope15, looser(SlipModel(), 1.4), seed=5)
+    d = _Drive(slope15, START, GOAL, truth, model=None, rover=None, risk=None, adapt=True, prior=None, planner="RRT",
+               plan_time=3.0, replan_budget=1.0, replan_attempts=2, seed=5, goal_tolerance=0.5, deviation=0.05,
+               max_time=None, uncertainty=None, step_size=None, recheck_every=4, lookahead=8,
+               anytime=AnytimeSettings(improve_every=4))
+    d.first_plan()
+    s = d.s
+    assert s.i == 0 and s.t == 0.0 and len(s.executed) == 1 and s.controls.shape[0] == s.durations.shape[0]
+    np.testing.assert_allclose(s.predicted[0], START)
+    # off the plan (here: asked at the start, where the model has not moved), the rest still safe
+    # from there and ending in the goal disc: kept, predicted anew, improved; no re-plan
+    rest = d.rest_from_here()
+    assert rest is not None and math.hypot(rest[-1][0] - GOAL[0], rest[-1][1] - GOAL[1]) <= 0.5
+    assert d.off_the_plan() and not s.out.replans
+    assert s.out.improvements[0]["reason"] == "off the plan; the rest is safe from here"
+    assert s.out.improvements[0]["budget_s"] == pytest.approx(float(s.durations[:4].sum()))   # 4 steps ahead
+    np.testing.assert_allclose(s.predicted[0], START)
+    d.drive_step()                                            # drive, measure, update
+    assert s.i == 1 and s.t == pytest.approx(s.durations[0]) and len(s.out.telemetry) == 1
+    assert s.done_controls == [list(s.controls[0])] and len(s.executed) == 2
+    # the re-check from the rover's pose: the next 8 steps (the model under which all of the rest
+    # was checked, by rest_from_here above, is looked at again at step 4)
+    j, ahead, full = d.recheck()
+    stop = s.controls.shape[0] if full else min(s.controls.shape[0], s.i + 8)
+    assert len(ahead) == stop - s.i + 1 if j is None else (s.i <= j < stop and len(ahead) == j - s.i + 1)
+    np.testing.assert_allclose(ahead[0], s.pose)
+    # far off (2 m to the side, facing away from the goal): the rest misses the goal; a new plan
+    x, y, _ = s.pose
+    s.pose = np.array([x + 2.0, y, -math.pi / 2])
+    assert d.off_the_plan()
+    assert [r["reason"] for r in s.out.replans] == ["off the plan"] and s.out.replans[0]["solved"]
+    assert s.i == 0 and s.pending is None
+    np.testing.assert_allclose(s.predicted[0], s.pose)
