@@ -10,6 +10,16 @@ the parameter error against driven time; and a windowed SLSQP re-fit of all ten 
 same telemetry (the last 200 accepted observations) for comparison.
 
 Prints one JSON line per terrain. Run: ``python benchmarks/bench_adaptation.py [--seeds 20]``.
+
+``--near-optimum`` (issue 29): the drive's arrival on slope15 with anytime plans (the default) in
+soils 1.45 x, 1.4 x and 1.0 x the model's slip amplitudes, against the reference (a plan optimised
+*with* the true soil, slip-aware, before any drive: ``plan_anytime`` with the true model and no
+box, the best of two seeds; and, for the issue's numbers, the ideal-motion plan optimised with the
+true soil) and the true-soil bound (the certified bound with the true soil and the slip-aware
+motion; the ideal-motion bound beside it). Each drive's worst true risk, re-plans, improvements and
+wall time; ``--modes`` adds the drive before anytime planning (``first``) and the fixed-model
+baseline (``fixed``). One JSON line per drive and a summary per (soil, mode). Run:
+``python benchmarks/bench_adaptation.py --near-optimum --soils 1.45 --seeds 1-5``.
 """
 
 from __future__ import annotations
@@ -78,11 +88,85 @@ def _update_time(result, model):
     return (time.perf_counter() - w) / max(1, len(tel))
 
 
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        a, b = (int(v) for v in text.split("-"))
+        return list(range(a, b + 1))
+    return [int(v) for v in text.split(",")]
+
+
+def near_optimum(args) -> None:
+    """The drive's arrival against the optimised true-soil plan and the true-soil bound (module docstring)."""
+    from ompl_slip import Problem, plan
+    from ompl_slip.drive import AnytimeSettings, plan_anytime
+
+    terrain, start, goal = _terrains(["slope15"])["slope15"]
+    prior = SlipModel()
+    for factor in (float(v) for v in args.soils.split(",")):
+        truth_model = looser(prior, factor)
+        bound = lower_bound(terrain, start, goal, 0.5, slip_model=truth_model, motion="slip").seconds
+        bound_ideal = lower_bound(terrain, start, goal, 0.5, slip_model=truth_model, motion="ideal").seconds
+        problem = Problem(terrain, start, goal, 0.5, slip_model=truth_model, propagator="slip")
+        refs = []
+        for k, seed in enumerate((101, 102)):
+            w = time.perf_counter()
+            res, rec = plan_anytime(problem, args.reference_time, seed=seed, seeds_ompl=k == 0)
+            refs.append({"seed": seed, "solved": res.solved, "duration_s": res.duration if res.solved else None,
+                         "verified": bool(res.solved and res.verify().passed), "capped": rec["capped"],
+                         "wall_s": time.perf_counter() - w})
+        ideal = plan(terrain, start, goal, slip_model=truth_model, seed=101, time_limit=10.0,
+                     optimize=args.reference_time, isolate=True)
+        ref = min(r["duration_s"] for r in refs if r["solved"])
+        known = {"anytime": ("anytime", True, AnytimeSettings()),
+                 "fixed": ("anytime fixed model", False, AnytimeSettings()),
+                 "first": ("first solution", True, AnytimeSettings(first_solution=True))}
+        modes = [known[m] for m in args.modes.split(",")]
+        for label, adapt, settings in modes:
+            rows = []
+            for seed in _seeds(args.seeds):
+                w = time.perf_counter()
+                r = drive(terrain, start, goal, TruthWorld(terrain, truth_model, seed=seed), adapt=adapt, seed=seed,
+                          plan_time=args.plan_time, replan_budget=1.0, anytime=settings)
+                rows.append({"seed": seed, "arrived": r.arrived, "stopped": r.stopped, "time_s": r.time_s,
+                             "over_reference": r.time_s / ref if r.arrived else None,
+                             "over_bound": r.bound_ratio, "max_true_rho": r.max_true_rho, "safe": r.safe,
+                             "first_plan_s": r.first_plan_duration_s, "replans": len(r.replans),
+                             "stood_s": float(r.durations[np.abs(r.controls).sum(axis=1) == 0].sum()),
+                             "improvements_kept": sum(1 for x in r.improvements if x["kept"]),
+                             "improvements": len(r.improvements),
+                             "capped": sum(1 for x in r.replans + r.improvements if x.get("capped")),
+                             "true_bound_s": r.true_bound_s, "wall_s": time.perf_counter() - w})
+                print(json.dumps({"soil": factor, "mode": label, **rows[-1]}), flush=True)
+            arrived = [x for x in rows if x["arrived"]]
+            print(json.dumps({
+                "soil": factor, "mode": label, "summary": True, "plan_time_s": args.plan_time,
+                "true_bound_s": bound, "ideal_bound_s": bound_ideal, "reference_s": ref, "references": refs,
+                "ideal_optimised_plan_s": ideal.duration if ideal.solved else None,
+                "runs": len(rows), "arrived": len(arrived), "safe": sum(x["safe"] for x in rows),
+                "within_1.3_reference": sum(1 for x in arrived if x["time_s"] <= 1.3 * ref),
+                "time_s": [round(x["time_s"], 1) for x in rows],
+                "time_median_s": float(np.median([x["time_s"] for x in arrived])) if arrived else None,
+                "over_reference_median": float(np.median([x["over_reference"] for x in arrived])) if arrived else None,
+                "over_bound_median": float(np.median([x["over_bound"] for x in arrived])) if arrived else None,
+                "max_true_rho": [round(x["max_true_rho"], 3) for x in rows]}), flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--seeds", default="20", help="a count (the adaptation table), or for --near-optimum "
+                                                   "a list or range of seeds (1-5)")
     ap.add_argument("--terrains", default="slope15,dem40")
+    ap.add_argument("--near-optimum", action="store_true", help="the issue-29 table (module docstring)")
+    ap.add_argument("--soils", default="1.45,1.4,1.0", help="--near-optimum: true amplitude factors")
+    ap.add_argument("--plan-time", type=float, default=10.0, help="--near-optimum: first plan's budget [s]")
+    ap.add_argument("--reference-time", type=float, default=30.0, help="--near-optimum: reference plan's budget [s]")
+    ap.add_argument("--modes", default="anytime", help="--near-optimum: anytime (the default drive), fixed (its "
+                                                        "fixed-model baseline), first (the drive before anytime)")
     args = ap.parse_args()
+    if args.near_optimum:
+        near_optimum(args)
+        return
+    args.seeds = int(args.seeds)
     prior = SlipModel()
     for name, (terrain, start, goal) in _terrains(args.terrains.split(",")).items():
         out = {"terrain": name, "seeds": args.seeds, "worlds": {}}

@@ -5,9 +5,11 @@ Table 2 and drives through a truth world whose soil is looser (1.4 x the slip am
 40 % more slip at the same inputs; :mod:`ompl_slip.truth_world`). With adaptation
 (:mod:`ompl_slip.drive`) it estimates a1, a5, b1, b5 from the measured slip after every step,
 re-checks the rest of its plan and re-plans when it is no longer safe; without, it keeps Table 2.
-For each terrain one figure (``adaptive_<terrain>.png`` in ``--out``): the driven paths with the
-re-plan moments, true vs estimated parameters over time, the true risk along each path, arrival
-times; and a line per drive on stdout.
+Every plan is anytime within its budget (``--time`` for the first, before the rover moves; RRT's
+first solutions with ``--first-solution``). For each terrain one figure (``adaptive_<terrain>.png``
+in ``--out``): the driven paths with the re-plan moments, true vs estimated parameters over time,
+the true risk along each path, arrival times; and a line per drive on stdout, with the arrival
+against the true-soil bound (the certified lower bound computed with the true soil).
 
 Run it from the repository root::
 
@@ -38,6 +40,8 @@ def main(argv=None) -> int:
     ap.add_argument("--terrain", choices=("slope15", "dem40", "both"), default="both")
     ap.add_argument("--looser", type=float, default=1.4, help="true slip amplitudes / the planner's (default 1.4)")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--time", type=float, default=30.0, help="budget of the first plan [s] (default 30)")
+    ap.add_argument("--first-solution", action="store_true", help="every plan RRT's first solution (the paper's)")
     ap.add_argument("--out", type=Path, default=Path("out/adaptive"))
     args = ap.parse_args(argv)
 
@@ -45,7 +49,7 @@ def main(argv=None) -> int:
 
     matplotlib.use("Agg")
     from ompl_slip import SlipModel
-    from ompl_slip.drive import drive
+    from ompl_slip.drive import AnytimeSettings, drive
     from ompl_slip.outputs import atomic_path
     from ompl_slip.plotting import plot_drive
     from ompl_slip.truth_world import TruthWorld, looser
@@ -57,12 +61,14 @@ def main(argv=None) -> int:
         runs = []
         for adapt in (True, False):
             world = TruthWorld(terrain, truth, seed=args.seed)
-            d = drive(terrain, start, goal, world, adapt=adapt, seed=args.seed, replan_budget=budget)
+            d = drive(terrain, start, goal, world, adapt=adapt, seed=args.seed, replan_budget=budget, plan_time=args.time,
+                      anytime=AnytimeSettings(first_solution=args.first_solution))
             runs.append(d)
             mode = "adaptive" if adapt else "fixed model"
             print(f"{name} {mode:11s}: {'arrived' if d.arrived else 'stopped: ' + d.stopped} after {d.time_s:.1f} s "
                   f"(first plan {d.first_plan_duration_s:.1f} s), largest true risk {d.max_true_rho:.3f} "
-                  f"({'safe' if d.safe else 'UNSAFE'}), {len(d.replans)} re-plans", flush=True)
+                  f"({'safe' if d.safe else 'UNSAFE'}), {len(d.replans)} re-plans; true-soil bound "
+                  f"{d.true_bound_s:.1f} s, arrival / bound {d.bound_ratio:.2f}", flush=True)
         fig = plot_drive(runs, ["adaptive", "fixed model"], truth, terrain)["figure"]
         fig.suptitle(f"{name}: a soil {100 * (args.looser - 1):.0f} % looser than the planner's model")
         path = args.out / f"adaptive_{name}.png"

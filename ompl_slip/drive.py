@@ -20,7 +20,9 @@ re-plan starts when
 
 - a remaining step is no longer safe under the updated model ("unsafe ahead"): the safe prefix is
   driven while the planner works (up to ``replan_budget`` s of it), and the new plan starts where
-  the current model predicts the prefix ends;
+  the current model predicts the prefix ends; when that step is more than ``improve_every`` steps
+  plus the re-plan's lead ahead, the rover does not wait: the new plan is made from where it will
+  be ``improve_every`` steps ahead, with their time as its budget, while it drives them;
 - the rover is farther than ``deviation`` from where the plan predicted ("off the plan"): if the
   rest of the plan, re-checked from where the rover is, is still safe and still ends in the goal
   disc, it is kept (predicted anew from there) and improved at once; otherwise a new plan;
@@ -362,6 +364,7 @@ class _State:
     improve_key: tuple | None = None  #: the model then
     improve_gained: bool = True       #: the last improvement made the plan faster
     pending: tuple | None = None      #: an improved plan to follow from step ``pending[0]`` on
+    planned_ahead_at: int = -(2 ** 62)   #: steps driven when a plan was last made ahead
     executed: list = field(default_factory=list)
     done_controls: list = field(default_factory=list)
     done_durations: list = field(default_factory=list)
@@ -622,6 +625,30 @@ class _Drive:
             record["after_s"] = float(res.duration)
             s.pending = (k, *_steps(res, self.h), self.current(planning=True)[2], record)
 
+    def plan_ahead(self, reason: str, ahead) -> None:
+        """A new plan (from scratch) from where the rover will be ``improve_every`` steps ahead
+        (``ahead``: the re-check's predicted poses), with their time as the budget, followed from
+        there (:meth:`switch`) unless something intervenes; the rover drives on meanwhile, its
+        steps re-checked as usual. Recorded with the re-plans (``ahead_steps``)."""
+        s = self.s
+        lead = self.anytime.improve_every
+        s.planned_ahead_at = len(s.done_controls)
+        k = s.i + lead
+        budget = float(s.durations[s.i:k].sum())
+        try:
+            res, info = self.plan(ahead[lead], budget)
+        except PlanningError as exc:
+            res, info = None, {"latency_s": 0.0}
+            reason = f"{reason}; {exc}"
+        record = {"t": s.t, "step": len(s.done_controls), "reason": reason, "latency_s": info["latency_s"],
+                  "budget_s": budget, "solve_time_s": float(res.solve_time) if res is not None else None,
+                  "attempt": 1, "prefix_steps": 0, "ahead_steps": lead, "solved": bool(res is not None and res.solved),
+                  "duration_s": float(res.duration) if res is not None and res.solved else None,
+                  "first_duration_s": info.get("first_duration_s"), "capped": info.get("capped", False), "kept": False}
+        s.out.replans.append(record)
+        if res is not None and res.solved:
+            s.pending = (k, *_steps(res, self.h), self.current(planning=True)[2], record)
+
     def switch(self) -> None:
         """Follow the improved plan once the rover has driven the steps it was made ahead of
         (the steps were re-checked and driven as usual meanwhile)."""
@@ -664,6 +691,12 @@ class _Drive:
         if s.i >= s.controls.shape[0]:
             return True
         j, ahead, full = self.recheck()
+        if j is not None and not self.anytime.first_solution and j - s.i > self.anytime.improve_every + self.lead:
+            if s.pending is None and len(s.done_controls) - s.planned_ahead_at >= self.anytime.improve_every:
+                # far ahead: re-plan from further on, driving meanwhile
+                self.plan_ahead(f"unsafe ahead (step +{j - s.i}): re-planned from {self.anytime.improve_every} "
+                                "steps ahead while driving", ahead)
+            return True
         if j is not None:
             return self.replan(f"unsafe ahead (step +{j - s.i})", min(j - s.i, self.lead, len(ahead) - 1),
                                ahead=ahead) or self.stop()

@@ -12,7 +12,7 @@ def test_example_drives_both_modes_and_draws(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("adaptive_traverse_example", EXAMPLE)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    assert module.main(["--terrain", "slope15", "--seed", "1", "--out", str(tmp_path)]) == 0
+    assert module.main(["--terrain", "slope15", "--seed", "1", "--time", "2", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     adaptive = next(ln for ln in out.splitlines() if "adaptive" in ln and "slope15" in ln)
     fixed = next(ln for ln in out.splitlines() if "fixed model" in ln)

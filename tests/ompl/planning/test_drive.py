@@ -61,7 +61,7 @@ def test_drive_file_and_exit_codes(slope15, tmp_path, capsys):
     # plans are fast up to the prior's risk limit, so in the true soil the risk exceeds 1: exit 3
     out = tmp_path / "drive.json"
     code = main(["drive", "--scenario", "slope15", "--truth-looser", "1.45", "--no-adapt", "--seed", "2",
-                 "--time", "1", "--replan-budget", "0.5", "-o", str(out), "--json"])
+                 "--time", "3", "--replan-budget", "1", "-o", str(out), "--json"])
     summary = json.loads(capsys.readouterr().out)
     assert summary["arrived"] and not summary["safe"] and summary["max_true_rho"] >= 1.0
     assert code == 3
@@ -108,7 +108,7 @@ def test_same_seed_same_anytime_drive(slope15):
     the same controls, up to a plan that hit its wall-clock cap (or a planner that ran out of
     its budget)."""
     truth = looser(SlipModel(), 1.4)
-    kw = dict(adapt=True, seed=4, plan_time=1.0, replan_budget=0.5)
+    kw = dict(adapt=True, seed=4, plan_time=3.0, replan_budget=1.0)
     a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     assert a.improvements                                       # the improvements while driving are covered
