@@ -30,8 +30,8 @@ def configure(p: argparse.ArgumentParser) -> None:
                        help="the true soil is the planner's model with FACTOR x its slip amplitudes a1, b1 "
                             "(1.4: 40 %% more slip at the same inputs)")
     p.add_argument("--no-adapt", action="store_true",
-                   help="the fixed-model baseline: no learning; the same loop, re-checks and re-plans under the "
-                        "planner's model")
+                   help="the fixed-model baseline: no learning; the same loop, re-checks, re-plans and "
+                        "improvements, under the planner's model")
     p.add_argument("--prior-sd", type=float, default=None, metavar="FRACTION",
                    help="prior standard deviation of the slip amplitudes a1, b1, relative (default 0.3)")
     add_planner_arg(p)

@@ -176,3 +176,19 @@ def test_the_loop_steps_one_by_one(slope15):
     assert [r["reason"] for r in s.out.replans] == ["off the plan"] and s.out.replans[0]["solved"]
     assert s.i == 0 and s.pending is None
     np.testing.assert_allclose(s.predicted[0], s.pose)
+
+
+def test_no_adapt_help_and_the_docs_say_the_same():
+    """--no-adapt's help and docs/adaptation.md describe the baseline in the same words."""
+    import argparse
+    from pathlib import Path
+
+    from ompl_slip.cli.drive import configure
+
+    parser = argparse.ArgumentParser()
+    configure(parser)
+    text = next(a.help for a in parser._actions if "--no-adapt" in a.option_strings)
+    what = text.split(": ", 1)[1]          # after "the fixed-model baseline: "
+    assert what == "no learning; the same loop, re-checks, re-plans and improvements, under the planner's model"
+    docs = " ".join((Path(__file__).resolve().parents[3] / "docs" / "adaptation.md").read_text().split())
+    assert f"`--no-adapt` (`adapt=False`) is the fixed-model baseline: {what}" in docs
