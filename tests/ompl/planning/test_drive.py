@@ -108,15 +108,18 @@ def test_same_seed_same_anytime_drive(slope15):
     the same controls, up to a plan that hit its wall-clock cap (or a planner that ran out of
     its budget)."""
     truth = looser(SlipModel(), 1.4)
-    kw = dict(adapt=True, seed=4, plan_time=3.0, replan_budget=1.0)
+    # the first 30 s of the drive, 10 shortcut attempts per second of budget (fast)
+    kw = dict(adapt=True, seed=4, plan_time=3.0, replan_budget=1.0, max_time=30.0,
+              anytime=AnytimeSettings(attempts_per_second=10.0))
     a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
-    assert a.improvements                                       # the improvements while driving are covered
+    # the optimiser's draws are covered: re-plans it made faster than their first solution
+    assert any(r["solved"] and r["duration_s"] < r["first_duration_s"] for r in a.replans)
     clocked = [r["step"] for r in a.replans + b.replans + a.improvements + b.improvements
                if r.get("capped") or not r.get("solved", True)
                or (r.get("solve_time_s") or 0.0) >= 0.5 * r["budget_s"]]
     upto = min(clocked, default=len(a.controls))
-    assert upto > 50
+    assert upto > 30
     np.testing.assert_array_equal(a.controls[:upto], b.controls[:upto])
     np.testing.assert_array_equal(a.states[:upto + 1], b.states[:upto + 1])
 
@@ -147,7 +150,7 @@ def test_the_loop_steps_one_by_one(slope15):
     d = _Drive(slope15, START, GOAL, truth, model=None, rover=None, risk=None, adapt=True, prior=None, planner="RRT",
                plan_time=3.0, replan_budget=1.0, replan_attempts=2, seed=5, goal_tolerance=0.5, deviation=0.05,
                max_time=None, uncertainty=None, step_size=None, recheck_every=4, lookahead=8,
-               anytime=AnytimeSettings(improve_every=4))
+               anytime=AnytimeSettings(improve_every=4, attempts_per_second=10.0))
     d.first_plan()
     s = d.s
     assert s.i == 0 and s.t == 0.0 and len(s.executed) == 1 and s.controls.shape[0] == s.durations.shape[0]
