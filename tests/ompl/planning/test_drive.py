@@ -195,3 +195,16 @@ def test_no_adapt_help_and_the_docs_say_the_same():
     assert what == "no learning; the same loop, re-checks, re-plans and improvements, under the planner's model"
     docs = " ".join((Path(__file__).resolve().parents[3] / "docs" / "adaptation.md").read_text().split())
     assert f"`--no-adapt` (`adapt=False`) is the fixed-model baseline: {what}" in docs
+
+
+def test_anytime_settings_check_themselves(slope15):
+    from ompl_slip.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="plan_margin must be in"):
+        AnytimeSettings(plan_margin=1.0)
+    with pytest.raises(ParameterError, match="attempts_per_second must be > 0"):
+        AnytimeSettings(attempts_per_second=0.0)
+    with pytest.raises(ParameterError, match="first_solution must be True or False"):
+        AnytimeSettings(first_solution="yes")
+    with pytest.raises(ParameterError, match="anytime must be an AnytimeSettings"):
+        drive(slope15, START, GOAL, TruthWorld(slope15, SlipModel()), anytime={"first_solution": True}, isolate=False)
