@@ -406,7 +406,8 @@ class _Drive:
         self.max_time = max_time
         if truth.terrain is not terrain:
             raise ParameterError("truth: the truth world must drive on the terrain the rover plans on")
-        self.est = OnlineSlipEstimator(self.model, self.risk, prior, measurement_noise=truth.measurement_noise) if adapt else None
+        self.est = (OnlineSlipEstimator(self.model, self.risk, prior, measurement_noise=truth.measurement_noise)
+                    if adapt else None)
         self.options = PlanningOptions(step_size=self.h)
         self.stand_risks = truth.risk.risks(truth.model.a[4], truth.model.b[4])   # standing still: s = a5, beta = b5
         self.start = np.array([float(v) for v in start])
@@ -461,7 +462,8 @@ class _Drive:
         except PlanningError as exc:
             raise PlanningError(f"drive: no first plan: {exc}") from None
         if not first.solved:
-            raise PlanningError(f"drive: no safe first plan within {self.plan_time:g} s ({first.status}: {first.message})")
+            raise PlanningError(f"drive: no safe first plan within {self.plan_time:g} s "
+                                f"({first.status}: {first.message})")
         if self.max_time is None:
             self.max_time = 4.0 * first.duration + 300.0
         controls, durations, predicted = _steps(first, self.h)
@@ -541,7 +543,8 @@ class _Drive:
             s.checker, s.checker_key = _Recheck(self.terrain, self.rover, m, r, u, self.h), key
         j, poses = s.checker.first_unsafe(s.pose, s.controls, s.durations, s.i, s.controls.shape[0])
         end = poses[-1]
-        if j is not None or math.hypot(end[0] - self.goal[0], end[1] - self.goal[1]) > self.goal_tolerance * (1.0 - 1e-9):
+        misses = math.hypot(end[0] - self.goal[0], end[1] - self.goal[1]) > self.goal_tolerance * (1.0 - 1e-9)
+        if j is not None or misses:
             return None
         return np.array(poses)
 

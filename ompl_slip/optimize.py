@@ -254,7 +254,8 @@ def _ends_in_goal(path: "_Path", states: np.ndarray, controls: np.ndarray, durat
     if dist > 0.0:
         rim = 0.9 * tolerance / dist
         mid = leg(q0, (goal[0] + dx * rim, goal[1] + dy * rim, math.atan2(-dy, -dx)), math.inf)
-        if mid is not None and math.hypot(mid.states[-1, 0] - goal[0], mid.states[-1, 1] - goal[1]) <= tolerance * (1.0 - 1e-9):
+        end = mid.states[-1] if mid is not None else None
+        if end is not None and math.hypot(end[0] - goal[0], end[1] - goal[1]) <= tolerance * (1.0 - 1e-9):
             path.states = np.concatenate([path.states[:k], mid.states])
             path.controls = np.concatenate([path.controls[:k], mid.controls])
             path.durations = np.concatenate([path.durations[:k], mid.durations])

@@ -572,7 +572,8 @@ def _reaim(q0: Sequence[float], q1: Sequence[float], first: Driven, word: int, *
         words = steer(q0, target, rover)
         if not words:
             return None
-        d = drive(q0, words[min(word, len(words) - 1)], rover=rover, step_size=step_size, step=step, cap=cap, settings=settings, limit=limit)
+        d = drive(q0, words[min(word, len(words) - 1)], rover=rover, step_size=step_size, step=step, cap=cap,
+                  settings=settings, limit=limit)
         if d is None:
             return None
     ok = math.hypot(q1[0] - d.states[-1, 0], q1[1] - d.states[-1, 1]) <= reach
