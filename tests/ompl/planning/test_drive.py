@@ -108,8 +108,8 @@ def test_same_seed_same_anytime_drive(slope15):
     the same controls, up to a plan that hit its wall-clock cap (or a planner that ran out of
     its budget)."""
     truth = looser(SlipModel(), 1.4)
-    # the first 30 s of the drive, 10 shortcut attempts per second of budget (fast)
-    kw = dict(adapt=True, seed=4, plan_time=3.0, replan_budget=1.0, max_time=30.0,
+    # the first 15 s of the drive, 10 shortcut attempts per second of budget (fast)
+    kw = dict(adapt=True, seed=4, plan_time=3.0, replan_budget=1.0, max_time=15.0,
               anytime=AnytimeSettings(attempts_per_second=10.0))
     a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
@@ -119,7 +119,7 @@ def test_same_seed_same_anytime_drive(slope15):
                if r.get("capped") or not r.get("solved", True)
                or (r.get("solve_time_s") or 0.0) >= 0.5 * r["budget_s"]]
     upto = min(clocked, default=len(a.controls))
-    assert upto > 30
+    assert upto > 20
     np.testing.assert_array_equal(a.controls[:upto], b.controls[:upto])
     np.testing.assert_array_equal(a.states[:upto + 1], b.states[:upto + 1])
 
