@@ -30,13 +30,13 @@ from _common import loadavg, machine, print_machine, table, write_json
 
 from ompl_slip import RiskModel, Rover, SlipModel
 from ompl_slip.ompl.planning.solve import build_setup
-from ompl_slip.problem import PlanningOptions, Problem
-from ompl_slip.trajectory import evaluate, simulate
+from ompl_slip.planning.problem import PlanningOptions, Problem
+from ompl_slip.motion.trajectory import evaluate, simulate
 
 try:
-    from ompl_slip.scenarios import load_scenario, scenario_names
+    from ompl_slip.terrain.scenarios import load_scenario, scenario_names
 except ImportError:  # an older checkout
-    from ompl_slip.terrain_io import load_scenario, scenario_names
+    from ompl_slip.terrain.scenarios import load_scenario, scenario_names
 
 STEP = 0.25
 

@@ -32,14 +32,14 @@ import time
 import numpy as np
 
 from ompl_slip import SlipModel, Terrain
-from ompl_slip.dataset import SlipDataset
-from ompl_slip.drive import drive
-from ompl_slip.fitting import fit_slip_model
-from ompl_slip.lower_bound import lower_bound
-from ompl_slip.online_estimator import OnlineSlipEstimator
-from ompl_slip.scenarios import load_scenario
-from ompl_slip.synthetic import dem_site
-from ompl_slip.truth_world import TruthWorld, looser
+from ompl_slip.models.dataset import SlipDataset
+from ompl_slip.adaptation.drive import drive
+from ompl_slip.models.fitting import fit_slip_model
+from ompl_slip.safety.lower_bound import lower_bound
+from ompl_slip.adaptation.online_estimator import OnlineSlipEstimator
+from ompl_slip.terrain.scenarios import load_scenario
+from ompl_slip.terrain.synthetic import dem_site
+from ompl_slip.adaptation.truth_world import TruthWorld, looser
 
 CHECKPOINTS = (10.0, 30.0, 60.0, 120.0, 240.0)
 
@@ -98,7 +98,7 @@ def _seeds(text: str) -> list[int]:
 def near_optimum(args) -> None:
     """The drive's arrival against the optimised true-soil plan and the true-soil bound (module docstring)."""
     from ompl_slip import Problem, plan
-    from ompl_slip.drive import AnytimeSettings, plan_anytime
+    from ompl_slip.adaptation.drive import AnytimeSettings, plan_anytime
 
     terrain, start, goal = _terrains(["slope15"])["slope15"]
     prior = SlipModel()

@@ -37,8 +37,8 @@ CURVE_TIMES = (0.5, 1.0, 2.0, 3.0, 5.0, 7.5, 10.0)
 
 
 def problem_of(name: str, terrains: dict):
-    from ompl_slip.problem import Problem
-    from ompl_slip.scenarios import load_scenario
+    from ompl_slip.planning.problem import Problem
+    from ompl_slip.terrain.scenarios import load_scenario
 
     sc = load_scenario(name)
     if name not in terrains:

@@ -7,7 +7,7 @@ control space, :func:`~ompl_slip.ompl.planning.solve.build_setup`) in the same p
 
 - **ours**: the slip-risk checker (``SlipRiskValidityChecker.isValid``) and its propagator
   (``checker.propagate``: exact arc, step record for the checker) as ``plan()`` builds them,
-  i.e. with the compiled hot path (``ompl_slip.step_check._fast``) where it was built;
+  i.e. with the compiled hot path (``ompl_slip.safety.step_check._fast``) where it was built;
 - **ours-python**: the same with ``compiled=False`` (the pure-Python closures);
 - **wrapped**: the slip-risk checker around a user's propagator (``checker.wrap`` of the
   trivial arm's Python arc propagator, wheel-speed controls), as an embedding user runs it (issue
@@ -46,9 +46,9 @@ from ompl import util as ou
 from ompl_slip import RiskModel, Rover, SlipModel
 from ompl_slip.ompl.checker.validity import SlipRiskValidityChecker
 from ompl_slip.ompl.planning.solve import PlanningOptions, PositionGoal, build_setup
-from ompl_slip.problem import Problem
+from ompl_slip.planning.problem import Problem
 from ompl_slip.ompl.planning.registry import build_planner, planner_names
-from ompl_slip.terrain_io import load_scenario, scenario_names
+from ompl_slip.terrain.scenarios import load_scenario, scenario_names
 
 MASS = 50.0
 ALPHA = 0.7

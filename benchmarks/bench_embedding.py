@@ -6,7 +6,7 @@ explicit Euler ``propagate``; step 0.1 s) on ``slope15`` with the paper's rover 
 1.786 rad/s, so the box's corners are out of its reach and ``checker.wrap`` drops them), for
 each planner, mass and seed in a fresh process (OMPL's generator seeds once per process). Each
 exact path is re-simulated in this process at the controls' real speeds on the mesh's faces
-(:func:`ompl_slip.path_verification.verify_path`); ``dropped`` is the share of wrapped steps the
+(:func:`ompl_slip.motion.path_verification.verify_path`); ``dropped`` is the share of wrapped steps the
 rover could not make.
 
 Target (issue 18): RRT solves slope15 within 30 s for seeds 1-10, every path safe.
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     import importlib.util
 
     from ompl_slip import Terrain
-    from ompl_slip.path_verification import verify_path
+    from ompl_slip.motion.path_verification import verify_path
 
     spec = importlib.util.spec_from_file_location("embed_in_ompl", EXAMPLE)
     ex = importlib.util.module_from_spec(spec)

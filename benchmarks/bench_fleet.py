@@ -1,6 +1,6 @@
 """A fleet of cargo rovers crossing a DEM-like site (issue 35): planning time, makespan, success.
 
-The site: a 40 m x 40 m real-DEM-like mesh (:func:`ompl_slip.synthetic.dem_site`, 0.5 m posts,
+The site: a 40 m x 40 m real-DEM-like mesh (:func:`ompl_slip.terrain.synthetic.dem_site`, 0.5 m posts,
 randomly triangulated, steepest slope 18 deg, seed 7), planned at 0.1 m. ``n`` rovers (30 kg), half
 crossing west -> east, half south -> north on evenly spaced rows and columns (every route crosses
 every route of the other half), each shuttling 30 kg across and returning empty; separation 1.5 m,
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args(argv)
     from ompl_slip import Terrain
-    from ompl_slip.synthetic import dem_site
+    from ompl_slip.terrain.synthetic import dem_site
 
     info = machine()
     print_machine(info)

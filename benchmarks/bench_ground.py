@@ -1,6 +1,6 @@
 """Tight on the ground (issue 36): declared DEM surfaces, ground sets by parts, and footprints.
 
-One generated site with real-DEM-like relief (:func:`ompl_slip.synthetic.dem_like_heights`: a
+One generated site with real-DEM-like relief (:func:`ompl_slip.terrain.synthetic.dem_like_heights`: a
 spectral field, 0.5 m posts, steepest slope 18 deg; ``--size`` metres, default 40 m, smaller than
 the issue's 200 m x 170 m GeoTIFF so that every arm gets the same budget on a loaded machine),
 start (2, 2, 45 deg), goal (size - 2, size - 2) within 0.5 m, 50 kg, alpha 0.7. Its arms, each
@@ -24,7 +24,7 @@ safety check on the source, then verified like a plan), once safe on the sw-ne t
 once safe on all three surfaces (the "any" promise), gives the feasible durations the plans are
 compared with.
 
-Per run: the planned duration, the lower bound (:func:`ompl_slip.lower_bound.lower_bound`), the
+Per run: the planned duration, the lower bound (:func:`ompl_slip.safety.lower_bound.lower_bound`), the
 verification on the declared surface, and the samples at risk >= 1 on every surface the arm
 promises (a triangulation: itself; "bilinear": itself; "any" and the mesh: the bilinear patch and
 both triangulations of the posts). Durations depend on the load (a fixed wall-clock budget):
@@ -54,7 +54,7 @@ FOOTPRINT = (0.6, 0.5)
 
 
 def site_heights(size: float) -> np.ndarray:
-    from ompl_slip.synthetic import dem_like_heights
+    from ompl_slip.terrain.synthetic import dem_like_heights
 
     n = int(round(size / SITE["post"])) + 1
     return dem_like_heights(n, SITE["post"], max_slope_deg=SITE["max_slope_deg"], seed=SITE["seed"])
@@ -88,8 +88,7 @@ def arm_terrain(arm: str, z: np.ndarray):
 def over_on(result, dem_ground, surface: str) -> int:
     """Samples of the result's trajectory at risk >= 1 (or off the model's domain) on a surface
     of the site's posts."""
-    from ompl_slip import raster
-
+    from ompl_slip.terrain import raster
     p = result.problem
     traj = result.trajectory()
     travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
@@ -136,7 +135,7 @@ def run_reference(arm: str, z: np.ndarray, size: float, spacing: float) -> dict:
 
     from ompl_slip import Rover
     from ompl_slip.ground import DemGround
-    from ompl_slip.problem import Problem
+    from ompl_slip.planning.problem import Problem
 
     terrain, surfaces = arm_terrain(arm, z)
     posts = DemGround(z, SITE["post"], (0.0, 0.0))

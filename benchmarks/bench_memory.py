@@ -8,10 +8,10 @@ as a user would:
    mesh over the same square (``--source mesh``);
 2. the planner's problem on it (``ompl_slip.ompl.planning.solve.build_setup``: SE2 space, checker with
    its per-cell risk table, propagator), as ``plan()`` builds it;
-3. its risk map (``ompl_slip.riskmap.risk_map``).
+3. its risk map (``ompl_slip.safety.riskmap.risk_map``).
 
 Each phase reports CPU time, wall time and the process's peak RSS (``VmHWM``) over the RSS after
-the imports; the peak per cell is what :func:`ompl_slip.terrain_io.memory_needed` is fitted to.
+the imports; the peak per cell is what :func:`ompl_slip.terrain.loading.memory_needed` is fitted to.
 ``--plan`` also runs ``ompl-slip plan`` across 500 m of the 4M-cell DEM (a child process; its peak
 RSS from ``getrusage``).
 
@@ -60,8 +60,8 @@ from bench_memory import _rss_kb
 import numpy as np
 from ompl_slip import Terrain
 from ompl_slip.ompl.planning.solve import build_setup
-from ompl_slip.problem import Problem
-from ompl_slip.riskmap import risk_map
+from ompl_slip.planning.problem import Problem
+from ompl_slip.safety.riskmap import risk_map
 base = _rss_kb("VmRSS")
 out = {{"baseline_mb": base / 1024}}
 def phase(name, fn):

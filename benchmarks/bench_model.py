@@ -8,7 +8,7 @@ Measured paths:
 
 - ``SlipModel.slip`` + ``RiskModel.risks`` on Python floats (the classes' scalar ``math`` path)
   and on numpy arrays of 1k .. 1M states (the vectorised path of the risk maps and plots);
-- the step check's Python kernels (:mod:`ompl_slip.step_check.kernels`: ``slip``, ``pose_risks``,
+- the step check's Python kernels (:mod:`ompl_slip.safety.step_check.kernels`: ``slip``, ``pose_risks``,
   ``step``), the reference of what OMPL's callbacks run per step, plus ``table.point_risk`` and
   ``checker.step_risks`` (cell lookup included), on the slope15 terrain's sloped cells.
 
@@ -106,8 +106,8 @@ def scalar_rows(n: int, repeat: int) -> list[dict]:
 def kernel_rows(n: int, repeat: int) -> list[dict]:
     """The checker's table kernels on slope15's sloped cells (OMPL imported here only)."""
     from ompl_slip.ompl.planning.solve import build_setup
-    from ompl_slip.problem import Problem
-    from ompl_slip.terrain_io import load_scenario
+    from ompl_slip.planning.problem import Problem
+    from ompl_slip.terrain.scenarios import load_scenario
 
     sc = load_scenario("slope15")
     terrain = sc.terrain()
@@ -116,7 +116,7 @@ def kernel_rows(n: int, repeat: int) -> list[dict]:
                                 sc.goal_tolerance, rover=rover, slip_model=SlipModel(), risk=RiskModel(alpha=0.7)))
     checker = setup.checker
     t = checker.table
-    from ompl_slip.step_check import kernels as k
+    from ompl_slip.safety.step_check import kernels as k
 
     m, cells = checker.model, memoryview(t.cells).cast("B").cast("d")
     rng = np.random.default_rng(3)

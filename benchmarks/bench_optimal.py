@@ -3,7 +3,7 @@
 Arms (``--arms``):
 
 - ``RRT+opt``: the paper's RRT to its first exact solution, then the path optimiser
-  (:mod:`ompl_slip.optimize`: re-timing, then seeded shortcuts) for the rest of the budget;
+  (:mod:`ompl_slip.planning.optimize`: re-timing, then seeded shortcuts) for the rest of the budget;
 - ``RRTstar``: the registry's asymptotically optimal planner (OMPL's geometric RRT* with
   steered motions driven through the checker, :mod:`ompl_slip.ompl.planners.optimal`) for the budget;
 - ``RRT``: the paper's RRT alone (the duration a user got before);
@@ -14,7 +14,7 @@ claim: mean heading from the fall line on the ramp), ``rough``, ``crater``, ``cr
 (30 s) and ``dem`` (30 s): a DEM-like 40 m x 40 m heightmap generated here (seeded spectral
 noise, 1/f^2.2, 0.2 m cells, scaled to a steepest cell of 18 deg; corner to corner), standing in
 for a real DEM patch (none ships with the package). Creases inside cells (issue 17,
-:mod:`ompl_slip.synthetic`): ``rot30`` (slope15 rotated 30 deg, 10 s), ``offset`` (slope15's
+:mod:`ompl_slip.terrain.synthetic`): ``rot30`` (slope15 rotated 30 deg, 10 s), ``offset`` (slope15's
 creases 0.05 m off the cell edges, 10 s), ``demmesh`` (a 40 m DEM-like field as a mesh of 0.4 m
 faces split along random diagonals, rasterised at 0.1 m, 30 s) and ``geotiff`` (the same kind of
 field as a 0.5 m GeoTIFF, its posts' surface between them, 30 s).
@@ -28,7 +28,7 @@ process). The budget counts **CPU seconds** of that process (the machine is shar
 depends on the others' load): RRT's solve, then the optimiser with ``clock="cpu"`` for what is
 left. RRTstar's limit is wall-clock (OMPL's termination condition), so its CPU share is reported.
 Every path is re-simulated (``PlanResult.verify``); ``ratio`` is duration / the lower bound of
-:func:`ompl_slip.lower_bound.lower_bound` (one per case).
+:func:`ompl_slip.safety.lower_bound.lower_bound` (one per case).
 
 Targets (issue 9): slope15, 50 kg: median ratio <= 1.3 (<= 92 s) within 10 s, 20/20 solved and
 verified; rough, crater, cross_slope, DEM: median ratio <= 1.5 within 30 s; mean psi on the ramp
@@ -67,7 +67,7 @@ GEOTIFF = dict(size=40.0, cell=0.5, seed=2027)
 def dem_like_terrain():
     """The seeded DEM-like heightmap of the module docstring, as a Terrain."""
     from ompl_slip import Terrain
-    from ompl_slip.synthetic import dem_like_heights
+    from ompl_slip.terrain.synthetic import dem_like_heights
 
     n = round(DEM["size"] / DEM["cell"])
     z = dem_like_heights(n, DEM["cell"], beta=DEM["beta"], max_slope_deg=DEM["max_slope_deg"], seed=DEM["seed"])
@@ -79,7 +79,7 @@ def crease_terrain(name: str):
     import tempfile
 
     from ompl_slip import Terrain
-    from ompl_slip.synthetic import (dem_like_heights, offset_ramp, rotated_ramp, rotated_ramp_scenario,
+    from ompl_slip.terrain.synthetic import (dem_like_heights, offset_ramp, rotated_ramp, rotated_ramp_scenario,
                                      triangulated_mesh)
 
     if name == "rot30":
@@ -109,7 +109,7 @@ def crease_terrain(name: str):
 def source_exceedances(result) -> int:
     """Samples of the verification whose risk is >= 1 on the source, and for a DEM on either
     triangulation of its posts too."""
-    from ompl_slip import raster
+    from ompl_slip.terrain import raster
     from ompl_slip.ground import DemGround
 
     ver = result.verify()
@@ -131,7 +131,7 @@ def source_exceedances(result) -> int:
 
 def case_problem(case: str):
     """(name, terrain, start (x, y, yaw rad), goal, tolerance, mass) of a case."""
-    from ompl_slip.terrain_io import load_scenario
+    from ompl_slip.terrain.scenarios import load_scenario
 
     name, _, mass = case.partition("@")
     mass = float(mass) if mass else 50.0
@@ -153,9 +153,9 @@ def one_run(task: dict) -> dict:
     from ompl_slip import Rover, plan
     from ompl_slip.ompl.planning import seeding
     from ompl_slip.ompl.planning.optimizing import optimize_result
-    from ompl_slip.optimize import OptimizeSettings
+    from ompl_slip.planning.optimize import OptimizeSettings
     try:
-        from ompl_slip.trajectory import RAMP_SLOPE
+        from ompl_slip.motion.trajectory import RAMP_SLOPE
     except ImportError:  # before the one 1-degree ramp threshold lands
         RAMP_SLOPE = math.radians(1.0)
 
@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from ompl_slip import Rover
-    from ompl_slip.lower_bound import lower_bound
+    from ompl_slip.safety.lower_bound import lower_bound
 
     info = machine()
     print_machine(info)

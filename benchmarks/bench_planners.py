@@ -11,7 +11,7 @@ limit), so optimising planners (SST) report their *first* solution time too; the
 measured around ``solve`` only (process start, imports and problem set-up are not counted).
 Every exact solution is re-simulated (``PlanResult.verify``) and its duration reported, with
 ``duration / bound``: the duration over the lower bound on any safe path's duration
-(:func:`ompl_slip.lower_bound.lower_bound`). ``--control safe_speed`` runs the planners with the
+(:func:`ompl_slip.safety.lower_bound.lower_bound`). ``--control safe_speed`` runs the planners with the
 speed-following control space (``PlanningOptions.control``); ``--cpu`` stops each run on its
 thread's CPU time instead of wall time (fairer on a shared, loaded machine).
 
@@ -45,7 +45,7 @@ def one_run(task: dict) -> dict:
     from ompl_slip.ompl.planning import seeding
     from ompl_slip.ompl.planning.solve import build_setup, solution_arrays
     from ompl_slip.ompl.planning.registry import build_planner
-    from ompl_slip.problem import PlanningOptions, Problem
+    from ompl_slip.planning.problem import PlanningOptions, Problem
 
     ou.setLogLevel(ou.LOG_WARN)
     seed, planner = task["seed"], task["planner"]
@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from ompl_slip.ompl.planning.registry import PLANNERS, planner_names
-    from ompl_slip.terrain_io import load_scenario
+    from ompl_slip.terrain.scenarios import load_scenario
 
     info = machine()
     print_machine(info)
@@ -123,11 +123,11 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.mass:g} kg; seeds {seeds[0]}..{seeds[-1]}, {args.time:g} s limit, {args.jobs} job(s)\n",
           flush=True)
     from ompl_slip import RiskModel, Rover
-    from ompl_slip.lower_bound import lower_bound
+    from ompl_slip.safety.lower_bound import lower_bound
 
     bound = lower_bound(terrain, start, sc.goal, sc.goal_tolerance, rover=Rover(mass=args.mass),
                         risk=RiskModel(alpha=args.alpha)).seconds
-    print(f"lower bound on any safe path's duration: {bound:.1f} s (ompl_slip.lower_bound); control "
+    print(f"lower bound on any safe path's duration: {bound:.1f} s (ompl_slip.safety.lower_bound); control "
           f"mode {args.control}; {'CPU' if args.cpu else 'wall'}-time limit\n", flush=True)
     base = {"terrain": terrain, "start": start, "goal": sc.goal, "tolerance": sc.goal_tolerance,
             "alpha": args.alpha, "mass": args.mass, "time_limit": args.time,

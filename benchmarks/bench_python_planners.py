@@ -63,7 +63,7 @@ def one_run(task: dict) -> dict:
     from ompl_slip.ompl.planning.solve import build_setup, path_arrays
     from ompl_slip.ompl.planners.python_planner import PythonControlPlanner
     from ompl_slip.ompl.planning.registry import build_planner
-    from ompl_slip.problem import Problem
+    from ompl_slip.planning.problem import Problem
 
     ou.setLogLevel(ou.LOG_WARN)
     name, seed = task["name"], task["seed"]
@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     overrides = _parse_set(args.set)
 
-    from ompl_slip.terrain_io import load_scenario
+    from ompl_slip.terrain.scenarios import load_scenario
 
     info = machine()
     print_machine(info)

@@ -4,7 +4,7 @@ The issue-11 cases: a 100 m x 100 m rough grid mesh at 0.1 m (1M cells) with 80,
 with 1,000,000 faces. For each, CPU and wall time of
 
 - ``Terrain.from_mesh`` as users call it (read from a binary PLY, checks, rasterisation, tables);
-- ``ompl_slip.rasterize.rasterize_triangles`` alone (the numpy rasteriser);
+- ``ompl_slip.terrain.rasterize.rasterize_triangles`` alone (the numpy rasteriser);
 - trimesh's embree backend (``trimesh.ray.ray_pyembree``, needs ``embreex``; first hit of one
   downward ray per cell centre, float32 inside embree), where installed;
 - trimesh's rtree backend with every hit (``ray_triangle_id``, the package's old path), with
@@ -33,7 +33,7 @@ from _common import loadavg, machine, print_machine, table  # noqa: E402
 
 from ompl_slip import Terrain  # noqa: E402
 from ompl_slip.exchange.mesh import grid_mesh, write_ply  # noqa: E402
-from ompl_slip.rasterize import rasterize_triangles  # noqa: E402
+from ompl_slip.terrain.rasterize import rasterize_triangles  # noqa: E402
 
 EXTENT, RES = 100.0, 0.1
 

@@ -2,7 +2,7 @@
 
 Each size runs in a fresh Python process: synthetic slope and azimuth rasters (a smooth random
 surface's slopes, 5 % holes, 2 % cells steeper than the model's domain) are made first, then
-:func:`ompl_slip.risk_table.build_risk_table` is timed (CPU and wall). Peak RSS is read from
+:func:`ompl_slip.safety.risk_table.build_risk_table` is timed (CPU and wall). Peak RSS is read from
 ``getrusage`` before and after the build: ``table peak`` is what the build added to the
 process's peak (its temporaries and the (n, 4) float64 result, 32 bytes per cell).
 
@@ -22,7 +22,7 @@ CHILD = r"""
 import json, math, resource, sys, time
 import numpy as np
 from ompl_slip import RiskModel, SlipModel
-from ompl_slip.risk_table import build_risk_table
+from ompl_slip.safety.risk_table import build_risk_table
 
 side = int(sys.argv[1])
 rng = np.random.default_rng(side)

@@ -35,9 +35,9 @@ class _FirstRow(Exception):
 def bench_fit(rows: int, folder: Path, compare: bool) -> dict:
     import numpy as np
 
-    from ompl_slip.dataset import read_dataset
-    from ompl_slip.fitting import fit_slip_model
-    from ompl_slip.slip_model import SlipModel
+    from ompl_slip.models.dataset import read_dataset
+    from ompl_slip.models.fitting import fit_slip_model
+    from ompl_slip.models.slip_model import SlipModel
 
     rng = np.random.default_rng(0)
     slope, heading = rng.uniform(-20, 20, rows), rng.uniform(0, 90, rows)

@@ -1,13 +1,13 @@
 """Big sites, many plans (issue 23): what the user waits for beyond the planner on a real site.
 
-The site is a generated real-DEM-like mesh (:func:`ompl_slip.synthetic.dem_site`: 0.5 m posts,
+The site is a generated real-DEM-like mesh (:func:`ompl_slip.terrain.synthetic.dem_site`: 0.5 m posts,
 randomly triangulated, steepest slope 18 deg) of ``--size`` metres, planned at 0.1 m: the default
 201 m x 171.5 m is 276k faces and 3.4 M cells, the size of the site the issue measured. Start
 (10, 10, 45 deg), goal (190, 160) within 0.5 m (scaled with --size), 50 kg, alpha 0.7.
 
 Arms (each in a fresh process, one after the other):
 
-- ``bound``: :func:`ompl_slip.lower_bound.lower_bound` on the site, cold and again (the cache),
+- ``bound``: :func:`ompl_slip.safety.lower_bound.lower_bound` on the site, cold and again (the cache),
   CPU and wall seconds, microseconds per cell, the certificate that won, the search's block; and
   on every shipped scenario the bound with the default search against a search cell by cell
   (the "fine" bound), which must agree within 2 %;
@@ -42,8 +42,8 @@ from _common import loadavg, machine, print_machine, table, write_json  # noqa: 
 CHILD_BOUND = r"""
 import json, math, sys, time
 from ompl_slip import Terrain, Rover, RiskModel
-from ompl_slip.lower_bound import lower_bound
-from ompl_slip.scenarios import load_scenario, scenario_names
+from ompl_slip.safety.lower_bound import lower_bound
+from ompl_slip.terrain.scenarios import load_scenario, scenario_names
 t0 = time.perf_counter(); terrain = Terrain.from_mesh(sys.argv[1]); load = time.perf_counter() - t0
 start, goal = json.loads(sys.argv[2]), json.loads(sys.argv[3])
 kw = dict(rover=Rover(mass=50.0), risk=RiskModel(alpha=0.7))
@@ -99,7 +99,7 @@ def main() -> None:
     args = ap.parse_args()
     info = machine()
     print_machine(info)
-    from ompl_slip.synthetic import dem_site
+    from ompl_slip.terrain.synthetic import dem_site
 
     w, h = args.size
     start = [10.0, 10.0, 0.785398]

@@ -3,7 +3,7 @@ worlds drawn from the declared errors.
 
 Arms (all by default; ``--arm NAME`` for one):
 
-- ``agreement``: the package's risk (:func:`ompl_slip.riskmap.point_risks`) against a Monte-Carlo
+- ``agreement``: the package's risk (:func:`ompl_slip.safety.riskmap.point_risks`) against a Monte-Carlo
   CVaR of 10^5 draws on a grid over the model's domain (slopes 0-17 deg, 9 headings, 3 wheel
   speeds, 40 and 80 kg), the validated sigmas and alpha in {0.1, 0.5, 0.7, 0.9, 0.95}, model error
   sigma 0 and 0.1: worst excess (absolute; relative where the CVaR >= 0.5) and median slack.
@@ -36,11 +36,11 @@ import time
 import numpy as np
 
 from ompl_slip import Problem, RiskModel, SlipModel, Terrain, plan
-from ompl_slip.riskmap import point_risks
-from ompl_slip.robustness import point_cvar, robustness
-from ompl_slip.scenarios import load_scenario
-from ompl_slip.synthetic import dem_site
-from ompl_slip.uncertainty import VALIDATED, InputUncertainty
+from ompl_slip.safety.riskmap import point_risks
+from ompl_slip.safety.robustness import point_cvar, robustness
+from ompl_slip.terrain.scenarios import load_scenario
+from ompl_slip.terrain.synthetic import dem_site
+from ompl_slip.safety.uncertainty import VALIDATED, InputUncertainty
 
 MODEL = SlipModel()
 ERRORS = InputUncertainty(slope=2.0, mass=10.0)
@@ -155,7 +155,7 @@ def arm_sweep(seeds: int, runs: int, figure: str | None) -> dict:
 
 
 def arm_domain() -> dict:
-    from ompl_slip.robustness import realised_factors
+    from ompl_slip.safety.robustness import realised_factors
 
     z = np.random.default_rng(3).standard_normal((5, 20_000))
     g, d, om, ms = (a.ravel() for a in np.meshgrid(np.radians([0, 2, 5, 10, 15, 17]), np.linspace(0, math.pi, 9),

@@ -116,7 +116,7 @@ def cost(faces: int) -> dict:
 def fingerprint() -> list[tuple[str, str]]:
     import ompl_slip
     from ompl_slip import Terrain
-    from ompl_slip.scenarios import load_scenario, scenario_names
+    from ompl_slip.terrain.scenarios import load_scenario, scenario_names
 
     out = []
     yy, xx = np.mgrid[0:60, 0:60] * 0.25

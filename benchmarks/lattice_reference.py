@@ -12,7 +12,7 @@ surface given; each arc at the largest safe speed of the turning
 wheel the same way (the slip model's omega is the wheels' mean). Dijkstra over (point,
 heading) with those durations; the path's controls (straight segments shortened by the arcs'
 tangent lengths, and the arcs) are then re-simulated and verified like any plan
-(:meth:`ompl_slip.problem.Problem.verify`). The model is the package's (``SlipModel``,
+(:meth:`ompl_slip.planning.problem.Problem.verify`). The model is the package's (``SlipModel``,
 ``RiskModel``, ``Rover``): what is independent is the search and the safety check.
 """
 

@@ -2,8 +2,8 @@
 
 On ``slope15`` (the paper's 15 deg ramp) and on a 40 m real-DEM-like site, the rover plans with
 Table 2 and drives through a truth world whose soil is looser (1.4 x the slip amplitudes a1, b1,
-40 % more slip at the same inputs; :mod:`ompl_slip.truth_world`). With adaptation
-(:mod:`ompl_slip.drive`) it estimates a1, a5, b1, b5 from the measured slip after every step,
+40 % more slip at the same inputs; :mod:`ompl_slip.adaptation.truth_world`). With adaptation
+(:mod:`ompl_slip.adaptation.drive`) it estimates a1, a5, b1, b5 from the measured slip after every step,
 re-checks the rest of its plan and re-plans when it is no longer safe; without, it keeps Table 2.
 Every plan is anytime within its budget (``--time`` for the first, before the rover moves; RRT's
 first solutions with ``--first-solution``). For each terrain one figure (``adaptive_<terrain>.png``
@@ -26,8 +26,8 @@ from pathlib import Path
 
 def _terrain(name):
     from ompl_slip import Terrain
-    from ompl_slip.scenarios import load_scenario
-    from ompl_slip.synthetic import dem_site
+    from ompl_slip.terrain.scenarios import load_scenario
+    from ompl_slip.terrain.synthetic import dem_site
 
     if name == "slope15":
         return load_scenario("slope15").terrain(), (10.0, 3.0, math.pi / 2), (10.0, 17.0), 1.0
@@ -49,10 +49,10 @@ def main(argv=None) -> int:
 
     matplotlib.use("Agg")
     from ompl_slip import SlipModel
-    from ompl_slip.drive import AnytimeSettings, drive
+    from ompl_slip.adaptation.drive import AnytimeSettings, drive
     from ompl_slip.outputs import atomic_path
     from ompl_slip.plotting import plot_drive
-    from ompl_slip.truth_world import TruthWorld, looser
+    from ompl_slip.adaptation.truth_world import TruthWorld, looser
 
     args.out.mkdir(parents=True, exist_ok=True)
     truth = looser(SlipModel(), args.looser)

@@ -37,7 +37,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from ompl_slip import RiskModel, Rover, SlipModel, SlipRiskValidityChecker, Terrain
-from ompl_slip.lower_bound import lower_bound
+from ompl_slip.safety.lower_bound import lower_bound
 from ompl_slip.ompl.planning import seeding
 from ompl_slip.ompl.checker.embedding import verify_ompl_path
 
@@ -86,7 +86,7 @@ def solved(ss, status, checker, control: str, top_speed: Rover) -> dict:
     """The outcome of a control setup's solve and the independent re-check of its path.
 
     ``duration_over_bound`` compares the path's duration with the lower bound on any safe
-    path's (:func:`ompl_slip.lower_bound.lower_bound`) for a rover of ``top_speed``'s speed
+    path's (:func:`ompl_slip.safety.lower_bound.lower_bound`) for a rover of ``top_speed``'s speed
     limits, which must include every speed the control space can command.
     """
     exact = status == ob.PlannerStatus.EXACT_SOLUTION and ss.getProblemDefinition().hasExactSolution()

@@ -9,7 +9,7 @@ up the slope (+y), to (10, 17) over a 15 deg ramp (here y = 6..14 m), and show t
 Every run is the paper's Algorithm 1 (RRT's first solution: ``run_sweep(..., first_solution=True)``;
 the package's default spends the time limit improving the path, see ``--optimize``).
 This script runs every case ``--runs`` times (seeds ``--seed`` + 0, 1, ...) on the campaign
-engine (:mod:`ompl_slip.sweep` over :mod:`ompl_slip.campaign`: a Dask LocalCluster of two workers
+engine (:mod:`ompl_slip.campaign.sweep` over :mod:`ompl_slip.campaign`: a Dask LocalCluster of two workers
 when Dask is installed, ``--scheduler`` for an existing cluster, else two local threads; every run
 plans in a fresh process, so the same seeds give the same paths), prints a table of medians over
 the runs, and draws one figure per sweep laid out like the paper's: (a) the paths over the
@@ -37,7 +37,7 @@ on level ground.
 With ``--optimize S`` each Fig. 12 case's drawn path is also optimised for S seconds
 (:func:`ompl_slip.ompl.planning.optimizing.optimize_result`: re-timed to the safe speed, shortcut with
 steering, verified) and a second table gives, per case, the planner's and the optimised path's
-durations, the lower bound on any safe path's duration (:mod:`ompl_slip.lower_bound`), both
+durations, the lower bound on any safe path's duration (:mod:`ompl_slip.safety.lower_bound`), both
 ratios to it and the mean psi on the ramp of each; ``fig13_optimized.png`` draws the planner's
 paths (top) and the optimised ones (bottom).
 """
@@ -179,7 +179,7 @@ def ramp_limits(terrain, summaries, ramp_mask) -> list[float]:
     """The risk map's top safe speed on the ramp (the least over ramp cells) for each case."""
     import numpy as np
 
-    from ompl_slip.riskmap import risk_map
+    from ompl_slip.safety.riskmap import risk_map
 
     out = []
     for c in summaries:
@@ -238,8 +238,8 @@ def optimize_cases(terrain, summaries, start, goal, tolerance: float, budget: fl
     (:func:`ompl_slip.ompl.planning.optimizing.optimize_result`, ``budget`` s) and the lower bound on any
     safe path's duration; None for unsolved cases."""
     from ompl_slip.ompl.planning.optimizing import optimize_result
-    from ompl_slip.plan_result import PlanResult
-    from ompl_slip.problem import Problem
+    from ompl_slip.planning.plan_result import PlanResult
+    from ompl_slip.planning.problem import Problem
 
     out = []
     for c in summaries:
@@ -260,7 +260,7 @@ def optimize_cases(terrain, summaries, start, goal, tolerance: float, budget: fl
 
 def optimized_rows(summaries, pairs) -> list[list[str]]:
     """The --optimize table's rows, one per case."""
-    from ompl_slip.sweep import RAMP_SLOPE
+    from ompl_slip.campaign.sweep import RAMP_SLOPE
 
     def psi(result) -> float:
         tr = result.trajectory()
@@ -327,8 +327,8 @@ def main(argv: "list[str] | None" = None) -> int:
     import numpy as np
 
     from ompl_slip.errors import OmplSlipError
-    from ompl_slip.sweep import alpha_cases, mass_cases, ramp_band, run_sweep
-    from ompl_slip.terrain_io import load_scenario
+    from ompl_slip.campaign.sweep import alpha_cases, mass_cases, ramp_band, run_sweep
+    from ompl_slip.terrain.scenarios import load_scenario
     from ompl_slip.validation import check_seed
 
     try:
@@ -370,7 +370,7 @@ def main(argv: "list[str] | None" = None) -> int:
 
     s11, s12 = result.cases[:len(fig11)], result.cases[len(fig11):]
     ramp = ramp_band(terrain)
-    from ompl_slip.sweep import RAMP_SLOPE
+    from ompl_slip.campaign.sweep import RAMP_SLOPE
 
     ramp_mask = np.nan_to_num(terrain.slope_magnitude, nan=0.0) > RAMP_SLOPE
     limits = ramp_limits(terrain, result.cases, ramp_mask)
@@ -388,7 +388,7 @@ def main(argv: "list[str] | None" = None) -> int:
         print()
         print(f"--optimize {args.optimize:g} s: each Fig. 12 case's drawn path, optimised (re-timed to the "
               f"safe speed, shortcut with steering; verified), against the lower bound on any safe "
-              f"path's duration (ompl_slip.lower_bound)")
+              f"path's duration (ompl_slip.safety.lower_bound)")
         pairs = optimize_cases(terrain, s12, start, scenario.goal, scenario.goal_tolerance, args.optimize,
                                args.propagator)
         from ompl_slip.campaign.table import markdown_table

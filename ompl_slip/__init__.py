@@ -8,6 +8,10 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+from ompl_slip import _compat
+
+_compat.install()     # former module paths (ompl_slip.risk, ...) resolve to their rooms, with a warning
+
 # Every public name is imported on first use (PEP 562), so that ``import ompl_slip`` (and the
 # ``ompl-slip`` command's start) costs almost nothing: a Ctrl-C then never lands in a half-done
 # import of numpy or OMPL, and the models, terrain and risk maps work without touching OMPL.
@@ -18,24 +22,24 @@ _LAZY = {
     **{name: ("ompl_slip.errors", name) for name in (
         "DatasetError", "ModelDomainError", "ModelFileError", "OmplSlipError", "ParameterError", "PlanningError",
         "TerrainError", "UnknownNameError", "UnrecordedStateError")},
-    **{name: ("ompl_slip.dataset", name) for name in (
+    **{name: ("ompl_slip.models.dataset", name) for name in (
         "SlipDataset", "read_dataset", "synthetic_dataset", "write_dataset")},
-    "FitResult": ("ompl_slip.fitting", "FitResult"),
-    "fit_slip_model": ("ompl_slip.fitting", "fit_slip_model"),
-    "RiskModel": ("ompl_slip.risk", "RiskModel"),
-    "cvar_gaussian": ("ompl_slip.risk", "cvar_gaussian"),
-    **{name: ("ompl_slip.slip_model", name) for name in (
+    "FitResult": ("ompl_slip.models.fitting", "FitResult"),
+    "fit_slip_model": ("ompl_slip.models.fitting", "fit_slip_model"),
+    "RiskModel": ("ompl_slip.models.risk", "RiskModel"),
+    "cvar_gaussian": ("ompl_slip.models.risk", "cvar_gaussian"),
+    **{name: ("ompl_slip.models.slip_model", name) for name in (
         "TABLE2_A", "TABLE2_B", "SlipModel", "slip_angle", "slip_ratio")},
-    "PlanResult": ("ompl_slip.plan_result", "PlanResult"),
-    "PlanningOptions": ("ompl_slip.problem", "PlanningOptions"),
-    "Problem": ("ompl_slip.problem", "Problem"),
+    "PlanResult": ("ompl_slip.planning.plan_result", "PlanResult"),
+    "PlanningOptions": ("ompl_slip.planning.problem", "PlanningOptions"),
+    "Problem": ("ompl_slip.planning.problem", "Problem"),
     "Pose": ("ompl_slip.pose", "Pose"),
-    "Rover": ("ompl_slip.rover", "Rover"),
-    "Terrain": ("ompl_slip.terrain", "Terrain"),
-    "Trajectory": ("ompl_slip.trajectory", "Trajectory"),
-    "Verification": ("ompl_slip.trajectory", "Verification"),
-    "InputUncertainty": ("ompl_slip.uncertainty", "InputUncertainty"),
-    "robustness": ("ompl_slip.robustness", "robustness"),
+    "Rover": ("ompl_slip.motion.rover", "Rover"),
+    "Terrain": ("ompl_slip.terrain.terrain", "Terrain"),
+    "Trajectory": ("ompl_slip.motion.trajectory", "Trajectory"),
+    "Verification": ("ompl_slip.motion.trajectory", "Verification"),
+    "InputUncertainty": ("ompl_slip.safety.uncertainty", "InputUncertainty"),
+    "robustness": ("ompl_slip.safety.robustness", "robustness"),
 }
 
 

@@ -32,7 +32,7 @@ def risk(value: float, decimals: int = 4) -> str:
 
 
 def sigmas(uncertainty) -> str:
-    """The declared input errors of an :class:`~ompl_slip.uncertainty.InputUncertainty` in words,
+    """The declared input errors of an :class:`~ompl_slip.safety.uncertainty.InputUncertainty` in words,
     the non-zero ones only: ``"sigma slope 2 deg, mass 10 kg"`` (a slope raster by its largest
     value); ``"none"`` when none is declared."""
     import numpy as np

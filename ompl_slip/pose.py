@@ -1,7 +1,7 @@
 """A pose that carries the unit of its yaw.
 
 The Python API takes angles in radians: a plain ``(x, y, yaw)`` given to :func:`ompl_slip.plan`,
-:class:`~ompl_slip.problem.Problem`, :func:`~ompl_slip.drive.drive`, :func:`~ompl_slip.sweep.run_sweep`
+:class:`~ompl_slip.planning.problem.Problem`, :func:`~ompl_slip.adaptation.drive.drive`, :func:`~ompl_slip.campaign.sweep.run_sweep`
 or :func:`~ompl_slip.ompl.benchmark.run.run_benchmark` has its yaw in radians. Files and the
 command line give the yaw in degrees (``scenarios.json``, a campaign file's ``start``, ``--start X Y
 YAW_DEG``), and what is read from them is a :class:`Pose` that says so: ``load_scenario("slope15").start``

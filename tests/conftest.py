@@ -16,7 +16,7 @@ import pytest
 
 from ompl_slip import Terrain
 from ompl_slip.exchange.mesh import grid_mesh
-from ompl_slip.scenarios import SCENARIOS_DIR, load_scenario
+from ompl_slip.terrain.scenarios import SCENARIOS_DIR, load_scenario
 
 if TYPE_CHECKING:  # trimesh is imported by the first test that builds a mesh, not by collection
     import trimesh

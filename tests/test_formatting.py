@@ -4,7 +4,7 @@ round up to their threshold, declared errors in words."""
 import pytest
 
 from ompl_slip.formatting import coord, risk, sigmas
-from ompl_slip.uncertainty import InputUncertainty
+from ompl_slip.safety.uncertainty import InputUncertainty
 
 
 @pytest.mark.parametrize("value, text", [

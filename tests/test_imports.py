@@ -26,7 +26,7 @@ def import_graph() -> dict[str, set[str]]:
     modules = {module_name(p): p for p in ROOT.rglob("*.py")}
     # compiled extensions (step_check._fast) are leaves: importing one imports nothing of ours
     leaves = {".".join(p.relative_to(ROOT.parent).parts[:-1] + (p.name.split(".")[0],)) for p in ROOT.rglob("*.so")}
-    leaves.add("ompl_slip.step_check._fast")    # also where it was not built
+    leaves.add("ompl_slip.safety.step_check._fast")    # also where it was not built
     graph: dict[str, set[str]] = {}
     for name, path in modules.items():
         edges = set()

@@ -9,7 +9,7 @@ import pytest
 
 from ompl_slip import ParameterError, Problem
 from ompl_slip.pose import Pose, as_radians
-from ompl_slip.scenarios import load_scenario
+from ompl_slip.terrain.scenarios import load_scenario
 
 
 def test_pose_carries_its_unit():
@@ -54,8 +54,8 @@ def test_campaign_site_start(slope15, tmp_path):
 
 
 def test_drive_and_sweep_convert(monkeypatch):
-    import ompl_slip.drive as d
-    import ompl_slip.sweep as sw
+    import ompl_slip.adaptation.drive as d
+    import ompl_slip.campaign.sweep as sw
 
     seen = {}
     monkeypatch.setattr(d, "_drive_here", lambda terrain, start, goal, truth, **kw: seen.setdefault("start", start))
@@ -67,8 +67,8 @@ def test_drive_and_sweep_convert(monkeypatch):
 
 def test_low_level_kinematics_read_the_unit_too():
     """simulate (and steering.drive) take a start pose as well: a Pose in degrees is converted."""
-    from ompl_slip.rover import Rover
-    from ompl_slip.trajectory import simulate
+    from ompl_slip.motion.rover import Rover
+    from ompl_slip.motion.trajectory import simulate
 
     w = 0.1 / Rover().wheel_radius
     deg, _ = simulate(Pose.degrees(0, 0, 90), [(w, w)], [1.0], Rover(), dt=0.5)

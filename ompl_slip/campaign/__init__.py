@@ -15,7 +15,7 @@ The parts, each its own module:
 - :mod:`~ompl_slip.campaign.results`: what comes back (rows, per-case statistics, and with
   ``keep_paths`` each run's path and each case's medians).
 
-:func:`run_campaign` puts them together. A sweep (:func:`ompl_slip.sweep.run_sweep`, the example)
+:func:`run_campaign` puts them together. A sweep (:func:`ompl_slip.campaign.sweep.run_sweep`, the example)
 is a campaign on one site whose cases are listed and whose paths are kept.
 """
 

@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ompl_slip.errors import ParameterError
-from ompl_slip.terrain import Terrain
+from ompl_slip.terrain.terrain import Terrain
 from ompl_slip.tolerances import TOL
-from ompl_slip.trajectory import RAMP_SLOPE as _RAMP_SLOPE
-from ompl_slip.trajectory import Trajectory
+from ompl_slip.motion.trajectory import RAMP_SLOPE as _RAMP_SLOPE
+from ompl_slip.motion.trajectory import Trajectory
 
 __all__ = ["RAMP_SLOPE", "RunMetrics", "ramp_band", "trajectory_metrics"]
 

@@ -21,7 +21,7 @@ from ompl_slip.campaign.metrics import RunMetrics
 from ompl_slip.campaign.run import METRIC_COLUMNS, RunOutcome
 from ompl_slip.campaign.spec import Campaign, Case, RunSpec
 from ompl_slip.campaign.table import NO_RESULT, SUMMARY_HEADER, case_medians, markdown_table, summary_rows
-from ompl_slip.trajectory import Trajectory
+from ompl_slip.motion.trajectory import Trajectory
 
 __all__ = ["CampaignResult", "CaseSummary", "RunResult", "summarize"]
 

@@ -30,8 +30,8 @@ import numpy as np
 from ompl_slip.campaign.metrics import RunMetrics, trajectory_metrics
 from ompl_slip.campaign.spec import RunSpec
 from ompl_slip.errors import OmplSlipError
-from ompl_slip.terrain import Terrain
-from ompl_slip.trajectory import Trajectory
+from ompl_slip.terrain.terrain import Terrain
+from ompl_slip.motion.trajectory import Trajectory
 
 __all__ = ["RunOutcome", "case_bound", "execute", "failed_outcome", "run_fresh", "with_bound",
            "FAILED", "ERROR"]
@@ -120,7 +120,7 @@ def execute(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOutco
                    shortcut_attempts=opt.get("attempts"), shortcuts_accepted=opt.get("accepted"),
                    optimize_time_s=opt.get("time_s"))
     rec = result.anytime
-    if rec is not None:   # what the budget bought (ompl_slip.anytime)
+    if rec is not None:   # what the budget bought (ompl_slip.planning.anytime)
         row.update(time_to_first_s=rec.time_to_first_s, first_duration_s=rec.first_duration_s,
                    improvements=rec.improvements, stop_reason=rec.stop_reason)
     traj = metrics = None
@@ -174,7 +174,7 @@ def run_fresh(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> RunOut
 
 def case_bound(run: RunSpec, terrain: Terrain, keep_path: bool = False) -> float:
     """The certified lower bound (s) on the duration of any safe path of ``run``'s case
-    (:func:`ompl_slip.lower_bound.lower_bound`; inf if no safe path exists). Pure numpy: it
+    (:func:`ompl_slip.safety.lower_bound.lower_bound`; inf if no safe path exists). Pure numpy: it
     runs in the worker itself, once per case (every seed of a case has the same bound)."""
     return float(run.problem(terrain).lower_bound().seconds)
 

@@ -19,16 +19,16 @@ the spec file, with a start ``[x m, y m, yaw deg]`` and a goal ``[x m, y m]`` (y
 Instead of the grid (``masses`` x ``alphas`` x ``planners`` x ``propagators``), ``cases`` lists
 the cases one by one, each a :class:`Case`: ``[{"label": "light", "mass": 20}, {"mass": 80,
 "alpha": 0.9, "planner": "KPIECE1", "time_limit": 20}]`` (a missing key takes the campaign's
-default, ``time_limit`` the campaign's; a missing label is made from the parameters). A sweep (:func:`ompl_slip.sweep.run_sweep`)
+default, ``time_limit`` the campaign's; a missing label is made from the parameters). A sweep (:func:`ompl_slip.campaign.sweep.run_sweep`)
 is such a campaign on one site.
 
-``uncertainty`` declares input errors (:mod:`ompl_slip.uncertainty`) for every case, as standard
+``uncertainty`` declares input errors (:mod:`ompl_slip.safety.uncertainty`) for every case, as standard
 deviations ``{"slope_deg": 2, "heading_deg": 5, "mass_kg": 10, "speed_relative": 0.05}`` (a key
 left out is 0); a listed case may give its own. The runs plan and verify under them, and the
 table records them (``slope_sigma_deg`` ... ``speed_sigma``).
 
 No OMPL here: :meth:`Campaign.runs` expands the cases into :class:`RunSpec` s, each built from
-its case's :class:`~ompl_slip.problem.Problem` and carrying everything a run needs except the
+its case's :class:`~ompl_slip.planning.problem.Problem` and carrying everything a run needs except the
 terrain.
 """
 
@@ -49,10 +49,10 @@ import numpy as np
 from ompl_slip.errors import OmplSlipError, ParameterError, unknown_name
 from ompl_slip.pose import Pose
 from ompl_slip.inputs import check_input_file
-from ompl_slip.risk import RiskModel
-from ompl_slip.rover import Rover
-from ompl_slip.slip_model import SlipModel
-from ompl_slip.terrain import Terrain
+from ompl_slip.models.risk import RiskModel
+from ompl_slip.motion.rover import Rover
+from ompl_slip.models.slip_model import SlipModel
+from ompl_slip.terrain.terrain import Terrain
 from ompl_slip.validation import (MAX_CAMPAIGN_RUNS, MAX_CAMPAIGN_SEEDS, check_finite, check_int_at_least,
                                  check_positive, check_seed, check_time_limit)
 
@@ -80,7 +80,7 @@ SITE_KEYS = ("name", "scenario", "file", "start", "goal", "goal_tolerance", "res
 @dataclass(frozen=True)
 class Site:
     """A terrain with a start and a goal: a shipped scenario, a terrain file, or a
-    :class:`~ompl_slip.problem.Problem` built in Python.
+    :class:`~ompl_slip.planning.problem.Problem` built in Python.
 
     Attributes
     ----------
@@ -101,7 +101,7 @@ class Site:
         everywhere else in the Python API a plain yaw is radians).
     goal : (x, y) : (m, m), optional
     goal_tolerance : float, m, optional
-        Default: the scenario's, else :data:`ompl_slip.problem.DEFAULT_GOAL_TOLERANCE`.
+        Default: the scenario's, else :data:`ompl_slip.planning.problem.DEFAULT_GOAL_TOLERANCE`.
     resolution : float, m, optional
         Raster cell size; default the scenario's, else :meth:`Terrain.load`'s.
     cell_size : float, m, optional
@@ -123,7 +123,7 @@ class Site:
 
     def __post_init__(self) -> None:
         if self.problem is not None:
-            from ompl_slip.problem import Problem
+            from ompl_slip.planning.problem import Problem
 
             if not isinstance(self.problem, Problem):
                 raise ParameterError(f"site {self.name!r}: problem must be an ompl_slip.Problem, got "
@@ -163,7 +163,7 @@ class Site:
         """What the site's terrain is made of: the file's content (SHA-256) and the raster's
         settings (a problem site: its terrain object). Sites with the same key share one
         terrain, whatever their names."""
-        from ompl_slip.terrain_io import load_scenario
+        from ompl_slip.terrain.scenarios import load_scenario
 
         if self.problem is not None:
             return ("terrain", id(self.problem.terrain))
@@ -181,10 +181,10 @@ class Site:
         return None
 
     def load(self, terrains: dict | None = None):
-        """The site's :class:`~ompl_slip.problem.Problem` (the paper's rover and models);
+        """The site's :class:`~ompl_slip.planning.problem.Problem` (the paper's rover and models);
         ``terrains``: ``{terrain_key: Terrain}`` of the terrains already built (updated)."""
-        from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, Problem
-        from ompl_slip.terrain_io import load_scenario
+        from ompl_slip.planning.problem import DEFAULT_GOAL_TOLERANCE, Problem
+        from ompl_slip.terrain.scenarios import load_scenario
 
         if self.problem is not None:
             return self.problem
@@ -213,7 +213,7 @@ class Case:
     """One case: the rover's mass, the risk level, the planner, its time limit, the motion model.
 
     A campaign's cases are its grid (:class:`Campaign`) or a list of these; a sweep
-    (:func:`ompl_slip.sweep.run_sweep`) is a list of these on one site.
+    (:func:`ompl_slip.campaign.sweep.run_sweep`) is a list of these on one site.
 
     Attributes
     ----------
@@ -271,7 +271,7 @@ class Case:
 
     def problem(self, site_problem, *, rover: Rover | None = None, risk: RiskModel | None = None,
                 slip_model: SlipModel | None = None, options: Any = None, uncertainty: Any = None):
-        """The case's :class:`~ompl_slip.problem.Problem` on a site's problem: its mass, level,
+        """The case's :class:`~ompl_slip.planning.problem.Problem` on a site's problem: its mass, level,
         motion model and input errors on the given bases (default: the site problem's own)."""
         site = site_problem
         errors = next((u for u in (self.uncertainty, uncertainty, site.uncertainty) if u is not None), None)
@@ -348,7 +348,7 @@ class RunSpec:
                      time_limit: float, seed: int, dt: float = DEFAULT_DT,
                      timeout: float | None = None, optimize: float = 0.0,
                      first_solution: bool = False) -> "RunSpec":
-        """The run of ``problem`` (a :class:`~ompl_slip.problem.Problem`): its start, goal, goal
+        """The run of ``problem`` (a :class:`~ompl_slip.planning.problem.Problem`): its start, goal, goal
         tolerance, rover, models, motion model, options and input errors (scalar sigmas), without
         its terrain (shipped apart)."""
         return cls(case=case, case_index=case_index, run=run, site=site,
@@ -361,9 +361,9 @@ class RunSpec:
                    first_solution=first_solution)
 
     def problem(self, terrain: Terrain):
-        """The :class:`~ompl_slip.problem.Problem` of this run on its site's ``terrain`` (the
+        """The :class:`~ompl_slip.planning.problem.Problem` of this run on its site's ``terrain`` (the
         engine ships the terrain apart; everything else of the problem is here)."""
-        from ompl_slip.problem import Problem
+        from ompl_slip.planning.problem import Problem
 
         return Problem(terrain, self.start, self.goal, self.goal_tolerance, rover=self.rover,
                        slip_model=self.slip_model, risk=self.risk, propagator=self.propagator,
@@ -655,7 +655,7 @@ def check_cases(cases: Any, time_limit: float = DEFAULT_TIME_LIMIT) -> tuple[Cas
 def scalar_uncertainty(where: str, value: Any):
     """``value`` as a campaign carries input errors: None when nothing is declared, else an
     InputUncertainty of scalar sigmas (a slope raster is refused, naming ``where``)."""
-    from ompl_slip.uncertainty import as_uncertainty
+    from ompl_slip.safety.uncertainty import as_uncertainty
 
     unc = as_uncertainty(value)
     if unc is not None and np.ndim(unc.slope):
@@ -684,7 +684,7 @@ def _check_keys(entry: Any, where: str, keys: Any, what: str) -> None:
 
 def _uncertainty(entry: Any, where: str):
     """The InputUncertainty of a campaign file's ``uncertainty`` object (module docstring)."""
-    from ompl_slip.uncertainty import InputUncertainty
+    from ompl_slip.safety.uncertainty import InputUncertainty
 
     _check_keys(entry, where, UNCERTAINTY_KEYS, f"sigmas ({', '.join(UNCERTAINTY_KEYS)})")
     try:

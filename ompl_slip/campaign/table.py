@@ -6,7 +6,7 @@ outcome (``status`` is OMPL's status name, ``"failed"`` when the run's process d
 ``"error"`` when the planner refused the request; ``attempts`` and ``failure`` say what happened to
 earlier attempts), times (UTC start and end, solve, wall and CPU time in the run's process, and
 the run's whole time with process start), the path (duration, the case's certified lower bound
-on any safe path's duration (:mod:`ompl_slip.lower_bound`) and ``duration / bound``; with
+on any safe path's duration (:mod:`ompl_slip.safety.lower_bound`) and ``duration / bound``; with
 ``optimize`` the optimised path, and the planner's and the re-timed durations, the shortcuts
 tried and kept and the time spent by the optimiser), verification
 by re-simulation, max risks, the Section 4.3 statistics of :mod:`ompl_slip.campaign.metrics`) and where it ran

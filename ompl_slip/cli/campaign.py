@@ -130,7 +130,7 @@ def _campaign(args: argparse.Namespace):
         overrides["first_solution"] = True
     sigmas = scalar_sigmas(args)
     if sigmas:                          # every case's errors (a listed case's own still wins)
-        from ompl_slip.uncertainty import InputUncertainty
+        from ompl_slip.safety.uncertainty import InputUncertainty
 
         overrides["uncertainty"] = InputUncertainty(**sigmas)
     sites = tuple(Site(name=n, scenario=n) for n in _names("--scenarios", args.scenarios or ""))

@@ -142,7 +142,7 @@ def add_model_args(p: argparse.ArgumentParser, *, propagator: bool, mass_require
 
 
 def add_uncertainty_args(p: argparse.ArgumentParser, *, per_terrain: bool = True) -> None:
-    """The declared input errors (:mod:`ompl_slip.uncertainty`); none given: exact inputs.
+    """The declared input errors (:mod:`ompl_slip.safety.uncertainty`); none given: exact inputs.
     ``per_terrain``: also --dem-error and --slope-sigma-raster, which need the terrain."""
     g = p.add_argument_group("input errors", "standard deviations of the slip model's inputs "
                              "(the risk's CVaR is taken over them; docs/uncertainty.md)")
@@ -162,13 +162,13 @@ def add_uncertainty_args(p: argparse.ArgumentParser, *, per_terrain: bool = True
 
 
 def load_uncertainty(args: argparse.Namespace, terrain):
-    """The :class:`~ompl_slip.uncertainty.InputUncertainty` of the input-error options, or None."""
+    """The :class:`~ompl_slip.safety.uncertainty.InputUncertainty` of the input-error options, or None."""
     import numpy as np
 
     from ompl_slip.errors import ParameterError
     from ompl_slip.inputs import check_input_file
-    from ompl_slip.terrain_io import one_line
-    from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
+    from ompl_slip.terrain.loading import one_line
+    from ompl_slip.safety.uncertainty import InputUncertainty, as_uncertainty
 
     slopes = [f for f, v in (("--slope-sigma", args.slope_sigma), ("--dem-error", args.dem_error),
                               ("--slope-sigma-raster", args.slope_sigma_raster)) if v is not None]
@@ -207,7 +207,7 @@ def scalar_sigmas(args: argparse.Namespace, names=("slope", "heading", "mass", "
 
 def _flag_sigma(flag: str, value: float) -> float:
     from ompl_slip.errors import ParameterError
-    from ompl_slip.uncertainty import MAX_SIGMA
+    from ompl_slip.safety.uncertainty import MAX_SIGMA
     from ompl_slip.validation import check_finite
 
     v = check_finite(flag, value)
@@ -217,7 +217,7 @@ def _flag_sigma(flag: str, value: float) -> float:
     if name in MAX_SIGMA and v > MAX_SIGMA[name]:
         unit = {"slope": " deg", "heading": " deg", "mass": " kg"}.get(name, "")
         raise ParameterError(f"{flag} must be at most {MAX_SIGMA[name]:g}{unit} "
-                             f"(ompl_slip.uncertainty.MAX_SIGMA), got {v:g}")
+                             f"(ompl_slip.safety.uncertainty.MAX_SIGMA), got {v:g}")
     return v
 
 
@@ -231,9 +231,9 @@ def load_models(args: argparse.Namespace, slip_model=None):
     """(rover, slip model, risk model) from --mass, --slip-model and --alpha (names the option);
     ``slip_model``: the model to use when --slip-model is not given (default Table 2's)."""
     from ompl_slip.errors import ParameterError
-    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
-    from ompl_slip.rover import Rover
-    from ompl_slip.slip_model import SlipModel
+    from ompl_slip.models.risk import DEFAULT_ALPHA, RiskModel
+    from ompl_slip.motion.rover import Rover
+    from ompl_slip.models.slip_model import SlipModel
     from ompl_slip.validation import check_finite, check_positive
 
     alpha = DEFAULT_ALPHA if args.alpha is None else check_finite("--alpha", args.alpha)
@@ -268,7 +268,7 @@ def check_outputs(args: argparse.Namespace, outputs: "dict[str, tuple[Path | Non
     for flag in INPUT_OPTIONS:
         files.setdefault(flag, getattr(args, flag.lstrip("-").replace("-", "_"), None))
     if getattr(args, "scenario", None):
-        from ompl_slip.terrain_io import load_scenario
+        from ompl_slip.terrain.scenarios import load_scenario
 
         try:
             files["--scenario"] = Path(load_scenario(args.scenario).terrain_file)
@@ -290,17 +290,17 @@ def save_figure(fig, path: Path, dpi: int = 110) -> None:
 
 def print_json(doc) -> None:
     """Print ``doc`` as one line of strict JSON (the package's one encoder, ``plan_result.json_text``)."""
-    from ompl_slip.plan_result import json_text
+    from ompl_slip.planning.plan_result import json_text
 
     print(json_text(doc))
 
 
 def load_problem(args: argparse.Namespace, slip_model=None):
-    """The :class:`~ompl_slip.problem.Problem` of --terrain/--scenario, the pose options, the
+    """The :class:`~ompl_slip.planning.problem.Problem` of --terrain/--scenario, the pose options, the
     models (:func:`load_models`; ``slip_model`` without --slip-model) and --propagator."""
     from ompl_slip.errors import ParameterError
-    from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, Problem
-    from ompl_slip.scenarios import load_scenario
+    from ompl_slip.planning.problem import DEFAULT_GOAL_TOLERANCE, Problem
+    from ompl_slip.terrain.scenarios import load_scenario
     from ompl_slip.validation import check_finite, check_positive
 
     rover, slip_model, risk = load_models(args, slip_model)
@@ -335,7 +335,7 @@ def load_problem(args: argparse.Namespace, slip_model=None):
 def load_terrain(args: argparse.Namespace, scenario=None):
     """The terrain of --terrain (or of a scenario) with --resolution, --cell-size, --bounds, --reproject,
     --surface (a DEM's only: a mesh refuses it, naming the file)."""
-    from ompl_slip.terrain import Terrain
+    from ompl_slip.terrain.terrain import Terrain
     from ompl_slip.validation import check_positive
 
     for flag, value in (("--resolution", args.resolution), ("--cell-size", args.cell_size)):

@@ -61,10 +61,10 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_slip.drive import AnytimeSettings, drive
-    from ompl_slip.online_estimator import Prior
-    from ompl_slip.slip_model import SlipModel
-    from ompl_slip.truth_world import TruthWorld
+    from ompl_slip.adaptation.drive import AnytimeSettings, drive
+    from ompl_slip.adaptation.online_estimator import Prior
+    from ompl_slip.models.slip_model import SlipModel
+    from ompl_slip.adaptation.truth_world import TruthWorld
     from ompl_slip.validation import check_nonnegative, check_positive, check_seed
 
     seed = check_seed("--seed", args.seed)
@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     if args.truth_model is not None:
         truth_model = SlipModel.load(args.truth_model)
     else:
-        from ompl_slip.truth_world import looser
+        from ompl_slip.adaptation.truth_world import looser
 
         truth_model = looser(problem.slip_model, check_positive("--truth-looser", args.truth_looser))
     truth = TruthWorld(problem.terrain, truth_model, rover=problem.rover, risk=problem.risk, seed=seed)

@@ -30,9 +30,9 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_slip.dataset import DEFAULT_WHEEL_RADIUS, read_dataset
-    from ompl_slip.fitting import DEFAULT_SCREEN_ROWS, fit_slip_model
-    from ompl_slip.slip_model import DEFAULT_MAX_SLOPE, DEFAULT_REFERENCE_MASS
+    from ompl_slip.models.dataset import DEFAULT_WHEEL_RADIUS, read_dataset
+    from ompl_slip.models.fitting import DEFAULT_SCREEN_ROWS, fit_slip_model
+    from ompl_slip.models.slip_model import DEFAULT_MAX_SLOPE, DEFAULT_REFERENCE_MASS
 
     output = args.output if args.output is not None else args.data.with_suffix(".model.json")
     check_outputs(args, {"--output": (output, (".json",)), "--plot": figure_output(args.plot)},

@@ -27,10 +27,10 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ompl_slip.dataset import DEFAULT_WHEEL_RADIUS
+    from ompl_slip.models.dataset import DEFAULT_WHEEL_RADIUS
     from ompl_slip.errors import ParameterError
-    from ompl_slip.risk import DEFAULT_ALPHA, RiskModel
-    from ompl_slip.slip_model import SlipModel
+    from ompl_slip.models.risk import DEFAULT_ALPHA, RiskModel
+    from ompl_slip.models.slip_model import SlipModel
     from ompl_slip.validation import check_finite, check_nonnegative, check_positive
 
     model = SlipModel.load(args.slip_model) if args.slip_model else SlipModel()

@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
 
         raise ParameterError(f"--output {args.output}: GeoJSON needs a georeferenced terrain (a DEM with a CRS); "
                              f"{terrain.source} has none: write .json or .csv")
-    from ompl_slip.anytime import UNREACHABLE, UNREACHABLE_MESSAGE, AnytimeOptions
+    from ompl_slip.planning.anytime import UNREACHABLE, UNREACHABLE_MESSAGE, AnytimeOptions
 
     anytime = AnytimeOptions(first_solution=args.first_solution,
                              **({} if args.bound_tolerance is None else {"tolerance": args.bound_tolerance}))
@@ -167,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"path              : {len(result.states)} states, duration {result.duration:.1f} s, "
                   f"ends {result.goal_distance:.3f} m from the goal")
             print(f"duration / bound  : {result.duration_ratio:.2f} (no safe path is faster than "
-                  f"{result.duration_lower_bound_s:.1f} s: ompl_slip.lower_bound)")
+                  f"{result.duration_lower_bound_s:.1f} s: ompl_slip.safety.lower_bound)")
             print(f"max risks         : rho(R_s) {fmt_risk(ver.max_rho_s)}, rho(R_beta) "
                   f"{fmt_risk(ver.max_rho_beta)} (safe below 1)")
             verdict = ("passed" if result.solved else "not a solution (the path does not reach the goal; its "

@@ -36,7 +36,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ompl_slip.errors import ParameterError
-    from ompl_slip.riskmap import risk_map
+    from ompl_slip.safety.riskmap import risk_map
     from ompl_slip.validation import check_finite
 
     rover, model, risk = load_models(args)

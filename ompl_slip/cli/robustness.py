@@ -42,7 +42,7 @@ def _read_plan(path: Path) -> dict:
     """The plan file's content, its keys checked for type (one line naming the file and the key)."""
     from ompl_slip.errors import ParameterError
     from ompl_slip.inputs import check_input_file
-    from ompl_slip.robustness import DEFAULT_CAPS, check_path
+    from ompl_slip.safety.robustness import DEFAULT_CAPS, check_path
 
     check_input_file(path, "plan file")
     try:
@@ -65,7 +65,7 @@ def _read_plan(path: Path) -> dict:
         raise ParameterError(f"{path}: the plan holds no path (status: {doc.get('status')!r})")
     if len(doc["controls"]) > DEFAULT_CAPS.max_controls:       # before the lists become arrays
         raise ParameterError(f"{path}: the path's controls {len(doc['controls']):.4g} exceed the limit "
-                             f"{DEFAULT_CAPS.max_controls:.4g} (ompl_slip.robustness.RobustnessCaps)")
+                             f"{DEFAULT_CAPS.max_controls:.4g} (ompl_slip.safety.robustness.RobustnessCaps)")
     try:
         check_path(doc["states"], doc["controls"], doc["durations"])
     except ParameterError as exc:
@@ -155,7 +155,7 @@ def _plan_uncertainty(args: argparse.Namespace, doc: dict) -> dict:
     """Each sigma option not given takes the plan's declared error (validated, naming the key);
     returns the plan's amplitude scales (slip_scale, angle_scale), which have no option."""
     from ompl_slip.errors import ParameterError
-    from ompl_slip.uncertainty import MAX_SIGMA
+    from ompl_slip.safety.uncertainty import MAX_SIGMA
 
     unc = doc.get("uncertainty")
     if not unc:
@@ -190,8 +190,8 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from ompl_slip.errors import ParameterError
-    from ompl_slip.robustness import DEFAULT_CORRELATION_LENGTH, DEFAULT_RUNS, robustness
-    from ompl_slip.slip_model import model_from_dict
+    from ompl_slip.safety.robustness import DEFAULT_CORRELATION_LENGTH, DEFAULT_RUNS, robustness
+    from ompl_slip.models.slip_model import model_from_dict
     from ompl_slip.validation import check_int_at_least, check_positive, check_seed
 
     # the options first, each blamed on its flag
@@ -230,7 +230,7 @@ def run(args: argparse.Namespace) -> int:
     if scales:
         unc = replace(unc, **scales) if unc is not None else None
     if unc is None and scales:
-        from ompl_slip.uncertainty import InputUncertainty
+        from ompl_slip.safety.uncertainty import InputUncertainty
 
         unc = InputUncertainty(**scales)
     if unc is None:
@@ -242,7 +242,7 @@ def run(args: argparse.Namespace) -> int:
                "planned_uncertainty": doc.get("uncertainty"), **result.as_dict()}
     if args.output is not None:
         from ompl_slip.outputs import atomic_write
-        from ompl_slip.plan_result import json_text
+        from ompl_slip.planning.plan_result import json_text
 
         with atomic_write(args.output, what="the robustness result") as fh:
             fh.write(json_text({**summary, **result.as_dict(samples=True)}, indent=1) + "\n")

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_slip.errors import TerrainError
-from ompl_slip.terrain_io import DEFAULT_MAX_CELLS, check_cells, check_path, one_line
+from ompl_slip.terrain.loading import DEFAULT_MAX_CELLS, check_cells, check_path, one_line
 from ompl_slip.tolerances import TOL
 
 __all__ = ["DemData", "check_bounds", "crs_name", "crs_name_of_wkt", "local_metric_crs", "read_dem"]
@@ -149,7 +149,7 @@ def read_dem(
         resamples, see :meth:`Terrain.load`).
     max_cells : int
         Largest window to read (and raster to reproject onto), cells; see
-        :func:`ompl_slip.terrain_io.check_cells`.
+        :func:`ompl_slip.terrain.loading.check_cells`.
 
     Raises
     ------

@@ -34,7 +34,7 @@ def _urn(crs_wkt: str) -> str | None:
 
 
 def path_geojson(result: Any) -> dict[str, Any]:
-    """The GeoJSON FeatureCollection of a :class:`~ompl_slip.plan_result.PlanResult`'s path.
+    """The GeoJSON FeatureCollection of a :class:`~ompl_slip.planning.plan_result.PlanResult`'s path.
 
     Raises
     ------

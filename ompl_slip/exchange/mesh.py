@@ -3,7 +3,7 @@
 - :func:`read_mesh` loads anything trimesh loads (a scene is flattened), checks it, drops
   degenerate faces and turns it so that ``up_axis`` points along +z.
 - :func:`rasterize_mesh` finds the highest face over each raster cell centre (vectorised, see
-  :mod:`ompl_slip.rasterize`): heights, and the normal of that face.
+  :mod:`ompl_slip.terrain.rasterize`): heights, and the normal of that face.
 - :func:`heightmap_mesh` and :func:`grid_mesh` turn rasters into triangle meshes;
   :func:`write_ply` writes them with float64 vertices.
 
@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ompl_slip.errors import TerrainError
-from ompl_slip.terrain_io import DEM_EXTENSIONS, check_path, one_line
+from ompl_slip.terrain.loading import DEM_EXTENSIONS, check_path, one_line
 from ompl_slip.tolerances import TOL
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -194,7 +194,7 @@ def rasterize_mesh(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Top surface of a mesh at the raster's cell centres: heights and the normals of the faces.
 
-    :func:`ompl_slip.rasterize.rasterize_triangles` finds, for every cell centre, the highest
+    :func:`ompl_slip.terrain.rasterize.rasterize_triangles` finds, for every cell centre, the highest
     face whose x-y projection covers it (what a downward ray through the centre hits first), in
     float64 and without a ray per cell; the cell takes that face's height at the centre and its
     normal, turned up. Vertical faces have no area seen from above and are left out here; they
@@ -217,7 +217,7 @@ def rasterize_mesh(
     normals : (ny, nx, 3) array
         Unit, ``n_z > 0``; NaN where there is no ground.
     """
-    from ompl_slip.rasterize import rasterize_triangles
+    from ompl_slip.terrain.rasterize import rasterize_triangles
 
     face_normals = np.asarray(mesh.face_normals, dtype=np.float64)
     heights, face = rasterize_triangles(mesh.triangles, face_normals, origin, shape, cell_size)

@@ -44,10 +44,10 @@ from ompl_slip.fleet.reservations import (Reservations, clearance, earliest_sche
                                           insert_waits)
 from ompl_slip.fleet.result import FleetLeg, FleetPlan, RoverPlan
 from ompl_slip.fleet.spec import FleetSpec
-from ompl_slip.problem import Problem
-from ompl_slip.rover import Rover
-from ompl_slip.terrain import Terrain
-from ompl_slip.trajectory import evaluate
+from ompl_slip.planning.problem import Problem
+from ompl_slip.motion.rover import Rover
+from ompl_slip.terrain.terrain import Terrain
+from ompl_slip.motion.trajectory import evaluate
 
 __all__ = ["AloneLeg", "DEFAULT_ATTEMPTS", "DEFAULT_WORKERS", "LegNotSolved", "Unschedulable", "coordinate",
            "holed_terrain", "plan_alone", "plan_fleet", "standing_risk"]

@@ -29,8 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ompl_slip.rover import Rover, arc_displacement, body_velocity
-from ompl_slip.trajectory import simulate
+from ompl_slip.motion.rover import Rover, arc_displacement, body_velocity
+from ompl_slip.motion.trajectory import simulate
 
 __all__ = ["Reservations", "Schedule", "clearance", "earliest_schedule", "grid_samples", "insert_waits",
            "poses_at"]

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ompl_slip.fleet.spec import FleetSpec
-from ompl_slip.plan_result import json_text
+from ompl_slip.planning.plan_result import json_text
 
 __all__ = ["FLEET_FILE_FORMAT", "FLEET_FILE_VERSION", "FleetLeg", "FleetPlan", "RoverPlan"]
 
@@ -40,7 +40,7 @@ class FleetLeg:
     alone_s : float, s
         Duration of the leg planned alone (no stands).
     lower_bound_s : float, s
-        No safe path of this leg alone is faster (:func:`ompl_slip.lower_bound.lower_bound`).
+        No safe path of this leg alone is faster (:func:`ompl_slip.safety.lower_bound.lower_bound`).
     seed : int
         Seed of its single-rover plan.
     planner : str
@@ -160,8 +160,8 @@ class FleetPlan:
     def positions(self, times: Any, dt: float = 0.025) -> np.ndarray:
         """Every rover's centre at ``times`` (s): (rovers, len(times), 2) m, from a re-simulation of
         each leg's controls sampled every ``dt`` s (standing before each leg and after the last)."""
-        from ompl_slip.rover import Rover
-        from ompl_slip.trajectory import simulate
+        from ompl_slip.motion.rover import Rover
+        from ompl_slip.motion.trajectory import simulate
 
         times = np.asarray(times, dtype=float).reshape(-1)
         out = np.empty((len(self.rovers), len(times), 2))

@@ -27,11 +27,11 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ompl_slip.errors import OmplSlipError, ParameterError, PlanningError
-from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, Problem
-from ompl_slip.risk import RiskModel
-from ompl_slip.rover import Rover
-from ompl_slip.slip_model import SlipModel
-from ompl_slip.terrain import Terrain
+from ompl_slip.planning.problem import DEFAULT_GOAL_TOLERANCE, Problem
+from ompl_slip.models.risk import RiskModel
+from ompl_slip.motion.rover import Rover
+from ompl_slip.models.slip_model import SlipModel
+from ompl_slip.terrain.terrain import Terrain
 from ompl_slip.validation import check_finite, check_nonnegative, check_positive, check_seed, check_time_limit
 
 __all__ = ["DEFAULTS", "FleetSpec", "LEG_KEYS", "LegSpec", "ROVER_KEYS", "RoverSpec", "SPEC_KEYS",

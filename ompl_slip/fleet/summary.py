@@ -7,7 +7,7 @@ Pure arithmetic on a :class:`~ompl_slip.fleet.result.FleetPlan`:
 - per rover: ``finish_s``, ``waiting_s`` (finish minus its chain of legs alone: stands plus the
   grid's rounding), its chain alone and its chain of lower bounds;
 - ``makespan_over_bound``: the makespan over the longest rover's chain of certified lower bounds
-  (:func:`ompl_slip.lower_bound.lower_bound` of each leg from where it starts): no fleet can finish
+  (:func:`ompl_slip.safety.lower_bound.lower_bound` of each leg from where it starts): no fleet can finish
   faster than that chain, so this is how far the plan is from any possible plan (>= 1);
 - ``makespan_over_alone``: the makespan over the longest rover's chain of its legs planned alone:
   what coordinating costs, the planner's own looseness set apart.

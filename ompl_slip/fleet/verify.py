@@ -1,13 +1,13 @@
 """``verify_fleet``: a fleet plan re-checked independently of the planner that made it.
 
 Shares nothing with the coordination but the spec: every leg is re-simulated from its controls
-on the terrain's source surface at the leg's mass (:meth:`ompl_slip.problem.Problem.verify`, the
+on the terrain's source surface at the leg's mass (:meth:`ompl_slip.planning.problem.Problem.verify`, the
 single-rover verification: every sample's risk below 1, the segment ends where the states say,
 the end within the goal tolerance); the legs must chain (each starts where the previous one
 ended, not before it ended; the first at the rover's start); standing is checked where the rover
 stands before each leg and at its last goal (its risk at zero speed); and every pair of rovers' centres is measured at
 every instant of a fine time grid (default every 0.1 s, from 0 to the makespan, standing rovers
-included), the positions from :func:`ompl_slip.trajectory.simulate`'s dense re-simulation
+included), the positions from :func:`ompl_slip.motion.trajectory.simulate`'s dense re-simulation
 (:meth:`FleetPlan.positions`).
 """
 
@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ompl_slip.fleet.result import FleetPlan
-from ompl_slip.trajectory import simulate
+from ompl_slip.motion.trajectory import simulate
 
 __all__ = ["DEFAULT_CHECK_DT", "FleetVerification", "verify_fleet"]
 

@@ -93,7 +93,7 @@ triangulation of a continuous surface) has none: no cell changes.
 sagitta of the arc the rover drives between them (plus R with a footprint) of their chord, and
 the height change no larger than ground at the model's steepest slope allows over the arc's
 length (a face too steep to drive but too narrow for any sample to land on). A sample after a
-break has infinite risks; :class:`~ompl_slip.trajectory.Verification` names the first.
+break has infinite risks; :class:`~ompl_slip.motion.trajectory.Verification` names the first.
 An overhang is one ground per cell to the raster: the set of a cell under a bridge holds the
 floor's faces and the deck's, and the deck's outline is a break for both, so the rover neither
 drives off the deck nor under its edge; verification takes the worse risks of the top face and

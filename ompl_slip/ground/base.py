@@ -116,7 +116,7 @@ class Ground:
     kind: str = "surface"
 
     def describe(self) -> str:
-        """One line naming the surface, for :class:`~ompl_slip.trajectory.Verification`."""
+        """One line naming the surface, for :class:`~ompl_slip.motion.trajectory.Verification`."""
         return self.kind
 
     def gradient_at(self, x: Any, y: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -265,7 +265,7 @@ class MeshGround(Ground):
         self._kill_broken(fold, origin, shape, h, pad)
         tri = self.tri
         if own:   # a cell is ground only if its four corners are on the mesh (module docstring)
-            from ompl_slip.rasterize import rasterize_triangles
+            from ompl_slip.terrain.rasterize import rasterize_triangles
 
             _, top = rasterize_triangles(tri, self._n, (x0 - 0.5 * h, y0 - 0.5 * h), (ny + 1, nx + 1), h)
             bare = top < 0

@@ -11,7 +11,7 @@ import pytest
 from ompl_slip import ParameterError, PlanningOptions, Problem, Rover, Terrain, UnknownNameError
 from ompl_slip.campaign.spec import Campaign, Case, Site, campaign_from_dict, load_campaign, seeds_text
 from ompl_slip.errors import ModelDomainError, OmplSlipError
-from ompl_slip.uncertainty import InputUncertainty
+from ompl_slip.safety.uncertainty import InputUncertainty
 
 
 def _problems(campaign):

@@ -13,8 +13,8 @@ import pytest
 
 from ompl_slip.errors import ModelFileError, ParameterError
 from ompl_slip.inputs import check_input_file, special_kind
-from ompl_slip.slip_model import SlipModel, read_model_file
-from ompl_slip.uncertainty import InputUncertainty
+from ompl_slip.models.slip_model import SlipModel, read_model_file
+from ompl_slip.safety.uncertainty import InputUncertainty
 
 
 def test_special_kind(fifo, tmp_path):
@@ -54,7 +54,7 @@ def test_complex_boolean_and_ragged_sigma_rasters():
         InputUncertainty(slope=np.ones((3, 3), dtype=bool))
     with pytest.raises(ParameterError, match="ragged"):
         InputUncertainty(slope=[[1.0, 2.0], [3.0]])
-    with pytest.raises(ParameterError, match=r"values <= 90 deg \(ompl_slip.uncertainty.MAX_SIGMA\), got 1e\+308"):
+    with pytest.raises(ParameterError, match=r"values <= 90 deg \(ompl_slip.safety.uncertainty.MAX_SIGMA\), got 1e\+308"):
         InputUncertainty(slope=np.full((2, 2), 1e308))
     with pytest.raises(ParameterError, match="heading sigma .* at most 360 deg"):
         InputUncertainty(heading=1e308)
@@ -83,7 +83,7 @@ def test_unknown_model_file_keys_are_refused(tmp_path, cli, usage_error):
 
 
 def test_csv_rows_with_more_cells_than_the_header(tmp_path, cli, usage_error):
-    from ompl_slip.dataset import read_dataset, synthetic_dataset, write_dataset
+    from ompl_slip.models.dataset import read_dataset, synthetic_dataset, write_dataset
     from ompl_slip.errors import DatasetError
 
     path = tmp_path / "d.csv"
@@ -96,12 +96,12 @@ def test_csv_rows_with_more_cells_than_the_header(tmp_path, cli, usage_error):
 
 
 def test_a_dataset_beyond_the_size_cap_is_refused_unread(tmp_path):
-    from ompl_slip.dataset import read_dataset, synthetic_dataset, write_dataset
+    from ompl_slip.models.dataset import read_dataset, synthetic_dataset, write_dataset
     from ompl_slip.errors import DatasetError
 
     path = tmp_path / "d.csv"
     write_dataset(synthetic_dataset(), path)          # 840 rows, ~60 kB
-    with pytest.raises(DatasetError, match=r"d.csv: 0.0[0-9]+ MiB, larger than the limit 0.000954 MiB \(ompl_slip.dataset."
+    with pytest.raises(DatasetError, match=r"d.csv: 0.0[0-9]+ MiB, larger than the limit 0.000954 MiB \(ompl_slip.models.dataset."
                                            r"MAX_DATASET_BYTES"):
         read_dataset(path, max_bytes=1000)
     assert len(read_dataset(path)) == 840

@@ -1,7 +1,7 @@
 """Issue 34, classes 1 and 2, and issue 32 item 2: `ompl-slip robustness` and its plan file.
 
 Wrong types in the file are one line naming the file and the key; bad options are blamed on the
-option; the work asked for is estimated and refused beyond ompl_slip.robustness.RobustnessCaps
+option; the work asked for is estimated and refused beyond ompl_slip.safety.robustness.RobustnessCaps
 before any draw; the terrain, models and declared errors default to the plan file's, and a
 terrain of other content is refused unless --other-terrain.
 """
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from ompl_slip.errors import ParameterError
-from ompl_slip.robustness import RobustnessCaps, check_path, robustness
+from ompl_slip.safety.robustness import RobustnessCaps, check_path, robustness
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -120,7 +120,7 @@ def test_the_api_checks_the_path():
 
 def test_the_api_refuses_beyond_its_caps(slope15):
     from ompl_slip import Problem
-    from ompl_slip.uncertainty import InputUncertainty
+    from ompl_slip.safety.uncertainty import InputUncertainty
 
     problem = Problem(slope15, (10.0, 3.0, 1.5708), (10.0, 17.0), uncertainty=InputUncertainty(slope=2.0))
     states, controls, durations = [[10.0, 3.0, 1.5708], [10.0, 3.5, 1.5708]], [[1.0, 1.0]], [3.0]

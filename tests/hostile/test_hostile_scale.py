@@ -45,8 +45,8 @@ def test_the_first_run_goes_before_any_bound_and_equal_bounds_are_shared(monkeyp
 
 
 def test_a_large_fit_screens_its_starts_and_refines_on_every_row():
-    from ompl_slip.dataset import synthetic_dataset
-    from ompl_slip.fitting import fit_slip_model
+    from ompl_slip.models.dataset import synthetic_dataset
+    from ompl_slip.models.fitting import fit_slip_model
 
     data = synthetic_dataset(noise_sigma=0.02, seed=1)          # Table 1's grid: 840 rows
     stages = []
@@ -61,7 +61,7 @@ def test_a_large_fit_screens_its_starts_and_refines_on_every_row():
 
 
 def test_the_numpy_csv_path_reads_what_the_row_path_reads(tmp_path):
-    from ompl_slip import dataset
+    from ompl_slip.models import dataset
     from ompl_slip.errors import DatasetError
 
     path = tmp_path / "d.csv"

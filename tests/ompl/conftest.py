@@ -339,7 +339,7 @@ SLOPE15_TOLERANCE = 0.5                    # m
 @dataclass
 class Slope15Run:
     """Outcome of :func:`slope15_run`: the status, the planner (its tree stays inspectable until the
-    test ends) and, for an exact solution, a :class:`~ompl_slip.plan_result.PlanResult` of the path
+    test ends) and, for an exact solution, a :class:`~ompl_slip.planning.plan_result.PlanResult` of the path
     (``result.verify()`` re-simulates it independently of OMPL)."""
 
     status: object
@@ -362,8 +362,8 @@ def slope15_run(slope15):
     so runs do not depend on the machine. Returns a :class:`Slope15Run`."""
     from ompl_slip import Rover
     from ompl_slip.ompl.planning.solve import build_setup, path_arrays
-    from ompl_slip.plan_result import PlanResult
-    from ompl_slip.problem import Problem
+    from ompl_slip.planning.plan_result import PlanResult
+    from ompl_slip.planning.problem import Problem
 
     made: list[Slope15Run] = []
 

@@ -12,6 +12,6 @@ log
 works.
 """
 
-from ompl_slip._former import forward
+from ompl_slip._compat import module_getattr
 
-__getattr__, __dir__ = forward(__name__, "ompl_slip.ompl.benchmark.run")
+__getattr__, __dir__ = module_getattr(__name__)

@@ -12,7 +12,7 @@ Run properties
 --------------
 Besides OMPL's own columns (``time``, ``solved``, ``status``, ``graph_states``, ...), every run
 carries the slip quantities of its solution path, re-simulated independently of the planner
-(:meth:`~ompl_slip.plan_result.PlanResult.verify`):
+(:meth:`~ompl_slip.planning.plan_result.PlanResult.verify`):
 
 ========================== ===================== ==============================================
 log property               SQLite column         meaning
@@ -24,7 +24,7 @@ log property               SQLite column         meaning
                                                  under the rover exceeds 1 deg (m/s)
 ``verify passed BOOLEAN``  ``verify_passed``     the re-simulation found max rho < 1 everywhere
 ``duration ratio REAL``    ``duration_ratio``    path duration / the lower bound on any safe
-                                                 path's duration (:mod:`ompl_slip.lower_bound`)
+                                                 path's duration (:mod:`ompl_slip.safety.lower_bound`)
 ========================== ===================== ==============================================
 
 They are empty (NULL) for a run without a solution path (an approximate path gets them too);
@@ -73,13 +73,13 @@ from ompl_slip.ompl.planning import seeding
 from ompl_slip.ompl.benchmark.log import BenchmarkLogError, check_log
 from ompl_slip.ompl.planning.solve import build_setup, ompl_log_level, solution_arrays
 from ompl_slip.ompl.planning.registry import PLANNERS, build_planner, planner_names
-from ompl_slip.problem import DEFAULT_DT, PlanningOptions, Problem
-from ompl_slip.trajectory import RAMP_SLOPE
-from ompl_slip.risk import RiskModel
+from ompl_slip.planning.problem import DEFAULT_DT, PlanningOptions, Problem
+from ompl_slip.motion.trajectory import RAMP_SLOPE
+from ompl_slip.models.risk import RiskModel
 from ompl_slip.outputs import atomic_path, check_outputs
-from ompl_slip.rover import Rover
-from ompl_slip.slip_model import SlipModel
-from ompl_slip.terrain import Terrain
+from ompl_slip.motion.rover import Rover
+from ompl_slip.models.slip_model import SlipModel
+from ompl_slip.terrain.terrain import Terrain
 from ompl_slip.validation import check_int_at_least, check_positive, check_time_limit
 
 __all__ = ["BenchmarkProgress", "BenchmarkResult", "PlannerSummary", "RUN_PROPERTIES", "RunRecord",

@@ -7,14 +7,14 @@ control setup it then refuses the state: ``unrecorded="error"``). :func:`wrap` d
 
     ss.setStatePropagator(checker.wrap(propagate, control="unicycle"))
 
-The wrapper converts the control to the rover's wheel speeds (:mod:`ompl_slip.controls`:
+The wrapper converts the control to the rover's wheel speeds (:mod:`ompl_slip.motion.controls`:
 ``"wheels"``, ``"unicycle"`` (v, omega) or a callable ``control -> (v, omega)`` returning two
 real numbers), runs the user's ``propagate(start, control, duration, result)``, checks that the
 result is a step that control can make in that time and records it as
 :meth:`~ompl_slip.ompl.checker.validity.SlipRiskValidityChecker.record_step` does, so ``isValid(result)``
 bounds the risk over the step exactly as for the checker's own steps. All of that after the
 user's function runs in the compiled hot path (``wrapped_step``; the Python reference
-:meth:`~ompl_slip.step_check.hot_path.PyHotPath.wrapped_step` is the definition).
+:meth:`~ompl_slip.safety.step_check.hot_path.PyHotPath.wrapped_step` is the definition).
 
 Controls the rover cannot drive
 -------------------------------
@@ -49,7 +49,7 @@ What moves the state, and what the check covers
 
 :func:`verify_ompl_path` re-checks a finished ``oc.PathControl`` (in a control convention) or
 ``og.PathGeometric`` (at the checker's ``nominal_speed``) with the package's independent
-re-simulation (:mod:`ompl_slip.path_verification`).
+re-simulation (:mod:`ompl_slip.motion.path_verification`).
 """
 
 from __future__ import annotations
@@ -63,12 +63,12 @@ import numpy as np
 from ompl import control as oc
 from ompl import geometric as og
 
-from ompl_slip.controls import wheel_converter
+from ompl_slip.motion.controls import wheel_converter
 from ompl_slip.errors import ParameterError, PlanningError, unknown_name
-from ompl_slip.path_verification import verify_geometric_path, verify_path
-from ompl_slip.plan_result import DEFAULT_DT
-from ompl_slip.step_check.kernels import WRAP_CONTROL, WRAP_OK, WRAP_REASONS
-from ompl_slip.trajectory import Verification
+from ompl_slip.motion.path_verification import verify_geometric_path, verify_path
+from ompl_slip.planning.plan_result import DEFAULT_DT
+from ompl_slip.safety.step_check.kernels import WRAP_CONTROL, WRAP_OK, WRAP_REASONS
+from ompl_slip.motion.trajectory import Verification
 
 Propagator = Callable[[Any, Any, float, Any], None]
 log = logging.getLogger(__name__)
@@ -129,7 +129,7 @@ def wrap(checker: Any, propagate: Propagator, control: str | Callable[[Any], Any
         ``checker.propagate`` to drive the package's own motion model with another control
         convention (module docstring).
     control : {"wheels", "unicycle"} or callable
-        The control space's convention (:mod:`ompl_slip.controls`).
+        The control space's convention (:mod:`ompl_slip.motion.controls`).
     unreachable : {"drop", "error"}
         A step the rover cannot make: its result made invalid and counted (``"drop"``, module
         docstring), or an error raised out of the planner's ``solve``.

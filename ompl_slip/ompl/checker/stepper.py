@@ -4,16 +4,16 @@
 ``step(x, y, yaw, omega_l, omega_r, duration) -> end pose or None``: it propagates one step with
 the checker's own propagator (which records the step) and asks the checker's ``isValid`` about
 the state it reached, so the step is judged exactly as a control planner's step is, over the
-whole step and its first instant. The path optimiser (:mod:`ompl_slip.optimize`) and the
+whole step and its first instant. The path optimiser (:mod:`ompl_slip.planning.optimize`) and the
 geometric planners' motion validator (:mod:`ompl_slip.ompl.planners.optimal`) use it; the steering
-(:mod:`ompl_slip.steering`) only proposes.
+(:mod:`ompl_slip.planning.steering`) only proposes.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from ompl_slip.steering import StepCheck
+from ompl_slip.planning.steering import StepCheck
 
 
 def step_check(si: Any, checker: Any) -> StepCheck:

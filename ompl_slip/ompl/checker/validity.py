@@ -37,7 +37,7 @@ is refused with a message saying so.
 
 Soundness over a whole step
 ---------------------------
-Each step is checked over everything it crosses (:mod:`ompl_slip.step_check`): every raster
+Each step is checked over everything it crosses (:mod:`ompl_slip.safety.step_check`): every raster
 cell meeting the bounding box of its arc, with every travel heading it sweeps and its control,
 which includes its first instant (the old pose with the new control) and its end state (the
 paper's check). The propagator computes the step's bound when it writes the state, the checker
@@ -55,17 +55,17 @@ from ompl import base as ob
 from ompl import control as oc
 
 from ompl_slip.errors import ParameterError, PlanningError, UnrecordedStateError, unknown_name
-from ompl_slip.risk import RiskModel
-from ompl_slip.problem import DEFAULT_STEP_SIZE
-from ompl_slip.risk_table import RiskTable, terrain_risk_table
-from ompl_slip.uncertainty import InputUncertainty, as_uncertainty
-from ompl_slip.rover import Rover
-from ompl_slip.slip_model import SlipModel
-from ompl_slip.step_check import Model, StepRecord, hot_path, kernels
-from ompl_slip.step_check.hot_path import _fast
-from ompl_slip.terrain import Terrain
+from ompl_slip.models.risk import RiskModel
+from ompl_slip.planning.problem import DEFAULT_STEP_SIZE
+from ompl_slip.safety.risk_table import RiskTable, terrain_risk_table
+from ompl_slip.safety.uncertainty import InputUncertainty, as_uncertainty
+from ompl_slip.motion.rover import Rover
+from ompl_slip.models.slip_model import SlipModel
+from ompl_slip.safety.step_check import Model, StepRecord, hot_path, kernels
+from ompl_slip.safety.step_check.hot_path import _fast
+from ompl_slip.terrain.terrain import Terrain
 from ompl_slip.tolerances import TOL
-from ompl_slip.trajectory import MOTION_MODELS as PROPAGATORS
+from ompl_slip.motion.trajectory import MOTION_MODELS as PROPAGATORS
 from ompl_slip.validation import check_finite, check_positive
 
 DIRECTIONS = ("forward", "both")
@@ -121,9 +121,9 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         Direction of travel assumed for such states. Default "forward"; "both" for
         Reeds-Shepp spaces.
     propagator : {"ideal", "slip"}
-        Motion model of :attr:`propagate` (see :mod:`ompl_slip.rover`).
+        Motion model of :attr:`propagate` (see :mod:`ompl_slip.motion.rover`).
     compiled : bool, optional
-        Use the compiled hot path (:mod:`ompl_slip.step_check`, same arithmetic). Default: when
+        Use the compiled hot path (:mod:`ompl_slip.safety.step_check`, same arithmetic). Default: when
         it was built at install time. ``True`` raises if it is not available; ``False`` forces
         the Python reference.
     unrecorded : {"error", "nominal"}, optional
@@ -141,7 +141,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         plans (:meth:`record_step`; default :data:`RECORD_MARGIN`): each such step is checked
         over every cell within this distance of its arc and result. 0 for an exact integrator.
     uncertainty : InputUncertainty, optional
-        Declared errors of the slope, heading, mass and wheel speed (:mod:`ompl_slip.uncertainty`):
+        Declared errors of the slope, heading, mass and wheel speed (:mod:`ompl_slip.safety.uncertainty`):
         each cell's ground set is widened by the box and the risk's CVaR covers them. Default:
         exact inputs (the paper's check).
     """
@@ -202,7 +202,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         if compiled is None:
             compiled = _fast is not None
         elif compiled and _fast is None:
-            raise ParameterError("compiled=True: the compiled hot path ompl_slip.step_check._fast was not built "
+            raise ParameterError("compiled=True: the compiled hot path ompl_slip.safety.step_check._fast was not built "
                                  "(reinstall with a C compiler available)")
         self.compiled = bool(compiled)
         self.model = self._model()
@@ -231,7 +231,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
         return length
 
     def _build_table(self) -> RiskTable:
-        # under declared errors the box of ompl_slip.uncertainty; the nominal planes stay for propagation
+        # under declared errors the box of ompl_slip.safety.uncertainty; the nominal planes stay for propagation
         return terrain_risk_table(self.terrain, self.rover, self.slip_model, self.risk_model, self.uncertainty)
 
     def _model(self) -> Model:
@@ -317,7 +317,7 @@ class SlipRiskValidityChecker(ob.StateValidityChecker):
                                                          float(omega_l), float(omega_r)))
 
     def record_of(self, x: float, y: float, yaw: float) -> StepRecord | None:
-        """The :class:`~ompl_slip.step_check.StepRecord` of the state (x, y, yaw), or None."""
+        """The :class:`~ompl_slip.safety.step_check.StepRecord` of the state (x, y, yaw), or None."""
         return self._hot.record(x, y, yaw)
 
     def step_risks(self, x: float, y: float, yaw: float, record: StepRecord | None = None) -> tuple:

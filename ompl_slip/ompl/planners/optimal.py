@@ -7,14 +7,14 @@ optimal planners (RRT* and its kin) are asymptotically optimal for a cost they a
 motions between states; this module gives them the rover's motions:
 
 - a **motion** from SE2 state a to b is the steering function's path
-  (:func:`ompl_slip.steering.connect`: Dubins at the rover's smallest radius, or turn-drive-turn)
+  (:func:`ompl_slip.planning.steering.connect`: Dubins at the rover's smallest radius, or turn-drive-turn)
   driven in propagation-step pieces at the largest speed the slip-risk checker accepts;
   the :class:`_MotionValidator` accepts it when every piece passes the checker's step check
   (:func:`ompl_slip.ompl.checker.stepper.step_check`), the same check every control planner's step
   passes;
 - the **cost** (:class:`_TimeObjective`) is travel time: a motion's cost is its driven duration
   once the validator has driven it, and before that the cheap estimate at the risk model's safe
-  speed per cell and heading (:func:`ompl_slip.steering.estimate_duration`), so RRT*'s k-nearest
+  speed per cell and heading (:func:`ompl_slip.planning.steering.estimate_duration`), so RRT*'s k-nearest
   cost comparisons do not each drive a motion through the checker (~1 ms per metre in Python);
 - a **state** is valid when its cell has a positive top safe speed (the motions decide the rest).
 
@@ -40,8 +40,8 @@ from ompl import geometric as og
 from ompl_slip.errors import PlanningError, unknown_name
 from ompl_slip.ompl.planners.python_planner import as_termination_condition
 from ompl_slip.ompl.checker.stepper import step_check
-from ompl_slip.riskmap import risk_map
-from ompl_slip.steering import (DriveSettings, Driven, connect, estimate_duration, heading_speed_cap,
+from ompl_slip.safety.riskmap import risk_map
+from ompl_slip.planning.steering import (DriveSettings, Driven, connect, estimate_duration, heading_speed_cap,
                                 speed_cap_lookup, steer)
 from ompl_slip.validation import check_int_at_least, check_positive
 

@@ -9,7 +9,7 @@ and on flat ground half are needlessly slow.
 The ``"safe_speed"`` control mode changes what the sampled numbers mean, not the sampler:
 
 - ``u[0] = f`` in [``fraction_low``, 1]: the forward speed is f times the top safe speed for the
-  current heading in the cell the step starts in (:func:`ompl_slip.steering.heading_speed_cap`);
+  current heading in the cell the step starts in (:func:`ompl_slip.planning.steering.heading_speed_cap`);
 - ``u[1] = c`` in [-1, 1]: the yaw rate is c times the largest yaw rate the wheel limits leave
   at that speed, (2 r / d) min(ω_max - v / r, v / r - ω_min).
 
@@ -31,8 +31,8 @@ from ompl import base as ob
 from ompl import control as oc
 
 from ompl_slip.errors import PlanningError
-from ompl_slip.problem import CONTROL_MODES
-from ompl_slip.rover import Rover, wheel_speeds
+from ompl_slip.planning.problem import CONTROL_MODES
+from ompl_slip.motion.rover import Rover, wheel_speeds
 
 __all__ = ["CONTROL_MODES", "SpeedControl", "speed_control_space"]
 

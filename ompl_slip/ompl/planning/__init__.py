@@ -1,4 +1,4 @@
-"""Running a plan: a :class:`~ompl_slip.problem.Problem` as an OMPL SimpleSetup, solved by a
+"""Running a plan: a :class:`~ompl_slip.planning.problem.Problem` as an OMPL SimpleSetup, solved by a
 registry planner, optimised, in this process or a fresh one.
 
 Modules
@@ -21,6 +21,6 @@ seeding, isolation, interrupts
 ``from ompl_slip.ompl.planning import plan`` (and the rest of ``solve``'s names) still works.
 """
 
-from ompl_slip._former import forward
+from ompl_slip._compat import module_getattr
 
-__getattr__, __dir__ = forward(__name__, "ompl_slip.ompl.planning.solve")
+__getattr__, __dir__ = module_getattr(__name__)

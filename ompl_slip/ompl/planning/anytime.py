@@ -1,4 +1,4 @@
-"""The improvement phase of an anytime plan (:mod:`ompl_slip.anytime`), wired to the checker.
+"""The improvement phase of an anytime plan (:mod:`ompl_slip.planning.anytime`), wired to the checker.
 
 :func:`improve` takes the planner's first exact, verified solution and what is left of the
 budget: it builds the candidates (the planner's path re-timed, the lower bound's route joined by
@@ -19,12 +19,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ompl_slip.anytime import (DESCENT_RULES, STOP_BUDGET, STOP_TOLERANCE, AnytimeOptions, bound_waypoints,
+from ompl_slip.planning.anytime import (DESCENT_RULES, STOP_BUDGET, STOP_TOLERANCE, AnytimeOptions, bound_waypoints,
                                seed_path)
 from ompl_slip.ompl.checker.stepper import step_check
-from ompl_slip.optimize import _replay, _split, optimize_path, retime
-from ompl_slip.plan_result import PlanResult
-from ompl_slip.steering import Driven, connect, heading_speed_cap
+from ompl_slip.planning.optimize import _replay, _split, optimize_path, retime
+from ompl_slip.planning.plan_result import PlanResult
+from ompl_slip.planning.steering import Driven, connect, heading_speed_cap
 
 __all__ = ["improve"]
 
@@ -60,7 +60,7 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
         The best verified result (``result`` itself when nothing faster passed).
     record : dict
         ``candidates``, ``improvements``, ``history`` (from ``t_call``) and ``stop_reason`` of
-        :class:`ompl_slip.anytime.AnytimeRecord`, and the optimiser's shortcut ``attempts``.
+        :class:`ompl_slip.planning.anytime.AnytimeRecord`, and the optimiser's shortcut ``attempts``.
     """
     problem = result.problem
     rover, h, tol = problem.rover, problem.step_size, problem.goal_tolerance

@@ -12,7 +12,7 @@ stdin, length-prefixed, and the pickled outcome comes back on a pipe whose write
 inherits (``pass_fds``). OMPL's console output goes to stdout and stderr, which stay the caller's.
 
 Big objects travel through memory, not the pipe: an object whose class sets
-``_share_by_memory = True`` (a :class:`~ompl_slip.terrain.Terrain`: hundreds of bytes a cell)
+``_share_by_memory = True`` (a :class:`~ompl_slip.terrain.terrain.Terrain`: hundreds of bytes a cell)
 is pickled apart with its arrays out of band (pickle protocol 5) into an anonymous in-memory file
 (Linux ``memfd_create``) that the worker inherits and maps copy-on-write, so its arrays are read
 in place instead of through a pipe. That file has no name: the kernel frees it when both

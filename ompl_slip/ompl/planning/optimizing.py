@@ -1,9 +1,9 @@
 """``plan(..., optimize=SECONDS)``: the path optimiser wired to the planning problem's checker.
 
 :func:`optimize_result` takes a solved :class:`~ompl_slip.PlanResult`, runs
-:func:`ompl_slip.optimize.optimize_path` with the checker's step check
+:func:`ompl_slip.planning.optimize.optimize_path` with the checker's step check
 (:func:`ompl_slip.ompl.checker.stepper.step_check`) and the risk model's safe speed per cell and heading
-(:func:`ompl_slip.steering.heading_speed_cap`) as the first guess of each step's speed, the
+(:func:`ompl_slip.planning.steering.heading_speed_cap`) as the first guess of each step's speed, the
 problem's lower bound's cost-to-go to aim the shortcuts, and re-checks the outcome independently
 with :meth:`PlanResult.verify`:
 the optimised result is returned only if it passes and ends in the goal disc; otherwise the
@@ -17,10 +17,10 @@ from dataclasses import replace
 from typing import Any
 
 from ompl_slip.errors import ParameterError
-from ompl_slip.optimize import OptimizeSettings, OptimizeStats, optimize_path
+from ompl_slip.planning.optimize import OptimizeSettings, OptimizeStats, optimize_path
 from ompl_slip.ompl.checker.stepper import step_check
-from ompl_slip.plan_result import PlanResult
-from ompl_slip.steering import heading_speed_cap
+from ompl_slip.planning.plan_result import PlanResult
+from ompl_slip.planning.steering import heading_speed_cap
 from ompl_slip.validation import check_nonnegative
 
 log = logging.getLogger(__name__)
@@ -56,7 +56,7 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
     ParameterError
         ``budget`` negative or not finite, or a slip-aware result (``propagator="slip"``: its
         arcs change with speed, so re-timing does not keep them) with ``settings.aims`` < 2
-        (legs that are not re-aimed, :class:`~ompl_slip.optimize.OptimizeSettings`).
+        (legs that are not re-aimed, :class:`~ompl_slip.planning.optimize.OptimizeSettings`).
     """
     budget = check_nonnegative("budget", budget, "s")
     problem = result.problem
@@ -97,7 +97,7 @@ BOUND_SECONDS_PER_CELL = 2e-6
 
 
 def _cost_to_go(problem, budget: float):
-    """The problem's lower bound's cost-to-go (:mod:`ompl_slip.lower_bound`), to aim the
+    """The problem's lower bound's cost-to-go (:mod:`ompl_slip.safety.lower_bound`), to aim the
     shortcuts: when it is computed already (cached with the terrain, where the result's
     ``duration / bound`` finds it) or costs at most a quarter of the budget
     (:data:`BOUND_SECONDS_PER_CELL`); None otherwise (uniform shortcuts), and when no safe

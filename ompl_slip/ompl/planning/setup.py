@@ -1,4 +1,4 @@
-"""The OMPL problem of a :class:`~ompl_slip.problem.Problem`, without a planner.
+"""The OMPL problem of a :class:`~ompl_slip.planning.problem.Problem`, without a planner.
 
 :func:`build_setup` makes the SE2 state space over the terrain, the rover's control space, the
 slip-risk checker and propagator, the start standing still and a :class:`PositionGoal`; the
@@ -21,10 +21,10 @@ from ompl import control as oc
 from ompl_slip.errors import PlanningError
 from ompl_slip.ompl.checker.validity import SlipRiskValidityChecker
 from ompl_slip.ompl.planners.speed_control import SpeedControl, speed_control_space
-from ompl_slip.problem import Problem
-from ompl_slip.riskmap import risk_limits
-from ompl_slip.steering import heading_speed_cap
-from ompl_slip.uncertainty import uncertain_inputs
+from ompl_slip.planning.problem import Problem
+from ompl_slip.safety.riskmap import risk_limits
+from ompl_slip.planning.steering import heading_speed_cap
+from ompl_slip.safety.uncertainty import uncertain_inputs
 
 __all__ = ["BuildContext", "PositionGoal", "Setup", "build_setup", "path_arrays", "solution_arrays"]
 

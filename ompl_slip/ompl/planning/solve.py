@@ -2,7 +2,7 @@
 
 Builds the OMPL problem (SE2 state space over the terrain's bounds, the rover's wheel-speed
 control space, the slip-risk validity checker and propagator, a position goal), runs a planner
-from the registry, and returns a :class:`~ompl_slip.plan_result.PlanResult` holding no OMPL
+from the registry, and returns a :class:`~ompl_slip.planning.plan_result.PlanResult` holding no OMPL
 object. Every exact solution is re-simulated independently (:meth:`PlanResult.verify`) before
 it is reported as solved.
 """
@@ -23,19 +23,19 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import util as ou
 
-from ompl_slip.anytime import (STOP_FIRST, STOP_NO_IMPROVER, STOP_NONE, STOP_UNREACHABLE, UNREACHABLE,
+from ompl_slip.planning.anytime import (STOP_FIRST, STOP_NO_IMPROVER, STOP_NONE, STOP_UNREACHABLE, UNREACHABLE,
                                UNREACHABLE_MESSAGE, AnytimeOptions, AnytimeRecord)
 from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.ompl.planning import interrupts, seeding
 from ompl_slip.ompl.planning.registry import PLANNERS, build_planner
 # build_setup and its types live in ompl_slip.ompl.planning.setup (re-exported here, the public place)
 from ompl_slip.ompl.planning.setup import PositionGoal, Setup, build_setup, path_arrays, solution_arrays
-from ompl_slip.plan_result import PlanResult
-from ompl_slip.problem import DEFAULT_GOAL_TOLERANCE, PlanningOptions, Problem
-from ompl_slip.risk import RiskModel
-from ompl_slip.rover import Rover
-from ompl_slip.slip_model import SlipModel
-from ompl_slip.terrain import Terrain
+from ompl_slip.planning.plan_result import PlanResult
+from ompl_slip.planning.problem import DEFAULT_GOAL_TOLERANCE, PlanningOptions, Problem
+from ompl_slip.models.risk import RiskModel
+from ompl_slip.motion.rover import Rover
+from ompl_slip.models.slip_model import SlipModel
+from ompl_slip.terrain.terrain import Terrain
 from ompl_slip.validation import check_time_limit
 
 __all__ = ["AnytimeOptions", "DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "PlanningOptions", "PositionGoal",
@@ -43,7 +43,7 @@ __all__ = ["AnytimeOptions", "DEFAULT_GOAL_TOLERANCE", "DEFAULT_TIME_LIMIT", "Pl
 
 log = logging.getLogger(__name__)
 
-#: Default time limit of one plan (s): the budget of the anytime phases (:mod:`ompl_slip.anytime`).
+#: Default time limit of one plan (s): the budget of the anytime phases (:mod:`ompl_slip.planning.anytime`).
 DEFAULT_TIME_LIMIT = 10.0
 
 
@@ -69,7 +69,7 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
          incumbent: Sequence[np.ndarray] | None = None) -> PlanResult:
     """Plan a risk-constrained kinodynamic path for the rover over a terrain.
 
-    ``plan(problem, planner=...)`` solves a :class:`~ompl_slip.problem.Problem`;
+    ``plan(problem, planner=...)`` solves a :class:`~ompl_slip.planning.problem.Problem`;
     ``plan(terrain, start, goal, ...)`` makes the Problem from its parts first.
 
     Parameters
@@ -94,9 +94,9 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
     time_limit : float, s
         Wall-clock budget of the plan (> 0): the lower bound, the planner's first solution,
         then improvement until the budget is used or the path is within a tolerance of the bound
-        (:mod:`ompl_slip.anytime`). With ``first_solution=True``: the planner's time limit.
+        (:mod:`ompl_slip.planning.anytime`). With ``first_solution=True``: the planner's time limit.
     goal_tolerance : float, m
-        Radius of the goal disc (> 0; default :data:`~ompl_slip.problem.DEFAULT_GOAL_TOLERANCE`
+        Radius of the goal disc (> 0; default :data:`~ompl_slip.planning.problem.DEFAULT_GOAL_TOLERANCE`
         = 0.5 m, our choice: the paper gives none).
     seed : int, optional
         Makes the run reproducible: same seed, same inputs, same result. Native OMPL planners
@@ -118,14 +118,14 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
         ``result.optimization`` reports the optimiser's durations.
     uncertainty : InputUncertainty, optional
         Declared errors of the slope, heading, mass and wheel speed: the check takes the CVaR
-        over them (:mod:`ompl_slip.uncertainty`). Default: exact inputs.
+        over them (:mod:`ompl_slip.safety.uncertainty`). Default: exact inputs.
     first_solution : bool, optional
         True: the paper's Algorithm 1, the planner's first exact solution as it is, no
         improvement (shorthand for ``anytime=AnytimeOptions(first_solution=True)``). Default:
         ``anytime``'s (False: the budget buys the best path found within it).
     anytime : AnytimeOptions, optional
         How the budget is spent: the early stop's tolerance to the bound (default 5 %), the
-        seed search's share, the optimiser's settings (:class:`ompl_slip.anytime.AnytimeOptions`).
+        seed search's share, the optimiser's settings (:class:`ompl_slip.planning.anytime.AnytimeOptions`).
     incumbent : (states, controls, durations), optional
         A path from the start to the goal to improve on (e.g. the rest of a previous plan): a
         candidate of the improvement phase when the step check still accepts it.
@@ -135,8 +135,8 @@ def plan(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] 
     PlanResult
         ``solved`` is True only for an exact solution that passed :meth:`PlanResult.verify`.
         No solution within the time limit is a result whose status says so, not an error; nor is
-        an unreachable goal (status :data:`ompl_slip.anytime.UNREACHABLE`, returned at once).
-        ``result.anytime`` records what the budget bought (:class:`~ompl_slip.anytime.AnytimeRecord`).
+        an unreachable goal (status :data:`ompl_slip.planning.anytime.UNREACHABLE`, returned at once).
+        ``result.anytime`` records what the budget bought (:class:`~ompl_slip.planning.anytime.AnytimeRecord`).
 
     Raises
     ------

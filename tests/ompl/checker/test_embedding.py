@@ -13,8 +13,8 @@ from ompl import geometric as og
 
 from ompl_slip import ParameterError, PlanningError, Rover, SlipRiskValidityChecker, UnknownNameError, UnrecordedStateError
 from ompl_slip.ompl.checker.embedding import verify_ompl_path
-from ompl_slip.path_verification import verify_geometric_path, verify_path
-from ompl_slip.rover import arc_displacement, wheel_speeds, wrap_angle
+from ompl_slip.motion.path_verification import verify_geometric_path, verify_path
+from ompl_slip.motion.rover import arc_displacement, wheel_speeds, wrap_angle
 
 STEP = 0.1  # s, propagation step
 # drives the unicycle box v in [0, 0.3] m/s, |omega| <= 0.5 rad/s: wheels (v -+ 0.125) / 0.168
@@ -332,10 +332,10 @@ def backwards_in_time(start, control, duration, result):
 
 @pytest.mark.parametrize("compiled", [False, True])
 def test_nan_and_negative_duration_steps_are_invalid_motions(make_setup, compiled):
-    from ompl_slip.step_check.hot_path import _fast
+    from ompl_slip.safety.step_check.hot_path import _fast
 
     if compiled and _fast is None:
-        pytest.skip("ompl_slip.step_check._fast was not built")
+        pytest.skip("ompl_slip.safety.step_check._fast was not built")
     st = make_setup(compiled=compiled)
     chk = st.checker
     s = st.state()

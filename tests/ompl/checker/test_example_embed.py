@@ -3,7 +3,7 @@
 The seeded runs happen in a fresh process each (OMPL's generator seeds once per process,
 :mod:`ompl_slip.ompl.planning.seeding`): the child loads the example, seeds OMPL, runs
 ``unicycle_setup`` and prints the outcome with the path's arrays, which this process checks
-again with :func:`ompl_slip.path_verification.verify_path`.
+again with :func:`ompl_slip.motion.path_verification.verify_path`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from ompl_slip import ParameterError, Rover, UnrecordedStateError
-from ompl_slip.path_verification import verify_path
+from ompl_slip.motion.path_verification import verify_path
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "embed_in_ompl.py"
 TIME_LIMIT = 60.0  # s of wall time; the runs stop at their first exact solution (0.1-5 s of CPU here)

@@ -15,12 +15,12 @@ from ompl import geometric as og
 
 from ompl_slip import ParameterError, PlanningError, RiskModel, Rover, SlipModel, UnknownNameError, UnrecordedStateError
 from ompl_slip.ompl.checker.validity import SlipRiskValidityChecker
-from ompl_slip.step_check.hot_path import _fast
-from ompl_slip.rover import wrap_angle
-from ompl_slip.trajectory import evaluate, simulate
+from ompl_slip.safety.step_check.hot_path import _fast
+from ompl_slip.motion.rover import wrap_angle
+from ompl_slip.motion.trajectory import evaluate, simulate
 
 STEP = 0.25
-needs_compiled = pytest.mark.skipif(_fast is None, reason="ompl_slip.step_check._fast was not built")
+needs_compiled = pytest.mark.skipif(_fast is None, reason="ompl_slip.safety.step_check._fast was not built")
 
 
 def control_si(terrain, rover=Rover(), step=STEP):

@@ -21,7 +21,7 @@ def test_registry_builds_rrtstar_as_the_steered_planner(slope15):
     from ompl_slip.ompl.planners.optimal import SteeredOptimalPlanner
     from ompl_slip.ompl.planning.solve import build_setup
     from ompl_slip.ompl.planning.registry import build_planner
-    from ompl_slip.problem import Problem
+    from ompl_slip.planning.problem import Problem
 
     assert PLANNERS["RRTstar"].optimizing
     setup = build_setup(Problem(slope15, START, GOAL, 0.5))

@@ -9,7 +9,7 @@ import pytest
 
 from ompl_slip import ParameterError, PlanningOptions, Rover, plan
 from ompl_slip.errors import UnknownNameError
-from ompl_slip.steering import heading_speed_cap
+from ompl_slip.planning.steering import heading_speed_cap
 
 START = (10.0, 3.0, math.pi / 2)
 GOAL = (10.0, 17.0)

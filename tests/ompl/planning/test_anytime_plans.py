@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from ompl_slip import plan
-from ompl_slip.anytime import STOP_FIRST, STOP_TOLERANCE, STOP_UNREACHABLE, UNREACHABLE, UNREACHABLE_MESSAGE, \
+from ompl_slip.planning.anytime import STOP_FIRST, STOP_TOLERANCE, STOP_UNREACHABLE, UNREACHABLE, UNREACHABLE_MESSAGE, \
     AnytimeOptions
-from ompl_slip.problem import Problem
+from ompl_slip.planning.problem import Problem
 
 START, GOAL = (10.0, 3.0, math.pi / 2), (10.0, 17.0)
 BUDGET = 2.5

@@ -1,4 +1,4 @@
-"""The adaptive loop (ompl_slip.drive) with the real planner: a looser soil learnt while driving,
+"""The adaptive loop (ompl_slip.adaptation.drive) with the real planner: a looser soil learnt while driving,
 the fixed-model baseline that it beats, bad telemetry mid-drive, the drive file and its exit codes,
 the loop's steps one by one, and the anytime plan from the incumbent."""
 
@@ -10,11 +10,12 @@ import math
 import numpy as np
 import pytest
 
-from ompl_slip import RiskModel, SlipModel, raster
+from ompl_slip import RiskModel, SlipModel
+from ompl_slip.terrain import raster
 from ompl_slip.cli import main
-from ompl_slip.drive import AnytimeSettings, _Drive, drive, plan_anytime
-from ompl_slip.lower_bound import lower_bound
-from ompl_slip.truth_world import TruthWorld, looser
+from ompl_slip.adaptation.drive import AnytimeSettings, _Drive, drive, plan_anytime
+from ompl_slip.safety.lower_bound import lower_bound
+from ompl_slip.adaptation.truth_world import TruthWorld, looser
 
 START, GOAL = (10.0, 3.0, math.pi / 2), (10.0, 17.0)
 FIRST_SOLUTION = AnytimeSettings(first_solution=True)   # the drive before anytime planning (fast)

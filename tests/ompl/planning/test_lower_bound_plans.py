@@ -1,4 +1,4 @@
-"""Every verified plan takes at least the lower bound (ompl_slip.lower_bound against real OMPL
+"""Every verified plan takes at least the lower bound (ompl_slip.safety.lower_bound against real OMPL
 planners on the paper's scenario)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 import pytest
 
 from ompl_slip import plan
-from ompl_slip.lower_bound import lower_bound
+from ompl_slip.safety.lower_bound import lower_bound
 
 START = (10.0, 3.0, math.pi / 2)
 GOAL = (10.0, 17.0)

@@ -13,10 +13,10 @@ from ompl_slip import Rover
 from ompl_slip.errors import ParameterError
 from ompl_slip.ompl.planning.optimizing import optimize_result
 from ompl_slip.ompl.planning.solve import build_setup
-from ompl_slip.optimize import OptimizeSettings
-from ompl_slip.plan_result import PlanResult
-from ompl_slip.problem import Problem
-from ompl_slip.trajectory import simulate
+from ompl_slip.planning.optimize import OptimizeSettings
+from ompl_slip.planning.plan_result import PlanResult
+from ompl_slip.planning.problem import Problem
+from ompl_slip.motion.trajectory import simulate
 
 ROVER = Rover()
 W_MAX = ROVER.omega_max                 # 0.3 / 0.168 = 1.7857 rad/s
@@ -145,8 +145,8 @@ def test_guided_pairs_span_the_steps_that_waste_time():
     # steps 1 (2 -> 2) and 3 (1 -> 1) make no progress on the bound and waste 1 s each, the
     # others make 1 s of progress in 1 s and waste nothing. So every guided pair starts at a
     # wasteful step and ends after one: i in {1, 3}, j in {2, 4}, i < j
-    from ompl_slip.optimize import _Path, _Waste
-    from ompl_slip.steering import Driven
+    from ompl_slip.planning.optimize import _Path, _Waste
+    from ompl_slip.planning.steering import Driven
 
     states = np.column_stack([np.arange(6.0), np.zeros(6), np.zeros(6)])
     path = _Path(Driven(states, np.ones((5, 2)), np.ones(5)))

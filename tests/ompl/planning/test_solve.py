@@ -18,7 +18,7 @@ from ompl_slip import (PLANNERS, ParameterError, PlanningError, PlanningOptions,
                        SlipModel, UnknownNameError, plan)
 from ompl_slip.ompl.planning.solve import build_setup
 from ompl_slip.ompl.planning.registry import build_planner
-from ompl_slip.problem import Problem
+from ompl_slip.planning.problem import Problem
 
 START = (10.0, 3.0, math.pi / 2)
 GOAL = (10.0, 17.0)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from ompl_slip import Terrain, plan
-from ompl_slip.synthetic import dem_like_heights, offset_ramp, rotated_ramp, rotated_ramp_scenario
+from ompl_slip.terrain.synthetic import dem_like_heights, offset_ramp, rotated_ramp, rotated_ramp_scenario
 
 
 def euler_samples(result, n_per_second=200):

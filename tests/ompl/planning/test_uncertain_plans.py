@@ -11,11 +11,11 @@ from ompl import base as ob
 from ompl_slip import Problem, plan
 from ompl_slip.ompl.planning.registry import build_planner
 from ompl_slip.ompl.planning.setup import build_setup
-from ompl_slip.robustness import robustness
-from ompl_slip.synthetic import rotated_ramp, rotated_ramp_scenario
-from ompl_slip.riskmap import point_risks
-from ompl_slip.terrain import Terrain
-from ompl_slip.uncertainty import InputUncertainty
+from ompl_slip.safety.robustness import robustness
+from ompl_slip.terrain.synthetic import rotated_ramp, rotated_ramp_scenario
+from ompl_slip.safety.riskmap import point_risks
+from ompl_slip.terrain.terrain import Terrain
+from ompl_slip.safety.uncertainty import InputUncertainty
 
 START, GOAL = (10.0, 3.0, math.pi / 2), (10.0, 17.0)
 ERRORS = InputUncertainty(slope=2.0, mass=10.0)      # the declared errors
