@@ -35,7 +35,6 @@ terrain.
 from __future__ import annotations
 
 import itertools
-import json
 import math
 import os
 import warnings
@@ -48,7 +47,7 @@ import numpy as np
 
 from ompl_slip.errors import OmplSlipError, ParameterError, unknown_name
 from ompl_slip.pose import Pose
-from ompl_slip.inputs import check_input_file
+from ompl_slip.inputs import read_spec_file
 from ompl_slip.models.risk import RiskModel
 from ompl_slip.motion.rover import Rover
 from ompl_slip.models.slip_model import SlipModel
@@ -823,31 +822,7 @@ def load_campaign(path: str | os.PathLike[str]) -> Campaign:
         Naming the file: missing, unreadable, malformed, or a bad key or value.
     """
     p = Path(os.fspath(path))
-    check_input_file(p, "campaign file")
-    suffix = p.suffix.lower()
-    if suffix not in (".json", ".yaml", ".yml"):
-        raise ParameterError(f"{p}: unknown campaign file type {p.suffix or '(none)'!r}; expected .json, .yaml or .yml")
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise ParameterError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise ParameterError(f"{p}: not a text file") from None
-    if suffix == ".json":
-        try:
-            doc = json.loads(text)
-        except (json.JSONDecodeError, RecursionError) as exc:
-            raise ParameterError(f"{p}: malformed JSON ({str(exc).splitlines()[0] if str(exc) else 'too deep'})") from None
-    else:
-        try:
-            import yaml
-        except ImportError:
-            raise ParameterError(f"{p}: reading YAML needs PyYAML (pip install 'ompl-slip[campaign]'), "
-                                 "or write the campaign as JSON") from None
-        try:
-            doc = yaml.safe_load(text)
-        except (yaml.YAMLError, RecursionError) as exc:
-            raise ParameterError(f"{p}: malformed YAML ({str(exc).splitlines()[0]})") from None
+    doc = read_spec_file(p, "campaign file")
     return campaign_from_dict(doc, p.parent, where=str(p))
 
 

@@ -17,7 +17,6 @@ line naming the rover and the leg (:class:`~ompl_slip.errors.ParameterError`,
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -27,6 +26,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ompl_slip.errors import OmplSlipError, ParameterError, PlanningError
+from ompl_slip.inputs import read_spec_file
 from ompl_slip.planning.problem import DEFAULT_GOAL_TOLERANCE, Problem
 from ompl_slip.models.risk import RiskModel
 from ompl_slip.motion.rover import Rover
@@ -298,30 +298,7 @@ def load_fleet_spec(path: str | os.PathLike) -> FleetSpec:
         Naming the file: missing, unreadable, malformed; or naming the rover and leg of a bad value.
     """
     p = Path(os.fspath(path))
-    suffix = p.suffix.lower()
-    if suffix not in (".json", ".yaml", ".yml"):
-        raise ParameterError(f"{p}: unknown fleet spec type {p.suffix or '(none)'!r}; expected .json, .yaml or .yml")
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise ParameterError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise ParameterError(f"{p}: not a text file") from None
-    if suffix == ".json":
-        try:
-            doc = json.loads(text)
-        except (json.JSONDecodeError, RecursionError) as exc:
-            raise ParameterError(f"{p}: malformed JSON ({str(exc).splitlines()[0] if str(exc) else 'too deep'})") from None
-    else:
-        try:
-            import yaml
-        except ImportError:
-            raise ParameterError(f"{p}: reading YAML needs PyYAML (pip install 'ompl-slip[campaign]'), "
-                                 "or write the fleet spec as JSON") from None
-        try:
-            doc = yaml.safe_load(text)
-        except (yaml.YAMLError, RecursionError) as exc:
-            raise ParameterError(f"{p}: malformed YAML ({str(exc).splitlines()[0]})") from None
+    doc = read_spec_file(p, "fleet spec")
     try:
         return fleet_spec_from_dict(doc, p.parent)
     except OmplSlipError as exc:

@@ -36,10 +36,11 @@ def test_special_kind(fifo, tmp_path):
     lambda f: ["campaign", f, "--output", "{tmp}/t.csv"],
     lambda f: ["plan", "--scenario", "slope15", "--slope-sigma-raster", f],
     lambda f: ["drive", "--scenario", "slope15", "--truth-model", f],
-], ids=["robustness", "fit", "slip-model", "terrain", "campaign", "sigma-raster", "truth-model"])
+    lambda f: ["fleet", f, "--output", "{tmp}/f.json"],
+], ids=["robustness", "fit", "slip-model", "terrain", "campaign", "sigma-raster", "truth-model", "fleet"])
 def test_every_file_input_refuses_special_files(special, argv, fifo, tmp_path, cli, usage_error):
     path = str(fifo) if special == "fifo" else special
-    if special == "fifo" and argv(path)[0] == "campaign":
+    if special == "fifo" and argv(path)[0] in ("campaign", "fleet"):   # a spec file's name says its format
         fifo.rename(tmp_path / "pipe.yaml")
         path = str(tmp_path / "pipe.yaml")
     code, _, err = cli([a.replace("{tmp}", str(tmp_path)) for a in argv(path)])
