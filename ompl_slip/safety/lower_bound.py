@@ -141,9 +141,8 @@ DEFAULT_SLAB_DIRECTIONS = 7
 #: Default most cells of the raster search's grid (2^18: a 512 x 512 raster is searched cell by
 #: cell; a 3.4 M-cell site over blocks of 4 x 4 cells).
 DEFAULT_SEARCH_CELLS = 1 << 18
-# Bounds kept per terrain (in the Terrain's own ``__dict__``: they go when it goes, and go
-# with its pickles to a fresh worker), oldest dropped first.
-_CACHE_ATTR = "_lower_bounds"
+# Bounds kept per terrain (``Terrain.cache("lower_bounds")``: they go when it goes, and go with
+# its pickles to a fresh worker), oldest dropped first.
 _CACHE_SIZE = 4
 # Floats per block of the chunked polygon computations.
 _CHUNK = 1 << 21
@@ -388,7 +387,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
             raise ParameterError(f"{name}: no ground at ({coord(px)}, {coord(py)}) on {terrain.source}")
 
     key = (rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search)
-    cache = terrain.__dict__.setdefault(_CACHE_ATTR, {})
+    cache = terrain.cache("lower_bounds")
     if key in cache:
         return cache[key]
     if cached_only:

@@ -50,7 +50,6 @@ Pure numpy; nothing here imports OMPL.
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import math
 from dataclasses import dataclass, replace
@@ -333,14 +332,11 @@ def widened_terrain(terrain, unc: InputUncertainty, alpha: float):
     ``terrain`` itself when neither a slope nor a heading error is declared."""
     if not (unc.heading > 0.0 or (np.nanmax(unc.slope, initial=0.0) if np.ndim(unc.slope) else unc.slope) > 0.0):
         return terrain                     # only the amplitudes are uncertain: the sets stay
-    views = terrain.__dict__.setdefault("_uncertain_views", {})
+    views = terrain.cache("uncertain_views")
     key = (unc.key()[:2], float(alpha))
     if key not in views:
-        view = copy.copy(terrain)
-        view.__dict__.pop("_lower_bounds", None)
-        view.__dict__.pop("_uncertain_views", None)
-        view._slope_sets = widened_sets(terrain.slope_sets, unc, box_width(alpha))
-        view._ground_sets = widened_sets(terrain.ground_sets, unc, box_width(alpha))
+        view = terrain.with_sets(slope_sets=widened_sets(terrain.slope_sets, unc, box_width(alpha)),
+                                 ground_sets=widened_sets(terrain.ground_sets, unc, box_width(alpha)))
         while len(views) >= 2:
             views.pop(next(iter(views)))
         views[key] = view
@@ -368,16 +364,12 @@ def domain_terrain(terrain, unc: InputUncertainty, alpha: float, max_slope: floa
     beyond = np.isfinite(sets[..., 1]) & (widened > max_slope)
     if not beyond.any():
         return terrain
-    views = terrain.__dict__.setdefault("_uncertain_views", {})
+    views = terrain.cache("uncertain_views")
     key = ("domain", unc.key()[0], float(alpha), float(max_slope))
     if key not in views:
-        view = copy.copy(terrain)
-        view.__dict__.pop("_lower_bounds", None)
-        view.__dict__.pop("_uncertain_views", None)
         out = np.array(sets, dtype=float)
         out[beyond, 1] = widened[beyond]
-        out.flags.writeable = False
-        view._slope_sets = out
+        view = terrain.with_sets(slope_sets=out)
         while len(views) >= 2:
             views.pop(next(iter(views)))
         views[key] = view
@@ -499,6 +491,36 @@ def _slope_function(p1: float, p2: float, max_slope: float, sigma):
     return at
 
 
+# The grid sums of slope_moments for p1 = 1, per (p2, max_slope, sigma, intervals): an adaptive
+# drive re-checks with a new p1 (the estimate of a1, b1) at every update, on the same grid.
+_GRID_SUMS: dict = {}
+_GRID_SUMS_SIZE = 8
+
+
+def _grid_moments(p1: float, p2: float, max_slope: float, sigma: float, n: int):
+    """The six :func:`monotone_moments` of p1 tan(p2 g') over each grid interval [j G, (j + 1) G],
+    j < n: the sums for p1 = 1 (kept), scaled. f is linear in p1, and so is every step of the
+    sums: the means scale by p1 (their ends swap for p1 < 0), |f|'s by |p1|, the variances by p1^2."""
+    key = (float(p2), float(max_slope), float(sigma), int(n))
+    unit = _GRID_SUMS.get(key)
+    if unit is None:
+        g = np.arange(n + 1, dtype=float)[:, None] * SLOPE_GRID
+        at = _slope_function(1.0, p2, max_slope, sigma)
+        ends = (math.tan(-p2 * max_slope), math.tan(p2 * max_slope))
+        unit = [np.empty(n) for _ in range(6)]
+        for start in range(0, n, 256):
+            stop = min(n, start + 256)
+            for k, r in enumerate(monotone_moments(at(g[start:stop]), at(g[start + 1:stop + 1]), min(ends), max(ends))):
+                unit[k][start:stop] = np.ravel(r)
+        while len(_GRID_SUMS) >= _GRID_SUMS_SIZE:
+            _GRID_SUMS.pop(next(iter(_GRID_SUMS)))
+        _GRID_SUMS[key] = unit
+    m_lo, m_hi, a_lo, a_hi, v, av = unit
+    c = abs(p1)
+    m_lo, m_hi = (p1 * m_lo, p1 * m_hi) if p1 >= 0.0 else (p1 * m_hi, p1 * m_lo)
+    return m_lo, m_hi, c * a_lo, c * a_hi, c * c * v, c * c * av
+
+
 def slope_moments(gamma_lo: np.ndarray, gamma_hi: np.ndarray, sigma: np.ndarray, p1: float, p2: float,
                   max_slope: float):
     """:func:`monotone_moments` of p1 tan(p2 g') at the drawn signed slope g' = clip(gamma + sigma Z,
@@ -515,14 +537,7 @@ def slope_moments(gamma_lo: np.ndarray, gamma_hi: np.ndarray, sigma: np.ndarray,
     lo_v, hi_v = min(ends), max(ends)
     if s.size and np.all(s == s[0]):
         n = int(jhi.max(initial=0)) + 1
-        g = np.arange(n + 1, dtype=float)[:, None] * SLOPE_GRID
-        at = _slope_function(p1, p2, max_slope, float(s[0]) if s.size else 0.0)
-        res = [np.empty(n) for _ in range(6)]
-        for start in range(0, n, 256):
-            stop = min(n, start + 256)
-            for k, r in enumerate(monotone_moments(at(g[start:stop]), at(g[start + 1:stop + 1]), lo_v, hi_v)):
-                res[k][start:stop] = np.ravel(r)
-        m_lo, m_hi, a_lo, a_hi, v, av = res
+        m_lo, m_hi, a_lo, a_hi, v, av = _grid_moments(p1, p2, max_slope, float(s[0]), n)
         out = (np.minimum(m_lo[jlo], m_lo[jhi]), np.maximum(m_hi[jlo], m_hi[jhi]),
                np.minimum(a_lo[jlo], a_lo[jhi]), np.maximum(a_hi[jlo], a_hi[jhi]),
                _range_max(v, jlo, jhi), _range_max(av, jlo, jhi))

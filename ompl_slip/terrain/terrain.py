@@ -24,6 +24,8 @@ callbacks) or numpy arrays (broadcast, vectorised; arrays out).
 
 from __future__ import annotations
 
+import copy
+
 import logging
 import math
 import os
@@ -511,6 +513,25 @@ class Terrain:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+
+    def cache(self, name: str) -> dict:
+        """The dict this terrain keeps for the results of ``name`` (``"lower_bounds"``,
+        ``"uncertain_views"``): derived from the terrain, they go when it goes and go with its
+        pickles to a fresh worker. The caller decides what it keeps there and how much."""
+        return self.__dict__.setdefault("_caches", {}).setdefault(name, {})
+
+    def with_sets(self, *, slope_sets=None, ground_sets=None) -> "Terrain":
+        """A view of this terrain (every array shared, read-only) whose cells' ground sets are
+        replaced (:attr:`slope_sets` ``(ny, nx, 4)``, :attr:`ground_sets` ``(ny, nx, P, 4)``, rad);
+        it starts with no caches of its own (its lower bounds are not this terrain's)."""
+        view = copy.copy(self)
+        view.__dict__.pop("_caches", None)
+        for attr, value in (("_slope_sets", slope_sets), ("_ground_sets", ground_sets)):
+            if value is not None:
+                value = np.array(value, dtype=float)
+                value.flags.writeable = False
+                setattr(view, attr, value)
+        return view
 
     def __getattr__(self, name: str):
         # only for attributes not found: the flat copies, rebuilt on first use after unpickling

@@ -225,4 +225,4 @@ def test_a_bound_is_computed_once_and_travels_with_its_terrain(slope15):
     assert again is not None and again.seconds == first.seconds and again.terrain is copy
     for k in range(6):                                      # at most four kept per terrain
         lower_bound(slope15, START, (10.0, 16.0 - 0.1 * k), TOL)
-    assert len(slope15.__dict__["_lower_bounds"]) == 4
+    assert len(slope15.cache("lower_bounds")) == 4
