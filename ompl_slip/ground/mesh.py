@@ -279,22 +279,13 @@ class MeshGround(Ground):
         i_lo = np.clip(np.floor(v.min(axis=1) - p), 0, ny - 1).astype(np.int64)
         i_hi = np.clip(np.floor(v.max(axis=1) + p), 0, ny - 1).astype(np.int64)
         outside = (u.max(axis=1) + p < 0) | (u.min(axis=1) - p >= nx) | (v.max(axis=1) + p < 0) | (v.min(axis=1) - p >= ny)
-        width = j_hi - j_lo + 1
-        counts = np.where(outside, 0, width * (i_hi - i_lo + 1))
-        ends = np.cumsum(counts)
-        total = int(ends[-1]) if len(ends) else 0
         # edge normals (pointing out of the triangle whatever its winding)
         a2 = tri[:, :, :2]
         area2 = ((a2[:, 1, 0] - a2[:, 0, 0]) * (a2[:, 2, 1] - a2[:, 0, 1])
                  - (a2[:, 1, 1] - a2[:, 0, 1]) * (a2[:, 2, 0] - a2[:, 0, 0]))
         orient = np.where(area2 >= 0.0, 1.0, -1.0)
         seen = np.zeros(ny * nx, dtype=np.int64)     # faces folded into each cell so far: its part
-        for k0 in range(0, total, _CHUNK):
-            k = np.arange(k0, min(k0 + _CHUNK, total), dtype=np.int64)
-            f = np.searchsorted(ends, k, side="right")
-            local = k - (ends[f] - counts[f])
-            i = i_lo[f] + local // width[f]
-            j = j_lo[f] + local % width[f]
+        for f, i, j in _cell_pairs(i_lo, i_hi, j_lo, j_hi, outside):
             xl = x0 + j * h - pad + e
             xh = x0 + (j + 1) * h + pad - e
             yl = y0 + i * h - pad + e
@@ -339,16 +330,7 @@ class MeshGround(Ground):
         i_lo = np.clip(np.floor(v.min(axis=1) - p), 0, ny - 1).astype(np.int64)
         i_hi = np.clip(np.floor(v.max(axis=1) + p), 0, ny - 1).astype(np.int64)
         outside = (u.max(axis=1) + p < 0) | (u.min(axis=1) - p > nx) | (v.max(axis=1) + p < 0) | (v.min(axis=1) - p > ny)
-        width = j_hi - j_lo + 1
-        counts = np.where(outside, 0, width * (i_hi - i_lo + 1))
-        ends = np.cumsum(counts)
-        total = int(ends[-1])
-        for k0 in range(0, total, _CHUNK):
-            k = np.arange(k0, min(k0 + _CHUNK, total), dtype=np.int64)
-            f = np.searchsorted(ends, k, side="right")
-            local = k - (ends[f] - counts[f])
-            i = i_lo[f] + local // width[f]
-            j = j_lo[f] + local % width[f]
+        for f, i, j in _cell_pairs(i_lo, i_hi, j_lo, j_hi, outside):
             # the closed cell, grown by e, but never past the raster's own border (shrunk by e
             # there: what lies on or beyond it is not driven over)
             xl = np.maximum(x0 + j * h - pad - e, x0 + e)
@@ -365,6 +347,20 @@ class MeshGround(Ground):
             dmax = np.maximum(*sx) + np.maximum(*sy)
             sep |= (dmin > 0.0) | (dmax < 0.0)                    # the whole cell on one side
             fold.dead[(i * nx + j)[~sep]] = True
+
+
+def _cell_pairs(i_lo, i_hi, j_lo, j_hi, outside):
+    """``(item, i, j)`` arrays of every pair of an item (a face, a break) and a cell of its box
+    ``[i_lo, i_hi] x [j_lo, j_hi]`` (items ``outside`` have none), in chunks of ``_CHUNK`` pairs."""
+    width = j_hi - j_lo + 1
+    counts = np.where(outside, 0, width * (i_hi - i_lo + 1))
+    ends = np.cumsum(counts)
+    total = int(ends[-1]) if len(ends) else 0
+    for k0 in range(0, total, _CHUNK):
+        k = np.arange(k0, min(k0 + _CHUNK, total), dtype=np.int64)
+        f = np.searchsorted(ends, k, side="right")
+        local = k - (ends[f] - counts[f])
+        yield f, i_lo[f] + local // width[f], j_lo[f] + local % width[f]
 
 
 def _weld(points: NDArray[np.float64], tol: float) -> NDArray[np.int64]:
