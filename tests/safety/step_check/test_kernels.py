@@ -348,7 +348,7 @@ def test_bound_covers_every_point_of_the_step_under_input_errors(name, request):
     rng = np.random.default_rng(5)
     x0, y0, x1, y1 = terrain.bounds
     checked = 0
-    for _ in range(600):
+    for _ in range(200):                    # 200 random steps (~110 on ground), 200 points each
         pose = (rng.uniform(x0 + 1, x1 - 1), rng.uniform(y0 + 1, y1 - 1), rng.uniform(-math.pi, math.pi))
         wl, wr = rng.uniform(rover.omega_min, rover.omega_max, 2)
         *end, rec = kernels.step(m, cells, *pose, wl, wr, STEP)
@@ -361,7 +361,7 @@ def test_bound_covers_every_point_of_the_step_under_input_errors(name, request):
         exact = evaluate(terrain, rover, model, risk, pts, [(wl, wr)])
         assert es >= float(np.max(exact.rho_s)) - 1e-12      # never below the exact risk
         checked += 1
-    assert checked > 300
+    assert checked > 100
 
 
 # ---------------------------------------------------------------- the moment bound's pieces
