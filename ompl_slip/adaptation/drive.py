@@ -68,7 +68,7 @@ from ompl_slip.safety.step_check import kernels
 from ompl_slip.tolerances import TOL
 from ompl_slip.motion.trajectory import simulate
 from ompl_slip.adaptation.truth_world import TruthWorld
-from ompl_slip.safety.uncertainty import InputUncertainty
+from ompl_slip.safety.uncertainty import InputUncertainty, box_width
 from ompl_slip.validation import (check_int_at_least, check_nonnegative, check_positive, check_seed,
                                   check_time_limit)
 
@@ -207,10 +207,27 @@ class DriveResult:
             fh.write(json_text(self.as_dict(), indent=1) + "\n")
 
 
+def worst_soil(model: SlipModel, risk: RiskModel, unc):
+    """(model, input errors) the checker judges the estimate by: the soil is one fixed unknown, so
+    the estimate's relative standard errors of a1, b1 (``unc.slip_scale``, ``angle_scale``) are a
+    worst case, the amplitudes at 1 + k(alpha) sigma (:func:`~ompl_slip.safety.uncertainty.box_width`),
+    not a draw per instant that a CVaR would average over; the declared input errors stay errors.
+
+    A larger amplitude is the worse one wherever a risk can reach 1: |s| = |A x + a5| grows with
+    |A| once |A x| > |a5|, and below that the risk is at most 2 |a5| / threshold (0.06 for Table 2)."""
+    if unc is None or (unc.slip_scale == 0.0 and unc.angle_scale == 0.0):
+        return model, unc
+    k = box_width(risk.alpha)
+    cautious = replace(model, a=(model.a[0] * (1.0 + k * unc.slip_scale),) + tuple(model.a[1:]),
+                       b=(model.b[0] * (1.0 + k * unc.angle_scale),) + tuple(model.b[1:]))
+    return cautious, replace(unc, slip_scale=0.0, angle_scale=0.0)
+
+
 class _Recheck:
     """The step check of the rest of a plan under one model (the planner's table and kernel)."""
 
     def __init__(self, terrain, rover: Rover, model: SlipModel, risk: RiskModel, unc, step: float) -> None:
+        model, unc = worst_soil(model, risk, unc)
         t = terrain_risk_table(terrain, rover, model, risk, unc)
         length = rover.max_speed * step * (1.0 + risk.s_th_low) / math.cos(min(risk.beta_th, 1.5))
         self.m = kernels.model_for(t, bounds=terrain.bounds, wheel_radius=rover.wheel_radius, track=rover.track,
@@ -439,6 +456,7 @@ class _Drive:
         from ompl_slip import Problem
 
         m, r, u = self.current(planning=True)
+        m, u = worst_soil(m, r, u)
         return Problem(self.terrain, tuple(float(v) for v in pose), self.goal, self.plan_tolerance, rover=self.rover,
                        slip_model=m, risk=r, propagator="slip", options=self.options, uncertainty=u)
 

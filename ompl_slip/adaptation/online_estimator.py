@@ -14,7 +14,7 @@ model error of Eq. 13 (sigma x threshold) plus the measurement noise.
 
 Its uncertainty feeds the risk (:meth:`OnlineSlipEstimator.uncertainty`, :meth:`risk`): the
 amplitudes' relative standard errors become :class:`~ompl_slip.safety.uncertainty.InputUncertainty`'s
-``slip_scale``/``angle_scale`` (the checker's box scales A and B by 1 +- k sigma: state dependent,
+``slip_scale``/``angle_scale``; the drive judges them as a worst case (:func:`~ompl_slip.adaptation.drive.worst_soil`: A and B at 1 + k sigma, the soil being one fixed unknown; state dependent,
 nothing on level ground, where phi = 0), the offsets' standard errors are added to Eq. 13's sigma
 in quadrature. A model that has seen little data is so treated as less certain.
 

@@ -95,3 +95,23 @@ def test_a_stuck_wheel_for_seconds_does_not_corrupt_the_estimate():
         est.update(tel)
     assert est.rejected and list(est.rejected.values())[0] == 40
     assert est.parameters["a1"] == pytest.approx(truth.a[0], rel=0.05)
+
+
+def test_the_drive_judges_the_estimate_by_its_worst_soil():
+    """The soil is one fixed unknown: the estimate's relative standard errors of a1, b1 put the
+    amplitudes at 1 + k(alpha) sigma (a worst case the checker holds), not into the CVaR over
+    per-instant input errors. k(0.7) = 2 phi(Phi^-1(0.85)) / 0.3 = 2 * 0.23316 / 0.3 = 1.5544:
+    a1 = 0.5 with sigma 0.1 -> 0.5 * 1.15544 = 0.57772; b1 = 0.4 with 0.05 -> 0.4 * 1.07772."""
+    from ompl_slip import RiskModel, SlipModel
+    from ompl_slip.adaptation.drive import worst_soil
+    from ompl_slip.safety.uncertainty import InputUncertainty
+
+    m = SlipModel()
+    m = SlipModel(a=(0.5,) + tuple(m.a[1:]), b=(0.4,) + tuple(m.b[1:]))
+    unc = InputUncertainty(slope=2.0, slip_scale=0.1, angle_scale=0.05)
+    cautious, rest = worst_soil(m, RiskModel(alpha=0.7), unc)
+    assert cautious.a[0] == pytest.approx(0.5 * (1 + 0.1 * 1.5544), rel=1e-4)
+    assert cautious.b[0] == pytest.approx(0.4 * (1 + 0.05 * 1.5544), rel=1e-4)
+    assert tuple(cautious.a[1:]) == tuple(m.a[1:]) and tuple(cautious.b[1:]) == tuple(m.b[1:])
+    assert rest.slip_scale == rest.angle_scale == 0.0 and rest.slope == 2.0    # declared errors stay
+    assert worst_soil(m, RiskModel(), None) == (m, None)
