@@ -38,9 +38,10 @@ sample on the source plane (:func:`point_bound` through :func:`ompl_slip.safety.
 A cell whose slopes widened by k(alpha) sigma_gamma (:func:`box_width`) leave the slip model's
 domain is not traversable (the domain rule).
 
-The k(alpha)-sigma box of earlier versions (:func:`widened_sets`, :func:`amplitude_factors`,
-:func:`fold_bias`, :func:`effective_models`, :func:`widened_terrain`) is kept as functions: no
-part of the package evaluates it any more.
+Two pieces of the k(alpha)-sigma box of earlier versions are kept as functions
+(:func:`widened_sets`, :func:`amplitude_factors`, the latter an option of
+:func:`~ompl_slip.safety.risk_table.build_risk_table`); no part of the package evaluates the box
+any more.
 
 With no error declared (``InputUncertainty()`` or None) nothing changes: every function here
 returns its inputs, and every result is bit-identical to the exact-input package.
@@ -52,7 +53,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from statistics import NormalDist
 from typing import Any
 
@@ -63,12 +64,9 @@ from ompl_slip.models.risk import RiskModel
 from ompl_slip.models.slip_model import SlipModel
 from ompl_slip.validation import check_finite
 
-__all__ = ["FOLD", "MAX_SIGMA", "VALIDATED", "InputUncertainty", "amplitude_factors", "as_uncertainty", "box_width",
-           "effective_models", "fold_bias", "table_inputs", "uncertain_inputs", "widened_sets", "widened_terrain"]
+__all__ = ["MAX_SIGMA", "VALIDATED", "InputUncertainty", "amplitude_factors", "as_uncertainty", "box_width",
+           "table_inputs", "uncertain_inputs", "widened_sets"]
 
-#: Largest CVaR excess of |b + g |Z|| over its box, in units of |g| σ (a 1-d scan over b / g and
-#: α in docs/uncertainty.md gave 0.1231), rounded up.
-FOLD = 0.125
 #: The sigmas the Monte-Carlo tests cover (docs/uncertainty.md): slope deg, heading deg, mass kg,
 #: speed (relative), the risk levels and the least model error (Eq. 13's sigma). The moment bound
 #: is proven for any; values beyond are logged (:meth:`InputUncertainty.outside_validated`).
@@ -298,49 +296,6 @@ def widened_sets(slope_sets: np.ndarray, unc: InputUncertainty, k: float) -> np.
     sets[..., 3] = mid + half
     sets.flags.writeable = False
     return sets
-
-
-def fold_bias(unc: InputUncertainty, k: float, slip_model: SlipModel, mass: float, beta_th: float) -> float:
-    """Δ_β of the module docstring (0 without a heading error)."""
-    if unc.heading <= 0.0:
-        return 0.0
-    b = slip_model.b
-    k_lo = max(mass - k * unc.mass, 0.0) / slip_model.reference_mass
-    k_hi = (mass + k * unc.mass) / slip_model.reference_mass
-    g_max = abs(b[0] * math.tan(b[1] * slip_model.max_slope)) * max(math.exp(-b[3] * k_lo), math.exp(-b[3] * k_hi))
-    g_max *= (1.0 + k * unc.speed) * (1.0 + k * unc.angle_scale)   # tanh(b3 ω) <= 1; the speed and b1 boxes
-    return min(2.0 * abs(b[4]), FOLD * g_max * math.radians(unc.heading)) / beta_th
-
-
-def effective_models(unc: InputUncertainty, slip_model: SlipModel, risk: RiskModel, mass: float) -> tuple[SlipModel, RiskModel]:
-    """The slip model with its amplitudes at the box's largest (a1, b1 scaled) and the risk model
-    with Δ_β in its slip-angle bias (σ_β raised by Δ_β / c(α)): what the risk map and the lower
-    bound evaluate on :func:`widened_terrain`. The step check uses the whole amplitude range."""
-    k = box_width(risk.alpha)
-    (_, fa), (_, fb) = amplitude_factors(unc, k, slip_model)
-    a = (slip_model.a[0] * fa,) + tuple(slip_model.a[1:])
-    b = (slip_model.b[0] * fb,) + tuple(slip_model.b[1:])
-    model = replace(slip_model, a=a, b=b)
-    extra = fold_bias(unc, k, slip_model, mass, risk.beta_th)
-    out = risk if extra == 0.0 else replace(risk, sigma_beta=risk.sigma_beta + extra / risk.cvar_coefficient)
-    return model, out
-
-
-def widened_terrain(terrain, unc: InputUncertainty, alpha: float):
-    """A view of ``terrain`` whose :attr:`~ompl_slip.Terrain.slope_sets` are widened by the box at
-    level ``alpha`` (everything else shared, read-only); kept on the terrain, two views at most.
-    ``terrain`` itself when neither a slope nor a heading error is declared."""
-    if not (unc.heading > 0.0 or (np.nanmax(unc.slope, initial=0.0) if np.ndim(unc.slope) else unc.slope) > 0.0):
-        return terrain                     # only the amplitudes are uncertain: the sets stay
-    views = terrain.cache("uncertain_views")
-    key = (unc.key()[:2], float(alpha))
-    if key not in views:
-        view = terrain.with_sets(slope_sets=widened_sets(terrain.slope_sets, unc, box_width(alpha)),
-                                 ground_sets=widened_sets(terrain.ground_sets, unc, box_width(alpha)))
-        while len(views) >= 2:
-            views.pop(next(iter(views)))
-        views[key] = view
-    return views[key]
 
 
 def table_inputs(terrain, slip_model: SlipModel, risk: RiskModel, mass: float, uncertainty: Any):
