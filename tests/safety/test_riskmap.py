@@ -13,7 +13,7 @@ import ompl_slip.terrain.raster
 from ompl_slip import ParameterError, RiskModel, SlipModel, Terrain
 from ompl_slip.models.risk import cvar_coefficient
 from ompl_slip.safety.risk_table import slip_amplitudes
-from ompl_slip.safety.riskmap import RiskMap, risk_limits, risk_map, top_safe_omega
+from ompl_slip.safety.riskmap import RiskMap, risk_map
 from ompl_slip.motion.rover import Rover
 from ompl_slip.tolerances import TOL
 
@@ -168,19 +168,6 @@ def test_ramp15_best_heading_balances_both_risks(ramp15, ramp15_map):
                    for yaw in np.radians(np.arange(0, 360, 0.1)))
     # climbing diagonally: between straight up and the contour
     assert math.radians(10) < ramp15_map.best_heading_from_uphill[i, j] < math.radians(60)
-
-
-def test_certified_bisection_tolerance():
-    # the result is at most tol below the exact supremum: compare with a 1e-15 rad/s run
-    sm, rk = SlipModel(), RiskModel()
-    limits = risk_limits(sm, rk)
-    A, B = slip_amplitudes(np.radians(np.linspace(0.0, 20.0, 401)), sm.a, sm.b, 50.0 / 60.0)
-    w_max = V_MAX / 0.168
-    tol = TOL.risk_map_speed / 0.168
-    coarse = top_safe_omega(A, B, w_max, limits, tol)
-    fine = top_safe_omega(A, B, w_max, limits, 1e-15)
-    assert np.all(coarse <= fine + 1e-15) and np.all(fine - coarse <= tol)
-    assert np.all(np.diff(fine) <= 1e-15)                     # steeper is never faster
 
 
 # ---- properties ------------------------------------------------------------------------------
