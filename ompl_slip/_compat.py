@@ -96,6 +96,9 @@ MOVED_NAMES: dict[tuple[str, str], tuple[str, str]] = {
         "DEFAULT_GOAL_TOLERANCE", "Scenario", "load_scenario", "scenario_names")},
     ("ompl_slip.terrain.loading", "TERRAINS_DIR"): ("ompl_slip.terrain.scenarios", "SCENARIOS_DIR"),
     ("ompl_slip.ompl.benchmark", "plot_benchmark"): ("ompl_slip.plotting", "plot_benchmark"),
+    # files that held two things (issue 31): a campaign spec's loading left its schema
+    **{("ompl_slip.campaign.spec", n): ("ompl_slip.campaign.spec_file", n) for n in (
+        "CAMPAIGN_KEYS", "CASE_KEYS", "UNCERTAINTY_KEYS", "campaign_from_dict", "load_campaign")},
 }
 
 #: room package -> the submodule whose public names it hands on (no warning)

@@ -48,7 +48,7 @@ def test_campaign_site_start(slope15, tmp_path):
     assert old.load({old.terrain_key(): slope15}).start[2] == pytest.approx(math.pi / 4)
     with warnings.catch_warnings():
         warnings.simplefilter("error")                           # a file's start is a Pose: no warning
-        from ompl_slip.campaign.spec import _site
+        from ompl_slip.campaign.spec_file import _site
         s = _site({"scenario": "slope15", "start": [10, 3, 45]}, "scenarios[0]", None, "scenario")
     assert s.start.unit == "deg"
 

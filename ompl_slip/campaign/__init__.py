@@ -3,8 +3,8 @@ Dask or local threads, written as a tidy table with one row per run.
 
 The parts, each its own module:
 
-- :mod:`~ompl_slip.campaign.spec`: what to run (:class:`Campaign`, :func:`load_campaign` for a
-  JSON/YAML file, :class:`RunSpec` for one run);
+- :mod:`~ompl_slip.campaign.spec`: what to run (:class:`Campaign`, :class:`RunSpec` for one run);
+- :mod:`~ompl_slip.campaign.spec_file`: a campaign written in a JSON/YAML file (:func:`load_campaign`);
 - :mod:`~ompl_slip.campaign.run`: one run in a fresh interpreter, and its row (the seeding
   guarantee lives here);
 - :mod:`~ompl_slip.campaign.engine`: executors (an embedded Dask ``LocalCluster``, an existing
@@ -31,7 +31,8 @@ from ompl_slip.campaign.engine import (CampaignProgress, Executor, dask_availabl
                                        execute_runs, finished_ids, open_executor)
 from ompl_slip.campaign.results import CampaignResult, CaseSummary, RunResult, summarize
 from ompl_slip.campaign.run import run_fresh
-from ompl_slip.campaign.spec import Campaign, Case, RunSpec, Site, campaign_from_dict, load_campaign
+from ompl_slip.campaign.spec import Campaign, Case, RunSpec, Site
+from ompl_slip.campaign.spec_file import campaign_from_dict, load_campaign
 from ompl_slip.campaign.table import (CaseStats, TableWriter, case_stats, journal_path, normal_row,
                                       parquet_available, parquet_path, read_rows)
 from ompl_slip.outputs import check_outputs
