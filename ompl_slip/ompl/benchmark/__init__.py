@@ -4,7 +4,10 @@ Modules
 -------
 run
     ``ompl.tools.Benchmark`` runs over registry planners with the slip quantities as run
-    properties; Planner Arena's database; the summary per planner.
+    properties; the summary per planner.
+database
+    The slip quantities' columns; OMPL's log written through a checked temporary; Planner
+    Arena's SQLite database by OMPL's own reader.
 log
     OMPL's benchmark log checked line by line before it replaces an existing one.
 

@@ -6,29 +6,15 @@ goal) with planners built through the registry, so this package's SST, PDST and 
 where the wheel cannot build or run the native classes. It writes OMPL's benchmark log
 (``Benchmark.saveResultsToFile``) and, on request, converts it with OMPL's own reader
 (``ompl.tools.readBenchmarkLog`` and ``computeViews``, exactly what ``ompl_benchmark_statistics``
-does) into the SQLite database that `Planner Arena <https://plannerarena.org>`_ reads.
+does) into the SQLite database that `Planner Arena <https://plannerarena.org>`_ reads
+(:mod:`ompl_slip.ompl.benchmark.database`).
 
 Run properties
 --------------
-Besides OMPL's own columns (``time``, ``solved``, ``status``, ``graph_states``, ...), every run
-carries the slip quantities of its solution path, re-simulated independently of the planner
-(:meth:`~ompl_slip.planning.plan_result.PlanResult.verify`):
-
-========================== ===================== ==============================================
-log property               SQLite column         meaning
-========================== ===================== ==============================================
-``max rho_s REAL``         ``max_rho_s``         largest rho(R_s) along the continuous path
-``max rho_beta REAL``      ``max_rho_beta``      largest rho(R_beta) along the path
-``path duration REAL``     ``path_duration``     travel time, the sum of control durations (s)
-``slope top speed REAL``   ``slope_top_speed``   largest commanded speed abs(v) where the slope
-                                                 under the rover exceeds 1 deg (m/s)
-``verify passed BOOLEAN``  ``verify_passed``     the re-simulation found max rho < 1 everywhere
-``duration ratio REAL``    ``duration_ratio``    path duration / the lower bound on any safe
-                                                 path's duration (:mod:`ompl_slip.safety.lower_bound`)
-========================== ===================== ==============================================
-
-They are empty (NULL) for a run without a solution path (an approximate path gets them too);
-``slope top speed`` is empty when the path never touches a slope.
+Besides OMPL's own columns, every run carries the slip quantities of its solution path,
+re-simulated independently of the planner (:meth:`~ompl_slip.planning.plan_result.PlanResult.verify`):
+the table of them, and the log and database they are written to, are in
+:mod:`ompl_slip.ompl.benchmark.database`.
 
 *How they get there.* The Python bindings of ompl 2.0.1 hand the post-run event a *copy* of
 the run's ``RunProperties`` (writing into it changes nothing), so the post-run event computes
@@ -51,13 +37,10 @@ native planners cannot be re-seeded: a warning says so and ``BenchmarkResult.see
 
 from __future__ import annotations
 
-import contextlib
 import gc
-import io
 import logging
 import math
 import os
-import shutil
 import statistics
 import time
 from dataclasses import asdict, dataclass, field
@@ -68,15 +51,15 @@ import numpy as np
 from ompl import base as ob
 from ompl import tools as ot
 
-from ompl_slip.errors import OmplSlipError, OutputError, ParameterError, unknown_name
+from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.ompl.planning import seeding
-from ompl_slip.ompl.benchmark.log import BenchmarkLogError, check_log
+from ompl_slip.ompl.benchmark.database import RUN_PROPERTIES, _prop_text, _save_log, write_database
 from ompl_slip.ompl.planning.solve import build_setup, ompl_log_level, solution_arrays
 from ompl_slip.ompl.planning.registry import PLANNERS, build_planner, planner_names
 from ompl_slip.planning.problem import DEFAULT_DT, PlanningOptions, Problem
 from ompl_slip.motion.trajectory import RAMP_SLOPE
 from ompl_slip.models.risk import RiskModel
-from ompl_slip.outputs import atomic_path, check_outputs
+from ompl_slip.outputs import check_outputs
 from ompl_slip.motion.rover import Rover
 from ompl_slip.models.slip_model import SlipModel
 from ompl_slip.terrain.terrain import Terrain
@@ -87,15 +70,6 @@ __all__ = ["BenchmarkProgress", "BenchmarkResult", "PlannerSummary", "RUN_PROPER
 
 log = logging.getLogger(__name__)
 
-#: The slip quantities each run records: OMPL log property name -> SQLite column.
-RUN_PROPERTIES: dict[str, str] = {
-    "max rho_s REAL": "max_rho_s",
-    "max rho_beta REAL": "max_rho_beta",
-    "path duration REAL": "path_duration",
-    "slope top speed REAL": "slope_top_speed",
-    "verify passed BOOLEAN": "verify_passed",
-    "duration ratio REAL": "duration_ratio",
-}
 #: Default wall-clock limit of one run (s) and memory limit (MB), as OMPL's Request.
 DEFAULT_TIME_LIMIT = 10.0
 DEFAULT_MEMORY_LIMIT = 4096.0
@@ -382,28 +356,6 @@ def _source_file(terrain: Terrain) -> str | None:
     return source if os.path.isfile(source) else None
 
 
-def _save_log(bench: Any, log_path: Path, recorded_runs: list[int]) -> None:
-    """OMPL writes its log to a temporary file, checked complete before it replaces ``log_path``.
-
-    ``saveResultsToFile`` returns true on a full disk with the log cut short
-    (:mod:`~ompl_slip.ompl.benchmark.log`), so its answer alone is not trusted.
-    """
-    runs = recorded_runs[0] if recorded_runs and len(set(recorded_runs)) == 1 else None
-
-    def verify(tmp: Path) -> None:
-        check_log(tmp, planners=len(recorded_runs), runs=runs)
-
-    try:
-        with atomic_path(log_path, verify=verify) as tmp:
-            if not bench.saveResultsToFile(str(tmp)):
-                raise OutputError(f"{log_path}: OMPL could not write the benchmark log; an existing "
-                                  "file was left untouched")
-    except BenchmarkLogError as exc:
-        raise OutputError(f"{log_path}: OMPL's benchmark log came out incomplete (a full disk?); an "
-                          f"existing file was left untouched ({exc})") from None
-    log.info("benchmark: wrote OMPL's log to %s", log_path)
-
-
 def _slip_quantities(setup: Any, problem: Problem, dt: float, bound: float = math.nan) -> dict[str, float]:
     """The slip quantities of the setup's current solution path (empty without a path);
     ``bound``: the lower bound on any safe path's duration, for the duration ratio."""
@@ -423,13 +375,6 @@ def _slip_quantities(setup: Any, problem: Problem, dt: float, bound: float = mat
             "path duration REAL": float(np.sum(durations)), "slope top speed REAL": top,
             "verify passed BOOLEAN": bool(ver.passed),
             "duration ratio REAL": float(np.sum(durations)) / bound if 0.0 < bound < math.inf else math.nan}
-
-
-def _prop_text(value: Any) -> str:
-    """A run property value as OMPL writes it: booleans 0/1, floats in full precision."""
-    if isinstance(value, bool):
-        return "1" if value else "0"
-    return repr(float(value))
 
 
 def run_benchmark(terrain: Problem | Terrain | str | os.PathLike, start: Sequence[float] | None = None,
@@ -671,46 +616,3 @@ def _record(planner: str, planner_ran: str, impl: str, run: int, props: dict[str
         verify_passed=q.get("verify passed BOOLEAN"),
         graph_states=int(num("graph states INTEGER", 0)), memory=num("memory REAL"),
         duration_ratio=float(q.get("duration ratio REAL", math.nan)))
-
-
-def write_database(logs: Sequence[str | os.PathLike], db_path: str | os.PathLike, *,
-                   append: bool = False) -> Path:
-    """Turn OMPL benchmark logs into Planner Arena's SQLite database with OMPL's own reader.
-
-    Does what ``ompl_benchmark_statistics LOG... -d DB [-a]`` does: ``readBenchmarkLog`` then
-    ``computeViews`` (the reader's console output goes to this module's logger).
-
-    Parameters
-    ----------
-    logs : sequence of path
-    db_path : path
-        Replaced if it exists, unless ``append``.
-    append : bool
-    """
-    files = [str(p) for p in logs]
-    db_path = check_outputs({"db_path": (db_path, None)},
-                            inputs={f"log {f}": f for f in files})["db_path"]
-    for f in files:
-        if not Path(f).is_file():
-            raise ParameterError(f"benchmark log {f}: no such file")
-        check_log(f)                 # OMPL's reader loops forever on a cut log: never hand it one
-    out = io.StringIO()
-    try:
-        with atomic_path(db_path) as tmp, contextlib.redirect_stdout(out):
-            if append and db_path.exists():
-                shutil.copyfile(db_path, tmp)
-            ot.readBenchmarkLog(str(tmp), files, False)
-            ot.computeViews(str(tmp), False)
-    except OmplSlipError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - OMPL's reader raises bare Exceptions on bad logs
-        raise OmplSlipError(f"{db_path}: OMPL's reader could not convert {', '.join(files)}: {exc}; "
-                            "an existing database was left untouched") from None
-    for line in out.getvalue().splitlines():
-        log.debug("readBenchmarkLog: %s", line)
-    return db_path
-
-
-# ---------------------------------------------------------------------------------------------
-# drawing (compute first, draw after; matplotlib imported here only)
-# ---------------------------------------------------------------------------------------------

@@ -24,7 +24,6 @@ from ompl_slip.ompl.benchmark.run import (  # noqa: E402
     RUN_PROPERTIES,
     BenchmarkResult,
     run_benchmark,
-    write_database,
 )
 from ompl_slip.ompl.planning.registry import planner_names  # noqa: E402
 from ompl_slip.plotting import plot_benchmark  # noqa: E402
@@ -154,19 +153,6 @@ def test_plot_shows_the_summary(bench):
     assert [b.get_height() for b in out["bars"]] == pytest.approx(out["success"])
     assert out["times"][0] == [r.time for r in result.runs_of("RRT") if r.solved]
     assert len(out["axes"]) == 3
-
-
-def test_write_database_replaces_or_appends(bench, tmp_path):
-    _, log_path, _ = bench
-    db = tmp_path / "x.db"
-    write_database([log_path], db)
-    write_database([log_path], db)
-    assert query(db, "SELECT COUNT(*) FROM experiments") == [(1,)]
-    write_database([log_path], db, append=True)
-    assert query(db, "SELECT COUNT(*) FROM experiments") == [(2,)]
-    assert query(db, "SELECT COUNT(*) FROM runs") == [(2 * len(PLANNERS) * RUNS,)]
-    with pytest.raises(ParameterError, match="no such file"):
-        write_database([tmp_path / "missing.log"], db)
 
 
 @pytest.mark.parametrize("kwargs, error, match", [
