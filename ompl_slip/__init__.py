@@ -57,40 +57,6 @@ def __getattr__(name: str):
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
-__all__ = [
-    "InputUncertainty",
-    "robustness",
-    "PLANNERS",
-    "PlanResult",
-    "PlanningOptions",
-    "Pose",
-    "Problem",
-    "Rover",
-    "SlipRiskValidityChecker",
-    "Trajectory",
-    "Verification",
-    "plan",
-    "DatasetError",
-    "FitResult",
-    "ModelDomainError",
-    "ModelFileError",
-    "OmplSlipError",
-    "ParameterError",
-    "PlanningError",
-    "RiskModel",
-    "SlipDataset",
-    "SlipModel",
-    "TABLE2_A",
-    "TABLE2_B",
-    "Terrain",
-    "TerrainError",
-    "UnknownNameError",
-    "UnrecordedStateError",
-    "cvar_gaussian",
-    "fit_slip_model",
-    "read_dataset",
-    "slip_angle",
-    "slip_ratio",
-    "synthetic_dataset",
-    "write_dataset",
-]
+#: What ``import ompl_slip`` gives: the lazy table's names (``__init__.pyi`` spells them out with
+#: their types for editors and type checkers; tests/test_compat.py keeps the two equal).
+__all__ = list(_LAZY)
