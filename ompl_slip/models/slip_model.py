@@ -179,18 +179,7 @@ def slip_angle(slope: ArrayLike, heading: ArrayLike, omega: ArrayLike, k_m: Arra
 
     ``β = b1·tan(b2·γ)·sin(ψ)·tanh(b3·ω)·exp(-b4·k_m) + b5``
 
-    Parameters
-    ----------
-    slope : float or array, rad
-        Signed slope γ, positive when the direction of travel climbs.
-    heading : float or array, rad
-        Heading ψ relative to the fall line, in [0, π/2].
-    omega : float or array, rad/s
-        Wheel angular speed ω (>= 0).
-    k_m : float or array, 1
-        Mass ratio m / m0.
-    b : sequence of 5 floats
-        Hyperparameters b1..b5 (default: Table 2).
+    Parameters as in :func:`slip_ratio`, with ``b`` (b1..b5, default: Table 2) for ``a``.
 
     Returns
     -------
@@ -405,46 +394,31 @@ class SlipModel:
         -------
         float or array, 1
         """
-        S = _SCALAR_TYPES
-        if type(slope) in S and type(heading) in S and type(omega) in S and type(mass) in S:
-            ms = self.max_slope
-            if (-ms <= slope <= ms and -self._heading_slack <= heading <= self._heading_max
-                    and 0.0 <= omega < _INF and 0.0 < mass <= self._max_mass):
-                a1, a2, a3, _, a5 = self.a
-                return (a1 * _tan(a2 * slope) * _cos(heading) * _tanh(a3 * omega)
-                        * _exp(self._mass_rate_a * mass) + a5)
-        g, psi, w, m = self._check_inputs(slope, heading, omega, mass)
-        return _unwrap(np.asarray(slip_ratio(g, psi, w, m * self._inv_m0, self.a)))
+        return self._term(self.a, self._mass_rate_a, _cos, slip_ratio, slope, heading, omega, mass)
 
     def slip_angle(self, slope: ArrayLike, heading: ArrayLike, omega: ArrayLike,
                    mass: ArrayLike) -> ArrayLike:
-        """Slip angle β of Eq. 4.
-
-        Parameters
-        ----------
-        slope : float or array, rad
-            Signed slope, positive when the direction of travel climbs; |slope| <= max_slope.
-        heading : float or array, rad
-            Heading relative to the fall line, in [0, π/2].
-        omega : float or array, rad/s
-            Wheel angular speed, >= 0.
-        mass : float or array, kg
-            Total mass, > 0.
+        """Slip angle β of Eq. 4. Parameters and errors as in :meth:`slip_ratio`.
 
         Returns
         -------
         float or array, rad
         """
+        return self._term(self.b, self._mass_rate_b, _sin, slip_angle, slope, heading, omega, mass)
+
+    def _term(self, p, mass_rate, trig, pure, slope, heading, omega, mass):
+        """One of Eqs. 3-4 (coefficients ``p``, ``trig`` of the heading): inline for valid
+        scalars, else validated and through the pure function ``pure``."""
         S = _SCALAR_TYPES
         if type(slope) in S and type(heading) in S and type(omega) in S and type(mass) in S:
             ms = self.max_slope
             if (-ms <= slope <= ms and -self._heading_slack <= heading <= self._heading_max
                     and 0.0 <= omega < _INF and 0.0 < mass <= self._max_mass):
-                b1, b2, b3, _, b5 = self.b
-                return (b1 * _tan(b2 * slope) * _sin(heading) * _tanh(b3 * omega)
-                        * _exp(self._mass_rate_b * mass) + b5)
+                p1, p2, p3, _, p5 = p
+                return (p1 * _tan(p2 * slope) * trig(heading) * _tanh(p3 * omega)
+                        * _exp(mass_rate * mass) + p5)
         g, psi, w, m = self._check_inputs(slope, heading, omega, mass)
-        return _unwrap(np.asarray(slip_angle(g, psi, w, m * self._inv_m0, self.b)))
+        return _unwrap(np.asarray(pure(g, psi, w, m * self._inv_m0, p)))
 
     def slip(self, slope: ArrayLike, heading: ArrayLike, omega: ArrayLike,
              mass: ArrayLike) -> tuple[ArrayLike, ArrayLike]:
