@@ -139,10 +139,8 @@ class PDST(PythonControlPlanner):
 
     Parameters
     ----------
-    si : oc.SpaceInformation
-    seed : int or None
-        Seed of the planner's generator (see :class:`PythonControlPlanner`).
-    name : str
+    si, seed, name
+        As :class:`PythonControlPlanner` (``seed``: of the planner's generator).
     goal_bias : float
         OMPL's ``goal_bias`` (default 0.05): probability of a goal-directed expansion.
     goal_control_samples : int

@@ -87,10 +87,8 @@ class SST(PythonControlPlanner):
 
     Parameters
     ----------
-    si : oc.SpaceInformation
-    seed : int or None
-        Seed of the planner's generator (see :class:`PythonControlPlanner`).
-    name : str
+    si, seed, name
+        As :class:`PythonControlPlanner` (``seed``: of the planner's generator).
     selection_radius : float
         delta_BN, OMPL's ``selection_radius`` (default 0.2), in units of the state space's
         distance (m + w rad, w the heading weight: OMPL's 0.5, ``ompl_slip.plan``'s 0).

@@ -623,6 +623,18 @@ class _Syclop(PythonControlPlanner):
                 break
         return key
 
+    def _extend(self, src, ctrl, result, target):
+        """The low level's motion from tree node ``src``: the best of the control samples (towards
+        ``target``, None: at random), its end added as a node. ``(node, a fresh result state)``, or
+        ``(-1, result)`` when no sample moved validly."""
+        vals, steps, result, self._spare = self._propagate_best(self._node_states[src], ctrl, result,
+                                                                 self._spare, target=target)
+        if vals is None:
+            return -1, result
+        x, y, yaw = self._read(result)
+        node = self._add_node(result, x, y, yaw, src, vals, steps)
+        return node, self._si.allocState()
+
 
 class SyclopRRT(_Syclop):
     """Syclop with an RRT low level: from the tree node nearest to a random point of the selected
@@ -692,13 +704,7 @@ class SyclopRRT(_Syclop):
         nearest, _ = self._index.nearest(q, mask)
         if nearest < 0:
             nearest, _ = self._index.nearest(q)
-        vals, steps, result, self._spare = self._propagate_best(self._node_states[nearest], ctrl, result,
-                                                                 self._spare, target=q)
-        if vals is None:
-            return -1, result
-        x, y, yaw = self._read(result)
-        node = self._add_node(result, x, y, yaw, nearest, vals, steps)
-        return node, self._si.allocState()
+        return self._extend(nearest, ctrl, result, q)
 
 
 class SyclopEST(_Syclop):
@@ -721,10 +727,4 @@ class SyclopEST(_Syclop):
         if self._control_samples > 1:   # toward a random point of the region
             x, y = self._decomposition.sample(region, u(), u())
             target = (x, y, 2.0 * math.pi * u() - math.pi)
-        vals, steps, result, self._spare = self._propagate_best(self._node_states[src], ctrl, result,
-                                                                 self._spare, target=target)
-        if vals is None:
-            return -1, result
-        x, y, yaw = self._read(result)
-        node = self._add_node(result, x, y, yaw, src, vals, steps)
-        return node, self._si.allocState()
+        return self._extend(src, ctrl, result, target)
