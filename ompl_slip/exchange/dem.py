@@ -18,7 +18,7 @@ import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,7 +27,7 @@ from ompl_slip.errors import TerrainError
 from ompl_slip.terrain.loading import DEFAULT_MAX_CELLS, check_cells, check_path, one_line
 from ompl_slip.tolerances import TOL
 
-__all__ = ["DemData", "check_bounds", "crs_name", "crs_name_of_wkt", "local_metric_crs", "read_dem"]
+__all__ = ["DemData", "DemWindow", "check_bounds", "crs_name", "crs_name_of_wkt", "local_metric_crs", "read_dem"]
 
 log = logging.getLogger(__name__)
 
@@ -109,6 +109,17 @@ def _window(
     if xmin < rx0 or ymin < ry0 or xmax > rx1 or ymax > ry1:
         log.info("%s: window clipped to the raster's extent", name)
     return c0, c1, r0, r1
+
+
+class DemWindow(TypedDict, total=False):
+    """The keyword options of :func:`read_dem` that the terrain's loaders pass on to it unchanged
+    (``**window`` of :meth:`Terrain.from_dem <ompl_slip.terrain.terrain.Terrain.from_dem>`): their
+    meaning and defaults are :func:`read_dem`'s, the one definition."""
+
+    bounds: tuple[float, float, float, float] | None
+    reproject: bool
+    resolution: float | None
+    max_cells: int
 
 
 def read_dem(

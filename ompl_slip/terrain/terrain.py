@@ -31,7 +31,7 @@ import math
 import os
 from array import array
 from pathlib import Path
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -367,24 +367,16 @@ class Terrain:
                    ground=ground if ground is not None else MeshGround(mesh.triangles, mesh.face_normals))
 
     @classmethod
-    def from_dem(
-        cls,
-        path: str | os.PathLike[str],
-        cell_size: float | None = None,
-        origin: tuple[float, float] | None = None,
-        *,
-        bounds: tuple[float, float, float, float] | None = None,
-        reproject: bool = False,
-        resolution: float | None = None,
-        footprint: tuple[float, float] | None = None,
-        max_cells: int = DEFAULT_MAX_CELLS,
-        surface: str = DEFAULT_SURFACE,
-    ) -> "Terrain":
+    def from_dem(cls, path: str | os.PathLike[str], cell_size: float | None = None,
+                 origin: tuple[float, float] | None = None, *, footprint: tuple[float, float] | None = None,
+                 surface: str = DEFAULT_SURFACE, **window: Unpack[dem_io.DemWindow]) -> "Terrain":
         """Terrain from a DEM raster file: ``.npy`` (needs ``cell_size``) or anything GDAL reads
         (GeoTIFF, PDS3 IMG, ISIS3 cubes, VRT, ...; the ``dem`` extra, rasterio).
 
-        See :func:`ompl_slip.exchange.dem.read_dem` for the orientation conventions, nodata,
-        scale and offset, CRS handling, ``bounds`` (a window in the file's coordinates, read
+        ``cell_size``, ``origin`` and the keywords of ``window`` (``bounds``, ``reproject``,
+        ``resolution``, ``max_cells``: :class:`~ompl_slip.exchange.dem.DemWindow`) are
+        :func:`ompl_slip.exchange.dem.read_dem`'s, passed on: see it for the orientation conventions,
+        nodata, scale and offset, CRS handling, ``bounds`` (a window in the file's coordinates, read
         alone) and ``reproject`` (a geographic DEM onto a local transverse Mercator at
         ``resolution``). With a ``resolution`` other than the DEM's own (and no reprojection) the
         DEM is resampled: the mesh through its cell centres is rasterised at ``resolution``.
@@ -402,8 +394,8 @@ class Terrain:
         """
         p = Path(path)
         surface = check_surface(surface)
-        dem = dem_io.read_dem(p, cell_size, origin, bounds=bounds, reproject=reproject,
-                              resolution=resolution, max_cells=max_cells)
+        dem = dem_io.read_dem(p, cell_size, origin, **window)
+        resolution, max_cells = window.get("resolution"), window.get("max_cells", DEFAULT_MAX_CELLS)
         georef = None
         if dem.crs is not None:
             georef = Georeference(
