@@ -57,14 +57,16 @@ def test_bad_specs_are_named(doc, error, match):
         campaign_from_dict(doc, where="c.json")
 
 
-def test_bad_files(tmp_path):
-    (tmp_path / "bad.json").write_text("{")
-    with pytest.raises(ParameterError, match=r"bad.json: malformed JSON"):
-        load_campaign(tmp_path / "bad.json")
-    with pytest.raises(ParameterError, match=r"missing.json: cannot read"):
-        load_campaign(tmp_path / "missing.json")
-    with pytest.raises(ParameterError, match=r"unknown campaign file type '.txt'"):
-        load_campaign(tmp_path / "c.txt")
+@pytest.mark.parametrize("name, text, match", [
+    ("bad.json", "{", r"bad\.json: malformed JSON"),
+    ("missing.json", None, r"missing\.json: cannot read"),
+    ("c.txt", "{}", r"unknown campaign file type '\.txt'"),
+])
+def test_bad_files(tmp_path, name, text, match):
+    if text is not None:
+        (tmp_path / name).write_text(text)
+    with pytest.raises(ParameterError, match=match):
+        load_campaign(tmp_path / name)
 
 
 def test_a_yaml_alias_bomb_is_a_short_message(tmp_path):
