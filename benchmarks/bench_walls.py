@@ -122,7 +122,8 @@ def fingerprint() -> list[tuple[str, str]]:
     yy, xx = np.mgrid[0:60, 0:60] * 0.25
     dem = Terrain.from_heightmap(0.3 * np.sin(xx / 3.0) * np.cos(yy / 4.0), cell_size=0.25)
     out.append(("dem sets", _digest(dem.slope_sets)))
-    res = ompl_slip.plan(dem, (2.0, 2.0, 0.5), (12.0, 12.0), "RRT", seed=1, time_limit=10.0)
+    res = ompl_slip.plan(dem, (2.0, 2.0, 0.5), (12.0, 12.0), "RRT", seed=1, time_limit=10.0,
+                         first_solution=True)
     out.append(("dem RRT seed 1", f"{res.status}, {_digest(np.asarray(res.states))}, {res.duration:.2f} s"))
     for name in scenario_names():
         sc = load_scenario(name)
@@ -131,7 +132,7 @@ def fingerprint() -> list[tuple[str, str]]:
         out.append((f"{name} sets, footprint 0.6 x 0.5", _digest(sc.terrain(footprint=(0.6, 0.5)).slope_sets)))
         for seed in (1, 2, 3):
             res = ompl_slip.plan(terrain, (sc.start[0], sc.start[1], sc.start_yaw), sc.goal, "RRT", seed=seed,
-                                 time_limit=10.0, goal_tolerance=sc.goal_tolerance)
+                                 time_limit=10.0, goal_tolerance=sc.goal_tolerance, first_solution=True)
             out.append((f"{name} RRT seed {seed}",
                         f"{res.status}, {_digest(np.asarray(res.states))}, {res.duration:.2f} s, "
                         f"verified {res.verify().passed}"))
