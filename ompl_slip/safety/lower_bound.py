@@ -128,7 +128,8 @@ from ompl_slip.motion.rover import Rover
 from ompl_slip.models.slip_model import SlipModel
 from ompl_slip.terrain.terrain import Terrain
 from ompl_slip.motion.trajectory import MOTION_MODELS as MOTIONS
-from ompl_slip.safety.uncertainty import uncertain_inputs
+from ompl_slip.safety.uncertainty import (SPEED_REDUCE, as_uncertainty, cell_moments, moment_speed_limits,
+                                          speed_limit_inputs, uncertain_inputs)
 from ompl_slip.validation import check_finite, check_int_at_least, check_positive
 
 __all__ = ["LowerBound", "lower_bound", "speed_polygon"]
@@ -163,7 +164,8 @@ _MOVES = ((0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1),
 
 def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: RiskModel,
                   sectors_per_quarter: int = DEFAULT_SECTORS,
-                  motion: str = "ideal") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                  motion: str = "ideal", speed_inputs: Any = None,
+                  uncertainty: Any = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Corner points of a convex polygon K containing every safe velocity of a cell.
 
     Parameters
@@ -175,6 +177,11 @@ def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: 
     sectors_per_quarter : int
         Heading sectors per quarter turn (module docstring).
     motion : {"ideal", "slip"}
+    speed_inputs : (n, 7) array, optional
+        Under declared input errors (``uncertainty``, ideal motion): each cell's
+        :func:`ompl_slip.safety.uncertainty.speed_limit_inputs`; every sector's radius is then also at
+        most the moment bound's speed limit (:func:`ompl_slip.safety.uncertainty.moment_speed_limits`).
+    uncertainty : InputUncertainty, optional
 
     Returns
     -------
@@ -201,6 +208,12 @@ def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: 
     w_s, w_b = heading_omega_limits(A, B, edges, omega_max, limits)    # (n, 2, n_q + 1)
     # climbing sector k: ψ in [edges[k], edges[k+1]]; descending the same ψ range
     R = r * np.minimum(w_s[..., 1:], w_b[..., :-1])                 # (n, 2, n_q)
+    if speed_inputs is not None and motion == "ideal":              # the moment bound's limits too
+        lo_e, hi_e = edges[:-1], edges[1:]
+        w_u = [moment_speed_limits(speed_inputs, c0, c1, np.sin(lo_e), np.sin(hi_e), omega_max, uncertainty,
+                                   slip_model, risk) for c0, c1 in ((np.cos(hi_e), np.cos(lo_e)),
+                                                                    (-np.cos(lo_e), -np.cos(hi_e)))]
+        R = np.minimum(R, r * np.stack(w_u, axis=1))
     # sectors by δ in [0, π]: climbing δ = ψ (k = 0..n_q-1), descending δ = π - ψ (reversed)
     half = np.concatenate([R[:, 0, :], R[:, 1, ::-1]], axis=1)      # (n, 2 n_q), δ ascending
     sectors = np.concatenate([half[:, ::-1], half], axis=1)         # δ in [-π, π], (n, m)
@@ -376,6 +389,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
         raise ParameterError(f"motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
     if motion == "ideal":
         terrain, slip_model, risk = uncertain_inputs(terrain, rover, slip_model, risk, uncertainty)
+    unc = as_uncertainty(uncertainty) if motion == "ideal" else None
     n_q = check_int_at_least("sectors_per_quarter", sectors_per_quarter, 1)
     n_slab = check_int_at_least("slab_directions", slab_directions, 0)
     n_search = check_int_at_least("search_cells", search_cells, 1)
@@ -387,6 +401,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
             raise ParameterError(f"{name}: no ground at ({coord(px)}, {coord(py)}) on {terrain.source}")
 
     key = (rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search)
+    if unc is not None:
+        key += (unc,)
     cache = terrain.cache("lower_bounds")
     if key in cache:
         return cache[key]
@@ -400,7 +416,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
 
 
 def _compute(terrain: Terrain, key) -> LowerBound:
-    rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search = key
+    rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search = key[:10]
+    unc = key[10] if len(key) > 10 else None
     ny, nx = terrain.shape
     h = terrain.cell_size
     ground = terrain.mask
@@ -430,8 +447,13 @@ def _compute(terrain: Terrain, key) -> LowerBound:
     part = np.take_along_axis(parts, steep, axis=2)[:, :, 0, :]
     azimuth = np.nan_to_num(0.5 * (part[..., 2] + part[..., 3])).ravel()[cells]
     del parts, part, steep
+    speed = None
+    if unc is not None:   # the checker's own moment rows (uncertainty.moment_tables) of these cells
+        sig = unc.slope_raster(terrain.shape, ground).ravel()[cells]
+        speed = speed_limit_inputs(cell_moments(sets[..., 0].ravel()[cells], sets[..., 1].ravel()[cells], sig,
+                                                unc, slip_model, rover.mass))
     polys = _Polygons(gm.ravel()[cells], azimuth, rover=rover, slip_model=slip_model, risk=risk,
-                      sectors_per_quarter=n_q, motion=motion)
+                      sectors_per_quarter=n_q, motion=motion, speed_inputs=speed, uncertainty=unc)
     block = max(1, math.ceil(math.sqrt(ny * nx / n_search)))
     phi = _search(terrain, cells, polys, goal_cells, block)
     table, width = _certify(terrain, cells, polys, phi, h / v_max)
@@ -662,7 +684,7 @@ class _Polygons:
     """
 
     def __init__(self, slopes, azimuth, *, rover, slip_model, risk, sectors_per_quarter, motion,
-                 max_groups: int = 512):
+                 max_groups: int = 512, speed_inputs=None, uncertainty=None):
         self.azimuth = azimuth
         self._cos_az, self._sin_az = np.cos(azimuth), np.sin(azimuth)
         k_m = rover.mass / slip_model.reference_mass
@@ -688,10 +710,16 @@ class _Polygons:
         sign_a = np.sign(slip_model.a[0] * slip_model.a[1]) or 1.0
         sign_b = np.sign(slip_model.b[0] * slip_model.b[1]) or 1.0
         self.group = group
+        if speed_inputs is not None:   # each field bounded over the group in its sound direction
+            grouped = np.array([np.full(n, np.inf if how == "min" else -np.inf) for how in SPEED_REDUCE])
+            for col, how in enumerate(SPEED_REDUCE):
+                (np.minimum if how == "min" else np.maximum).at(grouped[col], group, speed_inputs[:, col])
+            speed_inputs = np.where(np.isfinite(grouped), grouped, 0.0).T     # 0: a group with no cell
         self.angles, self.radii = speed_polygon(sign_a * amp[0], sign_b * amp[1], rover=rover,
                                                 slip_model=slip_model, risk=risk,
                                                 sectors_per_quarter=sectors_per_quarter,
-                                                motion=motion)
+                                                motion=motion, speed_inputs=speed_inputs,
+                                                uncertainty=uncertainty)
         self._hulls = _Hulls(self.angles, self.radii)
 
     def support(self, cells, qx, qy):

@@ -30,7 +30,8 @@ def test_plan_file_records_the_declared_errors(plans):
     assert "uncertainty" not in nominal
     assert aware["uncertainty"] == {"slope_deg": 2.0, "heading_deg": 0.0, "mass_kg": 10.0, "speed_relative": 0.0}
     assert aware["verification"]["passed"]
-    assert aware["duration_lower_bound_s"] == nominal["duration_lower_bound_s"]   # the exact-input relaxation
+    # the bound under the errors relaxes the moment bound (docs/lower_bound.md): above the exact one
+    assert aware["duration_lower_bound_s"] > nominal["duration_lower_bound_s"]
 
 
 def test_robustness_nominal_vs_aware(plans, cli, tmp_path):

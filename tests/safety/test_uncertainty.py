@@ -179,11 +179,12 @@ def test_exact_inputs_give_the_same_risk_map(rough):
     np.testing.assert_array_equal(exact.top_safe_speed, none.top_safe_speed)
 
 
-def test_lower_bound_under_errors_is_the_exact_one(slope15):
+def test_lower_bound_under_errors_relaxes_the_moment_bound(slope15):
     args = (slope15, (10.0, 3.0), (10.0, 17.0), 0.5)
     exact = lower_bound(*args)
     aware = lower_bound(*args, uncertainty=InputUncertainty(slope=2.0, mass=10.0))
-    assert aware.seconds == exact.seconds           # the relaxation (uncertain_inputs)
+    # the moment bound's speed limits (tests/safety/test_lower_bound_errors.py): slower safe speeds
+    assert aware.seconds > exact.seconds
     assert lower_bound(*args, uncertainty=InputUncertainty()) is exact
     # slip-aware motion: the exact-input bound (still a bound; docstring)
     assert (lower_bound(*args, motion="slip", uncertainty=InputUncertainty(slope=2.0)).seconds

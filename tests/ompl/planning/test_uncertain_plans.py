@@ -49,9 +49,9 @@ def test_aware_plan_is_safe_under_the_bound_and_robust(slope15):
     # the nominal plan is safe with exact inputs but not under the bound
     rs, rb = _independent_check(aware_problem, nominal, ERRORS)
     assert max(rs, rb) > 1.0
-    # the errors cost time; the lower bound is the exact-input relaxation
+    # the errors cost time, and the lower bound under them (the moment bound's speed limits) sees it
     assert aware.duration > nominal.duration
-    assert aware.duration >= aware.duration_lower_bound_s == nominal.duration_lower_bound_s
+    assert aware.duration >= aware.duration_lower_bound_s > nominal.duration_lower_bound_s
 
     mc_aware = robustness(aware_problem, aware.states, aware.controls, aware.durations, runs=600, seed=1)
     mc_nominal = robustness(nominal_problem, nominal.states, nominal.controls, nominal.durations, ERRORS,
