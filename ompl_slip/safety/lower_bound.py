@@ -101,6 +101,12 @@ too, at almost every instant the derivative along the path is that of one of the
   max_ψ v(ψ) cos ψ. ``slab_directions`` directions within ±45° of the start-to-goal line.
 - **Straight line**: (|p - goal| - tolerance) / max speed.
 
+Under declared input errors the checker's risk is the larger of the exact one and the moment
+bound (:mod:`ompl_slip.safety.uncertainty`); each sector's radius is then also at most the moment
+bound's speed limit over the sector, a convex minorant of the checker's kernel bisected per
+sector (:func:`ompl_slip.safety.uncertainty.moment_speed_limits`, proof in docs/lower_bound.md,
+"Under input errors"), so K_c still contains every velocity the checker accepts in cell c.
+
 Unreachable goals: the bound is inf when no traversable cell touching the goal disc is
 8-connected to the start's cell through traversable cells (any continuous path passes from cell
 to cell through shared edges or corners), or when the start's cell is not traversable (no safe
@@ -368,10 +374,12 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
         Return the bound only if it is already computed (None otherwise): for callers that use
         it when it is free.
     uncertainty : InputUncertainty, optional
-        Declared input errors (:mod:`ompl_slip.safety.uncertainty`). With ``motion="ideal"`` the bound
-        relaxes the box's check (the widened sets' steepest plane, the amplitudes at their
-        largest); with ``"slip"`` the exact-input bound is returned (still a bound: the box's safe
-        set lies inside the exact one, and the slip-aware motion is the nominal model's).
+        Declared input errors (:mod:`ompl_slip.safety.uncertainty`). With ``motion="ideal"`` each
+        polygon's sectors are also limited by the checker's moment bound (its cells' own moment
+        rows, :func:`ompl_slip.safety.uncertainty.moment_speed_limits`; docs/lower_bound.md, "Under
+        input errors"), and the domain rule's cells are obstacles; with ``"slip"`` the exact-input
+        bound is returned (still a bound: the checker's safe set under errors lies inside the exact
+        one, and the slip-aware motion is the nominal model's).
 
     Returns
     -------

@@ -29,8 +29,9 @@ two-moment bound of E(-h)^+ above; for the slip angle |beta| <= |B'| |sin delta'
 then the least of three bounds of CVaR_alpha(R + sigma eps) given them (Cantelli on the sum,
 Cantelli plus Eq. 13's term, Eq. 13's term plus the stop-loss curvature of the Gaussian model
 error), each at its worst mean. The checker's value is the larger of that and the exact-input
-risk: its safe set lies inside the exact one, so the exact-input risk map, lower bound and speed
-caps are relaxations (:func:`uncertain_inputs`). The step check evaluates the same arithmetic
+risk: its safe set lies inside the exact one, so the exact-input risk map and speed caps are
+relaxations (:func:`uncertain_inputs`); the lower bound's polygons also take the moment bound's
+speed limits (:func:`moment_speed_limits`). The step check evaluates the same arithmetic
 with ranges over a cell's ground set and a step's headings
 (:func:`ompl_slip.safety.step_check.kernels.moment_risks`, the C kernel likewise) from six moment values
 per cell (:data:`MOMENT_FIELDS`, :func:`moment_tables`); the verification evaluates it at each
