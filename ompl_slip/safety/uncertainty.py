@@ -610,46 +610,71 @@ def point_bound(slip_model: SlipModel, risk: RiskModel, unc: InputUncertainty, s
 # The moment bound's speed limits, for the lower bound (docs/lower_bound.md, "Under input errors")
 # --------------------------------------------------------------------------------------------
 
-#: Columns of :func:`speed_limit_inputs`: what the speed limits read of a cell's moments, each a
-#: bound in the direction that keeps the limits above the checker's (group them by min or max).
-SPEED_FIELDS = ("EA_lo", "EA_hi", "EA2_min", "VA_min", "EB_lo", "EBQ_min", "EB2_max")
-#: How each of :data:`SPEED_FIELDS` combines over cells that share one speed polygon.
-SPEED_REDUCE = ("min", "max", "min", "min", "min", "min", "max")
+#: Columns of :func:`speed_limit_inputs`: what the speed limits read of a cell's moments (the ends
+#: of the range of E[A'M'S'] each as a range, the least of its square over that range, its
+#: variance bound; the least of E|B'M'S'|'s lower end, of its upper end squared plus its variance
+#: bound, the largest of its lower end squared, the least of its upper end and of its variance bound).
+SPEED_FIELDS = ("EAlo_min", "EAlo_max", "EAhi_min", "EAhi_max", "EA2_min", "VA_min",
+                "EBlo_min", "EBQ_min", "EBlo2_max", "EBhi_min", "VB_min")
+#: How each of :data:`SPEED_FIELDS` combines over cells that share one speed polygon: the
+#: direction in which the limits stay above each cell's (docs/lower_bound.md, "Under input errors").
+SPEED_REDUCE = ("min", "max", "min", "max", "min", "min", "min", "min", "max", "min", "min")
 _SPEED_BISECTIONS = 60
 
 
 def speed_limit_inputs(moments: np.ndarray) -> np.ndarray:
-    """(n, 7) :data:`SPEED_FIELDS` of cells' (n, 6) :data:`MOMENT_FIELDS` rows: the range of E[A'M'S'],
-    the least of its square over that range (0 when the range holds 0), its variance bound, the
-    least E|B'M'S'|, its largest square plus variance bound, and its least value squared's largest."""
+    """(n, 11) :data:`SPEED_FIELDS` of cells' (n, 6) :data:`MOMENT_FIELDS` rows (one cell each:
+    the ranges are points until :data:`SPEED_REDUCE` combines cells)."""
     mo = np.asarray(moments, dtype=float).reshape(-1, 6)
     ea_lo, ea_hi, va, eb_lo, eb_hi, vb = mo.T
     ea2 = np.where((ea_lo <= 0.0) & (ea_hi >= 0.0), 0.0, np.minimum(ea_lo * ea_lo, ea_hi * ea_hi))
-    return np.stack([ea_lo, ea_hi, ea2, va, eb_lo, eb_hi * eb_hi + vb, eb_lo * eb_lo], axis=1)
+    return np.stack([ea_lo, ea_lo, ea_hi, ea_hi, ea2, va, eb_lo, eb_hi * eb_hi + vb, eb_lo * eb_lo, eb_hi, vb],
+                    axis=1)
 
 
-def _least_cvar(x, d, k: float, c: float, quad: float, sig: float):
-    """min over the three bounds of :func:`~ompl_slip.safety.step_check.kernels.cvar_bound` at one
-    mean x with E R^2 - x^2 = d: x + min(k sqrt(d + sig^2), k sqrt(d) + c sig, c sig + quad d / sig)."""
-    r = x + np.minimum(k * np.sqrt(d + sig * sig), k * np.sqrt(d) + c * sig)
+def _least_cvars(x, d, k: float, c: float, quad: float, sig: float) -> list:
+    """The bounds of :func:`~ompl_slip.safety.step_check.kernels.cvar_bound` at one mean x with
+    E R^2 - x^2 = d: x + k sqrt(d + sig^2), x + k sqrt(d) + c sig and (sig > 0) x + c sig + quad d / sig."""
+    out = [x + k * np.sqrt(d + sig * sig), x + k * np.sqrt(d) + c * sig]
     if sig > 0.0:
-        r = np.minimum(r, x + c * sig + quad * d / sig)
-    return r
+        out.append(x + c * sig + quad * d / sig)
+    return out
+
+
+def _least_crossing(terms, omega_max: float, shape) -> np.ndarray:
+    """Upper bound of every omega in [0, omega_max] at which the least of ``terms`` (functions of
+    omega, each convex in t = tanh(p3 omega)) is below 1: the largest over the terms of each one's
+    crossing, bisected with f(lo) < 1 <= f(hi) (convex with f(0) < 1: f >= 1 beyond hi);
+    omega_max for a term with f(0) >= 1 or f(omega_max) < 1 (no claim)."""
+    best = np.zeros(shape)
+    for f in terms:
+        at0 = np.broadcast_to(f(np.zeros(shape)), shape)
+        top = np.broadcast_to(f(np.full(shape, float(omega_max))), shape)
+        lo, hi = np.zeros(shape), np.full(shape, float(omega_max))
+        live = (at0 < 1.0) & (top >= 1.0)
+        for _ in range(_SPEED_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            safe = f(mid) < 1.0
+            lo = np.where(live & safe, mid, lo)
+            hi = np.where(live & ~safe, mid, hi)
+        best = np.maximum(best, np.where(live, hi, omega_max))
+    return best
 
 
 def moment_speed_limits(inputs: np.ndarray, c_lo, c_hi, s_lo, s_hi, omega_max: float, unc: InputUncertainty,
                         slip_model: SlipModel, risk: RiskModel) -> np.ndarray:
     """Upper bounds (rad/s) of every wheel speed at which the checker's moment bound can hold both
-    factors below 1, on the cells of ``inputs`` (:func:`speed_limit_inputs`, (n, 7)) over a sector of
-    headings with cos(delta) in [c_lo, c_hi] and |sin(delta)| in [s_lo, s_hi] ((k,) arrays): (n, k).
+    factors below 1, on the cells of ``inputs`` (:func:`speed_limit_inputs`, (n, 11)) over a sector
+    of headings with cos(delta) in [c_lo, c_hi] and |sin(delta)| in [s_lo, s_hi] ((k,) arrays): (n, k).
 
-    The proof is in docs/lower_bound.md ("Under input errors"): for each factor a minorant G(t) of
-    the kernel's value (:func:`~ompl_slip.safety.step_check.kernels.moment_risks`) at every heading of
-    the sector and every speed factor t = tanh(p3 omega), convex in t; with G(0) < 1 its sublevel set
-    is [0, t*), and the bisection keeps G(lo) < 1 <= G(hi), so no speed above ``hi`` is accepted.
-    Where G(0) >= 1 (standstill unsafe by the minorant) the limit is omega_max (no claim)."""
-    p = np.asarray(inputs, dtype=float).reshape(-1, 7)[:, :, None]
-    ea_lo, ea_hi, ea2, va, eb_lo, ebq, eb2 = (p[:, i] for i in range(7))
+    The proof is in docs/lower_bound.md ("Under input errors"): minorants of the kernel's value
+    (:func:`~ompl_slip.safety.step_check.kernels.moment_risks`) at every heading of the sector and
+    every speed factor t = tanh(p3 omega), each the least of up to three terms convex in t; a term's
+    sublevel set {< 1} is [0, t*) when it is below 1 at t = 0, so the least's is their union and
+    each minorant's limit is the largest of the terms' crossings (:func:`_least_crossing`); the
+    limit is the least over the minorants (slip ratio, slip angle at two choices of the mean)."""
+    p = np.asarray(inputs, dtype=float).reshape(-1, 11)[:, :, None]
+    ealo_lo, ealo_hi, eahi_lo, eahi_hi, ea2, va, eb_lo, ebq, eb2, eb_hi, vb = (p[:, i] for i in range(11))
     mm = moment_model(unc, slip_model, risk)
     e1, e2 = mm["mo_e1"], mm["mo_e2"]
     k, c, quad = mm["mo_kappa"], mm["mo_c"], mm["mo_quad"]
@@ -658,10 +683,13 @@ def moment_speed_limits(inputs: np.ndarray, c_lo, c_hi, s_lo, s_hi, omega_max: f
     lip2 = max(inv_up, inv_low) ** 2
     c_lo, c_hi = np.asarray(c_lo, dtype=float)[None, :], np.asarray(c_hi, dtype=float)[None, :]
     s_lo, s_hi = np.asarray(s_lo, dtype=float)[None, :], np.asarray(s_hi, dtype=float)[None, :]
-    # slip ratio: the mean's drift P = E[A'M'S'] e1 cos(delta) over the sector, V(c^2) the variance's
-    # part of order t^2 (affine in c^2: least at an end of the sector's c^2 range)
-    corners = (ea_lo * e1 * c_lo, ea_lo * e1 * c_hi, ea_hi * e1 * c_lo, ea_hi * e1 * c_hi)
-    p_lo, p_hi = np.minimum.reduce(corners), np.maximum.reduce(corners)
+    # slip ratio: the mean's drift ea e1 cos(delta) over the sector for ea at either end of the
+    # cell's range (each end's own range over the cells), V(c^2) the variance's part of order t^2
+    # (affine in c^2: least at an end of the sector's c^2 range)
+    drifts = []
+    for lo_end, hi_end in ((ealo_lo, ealo_hi), (eahi_lo, eahi_hi)):
+        corners = (lo_end * e1 * c_lo, lo_end * e1 * c_hi, hi_end * e1 * c_lo, hi_end * e1 * c_hi)
+        drifts.append((np.minimum.reduce(corners), np.maximum.reduce(corners)))
     c2_lo = np.where((c_lo <= 0.0) & (c_hi >= 0.0), 0.0, np.minimum(c_lo * c_lo, c_hi * c_hi))
     c2_hi = np.maximum(c_lo * c_lo, c_hi * c_hi)
 
@@ -670,35 +698,40 @@ def moment_speed_limits(inputs: np.ndarray, c_lo, c_hi, s_lo, s_hi, omega_max: f
         return ea2 * vc + va * (e1 * e1 * c2 + vc)
 
     v_s = np.maximum(np.minimum(v_of(c2_lo), v_of(c2_hi)), 0.0)
-    # slip angle: the mean's least E|B'M'S'| e1 |sin|, U(s^2) the variance's part (affine in s^2)
 
-    def u_of(s2):
+    def x_s(t):
+        return np.maximum.reduce([np.maximum(0.0, np.maximum((a[4] + p_lo * t) * inv_up, -(a[4] + p_hi * t) * inv_low))
+                                  for p_lo, p_hi in drifts])
+
+    # slip angle: the mean at E|B'M'S'|'s lower end (w - x^2 >= t^2 U_a / beta^2) or its upper end
+    # (U_b), times e1 |sin|; U affine in s^2: least at an end of the sector's s^2 range
+    def u_a(s2):
         return ebq * (0.5 * (1.0 - e2) + e2 * s2) - eb2 * e1 * e1 * s2
 
-    u_b = np.maximum(np.minimum(u_of(s_lo * s_lo), u_of(s_hi * s_hi)), 0.0)
-    x_b = eb_lo * e1 * s_lo * ib
+    def u_b(s2):
+        return eb_hi * eb_hi * (0.5 * (1.0 - e2) + (e2 - e1 * e1) * s2) + vb * (0.5 * (1.0 - e2) + e2 * s2)
+
     off = abs(b[4]) * ib
+    shape = np.broadcast_shapes(drifts[0][0].shape, (p.shape[0], s_lo.shape[1]))
+    sig_s, sig_b = risk.sigma_s, risk.sigma_beta
 
-    def g_s(om):
-        t = np.tanh(a[2] * om)
-        x = np.maximum(0.0, np.maximum((a[4] + p_lo * t) * inv_up, -(a[4] + p_hi * t) * inv_low))
-        return _least_cvar(x, lip2 * t * t * v_s, k, c, quad, risk.sigma_s)
+    def ratio_term(j):
+        def f(om):
+            t = np.tanh(a[2] * om)
+            return _least_cvars(x_s(t), lip2 * t * t * v_s, k, c, quad, sig_s)[j]
+        return f
 
-    def g_b(om):
-        t = np.tanh(b[2] * om)
-        return off + _least_cvar(x_b * t, t * t * ib * ib * u_b, k, c, quad, risk.sigma_beta)
+    out = _least_crossing([ratio_term(j) for j in range(3 if sig_s > 0.0 else 2)], omega_max, shape)
+    for mean, u in ((eb_lo, u_a), (eb_hi, u_b)):
+        x_b = mean * e1 * s_lo * ib
+        u_min = np.maximum(np.minimum(u(s_lo * s_lo), u(s_hi * s_hi)), 0.0)
 
-    shape = np.broadcast_shapes(p_lo.shape, u_b.shape)
-    out = np.full(shape, float(omega_max))
-    for g in (g_s, g_b):
-        at0 = np.broadcast_to(g(np.zeros(shape)), shape)
-        top = np.broadcast_to(g(np.full(shape, float(omega_max))), shape)
-        lo, hi = np.zeros(shape), np.full(shape, float(omega_max))
-        live = (at0 < 1.0) & (top >= 1.0)
-        for _ in range(_SPEED_BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            safe = g(mid) < 1.0
-            lo = np.where(live & safe, mid, lo)
-            hi = np.where(live & ~safe, mid, hi)
-        out = np.minimum(out, np.where(live, hi, omega_max))
+        def angle_term(j, x_b=x_b, u_min=u_min):
+            def f(om):
+                t = np.tanh(b[2] * om)
+                return off + _least_cvars(x_b * t, t * t * ib * ib * u_min, k, c, quad, sig_b)[j]
+            return f
+
+        out = np.minimum(out, _least_crossing([angle_term(j) for j in range(3 if sig_b > 0.0 else 2)],
+                                              omega_max, shape))
     return out
