@@ -39,6 +39,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -47,26 +48,51 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import loadavg, machine, print_machine, table, write_json  # noqa: E402
 
-ARMS = ("mesh", "sw-ne", "sw-ne@0.1", "nw-se", "bilinear", "any", "any@patches", "any+fp", "sw-ne/box", "any/box")
+ARMS = ("mesh", "sw-ne", "sw-ne@0.1", "nw-se", "bilinear", "any", "any@patches", "any+fp", "sw-ne/box", "any/box",
+        "tif:sw-ne", "tif:any")
 #: The site: post spacing (m), steepest slope (deg), seed.
 SITE = dict(post=0.5, max_slope_deg=18.0, seed=2036)
 FOOTPRINT = (0.6, 0.5)
 
 
-def site_heights(size: float) -> np.ndarray:
+def site_heights(size: float, height: float | None = None, seed: int | None = None) -> np.ndarray:
+    """The site's posts: ``size`` m square (the 40 m site), or ``size`` x ``height`` m as
+    :func:`ompl_slip.terrain.synthetic.dem_site` cuts them (the issue's 200 m x 170 m site)."""
     from ompl_slip.terrain.synthetic import dem_like_heights
 
+    seed = SITE["seed"] if seed is None else seed
     n = int(round(size / SITE["post"])) + 1
-    return dem_like_heights(n, SITE["post"], max_slope_deg=SITE["max_slope_deg"], seed=SITE["seed"])
+    if height is None:
+        return dem_like_heights(n, SITE["post"], max_slope_deg=SITE["max_slope_deg"], seed=seed)
+    ny = int(round(height / SITE["post"])) + 1
+    return dem_like_heights(max(n, ny) + 1, SITE["post"], max_slope_deg=SITE["max_slope_deg"], seed=seed)[:ny, :n]
 
 
-def arm_terrain(arm: str, z: np.ndarray):
-    """The terrain of an arm, and the surfaces its plans must be safe on."""
+def write_geotiff(path: Path, z: np.ndarray) -> Path:
+    """The posts as a north-up GeoTIFF whose pixel centres are the posts of ``Terrain.from_heightmap(z,
+    post)`` (west and south edges at 0: rasterio, the ``dem`` extra)."""
+    import rasterio
+    from rasterio.transform import from_origin
+
+    h = SITE["post"]
+    with rasterio.open(path, "w", driver="GTiff", width=z.shape[1], height=z.shape[0], count=1, dtype="float64",
+                       transform=from_origin(0.0, z.shape[0] * h, h, h)) as f:
+        f.write(z[::-1], 1)   # row 0 is the northern edge
+    return path
+
+
+def arm_terrain(arm: str, z: np.ndarray, tif: Path | None = None):
+    """The terrain of an arm, and the surfaces its plans must be safe on (``tif``: the site's
+    GeoTIFF, for the ``tif:`` arms)."""
     from ompl_slip import Terrain
     from ompl_slip.exchange.mesh import heightmap_mesh
 
     h = SITE["post"]
     every = ("bilinear", "sw-ne", "nw-se")
+    if arm.startswith("tif:"):   # Terrain.load(site.tif[, surface=...]) as a user loads the GeoTIFF
+        surface = arm[4:]
+        terrain = Terrain.load(tif, surface=None if surface == "any" else surface)
+        return terrain, (every if surface == "any" else (surface,))
     if arm == "mesh":
         return Terrain.from_mesh(heightmap_mesh(z, h, (0.0, 0.0), diagonal="sw-ne"), 0.1), ("sw-ne",)
     if arm == "sw-ne@0.1":   # what Terrain.load(site.tif, resolution=0.1, surface="sw-ne") builds
@@ -106,12 +132,11 @@ def over_on(result, dem_ground, surface: str) -> int:
     return int((~ok | (np.asarray(rs) >= 1.0) | (np.asarray(rb) >= 1.0)).sum())
 
 
-def run_arm(arm: str, z: np.ndarray, size: float, budget: float, seed: int) -> dict:
+def run_arm(arm: str, z: np.ndarray, start, goal, budget: float, seed: int, tif: Path | None = None) -> dict:
     from ompl_slip import Rover, plan
     from ompl_slip.ground import DemGround
 
-    terrain, surfaces = arm_terrain(arm, z)
-    start, goal = (2.0, 2.0, math.pi / 4), (size - 2.0, size - 2.0)
+    terrain, surfaces = arm_terrain(arm, z, tif)
     c0 = time.perf_counter()
     result = plan(terrain, start, goal, "RRT", rover=Rover(mass=50.0), goal_tolerance=0.5, time_limit=budget,
                   seed=seed, optimize=budget)
@@ -129,7 +154,7 @@ def run_arm(arm: str, z: np.ndarray, size: float, budget: float, seed: int) -> d
     return out
 
 
-def run_reference(arm: str, z: np.ndarray, size: float, spacing: float) -> dict:
+def run_reference(arm: str, z: np.ndarray, start, goal, spacing: float) -> dict:
     """The lattice reference on the arm's terrain, safe on the arm's surfaces, verified."""
     from lattice_reference import plan_lattice
 
@@ -140,7 +165,7 @@ def run_reference(arm: str, z: np.ndarray, size: float, spacing: float) -> dict:
     terrain, surfaces = arm_terrain(arm, z)
     posts = DemGround(z, SITE["post"], (0.0, 0.0))
     fns = [lambda x, y, s=s: posts.gradient_at(x, y, s) for s in surfaces]
-    problem = Problem(terrain, (2.0, 2.0, math.pi / 4), (size - 2.0, size - 2.0), 0.5, rover=Rover(mass=50.0))
+    problem = Problem(terrain, start, goal, 0.5, rover=Rover(mass=50.0))
     c0 = time.perf_counter()
     states, controls, durations = plan_lattice(problem, fns, spacing=spacing)
     search = time.perf_counter() - c0
@@ -160,7 +185,11 @@ def run_reference(arm: str, z: np.ndarray, size: float, spacing: float) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--size", type=float, default=40.0)
+    parser.add_argument("--size", type=float, nargs="+", default=[40.0],
+                        help="the site's width [and height], m (default 40: square)")
+    parser.add_argument("--margin", type=float, default=2.0,
+                        help="start (margin, margin, 45 deg), goal (width - margin, height - margin), m")
+    parser.add_argument("--site-seed", type=int, default=SITE["seed"], help="the height field's seed")
     parser.add_argument("--time", type=float, default=15.0)
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
     parser.add_argument("--arms", nargs="*", default=list(ARMS), choices=ARMS)
@@ -174,18 +203,23 @@ def main(argv: list[str] | None = None) -> int:
     ou.setLogLevel(ou.LOG_WARN)
     info = machine()
     print_machine(info)
-    z = site_heights(args.size)
+    width, height = args.size[0], (args.size[1] if len(args.size) > 1 else None)
+    z = site_heights(width, height, args.site_seed)
+    m = args.margin
+    start, goal = (m, m, math.pi / 4), (width - m, (width if height is None else height) - m)
+    tmp = tempfile.TemporaryDirectory()
+    tif = write_geotiff(Path(tmp.name) / "site.tif", z) if any(a.startswith("tif:") for a in args.arms) else None
     rows, runs = [], []
     refs = {}
     if args.reference is not None:
         args.reference = [("sw-ne", "sw-ne") if r == "sw-ne" else ("all three", "any")
                           for r in (args.reference or ["sw-ne", "all"])]
         for name, arm in args.reference:
-            refs[name] = r = run_reference(arm, z, args.size, args.spacing)
+            refs[name] = r = run_reference(arm, z, start, goal, args.spacing)
             print({"reference": name, **r}, flush=True)
     for arm in args.arms:
         for seed in args.seeds:
-            r = run_arm(arm, z, args.size, args.time, seed)
+            r = run_arm(arm, z, start, goal, args.time, seed, tif)
             runs.append(r)
             print(r, flush=True)
             over = ", ".join(f"{k} {v}" for k, v in r.get("over", {}).items())
