@@ -72,6 +72,34 @@ def _check_footprint(footprint: Any, name: str) -> tuple[float, float] | None:
     return (length, width)
 
 
+def _check_grid(heights: Any, cell_size: Any, origin: Any, source: str | None):
+    """(z, name, h, (x0, y0)): ``heights`` as a float array with ground somewhere, and the cell
+    size and origin, checked; a :class:`TerrainError` naming the argument otherwise."""
+    try:
+        z = np.array(heights, dtype=np.float64)
+    except (TypeError, ValueError):
+        name = source or "heightmap"
+        raise TerrainError(f"{name}: heights must be a 2-D array of numbers, got {type(heights).__name__}") from None
+    name = source or f"heightmap array {'x'.join(map(str, z.shape))}"
+    if z.ndim != 2 or z.shape[0] < 1 or z.shape[1] < 1:
+        raise TerrainError(f"{name}: heights must be a non-empty 2-D array (ny, nx), got shape {z.shape}")
+    if np.isinf(z).any():
+        raise TerrainError(f"{name}: heights contain inf; use NaN to mark holes")
+    if np.isnan(z).all():
+        raise TerrainError(f"{name}: heights are all NaN: no ground")
+    if isinstance(cell_size, bool) or not isinstance(cell_size, (int, float, np.integer, np.floating)) or not (
+        math.isfinite(cell_size) and cell_size > 0
+    ):
+        raise TerrainError(f"{name}: cell_size must be a positive finite number of metres, got {cell_size!r}")
+    try:
+        x0, y0 = (float(v) for v in origin)
+    except (TypeError, ValueError):
+        raise TerrainError(f"{name}: origin must be (x0, y0) in metres, got {origin!r}") from None
+    if not (math.isfinite(x0) and math.isfinite(y0)):
+        raise TerrainError(f"{name}: origin must be finite, got {origin!r}")
+    return z, name, float(cell_size), (x0, y0)
+
+
 class Terrain:
     """A terrain raster: heights, normals, slopes and uphill azimuths per cell, with fast lookups.
 
@@ -123,30 +151,8 @@ class Terrain:
         georef: Georeference | None = None,
         ground: Ground | None = None,
     ) -> None:
-        try:
-            z = np.array(heights, dtype=np.float64)
-        except (TypeError, ValueError):
-            name = source or "heightmap"
-            raise TerrainError(f"{name}: heights must be a 2-D array of numbers, got {type(heights).__name__}") from None
-        name = source or f"heightmap array {'x'.join(map(str, z.shape))}"
-        if z.ndim != 2 or z.shape[0] < 1 or z.shape[1] < 1:
-            raise TerrainError(f"{name}: heights must be a non-empty 2-D array (ny, nx), got shape {z.shape}")
-        if np.isinf(z).any():
-            raise TerrainError(f"{name}: heights contain inf; use NaN to mark holes")
+        z, name, h, (x0, y0) = _check_grid(heights, cell_size, origin, source)
         mask = ~np.isnan(z)
-        if not mask.any():
-            raise TerrainError(f"{name}: heights are all NaN: no ground")
-        if isinstance(cell_size, bool) or not isinstance(cell_size, (int, float, np.integer, np.floating)) or not (
-            math.isfinite(cell_size) and cell_size > 0
-        ):
-            raise TerrainError(f"{name}: cell_size must be a positive finite number of metres, got {cell_size!r}")
-        try:
-            x0, y0 = (float(v) for v in origin)
-        except (TypeError, ValueError):
-            raise TerrainError(f"{name}: origin must be (x0, y0) in metres, got {origin!r}") from None
-        if not (math.isfinite(x0) and math.isfinite(y0)):
-            raise TerrainError(f"{name}: origin must be finite, got {origin!r}")
-        h = float(cell_size)
         self._footprint = _check_footprint(footprint, name)
 
         if normals is None:
@@ -235,10 +241,14 @@ class Terrain:
         max_cells: int = DEFAULT_MAX_CELLS,
         surface: str = DEFAULT_SURFACE,
     ) -> "Terrain":
-        """Terrain from a 2-D height array ``z[i, j]`` at cell centres (row ``i`` goes with +y).
+        """Terrain from a 2-D array of DEM posts ``z[i, j]`` at ``origin + ((j + 0.5) h, (i + 0.5) h)``
+        (row ``i`` goes with +y), as :meth:`from_dem` reads a file.
 
-        NaN entries are holes (no ground). Slopes come from central differences of the heights
-        (one-sided next to holes and the edge), so a planar heightmap gives its exact slope.
+        The raster's cells are aligned to the patches between the posts (:meth:`from_dem`):
+        (ny - 1) x (nx - 1) cells of ``cell_size`` from ``origin + (h / 2, h / 2)``, each the
+        patch's plane at its centre (a planar heightmap gives its exact slope). A patch with a
+        missing post (NaN) is a hole (no ground). ``Terrain(z, cell_size, origin)`` instead takes
+        ``z`` as the raster's own cell centres.
 
         Parameters
         ----------
@@ -261,32 +271,28 @@ class Terrain:
             loading.check_cells(ny * nx, source or "heightmap", max_cells, f"the heightmap has {ny} x {nx} =",
                                    window_hint=False)
         surface = check_surface(surface)
-        if surface != DEFAULT_SURFACE:
-            return cls._declared_dem(np.asarray(z, dtype=float), cell_size, origin, surface, footprint=footprint,
-                                     source=source or "heightmap", max_cells=max_cells)
-        return cls(z, cell_size, origin, footprint=footprint, source=source)
+        return cls._declared_dem(z, cell_size, origin, surface, footprint=footprint, source=source, max_cells=max_cells)
 
     @classmethod
     def _declared_dem(cls, heights, cell_size, origin, surface: str, *, footprint, source: str, max_cells: int,
                       resolution: float | None = None, georef=None) -> "Terrain":
-        """A DEM's posts with a declared ``surface`` other than "any", or resampled to
-        ``resolution`` (:meth:`from_dem`), on a raster whose cells are aligned to the patches
-        (one patch each at the post spacing; a cell then meets one patch instead of four quarters):
-        a triangulation (or a resampling) on the raster of its mesh, the bilinear patch with each
+        """A DEM's posts with a declared ``surface``, or resampled to ``resolution``
+        (:meth:`from_dem`), on a raster whose cells are aligned to the patches (one patch each at
+        the post spacing; a cell then meets one patch instead of four quarters): a triangulation
+        (or a resampling) on the raster of its mesh, the bilinear patch and "any" with each
         cell's plane the patch's at its centre (height the mean of the four posts, gradient the
         mean of the edges')."""
-        ground = DemGround(heights, cell_size, origin, surface)
-        h = float(cell_size)
+        z, source, h, origin = _check_grid(heights, cell_size, origin, source)
+        if z.shape[0] < 2 or z.shape[1] < 2:
+            raise TerrainError(f"{source}: {z.shape[0]} x {z.shape[1]} posts; a DEM needs at least 2 x 2 posts to "
+                               f"have ground between them (its cells are the patches between four posts)")
+        ground = DemGround(z, h, origin, surface)
         if surface in TRIANGULATIONS or resolution is not None:
-            mesh = mesh_io.heightmap_mesh(heights, h, origin,
-                                          diagonal=surface if surface in TRIANGULATIONS else "sw-ne")
+            mesh = mesh_io.heightmap_mesh(z, h, origin, diagonal=surface if surface in TRIANGULATIONS else "sw-ne")
             terrain = cls.from_mesh(mesh, h if resolution is None else float(resolution),
                                     footprint=footprint, max_cells=max_cells, ground=ground, name=source)
             terrain._georef = georef
             return terrain
-        z = np.asarray(heights, dtype=float)
-        if z.ndim != 2 or z.shape[0] < 2 or z.shape[1] < 2:
-            raise TerrainError(f"{source}: surface={surface!r} needs at least 2 x 2 posts, got shape {z.shape}")
         centre = 0.25 * (z[:-1, :-1] + z[:-1, 1:] + z[1:, :-1] + z[1:, 1:])
         grad = np.stack([0.5 * (z[:-1, 1:] - z[:-1, :-1] + z[1:, 1:] - z[1:, :-1]) / h,
                          0.5 * (z[1:, :-1] - z[:-1, :-1] + z[1:, 1:] - z[:-1, 1:]) / h], axis=-1)
@@ -393,12 +399,14 @@ class Terrain:
         ``surface`` declares what the posts stand for between them (:data:`ompl_slip.ground.dem.SURFACES`,
         docs/ground.md): "any" (default) surface linear along the patches' edges; the "bilinear"
         patch; or the triangulation along the "sw-ne" or "nw-se" diagonals. The cells' ground sets,
-        the risk map, the lower bound and verification all read the declared surface. A
+        the risk map, the lower bound and verification all read the declared surface. The raster's
+        cells are aligned to the patches between the posts, whatever the surface: (ny - 1) x
+        (nx - 1) cells of the post spacing covering the posts' hull, from the first post (the
+        file's pixel centre, half a pixel inside its corner), so each cell meets one patch. A
         triangulation is planned on the raster of its mesh (:meth:`from_mesh` of the posts'
-        triangles at the post spacing, cells aligned to the patches: each holds the two triangles
-        of one patch, as for the mesh file of that triangulation), the bilinear patch on cells
-        aligned to the patches too (each the patch's plane at its centre): both cover the posts'
-        hull, half a cell less per side than the default raster, which is centred on the posts.
+        triangles at the post spacing: each cell holds the two triangles of one patch, as for the
+        mesh file of that triangulation), the bilinear patch and "any" with each cell's plane the
+        patch's at its centre.
         """
         p = Path(path)
         surface = check_surface(surface)
@@ -418,14 +426,12 @@ class Terrain:
         resample = resolution is not None and not math.isclose(resolution, dem.cell_size, rel_tol=1e-9)
         if resample:
             log.info("%s: resampling the DEM from %g m to %g m cells", p, dem.cell_size, resolution)
-        if resample or surface != DEFAULT_SURFACE:
-            terrain = cls._declared_dem(dem.heights, dem.cell_size, dem.origin, surface, footprint=footprint,
-                                        source=f"{p} resampled to {resolution:g} m" if resample else str(p),
-                                        max_cells=max_cells, resolution=resolution if resample else None,
-                                        georef=georef)
-            terrain._source = str(p)
-            return terrain
-        return cls(dem.heights, dem.cell_size, dem.origin, footprint=footprint, source=str(p), georef=georef)
+        terrain = cls._declared_dem(dem.heights, dem.cell_size, dem.origin, surface, footprint=footprint,
+                                    source=f"{p} resampled to {resolution:g} m" if resample else str(p),
+                                    max_cells=max_cells, resolution=resolution if resample else None,
+                                    georef=georef)
+        terrain._source = str(p)
+        return terrain
 
     @classmethod
     def load(
@@ -473,8 +479,14 @@ class Terrain:
     # export
 
     def to_mesh(self) -> "Any":
-        """The terrain as a trimesh.Trimesh through the cell centres (see
-        :func:`ompl_slip.exchange.mesh.heightmap_mesh`): half a cell smaller than the raster per side."""
+        """The terrain as a trimesh.Trimesh (:func:`ompl_slip.exchange.mesh.heightmap_mesh`): a
+        DEM's through its posts (its declared triangulation, else the sw-ne one), which span a
+        raster aligned to the patches (:meth:`from_dem`); otherwise through the cell centres, half
+        a cell smaller than the raster per side."""
+        g = self._ground
+        if isinstance(g, DemGround):
+            return mesh_io.heightmap_mesh(np.array(g.z), g.h, g.origin,
+                                          diagonal=g.surface if g.surface in TRIANGULATIONS else "sw-ne")
         return mesh_io.heightmap_mesh(np.array(self._heights), self._cell_size, self._origin)
 
     def export(self, path: str | os.PathLike[str]) -> None:

@@ -49,17 +49,21 @@ def test_geotiff_north_up_with_nodata_scale_offset_and_crs(tmp_path):
     raw[3, 5] = -32768  # a hole at pixel (column 5, row 3)
     _write_tif(tmp_path / "dem.tif", raw, from_origin(UTM_X, UTM_Y, s, s), nodata=-32768, scale=0.01, offset=90.0)
     t = Terrain.from_dem(tmp_path / "dem.tif")
-    # Origin: the lower-left corner is the north-west corner less rows * s in y.
-    assert t.origin == (UTM_X, UTM_Y - rows * s) and t.cell_size == s and t.shape == (rows, cols)
+    # The posts are the pixel centres; the raster's cells are the patches between them: the
+    # lower-left pixel's centre is the north-west corner less (rows - 0.5) s in y, plus s / 2 in x,
+    # and there are (rows - 1) x (cols - 1) cells.
+    assert t.origin == (UTM_X + s / 2, UTM_Y - (rows - 0.5) * s) and t.cell_size == s
+    assert t.shape == (rows - 1, cols - 1)
     assert t.crs == "EPSG:32633" and not t.georef.reprojected
+    # the missing post is the corner of four patches, none of them ground
     assert not t.contains(cx[5], cy[3]) and math.isnan(t.height(cx[5], cy[3]))
-    assert t.mask.sum() == rows * cols - 1
+    assert t.mask.sum() == (rows - 1) * (cols - 1) - 4
     # Heights are the scaled counts: within half a count (0.005 m) of the plane.
     px, py = cx[10], cy[7]
     assert t.height(px, py) == pytest.approx(100.0 + 0.05 * (px - UTM_X) + 0.02 * (py - UTM_Y), abs=0.005)
     np.testing.assert_allclose(t.slope_magnitude[t.mask], math.atan(math.hypot(0.05, 0.02)), atol=2e-3)
     np.testing.assert_allclose(t.uphill_azimuth[t.mask], math.atan2(0.02, 0.05), atol=0.05)
-    assert Terrain.load(tmp_path / "dem.tif").shape == (rows, cols)
+    assert Terrain.load(tmp_path / "dem.tif").shape == (rows - 1, cols - 1)
 
 
 def test_south_up_raster_gives_the_same_terrain(tmp_path):
@@ -69,7 +73,7 @@ def test_south_up_raster_gives_the_same_terrain(tmp_path):
     # The same heights stored south row first, with a positive y pixel size from the south edge.
     _write_tif(tmp_path / "s.tif", z[::-1], Affine(s, 0.0, UTM_X, 0.0, s, UTM_Y - rows * s))
     north, south = Terrain.from_dem(tmp_path / "n.tif"), Terrain.from_dem(tmp_path / "s.tif")
-    assert north.origin == south.origin == (UTM_X, UTM_Y - rows * s)
+    assert north.origin == south.origin == (UTM_X + s / 2, UTM_Y - (rows - 0.5) * s)   # the first post
     np.testing.assert_array_equal(north.heights, south.heights)
 
 
@@ -83,19 +87,22 @@ def test_window_by_bounds_reads_only_its_pixels(tmp_path):
     y_south = UTM_Y - rows * s
     box = (UTM_X + 10.5, y_south + 5.5, UTM_X + 20.2, y_south + 9.0)
     part = Terrain.load(tmp_path / "dem.tif", bounds=box)
-    assert part.shape == (4, 11) and part.origin == (UTM_X + 10.0, y_south + 5.0)
-    np.testing.assert_array_equal(part.heights, full.heights[5:9, 10:21])
+    # those 4 x 11 posts: 3 x 10 patches from the first one's centre (10.5, 5.5)
+    assert part.shape == (3, 10) and part.origin == (UTM_X + 10.5, y_south + 5.5)
+    np.testing.assert_array_equal(part.heights, full.heights[5:8, 10:20])
+    np.testing.assert_array_equal(part.ground.z, full.ground.z[5:9, 10:21])
     # A window half outside is clipped to the raster.
     clipped = Terrain.load(tmp_path / "dem.tif", bounds=(UTM_X - 100, y_south - 100, UTM_X + 3, y_south + 2))
-    assert clipped.shape == (2, 3) and clipped.origin == (UTM_X, y_south)
+    assert clipped.shape == (1, 2) and clipped.origin == (UTM_X + 0.5, y_south + 0.5)
 
 
 def test_npy_window_and_memory_guard(tmp_path):
     z = np.arange(12 * 20, dtype=np.float32).reshape(12, 20)
     np.save(tmp_path / "d.npy", z)
     part = Terrain.load(tmp_path / "d.npy", cell_size=0.5, origin=(100.0, 50.0), bounds=(101.0, 51.0, 103.0, 52.0))
-    assert part.shape == (2, 4) and part.origin == (101.0, 51.0)
-    np.testing.assert_array_equal(part.heights, z[2:4, 2:6])
+    # posts 2..3 x 2..5 (at 101.25 .. 102.75, 51.25 .. 51.75): 1 x 3 patches from the first post
+    assert part.shape == (1, 3) and part.origin == (101.25, 51.25)
+    np.testing.assert_array_equal(part.ground.z, z[2:4, 2:6])
     # The guard applies to .npy DEMs too, before reading: 240 cells against max_cells = 100.
     with pytest.raises(TerrainError, match=r"d\.npy: the DEM has 12 x 20 = 240 cells, which needs ~[\d.]+ [kMG]?B of memory to build "
                        r"and plan on, more than max_cells=100 \(~[\d.]+ [kMG]?B\); use a coarser resolution, "
@@ -181,13 +188,15 @@ def test_pds3_dtm_label_and_raw_raster(tmp_path):
     # The label's projection offsets count from the centre of sample/line 1 (PDS3), so the
     # north-west corner is x = -(SAMPLE_PROJECTION_OFFSET + 0.5) * MAP_SCALE = 20 m and
     # y = (LINE_PROJECTION_OFFSET + 0.5) * MAP_SCALE = 59275 m; 6 lines down: y0 = 59269 m.
-    assert t.origin == (20.0, 59269.0) and t.cell_size == 1.0 and t.shape == (ny, nx)
+    # the posts are the samples' centres, the cells the patches between them: from (20.5, 59269.5)
+    assert t.origin == (20.5, 59269.5) and t.cell_size == 1.0 and t.shape == (ny - 1, nx - 1)
     assert t.crs.startswith("EQUIRECTANGULAR")
-    north_first = t.heights[::-1]
+    north_first = t.ground.z[::-1]
     assert math.isnan(north_first[0, 0])  # the missing constant is a hole
     np.testing.assert_array_equal(north_first.ravel()[1:], 2.0 * z.ravel()[1:] - 100.0)  # scale, offset
+    assert math.isnan(t.heights[-1, 0]) and t.mask.sum() == (ny - 1) * (nx - 1) - 1   # its one patch
     part = Terrain.load(tmp_path / "dtm.img", bounds=(21.2, 59270.5, 24.9, 59272.5))
-    assert part.shape == (3, 4) and part.origin == (21.0, 59270.0)
+    assert part.shape == (2, 3) and part.origin == (21.5, 59270.5)
 
 
 def test_bad_inputs_have_one_line_errors(tmp_path, monkeypatch):
@@ -228,7 +237,7 @@ def test_bad_inputs_have_one_line_errors(tmp_path, monkeypatch):
             d.write(np.zeros((4, 4), dtype=np.float32), 1)
     with pytest.raises(TerrainError, match=r"plain\.tif: the raster has no georeferencing \(geotransform\); pass cell_size"):
         Terrain.load(tmp_path / "plain.tif")
-    assert Terrain.load(tmp_path / "plain.tif", cell_size=0.5).bounds == (0.0, 0.0, 2.0, 2.0)
+    assert Terrain.load(tmp_path / "plain.tif", cell_size=0.5).bounds == (0.25, 0.25, 1.75, 1.75)   # the posts' hull
     with pytest.raises(TerrainError, match=r"dem\.tif: the file's geotransform gives its cell size and origin"):
         Terrain.load(tmp_path / "dem.tif", cell_size=2.0)
 

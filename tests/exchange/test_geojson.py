@@ -44,7 +44,8 @@ def test_plan_on_a_utm_dem_keeps_its_crs_in_every_output(tmp_path, capsys, utm_d
     common = ["--terrain", str(utm_dem), "--bounds", *box, "--start", str(sx), str(sy), "90", "--goal", str(gx), str(gy)]
     code, out = _plan(capsys, [*common, "--output", str(tmp_path / "p.geojson")])
     assert code == 0, out.err
-    assert "40 x 40 cells of 0.5 m" in out.out and "x, y in EPSG:32633" in out.out
+    # the window's 40 x 40 posts (pixel centres) have 39 x 39 patches between them: the cells
+    assert "39 x 39 cells of 0.5 m" in out.out and "x, y in EPSG:32633" in out.out
     doc = json.loads((tmp_path / "p.geojson").read_text())
     assert doc["crs"] == {"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::32633"}}
     assert rasterio.crs.CRS.from_wkt(doc["crs_wkt"]).to_epsg() == 32633

@@ -113,12 +113,18 @@ def test_dem_triangulations_are_corners_of_the_bilinear_box():
 def test_dem_cells_meeting_a_missing_post_are_not_ground():
     z = np.zeros((6, 6))
     z[3, 3] = np.nan
-    terrain = Terrain.from_heightmap(z, 1.0)
+    terrain = Terrain(z, 1.0)   # the raster centred on the posts
     dead = ~np.isfinite(terrain.slope_sets[..., 1])
     # the four patches around post (3, 3) span posts 2-4: cells 2-4 in rows and columns
     expected = np.zeros((6, 6), dtype=bool)
     expected[2:5, 2:5] = True
     assert np.array_equal(dead, expected)
+    # a DEM's raster (cells aligned to the patches, 5 x 5): those four patches are cells 2-3
+    dem = Terrain.from_heightmap(z, 1.0)
+    expected = np.zeros((5, 5), dtype=bool)
+    expected[2:4, 2:4] = True
+    assert np.array_equal(~np.isfinite(dem.slope_sets[..., 1]), expected)
+    assert np.array_equal(~dem.mask, expected)
 
 
 def test_geotiff_posts_both_triangulations(tmp_path):
@@ -256,22 +262,25 @@ def test_the_post_raster_fast_path_is_inside_the_general_one():
 # ---- declared DEM surfaces (issue 36) --------------------------------------------------------
 
 
-@pytest.mark.parametrize("surface", ["bilinear", "sw-ne", "nw-se"])
+@pytest.mark.parametrize("surface", ["any", "bilinear", "sw-ne", "nw-se"])
 def test_declared_surface_sets_hold_it_and_are_tighter(surface):
-    """A declared surface's cells (aligned to the patches) hold that surface at 20k random points,
-    and their azimuth intervals are much narrower than the default's ("any", cells on the posts:
-    each meets four patches). Measured on this field: mean widths 100 deg (any), 37 (bilinear),
-    22-23 (each triangulation); asserted with slack."""
+    """A DEM's cells (aligned to the patches, whatever the surface) hold its surface at 20k random
+    points ("any": the bilinear patch and both triangulations), and their azimuth intervals are
+    much narrower than on the raster centred on the posts (``Terrain(z, h)``: each cell meets four
+    patches). Measured on this field: mean widths 100 deg centred on the posts, 37 on the patches
+    for "any" and "bilinear" (a whole patch's bilinear gradients are its whole box), 22-23 for
+    each triangulation; asserted with slack."""
     z = dem_like_heights(60, 0.5, seed=5)
-    any_ = Terrain.from_heightmap(z, 0.5)
+    on_posts = Terrain(z, 0.5)
     terrain = Terrain.from_heightmap(z, 0.5, surface=surface)
-    assert terrain.surface == surface and any_.surface == "any"
+    assert terrain.surface == surface and on_posts.surface == "any"
     assert terrain.shape == (59, 59) and terrain.origin == (0.25, 0.25)   # the posts' hull
-    assert surface in terrain.ground.describe()
+    assert surface == "any" or surface in terrain.ground.describe()
     x, y = random_points(terrain, 20000, 2)
-    assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y)) > 19000
+    for s in (("bilinear", "sw-ne", "nw-se") if surface == "any" else (surface,)):
+        assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y, s)) > 19000
     width = lambda t: np.nanmean(t.slope_sets[..., 3] - t.slope_sets[..., 2])   # noqa: E731
-    assert width(terrain) < 0.5 * width(any_)
+    assert width(terrain) < 0.5 * width(on_posts)
 
 
 @pytest.mark.parametrize("surface", ["sw-ne", "nw-se"])

@@ -84,7 +84,9 @@ def test_npy_dem(tmp_path, plane_height):
         Terrain.from_dem(tmp_path / "dem.npy", cell_size=h, origin=(x0, y0)),
         Terrain.load(tmp_path / "dem.npy", cell_size=h, origin=(x0, y0)),
     ):
-        assert t.bounds == (100.0, -20.0, 115.0, -10.0)
+        # cells aligned to the patches: from the first post x0 + h / 2 = 100.25 to the last,
+        # 100 + 29.5 h = 114.75; y from -20 + h / 2 = -19.75 to -20 + 19.5 h = -10.25
+        assert t.bounds == (100.25, -19.75, 114.75, -10.25) and t.shape == (19, 29)
         np.testing.assert_allclose(t.slope_magnitude, 7 * DEG, atol=1e-12)
         assert t.height(107.3, -12.2) == pytest.approx(plane_height(107.3, -12.2, 7.0, 120.0), abs=TOL.terrain_height)
     with pytest.raises(TerrainError, match=r"dem\.npy: a \.npy DEM carries no cell size; pass cell_size"):
@@ -107,20 +109,21 @@ def test_export_round_trip(tmp_path, ext):
     t.export(path)
     m = trimesh.load_mesh(path, process=False)
     exact = ext == "ply"  # float64 vertices
-    if ext in ("ply", "obj"):  # one vertex per cell with ground, at its centre
-        assert len(m.vertices) == int(t.mask.sum())
+    if ext in ("ply", "obj"):  # one vertex per post with ground: 20 x 25 - 1
+        assert len(m.vertices) == 499
     back = Terrain.from_mesh(path, h)
-    # the mesh spans the cell centres: the raster is one cell smaller per axis
-    assert back.shape == (19, 24) and back.origin == pytest.approx((h / 2, h / 2))
+    # the mesh spans the posts, as the DEM's raster does (one cell less per axis than posts,
+    # from the first post): the same raster
+    assert back.shape == t.shape == (19, 24) and back.origin == pytest.approx(t.origin) == (h / 2, h / 2)
     gx, gy = np.meshgrid(xc, yc)
-    ok = t.mask & (gx > xc[0]) & (gy > yc[0]) & (gx < xc[-1]) & (gy < yc[-1])  # not on the mesh's edge
+    ok = np.isfinite(z) & (gx > xc[0]) & (gy > yc[0]) & (gx < xc[-1]) & (gy < yc[-1])  # not on the mesh's edge
     ok &= np.hypot(gx - xc[7], gy - yc[5]) > 1.5 * h  # nor on the hole's rim
     vals = back.height(gx[ok], gy[ok])  # at the old centres = the mesh's vertices
     # a vertex is exact on the faces that contain it; the cell's face may be the neighbour one
     np.testing.assert_allclose(vals, z[ok], atol=0.02)
     if exact:
         v = m.vertices
-        np.testing.assert_array_equal(np.sort(v[:, 2]), np.sort(z[t.mask]))
+        np.testing.assert_array_equal(np.sort(v[:, 2]), np.sort(z[np.isfinite(z)]))
     with pytest.raises(TerrainError, match=r"dem\.xyz1: unknown mesh format '\.xyz1'"):
         t.export(tmp_path / "dem.xyz1")
 

@@ -187,8 +187,12 @@ def test_scalar_and_vector_queries_agree(rough):
 
 
 def test_cell_index_and_bounds_convention():
-    t = Terrain.from_heightmap(np.zeros((3, 4)), 0.5, origin=(10.0, -2.0))
+    t = Terrain(np.zeros((3, 4)), 0.5, origin=(10.0, -2.0))   # the heights are the cells' centres
     assert t.shape == (3, 4) and t.bounds == (10.0, -2.0, 12.0, -0.5)
+    # as DEM posts (at those centres) the cells are the patches between them: 2 x 3 cells from the
+    # first post (10.25, -1.75) to the last (10 + 3.5 h, -2 + 2.5 h) = (11.75, -0.75)
+    posts = Terrain.from_heightmap(np.zeros((3, 4)), 0.5, origin=(10.0, -2.0))
+    assert posts.shape == (2, 3) and posts.bounds == (10.25, -1.75, 11.75, -0.75)
     assert t.cell_index(10.0, -2.0) == (0, 0)  # lower-left corner belongs to cell (0, 0)
     assert t.cell_index(10.49, -1.51) == (0, 0)
     assert t.cell_index(10.5, -2.0) == (0, 1)  # an edge belongs to the upper/right cell
@@ -249,11 +253,17 @@ def test_heightmap_nan_is_a_hole_and_neighbours_use_one_sided_differences():
     xc = np.arange(6) + 0.5
     z = np.tile(0.2 * xc, (5, 1))  # slope atan(0.2) towards +x
     z[2, 2] = np.nan
-    t = Terrain.from_heightmap(z, h)
+    t = Terrain(z, h)
     assert not t.mask[2, 2] and t.mask.sum() == 29
     assert not t.contains(2.5, 2.5) and math.isnan(t.height(2.5, 2.5))
     # the cells left and right of the hole have one neighbour along x: still exact
     np.testing.assert_allclose(t.slope_magnitude[t.mask], math.atan(0.2), atol=1e-12)
+    # as DEM posts: the four patches around the missing post (2, 2) have no ground, 4 x 5 - 4 = 16
+    # cells left, each exact; the post (2.5, 2.5) is the corner of patches (1..2, 1..2)
+    dem = Terrain.from_heightmap(z, h)
+    assert dem.shape == (4, 5) and dem.mask.sum() == 16 and not dem.mask[1:3, 1:3].any()
+    assert not dem.contains(2.5, 2.5) and dem.contains(0.6, 0.6)
+    np.testing.assert_allclose(dem.slope_magnitude[dem.mask], math.atan(0.2), atol=1e-12)
 
 
 def test_overhang_top_surface_wins(plane_mesh):
