@@ -97,6 +97,36 @@ def test_dem_sets_hold_every_surface_through_the_posts(surface):
     assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y, surface)) > 19000
 
 
+def test_dem_raster_cells_hold_every_surface_on_its_creases():
+    """A DEM's raster (cells aligned to the patches, the default "any"): on both diagonals of every
+    patch (the creases of the two triangulations) and just inside its four edges (where the next
+    patch's planes begin), 1e-7 m to either side, the bilinear patch's and both triangulations'
+    gradients lie in the set of the cell that holds the point (and in one of its parts)."""
+    z = dem_like_heights(16, 0.5, seed=11)
+    terrain = Terrain.from_heightmap(z, 0.5)
+    assert terrain.shape == (15, 15) and terrain.origin == (0.25, 0.25)
+    t = np.linspace(0.02, 0.98, 9)
+    i, j = np.meshgrid(np.arange(15), np.arange(15), indexing="ij")
+    u = (j.ravel()[:, None] + t[None, :]).ravel()           # along every patch, in cells
+    v0 = i.ravel()[:, None] + np.zeros_like(t)[None, :]
+    x0, y0 = terrain.origin
+    e = 1e-7 / 0.5                                           # 1e-7 m in cells
+    lines = {"sw-ne diagonal": (u, v0.ravel() + (u - np.floor(u)), (e, -e)),
+             "nw-se diagonal": (u, v0.ravel() + 1.0 - (u - np.floor(u)), (e, e)),
+             "lower edge": (u, v0.ravel() + e, (0.0, 0.0)), "upper edge": (u, v0.ravel() + 1.0 - e, (0.0, 0.0))}
+    for name, (cu, cv, (du, dv)) in lines.items():
+        for side in (1.0, -1.0):
+            x, y = x0 + 0.5 * (cu + side * du), y0 + 0.5 * (cv + side * dv)
+            for surface in ("bilinear", "sw-ne", "nw-se"):
+                gx, gy = terrain.ground.gradient_at(x, y, surface)
+                assert assert_in_sets(terrain, x, y, gx, gy) == x.size, (name, side, surface)
+    # the edges along y too (x just inside a patch's left and right edges)
+    for du in (e, 1.0 - e):
+        x, y = x0 + 0.5 * (v0.ravel() + du), y0 + 0.5 * u
+        for surface in ("bilinear", "sw-ne", "nw-se"):
+            assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y, surface)) == x.size
+
+
 def test_dem_triangulations_are_corners_of_the_bilinear_box():
     # one patch: posts z00 = 0, z01 = 1, z10 = 0, z11 = 3 at h = 1 (x along columns):
     # gx on the lower edge 1, on the upper edge 3; gy on the left edge 0, on the right edge 2.
