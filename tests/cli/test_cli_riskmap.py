@@ -48,7 +48,7 @@ def test_summary_matches_the_library(capsys, ramp_npy):
     doc = json.loads(out)
     rm = risk_map(Terrain.load(ramp_npy, cell_size=0.5), speed=0.1)
     st = rm.summary()
-    assert doc["shape"] == [20, 20] and doc["alpha"] == 0.7 and doc["mass_kg"] == 50.0
+    assert doc["shape"] == [19, 19] and doc["alpha"] == 0.7 and doc["mass_kg"] == 50.0
     assert doc["traversable_fraction"] == st["traversable"] == 1.0
     assert doc["top_safe_speed_mps"] == {"median": st["top_speed_median"],
                                          "min": st["top_speed_min"], "max": st["top_speed_max"]}

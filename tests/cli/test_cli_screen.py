@@ -57,8 +57,9 @@ def test_utm_errors_in_fixed_point(utm_tif):
     from ompl_slip import Problem, Terrain
 
     t = Terrain.load(utm_tif)
+    # the cells span the posts (pixel centres): half a 0.5 m pixel inside the file's 8 m x 12 m
     with pytest.raises(PlanningError, match=r"start \(500004, 4199000\) is outside the terrain's bounds "
-                                            r"x in \[500000, 500008\), y in \[4199988, 4200000\)"):
+                                            r"x in \[500000\.25, 500007\.75\), y in \[4199988\.25, 4199999\.75\)"):
         Problem(t, (UTM_X + 4.0, UTM_Y - 1000.0, 0.0), (UTM_X + 4.0, UTM_Y - 4.0))
 
 
@@ -69,9 +70,10 @@ def test_riskmap_says_nodata_not_steep(cli, tmp_path):
     code, out, err = cli(["riskmap", "--terrain", str(tmp_path / "hole.npy"), "--cell-size", "0.25"])
     assert code == 0, err
     line = next(s for s in out.splitlines() if s.startswith("traversable"))
-    # level ground: nothing is steep; the 20 cells around the 4 x 4 hole have no bounded ground set
-    # (of 1600 - 16 = 1584 ground cells: 20 / 1584 = 1.3 %)
-    assert "0.0 % steeper than the model's 20 deg domain" in line and "1.3 % beside nodata" in line, line
+    # level ground: nothing is steep; the DEM's cells are the patches between its posts, so the 5 x 5
+    # patches that meet the 4 x 4 missing posts are no ground (not ground with an unbounded set)
+    assert "0.0 % steeper than the model's 20 deg domain" in line and "beside nodata" not in line, line
+    assert "39 x 39 cells of 0.25 m, 1496 with ground" in out      # 39 x 39 - 25 = 1496
 
 
 def test_benchmark_eta_counts_the_planners_still_to_run():

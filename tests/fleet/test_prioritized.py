@@ -143,11 +143,12 @@ def test_holed_terrain_refuses_the_discs_only(crossing):
 
     spec, _ = crossing
     t = holed_terrain(spec.terrain, [(5.0, 5.0)], 1.6)
-    # 0.5 m cells: the centre (5.25, 5.25) is 0.35 m from (5, 5): a hole; (6.75, 5.25) is 1.77 m: ground
+    # 0.5 m cells aligned to the 40 x 40 posts' patches (39 x 39 from 0.25 m): the centre (5.0, 5.0)
+    # is on (5, 5): a hole; the one of (6.8, 5.2), (7.0, 5.0), is 2 m away: ground
     assert not t.contains(5.2, 5.2) and t.contains(6.8, 5.2) and spec.terrain.contains(5.2, 5.2)
-    assert t.ground is spec.terrain.ground and t.shape == spec.terrain.shape
-    assert int((~t.mask).sum()) == int(np.sum(np.hypot(*np.meshgrid(np.arange(40) * 0.5 + 0.25 - 5.0,
-                                                                      np.arange(40) * 0.5 + 0.25 - 5.0)) < 1.6))
+    assert t.ground is spec.terrain.ground and t.shape == spec.terrain.shape == (39, 39)
+    assert int((~t.mask).sum()) == int(np.sum(np.hypot(*np.meshgrid(np.arange(39) * 0.5 + 0.5 - 5.0,
+                                                                      np.arange(39) * 0.5 + 0.5 - 5.0)) < 1.6))
 
 
 @pytest.mark.slow

@@ -22,9 +22,9 @@ from ompl_slip.motion.trajectory import Trajectory, evaluate, simulate
 @pytest.fixture(scope="module")
 def ramp() -> Terrain:
     """slope15 in miniature: flat for y < 3, 15 deg up to y = 7, a plateau beyond; 10 m x 10 m."""
-    c = (np.arange(40) + 0.5) * 0.25
+    c = np.arange(41) * 0.25            # posts at 0, 0.25 .. 10 m: the DEM's cells span 0-10 m
     rise = np.clip(c - 3.0, 0.0, 4.0) * math.tan(math.radians(15.0))
-    return Terrain.from_heightmap(np.tile(rise[:, None], (1, 40)), 0.25)
+    return Terrain.from_heightmap(np.tile(rise[:, None], (1, 41)), 0.25, origin=(-0.125, -0.125))
 
 
 @pytest.fixture(scope="module")

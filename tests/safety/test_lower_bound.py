@@ -33,7 +33,8 @@ def _best_climb_rate(slope_deg: float, rover: Rover, model: SlipModel, risk: Ris
 def test_flat_ground_is_the_straight_line_at_top_speed():
     # 10 m x 10 m level ground; start (1, 1), goal (9, 7): |(8, 6)| = 10 m, minus the 0.5 m
     # tolerance = 9.5 m, at the top speed 0.168 m x 0.3/0.168 rad/s = 0.3 m/s: 31.667 s.
-    flat = Terrain.from_heightmap(np.zeros((40, 40)), 0.25)
+    flat = Terrain.from_heightmap(np.zeros((41, 41)), 0.25, origin=(-0.125, -0.125))   # posts at 0, 0.25 .. 10 m
+    assert flat.bounds == (0.0, 0.0, 10.0, 10.0)
     lb = lower_bound(flat, (1.0, 1.0), (9.0, 7.0), 0.5)
     assert lb.seconds == pytest.approx(9.5 / 0.3, rel=1e-12)
     # the optimum on flat ground is the straight line: no certificate may claim more anywhere

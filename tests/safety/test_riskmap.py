@@ -260,12 +260,20 @@ def test_holes_are_nan():
     hole = ~terrain.mask
     for name in ("top_safe_speed", "best_heading", "safe_heading_fraction", "best_heading_risk"):
         assert np.isnan(getattr(rm, name)[hole]).all(), name
-    # the DEM's ground between posts is missing in every patch with a missing post: the cells that
-    # meet one (the ring around the hole, ompl_slip.ground) are ground but not traversable
-    ring = terrain.mask & ~np.isfinite(terrain.slope_sets[..., 1])
-    assert ring.sum() == 4 * 4 - 4 and np.all(rm.top_safe_speed[ring] == 0.0)   # rows 1-4 x cols 4-7, less the hole
-    assert np.all(rm.top_safe_speed[~hole & ~ring] == V_MAX)
-    assert not rm.traversable[hole | ring].any() and not rm.safe_headings[hole | ring].any()
+    # the DEM's cells are its patches: every patch with a missing post is no ground (rows 1-3 x
+    # columns 4-6 of the 7 x 7 cells), and every other cell is bounded ground, safe at full speed
+    expected = np.zeros((7, 7), dtype=bool)
+    expected[1:4, 4:7] = True
+    assert np.array_equal(hole, expected) and np.isfinite(terrain.slope_sets[~hole]).all()
+    assert np.all(rm.top_safe_speed[~hole] == V_MAX)
+    assert not rm.traversable[hole].any() and not rm.safe_headings[hole].any()
+    # on the raster centred on the posts (Terrain(z, h)) the cells that meet such a patch (the ring
+    # around the hole, ompl_slip.ground) are ground but not traversable
+    on_posts = Terrain(z, 0.25)
+    rp = risk_map(on_posts)
+    ring = on_posts.mask & ~np.isfinite(on_posts.slope_sets[..., 1])
+    assert ring.sum() == 4 * 4 - 4 and np.all(rp.top_safe_speed[ring] == 0.0)   # rows 1-4 x cols 4-7, less the hole
+    assert not rp.traversable[ring].any() and not rp.safe_headings[ring].any()
     with pytest.raises(ParameterError, match=r"x, y: no ground at \(1\.4, 0\.6\)"):
         rm.bands_at(1.4, 0.6)
     with pytest.raises(ParameterError, match="no ground"):

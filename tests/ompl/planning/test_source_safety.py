@@ -33,10 +33,10 @@ def euler_samples(result, n_per_second=200):
     return np.array(out)
 
 
-def source_max_risks(result, gradient_at):
+def source_max_risks(result, gradient_at, n_per_second=200):
     """Largest (rho_s, rho_beta) of the models on a source surface along the Euler samples."""
     p = result.problem
-    s = euler_samples(result)
+    s = euler_samples(result, n_per_second)
     gx, gy = gradient_at(s[:, 0], s[:, 1])
     assert np.all(np.isfinite(gx)), "the path leaves the source surface"
     gm = np.arctan(np.hypot(gx, gy))
@@ -74,6 +74,11 @@ def test_offset_ramp_optimised_plan_is_safe_on_the_mesh():
 
 
 def test_geotiff_plan_is_safe_on_both_triangulations(tmp_path):
+    """The default surface ("any") on the DEM's cells (the patches between the posts): safe on the
+    bilinear patch and both triangulations. Euler at 2000 steps per second: at 200 its drift put
+    one sample 3.7e-5 m across a cell edge the path runs along (y = 3.25 m), on a steeper triangle
+    of the next patch that the step never touches (rho_s 1.037 there on sw-ne; 0.952 at 2000 and
+    20000 steps per second, as on the exact arcs)."""
     rasterio = pytest.importorskip("rasterio")
     from rasterio.transform import from_origin
 
@@ -88,7 +93,7 @@ def test_geotiff_plan_is_safe_on_both_triangulations(tmp_path):
     ver = result.verify(dt=0.01)
     assert ver.passed and "between posts" in ver.surface
     for surface in ("bilinear", "lower", "upper"):
-        rs, rb = source_max_risks(result, lambda x, y: terrain.ground.gradient_at(x, y, surface))
+        rs, rb = source_max_risks(result, lambda x, y: terrain.ground.gradient_at(x, y, surface), 2000)
         assert rs < 1.0 + 1e-3 and rb < 1.0 + 1e-3, surface
 
 
