@@ -12,8 +12,10 @@ planned with RRT ``--time`` s then the optimiser ``--time`` s, seeds ``--seeds``
   (``Terrain.from_heightmap(z, 0.5, surface=...)``; "any" is the default);
 - ``sw-ne@0.1``: the sw-ne triangulation declared and resampled to 0.1 m cells (what
   ``Terrain.load(site.tif, resolution=0.1, surface="sw-ne")`` builds: the mesh's raster);
-- ``any@patches``: the default surface on cells aligned to the patches (as the declared surfaces
-  are; not what ``Terrain.load`` builds for "any", whose cells are centred on the posts);
+- ``any@patches``: the default surface on cells aligned to the patches (what ``Terrain.load``
+  builds for "any" since issue 36; before, its cells were centred on the posts);
+- ``tif:sw-ne``, ``tif:any``: the posts written as a north-up GeoTIFF and loaded as a user does
+  (``Terrain.load(site.tif[, surface="sw-ne"])``; rasterio, the ``dem`` extra);
 - ``any+fp``: the default surface with ``footprint=(0.6, 0.5)``;
 - ``sw-ne/box``, ``any/box``: the same terrains with each cell's ground set as one polar box (the
   representation before the parts: ``Terrain.ground_sets`` replaced by ``slope_sets``), to see
@@ -30,8 +32,12 @@ promises (a triangulation: itself; "bilinear": itself; "any" and the mesh: the b
 both triangulations of the posts). Durations depend on the load (a fixed wall-clock budget):
 the load average is printed next to them.
 
-Usage: ``python benchmarks/bench_ground.py [--size M] [--time S] [--seeds N ...] [--arms ...]
-[--json PATH]``.
+The issue's 200 m x 170 m site: ``--size 200 170 --margin 10 --site-seed 7`` (the posts cut from a
+square field as :func:`ompl_slip.terrain.synthetic.dem_site` cuts them; start (10, 10, 45 deg), goal
+(190, 160)).
+
+Usage: ``python benchmarks/bench_ground.py [--size W [H]] [--margin M] [--site-seed S] [--time S]
+[--seeds N ...] [--arms ...] [--reference [sw-ne] [all]] [--spacing M] [--json PATH]``.
 """
 
 from __future__ import annotations

@@ -15,6 +15,21 @@ The map is made of the speed limits of :mod:`ompl_slip.safety.speed_limits` (how
 of ground planes is judged, the bisection and its tolerance, the exact best heading and bands: its
 docstring). This module is the :class:`RiskMap` type (its arrays, bands at a point, summary and
 file) and :func:`risk_map`, which evaluates the limits over a terrain's raster.
+
+The parts of a cell's set
+-------------------------
+A cell's set given in parts (:attr:`Terrain.ground_sets`: every ground gradient of the cell in
+one part's polar box) is judged part by part, as the checker judges it: a heading is safe when it
+is safe on every part. ``safe_headings`` is exact over the parts. The top safe speed is the best,
+over a few candidate headings (the union box's one-plane best heading and its mirror, each part's
+own and its mirror), of the slowest part's window value there (:func:`_parts_top`): safe on every
+ground of the cell, so never above the exact worst case, and never below the union box's value
+(each part's box lies in the union's, whose heading is a candidate). ``best_heading`` is that
+candidate (``best_heading_from_uphill``: its signed angle from the union's centre azimuth) and
+``best_heading_risk`` the largest of the parts' worst-case risks there. The safe bands
+(``safe_psi``, ``safe_heading_fraction``, :meth:`RiskMap.bands_at`) are the union box's: a subset
+of the parts' safe headings, since bands about one fall line cannot hold the intersection of
+parts that point apart.
 """
 
 from __future__ import annotations
@@ -92,11 +107,13 @@ class RiskMap:
     best_heading : (ny, nx) array, rad
         Direction of travel (absolute yaw in [-π, π)) achieving the top safe speed: the one
         minimising max(ρ(R_s), ρ(R_β)) there, counter-clockwise of uphill (its mirror image
-        about the fall line is as good). NaN where there is no ground, where untraversable, and
+        about the fall line is as good; on a set in parts the candidate that won, module
+        docstring). NaN where there is no ground, where untraversable, and
         on flat cells (slope <= ``TOL.flat_slope``), where every heading is the same.
     best_heading_from_uphill : (ny, nx) array, rad
         The same as δ in [0, π] counter-clockwise from the uphill direction (0 = straight up,
-        π/2 = along the contour, π = straight down). NaN like ``best_heading``.
+        π/2 = along the contour, π = straight down); on a set in parts the signed angle in
+        [-π, π) from its union's centre azimuth. NaN like ``best_heading``.
     best_heading_risk : (ny, nx) array, 1
         max(ρ(R_s), ρ(R_β)) at the best heading and the top safe speed: below 1 where the rover is
         safe at max_speed, (just below) 1 where the top speed is limited by risk. NaN like
@@ -153,24 +170,25 @@ class RiskMap:
     def safe_headings(self) -> NDArray[np.bool_]:
         """(ny, nx, n_headings) bool: is travel at ``headings[k]`` and ``speed`` safe? False where
         there is no ground or the slope is outside the model's domain. Computed on first access
-        as the checker judges a pose: Eqs. 3-4, 11-13 at the worst of the cell's ground set
-        (:func:`set_risks`)."""
+        as the checker judges a pose: Eqs. 3-4, 11-13 at the worst of each part of the cell's
+        ground set (:attr:`Terrain.ground_sets`, :func:`set_risks`): safe on every part."""
         t = self.terrain
-        sets = np.where(self.in_domain[..., None], t.slope_sets, 0.0).reshape(-1, 4)
         ok = self.in_domain.reshape(-1)
         omega = self.speed / self.rover.wheel_radius
         k_m = self.rover.mass / self.slip_model.reference_mass
         limits = risk_limits(self.slip_model, self.risk)
-        A0, B0 = slip_amplitudes(sets[:, 0], self.slip_model.a, self.slip_model.b, k_m)
-        A1, B1 = slip_amplitudes(sets[:, 1], self.slip_model.a, self.slip_model.b, k_m)
-        mid, half = 0.5 * (sets[:, 2] + sets[:, 3]), 0.5 * (sets[:, 3] - sets[:, 2])
-        out = np.zeros((ok.size, self.headings.size), dtype=bool)
+        out = ok[:, None] & np.ones((1, self.headings.size), dtype=bool)
         step = max(1, _GRID_BLOCK // max(1, self.headings.size))
-        for i in range(0, ok.size, step):
-            sl = slice(i, i + step)
-            rs, rb = set_risks(A0[sl, None], A1[sl, None], B0[sl, None], B1[sl, None],
-                               self.headings[None, :] - mid[sl, None], half[sl, None], omega, limits)
-            out[sl] = (rs < 1.0) & (rb < 1.0) & ok[sl, None]
+        for part in _distinct_parts(t):
+            sets = np.where(self.in_domain[..., None], part, 0.0).reshape(-1, 4)
+            A0, B0 = slip_amplitudes(sets[:, 0], self.slip_model.a, self.slip_model.b, k_m)
+            A1, B1 = slip_amplitudes(sets[:, 1], self.slip_model.a, self.slip_model.b, k_m)
+            mid, half = 0.5 * (sets[:, 2] + sets[:, 3]), 0.5 * (sets[:, 3] - sets[:, 2])
+            for i in range(0, ok.size, step):
+                sl = slice(i, i + step)
+                rs, rb = set_risks(A0[sl, None], A1[sl, None], B0[sl, None], B1[sl, None],
+                                   self.headings[None, :] - mid[sl, None], half[sl, None], omega, limits)
+                out[sl] &= (rs < 1.0) & (rb < 1.0)
         return out.reshape(self.terrain.shape + (self.headings.size,))
 
     def bands_at(self, x: float, y: float) -> list[tuple[float, float]]:
@@ -292,6 +310,97 @@ def _merge_bands(pieces: list[tuple[float, float]], azimuth: float) -> list[tupl
 _BLOCK = 1 << 16
 
 
+def _distinct_parts(terrain: Terrain):
+    """The (ny, nx, 4) boxes of the parts of the terrain's ground sets (:attr:`Terrain.ground_sets`),
+    the part columns that repeat an earlier one left out (NaN where there is no ground)."""
+    parts = terrain.ground_sets
+    kept: list[NDArray[np.float64]] = []
+    for k in range(parts.shape[2]):
+        p = parts[:, :, k, :]
+        if not any(np.array_equal(p, q, equal_nan=True) for q in kept):
+            kept.append(p)
+    return kept
+
+
+#: Slope grid (rad) of the parts' own best headings: candidates only (each is judged exactly), so
+#: they are computed once per grid value.
+_CANDIDATE_GRID = math.radians(0.05)
+
+
+def _one_plane_best(slope, omega_max: float, limits, slip_model, k_m: float, tol: float):
+    """Per plane of slope magnitude ``slope`` (rad) rounded to :data:`_CANDIDATE_GRID`: the
+    one-plane top safe wheel speed (rad/s) and its best heading δ from uphill (rad, in [0, π]),
+    computed once per grid value, in blocks."""
+    slopes, inverse = np.unique(np.round(np.asarray(slope) / _CANDIDATE_GRID), return_inverse=True)
+    a, b = slip_amplitudes(slopes * _CANDIDATE_GRID, slip_model.a, slip_model.b, k_m)
+    top, offset = np.empty(slopes.size), np.empty(slopes.size)
+    for k in range(0, slopes.size, _BLOCK):
+        sl = slice(k, k + _BLOCK)
+        top[sl] = top_safe_omega(a[sl], b[sl], omega_max, limits, tol)
+        offset[sl] = minimax_heading(a[sl], b[sl], top[sl], limits)[0]
+    return top[inverse], offset[inverse]
+
+
+def _parts_top(parts, centre, offset, search, omega_max: float, limits, slip_model, k_m: float, tol: float):
+    """The top safe wheel speed of cells over the parts of their ground sets, the heading and
+    the risk there (module docstring, "The parts of a cell's set"): every part's polar box is judged
+    on its own (:func:`_window_top`) at each of a few candidate headings (absolute yaws): the
+    union box's best heading ``centre`` ± ``offset`` and each part's own (its centre ± its
+    one-plane best δ), and the candidate whose slowest part is fastest wins.
+
+    Parameters
+    ----------
+    parts : (n, P, 4) array, rad
+        The cells' parts (gamma_lo, gamma_hi, az_lo, az_hi), all with ground.
+    centre, offset : (n,) arrays, rad
+        The union box's centre azimuth and its one-plane best heading δ from it.
+    search : (n,) bool array
+        Cells judged at every candidate; the others at the union's heading only (a cell at full
+        speed there: its speed and heading stay, its risk is the parts').
+
+    Returns
+    -------
+    omega : (n,) array, rad/s
+        Safe on every part at ``heading`` (so on every ground of the cell): never above the
+        exact top speed of the cell's ground, and at least the union box's window value (each
+        part's box lies in the union's, and the union's heading is a candidate); ``omega_max``
+        where not ``search`` (there the union's window is at full speed, so every part's is).
+    heading, risk : (n,) arrays
+        The candidate's absolute yaw (rad) and the largest of the parts' worst-case risks there.
+    """
+    n, P, _ = parts.shape
+    lo, hi = parts[..., 0].reshape(-1), parts[..., 1].reshape(-1)
+    A, B = slip_amplitudes(hi, slip_model.a, slip_model.b, k_m)
+    A_lo, B_lo = slip_amplitudes(lo, slip_model.a, slip_model.b, k_m)
+    mid = (0.5 * (parts[..., 2] + parts[..., 3]))
+    half = (0.5 * (parts[..., 3] - parts[..., 2])).reshape(-1)
+    own = np.zeros((n, P))                         # each part's one-plane best δ (searched cells only)
+    if search.any():
+        own[search] = _one_plane_best(hi.reshape(n, P)[search].reshape(-1), omega_max, limits, slip_model, k_m,
+                                      tol)[1].reshape(-1, P)
+    cands = np.concatenate([(centre + offset)[:, None], (centre - offset)[:, None], mid + own, mid - own], axis=1)
+
+    def per_part(rows, heading, top, with_risk):
+        """(len(rows), P) worst-case speeds (and risks) of the parts of cells ``rows`` at absolute
+        ``heading`` (one per row)."""
+        m = len(rows)
+        flat = (rows[:, None] * P + np.arange(P)).reshape(-1)
+        d = np.abs(raster.wrap_angle(heading[:, None] - mid[rows])).reshape(-1)
+        w, r = _window_top(A[flat], B[flat], A_lo[flat], B_lo[flat], d, half[flat], top, omega_max, limits,
+                           with_risk)
+        return w.reshape(m, P), (r.reshape(m, P) if with_risk else None)
+
+    every, some = np.arange(n), np.flatnonzero(search)
+    speeds = np.full(cands.shape, -np.inf)
+    speeds[:, 0] = omega_max
+    for k in range(cands.shape[1]):
+        speeds[some, k] = per_part(some, cands[some, k], np.full(some.size * P, omega_max), False)[0].min(axis=1)
+    pick = speeds.argmax(axis=1)                   # ties: the first, the union's own heading
+    omega, heading = speeds[every, pick], cands[every, pick]
+    _, risk = per_part(every, heading, np.repeat(omega, P), True)
+    return omega, raster.wrap_angle(heading), risk.max(axis=1)
+
+
 def checked_models(terrain, rover, slip_model, risk) -> tuple[Rover, SlipModel, RiskModel]:
     """The rover and models a risk computation uses (the paper's defaults for None), type-checked.
 
@@ -388,6 +497,19 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
         omega_top[wide], best_risk[wide] = _window_top(Aw, Bw, Al, Bl, offset[wide], half[wide],
                                                        omega_top[wide], omega_max, limits)
         psi[wide] = _erode_bands(psi[wide], half[wide])
+    # cells whose set has parts other than the whole: judged part by part (module docstring)
+    centre = (0.5 * (sets[..., 2] + sets[..., 3]))[in_domain]
+    heading_abs = centre + offset
+    parts = terrain.ground_sets[in_domain]                       # (n, P, 4)
+    # (a cell at full speed on its union box is at full speed on its parts: judged at its heading)
+    split = np.any(parts != sets[in_domain][:, None, :], axis=(1, 2))
+    if split.any():
+        w, hd, rk = _parts_top(parts[split], centre[split], offset[split], omega_top[split] < omega_max,
+                               omega_max, limits, slip_model, k_m, TOL.risk_map_speed / r)
+        faster = w >= omega_top[split]
+        idx = np.flatnonzero(split)[faster]
+        omega_top[idx], heading_abs[idx], best_risk[idx] = w[faster], hd[faster], rk[faster]
+        offset[idx] = raster.wrap_angle(hd[faster] - centre[idx])
     fraction = np.nansum(psi[..., 1] - psi[..., 0], axis=1) / math.pi
     moving = omega_top > 0.0
 
@@ -401,8 +523,7 @@ def risk_map(terrain: Terrain, rover: "Rover | None" = None, slip_model: "SlipMo
     offset = np.where(moving & ~flat, offset, nan)
     top = scatter(omega_top * r, nan, 0.0)
     from_uphill = scatter(offset, nan, nan)
-    uphill = np.where(ground, np.nan_to_num(0.5 * (sets[..., 2] + sets[..., 3])), 0.0)
-    heading = np.where(np.isnan(from_uphill), nan, raster.wrap_angle(uphill + from_uphill))
+    heading = scatter(np.where(np.isnan(offset), nan, raster.wrap_angle(heading_abs)), nan, nan)
     result = RiskMap(
         terrain=terrain, rover=rover, slip_model=slip_model, risk=risk, speed=speed,
         headings=_TWO_PI * np.arange(n_headings) / n_headings,

@@ -488,11 +488,13 @@ def _window_psi(lo: NDArray[np.float64], hi: NDArray[np.float64]):
     return out
 
 
-def _window_top(A, B, A_lo, B_lo, offset, half, omega_top, omega_max: float, limits: RiskLimits):
+def _window_top(A, B, A_lo, B_lo, offset, half, omega_top, omega_max: float, limits: RiskLimits,
+                with_risk: bool = True):
     """Worst-case wheel speed over headings within ``half`` of ``offset`` (δ from the centre
     azimuth; NaN offset: any heading) for the steepest plane's amplitudes ``A``, ``B`` (the
     safety conditions are monotone in them), and the worst-case max risk there, over both ends of
-    the amplitudes' range (``A_lo``, ``B_lo``: the risk's value is convex, not monotone, in them)."""
+    the amplitudes' range (``A_lo``, ``B_lo``: the risk's value is convex, not monotone, in them;
+    None with ``with_risk`` False)."""
     d = np.where(np.isfinite(offset), offset, 0.0)
     whole = (half >= _HALF_PI) | ~np.isfinite(offset)
     lo = np.where(whole, -_HALF_PI, d - half)
@@ -506,6 +508,8 @@ def _window_top(A, B, A_lo, B_lo, offset, half, omega_top, omega_max: float, lim
     w = np.minimum(np.where(np.isfinite(w), w, omega_max), omega_top)
     if not limits.standstill_safe:
         w = np.zeros_like(w)
+    if not with_risk:
+        return w, None
     # the risk there: the worst over the window's branch ends (risk is convex in cos, sin) and
     # the amplitudes' ends (s and beta are affine in each, with the other fixed)
     risk = -np.inf

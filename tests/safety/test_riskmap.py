@@ -15,6 +15,7 @@ from ompl_slip.models.risk import cvar_coefficient
 from ompl_slip.safety.risk_table import slip_amplitudes
 from ompl_slip.safety.riskmap import RiskMap, risk_map
 from ompl_slip.motion.rover import Rover
+from ompl_slip.terrain.synthetic import dem_like_heights
 from ompl_slip.tolerances import TOL
 
 V_MAX = 0.3  # Rover() top speed [m/s]: 0.3 / 0.168 rad/s on a 0.168 m wheel
@@ -38,22 +39,23 @@ def _fan(n: int = 40, h: float = 0.5, max_deg: float = 19.5) -> Terrain:
 
 def _scalar_risks(terrain: Terrain, x: float, y: float, yaw: float, speed: float,
                   mass: float = 50.0, alpha: float = 0.7) -> tuple[float, float]:
-    """rho(R_s), rho(R_beta) at the worst of the cell's ground set (Terrain.slope_sets), through
+    """rho(R_s), rho(R_beta) at the worst of the cell's ground set (each part's polar box of
+    Terrain.ground_sets, as the checker reads them), through
     scalar SlipModel / RiskModel calls (a second implementation): the risk is monotone in the
     amplitude's magnitude only piecewise but convex in it, so the slope range's ends; over the
     azimuth interval the ends and the critical headings inside (fall line, contour) are the
     candidates (module proof of ompl_slip.safety.step_check)."""
     i, j = terrain.cell_index(x, y)
-    lo, hi, az_lo, az_hi = (float(v) for v in terrain.slope_sets[i, j])
-    azs = [az_lo, az_hi] + [yaw - k * math.pi / 2 + 2 * math.pi * n for k in range(4) for n in (-1, 0, 1)
-                            if az_lo <= yaw - k * math.pi / 2 + 2 * math.pi * n <= az_hi]
     worst = (-math.inf, -math.inf)
-    for g in (lo, hi):
-        for az in azs:
-            gamma, psi = ompl_slip.terrain.raster.slope_and_heading_scalar(g, az, yaw)
-            s, beta = SlipModel().slip(gamma, psi, speed / 0.168, mass)
-            rs, rb = RiskModel(alpha=alpha).risks(s, beta)
-            worst = (max(worst[0], float(rs)), max(worst[1], float(rb)))
+    for lo, hi, az_lo, az_hi in (tuple(float(v) for v in part) for part in terrain.ground_sets[i, j]):
+        azs = [az_lo, az_hi] + [yaw - k * math.pi / 2 + 2 * math.pi * n for k in range(4) for n in (-1, 0, 1)
+                                if az_lo <= yaw - k * math.pi / 2 + 2 * math.pi * n <= az_hi]
+        for g in (lo, hi):
+            for az in azs:
+                gamma, psi = ompl_slip.terrain.raster.slope_and_heading_scalar(g, az, yaw)
+                s, beta = SlipModel().slip(gamma, psi, speed / 0.168, mass)
+                rs, rb = RiskModel(alpha=alpha).risks(s, beta)
+                worst = (max(worst[0], float(rs)), max(worst[1], float(rb)))
     return worst
 
 
@@ -239,6 +241,54 @@ def test_crater_walls_are_zero_and_the_rest_is_not(crater):
     assert np.all(rm.top_safe_speed[~steep] > 0.0)
 
 
+def _source_risks(terrain, x, y, yaw, speed, surface):
+    """Largest (rho_s, rho_beta) on a DEM's ``surface`` at points ``x, y`` (arrays) travelling at
+    ``yaw`` (rad) and ``speed`` (m/s): the models at the source's own gradient."""
+    gx, gy = terrain.ground.gradient_at(x, y, surface)
+    slope, az = np.arctan(np.hypot(gx, gy)), np.arctan2(gy, gx)
+    gamma, psi = ompl_slip.terrain.raster.slope_and_heading(slope, az, yaw)
+    rs, rb = RiskModel().risks(*SlipModel().slip(gamma, psi, speed / 0.168, 50.0))
+    return float(np.max(rs)), float(np.max(rb))
+
+
+@pytest.mark.parametrize("surface", ["any", "sw-ne"])
+def test_the_parts_of_a_set_are_judged_each_on_its_own_and_hold_on_the_source(surface):
+    """A DEM's cells ("any": the four quarter boxes of the patch's gradient box; a triangulation:
+    its two triangles) are judged part by part (issue 36): the top safe speed is at least the one
+    box's of their union everywhere and above it on some cells (8 % and 6 % of this field's risk-
+    limited and full-speed cells, measured), the safe headings hold the union's, and on the
+    source, at 200 random points of every sampled cell on every surface the promise covers, the
+    best heading is safe just below the top speed and every heading called safe is safe."""
+    z = dem_like_heights(40, 0.5, max_slope_deg=16.0, seed=3)
+    terrain = Terrain.from_heightmap(z, 0.5, surface=surface)
+    box = terrain.with_sets(ground_sets=terrain.slope_sets[:, :, None, :])   # one polar box per cell
+    rm, rb = risk_map(terrain, speed=0.2, n_headings=24), risk_map(box, speed=0.2, n_headings=24)
+    ok = rm.traversable
+    assert np.array_equal(ok, rb.traversable)
+    assert np.all(rm.top_safe_speed[ok] >= rb.top_safe_speed[ok])
+    assert (rm.top_safe_speed[ok] > rb.top_safe_speed[ok] + 1e-3).mean() > 0.02
+    assert np.all(rm.safe_headings | ~rb.safe_headings) and rm.safe_headings.sum() > rb.safe_headings.sum()
+    surfaces = ("bilinear", "sw-ne", "nw-se") if surface == "any" else (surface,)
+    rng = np.random.default_rng(5)
+    gained = np.argwhere(ok & (rm.top_safe_speed > rb.top_safe_speed + 1e-3))
+    x0, y0 = terrain.origin
+    for i, j in gained[rng.choice(len(gained), 12, replace=False)]:
+        x = x0 + (j + rng.uniform(0.0, 1.0, 200)) * 0.5
+        y = y0 + (i + rng.uniform(0.0, 1.0, 200)) * 0.5
+        top, best = float(rm.top_safe_speed[i, j]), float(rm.best_heading[i, j])
+        # tight on the parts (the scalar second implementation, every part's box): safe just
+        # below the top speed at the best heading, not just above it where risk limits it
+        cx, cy = x0 + (j + 0.5) * 0.5, y0 + (i + 0.5) * 0.5
+        assert _safe(terrain, cx, cy, best, top - 1e-7)
+        assert top >= V_MAX - 1e-4 or not _safe(terrain, cx, cy, best, top + 1e-4)
+        assert max(_scalar_risks(terrain, cx, cy, best, top)) == pytest.approx(rm.best_heading_risk[i, j], abs=1e-9)
+        safe = [yaw for k, yaw in enumerate(rm.headings) if rm.safe_headings[i, j, k]]
+        for s in surfaces:
+            assert max(_source_risks(terrain, x, y, best, top - 1e-7, s)) < 1.0
+            for yaw in safe:
+                assert max(_source_risks(terrain, x, y, float(yaw), 0.2, s)) < 1.0
+
+
 def test_holes_are_nan():
     z = np.zeros((8, 8))
     z[2:4, 5:7] = np.nan
@@ -292,7 +342,7 @@ def test_agrees_with_scalar_models_at_random_cells(rough):
         assert _safe(rough, x, y, best, top - 1e-7)
         assert max(_scalar_risks(rough, x, y, best, top)) == pytest.approx(
             rm.best_heading_risk[i, j], abs=1e-9)
-        assert 0.0 <= rm.best_heading_from_uphill[i, j] <= math.pi
+        assert -math.pi <= rm.best_heading_from_uphill[i, j] <= math.pi
         lo, hi, az_lo, az_hi = rough.slope_sets[i, j]
         if not (az_lo == az_hi and lo == hi):
             continue   # a set of planes: the map's top is a value never above the worst case's (checked above)
