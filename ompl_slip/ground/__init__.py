@@ -9,8 +9,9 @@ a DEM's posts stand for. This package keeps that source and answers two question
   box* ``[gamma_lo, gamma_hi] x [az_lo, az_hi]`` (slope magnitude, uphill azimuth) that contains the slope and azimuth of the ground everywhere in the cell (dilated by
   ``radius`` for the footprint definition), and the polar boxes of a few *parts* of that set
   (at most :attr:`Ground.parts`), every ground gradient of the cell in one part's box. The step
-  check and the lower bound take the worst case over the parts' boxes (:attr:`Terrain.ground_sets`),
-  the risk map over the whole box (:attr:`Terrain.slope_sets`: never less safe than the checker).
+  check, the lower bound and the risk map take the worst case over the parts' boxes
+  (:attr:`Terrain.ground_sets`; the risk map's safe bands alone over the whole box,
+  :attr:`Terrain.slope_sets`: never less safe than the checker).
 
 Why parts: one polar box of two faces joins the steeper face's slope with the other face's
 azimuth (and every azimuth between), a plane that is not there; the risk over it can be far above
@@ -30,7 +31,11 @@ covered over the whole cell; a hole smaller than a cell that touches none of the
 the verification, not by the raster), and if no wall or step meets its closed square
 ("Continuity" below).
 
-*DEM.* Posts sit at the raster's cell centres. Between four posts the ground is any surface that
+*DEM.* Posts sit at the file's pixel centres. A DEM's raster (``Terrain.from_dem``,
+``from_heightmap``, ``load``) has a cell per patch between four posts (cells aligned to the
+patches, covering the posts' hull: one patch each, its whole box, in four quarter parts);
+``Terrain(heights)`` keeps the heights as its own cell centres, the posts, and each of its cells
+meets a quarter of up to four patches. Between four posts the ground is any surface that
 is linear along the patch's edges: the bilinear patch, or either triangulation. The bilinear
 patch's gradient over the patch is the box ``gx in hull(gx on the two x-edges), gy in hull(gy on
 the two y-edges)``, and both triangulations' gradients are corners of that box, so the box's
@@ -38,7 +43,7 @@ corners span all three. A cell meets up to four patches; its set is the union of
 (on the raster whose cells are centred on the posts, a quarter of each: there the corner made of
 the two edges away from the post is not reached, and each quarter gives the triangle of the
 other three; :meth:`DemGround._post_cell_sets`).
-Beyond the outermost posts (the raster's outer half cell) the ground keeps the gradient of the
+Beyond the outermost posts (the outer half cell of a raster centred on them) the ground keeps the gradient of the
 nearest point of the posts' hull (the edge patch's box covers it). A patch with a missing post
 (NaN) has no ground: a cell that meets one is not traversable.
 
