@@ -294,6 +294,8 @@ class Terrain:
             terrain._georef = georef
             return terrain
         centre = 0.25 * (z[:-1, :-1] + z[:-1, 1:] + z[1:, :-1] + z[1:, 1:])
+        if np.isnan(centre).all():
+            raise TerrainError(f"{source}: no ground: every patch between four posts has a missing post (NaN)")
         grad = np.stack([0.5 * (z[:-1, 1:] - z[:-1, :-1] + z[1:, 1:] - z[1:, :-1]) / h,
                          0.5 * (z[1:, :-1] - z[:-1, :-1] + z[1:, 1:] - z[:-1, 1:]) / h], axis=-1)
         normals = raster.normals_from_gradient(grad)

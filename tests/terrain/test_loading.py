@@ -248,6 +248,9 @@ def test_bad_mesh_arguments(tmp_path, plane_mesh):
         (np.zeros((3, 3)), -1.0, r"cell_size must be a positive finite number of metres, got -1\.0"),
         (np.zeros((3, 3)), math.nan, r"cell_size must be a positive finite number of metres, got nan"),
         (np.zeros((3, 3)), None, r"cell_size must be a positive finite number of metres, got None"),
+        # DEM posts: the cells are the patches between four of them
+        (np.zeros((1, 5)), 1.0, r"1 x 5 posts; a DEM needs at least 2 x 2 posts to have ground between them"),
+        (np.array([[0.0, 1.0], [np.nan, 2.0]]), 1.0, r"no ground: every patch between four posts has a missing post"),
     ],
 )
 def test_bad_heightmaps(z, cell, match):
