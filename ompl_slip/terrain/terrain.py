@@ -387,7 +387,7 @@ class Terrain:
         nodata, scale and offset, CRS handling, ``bounds`` (a window in the file's coordinates, read
         alone) and ``reproject`` (a geographic DEM onto a local transverse Mercator at
         ``resolution``). With a ``resolution`` other than the DEM's own (and no reprojection) the
-        DEM is resampled: the mesh through its cell centres is rasterised at ``resolution``.
+        DEM is resampled: the mesh through its posts is rasterised at ``resolution``.
         The terrain keeps the DEM's CRS (:attr:`georef`).
 
         ``surface`` declares what the posts stand for between them (:data:`ompl_slip.ground.dem.SURFACES`,
