@@ -97,6 +97,36 @@ def test_dem_sets_hold_every_surface_through_the_posts(surface):
     assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y, surface)) > 19000
 
 
+def test_dem_raster_cells_hold_every_surface_on_its_creases():
+    """A DEM's raster (cells aligned to the patches, the default "any"): on both diagonals of every
+    patch (the creases of the two triangulations) and just inside its four edges (where the next
+    patch's planes begin), 1e-7 m to either side, the bilinear patch's and both triangulations'
+    gradients lie in the set of the cell that holds the point (and in one of its parts)."""
+    z = dem_like_heights(16, 0.5, seed=11)
+    terrain = Terrain.from_heightmap(z, 0.5)
+    assert terrain.shape == (15, 15) and terrain.origin == (0.25, 0.25)
+    t = np.linspace(0.02, 0.98, 9)
+    i, j = np.meshgrid(np.arange(15), np.arange(15), indexing="ij")
+    u = (j.ravel()[:, None] + t[None, :]).ravel()           # along every patch, in cells
+    v0 = i.ravel()[:, None] + np.zeros_like(t)[None, :]
+    x0, y0 = terrain.origin
+    e = 1e-7 / 0.5                                           # 1e-7 m in cells
+    lines = {"sw-ne diagonal": (u, v0.ravel() + (u - np.floor(u)), (e, -e)),
+             "nw-se diagonal": (u, v0.ravel() + 1.0 - (u - np.floor(u)), (e, e)),
+             "lower edge": (u, v0.ravel() + e, (0.0, 0.0)), "upper edge": (u, v0.ravel() + 1.0 - e, (0.0, 0.0))}
+    for name, (cu, cv, (du, dv)) in lines.items():
+        for side in (1.0, -1.0):
+            x, y = x0 + 0.5 * (cu + side * du), y0 + 0.5 * (cv + side * dv)
+            for surface in ("bilinear", "sw-ne", "nw-se"):
+                gx, gy = terrain.ground.gradient_at(x, y, surface)
+                assert assert_in_sets(terrain, x, y, gx, gy) == x.size, (name, side, surface)
+    # the edges along y too (x just inside a patch's left and right edges)
+    for du in (e, 1.0 - e):
+        x, y = x0 + 0.5 * (v0.ravel() + du), y0 + 0.5 * u
+        for surface in ("bilinear", "sw-ne", "nw-se"):
+            assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y, surface)) == x.size
+
+
 def test_dem_triangulations_are_corners_of_the_bilinear_box():
     # one patch: posts z00 = 0, z01 = 1, z10 = 0, z11 = 3 at h = 1 (x along columns):
     # gx on the lower edge 1, on the upper edge 3; gy on the left edge 0, on the right edge 2.
@@ -113,12 +143,18 @@ def test_dem_triangulations_are_corners_of_the_bilinear_box():
 def test_dem_cells_meeting_a_missing_post_are_not_ground():
     z = np.zeros((6, 6))
     z[3, 3] = np.nan
-    terrain = Terrain.from_heightmap(z, 1.0)
+    terrain = Terrain(z, 1.0)   # the raster centred on the posts
     dead = ~np.isfinite(terrain.slope_sets[..., 1])
     # the four patches around post (3, 3) span posts 2-4: cells 2-4 in rows and columns
     expected = np.zeros((6, 6), dtype=bool)
     expected[2:5, 2:5] = True
     assert np.array_equal(dead, expected)
+    # a DEM's raster (cells aligned to the patches, 5 x 5): those four patches are cells 2-3
+    dem = Terrain.from_heightmap(z, 1.0)
+    expected = np.zeros((5, 5), dtype=bool)
+    expected[2:4, 2:4] = True
+    assert np.array_equal(~np.isfinite(dem.slope_sets[..., 1]), expected)
+    assert np.array_equal(~dem.mask, expected)
 
 
 def test_geotiff_posts_both_triangulations(tmp_path):
@@ -256,22 +292,25 @@ def test_the_post_raster_fast_path_is_inside_the_general_one():
 # ---- declared DEM surfaces (issue 36) --------------------------------------------------------
 
 
-@pytest.mark.parametrize("surface", ["bilinear", "sw-ne", "nw-se"])
+@pytest.mark.parametrize("surface", ["any", "bilinear", "sw-ne", "nw-se"])
 def test_declared_surface_sets_hold_it_and_are_tighter(surface):
-    """A declared surface's cells (aligned to the patches) hold that surface at 20k random points,
-    and their azimuth intervals are much narrower than the default's ("any", cells on the posts:
-    each meets four patches). Measured on this field: mean widths 100 deg (any), 37 (bilinear),
-    22-23 (each triangulation); asserted with slack."""
+    """A DEM's cells (aligned to the patches, whatever the surface) hold its surface at 20k random
+    points ("any": the bilinear patch and both triangulations), and their azimuth intervals are
+    much narrower than on the raster centred on the posts (``Terrain(z, h)``: each cell meets four
+    patches). Measured on this field: mean widths 100 deg centred on the posts, 37 on the patches
+    for "any" and "bilinear" (a whole patch's bilinear gradients are its whole box), 22-23 for
+    each triangulation; asserted with slack."""
     z = dem_like_heights(60, 0.5, seed=5)
-    any_ = Terrain.from_heightmap(z, 0.5)
+    on_posts = Terrain(z, 0.5)
     terrain = Terrain.from_heightmap(z, 0.5, surface=surface)
-    assert terrain.surface == surface and any_.surface == "any"
+    assert terrain.surface == surface and on_posts.surface == "any"
     assert terrain.shape == (59, 59) and terrain.origin == (0.25, 0.25)   # the posts' hull
-    assert surface in terrain.ground.describe()
+    assert surface == "any" or surface in terrain.ground.describe()
     x, y = random_points(terrain, 20000, 2)
-    assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y)) > 19000
+    for s in (("bilinear", "sw-ne", "nw-se") if surface == "any" else (surface,)):
+        assert assert_in_sets(terrain, x, y, *terrain.ground.gradient_at(x, y, s)) > 19000
     width = lambda t: np.nanmean(t.slope_sets[..., 3] - t.slope_sets[..., 2])   # noqa: E731
-    assert width(terrain) < 0.5 * width(any_)
+    assert width(terrain) < 0.5 * width(on_posts)
 
 
 @pytest.mark.parametrize("surface", ["sw-ne", "nw-se"])
