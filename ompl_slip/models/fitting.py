@@ -23,6 +23,7 @@ import logging
 import math
 import os
 from dataclasses import dataclass
+from operator import attrgetter
 from typing import Any, Sequence
 
 import numpy as np
@@ -124,15 +125,8 @@ class FitResult:
     source: "str | None" = None
     warnings: tuple[str, ...] = ()
 
-    @property
-    def rmse_slip_ratio(self) -> float:
-        """RMSE of the slip ratio [-]."""
-        return self.slip_ratio_fit.rmse
-
-    @property
-    def rmse_slip_angle(self) -> float:
-        """RMSE of the slip angle [rad]."""
-        return self.slip_angle_fit.rmse
+    rmse_slip_ratio = property(attrgetter("slip_ratio_fit.rmse"), doc="RMSE of the slip ratio [-].")
+    rmse_slip_angle = property(attrgetter("slip_angle_fit.rmse"), doc="RMSE of the slip angle [rad].")
 
     @property
     def success(self) -> bool:

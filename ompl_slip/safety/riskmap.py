@@ -24,6 +24,7 @@ import math
 import os
 from dataclasses import dataclass
 from functools import cached_property
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -129,20 +130,10 @@ class RiskMap:
     traversable: NDArray[np.bool_]
     in_domain: NDArray[np.bool_]
 
-    @property
-    def alpha(self) -> float:
-        """CVaR risk level α used."""
-        return self.risk.alpha
-
-    @property
-    def mass(self) -> float:
-        """Total mass used, kg."""
-        return self.rover.mass
-
-    @property
-    def max_speed(self) -> float:
-        """The rover's top speed, m/s: the upper end of ``top_safe_speed``."""
-        return self.rover.max_speed
+    alpha = property(attrgetter("risk.alpha"), doc="CVaR risk level α used.")
+    mass = property(attrgetter("rover.mass"), doc="Total mass used, kg.")
+    max_speed = property(attrgetter("rover.max_speed"),
+                         doc="The rover's top speed, m/s: the upper end of ``top_safe_speed``.")
 
     @property
     def n_headings(self) -> int:
