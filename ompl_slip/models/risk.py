@@ -31,6 +31,7 @@ Readings of Table 3 that this module makes (documented in the README):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from operator import attrgetter
 from statistics import NormalDist
 from typing import Any, Union
 
@@ -226,20 +227,11 @@ class RiskModel:
 
     # ---- precomputed terms (the OMPL glue precomputes with these) -----------------------
 
-    @property
-    def cvar_coefficient(self) -> float:
-        """φ(Φ⁻¹(α)) / (1 - α) at this model's α."""
-        return self._coef
-
-    @property
-    def slip_ratio_bias(self) -> float:
-        """σ_s·φ(Φ⁻¹(α))/(1 - α): ρ(R_s) - R_s, the same for every state."""
-        return self._bias_s
-
-    @property
-    def slip_angle_bias(self) -> float:
-        """σ_β·φ(Φ⁻¹(α))/(1 - α): ρ(R_β) - R_β, the same for every state."""
-        return self._bias_beta
+    cvar_coefficient = property(attrgetter("_coef"), doc="φ(Φ⁻¹(α)) / (1 - α) at this model's α.")
+    slip_ratio_bias = property(attrgetter("_bias_s"),
+                               doc="σ_s·φ(Φ⁻¹(α))/(1 - α): ρ(R_s) - R_s, the same for every state.")
+    slip_angle_bias = property(attrgetter("_bias_beta"),
+                               doc="σ_β·φ(Φ⁻¹(α))/(1 - α): ρ(R_β) - R_β, the same for every state.")
 
     # ---- evaluation ---------------------------------------------------------------------
 

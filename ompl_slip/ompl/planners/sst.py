@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import logging
 import math
+from operator import attrgetter
 from typing import Callable
 
 import numpy as np
@@ -304,29 +305,15 @@ class SST(PythonControlPlanner):
             old = p
 
     # -- statistics -------------------------------------------------------------------------------
-    @property
-    def num_nodes(self) -> int:
-        """Nodes currently in the tree (active and inactive-with-children)."""
-        return self._n_alive
+    num_nodes = property(attrgetter("_n_alive"), doc="Nodes currently in the tree (active and inactive-with-children).")
+    num_witnesses = property(attrgetter("_nw"), doc="Witnesses, one per active node.")
+    num_created = property(attrgetter("_n_created"), doc="Nodes ever added since the last ``clear()``.")
+    num_pruned = property(attrgetter("_n_pruned"), doc="Nodes removed by pruning since the last ``clear()``.")
 
     @property
     def num_active(self) -> int:
         """Active (selectable) nodes; equals :attr:`num_witnesses`."""
         return int(self._active[: self._n].sum())
-
-    @property
-    def num_witnesses(self) -> int:
-        return self._nw
-
-    @property
-    def num_created(self) -> int:
-        """Nodes ever added since the last ``clear()``."""
-        return self._n_created
-
-    @property
-    def num_pruned(self) -> int:
-        """Nodes removed by pruning since the last ``clear()``."""
-        return self._n_pruned
 
     def check_invariants(self) -> None:
         """Raise AssertionError unless the tree is consistent (a test hook): parents alive, child
