@@ -34,6 +34,9 @@ log = logging.getLogger(__name__)
 #: How the heights of a geographic DEM are resampled onto the local metric grid (rasterio.warp).
 REPROJECT_RESAMPLING = "bilinear"
 
+#: A window or a raster's extent, (xmin, ymin, xmax, ymax) in the file's coordinates.
+Bounds = tuple[float, float, float, float]
+
 
 @dataclass(frozen=True)
 class DemData:
@@ -62,7 +65,7 @@ class DemData:
     source_crs: str | None = None
 
 
-def check_bounds(bounds: Any, name: str) -> tuple[float, float, float, float]:
+def check_bounds(bounds: Any, name: str) -> Bounds:
     """``(xmin, ymin, xmax, ymax)`` as floats, or a one-line TerrainError naming ``bounds``."""
     try:
         xmin, ymin, xmax, ymax = (float(v) for v in bounds)
@@ -78,8 +81,8 @@ def check_bounds(bounds: Any, name: str) -> tuple[float, float, float, float]:
 
 
 def _window(
-    bounds: tuple[float, float, float, float],
-    raster: tuple[float, float, float, float],
+    bounds: Bounds,
+    raster: Bounds,
     pixel: tuple[float, float],
     name: str,
     units: str,
@@ -116,7 +119,7 @@ class DemWindow(TypedDict, total=False):
     (``**window`` of :meth:`Terrain.from_dem <ompl_slip.terrain.terrain.Terrain.from_dem>`): their
     meaning and defaults are :func:`read_dem`'s, the one definition."""
 
-    bounds: tuple[float, float, float, float] | None
+    bounds: Bounds | None
     reproject: bool
     resolution: float | None
     max_cells: int
@@ -127,7 +130,7 @@ def read_dem(
     cell_size: float | None = None,
     origin: tuple[float, float] | None = None,
     *,
-    bounds: tuple[float, float, float, float] | None = None,
+    bounds: Bounds | None = None,
     reproject: bool = False,
     resolution: float | None = None,
     max_cells: int = DEFAULT_MAX_CELLS,
@@ -207,19 +210,14 @@ def _length(name: str, what: str, value: Any) -> float | None:
 MAX_DEM_EXTENT_M = 1e9
 
 
-def _check_extent(name: str, raster: tuple[float, float, float, float], units: str) -> None:
+def _check_extent(name: str, raster: Bounds, units: str) -> None:
     if units == "m" and not all(math.isfinite(v) and abs(v) <= MAX_DEM_EXTENT_M for v in raster):
         raise TerrainError(f"{name}: the raster spans ({raster[0]:.3g}, {raster[1]:.3g}) to ({raster[2]:.3g}, "
                            f"{raster[3]:.3g}) m, beyond +-{MAX_DEM_EXTENT_M:g} m: check the pixel size and units")
 
 
-def _read_npy(
-    p: Path,
-    cell_size: float | None,
-    origin: tuple[float, float] | None,
-    box: tuple[float, float, float, float] | None,
-    max_cells: int,
-) -> DemData:
+def _read_npy(p: Path, cell_size: float | None, origin: tuple[float, float] | None, box: Bounds | None,
+              max_cells: int) -> DemData:
     name = str(p)
     try:
         z = np.load(p, mmap_mode="r", allow_pickle=False)
@@ -288,15 +286,8 @@ def crs_name_of_wkt(wkt: str) -> str:
     return crs_name(CRS.from_wkt(wkt))
 
 
-def _read_gdal(
-    p: Path,
-    cell_size: float | None,
-    origin: tuple[float, float] | None,
-    box: tuple[float, float, float, float] | None,
-    reproject: bool,
-    resolution: float | None,
-    max_cells: int,
-) -> DemData:
+def _read_gdal(p: Path, cell_size: float | None, origin: tuple[float, float] | None, box: Bounds | None,
+               reproject: bool, resolution: float | None, max_cells: int) -> DemData:
     name = str(p)
     rasterio = _rasterio(name)
     from rasterio.errors import NotGeoreferencedWarning
