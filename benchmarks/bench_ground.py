@@ -15,6 +15,10 @@ planned with RRT ``--time`` s then the optimiser ``--time`` s, seeds ``--seeds``
 - ``any@patches``: the default surface on cells aligned to the patches (as the declared surfaces
   are; not what ``Terrain.load`` builds for "any", whose cells are centred on the posts);
 - ``any+fp``: the default surface with ``footprint=(0.6, 0.5)``;
+- ``any@0.1``, ``any+fp@0.1``, ``bilinear@0.1``, ``bilinear+fp@0.1``: the DEM resampled to 0.1 m
+  cells (``Terrain.load(site.tif, resolution=0.1[, surface="bilinear"])``), without and with
+  ``footprint=(0.6, 0.5)``: the footprint's sets narrowed from its fitted plane at sub-cell centres
+  (:mod:`ompl_slip.ground.footprint`) against the point plan on the same cells;
 - ``sw-ne/box``, ``any/box``: the same terrains with each cell's ground set as one polar box (the
   representation before the parts: ``Terrain.ground_sets`` replaced by ``slope_sets``), to see
   what the parts buy.
@@ -47,7 +51,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import loadavg, machine, print_machine, table, write_json  # noqa: E402
 
-ARMS = ("mesh", "sw-ne", "sw-ne@0.1", "nw-se", "bilinear", "any", "any@patches", "any+fp", "sw-ne/box", "any/box")
+ARMS = ("mesh", "sw-ne", "sw-ne@0.1", "nw-se", "bilinear", "any", "any@patches", "any+fp", "sw-ne/box", "any/box",
+        "any@0.1", "any+fp@0.1", "bilinear@0.1", "bilinear+fp@0.1")
 #: The site: post spacing (m), steepest slope (deg), seed.
 SITE = dict(post=0.5, max_slope_deg=18.0, seed=2036)
 FOOTPRINT = (0.6, 0.5)
@@ -75,6 +80,11 @@ def arm_terrain(arm: str, z: np.ndarray):
     if arm == "any@patches":   # the default surface on cells aligned to the patches (not the default raster)
         return Terrain._declared_dem(z, h, (0.0, 0.0), "any", footprint=None, source="site",
                                      max_cells=10**8), ("bilinear", "sw-ne", "nw-se")
+    if arm.endswith("@0.1") and arm != "sw-ne@0.1":   # load(tif, resolution=0.1[, surface=...][, footprint=...])
+        name = arm[:-4]
+        surface, _, fp = name.partition("+")
+        return Terrain._declared_dem(z, h, (0.0, 0.0), surface, footprint=FOOTPRINT if fp else None, source="site",
+                                     max_cells=10**8, resolution=0.1), (every if surface == "any" else (surface,))
     name, _, box = arm.partition("/")
     if name == "any+fp":
         terrain = Terrain.from_heightmap(z, h, footprint=FOOTPRINT)

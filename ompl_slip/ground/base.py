@@ -206,7 +206,15 @@ class Ground:
             self._fold_cells(fold, origin, shape, float(cell_size), float(radius), own=False)
             fold.dead |= own_dead
         union, parts = fold.finish(ref)
+        if radius > 0.0:      # the footprint's set: narrowed where its fitted plane is bounded
+            union, parts = self._footprint_narrowed(union, origin, shape, float(cell_size), float(radius), ref)
         return union.reshape(ny, nx, 4), parts.reshape(ny, nx, -1, 4)
+
+    def _footprint_narrowed(self, hull, origin, shape, h: float, radius: float, ref):
+        """The footprint sets of the cells, (n, 4) and their parts (n, P, 4), from ``hull``, the
+        polar boxes of the hull of the gradients within R of each: here the hull itself, one part.
+        :class:`~ompl_slip.ground.DemGround` narrows them (:mod:`ompl_slip.ground.footprint`)."""
+        return hull, hull[:, None, :].copy()
 
     def _fold_cells(self, fold: _Fold, origin, shape, h: float, pad: float, own: bool) -> None:
         raise NotImplementedError

@@ -315,3 +315,11 @@ class DemGround(Ground):
                 else:
                     for k in self._corners():   # the whole patch's points (any, bilinear: its box)
                         fold.add(c, gxe[:, k >> 1], gye[:, k & 1], unique=True, part=di * span_j + dj)
+
+    def _footprint_narrowed(self, hull, origin, shape, h, radius, ref):
+        """The footprint sets: the hull's boxes intersected with the fitted plane's value at
+        sub-cell centres and its variation (:func:`ompl_slip.ground.footprint.narrow_cell_sets`)."""
+        from ompl_slip.ground.footprint import narrow_cell_sets
+
+        return narrow_cell_sets(self, hull, origin, shape, h, radius, ref)
+

@@ -122,3 +122,31 @@ def test_declared_triangulation_plan_is_safe_on_it_and_recorded(tmp_path):
     assert result.metadata()["terrain"]["surface"] == "sw-ne"
     result.to_json(tmp_path / "plan.json")
     assert json.loads((tmp_path / "plan.json").read_text())["terrain"]["surface"] == "sw-ne"
+
+
+def test_footprint_plan_on_fine_cells_is_safe_on_the_fitted_plane():
+    """A DEM with ``footprint=`` resampled to 0.25 m cells (issue 36): the footprint's sets come
+    from its fitted plane at sub-cell centres and their variation (ompl_slip.ground.footprint),
+    not the hull of every gradient within R. The plan is verified (quadrature on the source) and
+    re-checked independently: the exact fitted plane (the enclosure of its weighted mean, by exact
+    integrals on the bilinear patches) at trajectory samples every 0.5 s stays below risk 1."""
+    from ompl_slip.ground.footprint import fitted_enclosure
+
+    z = dem_like_heights(40, 0.5, max_slope_deg=16.0, seed=12)
+    terrain = Terrain._declared_dem(z, 0.5, (0.0, 0.0), "bilinear", footprint=(0.6, 0.5), source="dem",
+                                    max_cells=10**7, resolution=0.25)
+    result = plan(terrain, (3.0, 3.0, math.pi / 4), (17.0, 17.0), "RRT", time_limit=8.0, seed=1, optimize=1.0)
+    assert result.status == "Exact solution", result.message
+    ver = result.verify()
+    assert ver.passed and "bilinear" in ver.surface, ver
+    p, traj = result.problem, result.trajectory(dt=0.5)
+    gx_lo, gx_hi, gy_lo, gy_hi, r, _ = fitted_enclosure(terrain.ground, traj.x, traj.y, 0.5 * math.hypot(0.6, 0.5))
+    assert np.all(np.isfinite(gx_lo)) and np.all(r < 1e-3)
+    gx, gy = 0.5 * (gx_lo + gx_hi), 0.5 * (gy_lo + gy_hi)
+    gm, az = np.arctan(np.hypot(gx, gy)), np.arctan2(gy, gx)
+    travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
+    delta = np.abs((travel - az + math.pi) % (2 * math.pi) - math.pi)
+    up = delta <= math.pi / 2
+    rs, rb = p.risk.risks(*p.slip_model.slip(np.where(up, gm, -gm), np.where(up, delta, math.pi - delta),
+                                             traj.omega, p.rover.mass))
+    assert np.max(rs) < 1.0 and np.max(rb) < 1.0

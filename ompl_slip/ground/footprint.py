@@ -1,0 +1,380 @@
+"""The footprint's fitted plane on a DEM's surface: its gradient at a point, enclosed with a proven
+error, and each cell's set from those values and their variation (:mod:`ompl_slip.ground` has the
+definition; docs/ground.md, "Footprints that smooth").
+
+The fitted plane's gradient at p is ``g(p) = (1 / W) int w(x - p) grad z(x) dx`` with
+``w(y) = max(R^2 - |y|^2, 0)`` and ``W = int w = pi R^4 / 2`` (where the whole disc has ground).
+
+*At a point* (:func:`fitted_enclosure`). Each patch of the disc's window is cut into N x N squares
+(N = :data:`SQUARES_PER_PATCH`, or finer so that a square is at most R / :data:`SQUARES_PER_RADIUS`);
+over a square inside the disc ``int w``, ``int w x`` and ``int w y`` are exact polynomial integrals
+(and over the triangles a diagonal cuts a square into, ``int w`` by the edge-midpoint rule, exact for
+degree 2), so ``S = sum over inner squares of int w grad z`` is exact: on a patch gx is linear in v
+and gy in u (bilinear), one constant per triangle (a triangulation), or anywhere in the patch's
+gradient box ("any": S is then the box ``sum m_k box_k``). The squares that meet the circle carry
+the rest of the weight, ``m = W - sum of the inner squares' int w``, with gradients in the hull G
+of the ground's within R: so ``g(p)`` lies in ``(S + m g*) / W`` widened by ``(m / W) rho``, for any
+g* and rho with ``|q - g*| <= rho`` on G (g* the centre of G's bounding box, rho the farthest
+corner of the patches' gradient boxes from it).
+
+*Across a cell* (:func:`narrow_cell_sets`). g is a convolution of the bounded grad z with the
+Lipschitz kernel w, so ``d g(p + t e) / dt = (1 / W) int 2 (x - p).e (grad z(x) - g*) dx`` (the
+constant g* drops out: ``int (x - p).e dx = 0`` over the disc) and
+``|g(p) - g(c)| <= (2 / W) (int_D |y.e| dy) rho |p - c| = 16 rho |p - c| / (3 pi R)``
+(``int_D |y.e| dy = 4 R^3 / 3``), rho bounding ``|grad z - g*|`` on every disc centred on the segment
+(within the cell dilated by R). A cell is cut into sub-cells of side at most
+R / :data:`SUBCELLS_PER_RADIUS`; each sub-cell's set is its centre's enclosure widened by that
+bound over the sub-cell's farthest corner, the cell's set the polar box of their union, intersected
+with the hull's box (both hold every fitted gradient of the cell). Where the dilated cell is not
+all ground inside the posts' hull (the raster's rim, next to a missing post) the hull's box stays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ompl_slip.tolerances import TOL
+
+__all__ = ["LIPSCHITZ", "fitted_enclosure", "narrow_cell_sets", "rounded_box_polar"]
+
+#: |g(p) - g(c)| <= LIPSCHITZ * rho * |p - c| / R (module docstring): 16 / (3 pi).
+LIPSCHITZ = 16.0 / (3.0 * math.pi)
+#: Squares per patch side for the exact integrals (at least; finer where R is small against a patch).
+SQUARES_PER_PATCH = 32
+#: A square's side is at most R / this: the weight left to the squares on the circle is then
+#: about 0.5 % of W (measured by :func:`fitted_enclosure`, which returns it).
+SQUARES_PER_RADIUS = 48
+#: A cell's sub-cells have a side of at most R / this (0.049 m at R = 0.39 m): the variation
+#: bound over a sub-cell is then at most LIPSCHITZ * rho / (sqrt(2) * 8) = 0.15 rho.
+SUBCELLS_PER_RADIUS = 8
+#: Positions of the points whose enclosures are computed are snapped to 1 / this of a patch
+#: (a raster whose cells are a simple fraction of the post spacing has a few such offsets);
+#: the snap's distance is part of the variation bound, so it costs tightness only.
+SNAP_PER_PATCH = 40
+
+
+def _squares(hd: float, radius: float) -> int:
+    return max(SQUARES_PER_PATCH, int(math.ceil(SQUARES_PER_RADIUS * hd / radius)))
+
+
+def _window_weights(fu: float, fv: float, hd: float, radius: float, n: int):
+    """Exact weights of the patches round a point at patch coordinates (fu, fv) in [0, 1]^2 of
+    patch (0, 0) (module docstring): ``(di0, dj0, m0, mu, mv, m_sw_lo, m_nw_lo, inner)`` with
+    ``m0[a, b] = int w`` over the inner squares of patch (di0 + a, dj0 + b), ``mu``, ``mv`` the
+    integrals of w times the patch's local u, v, ``m_sw_lo`` and ``m_nw_lo`` of w over the
+    part below the sw-ne and nw-se diagonals, and ``inner`` their total."""
+    rd = radius / hd
+    dj0, dj1 = int(math.floor(fu - rd)), int(math.floor(fu + rd))
+    di0, di1 = int(math.floor(fv - rd)), int(math.floor(fv + rd))
+    nj, ni = dj1 - dj0 + 1, di1 - di0 + 1
+    s = np.arange(n + 1) / n
+    ex = ((dj0 + np.arange(nj)[:, None] + s[None, :]) - fu) * hd      # square edges, physical, from p
+    ey = ((di0 + np.arange(ni)[:, None] + s[None, :]) - fv) * hd
+    x0, x1 = ex[:, :-1].reshape(-1), ex[:, 1:].reshape(-1)
+    y0, y1 = ey[:, :-1].reshape(-1), ey[:, 1:].reshape(-1)
+    X0, X1 = x0[None, :], x1[None, :]
+    Y0, Y1 = y0[:, None], y1[:, None]
+    far = np.maximum(X0**2, X1**2) + np.maximum(Y0**2, Y1**2)
+    inside = far <= radius**2
+    r2 = radius**2
+    Xa, Xb, Xc, Xd = X1 - X0, (X1**2 - X0**2) / 2, (X1**3 - X0**3) / 3, (X1**4 - X0**4) / 4
+    Ya, Yb, Yc, Yd = Y1 - Y0, (Y1**2 - Y0**2) / 2, (Y1**3 - Y0**3) / 3, (Y1**4 - Y0**4) / 4
+    m0 = np.where(inside, r2 * Xa * Ya - Xc * Ya - Xa * Yc, 0.0)
+    mx = np.where(inside, r2 * Xb * Ya - Xd * Ya - Xb * Yc, 0.0)
+    my = np.where(inside, r2 * Xa * Yb - Xa * Yd - Xc * Yb, 0.0)
+
+    def tri(ax, ay, bx, by, cx, cy):
+        """int w over triangles (edge-midpoint rule: exact for the quadratic w)."""
+        area = 0.5 * np.abs((bx - ax) * (cy - ay) - (cx - ax) * (by - ay))
+        mids = ((ax + bx) / 2, (ay + by) / 2), ((bx + cx) / 2, (by + cy) / 2), ((cx + ax) / 2, (cy + ay) / 2)
+        return area / 3.0 * sum(r2 - mx_**2 - my_**2 for mx_, my_ in mids)
+
+    # local square indices: column a within its patch, row b
+    a = np.tile(np.arange(n), nj)[None, :]
+    b = np.tile(np.arange(n), ni)[:, None]
+    X0b, X1b, Y0b, Y1b = np.broadcast_arrays(X0, X1, Y0, Y1)
+    # sw-ne: below v <= u; squares with b < a wholly below, b == a split by their diagonal
+    sw = np.where(b < a, m0, 0.0) + np.where((b == a) & inside, tri(X0b, Y0b, X1b, Y0b, X1b, Y1b), 0.0)
+    # nw-se: below u + v <= 1; squares with a + b < n - 1 wholly below, == n - 1 split
+    nw = (np.where(a + b < n - 1, m0, 0.0)
+          + np.where((a + b == n - 1) & inside, tri(X0b, Y0b, X1b, Y0b, X0b, Y1b), 0.0))
+
+    def per_patch(q):
+        return q.reshape(ni, n, nj, n).sum(axis=(1, 3))
+
+    M0, MX, MY, SW, NW = (per_patch(q) for q in (m0, mx, my, sw, nw))
+    # local u of a point: x / hd + fu - (dj0 + column); v likewise
+    cu = fu - (dj0 + np.arange(nj))[None, :]
+    cv = fv - (di0 + np.arange(ni))[:, None]
+    MU = MX / hd + cu * M0
+    MV = MY / hd + cv * M0
+    return di0, dj0, M0, MU, MV, SW, NW, float(M0.sum())
+
+
+def _patch_edges(z: NDArray[np.float64], hd: float):
+    """Per patch (npy, npx): gx on the lower and upper x-edges, gy on the left and right y-edges."""
+    return ((z[:-1, 1:] - z[:-1, :-1]) / hd, (z[1:, 1:] - z[1:, :-1]) / hd,
+            (z[1:, :-1] - z[:-1, :-1]) / hd, (z[1:, 1:] - z[:-1, 1:]) / hd)
+
+
+def _enclose(ground, px: NDArray[np.float64], py: NDArray[np.float64], radius: float, snap: int | None):
+    """The sums S of :func:`fitted_enclosure` at points in patch coordinates (px, py) (posts at
+    integers), snapped to 1 / ``snap`` of a patch (None: exact positions, one window each).
+    Returns the snapped positions and (Sx_lo, Sx_hi, Sy_lo, Sy_hi, inner) per point (physical
+    integrals, not yet divided by W)."""
+    hd = ground.h
+    n = _squares(hd, radius)
+    gxl, gxu, gyl, gyr = (np.nan_to_num(e) for e in _patch_edges(ground.z, hd))
+    npy, npx = gxl.shape
+    pj0, pi0 = np.floor(px).astype(np.int64), np.floor(py).astype(np.int64)
+    fu, fv = px - pj0, py - pi0
+    if snap is not None:
+        qu, qv = np.rint(fu * snap).astype(np.int64), np.rint(fv * snap).astype(np.int64)
+        pj0, pi0 = pj0 + (qu == snap), pi0 + (qv == snap)
+        qu, qv = qu % snap, qv % snap
+        fu, fv = qu / snap, qv / snap
+        keys = qv * snap + qu
+    else:
+        keys = np.arange(px.size)
+    out = np.zeros((5, px.size))
+    order = np.argsort(keys, kind="stable")
+    uniq, start = np.unique(keys[order], return_index=True)
+    bounds = np.append(start, px.size)
+    surface = ground.surface
+    for k in range(uniq.size):
+        idx = order[bounds[k]:bounds[k + 1]]
+        di0, dj0, M0, MU, MV, SW, NW, inner = _window_weights(float(fu[idx[0]]), float(fv[idx[0]]), hd, radius, n)
+        for a in range(M0.shape[0]):
+            for b in range(M0.shape[1]):
+                if M0[a, b] == 0.0:
+                    continue
+                P = np.clip(pi0[idx] + di0 + a, 0, npy - 1)
+                Q = np.clip(pj0[idx] + dj0 + b, 0, npx - 1)
+                x0, x1, y0, y1 = gxl[P, Q], gxu[P, Q], gyl[P, Q], gyr[P, Q]
+                m0, mu, mv = M0[a, b], MU[a, b], MV[a, b]
+                if surface == "any":
+                    sx_lo, sx_hi = m0 * np.minimum(x0, x1), m0 * np.maximum(x0, x1)
+                    sy_lo, sy_hi = m0 * np.minimum(y0, y1), m0 * np.maximum(y0, y1)
+                else:
+                    if surface == "bilinear":
+                        sx = x0 * (m0 - mv) + x1 * mv
+                        sy = y0 * (m0 - mu) + y1 * mu
+                    elif surface == "sw-ne":   # below: lower x-edge, right y-edge; above: the others
+                        lo = SW[a, b]
+                        sx = x0 * lo + x1 * (m0 - lo)
+                        sy = y1 * lo + y0 * (m0 - lo)
+                    else:                      # nw-se: below: lower x-edge, left y-edge
+                        lo = NW[a, b]
+                        sx = x0 * lo + x1 * (m0 - lo)
+                        sy = y0 * lo + y1 * (m0 - lo)
+                    sx_lo = sx_hi = sx
+                    sy_lo = sy_hi = sy
+                out[0, idx] += sx_lo
+                out[1, idx] += sx_hi
+                out[2, idx] += sy_lo
+                out[3, idx] += sy_hi
+        out[4, idx] = inner
+    return pj0 + fu, pi0 + fv, out
+
+
+def _hull_centre(ground, px0, px1, py0, py1):
+    """g* and rho over the patches meeting the patch-coordinate rectangles [px0, px1] x [py0, py1]
+    (arrays): the centre of the bounding box of their gradient-box corners and the farthest corner
+    from it (a triangulation: its two triangles' gradients); and whether every such patch has
+    ground and the rectangles lie in the posts' hull."""
+    gxl, gxu, gyl, gyr = _patch_edges(ground.z, ground.h)
+    npy, npx = gxl.shape
+    if ground.surface == "sw-ne":
+        corners = [(gxl, gyr), (gxu, gyl)]
+    elif ground.surface == "nw-se":
+        corners = [(gxl, gyl), (gxu, gyr)]
+    else:
+        corners = [(gx, gy) for gx in (gxl, gxu) for gy in (gyl, gyr)]
+    e = 1e-9
+    ok = (px0 >= 0.0) & (py0 >= 0.0) & (px1 <= npx) & (py1 <= npy)
+    j_lo = np.clip(np.floor(px0 + e), 0, npx - 1).astype(np.int64)
+    j_hi = np.clip(np.ceil(px1 - e) - 1, 0, npx - 1).astype(np.int64)
+    i_lo = np.clip(np.floor(py0 + e), 0, npy - 1).astype(np.int64)
+    i_hi = np.clip(np.ceil(py1 - e) - 1, 0, npy - 1).astype(np.int64)
+    span_j, span_i = int((j_hi - j_lo).max()) + 1, int((i_hi - i_lo).max()) + 1
+    lo = np.full((2, px0.size), np.inf)
+    hi = np.full((2, px0.size), -np.inf)
+    window = [(di, dj) for di in range(span_i) for dj in range(span_j)]
+    for di, dj in window:
+        P, Q = np.minimum(i_lo + di, i_hi), np.minimum(j_lo + dj, j_hi)   # repeats a patch: harmless
+        for gx, gy in corners:
+            a, b = gx[P, Q], gy[P, Q]
+            ok &= np.isfinite(a) & np.isfinite(b)
+            lo[0], hi[0] = np.fmin(lo[0], a), np.fmax(hi[0], a)
+            lo[1], hi[1] = np.fmin(lo[1], b), np.fmax(hi[1], b)
+    centre = 0.5 * (lo + hi)
+    rho = np.zeros(px0.size)
+    for di, dj in window:
+        P, Q = np.minimum(i_lo + di, i_hi), np.minimum(j_lo + dj, j_hi)
+        for gx, gy in corners:
+            rho = np.fmax(rho, np.hypot(gx[P, Q] - centre[0], gy[P, Q] - centre[1]))
+    return centre, rho, ok & np.isfinite(rho)
+
+
+def fitted_enclosure(ground, x, y, radius: float):
+    """The footprint's fitted gradient at points, enclosed (module docstring): ``(gx_lo, gx_hi,
+    gy_lo, gy_hi, r, unknown)``, every exact fitted gradient at (x, y) within ``r`` of the box
+    ``[gx_lo, gx_hi] x [gy_lo, gy_hi]`` (a point on "bilinear" and the triangulations);
+    ``unknown`` the fraction of W left to the squares on the circle. NaN where the disc is not
+    all ground inside the posts' hull.
+
+    Parameters
+    ----------
+    ground : DemGround
+    x, y : arrays, m
+    radius : float, m
+    """
+    x = np.asarray(x, dtype=float).reshape(-1)
+    y = np.asarray(y, dtype=float).reshape(-1)
+    hd = ground.h
+    px = (x - ground.origin[0]) / hd - 0.5
+    py = (y - ground.origin[1]) / hd - 0.5
+    rd = radius / hd
+    centre, rho, ok = _hull_centre(ground, px - rd, px + rd, py - rd, py + rd)
+    _, _, s = _enclose(ground, np.where(ok, px, 0.0), np.where(ok, py, 0.0), radius, None)
+    return _finish(s, centre, rho, radius, ok)
+
+
+def _finish(s, centre, rho, radius, ok):
+    w = 0.5 * math.pi * radius**4
+    unknown = np.maximum(w - s[4], 0.0) / w
+    box = [s[k] / w + unknown * centre[k // 2] for k in range(4)]
+    r = unknown * rho + 1e-12 * (1.0 + rho)        # + rounding of the sums (relative 1e-12 of the range)
+    return tuple(np.where(ok, v, np.nan) for v in (*box, r, unknown))
+
+
+def rounded_box_polar(gx_lo, gx_hi, gy_lo, gy_hi, r, ref) -> NDArray[np.float64]:
+    """The polar box (gamma_lo, gamma_hi, az_lo, az_hi; rad, (n, 4)) of the box
+    ``[gx_lo, gx_hi] x [gy_lo, gy_hi]`` widened by ``r`` (the set of points within r of it), its
+    azimuths within half a turn of ``ref`` where it spans less than a whole one.
+
+    ``max |g|`` is the farthest corner's plus r; ``min |g|`` the distance from the origin to the box
+    less r (0 and the whole turn if that is not positive: the origin is in the set); otherwise the
+    set is convex and misses the origin, so its directions span less than half a turn round that of
+    the box's centre, and they are the union of the four corner discs' ``angle(q) +- asin(r / |q|)``
+    (the hull of four discs: its tangents from the origin touch one of them)."""
+    gx_lo, gx_hi, gy_lo, gy_hi, r, ref = np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                                                for v in (gx_lo, gx_hi, gy_lo, gy_hi, r, ref)))
+    corners = [(a, b) for a in (gx_lo, gx_hi) for b in (gy_lo, gy_hi)]
+    m_hi = np.max([np.hypot(a, b) for a, b in corners], axis=0) + r
+    dx = np.maximum(np.maximum(gx_lo, -gx_hi), 0.0)
+    dy = np.maximum(np.maximum(gy_lo, -gy_hi), 0.0)
+    m_lo = np.hypot(dx, dy) - r
+    whole = m_lo <= TOL.zero
+    cx, cy = 0.5 * (gx_lo + gx_hi), 0.5 * (gy_lo + gy_hi)
+    base = np.arctan2(cy, cx)
+    lo = np.full(base.shape, np.inf)
+    hi = np.full(base.shape, -np.inf)
+    with np.errstate(invalid="ignore"):
+        for a, b in corners:
+            off = np.arctan2(cx * b - cy * a, cx * a + cy * b)
+            half = np.arcsin(np.clip(r / np.maximum(np.hypot(a, b), TOL.zero), 0.0, 1.0))
+            lo, hi = np.minimum(lo, off - half), np.maximum(hi, off + half)
+    rel = (base - ref + math.pi) % (2.0 * math.pi) - math.pi
+    out = np.stack([np.arctan(np.where(whole, 0.0, m_lo)), np.arctan(m_hi),
+                    np.where(whole, ref - math.pi, ref + rel + lo), np.where(whole, ref + math.pi, ref + rel + hi)], -1)
+    bad = ~(np.isfinite(m_hi) & np.isfinite(gx_lo))
+    out[bad] = np.nan
+    return out
+
+
+def _intersect(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rows of polar boxes a and b (n, 4) intersected where both hold the same set (a's row where
+    b's is NaN or the intersection comes out empty: never, but rounding)."""
+    out = a.copy()
+    ok = np.isfinite(b).all(-1) & np.isfinite(a).all(-1)
+    g_lo, g_hi = np.maximum(a[:, 0], b[:, 0]), np.minimum(a[:, 1], b[:, 1])
+    a_whole = a[:, 3] - a[:, 2] >= 2.0 * math.pi - 1e-12
+    b_whole = b[:, 3] - b[:, 2] >= 2.0 * math.pi - 1e-12
+    ac, ah = 0.5 * (a[:, 2] + a[:, 3]), 0.5 * (a[:, 3] - a[:, 2])
+    bc, bh = 0.5 * (b[:, 2] + b[:, 3]), 0.5 * (b[:, 3] - b[:, 2])
+    bc = ac + (bc - ac + math.pi) % (2.0 * math.pi) - math.pi        # b's arc nearest a's
+    z_lo, z_hi = np.maximum(ac - ah, bc - bh), np.minimum(ac + ah, bc + bh)
+    z_lo = np.where(a_whole, b[:, 2], np.where(b_whole, a[:, 2], z_lo))
+    z_hi = np.where(a_whole, b[:, 3], np.where(b_whole, a[:, 3], z_hi))
+    ok &= (g_lo <= g_hi) & (z_lo <= z_hi)
+    out[ok] = np.stack([g_lo, g_hi, z_lo, z_hi], -1)[ok]
+    return out
+
+
+def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size: float, radius: float,
+                     reference: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The cells' footprint sets (module docstring, "Across a cell"): ``hull`` (n, 4), the polar
+    boxes of the hull of the gradients within R of each cell, intersected with the polar box of
+    the union of its sub-cells' enclosures widened by their variation bound."""
+    ny, nx = shape
+    h, hd = float(cell_size), ground.h
+    if ground.patches[0] == 0 or radius <= 0.0:
+        return hull, hull[:, None, :].copy()
+    k = max(1, int(math.ceil(h * SUBCELLS_PER_RADIUS / radius)))     # sub-cells per cell side
+    k += k % 2 if k > 1 else 0                                        # even: the quarters' parts alike
+    hs = h / k
+    ref = np.asarray(reference, dtype=float).reshape(-1)
+    out = hull.copy()
+    # parts: the sub-cells of each quarter of the cell (every point of the cell is in one sub-cell)
+    sub = np.arange(k)
+    quadrant = ((2 * sub[:, None]) // k * 2 + (2 * sub[None, :]) // k).reshape(-1) if k > 1 else np.zeros(1, int)
+    parts = np.repeat(hull[:, None, :], 4 if k > 1 or ground.surface == "any" else 1, axis=1)
+    offs = (np.arange(k) + 0.5) * hs                                  # sub-cell centres from the cell's corner
+    rows_per = max(1, int(2_000_000 // max(1, nx * k * k)))
+    for r0 in range(0, ny, rows_per):
+        rows = np.arange(r0, min(ny, r0 + rows_per))
+        ii, jj = np.meshgrid(rows, np.arange(nx), indexing="ij")
+        cell = (ii * nx + jj).reshape(-1)
+        live = np.isfinite(hull[cell, 1])
+        cell = cell[live]
+        if cell.size == 0:
+            continue
+        ci, cj = cell // nx, cell % nx
+        # the cell dilated by R, in patch coordinates: g* and rho over it, and whether it is all ground
+        cx0 = (origin[0] + cj * h - ground.origin[0]) / hd - 0.5
+        cy0 = (origin[1] + ci * h - ground.origin[1]) / hd - 0.5
+        pad, w = radius / hd + 1.0 / SNAP_PER_PATCH, h / hd   # + the snap: the discs at snapped centres
+        centre, rho, ok = _hull_centre(ground, cx0 - pad, cx0 + w + pad, cy0 - pad, cy0 + w + pad)
+        cell, ci, cj, cx0, cy0, centre, rho = cell[ok], ci[ok], cj[ok], cx0[ok], cy0[ok], centre[:, ok], rho[ok]
+        if cell.size == 0:
+            continue
+        # sub-cell centres (cells x k^2), in patch coordinates
+        su = (cx0[:, None, None] + offs[None, None, :] / hd).repeat(k, axis=1)
+        sv = (cy0[:, None, None] + offs[None, :, None] / hd).repeat(k, axis=2)
+        su, sv = su.reshape(-1), sv.reshape(-1)
+        snapped_u, snapped_v, s = _enclose(ground, su, sv, radius, SNAP_PER_PATCH)
+        rep = np.repeat(np.arange(cell.size), k * k)
+        gx_lo, gx_hi, gy_lo, gy_hi, r, _ = _finish(s, centre[:, rep], rho[rep], radius, np.ones(su.size, bool))
+        # the variation bound over the sub-cell: its farthest corner from the snapped centre
+        du = np.abs(snapped_u - su) * hd + 0.5 * hs
+        dv = np.abs(snapped_v - sv) * hd + 0.5 * hs
+        r = r + LIPSCHITZ * rho[rep] * np.hypot(du, dv) / radius
+        sub_ref = ref[cell][rep]
+        boxes = rounded_box_polar(gx_lo, gx_hi, gy_lo, gy_hi, r, sub_ref).reshape(cell.size, k * k, 4)
+        out[cell] = _intersect(hull[cell], _union(boxes, ref[cell]))
+        if ground.surface == "any":
+            # parts by quarter of each sub-cell's box (the sum of the patches' boxes): every fitted
+            # gradient is within r of one quarter of its sub-cell's box
+            mx, my = 0.5 * (gx_lo + gx_hi), 0.5 * (gy_lo + gy_hi)
+            for q, (ax, ay) in enumerate(((gx_lo, gy_lo), (gx_lo, gy_hi), (gx_hi, gy_lo), (gx_hi, gy_hi))):
+                quarter = rounded_box_polar(np.minimum(ax, mx), np.maximum(ax, mx), np.minimum(ay, my),
+                                            np.maximum(ay, my), r, sub_ref).reshape(cell.size, k * k, 4)
+                parts[cell, q] = _intersect(hull[cell], _union(quarter, ref[cell]))
+        else:
+            for q in range(parts.shape[1]):
+                parts[cell, q] = _intersect(hull[cell], _union(boxes[:, quadrant == q], ref[cell]))
+    return out, parts
+
+
+def _union(boxes: NDArray[np.float64], ref: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The polar box (n, 4) of the union of polar boxes (n, m, 4) whose azimuths are within half a
+    turn of ``ref`` (n,): the smallest and largest of each column (a whole turn where that spans one)."""
+    union = np.stack([boxes[..., 0].min(1), boxes[..., 1].max(1), boxes[..., 2].min(1), boxes[..., 3].max(1)], -1)
+    whole = union[:, 3] - union[:, 2] >= 2.0 * math.pi
+    union[whole, 2] = ref[whole] - math.pi
+    union[whole, 3] = ref[whole] + math.pi
+    return union

@@ -1,0 +1,102 @@
+"""The footprint's fitted plane on a DEM (ompl_slip.ground.footprint): its gradient at a point,
+enclosed exactly, and the cells' sets built from it, which hold it at random points of cells
+that creases cross."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ompl_slip import Terrain
+from ompl_slip.ground import DemGround
+from ompl_slip.ground.footprint import fitted_enclosure, rounded_box_polar
+from ompl_slip.terrain.synthetic import dem_like_heights
+
+from test_ground import EPS, _inside, _slope_az
+
+H = 0.5
+
+
+def _posts(n: int):
+    c = (np.arange(n) + 0.5) * H
+    return np.meshgrid(c, c)
+
+
+def test_enclosure_of_a_plane_is_the_plane():
+    # z = 0.1 x - 0.2 y: grad z = (0.1, -0.2) everywhere, so the weighted mean is exactly that;
+    # the squares on the circle carry < 0.2 % of the weight, at the same gradient
+    x, y = _posts(20)
+    g = DemGround(0.1 * x - 0.2 * y, H, (0.0, 0.0), "any")
+    gx_lo, gx_hi, gy_lo, gy_hi, r, unknown = fitted_enclosure(g, [5.1, 3.3], [5.0, 6.1], 0.39)
+    assert np.allclose([gx_lo, gx_hi], 0.1, atol=1e-12) and np.allclose([gy_lo, gy_hi], -0.2, atol=1e-12)
+    assert np.all(r < 1e-11) and np.all((unknown > 0) & (unknown < 2e-3))
+
+
+@pytest.mark.parametrize("surface", ["any", "bilinear", "sw-ne", "nw-se"])
+def test_enclosure_across_a_single_crease_by_hand(surface):
+    """z = s |x - x_c|, the crease on a column of posts (every patch is planar, so every surface
+    is this one). The disc's centre at d = R / 2 right of the crease: the weight beyond a chord at
+    d is F(d) = (4/3) int_d^R (R^2 - x^2)^(3/2) dx, with the antiderivative
+    (x/8)(5R^2 - 2x^2) sqrt(R^2 - x^2) + (3R^4/8) asin(x/R):
+    int_{R/2}^R = 3 pi R^4/16 - 9 sqrt(3) R^4/64 - pi R^4/16 = (pi/8 - 9 sqrt(3)/64) R^4 = 0.149129 R^4,
+    F = 0.198839 R^4, and over W = pi R^4 / 2 the fraction f = 1/3 - 3 sqrt(3)/(8 pi) = 0.126585.
+    So gx = s (1 - f) - s f = s (1/3 + 3 sqrt(3)/(4 pi)) = 0.746830 s, gy = 0."""
+    s, radius = 0.2, 0.39
+    x, y = _posts(20)
+    xc = x[0, 10]
+    g = DemGround(s * np.abs(x - xc), H, (0.0, 0.0), surface)
+    expect = s * (1.0 / 3.0 + 3.0 * math.sqrt(3.0) / (4.0 * math.pi))
+    assert expect == pytest.approx(0.746830 * s, abs=1e-6)
+    gx_lo, gx_hi, gy_lo, gy_hi, r, _ = (float(v[0]) for v in fitted_enclosure(g, [xc + radius / 2], [5.0], radius))
+    assert gx_lo - r <= expect <= gx_hi + r and gy_lo - r <= 0.0 <= gy_hi + r
+    assert r < 1e-3 * s and gx_hi - gx_lo < 1e-12          # tight: the weight on the circle is < 0.1 %
+
+
+def test_rounded_box_polar_by_hand():
+    # the point (0.1, 0) widened by 0.05: |g| in [0.05, 0.15], directions within asin(0.05 / 0.1)
+    # = 30 deg of 0; the box [0, 0.1] x [0, 0] widened by 0.05 holds the origin: the whole turn
+    b = rounded_box_polar([0.1, 0.0], [0.1, 0.1], [0.0, 0.0], [0.0, 0.0], [0.05, 0.05], [0.0, 0.0])
+    assert b[0] == pytest.approx([math.atan(0.05), math.atan(0.15), -math.pi / 6, math.pi / 6])
+    assert b[1] == pytest.approx([0.0, math.atan(0.15), -math.pi, math.pi])
+
+
+def _terrain(surface: str, resolution: float):
+    z = dem_like_heights(33, H, seed=6)
+    return Terrain._declared_dem(z, H, (0.0, 0.0), surface, footprint=(0.8, 0.6), source="dem", max_cells=10**7,
+                                 resolution=resolution)
+
+
+@pytest.mark.parametrize("surface", ["any", "sw-ne"])
+def test_footprint_sets_hold_the_exact_fitted_plane_at_random_points(surface):
+    """A DEM-like field whose creases cross the 0.2 m cells: at random rover positions the
+    exact fitted gradient (every corner of its enclosure, widened) is in one part of its cell's
+    set and in the cell's box (fixed seed)."""
+    terrain = _terrain(surface, 0.2)
+    rng = np.random.default_rng(36)
+    x, y = rng.uniform(1.0, 15.0, 80), rng.uniform(1.0, 15.0, 80)
+    gx_lo, gx_hi, gy_lo, gy_hi, r, _ = fitted_enclosure(terrain.ground, x, y, 0.5)
+    i, j = terrain.cell_index(x, y)
+    parts = terrain.ground_sets[i, j]                                   # (n, P, 4)
+    assert np.all(np.isfinite(gx_lo)) and np.all(np.isfinite(parts[:, 0, 1]))
+    for gx in (gx_lo, gx_hi):
+        for gy in (gy_lo, gy_hi):
+            for ex, ey in ((r, 0.0), (-r, 0.0), (0.0, r), (0.0, -r)):   # the box's corners widened by r
+                g, az = _slope_az(gx + ex, gy + ey)
+                assert np.all(_inside(parts, g[:, None], az[:, None]).any(axis=1))
+                assert np.all(_inside(terrain.slope_sets[i, j], g, az))
+
+
+def test_footprint_sets_are_narrower_than_the_hull(monkeypatch):
+    """On 0.2 m cells the narrowed sets are inside the hull's boxes and their azimuth ranges
+    less than 0.75 of the hull's on average (the hull: what a footprint's set was before)."""
+    narrowed = _terrain("sw-ne", 0.2)
+    monkeypatch.setattr(DemGround, "_footprint_narrowed", lambda self, hull, *a: (hull, hull[:, None, :].copy()))
+    hull = _terrain("sw-ne", 0.2)
+    a, b = narrowed.slope_sets, hull.slope_sets
+    ok = np.isfinite(b[..., 1])
+    assert np.array_equal(ok, np.isfinite(a[..., 1]))
+    assert np.all(a[ok, 1] <= b[ok, 1] + EPS) and np.all(a[ok, 0] >= b[ok, 0] - EPS)
+    width_a, width_b = a[ok, 3] - a[ok, 2], b[ok, 3] - b[ok, 2]
+    assert np.all(width_a <= width_b + EPS) and np.mean(width_a) < 0.75 * np.mean(width_b)
