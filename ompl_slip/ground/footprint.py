@@ -50,6 +50,9 @@ SQUARES_PER_RADIUS = 48
 #: A cell's sub-cells have a side of at most R / this (0.049 m at R = 0.39 m): the variation
 #: bound over a sub-cell is then at most LIPSCHITZ * rho / (sqrt(2) * 8) = 0.15 rho.
 SUBCELLS_PER_RADIUS = 8
+#: At most this many sub-cells per cell side (the work grows with their square): a cell much
+#: larger than R (0.5 m cells at R = 0.39 m) gets 8 x 8, whose bound is looser.
+MAX_SUBCELLS = 8
 #: Positions of the points whose enclosures are computed are snapped to 1 / this of a patch
 #: (a raster whose cells are a simple fraction of the post spacing has a few such offsets);
 #: the snap's distance is part of the variation bound, so it costs tightness only.
@@ -314,7 +317,7 @@ def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size
     h, hd = float(cell_size), ground.h
     if ground.patches[0] == 0 or radius <= 0.0:
         return hull, hull[:, None, :].copy()
-    k = max(1, int(math.ceil(h * SUBCELLS_PER_RADIUS / radius)))     # sub-cells per cell side
+    k = min(MAX_SUBCELLS, max(1, int(math.ceil(h * SUBCELLS_PER_RADIUS / radius))))   # sub-cells per side
     k += k % 2 if k > 1 else 0                                        # even: the quarters' parts alike
     hs = h / k
     ref = np.asarray(reference, dtype=float).reshape(-1)
