@@ -50,6 +50,16 @@ def source_max_risks(result, gradient_at):
     return float(np.max(rs)), float(np.max(rb))
 
 
+def trajectory_risks(p, traj, gx, gy):
+    """(rho_s, rho_beta) of the models at the trajectory's samples on planes of gradient (gx, gy)."""
+    gm, az = np.arctan(np.hypot(gx, gy)), np.arctan2(gy, gx)
+    travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
+    delta = np.abs((travel - az + math.pi) % (2 * math.pi) - math.pi)
+    up = delta <= math.pi / 2
+    return p.risk.risks(*p.slip_model.slip(np.where(up, gm, -gm), np.where(up, delta, math.pi - delta),
+                                           traj.omega, p.rover.mass))
+
+
 @pytest.mark.parametrize("planner", ["RRT", "KPIECE1"])
 def test_rotated_ramp_plans_are_safe_on_the_mesh(planner):
     """The paper's ramp rotated 30 deg: before the ground sets, verify() passed such paths at
@@ -110,13 +120,7 @@ def test_declared_triangulation_plan_is_safe_on_it_and_recorded(tmp_path):
     ver = result.verify(dt=0.01)
     assert ver.passed and "sw-ne triangulation" in ver.surface, ver
     p, traj = result.problem, result.trajectory(dt=0.002)
-    gx, gy = terrain.ground.gradient_at(traj.x, traj.y, "sw-ne")
-    gm, az = np.arctan(np.hypot(gx, gy)), np.arctan2(gy, gx)
-    travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
-    delta = np.abs((travel - az + math.pi) % (2 * math.pi) - math.pi)
-    up = delta <= math.pi / 2
-    rs, rb = p.risk.risks(*p.slip_model.slip(np.where(up, gm, -gm), np.where(up, delta, math.pi - delta),
-                                             traj.omega, p.rover.mass))
+    rs, rb = trajectory_risks(p, traj, *terrain.ground.gradient_at(traj.x, traj.y, "sw-ne"))
     assert np.max(rs) < 1.0 and np.max(rb) < 1.0
     assert result.duration >= result.duration_lower_bound_s - 1e-9
     assert result.metadata()["terrain"]["surface"] == "sw-ne"
@@ -142,11 +146,5 @@ def test_footprint_plan_on_fine_cells_is_safe_on_the_fitted_plane():
     p, traj = result.problem, result.trajectory(dt=0.5)
     gx_lo, gx_hi, gy_lo, gy_hi, r, _ = fitted_enclosure(terrain.ground, traj.x, traj.y, 0.5 * math.hypot(0.6, 0.5))
     assert np.all(np.isfinite(gx_lo)) and np.all(r < 1e-3)
-    gx, gy = 0.5 * (gx_lo + gx_hi), 0.5 * (gy_lo + gy_hi)
-    gm, az = np.arctan(np.hypot(gx, gy)), np.arctan2(gy, gx)
-    travel = np.where(traj.v >= 0.0, traj.yaw, traj.yaw + math.pi)
-    delta = np.abs((travel - az + math.pi) % (2 * math.pi) - math.pi)
-    up = delta <= math.pi / 2
-    rs, rb = p.risk.risks(*p.slip_model.slip(np.where(up, gm, -gm), np.where(up, delta, math.pi - delta),
-                                             traj.omega, p.rover.mass))
+    rs, rb = trajectory_risks(p, traj, 0.5 * (gx_lo + gx_hi), 0.5 * (gy_lo + gy_hi))
     assert np.max(rs) < 1.0 and np.max(rb) < 1.0
