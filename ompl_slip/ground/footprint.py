@@ -63,12 +63,13 @@ def _squares(hd: float, radius: float) -> int:
     return max(SQUARES_PER_PATCH, int(math.ceil(SQUARES_PER_RADIUS * hd / radius)))
 
 
-def _window_weights(fu: float, fv: float, hd: float, radius: float, n: int):
+def _window_weights(fu: float, fv: float, hd: float, radius: float, n: int, triangles: str | None = None):
     """Exact weights of the patches round a point at patch coordinates (fu, fv) in [0, 1]^2 of
     patch (0, 0) (module docstring): ``(di0, dj0, m0, mu, mv, m_sw_lo, m_nw_lo, inner)`` with
     ``m0[a, b] = int w`` over the inner squares of patch (di0 + a, dj0 + b), ``mu``, ``mv`` the
     integrals of w times the patch's local u, v, ``m_sw_lo`` and ``m_nw_lo`` of w over the
-    part below the sw-ne and nw-se diagonals, and ``inner`` their total."""
+    part below the sw-ne and nw-se diagonals (for ``triangles`` = that one, else None), and
+    ``inner`` the total of ``m0``."""
     rd = radius / hd
     dj0, dj1 = int(math.floor(fu - rd)), int(math.floor(fu + rd))
     di0, di1 = int(math.floor(fv - rd)), int(math.floor(fv + rd))
@@ -95,20 +96,26 @@ def _window_weights(fu: float, fv: float, hd: float, radius: float, n: int):
         mids = ((ax + bx) / 2, (ay + by) / 2), ((bx + cx) / 2, (by + cy) / 2), ((cx + ax) / 2, (cy + ay) / 2)
         return area / 3.0 * sum(r2 - mx_**2 - my_**2 for mx_, my_ in mids)
 
-    # local square indices: column a within its patch, row b
-    a = np.tile(np.arange(n), nj)[None, :]
-    b = np.tile(np.arange(n), ni)[:, None]
-    X0b, X1b, Y0b, Y1b = np.broadcast_arrays(X0, X1, Y0, Y1)
-    # sw-ne: below v <= u; squares with b < a wholly below, b == a split by their diagonal
-    sw = np.where(b < a, m0, 0.0) + np.where((b == a) & inside, tri(X0b, Y0b, X1b, Y0b, X1b, Y1b), 0.0)
-    # nw-se: below u + v <= 1; squares with a + b < n - 1 wholly below, == n - 1 split
-    nw = (np.where(a + b < n - 1, m0, 0.0)
-          + np.where((a + b == n - 1) & inside, tri(X0b, Y0b, X1b, Y0b, X0b, Y1b), 0.0))
-
     def per_patch(q):
         return q.reshape(ni, n, nj, n).sum(axis=(1, 3))
 
-    M0, MX, MY, SW, NW = (per_patch(q) for q in (m0, mx, my, sw, nw))
+    # local square indices: column a within its patch, row b
+    a = np.tile(np.arange(n), nj)[None, :]
+    b = np.tile(np.arange(n), ni)[:, None]
+    SW = NW = None
+    if triangles:
+        # the squares a diagonal cuts (b == a for sw-ne, a + b == n - 1 for nw-se), and only those
+        X0b, X1b, Y0b, Y1b = np.broadcast_arrays(X0, X1, Y0, Y1)
+        cut = inside & ((b == a) if triangles == "sw-ne" else (a + b == n - 1))
+        half = np.zeros(m0.shape)
+        if triangles == "sw-ne":   # below v <= u: squares with b < a wholly, b == a their lower triangle
+            half[cut] = tri(X0b[cut], Y0b[cut], X1b[cut], Y0b[cut], X1b[cut], Y1b[cut])
+            SW = per_patch(np.where(b < a, m0, 0.0) + half)
+        else:                      # below u + v <= 1: squares with a + b < n - 1 wholly, == n - 1 split
+            half[cut] = tri(X0b[cut], Y0b[cut], X1b[cut], Y0b[cut], X0b[cut], Y1b[cut])
+            NW = per_patch(np.where(a + b < n - 1, m0, 0.0) + half)
+
+    M0, MX, MY = (per_patch(q) for q in (m0, mx, my))
     # local u of a point: x / hd + fu - (dj0 + column); v likewise
     cu = fu - (dj0 + np.arange(nj))[None, :]
     cv = fv - (di0 + np.arange(ni))[:, None]
@@ -149,7 +156,8 @@ def _enclose(ground, px: NDArray[np.float64], py: NDArray[np.float64], radius: f
     surface = ground.surface
     for k in range(uniq.size):
         idx = order[bounds[k]:bounds[k + 1]]
-        di0, dj0, M0, MU, MV, SW, NW, inner = _window_weights(float(fu[idx[0]]), float(fv[idx[0]]), hd, radius, n)
+        di0, dj0, M0, MU, MV, SW, NW, inner = _window_weights(float(fu[idx[0]]), float(fv[idx[0]]), hd, radius, n,
+                                                              surface if surface in ("sw-ne", "nw-se") else None)
         for a in range(M0.shape[0]):
             for b in range(M0.shape[1]):
                 if M0[a, b] == 0.0:
@@ -357,19 +365,21 @@ def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size
         dv = np.abs(snapped_v - sv) * hd + 0.5 * hs
         r = r + LIPSCHITZ * rho[rep] * np.hypot(du, dv) / radius
         sub_ref = ref[cell][rep]
-        boxes = rounded_box_polar(gx_lo, gx_hi, gy_lo, gy_hi, r, sub_ref).reshape(cell.size, k * k, 4)
-        out[cell] = _intersect(hull[cell], _union(boxes, ref[cell]))
+        pieces = []             # each part's union (before the hull): their union is the cell's
         if ground.surface == "any":
             # parts by quarter of each sub-cell's box (the sum of the patches' boxes): every fitted
             # gradient is within r of one quarter of its sub-cell's box
             mx, my = 0.5 * (gx_lo + gx_hi), 0.5 * (gy_lo + gy_hi)
-            for q, (ax, ay) in enumerate(((gx_lo, gy_lo), (gx_lo, gy_hi), (gx_hi, gy_lo), (gx_hi, gy_hi))):
+            for ax, ay in ((gx_lo, gy_lo), (gx_lo, gy_hi), (gx_hi, gy_lo), (gx_hi, gy_hi)):
                 quarter = rounded_box_polar(np.minimum(ax, mx), np.maximum(ax, mx), np.minimum(ay, my),
                                             np.maximum(ay, my), r, sub_ref).reshape(cell.size, k * k, 4)
-                parts[cell, q] = _intersect(hull[cell], _union(quarter, ref[cell]))
+                pieces.append(_union(quarter, ref[cell]))
         else:
-            for q in range(parts.shape[1]):
-                parts[cell, q] = _intersect(hull[cell], _union(boxes[:, quadrant == q], ref[cell]))
+            boxes = rounded_box_polar(gx_lo, gx_hi, gy_lo, gy_hi, r, sub_ref).reshape(cell.size, k * k, 4)
+            pieces = [_union(boxes[:, quadrant == q], ref[cell]) for q in range(parts.shape[1])]
+        for q, piece in enumerate(pieces):
+            parts[cell, q] = _intersect(hull[cell], piece)
+        out[cell] = _intersect(hull[cell], _union(np.stack(pieces, 1), ref[cell]))
     return out, parts
 
 
