@@ -19,6 +19,7 @@ planned with RRT ``--time`` s then the optimiser ``--time`` s, seeds ``--seeds``
   cells (``Terrain.load(site.tif, resolution=0.1[, surface="bilinear"])``), without and with
   ``footprint=(0.6, 0.5)``: the footprint's sets narrowed from its fitted plane at sub-cell centres
   (:mod:`ompl_slip.ground.footprint`) against the point plan on the same cells;
+- ``any+fp/hull``: ``any+fp`` with the footprint's set as before (the hull of the gradients within R);
 - ``sw-ne/box``, ``any/box``: the same terrains with each cell's ground set as one polar box (the
   representation before the parts: ``Terrain.ground_sets`` replaced by ``slope_sets``), to see
   what the parts buy.
@@ -52,7 +53,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import loadavg, machine, print_machine, table, write_json  # noqa: E402
 
 ARMS = ("mesh", "sw-ne", "sw-ne@0.1", "nw-se", "bilinear", "any", "any@patches", "any+fp", "sw-ne/box", "any/box",
-        "any@0.1", "any+fp@0.1", "bilinear@0.1", "bilinear+fp@0.1")
+        "any@0.1", "any+fp@0.1", "bilinear@0.1", "bilinear+fp@0.1", "any+fp/hull")
 #: The site: post spacing (m), steepest slope (deg), seed.
 SITE = dict(post=0.5, max_slope_deg=18.0, seed=2036)
 FOOTPRINT = (0.6, 0.5)
@@ -86,6 +87,15 @@ def arm_terrain(arm: str, z: np.ndarray):
         return Terrain._declared_dem(z, h, (0.0, 0.0), surface, footprint=FOOTPRINT if fp else None, source="site",
                                      max_cells=10**8, resolution=0.1), (every if surface == "any" else (surface,))
     name, _, box = arm.partition("/")
+    if box == "hull":   # the footprint's set as before issue 36.3: the hull of the gradients within R
+        from ompl_slip.ground import DemGround
+        from ompl_slip.ground.base import Ground
+
+        narrowed, DemGround._footprint_narrowed = DemGround._footprint_narrowed, Ground._footprint_narrowed
+        try:
+            return Terrain.from_heightmap(z, h, footprint=FOOTPRINT), every
+        finally:
+            DemGround._footprint_narrowed = narrowed
     if name == "any+fp":
         terrain = Terrain.from_heightmap(z, h, footprint=FOOTPRINT)
     else:
