@@ -367,13 +367,26 @@ def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size
         sub_ref = ref[cell][rep]
         pieces = []             # each part's union (before the hull): their union is the cell's
         if ground.surface == "any":
-            # parts by quarter of each sub-cell's box (the sum of the patches' boxes): every fitted
-            # gradient is within r of one quarter of its sub-cell's box
-            mx, my = 0.5 * (gx_lo + gx_hi), 0.5 * (gy_lo + gy_hi)
-            for ax, ay in ((gx_lo, gy_lo), (gx_lo, gy_hi), (gx_hi, gy_lo), (gx_hi, gy_hi)):
-                quarter = rounded_box_polar(np.minimum(ax, mx), np.maximum(ax, mx), np.minimum(ay, my),
-                                            np.maximum(ay, my), r, sub_ref).reshape(cell.size, k * k, 4)
-                pieces.append(_union(quarter, ref[cell]))
+            # parts by quadrant round one point per cell, the centre of the bounding box of its
+            # sub-cells' boxes (the sums of the patches' boxes): the quadrant lines cut each box,
+            # every fitted gradient is within r of one piece (its nearest point of the box is in
+            # one), and a quadrant's pieces span about half the cell's boxes in each axis
+            def middle(lo, hi):
+                return (0.5 * (lo.reshape(cell.size, -1).min(1) + hi.reshape(cell.size, -1).max(1)))[rep]
+
+            mx, my = middle(gx_lo, gx_hi), middle(gy_lo, gy_hi)
+            for x_hi in (False, True):
+                a0, a1 = (np.maximum(gx_lo, mx), gx_hi) if x_hi else (gx_lo, np.minimum(gx_hi, mx))
+                for y_hi in (False, True):
+                    b0, b1 = (np.maximum(gy_lo, my), gy_hi) if y_hi else (gy_lo, np.minimum(gy_hi, my))
+                    quarter = rounded_box_polar(a0, a1, b0, b1, r, sub_ref)
+                    quarter[(a0 > a1) | (b0 > b1)] = np.nan          # this box does not reach the quadrant
+                    pieces.append(_union(quarter.reshape(cell.size, k * k, 4), ref[cell]))
+            reached = [np.isfinite(p_[:, 1]) for p_ in pieces]       # a quadrant no box reaches: another's
+            first = np.where(reached[0], 0, np.where(reached[1], 1, np.where(reached[2], 2, 3)))
+            stack = np.stack(pieces, 1)
+            pieces = [np.where(reached[q][:, None], pieces[q], stack[np.arange(cell.size), first])
+                      for q in range(4)]
         else:
             boxes = rounded_box_polar(gx_lo, gx_hi, gy_lo, gy_hi, r, sub_ref).reshape(cell.size, k * k, 4)
             pieces = [_union(boxes[:, quadrant == q], ref[cell]) for q in range(parts.shape[1])]
@@ -385,8 +398,11 @@ def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size
 
 def _union(boxes: NDArray[np.float64], ref: NDArray[np.float64]) -> NDArray[np.float64]:
     """The polar box (n, 4) of the union of polar boxes (n, m, 4) whose azimuths are within half a
-    turn of ``ref`` (n,): the smallest and largest of each column (a whole turn where that spans one)."""
-    union = np.stack([boxes[..., 0].min(1), boxes[..., 1].max(1), boxes[..., 2].min(1), boxes[..., 3].max(1)], -1)
+    turn of ``ref`` (n,): the smallest and largest of each column (a whole turn where that spans one);
+    NaN rows are no set (all NaN: NaN)."""
+    lo, hi = np.fmin.reduce, np.fmax.reduce
+    union = np.stack([lo(boxes[..., 0], axis=1), hi(boxes[..., 1], axis=1), lo(boxes[..., 2], axis=1),
+                      hi(boxes[..., 3], axis=1)], -1)
     whole = union[:, 3] - union[:, 2] >= 2.0 * math.pi
     union[whole, 2] = ref[whole] - math.pi
     union[whole, 3] = ref[whole] + math.pi
