@@ -188,7 +188,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", nargs="*", default=None, choices=("sw-ne", "all"),
                         help="also the lattice reference paths: safe on sw-ne, on all three surfaces (default both)")
     parser.add_argument("--spacing", type=float, default=1.0, help="the reference lattice's spacing [m]")
+    parser.add_argument("--subcells", type=int, default=None,
+                        help="footprint sub-cells per R (ompl_slip.ground.footprint.SUBCELLS_PER_RADIUS; "
+                             "the centres' snap is made 120 per patch, so that R/16 sub-cells of 0.1 m cells land on it)")
     args = parser.parse_args(argv)
+    if args.subcells is not None:
+        from ompl_slip.ground import footprint
+
+        footprint.SUBCELLS_PER_RADIUS, footprint.SNAP_PER_PATCH = args.subcells, 120
     from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_WARN)
