@@ -124,8 +124,8 @@ part would be given more than it may hold (a fourth face, a fifth patch) the res
 last part, whose box then holds all of it: sound, only less tight. The footprint's hull is one
 part (its fitted planes are convex combinations across faces, so the hull cannot be split); on a
 DEM the narrowed set has four, by position: the sub-cells of each quarter of the cell (every
-rover position is in one), or for "any" the quarters of each sub-cell's box (every fitted
-gradient is near one quarter of its sub-cell's).
+rover position is in one), or for "any" the pieces of the sub-cells' boxes in each quadrant
+round one point per cell (every fitted gradient is near one piece of its sub-cell's box).
 
 Modules: :mod:`~ompl_slip.ground.base` (the base class, the polar box of a set of gradients, the
 raster's own planes), :mod:`~ompl_slip.ground.dem` (a DEM's posts and the surfaces between them),

@@ -25,8 +25,17 @@ constant g* drops out: ``int (x - p).e dx = 0`` over the disc) and
 (within the cell dilated by R). A cell is cut into sub-cells of side at most
 R / :data:`SUBCELLS_PER_RADIUS`; each sub-cell's set is its centre's enclosure widened by that
 bound over the sub-cell's farthest corner, the cell's set the polar box of their union, intersected
-with the hull's box (both hold every fitted gradient of the cell). Where the dilated cell is not
-all ground inside the posts' hull (the raster's rim, next to a missing post) the hull's box stays.
+with the hull's box (both hold every fitted gradient of the cell). Its four parts: the sub-cells of
+each quarter of the cell (every rover position is in one sub-cell); for "any", whose enclosures are
+boxes, the pieces the lines through one point per cell (the centre of the bounding box of its
+sub-cells' boxes) cut each sub-cell's box into, by quadrant (a point within r of a box is within r
+of the piece holding its nearest point of it). Where the dilated cell is not all ground inside the
+posts' hull (the raster's rim, next to a missing post) the hull's box stays.
+
+``g`` needs the whole disc on ground for W to be constant; the disc at the snapped centre and
+every disc centred between it and a point of the sub-cell lie in the cell dilated by R plus the
+snap (at most half of 1 / :data:`SNAP_PER_PATCH` of a patch per axis), over which rho and g* are
+taken and the posts are checked.
 """
 
 from __future__ import annotations
@@ -320,7 +329,9 @@ def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size
                      reference: NDArray[np.float64]) -> NDArray[np.float64]:
     """The cells' footprint sets (module docstring, "Across a cell"): ``hull`` (n, 4), the polar
     boxes of the hull of the gradients within R of each cell, intersected with the polar box of
-    the union of its sub-cells' enclosures widened by their variation bound."""
+    the union of its sub-cells' enclosures widened by their variation bound; and (n, P, 4) its
+    parts (P = 4, or 1 for cells of one sub-cell on a surface other than "any"). Rows of cells
+    the bound does not reach (the rim, a missing post, no ground) keep ``hull``."""
     ny, nx = shape
     h, hd = float(cell_size), ground.h
     if ground.patches[0] == 0 or radius <= 0.0:
