@@ -281,7 +281,7 @@ class DemGround(Ground):
                 gxe, gye = self.edge_gradients(P, Q)
                 if not own:   # footprint: patches without ground are left out of the mean
                     fin = np.isfinite(gxe).all(-1) & np.isfinite(gye).all(-1)
-                    c, gxe, gye = c[fin], gxe[fin], gye[fin]
+                    c, gxe, gye, P, Q = c[fin], gxe[fin], gye[fin], P[fin], Q[fin]
                 # the part of the patch the (padded) cell covers, in its coordinates (u, v) in [0, 1]:
                 # beyond the posts the ground is the nearest hull point's, so clamping is exact
                 jc, ic = c % nx, c // nx

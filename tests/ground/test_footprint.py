@@ -100,3 +100,28 @@ def test_footprint_sets_are_narrower_than_the_hull(monkeypatch):
     assert np.all(a[ok, 1] <= b[ok, 1] + EPS) and np.all(a[ok, 0] >= b[ok, 0] - EPS)
     width_a, width_b = a[ok, 3] - a[ok, 2], b[ok, 3] - b[ok, 2]
     assert np.all(width_a <= width_b + EPS) and np.mean(width_a) < 0.75 * np.mean(width_b)
+
+
+def test_cells_next_to_a_missing_post_keep_the_hull(monkeypatch):
+    """Where the disc may leave the ground (a missing post within R of the cell, the raster's rim)
+    the weighted mean is over part of a disc and the bound does not hold: those cells keep the
+    hull's box; the others are narrowed."""
+    z = dem_like_heights(17, H, seed=4)
+    z[8, 8] = np.nan
+    narrowed = Terrain._declared_dem(z, H, (0.0, 0.0), "bilinear", footprint=(0.6, 0.5), source="dem",
+                                     max_cells=10**6, resolution=0.25)
+    monkeypatch.setattr(DemGround, "_footprint_narrowed", lambda self, hull, *a: (hull, hull[:, None, :].copy()))
+    hull = Terrain._declared_dem(z, H, (0.0, 0.0), "bilinear", footprint=(0.6, 0.5), source="dem",
+                                 max_cells=10**6, resolution=0.25)
+    a, b = narrowed.slope_sets, hull.slope_sets
+    assert np.array_equal(np.isnan(a[..., 1]), np.isnan(b[..., 1]))
+    xc, yc = narrowed.cell_centres()
+    post = ((8 + 0.5) * H, (8 + 0.5) * H)                   # the missing post; its patches reach H from it
+    near = (np.abs(xc[None, :] - post[0]) < H + 0.39 + 0.125 + 0.02) & (np.abs(yc[:, None] - post[1]) < H + 0.39 + 0.125 + 0.02)
+    live = np.isfinite(b[..., 1])
+    rim = np.zeros_like(live)
+    rim[:3, :], rim[-3:, :], rim[:, :3], rim[:, -3:] = True, True, True, True
+    keep = live & near
+    assert keep.any() and np.array_equal(a[keep], b[keep])
+    inner = live & ~near & ~rim
+    assert inner.sum() > 100 and np.mean(a[inner, 3] - a[inner, 2]) < np.mean(b[inner, 3] - b[inner, 2])
