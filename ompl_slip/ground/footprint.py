@@ -6,7 +6,7 @@ The fitted plane's gradient at p is ``g(p) = (1 / W) int w(x - p) grad z(x) dx``
 ``w(y) = max(R^2 - |y|^2, 0)`` and ``W = int w = pi R^4 / 2`` (where the whole disc has ground).
 
 *At a point* (:func:`fitted_enclosure`). Each patch of the disc's window is cut into N x N squares
-(N = :data:`SQUARES_PER_PATCH`, or finer so that a square is at most R / :data:`SQUARES_PER_RADIUS`);
+(N at least :data:`SQUARES_PER_PATCH`, so that a square is at most R / :data:`SQUARES_PER_RADIUS`);
 over a square inside the disc ``int w``, ``int w x`` and ``int w y`` are exact polynomial integrals
 (and over the triangles a diagonal cuts a square into, ``int w`` by the edge-midpoint rule, exact for
 degree 2), so ``S = sum over inner squares of int w grad z`` is exact: on a patch gx is linear in v
@@ -51,10 +51,11 @@ __all__ = ["LIPSCHITZ", "fitted_enclosure", "narrow_cell_sets", "rounded_box_pol
 
 #: |g(p) - g(c)| <= LIPSCHITZ * rho * |p - c| / R (module docstring): 16 / (3 pi).
 LIPSCHITZ = 16.0 / (3.0 * math.pi)
-#: Squares per patch side for the exact integrals (at least; finer where R is small against a patch).
-SQUARES_PER_PATCH = 32
+#: Squares per patch side for the exact integrals, at least (finer so that a square is at most
+#: R / :data:`SQUARES_PER_RADIUS`).
+SQUARES_PER_PATCH = 2
 #: A square's side is at most R / this: the weight left to the squares on the circle is then
-#: about 0.5 % of W (measured by :func:`fitted_enclosure`, which returns it).
+#: about 0.1 % of W (0.09 % at R = 0.39 m on 0.5 m posts; :func:`fitted_enclosure` returns it).
 SQUARES_PER_RADIUS = 48
 #: A cell's sub-cells have a side of at most R / this (0.049 m at R = 0.39 m): the variation
 #: bound over a sub-cell is then at most LIPSCHITZ * rho / (sqrt(2) * 8) = 0.15 rho.
