@@ -57,16 +57,18 @@ SQUARES_PER_PATCH = 2
 #: A square's side is at most R / this: the weight left to the squares on the circle is then
 #: about 0.1 % of W (0.09 % at R = 0.39 m on 0.5 m posts; :func:`fitted_enclosure` returns it).
 SQUARES_PER_RADIUS = 48
-#: A cell's sub-cells have a side of at most R / this (0.049 m at R = 0.39 m): the variation
-#: bound over a sub-cell is then at most LIPSCHITZ * rho / (sqrt(2) * 8) = 0.15 rho.
-SUBCELLS_PER_RADIUS = 8
+#: A cell's sub-cells have a side of at most R / this (0.024 m at R = 0.39 m; 6 x 6 in a 0.1 m
+#: cell): the variation bound over a sub-cell is then at most LIPSCHITZ * rho / (sqrt(2) * 16)
+#: = 0.075 rho (8: half the work, a bound twice as wide; benchmarks/RESULTS.md).
+SUBCELLS_PER_RADIUS = 16
 #: At most this many sub-cells per cell side (the work grows with their square): a cell much
 #: larger than R (0.5 m cells at R = 0.39 m) gets 8 x 8, whose bound is looser.
 MAX_SUBCELLS = 8
 #: Positions of the points whose enclosures are computed are snapped to 1 / this of a patch
-#: (a raster whose cells are a simple fraction of the post spacing has a few such offsets);
-#: the snap's distance is part of the variation bound, so it costs tightness only.
-SNAP_PER_PATCH = 40
+#: (a raster whose cells are a simple fraction of the post spacing has a few such offsets: the
+#: 6 x 6 sub-cells of 0.1 m cells on 0.5 m posts fall on it exactly); the snap's distance is
+#: part of the variation bound, so it costs tightness only.
+SNAP_PER_PATCH = 120
 
 
 def _squares(hd: float, radius: float) -> int:

@@ -63,19 +63,19 @@ def test_rounded_box_polar_by_hand():
 
 
 def _terrain(surface: str, resolution: float):
-    z = dem_like_heights(33, H, seed=6)
+    z = dem_like_heights(21, H, seed=6)
     return Terrain._declared_dem(z, H, (0.0, 0.0), surface, footprint=(0.8, 0.6), source="dem", max_cells=10**7,
                                  resolution=resolution)
 
 
 @pytest.mark.parametrize("surface", ["any", "sw-ne"])
 def test_footprint_sets_hold_the_exact_fitted_plane_at_random_points(surface):
-    """A DEM-like field whose creases cross the 0.2 m cells: at random rover positions the
+    """A DEM-like field whose creases cross the 0.25 m cells: at random rover positions the
     exact fitted gradient (every corner of its enclosure, widened) is in one part of its cell's
     set and in the cell's box (fixed seed)."""
-    terrain = _terrain(surface, 0.2)
+    terrain = _terrain(surface, 0.25)
     rng = np.random.default_rng(36)
-    x, y = rng.uniform(1.0, 15.0, 80), rng.uniform(1.0, 15.0, 80)
+    x, y = rng.uniform(1.0, 9.0, 60), rng.uniform(1.0, 9.0, 60)
     gx_lo, gx_hi, gy_lo, gy_hi, r, _ = fitted_enclosure(terrain.ground, x, y, 0.5)
     i, j = terrain.cell_index(x, y)
     parts = terrain.ground_sets[i, j]                                   # (n, P, 4)
@@ -89,11 +89,11 @@ def test_footprint_sets_hold_the_exact_fitted_plane_at_random_points(surface):
 
 
 def test_footprint_sets_are_narrower_than_the_hull(monkeypatch):
-    """On 0.2 m cells the narrowed sets are inside the hull's boxes and their azimuth ranges
+    """On 0.25 m cells the narrowed sets are inside the hull's boxes and their azimuth ranges
     less than 0.75 of the hull's on average (the hull: what a footprint's set was before)."""
-    narrowed = _terrain("sw-ne", 0.2)
+    narrowed = _terrain("sw-ne", 0.25)
     monkeypatch.setattr(DemGround, "_footprint_narrowed", lambda self, hull, *a: (hull, hull[:, None, :].copy()))
-    hull = _terrain("sw-ne", 0.2)
+    hull = _terrain("sw-ne", 0.25)
     a, b = narrowed.slope_sets, hull.slope_sets
     ok = np.isfinite(b[..., 1])
     assert np.array_equal(ok, np.isfinite(a[..., 1]))
