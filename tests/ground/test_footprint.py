@@ -117,7 +117,8 @@ def test_cells_next_to_a_missing_post_keep_the_hull(monkeypatch):
     assert np.array_equal(np.isnan(a[..., 1]), np.isnan(b[..., 1]))
     xc, yc = narrowed.cell_centres()
     post = ((8 + 0.5) * H, (8 + 0.5) * H)                   # the missing post; its patches reach H from it
-    near = (np.abs(xc[None, :] - post[0]) < H + 0.39 + 0.125 + 0.02) & (np.abs(yc[:, None] - post[1]) < H + 0.39 + 0.125 + 0.02)
+    reach = H + 0.39 + 0.125 + 0.02                         # + R + half a cell + slack
+    near = (np.abs(xc[None, :] - post[0]) < reach) & (np.abs(yc[:, None] - post[1]) < reach)
     live = np.isfinite(b[..., 1])
     rim = np.zeros_like(live)
     rim[:3, :], rim[-3:, :], rim[:, :3], rim[:, -3:] = True, True, True, True
