@@ -15,9 +15,11 @@ __all__ = ["Ground", "RasterGround", "polar_box"]
 
 #: (pair) work items handled at once when enumerating faces or patches against cells.
 _CHUNK = 1 << 20
-#: Quadrature of the footprint's weighted mean gradient: rings x spokes of a polar rule.
-_FOOT_RINGS = 6
-_FOOT_SPOKES = 16
+#: Quadrature of the footprint's weighted mean gradient: rings x spokes of a polar rule (12 x 32:
+#: within 0.0024 of the exact value on a DEM-like field, below the narrowed sets' widening; 6 x 16
+#: was 0.006: docs/ground.md, "Footprints that smooth").
+_FOOT_RINGS = 12
+_FOOT_SPOKES = 32
 
 
 class _Fold:
