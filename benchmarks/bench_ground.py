@@ -17,6 +17,11 @@ planned with RRT ``--time`` s then the optimiser ``--time`` s, seeds ``--seeds``
 - ``tif:sw-ne``, ``tif:any``: the posts written as a north-up GeoTIFF and loaded as a user does
   (``Terrain.load(site.tif[, surface="sw-ne"])``; rasterio, the ``dem`` extra);
 - ``any+fp``: the default surface with ``footprint=(0.6, 0.5)``;
+- ``any@0.1``, ``any+fp@0.1``, ``bilinear@0.1``, ``bilinear+fp@0.1``: the DEM resampled to 0.1 m
+  cells (``Terrain.load(site.tif, resolution=0.1[, surface="bilinear"])``), without and with
+  ``footprint=(0.6, 0.5)``: the footprint's sets narrowed from its fitted plane at sub-cell centres
+  (:mod:`ompl_slip.ground.footprint`) against the point plan on the same cells;
+- ``any+fp/hull``: ``any+fp`` with the footprint's set as before (the hull of the gradients within R);
 - ``sw-ne/box``, ``any/box``: the same terrains with each cell's ground set as one polar box (the
   representation before the parts: ``Terrain.ground_sets`` replaced by ``slope_sets``), to see
   what the parts buy.
@@ -55,7 +60,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import loadavg, machine, print_machine, table, write_json  # noqa: E402
 
 ARMS = ("mesh", "sw-ne", "sw-ne@0.1", "nw-se", "bilinear", "any", "any@patches", "any+fp", "sw-ne/box", "any/box",
-        "tif:sw-ne", "tif:any")
+        "tif:sw-ne", "tif:any",
+        "any@0.1", "any+fp@0.1", "bilinear@0.1", "bilinear+fp@0.1", "any+fp/hull")
 #: The site: post spacing (m), steepest slope (deg), seed.
 SITE = dict(post=0.5, max_slope_deg=18.0, seed=2036)
 FOOTPRINT = (0.6, 0.5)
@@ -107,7 +113,21 @@ def arm_terrain(arm: str, z: np.ndarray, tif: Path | None = None):
     if arm == "any@patches":   # the default surface on cells aligned to the patches (not the default raster)
         return Terrain._declared_dem(z, h, (0.0, 0.0), "any", footprint=None, source="site",
                                      max_cells=10**8), ("bilinear", "sw-ne", "nw-se")
+    if arm.endswith("@0.1") and arm != "sw-ne@0.1":   # load(tif, resolution=0.1[, surface=...][, footprint=...])
+        name = arm[:-4]
+        surface, _, fp = name.partition("+")
+        return Terrain._declared_dem(z, h, (0.0, 0.0), surface, footprint=FOOTPRINT if fp else None, source="site",
+                                     max_cells=10**8, resolution=0.1), (every if surface == "any" else (surface,))
     name, _, box = arm.partition("/")
+    if box == "hull":   # the footprint's set as before issue 36.3: the hull of the gradients within R
+        from ompl_slip.ground import DemGround
+        from ompl_slip.ground.base import Ground
+
+        narrowed, DemGround._footprint_narrowed = DemGround._footprint_narrowed, Ground._footprint_narrowed
+        try:
+            return Terrain.from_heightmap(z, h, footprint=FOOTPRINT), every
+        finally:
+            DemGround._footprint_narrowed = narrowed
     if name == "any+fp":
         terrain = Terrain.from_heightmap(z, h, footprint=FOOTPRINT)
     else:
@@ -203,7 +223,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference", nargs="*", default=None, choices=("sw-ne", "all"),
                         help="also the lattice reference paths: safe on sw-ne, on all three surfaces (default both)")
     parser.add_argument("--spacing", type=float, default=1.0, help="the reference lattice's spacing [m]")
+    parser.add_argument("--subcells", type=int, default=None,
+                        help="footprint sub-cells per R (ompl_slip.ground.footprint.SUBCELLS_PER_RADIUS; "
+                             "the centres' snap is made 120 per patch, so that R/16 sub-cells of 0.1 m cells land on it)")
     args = parser.parse_args(argv)
+    if args.subcells is not None:
+        from ompl_slip.ground import footprint
+
+        footprint.SUBCELLS_PER_RADIUS, footprint.SNAP_PER_PATCH = args.subcells, 120
     from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_WARN)

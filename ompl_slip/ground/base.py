@@ -15,9 +15,11 @@ __all__ = ["Ground", "RasterGround", "polar_box"]
 
 #: (pair) work items handled at once when enumerating faces or patches against cells.
 _CHUNK = 1 << 20
-#: Quadrature of the footprint's weighted mean gradient: rings x spokes of a polar rule.
-_FOOT_RINGS = 6
-_FOOT_SPOKES = 16
+#: Quadrature of the footprint's weighted mean gradient: rings x spokes of a polar rule (12 x 32:
+#: within 0.0024 of the exact value on a DEM-like field, below the narrowed sets' widening; 6 x 16
+#: was 0.006: docs/ground.md, "Footprints that smooth").
+_FOOT_RINGS = 12
+_FOOT_SPOKES = 32
 
 
 class _Fold:
@@ -206,7 +208,15 @@ class Ground:
             self._fold_cells(fold, origin, shape, float(cell_size), float(radius), own=False)
             fold.dead |= own_dead
         union, parts = fold.finish(ref)
+        if radius > 0.0:      # the footprint's set: narrowed where its fitted plane is bounded
+            union, parts = self._footprint_narrowed(union, origin, shape, float(cell_size), float(radius), ref)
         return union.reshape(ny, nx, 4), parts.reshape(ny, nx, -1, 4)
+
+    def _footprint_narrowed(self, hull, origin, shape, h: float, radius: float, ref):
+        """The footprint sets of the cells, (n, 4) and their parts (n, P, 4), from ``hull``, the
+        polar boxes of the hull of the gradients within R of each: here the hull itself, one part.
+        :class:`~ompl_slip.ground.DemGround` narrows them (:mod:`ompl_slip.ground.footprint`)."""
+        return hull, hull[:, None, :].copy()
 
     def _fold_cells(self, fold: _Fold, origin, shape, h: float, pad: float, own: bool) -> None:
         raise NotImplementedError

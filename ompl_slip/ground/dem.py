@@ -281,7 +281,7 @@ class DemGround(Ground):
                 gxe, gye = self.edge_gradients(P, Q)
                 if not own:   # footprint: patches without ground are left out of the mean
                     fin = np.isfinite(gxe).all(-1) & np.isfinite(gye).all(-1)
-                    c, gxe, gye = c[fin], gxe[fin], gye[fin]
+                    c, gxe, gye, P, Q = c[fin], gxe[fin], gye[fin], P[fin], Q[fin]
                 # the part of the patch the (padded) cell covers, in its coordinates (u, v) in [0, 1]:
                 # beyond the posts the ground is the nearest hull point's, so clamping is exact
                 jc, ic = c % nx, c // nx
@@ -315,3 +315,11 @@ class DemGround(Ground):
                 else:
                     for k in self._corners():   # the whole patch's points (any, bilinear: its box)
                         fold.add(c, gxe[:, k >> 1], gye[:, k & 1], unique=True, part=di * span_j + dj)
+
+    def _footprint_narrowed(self, hull, origin, shape, h, radius, ref):
+        """The footprint sets: the hull's boxes intersected with the fitted plane's value at
+        sub-cell centres and its variation (:func:`ompl_slip.ground.footprint.narrow_cell_sets`)."""
+        from ompl_slip.ground.footprint import narrow_cell_sets
+
+        return narrow_cell_sets(self, hull, origin, shape, h, radius, ref)
+
