@@ -43,11 +43,12 @@ from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.planning.optimize import OptimizeSettings
 from ompl_slip.motion.rover import wrap_angle
 from ompl_slip.planning.steering import Driven
-from ompl_slip.validation import check_nonnegative, check_positive, check_probability
+from ompl_slip.planning.lattice import DEFAULT_LATTICE_SPACING
+from ompl_slip.validation import check_int_at_least, check_nonnegative, check_positive, check_probability
 
 __all__ = ["AnytimeOptions", "AnytimeRecord", "DEFAULT_BOUND_TOLERANCE", "DEFAULT_SEED_SHARE",
            "DEFAULT_WAYPOINT_SPACING", "STOP_BUDGET", "STOP_FIRST", "STOP_TOLERANCE", "STOP_UNREACHABLE",
-           "UNREACHABLE", "UNREACHABLE_MESSAGE", "bound_waypoints", "seed_path"]
+           "UNREACHABLE", "UNREACHABLE_MESSAGE", "bound_waypoints", "route_poses", "seed_path"]
 
 #: Default tolerance of the early stop: a path at most 5 % slower than the certified lower bound
 #: (duration / bound <= 1.05) is not worth more of the budget. Our choice (the paper has no
@@ -64,6 +65,8 @@ DEFAULT_WAYPOINT_SPACING = 1.5
 #: Default spacings of the seeds tried (m): a seed per spacing and descent rule (0.04-0.1 s each on
 #: the shipped scenarios), the fastest goes on.
 DEFAULT_WAYPOINT_SPACINGS = (1.0, 2.0, 4.0)
+#: Default number of lattice routes seeded (:func:`ompl_slip.planning.lattice.lattice_routes`).
+DEFAULT_LATTICE_ROUTES = 3
 #: How the descent picks the next vertex: where the field falls fastest per metre ("rate"), or
 #: the neighbour of least value ("value": longer moves, a coarser route).
 DESCENT_RULES = ("rate", "value")
@@ -103,6 +106,13 @@ class AnytimeOptions:
         Spacings of the seeds' waypoints along the bound's routes: one seed per spacing and
         descent rule (:data:`DESCENT_RULES`), each with the steering function under the step
         check; the fastest is a candidate (default :data:`DEFAULT_WAYPOINT_SPACINGS`).
+    lattice_routes : int
+        Routes of the lattice search over the checker's speed cap
+        (:func:`ompl_slip.planning.lattice.lattice_routes`: the fastest, then each next one round
+        the earlier ones' corridors), each seeded at every ``waypoint_spacings`` the same way;
+        the fastest is a candidate (default :data:`DEFAULT_LATTICE_ROUTES`; 0: none).
+    lattice_spacing : float, m
+        The lattice's spacing (default :data:`ompl_slip.planning.lattice.DEFAULT_LATTICE_SPACING`).
     optimizer : OptimizeSettings
         Settings of the improvement phase's path optimiser.
     """
@@ -113,6 +123,8 @@ class AnytimeOptions:
     min_solve_share: float = DEFAULT_MIN_SOLVE_SHARE
     waypoint_spacings: tuple = DEFAULT_WAYPOINT_SPACINGS
     optimizer: OptimizeSettings = field(default_factory=OptimizeSettings)
+    lattice_routes: int = DEFAULT_LATTICE_ROUTES
+    lattice_spacing: float = DEFAULT_LATTICE_SPACING
 
     def __post_init__(self) -> None:
         if not isinstance(self.first_solution, bool):
@@ -126,6 +138,8 @@ class AnytimeOptions:
         for s in spacings:
             check_positive("waypoint_spacings", s, "m")
         object.__setattr__(self, "waypoint_spacings", spacings)
+        check_int_at_least("lattice_routes", self.lattice_routes, 0)
+        check_positive("lattice_spacing", self.lattice_spacing, "m")
         if not isinstance(self.optimizer, OptimizeSettings):
             raise ParameterError(f"optimizer must be an OptimizeSettings, got {type(self.optimizer).__name__}")
 
@@ -277,7 +291,29 @@ def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: flo
             break
         i, j = int(ni[k]), int(nj[k])
         route.append((x0 + j * h, y0 + i * h))
-    pts = np.array(route)
+    return route_poses(np.array(route), goal, goal_tolerance, spacing)
+
+
+def route_poses(pts: np.ndarray, goal: Sequence[float], goal_tolerance: float,
+                spacing: float = DEFAULT_WAYPOINT_SPACING) -> np.ndarray | None:
+    """Poses every ``spacing`` m along a route's points (the first is the start), heading along
+    it; a route that ends outside 0.9 ``goal_tolerance`` of the goal gets a last point 0.8
+    ``goal_tolerance`` from the goal, towards the route.
+
+    Parameters
+    ----------
+    pts : (k, 2) array, m
+    goal : (x, y), m
+    goal_tolerance, spacing : float, m
+
+    Returns
+    -------
+    (m, 3) array or None
+        Waypoints (x, y, yaw) after the start, the last on the goal disc; None for a route of
+        no length.
+    """
+    gx, gy = float(goal[0]), float(goal[1])
+    pts = np.asarray(pts, float)[:, :2]
     # the rim point towards the route's end, then resample every `spacing` m
     dx, dy = pts[-1, 0] - gx, pts[-1, 1] - gy
     d = math.hypot(dx, dy)

@@ -460,7 +460,8 @@ def heading_speed_cap(terrain: Terrain, rover: Rover, slip_model: SlipModel, ris
     Returns
     -------
     callable
-        ``cap(x, y, heading)`` in m/s (x, y in m, heading the direction of travel in rad).
+        ``cap(x, y, heading)`` in m/s (x, y in m, heading the direction of travel in rad); its
+        attribute ``cap.many(x, y, heading)`` is the same lookup over arrays (broadcast).
     """
     n_psi = check_int_at_least("n_psi", n_psi, 1)
     n_speeds = check_int_at_least("n_speeds", n_speeds, 1)
@@ -517,6 +518,24 @@ def heading_speed_cap(terrain: Terrain, rover: Rover, slip_model: SlipModel, ris
         b = int(d * per_bin)
         return bins[base + (b if b < last else last)]
 
+    table = np.asarray(bins + [0.0])                     # the last entry: no ground, 0 m/s
+    index_arr = np.append(index.reshape(-1), -1)
+    az_arr = np.asarray(az)
+
+    def many(x, y, heading):
+        u = (np.asarray(x, float) - x0) * inv
+        v = (np.asarray(y, float) - y0) * inv
+        on = (u >= 0.0) & (u < nxf) & (v >= 0.0) & (v < nyf)
+        k = np.where(on, np.floor(np.where(on, v, 0.0)).astype(np.int64) * nx
+                     + np.floor(np.where(on, u, 0.0)).astype(np.int64), nx * ny)
+        s = index_arr[k]
+        d = np.abs((np.asarray(heading, float) - az_arr[np.minimum(k, nx * ny - 1)] + pi) % two_pi - pi)
+        down = d > half_pi
+        d = np.where(down, pi - d, d)
+        b = np.minimum((d * per_bin).astype(np.int64), last)
+        return np.where(s >= 0, table[np.where(s >= 0, s * row + down * n_psi + b, -1)], 0.0)
+
+    cap.many = many
     return cap
 
 

@@ -20,7 +20,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from ompl_slip.planning.anytime import (DESCENT_RULES, STOP_BUDGET, STOP_TOLERANCE, AnytimeOptions, bound_waypoints,
-                               seed_path)
+                               route_poses, seed_path)
+from ompl_slip.planning.lattice import lattice_routes
 from ompl_slip.ompl.checker.stepper import step_check
 from ompl_slip.planning.optimize import _replay, _split, optimize_path, retime
 from ompl_slip.planning.plan_result import PlanResult
@@ -110,6 +111,22 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
             candidates.append(("bound seed", min(seeds, key=lambda d: d.duration)))
         else:
             log.info("anytime: no seed along the bound's route within its share of the budget")
+        seeds = []
+        # the lattice's search and seeds when at least 40 % of the seeds' share is left (on a
+        # short budget the optimiser's time matters more)
+        if options.lattice_routes and seed_end - now() >= 0.4 * options.seed_share * budget:
+            routes = lattice_routes(cap.many, problem.terrain.bounds, problem.start, problem.goal, tol, rover=rover,
+                                    spacing=options.lattice_spacing, routes=options.lattice_routes)
+            for pts, _ in routes:
+                for spacing in options.waypoint_spacings:
+                    if now() > seed_end:
+                        break
+                    wps = route_poses(pts, problem.goal, tol, spacing)
+                    s = seed_path(problem.start, wps, leg, deadline=lambda: now() > seed_end) if wps is not None else None
+                    if s is not None and in_goal(s):
+                        seeds.append(s)
+        if seeds:
+            candidates.append(("lattice seed", min(seeds, key=lambda d: d.duration)))
     best_name, best = min(candidates, key=lambda c: c[1].duration)
     history.append((now() - t_call, min(result.duration, best.duration)))
     target = (1.0 + options.tolerance) * bound.seconds
