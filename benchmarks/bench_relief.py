@@ -7,8 +7,11 @@ Cases (50 kg, alpha 0.7, goal tolerance 0.5 m):
   seed 2036, 0.5 m posts, steepest 18 deg: ``bench_ground``'s site) planned as the mesh of its
   sw-ne triangulation (``Terrain.from_mesh``, 0.1 m cells, what ``Terrain.load(site.ply)`` gives),
   (37, 3, 90 deg) -> (3, 37) and (3, 3, 0 deg) -> (37, 37);
-- ``cross12``: a 30 m x 10 m corridor, one plane rising 12 deg in +y (a mesh of 0.5 m posts),
-  (2, 5, 0 deg) -> (28, 5): along the contour, where the slip angle binds;
+- ``cross12``: a 30 m x 10 m corridor of cross_slope's plane (rising 12 deg in +x; a mesh of 0.5 m
+  posts), (2, 5, 0 deg) -> (28, 5): up the fall line, where the fastest climb is diagonal and a
+  path must zig-zag within the corridor's 10 m;
+- ``contour12``: the same corridor rising 12 deg in +y: the same start and goal lie on a contour,
+  where the slip angle binds;
 - ``slope15``, ``crater``, ``rough``: the shipped scenarios.
 
 For each case the reference (``--reference``; :mod:`lattice_reference`: a lattice of 1 m and 16
@@ -38,12 +41,16 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import RESULTS_DIR, loadavg, machine, median, print_machine, table  # noqa: E402
 
-CASES = ("dem-a", "dem-b", "cross12", "slope15", "crater", "rough")
+CASES = ("dem-a", "dem-b", "cross12", "contour12", "slope15", "crater", "rough")
 #: The DEM-like patch: size (m), post spacing (m), steepest slope (deg), seed (bench_ground's site).
 PATCH = dict(size=40.0, post=0.5, max_slope_deg=18.0, seed=2036)
 #: The corridor: length, width (m), cross slope (deg), post spacing (m).
 CORRIDOR = dict(length=30.0, width=10.0, slope_deg=12.0, post=0.5)
 #: Where a case's reference is kept (``{case}``: its name).
+#: The curved meshes' grids of posts (spacing, offset; sw-ne triangles): the DEM patch's mesh
+#: through the posts' cell centres, the shipped crater and rough (make_terrains.py: 0.2 m from 0).
+MESH_GRIDS = {"dem-a": (PATCH["post"], 0.5 * PATCH["post"]), "dem-b": (PATCH["post"], 0.5 * PATCH["post"]),
+              "crater": (0.2, 0.0), "rough": (0.2, 0.0)}
 REFERENCE_FILE = str(RESULTS_DIR / "relief_reference_{case}.json")
 CURVE = (2.0, 5.0, 10.0, 15.0, 20.0, 30.0)
 
@@ -58,14 +65,14 @@ def patch_terrain():
     return Terrain.from_mesh(heightmap_mesh(z, PATCH["post"], (0.0, 0.0), diagonal="sw-ne"), 0.1)
 
 
-def corridor_terrain():
+def corridor_terrain(rise: str = "x"):
     from ompl_slip import Terrain
     from ompl_slip.exchange.mesh import heightmap_mesh
 
     h = CORRIDOR["post"]
     nx, ny = int(round(CORRIDOR["length"] / h)) + 1, int(round(CORRIDOR["width"] / h)) + 1
-    y = np.arange(ny)[:, None] * h + np.zeros((1, nx))
-    z = y * math.tan(math.radians(CORRIDOR["slope_deg"]))
+    x, y = np.meshgrid(np.arange(nx) * h, np.arange(ny) * h)
+    z = (x if rise == "x" else y) * math.tan(math.radians(CORRIDOR["slope_deg"]))
     return Terrain.from_mesh(heightmap_mesh(z, h, (0.0, 0.0), diagonal="sw-ne"), 0.1)
 
 
@@ -82,20 +89,49 @@ def case_problem(name: str, cache: dict):
         terrain = cache["patch"]
         start, goal = ((37.0, 3.0, math.pi / 2), (3.0, 37.0)) if name == "dem-a" else ((3.0, 3.0, 0.0), (37.0, 37.0))
         return Problem(terrain, start, goal, 0.5, rover=rover)
-    if name == "cross12":
-        return Problem(corridor_terrain(), (2.0, 5.0, 0.0), (28.0, 5.0), 0.5, rover=rover)
+    if name in ("cross12", "contour12"):
+        return Problem(corridor_terrain("x" if name == "cross12" else "y"), (2.0, 5.0, 0.0), (28.0, 5.0), 0.5,
+                       rover=rover)
     sc = load_scenario(name)
     return Problem(sc.terrain(), (sc.start[0], sc.start[1], math.radians(sc.start[2])), tuple(sc.goal),
                    sc.goal_tolerance, rover=rover)
 
 
-def reference(name: str, problem, spacing: float) -> dict:
-    """The lattice reference on the case's source faces, verified."""
-    from lattice_reference import plan_lattice
+def grid_breaks(h: float, offset: float):
+    """``breaks`` for :func:`lattice_reference.lattice_tables` on the mesh of a grid of posts
+    ``offset + k h`` split along sw-ne: a straight move's crossings of the lines x = offset + k h,
+    y = offset + k h and x - y = k h (the faces' edges), and the midpoints between consecutive
+    crossings (each inside one face)."""
+    def breaks(x, y, dx, dy):
+        cuts = [0.0, 1.0]
+        for (nx_, ny_), c0 in (((1.0, 0.0), offset), ((0.0, 1.0), offset), ((1.0, -1.0), 0.0)):
+            nd = nx_ * dx + ny_ * dy
+            if abs(nd) < 1e-12:
+                continue
+            p0 = nx_ * x + ny_ * y
+            lo, hi = sorted(((p0 - c0) / h, (p0 + nd - c0) / h))
+            k = np.arange(math.floor(lo), math.ceil(hi) + 1)
+            sk = (c0 + k * h - p0) / nd
+            cuts.extend(sk[(sk > 0.0) & (sk < 1.0)].tolist())
+        c = np.unique(cuts)
+        return np.concatenate([c, 0.5 * (c[1:] + c[:-1])])
+    return breaks
+
+
+def reference(name: str, problem, spacing: float, tables: dict) -> dict:
+    """The lattice reference on the case's source faces, verified. On the curved meshes
+    (:data:`MESH_GRIDS`) every face a straight move crosses is sampled (:func:`grid_breaks`) and
+    the turns every 5 mm; the speed tables are shared by the patch's cases (same lattice)."""
+    from lattice_reference import lattice_tables, search_lattice
 
     ground = problem.terrain.ground
     c0 = time.perf_counter()
-    out = plan_lattice(problem, [ground.gradient_at], spacing=spacing)
+    grid = MESH_GRIDS.get(name)
+    key = (id(problem.terrain), problem.start[0] % spacing, problem.start[1] % spacing)
+    if key not in tables:
+        extra = dict(breaks=grid_breaks(*grid), arc_sample=0.005) if grid else {}
+        tables[key] = lattice_tables(problem, [ground.gradient_at], spacing=spacing, **extra)
+    out = search_lattice(problem, tables[key])
     search = time.perf_counter() - c0
     if out is None:
         return {"case": name, "duration_s": None, "verified": False, "search_s": search}
@@ -131,13 +167,14 @@ def main(argv: list[str] | None = None) -> int:
 
     anytime = AnytimeOptions(lattice_routes=0) if args.before else None
     cache: dict = {}
+    tables: dict = {}
     rows, curves = [], {}
     for name in args.cases:
         problem = case_problem(name, cache)
         path = Path(REFERENCE_FILE.format(case=name))
         if args.reference:
             path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(reference(name, problem, args.spacing), indent=1))
+            path.write_text(json.dumps(reference(name, problem, args.spacing, tables), indent=1))
         ref = (json.loads(path.read_text()) if path.exists()
                else {"duration_s": math.nan, "verified": False, "search_s": math.nan})
         print(f"{name}: reference {ref['duration_s']} s, verified {ref['verified']}, max rho {ref.get('max_rho')}, "

@@ -69,10 +69,26 @@ def top_speeds(surfaces, p, x, y, travel, omegas, wheel_factor):
     return best
 
 
-def plan_lattice(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, max_turn=2):
+def plan_lattice(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, max_turn=2, breaks=None,
+                 arc_sample=None):
     """A verified-feasible path from the problem's start (a lattice point and heading) to a lattice
     point in its goal disc: (states, controls, durations) or None. ``surfaces``: gradient functions
     ``(x, y) -> (gx, gy)`` the path must be safe on."""
+    return search_lattice(problem, lattice_tables(problem, surfaces, spacing=spacing, sample=sample, speeds=speeds,
+                                                  max_turn=max_turn, breaks=breaks, arc_sample=arc_sample))
+
+
+def lattice_tables(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, max_turn=2, breaks=None,
+                   arc_sample=None):
+    """The top safe speeds of every straight move and turn of the lattice through the problem's
+    start (they depend on the terrain, the models and the lattice, not on the start or the goal:
+    :func:`search_lattice` reuses them for every start on the same lattice).
+
+    ``breaks(x, y, dx, dy)``: optional extra sample parameters in [0, 1] of the straight move from
+    the lattice point (x, y) by (dx, dy), the same for every point (a lattice commensurate with a
+    mesh's grid: its face crossings and the midpoints between them, so that every face a move
+    crosses is sampled however thin the sliver); ``arc_sample``: the turns' sample spacing (m,
+    default ``sample``)."""
     p = problem
     rover = p.rover
     r, d = rover.wheel_radius, rover.track
@@ -93,6 +109,8 @@ def plan_lattice(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, max_
         length = math.hypot(dx, dy)
         m = int(math.ceil(length / sample)) + 1
         s = np.linspace(0.0, 1.0, m)
+        if breaks is not None:
+            s = np.unique(np.concatenate([s, np.clip(breaks(px[0], py[0], dx, dy), 0.0, 1.0)]))
         inside = (px + dx >= x0) & (px + dx < x1) & (py + dy >= y0) & (py + dy < y1)
         q = np.flatnonzero(inside)
         xs, ys = px[q, None] + s * dx, py[q, None] + s * dy
@@ -111,7 +129,7 @@ def plan_lattice(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, max_
             nrm = side * np.array([-u1[1], u1[0]])
             start = np.stack([px, py], -1) - t * u1
             centre = start + R * nrm
-            th = ANGLES[k] + np.linspace(0.0, dth, max(3, int(math.ceil(abs(dth) * R / sample)) + 1))
+            th = ANGLES[k] + np.linspace(0.0, dth, max(3, int(math.ceil(abs(dth) * R / (arc_sample or sample))) + 1))
             # position on the arc: centre - R * (left normal of heading th) * side
             ax = centre[:, 0, None] + side * R * np.sin(th)[None, :]
             ay = centre[:, 1, None] - side * R * np.cos(th)[None, :]
@@ -119,6 +137,26 @@ def plan_lattice(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, max_
             q = np.flatnonzero(ok)
             arc_omega[q, k] = top_speeds(surfaces, p, ax[q], ay[q], np.broadcast_to(th, ax[q].shape), omegas, 0.5)
         arcs[dk] = arc_omega
+    return dict(origin=(ox, oy), shape=(ny, nx), spacing=spacing, seg_omega=seg_omega, arcs=arcs,
+                max_turn=max_turn)
+
+
+def search_lattice(problem, tables):
+    """Dijkstra over (point, heading) with the speeds of :func:`lattice_tables` (made for a start
+    on the same lattice): (states, controls, durations) or None."""
+    p = problem
+    rover = p.rover
+    r, d = rover.wheel_radius, rover.track
+    sx, sy, syaw = p.start
+    ox, oy = tables["origin"]
+    ny, nx = tables["shape"]
+    spacing, seg_omega, arcs, max_turn = tables["spacing"], tables["seg_omega"], tables["arcs"], tables["max_turn"]
+    if abs((sx - ox) / spacing - round((sx - ox) / spacing)) > 1e-9 or \
+            abs((sy - oy) / spacing - round((sy - oy) / spacing)) > 1e-9:
+        raise ValueError("the start is not a point of the tables' lattice")
+    jj, ii = np.meshgrid(np.arange(nx), np.arange(ny))
+    px, py = ox + jj.ravel() * spacing, oy + ii.ravel() * spacing
+    R = 0.5 * d
 
     def tangent(dk, k):
         k2 = (k + dk) % 16

@@ -1,8 +1,9 @@
 """The improvement phase of an anytime plan (:mod:`ompl_slip.planning.anytime`), wired to the checker.
 
 :func:`improve` takes the planner's first exact, verified solution and what is left of the
-budget: it builds the candidates (the planner's path re-timed, the lower bound's route joined by
-the steering function under the checker's step check, an incumbent path given by the caller),
+budget: it builds the candidates (the planner's path re-timed, the lower bound's route and the
+routes of a lattice search over the speed cap joined by the steering function under the checker's
+step check, an incumbent path given by the caller),
 runs the path optimiser on the fastest with the bound's cost-to-go as its guide and
 ``(1 + tolerance) x bound`` as its target, and re-checks the outcome with
 :meth:`PlanResult.verify`: the improved result is returned only when it passes and ends in the
