@@ -14,14 +14,14 @@ budget B, wall-clock seconds from the call) in four phases (the OMPL side is
 3. **Seeds from other homotopy classes** (at most ``seed_share`` of B): the lower bound's raster
    field is a cost-to-go over the cells the checker can traverse, so descending it from the start
    follows the fastest *cell* route, which need not be the class RRT found (round a hill rather
-   than over it). :func:`bound_waypoints` turns the descent (two rules) into poses every
-   ``waypoint_spacings`` m, :func:`seed_path` joins them with the steering function under the
-   checker's step check. Then, when at least 40 % of the seeds' share is left, the routes of a
-   lattice search over the checker's speed cap (:func:`ompl_slip.planning.lattice.lattice_routes`:
-   16 headings, every move priced at the cap of its direction of travel and its turn; the
-   fastest, then ``lattice_routes - 1`` round the earlier ones' corridors) are seeded the same
-   way (:func:`route_poses`). Every candidate (RRT's path re-timed, the fastest seed of each
-   kind) is a path the checker accepts step by step, and the fastest goes on.
+   than over it). First the routes of a lattice search over the checker's speed cap
+   (:func:`ompl_slip.planning.lattice.lattice_routes`: 16 headings, every move priced at the cap
+   of its direction of travel and its turn; the fastest, then ``lattice_routes - 1`` round the
+   earlier ones' corridors), within 60 % of the seeds' share: :func:`route_poses` turns each into
+   poses every ``waypoint_spacings`` m, :func:`seed_path` joins them with the steering function
+   under the checker's step check. Then the bound's own descent (two rules,
+   :func:`bound_waypoints`) the same way. Every candidate (RRT's path re-timed, the fastest seed
+   of each kind) is a path the checker accepts step by step, and the fastest goes on.
 4. **Improvement**: the path optimiser (:func:`ompl_slip.planning.optimize.optimize_path`: re-timing at
    the largest safe speed, shortcuts aimed by the bound's cost-to-go) until B is used, or until
    the path is within ``tolerance`` of the bound (duration <= (1 + tolerance) x bound): then

@@ -30,6 +30,11 @@ from ompl_slip.planning.steering import Driven, connect, heading_speed_cap
 
 __all__ = ["improve"]
 
+#: Largest share of the seeds' time (``AnytimeOptions.seed_share``) the lattice's seeds take
+#: before the bound's are tried (our choice: on slope15 and the DEM-like patch the lattice's seed
+#: is the faster, so it goes first; the bound's keep the rest).
+LATTICE_SHARE = 0.6
+
 log = logging.getLogger(__name__)
 
 
@@ -98,6 +103,22 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
             log.info("anytime: the incumbent is no longer accepted from the start; not a candidate")
     if options.seed_share > 0.0:
         seed_end = min(deadline, now() + options.seed_share * budget)
+        # the lattice's routes first, within 60 % of the seeds' share; then the bound's routes
+        lattice_end = min(seed_end, now() + LATTICE_SHARE * options.seed_share * budget)
+        seeds = []
+        if options.lattice_routes:
+            routes = lattice_routes(cap.many, problem.terrain.bounds, problem.start, problem.goal, tol, rover=rover,
+                                    spacing=options.lattice_spacing, routes=options.lattice_routes)
+            for pts, _ in routes:
+                for spacing in options.waypoint_spacings:
+                    if now() > lattice_end:
+                        break
+                    wps = route_poses(pts, problem.goal, tol, spacing)
+                    s = seed_path(problem.start, wps, leg, deadline=lambda: now() > lattice_end) if wps is not None else None
+                    if s is not None and in_goal(s):
+                        seeds.append(s)
+            if seeds:
+                candidates.append(("lattice seed", min(seeds, key=lambda d: d.duration)))
         seeds = []
         for rule in DESCENT_RULES:
             for spacing in options.waypoint_spacings:
@@ -112,22 +133,6 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
             candidates.append(("bound seed", min(seeds, key=lambda d: d.duration)))
         else:
             log.info("anytime: no seed along the bound's route within its share of the budget")
-        seeds = []
-        # the lattice's search and seeds when at least 40 % of the seeds' share is left (on a
-        # short budget the optimiser's time matters more)
-        if options.lattice_routes and seed_end - now() >= 0.4 * options.seed_share * budget:
-            routes = lattice_routes(cap.many, problem.terrain.bounds, problem.start, problem.goal, tol, rover=rover,
-                                    spacing=options.lattice_spacing, routes=options.lattice_routes)
-            for pts, _ in routes:
-                for spacing in options.waypoint_spacings:
-                    if now() > seed_end:
-                        break
-                    wps = route_poses(pts, problem.goal, tol, spacing)
-                    s = seed_path(problem.start, wps, leg, deadline=lambda: now() > seed_end) if wps is not None else None
-                    if s is not None and in_goal(s):
-                        seeds.append(s)
-        if seeds:
-            candidates.append(("lattice seed", min(seeds, key=lambda d: d.duration)))
     best_name, best = min(candidates, key=lambda c: c[1].duration)
     history.append((now() - t_call, min(result.duration, best.duration)))
     target = (1.0 + options.tolerance) * bound.seconds
