@@ -106,7 +106,7 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
         # the lattice's routes first, within 60 % of the seeds' share; then the bound's routes
         lattice_end = min(seed_end, now() + LATTICE_SHARE * options.seed_share * budget)
         seeds = []
-        if options.lattice_routes:
+        if options.lattice_routes and now() < lattice_end:
             routes = lattice_routes(cap.many, problem.terrain.bounds, problem.start, problem.goal, tol, rover=rover,
                                     spacing=options.lattice_spacing, routes=options.lattice_routes)
             for pts, _ in routes:
