@@ -120,8 +120,9 @@ def grid_breaks(h: float, offset: float):
 
 def reference(name: str, problem, spacing: float, tables: dict) -> dict:
     """The lattice reference on the case's source faces, verified. On the curved meshes
-    (:data:`MESH_GRIDS`) every face a straight move crosses is sampled (:func:`grid_breaks`) and
-    the turns every 5 mm; the speed tables are shared by the patch's cases (same lattice)."""
+    (:data:`MESH_GRIDS`) every face a straight move crosses is sampled once inside and at its
+    edges (:func:`grid_breaks`; a straight move's risk is constant on a face) and the turns every
+    1 cm; the speed tables are shared by the patch's cases (same lattice)."""
     from lattice_reference import lattice_tables, search_lattice
 
     ground = problem.terrain.ground
@@ -129,7 +130,9 @@ def reference(name: str, problem, spacing: float, tables: dict) -> dict:
     grid = MESH_GRIDS.get(name)
     key = (id(problem.terrain), problem.start[0] % spacing, problem.start[1] % spacing)
     if key not in tables:
-        extra = dict(breaks=grid_breaks(*grid), arc_sample=0.005) if grid else {}
+        # a straight move's risk is constant on each face: its crossings and one point inside each
+        # face are exact (sample=10 m: no uniform samples besides the ends); turns every 1 cm
+        extra = dict(breaks=grid_breaks(*grid), sample=10.0, arc_sample=0.01) if grid else {}
         tables[key] = lattice_tables(problem, [ground.gradient_at], spacing=spacing, **extra)
     out = search_lattice(problem, tables[key])
     search = time.perf_counter() - c0
