@@ -57,9 +57,9 @@ def best_at(history, t: float) -> float:
 
 
 def _seed_won(rec) -> bool:
-    """Whether the bound's seed was faster than the planner's re-timed path."""
-    seeds = [d for c, d in rec.candidates if c == "bound seed"]
-    return bool(seeds) and seeds[0] < rec.candidates[0][1]
+    """Whether a seed (the bound's or the lattice's) was faster than the planner's re-timed path."""
+    seeds = [d for c, d in rec.candidates if c.endswith(" seed")]
+    return bool(seeds) and min(seeds) < rec.candidates[0][1]
 
 
 def run_plans(names, seeds, budget):
@@ -146,7 +146,7 @@ def main(argv=None) -> int:
     rows, curves = run_plans(args.scenarios, seeds, args.budget)
     print()
     print(table(["scenario", "solved", "bound s", "first/bound med/max", "default/bound med/max",
-                 "t first s", "improv.", "bound seed won", "stopped", "wall s med/max", "verified"], rows))
+                 "t first s", "improv.", "a seed won", "stopped", "wall s med/max", "verified"], rows))
     for name, (bound, hists) in curves.items():
         print(f"\ntime to quality on {name} ({len(hists)} seeds): ratio of the best path found by t")
         crow = []

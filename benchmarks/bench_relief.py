@@ -203,13 +203,14 @@ def main(argv: list[str] | None = None) -> int:
                      " / ".join(f"{d:.1f}" for d in durs), f"{median(durs) / ref_s:.3f} / {max(durs) / ref_s:.3f}"
                      if durs else "-", f"{sum(1 for x in solved if x[2].passed)}/{len(solved)}",
                      f"{median([x[1] for x in runs]):.1f}", f"{loadavg()[0]:.1f}"])
-        curves[name] = (ref_s, [x[0].anytime.history for x in solved])
+        curves[name] = (ref_s, bound, [x[0].anytime.history for x in solved])
     print()
     print(table(["case", "bound s", "reference s", "solved", "durations s", "/ reference med / max", "verified",
                  "wall s", "load"], rows))
-    for name, (ref_s, hists) in curves.items():
-        line = ", ".join(f"{t:g} s: {median([best_at(h, t) / ref_s for h in hists]):.3f}" for t in CURVE)
-        print(f"time to quality {name} (median best / reference): {line}")
+    for name, (ref_s, bound, hists) in curves.items():
+        for what, by in (("reference", ref_s), ("bound", bound)):
+            line = ", ".join(f"{t:g} s: {median([best_at(h, t) / by for h in hists]):.3f}" for t in CURVE)
+            print(f"time to quality {name} (median best / {what}): {line}")
     print(f"load at the end: {' '.join(f'{v:.2f}' for v in loadavg())}")
     return 0
 
