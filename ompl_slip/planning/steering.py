@@ -490,7 +490,8 @@ def heading_speed_cap(terrain: Terrain, rover: Rover, slip_model: SlipModel, ris
     index = np.full(terrain.shape, -1, dtype=np.int64)
     index[in_domain] = inverse
     idx = index.reshape(-1).tolist()
-    az = np.where(in_domain, terrain.uphill_azimuth, 0.0).reshape(-1).tolist()
+    az_arr = np.where(in_domain, terrain.uphill_azimuth, 0.0).reshape(-1)
+    az = az_arr.tolist()
     ny, nx = terrain.shape
     x0, y0 = (float(v) for v in terrain.origin)
     inv = 1.0 / float(terrain.cell_size)
@@ -520,7 +521,6 @@ def heading_speed_cap(terrain: Terrain, rover: Rover, slip_model: SlipModel, ris
 
     table = np.asarray(bins + [0.0])                     # the last entry: no ground, 0 m/s
     index_arr = np.append(index.reshape(-1), -1)
-    az_arr = np.asarray(az)
 
     def many(x, y, heading):
         u = (np.asarray(x, float) - x0) * inv

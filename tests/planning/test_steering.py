@@ -152,3 +152,20 @@ def test_speed_cap_lookup_reads_the_cell():
     cap = speed_cap_lookup(top, (0.0, 0.0), 0.5)
     assert cap(0.1, 0.1) == 0.1 and cap(0.6, 0.1) == 0.2 and cap(0.6, 0.6) == 0.3
     assert cap(0.1, 0.6) == 0.0 and cap(-0.1, 0.1) == 0.0 and cap(1.1, 0.1) == 0.0
+
+
+def test_heading_speed_cap_many_is_the_same_lookup_over_arrays(plane_mesh):
+    """cap.many (the lattice's vectorised lookup) gives cap's value at every point and heading:
+    on a 12 deg plane rising in +x the speed depends on the heading; off the raster both give 0."""
+    from ompl_slip import RiskModel, SlipModel, Terrain
+    from ompl_slip.planning.steering import heading_speed_cap
+
+    terrain = Terrain.from_mesh(plane_mesh(12.0, 0.0, size=4.0), 0.1)
+    cap = heading_speed_cap(terrain, Rover(), SlipModel(), RiskModel())
+    rng = np.random.default_rng(3)
+    x, y, h = rng.uniform(-0.5, 4.5, 2000), rng.uniform(-0.5, 4.5, 2000), rng.uniform(-7.0, 7.0, 2000)
+    one = np.array([cap(*p) for p in zip(x.tolist(), y.tolist(), h.tolist())])
+    np.testing.assert_array_equal(cap.many(x, y, h), one)
+    off = (x < 0) | (x >= 4) | (y < 0) | (y >= 4)
+    assert off.any() and np.all(one[off] == 0.0) and np.ptp(one[~off]) > 0.01      # headings differ
+    assert cap.many(np.full((2, 3), 2.0), 2.0, 0.0).shape == (2, 3)                 # broadcast
