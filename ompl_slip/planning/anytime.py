@@ -101,8 +101,8 @@ class AnytimeOptions:
         Stop early when duration <= (1 + tolerance) x the certified lower bound
         (default :data:`DEFAULT_BOUND_TOLERANCE` = 0.05; 0: never stop early).
     seed_share : float
-        Largest share of the budget for seed paths from the bound's field (0: none;
-        default :data:`DEFAULT_SEED_SHARE`).
+        Largest share of the budget for seed paths from the lattice's and the bound's routes
+        (0: none; default :data:`DEFAULT_SEED_SHARE`).
     min_solve_share : float
         Least share of the budget the planner gets for its first solution after the setup and
         the bound (default :data:`DEFAULT_MIN_SOLVE_SHARE` = 0.5).
