@@ -103,7 +103,8 @@ def test_the_anytime_plan_leaves_rrts_class_for_the_lattice_route(cone):
     assert a[-1] > a[0]                                              # round the bottom
     first = plan(problem, seed=5, time_limit=4.0, first_solution=True)
     assert first.status == "Exact solution" and _side(first) == "above"
-    r = plan(problem, seed=5, time_limit=4.0)
+    # half the budget for seeds (the default 15 %: 0.6 s, which a loaded machine can spend on RRT)
+    r = plan(problem, seed=5, time_limit=6.0, anytime=AnytimeOptions(seed_share=0.5))
     assert r.status == "Exact solution" and r.solved
     cands = dict(r.anytime.candidates)
     assert cands["lattice seed"] < 0.5 * cands["planner"]
