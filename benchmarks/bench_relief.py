@@ -118,7 +118,8 @@ def grid_breaks(h: float, offset: float):
     return breaks
 
 
-def reference(name: str, problem, spacing: float, tables: dict, arc_sample: float = 0.01) -> dict:
+def reference(name: str, problem, spacing: float, tables: dict, arc_sample: float = 0.01,
+              limit: float = 1.0) -> dict:
     """The lattice reference on the case's source faces, verified. On the curved meshes
     (:data:`MESH_GRIDS`) every face a straight move crosses is sampled once inside and at its
     edges (:func:`grid_breaks`; a straight move's risk is constant on a face) and the turns every
@@ -133,7 +134,7 @@ def reference(name: str, problem, spacing: float, tables: dict, arc_sample: floa
         # a straight move's risk is constant on each face: its crossings and one point inside each
         # face are exact (sample=10 m: no uniform samples besides the ends); turns every 1 cm
         extra = dict(breaks=grid_breaks(*grid), sample=10.0, arc_sample=arc_sample) if grid else {}
-        tables[key] = lattice_tables(problem, [ground.gradient_at], spacing=spacing, **extra)
+        tables[key] = lattice_tables(problem, [ground.gradient_at], spacing=spacing, limit=limit, **extra)
     out = search_lattice(problem, tables[key])
     search = time.perf_counter() - c0
     if out is None:
@@ -161,6 +162,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="the default before the lattice seeds (AnytimeOptions(lattice_routes=0): main 66fddee's)")
     ap.add_argument("--spacing", type=float, default=1.0, help="the reference lattice's spacing [m]")
     ap.add_argument("--arc-sample", type=float, default=0.01, help="the reference's turn samples on curved meshes [m]")
+    ap.add_argument("--ref-limit", type=float, default=1.0, help="the risk the reference's samples stay below")
     args = ap.parse_args(argv)
     import ompl_slip
     from ompl import util as ou
@@ -178,7 +180,8 @@ def main(argv: list[str] | None = None) -> int:
         path = Path(REFERENCE_FILE.format(case=name))
         if args.reference:
             path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(reference(name, problem, args.spacing, tables, args.arc_sample), indent=1))
+            path.write_text(json.dumps(reference(name, problem, args.spacing, tables, args.arc_sample,
+                                                             args.ref_limit), indent=1))
         ref = (json.loads(path.read_text()) if path.exists()
                else {"duration_s": math.nan, "verified": False, "search_s": math.nan})
         print(f"{name}: reference {ref['duration_s']} s, verified {ref['verified']}, max rho {ref.get('max_rho')}, "

@@ -52,7 +52,7 @@ def risk_at(surfaces, p, x, y, travel, omega):
     return rs_all, rb_all
 
 
-def top_speeds(surfaces, p, x, y, travel, omegas, wheel_factor):
+def top_speeds(surfaces, p, x, y, travel, omegas, wheel_factor, limit=1.0):
     """Per row of sample points (x, y, travel: (n, m)), the largest wheel speed of ``omegas``
     (descending) safe at every sample (0 where none): the slip model's omega is
     ``wheel_factor * omega``."""
@@ -62,7 +62,7 @@ def top_speeds(surfaces, p, x, y, travel, omegas, wheel_factor):
         if not open_.any():
             break
         rs, rb = risk_at(surfaces, p, x[open_], y[open_], travel[open_], wheel_factor * om)
-        safe = ((rs < 1.0) & (rb < 1.0)).all(axis=1)
+        safe = ((rs < limit) & (rb < limit)).all(axis=1)
         idx = np.flatnonzero(open_)[safe]
         best[idx] = om
         open_[idx] = False
@@ -70,16 +70,17 @@ def top_speeds(surfaces, p, x, y, travel, omegas, wheel_factor):
 
 
 def plan_lattice(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, max_turn=2, breaks=None,
-                 arc_sample=None):
+                 arc_sample=None, limit=1.0):
     """A verified-feasible path from the problem's start (a lattice point and heading) to a lattice
     point in its goal disc: (states, controls, durations) or None. ``surfaces``: gradient functions
     ``(x, y) -> (gx, gy)`` the path must be safe on."""
     return search_lattice(problem, lattice_tables(problem, surfaces, spacing=spacing, sample=sample, speeds=speeds,
-                                                  max_turn=max_turn, breaks=breaks, arc_sample=arc_sample))
+                                                  max_turn=max_turn, breaks=breaks, arc_sample=arc_sample,
+                                                  limit=limit))
 
 
 def lattice_tables(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, max_turn=2, breaks=None,
-                   arc_sample=None):
+                   arc_sample=None, limit=1.0):
     """The top safe speeds of every straight move and turn of the lattice through the problem's
     start (they depend on the terrain, the models and the lattice, not on the start or the goal:
     :func:`search_lattice` reuses them for every start on the same lattice).
@@ -88,7 +89,8 @@ def lattice_tables(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, ma
     the lattice point (x, y) by (dx, dy), the same for every point (a lattice commensurate with a
     mesh's grid: its face crossings and the midpoints between them, so that every face a move
     crosses is sampled however thin the sliver); ``arc_sample``: the turns' sample spacing (m,
-    default ``sample``)."""
+    default ``sample``); ``limit``: the risk every sample must stay below (default 1; a margin
+    below 1 where a path at 1 failed verification)."""
     p = problem
     rover = p.rover
     r, d = rover.wheel_radius, rover.track
@@ -114,7 +116,7 @@ def lattice_tables(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, ma
         inside = (px + dx >= x0) & (px + dx < x1) & (py + dy >= y0) & (py + dy < y1)
         q = np.flatnonzero(inside)
         xs, ys = px[q, None] + s * dx, py[q, None] + s * dy
-        seg_omega[q, k] = top_speeds(surfaces, p, xs, ys, np.full(xs.shape, ANGLES[k]), omegas, 1.0)
+        seg_omega[q, k] = top_speeds(surfaces, p, xs, ys, np.full(xs.shape, ANGLES[k]), omegas, 1.0, limit)
     # arcs at a node from heading k1 to k1 + dk: one wheel stopped, radius d / 2
     R = 0.5 * d
     arcs = {}
@@ -135,7 +137,7 @@ def lattice_tables(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, ma
             ay = centre[:, 1, None] - side * R * np.cos(th)[None, :]
             ok = (ax.min(1) >= x0) & (ax.max(1) < x1) & (ay.min(1) >= y0) & (ay.max(1) < y1)
             q = np.flatnonzero(ok)
-            arc_omega[q, k] = top_speeds(surfaces, p, ax[q], ay[q], np.broadcast_to(th, ax[q].shape), omegas, 0.5)
+            arc_omega[q, k] = top_speeds(surfaces, p, ax[q], ay[q], np.broadcast_to(th, ax[q].shape), omegas, 0.5, limit)
         arcs[dk] = arc_omega
     return dict(origin=(ox, oy), shape=(ny, nx), spacing=spacing, seg_omega=seg_omega, arcs=arcs,
                 max_turn=max_turn)
