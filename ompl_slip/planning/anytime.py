@@ -14,10 +14,14 @@ budget B, wall-clock seconds from the call) in four phases (the OMPL side is
 3. **Seeds from other homotopy classes** (at most ``seed_share`` of B): the lower bound's raster
    field is a cost-to-go over the cells the checker can traverse, so descending it from the start
    follows the fastest *cell* route, which need not be the class RRT found (round a hill rather
-   than over it). :func:`bound_waypoints` turns the descent (two rules) into poses every
-   ``waypoint_spacings`` m, :func:`seed_path` joins them with the steering function under the
-   checker's step check; every candidate (RRT's path re-timed, each seed) is a path the checker
-   accepts step by step, and the fastest goes on.
+   than over it). First the routes of a lattice search over the checker's speed cap
+   (:func:`ompl_slip.planning.lattice.lattice_routes`: 16 headings, every move priced at the cap
+   of its direction of travel and its turn; the fastest, then ``lattice_routes - 1`` round the
+   earlier ones' corridors), within 60 % of the seeds' share: :func:`route_poses` turns each into
+   poses every ``waypoint_spacings`` m, :func:`seed_path` joins them with the steering function
+   under the checker's step check. Then the bound's own descent (two rules,
+   :func:`bound_waypoints`) the same way. Every candidate (RRT's path re-timed, the fastest seed
+   of each kind) is a path the checker accepts step by step, and the fastest goes on.
 4. **Improvement**: the path optimiser (:func:`ompl_slip.planning.optimize.optimize_path`: re-timing at
    the largest safe speed, shortcuts aimed by the bound's cost-to-go) until B is used, or until
    the path is within ``tolerance`` of the bound (duration <= (1 + tolerance) x bound): then
@@ -43,11 +47,12 @@ from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.planning.optimize import OptimizeSettings
 from ompl_slip.motion.rover import wrap_angle
 from ompl_slip.planning.steering import Driven
-from ompl_slip.validation import check_nonnegative, check_positive, check_probability
+from ompl_slip.planning.lattice import DEFAULT_LATTICE_SPACING
+from ompl_slip.validation import check_int_at_least, check_nonnegative, check_positive, check_probability
 
 __all__ = ["AnytimeOptions", "AnytimeRecord", "DEFAULT_BOUND_TOLERANCE", "DEFAULT_SEED_SHARE",
            "DEFAULT_WAYPOINT_SPACING", "STOP_BUDGET", "STOP_FIRST", "STOP_TOLERANCE", "STOP_UNREACHABLE",
-           "UNREACHABLE", "UNREACHABLE_MESSAGE", "bound_waypoints", "seed_path"]
+           "UNREACHABLE", "UNREACHABLE_MESSAGE", "bound_waypoints", "route_poses", "seed_path"]
 
 #: Default tolerance of the early stop: a path at most 5 % slower than the certified lower bound
 #: (duration / bound <= 1.05) is not worth more of the budget. Our choice (the paper has no
@@ -64,6 +69,8 @@ DEFAULT_WAYPOINT_SPACING = 1.5
 #: Default spacings of the seeds tried (m): a seed per spacing and descent rule (0.04-0.1 s each on
 #: the shipped scenarios), the fastest goes on.
 DEFAULT_WAYPOINT_SPACINGS = (1.0, 2.0, 4.0)
+#: Default number of lattice routes seeded (:func:`ompl_slip.planning.lattice.lattice_routes`).
+DEFAULT_LATTICE_ROUTES = 3
 #: How the descent picks the next vertex: where the field falls fastest per metre ("rate"), or
 #: the neighbour of least value ("value": longer moves, a coarser route).
 DESCENT_RULES = ("rate", "value")
@@ -94,8 +101,8 @@ class AnytimeOptions:
         Stop early when duration <= (1 + tolerance) x the certified lower bound
         (default :data:`DEFAULT_BOUND_TOLERANCE` = 0.05; 0: never stop early).
     seed_share : float
-        Largest share of the budget for seed paths from the bound's field (0: none;
-        default :data:`DEFAULT_SEED_SHARE`).
+        Largest share of the budget for seed paths from the lattice's and the bound's routes
+        (0: none; default :data:`DEFAULT_SEED_SHARE`).
     min_solve_share : float
         Least share of the budget the planner gets for its first solution after the setup and
         the bound (default :data:`DEFAULT_MIN_SOLVE_SHARE` = 0.5).
@@ -103,6 +110,13 @@ class AnytimeOptions:
         Spacings of the seeds' waypoints along the bound's routes: one seed per spacing and
         descent rule (:data:`DESCENT_RULES`), each with the steering function under the step
         check; the fastest is a candidate (default :data:`DEFAULT_WAYPOINT_SPACINGS`).
+    lattice_routes : int
+        Routes of the lattice search over the checker's speed cap
+        (:func:`ompl_slip.planning.lattice.lattice_routes`: the fastest, then each next one round
+        the earlier ones' corridors), each seeded at every ``waypoint_spacings`` the same way;
+        the fastest is a candidate (default :data:`DEFAULT_LATTICE_ROUTES`; 0: none).
+    lattice_spacing : float, m
+        The lattice's spacing (default :data:`ompl_slip.planning.lattice.DEFAULT_LATTICE_SPACING`).
     optimizer : OptimizeSettings
         Settings of the improvement phase's path optimiser.
     """
@@ -113,6 +127,8 @@ class AnytimeOptions:
     min_solve_share: float = DEFAULT_MIN_SOLVE_SHARE
     waypoint_spacings: tuple = DEFAULT_WAYPOINT_SPACINGS
     optimizer: OptimizeSettings = field(default_factory=OptimizeSettings)
+    lattice_routes: int = DEFAULT_LATTICE_ROUTES
+    lattice_spacing: float = DEFAULT_LATTICE_SPACING
 
     def __post_init__(self) -> None:
         if not isinstance(self.first_solution, bool):
@@ -126,6 +142,8 @@ class AnytimeOptions:
         for s in spacings:
             check_positive("waypoint_spacings", s, "m")
         object.__setattr__(self, "waypoint_spacings", spacings)
+        check_int_at_least("lattice_routes", self.lattice_routes, 0)
+        check_positive("lattice_spacing", self.lattice_spacing, "m")
         if not isinstance(self.optimizer, OptimizeSettings):
             raise ParameterError(f"optimizer must be an OptimizeSettings, got {type(self.optimizer).__name__}")
 
@@ -148,7 +166,8 @@ class AnytimeRecord:
         That solution's duration.
     candidates : tuple of (source, duration_s)
         Every path that entered the improvement phase (``"planner"``: the planner's path
-        re-timed; ``"bound seed"``: the bound's route, :func:`seed_path`; ``"incumbent"``).
+        re-timed; ``"bound seed"``: the bound's route, :func:`seed_path`; ``"lattice seed"``: the
+        lattice's routes, :func:`ompl_slip.planning.lattice.lattice_routes`; ``"incumbent"``).
     improvements : int
         Accepted improvements of the chosen candidate (optimiser shortcuts).
     history : tuple of (time_s, duration_s)
@@ -277,7 +296,29 @@ def bound_waypoints(field_s: np.ndarray, origin: Sequence[float], cell_size: flo
             break
         i, j = int(ni[k]), int(nj[k])
         route.append((x0 + j * h, y0 + i * h))
-    pts = np.array(route)
+    return route_poses(np.array(route), goal, goal_tolerance, spacing)
+
+
+def route_poses(pts: np.ndarray, goal: Sequence[float], goal_tolerance: float,
+                spacing: float = DEFAULT_WAYPOINT_SPACING) -> np.ndarray | None:
+    """Poses every ``spacing`` m along a route's points (the first is the start), heading along
+    it; a route that ends outside 0.9 ``goal_tolerance`` of the goal gets a last point 0.8
+    ``goal_tolerance`` from the goal, towards the route.
+
+    Parameters
+    ----------
+    pts : (k, 2) array, m
+    goal : (x, y), m
+    goal_tolerance, spacing : float, m
+
+    Returns
+    -------
+    (m, 3) array or None
+        Waypoints (x, y, yaw) after the start, the last on the goal disc; None for a route of
+        no length.
+    """
+    gx, gy = float(goal[0]), float(goal[1])
+    pts = np.asarray(pts, float)[:, :2]
     # the rim point towards the route's end, then resample every `spacing` m
     dx, dy = pts[-1, 0] - gx, pts[-1, 1] - gy
     d = math.hypot(dx, dy)

@@ -1,8 +1,9 @@
 """The improvement phase of an anytime plan (:mod:`ompl_slip.planning.anytime`), wired to the checker.
 
 :func:`improve` takes the planner's first exact, verified solution and what is left of the
-budget: it builds the candidates (the planner's path re-timed, the lower bound's route joined by
-the steering function under the checker's step check, an incumbent path given by the caller),
+budget: it builds the candidates (the planner's path re-timed, the lower bound's route and the
+routes of a lattice search over the speed cap joined by the steering function under the checker's
+step check, an incumbent path given by the caller),
 runs the path optimiser on the fastest with the bound's cost-to-go as its guide and
 ``(1 + tolerance) x bound`` as its target, and re-checks the outcome with
 :meth:`PlanResult.verify`: the improved result is returned only when it passes and ends in the
@@ -20,13 +21,19 @@ from typing import Any, Sequence
 import numpy as np
 
 from ompl_slip.planning.anytime import (DESCENT_RULES, STOP_BUDGET, STOP_TOLERANCE, AnytimeOptions, bound_waypoints,
-                               seed_path)
+                               route_poses, seed_path)
+from ompl_slip.planning.lattice import lattice_routes
 from ompl_slip.ompl.checker.stepper import step_check
 from ompl_slip.planning.optimize import _replay, _split, optimize_path, retime
 from ompl_slip.planning.plan_result import PlanResult
 from ompl_slip.planning.steering import Driven, connect, heading_speed_cap
 
 __all__ = ["improve"]
+
+#: Largest share of the seeds' time (``AnytimeOptions.seed_share``) the lattice's seeds take
+#: before the bound's are tried (our choice: on slope15 and the DEM-like patch the lattice's seed
+#: is the faster, so it goes first; the bound's keep the rest).
+LATTICE_SHARE = 0.6
 
 log = logging.getLogger(__name__)
 
@@ -96,6 +103,22 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
             log.info("anytime: the incumbent is no longer accepted from the start; not a candidate")
     if options.seed_share > 0.0:
         seed_end = min(deadline, now() + options.seed_share * budget)
+        # the lattice's routes first, within 60 % of the seeds' share; then the bound's routes
+        lattice_end = min(seed_end, now() + LATTICE_SHARE * options.seed_share * budget)
+        seeds = []
+        if options.lattice_routes and now() < lattice_end:
+            routes = lattice_routes(cap.many, problem.terrain.bounds, problem.start, problem.goal, tol, rover=rover,
+                                    spacing=options.lattice_spacing, routes=options.lattice_routes)
+            for pts, _ in routes:
+                for spacing in options.waypoint_spacings:
+                    if now() > lattice_end:
+                        break
+                    wps = route_poses(pts, problem.goal, tol, spacing)
+                    s = seed_path(problem.start, wps, leg, deadline=lambda: now() > lattice_end) if wps is not None else None
+                    if s is not None and in_goal(s):
+                        seeds.append(s)
+            if seeds:
+                candidates.append(("lattice seed", min(seeds, key=lambda d: d.duration)))
         seeds = []
         for rule in DESCENT_RULES:
             for spacing in options.waypoint_spacings:
