@@ -114,6 +114,24 @@ class AnytimeSettings:
         default 0.5 m); arrival is judged on the whole disc. An optimised path ends where it
         first enters its disc: aimed deeper, a rover that drifts off the plan by up to this much
         still ends in the goal, and the rest of its plan can be kept.
+    narrowed : float, 1
+        An improvement starts at once, ``narrow_lead`` steps ahead, when the worst-case soil the
+        checker judges by (:func:`worst_soil`: a1 and b1 at 1 + k sigma) has become this much
+        milder since the current plan or the last improvement was made (0.03: 3 % in a1 or b1;
+        0: never): the estimate narrows within seconds of the first telemetry on a slope, and a
+        plan made under the prior's box is then re-timed for it at once, not up to
+        ``improve_every`` steps later.
+    narrow_lead : int
+        Steps ahead such an improvement is made from (4: 1 s at 0.25 s steps, its budget).
+    anticipate : float
+        Share of the adaptive drive's first plan's budget spent planning for the soil the
+        estimate will most likely show, its mean without the box (0.5); the rest of the budget
+        makes that path safe under the prior's box (its unsafe steps slowed to the largest safe
+        speed, then the optimiser; :func:`plan_anytime` ``repair``). The first plan so has the
+        shape of a path for the likely soil (on a climb: the zig-zag that also shows the rover
+        its slip angle, which a climb along the fall line never does) at the speed the box
+        allows, and is re-timed as the box narrows. 0: the first plan is made under the box;
+        a path that cannot be made safe falls back to that too.
     first_solution : bool
         Every plan is RRT's first solution (the paper's Algorithm 1) and nothing is improved
         while driving: the drive as it was before anytime planning (module docstring).
@@ -126,6 +144,9 @@ class AnytimeSettings:
     min_gain: float = 0.5
     plan_margin: float = 0.05
     goal_margin: float = 0.25
+    narrowed: float = 0.03
+    narrow_lead: int = 4
+    anticipate: float = 0.5
     first_solution: bool = False
 
     def __post_init__(self) -> None:
@@ -137,6 +158,10 @@ class AnytimeSettings:
         if not 0.0 <= check_nonnegative("plan_margin", self.plan_margin) < 1.0:
             raise ParameterError(f"plan_margin must be in [0, 1), got {self.plan_margin!r}")
         check_nonnegative("goal_margin", self.goal_margin, "m")
+        check_nonnegative("narrowed", self.narrowed)
+        check_int_at_least("narrow_lead", self.narrow_lead, 1)
+        if not 0.0 <= check_nonnegative("anticipate", self.anticipate) < 1.0:
+            raise ParameterError(f"anticipate must be in [0, 1), got {self.anticipate!r}")
         if not isinstance(self.first_solution, bool):
             raise ParameterError(f"first_solution must be True or False, got {self.first_solution!r}")
 
@@ -301,7 +326,7 @@ def _steps(result, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def plan_anytime(problem, budget: float, *, planner: str = "RRT", seed: int = 0,
                  settings: AnytimeSettings = AnytimeSettings(), incumbent=None,
-                 seeds_ompl: bool = False) -> tuple[Any, dict[str, Any]]:
+                 seeds_ompl: bool = False, repair: bool = False) -> tuple[Any, dict[str, Any]]:
     """One plan of the drive, anytime within ``budget`` seconds (module docstring).
 
     From ``incumbent`` (a solved :class:`~ompl_slip.PlanResult` of this problem: the rest of the
@@ -325,6 +350,10 @@ def plan_anytime(problem, budget: float, *, planner: str = "RRT", seed: int = 0,
     incumbent : PlanResult, optional
     seeds_ompl : bool
         This plan seeds OMPL's generator (the drive's first); the others draw from it in turn.
+    repair : bool
+        The incumbent was planned under a milder model and need not be safe under ``problem``:
+        its unsafe steps are slowed to the largest safe speed (``optimize_result(repair=True)``);
+        ``solved`` is False when that fails.
 
     Returns
     -------
@@ -356,7 +385,10 @@ def plan_anytime(problem, budget: float, *, planner: str = "RRT", seed: int = 0,
 
     n = max(1, int(round(settings.attempts_per_second * budget)))
     out, stats = optimize_result(res, settings.wall_factor * budget, seed=seed,
-                                 settings=OptimizeSettings(iterations=n, aims=settings.aims))
+                                 settings=OptimizeSettings(iterations=n, aims=settings.aims), repair=repair)
+    if repair and out is res:
+        out = replace(res, solved=False, status="Approximate solution",
+                      message="the path planned under the milder model could not be made safe")
     if stats is not None:
         record.update(attempts=stats.attempts, accepted=stats.accepted,
                       capped=bool(stats.attempts < n and stats.time_s >= settings.wall_factor * budget))
@@ -383,6 +415,7 @@ class _State:
     improve_gained: bool = True       #: the last improvement made the plan faster
     pending: tuple | None = None      #: an improved plan to follow from step ``pending[0]`` on
     planned_ahead_at: int = -(2 ** 62)   #: steps driven when a plan was last made ahead
+    made_worst: tuple = ()            #: the worst-case (a1, b1) the current plan or the last improvement was made under
     executed: list = field(default_factory=list)
     done_controls: list = field(default_factory=list)
     done_durations: list = field(default_factory=list)
@@ -433,6 +466,7 @@ class _Drive:
         margin = 0.0 if anytime.first_solution else min(anytime.goal_margin, 0.5 * goal_tolerance)
         self.plan_tolerance = goal_tolerance - margin                  # the disc plans aim at
         self.s: _State | None = None
+        self.seeded = False
 
     # ------------------------------------------------------------------ the model
     def current(self, planning: bool = False):
@@ -452,32 +486,64 @@ class _Drive:
             risk = replace(risk, s_th_up=risk.s_th_up * f, s_th_low=risk.s_th_low * f, beta_th=risk.beta_th * f)
         return self.est.model, risk, box
 
-    def problem(self, pose):
+    def problem(self, pose, likely: bool = False):
+        """The planning problem from ``pose`` under the worst-case soil of the estimate
+        (``likely``: its mean, the box left out; declared input errors stay)."""
         from ompl_slip import Problem
 
         m, r, u = self.current(planning=True)
+        if likely and u is not None:
+            d = self.uncertainty
+            u = replace(u, slip_scale=d.slip_scale if d is not None else 0.0,
+                        angle_scale=d.angle_scale if d is not None else 0.0)
         m, u = worst_soil(m, r, u)
         return Problem(self.terrain, tuple(float(v) for v in pose), self.goal, self.plan_tolerance, rover=self.rover,
                        slip_model=m, risk=r, propagator="slip", options=self.options, uncertainty=u)
 
     # ------------------------------------------------------------------ step: plan
-    def plan(self, pose, budget: float, incumbent=None):
+    def plan(self, pose, budget: float, incumbent=None, problem=None, repair: bool = False):
         """A plan from ``pose`` (or the ``incumbent``, already a PlanResult from there) within
-        ``budget`` s: (result, record with the wall-clock latency)."""
+        ``budget`` s: (result, record with the wall-clock latency). ``problem``: instead of the
+        current one from ``pose``; ``repair``: :func:`plan_anytime`'s."""
         n = self.s.n_plans if self.s is not None else 0
         wall = time.perf_counter()
-        res, record = plan_anytime(incumbent.problem if incumbent is not None else self.problem(pose), budget,
-                                   planner=self.planner, seed=(self.seed + n) % (2 ** 32 - 1),
-                                   settings=self.anytime, incumbent=incumbent, seeds_ompl=n == 0)
+        if problem is None:
+            problem = incumbent.problem if incumbent is not None else self.problem(pose)
+        seeds, self.seeded = not self.seeded, True      # the drive's first plan seeds OMPL's generator
+        res, record = plan_anytime(problem, budget, planner=self.planner, seed=(self.seed + n) % (2 ** 32 - 1),
+                                   settings=self.anytime, incumbent=incumbent, seeds_ompl=seeds, repair=repair)
         if self.s is not None:
             self.s.n_plans += 1
+            self.s.made_worst = self.worst()
         record["latency_s"] = time.perf_counter() - wall
         return res, record
 
-    def first_plan(self) -> None:
-        """The plan before the rover moves; the drive's state starts from it."""
+    def likely_first_plan(self):
+        """The adaptive first plan for the likely soil, made safe under the box
+        (:class:`AnytimeSettings` ``anticipate``); None when either part fails."""
+        from ompl_slip.planning.plan_result import PlanResult
+
+        share = self.anytime.anticipate
+        likely, _ = self.plan(self.start, share * self.plan_time, problem=self.problem(self.start, likely=True))
+        if not likely.solved:
+            return None
+        problem = self.problem(self.start)
+        incumbent = PlanResult(problem=problem, status="Exact solution", solved=True, planner=self.planner,
+                               planner_ran="the plan for the likely soil", implementation="python", solve_time=0.0,
+                               states=likely.states, controls=likely.controls, durations=likely.durations,
+                               seed=self.seed)
+        safe, _ = self.plan(self.start, (1.0 - share) * self.plan_time, incumbent=incumbent, repair=True)
+        return safe if safe.solved else None
+
+    def first_plan(self, first=None) -> None:
+        """The plan before the rover moves (``first``: one made already); the drive's state
+        starts from it."""
+        a = self.anytime
         try:
-            first, _ = self.plan(self.start, self.plan_time)
+            if first is None and self.est is not None and a.anticipate > 0.0 and not a.first_solution:
+                first = self.likely_first_plan()
+            if first is None:
+                first, _ = self.plan(self.start, self.plan_time)
         except PlanningError as exc:
             raise PlanningError(f"drive: no first plan: {exc}") from None
         if not first.solved:
@@ -491,7 +557,7 @@ class _Drive:
                           time_s=0.0, first_plan_duration_s=first.duration, truth=self.truth.as_dict())
         self.s = _State(pose=self.start.copy(), controls=controls, durations=durations, predicted=predicted,
                         plan_box=self.current()[2], out=out, n_plans=1, executed=[self.start.copy()],
-                        improve_key=self.key())
+                        improve_key=self.key(), made_worst=self.worst())
         if self.est is not None:
             out.estimates.append((0.0, self.est.parameters))
 
@@ -536,6 +602,12 @@ class _Drive:
     # ------------------------------------------------------------------ step: re-check
     def key(self) -> tuple:
         return _quantised(*self.current())
+
+    def worst(self) -> tuple[float, float]:
+        """The worst-case a1, b1 plans are made under now (:func:`worst_soil`)."""
+        m, r, u = self.current(planning=True)
+        m = worst_soil(m, r, u)[0]
+        return float(m.a[0]), float(m.b[0])
 
     def recheck(self) -> tuple[int | None, list, bool]:
         """From where the rover is: the next ``lookahead`` steps every step, all of the rest when
@@ -608,17 +680,18 @@ class _Drive:
         return False
 
     # ------------------------------------------------------------------ step: improve while driving
-    def improve(self, poses=None, reason: str = "improve while driving") -> None:
-        """Optimise the rest of the plan from where the rover will be ``improve_every`` steps
-        ahead, with their time as the budget (it drives them meanwhile, re-checked as usual); when
-        at least ``min_gain`` faster, the result is followed from there (:meth:`switch`) unless a
-        re-plan comes first. ``poses``: the rest re-checked from the rover's pose (else done here)."""
+    def improve(self, poses=None, reason: str = "improve while driving", lead: int | None = None) -> None:
+        """Optimise the rest of the plan from where the rover will be ``lead`` steps ahead
+        (default ``improve_every``), with their time as the budget (it drives them meanwhile,
+        re-checked as usual); when at least ``min_gain`` faster, the result is followed from there
+        (:meth:`switch`) unless a re-plan comes first. ``poses``: the rest re-checked from the
+        rover's pose (else done here)."""
         s, a = self.s, self.anytime
-        s.improved_at, s.improve_key = len(s.done_controls), self.key()
+        s.improved_at, s.improve_key, s.made_worst = len(s.done_controls), self.key(), self.worst()
         if poses is None:
             poses = self.rest_from_here()
         n_rest = s.controls.shape[0] - s.i
-        lead = min(a.improve_every, max(0, n_rest - 2))
+        lead = min(a.improve_every if lead is None else lead, max(0, n_rest - 2))
         if poses is None or n_rest - lead < 2:
             s.improve_gained = False
             return
@@ -648,17 +721,33 @@ class _Drive:
             s.pending = (k, *_steps(res, self.h), self.current(planning=True)[2], record)
 
     def plan_ahead(self, reason: str, ahead) -> None:
-        """A new plan (from scratch) from where the rover will be ``improve_every`` steps ahead
-        (``ahead``: the re-check's predicted poses), with their time as the budget, followed from
-        there (:meth:`switch`) unless something intervenes; the rover drives on meanwhile, its
-        steps re-checked as usual. Recorded with the re-plans (``ahead_steps``)."""
+        """A new plan from where the rover will be ``improve_every`` steps ahead (``ahead``: the
+        re-check's predicted poses), with their time as the budget, followed from there
+        (:meth:`switch`) unless something intervenes; the rover drives on meanwhile, its steps
+        re-checked as usual. The rest of the current plan made safe (its unsafe steps slowed,
+        :func:`plan_anytime` ``repair``: it keeps its shape, e.g. a zig-zag up a climb) with half
+        the budget, or, failing that, a plan from scratch with the other half. Recorded with the
+        re-plans (``ahead_steps``; ``from``: "the current plan, made safe" or "planner")."""
+        from ompl_slip.planning.plan_result import PlanResult
+
         s = self.s
         lead = self.anytime.improve_every
         s.planned_ahead_at = len(s.done_controls)
         k = s.i + lead
         budget = float(s.durations[s.i:k].sum())
+        res, info, source = None, {"latency_s": 0.0}, "the current plan, made safe"
         try:
-            res, info = self.plan(ahead[lead], budget)
+            rest = PlanResult(problem=self.problem(ahead[lead]), status="Exact solution", solved=True,
+                              planner=self.planner, planner_ran="the drive's current plan", implementation="python",
+                              solve_time=0.0, states=np.vstack([ahead[lead], s.predicted[k + 1:]]),
+                              controls=s.controls[k:], durations=s.durations[k:],
+                              seed=(self.seed + s.n_plans) % (2 ** 32 - 1))
+            res, info = self.plan(ahead[lead], 0.5 * budget, incumbent=rest, repair=True)
+            if not res.solved:
+                latency = info["latency_s"]
+                res, info = self.plan(ahead[lead], 0.5 * budget)
+                info["latency_s"] += latency
+                source = "planner"
         except PlanningError as exc:
             res, info = None, {"latency_s": 0.0}
             reason = f"{reason}; {exc}"
@@ -666,7 +755,8 @@ class _Drive:
                   "budget_s": budget, "solve_time_s": float(res.solve_time) if res is not None else None,
                   "attempt": 1, "prefix_steps": 0, "ahead_steps": lead, "solved": bool(res is not None and res.solved),
                   "duration_s": float(res.duration) if res is not None and res.solved else None,
-                  "first_duration_s": info.get("first_duration_s"), "capped": info.get("capped", False), "kept": False}
+                  "first_duration_s": info.get("first_duration_s"), "capped": info.get("capped", False), "kept": False,
+                  "from": source}
         s.out.replans.append(record)
         if res is not None and res.solved:
             s.pending = (k, *_steps(res, self.h), self.current(planning=True)[2], record)
@@ -678,6 +768,14 @@ class _Drive:
         k, controls, durations, predicted, box, record = s.pending
         record["kept"] = True
         s.follow(controls, durations, predicted, box)
+
+    def narrowed(self) -> bool:
+        """The worst-case soil is at least ``narrowed`` milder (in a1 or b1) than the current
+        plan or the last improvement was made under: improve at once (:class:`AnytimeSettings`)."""
+        s, a = self.s, self.anytime
+        if a.first_solution or a.narrowed <= 0.0 or self.est is None or s.pending is not None or not s.made_worst:
+            return False
+        return any(abs(then) >= (1.0 + a.narrowed) * abs(now) for then, now in zip(s.made_worst, self.worst()))
 
     def should_improve(self) -> bool:
         s, a = self.s, self.anytime
@@ -730,6 +828,8 @@ class _Drive:
                                    faster=float(s.durations[s.i + self.lead:].sum()), ahead=ahead):
                     return self.stop()
                 s.plan_box = u
+        elif self.narrowed():
+            self.improve(reason="the estimate narrowed", lead=self.anytime.narrow_lead)
         elif self.should_improve():
             self.improve()
         return True
@@ -765,17 +865,27 @@ class _Drive:
         return out
 
 
+#: Standard deviations of the truth world's slip noise the true-soil bound allows at every step
+#: (:func:`true_bound`): a drive of N steps has one beyond them with probability at most
+#: N x 3.4e-6 (one-sided normal tail at 4.5; 0.34 % for 1000 steps, 250 s at 0.25 s steps).
+TRUE_BOUND_NOISE_SD = 4.5
+
+
 def true_bound(terrain, start, goal, goal_tolerance: float, truth: TruthWorld) -> float:
     """The certified lower bound on any drive's duration that is safe in ``truth``'s soil, s
     (:func:`ompl_slip.safety.lower_bound.lower_bound` with the true model, its risk and the slip-aware
-    motion the truth world drives with; exact inputs: the truth knows its ground). inf when no
-    safe path exists; NaN when it cannot be computed (logged)."""
+    motion the truth world drives with, its slip the true model's own within
+    :data:`TRUE_BOUND_NOISE_SD` standard deviations of the world's model error: docs/lower_bound.md,
+    "The slip the model gives"; exact inputs: the truth knows its ground). inf when no safe path
+    exists; NaN when it cannot be computed (logged)."""
     from ompl_slip.errors import OmplSlipError
     from ompl_slip.safety.lower_bound import lower_bound
 
+    margin = tuple(TRUE_BOUND_NOISE_SD * v for v in truth.model_error)
     try:
         return float(lower_bound(terrain, tuple(start), tuple(goal), goal_tolerance, rover=truth.rover,
-                                 slip_model=truth.model, risk=truth.risk, motion="slip").seconds)
+                                 slip_model=truth.model, risk=truth.risk, motion="slip",
+                                 slip_margin=margin).seconds)
     except OmplSlipError as exc:
         log.warning("drive: no true-soil bound: %s", exc)
         return math.nan

@@ -50,6 +50,34 @@ With the slip motion model the velocity over the ground is v (1 - s) along θ pl
 velocities lie within β_lim of the sector in direction and within R (1 + s_low) / cos β_lim in
 magnitude; K_c is built from those enlarged sectors.
 
+The slip the model gives (``slip_margin``)
+------------------------------------------
+Any safe slip includes s = -s_low, faster than commanded, even on a climb, where the model's own
+slip slows the rover. For a rover whose slip *is* the model's (a truth world: its soil's model,
+realised with noise), ``slip_margin`` = (d_s, d_β) bounds it instead: at every step the realised
+slip ratio is at least the model's minus d_s and the realised slip angle at most β_lim + d_β in
+magnitude. On a climbing sector k of a cell (ψ in [ψ_a, ψ_b] from the fall line, commanded wheel
+speed ω <= W, the sector's bound above) the model's slip is s = A cos ψ tanh(a3 ω) + a5 with
+A >= 0 at least the amplitude A_lo of the cell's least steep ground (A = a1 tan(a2 γ) exp(-a4 k_m)
+grows with γ when a1 a2 > 0), so the ground speed along the travel direction is
+
+    r ω (1 - s + d_s) <= r ω (1 - a5 + d_s - c tanh(a3 ω)),   c = A_lo cos ψ_b,
+
+which grows with ω while 1 - a5 + d_s - c (tanh x + x sech² x) > 0 (x = a3 ω; the bracket is at
+most 1.2 for x >= 0): then it is at most r W (1 - a5 + d_s - c tanh(a3 W)). Elsewhere, and never
+above it, the factor is that of any safe slip, 1 + s_low + d_s (descending sectors always). The
+slip angle's lateral velocity |v (1 - s) tan β| points to the downhill side (Eqs. 1-2 as the
+propagators implement them), so the velocity turns from the travel direction only away from the
+uphill direction, by at most β_lim + d_β, and its magnitude grows by at most 1 / cos(β_lim + d_β).
+Both need the cell's fall line: where the ground set is one sloping plane's (one azimuth, least
+slope > 0) the polygon is built so; elsewhere (flat cells, creases, rough cells) no slip is
+credited (A_lo = 0) and the turn goes either way. A group of cells takes the smallest A_lo of its
+members and the symmetric turn if any member needs it. The certificates are unchanged.
+
+With noise of standard deviation σ per step (the truth world's model error), d = z σ holds at
+every step of a drive of N steps except with probability at most N Φ(-z) (a union bound over
+the steps; z = 4.5: 3.4e-6 per step).
+
 The certificate (why the number is a bound)
 -------------------------------------------
 Let φ be continuous and piecewise linear on a triangulation where every triangle T lies in one
@@ -127,6 +155,7 @@ from ompl_slip.safety.riskmap import checked_models, heading_omega_limits, risk_
 from ompl_slip.motion.rover import Rover
 from ompl_slip.models.slip_model import SlipModel
 from ompl_slip.terrain.terrain import Terrain
+from ompl_slip.tolerances import TOL
 from ompl_slip.motion.trajectory import MOTION_MODELS as MOTIONS
 from ompl_slip.safety.uncertainty import uncertain_inputs
 from ompl_slip.validation import check_finite, check_int_at_least, check_positive
@@ -162,8 +191,9 @@ _MOVES = ((0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1),
 
 
 def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: RiskModel,
-                  sectors_per_quarter: int = DEFAULT_SECTORS,
-                  motion: str = "ideal") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                  sectors_per_quarter: int = DEFAULT_SECTORS, motion: str = "ideal",
+                  slip_margin: tuple[float, float] | None = None, A_least: Any = None,
+                  downhill: Any = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Corner points of a convex polygon K containing every safe velocity of a cell.
 
     Parameters
@@ -175,6 +205,15 @@ def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: 
     sectors_per_quarter : int
         Heading sectors per quarter turn (module docstring).
     motion : {"ideal", "slip"}
+    slip_margin : (float, float), optional
+        With ``motion="slip"``: the rover's slip is the slip model's own within these margins
+        (slip ratio, slip angle in rad) rather than any safe slip (:func:`_slip_factors`).
+    A_least : (n,) array, optional
+        With ``slip_margin``: slip-ratio amplitudes of the cells' least steep ground, which
+        slips least on a climb (default ``A``).
+    downhill : (n,) bool array, optional
+        With ``slip_margin``: the cells whose fall line is known exactly (a sloping set of one
+        azimuth), where the slip angle turns the velocity only downhill (default all).
 
     Returns
     -------
@@ -206,17 +245,61 @@ def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: 
     sectors = np.concatenate([half[:, ::-1], half], axis=1)         # δ in [-π, π], (n, m)
     angle = width                                                   # angular width of a piece
     if motion == "slip":
-        factor = (1.0 + limits.s_low) / math.cos(limits.beta_lim)
-        reach = int(math.ceil(limits.beta_lim / width))
+        turn = limits.beta_lim
+        if slip_margin is None:
+            scale = 1.0 + limits.s_low                              # any safe slip: s > -s_low
+        else:
+            d_s, d_beta = (check_finite("slip_margin", v) for v in slip_margin)
+            if d_s < 0.0 or d_beta < 0.0 or d_beta >= _HALF_PI - turn:
+                raise ParameterError(f"slip_margin must be two margins >= 0 (slip ratio, slip angle in rad, "
+                                     f"below {_HALF_PI - turn:.3f} rad), got {slip_margin!r}")
+            least = A if A_least is None else np.asarray(A_least, dtype=float).reshape(-1)
+            climb = _slip_factors(least, R[:, 0, :] / r, edges, limits, d_s)   # (n, n_q)
+            down = np.full_like(climb, 1.0 + limits.s_low + d_s)
+            half = np.concatenate([climb, down[:, ::-1]], axis=1)
+            scale = np.concatenate([half[:, ::-1], half], axis=1)   # per sector, as ``sectors``
+            turn += d_beta
+        sectors = sectors * scale
+        reach = int(math.ceil(turn / width))
+        # a sector's velocities turn by up to the slip angle: either way for any safe slip; with
+        # the model's slip only downhill (Eqs. 1-2: the lateral slip |v (1 - s) tan β| is towards
+        # the fall line's downhill side), away from δ = 0 on each side (a superset where the
+        # roll crosses δ = 0 or π)
         grown = sectors.copy()
-        for k in range(1, reach + 1):                               # a sector's velocities
-            grown = np.maximum(grown, np.roll(sectors, k, axis=1))  # turn by up to β_lim
-            grown = np.maximum(grown, np.roll(sectors, -k, axis=1))
-        sectors = grown * factor
+        left = np.arange(m) >= m // 2                                # δ >= 0
+        one_sided = (np.zeros(A.size, bool) if slip_margin is None else np.ones(A.size, bool)
+                     if downhill is None else np.asarray(downhill, bool).reshape(-1))[:, None]
+        for k in range(1, reach + 1):
+            up, down = np.roll(sectors, k, axis=1), np.roll(sectors, -k, axis=1)
+            grown = np.maximum(grown, np.where(one_sided, np.where(left, up, down), np.maximum(up, down)))
+        sectors = grown / math.cos(turn)
     # piece k spans [-π + k w, -π + (k+1) w]; its outer triangle's corners have radius R/cos(w/2)
     corner = sectors / math.cos(0.5 * angle)
     radii = np.maximum(corner, np.roll(corner, 1, axis=1))          # corner k at -π + k w
     return -math.pi + width * np.arange(m), radii
+
+
+#: max over x >= 0 of d/dx (x tanh x) = tanh x + x sech^2 x (1.1997 at x = 1.1997; rounded up).
+_XTANH_SLOPE = 1.2
+
+
+def _slip_factors(A, W, edges, limits, margin: float):
+    """Upper bounds on the ground speed's ratio to the commanded speed bound, 1 - s, over each
+    climbing sector (module docstring, "The slip the model gives").
+
+    On a climb at heading ψ from the fall line the model's slip is s = A cos ψ tanh(a3 ω) + a5
+    (A >= 0: the amplitude of the cell's least steep ground ``A``), the realised one at least
+    s - ``margin``. Over sector k (ψ in [edges[k], edges[k+1]], wheel speeds up to ``W[:, k]``,
+    rad/s) the ground speed r ω (1 - s) is at most r W (1 - a5 + margin - c tanh(a3 W)), c = A
+    cos(edges[k+1]), when it grows with ω: d/dω = 1 - a5 + margin - c d/dx (x tanh x) > 0 for
+    c x_max < 1 - a5 + margin (:data:`_XTANH_SLOPE`). Elsewhere, and never above it, the bound of
+    any safe slip, 1 + s_low + margin. (n, n_q) factors."""
+    A = np.maximum(np.asarray(A, dtype=float), 0.0)[:, None]
+    c = A * np.cos(edges[1:])[None, :]
+    base = 1.0 - limits.a5 + margin
+    model = base - c * np.tanh(limits.a3 * W)
+    cap = 1.0 + limits.s_low + margin
+    return np.where(_XTANH_SLOPE * c < base, np.minimum(model, cap), cap)
 
 
 # --------------------------------------------------------------------------------------------
@@ -327,7 +410,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
                 motion: str = "ideal", sectors_per_quarter: int = DEFAULT_SECTORS,
                 slab_directions: int = DEFAULT_SLAB_DIRECTIONS,
                 search_cells: int = DEFAULT_SEARCH_CELLS, cached_only: bool = False,
-                uncertainty: Any = None) -> LowerBound:
+                uncertainty: Any = None, slip_margin: tuple[float, float] | None = None) -> LowerBound:
     """A lower bound on the duration of any safe path from ``start`` to the goal disc.
 
     Parameters
@@ -359,6 +442,12 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
         relaxes the box's check (the widened sets' steepest plane, the amplitudes at their
         largest); with ``"slip"`` the exact-input bound is returned (still a bound: the box's safe
         set lies inside the exact one, and the slip-aware motion is the nominal model's).
+    slip_margin : (float, float), optional
+        With ``motion="slip"``: bound a rover whose slip is the slip model's own at each slope,
+        heading and speed, realised within these margins (slip ratio, slip angle in rad; e.g. a
+        truth world's noise at z standard deviations), instead of any safe slip (module
+        docstring, "The slip the model gives"). Tighter on a climb, where the model's slip
+        slows the rover (any safe slip includes s = -s_low: faster than commanded).
 
     Returns
     -------
@@ -386,7 +475,11 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
         if not terrain.contains(px, py):
             raise ParameterError(f"{name}: no ground at ({coord(px)}, {coord(py)}) on {terrain.source}")
 
-    key = (rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search)
+    if slip_margin is not None:
+        if motion != "slip":
+            raise ParameterError(f"slip_margin needs motion='slip' (the ideal motion does not slip), got motion={motion!r}")
+        slip_margin = tuple(float(v) for v in slip_margin)
+    key = (rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search, slip_margin)
     cache = terrain.cache("lower_bounds")
     if key in cache:
         return cache[key]
@@ -400,7 +493,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
 
 
 def _compute(terrain: Terrain, key) -> LowerBound:
-    rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search = key
+    rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search, slip_margin = key
     ny, nx = terrain.shape
     h = terrain.cell_size
     ground = terrain.mask
@@ -430,8 +523,17 @@ def _compute(terrain: Terrain, key) -> LowerBound:
     part = np.take_along_axis(parts, steep, axis=2)[:, :, 0, :]
     azimuth = np.nan_to_num(0.5 * (part[..., 2] + part[..., 3])).ravel()[cells]
     del parts, part, steep
+    least = exact = None
+    if slip_margin is not None:
+        # the model's slip needs the ground's fall line: a sloping set of one azimuth (a plane);
+        # elsewhere (flat, creases, rough cells) no slip is credited and the slip angle may turn
+        # either way
+        lo = np.nan_to_num(sets[..., 0], nan=0.0)
+        exact = ((lo > TOL.zero) & (np.abs(sets[..., 3] - sets[..., 2]) <= TOL.zero)).ravel()[cells]
+        least = np.where(exact, lo.ravel()[cells], 0.0)
     polys = _Polygons(gm.ravel()[cells], azimuth, rover=rover, slip_model=slip_model, risk=risk,
-                      sectors_per_quarter=n_q, motion=motion)
+                      sectors_per_quarter=n_q, motion=motion, slip_margin=slip_margin, least_slopes=least,
+                      exact_azimuth=exact)
     block = max(1, math.ceil(math.sqrt(ny * nx / n_search)))
     phi = _search(terrain, cells, polys, goal_cells, block)
     table, width = _certify(terrain, cells, polys, phi, h / v_max)
@@ -662,7 +764,7 @@ class _Polygons:
     """
 
     def __init__(self, slopes, azimuth, *, rover, slip_model, risk, sectors_per_quarter, motion,
-                 max_groups: int = 512):
+                 max_groups: int = 512, slip_margin=None, least_slopes=None, exact_azimuth=None):
         self.azimuth = azimuth
         self._cos_az, self._sin_az = np.cos(azimuth), np.sin(azimuth)
         k_m = rover.mass / slip_model.reference_mass
@@ -687,11 +789,21 @@ class _Polygons:
         np.minimum.at(amp[1], group, np.abs(B))
         sign_a = np.sign(slip_model.a[0] * slip_model.a[1]) or 1.0
         sign_b = np.sign(slip_model.b[0] * slip_model.b[1]) or 1.0
+        least = None
+        if slip_margin is not None:
+            # the slip a climb has at least: the group's smallest amplitude on its least steep
+            # ground (A = a1 tan(a2 gamma) exp(-a4 k_m) grows with gamma when a1 a2 > 0; else 0)
+            A_lo = slip_amplitudes(np.asarray(least_slopes, dtype=float), slip_model.a, slip_model.b, k_m)[0]
+            least = np.full(n, np.inf)
+            np.minimum.at(least, group, np.abs(np.asarray(A_lo, dtype=float)) if sign_a > 0 else 0.0)
+            one = np.ones(n, dtype=bool)
+            np.logical_and.at(one, group, np.asarray(exact_azimuth, dtype=bool))
         self.group = group
         self.angles, self.radii = speed_polygon(sign_a * amp[0], sign_b * amp[1], rover=rover,
                                                 slip_model=slip_model, risk=risk,
                                                 sectors_per_quarter=sectors_per_quarter,
-                                                motion=motion)
+                                                motion=motion, slip_margin=slip_margin, A_least=least,
+                                                downhill=one if slip_margin is not None else None)
         self._hulls = _Hulls(self.angles, self.radii)
 
     def support(self, cells, qx, qy):

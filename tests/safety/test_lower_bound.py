@@ -117,7 +117,37 @@ def test_slip_motion_is_below_the_ideal_one(slope15):
     assert slip.seconds <= ideal.seconds
 
 
+def test_the_model_slip_factor_by_hand():
+    # Table 2/3: a5 = -0.0335, a3 = 1.4396, s_low = 0.0884; one climbing sector psi in [0, 60 deg]
+    # at wheel speeds up to W = 5 rad/s (tanh(1.4396 x 5) = 0.9999989), margin d_s = 0.01
+    from ompl_slip.safety.lower_bound import _slip_factors
+
+    limits = risk_limits(SlipModel(), RiskModel())
+    assert (limits.a5, limits.a3) == (-0.0335, 1.4396) and limits.s_low == pytest.approx(0.0884102, abs=1e-7)
+    f = _slip_factors(np.array([0.2, 0.0, 2.0]), np.full((3, 1), 5.0), np.array([0.0, math.pi / 3]), limits, 0.01)
+    base = 1.0 + 0.0335 + 0.01                              # 1 - a5 + d_s = 1.0435
+    # A = 0.2: c = 0.2 cos 60 = 0.1 (1.2 c < 1.0435: grows with speed): 1.0435 - 0.1 x 0.9999989
+    assert f[0, 0] == pytest.approx(base - 0.1 * math.tanh(1.4396 * 5.0), rel=1e-12)
+    assert f[0, 0] == pytest.approx(0.9435, abs=1e-6)
+    # A = 0 (no slip credited): 1 - a5 + d_s; A = 2 (c = 1, 1.2 c > 1.0435): any safe slip, 1 + s_low + d_s
+    assert f[1, 0] == pytest.approx(base, rel=1e-12)
+    assert f[2, 0] == pytest.approx(1.0 + limits.s_low + 0.01, rel=1e-12)
+
+
+def test_the_model_slip_bound_is_tighter_and_its_noise_margin_lowers_it(slope15):
+    # any safe slip (s down to -s_low) < the model's slip within 4.5 sigma of noise < the noise-free
+    # model slip: on the 15 deg ramp the model's slip (about 0.09 at the safe speed) slows the climb
+    kw = dict(sectors_per_quarter=24, motion="slip")
+    any_slip = lower_bound(slope15, START, GOAL, TOL, **kw).seconds
+    noisy = lower_bound(slope15, START, GOAL, TOL, slip_margin=(0.045, 0.045), **kw).seconds
+    exact = lower_bound(slope15, START, GOAL, TOL, slip_margin=(0.0, 0.0), **kw).seconds
+    assert any_slip < noisy < exact
+    assert exact > 1.15 * any_slip
+
+
 @pytest.mark.parametrize("kwargs, match", [
+    (dict(slip_margin=(0.01, 0.01)), "slip_margin needs motion='slip'"),
+    (dict(slip_margin=(-0.01, 0.0), motion="slip"), "slip_margin must be two margins >= 0"),
     (dict(start=(-1.0, 3.0)), "start: no ground"),
     (dict(goal=(10.0, 30.0)), "goal: no ground"),
     (dict(goal_tolerance=0.0), "goal_tolerance must be > 0"),

@@ -27,7 +27,8 @@ log = logging.getLogger(__name__)
 
 
 def optimize_result(result: PlanResult, budget: float, *, seed: int | None = None,
-                    settings: OptimizeSettings | None = None, setup: Any = None) -> tuple[PlanResult, OptimizeStats | None]:
+                    settings: OptimizeSettings | None = None, setup: Any = None,
+                    repair: bool = False) -> tuple[PlanResult, OptimizeStats | None]:
     """Make a solved plan faster within ``budget`` seconds, keeping it safe (module docstring).
 
     Parameters
@@ -42,6 +43,11 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
     setup : planning.Setup, optional
         The OMPL problem the result was planned on (its checker is reused); default: built anew
         from the result's problem.
+    repair : bool
+        The result's path need not be safe under its problem (e.g. planned under a milder
+        model): re-timing slows its unsafe steps to the largest safe speed, and the outcome is
+        returned whenever it passes :meth:`PlanResult.verify`, slower or not; ``result`` itself
+        comes back when it could not be made safe.
 
     Returns
     -------
@@ -80,7 +86,7 @@ def optimize_result(result: PlanResult, budget: float, *, seed: int | None = Non
                                 seed=result.seed if seed is None else seed, settings=settings,
                                 cost_to_go=guide)
     del step, setup
-    if path is None or not stats.duration_after < stats.duration_before:
+    if path is None or not (repair or stats.duration_after < stats.duration_before):
         return result, stats
     candidate = replace(result, states=path.states, controls=path.controls, durations=path.durations)
     goal_distance = candidate.goal_distance

@@ -67,7 +67,9 @@ def test_drive_file_and_exit_codes(slope15, tmp_path, capsys):
     assert summary["arrived"] and not summary["safe"] and summary["max_true_rho"] >= 1.0
     assert code == 3
     # the true-soil bound: the certified bound with the true soil and the slip-aware motion, and the ratio
-    bound = lower_bound(slope15, START, GOAL, 0.5, slip_model=looser(SlipModel(), 1.45), motion="slip").seconds
+    # (the truth world's slip within 4.5 sd = 0.045 of its model error of 0.01)
+    bound = lower_bound(slope15, START, GOAL, 0.5, slip_model=looser(SlipModel(), 1.45), motion="slip",
+                        slip_margin=(0.045, 0.045)).seconds
     assert summary["true_bound_s"] == pytest.approx(bound, rel=1e-12)
     assert summary["time_over_true_bound"] == pytest.approx(summary["time_s"] / bound, rel=1e-12)
     doc = json.loads(out.read_text())
@@ -139,6 +141,9 @@ def test_plan_anytime_optimises_the_incumbent(slope15):
     assert record["attempts"] == 100 or record["capped"]
     assert out.solved and out.duration < first.duration
     assert out.verify().passed and out.goal_distance <= 0.5
+    # a slip-aware plan is a motion of a rover whose slip is the model's own: the bound for
+    # that slip (no noise) is below its duration
+    assert out.duration >= lower_bound(slope15, START, GOAL, 0.5, motion="slip", slip_margin=(0.0, 0.0)).seconds
     # the paper's drive: the incumbent comes back as it is
     same, rec = plan_anytime(problem, 2.0, seed=1, incumbent=first, settings=AnytimeSettings(first_solution=True))
     assert same is first and rec["attempts"] == 0
@@ -209,3 +214,49 @@ def test_anytime_settings_check_themselves(slope15):
         AnytimeSettings(first_solution="yes")
     with pytest.raises(ParameterError, match="anytime must be an AnytimeSettings"):
         drive(slope15, START, GOAL, TruthWorld(slope15, SlipModel()), anytime={"first_solution": True}, isolate=False)
+
+
+def test_the_first_plan_is_for_the_likely_soil_and_the_loop_improves_as_soon_as_the_estimate_narrows(slope15):
+    """The adaptive first plan: planned for the estimate's mean (no box), then made safe under the
+    prior's box (slowed where the box needs it), verified under that box; and as soon as the
+    worst-case a1 or b1 (1 + k sigma) is 3 % milder than the plan was made under, an improvement
+    from 4 steps ahead (not 16)."""
+    from ompl_slip.adaptation.drive import worst_soil
+    from ompl_slip.adaptation.truth_world import Telemetry
+
+    # a noise-free world whose soil is the prior's worst case (the box: a1, b1 x 1 + k(0.7) 0.3 =
+    # 1.466): the rover goes where the plan says, so the re-checks find nothing unsafe
+    k = 1.554391835024549
+    truth = TruthWorld(slope15, looser(SlipModel(), 1.0 + k * 0.3), model_error=(0.0, 0.0),
+                       measurement_noise=(0.0, 0.0), seed=6)
+    d = _Drive(slope15, START, GOAL, truth, model=None, rover=None, risk=None, adapt=True, prior=None, planner="RRT",
+               plan_time=3.0, replan_budget=1.0, replan_attempts=2, seed=6, goal_tolerance=0.5, deviation=0.3,
+               max_time=None, uncertainty=None, step_size=None, recheck_every=4, lookahead=8,
+               anytime=AnytimeSettings(attempts_per_second=10.0))
+    likely = d.likely_first_plan()
+    assert likely is not None and likely.solved and likely.verify().passed
+    # made safe under the prior's box: a1 and b1 at 1.466 x Table 2's
+    assert likely.problem.slip_model.a[0] == pytest.approx(SlipModel().a[0] * (1.0 + k * 0.3), rel=1e-9)
+    assert likely.problem.slip_model.b[0] == pytest.approx(SlipModel().b[0] * (1.0 + k * 0.3), rel=1e-9)
+    d.first_plan(likely)
+    s = d.s
+    assert s.made_worst == pytest.approx(d.worst()) and not d.narrowed()
+    # 12 observations on the 15 deg ramp climbing 30 deg off the fall line at the prior's slip:
+    # both amplitudes' standard errors fall (recursive least squares), the worst case gets milder
+    model = SlipModel()
+    g, psi, w = math.radians(15.0), math.radians(30.0), 0.6
+    for n in range(12):
+        s0, b0 = model.slip(g, psi, w, 50.0)
+        d.est.update(Telemetry(0.0, 10.0, 8.0, 2.0, g, psi, w, 50.0, float(s0), float(b0), float(s0), float(b0),
+                               0.5, 0.5))
+    then, now = s.made_worst, d.worst()
+    assert now[0] < then[0] / 1.03 and now[1] < then[1] / 1.03 and d.narrowed()
+    m, r, u = d.current(planning=True)
+    assert now == pytest.approx((worst_soil(m, r, u)[0].a[0], worst_soil(m, r, u)[0].b[0]))
+    before = len(s.out.improvements)
+    assert d.step()
+    improvement = s.out.improvements[before]
+    assert improvement["reason"] == "the estimate narrowed" and improvement["lead_steps"] == 4
+    assert s.made_worst == pytest.approx(d.worst()) and not d.narrowed()
+    with pytest.raises(Exception, match="anticipate must be in"):
+        AnytimeSettings(anticipate=1.0)
