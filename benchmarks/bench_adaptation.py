@@ -16,9 +16,12 @@ soils 1.45 x, 1.4 x and 1.0 x the model's slip amplitudes, against the reference
 *with* the true soil, slip-aware, before any drive: ``plan_anytime`` with the true model and no
 box, the best of two seeds; and, for the issue's numbers, the ideal-motion plan optimised with the
 true soil) and the true-soil bound (the certified bound with the true soil and the slip-aware
-motion; the ideal-motion bound beside it). Each drive's worst true risk, re-plans, improvements and
-wall time; ``--modes`` adds the drive before anytime planning (``first``) and the fixed-model
-baseline (``fixed``). One JSON line per drive and a summary per (soil, mode). Run:
+motion, the slip the true model's own within 4.5 sd of the world's noise, as ``drive`` reports it;
+beside it the same without noise, the bound for any safe slip, and the ideal-motion bound). Each
+drive's worst true risk, re-plans, improvements and wall time; ``--modes`` adds the drive before
+anytime planning (``first``) and the fixed-model baseline (``fixed``); ``--modes ""`` computes only
+the references, ``--reference-time 0`` skips them (to run seeds in parallel processes). One JSON
+line per drive and a summary per (soil, mode). Run:
 ``python benchmarks/bench_adaptation.py --near-optimum --soils 1.45 --seeds 1-5``.
 """
 
@@ -98,29 +101,37 @@ def _seeds(text: str) -> list[int]:
 def near_optimum(args) -> None:
     """The drive's arrival against the optimised true-soil plan and the true-soil bound (module docstring)."""
     from ompl_slip import Problem, plan
-    from ompl_slip.adaptation.drive import AnytimeSettings, plan_anytime
+    from ompl_slip.adaptation.drive import TRUE_BOUND_NOISE_SD, AnytimeSettings, plan_anytime, true_bound
 
     terrain, start, goal = _terrains(["slope15"])["slope15"]
     prior = SlipModel()
     for factor in (float(v) for v in args.soils.split(",")):
         truth_model = looser(prior, factor)
-        bound = lower_bound(terrain, start, goal, 0.5, slip_model=truth_model, motion="slip").seconds
-        bound_ideal = lower_bound(terrain, start, goal, 0.5, slip_model=truth_model, motion="ideal").seconds
+        bound = true_bound(terrain, start, goal, 0.5, TruthWorld(terrain, truth_model))
+        bounds = {"true_s": bound, "noise_sd": TRUE_BOUND_NOISE_SD,
+                  "noise_free_s": lower_bound(terrain, start, goal, 0.5, slip_model=truth_model, motion="slip",
+                                              slip_margin=(0.0, 0.0)).seconds,
+                  "any_safe_slip_s": lower_bound(terrain, start, goal, 0.5, slip_model=truth_model,
+                                                 motion="slip").seconds,
+                  "ideal_s": lower_bound(terrain, start, goal, 0.5, slip_model=truth_model, motion="ideal").seconds}
+        print(json.dumps({"soil": factor, "bounds": bounds}), flush=True)
         problem = Problem(terrain, start, goal, 0.5, slip_model=truth_model, propagator="slip")
-        refs = []
-        for k, seed in enumerate((101, 102)):
+        refs, ref, ideal = [], None, None
+        for k, seed in enumerate((101, 102) if args.reference_time > 0 else ()):
             w = time.perf_counter()
             res, rec = plan_anytime(problem, args.reference_time, seed=seed, seeds_ompl=k == 0)
             refs.append({"seed": seed, "solved": res.solved, "duration_s": res.duration if res.solved else None,
                          "verified": bool(res.solved and res.verify().passed), "capped": rec["capped"],
                          "wall_s": time.perf_counter() - w})
-        ideal = plan(terrain, start, goal, slip_model=truth_model, seed=101, time_limit=10.0,
-                     optimize=args.reference_time, isolate=True)
-        ref = min(r["duration_s"] for r in refs if r["solved"])
+            print(json.dumps({"soil": factor, "reference": refs[-1]}), flush=True)
+        if refs:
+            ideal = plan(terrain, start, goal, slip_model=truth_model, seed=101, time_limit=10.0,
+                         optimize=args.reference_time, isolate=True)
+            ref = min(r["duration_s"] for r in refs if r["solved"])
         known = {"anytime": ("anytime", True, AnytimeSettings()),
                  "fixed": ("anytime fixed model", False, AnytimeSettings()),
                  "first": ("first solution", True, AnytimeSettings(first_solution=True))}
-        modes = [known[m] for m in args.modes.split(",")]
+        modes = [known[m] for m in args.modes.split(",") if m]
         for label, adapt, settings in modes:
             rows = []
             for seed in _seeds(args.seeds):
@@ -128,7 +139,7 @@ def near_optimum(args) -> None:
                 r = drive(terrain, start, goal, TruthWorld(terrain, truth_model, seed=seed), adapt=adapt, seed=seed,
                           plan_time=args.plan_time, replan_budget=1.0, anytime=settings)
                 rows.append({"seed": seed, "arrived": r.arrived, "stopped": r.stopped, "time_s": r.time_s,
-                             "over_reference": r.time_s / ref if r.arrived else None,
+                             "over_reference": r.time_s / ref if r.arrived and ref else None,
                              "over_bound": r.bound_ratio, "max_true_rho": r.max_true_rho, "safe": r.safe,
                              "first_plan_s": r.first_plan_duration_s, "replans": len(r.replans),
                              "stood_s": float(r.durations[np.abs(r.controls).sum(axis=1) == 0].sum()),
@@ -140,13 +151,13 @@ def near_optimum(args) -> None:
             arrived = [x for x in rows if x["arrived"]]
             print(json.dumps({
                 "soil": factor, "mode": label, "summary": True, "plan_time_s": args.plan_time,
-                "true_bound_s": bound, "ideal_bound_s": bound_ideal, "reference_s": ref, "references": refs,
-                "ideal_optimised_plan_s": ideal.duration if ideal.solved else None,
+                "bounds": bounds, "reference_s": ref, "references": refs,
+                "ideal_optimised_plan_s": ideal.duration if ideal is not None and ideal.solved else None,
                 "runs": len(rows), "arrived": len(arrived), "safe": sum(x["safe"] for x in rows),
-                "within_1.3_reference": sum(1 for x in arrived if x["time_s"] <= 1.3 * ref),
+                "within_1.3_reference": sum(1 for x in arrived if x["time_s"] <= 1.3 * ref) if ref else None,
                 "time_s": [round(x["time_s"], 1) for x in rows],
                 "time_median_s": float(np.median([x["time_s"] for x in arrived])) if arrived else None,
-                "over_reference_median": float(np.median([x["over_reference"] for x in arrived])) if arrived else None,
+                "over_reference_median": float(np.median([x["over_reference"] for x in arrived])) if arrived and ref else None,
                 "over_bound_median": float(np.median([x["over_bound"] for x in arrived])) if arrived else None,
                 "max_true_rho": [round(x["max_true_rho"], 3) for x in rows]}), flush=True)
 
