@@ -721,33 +721,17 @@ class _Drive:
             s.pending = (k, *_steps(res, self.h), self.current(planning=True)[2], record)
 
     def plan_ahead(self, reason: str, ahead) -> None:
-        """A new plan from where the rover will be ``improve_every`` steps ahead (``ahead``: the
-        re-check's predicted poses), with their time as the budget, followed from there
-        (:meth:`switch`) unless something intervenes; the rover drives on meanwhile, its steps
-        re-checked as usual. The rest of the current plan made safe (its unsafe steps slowed,
-        :func:`plan_anytime` ``repair``: it keeps its shape, e.g. a zig-zag up a climb) with half
-        the budget, or, failing that, a plan from scratch with the other half. Recorded with the
-        re-plans (``ahead_steps``; ``from``: "the current plan, made safe" or "planner")."""
-        from ompl_slip.planning.plan_result import PlanResult
-
+        """A new plan (from scratch) from where the rover will be ``improve_every`` steps ahead
+        (``ahead``: the re-check's predicted poses), with their time as the budget, followed from
+        there (:meth:`switch`) unless something intervenes; the rover drives on meanwhile, its
+        steps re-checked as usual. Recorded with the re-plans (``ahead_steps``)."""
         s = self.s
         lead = self.anytime.improve_every
         s.planned_ahead_at = len(s.done_controls)
         k = s.i + lead
         budget = float(s.durations[s.i:k].sum())
-        res, info, source = None, {"latency_s": 0.0}, "the current plan, made safe"
         try:
-            rest = PlanResult(problem=self.problem(ahead[lead]), status="Exact solution", solved=True,
-                              planner=self.planner, planner_ran="the drive's current plan", implementation="python",
-                              solve_time=0.0, states=np.vstack([ahead[lead], s.predicted[k + 1:]]),
-                              controls=s.controls[k:], durations=s.durations[k:],
-                              seed=(self.seed + s.n_plans) % (2 ** 32 - 1))
-            res, info = self.plan(ahead[lead], 0.5 * budget, incumbent=rest, repair=True)
-            if not res.solved:
-                latency = info["latency_s"]
-                res, info = self.plan(ahead[lead], 0.5 * budget)
-                info["latency_s"] += latency
-                source = "planner"
+            res, info = self.plan(ahead[lead], budget)
         except PlanningError as exc:
             res, info = None, {"latency_s": 0.0}
             reason = f"{reason}; {exc}"
@@ -755,8 +739,7 @@ class _Drive:
                   "budget_s": budget, "solve_time_s": float(res.solve_time) if res is not None else None,
                   "attempt": 1, "prefix_steps": 0, "ahead_steps": lead, "solved": bool(res is not None and res.solved),
                   "duration_s": float(res.duration) if res is not None and res.solved else None,
-                  "first_duration_s": info.get("first_duration_s"), "capped": info.get("capped", False), "kept": False,
-                  "from": source}
+                  "first_duration_s": info.get("first_duration_s"), "capped": info.get("capped", False), "kept": False}
         s.out.replans.append(record)
         if res is not None and res.solved:
             s.pending = (k, *_steps(res, self.h), self.current(planning=True)[2], record)
