@@ -145,7 +145,9 @@ def near_optimum(args) -> None:
                              "stood_s": float(r.durations[np.abs(r.controls).sum(axis=1) == 0].sum()),
                              "improvements_kept": sum(1 for x in r.improvements if x["kept"]),
                              "improvements": len(r.improvements),
-                             "capped": sum(1 for x in r.replans + r.improvements if x.get("capped")),
+                             "capped": sum(1 for x in r.replans + r.improvements + r.first_plan if x.get("capped")),
+                             "failed_replans": sum(1 for x in r.replans if not x["solved"]),
+                             "repaired_replans": sum(1 for x in r.replans if x.get("from") == "the current plan, made safe"),
                              "true_bound_s": r.true_bound_s, "wall_s": time.perf_counter() - w})
                 print(json.dumps({"soil": factor, "mode": label, **rows[-1]}), flush=True)
             arrived = [x for x in rows if x["arrived"]]

@@ -187,6 +187,7 @@ class DriveResult:
     telemetry: list = field(default_factory=list)   #: the Telemetry of every executed step
     improvements: list = field(default_factory=list)   #: dicts: t, step, before_s, after_s, kept, attempts
     true_bound_s: float = math.nan     #: the certified lower bound in the true soil (module docstring)
+    first_plan: list = field(default_factory=list)     #: dicts: the first plan's parts (for, budget_s, attempts, capped, ...)
 
     @property
     def max_true_rho(self) -> float:
@@ -219,7 +220,7 @@ class DriveResult:
                 "durations": self.durations.tolist(), "true_rho_s": self.true_rho_s.tolist(),
                 "true_rho_beta": self.true_rho_beta.tolist(),
                 "estimates": [{"t": t, **p} for t, p in self.estimates], "replans": list(self.replans),
-                "improvements": list(self.improvements),
+                "improvements": list(self.improvements), "first_plan": list(self.first_plan),
                 "telemetry": {name: [getattr(tel, name) for tel in self.telemetry]
                               for name in ("t", "slope", "heading", "omega", "mass", "slip_ratio", "slip_angle", "fault")}}
 
@@ -467,6 +468,7 @@ class _Drive:
         self.plan_tolerance = goal_tolerance - margin                  # the disc plans aim at
         self.s: _State | None = None
         self.seeded = False
+        self.first_records: list = []
 
     # ------------------------------------------------------------------ the model
     def current(self, planning: bool = False):
@@ -524,7 +526,9 @@ class _Drive:
         from ompl_slip.planning.plan_result import PlanResult
 
         share = self.anytime.anticipate
-        likely, _ = self.plan(self.start, share * self.plan_time, problem=self.problem(self.start, likely=True))
+        likely, info = self.plan(self.start, share * self.plan_time, problem=self.problem(self.start, likely=True))
+        self.first_records.append(dict(info, budget_s=share * self.plan_time, solved=likely.solved,
+                                       duration_s=likely.duration if likely.solved else None, **{"for": "the likely soil"}))
         if not likely.solved:
             return None
         problem = self.problem(self.start)
@@ -532,7 +536,10 @@ class _Drive:
                                planner_ran="the plan for the likely soil", implementation="python", solve_time=0.0,
                                states=likely.states, controls=likely.controls, durations=likely.durations,
                                seed=self.seed)
-        safe, _ = self.plan(self.start, (1.0 - share) * self.plan_time, incumbent=incumbent, repair=True)
+        safe, info = self.plan(self.start, (1.0 - share) * self.plan_time, incumbent=incumbent, repair=True)
+        self.first_records.append(dict(info, budget_s=(1.0 - share) * self.plan_time, solved=safe.solved,
+                                       duration_s=safe.duration if safe.solved else None,
+                                       **{"for": "the box, from the likely soil's path"}))
         return safe if safe.solved else None
 
     def first_plan(self, first=None) -> None:
@@ -543,7 +550,9 @@ class _Drive:
             if first is None and self.est is not None and a.anticipate > 0.0 and not a.first_solution:
                 first = self.likely_first_plan()
             if first is None:
-                first, _ = self.plan(self.start, self.plan_time)
+                first, info = self.plan(self.start, self.plan_time)
+                self.first_records.append(dict(info, budget_s=self.plan_time, solved=first.solved,
+                                               duration_s=first.duration if first.solved else None, **{"for": "the box"}))
         except PlanningError as exc:
             raise PlanningError(f"drive: no first plan: {exc}") from None
         if not first.solved:
@@ -554,7 +563,8 @@ class _Drive:
         controls, durations, predicted = _steps(first, self.h)
         out = DriveResult(adapt=self.est is not None, states=np.empty((0, 3)), controls=np.empty((0, 2)),
                           durations=np.empty(0), true_rho_s=np.empty(0), true_rho_beta=np.empty(0), arrived=False,
-                          time_s=0.0, first_plan_duration_s=first.duration, truth=self.truth.as_dict())
+                          time_s=0.0, first_plan_duration_s=first.duration, truth=self.truth.as_dict(),
+                          first_plan=self.first_records)
         self.s = _State(pose=self.start.copy(), controls=controls, durations=durations, predicted=predicted,
                         plan_box=self.current()[2], out=out, n_plans=1, executed=[self.start.copy()],
                         improve_key=self.key(), made_worst=self.worst())
@@ -643,22 +653,33 @@ class _Drive:
     def replan(self, reason: str, prefix: int, faster: float | None = None, ahead=None) -> bool:
         """Plan from where ``prefix`` more steps of the current plan end (driving them meanwhile;
         ``ahead``: the re-check's predicted poses); with ``faster`` (s, the rest of the current
-        plan from there) keep the new plan only if it is at least 5 % faster. False: no safe
-        path after ``replan_attempts`` tries."""
+        plan from there) keep the new plan only if it is at least 5 % faster. When the planner
+        finds no path, the rest of the current plan made safe from there (its unsafe steps slowed,
+        :func:`plan_anytime` ``repair``, with the same budget again) is the new plan. False: no
+        safe path after ``replan_attempts`` tries."""
         s = self.s
         start_pose = ahead[prefix] if prefix else s.pose   # where the model says the prefix ends
         budget = self.replan_budget
         for attempt in range(self.attempts):
+            source, used = "planner", budget
             try:
                 res, info = self.plan(start_pose, budget)
+                if not res.solved and not self.anytime.first_solution and s.i + prefix < s.controls.shape[0]:
+                    repaired, more = self.plan(start_pose, budget, incumbent=self.rest_result(start_pose, s.i + prefix),
+                                               repair=True)
+                    used = 2.0 * budget
+                    if repaired.solved:
+                        res, info = repaired, dict(more, latency_s=info["latency_s"] + more["latency_s"])
+                        source = "the current plan, made safe"
             except PlanningError as exc:         # e.g. the predicted start is off the ground
                 res, info = None, {"latency_s": 0.0}
                 reason = f"{reason}; {exc}"
             record = {"t": s.t, "step": len(s.done_controls), "reason": reason, "latency_s": info["latency_s"],
-                      "budget_s": budget, "solve_time_s": float(res.solve_time) if res is not None else None,
+                      "budget_s": used, "solve_time_s": float(res.solve_time) if res is not None else None,
                       "attempt": attempt + 1, "prefix_steps": prefix, "solved": bool(res is not None and res.solved),
                       "duration_s": float(res.duration) if res is not None and res.solved else None,
-                      "first_duration_s": info.get("first_duration_s"), "capped": info.get("capped", False)}
+                      "first_duration_s": info.get("first_duration_s"), "capped": info.get("capped", False),
+                      "from": source}
             s.out.replans.append(record)
             driven = 0.0
             for _ in range(prefix):              # the prefix is driven while the planner works
@@ -666,7 +687,7 @@ class _Drive:
                 self.drive_step()
             # standing still for the rest of the planner's budget (the budget, not the measured
             # latency: deterministic, and never less than the planner may take)
-            self.stand(max(0.0, budget - driven))
+            self.stand(max(0.0, used - driven))
             prefix = 0
             if res is not None and res.solved and faster is not None and res.duration >= 0.95 * faster:
                 record["kept"] = "the current plan (the new one is not faster)"
@@ -678,6 +699,18 @@ class _Drive:
             start_pose = s.pose                  # retry from standstill where the rover is
             budget *= 2.0
         return False
+
+    def rest_result(self, pose, k: int):
+        """The current plan from its step ``k`` on, from ``pose``, as a solved PlanResult of the
+        current problem from there (an incumbent for :func:`plan_anytime`)."""
+        from ompl_slip.planning.plan_result import PlanResult
+
+        s = self.s
+        return PlanResult(problem=self.problem(pose), status="Exact solution", solved=True, planner=self.planner,
+                          planner_ran="the drive's current plan", implementation="python", solve_time=0.0,
+                          states=np.vstack([np.asarray(pose, float)[None, :], s.predicted[k + 1:]]),
+                          controls=s.controls[k:], durations=s.durations[k:],
+                          seed=(self.seed + s.n_plans) % (2 ** 32 - 1))
 
     # ------------------------------------------------------------------ step: improve while driving
     def improve(self, poses=None, reason: str = "improve while driving", lead: int | None = None) -> None:

@@ -111,13 +111,17 @@ def test_same_seed_same_anytime_drive(slope15):
     the same controls, up to a plan that hit its wall-clock cap (or a planner that ran out of
     its budget)."""
     truth = looser(SlipModel(), 1.4)
-    # the first 15 s of the drive, 10 shortcut attempts per second of budget (fast)
+    # the first 15 s of the drive, 10 shortcut attempts per second of budget (fast); a wall-clock
+    # cap of 50 x the budget, which a loaded machine does not reach (the first plan's two parts
+    # of 1.5 s each are not among the re-plans checked for it below)
     kw = dict(adapt=True, seed=4, plan_time=3.0, replan_budget=1.0, max_time=15.0,
-              anytime=AnytimeSettings(attempts_per_second=10.0))
+              anytime=AnytimeSettings(attempts_per_second=10.0, wall_factor=50.0))
     a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     # the optimiser's draws are covered: re-plans it made faster than their first solution
     assert any(r["solved"] and r["duration_s"] < r["first_duration_s"] for r in a.replans)
+    assert [r["for"] for r in a.first_plan] == ["the likely soil", "the box, from the likely soil's path"]
+    assert not any(r["capped"] for r in a.first_plan + b.first_plan)
     clocked = [r["step"] for r in a.replans + b.replans + a.improvements + b.improvements
                if r.get("capped") or not r.get("solved", True)
                or (r.get("solve_time_s") or 0.0) >= 0.5 * r["budget_s"]]
