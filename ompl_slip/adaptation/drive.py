@@ -124,7 +124,8 @@ class AnytimeSettings:
     narrow_lead : int
         Steps ahead such an improvement is made from (4: 1 s at 0.25 s steps, its budget).
     anticipate : float
-        Share of the adaptive drive's first plan's budget spent planning for the soil the
+        Share of the adaptive drive's first plan's budget (its optimiser's attempts; the planner may
+        take the whole budget for its first solution) spent planning for the soil the
         estimate will most likely show, its mean without the box (0.5); the rest of the budget
         makes that path safe under the prior's box (its unsafe steps slowed to the largest safe
         speed, then the optimiser; :func:`plan_anytime` ``repair``). The first plan so has the
@@ -503,17 +504,19 @@ class _Drive:
                        slip_model=m, risk=r, propagator="slip", options=self.options, uncertainty=u)
 
     # ------------------------------------------------------------------ step: plan
-    def plan(self, pose, budget: float, incumbent=None, problem=None, repair: bool = False):
+    def plan(self, pose, budget: float, incumbent=None, problem=None, repair: bool = False, settings=None):
         """A plan from ``pose`` (or the ``incumbent``, already a PlanResult from there) within
         ``budget`` s: (result, record with the wall-clock latency). ``problem``: instead of the
-        current one from ``pose``; ``repair``: :func:`plan_anytime`'s."""
+        current one from ``pose``; ``repair``: :func:`plan_anytime`'s; ``settings``: instead of
+        the drive's."""
         n = self.s.n_plans if self.s is not None else 0
         wall = time.perf_counter()
         if problem is None:
             problem = incumbent.problem if incumbent is not None else self.problem(pose)
         seeds, self.seeded = not self.seeded, True      # the drive's first plan seeds OMPL's generator
         res, record = plan_anytime(problem, budget, planner=self.planner, seed=(self.seed + n) % (2 ** 32 - 1),
-                                   settings=self.anytime, incumbent=incumbent, seeds_ompl=seeds, repair=repair)
+                                   settings=settings or self.anytime, incumbent=incumbent, seeds_ompl=seeds,
+                                   repair=repair)
         if self.s is not None:
             self.s.n_plans += 1
             self.s.made_worst = self.worst()
@@ -525,8 +528,14 @@ class _Drive:
         (:class:`AnytimeSettings` ``anticipate``); None when either part fails."""
         from ompl_slip.planning.plan_result import PlanResult
 
-        share = self.anytime.anticipate
-        likely, info = self.plan(self.start, share * self.plan_time, problem=self.problem(self.start, likely=True))
+        a = self.anytime
+        share = a.anticipate
+        # the planner's first solution may take the whole budget (RRT returns at its first, in
+        # 0.05-0.5 s on slope15, and a loaded machine must not make the drive fail for want of
+        # it); the optimiser's share is counted in attempts, its wall-clock cap as for the share
+        counted = replace(a, attempts_per_second=a.attempts_per_second * share, wall_factor=a.wall_factor * share)
+        likely, info = self.plan(self.start, self.plan_time, problem=self.problem(self.start, likely=True),
+                                 settings=counted)
         self.first_records.append(dict(info, budget_s=share * self.plan_time, solved=likely.solved,
                                        duration_s=likely.duration if likely.solved else None, **{"for": "the likely soil"}))
         if not likely.solved:

@@ -264,3 +264,32 @@ def test_the_first_plan_is_for_the_likely_soil_and_the_loop_improves_as_soon_as_
     assert s.made_worst == pytest.approx(d.worst()) and not d.narrowed()
     with pytest.raises(Exception, match="anticipate must be in"):
         AnytimeSettings(anticipate=1.0)
+
+
+def test_a_re_plan_without_a_path_takes_the_current_plan_made_safe(slope15):
+    """When the planner finds nothing within a re-plan's budget (here it is told to: a loaded
+    machine's RRT can miss 1, 2 and 4 s), the rest of the current plan, made safe from where the
+    rover stands (the real optimiser, verified on the source), is the new plan; the rover stands
+    for both budgets."""
+    from dataclasses import replace
+
+    truth = TruthWorld(slope15, SlipModel(), seed=7)
+    d = _Drive(slope15, START, GOAL, truth, model=None, rover=None, risk=None, adapt=False, prior=None, planner="RRT",
+               plan_time=3.0, replan_budget=1.0, replan_attempts=1, seed=7, goal_tolerance=0.5, deviation=0.3,
+               max_time=None, uncertainty=None, step_size=None, recheck_every=4, lookahead=8,
+               anytime=AnytimeSettings(attempts_per_second=10.0))
+    d.first_plan()
+    real = d.plan
+
+    def planner_finds_nothing(pose, budget, incumbent=None, problem=None, repair=False):
+        if incumbent is None:
+            return replace(d.rest_result(pose, d.s.i), solved=False, status="Timeout"), {"latency_s": 0.0}
+        assert repair
+        return real(pose, budget, incumbent=incumbent, problem=problem, repair=repair)
+
+    d.plan = planner_finds_nothing
+    assert d.replan("unsafe ahead (told)", 0)
+    record = d.s.out.replans[-1]
+    assert record["from"] == "the current plan, made safe" and record["solved"] and record["budget_s"] == 2.0
+    assert d.s.done_controls[-1] == [0.0, 0.0] and d.s.done_durations[-1] == 2.0
+    assert d.s.i == 0 and np.asarray(d.s.predicted[0]) == pytest.approx(np.asarray(START))
