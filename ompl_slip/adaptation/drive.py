@@ -117,8 +117,9 @@ class AnytimeSettings:
     narrowed : float, 1
         An improvement starts at once, ``narrow_lead`` steps ahead, when the worst-case soil the
         checker judges by (:func:`worst_soil`: a1 and b1 at 1 + k sigma) has become this much
-        milder since the current plan or the last improvement was made (0.03: 3 % in a1 or b1;
-        0: never): the estimate narrows within seconds of the first telemetry on a slope, and a
+        milder since the current plan or the last improvement was made (e.g. 0.03: 3 % in a1 or b1;
+        default 0: never; off by default, see docs/adaptation.md): the estimate narrows within
+        seconds of the first telemetry on a slope, and a
         plan made under the prior's box is then re-timed for it at once, not up to
         ``improve_every`` steps later.
     narrow_lead : int
@@ -126,7 +127,8 @@ class AnytimeSettings:
     anticipate : float
         Share of the adaptive drive's first plan's budget (its optimiser's attempts; the planner may
         take the whole budget for its first solution) spent planning for the soil the
-        estimate will most likely show, its mean without the box (0.5); the rest of the budget
+        estimate will most likely show, its mean without the box (e.g. 0.5; default 0, off: see
+        docs/adaptation.md); the rest of the budget
         makes that path safe under the prior's box (its unsafe steps slowed to the largest safe
         speed, then the optimiser; :func:`plan_anytime` ``repair``). The first plan so has the
         shape of a path for the likely soil (on a climb: the zig-zag that also shows the rover
@@ -145,9 +147,9 @@ class AnytimeSettings:
     min_gain: float = 0.5
     plan_margin: float = 0.05
     goal_margin: float = 0.25
-    narrowed: float = 0.03
+    narrowed: float = 0.0
     narrow_lead: int = 4
-    anticipate: float = 0.5
+    anticipate: float = 0.0
     first_solution: bool = False
 
     def __post_init__(self) -> None:

@@ -112,15 +112,15 @@ def test_same_seed_same_anytime_drive(slope15):
     its budget)."""
     truth = looser(SlipModel(), 1.4)
     # the first 15 s of the drive, 10 shortcut attempts per second of budget (fast); a wall-clock
-    # cap of 50 x the budget, which a loaded machine does not reach (the first plan's two parts
-    # of 1.5 s each are not among the re-plans checked for it below)
+    # cap of 50 x the budget, which a loaded machine does not reach (the first plan is not among
+    # the re-plans checked for it below)
     kw = dict(adapt=True, seed=4, plan_time=3.0, replan_budget=1.0, max_time=15.0,
               anytime=AnytimeSettings(attempts_per_second=10.0, wall_factor=50.0))
     a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     # the optimiser's draws are covered: re-plans it made faster than their first solution
     assert any(r["solved"] and r["duration_s"] < r["first_duration_s"] for r in a.replans)
-    assert [r["for"] for r in a.first_plan] == ["the likely soil", "the box, from the likely soil's path"]
+    assert [r["for"] for r in a.first_plan] == ["the box"]
     assert not any(r["capped"] for r in a.first_plan + b.first_plan)
     clocked = [r["step"] for r in a.replans + b.replans + a.improvements + b.improvements
                if r.get("capped") or not r.get("solved", True)
@@ -221,10 +221,10 @@ def test_anytime_settings_check_themselves(slope15):
 
 
 def test_the_first_plan_is_for_the_likely_soil_and_the_loop_improves_as_soon_as_the_estimate_narrows(slope15):
-    """The adaptive first plan: planned for the estimate's mean (no box), then made safe under the
-    prior's box (slowed where the box needs it), verified under that box; and as soon as the
-    worst-case a1 or b1 (1 + k sigma) is 3 % milder than the plan was made under, an improvement
-    from 4 steps ahead (not 16)."""
+    """The options anticipate and narrowed (off by default): the adaptive first plan planned for
+    the estimate's mean (no box), then made safe under the prior's box (slowed where the box needs
+    it), verified under that box; and as soon as the worst-case a1 or b1 (1 + k sigma) is 3 %
+    milder than the plan was made under, an improvement from 4 steps ahead (not 16)."""
     from ompl_slip.adaptation.drive import worst_soil
     from ompl_slip.adaptation.truth_world import Telemetry
 
@@ -236,7 +236,7 @@ def test_the_first_plan_is_for_the_likely_soil_and_the_loop_improves_as_soon_as_
     d = _Drive(slope15, START, GOAL, truth, model=None, rover=None, risk=None, adapt=True, prior=None, planner="RRT",
                plan_time=3.0, replan_budget=1.0, replan_attempts=2, seed=6, goal_tolerance=0.5, deviation=0.3,
                max_time=None, uncertainty=None, step_size=None, recheck_every=4, lookahead=8,
-               anytime=AnytimeSettings(attempts_per_second=10.0))
+               anytime=AnytimeSettings(attempts_per_second=10.0, anticipate=0.5, narrowed=0.03))
     likely = d.likely_first_plan()
     assert likely is not None and likely.solved and likely.verify().passed
     # made safe under the prior's box: a1 and b1 at 1.466 x Table 2's
