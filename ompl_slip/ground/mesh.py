@@ -192,7 +192,6 @@ class MeshGround(Ground):
         T = self.tri[g, :, :2]
         A = P[e]
         D = Q[e] - A
-        L = np.hypot(D[:, 0], D[:, 1])
         area2 = ((T[:, 1, 0] - T[:, 0, 0]) * (T[:, 2, 1] - T[:, 0, 1])
                  - (T[:, 1, 1] - T[:, 0, 1]) * (T[:, 2, 0] - T[:, 0, 0]))
         o = np.where(area2 >= 0.0, 1.0, -1.0)

@@ -42,6 +42,7 @@ import numpy as np
 from ompl_slip.safety.step_check.kernels import CELL_FIELDS, STRIDE    # the table's layout, read there
 from ompl_slip.safety.uncertainty import amplitude_range, table_inputs
 
+__all__ = ["CELL_FIELDS", "STRIDE", "RiskTable", "build_risk_table", "slip_amplitudes", "terrain_risk_table"]
 
 
 @dataclass(frozen=True, eq=False)

@@ -141,7 +141,8 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
                                 cap=cap, goal=problem.goal, goal_tolerance=tol, budget=max(0.0, deadline - t_opt),
                                 seed=seed, settings=settings, cost_to_go=bound.cost_to_go, target=target)
     history.extend((t_opt - t_call + t, d) for t, d in stats.history)
-    del step, setup
+    # the checker's objects are not needed past here (leg's closure holds step): release them
+    step = setup = leg = None
     record = dict(candidates=tuple((n, float(c.duration)) for n, c in candidates), improvements=stats.accepted,
                   attempts=stats.attempts)
     tried = [path] if path is not None else []
