@@ -94,12 +94,13 @@ def test_a_site_declares_its_dem_surface(tmp_path):
 
     from ompl_slip.campaign.spec import Site
     from ompl_slip.errors import ParameterError
+    from ompl_slip.pose import Pose
 
     path = tmp_path / "z.npy"
     np.save(path, np.zeros((12, 12)))
-    site = Site(name="flat", file=str(path), start=(1.0, 1.0, 0.0), goal=(4.0, 4.0), cell_size=0.5, surface="sw-ne")
+    site = Site(name="flat", file=str(path), start=Pose(1.0, 1.0, 0.0), goal=(4.0, 4.0), cell_size=0.5, surface="sw-ne")
     assert site.load().terrain.surface == "sw-ne"
-    assert site.terrain_key() != Site(name="flat", file=str(path), start=(1.0, 1.0, 0.0), goal=(4.0, 4.0),
+    assert site.terrain_key() != Site(name="flat", file=str(path), start=Pose(1.0, 1.0, 0.0), goal=(4.0, 4.0),
                                       cell_size=0.5).terrain_key()
     with pytest.raises(ParameterError, match="site 'flat' surface: expected one of any, bilinear, sw-ne, nw-se"):
-        Site(name="flat", file=str(path), start=(1.0, 1.0, 0.0), goal=(4.0, 4.0), surface="diag")
+        Site(name="flat", file=str(path), start=Pose(1.0, 1.0, 0.0), goal=(4.0, 4.0), surface="diag")
