@@ -60,6 +60,24 @@ def _readonly(a: NDArray[Any]) -> NDArray[Any]:
     return a
 
 
+#: A DEM cell wider than this share of the footprint's radius R gets a footprint set loose enough to
+#: slow plans (docs/ground.md, "Footprints that smooth": tight on cells of about R/4; on 0.5 m posts
+#: under a 0.6 m x 0.5 m rover, R = 0.39 m, plans took 1.32-1.34x the point plan's time, on 0.1 m
+#: cells 0.98-1.03x): the load says so once, with the resolution that would help.
+FOOTPRINT_CELL_HINT = 0.5
+
+
+def _hint_footprint_cells(footprint: Any, cell: float, source: str) -> None:
+    fp = _check_footprint(footprint, source)
+    if fp is None:
+        return
+    radius = 0.5 * math.hypot(*fp)
+    if cell > FOOTPRINT_CELL_HINT * radius:
+        log.warning("%s: %.3g m cells under a footprint of radius %.3g m give loose footprint sets (slower "
+                    "plans); resample to about %.2g m cells (resolution=, --resolution) to plan faster",
+                    source, cell, radius, radius / 4.0)
+
+
 def _check_footprint(footprint: Any, name: str) -> tuple[float, float] | None:
     if footprint is None:
         return None
@@ -283,6 +301,7 @@ class Terrain:
         cell's plane the patch's at its centre (height the mean of the four posts, gradient the
         mean of the edges')."""
         z, source, h, origin = _check_grid(heights, cell_size, origin, source)
+        _hint_footprint_cells(footprint, h if resolution is None else float(resolution), source)
         if z.shape[0] < 2 or z.shape[1] < 2:
             raise TerrainError(f"{source}: {z.shape[0]} x {z.shape[1]} posts; a DEM needs at least 2 x 2 posts to "
                                f"have ground between them (its cells are the patches between four posts)")

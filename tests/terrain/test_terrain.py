@@ -391,3 +391,20 @@ def test_bad_footprint():
         Terrain.from_heightmap(np.zeros((3, 3)), 1.0, footprint=(0.0, 1.0))
     with pytest.raises(TerrainError, match=r"footprint must be \(length, width\)"):
         Terrain.from_heightmap(np.zeros((3, 3)), 1.0, footprint=1.0)
+
+
+def test_a_footprint_on_wide_dem_cells_says_how_to_plan_faster(caplog):
+    """A 0.6 m x 0.5 m footprint has R = hypot(0.6, 0.5) / 2 = 0.3905 m: 0.5 m posts are wider than
+    R / 2 = 0.195 m (loose footprint sets), 0.1 m cells are not; the hint names the file and R / 4."""
+    z = np.zeros((9, 9))
+    with caplog.at_level("WARNING", logger="ompl_slip.terrain.terrain"):
+        Terrain.from_heightmap(z, 0.5, footprint=(0.6, 0.5), source="site.tif")
+    assert len(caplog.records) == 1
+    message = caplog.records[0].getMessage()
+    assert message.startswith("site.tif: 0.5 m cells under a footprint of radius 0.391 m")
+    assert "about 0.098 m cells (resolution=, --resolution)" in message
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="ompl_slip.terrain.terrain"):
+        Terrain.from_heightmap(z, 0.1, footprint=(0.6, 0.5), source="fine.tif")
+        Terrain.from_heightmap(z, 0.5, source="point.tif")
+    assert caplog.records == []
