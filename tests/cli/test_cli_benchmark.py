@@ -8,29 +8,16 @@ runs the installed console script to check stderr for nanobind's leak report.
 from __future__ import annotations
 
 import json
-import math
 import os
 import sqlite3
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from ompl_slip.cli import main
-from ompl_slip.exchange.mesh import grid_mesh, write_ply
 
-SLOPE_DEG = 8.0
 BASE = ["benchmark", "--start", "4", "1", "90", "--goal", "4", "7", "--time", "1"]
-
-
-@pytest.fixture(scope="module")
-def plane_ply(tmp_path_factory):
-    xs = np.linspace(0.0, 8.0, 9)
-    gx, gy = np.meshgrid(xs, xs)
-    path = tmp_path_factory.mktemp("terrain") / "plane8.ply"
-    write_ply(grid_mesh(xs, xs, math.tan(math.radians(SLOPE_DEG)) * gy), path)
-    return path
 
 
 def test_benchmark_writes_log_db_plot_and_table(plane_ply, tmp_path, capsys):

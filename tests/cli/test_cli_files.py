@@ -9,7 +9,6 @@ Terrains are the small ones of the other CLI tests: an 8 deg plane (PLY) and a D
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import subprocess
@@ -23,19 +22,9 @@ import pytest
 
 from ompl_slip.cli import main
 from ompl_slip.models.dataset import synthetic_dataset, write_dataset
-from ompl_slip.exchange.mesh import grid_mesh, write_ply
 
 START, GOAL = ["4", "1", "90"], ["4", "7"]
 OLD = b"the user's file\n"
-
-
-@pytest.fixture(scope="module")
-def plane_ply(tmp_path_factory) -> Path:
-    xs = np.linspace(0.0, 8.0, 9)
-    gx, gy = np.meshgrid(xs, xs)
-    path = tmp_path_factory.mktemp("terrainNaN") / "plane8.ply"     # "NaN" in a path (issue 10)
-    write_ply(grid_mesh(xs, xs, math.tan(math.radians(8.0)) * gy), path)
-    return path
 
 
 @pytest.fixture(scope="module")

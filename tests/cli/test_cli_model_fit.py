@@ -8,7 +8,7 @@ import math
 import pytest
 
 from ompl_slip import RiskModel, SlipModel, synthetic_dataset, write_dataset
-from ompl_slip.cli import COMMANDS, build_parser, main
+from ompl_slip.cli import COMMANDS, build_parser
 
 
 @pytest.fixture(scope="module")
@@ -18,24 +18,11 @@ def data_csv(tmp_path_factory):
     return path
 
 
-def _run(capsys, argv):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def _assert_usage_error(code, err, message):
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("ompl-slip: error: ")
-    assert message in lines[0] and "Traceback" not in err
-
-
 # ---- model ----------------------------------------------------------------------------------
 
 
-def test_model_prints_slip_and_risks(capsys):
-    code, out, err = _run(capsys, ["model", "--slope", "10", "--heading", "30", "--speed", "0.2",
+def test_model_prints_slip_and_risks(cli):
+    code, out, err = cli(["model", "--slope", "10", "--heading", "30", "--speed", "0.2",
                                    "--mass", "60"])
     assert code == 0 and err == ""
     s, beta = SlipModel().slip(math.radians(10), math.radians(30), 0.2 / 0.168, 60.0)
@@ -47,9 +34,9 @@ def test_model_prints_slip_and_risks(capsys):
     assert "traversable       = yes" in out
 
 
-def test_model_json_and_omega(capsys):
+def test_model_json_and_omega(cli):
     # --omega 1 is --speed 0.168 with the default wheel radius 0.168 m
-    code, out, _ = _run(capsys, ["model", "--slope", "15", "--heading", "60", "--omega", "1",
+    code, out, _ = cli(["model", "--slope", "15", "--heading", "60", "--omega", "1",
                                  "--mass", "40", "--alpha", "0.95", "--json"])
     assert code == 0
     doc = json.loads(out)
@@ -60,13 +47,13 @@ def test_model_json_and_omega(capsys):
     assert doc["rho_slip_ratio"] == pytest.approx(risk.slip_ratio_risk(s), rel=1e-15)
     assert doc["rho_slip_angle"] == pytest.approx(risk.slip_angle_risk(beta), rel=1e-15)
     assert doc["traversable"] is risk.traversable(s, beta) and doc["alpha"] == 0.95
-    code, out2, _ = _run(capsys, ["model", "--slope", "15", "--heading", "60", "--speed", "0.168",
+    code, out2, _ = cli(["model", "--slope", "15", "--heading", "60", "--speed", "0.168",
                                   "--mass", "40", "--alpha", "0.95", "--json"])
     assert json.loads(out2)["slip_ratio"] == pytest.approx(s, rel=1e-12)
 
 
-def test_model_not_traversable(capsys):
-    code, out, _ = _run(capsys, ["model", "--slope", "20", "--heading", "0", "--speed", "0.2",
+def test_model_not_traversable(cli):
+    code, out, _ = cli(["model", "--slope", "20", "--heading", "0", "--speed", "0.2",
                                  "--mass", "60"])
     assert code == 0 and "traversable       = no" in out
 
@@ -91,34 +78,34 @@ def test_model_not_traversable(capsys):
     (["--slope", "5", "--heading", "0", "--speed", "0.2", "--mass", "60", "--wheel-radius", "0"],
      "--wheel-radius must be > 0 m"),
 ])
-def test_model_bad_input_exits_2(capsys, args, message):
-    code, out, err = _run(capsys, ["model"] + args)
-    _assert_usage_error(code, err, message)
+def test_model_bad_input_exits_2(cli, args, message, usage_error):
+    code, out, err = cli(["model"] + args)
+    usage_error(code, err, message)
     assert out == ""
 
 
-def test_model_usage_errors_exit_2(capsys):
-    code, _, err = _run(capsys, ["model", "--slope", "5", "--heading", "0", "--speed", "0.2",
+def test_model_usage_errors_exit_2(cli):
+    code, _, err = cli(["model", "--slope", "5", "--heading", "0", "--speed", "0.2",
                                  "--omega", "1", "--mass", "60"])
     assert code == 2 and "not allowed with argument" in err
-    code, _, err = _run(capsys, ["model", "--slope", "5", "--heading", "0", "--mass", "60"])
+    code, _, err = cli(["model", "--slope", "5", "--heading", "0", "--mass", "60"])
     assert code == 2 and "one of the arguments --speed --omega is required" in err
-    code, _, err = _run(capsys, ["model", "--slope", "x"])
+    code, _, err = cli(["model", "--slope", "x"])
     assert code == 2 and "invalid float value" in err
 
 
-def test_model_with_missing_model_file(capsys, tmp_path):
-    code, _, err = _run(capsys, ["model", "--slope", "5", "--heading", "0", "--speed", "0.2",
+def test_model_with_missing_model_file(cli, tmp_path, usage_error):
+    code, _, err = cli(["model", "--slope", "5", "--heading", "0", "--speed", "0.2",
                                  "--mass", "60", "--slip-model", str(tmp_path / "none.json")])
-    _assert_usage_error(code, err, "none.json: no such model file")
+    usage_error(code, err, "none.json: no such model file")
 
 
 # ---- fit ------------------------------------------------------------------------------------
 
 
-def test_fit_writes_model_and_plot(capsys, tmp_path, data_csv):
+def test_fit_writes_model_and_plot(cli, tmp_path, data_csv):
     model_path, plot_path = tmp_path / "m.json", tmp_path / "fit.png"
-    code, out, err = _run(capsys, ["fit", str(data_csv), "--output", str(model_path),
+    code, out, err = cli(["fit", str(data_csv), "--output", str(model_path),
                                    "--plot", str(plot_path)])
     assert code == 0, err
     fitted = SlipModel.load(model_path)
@@ -132,17 +119,17 @@ def test_fit_writes_model_and_plot(capsys, tmp_path, data_csv):
     assert meta["dataset"] == str(data_csv) and meta["n_samples"] == 840
 
     # the written model drives `ompl-slip model`
-    code, out, _ = _run(capsys, ["model", "--slope", "10", "--heading", "30", "--speed", "0.2",
+    code, out, _ = cli(["model", "--slope", "10", "--heading", "30", "--speed", "0.2",
                                  "--mass", "60", "--slip-model", str(model_path), "--json"])
     assert code == 0
     s = fitted.slip_ratio(math.radians(10), math.radians(30), 0.2 / 0.168, 60.0)
     assert json.loads(out)["slip_ratio"] == pytest.approx(s, rel=1e-15)
 
 
-def test_fit_default_output_and_json(capsys, tmp_path, data_csv):
+def test_fit_default_output_and_json(cli, tmp_path, data_csv):
     local = tmp_path / "set.csv"
     local.write_bytes(data_csv.read_bytes())
-    code, out, _ = _run(capsys, ["fit", str(local), "--json", "--max-slope", "18",
+    code, out, _ = cli(["fit", str(local), "--json", "--max-slope", "18",
                                  "--reference-mass", "50"])
     assert code == 0
     doc = json.loads(out)
@@ -153,42 +140,42 @@ def test_fit_default_output_and_json(capsys, tmp_path, data_csv):
     assert doc["rmse_slip_ratio"] == pytest.approx(0.01, rel=0.1)
 
 
-def test_fit_bad_dataset_exits_2(capsys, tmp_path):
+def test_fit_bad_dataset_exits_2(cli, tmp_path, usage_error):
     bad = tmp_path / "bad.csv"
     bad.write_text("slope_deg,heading_deg,speed_mps,mass_kg,slip_ratio\n1,2,0.1,60,0.0\n")
-    code, out, err = _run(capsys, ["fit", str(bad)])
-    _assert_usage_error(code, err, f"{bad}: missing column(s) slip_angle_rad")
-    code, _, err = _run(capsys, ["fit", str(tmp_path / "none.csv")])
-    _assert_usage_error(code, err, "none.csv: no such dataset file")
+    code, out, err = cli(["fit", str(bad)])
+    usage_error(code, err, f"{bad}: missing column(s) slip_angle_rad")
+    code, _, err = cli(["fit", str(tmp_path / "none.csv")])
+    usage_error(code, err, "none.csv: no such dataset file")
     assert not (tmp_path / "bad.model.json").exists()
 
 
-def test_fit_unwritable_output_exits_2(capsys, tmp_path, data_csv):
-    code, _, err = _run(capsys, ["fit", str(data_csv), "--output",
+def test_fit_unwritable_output_exits_2(cli, tmp_path, data_csv, usage_error):
+    code, _, err = cli(["fit", str(data_csv), "--output",
                                  str(tmp_path / "no" / "dir" / "m.json")])
-    _assert_usage_error(code, err, "m.json: no such directory")
+    usage_error(code, err, "m.json: no such directory")
 
 
 # ---- parser ---------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("name", sorted(COMMANDS))
-def test_help_of_each_subcommand(capsys, name):
-    code, out, _ = _run(capsys, [name, "--help"])
+def test_help_of_each_subcommand(cli, name):
+    code, out, _ = cli([name, "--help"])
     assert code == 0 and out.startswith(f"usage: ompl-slip {name}")
 
 
-def test_registry_is_the_parser_choices(capsys):
+def test_registry_is_the_parser_choices(cli):
     parser = build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
     assert list(sub.choices) == list(COMMANDS)
-    code, _, err = _run(capsys, ["nope"])
+    code, _, err = cli(["nope"])
     assert code == 2 and "invalid choice: 'nope'" in err
-    code, _, _ = _run(capsys, [])
+    code, _, _ = cli([])
     assert code == 2
 
 
-def test_fit_not_converged_exits_1(capsys, tmp_path, data_csv, monkeypatch):
+def test_fit_not_converged_exits_1(cli, tmp_path, data_csv, monkeypatch):
     import dataclasses
 
     import ompl_slip.models.fitting as fitting
@@ -204,7 +191,7 @@ def test_fit_not_converged_exits_1(capsys, tmp_path, data_csv, monkeypatch):
     monkeypatch.setattr(fitting, "fit_slip_model", not_converged)
     model = tmp_path / "m.json"
     model.write_text("the user's good model\n")
-    code, out, err = _run(capsys, ["fit", str(data_csv), "--output", str(model)])
+    code, out, err = cli(["fit", str(data_csv), "--output", str(model)])
     assert code == 1
     assert "ompl-slip: warning: the fit did not converge (" in err and "Iteration limit" in err
     assert f"{model} was not written" in err

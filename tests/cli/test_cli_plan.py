@@ -13,21 +13,11 @@ import math
 import numpy as np
 import pytest
 
-from ompl_slip.cli import COMMANDS, main
-from ompl_slip.exchange.mesh import grid_mesh, write_ply
+from ompl_slip.cli import COMMANDS
+from ompl_slip.exchange.mesh import write_ply
 from ompl_slip.motion.trajectory import Trajectory
 
-SLOPE_DEG = 8.0
 START, GOAL = ["4", "1", "90"], ["4", "7"]
-
-
-@pytest.fixture(scope="module")
-def plane_ply(tmp_path_factory):
-    xs = np.linspace(0.0, 8.0, 9)
-    gx, gy = np.meshgrid(xs, xs)
-    path = tmp_path_factory.mktemp("terrain") / "plane8.ply"
-    write_ply(grid_mesh(xs, xs, math.tan(math.radians(SLOPE_DEG)) * gy), path)
-    return path
 
 
 @pytest.fixture(scope="module")
@@ -40,37 +30,24 @@ def wall_npy(tmp_path_factory):
     return path
 
 
-def _run(capsys, argv):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 def _plane(plane_ply, *extra):
     """A plan on the plane; Algorithm 1 (seeded: the same path every time) unless --optimize is asked."""
     first = [] if "--optimize" in extra else ["--first-solution"]
     return ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL, "--time", "5", *first, *extra]
 
 
-def _assert_usage_error(code, err, message):
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("ompl-slip: error: "), err
-    assert message in lines[0] and "Traceback" not in err
-
-
-def test_registered_with_help(capsys):
+def test_registered_with_help(cli):
     assert "plan" in COMMANDS
-    code, out, _ = _run(capsys, ["plan", "--help"])
+    code, out, _ = cli(["plan", "--help"])
     assert code == 0
     for flag in ("--terrain", "--scenario", "--start", "--goal", "--goal-tolerance", "--planner", "--alpha",
                  "--mass", "--time", "--seed", "--propagator", "--slip-model", "--output", "--plot"):
         assert flag in out
 
 
-def test_solved_run_writes_json_csv_and_png(capsys, plane_ply, tmp_path):
+def test_solved_run_writes_json_csv_and_png(cli, plane_ply, tmp_path):
     js, cs, png = tmp_path / "plan.json", tmp_path / "plan.csv", tmp_path / "plan.png"
-    code, out, err = _run(capsys, _plane(plane_ply, "--seed", "3", "--output", str(js), "--plot", str(png)))
+    code, out, err = cli(_plane(plane_ply, "--seed", "3", "--output", str(js), "--plot", str(png)))
     assert code == 0, err
     assert "status            : Exact solution" in out
     assert "planner ran       : RRT (native)" in out
@@ -95,7 +72,7 @@ def test_solved_run_writes_json_csv_and_png(capsys, plane_ply, tmp_path):
     assert doc["verification"]["max_rho_s"] < 1 and doc["verification"]["max_rho_beta"] < 1
     assert math.hypot(doc["states"][-1][0] - 4.0, doc["states"][-1][1] - 7.0) <= 0.5
 
-    code, out, err = _run(capsys, _plane(plane_ply, "--seed", "3", "--output", str(cs)))
+    code, out, err = cli(_plane(plane_ply, "--seed", "3", "--output", str(cs)))
     assert code == 0, err
     lines = cs.read_text().splitlines()
     header = [ln for ln in lines if not ln.startswith("#")]
@@ -114,8 +91,8 @@ def test_solved_run_writes_json_csv_and_png(capsys, plane_ply, tmp_path):
     assert float(img[..., :3].std()) > 0.05                  # not blank
 
 
-def test_json_summary(capsys, plane_ply):
-    code, out, err = _run(capsys, _plane(plane_ply, "--seed", "1", "--alpha", "0.9", "--mass", "80",
+def test_json_summary(cli, plane_ply):
+    code, out, err = cli(_plane(plane_ply, "--seed", "1", "--alpha", "0.9", "--mass", "80",
                                          "--goal-tolerance", "0.8", "--json"))
     assert code == 0, err
     doc = json.loads(out)
@@ -124,7 +101,7 @@ def test_json_summary(capsys, plane_ply):
     assert doc["goal_distance_m"] <= 0.8 and doc["n_states"] >= 2
 
 
-def test_unreachable_goal_says_so_at_once_and_exits_1(capsys, wall_npy, tmp_path):
+def test_unreachable_goal_says_so_at_once_and_exits_1(cli, wall_npy, tmp_path):
     """Issue 32.3: no path crosses the step (its cells are beyond the model's domain), so the
     certified lower bound is infinite: one line, exit 1, no budget spent (a 60 s limit, back in
     far less), nothing written, no "verification: passed"."""
@@ -132,7 +109,7 @@ def test_unreachable_goal_says_so_at_once_and_exits_1(capsys, wall_npy, tmp_path
 
     js = tmp_path / "none.json"
     t0 = time.perf_counter()
-    code, out, err = _run(capsys, ["plan", "--terrain", str(wall_npy), "--cell-size", "0.25",
+    code, out, err = cli(["plan", "--terrain", str(wall_npy), "--cell-size", "0.25",
                                    "--start", "5", "2", "90", "--goal", "5", "8", "--time", "60",
                                    "--output", str(js)])
     assert time.perf_counter() - t0 < 30.0          # not the 60 s budget
@@ -141,10 +118,10 @@ def test_unreachable_goal_says_so_at_once_and_exits_1(capsys, wall_npy, tmp_path
     assert "passed" not in out and not js.exists()
 
 
-def test_no_exact_solution_exits_1(capsys, plane_ply, tmp_path):
+def test_no_exact_solution_exits_1(cli, plane_ply, tmp_path):
     """A reachable goal but no solution within a 1 ms limit: exit 1, JSON still written."""
     js = tmp_path / "none.json"
-    code, out, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
+    code, out, err = cli(["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
                                    "--first-solution", "--time", "0.001", "--output", str(js)])
     assert code == 1, err
     assert "status            : Exact solution" not in out
@@ -154,7 +131,7 @@ def test_no_exact_solution_exits_1(capsys, plane_ply, tmp_path):
     assert doc["anytime"]["stop_reason"] == "no exact solution" and doc["anytime"]["time_to_first_s"] is None
 
 
-def test_no_path_to_write_as_csv_is_a_warning(capsys, plane_ply, tmp_path, monkeypatch):
+def test_no_path_to_write_as_csv_is_a_warning(cli, plane_ply, tmp_path, monkeypatch):
     """A run that ends with no path at all still exits 1 (not 2) and says why nothing was written."""
     import ompl_slip.ompl.planning.solve as planning
     from dataclasses import replace
@@ -167,7 +144,7 @@ def test_no_path_to_write_as_csv_is_a_warning(capsys, plane_ply, tmp_path, monke
 
     monkeypatch.setattr(planning, "plan", no_path)
     cs, png = tmp_path / "none.csv", tmp_path / "none.png"
-    code, out, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
+    code, out, err = cli(["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
                                    "--first-solution", "--time", "0.001", "--output", str(cs), "--plot", str(png)])
     assert code == 1
     assert "path              : none" in out
@@ -175,9 +152,9 @@ def test_no_path_to_write_as_csv_is_a_warning(capsys, plane_ply, tmp_path, monke
     assert not cs.exists() and not png.exists()
 
 
-def test_scenario_shortcut(capsys, tmp_path):
+def test_scenario_shortcut(cli, tmp_path):
     """--scenario gives terrain, start, goal and tolerance; --goal overrides the scenario's."""
-    code, out, err = _run(capsys, ["plan", "--scenario", "cross_slope", "--goal", "10", "6", "--time", "10",
+    code, out, err = cli(["plan", "--scenario", "cross_slope", "--goal", "10", "6", "--time", "10",
                                    "--seed", "0", "--first-solution"])
     assert code == 0, err
     assert "start (10, 2, 90 deg), goal (10, 6) within 0.5 m" in out
@@ -216,60 +193,60 @@ def test_scenario_shortcut(capsys, tmp_path):
     (["--start", "30", "1", "90"], "start (30, 1) is outside the terrain's bounds x in [0, 8), y in [0, 8)"),
     (["--goal", "4", "-3"], "goal (4, -3) is outside the terrain's bounds"),
 ])
-def test_bad_input_exits_2_with_one_line(capsys, plane_ply, extra, message):
-    code, out, err = _run(capsys, _plane(plane_ply, *extra))
-    _assert_usage_error(code, err, message)
+def test_bad_input_exits_2_with_one_line(cli, plane_ply, extra, message, usage_error):
+    code, out, err = cli(_plane(plane_ply, *extra))
+    usage_error(code, err, message)
     assert "status" not in out
 
 
-def test_bad_terrain_files(capsys, tmp_path):
+def test_bad_terrain_files(cli, tmp_path, usage_error):
     bad = tmp_path / "corrupt.ply"
     bad.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 9\nend_header\n\x00\x01")
     for path, message in ((tmp_path / "missing.ply", "no such file"), (bad, str(bad))):
-        code, _, err = _run(capsys, ["plan", "--terrain", str(path), "--start", *START, "--goal", *GOAL])
-        _assert_usage_error(code, err, message)
+        code, _, err = cli(["plan", "--terrain", str(path), "--start", *START, "--goal", *GOAL])
+        usage_error(code, err, message)
 
 
 @pytest.mark.parametrize("yaw", ["450", "-270", "180", "-181"])
-def test_a_start_heading_is_an_angle_any_value_wraps(capsys, plane_ply, yaw):
+def test_a_start_heading_is_an_angle_any_value_wraps(cli, plane_ply, yaw):
     # issue 19.2: 180, 181, 270, -181, 400 deg were OMPL's "invalid start state (invalid bounds)"
-    code, out, err = _run(capsys, _plane(plane_ply, "--start", "4", "1", yaw))
+    code, out, err = cli(_plane(plane_ply, "--start", "4", "1", yaw))
     assert code in (0, 1) and "Invalid start" not in out and "invalid" not in err.lower(), err
     wrapped = (float(yaw) + 180.0) % 360.0 - 180.0
     assert f"start (4, 1, {wrapped:g} deg)" in out
 
 
-def test_terrain_needs_start_and_goal(capsys, plane_ply):
-    code, _, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--goal", *GOAL])
-    _assert_usage_error(code, err, "--terrain needs --start X Y YAW_DEG and --goal X Y")
+def test_terrain_needs_start_and_goal(cli, plane_ply, usage_error):
+    code, _, err = cli(["plan", "--terrain", str(plane_ply), "--goal", *GOAL])
+    usage_error(code, err, "--terrain needs --start X Y YAW_DEG and --goal X Y")
 
 
-def test_unknown_scenario(capsys):
-    code, _, err = _run(capsys, ["plan", "--scenario", "moon"])
-    _assert_usage_error(code, err, "unknown scenario 'moon'; valid: slope15")
+def test_unknown_scenario(cli, usage_error):
+    code, _, err = cli(["plan", "--scenario", "moon"])
+    usage_error(code, err, "unknown scenario 'moon'; valid: slope15")
 
 
-def test_start_on_untraversable_ground(capsys, wall_npy):
+def test_start_on_untraversable_ground(cli, wall_npy, usage_error):
     """A start on the 76 deg step itself is refused before planning (exit 2, names the start)."""
-    code, _, err = _run(capsys, ["plan", "--terrain", str(wall_npy), "--cell-size", "0.25",
+    code, _, err = cli(["plan", "--terrain", str(wall_npy), "--cell-size", "0.25",
                                  "--start", "5", "4.9", "90", "--goal", "5", "8"])
-    _assert_usage_error(code, err, "start (5, 4.9)")
+    usage_error(code, err, "start (5, 4.9)")
 
 
-def test_argparse_errors_exit_2(capsys, plane_ply):
+def test_argparse_errors_exit_2(cli, plane_ply):
     """Malformed values (argparse's own message: usage line and error, no traceback)."""
     for argv in (["plan", "--terrain", str(plane_ply), "--start", "4", "1", "--goal", *GOAL],
                  _plane(plane_ply, "--alpha", "abc"),
                  ["plan", "--terrain", str(plane_ply), "--scenario", "slope15"]):
-        code, _, err = _run(capsys, argv)
+        code, _, err = cli(argv)
         assert code == 2 and "Traceback" not in err and "error:" in err
 
 
-def test_optimize_prints_and_records_the_durations(capsys, plane_ply):
-    code, out, err = _run(capsys, _plane(plane_ply, "--seed", "0", "--optimize", "1"))
+def test_optimize_prints_and_records_the_durations(cli, plane_ply):
+    code, out, err = cli(_plane(plane_ply, "--seed", "0", "--optimize", "1"))
     assert code == 0, err
     assert any(l.startswith("optimised") and "planned ->" in l and "re-timed ->" in l for l in out.splitlines())
-    code, out, err = _run(capsys, _plane(plane_ply, "--seed", "0", "--optimize", "1", "--json"))
+    code, out, err = cli(_plane(plane_ply, "--seed", "0", "--optimize", "1", "--json"))
     assert code == 0, err
     doc = json.loads(out)
     o = doc["optimization"]
@@ -281,10 +258,10 @@ def test_optimize_prints_and_records_the_durations(capsys, plane_ply):
                                                                                  "within tolerance of the bound")
 
 
-def test_the_default_says_what_the_budget_bought(capsys, plane_ply):
+def test_the_default_says_what_the_budget_bought(cli, plane_ply):
     """No flag but a 2 s budget: the header names the anytime budget, the 'budget bought' line
     the first solution, the improvements, the ratio and why it stopped."""
-    code, out, err = _run(capsys, ["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
+    code, out, err = cli(["plan", "--terrain", str(plane_ply), "--start", *START, "--goal", *GOAL,
                                    "--time", "2", "--seed", "1"])
     assert code == 0, err
     assert "2 s budget (anytime, stops within 5% of the bound)" in out
@@ -294,7 +271,7 @@ def test_the_default_says_what_the_budget_bought(capsys, plane_ply):
     assert "verification      : passed" in out
 
 
-def test_map_coordinates_with_lon_and_lat_swapped_is_one_line(capsys, tmp_path):
+def test_map_coordinates_with_lon_and_lat_swapped_is_one_line(cli, tmp_path, usage_error):
     # issue 19.7: PROJ's "Invalid latitude" was a traceback
     rasterio = pytest.importorskip("rasterio")
     from rasterio.transform import from_origin
@@ -303,19 +280,19 @@ def test_map_coordinates_with_lon_and_lat_swapped_is_one_line(capsys, tmp_path):
     with rasterio.open(tif, "w", driver="GTiff", width=50, height=50, count=1, dtype="float32", crs="EPSG:4326",
                        transform=from_origin(120.0, 45.001, 2e-5, 2e-5)) as f:
         f.write(np.zeros((50, 50), "float32"), 1)
-    code, out, err = _run(capsys, ["plan", "--terrain", str(tif), "--reproject", "--map-coordinates", "--start", "45.0005",
+    code, out, err = cli(["plan", "--terrain", str(tif), "--reproject", "--map-coordinates", "--start", "45.0005",
                                    "120.0002", "0", "--goal", "45.0006", "120.0006", "--time", "1"])
-    _assert_usage_error(code, err, "--map-coordinates: --start/--goal: cannot transform (45.0005, 120.0002)")
+    usage_error(code, err, "--map-coordinates: --start/--goal: cannot transform (45.0005, 120.0002)")
     assert "Invalid latitude" in err
 
 
-def test_a_box_on_the_ground_is_driven_round(capsys, scene, tmp_path):
+def test_a_box_on_the_ground_is_driven_round(cli, scene, tmp_path):
     """Issue 33: ``plan --terrain box.ply --start 2 10 0 --goal 18 10 --seed 2`` never drives
     over the 2 x 2 x 1 m box on [9, 11]^2 (vertical sides): the plan goes round it. (On main
     0a8222c this seed drove 0.65 m into the box's footprint and passed verification.)"""
     box, js = tmp_path / "box.ply", tmp_path / "plan.json"
     write_ply(scene("box"), box)
-    code, out, err = _run(capsys, ["plan", "--terrain", str(box), "--start", "2", "10", "0", "--goal", "18", "10",
+    code, out, err = cli(["plan", "--terrain", str(box), "--start", "2", "10", "0", "--goal", "18", "10",
                                    "--seed", "2", "--output", str(js)])
     assert code == 0, err
     assert "status            : Exact solution" in out and "verification      : passed" in out
@@ -329,7 +306,7 @@ def test_a_box_on_the_ground_is_driven_round(capsys, scene, tmp_path):
     assert doc["verification"]["ground_breaks"] == 0 and doc["verification"]["first_break"] is None
 
 
-def test_surface_is_recorded_in_the_plan_file(capsys, tmp_path):
+def test_surface_is_recorded_in_the_plan_file(cli, tmp_path):
     """--surface (issue 36): the plan is made and verified on the declared surface, and the plan
     file records it for whoever re-verifies it (`robustness` reads it back)."""
     import json
@@ -339,7 +316,7 @@ def test_surface_is_recorded_in_the_plan_file(capsys, tmp_path):
     dem = tmp_path / "tilt.npy"
     np.save(dem, 0.05 * x)                         # 2.9 deg rising along +x
     out = tmp_path / "plan.json"
-    code, text, err = _run(capsys, ["plan", "--terrain", str(dem), "--cell-size", "0.5", "--surface", "nw-se",
+    code, text, err = cli(["plan", "--terrain", str(dem), "--cell-size", "0.5", "--surface", "nw-se",
                                     "--start", "1", "5", "0", "--goal", "8", "5", "--seed", "1", "-o", str(out)])
     assert code == 0, err
     doc = json.loads(out.read_text())

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ompl_slip import RiskModel, SlipModel, Terrain
-from ompl_slip.cli import COMMANDS, main
+from ompl_slip.cli import COMMANDS
 from ompl_slip.safety.riskmap import risk_map
 from ompl_slip.motion.rover import Rover
 
@@ -24,25 +24,12 @@ def ramp_npy(tmp_path_factory):
     return path
 
 
-def _run(capsys, argv):
-    code = main(argv)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def _assert_usage_error(code, err, message):
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("ompl-slip: error: "), err
-    assert message in lines[0] and "Traceback" not in err
-
-
 def test_registered():
     assert "riskmap" in COMMANDS
 
 
-def test_summary_matches_the_library(capsys, ramp_npy):
-    code, out, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
+def test_summary_matches_the_library(cli, ramp_npy):
+    code, out, err = cli(["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
                                    "--speed", "0.1", "--json"])
     assert code == 0 and err == ""
     doc = json.loads(out)
@@ -56,10 +43,10 @@ def test_summary_matches_the_library(capsys, ramp_npy):
     assert doc["safe_at_speed_fraction"] == st["safe_at_speed"]
 
 
-def test_text_summary_and_options(capsys, ramp_npy, tmp_path):
+def test_text_summary_and_options(cli, ramp_npy, tmp_path):
     model = tmp_path / "model.json"
     SlipModel().save(model)
-    code, out, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
+    code, out, err = cli(["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
                                    "--alpha", "0.9", "--mass", "80", "--speed", "0.05",
                                    "--slip-model", str(model)])
     assert code == 0 and err == ""
@@ -73,11 +60,11 @@ def test_text_summary_and_options(capsys, ramp_npy, tmp_path):
     assert "safe at 0.05 m/s  : 100.0 % of the ground at some heading" in out
 
 
-def test_writes_plot_and_arrays(capsys, tmp_path):
+def test_writes_plot_and_arrays(cli, tmp_path):
     from ompl_slip.terrain.scenarios import SCENARIOS_DIR as TERRAINS_DIR
 
     png, npz = tmp_path / "map.png", tmp_path / "map.npz"
-    code, out, _ = _run(capsys, ["riskmap", "--terrain", str(TERRAINS_DIR / "slope15.ply"),
+    code, out, _ = cli(["riskmap", "--terrain", str(TERRAINS_DIR / "slope15.ply"),
                                  "--resolution", "0.25", "--plot", str(png), "--output", str(npz)])
     assert code == 0
     assert f"wrote plot to {png}" in out and f"wrote arrays to {npz}" in out
@@ -98,52 +85,52 @@ def test_writes_plot_and_arrays(capsys, tmp_path):
     (["--resolution", "-1"], "--resolution must be > 0 m"),
     (["--cell-size", "0"], "--cell-size must be > 0 m"),
 ])
-def test_bad_numbers(capsys, ramp_npy, args, message):
-    code, _, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
+def test_bad_numbers(cli, ramp_npy, args, message, usage_error):
+    code, _, err = cli(["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
                                  *args])
-    _assert_usage_error(code, err, message)
+    usage_error(code, err, message)
 
 
-def test_bad_files(capsys, ramp_npy, tmp_path):
-    code, _, err = _run(capsys, ["riskmap", "--terrain", str(tmp_path / "nope.ply")])
-    _assert_usage_error(code, err, "nope.ply: no such file")
-    code, _, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy)])
-    _assert_usage_error(code, err, "ramp.npy: a .npy DEM carries no cell size")
+def test_bad_files(cli, ramp_npy, tmp_path, usage_error):
+    code, _, err = cli(["riskmap", "--terrain", str(tmp_path / "nope.ply")])
+    usage_error(code, err, "nope.ply: no such file")
+    code, _, err = cli(["riskmap", "--terrain", str(ramp_npy)])
+    usage_error(code, err, "ramp.npy: a .npy DEM carries no cell size")
     text = tmp_path / "terrain.txt"
     text.write_text("not a mesh\n")
-    code, _, err = _run(capsys, ["riskmap", "--terrain", str(text)])
-    _assert_usage_error(code, err, "terrain.txt: unknown mesh format '.txt'")
-    code, _, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--slip-model",
+    code, _, err = cli(["riskmap", "--terrain", str(text)])
+    usage_error(code, err, "terrain.txt: unknown mesh format '.txt'")
+    code, _, err = cli(["riskmap", "--terrain", str(ramp_npy), "--slip-model",
                                  str(text)])
-    _assert_usage_error(code, err, "terrain.txt: not a JSON model file")
-    code, _, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--plot",
+    usage_error(code, err, "terrain.txt: not a JSON model file")
+    code, _, err = cli(["riskmap", "--terrain", str(ramp_npy), "--plot",
                                  str(tmp_path / "missing" / "map.png")])
-    _assert_usage_error(code, err, "--plot")
-    code, _, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--output",
+    usage_error(code, err, "--plot")
+    code, _, err = cli(["riskmap", "--terrain", str(ramp_npy), "--output",
                                  str(tmp_path / "missing" / "map.npz")])
-    _assert_usage_error(code, err, "--output")
+    usage_error(code, err, "--output")
 
 
-def test_missing_terrain_and_help(capsys):
-    code, _, err = _run(capsys, ["riskmap"])
+def test_missing_terrain_and_help(cli):
+    code, _, err = cli(["riskmap"])
     assert code == 2 and "--terrain" in err
-    code, out, _ = _run(capsys, ["riskmap", "--help"])
+    code, out, _ = cli(["riskmap", "--help"])
     assert code == 0 and "--plot PNG" in out and "--speed M/S" in out
 
 
-def test_surface_option(capsys, ramp_npy):
+def test_surface_option(cli, ramp_npy, usage_error):
     """--surface declares a DEM's surface (issue 36): the map is the library's on that terrain;
     a bad name and a mesh are one-line usage errors naming the option or the file."""
     from ompl_slip.terrain.scenarios import SCENARIOS_DIR as TERRAINS_DIR
 
-    code, out, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
+    code, out, err = cli(["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5",
                                    "--surface", "sw-ne", "--speed", "0.1", "--json"])
     assert code == 0 and err == ""
     doc = json.loads(out)
     st = risk_map(Terrain.load(ramp_npy, cell_size=0.5, surface="sw-ne"), speed=0.1).summary()
     assert doc["shape"] == [19, 19]   # cells aligned to the patches: the posts' hull
     assert doc["top_safe_speed_mps"]["median"] == st["top_speed_median"]
-    code, _, err = _run(capsys, ["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5", "--surface", "diag"])
-    _assert_usage_error(code, err, "--surface must be one of any, bilinear, sw-ne, nw-se, got 'diag'")
-    code, _, err = _run(capsys, ["riskmap", "--terrain", str(TERRAINS_DIR / "slope15.ply"), "--surface", "bilinear"])
-    _assert_usage_error(code, err, "applies to DEM rasters only")
+    code, _, err = cli(["riskmap", "--terrain", str(ramp_npy), "--cell-size", "0.5", "--surface", "diag"])
+    usage_error(code, err, "--surface must be one of any, bilinear, sw-ne, nw-se, got 'diag'")
+    code, _, err = cli(["riskmap", "--terrain", str(TERRAINS_DIR / "slope15.ply"), "--surface", "bilinear"])
+    usage_error(code, err, "applies to DEM rasters only")

@@ -2,8 +2,6 @@
 scenario names forgiving of case, UTM coordinates in fixed point, risks that do not read as
 their threshold, declared errors in the header, nodata not blamed on the slope, an honest ETA."""
 
-import math
-
 import numpy as np
 import pytest
 
