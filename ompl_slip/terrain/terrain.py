@@ -62,8 +62,8 @@ def _readonly(a: NDArray[Any]) -> NDArray[Any]:
 
 #: A DEM cell wider than this share of the footprint's radius R gets a footprint set loose enough to
 #: slow plans (docs/ground.md, "Footprints that smooth": tight on cells of about R/4; on 0.5 m posts
-#: under a 0.6 m x 0.5 m rover, R = 0.39 m, plans took 1.32-1.34x the point plan's time, on 0.1 m
-#: cells 0.98-1.03x): the load says so once, with the resolution that would help.
+#: under a 0.6 m x 0.5 m rover, R = 0.39 m, plans took 1.54-1.56x the point plan's time, on 0.1 m
+#: cells 1.03-1.08x: benchmarks/RESULTS.md): the load says so once, with the resolution that helps.
 FOOTPRINT_CELL_HINT = 0.5
 
 
