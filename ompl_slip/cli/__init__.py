@@ -12,7 +12,9 @@ Exit codes: 0 success, 1 the work ran but did not succeed (e.g. a fit that did n
 or an output could not be written (a full disk: the existing file is untouched), 2 bad input
 (a one-line ``ompl-slip: error: ...`` on stderr, no traceback), 130 interrupted (Ctrl-C: one
 line, no traceback; outputs are written atomically, so existing files are intact), 141 stdout
-closed by the reader (``| head``: no traceback).
+closed by the reader (``| head``: no traceback). With ``--json`` an error of exit 1 or 2 (also a
+usage error argparse finds) is also one JSON object on stdout, ``{"status": "error", "error":
+MESSAGE, "exit_code": CODE}``, so that a script reading stdout always gets one document.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import signal
 import sys
 from typing import Sequence
 
-from ompl_slip.cli import benchmark, campaign, drive, fit, fleet, model, plan, riskmap, robustness
+from ompl_slip.cli import benchmark, campaign, common, drive, fit, fleet, model, plan, riskmap, robustness
 from ompl_slip.cli.common import PROG, Command
 from ompl_slip.errors import OmplSlipError, OutputError
 
@@ -44,9 +46,33 @@ COMMANDS: dict[str, Command] = {
 }
 
 
+class _UsageError(SystemExit):
+    """argparse's usage error (exit 2), carrying its message for ``--json``."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(2)
+        self.message = message
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser whose usage errors keep their message (printed as argparse does)."""
+
+    def error(self, message: str):
+        self.print_usage(sys.stderr)
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise _UsageError(message)
+
+
+def _json_error(wanted: bool, message: str, code: int) -> int:
+    """With ``--json``, the error as the one JSON document on stdout (unless one was printed)."""
+    if wanted and not common.JSON_PRINTED:
+        common.print_json({"status": "error", "error": message, "exit_code": code})
+    return code
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argparse parser with one subparser per entry of :data:`COMMANDS`."""
-    parser = argparse.ArgumentParser(   # no prefixes: --tim 2 is an error, not --time 2
+    parser = _Parser(   # no prefixes: --tim 2 is an error, not --time 2
         prog=PROG, description="Slip-aware, risk-constrained motion planning for wheeled rovers "
                                "(Nishishita & Ishigami 2025) on OMPL.", allow_abbrev=False)
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
@@ -60,10 +86,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: "Sequence[str] | None" = None) -> int:
     """Run ``ompl-slip`` with ``argv`` (default: sys.argv[1:]); return the exit code."""
     parser = build_parser()
+    common.JSON_PRINTED = False
+    tokens = list(sys.argv[1:] if argv is None else argv)
+    wants_json = "--json" in (tokens[:tokens.index("--")] if "--" in tokens else tokens)
     try:
         args = parser.parse_args(argv)
-    except SystemExit as exc:          # --help (0) or a usage error (2): return, don't exit
+    except _UsageError as exc:
+        return _json_error(wants_json, exc.message, 2)
+    except SystemExit as exc:          # --help (0): return, don't exit
         return exc.code if isinstance(exc.code, int) else 2
+    wants_json = bool(getattr(args, "json", False))
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format=f"{PROG}: %(levelname)s: %(message)s")
     try:
@@ -83,10 +115,10 @@ def main(argv: "Sequence[str] | None" = None) -> int:
         return 141
     except OutputError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 1
+        return _json_error(wants_json, str(exc), 1)
     except OmplSlipError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+        return _json_error(wants_json, str(exc), 2)
 
 
 def _stdout_closed() -> bool:

@@ -288,11 +288,18 @@ def save_figure(fig, path: Path, dpi: int = 110) -> None:
         raise OmplSlipError(f"{path}: cannot write plot: {exc}") from None
 
 
+#: Whether this process has printed its JSON document (``--json``): an error after it (an output
+#: that could not be written) is then not printed as a second document.
+JSON_PRINTED = False
+
+
 def print_json(doc) -> None:
     """Print ``doc`` as one line of strict JSON (the package's one encoder, ``plan_result.json_text``)."""
+    global JSON_PRINTED
     from ompl_slip.planning.plan_result import json_text
 
     print(json_text(doc))
+    JSON_PRINTED = True
 
 
 def load_problem(args: argparse.Namespace, slip_model=None):

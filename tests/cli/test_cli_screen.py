@@ -92,3 +92,24 @@ def test_benchmark_eta_counts_the_planners_still_to_run():
         bar(p)
     assert bar.eta(p) == pytest.approx(5 * 10.0)           # SST: 5 runs x 10 s; RRT: none left
     assert "~50 s left" in bar.stream.getvalue()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["plan", "--json", "--start", "1", "1", "0"], "one of the arguments --terrain --scenario is required"),
+    (["plan", "--scenario", "slope15", "--alpha", "2", "--json"], "--alpha must lie in the open interval (0, 1)"),
+    (["model", "--slope", "10", "--heading", "0", "--speed", "0.2", "--mass", "-5", "--json"], "--mass"),
+])
+def test_json_errors_are_one_document_on_stdout(cli, argv, message):
+    """A script reading ``--json`` output gets one JSON object for a usage or input error too
+    (exit 2 and the one-line message on stderr as without --json)."""
+    import json
+
+    code, out, err = cli(argv)
+    assert code == 2 and message in err and "Traceback" not in err
+    lines = out.strip().splitlines()
+    assert len(lines) == 1, out
+    doc = json.loads(lines[0])
+    assert doc["status"] == "error" and doc["exit_code"] == 2 and message in doc["error"]
+    argv.remove("--json")
+    code, out, err = cli(argv)
+    assert code == 2 and out == "" and message in err
