@@ -29,6 +29,11 @@ from ompl_slip.tolerances import TOL
 from ompl_slip.validation import check_positive
 
 MOTION_MODELS = ("ideal", "slip")
+#: The most samples one re-simulation holds (:func:`simulate`; each sample carries about 40 numbers
+#: through :func:`evaluate`, so 10 million take some 3 GiB): 139 hours of driving at the default
+#: dt of 0.05 s. A longer path (a plan file's durations, a campaign's) is refused with one line
+#: naming the count, and a coarser ``dt`` verifies it.
+MAX_SAMPLES = 10_000_000
 #: A sample is "on a slope" (the paper's ramp) when the slope under it exceeds this, rad (1 deg; the
 #: shipped terrains are either level or >= 12 deg): the Section 4.3 statistics and the benchmark's
 #: ``slope top speed``.
@@ -211,6 +216,21 @@ def _sample_times(duration: float, dt: float) -> np.ndarray:
     return np.linspace(0.0, duration, n + 1)
 
 
+def _check_sample_count(durations: np.ndarray, dt: float, step_size: float | None) -> None:
+    """Refuse, before any work, a re-simulation of more than :data:`MAX_SAMPLES` samples."""
+    with np.errstate(all="ignore"):
+        d = np.abs(durations)
+        n = float(np.sum(np.ceil(d / dt)) + d.size)
+        if step_size is not None:
+            n += float(np.sum(np.ceil(d / step_size)))
+    if not np.isfinite(n):
+        raise ParameterError("durations must be finite real numbers of seconds")
+    if n > MAX_SAMPLES:
+        raise ParameterError(f"durations: the path's {float(np.sum(d)):.4g} s would take {n:.3g} samples at "
+                             f"dt={dt:g} s, more than the {MAX_SAMPLES:.0e} one re-simulation holds; "
+                             f"re-simulate with a larger dt (verify(..., dt=...))")
+
+
 def simulate(start, controls, durations, rover: Rover, *, dt: float, motion: str = "ideal",
              terrain: Terrain | None = None, slip_model: SlipModel | None = None,
              step_size: float | None = None):
@@ -248,6 +268,7 @@ def simulate(start, controls, durations, rover: Rover, *, dt: float, motion: str
         raise ParameterError(f"controls ({controls.shape[0]}) and durations ({durations.shape[0]}) differ in length")
     if motion == "slip" and (terrain is None or slip_model is None or step_size is None):
         raise ParameterError("motion='slip' needs terrain, slip_model and step_size")
+    _check_sample_count(durations, dt, step_size if motion == "slip" else None)
     x, y, yaw = (float(v) for v in as_radians(start))   # a Pose in degrees (a scenario's) converted
     out = {k: [] for k in ("t", "x", "y", "yaw", "segment", "vx", "vy")}
     ends = np.empty((controls.shape[0], 3))

@@ -70,6 +70,21 @@ def test_verify_a_straight_drive_on_level_ground(flat_terrain):
     assert p.verify(np.array([START, (2.1, 1.0, 0.0)]), controls, durations).max_state_error == pytest.approx(0.1)
 
 
+def test_verify_refuses_a_path_too_long_to_sample_before_any_work(flat_terrain):
+    # Two controls of 300 000 s each at dt = 0.05 s: 2 * 300000 / 0.05 = 1.2e7 samples (+ 2 end
+    # points) > MAX_SAMPLES = 1e7: one line naming durations, no 3 GiB allocation first. At
+    # dt = 0.1 s the same path is 6e6 + 2 samples: allowed (not simulated here: only counted).
+    from ompl_slip.motion import trajectory
+
+    p = Problem(flat_terrain, START, GOAL)
+    controls, durations = np.zeros((2, 2)), np.array([3e5, 3e5])
+    with pytest.raises(ParameterError, match=r"durations: the path's 6e\+05 s would take 1.2e\+07 samples at dt=0.05 s"):
+        p.verify(np.array([START] * 3), controls, durations, dt=0.05)
+    trajectory._check_sample_count(durations, 0.1, None)       # 6e6 + 2 <= 1e7: no error
+    with pytest.raises(ParameterError, match="1.2e\\+07 samples"):  # slip motion's steps too: + 2 * 3e5 / 0.1 = 6e6
+        trajectory._check_sample_count(durations, 0.1, 0.1)
+
+
 def test_goal_distance_and_metadata(flat_terrain):
     p = Problem(flat_terrain, START, GOAL)
     assert p.goal_distance(np.empty((0, 3))) == math.inf
