@@ -4,7 +4,6 @@ speed), domain and holes, agreement with scalar SlipModel/RiskModel calls, bands
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -414,16 +413,15 @@ def test_slope15_reads_like_section_4_3(slope15):
     assert all(b >= a for a, b in zip(by_mass, by_mass[1:])) and by_mass[1] > by_mass[0]
 
 
-def test_200_by_200_raster_is_fast():
-    # every cell a different slope (an upper bound on the work: it depends on distinct slopes)
+def test_200_by_200_raster_of_distinct_slopes():
+    # every cell a different slope (an upper bound on the work: it depends on distinct slopes);
+    # its time is benchmarks/bench_memory.py's risk_map phase, not an assert here
     rng = np.random.default_rng(3)
     z = np.cumsum(np.cumsum(rng.normal(0.0, 0.004, (200, 200)), axis=0), axis=1)
     terrain = Terrain.from_heightmap(z, 0.1)
-    t0 = time.perf_counter()
     rm = risk_map(terrain, speed=0.15)
-    elapsed = time.perf_counter() - t0
     assert np.unique(terrain.slope_magnitude).size > 30_000 and rm.traversable.any()
-    assert elapsed < 3.0    # ~0.2 s on the 2-core CI machine; a per-cell loop takes ~30 s
+    assert not rm.traversable.all()       # the cumulative walk reaches slopes the rover cannot take
 
 
 # ---- file and validation ----------------------------------------------------------------------
