@@ -146,8 +146,12 @@ def _check_terrain(args: argparse.Namespace, doc: dict, terrain) -> None:
                 (bounds is None or list(bounds) == list(terrain.bounds)))
         mine, theirs = f"{terrain.cell_size:g} m cells", f"{cell} m cells"
     if not same:
+        # a DEM's raster changed on 2026-12-22 (cells on the patches, not centred on posts): a plan
+        # file of before then has another hash for the same file and cell size
+        dated = ("; a plan made on a DEM before 2026-12-22 hashed the older raster of the same file: re-plan it"
+                 if terrain.surface is not None and "sha256" in recorded else "")
         raise ParameterError(f"{terrain.source} is not the terrain {args.plan} was planned on (content {mine} vs the "
-                             f"plan's {theirs}: another ground, resolution or window); pass --other-terrain to "
+                             f"plan's {theirs}: another ground, resolution or window{dated}); pass --other-terrain to "
                              "drive the path on it anyway")
 
 

@@ -100,11 +100,29 @@ def test_another_terrain_is_refused_unless_asked_for(aware_plan, cli, usage_erro
     argv = ["robustness", str(aware_plan), "--runs", "10", "--scenario", "crater"]
     code, _, err = cli(argv)
     usage_error(code, err, "is not the terrain")
-    assert "--other-terrain" in err
+    assert "--other-terrain" in err and "2026-12-22" not in err     # a mesh: its raster never changed
     code, _, err = cli(argv[:-2] + ["--scenario", "slope15", "--resolution", "0.2"])   # same ground, other raster
     usage_error(code, err, "is not the terrain")
     code, out, err = cli(argv + ["--other-terrain"])
     assert code != 2 or "is not the terrain" not in err
+
+
+def test_a_dem_plan_of_the_older_raster_says_why_its_hash_differs(tmp_path):
+    """A DEM's raster changed on 2026-12-22: a plan file of before has another hash for the same
+    DEM file; the refusal says so (a mesh's, whose raster did not change, does not)."""
+    import argparse
+
+    from ompl_slip import Terrain
+    from ompl_slip.cli.robustness import _check_terrain
+
+    dem = Terrain.from_heightmap(np.zeros((5, 5)), 0.5)
+    args = argparse.Namespace(other_terrain=False, plan=tmp_path / "old.json")
+    doc = {"terrain": {"source": "site.npy", "sha256": "0" * 64}}
+    with pytest.raises(ParameterError, match=r"window; a plan made on a DEM before 2026-12-22 hashed the older raster"):
+        _check_terrain(args, doc, dem)
+    _check_terrain(args, {"terrain": {"sha256": dem.content_hash}}, dem)      # the same raster: accepted
+    args.other_terrain = True
+    _check_terrain(args, doc, dem)
 
 
 def test_the_api_checks_the_path():
