@@ -2,6 +2,6 @@
 
 import sys
 
-from ompl_slip.cli import main
+from ompl_slip.__main__ import entry
 
-sys.exit(main())
+sys.exit(entry())

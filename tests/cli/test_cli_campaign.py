@@ -139,6 +139,16 @@ def test_plot_campaign_draws_the_stats():
     assert out["success"] == [100.0, 50.0] and [b.get_width() for b in out["bars"]] == [100.0, 50.0]   # one row per case
 
 
+def _catches_sigint(pid: int) -> bool:
+    """Whether process ``pid`` has a handler for SIGINT (its /proc status's SigCgt mask; Linux)."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            mask = next(int(line.split()[1], 16) for line in fh if line.startswith("SigCgt:"))
+    except (OSError, StopIteration):
+        return True                     # no /proc: fall back to the plain delay
+    return bool(mask & (1 << (2 - 1)))
+
+
 def _interrupted(tmp_path, delay, *extra):
     """Run ompl-slip campaign in its own process group and send SIGINT to the whole group after
     ``delay`` s, as a terminal's Ctrl-C does; (exit code, stderr)."""
@@ -152,6 +162,12 @@ def _interrupted(tmp_path, delay, *extra):
     proc = subprocess.Popen([exe, "campaign", "--scenarios", "slope15", "--seeds", "4", "--time", "10",
                              "--planners", "SST", "-o", str(tmp_path / "r.csv"), "--no-progress", *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # ``delay`` counts from Python's own SIGINT handler (its interpreter set up: bit 2 of the
+    # process's caught-signal mask), not from the fork: on a loaded machine 0.2 s after the fork
+    # can come before the interpreter is up, where the default action kills the process (-2)
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and proc.poll() is None and not _catches_sigint(proc.pid):
+        time.sleep(0.01)
     time.sleep(delay)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
