@@ -17,25 +17,35 @@ of the ground's within R: so ``g(p)`` lies in ``(S + m g*) / W`` widened by ``(m
 g* and rho with ``|q - g*| <= rho`` on G (g* the centre of G's bounding box, rho the farthest
 corner of the patches' gradient boxes from it).
 
-*Across a cell* (:func:`narrow_cell_sets`). g is a convolution of the bounded grad z with the
-Lipschitz kernel w, so ``d g(p + t e) / dt = (1 / W) int 2 (x - p).e (grad z(x) - g*) dx`` (the
-constant g* drops out: ``int (x - p).e dx = 0`` over the disc) and
-``|g(p) - g(c)| <= (2 / W) (int_D |y.e| dy) rho |p - c| = 16 rho |p - c| / (3 pi R)``
-(``int_D |y.e| dy = 4 R^3 / 3``), rho bounding ``|grad z - g*|`` on every disc centred on the segment
-(within the cell dilated by R). A cell is cut into sub-cells of side at most
-R / :data:`SUBCELLS_PER_RADIUS`; each sub-cell's set is its centre's enclosure widened by that
-bound over the sub-cell's farthest corner, the cell's set the polar box of their union, intersected
-with the hull's box (both hold every fitted gradient of the cell). Its four parts: the sub-cells of
-each quarter of the cell (every rover position is in one sub-cell); for "any", whose enclosures are
-boxes, the pieces the lines through one point per cell (the centre of the bounding box of its
-sub-cells' boxes) cut each sub-cell's box into, by quadrant (a point within r of a box is within r
-of the piece holding its nearest point of it). Where the dilated cell is not all ground inside the
-posts' hull (the raster's rim, next to a missing post) the hull's box stays.
+*Across a cell* (:func:`narrow_cell_sets`). Each component of g (on "any" each bound of its box,
+the same mean of the patches' lowest or highest edge gradient) is a mean ``F(p) = (1 / W) int w(x - p)
+f(x) dx`` of a bounded f with ``|f - f*| <= rho`` on every disc concerned (f* the component of g*;
+the constant drops out of both derivatives below). w is Lipschitz, so
+``dF(p + t e) / dt = (1 / W) int 2 (x - p).e (f(x) - f*) dx`` and
+``|F(p) - F(c)| <= (2 / W) (int_D |y.e| dy) rho |p - c| = 16 rho |p - c| / (3 pi R)``
+(``int_D |y.e| dy = 4 R^3 / 3``; :data:`LIPSCHITZ`). Its derivative is the mean of f against
+``2 y.e`` on the disc, a kernel of bounded variation: ``-2 (e.e)`` inside and a jump of ``2 R (n.e)``
+across the circle, so ``|d^2 F / dt^2| <= (1 / W) (2 pi R^2 + 2 R^2 int cos^2) rho = 8 rho / R^2``
+(:data:`CURVATURE`): along a segment of length l, F is at least the smaller end value less
+``8 rho l^2 / (8 R^2)``, and over a rectangle a x b (along x on two sides, then along y) at least its
+smallest corner value less ``rho (a^2 + b^2) / R^2``. A cell is cut into k x k sub-cells of side
+s at most R / :data:`SUBCELLS_PER_RADIUS` (k even, at least 2): the fitted gradients over a
+sub-cell lie in the box from its four corners' enclosures (the smallest low, the largest high,
+per component) widened by ``2 rho s^2 / R^2``. The corners are the points of one grid, so their
+enclosures are correlations: every corner at one offset within its patch (snapped to 1 /
+:data:`SNAP_PER_PATCH` of a patch; the 0.025 m corners of 0.1 m cells on 0.5 m posts fall on it
+exactly, and the snap's distance widens by the Lipschitz bound otherwise) has the same window of
+weights, so its sums are a few whole-grid gathers of the patches' edge gradients (no per-point
+work). The cell's four parts: the boxes of the sub-cells of each quarter of the cell (every rover
+position is in one sub-cell); for "any", whose boxes are wide, the pieces the lines through the
+centre of the cell's box cut each sub-cell's box into, by quadrant (a gradient in a sub-cell's box
+is in one piece). Each part is a polar box (:func:`rounded_box_polar`), intersected with the hull's
+box (both hold every fitted gradient of the cell). Where the dilated cell is not all ground inside
+the posts' hull (the raster's rim, next to a missing post) the hull's box stays.
 
-``g`` needs the whole disc on ground for W to be constant; the disc at the snapped centre and
-every disc centred between it and a point of the sub-cell lie in the cell dilated by R plus the
-snap (at most half of 1 / :data:`SNAP_PER_PATCH` of a patch per axis), over which rho and g* are
-taken and the posts are checked.
+``g`` needs the whole disc on ground for W to be constant; every disc centred in the cell or at a
+snapped corner lies in the cell dilated by R plus the snap (at most half of 1 / :data:`SNAP_PER_PATCH`
+of a patch per axis), over which rho and g* are taken and the posts are checked.
 """
 
 from __future__ import annotations
@@ -51,19 +61,24 @@ __all__ = ["LIPSCHITZ", "fitted_enclosure", "narrow_cell_sets", "rounded_box_pol
 
 #: |g(p) - g(c)| <= LIPSCHITZ * rho * |p - c| / R (module docstring): 16 / (3 pi).
 LIPSCHITZ = 16.0 / (3.0 * math.pi)
+#: |d^2 g(p + t e) / dt^2| <= CURVATURE * rho / R^2 (module docstring): 8.
+CURVATURE = 8.0
 #: Squares per patch side for the exact integrals, at least (finer so that a square is at most
 #: R / :data:`SQUARES_PER_RADIUS`).
 SQUARES_PER_PATCH = 2
 #: A square's side is at most R / this: the weight left to the squares on the circle is then
 #: about 0.1 % of W (0.09 % at R = 0.39 m on 0.5 m posts; :func:`fitted_enclosure` returns it).
 SQUARES_PER_RADIUS = 48
-#: A cell's sub-cells have a side of at most R / this (0.024 m at R = 0.39 m; 6 x 6 in a 0.1 m
-#: cell): the variation bound over a sub-cell is then at most LIPSCHITZ * rho / (sqrt(2) * 16)
-#: = 0.075 rho (8: half the work, a bound twice as wide; benchmarks/RESULTS.md).
-SUBCELLS_PER_RADIUS = 16
+#: A cell's sub-cells have a side of at most R / this (4 x 4 in a 0.1 m cell at R = 0.39 m; at least
+#: 2 x 2, an even number): a sub-cell's fitted gradients lie between its corners' values widened by
+#: the curvature's 2 rho s^2 / R^2 (s its side: 0.008 rho at s = 0.025 m, R = 0.39 m). 6 (2 x 2 at
+#: 0.1 m): a third of the work, sets about 0.15 deg steeper (benchmarks/RESULTS.md).
+SUBCELLS_PER_RADIUS = 8
 #: At most this many sub-cells per cell side (the work grows with their square): a cell much
-#: larger than R (0.5 m cells at R = 0.39 m) gets 8 x 8, whose bound is looser.
+#: larger than R (0.5 m cells at R = 0.39 m) gets 8 x 8.
 MAX_SUBCELLS = 8
+#: Sub-cell corners per block of rows whose sums are computed at once (memory: about 80 bytes each).
+BLOCK_POINTS = 2_000_000
 #: Positions of the points whose enclosures are computed are snapped to 1 / this of a patch
 #: (a raster whose cells are a simple fraction of the post spacing has a few such offsets: the
 #: 6 x 6 sub-cells of 0.1 m cells on 0.5 m posts fall on it exactly); the snap's distance is
@@ -142,10 +157,28 @@ def _patch_edges(z: NDArray[np.float64], hd: float):
             (z[1:, :-1] - z[:-1, :-1]) / hd, (z[1:, 1:] - z[:-1, 1:]) / hd)
 
 
-def _enclose(ground, px: NDArray[np.float64], py: NDArray[np.float64], radius: float, snap: int | None):
+def _window_sums(surface: str, edges, m0: float, mu: float, mv: float, lo: float | None):
+    """One patch's share of the sums S (module docstring): ``(sx_lo, sx_hi, sy_lo, sy_hi)`` from
+    its edge gradients ``edges`` = (gx lower, gx upper, gy left, gy right) and the exact weights of
+    the part of the disc over it (``lo``: the weight below the triangulation's diagonal)."""
+    x0, x1, y0, y1 = edges
+    if surface == "any":
+        return m0 * np.minimum(x0, x1), m0 * np.maximum(x0, x1), m0 * np.minimum(y0, y1), m0 * np.maximum(y0, y1)
+    if surface == "bilinear":
+        sx = x0 * (m0 - mv) + x1 * mv
+        sy = y0 * (m0 - mu) + y1 * mu
+    elif surface == "sw-ne":   # below: lower x-edge, right y-edge; above: the others
+        sx = x0 * lo + x1 * (m0 - lo)
+        sy = y1 * lo + y0 * (m0 - lo)
+    else:                      # nw-se: below: lower x-edge, left y-edge
+        sx = x0 * lo + x1 * (m0 - lo)
+        sy = y0 * lo + y1 * (m0 - lo)
+    return sx, sx, sy, sy
+
+
+def _enclose(ground, px: NDArray[np.float64], py: NDArray[np.float64], radius: float):
     """The sums S of :func:`fitted_enclosure` at points in patch coordinates (px, py) (posts at
-    integers), snapped to 1 / ``snap`` of a patch (None: exact positions, one window each).
-    Returns the snapped positions and (Sx_lo, Sx_hi, Sy_lo, Sy_hi, inner) per point (physical
+    integers), one window each: (Sx_lo, Sx_hi, Sy_lo, Sy_hi, inner) per point (physical
     integrals, not yet divided by W)."""
     hd = ground.h
     n = _squares(hd, radius)
@@ -153,22 +186,10 @@ def _enclose(ground, px: NDArray[np.float64], py: NDArray[np.float64], radius: f
     npy, npx = gxl.shape
     pj0, pi0 = np.floor(px).astype(np.int64), np.floor(py).astype(np.int64)
     fu, fv = px - pj0, py - pi0
-    if snap is not None:
-        qu, qv = np.rint(fu * snap).astype(np.int64), np.rint(fv * snap).astype(np.int64)
-        pj0, pi0 = pj0 + (qu == snap), pi0 + (qv == snap)
-        qu, qv = qu % snap, qv % snap
-        fu, fv = qu / snap, qv / snap
-        keys = qv * snap + qu
-    else:
-        keys = np.arange(px.size)
     out = np.zeros((5, px.size))
-    order = np.argsort(keys, kind="stable")
-    uniq, start = np.unique(keys[order], return_index=True)
-    bounds = np.append(start, px.size)
     surface = ground.surface
-    for k in range(uniq.size):
-        idx = order[bounds[k]:bounds[k + 1]]
-        di0, dj0, M0, MU, MV, SW, NW, inner = _window_weights(float(fu[idx[0]]), float(fv[idx[0]]), hd, radius, n,
+    for idx in range(px.size):
+        di0, dj0, M0, MU, MV, SW, NW, inner = _window_weights(float(fu[idx]), float(fv[idx]), hd, radius, n,
                                                               surface if surface in ("sw-ne", "nw-se") else None)
         for a in range(M0.shape[0]):
             for b in range(M0.shape[1]):
@@ -176,31 +197,15 @@ def _enclose(ground, px: NDArray[np.float64], py: NDArray[np.float64], radius: f
                     continue
                 P = np.clip(pi0[idx] + di0 + a, 0, npy - 1)
                 Q = np.clip(pj0[idx] + dj0 + b, 0, npx - 1)
-                x0, x1, y0, y1 = gxl[P, Q], gxu[P, Q], gyl[P, Q], gyr[P, Q]
-                m0, mu, mv = M0[a, b], MU[a, b], MV[a, b]
-                if surface == "any":
-                    sx_lo, sx_hi = m0 * np.minimum(x0, x1), m0 * np.maximum(x0, x1)
-                    sy_lo, sy_hi = m0 * np.minimum(y0, y1), m0 * np.maximum(y0, y1)
-                else:
-                    if surface == "bilinear":
-                        sx = x0 * (m0 - mv) + x1 * mv
-                        sy = y0 * (m0 - mu) + y1 * mu
-                    elif surface == "sw-ne":   # below: lower x-edge, right y-edge; above: the others
-                        lo = SW[a, b]
-                        sx = x0 * lo + x1 * (m0 - lo)
-                        sy = y1 * lo + y0 * (m0 - lo)
-                    else:                      # nw-se: below: lower x-edge, left y-edge
-                        lo = NW[a, b]
-                        sx = x0 * lo + x1 * (m0 - lo)
-                        sy = y0 * lo + y1 * (m0 - lo)
-                    sx_lo = sx_hi = sx
-                    sy_lo = sy_hi = sy
+                lo = (SW if surface == "sw-ne" else NW)[a, b] if surface in ("sw-ne", "nw-se") else None
+                sx_lo, sx_hi, sy_lo, sy_hi = _window_sums(surface, (gxl[P, Q], gxu[P, Q], gyl[P, Q], gyr[P, Q]),
+                                                          M0[a, b], MU[a, b], MV[a, b], lo)
                 out[0, idx] += sx_lo
                 out[1, idx] += sx_hi
                 out[2, idx] += sy_lo
                 out[3, idx] += sy_hi
         out[4, idx] = inner
-    return pj0 + fu, pi0 + fv, out
+    return out
 
 
 def _hull_centre(ground, px0, px1, py0, py1):
@@ -262,7 +267,7 @@ def fitted_enclosure(ground, x, y, radius: float):
     py = (y - ground.origin[1]) / hd - 0.5
     rd = radius / hd
     centre, rho, ok = _hull_centre(ground, px - rd, px + rd, py - rd, py + rd)
-    _, _, s = _enclose(ground, np.where(ok, px, 0.0), np.where(ok, py, 0.0), radius, None)
+    s = _enclose(ground, np.where(ok, px, 0.0), np.where(ok, py, 0.0), radius)
     return _finish(s, centre, rho, radius, ok)
 
 
@@ -328,85 +333,139 @@ def _intersect(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.flo
     return out
 
 
+def _enclose_grid(ground, gu: NDArray[np.float64], gv: NDArray[np.float64], radius: float, snap: int,
+                  cache: dict) -> tuple[NDArray[np.float64], float]:
+    """The sums S of :func:`fitted_enclosure` on the grid of points (gv[i], gu[j]) in patch
+    coordinates, each snapped to 1 / ``snap`` of a patch: the points at one offset within their
+    patch share one window of weights, so their sums are a correlation of the patches' edge
+    gradients with that small kernel (gathers of whole sub-grids, no per-point work).
+    Returns (Sx_lo, Sx_hi, Sy_lo, Sy_hi, inner) as (5, gv.size, gu.size) and the largest snap
+    distance (m). ``cache`` keeps the windows by offset across calls."""
+    hd = ground.h
+    n = _squares(hd, radius)
+    edges = [np.nan_to_num(e) for e in _patch_edges(ground.z, hd)]
+    npy, npx = edges[0].shape
+    surface = ground.surface
+    tri = surface if surface in ("sw-ne", "nw-se") else None
+
+    def on_snap(p):
+        p0 = np.floor(p).astype(np.int64)
+        q = np.rint((p - p0) * snap).astype(np.int64)
+        p0, q = p0 + (q == snap), q % snap
+        return p0, q, float(np.max(np.abs(p0 + q / snap - p), initial=0.0))
+
+    cj0, cq, du = on_snap(gu)
+    ri0, rq, dv = on_snap(gv)
+    out = np.zeros((5, gv.size, gu.size))
+    for qv in np.unique(rq):
+        rows = np.flatnonzero(rq == qv)
+        for qu in np.unique(cq):
+            cols = np.flatnonzero(cq == qu)
+            key = (int(qu), int(qv))
+            if key not in cache:
+                cache[key] = _window_weights(qu / snap, qv / snap, hd, radius, n, tri)
+            di0, dj0, M0, MU, MV, SW, NW, inner = cache[key]
+            acc = np.zeros((4, rows.size, cols.size))
+            for a in range(M0.shape[0]):
+                P = np.clip(ri0[rows] + di0 + a, 0, npy - 1)
+                for b in range(M0.shape[1]):
+                    if M0[a, b] == 0.0:
+                        continue
+                    ix = np.ix_(P, np.clip(cj0[cols] + dj0 + b, 0, npx - 1))
+                    lo = (SW if tri == "sw-ne" else NW)[a, b] if tri else None
+                    for t, v in enumerate(_window_sums(surface, [e[ix] for e in edges], M0[a, b], MU[a, b], MV[a, b],
+                                                       lo)):
+                        acc[t] += v
+            sel = np.ix_(rows, cols)
+            for t in range(4):
+                out[t][sel] = acc[t]
+            out[4][sel] = inner
+    return out, math.hypot(du, dv) * hd
+
+
+def _subcells(cell_size: float, radius: float) -> int:
+    """Sub-cells per cell side (even, so that the quarters' parts are whole sub-cells)."""
+    k = max(2, int(math.ceil(cell_size * SUBCELLS_PER_RADIUS / radius)))
+    return min(MAX_SUBCELLS, k + k % 2)
+
+
 def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size: float, radius: float,
-                     reference: NDArray[np.float64]) -> NDArray[np.float64]:
+                     reference: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The cells' footprint sets (module docstring, "Across a cell"): ``hull`` (n, 4), the polar
     boxes of the hull of the gradients within R of each cell, intersected with the polar box of
-    the union of its sub-cells' enclosures widened by their variation bound; and (n, P, 4) its
-    parts (P = 4, or 1 for cells of one sub-cell on a surface other than "any"). Rows of cells
-    the bound does not reach (the rim, a missing post, no ground) keep ``hull``."""
+    the union of its sub-cells' boxes; and (n, 4, 4) its four parts. Rows of cells the bound does
+    not reach (the rim, a missing post, no ground) keep ``hull``."""
     ny, nx = shape
     h, hd = float(cell_size), ground.h
     if ground.patches[0] == 0 or radius <= 0.0:
         return hull, hull[:, None, :].copy()
-    k = min(MAX_SUBCELLS, max(1, int(math.ceil(h * SUBCELLS_PER_RADIUS / radius))))   # sub-cells per side
-    k += k % 2 if k > 1 else 0                                        # even: the quarters' parts alike
-    hs = h / k
+    k = _subcells(h, radius)
+    s = h / k
     ref = np.asarray(reference, dtype=float).reshape(-1)
     out = hull.copy()
-    # parts: the sub-cells of each quarter of the cell (every point of the cell is in one sub-cell)
+    parts = np.repeat(hull[:, None, :], 4, axis=1)
+    weight = 0.5 * math.pi * radius**4
+    gu = (origin[0] + np.arange(nx * k + 1) * s - ground.origin[0]) / hd - 0.5    # sub-cell corners
     sub = np.arange(k)
-    quadrant = ((2 * sub[:, None]) // k * 2 + (2 * sub[None, :]) // k).reshape(-1) if k > 1 else np.zeros(1, int)
-    parts = np.repeat(hull[:, None, :], 4 if k > 1 or ground.surface == "any" else 1, axis=1)
-    offs = (np.arange(k) + 0.5) * hs                                  # sub-cell centres from the cell's corner
-    rows_per = max(1, int(2_000_000 // max(1, nx * k * k)))
+    quarter = ((2 * sub[:, None]) // k * 2 + (2 * sub[None, :]) // k).reshape(-1)  # of sub-cell (a, b)
+    cache: dict = {}
+    pad, span = radius / hd + 1.0 / SNAP_PER_PATCH, h / hd         # + the snap: the discs at snapped corners
+    rows_per = max(1, int(BLOCK_POINTS // max(1, (nx * k + 1) * k)))
     for r0 in range(0, ny, rows_per):
-        rows = np.arange(r0, min(ny, r0 + rows_per))
-        ii, jj = np.meshgrid(rows, np.arange(nx), indexing="ij")
+        nb = min(ny, r0 + rows_per) - r0
+        ii, jj = np.meshgrid(np.arange(r0, r0 + nb), np.arange(nx), indexing="ij")
         cell = (ii * nx + jj).reshape(-1)
-        live = np.isfinite(hull[cell, 1])
-        cell = cell[live]
-        if cell.size == 0:
-            continue
-        ci, cj = cell // nx, cell % nx
         # the cell dilated by R, in patch coordinates: g* and rho over it, and whether it is all ground
-        cx0 = (origin[0] + cj * h - ground.origin[0]) / hd - 0.5
-        cy0 = (origin[1] + ci * h - ground.origin[1]) / hd - 0.5
-        pad, w = radius / hd + 1.0 / SNAP_PER_PATCH, h / hd   # + the snap: the discs at snapped centres
-        centre, rho, ok = _hull_centre(ground, cx0 - pad, cx0 + w + pad, cy0 - pad, cy0 + w + pad)
-        cell, ci, cj, cx0, cy0, centre, rho = cell[ok], ci[ok], cj[ok], cx0[ok], cy0[ok], centre[:, ok], rho[ok]
-        if cell.size == 0:
+        cx0 = (origin[0] + jj.reshape(-1) * h - ground.origin[0]) / hd - 0.5
+        cy0 = (origin[1] + ii.reshape(-1) * h - ground.origin[1]) / hd - 0.5
+        centre, rho, ok = _hull_centre(ground, cx0 - pad, cx0 + span + pad, cy0 - pad, cy0 + span + pad)
+        ok &= np.isfinite(hull[cell, 1])
+        if not ok.any():
             continue
-        # sub-cell centres (cells x k^2), in patch coordinates
-        su = (cx0[:, None, None] + offs[None, None, :] / hd).repeat(k, axis=1)
-        sv = (cy0[:, None, None] + offs[None, :, None] / hd).repeat(k, axis=2)
-        su, sv = su.reshape(-1), sv.reshape(-1)
-        snapped_u, snapped_v, s = _enclose(ground, su, sv, radius, SNAP_PER_PATCH)
-        rep = np.repeat(np.arange(cell.size), k * k)
-        gx_lo, gx_hi, gy_lo, gy_hi, r, _ = _finish(s, centre[:, rep], rho[rep], radius, np.ones(su.size, bool))
-        # the variation bound over the sub-cell: its farthest corner from the snapped centre
-        du = np.abs(snapped_u - su) * hd + 0.5 * hs
-        dv = np.abs(snapped_v - sv) * hd + 0.5 * hs
-        r = r + LIPSCHITZ * rho[rep] * np.hypot(du, dv) / radius
-        sub_ref = ref[cell][rep]
-        pieces = []             # each part's union (before the hull): their union is the cell's
-        if ground.surface == "any":
-            # parts by quadrant round one point per cell, the centre of the bounding box of its
-            # sub-cells' boxes (the sums of the patches' boxes): the quadrant lines cut each box,
-            # every fitted gradient is within r of one piece (its nearest point of the box is in
-            # one), and a quadrant's pieces span about half the cell's boxes in each axis
-            def middle(lo, hi):
-                return (0.5 * (lo.reshape(cell.size, -1).min(1) + hi.reshape(cell.size, -1).max(1)))[rep]
+        gv = (origin[1] + (r0 * k + np.arange(nb * k + 1)) * s - ground.origin[1]) / hd - 0.5
+        S, snap_d = _enclose_grid(ground, gu, gv, radius, SNAP_PER_PATCH, cache)
 
-            mx, my = middle(gx_lo, gx_hi), middle(gy_lo, gy_hi)
-            for x_hi in (False, True):
-                a0, a1 = (np.maximum(gx_lo, mx), gx_hi) if x_hi else (gx_lo, np.minimum(gx_hi, mx))
-                for y_hi in (False, True):
-                    b0, b1 = (np.maximum(gy_lo, my), gy_hi) if y_hi else (gy_lo, np.minimum(gy_hi, my))
-                    quarter = rounded_box_polar(a0, a1, b0, b1, r, sub_ref)
-                    quarter[(a0 > a1) | (b0 > b1)] = np.nan          # this box does not reach the quadrant
-                    pieces.append(_union(quarter.reshape(cell.size, k * k, 4), ref[cell]))
-            reached = [np.isfinite(p_[:, 1]) for p_ in pieces]       # a quadrant no box reaches: another's
-            first = np.where(reached[0], 0, np.where(reached[1], 1, np.where(reached[2], 2, 3)))
-            stack = np.stack(pieces, 1)
-            pieces = [np.where(reached[q][:, None], pieces[q], stack[np.arange(cell.size), first])
-                      for q in range(4)]
-        else:
-            boxes = rounded_box_polar(gx_lo, gx_hi, gy_lo, gy_hi, r, sub_ref).reshape(cell.size, k * k, 4)
-            pieces = [_union(boxes[:, quadrant == q], ref[cell]) for q in range(parts.shape[1])]
-        for q, piece in enumerate(pieces):
-            parts[cell, q] = _intersect(hull[cell], piece)
-        out[cell] = _intersect(hull[cell], _union(np.stack(pieces, 1), ref[cell]))
+        def per_sub(a, f):
+            """(cells, k * k): f over each sub-cell's four corners."""
+            a = f(f(a[:-1, :-1], a[1:, :-1]), f(a[:-1, 1:], a[1:, 1:]))
+            return a.reshape(nb, k, nx, k).transpose(0, 2, 1, 3).reshape(nb * nx, k * k)[ok]
+
+        unknown = np.maximum(weight - S[4], 0.0) / weight
+        u_lo, u_hi = per_sub(unknown, np.minimum), per_sub(unknown, np.maximum)
+        cell, centre, rho, r_cell = cell[ok], centre[:, ok, None], rho[ok, None], ref[cell[ok]]
+        # a sub-cell's value lies between its corners' less the curvature's (rho (a^2 + b^2) / R^2,
+        # module docstring), widened by the snap (Lipschitz) and the sums' rounding
+        e = rho * (CURVATURE * 2.0 * s * s / (8.0 * radius**2) + LIPSCHITZ * snap_d / radius) + 1e-12 * (1.0 + rho)
+        box = []
+        for t, f in enumerate((np.minimum, np.maximum, np.minimum, np.maximum)):
+            sign = 1.0 if t % 2 else -1.0
+            edge = centre[t // 2] + sign * rho          # the squares on the circle: within rho of g*
+            rim = f(u_lo * edge, u_hi * edge)
+            box.append(per_sub(S[t] / weight, f) + rim + sign * e)
+        x_lo, x_hi, y_lo, y_hi = box
+        if ground.surface == "any":
+            # parts by quadrant round the centre of the cell's box: the quadrant lines cut each
+            # sub-cell's box, every fitted gradient is in one piece, a quadrant's pieces span about
+            # half the cell's box in each axis
+            mx, my = 0.5 * (x_lo.min(1) + x_hi.max(1))[:, None], 0.5 * (y_lo.min(1) + y_hi.max(1))[:, None]
+            pieces = []
+            for x_up in (False, True):
+                a0, a1 = (np.maximum(x_lo, mx), x_hi) if x_up else (x_lo, np.minimum(x_hi, mx))
+                for y_up in (False, True):
+                    b0, b1 = (np.maximum(y_lo, my), y_hi) if y_up else (y_lo, np.minimum(y_hi, my))
+                    live = (a0 <= a1) & (b0 <= b1)
+                    pieces.append([np.where(live, a0, np.inf).min(1), np.where(live, a1, -np.inf).max(1),
+                                   np.where(live, b0, np.inf).min(1), np.where(live, b1, -np.inf).max(1)])
+        else:   # the sub-cells of each quarter of the cell (every rover position is in one)
+            pieces = [[v[:, quarter == q].min(1) if j % 2 == 0 else v[:, quarter == q].max(1)
+                       for j, v in enumerate(box)] for q in range(4)]
+        polar = np.stack([rounded_box_polar(*p_, 1e-12 * (1.0 + rho[:, 0]), r_cell) for p_ in pieces], 1)
+        reached = np.isfinite(polar[..., 1])                              # a quadrant no box reaches: another's
+        first = np.argmax(reached, axis=1)
+        polar = np.where(reached[..., None], polar, polar[np.arange(cell.size), first][:, None, :])
+        for q in range(4):
+            parts[cell, q] = _intersect(hull[cell], polar[:, q])
+        out[cell] = _intersect(hull[cell], _union(polar, r_cell))
     return out, parts
 
 
