@@ -14,8 +14,8 @@ and gy in u (bilinear), one constant per triangle (a triangulation), or anywhere
 gradient box ("any": S is then the box ``sum m_k box_k``). The squares that meet the circle carry
 the rest of the weight, ``m = W - sum of the inner squares' int w``, with gradients in the hull G
 of the ground's within R: so ``g(p)`` lies in ``(S + m g*) / W`` widened by ``(m / W) rho``, for any
-g* and rho with ``|q - g*| <= rho`` on G (g* the centre of G's bounding box, rho the farthest
-corner of the patches' gradient boxes from it).
+g* and rho with ``|q - g*| <= rho`` on G (g* the centre of the bounding box of the patches'
+gradient boxes, rho its half diagonal).
 
 *Across a cell* (:func:`narrow_cell_sets`). Each component of g (on "any" each bound of its box,
 the same mean of the patches' lowest or highest edge gradient) is a mean ``F(p) = (1 / W) int w(x - p)
@@ -50,6 +50,7 @@ of a patch per axis), over which rho and g* are taken and the posts are checked.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -77,8 +78,8 @@ SUBCELLS_PER_RADIUS = 8
 #: At most this many sub-cells per cell side (the work grows with their square): a cell much
 #: larger than R (0.5 m cells at R = 0.39 m) gets 8 x 8.
 MAX_SUBCELLS = 8
-#: Sub-cell corners per block of rows whose sums are computed at once (memory: about 80 bytes each).
-BLOCK_POINTS = 2_000_000
+#: Sub-cell corners per block of rows whose sums are computed at once (memory: about 100 bytes each).
+BLOCK_POINTS = 6_000_000
 #: Positions of the points whose enclosures are computed are snapped to 1 / this of a patch
 #: (a raster whose cells are a simple fraction of the post spacing has a few such offsets: the
 #: 6 x 6 sub-cells of 0.1 m cells on 0.5 m posts fall on it exactly); the snap's distance is
@@ -210,17 +211,14 @@ def _enclose(ground, px: NDArray[np.float64], py: NDArray[np.float64], radius: f
 
 def _hull_centre(ground, px0, px1, py0, py1):
     """g* and rho over the patches meeting the patch-coordinate rectangles [px0, px1] x [py0, py1]
-    (arrays): the centre of the bounding box of their gradient-box corners and the farthest corner
-    from it (a triangulation: its two triangles' gradients); and whether every such patch has
-    ground and the rectangles lie in the posts' hull."""
+    (arrays): the centre of the bounding box of their gradient-box corners (a triangulation: its
+    two triangles' gradients) and its half diagonal (every corner is within it of g*); and
+    whether every such patch has ground and the rectangles lie in the posts' hull."""
     gxl, gxu, gyl, gyr = _patch_edges(ground.z, ground.h)
     npy, npx = gxl.shape
-    if ground.surface == "sw-ne":
-        corners = [(gxl, gyr), (gxu, gyl)]
-    elif ground.surface == "nw-se":
-        corners = [(gxl, gyl), (gxu, gyr)]
-    else:
-        corners = [(gx, gy) for gx in (gxl, gxu) for gy in (gyl, gyr)]
+    # per patch: its gradient box (a triangulation's two gradients are two of its corners), NaN
+    # where a post is missing
+    per_patch = [np.minimum(gxl, gxu), np.maximum(gxl, gxu), np.minimum(gyl, gyr), np.maximum(gyl, gyr)]
     e = 1e-9
     ok = (px0 >= 0.0) & (py0 >= 0.0) & (px1 <= npx) & (py1 <= npy)
     j_lo = np.clip(np.floor(px0 + e), 0, npx - 1).astype(np.int64)
@@ -230,20 +228,16 @@ def _hull_centre(ground, px0, px1, py0, py1):
     span_j, span_i = int((j_hi - j_lo).max()) + 1, int((i_hi - i_lo).max()) + 1
     lo = np.full((2, px0.size), np.inf)
     hi = np.full((2, px0.size), -np.inf)
-    window = [(di, dj) for di in range(span_i) for dj in range(span_j)]
-    for di, dj in window:
-        P, Q = np.minimum(i_lo + di, i_hi), np.minimum(j_lo + dj, j_hi)   # repeats a patch: harmless
-        for gx, gy in corners:
-            a, b = gx[P, Q], gy[P, Q]
-            ok &= np.isfinite(a) & np.isfinite(b)
-            lo[0], hi[0] = np.fmin(lo[0], a), np.fmax(hi[0], a)
-            lo[1], hi[1] = np.fmin(lo[1], b), np.fmax(hi[1], b)
+    for di in range(span_i):
+        P = np.minimum(i_lo + di, i_hi)
+        for dj in range(span_j):
+            flat = P * npx + np.minimum(j_lo + dj, j_hi)      # repeats a patch: harmless
+            x0, x1, y0, y1 = (v.ravel()[flat] for v in per_patch)
+            ok &= np.isfinite(x0) & np.isfinite(y0)
+            lo[0], hi[0] = np.fmin(lo[0], x0), np.fmax(hi[0], x1)
+            lo[1], hi[1] = np.fmin(lo[1], y0), np.fmax(hi[1], y1)
     centre = 0.5 * (lo + hi)
-    rho = np.zeros(px0.size)
-    for di, dj in window:
-        P, Q = np.minimum(i_lo + di, i_hi), np.minimum(j_lo + dj, j_hi)
-        for gx, gy in corners:
-            rho = np.fmax(rho, np.hypot(gx[P, Q] - centre[0], gy[P, Q] - centre[1]))
+    rho = 0.5 * np.hypot(hi[0] - lo[0], hi[1] - lo[1])
     return centre, rho, ok & np.isfinite(rho)
 
 
@@ -343,35 +337,55 @@ def _enclose_grid(ground, gu: NDArray[np.float64], gv: NDArray[np.float64], radi
     distance (m). ``cache`` keeps the windows by offset across calls."""
     hd = ground.h
     n = _squares(hd, radius)
-    edges = [np.nan_to_num(e) for e in _patch_edges(ground.z, hd)]
-    npy, npx = edges[0].shape
     surface = ground.surface
     tri = surface if surface in ("sw-ne", "nw-se") else None
+    edges = [np.nan_to_num(e) for e in _patch_edges(ground.z, hd)]
+    if surface == "any":          # the sums' bounds weigh each patch's lowest and highest edge gradient
+        edges = [np.minimum(edges[0], edges[1]), np.maximum(edges[0], edges[1]),
+                 np.minimum(edges[2], edges[3]), np.maximum(edges[2], edges[3])]
+    pad = int(math.ceil(radius / hd)) + 2        # a border of zeros: every window's patches are in range
+    edges = [np.pad(e, pad) for e in edges]
 
     def on_snap(p):
         p0 = np.floor(p).astype(np.int64)
         q = np.rint((p - p0) * snap).astype(np.int64)
         p0, q = p0 + (q == snap), q % snap
-        return p0, q, float(np.max(np.abs(p0 + q / snap - p), initial=0.0))
+        return p0 + pad, q, float(np.max(np.abs(p0 + q / snap - p), initial=0.0))
+
+    def index(i0, extent):
+        """The patches of a row (column) of window cells, from the first one: a slice where they are
+        consecutive and on the posts (a raster aligned to the patches), else their indices
+        (clipped: off the posts the cells keep the hull)."""
+        if i0.size and np.all(np.diff(i0) == 1) and i0[0] >= pad and i0[-1] < extent - pad:
+            return lambda d: slice(int(i0[0]) + d, int(i0[0]) + d + i0.size)
+        return lambda d: np.clip(i0 + d, 0, extent - 1)
 
     cj0, cq, du = on_snap(gu)
     ri0, rq, dv = on_snap(gv)
     out = np.zeros((5, gv.size, gu.size))
     for qv in np.unique(rq):
         rows = np.flatnonzero(rq == qv)
+        row_at = index(ri0[rows], edges[0].shape[0])
         for qu in np.unique(cq):
             cols = np.flatnonzero(cq == qu)
+            col_at = index(cj0[cols], edges[0].shape[1])
             key = (int(qu), int(qv))
             if key not in cache:
                 cache[key] = _window_weights(qu / snap, qv / snap, hd, radius, n, tri)
             di0, dj0, M0, MU, MV, SW, NW, inner = cache[key]
             acc = np.zeros((4, rows.size, cols.size))
             for a in range(M0.shape[0]):
-                P = np.clip(ri0[rows] + di0 + a, 0, npy - 1)
+                P = row_at(di0 + a)
                 for b in range(M0.shape[1]):
                     if M0[a, b] == 0.0:
                         continue
-                    ix = np.ix_(P, np.clip(cj0[cols] + dj0 + b, 0, npx - 1))
+                    Q = col_at(dj0 + b)
+                    ix = (P, Q) if isinstance(P, slice) and isinstance(Q, slice) else np.ix_(
+                        np.arange(edges[0].shape[0])[P], np.arange(edges[0].shape[1])[Q])
+                    if surface == "any":
+                        for t in range(4):
+                            acc[t] += M0[a, b] * edges[t][ix]
+                        continue
                     lo = (SW if tri == "sw-ne" else NW)[a, b] if tri else None
                     for t, v in enumerate(_window_sums(surface, [e[ix] for e in edges], M0[a, b], MU[a, b], MV[a, b],
                                                        lo)):
@@ -406,8 +420,6 @@ def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size
     parts = np.repeat(hull[:, None, :], 4, axis=1)
     weight = 0.5 * math.pi * radius**4
     gu = (origin[0] + np.arange(nx * k + 1) * s - ground.origin[0]) / hd - 0.5    # sub-cell corners
-    sub = np.arange(k)
-    quarter = ((2 * sub[:, None]) // k * 2 + (2 * sub[None, :]) // k).reshape(-1)  # of sub-cell (a, b)
     cache: dict = {}
     pad, span = radius / hd + 1.0 / SNAP_PER_PATCH, h / hd         # + the snap: the discs at snapped corners
     rows_per = max(1, int(BLOCK_POINTS // max(1, (nx * k + 1) * k)))
@@ -425,44 +437,36 @@ def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size
         gv = (origin[1] + (r0 * k + np.arange(nb * k + 1)) * s - ground.origin[1]) / hd - 0.5
         S, snap_d = _enclose_grid(ground, gu, gv, radius, SNAP_PER_PATCH, cache)
 
-        def per_sub(a, f):
-            """(cells, k * k): f over each sub-cell's four corners."""
-            a = f(f(a[:-1, :-1], a[1:, :-1]), f(a[:-1, 1:], a[1:, 1:]))
-            return a.reshape(nb, k, nx, k).transpose(0, 2, 1, 3).reshape(nb * nx, k * k)[ok]
+        def per_quarter(a, f):
+            """(4, cells): f over the corners of each quarter of each cell (sliding windows of
+            m + 1 corners, every m-th)."""
+            m = k // 2
+            a = functools.reduce(f, [a[:, d:a.shape[1] - m + d] for d in range(m + 1)])[:, ::m]
+            a = functools.reduce(f, [a[d:a.shape[0] - m + d] for d in range(m + 1)])[::m]
+            return a.reshape(nb, 2, nx, 2).transpose(1, 3, 0, 2).reshape(4, nb * nx)[:, ok]
 
         unknown = np.maximum(weight - S[4], 0.0) / weight
-        u_lo, u_hi = per_sub(unknown, np.minimum), per_sub(unknown, np.maximum)
-        cell, centre, rho, r_cell = cell[ok], centre[:, ok, None], rho[ok, None], ref[cell[ok]]
-        # a sub-cell's value lies between its corners' less the curvature's (rho (a^2 + b^2) / R^2,
-        # module docstring), widened by the snap (Lipschitz) and the sums' rounding
+        u_lo, u_hi = per_quarter(unknown, np.minimum), per_quarter(unknown, np.maximum)
+        cell, centre, rho, r_cell = cell[ok], centre[:, ok], rho[ok], ref[cell[ok]]
+        # over a sub-cell the value lies between its corners' less the curvature's (rho (a^2 + b^2)
+        # / R^2, module docstring), so over a quarter between its corners' (those of its sub-cells);
+        # widened by the snap (Lipschitz) and the sums' rounding
         e = rho * (CURVATURE * 2.0 * s * s / (8.0 * radius**2) + LIPSCHITZ * snap_d / radius) + 1e-12 * (1.0 + rho)
         box = []
         for t, f in enumerate((np.minimum, np.maximum, np.minimum, np.maximum)):
             sign = 1.0 if t % 2 else -1.0
             edge = centre[t // 2] + sign * rho          # the squares on the circle: within rho of g*
-            rim = f(u_lo * edge, u_hi * edge)
-            box.append(per_sub(S[t] / weight, f) + rim + sign * e)
+            box.append(per_quarter(S[t] / weight, f) + f(u_lo * edge, u_hi * edge) + sign * e)
         x_lo, x_hi, y_lo, y_hi = box
         if ground.surface == "any":
-            # parts by quadrant round the centre of the cell's box: the quadrant lines cut each
-            # sub-cell's box, every fitted gradient is in one piece, a quadrant's pieces span about
-            # half the cell's box in each axis
-            mx, my = 0.5 * (x_lo.min(1) + x_hi.max(1))[:, None], 0.5 * (y_lo.min(1) + y_hi.max(1))[:, None]
-            pieces = []
-            for x_up in (False, True):
-                a0, a1 = (np.maximum(x_lo, mx), x_hi) if x_up else (x_lo, np.minimum(x_hi, mx))
-                for y_up in (False, True):
-                    b0, b1 = (np.maximum(y_lo, my), y_hi) if y_up else (y_lo, np.minimum(y_hi, my))
-                    live = (a0 <= a1) & (b0 <= b1)
-                    pieces.append([np.where(live, a0, np.inf).min(1), np.where(live, a1, -np.inf).max(1),
-                                   np.where(live, b0, np.inf).min(1), np.where(live, b1, -np.inf).max(1)])
-        else:   # the sub-cells of each quarter of the cell (every rover position is in one)
-            pieces = [[v[:, quarter == q].min(1) if j % 2 == 0 else v[:, quarter == q].max(1)
-                       for j, v in enumerate(box)] for q in range(4)]
-        polar = np.stack([rounded_box_polar(*p_, 1e-12 * (1.0 + rho[:, 0]), r_cell) for p_ in pieces], 1)
-        reached = np.isfinite(polar[..., 1])                              # a quadrant no box reaches: another's
-        first = np.argmax(reached, axis=1)
-        polar = np.where(reached[..., None], polar, polar[np.arange(cell.size), first][:, None, :])
+            # its boxes are wide: parts by quadrant round the centre of the cell's box (every
+            # fitted gradient of the cell is in one), each about half the box in each axis
+            bx0, bx1, by0, by1 = x_lo.min(0), x_hi.max(0), y_lo.min(0), y_hi.max(0)
+            mx, my = 0.5 * (bx0 + bx1), 0.5 * (by0 + by1)
+            pieces = [(bx0, mx, by0, my), (bx0, mx, my, by1), (mx, bx1, by0, my), (mx, bx1, my, by1)]
+        else:   # the quarters of the cell (every rover position is in one)
+            pieces = [(x_lo[q], x_hi[q], y_lo[q], y_hi[q]) for q in range(4)]
+        polar = np.stack([rounded_box_polar(*p_, 1e-12 * (1.0 + rho), r_cell) for p_ in pieces], 1)
         for q in range(4):
             parts[cell, q] = _intersect(hull[cell], polar[:, q])
         out[cell] = _intersect(hull[cell], _union(polar, r_cell))

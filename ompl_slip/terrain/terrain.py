@@ -60,11 +60,32 @@ def _readonly(a: NDArray[Any]) -> NDArray[Any]:
     return a
 
 
-#: A DEM cell wider than this share of the footprint's radius R gets a footprint set loose enough to
-#: slow plans (docs/ground.md, "Footprints that smooth": tight on cells of about R/4; on 0.5 m posts
-#: under a 0.6 m x 0.5 m rover, R = 0.39 m, plans took 1.54-1.56x the point plan's time, on 0.1 m
-#: cells 1.03-1.08x: benchmarks/RESULTS.md): the load says so once, with the resolution that helps.
+#: A DEM loaded with a footprint and no ``resolution`` is planned on cells of about R / this (R =
+#: hypot / 2, the footprint's radius): the post spacing divided by the nearest whole number, so
+#: that the cells tile the patches (0.5 m posts under a 0.6 m x 0.5 m rover, R = 0.39 m: 0.1 m
+#: cells). The footprint's sets are tight on such cells only: on the posts' own 0.5 m cells plans
+#: took 1.54-1.56x the point plan's time, on 0.1 m cells 1.03-1.08x (benchmarks/RESULTS.md,
+#: "Footprints on the merged code"). 0 keeps the posts' cells. The point plan keeps them always.
+FOOTPRINT_CELLS_PER_RADIUS = 4.0
+#: A DEM cell wider than this share of R, asked for explicitly (``resolution=``), gets a footprint
+#: set loose enough to slow plans: the load says so once, with the resolution that helps.
 FOOTPRINT_CELL_HINT = 0.5
+
+
+def footprint_resolution(post: float, footprint: Any, max_cells: int | None = None,
+                         patches: tuple[int, int] | None = None) -> float | None:
+    """The cell size a DEM with posts ``post`` m apart is planned on under ``footprint`` when no
+    resolution is given (:data:`FOOTPRINT_CELLS_PER_RADIUS`): ``post / k``, k the nearest whole
+    number to ``post * FOOTPRINT_CELLS_PER_RADIUS / R``, lowered until ``patches`` (ny, nx) of
+    them per patch fit in ``max_cells``; None where that is the posts' own cells (k <= 1)."""
+    fp = _check_footprint(footprint, "footprint")
+    if fp is None or FOOTPRINT_CELLS_PER_RADIUS <= 0.0:
+        return None
+    radius = 0.5 * math.hypot(*fp)
+    k = max(1, int(round(post * FOOTPRINT_CELLS_PER_RADIUS / radius)))
+    while max_cells is not None and patches is not None and k > 1 and patches[0] * patches[1] * k * k > max_cells:
+        k -= 1
+    return post / k if k > 1 else None
 
 
 def _hint_footprint_cells(footprint: Any, cell: float, source: str) -> None:
@@ -275,7 +296,8 @@ class Terrain:
         origin : (x0, y0), m
             Lower-left corner of cell (0, 0).
         footprint : (length, width), m, optional
-            See :class:`Terrain`.
+            See :class:`Terrain`. The raster's cells are then :func:`footprint_resolution`'s
+            (about R / 4, a whole fraction of ``cell_size``), on which the footprint's sets are tight.
         source : str, optional
             Description for messages.
         max_cells : int
@@ -293,14 +315,20 @@ class Terrain:
 
     @classmethod
     def _declared_dem(cls, heights, cell_size, origin, surface: str, *, footprint, source: str, max_cells: int,
-                      resolution: float | None = None, georef=None) -> "Terrain":
+                      resolution: float | None = None, georef=None, fine_cells: bool = True) -> "Terrain":
         """A DEM's posts with a declared ``surface``, or resampled to ``resolution``
         (:meth:`from_dem`), on a raster whose cells are aligned to the patches (one patch each at
         the post spacing; a cell then meets one patch instead of four quarters): a triangulation
         (or a resampling) on the raster of its mesh, the bilinear patch and "any" with each
         cell's plane the patch's at its centre (height the mean of the four posts, gradient the
-        mean of the edges')."""
+        mean of the edges'). With a ``footprint`` and no ``resolution`` (``fine_cells``: the caller
+        gave none) the cells are :func:`footprint_resolution`'s."""
         z, source, h, origin = _check_grid(heights, cell_size, origin, source)
+        if resolution is None and fine_cells and footprint is not None:
+            resolution = footprint_resolution(h, footprint, max_cells, (z.shape[0] - 1, z.shape[1] - 1))
+            if resolution is not None:
+                log.info("%s: planning the footprint on %.3g m cells (FOOTPRINT_CELLS_PER_RADIUS; resolution= "
+                         "to choose)", source, resolution)
         _hint_footprint_cells(footprint, h if resolution is None else float(resolution), source)
         if z.shape[0] < 2 or z.shape[1] < 2:
             raise TerrainError(f"{source}: {z.shape[0]} x {z.shape[1]} posts; a DEM needs at least 2 x 2 posts to "
@@ -407,7 +435,10 @@ class Terrain:
         alone) and ``reproject`` (a geographic DEM onto a local transverse Mercator at
         ``resolution``). With a ``resolution`` other than the DEM's own (and no reprojection) the
         DEM is resampled: the mesh through its posts is rasterised at ``resolution``.
-        The terrain keeps the DEM's CRS (:attr:`georef`).
+        The terrain keeps the DEM's CRS (:attr:`georef`). With a ``footprint`` and no ``resolution``
+        the DEM is resampled to :func:`footprint_resolution`'s cells (about R / 4: 0.1 m for 0.5 m
+        posts under a 0.6 m x 0.5 m rover), on which its sets are tight; ``resolution`` equal to
+        the post spacing keeps the posts' cells.
 
         ``surface`` declares what the posts stand for between them (:data:`ompl_slip.ground.dem.SURFACES`,
         docs/ground.md): "any" (default) surface linear along the patches' edges; the "bilinear"
@@ -442,7 +473,7 @@ class Terrain:
         terrain = cls._declared_dem(dem.heights, dem.cell_size, dem.origin, surface, footprint=footprint,
                                     source=f"{p} resampled to {resolution:g} m" if resample else str(p),
                                     max_cells=max_cells, resolution=resolution if resample else None,
-                                    georef=georef)
+                                    georef=georef, fine_cells=resolution is None)
         terrain._source = str(p)
         return terrain
 

@@ -393,18 +393,28 @@ def test_bad_footprint():
         Terrain.from_heightmap(np.zeros((3, 3)), 1.0, footprint=1.0)
 
 
-def test_a_footprint_on_wide_dem_cells_says_how_to_plan_faster(caplog):
-    """A 0.6 m x 0.5 m footprint has R = hypot(0.6, 0.5) / 2 = 0.3905 m: 0.5 m posts are wider than
-    R / 2 = 0.195 m (loose footprint sets), 0.1 m cells are not; the hint names the file and R / 4."""
+def test_a_footprint_plans_a_dem_on_fine_cells_by_default(caplog, monkeypatch):
+    """A 0.6 m x 0.5 m footprint has R = hypot(0.6, 0.5) / 2 = 0.3905 m: 0.5 m posts * 4 / R = 5.12,
+    so a DEM loaded with it is planned on 0.5 / 5 = 0.1 m cells (the point plan keeps the posts');
+    with at most 8 x 8 patches x 16 cells each it gets 4 per patch side (0.125 m). Asked to keep
+    the posts' cells (0.5 m, wider than R / 2 = 0.195 m) the load says how to plan faster, naming
+    the file and R / 4."""
+    from ompl_slip.terrain import terrain as terrain_module
+    from ompl_slip.terrain.terrain import footprint_resolution
+
     z = np.zeros((9, 9))
     with caplog.at_level("WARNING", logger="ompl_slip.terrain.terrain"):
-        Terrain.from_heightmap(z, 0.5, footprint=(0.6, 0.5), source="site.tif")
-    assert len(caplog.records) == 1
+        fine = Terrain.from_heightmap(z, 0.5, footprint=(0.6, 0.5), source="site.tif")
+        point = Terrain.from_heightmap(z, 0.5, source="point.tif")
+    assert caplog.records == []
+    assert fine.cell_size == pytest.approx(0.1) and fine.shape == (40, 40)
+    assert point.cell_size == 0.5 and point.shape == (8, 8)
+    assert footprint_resolution(0.5, (0.6, 0.5), max_cells=8 * 8 * 16, patches=(8, 8)) == pytest.approx(0.125)
+    assert footprint_resolution(0.05, (0.6, 0.5)) is None            # 0.05 * 4 / R = 0.51: the posts' cells
+    monkeypatch.setattr(terrain_module, "FOOTPRINT_CELLS_PER_RADIUS", 0.0)
+    with caplog.at_level("WARNING", logger="ompl_slip.terrain.terrain"):
+        coarse = Terrain.from_heightmap(z, 0.5, footprint=(0.6, 0.5), source="site.tif")
+    assert coarse.cell_size == 0.5 and len(caplog.records) == 1
     message = caplog.records[0].getMessage()
     assert message.startswith("site.tif: 0.5 m cells under a footprint of radius 0.391 m")
     assert "about 0.098 m cells (resolution=, --resolution)" in message
-    caplog.clear()
-    with caplog.at_level("WARNING", logger="ompl_slip.terrain.terrain"):
-        Terrain.from_heightmap(z, 0.1, footprint=(0.6, 0.5), source="fine.tif")
-        Terrain.from_heightmap(z, 0.5, source="point.tif")
-    assert caplog.records == []
