@@ -16,7 +16,9 @@ planned with RRT ``--time`` s then the optimiser ``--time`` s, seeds ``--seeds``
   builds for "any" since issue 36; before, its cells were centred on the posts);
 - ``tif:sw-ne``, ``tif:any``: the posts written as a north-up GeoTIFF and loaded as a user does
   (``Terrain.load(site.tif[, surface="sw-ne"])``; rasterio, the ``dem`` extra);
-- ``any+fp``: the default surface with ``footprint=(0.6, 0.5)``;
+- ``any+fp``: the default surface with ``footprint=(0.6, 0.5)`` (``Terrain.from_heightmap(z, 0.5,
+  footprint=...)``: since issue 36's last target planned on 0.1 m cells, about R / 4, by default:
+  :data:`ompl_slip.terrain.terrain.FOOTPRINT_CELLS_PER_RADIUS`); ``tif:any+fp`` the same from the GeoTIFF;
 - ``any@0.1``, ``any+fp@0.1``, ``bilinear@0.1``, ``bilinear+fp@0.1``: the DEM resampled to 0.1 m
   cells (``Terrain.load(site.tif, resolution=0.1[, surface="bilinear"])``), without and with
   ``footprint=(0.6, 0.5)``: the footprint's sets narrowed from its fitted plane at sub-cell centres
@@ -60,7 +62,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import loadavg, machine, print_machine, table, write_json  # noqa: E402
 
 ARMS = ("mesh", "sw-ne", "sw-ne@0.1", "nw-se", "bilinear", "any", "any@patches", "any+fp", "sw-ne/box", "any/box",
-        "tif:sw-ne", "tif:any",
+        "tif:sw-ne", "tif:any", "tif:any+fp",
         "any@0.1", "any+fp@0.1", "bilinear@0.1", "bilinear+fp@0.1", "any+fp/hull")
 #: The site: post spacing (m), steepest slope (deg), seed.
 SITE = dict(post=0.5, max_slope_deg=18.0, seed=2036)
@@ -101,9 +103,9 @@ def arm_terrain(arm: str, z: np.ndarray, tif: Path | None = None):
 
     h = SITE["post"]
     every = ("bilinear", "sw-ne", "nw-se")
-    if arm.startswith("tif:"):   # Terrain.load(site.tif[, surface=...]) as a user loads the GeoTIFF
-        surface = arm[4:]
-        terrain = Terrain.load(tif, surface=None if surface == "any" else surface)
+    if arm.startswith("tif:"):   # Terrain.load(site.tif[, surface=...][, footprint=...]) as a user loads it
+        surface, _, fp = arm[4:].partition("+")
+        terrain = Terrain.load(tif, surface=None if surface == "any" else surface, footprint=FOOTPRINT if fp else None)
         return terrain, (every if surface == "any" else (surface,))
     if arm == "mesh":
         return Terrain.from_mesh(heightmap_mesh(z, h, (0.0, 0.0), diagonal="sw-ne"), 0.1), ("sw-ne",)
@@ -162,13 +164,15 @@ def run_arm(arm: str, z: np.ndarray, start, goal, budget: float, seed: int, tif:
     from ompl_slip import Rover, plan
     from ompl_slip.ground import DemGround
 
+    c0 = time.perf_counter()
     terrain, surfaces = arm_terrain(arm, z, tif)
+    build = time.perf_counter() - c0
     c0 = time.perf_counter()
     result = plan(terrain, start, goal, "RRT", rover=Rover(mass=50.0), goal_tolerance=0.5, time_limit=budget,
                   seed=seed, optimize=budget)
     wall = time.perf_counter() - c0
-    out = {"arm": arm, "seed": seed, "solved": bool(result.solved), "wall_s": wall,
-           "cells": int(terrain.mask.sum()), "load": loadavg()[0]}
+    out = {"arm": arm, "seed": seed, "solved": bool(result.solved), "wall_s": wall, "build_s": build,
+           "cell_size": terrain.cell_size, "cells": int(terrain.mask.sum()), "load": loadavg()[0]}
     bound = result.duration_lower_bound_s
     out["bound_s"] = bound
     if result.solved:
@@ -224,13 +228,18 @@ def main(argv: list[str] | None = None) -> int:
                         help="also the lattice reference paths: safe on sw-ne, on all three surfaces (default both)")
     parser.add_argument("--spacing", type=float, default=1.0, help="the reference lattice's spacing [m]")
     parser.add_argument("--subcells", type=int, default=None,
-                        help="footprint sub-cells per R (ompl_slip.ground.footprint.SUBCELLS_PER_RADIUS; "
-                             "the centres' snap is made 120 per patch, so that R/16 sub-cells of 0.1 m cells land on it)")
+                        help="footprint sub-cells per R (ompl_slip.ground.footprint.SUBCELLS_PER_RADIUS)")
+    parser.add_argument("--fp-cells", type=float, default=None,
+                        help="a footprint's cells per R by default (ompl_slip.terrain.terrain.FOOTPRINT_CELLS_PER_RADIUS)")
     args = parser.parse_args(argv)
+    if args.fp_cells is not None:
+        from ompl_slip.terrain import terrain as terrain_module
+
+        terrain_module.FOOTPRINT_CELLS_PER_RADIUS = args.fp_cells
     if args.subcells is not None:
         from ompl_slip.ground import footprint
 
-        footprint.SUBCELLS_PER_RADIUS, footprint.SNAP_PER_PATCH = args.subcells, 120
+        footprint.SUBCELLS_PER_RADIUS = args.subcells
     from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_WARN)
@@ -256,11 +265,12 @@ def main(argv: list[str] | None = None) -> int:
             runs.append(r)
             print(r, flush=True)
             over = ", ".join(f"{k} {v}" for k, v in r.get("over", {}).items())
-            rows.append([arm, str(seed), f"{r['bound_s']:.1f}", f"{r.get('duration_s', math.nan):.1f}",
+            rows.append([arm, f"{r['cell_size']:g}", f"{r['build_s']:.1f}", str(seed), f"{r['bound_s']:.1f}",
+                         f"{r.get('duration_s', math.nan):.1f}",
                          f"{r.get('ratio', math.nan):.3f}", str(r.get("verified", False)),
                          f"{r.get('max_rho', math.nan):.3f}", over, f"{r['load']:.1f}"])
     print()
-    print(table(["arm", "seed", "bound s", "duration s", "ratio", "verified", "max rho", "samples >= 1", "load"], rows))
+    print(table(["arm", "cells m", "build s", "seed", "bound s", "duration s", "ratio", "verified", "max rho", "samples >= 1", "load"], rows))
     for name, r in refs.items():
         print(f"reference safe on {name}: {r['duration_s']:.1f} s, verified {r['verified']}, max rho "
               f"{r['max_rho']:.3f}, samples >= 1: {r['over']}, search {r['search_s']:.0f} s")

@@ -62,20 +62,29 @@ def test_rounded_box_polar_by_hand():
     assert b[1] == pytest.approx([0.0, math.atan(0.15), -math.pi, math.pi])
 
 
-def _terrain(surface: str, resolution: float):
+def _terrain(surface: str, resolution: float | None):
     z = dem_like_heights(21, H, seed=6)
+    if resolution is None:      # the default: R = hypot(0.8, 0.6) / 2 = 0.5 m, 0.5 m posts -> 0.5 / 4 = 0.125 m
+        return Terrain.from_heightmap(z, H, footprint=(0.8, 0.6), surface=surface)
     return Terrain._declared_dem(z, H, (0.0, 0.0), surface, footprint=(0.8, 0.6), source="dem", max_cells=10**7,
                                  resolution=resolution)
 
 
-@pytest.mark.parametrize("surface", ["any", "sw-ne"])
-def test_footprint_sets_hold_the_exact_fitted_plane_at_random_points(surface):
-    """A DEM-like field whose creases cross the 0.25 m cells: at random rover positions the
-    exact fitted gradient (every corner of its enclosure, widened) is in one part of its cell's
-    set and in the cell's box (fixed seed)."""
-    terrain = _terrain(surface, 0.25)
+@pytest.mark.parametrize("surface, resolution", [("any", 0.25), ("sw-ne", 0.25), ("bilinear", None),
+                                                 ("nw-se", None), ("any", None)])
+def test_footprint_sets_hold_the_exact_fitted_plane_at_random_points(surface, resolution):
+    """A DEM-like field whose creases cross the cells (0.25 m: 4 x 4 sub-cells of R / 8; the
+    default 0.125 m: 2 x 2): at random rover positions, a third of them on the cells' edges and
+    corners, the exact fitted gradient (every corner of its enclosure, widened) is in one part of
+    its cell's set and in the cell's box (fixed seed)."""
+    terrain = _terrain(surface, resolution)
+    assert terrain.cell_size == (0.125 if resolution is None else resolution)
     rng = np.random.default_rng(36)
-    x, y = rng.uniform(1.0, 9.0, 60), rng.uniform(1.0, 9.0, 60)
+    x, y = rng.uniform(1.0, 9.0, 90), rng.uniform(1.0, 9.0, 90)
+    h = terrain.cell_size
+    ox, oy = terrain.origin
+    x[:30] = ox + np.round((x[:30] - ox) / h) * h + 1e-9      # on a cell's west edge, just inside
+    y[:15] = oy + np.round((y[:15] - oy) / h) * h + 1e-9      # and on its south-west corner
     gx_lo, gx_hi, gy_lo, gy_hi, r, _ = fitted_enclosure(terrain.ground, x, y, 0.5)
     i, j = terrain.cell_index(x, y)
     parts = terrain.ground_sets[i, j]                                   # (n, P, 4)
@@ -126,3 +135,51 @@ def test_cells_next_to_a_missing_post_keep_the_hull(monkeypatch):
     assert keep.any() and np.array_equal(a[keep], b[keep])
     inner = live & ~near & ~rim
     assert inner.sum() > 100 and np.mean(a[inner, 3] - a[inner, 2]) < np.mean(b[inner, 3] - b[inner, 2])
+
+
+def test_grid_enclosures_are_the_pointwise_ones():
+    """The corners' enclosures by correlation (every corner at one offset within its patch shares a
+    window) equal the per-point integrals at the same points (on the snap grid: exact)."""
+    from ompl_slip.ground.footprint import SNAP_PER_PATCH, _enclose, _enclose_grid
+
+    z = dem_like_heights(13, H, seed=3)
+    for surface in ("any", "bilinear", "sw-ne", "nw-se"):
+        g = DemGround(z, H, (0.0, 0.0), surface)
+        gu = np.array([2.0, 2.35, 3.0, 3.35, 4.0, 4.35])  # patch coordinates: two offsets, three patches each
+        gv = gu + 1.05
+        grid, snap = _enclose_grid(g, gu, gv, 0.39, SNAP_PER_PATCH, {})
+        u, v = np.meshgrid(gu, gv)
+        point = _enclose(g, u.ravel(), v.ravel(), 0.39).reshape(5, *u.shape)
+        assert snap < 1e-12 and np.allclose(grid, point, rtol=0.0, atol=1e-13)
+
+
+def test_the_fitted_plane_bends_no_more_than_its_curvature_bound():
+    """|d^2 g / dt^2| <= 8 rho / R^2, so at the midpoint of a segment of length l, g is within
+    8 rho / R^2 * l^2 / 8 = rho l^2 / R^2 of the mean of its ends (per component; on "bilinear" the
+    enclosure is a point up to r). 200 random 0.2 m segments on a DEM-like field: the bound holds,
+    and the field does bend (the largest second difference is over 2 % of the bound)."""
+    from ompl_slip.ground.footprint import _hull_centre
+
+    z = dem_like_heights(25, H, seed=5)
+    g = DemGround(z, H, (0.0, 0.0), "bilinear")
+    radius, l = 0.39, 0.2
+    rng = np.random.default_rng(7)
+    a = rng.uniform(2.0, 10.0, (200, 2))
+    th = rng.uniform(0.0, 2.0 * math.pi, 200)
+    b = a + l * np.stack([np.cos(th), np.sin(th)], -1)
+    m = 0.5 * (a + b)
+    ends = [fitted_enclosure(g, p[:, 0], p[:, 1], radius) for p in (a, b, m)]
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    px = lambda v: v / H - 0.5                                    # noqa: E731 (patch coordinates)
+    _, rho, ok = _hull_centre(g, px(lo[:, 0] - radius), px(hi[:, 0] + radius), px(lo[:, 1] - radius),
+                              px(hi[:, 1] + radius))
+    assert ok.all()
+    bound = rho * l * l / radius**2
+    worst = 0.0
+    for k in (0, 2):                                              # gx, gy (lo == hi on bilinear)
+        fa, fb, fm = (e[k] for e in ends)
+        r = ends[0][4] + ends[1][4] + ends[2][4]
+        second = np.abs(fm - 0.5 * (fa + fb))
+        assert np.all(second <= bound + r)
+        worst = max(worst, float(np.max(second / bound)))
+    assert worst > 0.02
