@@ -11,16 +11,29 @@ over a square inside the disc ``int w``, ``int w x`` and ``int w y`` are exact p
 (and over the triangles a diagonal cuts a square into, ``int w`` by the edge-midpoint rule, exact for
 degree 2), so ``S = sum over inner squares of int w grad z`` is exact: on a patch gx is linear in v
 and gy in u (bilinear), one constant per triangle (a triangulation), or anywhere in the patch's
-gradient box ("any": S is then the box ``sum m_k box_k``). The squares that meet the circle carry
+gradient box ("any": S is then a box, at most ``sum m_k box_k``: "The patch's mean" below). The squares that meet the circle carry
 the rest of the weight, ``m = W - sum of the inner squares' int w``, with gradients in the hull G
 of the ground's within R: so ``g(p)`` lies in ``(S + m g*) / W`` widened by ``(m / W) rho``, for any
 g* and rho with ``|q - g*| <= rho`` on G (g* the centre of the bounding box of the patches'
 gradient boxes, rho its half diagonal).
 
-*Across a cell* (:func:`narrow_cell_sets`). Each component of g (on "any" each bound of its box,
-the same mean of the patches' lowest or highest edge gradient) is a mean ``F(p) = (1 / W) int w(x - p)
-f(x) dx`` of a bounded f with ``|f - f*| <= rho`` on every disc concerned (f* the component of g*;
-the constant drops out of both derivatives below). w is Lipschitz, so
+*The patch's mean* ("any"). A surface linear along the patch's edges has a fixed mean gradient
+over the patch whatever it does inside: ``int_patch dz/dx = int (z(right edge) - z(left edge)) dv
+= h^2 (x0 + x1) / 2`` (x0, x1 its lower and upper x-edges' gradients; gy likewise), the centre of its
+gradient box [lo, hi]. So for any constant c, ``int_patch w dz/dx = c h^2 (lo + hi) / 2 +
+int_patch (w - c) dz/dx``, and with ``lo <= dz/dx <= hi`` the last term lies in
+``[D lo - N (hi - lo), D hi + N (hi - lo)]`` over the inner squares (``D = int (w - c)`` exact, ``N``
+at least ``int (w - c)^-``: 0 on a square where w >= c, ``-D`` where w <= c, else the smaller of
+``(c - w_min) A`` and ``(w_max - c) A - D``), plus ``-c A_out [lo, hi]`` over the rest of the patch
+(its ``int w dz/dx`` on the circle's squares is the unknown weight above). That is ``a lo + b hi``
+to ``a hi + b lo`` with ``a = c h^2 / 2 + D + N``, ``b = c h^2 / 2 - N - c A_out``: c = 0 gives the
+box ``m [lo, hi]``; c the median of w over the patch narrows it (about 30 % on a DEM-like field).
+
+*Across a cell* (:func:`narrow_cell_sets`). For one surface of the promise (on "any" each of its
+members), each component of g is a mean ``F(p) = (1 / W) int w(x - p) f(x) dx`` of a bounded f (that
+surface's gradient component) with ``|f - f*| <= rho`` on every disc concerned (f* the component of
+g*; the constant drops out of both derivatives below); the bounds below hold for every member, so
+the box of the corners' enclosures (which hold every member's value) holds them all. w is Lipschitz, so
 ``dF(p + t e) / dt = (1 / W) int 2 (x - p).e (f(x) - f*) dx`` and
 ``|F(p) - F(c)| <= (2 / W) (int_D |y.e| dy) rho |p - c| = 16 rho |p - c| / (3 pi R)``
 (``int_D |y.e| dy = 4 R^3 / 3``; :data:`LIPSCHITZ`). Its derivative is the mean of f against
@@ -96,8 +109,9 @@ def _window_weights(fu: float, fv: float, hd: float, radius: float, n: int, tria
     patch (0, 0) (module docstring): ``(di0, dj0, m0, mu, mv, m_sw_lo, m_nw_lo, inner)`` with
     ``m0[a, b] = int w`` over the inner squares of patch (di0 + a, dj0 + b), ``mu``, ``mv`` the
     integrals of w times the patch's local u, v, ``m_sw_lo`` and ``m_nw_lo`` of w over the
-    part below the sw-ne and nw-se diagonals (for ``triangles`` = that one, else None), and
-    ``inner`` the total of ``m0``."""
+    part below the sw-ne and nw-se diagonals (for ``triangles`` = that one, else None),
+    ``inner`` the total of ``m0``, and for ``triangles`` = "any" its coefficients (a, b) per patch
+    (module docstring), else None."""
     rd = radius / hd
     dj0, dj1 = int(math.floor(fu - rd)), int(math.floor(fu + rd))
     di0, di1 = int(math.floor(fv - rd)), int(math.floor(fv + rd))
@@ -131,7 +145,7 @@ def _window_weights(fu: float, fv: float, hd: float, radius: float, n: int, tria
     a = np.tile(np.arange(n), nj)[None, :]
     b = np.tile(np.arange(n), ni)[:, None]
     SW = NW = None
-    if triangles:
+    if triangles in ("sw-ne", "nw-se"):
         # the squares a diagonal cuts (b == a for sw-ne, a + b == n - 1 for nw-se), and only those
         X0b, X1b, Y0b, Y1b = np.broadcast_arrays(X0, X1, Y0, Y1)
         cut = inside & ((b == a) if triangles == "sw-ne" else (a + b == n - 1))
@@ -149,7 +163,24 @@ def _window_weights(fu: float, fv: float, hd: float, radius: float, n: int, tria
     cv = fv - (di0 + np.arange(ni))[:, None]
     MU = MX / hd + cu * M0
     MV = MY / hd + cv * M0
-    return di0, dj0, M0, MU, MV, SW, NW, float(M0.sum())
+    spread = None
+    if triangles == "any":
+        # "any" (module docstring, "The patch's mean"): per patch the coefficients (a, b) of its
+        # sums' bounds a lo + b hi, a hi + b lo, round the median c of w over it
+        area = Xa * Ya
+        near = np.maximum(np.maximum(X0, -X1), 0.0) ** 2 + np.maximum(np.maximum(Y0, -Y1), 0.0) ** 2
+        w_lo, w_hi = np.where(inside, r2 - far, 0.0), np.where(inside, r2 - near, 0.0)
+        centre = np.where(inside, r2 - (0.5 * (X0 + X1)) ** 2 - (0.5 * (Y0 + Y1)) ** 2, 0.0)
+        c = np.median(centre.reshape(ni, n, nj, n).transpose(0, 2, 1, 3).reshape(ni, nj, n * n), axis=-1)
+        c_sq = np.repeat(np.repeat(c, n, axis=0), n, axis=1)
+        d = m0 - c_sq * area                                   # int (w - c) over an inner square, exact
+        neg = np.where(w_lo >= c_sq, 0.0, np.where(w_hi <= c_sq, -d,
+                                                   np.minimum((c_sq - w_lo) * area, (w_hi - c_sq) * area - d)))
+        neg = np.where(inside, np.maximum(neg, 0.0), 0.0)      # int (w - c)^- over it, at most
+        d_in, neg_in = per_patch(np.where(inside, d, 0.0)), per_patch(neg)
+        out_area = hd * hd - per_patch(np.where(inside, area, 0.0))
+        spread = (0.5 * c * hd * hd + d_in + neg_in, 0.5 * c * hd * hd - neg_in - c * out_area)
+    return di0, dj0, M0, MU, MV, SW, NW, float(M0.sum()), spread
 
 
 def _patch_edges(z: NDArray[np.float64], hd: float):
@@ -158,13 +189,16 @@ def _patch_edges(z: NDArray[np.float64], hd: float):
             (z[1:, :-1] - z[:-1, :-1]) / hd, (z[1:, 1:] - z[:-1, 1:]) / hd)
 
 
-def _window_sums(surface: str, edges, m0: float, mu: float, mv: float, lo: float | None):
+def _window_sums(surface: str, edges, m0: float, mu: float, mv: float, lo: float | None, spread=None):
     """One patch's share of the sums S (module docstring): ``(sx_lo, sx_hi, sy_lo, sy_hi)`` from
     its edge gradients ``edges`` = (gx lower, gx upper, gy left, gy right) and the exact weights of
-    the part of the disc over it (``lo``: the weight below the triangulation's diagonal)."""
+    the part of the disc over it (``lo``: the weight below the triangulation's diagonal; ``spread``:
+    "any"'s coefficients (a, b))."""
     x0, x1, y0, y1 = edges
     if surface == "any":
-        return m0 * np.minimum(x0, x1), m0 * np.maximum(x0, x1), m0 * np.minimum(y0, y1), m0 * np.maximum(y0, y1)
+        a, b = spread
+        xl, xh, yl, yh = np.minimum(x0, x1), np.maximum(x0, x1), np.minimum(y0, y1), np.maximum(y0, y1)
+        return a * xl + b * xh, a * xh + b * xl, a * yl + b * yh, a * yh + b * yl
     if surface == "bilinear":
         sx = x0 * (m0 - mv) + x1 * mv
         sy = y0 * (m0 - mu) + y1 * mu
@@ -190,8 +224,8 @@ def _enclose(ground, px: NDArray[np.float64], py: NDArray[np.float64], radius: f
     out = np.zeros((5, px.size))
     surface = ground.surface
     for idx in range(px.size):
-        di0, dj0, M0, MU, MV, SW, NW, inner = _window_weights(float(fu[idx]), float(fv[idx]), hd, radius, n,
-                                                              surface if surface in ("sw-ne", "nw-se") else None)
+        di0, dj0, M0, MU, MV, SW, NW, inner, spread = _window_weights(
+            float(fu[idx]), float(fv[idx]), hd, radius, n, surface if surface in ("sw-ne", "nw-se", "any") else None)
         for a in range(M0.shape[0]):
             for b in range(M0.shape[1]):
                 if M0[a, b] == 0.0:
@@ -200,7 +234,8 @@ def _enclose(ground, px: NDArray[np.float64], py: NDArray[np.float64], radius: f
                 Q = np.clip(pj0[idx] + dj0 + b, 0, npx - 1)
                 lo = (SW if surface == "sw-ne" else NW)[a, b] if surface in ("sw-ne", "nw-se") else None
                 sx_lo, sx_hi, sy_lo, sy_hi = _window_sums(surface, (gxl[P, Q], gxu[P, Q], gyl[P, Q], gyr[P, Q]),
-                                                          M0[a, b], MU[a, b], MV[a, b], lo)
+                                                          M0[a, b], MU[a, b], MV[a, b], lo,
+                                                          spread and (spread[0][a, b], spread[1][a, b]))
                 out[0, idx] += sx_lo
                 out[1, idx] += sx_hi
                 out[2, idx] += sy_lo
@@ -338,7 +373,7 @@ def _enclose_grid(ground, gu: NDArray[np.float64], gv: NDArray[np.float64], radi
     hd = ground.h
     n = _squares(hd, radius)
     surface = ground.surface
-    tri = surface if surface in ("sw-ne", "nw-se") else None
+    tri = surface if surface in ("sw-ne", "nw-se", "any") else None
     edges = [np.nan_to_num(e) for e in _patch_edges(ground.z, hd)]
     if surface == "any":          # the sums' bounds weigh each patch's lowest and highest edge gradient
         edges = [np.minimum(edges[0], edges[1]), np.maximum(edges[0], edges[1]),
@@ -372,7 +407,7 @@ def _enclose_grid(ground, gu: NDArray[np.float64], gv: NDArray[np.float64], radi
             key = (int(qu), int(qv))
             if key not in cache:
                 cache[key] = _window_weights(qu / snap, qv / snap, hd, radius, n, tri)
-            di0, dj0, M0, MU, MV, SW, NW, inner = cache[key]
+            di0, dj0, M0, MU, MV, SW, NW, inner, spread = cache[key]
             acc = np.zeros((4, rows.size, cols.size))
             for a in range(M0.shape[0]):
                 P = row_at(di0 + a)
@@ -382,9 +417,10 @@ def _enclose_grid(ground, gu: NDArray[np.float64], gv: NDArray[np.float64], radi
                     Q = col_at(dj0 + b)
                     ix = (P, Q) if isinstance(P, slice) and isinstance(Q, slice) else np.ix_(
                         np.arange(edges[0].shape[0])[P], np.arange(edges[0].shape[1])[Q])
-                    if surface == "any":
+                    if surface == "any":             # edges: the lowest and highest gx, gy
+                        ca, cb = spread[0][a, b], spread[1][a, b]
                         for t in range(4):
-                            acc[t] += M0[a, b] * edges[t][ix]
+                            acc[t] += ca * edges[t][ix] + cb * edges[t ^ 1][ix]
                         continue
                     lo = (SW if tri == "sw-ne" else NW)[a, b] if tri else None
                     for t, v in enumerate(_window_sums(surface, [e[ix] for e in edges], M0[a, b], MU[a, b], MV[a, b],

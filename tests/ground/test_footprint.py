@@ -183,3 +183,32 @@ def test_the_fitted_plane_bends_no_more_than_its_curvature_bound():
         assert np.all(second <= bound + r)
         worst = max(worst, float(np.max(second / bound)))
     assert worst > 0.02
+
+
+def test_any_holds_the_three_surfaces_and_is_narrower_than_the_weighted_boxes():
+    """On "any" a patch's mean gradient is fixed by its edges (the centre of its box), so its sums
+    are narrower than the weighted boxes ``sum m_k box_k``: at 60 random points of a DEM-like field
+    the bilinear patch's and both triangulations' exact fitted gradients lie in the "any" enclosure,
+    whose width is at most the weighted boxes' and its median under 0.9 of theirs (0.80 here: the
+    median of w splits each patch)."""
+    from ompl_slip.ground.footprint import _patch_edges, _squares, _window_weights
+
+    z = dem_like_heights(25, H, seed=5)
+    radius = 0.39
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(2.0, 10.0, 60), rng.uniform(2.0, 10.0, 60)
+    wide = fitted_enclosure(DemGround(z, H, (0.0, 0.0), "any"), x, y, radius)
+    for surface in ("bilinear", "sw-ne", "nw-se"):
+        e = fitted_enclosure(DemGround(z, H, (0.0, 0.0), surface), x, y, radius)
+        for lo, hi in ((0, 1), (2, 3)):
+            assert np.all(e[lo] - e[4] >= wide[lo] - wide[4] - 1e-12) and np.all(e[hi] + e[4] <= wide[hi] + wide[4] + 1e-12)
+    gxl, gxu = _patch_edges(z, H)[:2]
+    boxes = np.empty(x.size)
+    for k in range(x.size):                    # sum m_k |x1 - x0|_k / W, the weighted boxes' width in gx
+        px, py = x[k] / H - 0.5, y[k] / H - 0.5
+        di0, dj0, m0 = _window_weights(px % 1.0, py % 1.0, H, radius, _squares(H, radius))[:3]
+        i0, j0 = int(py // 1) + di0, int(px // 1) + dj0
+        width = np.abs(gxu - gxl)[i0:i0 + m0.shape[0], j0:j0 + m0.shape[1]]
+        boxes[k] = np.sum(m0 * width) / (0.5 * math.pi * radius**4)
+    ratio = (wide[1] - wide[0]) / boxes
+    assert np.all(ratio <= 1.0 + 1e-9) and np.median(ratio) < 0.9
