@@ -57,9 +57,10 @@ that has). It is a convex combination of gradients of the ground within R of p, 
 it lies in the convex hull of the set of the cell dilated by R: the polar box of that hull is the
 cell's set. :meth:`Ground.footprint_gradient_at` evaluates it by quadrature (positive weights: a
 convex combination too, so the same box holds it). On a DEM the set is narrowed from the fitted
-plane itself (:mod:`ompl_slip.ground.footprint`): its exact value at sub-cell centres (exact
-integrals per patch; the weight of the squares on the circle bounded) widened by its variation,
-``|g(p) - g(c)| <= 16 rho |p - c| / (3 pi R)``, intersected with the hull's box.
+plane itself (:mod:`ompl_slip.ground.footprint`): its exact value at sub-cell corners (exact
+integrals per patch; the weight of the squares on the circle bounded), each sub-cell's set the
+box of its corners' widened by the plane's proven curvature (``|g''| <= 8 rho / R^2``),
+intersected with the hull's box.
 
 Continuity: walls and steps
 ---------------------------
@@ -128,9 +129,9 @@ u across the patch, so a quarter of the patch has its gradients in that quarter 
 part would be given more than it may hold (a fourth face, a fifth patch) the rest goes into the
 last part, whose box then holds all of it: sound, only less tight. The footprint's hull is one
 part (its fitted planes are convex combinations across faces, so the hull cannot be split); on a
-DEM the narrowed set has four, by position: the sub-cells of each quarter of the cell (every
-rover position is in one), or for "any" the pieces of the sub-cells' boxes in each quadrant
-round one point per cell (every fitted gradient is near one piece of its sub-cell's box).
+DEM the narrowed set has four, by position: the boxes of each quarter of the cell (every rover
+position is in one), or for "any" the quadrants of the cell's box round its centre (every fitted
+gradient of the cell is in one).
 
 Modules: :mod:`~ompl_slip.ground.base` (the base class, the polar box of a set of gradients, the
 raster's own planes), :mod:`~ompl_slip.ground.dem` (a DEM's posts and the surfaces between them),

@@ -318,7 +318,7 @@ class DemGround(Ground):
 
     def _footprint_narrowed(self, hull, origin, shape, h, radius, ref):
         """The footprint sets: the hull's boxes intersected with the fitted plane's value at
-        sub-cell centres and its variation (:func:`ompl_slip.ground.footprint.narrow_cell_sets`)."""
+        sub-cell corners and its curvature (:func:`ompl_slip.ground.footprint.narrow_cell_sets`)."""
         from ompl_slip.ground.footprint import narrow_cell_sets
 
         return narrow_cell_sets(self, hull, origin, shape, h, radius, ref)

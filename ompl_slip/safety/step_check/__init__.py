@@ -75,9 +75,9 @@ models evaluated densely along each step *on the source surface* with the bound;
 ``tests/ground/test_ground.py`` checks the boxes against the source at random points of terrains whose
 creases cross cells (rotated and offset ramps, DEMs with both triangulations, footprints).
 
-With a footprint on a DEM a cell's parts are the footprint's fitted gradient at sub-cell centres
-(exact integrals) widened by its proven variation across a sub-cell, by quarter of the cell (or, for
-"any", by quadrant of the sub-cells' boxes), intersected with the hull of the gradients within R
+With a footprint on a DEM a cell's parts are the boxes of the footprint's fitted gradient at
+sub-cell corners (exact integrals) widened by its proven curvature across a sub-cell, by quarter of
+the cell (or, for "any", by quadrant of the cell's box), intersected with the hull of the gradients within R
 (:mod:`ompl_slip.ground.footprint`): every fitted plane at every rover position in the cell is in
 one part, so point 2 applies to them unchanged; ``tests/ground/test_footprint.py`` checks the exact
 fitted gradient at random positions against them.

@@ -135,7 +135,7 @@ def test_declared_triangulation_plan_is_safe_on_it_and_recorded(tmp_path):
 
 def test_footprint_plan_on_fine_cells_is_safe_on_the_fitted_plane():
     """A DEM with ``footprint=`` resampled to 0.25 m cells (issue 36): the footprint's sets come
-    from its fitted plane at sub-cell centres and their variation (ompl_slip.ground.footprint),
+    from its fitted plane at sub-cell corners and its curvature (ompl_slip.ground.footprint),
     not the hull of every gradient within R. The plan is verified (quadrature on the source) and
     re-checked independently: the exact fitted plane (the enclosure of its weighted mean, by exact
     integrals on the bilinear patches) at trajectory samples every 0.5 s stays below risk 1."""
