@@ -375,9 +375,9 @@ def _enclose_grid(ground, gu: NDArray[np.float64], gv: NDArray[np.float64], radi
     surface = ground.surface
     tri = surface if surface in ("sw-ne", "nw-se", "any") else None
     edges = [np.nan_to_num(e) for e in _patch_edges(ground.z, hd)]
-    if surface == "any":          # the sums' bounds weigh each patch's lowest and highest edge gradient
-        edges = [np.minimum(edges[0], edges[1]), np.maximum(edges[0], edges[1]),
-                 np.minimum(edges[2], edges[3]), np.maximum(edges[2], edges[3])]
+    if surface == "any":          # the sums' bounds: sum m centre -+ sum (a - b) / 2 width (a + b = m)
+        edges = [0.5 * (edges[0] + edges[1]), np.abs(edges[1] - edges[0]),
+                 0.5 * (edges[2] + edges[3]), np.abs(edges[3] - edges[2])]
     pad = int(math.ceil(radius / hd)) + 2        # a border of zeros: every window's patches are in range
     edges = [np.pad(e, pad) for e in edges]
 
@@ -417,15 +417,17 @@ def _enclose_grid(ground, gu: NDArray[np.float64], gv: NDArray[np.float64], radi
                     Q = col_at(dj0 + b)
                     ix = (P, Q) if isinstance(P, slice) and isinstance(Q, slice) else np.ix_(
                         np.arange(edges[0].shape[0])[P], np.arange(edges[0].shape[1])[Q])
-                    if surface == "any":             # edges: the lowest and highest gx, gy
-                        ca, cb = spread[0][a, b], spread[1][a, b]
-                        for t in range(4):
-                            acc[t] += ca * edges[t][ix] + cb * edges[t ^ 1][ix]
+                    if surface == "any":             # edges: the boxes' centres and widths in gx, gy
+                        half = 0.5 * (spread[0][a, b] - spread[1][a, b])
+                        for t, coef in enumerate((M0[a, b], half, M0[a, b], half)):
+                            acc[t] += coef * edges[t][ix]
                         continue
                     lo = (SW if tri == "sw-ne" else NW)[a, b] if tri else None
                     for t, v in enumerate(_window_sums(surface, [e[ix] for e in edges], M0[a, b], MU[a, b], MV[a, b],
                                                        lo)):
                         acc[t] += v
+            if surface == "any":                     # centre -+ half width
+                acc = np.stack([acc[0] - acc[1], acc[0] + acc[1], acc[2] - acc[3], acc[2] + acc[3]])
             sel = np.ix_(rows, cols)
             for t in range(4):
                 out[t][sel] = acc[t]
