@@ -86,7 +86,7 @@ SQUARES_PER_RADIUS = 48
 #: A cell's sub-cells have a side of at most R / this (4 x 4 in a 0.1 m cell at R = 0.39 m; at least
 #: 2 x 2, an even number): a sub-cell's fitted gradients lie between its corners' values widened by
 #: the curvature's 2 rho s^2 / R^2 (s its side: 0.008 rho at s = 0.025 m, R = 0.39 m). 6 (2 x 2 at
-#: 0.1 m): a third of the work, sets about 0.15 deg steeper (benchmarks/RESULTS.md).
+#: 0.1 m): a quarter of the corners, sets about 0.16 deg steeper (benchmarks/RESULTS.md).
 SUBCELLS_PER_RADIUS = 8
 #: At most this many sub-cells per cell side (the work grows with their square): a cell much
 #: larger than R (0.5 m cells at R = 0.39 m) gets 8 x 8.
