@@ -44,7 +44,9 @@ square field as :func:`ompl_slip.terrain.synthetic.dem_site` cuts them; start (1
 (190, 160)).
 
 Usage: ``python benchmarks/bench_ground.py [--size W [H]] [--margin M] [--site-seed S] [--time S]
-[--seeds N ...] [--arms ...] [--reference [sw-ne] [all]] [--spacing M] [--json PATH]``.
+[--seeds N ...] [--arms ...] [--reference [sw-ne] [all]] [--spacing M] [--subcells N] [--fp-cells N]
+[--json PATH]`` (``--subcells``: the footprint's sub-cells per R; ``--fp-cells``: a footprint's
+default cells per R).
 """
 
 from __future__ import annotations
