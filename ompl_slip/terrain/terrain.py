@@ -78,7 +78,22 @@ def footprint_resolution(post: float, footprint: Any, max_cells: int | None = No
     """The cell size a DEM with posts ``post`` m apart is planned on under ``footprint`` when no
     resolution is given (:data:`FOOTPRINT_CELLS_PER_RADIUS`): ``post / k``, k the nearest whole
     number to ``post * FOOTPRINT_CELLS_PER_RADIUS / R``, lowered until ``patches`` (ny, nx) of
-    them per patch fit in ``max_cells``; None where that is the posts' own cells (k <= 1)."""
+    them per patch fit in ``max_cells``; None where that is the posts' own cells (k <= 1).
+
+    Parameters
+    ----------
+    post : float, m
+        The DEM's post spacing.
+    footprint : (length, width), m
+    max_cells : int, optional
+        The largest raster to build.
+    patches : (ny, nx), optional
+        The patches between the posts.
+
+    Returns
+    -------
+    float, m, or None
+    """
     fp = _check_footprint(footprint, "footprint")
     if fp is None or FOOTPRINT_CELLS_PER_RADIUS <= 0.0:
         return None
