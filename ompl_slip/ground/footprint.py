@@ -438,7 +438,7 @@ def _enclose_grid(ground, gu: NDArray[np.float64], gv: NDArray[np.float64], radi
 def _subcells(cell_size: float, radius: float) -> int:
     """Sub-cells per cell side (even, so that the quarters' parts are whole sub-cells)."""
     k = max(2, int(math.ceil(cell_size * SUBCELLS_PER_RADIUS / radius)))
-    return min(MAX_SUBCELLS, k + k % 2)
+    return max(2, min(MAX_SUBCELLS - MAX_SUBCELLS % 2, k + k % 2))
 
 
 def narrow_cell_sets(ground, hull: NDArray[np.float64], origin, shape, cell_size: float, radius: float,
