@@ -19,7 +19,9 @@ true soil) and the true-soil bound (the certified bound with the true soil and t
 motion, the slip the true model's own within 4.5 sd of the world's noise, as ``drive`` reports it;
 beside it the same without noise, the bound for any safe slip, and the ideal-motion bound). Each
 drive's worst true risk, re-plans, improvements and wall time; ``--modes`` adds the drive before
-anytime planning (``first``) and the fixed-model baseline (``fixed``); ``--modes ""`` computes only
+anytime planning (``first``), the fixed-model baseline (``fixed``) and the adaptive drive before issue
+29.3 (``posterior``: the posterior's box at each instant instead of the confidence sequence, the
+thresholds 5 % tighter in plans, ``narrowed`` and ``anticipate`` off); ``--modes ""`` computes only
 the references, ``--reference-time 0`` skips them (to run seeds in parallel processes). One JSON
 line per drive and a summary per (soil, mode). Run:
 ``python benchmarks/bench_adaptation.py --near-optimum --soils 1.45 --seeds 1-5``.
@@ -39,7 +41,7 @@ from ompl_slip.models.dataset import SlipDataset
 from ompl_slip.adaptation.drive import drive
 from ompl_slip.models.fitting import fit_slip_model
 from ompl_slip.safety.lower_bound import lower_bound
-from ompl_slip.adaptation.online_estimator import OnlineSlipEstimator
+from ompl_slip.adaptation.online_estimator import ConfidenceSequence, OnlineSlipEstimator
 from ompl_slip.terrain.scenarios import load_scenario
 from ompl_slip.terrain.synthetic import dem_site
 from ompl_slip.adaptation.truth_world import TruthWorld, looser
@@ -128,16 +130,19 @@ def near_optimum(args) -> None:
             ideal = plan(terrain, start, goal, slip_model=truth_model, seed=101, time_limit=10.0,
                          optimize=args.reference_time, isolate=True)
             ref = min(r["duration_s"] for r in refs if r["solved"])
-        known = {"anytime": ("anytime", True, AnytimeSettings()),
-                 "fixed": ("anytime fixed model", False, AnytimeSettings()),
-                 "first": ("first solution", True, AnytimeSettings(first_solution=True))}
+        sequence = ConfidenceSequence()
+        known = {"anytime": ("anytime", True, AnytimeSettings(), sequence),
+                 "posterior": ("anytime, posterior box", True,
+                               AnytimeSettings(plan_margin=0.05, narrowed=0.0, anticipate=0.0), None),
+                 "fixed": ("anytime fixed model", False, AnytimeSettings(), sequence),
+                 "first": ("first solution", True, AnytimeSettings(first_solution=True), sequence)}
         modes = [known[m] for m in args.modes.split(",") if m]
-        for label, adapt, settings in modes:
+        for label, adapt, settings, confidence in modes:
             rows = []
             for seed in _seeds(args.seeds):
                 w = time.perf_counter()
                 r = drive(terrain, start, goal, TruthWorld(terrain, truth_model, seed=seed), adapt=adapt, seed=seed,
-                          plan_time=args.plan_time, replan_budget=1.0, anytime=settings)
+                          plan_time=args.plan_time, replan_budget=1.0, anytime=settings, confidence=confidence)
                 rows.append({"seed": seed, "arrived": r.arrived, "stopped": r.stopped, "time_s": r.time_s,
                              "over_reference": r.time_s / ref if r.arrived and ref else None,
                              "over_bound": r.bound_ratio, "max_true_rho": r.max_true_rho, "safe": r.safe,
@@ -148,7 +153,11 @@ def near_optimum(args) -> None:
                              "capped": sum(1 for x in r.replans + r.improvements + r.first_plan if x.get("capped")),
                              "failed_replans": sum(1 for x in r.replans if not x["solved"]),
                              "repaired_replans": sum(1 for x in r.replans if x.get("from") == "the current plan, made safe"),
-                             "true_bound_s": r.true_bound_s, "wall_s": time.perf_counter() - w})
+                             "true_bound_s": r.true_bound_s, "wall_s": time.perf_counter() - w,
+                             "load": open("/proc/loadavg").read().split()[:3],
+                             "final_bounds": ({k: r.estimates[-1][1][k] / v for k, v in
+                                               (("bound_a1", truth_model.a[0]), ("bound_b1", truth_model.b[0]))
+                                               if k in r.estimates[-1][1]} if r.estimates else None)})
                 print(json.dumps({"soil": factor, "mode": label, **rows[-1]}), flush=True)
             arrived = [x for x in rows if x["arrived"]]
             print(json.dumps({

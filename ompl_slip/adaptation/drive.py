@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 
 from ompl_slip.errors import ParameterError, PlanningError
-from ompl_slip.adaptation.online_estimator import OnlineSlipEstimator, Prior
+from ompl_slip.adaptation.online_estimator import ConfidenceSequence, OnlineSlipEstimator, Prior
 from ompl_slip.pose import as_radians
 from ompl_slip.models.risk import RiskModel
 from ompl_slip.safety.risk_table import terrain_risk_table
@@ -438,7 +438,7 @@ class _Drive:
 
     def __init__(self, terrain, start, goal, truth: TruthWorld, *, model, rover, risk, adapt, prior, planner,
                  plan_time, replan_budget, replan_attempts, seed, goal_tolerance, deviation, max_time,
-                 uncertainty, step_size, recheck_every, lookahead, anytime) -> None:
+                 uncertainty, step_size, recheck_every, lookahead, anytime, confidence=None) -> None:
         from ompl_slip.planning.problem import DEFAULT_STEP_SIZE, PlanningOptions
 
         self.terrain, self.goal, self.truth = terrain, goal, truth
@@ -461,8 +461,10 @@ class _Drive:
         self.max_time = max_time
         if truth.terrain is not terrain:
             raise ParameterError("truth: the truth world must drive on the terrain the rover plans on")
-        self.est = (OnlineSlipEstimator(self.model, self.risk, prior, measurement_noise=truth.measurement_noise)
-                    if adapt else None)
+        if confidence is not None and not isinstance(confidence, ConfidenceSequence):
+            raise ParameterError(f"confidence must be a ConfidenceSequence or None, got {type(confidence).__name__}")
+        self.est = (OnlineSlipEstimator(self.model, self.risk, prior, measurement_noise=truth.measurement_noise,
+                                        sequence=confidence) if adapt else None)
         self.options = PlanningOptions(step_size=self.h)
         self.stand_risks = truth.risk.risks(truth.model.a[4], truth.model.b[4])   # standing still: s = a5, beta = b5
         self.start = np.array([float(v) for v in start])
@@ -474,12 +476,28 @@ class _Drive:
         self.first_records: list = []
 
     # ------------------------------------------------------------------ the model
-    def current(self, planning: bool = False):
+    def estimate(self) -> dict[str, float]:
+        """The estimate as recorded: means, standard deviations, and with the confidence
+        sequence its bounds on |a1|, |b1| (``bound_a1``, ``bound_b1``)."""
+        p = self.est.parameters
+        if self.est.sequence is not None:
+            p["bound_a1"], p["bound_b1"] = self.est.amplitude_bounds()
+        return p
+
+    def current(self, planning: bool = False, likely: bool = False):
         """The model, risk and box to re-check with now (``planning``: to plan with, the
-        thresholds ``plan_margin`` tighter)."""
+        thresholds ``plan_margin`` tighter; ``likely``: the estimate's mean, its amplitudes'
+        uncertainty left out). With the confidence sequence the model's a1, b1 are its bounds
+        and the box holds only the declared input errors; else the posterior's box."""
         if self.est is None:
             return self.model, self.risk, self.uncertainty
-        box = self.est.uncertainty()
+        model, box = self.est.model, self.est.uncertainty()
+        if likely or self.est.sequence is not None:     # no posterior box (the declared one's scales stay)
+            d = self.uncertainty
+            box = InputUncertainty(slip_scale=d.slip_scale if d is not None else 0.0,
+                                   angle_scale=d.angle_scale if d is not None else 0.0)
+            if not likely:
+                model = self.est.bounded_model()
         if self.uncertainty is not None:
             u = self.uncertainty
             box = InputUncertainty(slope=u.slope, heading=u.heading, mass=u.mass, speed=u.speed,
@@ -489,18 +507,14 @@ class _Drive:
         if margin > 0.0:
             f = 1.0 - margin
             risk = replace(risk, s_th_up=risk.s_th_up * f, s_th_low=risk.s_th_low * f, beta_th=risk.beta_th * f)
-        return self.est.model, risk, box
+        return model, risk, box
 
     def problem(self, pose, likely: bool = False):
         """The planning problem from ``pose`` under the worst-case soil of the estimate
-        (``likely``: its mean, the box left out; declared input errors stay)."""
+        (``likely``: its mean, the amplitudes' uncertainty left out; declared input errors stay)."""
         from ompl_slip import Problem
 
-        m, r, u = self.current(planning=True)
-        if likely and u is not None:
-            d = self.uncertainty
-            u = replace(u, slip_scale=d.slip_scale if d is not None else 0.0,
-                        angle_scale=d.angle_scale if d is not None else 0.0)
+        m, r, u = self.current(planning=True, likely=likely)
         m, u = worst_soil(m, r, u)
         return Problem(self.terrain, tuple(float(v) for v in pose), self.goal, self.plan_tolerance, rover=self.rover,
                        slip_model=m, risk=r, propagator="slip", options=self.options, uncertainty=u)
@@ -580,7 +594,7 @@ class _Drive:
                         plan_box=self.current()[2], out=out, n_plans=1, executed=[self.start.copy()],
                         improve_key=self.key(), made_worst=self.worst())
         if self.est is not None:
-            out.estimates.append((0.0, self.est.parameters))
+            out.estimates.append((0.0, self.estimate()))
 
     # ------------------------------------------------------------------ steps: drive, measure, update
     def drive_step(self) -> None:
@@ -607,7 +621,7 @@ class _Drive:
     def update(self, tel) -> None:
         """The estimator takes the step's telemetry (adapt); accepted estimates are recorded."""
         if self.est is not None and self.est.update(tel)[0]:
-            self.s.out.estimates.append((self.s.t, self.est.parameters))
+            self.s.out.estimates.append((self.s.t, self.estimate()))
 
     def stand(self, seconds: float) -> None:
         """Stand still (a (0, 0) control) while a planner works."""
@@ -765,25 +779,38 @@ class _Drive:
             s.pending = (k, *_steps(res, self.h), self.current(planning=True)[2], record)
 
     def plan_ahead(self, reason: str, ahead) -> None:
-        """A new plan (from scratch) from where the rover will be ``improve_every`` steps ahead
-        (``ahead``: the re-check's predicted poses), with their time as the budget, followed from
-        there (:meth:`switch`) unless something intervenes; the rover drives on meanwhile, its
-        steps re-checked as usual. Recorded with the re-plans (``ahead_steps``)."""
+        """A new plan from where the rover will be ``improve_every`` steps ahead (``ahead``: the
+        re-check's predicted poses), with their time as the budget, followed from there
+        (:meth:`switch`) unless something intervenes; the rover drives on meanwhile, its steps
+        re-checked as usual. Half the budget makes the rest of the current plan safe from there
+        (its unsafe steps slowed, then the optimiser: :func:`plan_anytime` ``repair``), half plans
+        from scratch; the faster is kept (``from``). A step far ahead is mostly unsafe because the
+        rest of the plan, predicted from a pose a few centimetres off, meets a slope's edge
+        elsewhere: the optimised plan's shape is kept rather than replaced by a fresh 4 s plan.
+        Recorded with the re-plans (``ahead_steps``)."""
         s = self.s
         lead = self.anytime.improve_every
         s.planned_ahead_at = len(s.done_controls)
         k = s.i + lead
         budget = float(s.durations[s.i:k].sum())
-        try:
-            res, info = self.plan(ahead[lead], budget)
-        except PlanningError as exc:
-            res, info = None, {"latency_s": 0.0}
-            reason = f"{reason}; {exc}"
+        parts = []
+        for repair in (True, False):
+            try:
+                incumbent = self.rest_result(ahead[lead], k) if repair else None
+                res, info = self.plan(ahead[lead], 0.5 * budget, incumbent=incumbent, repair=repair)
+            except PlanningError as exc:         # e.g. the predicted start is off the ground
+                res, info = None, {"latency_s": 0.0}
+                reason = f"{reason}; {exc}"
+            parts.append((res, info, "the current plan, made safe" if repair else "planner"))
+        solved = [p for p in parts if p[0] is not None and p[0].solved]
+        res, info, source = min(solved, key=lambda p: p[0].duration) if solved else parts[-1]
+        info = dict(info, latency_s=sum(p[1]["latency_s"] for p in parts))
         record = {"t": s.t, "step": len(s.done_controls), "reason": reason, "latency_s": info["latency_s"],
                   "budget_s": budget, "solve_time_s": float(res.solve_time) if res is not None else None,
                   "attempt": 1, "prefix_steps": 0, "ahead_steps": lead, "solved": bool(res is not None and res.solved),
                   "duration_s": float(res.duration) if res is not None and res.solved else None,
-                  "first_duration_s": info.get("first_duration_s"), "capped": info.get("capped", False), "kept": False}
+                  "first_duration_s": info.get("first_duration_s"), "capped": info.get("capped", False), "kept": False,
+                  "from": source}
         s.out.replans.append(record)
         if res is not None and res.solved:
             s.pending = (k, *_steps(res, self.h), self.current(planning=True)[2], record)
@@ -803,6 +830,18 @@ class _Drive:
         if a.first_solution or a.narrowed <= 0.0 or self.est is None or s.pending is not None or not s.made_worst:
             return False
         return any(abs(then) >= (1.0 + a.narrowed) * abs(now) for then, now in zip(s.made_worst, self.worst()))
+
+    def much_milder(self) -> bool:
+        """The worst-case a1 or b1 the current plan was made under exceeded the estimate's mean by
+        more than twice what the worst case does now (the confidence sequence's counterpart of
+        :func:`_much_less_certain`)."""
+        s = self.s
+        if not s.made_worst:
+            return False
+        m = self.current(likely=True)[0]
+        k = box_width(self.risk.alpha)
+        return any(abs(then) - abs(mean) > 2.0 * (abs(now) - abs(mean)) + k * 1e-3 * abs(mean)
+                   for then, now, mean in zip(s.made_worst, self.worst(), (m.a[0], m.b[0])))
 
     def should_improve(self) -> bool:
         s, a = self.s, self.anytime
@@ -849,7 +888,9 @@ class _Drive:
                                ahead=ahead) or self.stop()
         if self.anytime.first_solution:
             u = self.current()[2]
-            if full and _much_less_certain(s.plan_box, u) and s.controls.shape[0] - s.i > 2 * self.lead + 40:
+            sequence = self.est is not None and self.est.sequence is not None
+            if full and (self.much_milder() if sequence else _much_less_certain(s.plan_box, u)) \
+                    and s.controls.shape[0] - s.i > 2 * self.lead + 40:
                 # the plan was made with a wider box than the model now needs: a faster path is likely
                 if not self.replan("a faster path is likely (the model is more certain)", self.lead,
                                    faster=float(s.durations[s.i + self.lead:].sum()), ahead=ahead):
@@ -924,7 +965,7 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
           goal_tolerance: float = 0.5, deviation: float = 0.3, max_time: float | None = None,
           uncertainty: InputUncertainty | None = None, step_size: float | None = None,
           recheck_every: int = 4, lookahead: int = 8, anytime: AnytimeSettings | None = None,
-          isolate: bool | str = "auto") -> DriveResult:
+          confidence: ConfidenceSequence | None = ConfidenceSequence(), isolate: bool | str = "auto") -> DriveResult:
     """Drive from ``start`` to the goal disc through ``truth`` (module docstring).
 
     Parameters
@@ -968,6 +1009,10 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
         Steps re-checked after every step from the rover's actual pose (default 8: 2 s).
     anytime : AnytimeSettings, optional
         How the plans spend their budgets and how often the plan is improved while driving.
+    confidence : ConfidenceSequence or None
+        The adaptive drive judges the amplitudes by this time-uniform bound (default; true at
+        every step of the drive at once with probability 1 - delta); None: by the posterior's
+        box, 1 + k(alpha) sigma at each instant (the drive before issue 29.3).
     isolate : bool or "auto"
         Run the whole drive in a fresh process. The first plan seeds OMPL's generator with
         ``seed`` and every re-plan draws from it in turn, in this process (no process start per
@@ -983,7 +1028,7 @@ def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = 
                   plan_time=plan_time, replan_budget=replan_budget, replan_attempts=replan_attempts, seed=seed,
                   goal_tolerance=goal_tolerance, deviation=deviation, max_time=max_time, uncertainty=uncertainty,
                   step_size=step_size, recheck_every=recheck_every, lookahead=lookahead,
-                  anytime=anytime if anytime is not None else AnytimeSettings())
+                  anytime=anytime if anytime is not None else AnytimeSettings(), confidence=confidence)
     if isolate == "auto":
         isolate = not seeding.fresh()
     if isolate:

@@ -46,6 +46,10 @@ def configure(p: argparse.ArgumentParser) -> None:
                         "improvements, under the planner's model")
     p.add_argument("--prior-sd", type=float, default=None, metavar="FRACTION",
                    help="prior standard deviation of the slip amplitudes a1, b1, relative (default 0.3)")
+    p.add_argument("--confidence", choices=("sequence", "posterior"), default="sequence",
+                   help="how the adaptive drive bounds the slip amplitudes: a confidence sequence, true at every "
+                        "step of the drive at once with probability 0.95 (default), or the posterior's box at "
+                        "each instant (the drive before; docs/adaptation.md)")
     add_planner_arg(p)
     p.add_argument("--time", type=float, default=None, metavar="S",
                    help="budget of the first plan [s], before the rover moves (default 30): a first solution, then "
@@ -62,7 +66,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ompl_slip.adaptation.drive import AnytimeSettings, drive
-    from ompl_slip.adaptation.online_estimator import Prior
+    from ompl_slip.adaptation.online_estimator import ConfidenceSequence, Prior
     from ompl_slip.models.slip_model import SlipModel
     from ompl_slip.adaptation.truth_world import TruthWorld
     from ompl_slip.validation import check_nonnegative, check_positive, check_seed
@@ -87,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
     result = drive(problem.terrain, problem.start, problem.goal, truth, model=problem.slip_model,
                    rover=problem.rover, risk=problem.risk, adapt=not args.no_adapt, prior=prior,
                    planner=args.planner, plan_time=plan_time, replan_budget=budget, seed=seed,
-                   goal_tolerance=problem.goal_tolerance, anytime=AnytimeSettings(first_solution=args.first_solution))
+                   goal_tolerance=problem.goal_tolerance, anytime=AnytimeSettings(first_solution=args.first_solution),
+                   confidence=ConfidenceSequence() if args.confidence == "sequence" else None)
     if args.output is not None:
         result.to_json(args.output)
     doc = result.as_dict()

@@ -115,3 +115,83 @@ def test_the_drive_judges_the_estimate_by_its_worst_soil():
     assert tuple(cautious.a[1:]) == tuple(m.a[1:]) and tuple(cautious.b[1:]) == tuple(m.b[1:])
     assert rest.slip_scale == rest.angle_scale == 0.0 and rest.slope == 2.0    # declared errors stay
     assert worst_soil(m, RiskModel(), None) == (m, None)
+
+
+# ---------------------------------------------------------------------- the confidence sequence
+def _climb(truth, rng, n, noise=0.014):
+    """n observations of a drive up a 15 deg ramp: headings within 30 deg of the fall line, wheel
+    speeds 0.5-0.9 rad/s (the safe climbing speeds on slope15), the truth world's noise."""
+    g = np.full(n, math.radians(15.0))
+    psi = np.radians(rng.uniform(0.0, 30.0, n))
+    om = rng.uniform(0.5, 0.9, n)
+    s, b = truth.slip(g, psi, om, np.full(n, 50.0))
+    s, b = s + noise * rng.standard_normal(n), b + noise * rng.standard_normal(n)
+    return [SimpleNamespace(slope=float(g[k]), heading=float(psi[k]), omega=float(om[k]), mass=50.0,
+                            slip_ratio=float(s[k]), slip_angle=float(b[k])) for k in range(n)]
+
+
+def test_the_sequence_bound_is_where_the_mixture_likelihood_ratio_reaches_two_over_delta():
+    """The set is {theta: m / L(theta) < 2 / delta}, m the mixture's marginal likelihood; checked
+    here without the closed form: m by a 2-D quadrature of N(theta; m0, M^-1) L(theta) over a
+    grid, L(theta) from the observations themselves. Just above the bound on a1 every a5 gives a
+    ratio above 2 / delta = 40; just below it some a5 gives one below."""
+    from ompl_slip.adaptation.online_estimator import ConfidenceSequence
+
+    cs = ConfidenceSequence(delta=0.05, amplitude=0.1, offset=0.003)
+    est = OnlineSlipEstimator(MODEL, sequence=cs)
+    obs = _climb(looser(MODEL, 1.2), np.random.default_rng(11), 30)
+    for tel in obs:
+        assert est.update(tel)[0]
+    a = MODEL.a
+    phi = np.array([math.tan(a[1] * t.slope) * math.cos(t.heading) * math.tanh(a[2] * t.omega) * math.exp(-a[3] * t.mass / 60.0)
+                    for t in obs])
+    y = np.array([t.slip_ratio for t in obs])
+    r = est._s.noise                                          # (0.1 x 0.1)^2 + 0.01^2
+
+    def log_l(a1, a5):                                        # log likelihood up to a constant
+        return -0.5 * ((y[None, None, :] - a1[..., None] * phi - a5[..., None]) ** 2).sum(-1) / r
+
+    sd1, sd5 = 0.1 * a[0], 0.003
+    g1, g5 = np.linspace(a[0] - 8 * sd1, a[0] + 8 * sd1, 401), np.linspace(a[4] - 8 * sd5, a[4] + 8 * sd5, 401)
+    A1, A5 = np.meshgrid(g1, g5, indexing="ij")
+    ref = log_l(np.array([[a[0]]]), np.array([[a[4]]]))[0, 0]   # keeps the exponentials in range
+    prior = np.exp(-0.5 * ((A1 - a[0]) / sd1) ** 2 - 0.5 * ((A5 - a[4]) / sd5) ** 2) / (2 * math.pi * sd1 * sd5)
+    log_m = ref + math.log((prior * np.exp(log_l(A1, A5) - ref)).sum() * (g1[1] - g1[0]) * (g5[1] - g5[0]))
+    bound = est.sequence_intervals()[0][1]
+    assert est.amplitude_bounds()[0] == pytest.approx(min(bound, MODEL.a[0] * 1.466), rel=1e-3)
+    a5s = np.linspace(a[4] - 0.5, a[4] + 0.5, 200001)        # a1 and a5 trade off along a climb
+    for factor, outside in ((1.002, True), (0.998, False)):
+        ratio = log_m - log_l(np.full((1, a5s.size), factor * bound), a5s[None, :])[0]   # log m / L
+        assert bool(ratio.min() > math.log(40.0)) == outside
+
+
+def test_the_sequence_holds_the_truth_at_every_update_where_the_posterior_box_does_not():
+    """30 simulated climbs of 200 observations each (50 s on slope15's ramp) in the 45 % looser
+    soil (a1, b1 1.45 x the prior's; the prior's box reaches 1 + k(0.7) 0.3 = 1.466 x): the bound
+    on |a1| lies above the truth at every one of the 6000 updates but in at most delta = 5 % of
+    the climbs (1.5; here none), and never increases; the posterior's box, 1 + k sigma at each
+    instant, falls below the truth at some update in 5 of the 30 (the estimate, pulled towards
+    the prior, crosses it on its way)."""
+    from ompl_slip.adaptation.online_estimator import ConfidenceSequence
+
+    k = 1.554391835024549
+    truth = looser(MODEL, 1.45)
+    rng = np.random.default_rng(2)
+    crossed_sequence = crossed_posterior = 0
+    for _ in range(30):
+        est = OnlineSlipEstimator(MODEL, sequence=ConfidenceSequence())
+        assert est.amplitude_bounds()[0] == pytest.approx(MODEL.a[0] * (1 + k * 0.3), rel=1e-12)
+        seq = post = False
+        last = math.inf
+        for tel in _climb(truth, rng, 200):
+            est.update(tel)
+            bound = est.amplitude_bounds()[0]
+            assert bound <= last
+            last = bound
+            p = est.parameters
+            seq |= bound < truth.a[0]
+            post |= p["a1"] + k * p["sd_a1"] < truth.a[0]
+        crossed_sequence += seq
+        crossed_posterior += post
+    assert crossed_sequence <= 1
+    assert crossed_posterior >= 4
