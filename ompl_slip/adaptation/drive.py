@@ -5,8 +5,9 @@ the plan predicts where the rover really goes), then drives the plan's wheel spe
 propagation step at a time through a :class:`~ompl_slip.adaptation.truth_world.TruthWorld`. After each step
 the telemetry updates an :class:`~ompl_slip.adaptation.online_estimator.OnlineSlipEstimator` (``adapt``); the
 rest of the plan is re-checked under the updated model with the step check (O(1) per step: the
-same risk table and kernel as the planner's, :mod:`ompl_slip.safety.step_check`), its amplitudes' and
-offsets' standard errors in the box and in Eq. 13's sigma.
+same risk table and kernel as the planner's, :mod:`ompl_slip.safety.step_check`), the amplitudes at
+the estimator's confidence sequence's bounds (true at every step at once with probability 1 -
+delta; ``confidence``) and the offsets' standard errors in Eq. 13's sigma.
 
 Every plan is **anytime within its budget** (:func:`plan_anytime`): a first solution (RRT), then
 the path optimiser (:mod:`ompl_slip.planning.optimize`, re-timing at the largest safe speed and shortcuts,
@@ -105,10 +106,13 @@ class AnytimeSettings:
         An improved plan is kept only when at least this much faster (0.5 s).
     plan_margin : float, 1
         The adaptive drive plans with Table 3's thresholds (s_th, beta_th) times 1 - this
-        (0.05: the slip a plan allows is 5 % below the limit); the re-check judges with the
+        (0.02: the slip a plan allows is 2 % below the limit); the re-check judges with the
         thresholds themselves. An optimised plan is fast right up to the risk limit of the model
-        it was made with: without a margin, each small move of the estimate (its amplitudes or
-        offsets) makes the step ahead unsafe, and the rover stands for a re-plan.
+        it was made with: without a margin, each small move of the estimate makes the step ahead
+        unsafe, and the rover stands for a re-plan. The confidence sequence's amplitude bound
+        never widens, so the margin covers only the offsets' moves and the rover's few
+        centimetres off the plan (0.05 under the posterior's box, whose amplitudes move both
+        ways, was the default before issue 29.3; measured in benchmarks/RESULTS.md).
     goal_margin : float, m
         Plans aim at the goal disc shrunk by this much (at most half its radius; 0.25 m of the
         default 0.5 m); arrival is judged on the whole disc. An optimised path ends where it
@@ -117,18 +121,17 @@ class AnytimeSettings:
     narrowed : float, 1
         An improvement starts at once, ``narrow_lead`` steps ahead, when the worst-case soil the
         checker judges by (:func:`worst_soil`: a1 and b1 at 1 + k sigma) has become this much
-        milder since the current plan or the last improvement was made (e.g. 0.03: 3 % in a1 or b1;
-        default 0: never; off by default, see docs/adaptation.md): the estimate narrows within
-        seconds of the first telemetry on a slope, and a
+        milder since the current plan or the last improvement was made (0.03: 3 % in a1 or b1;
+        0: never): the estimate narrows within seconds of the first telemetry on a slope, and a
         plan made under the prior's box is then re-timed for it at once, not up to
-        ``improve_every`` steps later.
+        ``improve_every`` steps later. Safe by construction under the confidence sequence, whose
+        bound never widens (docs/adaptation.md, "The safety promise").
     narrow_lead : int
         Steps ahead such an improvement is made from (4: 1 s at 0.25 s steps, its budget).
     anticipate : float
         Share of the adaptive drive's first plan's budget (its optimiser's attempts; the planner may
         take the whole budget for its first solution) spent planning for the soil the
-        estimate will most likely show, its mean without the box (e.g. 0.5; default 0, off: see
-        docs/adaptation.md); the rest of the budget
+        estimate will most likely show, its mean without the box (0.5; 0: off); the rest of the budget
         makes that path safe under the prior's box (its unsafe steps slowed to the largest safe
         speed, then the optimiser; :func:`plan_anytime` ``repair``). The first plan so has the
         shape of a path for the likely soil (on a climb: the zig-zag that also shows the rover
@@ -145,11 +148,11 @@ class AnytimeSettings:
     aims: int = 3
     improve_every: int = 16
     min_gain: float = 0.5
-    plan_margin: float = 0.05
+    plan_margin: float = 0.02
     goal_margin: float = 0.25
-    narrowed: float = 0.0
+    narrowed: float = 0.03
     narrow_lead: int = 4
-    anticipate: float = 0.0
+    anticipate: float = 0.5
     first_solution: bool = False
 
     def __post_init__(self) -> None:

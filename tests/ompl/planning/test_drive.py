@@ -120,7 +120,7 @@ def test_same_seed_same_anytime_drive(slope15):
     b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     # the optimiser's draws are covered: re-plans it made faster than their first solution
     assert any(r["solved"] and r["duration_s"] < r["first_duration_s"] for r in a.replans)
-    assert [r["for"] for r in a.first_plan] == ["the box"]
+    assert [r["for"] for r in a.first_plan] == ["the likely soil", "the box, from the likely soil's path"]
     assert not any(r["capped"] for r in a.first_plan + b.first_plan)
     clocked = [r["step"] for r in a.replans + b.replans + a.improvements + b.improvements
                if r.get("capped") or not r.get("solved", True)
@@ -293,3 +293,35 @@ def test_a_re_plan_without_a_path_takes_the_current_plan_made_safe(slope15):
     assert record["from"] == "the current plan, made safe" and record["solved"] and record["budget_s"] == 2.0
     assert d.s.done_controls[-1] == [0.0, 0.0] and d.s.done_durations[-1] == 2.0
     assert d.s.i == 0 and np.asarray(d.s.predicted[0]) == pytest.approx(np.asarray(START))
+
+
+def test_the_adaptive_drive_judges_the_amplitudes_by_the_confidence_sequence(slope15):
+    """drive()'s default: the checker's and the planner's a1, b1 are the confidence sequence's
+    bounds (at the start the prior's box, 1 + k(0.7) 0.3 = 1 + 1.5544 x 0.3 = 1.4663 x Table 2's),
+    the box holds no amplitude part; after a climb's telemetry the bound on a1 narrows and the
+    worst-case soil plans are made under is that bound; ``confidence=None`` is the posterior's box."""
+    from ompl_slip.adaptation.online_estimator import ConfidenceSequence
+    from ompl_slip.adaptation.truth_world import Telemetry
+
+    kwargs = dict(model=None, rover=None, risk=None, adapt=True, prior=None, planner="RRT", plan_time=3.0,
+                  replan_budget=1.0, replan_attempts=2, seed=8, goal_tolerance=0.5, deviation=0.3, max_time=None,
+                  uncertainty=None, step_size=None, recheck_every=4, lookahead=8, anytime=AnytimeSettings())
+    truth = TruthWorld(slope15, SlipModel(), seed=8)
+    d = _Drive(slope15, START, GOAL, truth, confidence=ConfidenceSequence(), **kwargs)
+    table2 = SlipModel()
+    m, r, u = d.current()
+    assert m.a[0] == pytest.approx(table2.a[0] * 1.46633, rel=1e-4) and m.b[0] == pytest.approx(table2.b[0] * 1.46633, rel=1e-4)
+    assert u.slip_scale == u.angle_scale == 0.0
+    assert d.current(likely=True)[0].a[0] == pytest.approx(table2.a[0])       # the likely soil: the mean
+    rng = np.random.default_rng(8)
+    for n in range(200):                      # 10 s on level ground (it shows a5), then 40 s climbing
+        g = 0.0 if n < 40 else math.radians(15.0)          # 0-30 deg off the fall line; the truth's noise
+        psi, w = math.radians(rng.uniform(0.0, 30.0)), rng.uniform(0.5, 0.9)
+        s0, b0 = table2.slip(g, psi, w, 50.0)
+        s_obs, b_obs = float(s0) + 0.014 * rng.standard_normal(), float(b0) + 0.014 * rng.standard_normal()
+        d.est.update(Telemetry(0.0, 10.0, 8.0, 2.0, g, psi, w, 50.0, s_obs, b_obs, float(s0), float(b0), 0.5, 0.5))
+    bound_a1 = d.est.amplitude_bounds()[0]
+    assert table2.a[0] < bound_a1 < table2.a[0] * 1.3
+    assert d.worst()[0] == pytest.approx(bound_a1)
+    posterior = _Drive(slope15, START, GOAL, truth, confidence=None, **kwargs)
+    assert posterior.current()[0].a[0] == pytest.approx(table2.a[0]) and posterior.current()[2].slip_scale == pytest.approx(0.3)
