@@ -117,6 +117,9 @@ def run(args: argparse.Namespace) -> int:
             p = result.estimates[-1][1]
             print(f"estimate: a1 = {p['a1']:.4g} +- {p['sd_a1']:.2g}, b1 = {p['b1']:.4g} +- {p['sd_b1']:.2g} "
                   f"(truth a1 = {truth_model.a[0]:.4g}, b1 = {truth_model.b[0]:.4g})")
+            if "bound_a1" in p:
+                print(f"the checker's bound: |a1| <= {p['bound_a1']:.4g}, |b1| <= {p['bound_b1']:.4g} "
+                      "(confidence sequence: at every step at once, 95 %)")
         print_written(("the drive", args.output))
     if not result.safe:
         return EXIT_UNSAFE

@@ -325,3 +325,10 @@ def test_the_adaptive_drive_judges_the_amplitudes_by_the_confidence_sequence(slo
     assert d.worst()[0] == pytest.approx(bound_a1)
     posterior = _Drive(slope15, START, GOAL, truth, confidence=None, **kwargs)
     assert posterior.current()[0].a[0] == pytest.approx(table2.a[0]) and posterior.current()[2].slip_scale == pytest.approx(0.3)
+
+
+def test_drive_confidence_flag_names_its_choices(capsys):
+    """``--confidence`` is sequence (default) or posterior; anything else is a usage error."""
+    code = main(["drive", "--scenario", "slope15", "--truth-looser", "1.4", "--confidence", "box"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--confidence" in err and "sequence" in err and "posterior" in err
