@@ -124,8 +124,9 @@ class AnytimeSettings:
         milder since the current plan or the last improvement was made (0.03: 3 % in a1 or b1;
         0: never): the estimate narrows within seconds of the first telemetry on a slope, and a
         plan made under the prior's box is then re-timed for it at once, not up to
-        ``improve_every`` steps later. Safe by construction under the confidence sequence, whose
-        bound never widens (docs/adaptation.md, "The safety promise").
+        ``improve_every`` steps later. Under the confidence sequence the amplitudes' bound never
+        widens, so a plan so re-timed stays safe as far as they go (docs/adaptation.md, "The
+        safety promise").
     narrow_lead : int
         Steps ahead such an improvement is made from (4: 1 s at 0.25 s steps, its budget).
     anticipate : float

@@ -298,9 +298,14 @@ class OnlineSlipEstimator:
 
     def bounded_model(self) -> SlipModel:
         """The posterior-mean model with a1, b1 at their :meth:`amplitude_bounds` (signs of the
-        prior): the worst soil the bound allows wherever a risk can reach 1
-        (:func:`~ompl_slip.adaptation.drive.worst_soil`)."""
+        prior), never below the posterior means: the worst soil the bound allows wherever a risk
+        can reach 1 (:func:`~ompl_slip.adaptation.drive.worst_soil`). The offsets are the
+        posterior's, fitted together with its amplitudes; where the prior's box caps an amplitude
+        below its posterior mean, the capped amplitude with those offsets would predict less slip
+        than the data show (a drive with no plan margin reached a true risk of 1.004 so: RESULTS.md,
+        issue 29.3), so the mean is kept there."""
         m, (ua, ub) = self.model, self.amplitude_bounds()
+        ua, ub = max(ua, abs(m.a[0])), max(ub, abs(m.b[0]))
         return replace(m, a=(math.copysign(ua, m.a[0]),) + tuple(m.a[1:]), b=(math.copysign(ub, m.b[0]),) + tuple(m.b[1:]))
 
     def uncertainty(self) -> InputUncertainty:

@@ -195,3 +195,30 @@ def test_the_sequence_holds_the_truth_at_every_update_where_the_posterior_box_do
         crossed_posterior += post
     assert crossed_sequence <= 1
     assert crossed_posterior >= 4
+
+
+def test_the_bounded_model_keeps_the_posterior_mean_where_the_prior_box_caps_below_it():
+    """A soil 60 % looser than the model, beyond the prior's box (1.466 x): after 40 climbing
+    observations (after 20 s on level ground) the posterior mean of a1 is above the box, the
+    sequence has not yet refuted the box, and the model the checker judges by keeps the posterior
+    mean (whose a5 was fitted with it), not the cap; after 600 more the data refute the box and
+    the bound is the sequence's own, above the truth."""
+    from ompl_slip.adaptation.online_estimator import ConfidenceSequence
+
+    truth = looser(MODEL, 1.6)
+    est = OnlineSlipEstimator(MODEL, sequence=ConfidenceSequence())
+    rng = np.random.default_rng(5)
+    for k in range(80):                       # 20 s on level ground first: it shows a5 (phi = 0)
+        est.update(SimpleNamespace(slope=0.0, heading=0.0, omega=1.0, mass=50.0,
+                                   slip_ratio=truth.a[4] + 0.014 * rng.standard_normal(),
+                                   slip_angle=truth.b[4] + 0.014 * rng.standard_normal()))
+    for tel in _climb(truth, rng, 40):
+        est.update(tel)
+    cap = MODEL.a[0] * (1 + 1.554391835024549 * 0.3)
+    mean = est.parameters["a1"]
+    assert mean > cap and est.amplitude_bounds()[0] == pytest.approx(cap)
+    assert est.bounded_model().a[0] == pytest.approx(mean) and est.bounded_model().a[4] == est.model.a[4]
+    for tel in _climb(truth, rng, 600):
+        est.update(tel)
+    assert est.sequence_intervals()[0][0] > cap
+    assert est.amplitude_bounds()[0] > truth.a[0] > cap
