@@ -888,34 +888,46 @@ class _Drive:
         out.time_s = s.t
         if self.est is not None:
             out.rejected = dict(self.est.rejected)
-        out.true_bound_s = true_bound(self.terrain, self.start, self.goal, self.goal_tolerance, self.truth)
+        out.true_bound_s = true_bound(self.terrain, self.start, self.goal, self.goal_tolerance, self.truth, self.h)
         return out
 
 
-#: Standard deviations of the truth world's slip noise the true-soil bound allows at every step
-#: (:func:`true_bound`): a drive of N steps has one beyond them with probability at most
-#: N x 3.4e-6 (one-sided normal tail at 4.5; 0.34 % for 1000 steps, 250 s at 0.25 s steps).
+#: Standard deviations of the truth world's slip noise the true-soil bound allows (:func:`true_bound`):
+#: the slip angle's at every step (a drive of N steps has one beyond them with probability at most
+#: N x 3.4e-6, one-sided normal tail at 4.5: 0.34 % for 1000 steps, 250 s at 0.25 s steps), the
+#: slip ratio's summed over the drive (beyond them with probability at most exp(-4.5^2 / 2) = 4.0e-5).
 TRUE_BOUND_NOISE_SD = 4.5
+#: Heading sectors per quarter turn of the true-soil bound's polygons (0.23 deg each: 0.1 s of CPU on
+#: slope15, 1.3 % tighter than the lower bound's default 96 there).
+TRUE_BOUND_SECTORS = 384
 
 
-def true_bound(terrain, start, goal, goal_tolerance: float, truth: TruthWorld) -> float:
+def true_bound(terrain, start, goal, goal_tolerance: float, truth: TruthWorld, step: float | None = None) -> float:
     """The certified lower bound on any drive's duration that is safe in ``truth``'s soil, s
     (:func:`ompl_slip.safety.lower_bound.lower_bound` with the true model, its risk and the slip-aware
-    motion the truth world drives with, its slip the true model's own within
-    :data:`TRUE_BOUND_NOISE_SD` standard deviations of the world's model error: docs/lower_bound.md,
-    "The slip the model gives"; exact inputs: the truth knows its ground). inf when no safe path
-    exists; NaN when it cannot be computed (logged)."""
+    motion the truth world drives with, its slip the true model's own: the slip angle within
+    :data:`TRUE_BOUND_NOISE_SD` standard deviations of the world's model error at every step, the
+    slip ratio's noise summed over the drive's steps of at most ``step`` s (default the planner's
+    step, 0.25 s; :func:`ompl_slip.safety.lower_bound.slip_noise_allowance`); docs/lower_bound.md, "The slip the
+    model gives"; exact inputs: the truth knows its ground). inf when no safe path exists; NaN when
+    it cannot be computed (logged)."""
     from ompl_slip.errors import OmplSlipError
-    from ompl_slip.safety.lower_bound import lower_bound
+    from ompl_slip.safety.lower_bound import lower_bound, slip_noise_allowance
+    from ompl_slip.planning.problem import DEFAULT_STEP_SIZE
+    from ompl_slip.safety.speed_limits import risk_limits
 
-    margin = tuple(TRUE_BOUND_NOISE_SD * v for v in truth.model_error)
+    step = DEFAULT_STEP_SIZE if step is None else check_positive("step", step, "s")
+    sd_s, sd_beta = truth.model_error
     try:
-        return float(lower_bound(terrain, tuple(start), tuple(goal), goal_tolerance, rover=truth.rover,
-                                 slip_model=truth.model, risk=truth.risk, motion="slip",
-                                 slip_margin=margin).seconds)
+        seconds = float(lower_bound(terrain, tuple(start), tuple(goal), goal_tolerance, rover=truth.rover,
+                                    slip_model=truth.model, risk=truth.risk, motion="slip",
+                                    slip_margin=(0.0, TRUE_BOUND_NOISE_SD * sd_beta),
+                                    sectors_per_quarter=TRUE_BOUND_SECTORS).seconds)
     except OmplSlipError as exc:
         log.warning("drive: no true-soil bound: %s", exc)
         return math.nan
+    s_up = risk_limits(truth.model, truth.risk).s_up
+    return max(0.0, seconds - slip_noise_allowance(seconds, step, sd_s, s_up, TRUE_BOUND_NOISE_SD))
 
 
 def drive(terrain, start, goal, truth: TruthWorld, *, model: SlipModel | None = None, rover: Rover | None = None,

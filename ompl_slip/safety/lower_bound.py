@@ -78,6 +78,36 @@ With noise of standard deviation σ per step (the truth world's model error), d 
 every step of a drive of N steps except with probability at most N Φ(-z) (a union bound over
 the steps; z = 4.5: 3.4e-6 per step).
 
+Speed and slip together. On a climbing sector of a cell whose ground set is one sloping plane's
+(any slope in [γ_lo, γ_hi], one azimuth) the bound above takes the sector's fastest speed with
+its least slip and the largest turn. :func:`_model_slip_pieces` bounds them together instead: on
+each of ``OMEGA_BINS`` bins [ω_lo, ω_hi] of the sector's wheel speeds the slip ratio is at least
+s_lo = a5 + A_lo cos ψ_b tanh(a3 ω_lo), the slip angle's magnitude at least β_lo = |B_lo| sin ψ_a
+tanh(|b3| ω_lo) + |b5| (when b5 has the sign of the varying term, as in Table 2; else that less
+|b5|, at least 0) and at most β_hi = min(β_lim, |B_hi| sin ψ_b tanh(|b3| ω_hi) + |b5|) (B_lo, B_hi
+the amplitudes of the least and the steepest ground). So a velocity of the bin points within
+[ψ_a + β_lo - d_β, ψ_b + β_hi + d_β] of uphill (the slip angle turns it away from uphill by
+exactly |β|: r ω (1 - s) along the body, |r ω (1 - s) tan β| across it) and is at most
+r ω_hi (min(1 + s_low, 1 - s_lo) + d_s) / cos(β_hi + d_β) long; each direction piece of the
+polygon takes the largest length of the bins that can point into it. Level cells (every ground
+flat) have s = a5 and β = b5 at every speed: 1 - a5 + d_s and a turn of |b5| + d_β either way.
+
+The slip ratio's noise averages (``drive``'s true-soil bound, :func:`slip_noise_allowance`).
+The truth world holds each step's realised slip over the step, and the slip ratio scales the
+whole ground velocity (both parts are proportional to 1 - s): the velocity with slip s0 - σ ε
+is λ = 1 + σ ε / (1 - s0) times the one with the model's s0. So with the bound φ of
+``slip_margin`` = (0, d_β) (a certificate: φ falls at rate at most 1 along the velocities with
+the model's slip ratio), φ falls at rate at most λ_i in step i, and φ(start) <= T + Σ (λ_i - 1)
+dt_i. The sum is Σ c_i ε_i with c_i = σ dt_i / (1 - s0_i), fixed before step i's noise is drawn
+(the rover chooses its controls from what it saw), |c_i| <= σ dt_i / (1 - s_up) on a safe step
+(s0 < s_up), the ε_i independent standard normals. Stopped at the first step that starts after
+φ(start), Σ c_i² <= V = (σ / (1 - s_up))² h (φ(start) + h) (steps of at most h s), and
+exp(θ M_n - θ² Σ_{i<=n} c_i² / 2) is a martingale: by Ville's inequality (θ = a / V) a drive
+ends before φ(start) - a with probability at most exp(-a² / (2 V)); a = z √V with z = 4.5 is
+4.0e-5 for the whole drive (and a step with s0 - σ ε > 1, which the world clips, has
+probability Φ(-(1 - s_up) / σ), below 1e-300 at σ = 0.01). The slip angle's noise stays a
+margin at every step.
+
 The certificate (why the number is a bound)
 -------------------------------------------
 Let φ be continuous and piecewise linear on a triangulation where every triangle T lies in one
@@ -167,7 +197,7 @@ from ompl_slip.safety.uncertainty import (SPEED_REDUCE, as_uncertainty, cell_mom
                                           speed_limit_inputs, uncertain_inputs)
 from ompl_slip.validation import check_finite, check_int_at_least, check_positive
 
-__all__ = ["LowerBound", "lower_bound", "speed_polygon"]
+__all__ = ["LowerBound", "lower_bound", "slip_noise_allowance", "speed_polygon"]
 
 #: Default number of heading sectors per quarter turn of the speed polygons (3.75 deg each: the
 #: polygon lies at most 1/cos(1.875 deg) - 1 = 0.05 % outside the true speed polar's sectors).
@@ -201,7 +231,8 @@ def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: 
                   sectors_per_quarter: int = DEFAULT_SECTORS, motion: str = "ideal",
                   speed_inputs: Any = None, uncertainty: Any = None,
                   slip_margin: tuple[float, float] | None = None, A_least: Any = None,
-                  downhill: Any = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+                  downhill: Any = None, B_least: Any = None,
+                  B_most: Any = None, flat: Any = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Corner points of a convex polygon K containing every safe velocity of a cell.
 
     Parameters
@@ -227,6 +258,17 @@ def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: 
     downhill : (n,) bool array, optional
         With ``slip_margin``: the cells whose fall line is known exactly (a sloping set of one
         azimuth), where the slip angle turns the velocity only downhill (default all).
+    B_least : (n,) array, optional
+        With ``slip_margin``: slip-angle amplitudes |B| of the cells' least steep ground, whose
+        slip angle turns a climb's velocity least (default 0: no turn credited). The climbing
+        sectors of the ``downhill`` cells are then bounded speed and slip together
+        (:func:`_model_slip_pieces`).
+    B_most : (n,) array, optional
+        With ``slip_margin``: the largest |B| of the cells' ground (its steepest plane), which
+        turns a climb's velocity most (default: the turn up to beta_lim).
+    flat : (n,) bool array, optional
+        With ``slip_margin``: the cells whose every ground is level, where the model's slip is
+        its standstill value (s = a5, β = b5) at every speed and heading (default none).
 
     Returns
     -------
@@ -278,8 +320,15 @@ def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: 
             half = np.concatenate([climb, down[:, ::-1]], axis=1)
             scale = np.concatenate([half[:, ::-1], half], axis=1)   # per sector, as ``sectors``
             turn += d_beta
+        # level ground: s = a5, β = b5 exactly (A = B = 0), the turn either way
+        level = (np.zeros(A.size, bool) if flat is None or slip_margin is None
+                 else np.asarray(flat, bool).reshape(-1))
+        if level.any():
+            scale = np.where(level[:, None], min(1.0 - limits.a5 + d_s, 1.0 + limits.s_low + d_s), scale)
+        turns = np.where(level, abs(limits.b5) + (d_beta if slip_margin is not None else 0.0), turn)
         sectors = sectors * scale
         reach = int(math.ceil(turn / width))
+        reaches = np.ceil(turns / width)[:, None]
         # a sector's velocities turn by up to the slip angle: either way for any safe slip; with
         # the model's slip only downhill (Eqs. 1-2: the lateral slip |v (1 - s) tan β| is towards
         # the fall line's downhill side), away from δ = 0 on each side (a superset where the
@@ -288,14 +337,86 @@ def speed_polygon(A: Any, B: Any, *, rover: Rover, slip_model: SlipModel, risk: 
         left = np.arange(m) >= m // 2                                # δ >= 0
         one_sided = (np.zeros(A.size, bool) if slip_margin is None else np.ones(A.size, bool)
                      if downhill is None else np.asarray(downhill, bool).reshape(-1))[:, None]
+        if slip_margin is not None:
+            # the downhill cells' climbing sectors are bounded speed and slip together below:
+            # only their descending sectors go through the rolls
+            climbing = np.zeros(m, bool)
+            climbing[m // 2 - n_q:m // 2 + n_q] = True
+            sectors = np.where(one_sided & climbing, 0.0, sectors)
+            grown = sectors.copy()
         for k in range(1, reach + 1):
             up, down = np.roll(sectors, k, axis=1), np.roll(sectors, -k, axis=1)
-            grown = np.maximum(grown, np.where(one_sided, np.where(left, up, down), np.maximum(up, down)))
-        sectors = grown / math.cos(turn)
+            rolled = np.where(one_sided, np.where(left, up, down), np.maximum(up, down))
+            grown = np.maximum(grown, np.where(k <= reaches, rolled, 0.0))
+        sectors = grown / (np.cos(turns)[:, None] if level.any() else math.cos(turn))
+        if slip_margin is not None:
+            B_lo = np.zeros(A.size) if B_least is None else np.asarray(B_least, dtype=float).reshape(-1)
+            B_hi = np.full(A.size, np.inf) if B_most is None else np.asarray(B_most, dtype=float).reshape(-1)
+            joint = _model_slip_pieces(least, B_lo, B_hi, R[:, 0, :] / r, limits, d_s, d_beta, r, width,
+                                       math.copysign(1.0, slip_model.b[0] * slip_model.b[1]))
+            joint = np.where(one_sided, joint, 0.0)               # (n, n_q + extra), δ >= 0
+            half_m = m // 2
+            k = joint.shape[1]
+            sectors[:, half_m:half_m + k] = np.maximum(sectors[:, half_m:half_m + k], joint)
+            sectors[:, half_m - k:half_m] = np.maximum(sectors[:, half_m - k:half_m], joint[:, ::-1])
     # piece k spans [-π + k w, -π + (k+1) w]; its outer triangle's corners have radius R/cos(w/2)
     corner = sectors / math.cos(0.5 * angle)
     radii = np.maximum(corner, np.roll(corner, 1, axis=1))          # corner k at -π + k w
     return -math.pi + width * np.arange(m), radii
+
+
+#: Wheel-speed bins of each climbing sector in :func:`_model_slip_pieces` (the ground speed's bound
+#: over a bin [W j / J, W (j + 1) / J] is at most r W c a3 / J above its true top: 0.1 % at J = 32).
+OMEGA_BINS = 32
+
+
+def _model_slip_pieces(A_lo, B_lo, B_hi, W, limits, d_s: float, d_beta: float, r: float, width: float,
+                       sign_b: float, bins: int = OMEGA_BINS):
+    """The largest ground speed in each direction piece of a downhill cell's climbing side, speed
+    and slip taken together (module docstring, "The slip the model gives").
+
+    Climbing sector k holds the headings ψ in [k w, (k + 1) w] from uphill (``width`` w), wheel
+    speeds ω in [0, W[:, k]]. On a bin [ω_lo, ω_hi] of them the model's slip is at least
+    s_lo = a5 + A_lo cos((k + 1) w) tanh(a3 ω_lo) (A >= A_lo >= 0, a3 > 0; else A_lo is taken as
+    0) and the slip angle's magnitude |β| = |B sin ψ tanh(b3 ω) + b5| at least
+    β_lo = m + |b5| (the two terms of one sign; else max(0, m - |b5|)), m = B_lo sin(k w)
+    tanh(|b3| ω_lo). The realised slip is within ``d_s``, ``d_beta`` of the model's, and the
+    velocity over the ground is r ω (1 - s) along the body turned away from uphill by
+    τ = |β| <= β_lim + d_beta, of magnitude r ω (1 - s) / cos τ: so its direction lies in
+    [k w + max(0, β_lo - d_beta), (k + 1) w + β_lim + d_beta] and its magnitude is at most
+    r ω_hi (min(1 + s_low, 1 - s_lo) + d_s) / cos(β_lim + d_beta) (each factor bounded by its
+    bin's end; 0 where 1 - s_lo + d_s < 0: the rover does not move back). Every piece
+    [p w, (p + 1) w] that range meets takes the largest such magnitude.
+
+    Returns (n, n_q + extra) magnitudes, m/s, piece p covering δ in [p w, (p + 1) w]."""
+    W = np.asarray(W, dtype=float)
+    n, n_q = W.shape
+    tau_hi = limits.beta_lim + d_beta
+    extra = 1 + int(math.floor(tau_hi / width))
+    out = np.zeros((n, n_q + extra))
+    k = np.arange(n_q)
+    lo_edge, hi_edge = k * width, (k + 1) * width
+    c = (np.maximum(np.asarray(A_lo, dtype=float), 0.0)[:, None] * np.cos(hi_edge)[None, :]
+         if limits.a3 > 0.0 else np.zeros((n, n_q)))
+    mag = np.abs(np.asarray(B_lo, dtype=float))[:, None] * np.sin(lo_edge)[None, :]
+    mag_hi = np.abs(np.asarray(B_hi, dtype=float))[:, None] * np.sin(hi_edge)[None, :]
+    same = sign_b * math.copysign(1.0, limits.b3) * limits.b5 >= 0.0
+    base, cap = 1.0 - limits.a5 + d_s, 1.0 + limits.s_low + d_s
+    for j in range(bins):
+        w_lo, w_hi = W * (j / bins), W * ((j + 1) / bins)
+        with np.errstate(invalid="ignore"):                      # inf |B|: no turn bound but beta_lim
+            top = np.minimum(limits.beta_lim, mag_hi * np.tanh(abs(limits.b3) * w_hi) + abs(limits.b5))
+        turn = np.where(np.isfinite(top), top, limits.beta_lim) + d_beta
+        speed = r * w_hi * np.clip(base - c * np.tanh(limits.a3 * w_lo), 0.0, cap) / np.cos(turn)
+        m_lo = mag * np.tanh(abs(limits.b3) * w_lo)
+        beta_lo = m_lo + abs(limits.b5) if same else np.maximum(0.0, m_lo - abs(limits.b5))
+        tau_lo = np.clip(beta_lo - d_beta, 0.0, turn)
+        first = np.floor(tau_lo / width * (1.0 - 1e-12)).astype(int)     # pieces k + first ..
+        last = 1 + np.floor(turn / width * (1.0 + 1e-12)).astype(int)     # .. k + last
+        for off in range(extra + 1):
+            np.maximum(out[:, off:off + n_q], np.where((off >= first) & (off <= last), speed, 0.0),
+                       out=out[:, off:off + n_q])
+    return out
 
 
 #: max over x >= 0 of d/dx (x tanh x) = tanh x + x sech^2 x (1.1997 at x = 1.1997; rounded up).
@@ -347,6 +468,8 @@ class LowerBound:
     start, goal : (x, y), m
     goal_tolerance : float, m
     max_speed : float, m/s
+        The fastest ground speed of any safe velocity (the rover's top speed with the ideal
+        motion; with the slip motion that enlarged by the fastest safe slip and turn).
     terrain : Terrain
     reachable : (ny, nx) bool array
         Traversable cells 8-connected to the start's cell (where a safe path can go).
@@ -396,6 +519,37 @@ class LowerBound:
         if not (0.0 < self.seconds < math.inf):
             return math.nan
         return float(duration) / self.seconds
+
+
+def slip_noise_allowance(seconds: float, step: float, sd: float, s_up: float, z: float) -> float:
+    """What the slip ratio's noise can take off a bound over a whole drive, s (module docstring,
+    "The slip ratio's noise averages").
+
+    Parameters
+    ----------
+    seconds : float, s
+        The bound for the model's own slip ratio (``slip_margin`` (0, d_beta)).
+    step : float, s
+        The longest step the slip is held over (the drive's ``step_size``).
+    sd : float, 1
+        Standard deviation of the slip ratio's noise per step.
+    s_up : float, 1
+        The largest safe slip ratio (:attr:`RiskLimits.s_up`).
+    z : float
+        Standard deviations: a drive ends before ``seconds`` less the allowance with probability
+        at most exp(-z² / 2).
+
+    Returns
+    -------
+    float, s
+        z σ / (1 - s_up) √(step (seconds + step)); 0 for a bound of 0 or inf (inf stays inf).
+    """
+    for name, value in (("step", step), ("sd", sd), ("z", z)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ParameterError(f"{name} must be a finite number >= 0, got {value!r}")
+    if not (0.0 < seconds < math.inf):
+        return 0.0
+    return z * sd / (1.0 - s_up) * math.sqrt(step * (seconds + step))
 
 
 def _table_at(value: float, table, width: float) -> float:
@@ -523,11 +677,18 @@ def _compute(terrain: Terrain, key) -> LowerBound:
     gm = np.where(ground & np.isfinite(sets[..., 1]), sets[..., 1], np.inf)
     in_domain = ground & (gm <= slip_model.max_slope)
     v_max = rover.max_speed
-    free = in_domain & risk_limits(slip_model, risk).standstill_safe
+    limits = risk_limits(slip_model, risk)
+    # the fastest ground speed of any safe velocity: the commanded top speed, and with the slip
+    # motion r ω (1 - s) / cos β with s > -s_low - d_s, |β| < β_lim + d_β (the straight line's
+    # certificate and the cost-to-go's floor: the slip motion's must not use the commanded speed)
+    d_s, d_beta = slip_margin if slip_margin is not None else (0.0, 0.0)
+    v_fast = (v_max if motion == "ideal"
+              else v_max * (1.0 + limits.s_low + d_s) / math.cos(limits.beta_lim + d_beta))
+    free = in_domain & limits.standstill_safe
     si, sj = terrain.cell_index(sx, sy)
     reachable = _component(free, (si, sj))
     goal_cells = _goal_cells(terrain, reachable, gx, gy, tol)
-    common = dict(start=(sx, sy), goal=(gx, gy), goal_tolerance=tol, max_speed=v_max,
+    common = dict(start=(sx, sy), goal=(gx, gy), goal_tolerance=tol, max_speed=v_fast,
                   terrain=terrain, reachable=_readonly(reachable))
     straight = math.hypot(sx - gx, sy - gy) - tol
     if straight <= 0.0 and reachable[si, sj]:
@@ -573,7 +734,7 @@ def _compute(terrain: Terrain, key) -> LowerBound:
     raster = _levels_at(raw, table, width)
     slab = max((_table_at(tg - (ex * sx + ey * sy), tb, w) for ex, ey, tg, w, tb in slabs),
                default=0.0)
-    line = straight / v_max
+    line = straight / v_fast
     seconds = max(raster, slab, line)
     method = "raster" if seconds == raster else ("slab" if seconds == slab else "straight")
     scale = raw / raster if 0.0 < raster < math.inf else 1.0
@@ -817,15 +978,24 @@ class _Polygons:
         np.minimum.at(amp[1], group, np.abs(B))
         sign_a = np.sign(slip_model.a[0] * slip_model.a[1]) or 1.0
         sign_b = np.sign(slip_model.b[0] * slip_model.b[1]) or 1.0
-        least = None
+        least = least_b = most_b = level = None
         if slip_margin is not None:
             # the slip a climb has at least: the group's smallest amplitude on its least steep
             # ground (A = a1 tan(a2 gamma) exp(-a4 k_m) grows with gamma when a1 a2 > 0; else 0)
-            A_lo = slip_amplitudes(np.asarray(least_slopes, dtype=float), slip_model.a, slip_model.b, k_m)[0]
+            A_lo, B_lo = slip_amplitudes(np.asarray(least_slopes, dtype=float), slip_model.a, slip_model.b, k_m)
             least = np.full(n, np.inf)
             np.minimum.at(least, group, np.abs(np.asarray(A_lo, dtype=float)) if sign_a > 0 else 0.0)
+            # the slip angle a climb has at least (|B| grows with gamma too: the least steep ground's)
+            least_b = np.full(n, np.inf)
+            np.minimum.at(least_b, group, np.abs(np.asarray(B_lo, dtype=float)))
+            least_b = np.where(np.isfinite(least_b), least_b, 0.0)
+            most_b = np.full(n, -np.inf)                      # the steepest ground's |B| (the most turn)
+            np.maximum.at(most_b, group, np.abs(B))
+            most_b = np.where(np.isfinite(most_b), most_b, np.inf)
             one = np.ones(n, dtype=bool)
             np.logical_and.at(one, group, np.asarray(exact_azimuth, dtype=bool))
+            level = np.ones(n, dtype=bool)                    # every member's ground level
+            np.logical_and.at(level, group, np.asarray(slopes) <= TOL.zero)
         self.group = group
         if speed_inputs is not None:   # each field bounded over the group in its sound direction
             grouped = np.array([np.full(n, np.inf if how == "min" else -np.inf) for how in SPEED_REDUCE])
@@ -837,7 +1007,8 @@ class _Polygons:
                                                 sectors_per_quarter=sectors_per_quarter,
                                                 motion=motion, speed_inputs=speed_inputs,
                                                 uncertainty=uncertainty, slip_margin=slip_margin, A_least=least,
-                                                downhill=one if slip_margin is not None else None)
+                                                downhill=one if slip_margin is not None else None,
+                                                B_least=least_b, B_most=most_b, flat=level)
         self._hulls = _Hulls(self.angles, self.radii)
 
     def support(self, cells, qx, qy):

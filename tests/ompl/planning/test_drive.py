@@ -67,9 +67,13 @@ def test_drive_file_and_exit_codes(slope15, tmp_path, capsys):
     assert summary["arrived"] and not summary["safe"] and summary["max_true_rho"] >= 1.0
     assert code == 3
     # the true-soil bound: the certified bound with the true soil and the slip-aware motion, and the ratio
-    # (the truth world's slip within 4.5 sd = 0.045 of its model error of 0.01)
-    bound = lower_bound(slope15, START, GOAL, 0.5, slip_model=looser(SlipModel(), 1.45), motion="slip",
-                        slip_margin=(0.045, 0.045)).seconds
+    # (the truth world's slip angle within 4.5 sd = 0.045 of its model error of 0.01 at every step, its
+    # slip ratio's noise summed over the drive: 4.5 x 0.01 / (1 - s_up) x sqrt(0.25 (phi + 0.25)))
+    phi = lower_bound(slope15, START, GOAL, 0.5, slip_model=looser(SlipModel(), 1.45), motion="slip",
+                      slip_margin=(0.0, 0.045), sectors_per_quarter=384).seconds
+    s_up = 0.1 * (1.0 - RiskModel().slip_ratio_bias)
+    bound = phi - 4.5 * 0.01 / (1.0 - s_up) * math.sqrt(0.25 * (phi + 0.25))
+    assert 0.2 < phi - bound < 0.4
     assert summary["true_bound_s"] == pytest.approx(bound, rel=1e-12)
     assert summary["time_over_true_bound"] == pytest.approx(summary["time_s"] / bound, rel=1e-12)
     doc = json.loads(out.read_text())
