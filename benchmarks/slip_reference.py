@@ -81,11 +81,22 @@ class Driver:
     def top_omega(self, pose):
         if self.safe_step(pose, self.w_max):
             return self.w_max
-        lo, hi = 0.0, self.w_max
-        for _ in range(30):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if self.safe_step(pose, mid) else (lo, mid)
-        return lo
+        # the start's ground first (one slope lookup, the model's scalar path), then the whole step
+        gm, az = self.terrain.source_slope(np.array([pose[0]]), np.array([pose[1]]))
+        g, psi = raster.slope_and_heading(gm, az, np.array([pose[2]]))
+        g, psi = float(g[0]), float(psi[0])
+
+        def start_safe(w):
+            return max(self.risk.risks(*self.model.slip(g, psi, w, self.rover.mass))) < LIMIT
+
+        for test in (start_safe, lambda w: self.safe_step(pose, w)):
+            lo, hi = 0.0, self.w_max
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if test(mid) else (lo, mid)
+            if self.safe_step(pose, lo):
+                return lo
+        return lo if self.safe_step(pose, lo) else 0.0
 
     def turn(self, pose, yaw, steps):
         delta = (yaw - pose[2] + math.pi) % (2 * math.pi) - math.pi
@@ -184,7 +195,7 @@ def main() -> None:
     driver = Driver(terrain, model, rover, risk)
     w0 = time.perf_counter()
     best = (math.inf, None, None)
-    coarse = itertools.product((0.0, -10.0, -20.0, -30.0, 10.0, 20.0, 30.0), (5.9,), (24.0, 27.0, 30.0), (1, 2, 3),
+    coarse = itertools.product((0.0, -15.0, 15.0, -30.0, 30.0), (5.9,), (25.0, 27.0, 29.0), (1, 2, 3),
                                (1, -1), (0.0,))
     for params in coarse:
         t, steps = drive_family(driver, *params)
