@@ -189,13 +189,15 @@ def check(terrain, model, rover, risk, steps):
 def main() -> None:
     ap = argparse.ArgumentParser(allow_abbrev=False, description=__doc__.splitlines()[0])
     ap.add_argument("--soil", type=float, default=1.0, help="true amplitude factor (a1, b1 x)")
+    ap.add_argument("--psi", default="25,27,29", help="the coarse grid's ramp headings, deg off the fall line "
+                                                     "(1.45 soil: 0,3,6,10: its best climb is near the fall line)")
     args = ap.parse_args()
     terrain = load_scenario("slope15").terrain()
     model, rover, risk = looser(SlipModel(), args.soil), Rover(), RiskModel()
     driver = Driver(terrain, model, rover, risk)
     w0 = time.perf_counter()
     best = (math.inf, None, None)
-    coarse = itertools.product((0.0, -15.0, 15.0, -30.0, 30.0), (5.9,), (25.0, 27.0, 29.0), (1, 2, 3),
+    coarse = itertools.product((0.0, -15.0, 15.0, -30.0, 30.0), (5.9,), [float(v) for v in args.psi.split(",")], (1, 2, 3),
                                (1, -1), (0.0,))
     for params in coarse:
         t, steps = drive_family(driver, *params)

@@ -373,10 +373,11 @@ def plan_anytime(problem, budget: float, *, planner: str = "RRT", seed: int = 0,
                               "attempts": 0, "accepted": 0, "capped": False}
     if incumbent is None:
         if seeds_ompl:
-            res = plan(problem, planner=planner, time_limit=budget, seed=seed)
+            res = plan(problem, planner=planner, time_limit=budget, seed=seed, first_solution=settings.first_solution)
         else:
             with _generator_already_seeded():
-                res = plan(problem, planner=planner, time_limit=budget, isolate=False, seed=seed)
+                res = plan(problem, planner=planner, time_limit=budget, isolate=False, seed=seed,
+                           first_solution=settings.first_solution)
         if not res.solved:
             return res, record
     else:

@@ -34,12 +34,19 @@ import numpy as np
 from ompl_slip.motion.rover import Rover
 from ompl_slip.validation import check_int_at_least, check_positive
 
-__all__ = ["DEFAULT_LATTICE_NODES", "DEFAULT_LATTICE_SPACING", "LATTICE_DIRECTIONS", "lattice_routes"]
+__all__ = ["DEFAULT_LATTICE_NODES", "DEFAULT_LATTICE_SPACING", "LATTICE_DIRECTIONS", "LATTICE_DIRECTIONS_FINE",
+           "lattice_routes"]
 
 #: The 16 headings of the lattice: directions between lattice points, counter-clockwise from +x.
 LATTICE_DIRECTIONS = np.array([(1, 0), (2, 1), (1, 1), (1, 2), (0, 1), (-1, 2), (-1, 1), (-2, 1), (-1, 0),
                                (-2, -1), (-1, -1), (-1, -2), (0, -1), (1, -2), (1, -1), (2, -1)], dtype=float)
 _ANGLES = np.arctan2(LATTICE_DIRECTIONS[:, 1], LATTICE_DIRECTIONS[:, 0])
+#: 32 headings: the 16 and (3, 1), (3, 2), (2, 3), (1, 3), ... between them (18.4, 33.7, 56.3, 71.6 deg
+#: in the first quadrant): a slipping rover's best climb (about 32 deg off the fall line over the ground
+#: on the 15 deg ramp, its slip angle turning it 5 deg further than the body) is between the 16's.
+_EXTRA = [(q * a, r * b) for a, b in ((3, 1), (3, 2), (2, 3), (1, 3)) for q in (1, -1) for r in (1, -1)]
+LATTICE_DIRECTIONS_FINE = np.array(sorted({tuple(int(v) for v in d) for d in LATTICE_DIRECTIONS} | set(_EXTRA),
+                                          key=lambda d: math.atan2(d[1], d[0]) % (2.0 * math.pi)), dtype=float)
 #: Default lattice spacing (m); our choice (the issue's reference lattice uses 1 m too).
 DEFAULT_LATTICE_SPACING = 1.0
 #: Default largest number of lattice points: a larger terrain gets a coarser lattice (spacing
@@ -51,7 +58,8 @@ def lattice_routes(speed: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndar
                    bounds: Sequence[float], start: Sequence[float], goal: Sequence[float], goal_tolerance: float,
                    *, rover: Rover, spacing: float = DEFAULT_LATTICE_SPACING, routes: int = 1,
                    max_turn: int = 2, sample: float = 0.1, corridor: float = 2.0, penalty: float = 3.0,
-                   max_nodes: int = DEFAULT_LATTICE_NODES) -> list[tuple[np.ndarray, float]]:
+                   max_nodes: int = DEFAULT_LATTICE_NODES,
+                   directions: np.ndarray = LATTICE_DIRECTIONS) -> list[tuple[np.ndarray, float]]:
     """The fastest lattice routes from ``start`` to the goal disc under a speed cap (module docstring).
 
     Parameters
@@ -70,13 +78,17 @@ def lattice_routes(speed: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndar
     routes : int
         How many routes (the first the fastest; each next one avoids the earlier ones' corridors).
     max_turn : int
-        Most heading steps (22.5 deg each) a move turns by.
+        Most heading steps (360 / len(directions) deg each, nominally: 22.5 deg of the 16) a move
+        turns by; a turn of k steps is priced at k nominal steps.
     sample : float, m
         Spacing of the speed samples along a move.
     corridor, penalty : float, m and 1
         Moves whose end lies within ``corridor`` of an earlier route cost ``penalty`` times more
         in the next search.
     max_nodes : int
+    directions : (nd, 2) array
+        The headings, integer steps between lattice points in counter-clockwise order
+        (:data:`LATTICE_DIRECTIONS`, or the 32 of :data:`LATTICE_DIRECTIONS_FINE`).
 
     Returns
     -------
@@ -91,6 +103,9 @@ def lattice_routes(speed: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndar
     spacing = check_positive("spacing", spacing, "m")
     routes = check_int_at_least("routes", routes, 1)
     max_turn = check_int_at_least("max_turn", max_turn, 1)
+    dirs = np.asarray(directions, dtype=float)
+    nd = len(dirs)
+    angles = np.arctan2(dirs[:, 1], dirs[:, 0])
     x0, y0, x1, y1 = (float(v) for v in bounds)
     spacing = max(spacing, math.sqrt((x1 - x0) * (y1 - y0) / max_nodes))
     sx, sy, syaw = (float(v) for v in start[:3])
@@ -105,63 +120,63 @@ def lattice_routes(speed: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndar
     v_max = rover.max_speed
     half_track = 0.5 * rover.track
     # straight moves: the least cap along each (node, heading) move; 0: no move
-    seg_time = np.full((n, 16), np.inf)
-    for k in range(16):
-        dx, dy = LATTICE_DIRECTIONS[k] * spacing
+    seg_time = np.full((n, nd), np.inf)
+    for k in range(nd):
+        dx, dy = dirs[k] * spacing
         length = math.hypot(dx, dy)
         s = np.linspace(0.0, 1.0, int(math.ceil(length / sample)) + 1)
-        v = speed(px[:, None] + s * dx, py[:, None] + s * dy, np.full((1, s.size), _ANGLES[k])).min(axis=1)
+        v = speed(px[:, None] + s * dx, py[:, None] + s * dy, np.full((1, s.size), angles[k])).min(axis=1)
         v = np.minimum(v, v_max)
         ok = v > 0.02 * v_max
         seg_time[ok, k] = length / v[ok]
-    node_cap = np.minimum(speed(px[:, None], py[:, None], _ANGLES[None, :]), 0.5 * v_max)   # (n, 16)
+    node_cap = np.minimum(speed(px[:, None], py[:, None], angles[None, :]), 0.5 * v_max)   # (n, nd)
     # the moves: state (node, k) -> (node + dir[k2], k2), |k2 - k| <= max_turn
     ii, jj = np.divmod(np.arange(n), nx)
     src, dst, cost, end_node = [], [], [], []
     for dk in range(-max_turn, max_turn + 1):
-        turn = abs(dk) * (math.pi / 8.0) * half_track
-        for k in range(16):
-            k2 = (k + dk) % 16
-            di, dj = int(LATTICE_DIRECTIONS[k2, 1]), int(LATTICE_DIRECTIONS[k2, 0])
+        turn = abs(dk) * (2.0 * math.pi / nd) * half_track          # a heading step's nominal angle
+        for k in range(nd):
+            k2 = (k + dk) % nd
+            di, dj = int(dirs[k2, 1]), int(dirs[k2, 0])
             i2, j2 = ii + di, jj + dj
             ok = (i2 >= 0) & (i2 < ny) & (j2 >= 0) & (j2 < nx) & np.isfinite(seg_time[:, k2])
             if dk:
                 ok &= node_cap[:, k] > 0.02 * v_max
             q = np.flatnonzero(ok)
             t = seg_time[q, k2] + (turn / node_cap[q, k] if dk else 0.0)
-            src.append(q * 16 + k)
-            dst.append((i2[q] * nx + j2[q]) * 16 + k2)
+            src.append(q * nd + k)
+            dst.append((i2[q] * nx + j2[q]) * nd + k2)
             cost.append(t)
             end_node.append(i2[q] * nx + j2[q])
     src, dst, cost, end_node = (np.concatenate(a) for a in (src, dst, cost, end_node))
     # a source joined to the start node's headings (a turn on the spot's time: an estimate), a sink
     # joined from the nodes near the goal rim (the rest of the way at top speed)
     s_node = int(round((sy - oy) / spacing)) * nx + int(round((sx - ox) / spacing))
-    source, sink = 16 * n, 16 * n + 1
-    dth = np.abs((_ANGLES - syaw + math.pi) % (2.0 * math.pi) - math.pi)
+    source, sink = nd * n, nd * n + 1
+    dth = np.abs((angles - syaw + math.pi) % (2.0 * math.pi) - math.pi)
     rim = np.hypot(px - gx, py - gy) - 0.8 * goal_tolerance
     near = np.flatnonzero(rim < spacing)
     if not near.size:
         return []
     tail = np.maximum(rim[near], 0.0) / v_max
-    src0 = np.concatenate([np.full(16, source), np.repeat(near * 16, 16) + np.tile(np.arange(16), near.size), src])
-    dst0 = np.concatenate([s_node * 16 + np.arange(16), np.full(16 * near.size, sink), dst])
-    cost0 = np.concatenate([dth * half_track / (0.5 * v_max), np.repeat(tail, 16), cost])
+    src0 = np.concatenate([np.full(nd, source), np.repeat(near * nd, nd) + np.tile(np.arange(nd), near.size), src])
+    dst0 = np.concatenate([s_node * nd + np.arange(nd), np.full(nd * near.size, sink), dst])
+    cost0 = np.concatenate([dth * half_track / (0.5 * v_max), np.repeat(tail, nd), cost])
     base = cost0.copy()
-    ends = np.concatenate([np.full(16, s_node), np.full(16 * near.size, -1), end_node])
+    ends = np.concatenate([np.full(nd, s_node), np.full(nd * near.size, -1), end_node])
     weight = np.ones(n)
-    unpenalised = csr_matrix((np.maximum(base, 1e-9), (src0, dst0)), shape=(16 * n + 2, 16 * n + 2))
+    unpenalised = csr_matrix((np.maximum(base, 1e-9), (src0, dst0)), shape=(nd * n + 2, nd * n + 2))
     out: list[tuple[np.ndarray, float]] = []
     for _ in range(routes):
         w = base * np.where(ends >= 0, weight[np.maximum(ends, 0)], 1.0)
-        graph = csr_matrix((np.maximum(w, 1e-9), (src0, dst0)), shape=(16 * n + 2, 16 * n + 2))
+        graph = csr_matrix((np.maximum(w, 1e-9), (src0, dst0)), shape=(nd * n + 2, nd * n + 2))
         dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
         if not math.isfinite(dist[sink]):
             break
         chain = []
         v = int(pred[sink])
         while v != source and v >= 0:
-            chain.append(v // 16)
+            chain.append(v // nd)
             v = int(pred[v])
         chain.reverse()
         nodes = [c for m, c in enumerate(chain) if m == 0 or c != chain[m - 1]]

@@ -197,7 +197,7 @@ from ompl_slip.safety.uncertainty import (SPEED_REDUCE, as_uncertainty, cell_mom
                                           speed_limit_inputs, uncertain_inputs)
 from ompl_slip.validation import check_finite, check_int_at_least, check_positive
 
-__all__ = ["LowerBound", "lower_bound", "slip_noise_allowance", "speed_polygon"]
+__all__ = ["LowerBound", "ground_speeds", "lower_bound", "slip_noise_allowance", "speed_polygon"]
 
 #: Default number of heading sectors per quarter turn of the speed polygons (3.75 deg each: the
 #: polygon lies at most 1/cos(1.875 deg) - 1 = 0.05 % outside the true speed polar's sectors).
@@ -699,6 +699,35 @@ def _compute(terrain: Terrain, key) -> LowerBound:
                           scale=1.0, method="unreachable", **common)
 
     cells = np.flatnonzero(reachable.ravel())
+    polys = _cell_polygons(terrain, cells, rover=rover, slip_model=slip_model, risk=risk, n_q=n_q, motion=motion,
+                           slip_margin=slip_margin, unc=unc)
+    block = max(1, math.ceil(math.sqrt(ny * nx / n_search)))
+    phi = _search(terrain, cells, polys, goal_cells, block)
+    table, width = _certify(terrain, cells, polys, phi, h / v_max)
+    field = np.where(np.isfinite(phi), np.interp(phi, width * np.arange(table.size), table), np.inf)
+    ci, cj = np.divmod(cells, nx)
+    centres = (terrain.origin[0] + (cj + 0.5) * h, terrain.origin[1] + (ci + 0.5) * h)
+    del ci, cj
+    slabs = _slabs(h, centres, polys, (sx, sy), (gx, gy), tol, n_slab)
+    raw = _pl(phi, terrain, sx, sy)
+    raster = _levels_at(raw, table, width)
+    slab = max((_table_at(tg - (ex * sx + ey * sy), tb, w) for ex, ey, tg, w, tb in slabs),
+               default=0.0)
+    line = straight / v_fast
+    seconds = max(raster, slab, line)
+    method = "raster" if seconds == raster else ("slab" if seconds == slab else "straight")
+    scale = raw / raster if 0.0 < raster < math.inf else 1.0
+    return LowerBound(seconds=float(seconds), field=_readonly(field), scale=float(scale),
+                      method=method, search_block=block, _phi=_readonly(phi),
+                      _levels=(table, width), _slabs=slabs, **common)
+
+
+def _cell_polygons(terrain: Terrain, cells, *, rover, slip_model, risk, n_q: int, motion: str, slip_margin,
+                   unc) -> "_Polygons":
+    """The speed polygons of the raster cells ``cells`` (flat indices; module docstring)."""
+    sets = terrain.slope_sets
+    ground = terrain.mask
+    gm = np.where(ground & np.isfinite(sets[..., 1]), sets[..., 1], np.inf)
     # the plane: the steepest slope of the set at the centre azimuth of the part that holds it
     # (the checker bounds each part's box: module docstring); the parts' steepest is the set's
     parts = terrain.ground_sets
@@ -719,28 +748,55 @@ def _compute(terrain: Terrain, key) -> LowerBound:
         lo = np.nan_to_num(sets[..., 0], nan=0.0)
         exact = ((lo > TOL.zero) & (np.abs(sets[..., 3] - sets[..., 2]) <= TOL.zero)).ravel()[cells]
         least = np.where(exact, lo.ravel()[cells], 0.0)
-    polys = _Polygons(gm.ravel()[cells], azimuth, rover=rover, slip_model=slip_model, risk=risk,
-                      sectors_per_quarter=n_q, motion=motion, speed_inputs=speed, uncertainty=unc,
-                      slip_margin=slip_margin, least_slopes=least, exact_azimuth=exact)
-    block = max(1, math.ceil(math.sqrt(ny * nx / n_search)))
-    phi = _search(terrain, cells, polys, goal_cells, block)
-    table, width = _certify(terrain, cells, polys, phi, h / v_max)
-    field = np.where(np.isfinite(phi), np.interp(phi, width * np.arange(table.size), table), np.inf)
-    ci, cj = np.divmod(cells, nx)
-    centres = (terrain.origin[0] + (cj + 0.5) * h, terrain.origin[1] + (ci + 0.5) * h)
-    del ci, cj
-    slabs = _slabs(h, centres, polys, (sx, sy), (gx, gy), tol, n_slab)
-    raw = _pl(phi, terrain, sx, sy)
-    raster = _levels_at(raw, table, width)
-    slab = max((_table_at(tg - (ex * sx + ey * sy), tb, w) for ex, ey, tg, w, tb in slabs),
-               default=0.0)
-    line = straight / v_fast
-    seconds = max(raster, slab, line)
-    method = "raster" if seconds == raster else ("slab" if seconds == slab else "straight")
-    scale = raw / raster if 0.0 < raster < math.inf else 1.0
-    return LowerBound(seconds=float(seconds), field=_readonly(field), scale=float(scale),
-                      method=method, search_block=block, _phi=_readonly(phi),
-                      _levels=(table, width), _slabs=slabs, **common)
+    return _Polygons(gm.ravel()[cells], azimuth, rover=rover, slip_model=slip_model, risk=risk,
+                     sectors_per_quarter=n_q, motion=motion, speed_inputs=speed, uncertainty=unc,
+                     slip_margin=slip_margin, least_slopes=least, exact_azimuth=exact)
+
+
+def ground_speeds(terrain: Terrain, *, rover: Rover, slip_model: SlipModel, risk: RiskModel,
+                  slip_margin: tuple[float, float] = (0.0, 0.0), sectors_per_quarter: int = DEFAULT_SECTORS):
+    """The fastest ground speed along a direction, for a rover whose slip is the model's: a
+    vectorised ``(x, y, direction) -> m/s`` (0 off the ground, off the model's domain and where
+    nothing is safe).
+
+    The radius along the direction of the cell's polygon with the slip motion and ``slip_margin``
+    (module docstring, "Speed and slip together": the chord between the corners the ray passes;
+    at most 0.05 % + the polygon's margin above the truth). A planner's pricing: a lattice route
+    priced so goes where the slipping rover is fast over the ground, not where its commanded
+    speed is (:func:`ompl_slip.planning.lattice.lattice_routes`).
+    """
+    rover, slip_model, risk = checked_models(terrain, rover, slip_model, risk)
+    n_q = check_int_at_least("sectors_per_quarter", sectors_per_quarter, 1)
+    sets = terrain.slope_sets
+    gm = np.where(terrain.mask & np.isfinite(sets[..., 1]), sets[..., 1], np.inf)
+    free = terrain.mask & (gm <= slip_model.max_slope) & risk_limits(slip_model, risk).standstill_safe
+    cells = np.flatnonzero(free.ravel())
+    polys = _cell_polygons(terrain, cells, rover=rover, slip_model=slip_model, risk=risk, n_q=n_q, motion="slip",
+                           slip_margin=tuple(float(v) for v in slip_margin), unc=None)
+    row = np.full(free.size, -1)
+    row[cells] = np.arange(cells.size)
+    m = polys.angles.size
+    width = 2.0 * math.pi / m
+    sin_w = math.sin(width)
+
+    def many(x, y, direction):
+        x, y, direction = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, direction)))
+        i, j = terrain.cell_index(x, y)
+        ok = i >= 0
+        flat = np.where(ok, i * terrain.shape[1] + j, 0)
+        r = row[flat]
+        ok &= r >= 0
+        r = np.where(ok, r, 0)
+        g = polys.group[r]
+        alpha = (direction - polys.azimuth[r] + math.pi) % (2.0 * math.pi)     # from -π, [0, 2π)
+        k = np.minimum((alpha / width).astype(int), m - 1)
+        f = alpha - k * width
+        r0, r1 = polys.radii[g, k], polys.radii[g, (k + 1) % m]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rho = r0 * r1 * sin_w / (r0 * np.sin(f) + r1 * np.sin(width - f))
+        return np.where(ok & np.isfinite(rho), rho, 0.0)
+
+    return many
 
 
 def _certify(terrain: Terrain, cells, polys: "_Polygons", phi, width: float):

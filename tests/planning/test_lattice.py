@@ -115,3 +115,30 @@ def test_the_anytime_plan_leaves_rrts_class_for_the_lattice_route(cone):
     ver = r.verify(dt=0.01)
     assert ver.passed and max(ver.max_rho_s, ver.max_rho_beta) < 1.0
     assert math.hypot(r.states[-1, 0] - goal[0], r.states[-1, 1] - goal[1]) <= 0.5
+
+
+def test_the_32_headings_take_a_direction_the_16_cannot():
+    """LATTICE_DIRECTIONS_FINE adds (3, 1), (3, 2), (2, 3), (1, 3) and their mirrors (the slip-aware
+    plan's lattice). A cap that is fast only within 2 deg of atan(2/3) = 33.69 deg off +x (and 0.03
+    m/s elsewhere): from (0, 0) to (6, 4) the 32 headings go straight, 2 moves of |(3, 2)| = 3.606 m
+    at 0.3 m/s = 24.04 s, then the rim: (6, 4) is 0 m from the goal, 0.4 m inside the rim;
+    the 16 headings cannot, and are much slower."""
+    from ompl_slip.planning.lattice import LATTICE_DIRECTIONS, LATTICE_DIRECTIONS_FINE
+
+    assert len(LATTICE_DIRECTIONS_FINE) == 32 and {(3, 2), (-1, 3), (2, -3)} <= {tuple(map(int, d)) for d in LATTICE_DIRECTIONS_FINE}
+    angles = np.arctan2(LATTICE_DIRECTIONS_FINE[:, 1], LATTICE_DIRECTIONS_FINE[:, 0]) % (2 * math.pi)
+    assert np.all(np.diff(angles) > 0)                        # counter-clockwise from +x
+
+    def ridge(x, y, heading):
+        good = np.abs(np.asarray(heading) - math.atan2(2.0, 3.0)) < math.radians(2.0)
+        return np.broadcast_to(np.where(good, V, 0.03), np.broadcast_shapes(np.shape(x), np.shape(y), np.shape(heading)))
+
+    args = (ridge, (-1.0, -1.0, 8.0, 6.0), (0.0, 0.0, math.atan2(2.0, 3.0)), (6.0, 4.0), 0.5)
+    (pts, est), = lattice_routes(*args, rover=Rover(), directions=LATTICE_DIRECTIONS_FINE, max_turn=4)
+    np.testing.assert_allclose(pts, [[0.0, 0.0], [3.0, 2.0], [6.0, 4.0]], atol=1e-12)
+    assert est == pytest.approx(2 * math.hypot(3.0, 2.0) / V, rel=1e-9)
+    (_, coarse), = lattice_routes(*args, rover=Rover())
+    assert coarse > 2.0 * est
+    # the default is the 16 headings
+    assert lattice_routes(*args, rover=Rover())[0][1] == lattice_routes(*args, rover=Rover(),
+                                                                         directions=LATTICE_DIRECTIONS)[0][1]

@@ -22,7 +22,8 @@ import numpy as np
 
 from ompl_slip.planning.anytime import (DESCENT_RULES, STOP_BUDGET, STOP_TOLERANCE, AnytimeOptions, bound_waypoints,
                                route_poses, seed_path)
-from ompl_slip.planning.lattice import lattice_routes
+from ompl_slip.planning.lattice import DEFAULT_LATTICE_NODES, LATTICE_DIRECTIONS_FINE, lattice_routes
+from ompl_slip.safety.lower_bound import ground_speeds
 from ompl_slip.ompl.checker.stepper import step_check
 from ompl_slip.planning.optimize import _replay, _split, optimize_path, retime
 from ompl_slip.planning.plan_result import PlanResult
@@ -34,6 +35,19 @@ __all__ = ["improve"]
 #: before the bound's are tried (our choice: on slope15 and the DEM-like patch the lattice's seed
 #: is the faster, so it goes first; the bound's keep the rest).
 LATTICE_SHARE = 0.6
+#: Least re-aims of a slip-aware path's legs (``OptimizeSettings.aims``; the drive's number).
+SLIP_AIMS = 3
+#: A slip-aware plan's improvement is counted in work, not wall-clock time, so that a seeded plan (and
+#: a seeded drive, which plans with it) repeats exactly: its seeds are built whole, and the optimiser
+#: makes this many shortcut attempts per second of budget (the drive's ``attempts_per_second``), at
+#: most :data:`SLIP_WALL_FACTOR` x the budget of wall-clock time.
+SLIP_ATTEMPTS_PER_SECOND = 50.0
+SLIP_WALL_FACTOR = 4.0
+#: A slip-aware plan's lattice: ``lattice_spacing`` / this (0.5 m by default: on slope15 its seed is
+#: 83.5 s against 84.5 s at 1 m), 32 headings, at most this many points (the 16 headings' work at
+#: :data:`~ompl_slip.planning.lattice.DEFAULT_LATTICE_NODES` points, about).
+SLIP_LATTICE_REFINE = 2.0
+SLIP_LATTICE_NODES = DEFAULT_LATTICE_NODES // 4
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +60,7 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
     Parameters
     ----------
     result : PlanResult
-        Solved (exact and verified), ideal propagator.
+        Solved (exact and verified); a slip-aware one's legs are re-aimed (:data:`SLIP_AIMS`).
     setup : planning.Setup
         The OMPL problem it was planned on (its checker makes the step check).
     bound : LowerBound
@@ -75,6 +89,18 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
     budget = max(0.0, deadline - t_call)
     settings = options.optimizer
     cap = heading_speed_cap(problem.terrain, rover, problem.slip_model, problem.risk)
+    pricing, lattice = cap.many, {}
+    counted = problem.propagator != "ideal"
+    if counted:
+        # a slip-aware path: its legs are re-aimed (they end short of the target, by the slip at
+        # the speed chosen), and the lattice prices a move by the slipping rover's ground speed
+        # along it (its slip angle turns the track away from uphill: the best climb is not the
+        # commanded speed's best heading)
+        settings = replace(settings, aims=max(settings.aims, SLIP_AIMS),
+                           iterations=(settings.iterations if settings.iterations is not None
+                                       else max(1, int(round(SLIP_ATTEMPTS_PER_SECOND * budget)))))
+        pricing = ground_speeds(problem.terrain, rover=rover, slip_model=problem.slip_model, risk=problem.risk)
+        lattice = dict(directions=LATTICE_DIRECTIONS_FINE, max_turn=4, max_nodes=SLIP_LATTICE_NODES)
     step = step_check(setup.si, setup.checker)
     now = time.perf_counter
 
@@ -83,7 +109,7 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
 
     def leg(q0, q1) -> Driven | None:
         return connect(q0, q1, rover=rover, step_size=h, step=step, cap=cap, settings=settings.drive,
-                       candidates=settings.candidates)
+                       candidates=settings.candidates, aims=settings.aims, reach=settings.reach)
 
     history = [(now() - t_call, result.duration)]
     candidates: list[tuple[str, Driven]] = []
@@ -102,13 +128,16 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
         else:
             log.info("anytime: the incumbent is no longer accepted from the start; not a candidate")
     if options.seed_share > 0.0:
-        seed_end = min(deadline, now() + options.seed_share * budget)
+        seed_end = min(deadline, now() + options.seed_share * budget) if not counted else math.inf
         # the lattice's routes first, within 60 % of the seeds' share; then the bound's routes
         lattice_end = min(seed_end, now() + LATTICE_SHARE * options.seed_share * budget)
+        if counted:                                   # built whole: the same seeds on any machine
+            lattice_end = math.inf
         seeds = []
         if options.lattice_routes and now() < lattice_end:
-            routes = lattice_routes(cap.many, problem.terrain.bounds, problem.start, problem.goal, tol, rover=rover,
-                                    spacing=options.lattice_spacing, routes=options.lattice_routes)
+            routes = lattice_routes(pricing, problem.terrain.bounds, problem.start, problem.goal, tol, rover=rover,
+                                    spacing=options.lattice_spacing / (SLIP_LATTICE_REFINE if counted else 1.0),
+                                    routes=options.lattice_routes, **lattice)
             for pts, _ in routes:
                 for spacing in options.waypoint_spacings:
                     if now() > lattice_end:
@@ -138,7 +167,8 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
     target = (1.0 + options.tolerance) * bound.seconds
     t_opt = now()
     path, stats = optimize_path(best.states, best.controls, best.durations, rover=rover, step_size=h, step=step,
-                                cap=cap, goal=problem.goal, goal_tolerance=tol, budget=max(0.0, deadline - t_opt),
+                                cap=cap, goal=problem.goal, goal_tolerance=tol,
+                                budget=max(0.0, deadline - t_opt) if not counted else SLIP_WALL_FACTOR * budget,
                                 seed=seed, settings=settings, cost_to_go=bound.cost_to_go, target=target)
     history.extend((t_opt - t_call + t, d) for t, d in stats.history)
     # the checker's objects are not needed past here (leg's closure holds step): release them

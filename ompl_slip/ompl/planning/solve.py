@@ -297,10 +297,6 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
     if anytime.first_solution:
         del setup
         return replace(result, anytime=replace(record, stop_reason=STOP_FIRST, elapsed_s=t_first))
-    if problem.propagator != "ideal":
-        del setup
-        log.info("anytime: the slip propagator's arcs change with speed; the planner's path is kept")
-        return replace(result, anytime=replace(record, stop_reason=STOP_NO_IMPROVER, elapsed_s=t_first))
     from ompl_slip.ompl.planning.anytime import improve
 
     deadline = (time.perf_counter() + optimize) if optimize > 0.0 else t_call + time_limit

@@ -142,7 +142,7 @@ def test_plan_anytime_optimises_the_incumbent(slope15):
     from ompl_slip import Problem, plan
 
     problem = Problem(slope15, START, GOAL, 0.5, propagator="slip")
-    first = plan(problem, time_limit=10.0, seed=1)
+    first = plan(problem, time_limit=10.0, seed=1, first_solution=True)
     assert first.status == "Exact solution" and first.solved
     out, record = plan_anytime(problem, 2.0, seed=1, incumbent=first)
     assert record["from"] == "incumbent" and record["first_duration_s"] == first.duration
