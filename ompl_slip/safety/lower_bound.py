@@ -383,10 +383,11 @@ def _model_slip_pieces(A_lo, B_lo, B_hi, W, limits, d_s: float, d_beta: float, r
     tanh(|b3| ω_lo). The realised slip is within ``d_s``, ``d_beta`` of the model's, and the
     velocity over the ground is r ω (1 - s) along the body turned away from uphill by
     τ = |β| <= β_lim + d_beta, of magnitude r ω (1 - s) / cos τ: so its direction lies in
-    [k w + max(0, β_lo - d_beta), (k + 1) w + β_lim + d_beta] and its magnitude is at most
-    r ω_hi (min(1 + s_low, 1 - s_lo) + d_s) / cos(β_lim + d_beta) (each factor bounded by its
-    bin's end; 0 where 1 - s_lo + d_s < 0: the rover does not move back). Every piece
-    [p w, (p + 1) w] that range meets takes the largest such magnitude.
+    [k w + max(0, β_lo - d_beta), (k + 1) w + β_hi + d_beta] (β_hi the bin's largest |β|, at most
+    β_lim), its part along the body is at most r ω_hi (min(1 + s_low, 1 - s_lo) + d_s) (each
+    factor bounded by its bin's end; 0 where 1 - s_lo + d_s < 0: the rover does not move back)
+    and its length that over cos τ, τ <= min(β_hi + d_beta, (p + 1 - k) w) for a velocity in piece
+    p. Every piece [p w, (p + 1) w] that range meets takes the largest such length.
 
     Returns (n, n_q + extra) magnitudes, m/s, piece p covering δ in [p w, (p + 1) w]."""
     W = np.asarray(W, dtype=float)
@@ -407,13 +408,16 @@ def _model_slip_pieces(A_lo, B_lo, B_hi, W, limits, d_s: float, d_beta: float, r
         with np.errstate(invalid="ignore"):                      # inf |B|: no turn bound but beta_lim
             top = np.minimum(limits.beta_lim, mag_hi * np.tanh(abs(limits.b3) * w_hi) + abs(limits.b5))
         turn = np.where(np.isfinite(top), top, limits.beta_lim) + d_beta
-        speed = r * w_hi * np.clip(base - c * np.tanh(limits.a3 * w_lo), 0.0, cap) / np.cos(turn)
+        along = r * w_hi * np.clip(base - c * np.tanh(limits.a3 * w_lo), 0.0, cap)   # the body's part
         m_lo = mag * np.tanh(abs(limits.b3) * w_lo)
         beta_lo = m_lo + abs(limits.b5) if same else np.maximum(0.0, m_lo - abs(limits.b5))
         tau_lo = np.clip(beta_lo - d_beta, 0.0, turn)
         first = np.floor(tau_lo / width * (1.0 - 1e-12)).astype(int)     # pieces k + first ..
         last = 1 + np.floor(turn / width * (1.0 + 1e-12)).astype(int)     # .. k + last
         for off in range(extra + 1):
+            # a velocity pointing into piece k + off is turned by tau <= min(turn, (off + 1) w) from
+            # the body (at least k w from uphill), so it is along / cos(tau) long at most
+            speed = along / np.cos(np.minimum(turn, (off + 1) * width))
             np.maximum(out[:, off:off + n_q], np.where((off >= first) & (off <= last), speed, 0.0),
                        out=out[:, off:off + n_q])
     return out

@@ -241,8 +241,9 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
     ss.setPlanner(pl)
     ss.setup()
 
-    # Algorithm 1, the explicit split and the slip propagator (nothing can improve its path) give
-    # the planner the whole time limit; the anytime default gives it what setup and bound left
+    # Algorithm 1, the explicit split and the slip propagator (its improvement is counted in work,
+    # not time) give the planner the whole time limit; the anytime default gives it what setup and
+    # bound left
     whole = anytime.first_solution or optimize > 0.0 or problem.propagator != "ideal"
     solve_limit = time_limit if whole else max(time_limit - (time.perf_counter() - t_call),
                                                anytime.min_solve_share * time_limit)
