@@ -21,7 +21,11 @@ budget B, wall-clock seconds from the call) in four phases (the OMPL side is
    poses every ``waypoint_spacings`` m, :func:`seed_path` joins them with the steering function
    under the checker's step check. Then the bound's own descent (two rules,
    :func:`bound_waypoints`) the same way. Every candidate (RRT's path re-timed, the fastest seed
-   of each kind) is a path the checker accepts step by step, and the fastest goes on.
+   of each kind) is a path the checker accepts step by step, and the fastest goes on. A slip-aware
+   plan (``propagator="slip"``) prices the lattice by the slipping rover's ground speed over 32
+   headings at half the spacing, re-aims its legs, builds its seeds whole and counts the
+   improvement in shortcut attempts (:mod:`ompl_slip.ompl.planning.anytime`: ``SLIP_*``), so that
+   a seeded slip-aware plan repeats.
 4. **Improvement**: the path optimiser (:func:`ompl_slip.planning.optimize.optimize_path`: re-timing at
    the largest safe speed, shortcuts aimed by the bound's cost-to-go) until B is used, or until
    the path is within ``tolerance`` of the bound (duration <= (1 + tolerance) x bound): then
@@ -85,7 +89,7 @@ STOP_BUDGET = "budget used"
 STOP_FIRST = "first solution (Algorithm 1)"
 STOP_UNREACHABLE = "goal unreachable"
 STOP_NONE = "no exact solution"
-STOP_NO_IMPROVER = "no improvement possible"
+STOP_NO_IMPROVER = "no improvement possible"   # no longer returned (slip-aware plans improve too)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import util as ou
 
-from ompl_slip.planning.anytime import (STOP_FIRST, STOP_NO_IMPROVER, STOP_NONE, STOP_UNREACHABLE, UNREACHABLE,
+from ompl_slip.planning.anytime import (STOP_FIRST, STOP_NONE, STOP_UNREACHABLE, UNREACHABLE,
                                UNREACHABLE_MESSAGE, AnytimeOptions, AnytimeRecord)
 from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.ompl.planning import interrupts, seeding
