@@ -145,10 +145,10 @@ def test_speed_and_slip_together_tighten_the_model_slip_bound(slope15):
     """On the 15 deg ramp the model's slip angle at the safe top speed (|beta| ~ beta_lim at 27 deg off
     the fall line) turns the climb away from uphill: the joint bound for the model's own slip is above
     the ideal-motion bound (69.8 s), and at most the reference a rover that knows the soil drives
-    (80.6 s: two legs at 27 deg through the noise-free truth world, benchmarks/slip_reference.py)."""
+    (80.23 s: two legs at 27.25 deg through the noise-free truth world, benchmarks/slip_reference.py)."""
     ideal = lower_bound(slope15, START, GOAL, TOL).seconds
     exact = lower_bound(slope15, START, GOAL, TOL, motion="slip", slip_margin=(0.0, 0.0)).seconds
-    assert ideal < 70.0 and 1.08 * ideal < exact < 80.6
+    assert ideal < 70.0 and 1.08 * ideal < exact < 80.23
 
 
 def test_ground_speeds_by_hand_and_the_best_climb(slope15):
