@@ -208,7 +208,7 @@ DEFAULT_SLAB_DIRECTIONS = 7
 #: cell; a 3.4 M-cell site over blocks of 4 x 4 cells).
 DEFAULT_SEARCH_CELLS = 1 << 18
 # Bounds kept per terrain (``Terrain.cache("lower_bounds")``: they go when it goes, and go with
-# its pickles to a fresh worker), oldest dropped first.
+# its pickles to a fresh worker), the least recently used dropped first.
 _CACHE_SIZE = 4
 # Floats per block of the chunked polygon computations.
 _CHUNK = 1 << 21
@@ -632,7 +632,7 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
     -------
     LowerBound
         Computed once per terrain, models, motion, start, goal and settings: a second call
-        with the same arguments returns the same object (the last four kept per terrain).
+        with the same arguments returns the same object (the four last asked for kept per terrain).
 
     Raises
     ------
@@ -661,7 +661,8 @@ def lower_bound(terrain: Terrain, start: Sequence[float], goal: Sequence[float],
         slip_margin = tuple(float(v) for v in slip_margin)
     key = (rover, slip_model, risk, motion, (sx, sy), (gx, gy), tol, n_q, n_slab, n_search, slip_margin, unc)
     cache = terrain.cache("lower_bounds")
-    if key in cache:
+    if key in cache:                     # the most recently used goes last: the oldest use goes first
+        cache[key] = cache.pop(key)
         return cache[key]
     if cached_only:
         return None
