@@ -369,15 +369,22 @@ def plan_anytime(problem, budget: float, *, planner: str = "RRT", seed: int = 0,
     """
     from ompl_slip import plan
 
+    from ompl_slip.planning.anytime import AnytimeOptions
+    from ompl_slip.planning.optimize import OptimizeSettings
+
     record: dict[str, Any] = {"from": "planner" if incumbent is None else "incumbent", "first_duration_s": None,
                               "attempts": 0, "accepted": 0, "capped": False}
+    n = max(1, int(round(settings.attempts_per_second * budget)))
     if incumbent is None:
+        # plan()'s own improvement of a slip-aware path (lattice seeds, then shortcuts) at the
+        # drive's count of attempts: counted in work, as the optimiser below
+        options = AnytimeOptions(first_solution=settings.first_solution,
+                                 optimizer=OptimizeSettings(iterations=n, aims=settings.aims))
         if seeds_ompl:
-            res = plan(problem, planner=planner, time_limit=budget, seed=seed, first_solution=settings.first_solution)
+            res = plan(problem, planner=planner, time_limit=budget, seed=seed, anytime=options)
         else:
             with _generator_already_seeded():
-                res = plan(problem, planner=planner, time_limit=budget, isolate=False, seed=seed,
-                           first_solution=settings.first_solution)
+                res = plan(problem, planner=planner, time_limit=budget, isolate=False, seed=seed, anytime=options)
         if not res.solved:
             return res, record
     else:
@@ -386,9 +393,7 @@ def plan_anytime(problem, budget: float, *, planner: str = "RRT", seed: int = 0,
     if settings.first_solution:
         return res, record
     from ompl_slip.ompl.planning.optimizing import optimize_result
-    from ompl_slip.planning.optimize import OptimizeSettings
 
-    n = max(1, int(round(settings.attempts_per_second * budget)))
     out, stats = optimize_result(res, settings.wall_factor * budget, seed=seed,
                                  settings=OptimizeSettings(iterations=n, aims=settings.aims), repair=repair)
     if repair and out is res:
