@@ -23,7 +23,7 @@ from ompl import base as ob
 from ompl import control as oc
 from ompl import util as ou
 
-from ompl_slip.planning.anytime import (STOP_FIRST, STOP_NO_IMPROVER, STOP_NONE, STOP_UNREACHABLE, UNREACHABLE,
+from ompl_slip.planning.anytime import (STOP_FIRST, STOP_NONE, STOP_UNREACHABLE, UNREACHABLE,
                                UNREACHABLE_MESSAGE, AnytimeOptions, AnytimeRecord)
 from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.ompl.planning import interrupts, seeding
@@ -241,8 +241,9 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
     ss.setPlanner(pl)
     ss.setup()
 
-    # Algorithm 1, the explicit split and the slip propagator (nothing can improve its path) give
-    # the planner the whole time limit; the anytime default gives it what setup and bound left
+    # Algorithm 1, the explicit split and the slip propagator (its improvement is counted in work,
+    # not time) give the planner the whole time limit; the anytime default gives it what setup and
+    # bound left
     whole = anytime.first_solution or optimize > 0.0 or problem.propagator != "ideal"
     solve_limit = time_limit if whole else max(time_limit - (time.perf_counter() - t_call),
                                                anytime.min_solve_share * time_limit)
@@ -297,10 +298,6 @@ def _plan_here(*, problem: Problem, planner, time_limit: float, seed: int | None
     if anytime.first_solution:
         del setup
         return replace(result, anytime=replace(record, stop_reason=STOP_FIRST, elapsed_s=t_first))
-    if problem.propagator != "ideal":
-        del setup
-        log.info("anytime: the slip propagator's arcs change with speed; the planner's path is kept")
-        return replace(result, anytime=replace(record, stop_reason=STOP_NO_IMPROVER, elapsed_s=t_first))
     from ompl_slip.ompl.planning.anytime import improve
 
     deadline = (time.perf_counter() + optimize) if optimize > 0.0 else t_call + time_limit
