@@ -93,7 +93,7 @@ def lattice_tables(problem, surfaces, *, spacing=1.0, sample=0.02, speeds=24, ma
     below 1 where a path at 1 failed verification)."""
     p = problem
     rover = p.rover
-    r, d = rover.wheel_radius, rover.track
+    d = rover.track
     x0, y0, x1, y1 = p.terrain.bounds
     sx, sy, syaw = p.start
     ox = sx - spacing * math.floor((sx - x0) / spacing)          # the lattice through the start

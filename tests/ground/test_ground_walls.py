@@ -181,7 +181,7 @@ def test_the_risk_map_and_the_lower_bound_see_the_wall(terrains):
     from ompl_slip.safety.lower_bound import lower_bound
     from ompl_slip.safety.riskmap import risk_map
 
-    wall, level = terrains["wall_mid"], terrains["smooth"]
+    wall = terrains["wall_mid"]
     rm = risk_map(wall)
     assert np.all(rm.top_safe_speed[:141, 100] == 0.0) and np.all(rm.top_safe_speed[:141, 99] > 0.0)
     # from (5, 5) to (15, 5) the rover must go round the wall's end at y = 14: at least

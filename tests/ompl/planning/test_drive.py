@@ -122,8 +122,10 @@ def test_same_seed_same_anytime_drive(slope15):
               anytime=AnytimeSettings(attempts_per_second=10.0, wall_factor=50.0))
     a = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
     b = drive(slope15, START, GOAL, TruthWorld(slope15, truth, seed=4), **kw)
-    # the optimiser's draws are covered: re-plans it made faster than their first solution
-    assert any(r["solved"] and r["duration_s"] < r["first_duration_s"] for r in a.replans)
+    # the optimiser's draws are covered: a plan it changed (the box's plan, re-timed and shortcut
+    # from the likely soil's path: an accepted attempt) or a re-plan it made faster
+    assert (any(r["accepted"] > 0 for r in a.first_plan)
+            or any(r["solved"] and r["duration_s"] < r["first_duration_s"] for r in a.replans))
     assert [r["for"] for r in a.first_plan] == ["the likely soil", "the box, from the likely soil's path"]
     assert not any(r["capped"] for r in a.first_plan + b.first_plan)
     clocked = [r["step"] for r in a.replans + b.replans + a.improvements + b.improvements
