@@ -51,7 +51,7 @@ from ompl_slip.errors import ParameterError, unknown_name
 from ompl_slip.planning.optimize import OptimizeSettings
 from ompl_slip.motion.rover import wrap_angle
 from ompl_slip.planning.steering import Driven
-from ompl_slip.planning.lattice import DEFAULT_LATTICE_SPACING
+from ompl_slip.planning.lattice import DEFAULT_LATTICE_CORRIDOR, DEFAULT_LATTICE_PENALTY, DEFAULT_LATTICE_SPACING
 from ompl_slip.validation import check_int_at_least, check_nonnegative, check_positive, check_probability
 
 __all__ = ["AnytimeOptions", "AnytimeRecord", "DEFAULT_BOUND_TOLERANCE", "DEFAULT_SEED_SHARE",
@@ -121,6 +121,11 @@ class AnytimeOptions:
         the fastest is a candidate (default :data:`DEFAULT_LATTICE_ROUTES`; 0: none).
     lattice_spacing : float, m
         The lattice's spacing (default :data:`ompl_slip.planning.lattice.DEFAULT_LATTICE_SPACING`).
+    lattice_corridor, lattice_penalty : float, m and 1
+        The moves within ``lattice_corridor`` of an earlier route cost ``lattice_penalty`` times
+        more in the next route's search (defaults :data:`~ompl_slip.planning.lattice.DEFAULT_LATTICE_CORRIDOR`
+        = 2 m, :data:`~ompl_slip.planning.lattice.DEFAULT_LATTICE_PENALTY` = 3; a penalty of 1
+        repeats the fastest route).
     optimizer : OptimizeSettings
         Settings of the improvement phase's path optimiser.
     """
@@ -133,6 +138,8 @@ class AnytimeOptions:
     optimizer: OptimizeSettings = field(default_factory=OptimizeSettings)
     lattice_routes: int = DEFAULT_LATTICE_ROUTES
     lattice_spacing: float = DEFAULT_LATTICE_SPACING
+    lattice_corridor: float = DEFAULT_LATTICE_CORRIDOR
+    lattice_penalty: float = DEFAULT_LATTICE_PENALTY
 
     def __post_init__(self) -> None:
         if not isinstance(self.first_solution, bool):
@@ -148,6 +155,9 @@ class AnytimeOptions:
         object.__setattr__(self, "waypoint_spacings", spacings)
         check_int_at_least("lattice_routes", self.lattice_routes, 0)
         check_positive("lattice_spacing", self.lattice_spacing, "m")
+        check_positive("lattice_corridor", self.lattice_corridor, "m")
+        if not check_positive("lattice_penalty", self.lattice_penalty) >= 1.0:
+            raise ParameterError(f"lattice_penalty must be at least 1 (a cost factor), got {self.lattice_penalty!r}")
         if not isinstance(self.optimizer, OptimizeSettings):
             raise ParameterError(f"optimizer must be an OptimizeSettings, got {type(self.optimizer).__name__}")
 

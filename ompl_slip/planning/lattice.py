@@ -52,12 +52,19 @@ DEFAULT_LATTICE_SPACING = 1.0
 #: Default largest number of lattice points: a larger terrain gets a coarser lattice (spacing
 #: sqrt(area / nodes)), which keeps the search under a second.
 DEFAULT_LATTICE_NODES = 20_000
+#: Default corridor (m) round an earlier route whose moves cost ``DEFAULT_LATTICE_PENALTY`` times
+#: more in the next route's search (our choice: about two rover lengths, so that the next route
+#: goes round the other side of what the first went round rather than beside it).
+DEFAULT_LATTICE_CORRIDOR = 2.0
+#: Default cost factor of the moves in an earlier route's corridor (our choice).
+DEFAULT_LATTICE_PENALTY = 3.0
 
 
 def lattice_routes(speed: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
                    bounds: Sequence[float], start: Sequence[float], goal: Sequence[float], goal_tolerance: float,
                    *, rover: Rover, spacing: float = DEFAULT_LATTICE_SPACING, routes: int = 1,
-                   max_turn: int = 2, sample: float = 0.1, corridor: float = 2.0, penalty: float = 3.0,
+                   max_turn: int = 2, sample: float = 0.1, corridor: float = DEFAULT_LATTICE_CORRIDOR,
+                   penalty: float = DEFAULT_LATTICE_PENALTY,
                    max_nodes: int = DEFAULT_LATTICE_NODES,
                    directions: np.ndarray = LATTICE_DIRECTIONS) -> list[tuple[np.ndarray, float]]:
     """The fastest lattice routes from ``start`` to the goal disc under a speed cap (module docstring).

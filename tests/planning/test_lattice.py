@@ -55,6 +55,11 @@ def test_routes_round_both_sides_of_an_obstacle():
         s = np.linspace(0.0, 1.0, 50)[:, None]
         seg = p[:-1, None, :] + s[None] * (p[1:] - p[:-1])[:, None, :]
         assert np.hypot(seg[..., 0] - 5.0, seg[..., 1] - 0.8).min() >= 1.5
+    # no penalty (a factor of 1): the second search is the first one again, the same route
+    same = lattice_routes(_disc(5.0, 0.8, 1.5), (-1.0, -4.0, 12.0, 6.0), (0.0, 0.0, 0.0), (10.0, 0.0), 0.5,
+                          rover=Rover(), routes=2, penalty=1.0)
+    np.testing.assert_array_equal(same[0][0], same[1][0])
+    np.testing.assert_array_equal(same[0][0], low)
 
 
 def test_no_route_and_bad_arguments():
@@ -64,6 +69,12 @@ def test_no_route_and_bad_arguments():
         lattice_routes(_free, (0.0, 0.0, 1.0, 1.0), (0.0, 0.0, 0.0), (1.0, 0.0), 0.5, rover=Rover(), spacing=0.0)
     with pytest.raises(ParameterError, match="lattice_routes"):
         AnytimeOptions(lattice_routes=-1)
+    with pytest.raises(ParameterError, match="lattice_penalty must be at least 1"):
+        AnytimeOptions(lattice_penalty=0.5)
+    with pytest.raises(ParameterError, match="lattice_corridor"):
+        AnytimeOptions(lattice_corridor=0.0)
+    o = AnytimeOptions()
+    assert (o.lattice_corridor, o.lattice_penalty) == (2.0, 3.0)
 
 
 @pytest.fixture(scope="module")

@@ -137,7 +137,8 @@ def improve(result: PlanResult, setup: Any, bound: Any, *, deadline: float, t_ca
         if options.lattice_routes and now() < lattice_end:
             routes = lattice_routes(pricing, problem.terrain.bounds, problem.start, problem.goal, tol, rover=rover,
                                     spacing=options.lattice_spacing / (SLIP_LATTICE_REFINE if counted else 1.0),
-                                    routes=options.lattice_routes, **lattice)
+                                    routes=options.lattice_routes, corridor=options.lattice_corridor,
+                                    penalty=options.lattice_penalty, **lattice)
             for pts, _ in routes:
                 for spacing in options.waypoint_spacings:
                     if now() > lattice_end:
