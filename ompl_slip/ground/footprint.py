@@ -85,8 +85,9 @@ SQUARES_PER_PATCH = 2
 SQUARES_PER_RADIUS = 48
 #: A cell's sub-cells have a side of at most R / this (4 x 4 in a 0.1 m cell at R = 0.39 m; at least
 #: 2 x 2, an even number): a sub-cell's fitted gradients lie between its corners' values widened by
-#: the curvature's 2 rho s^2 / R^2 (s its side: 0.008 rho at s = 0.025 m, R = 0.39 m). 6 (2 x 2 at
-#: 0.1 m): a quarter of the corners, sets about 0.16 deg steeper (benchmarks/RESULTS.md).
+#: the curvature's 2 rho s^2 / R^2 (s its side: 0.008 rho at s = 0.025 m, R = 0.39 m). Set to 6
+#: (2 x 2 sub-cells of a 0.1 m cell): a quarter of the corners, sets about 0.16 deg steeper
+#: (benchmarks/RESULTS.md).
 SUBCELLS_PER_RADIUS = 8
 #: At most this many sub-cells per cell side (the work grows with their square): a cell much
 #: larger than R (0.5 m cells at R = 0.39 m) gets 8 x 8.
@@ -95,7 +96,7 @@ MAX_SUBCELLS = 8
 BLOCK_POINTS = 6_000_000
 #: Positions of the points whose enclosures are computed are snapped to 1 / this of a patch
 #: (a raster whose cells are a simple fraction of the post spacing has a few such offsets: the
-#: 6 x 6 sub-cells of 0.1 m cells on 0.5 m posts fall on it exactly); the snap's distance is
+#: 0.025 m sub-cell corners of 0.1 m cells on 0.5 m posts fall on it exactly); the snap's distance is
 #: part of the variation bound, so it costs tightness only.
 SNAP_PER_PATCH = 120
 

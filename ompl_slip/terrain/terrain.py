@@ -64,9 +64,9 @@ def _readonly(a: NDArray[Any]) -> NDArray[Any]:
 #: hypot / 2, the footprint's radius): the post spacing divided by the nearest whole number, so
 #: that the cells tile the patches (0.5 m posts under a 0.6 m x 0.5 m rover, R = 0.39 m: 0.1 m
 #: cells). The footprint's sets are tight on such cells only: on the posts' own 0.5 m cells plans
-#: took 1.54-1.56x the point plan's time; on the cells chosen here 0.99-1.02x the point plan on the
+#: took 1.54-1.56x the point plan's time; on the cells chosen here 0.98-1.01x the point plan on the
 #: posts' cells, 0.988x on a 200 m x 170 m site (benchmarks/RESULTS.md, "Footprints on their own
-#: cells"). 0 keeps the posts' cells. The point plan keeps them always.
+#: cells" and "The merged code on a quiet machine"). 0 keeps the posts' cells. The point plan keeps them always.
 FOOTPRINT_CELLS_PER_RADIUS = 4.0
 #: A DEM cell wider than this share of R, asked for explicitly (``resolution=``), gets a footprint
 #: set loose enough to slow plans: the load says so once, with the resolution that helps.
